@@ -1,0 +1,94 @@
+cmake_minimum_required(VERSION 3.16)
+project(sa_rl CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# Binaries are built on the machine that runs them (./sarl setup), so tuning for it is safe.
+option(SA_RL_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+if(SA_RL_NATIVE)
+  add_compile_options(-march=native)
+endif()
+add_compile_options(-Wall -Wextra)
+
+find_package(catkin REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(mujoco REQUIRED)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES sa_rl_core
+)
+
+# ---- the learning core: no ROS ----------------------------------------------------------------
+add_library(sa_rl_core
+  src/common/atomic_file.cpp
+  src/common/cli.cpp
+  src/common/config.cpp
+  src/common/rng.cpp
+  src/nn/distributions.cpp
+  src/nn/losses.cpp
+  src/nn/network.cpp
+  src/nn/network_json.cpp
+  src/nn/observation_filter.cpp
+  src/nn/optimizer.cpp
+  src/nn/tape.cpp
+  src/samdp/samdp.cpp
+  src/samdp/solver.cpp
+)
+target_include_directories(sa_rl_core PUBLIC include)
+target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json mujoco::mujoco)
+
+# ---- tools ------------------------------------------------------------------------------------
+add_executable(samdp_solve src/tools/samdp_solve.cpp)
+target_link_libraries(samdp_solve sa_rl_core)
+
+install(TARGETS sa_rl_core samdp_solve
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/sa_rl/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+catkin_install_python(PROGRAMS scripts/plot_samdp.py
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+# ---- benchmarks (./sarl bench) ----------------------------------------------------------------
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bench_nn src/bench/bench_nn.cpp)
+  target_link_libraries(bench_nn sa_rl_core benchmark::benchmark)
+endif()
+
+# ---- tests (./sarl test) ----------------------------------------------------------------------
+if(CATKIN_ENABLE_TESTING)
+  set(SA_RL_UNIT_TESTS
+    common/test_config
+    common/test_rng
+    nn/test_tape
+    nn/test_network
+    nn/test_losses
+    nn/test_distributions
+    nn/test_optimizer
+    nn/test_observation_filter
+    nn/test_network_json
+    samdp/test_solver
+    samdp/test_loader
+  )
+  foreach(t ${SA_RL_UNIT_TESTS})
+    string(REPLACE "/" "_" target ${t})
+    catkin_add_gtest(${target} test/${t}.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${target} sa_rl_core)
+    target_include_directories(${target} PRIVATE test)
+  endforeach()
+  # The command-line tool, end to end (exit codes, JSON, no partial files).
+  catkin_add_gtest(tools_test_samdp_solve test/tools/test_samdp_solve.cpp
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  target_link_libraries(tools_test_samdp_solve sa_rl_core)
+  target_compile_definitions(tools_test_samdp_solve PRIVATE
+    SAMDP_SOLVE_PATH="$<TARGET_FILE:samdp_solve>")
+  add_dependencies(tools_test_samdp_solve samdp_solve)
+endif()

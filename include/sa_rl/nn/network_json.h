@@ -1,0 +1,48 @@
+#pragma once
+
+// The JSON interchange format for networks (documented in README.md, "Network files"):
+//
+// {
+//   "format": "sa_rl.network", "version": 1,
+//   "input": {"size": 11}                      or {"channels": C, "height": H, "width": W},
+//   "layers": [
+//     {"type": "dense", "in": 11, "out": 64, "activation": "tanh",
+//      "weight": {"shape": [64, 11], "data": [...row-major...]}, "bias": [...64...]},
+//     {"type": "conv2d", "in_channels": C, "in_height": H, "in_width": W, "out_channels": O,
+//      "kernel": K, "stride": S, "padding": P, "activation": "relu",
+//      "weight": {"shape": [O, C, K, K], "data": [...]}, "bias": [...O...]},
+//     {"type": "flatten"}
+//   ],
+//   "log_std": [...],                           optional: Gaussian policy head
+//   "observation_filter": {"count": n, "mean": [...], "m2": [...], "std": [...],
+//                          "clip": 10.0, "frozen": true}   optional; "m2" or "std" suffices
+// }
+//
+// Floats are written with enough digits to round-trip exactly.
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sa_rl/nn/network.h"
+#include "sa_rl/nn/observation_filter.h"
+
+namespace sa_rl::nn {
+
+struct NetworkFile {
+  Network network;
+  std::vector<float> log_std;  // empty when the network has no Gaussian head
+  std::optional<ObservationFilter> observation_filter;
+};
+
+nlohmann::json network_to_json(const NetworkFile& file);
+// Throws InputError naming the offending key (e.g. "layers[1].weight.shape").
+NetworkFile network_from_json(const nlohmann::json& json);
+
+// Atomic write (temp file + rename).
+void save_network_file(const std::string& path, const NetworkFile& file);
+// Errors are prefixed with the path.
+NetworkFile load_network_file(const std::string& path);
+
+}  // namespace sa_rl::nn

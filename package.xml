@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>sa_rl</name>
+  <version>0.1.0</version>
+  <description>
+    Robust deep reinforcement learning against adversarial perturbations on state observations
+    (SA-MDP, SA-PPO, SA-DDPG, SA-DQN, attacks and certificates) as a ROS 1 actor-learner system
+    over MuJoCo.
+  </description>
+  <maintainer email="dev@example.com">sa_rl developers</maintainer>
+  <license>MIT</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <depend>eigen</depend>
+  <depend>yaml-cpp</depend>
+  <depend>nlohmann-json-dev</depend>
+  <depend>mujoco</depend>
+
+  <test_depend>gtest</test_depend>
+  <test_depend>rostest</test_depend>
+  <test_depend>benchmark</test_depend>
+
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+</package>

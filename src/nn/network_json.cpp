@@ -1,0 +1,260 @@
+#include "sa_rl/nn/network_json.h"
+
+#include <cmath>
+
+#include "sa_rl/common/atomic_file.h"
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::nn {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kFormat = "sa_rl.network";
+constexpr int kVersion = 1;
+
+json floats(const float* data, size_t n) {
+  json a = json::array();
+  for (size_t i = 0; i < n; ++i) a.push_back(static_cast<double>(data[i]));
+  return a;
+}
+
+// Reads a key of `obj` with an error naming its path.
+class Reader {
+ public:
+  Reader(const json& j, std::string path) : j_(j), path_(std::move(path)) {}
+
+  const json& at(const std::string& key) const {
+    if (!j_.is_object()) fail(path_, "expected an object");
+    auto it = j_.find(key);
+    if (it == j_.end()) fail(sub(key), "missing key");
+    return *it;
+  }
+  bool has(const std::string& key) const { return j_.is_object() && j_.contains(key); }
+  Reader child(const std::string& key) const { return Reader(at(key), sub(key)); }
+
+  int integer(const std::string& key, int min_value) const {
+    const json& v = at(key);
+    if (!v.is_number_integer() || v.get<long long>() < min_value) {
+      fail(sub(key), "expected an integer >= " + std::to_string(min_value));
+    }
+    return v.get<int>();
+  }
+  double number(const std::string& key) const {
+    const json& v = at(key);
+    if (!v.is_number()) fail(sub(key), "expected a number");
+    return v.get<double>();
+  }
+  std::string string(const std::string& key) const {
+    const json& v = at(key);
+    if (!v.is_string()) fail(sub(key), "expected a string");
+    return v.get<std::string>();
+  }
+  template <typename T>
+  std::vector<T> numbers(const std::string& key, size_t expected_size) const {
+    const json& v = at(key);
+    if (!v.is_array()) fail(sub(key), "expected an array of numbers");
+    if (expected_size != SIZE_MAX && v.size() != expected_size) {
+      fail(sub(key), "expected " + std::to_string(expected_size) + " numbers, got " +
+                         std::to_string(v.size()));
+    }
+    std::vector<T> out;
+    out.reserve(v.size());
+    for (size_t i = 0; i < v.size(); ++i) {
+      if (!v[i].is_number()) fail(sub(key) + "[" + std::to_string(i) + "]", "expected a number");
+      const double x = v[i].get<double>();
+      if (!std::isfinite(x)) fail(sub(key) + "[" + std::to_string(i) + "]", "not finite");
+      out.push_back(static_cast<T>(x));
+    }
+    return out;
+  }
+  std::string sub(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  [[noreturn]] static void fail(const std::string& path, const std::string& what) {
+    throw InputError(path + ": " + what);
+  }
+
+ private:
+  const json& j_;
+  std::string path_;
+};
+
+void check_weight_shape(const Reader& layer, const std::vector<int>& expected) {
+  const Reader w = layer.child("weight");
+  const std::vector<int> shape = w.numbers<int>("shape", SIZE_MAX);
+  if (shape != expected) {
+    std::string want;
+    for (int d : expected) want += (want.empty() ? "" : ", ") + std::to_string(d);
+    Reader::fail(w.sub("shape"), "expected [" + want + "]");
+  }
+}
+
+}  // namespace
+
+json network_to_json(const NetworkFile& file) {
+  const Network& net = file.network;
+  json j;
+  j["format"] = kFormat;
+  j["version"] = kVersion;
+  const bool image = !net.layers().empty() && net.layers()[0].type == LayerType::kConv2d;
+  if (image) {
+    const Conv2dShape& c = net.layers()[0].conv;
+    j["input"] = {{"channels", c.in_channels}, {"height", c.in_height}, {"width", c.in_width}};
+  } else {
+    j["input"] = {{"size", net.input_size()}};
+  }
+  json layers = json::array();
+  size_t tensor = 0;
+  const std::vector<float>& p = net.parameters();
+  for (const LayerSpec& l : net.layers()) {
+    json lj;
+    lj["type"] = to_string(l.type);
+    if (l.type != LayerType::kFlatten) {
+      const ParameterTensor& w = net.layout().tensors[tensor];
+      const ParameterTensor& b = net.layout().tensors[tensor + 1];
+      tensor += 2;
+      if (l.type == LayerType::kDense) {
+        lj["in"] = l.in;
+        lj["out"] = l.out;
+      } else {
+        lj["in_channels"] = l.conv.in_channels;
+        lj["in_height"] = l.conv.in_height;
+        lj["in_width"] = l.conv.in_width;
+        lj["out_channels"] = l.conv.out_channels;
+        lj["kernel"] = l.conv.kernel_height;
+        lj["stride"] = l.conv.stride;
+        lj["padding"] = l.conv.padding;
+      }
+      lj["activation"] = to_string(l.activation);
+      lj["weight"] = {{"shape", w.shape}, {"data", floats(p.data() + w.offset, w.size)}};
+      lj["bias"] = floats(p.data() + b.offset, b.size);
+    }
+    layers.push_back(lj);
+  }
+  j["layers"] = layers;
+  if (!file.log_std.empty()) j["log_std"] = floats(file.log_std.data(), file.log_std.size());
+  if (file.observation_filter) {
+    const ObservationFilter& f = *file.observation_filter;
+    std::vector<double> stds(f.size());
+    for (int i = 0; i < f.size(); ++i) stds[i] = f.stats().std(i);
+    j["observation_filter"] = {{"count", f.stats().count()}, {"mean", f.stats().mean()},
+                               {"m2", f.stats().m2()},       {"std", stds},
+                               {"clip", f.clip()},           {"frozen", f.frozen()}};
+  }
+  return j;
+}
+
+NetworkFile network_from_json(const json& j) {
+  const Reader root(j, "");
+  if (root.string("format") != kFormat) Reader::fail("format", std::string("expected \"") + kFormat + "\"");
+  if (root.integer("version", 0) != kVersion) {
+    Reader::fail("version", "expected " + std::to_string(kVersion));
+  }
+  NetworkFile file;
+  const Reader input = root.child("input");
+  Network net = input.has("size") ? Network(input.integer("size", 1))
+                                  : Network(input.integer("channels", 1), input.integer("height", 1),
+                                            input.integer("width", 1));
+  const json& layers = root.at("layers");
+  if (!layers.is_array() || layers.empty()) Reader::fail("layers", "expected a non-empty array");
+  for (size_t i = 0; i < layers.size(); ++i) {
+    const Reader l(layers[i], "layers[" + std::to_string(i) + "]");
+    const std::string type = l.string("type");
+    try {
+      if (type == "flatten") {
+        net.flatten();
+        continue;
+      }
+      Activation act;
+      try {
+        act = activation_from_string(l.string("activation"));
+      } catch (const InputError& e) {
+        Reader::fail(l.sub("activation"), e.what());
+      }
+      if (type == "dense") {
+        const int in = l.integer("in", 1);
+        if (in != net.output_size()) {
+          Reader::fail(l.sub("in"), "expected " + std::to_string(net.output_size()) +
+                                        " (the previous layer's output)");
+        }
+        net.dense(l.integer("out", 1), act);
+        check_weight_shape(l, {net.layers().back().out, in});
+      } else if (type == "conv2d") {
+        const int kernel = l.integer("kernel", 1);
+        net.conv2d(l.integer("out_channels", 1), kernel, l.integer("stride", 1),
+                   l.integer("padding", 0), act);
+        const Conv2dShape& c = net.layers().back().conv;
+        if (l.integer("in_channels", 1) != c.in_channels || l.integer("in_height", 1) != c.in_height ||
+            l.integer("in_width", 1) != c.in_width) {
+          Reader::fail(l.sub("in_channels"), "input shape does not match the previous layer");
+        }
+        check_weight_shape(l, {c.out_channels, c.in_channels, kernel, kernel});
+      } else {
+        Reader::fail(l.sub("type"), "unknown layer type '" + type + "' (expected dense, conv2d or flatten)");
+      }
+    } catch (const std::invalid_argument& e) {
+      Reader::fail(l.sub("type"), e.what());
+    }
+    const ParameterTensor& w = net.layout().tensors[net.layout().tensors.size() - 2];
+    const ParameterTensor& b = net.layout().tensors.back();
+    const std::vector<float> wd = l.child("weight").numbers<float>("data", w.size);
+    const std::vector<float> bd = l.numbers<float>("bias", b.size);
+    std::copy(wd.begin(), wd.end(), net.parameters().begin() + static_cast<long>(w.offset));
+    std::copy(bd.begin(), bd.end(), net.parameters().begin() + static_cast<long>(b.offset));
+  }
+  file.network = std::move(net);
+  if (root.has("log_std")) file.log_std = root.numbers<float>("log_std", SIZE_MAX);
+  if (root.has("observation_filter")) {
+    const Reader f = root.child("observation_filter");
+    const int n = file.network.input_size();
+    const double clip = f.has("clip") ? f.number("clip") : 10.0;
+    if (!(clip > 0)) Reader::fail(f.sub("clip"), "expected a positive number");
+    ObservationFilter filter(n, clip);
+    const json& count_json = f.at("count");
+    if (!count_json.is_number_unsigned() && !(count_json.is_number_integer() && count_json.get<long long>() >= 0)) {
+      Reader::fail(f.sub("count"), "expected a non-negative integer");
+    }
+    const uint64_t count = count_json.get<uint64_t>();
+    std::vector<double> mean = f.numbers<double>("mean", n);
+    std::vector<double> m2;
+    if (f.has("m2")) {
+      m2 = f.numbers<double>("m2", n);
+    } else {
+      // Files from elsewhere usually carry std; M2 follows from the sample variance.
+      const std::vector<double> stds = f.numbers<double>("std", n);
+      for (double s : stds) m2.push_back(s * s * static_cast<double>(count > 1 ? count - 1 : 1));
+    }
+    try {
+      filter.stats().restore(count, std::move(mean), std::move(m2));
+    } catch (const std::invalid_argument& e) {
+      Reader::fail(f.sub("m2"), e.what());
+    }
+    if (f.has("frozen")) {
+      if (!f.at("frozen").is_boolean()) Reader::fail(f.sub("frozen"), "expected true or false");
+      filter.set_frozen(f.at("frozen").get<bool>());
+    }
+    file.observation_filter = std::move(filter);
+  }
+  return file;
+}
+
+void save_network_file(const std::string& path, const NetworkFile& file) {
+  write_file_atomically(path, network_to_json(file).dump(1) + "\n");
+}
+
+NetworkFile load_network_file(const std::string& path) {
+  const std::string text = read_file(path);
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw InputError(path + ": not valid JSON (" + e.what() + ")");
+  }
+  try {
+    return network_from_json(j);
+  } catch (const InputError& e) {
+    throw InputError(path + ": " + e.what());
+  }
+}
+
+}  // namespace sa_rl::nn
