@@ -11,7 +11,8 @@ option(SA_RL_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 if(SA_RL_NATIVE)
   add_compile_options(-march=native)
 endif()
-add_compile_options(-Wall -Wextra)
+# -Wno-maybe-uninitialized: GCC 12 false positives inside its AVX-512 intrinsics, reached via Eigen.
+add_compile_options(-Wall -Wextra -Wno-maybe-uninitialized)
 
 find_package(catkin REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -81,13 +82,13 @@ if(CATKIN_ENABLE_TESTING)
   foreach(t ${SA_RL_UNIT_TESTS})
     string(REPLACE "/" "_" target ${t})
     catkin_add_gtest(${target} test/${t}.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-    target_link_libraries(${target} sa_rl_core)
+    target_link_libraries(${target} sa_rl_core ${GTEST_MAIN_LIBRARIES})
     target_include_directories(${target} PRIVATE test)
   endforeach()
   # The command-line tool, end to end (exit codes, JSON, no partial files).
   catkin_add_gtest(tools_test_samdp_solve test/tools/test_samdp_solve.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  target_link_libraries(tools_test_samdp_solve sa_rl_core)
+  target_link_libraries(tools_test_samdp_solve sa_rl_core ${GTEST_MAIN_LIBRARIES})
   target_compile_definitions(tools_test_samdp_solve PRIVATE
     SAMDP_SOLVE_PATH="$<TARGET_FILE:samdp_solve>")
   add_dependencies(tools_test_samdp_solve samdp_solve)

@@ -85,8 +85,10 @@ AdversarialEvaluation evaluate_under_optimal_adversary(const Samdp& samdp, const
   // nu*(s): the first perturbation attaining the minimum against the converged values; values
   // within a relative 1e-9 count as ties (they differ only by the residual of the sweep).
   for (int s = 0; s < mdp.num_states; ++s) {
-    double best = std::numeric_limits<double>::infinity();
-    for (int shown : samdp.perturbation[s]) {
+    const auto& ball = samdp.perturbation[s];
+    out.adversary[s] = ball.front();
+    double best = backup(mdp, policy, s, ball.front(), out.value);
+    for (int shown : ball) {
       const double v = backup(mdp, policy, s, shown, out.value);
       if (v < best - 1e-9 * std::max(1.0, std::abs(best))) {
         best = v;
@@ -175,8 +177,8 @@ OptimalSolution solve_optimal(const FiniteMdp& mdp, double threshold) {
   } while (!converged(delta, out.value, threshold));
   out.greedy.assign(static_cast<size_t>(mdp.num_states), 0);
   for (int s = 0; s < mdp.num_states; ++s) {
-    double best = -std::numeric_limits<double>::infinity();
-    for (int a = 0; a < mdp.num_actions; ++a) {
+    double best = action_value(mdp, s, 0, out.value);
+    for (int a = 1; a < mdp.num_actions; ++a) {
       const double q = action_value(mdp, s, a, out.value);
       if (q > best + 1e-9 * std::max(1.0, std::abs(best))) {
         best = q;

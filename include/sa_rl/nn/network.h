@@ -4,6 +4,7 @@
 // vector described by a ParameterLayout. That vector is the single representation of a network's
 // weights: the optimizer steps it, messages carry it, checkpoints and JSON files store it.
 
+#include <array>
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -103,7 +104,7 @@ class BasicNetwork {
   void add_layer(LayerSpec spec, std::vector<int> weight_shape, int bias_size);
 
   int input_size_ = 0;
-  int shape_[3] = {0, 1, 1};  // current (channels, height, width) while building
+  std::array<int, 3> shape_ = {0, 1, 1};  // current (channels, height, width) while building
   bool spatial_ = false;
   std::vector<LayerSpec> layers_;
   ParameterLayout layout_;
