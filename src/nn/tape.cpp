@@ -1,5 +1,7 @@
 #include "sa_rl/nn/tape.h"
 
+#include <malloc.h>
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -7,6 +9,19 @@
 namespace sa_rl::nn {
 
 using Eigen::Index;
+
+namespace {
+// Tape values are large, short-lived matrices. glibc serves blocks above 128 KiB from fresh mmap
+// pages and unmaps them on free, so every pass paid page faults: forward+backward of the Hopper
+// policy at batch 2048 took 7.3 ms instead of 1.2 ms (bench_nn). Keeping such blocks in the heap
+// lets the next pass reuse them.
+const bool kAllocatorTuned = [] {
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
+  return true;
+}();
+}  // namespace
 
 template <typename T>
 Var<T> Tape<T>::push(Node node) {
