@@ -21,8 +21,10 @@ struct Shape {
   Activation act;
 };
 
-// 0: PPO policy on Hopper (11 -> 64 -> 64 -> 3, tanh); 1: DDPG actor on Ant (111 -> 400 -> 300 -> 8, relu).
-const Shape kShapes[] = {{11, {64, 64}, 3, Activation::kTanh}, {111, {400, 300}, 8, Activation::kRelu}};
+// 0: PPO policy on Hopper (11 -> 64 -> 64 -> 3, tanh); 1: DDPG actor on Ant (111 -> 400 -> 300 ->
+// 8, relu).
+const Shape kShapes[] = {{11, {64, 64}, 3, Activation::kTanh},
+                         {111, {400, 300}, 8, Activation::kRelu}};
 
 struct Fixture {
   Network net;
@@ -67,8 +69,10 @@ void BM_ForwardRawEigen(benchmark::State& state) {
   std::vector<Matrix> w, b, h;
   const auto& t = f.net.layout().tensors;
   for (size_t i = 0; i < t.size(); i += 2) {
-    w.push_back(Eigen::Map<const Matrix>(f.net.parameters().data() + t[i].offset, t[i].shape[0], t[i].shape[1]));
-    b.push_back(Eigen::Map<const Matrix>(f.net.parameters().data() + t[i + 1].offset, 1, t[i + 1].shape[0]));
+    w.push_back(Eigen::Map<const Matrix>(f.net.parameters().data() + t[i].offset, t[i].shape[0],
+                                         t[i].shape[1]));
+    b.push_back(Eigen::Map<const Matrix>(f.net.parameters().data() + t[i + 1].offset, 1,
+                                         t[i + 1].shape[0]));
     h.emplace_back(f.x.rows(), t[i].shape[0]);
   }
   for (auto _ : state) {

@@ -8,8 +8,7 @@
 
 namespace sa_rl {
 
-CommandLine::CommandLine(std::string program, std::string summary,
-                         std::vector<OptionSpec> options)
+CommandLine::CommandLine(std::string program, std::string summary, std::vector<OptionSpec> options)
     : program_(std::move(program)), summary_(std::move(summary)), options_(std::move(options)) {}
 
 const OptionSpec& CommandLine::spec(const std::string& name) const {

@@ -25,14 +25,13 @@ ConfigNode ConfigNode::from_string(const std::string& yaml, const std::string& s
   try {
     return ConfigNode(YAML::Load(yaml), source, "");
   } catch (const YAML::Exception& e) {
-    throw InputError(source + ": not valid YAML (line " + std::to_string(e.mark.line + 1) +
-                     ": " + e.msg + ")");
+    throw InputError(source + ": not valid YAML (line " + std::to_string(e.mark.line + 1) + ": " +
+                     e.msg + ")");
   }
 }
 
 void ConfigNode::fail(const std::string& what) const {
-  throw InputError(file_ + ": " + (path_.empty() ? std::string("top level") : path_) + ": " +
-                   what);
+  throw InputError(file_ + ": " + (path_.empty() ? std::string("top level") : path_) + ": " + what);
 }
 
 std::string ConfigNode::repr() const {

@@ -79,14 +79,14 @@ std::vector<int> categorical_sample(const MatrixT<T>& logits, Rng& rng) {
   return out;
 }
 
-#define SA_RL_INSTANTIATE_DISTRIBUTIONS(T)                                            \
-  template Var<T> gaussian_log_prob(Var<T>, Var<T>, Var<T>);                          \
-  template Var<T> gaussian_entropy(Var<T>);                                           \
-  template Var<T> gaussian_kl(Var<T>, Var<T>, Var<T>, Var<T>);                        \
-  template MatrixT<T> gaussian_sample(const MatrixT<T>&, const MatrixT<T>&, Rng&);    \
-  template Var<T> categorical_log_prob(Var<T>, const std::vector<int>&);              \
-  template Var<T> categorical_entropy(Var<T>);                                        \
-  template Var<T> categorical_kl(Var<T>, Var<T>);                                     \
+#define SA_RL_INSTANTIATE_DISTRIBUTIONS(T)                                         \
+  template Var<T> gaussian_log_prob(Var<T>, Var<T>, Var<T>);                       \
+  template Var<T> gaussian_entropy(Var<T>);                                        \
+  template Var<T> gaussian_kl(Var<T>, Var<T>, Var<T>, Var<T>);                     \
+  template MatrixT<T> gaussian_sample(const MatrixT<T>&, const MatrixT<T>&, Rng&); \
+  template Var<T> categorical_log_prob(Var<T>, const std::vector<int>&);           \
+  template Var<T> categorical_entropy(Var<T>);                                     \
+  template Var<T> categorical_kl(Var<T>, Var<T>);                                  \
   template std::vector<int> categorical_sample(const MatrixT<T>&, Rng&);
 
 SA_RL_INSTANTIATE_DISTRIBUTIONS(float)

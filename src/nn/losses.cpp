@@ -46,12 +46,12 @@ Var<T> ddpg_actor_loss(Var<T> q) {
   return -mean(q);
 }
 
-#define SA_RL_INSTANTIATE_LOSSES(T)                                                            \
-  template Var<T> ppo_clipped_surrogate(Var<T>, const MatrixT<T>&, const MatrixT<T>&, T);      \
-  template Var<T> mse_loss(Var<T>, const MatrixT<T>&);                                         \
-  template Var<T> clipped_value_loss(Var<T>, const MatrixT<T>&, const MatrixT<T>&, T);         \
-  template Var<T> dqn_loss(Var<T>, const std::vector<int>&, const MatrixT<T>&,                 \
-                           const MatrixT<T>&, T);                                              \
+#define SA_RL_INSTANTIATE_LOSSES(T)                                                               \
+  template Var<T> ppo_clipped_surrogate(Var<T>, const MatrixT<T>&, const MatrixT<T>&, T);         \
+  template Var<T> mse_loss(Var<T>, const MatrixT<T>&);                                            \
+  template Var<T> clipped_value_loss(Var<T>, const MatrixT<T>&, const MatrixT<T>&, T);            \
+  template Var<T> dqn_loss(Var<T>, const std::vector<int>&, const MatrixT<T>&, const MatrixT<T>&, \
+                           T);                                                                    \
   template Var<T> ddpg_actor_loss(Var<T>);
 
 SA_RL_INSTANTIATE_LOSSES(float)

@@ -90,8 +90,8 @@ void BasicNetwork<T>::add_layer(LayerSpec spec, std::vector<int> weight_shape, i
     for (int d : weight_shape) n *= static_cast<size_t>(d);
     layout_.tensors.push_back({prefix + "weight", weight_shape, layout_.total, n});
     layout_.total += n;
-    layout_.tensors.push_back({prefix + "bias", {bias_size}, layout_.total,
-                               static_cast<size_t>(bias_size)});
+    layout_.tensors.push_back(
+        {prefix + "bias", {bias_size}, layout_.total, static_cast<size_t>(bias_size)});
     layout_.total += static_cast<size_t>(bias_size);
   }
   params_.resize(layout_.total, T(0));
@@ -169,8 +169,7 @@ template <typename T>
 void BasicNetwork<T>::set_parameters(const std::vector<T>& params) {
   if (params.size() != layout_.total) {
     throw std::invalid_argument("network: " + std::to_string(params.size()) +
-                                " parameters given, layout has " +
-                                std::to_string(layout_.total));
+                                " parameters given, layout has " + std::to_string(layout_.total));
   }
   params_ = params;
 }
@@ -246,7 +245,8 @@ Var<T> BasicNetwork<T>::forward(Tape<T>& tape, Var<T> x, std::vector<T>* grad) c
     const Eigen::Index fan = static_cast<Eigen::Index>(fan_in(w));
     Var<T> wv = param(w, w.shape[0], fan);
     Var<T> bv = param(b, 1, static_cast<Eigen::Index>(b.size));
-    h = layer.type == LayerType::kDense ? linear(h, wv, bv) : sa_rl::nn::conv2d(h, wv, bv, layer.conv);
+    h = layer.type == LayerType::kDense ? linear(h, wv, bv)
+                                        : sa_rl::nn::conv2d(h, wv, bv, layer.conv);
     h = activate(h, layer.activation);
   }
   return h;

@@ -146,15 +146,16 @@ json network_to_json(const NetworkFile& file) {
 
 NetworkFile network_from_json(const json& j) {
   const Reader root(j, "");
-  if (root.string("format") != kFormat) Reader::fail("format", std::string("expected \"") + kFormat + "\"");
+  if (root.string("format") != kFormat)
+    Reader::fail("format", std::string("expected \"") + kFormat + "\"");
   if (root.integer("version", 0) != kVersion) {
     Reader::fail("version", "expected " + std::to_string(kVersion));
   }
   NetworkFile file;
   const Reader input = root.child("input");
   Network net = input.has("size") ? Network(input.integer("size", 1))
-                                  : Network(input.integer("channels", 1), input.integer("height", 1),
-                                            input.integer("width", 1));
+                                  : Network(input.integer("channels", 1),
+                                            input.integer("height", 1), input.integer("width", 1));
   const json& layers = root.at("layers");
   if (!layers.is_array() || layers.empty()) Reader::fail("layers", "expected a non-empty array");
   for (size_t i = 0; i < layers.size(); ++i) {
@@ -184,13 +185,14 @@ NetworkFile network_from_json(const json& j) {
         net.conv2d(l.integer("out_channels", 1), kernel, l.integer("stride", 1),
                    l.integer("padding", 0), act);
         const Conv2dShape& c = net.layers().back().conv;
-        if (l.integer("in_channels", 1) != c.in_channels || l.integer("in_height", 1) != c.in_height ||
-            l.integer("in_width", 1) != c.in_width) {
+        if (l.integer("in_channels", 1) != c.in_channels ||
+            l.integer("in_height", 1) != c.in_height || l.integer("in_width", 1) != c.in_width) {
           Reader::fail(l.sub("in_channels"), "input shape does not match the previous layer");
         }
         check_weight_shape(l, {c.out_channels, c.in_channels, kernel, kernel});
       } else {
-        Reader::fail(l.sub("type"), "unknown layer type '" + type + "' (expected dense, conv2d or flatten)");
+        Reader::fail(l.sub("type"),
+                     "unknown layer type '" + type + "' (expected dense, conv2d or flatten)");
       }
     } catch (const std::invalid_argument& e) {
       Reader::fail(l.sub("type"), e.what());
@@ -211,7 +213,8 @@ NetworkFile network_from_json(const json& j) {
     if (!(clip > 0)) Reader::fail(f.sub("clip"), "expected a positive number");
     ObservationFilter filter(n, clip);
     const json& count_json = f.at("count");
-    if (!count_json.is_number_unsigned() && !(count_json.is_number_integer() && count_json.get<long long>() >= 0)) {
+    if (!count_json.is_number_unsigned() &&
+        !(count_json.is_number_integer() && count_json.get<long long>() >= 0)) {
       Reader::fail(f.sub("count"), "expected a non-negative integer");
     }
     const uint64_t count = count_json.get<uint64_t>();

@@ -14,9 +14,8 @@ void check_sizes(size_t expected, const std::vector<float>& params,
                  const std::vector<float>& grads) {
   if (params.size() != expected || grads.size() != expected) {
     throw std::invalid_argument("optimizer: expected " + std::to_string(expected) +
-                                " parameters and gradients, got " +
-                                std::to_string(params.size()) + " and " +
-                                std::to_string(grads.size()));
+                                " parameters and gradients, got " + std::to_string(params.size()) +
+                                " and " + std::to_string(grads.size()));
   }
 }
 
@@ -30,8 +29,7 @@ float clip_grad_norm(std::vector<float>& grads, float max_norm) {
   return norm;
 }
 
-Adam::Adam(size_t size, AdamOptions options)
-    : options_(options), m_(size, 0.0f), v_(size, 0.0f) {}
+Adam::Adam(size_t size, AdamOptions options) : options_(options), m_(size, 0.0f), v_(size, 0.0f) {}
 
 float Adam::step(std::vector<float>& params, std::vector<float>& grads) {
   check_sizes(m_.size(), params, grads);

@@ -143,15 +143,16 @@ Var<T> binary(Var<T> a, Var<T> b, const char* name, Fwd fwd, Bwd grad) {
   const Index c = broadcast_dim(av.cols(), bv.cols(), name);
   Mat<T> sa, sb;
   Mat<T> out = fwd(expand(av, r, c, sa), expand(bv, r, c, sb));
-  return t.record(std::move(out), {a, b}, [a, b, grad](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-    Mat<T> sa2, sb2;
-    const Mat<T>& ea = expand(tp.value(a), g.rows(), g.cols(), sa2);
-    const Mat<T>& eb = expand(tp.value(b), g.rows(), g.cols(), sb2);
-    Mat<T> ga, gb;
-    grad(g, ea, eb, tp.requires_grad(a), tp.requires_grad(b), ga, gb);
-    if (tp.requires_grad(a)) accumulate_reduced(tp, a, ga);
-    if (tp.requires_grad(b)) accumulate_reduced(tp, b, gb);
-  });
+  return t.record(std::move(out), {a, b},
+                  [a, b, grad](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                    Mat<T> sa2, sb2;
+                    const Mat<T>& ea = expand(tp.value(a), g.rows(), g.cols(), sa2);
+                    const Mat<T>& eb = expand(tp.value(b), g.rows(), g.cols(), sb2);
+                    Mat<T> ga, gb;
+                    grad(g, ea, eb, tp.requires_grad(a), tp.requires_grad(b), ga, gb);
+                    if (tp.requires_grad(a)) accumulate_reduced(tp, a, ga);
+                    if (tp.requires_grad(b)) accumulate_reduced(tp, b, gb);
+                  });
 }
 
 // Elementwise unary function; `grad` maps (g, a, y) to the gradient of a.
@@ -290,9 +291,7 @@ template <typename T>
 Var<T> log(Var<T> a) {
   return unary(
       a, [](const Mat<T>& x) -> Mat<T> { return x.array().log(); },
-      [](const Mat<T>& g, const Mat<T>& x, const Mat<T>&) -> Mat<T> {
-        return g.cwiseQuotient(x);
-      });
+      [](const Mat<T>& g, const Mat<T>& x, const Mat<T>&) -> Mat<T> { return g.cwiseQuotient(x); });
 }
 
 template <typename T>
@@ -385,13 +384,12 @@ Var<T> row_max(Var<T> a) {
   Mat<T> out(av.rows(), 1);
   std::vector<Index> arg(av.rows());
   for (Index i = 0; i < av.rows(); ++i) out(i, 0) = av.row(i).maxCoeff(&arg[i]);
-  return a.tape->record(std::move(out), {a},
-                        [a, arg](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-                          const Mat<T>& v = tp.value(a);
-                          Mat<T> ga = Mat<T>::Zero(v.rows(), v.cols());
-                          for (Index i = 0; i < v.rows(); ++i) ga(i, arg[i]) = g(i, 0);
-                          tp.accumulate(a, ga);
-                        });
+  return a.tape->record(std::move(out), {a}, [a, arg](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+    const Mat<T>& v = tp.value(a);
+    Mat<T> ga = Mat<T>::Zero(v.rows(), v.cols());
+    for (Index i = 0; i < v.rows(); ++i) ga(i, arg[i]) = g(i, 0);
+    tp.accumulate(a, ga);
+  });
 }
 
 template <typename T>
@@ -535,61 +533,61 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
     y.noalias() = wv * col;
     y.colwise() += bias.value().row(0).transpose();
   }
-  return x.tape->record(
-      std::move(out), {x, w, bias}, [x, w, bias, s, hw](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-        const Mat<T>& xv2 = tp.value(x);
-        const Mat<T>& wv2 = tp.value(w);
-        const bool want_x = tp.requires_grad(x);
-        Mat<T> gx = want_x ? Mat<T>::Zero(xv2.rows(), xv2.cols()) : Mat<T>();
-        Mat<T> gw = Mat<T>::Zero(wv2.rows(), wv2.cols());
-        Mat<T> gb = Mat<T>::Zero(1, s.out_channels);
-        Mat<T> col, dcol;
-        for (Index i = 0; i < xv2.rows(); ++i) {
-          Eigen::Map<const Mat<T>> gi(g.row(i).data(), s.out_channels, hw);
-          im2col(xv2.row(i).data(), s, col);
-          gw.noalias() += gi * col.transpose();
-          gb += gi.rowwise().sum().transpose();
-          if (want_x) {
-            dcol.noalias() = wv2.transpose() * gi;
-            col2im_add(dcol, s, gx.row(i).data());
-          }
-        }
-        if (want_x) tp.accumulate(x, gx);
-        tp.accumulate(w, gw);
-        tp.accumulate(bias, gb);
-      });
+  return x.tape->record(std::move(out), {x, w, bias},
+                        [x, w, bias, s, hw](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          const Mat<T>& xv2 = tp.value(x);
+                          const Mat<T>& wv2 = tp.value(w);
+                          const bool want_x = tp.requires_grad(x);
+                          Mat<T> gx = want_x ? Mat<T>::Zero(xv2.rows(), xv2.cols()) : Mat<T>();
+                          Mat<T> gw = Mat<T>::Zero(wv2.rows(), wv2.cols());
+                          Mat<T> gb = Mat<T>::Zero(1, s.out_channels);
+                          Mat<T> col, dcol;
+                          for (Index i = 0; i < xv2.rows(); ++i) {
+                            Eigen::Map<const Mat<T>> gi(g.row(i).data(), s.out_channels, hw);
+                            im2col(xv2.row(i).data(), s, col);
+                            gw.noalias() += gi * col.transpose();
+                            gb += gi.rowwise().sum().transpose();
+                            if (want_x) {
+                              dcol.noalias() = wv2.transpose() * gi;
+                              col2im_add(dcol, s, gx.row(i).data());
+                            }
+                          }
+                          if (want_x) tp.accumulate(x, gx);
+                          tp.accumulate(w, gw);
+                          tp.accumulate(bias, gb);
+                        });
 }
 
-#define SA_RL_INSTANTIATE_TAPE(T)                                                      \
-  template class Tape<T>;                                                              \
-  template Var<T> operator+(Var<T>, Var<T>);                                           \
-  template Var<T> operator-(Var<T>, Var<T>);                                           \
-  template Var<T> operator*(Var<T>, Var<T>);                                           \
-  template Var<T> operator/(Var<T>, Var<T>);                                           \
-  template Var<T> operator-(Var<T>);                                                   \
-  template Var<T> operator+(Var<T>, T);                                                \
-  template Var<T> operator*(Var<T>, T);                                                \
-  template Var<T> matmul(Var<T>, Var<T>);                                              \
-  template Var<T> linear(Var<T>, Var<T>, Var<T>);                                      \
-  template Var<T> tanh(Var<T>);                                                        \
-  template Var<T> relu(Var<T>);                                                        \
-  template Var<T> exp(Var<T>);                                                         \
-  template Var<T> log(Var<T>);                                                         \
-  template Var<T> square(Var<T>);                                                      \
-  template Var<T> abs(Var<T>);                                                         \
-  template Var<T> clamp(Var<T>, T, T);                                                 \
-  template Var<T> minimum(Var<T>, Var<T>);                                             \
-  template Var<T> maximum(Var<T>, Var<T>);                                             \
-  template Var<T> huber(Var<T>, T);                                                    \
-  template Var<T> sum(Var<T>);                                                         \
-  template Var<T> mean(Var<T>);                                                        \
-  template Var<T> row_sum(Var<T>);                                                     \
-  template Var<T> row_max(Var<T>);                                                     \
-  template Var<T> log_softmax(Var<T>);                                                 \
-  template Var<T> gather(Var<T>, const std::vector<int>&);                             \
-  template Var<T> concat_cols(Var<T>, Var<T>);                                         \
-  template Var<T> slice_cols(Var<T>, Index, Index);                                    \
-  template Var<T> stop_gradient(Var<T>);                                               \
+#define SA_RL_INSTANTIATE_TAPE(T)                          \
+  template class Tape<T>;                                  \
+  template Var<T> operator+(Var<T>, Var<T>);               \
+  template Var<T> operator-(Var<T>, Var<T>);               \
+  template Var<T> operator*(Var<T>, Var<T>);               \
+  template Var<T> operator/(Var<T>, Var<T>);               \
+  template Var<T> operator-(Var<T>);                       \
+  template Var<T> operator+(Var<T>, T);                    \
+  template Var<T> operator*(Var<T>, T);                    \
+  template Var<T> matmul(Var<T>, Var<T>);                  \
+  template Var<T> linear(Var<T>, Var<T>, Var<T>);          \
+  template Var<T> tanh(Var<T>);                            \
+  template Var<T> relu(Var<T>);                            \
+  template Var<T> exp(Var<T>);                             \
+  template Var<T> log(Var<T>);                             \
+  template Var<T> square(Var<T>);                          \
+  template Var<T> abs(Var<T>);                             \
+  template Var<T> clamp(Var<T>, T, T);                     \
+  template Var<T> minimum(Var<T>, Var<T>);                 \
+  template Var<T> maximum(Var<T>, Var<T>);                 \
+  template Var<T> huber(Var<T>, T);                        \
+  template Var<T> sum(Var<T>);                             \
+  template Var<T> mean(Var<T>);                            \
+  template Var<T> row_sum(Var<T>);                         \
+  template Var<T> row_max(Var<T>);                         \
+  template Var<T> log_softmax(Var<T>);                     \
+  template Var<T> gather(Var<T>, const std::vector<int>&); \
+  template Var<T> concat_cols(Var<T>, Var<T>);             \
+  template Var<T> slice_cols(Var<T>, Index, Index);        \
+  template Var<T> stop_gradient(Var<T>);                   \
   template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);
 
 SA_RL_INSTANTIATE_TAPE(float)

@@ -59,8 +59,8 @@ Policy read_policy(const ConfigNode& node, const Samdp& samdp) {
   for (int s = 0; s < S; ++s) {
     const ConfigNode row = map[samdp.state_names[s]].as_sequence();
     if (static_cast<int>(row.size()) != A) {
-      row.fail("expected " + std::to_string(A) + " probabilities (one per action: " +
-               join(samdp.action_names) + ")");
+      row.fail("expected " + std::to_string(A) +
+               " probabilities (one per action: " + join(samdp.action_names) + ")");
     }
     double total = 0;
     for (int a = 0; a < A; ++a) {
@@ -146,8 +146,8 @@ SamdpModel load_samdp(const std::string& path) {
       if (std::abs(total - 1.0) > kSumTolerance) {
         std::ostringstream msg;
         msg.precision(12);
-        msg << "probabilities of (" << m.state_names[s] << ", " << m.action_names[a]
-            << ") sum to " << total << ", expected 1 (within 1e-9)";
+        msg << "probabilities of (" << m.state_names[s] << ", " << m.action_names[a] << ") sum to "
+            << total << ", expected 1 (within 1e-9)";
         rows.fail(msg.str());
       }
     }

@@ -169,7 +169,8 @@ OptimalSolution solve_optimal(const FiniteMdp& mdp, double threshold) {
     delta = 0;
     for (int s = 0; s < mdp.num_states; ++s) {
       double best = -std::numeric_limits<double>::infinity();
-      for (int a = 0; a < mdp.num_actions; ++a) best = std::max(best, action_value(mdp, s, a, out.value));
+      for (int a = 0; a < mdp.num_actions; ++a)
+        best = std::max(best, action_value(mdp, s, a, out.value));
       delta = std::max(delta, std::abs(best - out.value(s)));
       out.value(s) = best;
     }

@@ -44,15 +44,16 @@ std::string grid_csv(const Samdp& samdp, double threshold) {
 }
 
 int run(int argc, char** argv) {
-  CommandLine cli("samdp_solve",
-                  "Evaluates a policy of a finite SA-MDP exactly: V in the MDP, V-tilde under the\n"
-                  "optimal adversary nu* (Algorithm 1), and nu* itself. Without a policy in the\n"
-                  "model or --policy, the MDP's optimal policy is evaluated.",
-                  {{"model", "M.yaml", "the SA-MDP (required)"},
-                   {"policy", "P.yaml", "a file with a `policy:` map (overrides the model's)"},
-                   {"json", "", "print one JSON object instead of a table"},
-                   {"grid", "OUT.csv", "write V-tilde over the (p11, p21, p31) grid (3 states, 2 actions)"},
-                   {"threshold", "EPS", "stop sweeping when the largest change is below EPS (1e-10)"}});
+  CommandLine cli(
+      "samdp_solve",
+      "Evaluates a policy of a finite SA-MDP exactly: V in the MDP, V-tilde under the\n"
+      "optimal adversary nu* (Algorithm 1), and nu* itself. Without a policy in the\n"
+      "model or --policy, the MDP's optimal policy is evaluated.",
+      {{"model", "M.yaml", "the SA-MDP (required)"},
+       {"policy", "P.yaml", "a file with a `policy:` map (overrides the model's)"},
+       {"json", "", "print one JSON object instead of a table"},
+       {"grid", "OUT.csv", "write V-tilde over the (p11, p21, p31) grid (3 states, 2 actions)"},
+       {"threshold", "EPS", "stop sweeping when the largest change is below EPS (1e-10)"}});
   if (!cli.parse(argc, argv)) return 0;
   const std::string model_path = cli.required("model");
   const double threshold = cli.number("threshold", 1e-10);
@@ -62,9 +63,11 @@ int run(int argc, char** argv) {
   const Samdp& samdp = model.samdp;
   const auto grid_path = cli.value("grid");
   if (grid_path && (samdp.mdp.num_states != 3 || samdp.mdp.num_actions != 2)) {
-    throw InputError(model_path + ": --grid needs 3 states and 2 actions (the appendix's toy "
-                     "example), the model has " + std::to_string(samdp.mdp.num_states) +
-                     " and " + std::to_string(samdp.mdp.num_actions));
+    throw InputError(model_path +
+                     ": --grid needs 3 states and 2 actions (the appendix's toy "
+                     "example), the model has " +
+                     std::to_string(samdp.mdp.num_states) + " and " +
+                     std::to_string(samdp.mdp.num_actions));
   }
 
   std::string policy_source;
@@ -76,7 +79,8 @@ int run(int argc, char** argv) {
     policy = *model.policy;
     policy_source = model_path;
   } else {
-    policy = deterministic_policy(solve_optimal(samdp.mdp, threshold).greedy, samdp.mdp.num_actions);
+    policy =
+        deterministic_policy(solve_optimal(samdp.mdp, threshold).greedy, samdp.mdp.num_actions);
     policy_source = "optimal policy of the MDP";
   }
 
@@ -105,14 +109,15 @@ int run(int argc, char** argv) {
     std::cout << "model: " << model_path << " (gamma " << samdp.mdp.gamma << ")\n"
               << "policy: " << policy_source << "\n\n";
     std::cout << std::left << std::setw(10) << "state" << std::right << std::setw(12) << "V"
-              << std::setw(12) << "V_adv" << "  " << std::left << std::setw(10) << "nu*(s)";
-    for (const std::string& a : samdp.action_names) std::cout << std::right << std::setw(9) << ("pi(" + a + ")");
+              << std::setw(12) << "V_adv"
+              << "  " << std::left << std::setw(10) << "nu*(s)";
+    for (const std::string& a : samdp.action_names)
+      std::cout << std::right << std::setw(9) << ("pi(" + a + ")");
     std::cout << "\n" << std::fixed << std::setprecision(4);
     for (int s = 0; s < S; ++s) {
-      std::cout << std::left << std::setw(10) << samdp.state_names[s] << std::right
-                << std::setw(12) << plain.value(s) << std::setw(12) << adv.value(s) << "  "
-                << std::left << std::setw(10) << samdp.state_names[adv.adversary[s]]
-                << std::right;
+      std::cout << std::left << std::setw(10) << samdp.state_names[s] << std::right << std::setw(12)
+                << plain.value(s) << std::setw(12) << adv.value(s) << "  " << std::left
+                << std::setw(10) << samdp.state_names[adv.adversary[s]] << std::right;
       for (int a = 0; a < A; ++a) std::cout << std::setw(9) << std::setprecision(3) << policy(s, a);
       std::cout << std::setprecision(4) << "\n";
     }

@@ -17,7 +17,8 @@ TEST(Gaussian, LogProbMatchesTheDensity) {
   const MatrixD mean = random_matrix(rng, 5, 3), log_std = random_matrix(rng, 1, 3, -1, 0.5),
                 a = random_matrix(rng, 5, 3, -2, 2);
   Tape<double> t(false);
-  const MatrixD lp = gaussian_log_prob(t.constant(mean), t.constant(log_std), t.constant(a)).value();
+  const MatrixD lp =
+      gaussian_log_prob(t.constant(mean), t.constant(log_std), t.constant(a)).value();
   for (int i = 0; i < 5; ++i) {
     double density = 1;
     for (int j = 0; j < 3; ++j) {
@@ -34,7 +35,8 @@ TEST(Gaussian, EntropyClosedForm) {
   Tape<double> t(false);
   const double h = gaussian_entropy(t.constant(log_std)).value()(0, 0);
   double expected = 0;
-  for (int j = 0; j < 2; ++j) expected += 0.5 * std::log(2 * M_PI * M_E * std::exp(2 * log_std(0, j)));
+  for (int j = 0; j < 2; ++j)
+    expected += 0.5 * std::log(2 * M_PI * M_E * std::exp(2 * log_std(0, j)));
   EXPECT_NEAR(h, expected, 1e-12);
 }
 
@@ -46,17 +48,22 @@ TEST(Gaussian, KlMatchesMonteCarloAndIsZeroForEqualArguments) {
   mq << -0.1, 0.4;
   lq << 0.2, -0.3;
   Tape<double> t(false);
-  const double kl = gaussian_kl(t.constant(mp), t.constant(lp), t.constant(mq), t.constant(lq)).value()(0, 0);
+  const double kl =
+      gaussian_kl(t.constant(mp), t.constant(lp), t.constant(mq), t.constant(lq)).value()(0, 0);
   // E_p[log p - log q] by sampling.
   const int n = 200000;
   MatrixD samples(n, 2);
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < 2; ++j) samples(i, j) = mp(0, j) + std::exp(lp(0, j)) * rng.normal();
   const MatrixD mpn = mp.replicate(n, 1), mqn = mq.replicate(n, 1);
-  const MatrixD logp = gaussian_log_prob(t.constant(mpn), t.constant(lp), t.constant(samples)).value();
-  const MatrixD logq = gaussian_log_prob(t.constant(mqn), t.constant(lq), t.constant(samples)).value();
+  const MatrixD logp =
+      gaussian_log_prob(t.constant(mpn), t.constant(lp), t.constant(samples)).value();
+  const MatrixD logq =
+      gaussian_log_prob(t.constant(mqn), t.constant(lq), t.constant(samples)).value();
   EXPECT_NEAR(kl, (logp - logq).mean(), 0.01);
-  EXPECT_NEAR(gaussian_kl(t.constant(mp), t.constant(lp), t.constant(mp), t.constant(lp)).value()(0, 0), 0.0, 1e-12);
+  EXPECT_NEAR(
+      gaussian_kl(t.constant(mp), t.constant(lp), t.constant(mp), t.constant(lp)).value()(0, 0),
+      0.0, 1e-12);
   EXPECT_GT(kl, 0.0);
 }
 
@@ -66,8 +73,10 @@ TEST(Gaussian, Gradients) {
                 a = random_matrix(rng, 4, 3), mean_q = random_matrix(rng, 4, 3),
                 log_std_q = random_matrix(rng, 1, 3, -1, 0.5);
   expect_gradients_match(
-      [](Tape<double>&, const Vars& v) { return gaussian_log_prob(v[0], v[1], v[2]); }, {mean, log_std, a});
-  expect_gradients_match([](Tape<double>&, const Vars& v) { return gaussian_entropy(v[0]); }, {log_std});
+      [](Tape<double>&, const Vars& v) { return gaussian_log_prob(v[0], v[1], v[2]); },
+      {mean, log_std, a});
+  expect_gradients_match([](Tape<double>&, const Vars& v) { return gaussian_entropy(v[0]); },
+                         {log_std});
   expect_gradients_match(
       [](Tape<double>&, const Vars& v) { return gaussian_kl(v[0], v[1], v[2], v[3]); },
       {mean, log_std, mean_q, log_std_q});
@@ -86,7 +95,8 @@ TEST(Gaussian, SamplesHaveTheRightMoments) {
 
 TEST(Categorical, FormulasAgainstDirectSums) {
   Rng rng(5);
-  const MatrixD logits = random_matrix(rng, 3, 4, -2, 2), logits_q = random_matrix(rng, 3, 4, -2, 2);
+  const MatrixD logits = random_matrix(rng, 3, 4, -2, 2),
+                logits_q = random_matrix(rng, 3, 4, -2, 2);
   Tape<double> t(false);
   const std::vector<int> actions = {0, 3, 1};
   const MatrixD lp = categorical_log_prob(t.constant(logits), actions).value();
@@ -99,18 +109,22 @@ TEST(Categorical, FormulasAgainstDirectSums) {
     EXPECT_NEAR(h(i, 0), -(p.array() * p.array().log()).sum(), 1e-12);
     EXPECT_NEAR(kl(i, 0), (p.array() * (p.array() / q.array()).log()).sum(), 1e-12);
   }
-  EXPECT_NEAR(categorical_kl(t.constant(logits), t.constant(logits)).value().cwiseAbs().maxCoeff(), 0.0, 1e-12);
+  EXPECT_NEAR(categorical_kl(t.constant(logits), t.constant(logits)).value().cwiseAbs().maxCoeff(),
+              0.0, 1e-12);
   // Uniform logits: entropy log K.
-  EXPECT_NEAR(categorical_entropy(t.constant(MatrixD::Zero(1, 4))).value()(0, 0), std::log(4.0), 1e-12);
+  EXPECT_NEAR(categorical_entropy(t.constant(MatrixD::Zero(1, 4))).value()(0, 0), std::log(4.0),
+              1e-12);
 }
 
 TEST(Categorical, Gradients) {
   Rng rng(6);
-  const MatrixD logits = random_matrix(rng, 3, 4, -2, 2), logits_q = random_matrix(rng, 3, 4, -2, 2);
+  const MatrixD logits = random_matrix(rng, 3, 4, -2, 2),
+                logits_q = random_matrix(rng, 3, 4, -2, 2);
   const std::vector<int> actions = {2, 0, 3};
   expect_gradients_match(
       [&](Tape<double>&, const Vars& v) { return categorical_log_prob(v[0], actions); }, {logits});
-  expect_gradients_match([](Tape<double>&, const Vars& v) { return categorical_entropy(v[0]); }, {logits});
+  expect_gradients_match([](Tape<double>&, const Vars& v) { return categorical_entropy(v[0]); },
+                         {logits});
   expect_gradients_match([](Tape<double>&, const Vars& v) { return categorical_kl(v[0], v[1]); },
                          {logits, logits_q});
 }

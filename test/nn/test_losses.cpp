@@ -38,18 +38,22 @@ TEST(Losses, PpoSurrogateValueAndGradient) {
   }
   EXPECT_NEAR(value, -expected / n, 1e-12);
   expect_gradients_match(
-      [&](Tape<double>&, const Vars& v) { return ppo_clipped_surrogate(v[0], old, adv, clip); }, {lp});
+      [&](Tape<double>&, const Vars& v) { return ppo_clipped_surrogate(v[0], old, adv, clip); },
+      {lp});
 }
 
 TEST(Losses, PpoSurrogateThroughAGaussianPolicy) {
   Rng rng(2);
-  BasicNetwork<double> policy = BasicNetwork<double>::mlp(3, {5}, 2, Activation::kTanh, Activation::kIdentity);
+  BasicNetwork<double> policy =
+      BasicNetwork<double>::mlp(3, {5}, 2, Activation::kTanh, Activation::kIdentity);
   policy.initialize_uniform(rng);
   const MatrixD s = random_matrix(rng, 6, 3), a = random_matrix(rng, 6, 2),
                 log_std = random_matrix(rng, 1, 2, -0.5, 0.0);
   const MatrixD adv = random_matrix(rng, 6, 1);
   Tape<double> t0(false);
-  MatrixD old = gaussian_log_prob(policy.forward(t0, t0.constant(s)), t0.constant(log_std), t0.constant(a)).value();
+  MatrixD old =
+      gaussian_log_prob(policy.forward(t0, t0.constant(s)), t0.constant(log_std), t0.constant(a))
+          .value();
   old.array() += 0.05;  // inside the clip range
   expect_gradients_match(
       [&](Tape<double>& t, const Vars& v) {
@@ -80,7 +84,8 @@ TEST(Losses, DqnHuberLoss) {
                 w = random_matrix(rng, 8, 1, 0.1, 1.0);
   const std::vector<int> actions = {0, 1, 2, 3, 3, 2, 1, 0};
   expect_gradients_match(
-      [&](Tape<double>&, const Vars& v) { return dqn_loss(v[0], actions, target, MatrixD(), 1.0); }, {q});
+      [&](Tape<double>&, const Vars& v) { return dqn_loss(v[0], actions, target, MatrixD(), 1.0); },
+      {q});
   expect_gradients_match(
       [&](Tape<double>&, const Vars& v) { return dqn_loss(v[0], actions, target, w, 1.0); }, {q});
   Tape<double> t(false);
@@ -94,8 +99,10 @@ TEST(Losses, DqnHuberLoss) {
 
 TEST(Losses, DdpgActorLossThroughTheCritic) {
   Rng rng(5);
-  BasicNetwork<double> actor = BasicNetwork<double>::mlp(3, {6}, 2, Activation::kRelu, Activation::kTanh);
-  BasicNetwork<double> critic = BasicNetwork<double>::mlp(5, {6}, 1, Activation::kRelu, Activation::kIdentity);
+  BasicNetwork<double> actor =
+      BasicNetwork<double>::mlp(3, {6}, 2, Activation::kRelu, Activation::kTanh);
+  BasicNetwork<double> critic =
+      BasicNetwork<double>::mlp(5, {6}, 1, Activation::kRelu, Activation::kIdentity);
   actor.initialize_uniform(rng);
   critic.initialize_uniform(rng);
   const MatrixD s = random_matrix(rng, 9, 3);

@@ -55,7 +55,8 @@ TEST(Network, LayoutIsContiguousAndNamed) {
 
 TEST(Network, ForwardMatchesTheFormula) {
   Rng rng(1);
-  BasicNetwork<double> net = BasicNetwork<double>::mlp(3, {4}, 2, Activation::kTanh, Activation::kIdentity);
+  BasicNetwork<double> net =
+      BasicNetwork<double>::mlp(3, {4}, 2, Activation::kTanh, Activation::kIdentity);
   net.initialize_uniform(rng);
   const MatrixD x = random_matrix(rng, 5, 3);
   const auto& p = net.parameters();
@@ -74,21 +75,25 @@ TEST(Network, MlpGradientsForEveryActivation) {
     const MatrixD x = random_matrix(rng, 7, 4);
     expect_parameter_gradients_match(net, x);
     expect_gradients_match(
-        [&](Tape<double>& t, const std::vector<Var<double>>& v) { return net.forward(t, v[0]); }, {x});
+        [&](Tape<double>& t, const std::vector<Var<double>>& v) { return net.forward(t, v[0]); },
+        {x});
   }
 }
 
 TEST(Network, ConvNetGradients) {
   Rng rng(3);
   BasicNetwork<double> net(2, 6, 6);
-  net.conv2d(3, 3, 1, 1, Activation::kRelu).conv2d(4, 3, 2, 0, Activation::kTanh).flatten().dense(
-      5, Activation::kIdentity);
+  net.conv2d(3, 3, 1, 1, Activation::kRelu)
+      .conv2d(4, 3, 2, 0, Activation::kTanh)
+      .flatten()
+      .dense(5, Activation::kIdentity);
   net.initialize_uniform(rng);
   EXPECT_EQ(net.layers()[1].conv.out_height(), 2);
   const MatrixD x = random_matrix(rng, 3, 72);
   expect_parameter_gradients_match(net, x);
   expect_gradients_match(
-      [&](Tape<double>& t, const std::vector<Var<double>>& v) { return net.forward(t, v[0]); }, {x});
+      [&](Tape<double>& t, const std::vector<Var<double>>& v) { return net.forward(t, v[0]); },
+      {x});
 }
 
 TEST(Network, FloatGradientsAgreeWithDouble) {
@@ -103,7 +108,8 @@ TEST(Network, FloatGradientsAgreeWithDouble) {
   tf.backward(sum(square(net.forward(tf, tf.constant(x.cast<float>()), &gf))));
   Tape<double> td;
   td.backward(sum(square(net_d.forward(td, td.constant(x), &gd))));
-  for (size_t i = 0; i < gf.size(); ++i) ASSERT_NEAR(gf[i], gd[i], 1e-4 * std::max(1.0, std::abs(gd[i])));
+  for (size_t i = 0; i < gf.size(); ++i)
+    ASSERT_NEAR(gf[i], gd[i], 1e-4 * std::max(1.0, std::abs(gd[i])));
 }
 
 TEST(Network, OrthogonalInitialization) {
@@ -141,7 +147,8 @@ TEST(Network, RejectsBadShapes) {
   Tape<float> t;
   EXPECT_THROW(net.forward(t, t.constant(Matrix::Zero(2, 5))), std::invalid_argument);
   EXPECT_THROW(Network(4).conv2d(2, 3, 1, 0, Activation::kRelu), std::invalid_argument);
-  EXPECT_THROW(Network(1, 4, 4).dense(3, Activation::kRelu), std::invalid_argument);  // flatten first
+  EXPECT_THROW(Network(1, 4, 4).dense(3, Activation::kRelu),
+               std::invalid_argument);  // flatten first
   EXPECT_THROW(Network(1, 2, 2).conv2d(2, 3, 1, 0, Activation::kRelu), std::invalid_argument);
   EXPECT_THROW(net.set_parameters(std::vector<float>(3)), std::invalid_argument);
 }

@@ -58,8 +58,10 @@ TEST(NetworkJson, ConvNetRoundTrip) {
   Rng rng(2);
   NetworkFile f;
   f.network = Network(4, 10, 10);
-  f.network.conv2d(16, 3, 1, 0, Activation::kRelu).flatten().dense(128, Activation::kRelu).dense(
-      6, Activation::kIdentity);
+  f.network.conv2d(16, 3, 1, 0, Activation::kRelu)
+      .flatten()
+      .dense(128, Activation::kRelu)
+      .dense(6, Activation::kIdentity);
   f.network.initialize_uniform(rng);
   const json j = network_to_json(f);
   EXPECT_EQ(j["input"]["channels"], 4);
@@ -68,7 +70,8 @@ TEST(NetworkJson, ConvNetRoundTrip) {
 }
 
 TEST(NetworkJson, FileRoundTripIsAtomic) {
-  const std::string dir = std::filesystem::temp_directory_path() / ("sa_rl_json_" + std::to_string(::getpid()));
+  const std::string dir =
+      std::filesystem::temp_directory_path() / ("sa_rl_json_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string path = dir + "/net.json";
   const NetworkFile f = policy_file();
@@ -86,7 +89,8 @@ TEST(NetworkJson, AcceptsAFilterGivenAsStd) {
   const NetworkFile back = network_from_json(j);
   const NetworkFile orig = policy_file();
   for (int i = 0; i < 11; ++i) {
-    EXPECT_NEAR(back.observation_filter->stats().std(i), orig.observation_filter->stats().std(i), 1e-9);
+    EXPECT_NEAR(back.observation_filter->stats().std(i), orig.observation_filter->stats().std(i),
+                1e-9);
   }
 }
 
@@ -109,7 +113,10 @@ TEST(NetworkJson, ErrorsNameTheKey) {
   EXPECT_EQ(error_of(j), "layers[1].weight.data: expected 4096 numbers, got 4095");
   j = good;
   j["layers"][2]["activation"] = "sigmoid";
-  EXPECT_NE(error_of(j).find("layers[2].activation: unknown activation 'sigmoid' (expected identity, tanh or relu)"), std::string::npos);
+  EXPECT_NE(
+      error_of(j).find(
+          "layers[2].activation: unknown activation 'sigmoid' (expected identity, tanh or relu)"),
+      std::string::npos);
   j = good;
   j["layers"][0]["weight"]["shape"] = {11, 64};
   EXPECT_EQ(error_of(j), "layers[0].weight.shape: expected [64, 11]");

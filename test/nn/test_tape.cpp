@@ -33,7 +33,8 @@ TEST(Tape, BroadcastingArithmeticGradients) {
     expect_gradients_match([](Tape<double>&, const Vars& v) { return v[0] * v[1]; }, {a, b});
     expect_gradients_match([](Tape<double>&, const Vars& v) { return v[1] * v[0]; }, {a, b});
     expect_gradients_match([](Tape<double>&, const Vars& v) { return v[0] / v[1]; }, {a, b});
-    expect_gradients_match([](Tape<double>&, const Vars& v) { return v[1] / (v[0] + 3.0); }, {a, b});
+    expect_gradients_match([](Tape<double>&, const Vars& v) { return v[1] / (v[0] + 3.0); },
+                           {a, b});
   }
 }
 
@@ -94,7 +95,8 @@ TEST(Tape, MinimumMaximumGradients) {
   expect_gradients_match([](Tape<double>&, const Vars& v) { return minimum(v[0], v[1]); }, {a, b});
   expect_gradients_match([](Tape<double>&, const Vars& v) { return maximum(v[0], v[1]); }, {a, b});
   const MatrixD row = random_matrix(rng, 1, 3, 2.0, 3.0);
-  expect_gradients_match([](Tape<double>&, const Vars& v) { return minimum(v[0], v[1]); }, {a, row});
+  expect_gradients_match([](Tape<double>&, const Vars& v) { return minimum(v[0], v[1]); },
+                         {a, row});
 }
 
 TEST(Tape, ReductionGradients) {
@@ -123,7 +125,8 @@ TEST(Tape, IndexingGradients) {
   const MatrixD a = random_matrix(rng, 4, 5), b = random_matrix(rng, 4, 2);
   const std::vector<int> idx = {0, 4, 2, 2};
   expect_gradients_match([&](Tape<double>&, const Vars& v) { return gather(v[0], idx); }, {a});
-  expect_gradients_match([](Tape<double>&, const Vars& v) { return concat_cols(v[0], v[1]); }, {a, b});
+  expect_gradients_match([](Tape<double>&, const Vars& v) { return concat_cols(v[0], v[1]); },
+                         {a, b});
   expect_gradients_match([](Tape<double>&, const Vars& v) { return slice_cols(v[0], 1, 3); }, {a});
   Tape<double> t(false);
   const MatrixD g = gather(t.constant(a), idx).value();

@@ -31,8 +31,9 @@ policy:
 class LoaderTest : public ::testing::Test {
  protected:
   std::string write(const std::string& text) {
-    const std::string path = std::filesystem::temp_directory_path() /
-                             ("sa_rl_samdp_" + std::to_string(::getpid()) + "_" + std::to_string(n_++) + ".yaml");
+    const std::string path =
+        std::filesystem::temp_directory_path() /
+        ("sa_rl_samdp_" + std::to_string(::getpid()) + "_" + std::to_string(n_++) + ".yaml");
     std::ofstream(path) << text;
     paths_.push_back(path);
     return path;
@@ -103,8 +104,9 @@ TEST_F(LoaderTest, ErrorsNameTheFileTheKeyAndWhatWasExpected) {
   EXPECT_EQ(error_with("states: [S1, S2]", "states: []"),
             "states: expected a non-empty list of states");
   EXPECT_EQ(error_with("states: [S1, S2]", "states: [S1, S1]"), "states[1]: duplicate name 'S1'");
-  EXPECT_EQ(error_with("r: 1.0}\n  - {s: S1, a: A2, next: S1", "r: 1.0}\n  - {s: S1, a: A2, next: S2"),
-            "transitions[2]: duplicate row for (S1, A2, S2)");
+  EXPECT_EQ(
+      error_with("r: 1.0}\n  - {s: S1, a: A2, next: S1", "r: 1.0}\n  - {s: S1, a: A2, next: S2"),
+      "transitions[2]: duplicate row for (S1, A2, S2)");
 }
 
 TEST_F(LoaderTest, ProbabilitiesWithinTheToleranceAreAccepted) {

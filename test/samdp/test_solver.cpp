@@ -2,9 +2,9 @@
 
 #include <Eigen/Dense>
 
-#include "samdp/random_samdp.h"
 #include "sa_rl/samdp/samdp.h"
 #include "sa_rl/samdp/solver.h"
+#include "samdp/random_samdp.h"
 
 namespace sa_rl::samdp {
 namespace {
@@ -51,11 +51,14 @@ TEST(ToySamdp, ErratumValuesOfTheFourPolicies) {
   expect_values(evaluate_under_optimal_adversary(toy, toy_policy(0, 1, 1)).value, {0, 0, 0}, 0.01);
   // Uniform: the adversary has no power.
   expect_values(evaluate_policy(toy.mdp, toy_policy(0.5, 0.5, 0.5)).value, {50, 50, 50}, 0.01);
-  expect_values(evaluate_under_optimal_adversary(toy, toy_policy(0.5, 0.5, 0.5)).value, {50, 50, 50}, 0.01);
-  expect_values(evaluate_under_optimal_adversary(toy, toy_policy(1, 1, 1)).value, {0, 100, 100}, 0.01);
+  expect_values(evaluate_under_optimal_adversary(toy, toy_policy(0.5, 0.5, 0.5)).value,
+                {50, 50, 50}, 0.01);
+  expect_values(evaluate_under_optimal_adversary(toy, toy_policy(1, 1, 1)).value, {0, 100, 100},
+                0.01);
   expect_values(evaluate_under_optimal_adversary(toy, toy_policy(0, 0, 0)).value,
                 {1 / c, g * g / c, g / c}, 0.01);
-  expect_values(evaluate_under_optimal_adversary(toy, toy_policy(0, 0, 0)).value, {33.67, 33.00, 33.33}, 0.01);
+  expect_values(evaluate_under_optimal_adversary(toy, toy_policy(0, 0, 0)).value,
+                {33.67, 33.00, 33.33}, 0.01);
 }
 
 TEST(ToySamdp, AdversaryOfTheMdpOptimalPolicy) {
@@ -64,7 +67,8 @@ TEST(ToySamdp, AdversaryOfTheMdpOptimalPolicy) {
   // The appendix's nu: S1 shown as S2 (take A1, stay at reward 0), S2 and S3 shown as S1 (take
   // A2, leave at reward 0).
   EXPECT_EQ(e.adversary, (std::vector<int>{1, 0, 0}));
-  EXPECT_NEAR(exact_value(toy.mdp, compose(toy_policy(0, 1, 1), e.adversary)).cwiseAbs().maxCoeff(), 0.0, 1e-9);
+  EXPECT_NEAR(exact_value(toy.mdp, compose(toy_policy(0, 1, 1), e.adversary)).cwiseAbs().maxCoeff(),
+              0.0, 1e-9);
 }
 
 TEST(ToySamdp, OptimalPolicyOfTheMdp) {
@@ -76,7 +80,8 @@ TEST(ToySamdp, OptimalPolicyOfTheMdp) {
 
 TEST(ToySamdp, Theorem3NoDeterministicPolicyDominatesTheUniformOne) {
   const Samdp toy = load_samdp(kToy).samdp;
-  const Eigen::VectorXd uniform = evaluate_under_optimal_adversary(toy, toy_policy(0.5, 0.5, 0.5)).value;
+  const Eigen::VectorXd uniform =
+      evaluate_under_optimal_adversary(toy, toy_policy(0.5, 0.5, 0.5)).value;
   int checked = 0;
   for (int bits = 0; bits < 8; ++bits) {
     const Policy det = toy_policy(bits & 1, (bits >> 1) & 1, (bits >> 2) & 1);
@@ -103,7 +108,8 @@ TEST(RandomSamdps, EvaluationMatchesTheLinearSolve) {
   for (int trial = 0; trial < 50; ++trial) {
     const Samdp m = test::random_samdp(rng, 2 + trial % 7, 1 + trial % 3, 0.9);
     const Policy pi = test::random_policy(rng, m.mdp.num_states, m.mdp.num_actions);
-    EXPECT_LT((evaluate_policy(m.mdp, pi).value - exact_value(m.mdp, pi)).cwiseAbs().maxCoeff(), 1e-7);
+    EXPECT_LT((evaluate_policy(m.mdp, pi).value - exact_value(m.mdp, pi)).cwiseAbs().maxCoeff(),
+              1e-7);
   }
 }
 
@@ -141,7 +147,8 @@ TEST(RandomSamdps, Theorem2ContractionAndFixedPoint) {
       v2(s) = rng.uniform(-50, 50);
     }
     const double before = (v1 - v2).cwiseAbs().maxCoeff();
-    const double after = (adversarial_bellman(m, pi, v1) - adversarial_bellman(m, pi, v2)).cwiseAbs().maxCoeff();
+    const double after =
+        (adversarial_bellman(m, pi, v1) - adversarial_bellman(m, pi, v2)).cwiseAbs().maxCoeff();
     EXPECT_LE(after, gamma * before + 1e-9) << "trial " << trial;
     const Eigen::VectorXd fixed = evaluate_under_optimal_adversary(m, pi).value;
     EXPECT_LT((adversarial_bellman(m, pi, fixed) - fixed).cwiseAbs().maxCoeff(), 1e-8);

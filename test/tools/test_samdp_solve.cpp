@@ -30,11 +30,13 @@ Result run(const std::string& args) {
 }
 
 std::string temp_path(const std::string& name) {
-  return std::filesystem::temp_directory_path() / ("sa_rl_tool_" + std::to_string(::getpid()) + "_" + name);
+  return std::filesystem::temp_directory_path() /
+         ("sa_rl_tool_" + std::to_string(::getpid()) + "_" + name);
 }
 
 TEST(SamdpSolve, JsonForTheUniformPolicy) {
-  const Result r = run("--model config/samdp/toy3.yaml --policy config/samdp/toy3_policies/uniform.yaml --json");
+  const Result r =
+      run("--model config/samdp/toy3.yaml --policy config/samdp/toy3_policies/uniform.yaml --json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* s : {"S1", "S2", "S3"}) {
@@ -55,7 +57,8 @@ TEST(SamdpSolve, DefaultsToTheMdpOptimalPolicy) {
 }
 
 TEST(SamdpSolve, ReadableTable) {
-  const Result r = run("--model config/samdp/toy3.yaml --policy config/samdp/toy3_policies/always_a1.yaml");
+  const Result r =
+      run("--model config/samdp/toy3.yaml --policy config/samdp/toy3_policies/always_a1.yaml");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("V_adv"), std::string::npos);
   EXPECT_NE(r.out.find("S2"), std::string::npos);
@@ -95,17 +98,19 @@ TEST(SamdpSolve, BadInputExitsWithTwoAndWritesNothing) {
   const std::string out = temp_path("never.csv");
   Result r = run("--model " + model + " --grid " + out);
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.out, "samdp_solve: error: " + model + ": gamma: expected a discount factor in [0, 1), got \"1.5\"\n");
+  EXPECT_EQ(r.out, "samdp_solve: error: " + model +
+                       ": gamma: expected a discount factor in [0, 1), got \"1.5\"\n");
   EXPECT_FALSE(std::filesystem::exists(out));
 
   // --grid needs the toy's shape: refused before any work.
   const std::string four = temp_path("four.yaml");
-  std::ofstream(four) << "gamma: 0.5\nstates: [a, b, c, d]\nactions: [x, y]\ntransitions:\n"
-                      << "  - {s: a, a: x, next: a, p: 1, r: 0}\n  - {s: a, a: y, next: a, p: 1, r: 0}\n"
-                      << "  - {s: b, a: x, next: a, p: 1, r: 0}\n  - {s: b, a: y, next: a, p: 1, r: 0}\n"
-                      << "  - {s: c, a: x, next: a, p: 1, r: 0}\n  - {s: c, a: y, next: a, p: 1, r: 0}\n"
-                      << "  - {s: d, a: x, next: a, p: 1, r: 0}\n  - {s: d, a: y, next: a, p: 1, r: 0}\n"
-                      << "perturbation: {a: [a], b: [b], c: [c], d: [d]}\n";
+  std::ofstream(four)
+      << "gamma: 0.5\nstates: [a, b, c, d]\nactions: [x, y]\ntransitions:\n"
+      << "  - {s: a, a: x, next: a, p: 1, r: 0}\n  - {s: a, a: y, next: a, p: 1, r: 0}\n"
+      << "  - {s: b, a: x, next: a, p: 1, r: 0}\n  - {s: b, a: y, next: a, p: 1, r: 0}\n"
+      << "  - {s: c, a: x, next: a, p: 1, r: 0}\n  - {s: c, a: y, next: a, p: 1, r: 0}\n"
+      << "  - {s: d, a: x, next: a, p: 1, r: 0}\n  - {s: d, a: y, next: a, p: 1, r: 0}\n"
+      << "perturbation: {a: [a], b: [b], c: [c], d: [d]}\n";
   r = run("--model " + four + " --json");
   EXPECT_EQ(r.exit_code, 0) << r.out;
   r = run("--model " + four + " --grid " + out);

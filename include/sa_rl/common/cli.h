@@ -11,7 +11,7 @@
 namespace sa_rl {
 
 struct OptionSpec {
-  std::string name;  // without the leading "--"
+  std::string name;        // without the leading "--"
   std::string value_name;  // empty for a flag
   std::string help;
 };

@@ -58,7 +58,8 @@ class BasicNetwork {
 
   // Builders; each throws std::invalid_argument on a shape mismatch.
   BasicNetwork& dense(int out, Activation activation);
-  BasicNetwork& conv2d(int out_channels, int kernel, int stride, int padding, Activation activation);
+  BasicNetwork& conv2d(int out_channels, int kernel, int stride, int padding,
+                       Activation activation);
   BasicNetwork& flatten();
 
   static BasicNetwork mlp(int input_size, const std::vector<int>& hidden, int output_size,

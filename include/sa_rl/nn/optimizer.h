@@ -13,7 +13,7 @@ struct AdamOptions {
   float learning_rate = 3e-4f;
   float beta1 = 0.9f;
   float beta2 = 0.999f;
-  float epsilon = 1e-8f;  // PyTorch's default, the reference's optimizer
+  float epsilon = 1e-8f;       // PyTorch's default, the reference's optimizer
   float max_grad_norm = 0.0f;  // <= 0: no clipping
 };
 

@@ -96,52 +96,91 @@ class Tape {
 // Binary elementwise operations broadcast: an operand of one row (or one column, or 1x1) is
 // repeated to the other's shape, and its gradient is summed back.
 
-template <typename T> Var<T> operator+(Var<T> a, Var<T> b);
-template <typename T> Var<T> operator-(Var<T> a, Var<T> b);
-template <typename T> Var<T> operator*(Var<T> a, Var<T> b);
-template <typename T> Var<T> operator/(Var<T> a, Var<T> b);
-template <typename T> Var<T> operator-(Var<T> a);
+template <typename T>
+Var<T> operator+(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> operator-(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> operator*(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> operator/(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> operator-(Var<T> a);
 // Scalars are taken as Var<T>::Scalar (a non-deduced context), so `v * 0.5` works for float too.
-template <typename T> Var<T> operator+(Var<T> a, typename Var<T>::Scalar s);
-template <typename T> Var<T> operator*(Var<T> a, typename Var<T>::Scalar s);
-template <typename T> Var<T> operator+(typename Var<T>::Scalar s, Var<T> a) { return a + s; }
-template <typename T> Var<T> operator-(Var<T> a, typename Var<T>::Scalar s) { return a + (-s); }
-template <typename T> Var<T> operator-(typename Var<T>::Scalar s, Var<T> a) { return (-a) + s; }
-template <typename T> Var<T> operator*(typename Var<T>::Scalar s, Var<T> a) { return a * s; }
+template <typename T>
+Var<T> operator+(Var<T> a, typename Var<T>::Scalar s);
+template <typename T>
+Var<T> operator*(Var<T> a, typename Var<T>::Scalar s);
+template <typename T>
+Var<T> operator+(typename Var<T>::Scalar s, Var<T> a) {
+  return a + s;
+}
+template <typename T>
+Var<T> operator-(Var<T> a, typename Var<T>::Scalar s) {
+  return a + (-s);
+}
+template <typename T>
+Var<T> operator-(typename Var<T>::Scalar s, Var<T> a) {
+  return (-a) + s;
+}
+template <typename T>
+Var<T> operator*(typename Var<T>::Scalar s, Var<T> a) {
+  return a * s;
+}
 
 // a (n x k) times b (k x m).
-template <typename T> Var<T> matmul(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> matmul(Var<T> a, Var<T> b);
 // x * w^T + bias: x is batch x in, w is out x in (row-major, as stored), bias is 1 x out.
-template <typename T> Var<T> linear(Var<T> x, Var<T> w, Var<T> bias);
+template <typename T>
+Var<T> linear(Var<T> x, Var<T> w, Var<T> bias);
 
-template <typename T> Var<T> tanh(Var<T> a);
-template <typename T> Var<T> relu(Var<T> a);
-template <typename T> Var<T> exp(Var<T> a);
-template <typename T> Var<T> log(Var<T> a);
-template <typename T> Var<T> square(Var<T> a);
-template <typename T> Var<T> abs(Var<T> a);
+template <typename T>
+Var<T> tanh(Var<T> a);
+template <typename T>
+Var<T> relu(Var<T> a);
+template <typename T>
+Var<T> exp(Var<T> a);
+template <typename T>
+Var<T> log(Var<T> a);
+template <typename T>
+Var<T> square(Var<T> a);
+template <typename T>
+Var<T> abs(Var<T> a);
 // Elementwise clamp; the gradient is zero where the value was clamped.
 template <typename T>
 Var<T> clamp(Var<T> a, typename Var<T>::Scalar lo, typename Var<T>::Scalar hi);
-template <typename T> Var<T> minimum(Var<T> a, Var<T> b);
-template <typename T> Var<T> maximum(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> minimum(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> maximum(Var<T> a, Var<T> b);
 // Elementwise Huber function with threshold delta.
-template <typename T> Var<T> huber(Var<T> a, typename Var<T>::Scalar delta);
+template <typename T>
+Var<T> huber(Var<T> a, typename Var<T>::Scalar delta);
 
-template <typename T> Var<T> sum(Var<T> a);       // 1x1
-template <typename T> Var<T> mean(Var<T> a);      // 1x1
-template <typename T> Var<T> row_sum(Var<T> a);   // rows x 1
-template <typename T> Var<T> row_max(Var<T> a);   // rows x 1 (gradient to the first maximum)
+template <typename T>
+Var<T> sum(Var<T> a);  // 1x1
+template <typename T>
+Var<T> mean(Var<T> a);  // 1x1
+template <typename T>
+Var<T> row_sum(Var<T> a);  // rows x 1
+template <typename T>
+Var<T> row_max(Var<T> a);  // rows x 1 (gradient to the first maximum)
 // Row-wise log-softmax.
-template <typename T> Var<T> log_softmax(Var<T> a);
+template <typename T>
+Var<T> log_softmax(Var<T> a);
 // out(i) = a(i, index[i]): rows x 1.
-template <typename T> Var<T> gather(Var<T> a, const std::vector<int>& index);
+template <typename T>
+Var<T> gather(Var<T> a, const std::vector<int>& index);
 // [a b] side by side (same number of rows).
-template <typename T> Var<T> concat_cols(Var<T> a, Var<T> b);
+template <typename T>
+Var<T> concat_cols(Var<T> a, Var<T> b);
 // Columns [begin, begin + count).
-template <typename T> Var<T> slice_cols(Var<T> a, Eigen::Index begin, Eigen::Index count);
+template <typename T>
+Var<T> slice_cols(Var<T> a, Eigen::Index begin, Eigen::Index count);
 // The same value, seen as a constant by backward().
-template <typename T> Var<T> stop_gradient(Var<T> a);
+template <typename T>
+Var<T> stop_gradient(Var<T> a);
 
 struct Conv2dShape {
   int in_channels = 0, in_height = 0, in_width = 0;
@@ -157,6 +196,7 @@ struct Conv2dShape {
 // 2-D cross-correlation with zero padding. x: batch x (C*H*W); w: out_channels x (C*kh*kw),
 // the row-major flattening of [out][in][kh][kw]; bias: 1 x out_channels. Output: batch x
 // (out_channels*out_h*out_w), channel-major.
-template <typename T> Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& shape);
+template <typename T>
+Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& shape);
 
 }  // namespace sa_rl::nn

@@ -15,8 +15,8 @@ struct Evaluation {
 };
 
 struct AdversarialEvaluation {
-  Eigen::VectorXd value;         // V-tilde under nu*
-  std::vector<int> adversary;    // nu*(s), a state of B(s) (the first minimizer)
+  Eigen::VectorXd value;       // V-tilde under nu*
+  std::vector<int> adversary;  // nu*(s), a state of B(s) (the first minimizer)
   int sweeps = 0;
 };
 
