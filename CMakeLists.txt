@@ -30,7 +30,13 @@ add_library(sa_rl_core
   src/common/atomic_file.cpp
   src/common/cli.cpp
   src/common/config.cpp
+  src/common/log.cpp
   src/common/rng.cpp
+  src/common/thread_pool.cpp
+  src/envs/env.cpp
+  src/envs/mujoco_env.cpp
+  src/envs/tasks.cpp
+  src/envs/vector_env.cpp
   src/nn/distributions.cpp
   src/nn/losses.cpp
   src/nn/network.cpp
@@ -42,18 +48,24 @@ add_library(sa_rl_core
   src/samdp/solver.cpp
 )
 target_include_directories(sa_rl_core PUBLIC include)
-target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json mujoco::mujoco)
+find_package(Threads REQUIRED)
+target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json mujoco::mujoco
+  Threads::Threads)
+# Where the MJCF models are found unless EnvOptions or $SA_RL_MODEL_DIR say otherwise.
+target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
 
 # ---- tools ------------------------------------------------------------------------------------
 add_executable(samdp_solve src/tools/samdp_solve.cpp)
 target_link_libraries(samdp_solve sa_rl_core)
+add_executable(sarl_env src/tools/sarl_env.cpp)
+target_link_libraries(sarl_env sa_rl_core)
 
-install(TARGETS sa_rl_core samdp_solve
+install(TARGETS sa_rl_core samdp_solve sarl_env
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/sa_rl/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY config models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/plot_samdp.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
@@ -62,6 +74,8 @@ find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(bench_nn src/bench/bench_nn.cpp)
   target_link_libraries(bench_nn sa_rl_core benchmark::benchmark)
+  add_executable(bench_envs src/bench/bench_envs.cpp)
+  target_link_libraries(bench_envs sa_rl_core benchmark::benchmark)
 endif()
 
 # ---- tests (./sarl test) ----------------------------------------------------------------------
@@ -69,6 +83,9 @@ if(CATKIN_ENABLE_TESTING)
   set(SA_RL_UNIT_TESTS
     common/test_config
     common/test_rng
+    common/test_thread_pool
+    envs/test_tasks
+    envs/test_vector_env
     nn/test_tape
     nn/test_network
     nn/test_losses
@@ -92,4 +109,8 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(tools_test_samdp_solve PRIVATE
     SAMDP_SOLVE_PATH="$<TARGET_FILE:samdp_solve>")
   add_dependencies(tools_test_samdp_solve samdp_solve)
+  catkin_add_gtest(tools_test_sarl_env test/tools/test_sarl_env.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  target_link_libraries(tools_test_sarl_env sa_rl_core ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(tools_test_sarl_env PRIVATE SARL_ENV_PATH="$<TARGET_FILE:sarl_env>")
+  add_dependencies(tools_test_sarl_env sarl_env)
 endif()

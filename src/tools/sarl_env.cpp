@@ -1,0 +1,122 @@
+// sarl_env: runs episodes of a task with a zero or uniformly random policy and reports returns,
+// lengths and speed.
+
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "sa_rl/common/cli.h"
+#include "sa_rl/common/error.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/envs/env.h"
+
+using namespace sa_rl;
+
+namespace {
+
+int run(int argc, char** argv) {
+  std::string names;
+  for (const std::string& n : envs::registered_envs()) names += (names.empty() ? "" : ", ") + n;
+  CommandLine cli("sarl_env", "Runs episodes of an environment with a fixed policy.\nEnvironments: " + names,
+                  {{"env", "NAME", "the task (required)"},
+                   {"policy", "zero|random", "all-zero actions, or uniform in the action range (default random)"},
+                   {"episodes", "N", "number of episodes (default 5)"},
+                   {"seed", "S", "seed of the first episode; episode k uses S + k (default 0)"},
+                   {"no-reset-noise", "", "start every episode exactly at the model's qpos0"},
+                   {"contact-forces", "on|off", "compute cfrc_ext with mj_rnePostConstraint (default on)"},
+                   {"json", "", "print one JSON object"}});
+  if (!cli.parse(argc, argv)) return 0;
+  const std::string name = cli.required("env");
+  const std::string policy = cli.value("policy").value_or("random");
+  if (policy != "zero" && policy != "random") {
+    throw InputError("option --policy: expected zero or random, got '" + policy + "'");
+  }
+  const double episodes_d = cli.number("episodes", 5);
+  if (episodes_d < 1 || episodes_d != static_cast<int>(episodes_d)) {
+    throw InputError("option --episodes: expected a positive integer");
+  }
+  const double seed_d = cli.number("seed", 0);
+  if (seed_d < 0 || seed_d != static_cast<double>(static_cast<uint64_t>(seed_d))) {
+    throw InputError("option --seed: expected a non-negative integer");
+  }
+  envs::EnvOptions options;
+  options.reset_noise_scale = cli.flag("no-reset-noise") ? 0.0 : 1.0;
+  const std::string contact = cli.value("contact-forces").value_or("on");
+  if (contact != "on" && contact != "off") {
+    throw InputError("option --contact-forces: expected on or off, got '" + contact + "'");
+  }
+  options.contact_forces = contact == "on";
+  const int episodes = static_cast<int>(episodes_d);
+  const uint64_t seed = static_cast<uint64_t>(seed_d);
+
+  std::unique_ptr<envs::Env> env = envs::make_env(name, options);
+  const Eigen::VectorXd low = env->action_low(), high = env->action_high();
+  Rng rng(seed ^ 0x5eedULL);
+  double total_return = 0, total_length = 0;
+  long steps = 0;
+  std::vector<double> returns;
+  std::vector<int> lengths;
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < episodes; ++k) {
+    env->reset(seed + static_cast<uint64_t>(k));
+    double ret = 0;
+    int length = 0;
+    Eigen::VectorXd action = Eigen::VectorXd::Zero(env->action_size());
+    for (;;) {
+      if (policy == "random") {
+        for (int i = 0; i < action.size(); ++i) action(i) = rng.uniform(low(i), high(i));
+      }
+      const envs::StepResult r = env->step(action);
+      ret += r.reward;
+      ++length;
+      if (r.terminated || r.truncated) break;
+    }
+    steps += length;
+    returns.push_back(ret);
+    lengths.push_back(length);
+    total_return += ret;
+    total_length += length;
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (cli.flag("json")) {
+    nlohmann::ordered_json j;
+    j["env"] = name;
+    j["obs_dim"] = env->observation_size();
+    j["act_dim"] = env->action_size();
+    j["episodes"] = episodes;
+    j["mean_return"] = total_return / episodes;
+    j["mean_length"] = total_length / episodes;
+    j["steps_per_s"] = steps / seconds;
+    j["policy"] = policy;
+    j["seed"] = seed;
+    j["returns"] = returns;
+    j["lengths"] = lengths;
+    std::cout << j.dump() << "\n";
+  } else {
+    std::cout << name << ": obs " << env->observation_size() << ", act " << env->action_size()
+              << ", policy " << policy << ", seed " << seed << "\n";
+    for (int k = 0; k < episodes; ++k) {
+      std::cout << "  episode " << k << ": return " << std::fixed << std::setprecision(3)
+                << returns[k] << ", length " << lengths[k] << "\n";
+    }
+    std::cout << "mean return " << total_return / episodes << ", mean length "
+              << total_length / episodes << ", " << std::setprecision(0) << steps / seconds
+              << " steps/s\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const InputError& e) {
+    std::cerr << "sarl_env: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "sarl_env: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
