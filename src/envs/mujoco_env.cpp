@@ -90,6 +90,11 @@ void MujocoEnv::set_state(const Eigen::VectorXd& qpos, const Eigen::VectorXd& qv
   done_ = false;
 }
 
+int MujocoEnv::instability_warnings() const {
+  return data_->warning[mjWARN_BADQPOS].number + data_->warning[mjWARN_BADQVEL].number +
+         data_->warning[mjWARN_BADQACC].number;
+}
+
 bool MujocoEnv::state_is_valid() const {
   for (int i = 0; i < model_->nq; ++i) {
     if (!std::isfinite(data_->qpos[i])) return false;
@@ -114,7 +119,7 @@ StepResult MujocoEnv::step(const Eigen::VectorXd& action) {
   before_step();
   // Raw action into ctrl: MuJoCo clamps limited actuators itself, control costs see the raw value.
   for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = action(i);
-  const int bad_before = data_->warning[mjWARN_BADQACC].number;
+  const int bad_before = instability_warnings();
   for (int k = 0; k < spec_.frame_skip; ++k) mj_step(model_, data_);
   if (spec_.observes_contact_forces && options_.contact_forces) {
     mj_rnePostConstraint(model_, data_);
@@ -123,7 +128,7 @@ StepResult MujocoEnv::step(const Eigen::VectorXd& action) {
   StepResult out;
   // MuJoCo resets the state itself when the accelerations blow up; either way the episode
   // cannot go on.
-  if (!state_is_valid() || data_->warning[mjWARN_BADQACC].number != bad_before) {
+  if (!state_is_valid() || instability_warnings() != bad_before) {
     log_throttled(LogLevel::kWarning, "env.simulation_failed." + spec_.name,
                   spec_.name + ": simulation became unstable (NaN or divergent state) after " +
                       std::to_string(steps_) + " steps; episode truncated");

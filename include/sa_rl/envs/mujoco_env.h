@@ -72,6 +72,8 @@ class MujocoEnv : public Env {
 
  private:
   bool state_is_valid() const;
+  // MuJoCo's count of bad-state warnings; it resets the state itself when it raises one.
+  int instability_warnings() const;
 
   TaskSpec spec_;
   EnvOptions options_;
