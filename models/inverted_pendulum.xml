@@ -3,6 +3,9 @@
 <mujoco model="inverted_pendulum">
   <compiler inertiafromgeom="true"/>
   <option timestep="0.02" integrator="RK4" gravity="0 0 -9.81"/>
+  <!-- nstack as in Gym's file. No contacts and 2 joint limits: small constraint buffers; MuJoCo's
+       defaults (njmax 500) make mjData 3 MB, which mj_resetData clears on every reset (30 us). -->
+  <size njmax="50" nconmax="10" nstack="3000"/>
   <default>
     <joint armature="0" damping="1" limited="true"/>
     <geom contype="0" friction="1 0.1 0.1"/>

@@ -11,13 +11,18 @@ import sys
 
 def load(path):
     with open(path) as f:
-        data = json.load(f)
+        try:
+            data = json.load(f)
+        except json.JSONDecodeError:
+            data = {}  # a filter that matched nothing leaves an empty file
     times = {}
+    labels = {}
     for b in data.get("benchmarks", []):
         if b.get("run_type", "iteration") != "iteration":
             continue
         times[b["name"]] = b["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b["time_unit"]]
-    return times
+        labels[b["name"]] = b.get("label", "")
+    return times, labels
 
 
 def report_nn(times):
@@ -34,12 +39,30 @@ def report_nn(times):
               f"{t / raw:>9.2f} {fb / t:>12.2f}")
 
 
+def report_envs(times, labels):
+    print(f"{'task':<20} {'env steps/s':>12} {'raw steps/s':>12} {'env/raw':>8}")
+    for name, t in sorted(times.items()):
+        m = re.match(r"BM_EnvStep/task:(\d+)$", name)
+        if not m:
+            continue
+        raw = times.get(f"BM_RawMjStep/task:{m.group(1)}")
+        if raw is None:
+            continue
+        print(f"{labels.get(name, name):<20} {1 / t:>12.0f} {1 / raw:>12.0f} {raw / t:>8.2f}")
+    one = times.get("BM_VectorEnvStep/threads:1/real_time")
+    two = times.get("BM_VectorEnvStep/threads:2/real_time")
+    if one and two:
+        print(f"vector env (Hopper-v3 x8): 2 threads / 1 thread throughput = {one / two:.2f}")
+
+
 def main(paths):
     for path in paths:
-        times = load(path)
+        times, labels = load(path)
         print(f"== {path}")
         if any(n.startswith("BM_ForwardRawEigen") for n in times):
             report_nn(times)
+        if any(n.startswith("BM_EnvStep") for n in times):
+            report_envs(times, labels)
 
 
 if __name__ == "__main__":

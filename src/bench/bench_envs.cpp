@@ -1,15 +1,15 @@
 // Environment stepping against raw physics, and the vectorized env on 1 vs 2 threads.
 //
 // BM_EnvStep: env.step() with uniform random actions, resetting when an episode ends.
-// BM_RawMjStep: the same model stepped with mj_step frame_skip times per env step, with the
-// same action distribution and a reset (mj_resetData + mj_forward) every L steps, L being the
-// env's mean episode length under that policy (measured once beforehand), so both visit similar
-// states. Their ratio is the cost of the task logic over physics.
+// BM_RawMjStep: the same states and actions replayed on a copy of the model with bare mj_step
+// (frame_skip calls per env step): a trajectory of the env under that policy is recorded first,
+// then each iteration copies one recorded (qpos, qvel, ctrl) in and steps. The ratio of the two
+// is the cost of the task logic (observation, reward, checks, resets) over physics.
+// Each pair runs back to back so that machine noise hits both alike.
 
 #include <benchmark/benchmark.h>
 #include <mujoco/mujoco.h>
 
-#include <map>
 
 #include "sa_rl/common/rng.h"
 #include "sa_rl/envs/env.h"
@@ -30,32 +30,38 @@ Eigen::VectorXd random_action(const envs::Env& env, Rng& rng) {
   return a;
 }
 
-double mean_episode_length(const std::string& task) {
-  static std::map<std::string, double> cache;
-  auto it = cache.find(task);
-  if (it != cache.end()) return it->second;
+struct Recording {
+  std::vector<Eigen::VectorXd> qpos, qvel, ctrl;
+};
+
+Recording record(const std::string& task, int steps) {
   auto env = envs::make_env(task);
-  Rng rng(1);
-  long steps = 0;
-  for (int k = 0; k < 20; ++k) {
-    env->reset(k);
-    for (;;) {
-      ++steps;
-      const envs::StepResult r = env->step(random_action(*env, rng));
-      if (r.terminated || r.truncated) break;
-    }
+  auto& menv = dynamic_cast<envs::MujocoEnv&>(*env);
+  Rng rng(0);
+  Recording rec;
+  uint64_t seed = 0;
+  env->reset(seed++);
+  for (int t = 0; t < steps; ++t) {
+    const Eigen::VectorXd a = random_action(*env, rng);
+    rec.qpos.push_back(menv.qpos());
+    rec.qvel.push_back(menv.qvel());
+    rec.ctrl.push_back(a);
+    const envs::StepResult r = env->step(a);
+    if (r.terminated || r.truncated) env->reset(seed++);
   }
-  return cache[task] = steps / 20.0;
+  return rec;
 }
 
 void BM_EnvStep(benchmark::State& state) {
   auto env = envs::make_env(kTasks[state.range(0)]);
   state.SetLabel(env->name());
-  Rng rng(0);
+  // Actions drawn beforehand, so that only the env is timed.
+  const Recording rec = record(kTasks[state.range(0)], 4000);
   uint64_t seed = 0;
   env->reset(seed++);
+  size_t k = 0;
   for (auto _ : state) {
-    const envs::StepResult r = env->step(random_action(*env, rng));
+    const envs::StepResult r = env->step(rec.ctrl[k++ % rec.ctrl.size()]);
     if (r.terminated || r.truncated) env->reset(seed++);
   }
   state.SetItemsProcessed(state.iterations());
@@ -66,21 +72,17 @@ void BM_RawMjStep(benchmark::State& state) {
   auto env = envs::make_env(task);
   const auto& menv = dynamic_cast<const envs::MujocoEnv&>(*env);
   const int frame_skip = static_cast<int>(std::lround(menv.dt() / menv.model()->opt.timestep));
-  const long period = std::max(1L, std::lround(mean_episode_length(task)));
+  const Recording rec = record(task, 4000);
   mjModel* m = mj_copyModel(nullptr, menv.model());
   mjData* d = mj_makeData(m);
-  mj_forward(m, d);
   state.SetLabel(task);
-  Rng rng(0);
-  long k = 0;
+  size_t k = 0;
   for (auto _ : state) {
-    const Eigen::VectorXd a = random_action(*env, rng);
-    for (int i = 0; i < m->nu; ++i) d->ctrl[i] = a(i);
+    const size_t i = k++ % rec.qpos.size();
+    std::copy(rec.qpos[i].data(), rec.qpos[i].data() + m->nq, d->qpos);
+    std::copy(rec.qvel[i].data(), rec.qvel[i].data() + m->nv, d->qvel);
+    std::copy(rec.ctrl[i].data(), rec.ctrl[i].data() + m->nu, d->ctrl);
     for (int s = 0; s < frame_skip; ++s) mj_step(m, d);
-    if (++k % period == 0) {
-      mj_resetData(m, d);
-      mj_forward(m, d);
-    }
   }
   mj_deleteData(d);
   mj_deleteModel(m);
@@ -101,13 +103,14 @@ void BM_VectorEnvStep(benchmark::State& state) {
   state.SetLabel("Hopper-v3 x8, threads " + std::to_string(threads));
 }
 
-void Tasks(benchmark::internal::Benchmark* b) {
-  for (int i = 0; i < 7; ++i) b->Arg(i);
-  b->ArgName("task");
-}
-
-BENCHMARK(BM_RawMjStep)->Apply(Tasks);
-BENCHMARK(BM_EnvStep)->Apply(Tasks);
+// Registered pairwise (raw, env) per task.
+const bool kRegistered = [] {
+  for (int i = 0; i < 7; ++i) {
+    benchmark::RegisterBenchmark("BM_RawMjStep", BM_RawMjStep)->Arg(i)->ArgName("task");
+    benchmark::RegisterBenchmark("BM_EnvStep", BM_EnvStep)->Arg(i)->ArgName("task");
+  }
+  return true;
+}();
 BENCHMARK(BM_VectorEnvStep)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime();
 
 }  // namespace

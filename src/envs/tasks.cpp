@@ -191,9 +191,12 @@ class InvertedPendulum : public MujocoEnv {
  public:
   explicit InvertedPendulum(const EnvOptions& o)
       : MujocoEnv({"InvertedPendulum-v2", "inverted_pendulum.xml", 2, 1000, 4, {"alive"}, false}, o) {}
+  // Ends when the observation (qpos and qvel) is not finite or |angle| > 0.2.
   bool terminated() const override {
-    const Eigen::VectorXd obs = observation();
-    return !obs.allFinite() || !(std::abs(data()->qpos[1]) <= 0.2);
+    const double* q = data()->qpos;
+    const double* v = data()->qvel;
+    const bool finite = std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(v[0]) && std::isfinite(v[1]);
+    return !finite || !(std::abs(q[1]) <= 0.2);
   }
 
  protected:
