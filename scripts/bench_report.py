@@ -17,11 +17,18 @@ def load(path):
             data = {}  # a filter that matched nothing leaves an empty file
     times = {}
     labels = {}
+    medians = set()
     for b in data.get("benchmarks", []):
-        if b.get("run_type", "iteration") != "iteration":
+        name = b.get("run_name", b["name"])
+        seconds = b["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b["time_unit"]]
+        if b.get("run_type") == "aggregate":
+            if b.get("aggregate_name") != "median":
+                continue
+            medians.add(name)  # with repetitions, the median of the runs is reported
+        elif name in medians:
             continue
-        times[b["name"]] = b["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b["time_unit"]]
-        labels[b["name"]] = b.get("label", "")
+        times[name] = seconds
+        labels.setdefault(name, b.get("label", ""))
     return times, labels
 
 

@@ -10,7 +10,6 @@
 #include <benchmark/benchmark.h>
 #include <mujoco/mujoco.h>
 
-
 #include "sa_rl/common/rng.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/envs/mujoco_env.h"
@@ -20,7 +19,7 @@ namespace {
 
 using namespace sa_rl;
 
-const char* const kTasks[] = {"Hopper-v3", "Walker2d-v3", "HalfCheetah-v3", "Ant-v3",
+const char* const kTasks[] = {"Hopper-v3",   "Walker2d-v3",         "HalfCheetah-v3", "Ant-v3",
                               "Humanoid-v3", "InvertedPendulum-v2", "Reacher-v2"};
 
 Eigen::VectorXd random_action(const envs::Env& env, Rng& rng) {

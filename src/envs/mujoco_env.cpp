@@ -1,7 +1,9 @@
 #include "sa_rl/envs/mujoco_env.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <iterator>
 #include <stdexcept>
 
 #include "sa_rl/common/error.h"
@@ -26,7 +28,8 @@ std::string model_path(const EnvOptions& options, const std::string& file) {
 // MuJoCo prints its warnings (e.g. unstable accelerations) to stdout, where they would corrupt
 // a tool's JSON output; route them to the project's log instead.
 void mujoco_warning(const char* message) {
-  log_throttled(LogLevel::kWarning, std::string("mujoco.") + message, std::string("MuJoCo: ") + message);
+  log_throttled(LogLevel::kWarning, std::string("mujoco.") + message,
+                std::string("MuJoCo: ") + message);
 }
 
 }  // namespace
@@ -68,8 +71,32 @@ Eigen::VectorXd MujocoEnv::observation() const {
   return obs;
 }
 
+void MujocoEnv::restore_initial_state() {
+  // The part of mj_resetData that the next mj_forward/mj_step reads. mj_resetData itself also
+  // clears all of mjData (3 MB with the default constraint buffers): 30 us per reset, a tenth
+  // of a falling Hopper's episode. Test: a reset after an episode equals a fresh env, bit for bit.
+  const mjModel* m = model_;
+  mjData* d = data_;
+  d->time = 0;
+  mju_copy(d->qpos, m->qpos0, m->nq);
+  mju_zero(d->qvel, m->nv);
+  mju_zero(d->act, m->na);
+  mju_zero(d->ctrl, m->nu);
+  mju_zero(d->qacc_warmstart, m->nv);
+  mju_zero(d->qfrc_applied, m->nv);
+  mju_zero(d->xfrc_applied, 6 * m->nbody);
+  for (int b = 0; b < m->nbody; ++b) {
+    const int id = m->body_mocapid[b];
+    if (id < 0) continue;
+    mju_copy3(d->mocap_pos + 3 * id, m->body_pos + 3 * b);
+    mju_copy4(d->mocap_quat + 4 * id, m->body_quat + 4 * b);
+  }
+  mju_zero(d->userdata, m->nuserdata);
+  std::fill(std::begin(d->warning), std::end(d->warning), mjWarningStat{});
+}
+
 Eigen::VectorXd MujocoEnv::reset(uint64_t seed) {
-  mj_resetData(model_, data_);
+  restore_initial_state();
   Rng rng(seed);
   reset_model(rng, options_.reset_noise_scale);
   mj_forward(model_, data_);

@@ -71,8 +71,9 @@ class Walker2d : public PlanarWalker {
 class HalfCheetah : public MujocoEnv {
  public:
   explicit HalfCheetah(const EnvOptions& o)
-      : MujocoEnv({"HalfCheetah-v3", "half_cheetah.xml", 5, 1000, 17, {"forward", "ctrl_cost"}, false},
-                  o) {}
+      : MujocoEnv(
+            {"HalfCheetah-v3", "half_cheetah.xml", 5, 1000, 17, {"forward", "ctrl_cost"}, false},
+            o) {}
   bool terminated() const override { return false; }
 
  protected:
@@ -98,7 +99,13 @@ class HalfCheetah : public MujocoEnv {
 class Ant : public MujocoEnv {
  public:
   explicit Ant(const EnvOptions& o)
-      : MujocoEnv({"Ant-v3", "ant.xml", 5, 1000, 111, {"forward", "healthy", "ctrl_cost", "contact_cost"}, true},
+      : MujocoEnv({"Ant-v3",
+                   "ant.xml",
+                   5,
+                   1000,
+                   111,
+                   {"forward", "healthy", "ctrl_cost", "contact_cost"},
+                   true},
                   o),
         torso_(mj_name2id(model(), mjOBJ_BODY, "torso")) {}
   // Healthy iff the state is finite and 0.2 <= z <= 1.0 (inclusive).
@@ -147,7 +154,13 @@ class Ant : public MujocoEnv {
 class Humanoid : public MujocoEnv {
  public:
   explicit Humanoid(const EnvOptions& o)
-      : MujocoEnv({"Humanoid-v3", "humanoid.xml", 5, 1000, 376, {"forward", "healthy", "ctrl_cost", "contact_cost"}, true},
+      : MujocoEnv({"Humanoid-v3",
+                   "humanoid.xml",
+                   5,
+                   1000,
+                   376,
+                   {"forward", "healthy", "ctrl_cost", "contact_cost"},
+                   true},
                   o) {}
   bool terminated() const override {
     const double z = data()->qpos[2];
@@ -164,7 +177,8 @@ class Humanoid : public MujocoEnv {
     double ctrl = 0, contact = 0;
     // The control cost reads data.ctrl, i.e. the raw action.
     for (int i = 0; i < model()->nu; ++i) ctrl += data()->ctrl[i] * data()->ctrl[i];
-    for (int i = 0; i < 6 * model()->nbody; ++i) contact += data()->cfrc_ext[i] * data()->cfrc_ext[i];
+    for (int i = 0; i < 6 * model()->nbody; ++i)
+      contact += data()->cfrc_ext[i] * data()->cfrc_ext[i];
     out.terms[0] = 1.25 * (center_of_mass_x() - com_before_) / dt();
     out.terms[1] = 5.0;
     out.terms[2] = -0.1 * ctrl;
@@ -190,12 +204,14 @@ class Humanoid : public MujocoEnv {
 class InvertedPendulum : public MujocoEnv {
  public:
   explicit InvertedPendulum(const EnvOptions& o)
-      : MujocoEnv({"InvertedPendulum-v2", "inverted_pendulum.xml", 2, 1000, 4, {"alive"}, false}, o) {}
+      : MujocoEnv({"InvertedPendulum-v2", "inverted_pendulum.xml", 2, 1000, 4, {"alive"}, false},
+                  o) {}
   // Ends when the observation (qpos and qvel) is not finite or |angle| > 0.2.
   bool terminated() const override {
     const double* q = data()->qpos;
     const double* v = data()->qvel;
-    const bool finite = std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(v[0]) && std::isfinite(v[1]);
+    const bool finite =
+        std::isfinite(q[0]) && std::isfinite(q[1]) && std::isfinite(v[0]) && std::isfinite(v[1]);
     return !finite || !(std::abs(q[1]) <= 0.2);
   }
 
@@ -282,12 +298,9 @@ std::unique_ptr<Env> make(const EnvOptions& options) {
 
 std::vector<std::pair<std::string, EnvFactory>> mujoco_tasks() {
   return {
-      {"Hopper-v3", make<Hopper>},
-      {"Walker2d-v3", make<Walker2d>},
-      {"HalfCheetah-v3", make<HalfCheetah>},
-      {"Ant-v3", make<Ant>},
-      {"Humanoid-v3", make<Humanoid>},
-      {"InvertedPendulum-v2", make<InvertedPendulum>},
+      {"Hopper-v3", make<Hopper>},           {"Walker2d-v3", make<Walker2d>},
+      {"HalfCheetah-v3", make<HalfCheetah>}, {"Ant-v3", make<Ant>},
+      {"Humanoid-v3", make<Humanoid>},       {"InvertedPendulum-v2", make<InvertedPendulum>},
       {"Reacher-v2", make<Reacher>},
   };
 }

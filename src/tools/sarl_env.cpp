@@ -18,14 +18,16 @@ namespace {
 int run(int argc, char** argv) {
   std::string names;
   for (const std::string& n : envs::registered_envs()) names += (names.empty() ? "" : ", ") + n;
-  CommandLine cli("sarl_env", "Runs episodes of an environment with a fixed policy.\nEnvironments: " + names,
-                  {{"env", "NAME", "the task (required)"},
-                   {"policy", "zero|random", "all-zero actions, or uniform in the action range (default random)"},
-                   {"episodes", "N", "number of episodes (default 5)"},
-                   {"seed", "S", "seed of the first episode; episode k uses S + k (default 0)"},
-                   {"no-reset-noise", "", "start every episode exactly at the model's qpos0"},
-                   {"contact-forces", "on|off", "compute cfrc_ext with mj_rnePostConstraint (default on)"},
-                   {"json", "", "print one JSON object"}});
+  CommandLine cli(
+      "sarl_env", "Runs episodes of an environment with a fixed policy.\nEnvironments: " + names,
+      {{"env", "NAME", "the task (required)"},
+       {"policy", "zero|random",
+        "all-zero actions, or uniform in the action range (default random)"},
+       {"episodes", "N", "number of episodes (default 5)"},
+       {"seed", "S", "seed of the first episode; episode k uses S + k (default 0)"},
+       {"no-reset-noise", "", "start every episode exactly at the model's qpos0"},
+       {"contact-forces", "on|off", "compute cfrc_ext with mj_rnePostConstraint (default on)"},
+       {"json", "", "print one JSON object"}});
   if (!cli.parse(argc, argv)) return 0;
   const std::string name = cli.required("env");
   const std::string policy = cli.value("policy").value_or("random");
@@ -78,7 +80,8 @@ int run(int argc, char** argv) {
     total_return += ret;
     total_length += length;
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (cli.flag("json")) {
     nlohmann::ordered_json j;
     j["env"] = name;

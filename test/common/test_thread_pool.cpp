@@ -21,9 +21,10 @@ TEST(ThreadPool, EveryIndexRunsOnce) {
 
 TEST(ThreadPool, ExceptionsReachTheCaller) {
   ThreadPool pool(2);
-  EXPECT_THROW(pool.parallel_for(10, [](int i) {
-    if (i == 7) throw std::runtime_error("boom");
-  }),
+  EXPECT_THROW(pool.parallel_for(10,
+                                 [](int i) {
+                                   if (i == 7) throw std::runtime_error("boom");
+                                 }),
                std::runtime_error);
   // And the pool still works afterwards.
   std::atomic<int> count{0};

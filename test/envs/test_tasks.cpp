@@ -50,8 +50,9 @@ TEST(Tasks, RegistryHasTheSevenTasks) {
     make_env("Hopper-v9");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("unknown environment 'Hopper-v9' (environments: Hopper-v3"),
-              std::string::npos);
+    EXPECT_NE(
+        std::string(e.what()).find("unknown environment 'Hopper-v9' (environments: Hopper-v3"),
+        std::string::npos);
   }
 }
 
@@ -135,12 +136,9 @@ struct Rollout {
 
 // Zero actions from qpos0, no reset noise (§10; computed on libmujoco 2.2.2).
 const Rollout kRollouts[] = {
-    {"Hopper-v3", 141, 133.890021, 133.890021},
-    {"Walker2d-v3", 131, 121.942967, 121.942967},
-    {"HalfCheetah-v3", 1000, -0.246373, -0.246373},
-    {"Ant-v3", 1000, 1000.000000, 993.173696},
-    {"Humanoid-v3", 40, 206.143286, 200.123591},
-    {"InvertedPendulum-v2", 30, 30.0, 30.0},
+    {"Hopper-v3", 141, 133.890021, 133.890021},     {"Walker2d-v3", 131, 121.942967, 121.942967},
+    {"HalfCheetah-v3", 1000, -0.246373, -0.246373}, {"Ant-v3", 1000, 1000.000000, 993.173696},
+    {"Humanoid-v3", 40, 206.143286, 200.123591},    {"InvertedPendulum-v2", 30, 30.0, 30.0},
     {"Reacher-v2", 50, -7.433034, -7.433034},
 };
 
@@ -183,7 +181,8 @@ TEST(Tasks, SameSeedSameTrajectory) {
         Eigen::VectorXd a(env->action_size());
         for (int i = 0; i < a.size(); ++i) a(i) = rng.uniform(-1, 1) * env->action_high()(i);
         StepResult r = env->step(a);
-        trace.insert(trace.end(), r.observation.data(), r.observation.data() + r.observation.size());
+        trace.insert(trace.end(), r.observation.data(),
+                     r.observation.data() + r.observation.size());
         trace.push_back(r.reward);
         if (r.terminated || r.truncated) break;
       }
@@ -191,6 +190,30 @@ TEST(Tasks, SameSeedSameTrajectory) {
     };
     EXPECT_EQ(run(3), run(3));
     EXPECT_NE(run(3), run(4));
+  }
+}
+
+TEST(Tasks, AResetAfterAnEpisodeEqualsAFreshEnv) {
+  for (const Structure& st : kStructures) {
+    SCOPED_TRACE(st.name);
+    auto episode = [&](Env& env, uint64_t seed) {
+      Rng rng(seed);
+      Eigen::VectorXd obs = env.reset(seed);
+      std::vector<double> trace(obs.data(), obs.data() + obs.size());
+      for (int t = 0; t < 200; ++t) {
+        Eigen::VectorXd a(env.action_size());
+        for (int i = 0; i < a.size(); ++i) a(i) = rng.uniform(-1, 1) * env.action_high()(i);
+        const StepResult r = env.step(a);
+        trace.insert(trace.end(), r.observation.data(),
+                     r.observation.data() + r.observation.size());
+        if (r.terminated || r.truncated) break;
+      }
+      return trace;
+    };
+    auto used = make_env(st.name);
+    episode(*used, 1);  // leaves contacts, warm starts and solver state behind
+    auto fresh = make_env(st.name);
+    EXPECT_EQ(episode(*used, 2), episode(*fresh, 2));
   }
 }
 
@@ -276,7 +299,8 @@ TEST(Tasks, HopperStandingStillEarnsTheHealthyBonus) {
   auto env = make_mujoco("Hopper-v3", no_noise());
   env->reset(0);
   const StepResult r = env->step(Eigen::VectorXd::Zero(3));
-  EXPECT_EQ(env->reward_term_names(), (std::vector<std::string>{"forward", "healthy", "ctrl_cost"}));
+  EXPECT_EQ(env->reward_term_names(),
+            (std::vector<std::string>{"forward", "healthy", "ctrl_cost"}));
   EXPECT_EQ(r.terms[1], 1.0);
   EXPECT_NEAR(r.terms[0], 0.0, 1e-3);  // barely moves in 8 ms
   EXPECT_EQ(r.terms[2], 0.0);

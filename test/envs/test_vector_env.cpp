@@ -23,7 +23,8 @@ TEST(VectorEnv, EqualsSteppingTheCopiesOneByOne) {
     seeds.push_back(Rng(42).split(i));
   }
   Eigen::MatrixXd obs = venv.reset();
-  for (int i = 0; i < n; ++i) EXPECT_EQ(Eigen::VectorXd(obs.row(i).transpose()), envs[i]->reset(seeds[i].next_u64()));
+  for (int i = 0; i < n; ++i)
+    EXPECT_EQ(Eigen::VectorXd(obs.row(i).transpose()), envs[i]->reset(seeds[i].next_u64()));
   Rng rng(7);
   int finished = 0;
   std::vector<double> returns(n, 0.0);
@@ -64,7 +65,8 @@ TEST(VectorEnv, ThreadCountDoesNotChangeResults) {
     trace.assign(obs.data(), obs.data() + obs.size());
     for (int t = 0; t < 100; ++t) {
       const VectorStep s = venv.step(random_actions(rng, 4, 6));
-      trace.insert(trace.end(), s.observations.data(), s.observations.data() + s.observations.size());
+      trace.insert(trace.end(), s.observations.data(),
+                   s.observations.data() + s.observations.size());
       trace.insert(trace.end(), s.rewards.data(), s.rewards.data() + s.rewards.size());
     }
     return trace;

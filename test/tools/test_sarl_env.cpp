@@ -14,7 +14,8 @@ struct Result {
 };
 
 Result run(const std::string& args, bool with_stderr = true) {
-  const std::string cmd = std::string(SARL_ENV_PATH) + " " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
+  const std::string cmd =
+      std::string(SARL_ENV_PATH) + " " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
   FILE* p = popen(cmd.c_str(), "r");
   Result r;
   std::array<char, 4096> buf;
@@ -37,12 +38,14 @@ TEST(SarlEnv, JsonSummary) {
   EXPECT_GT(j["steps_per_s"].get<double>(), 0);
   EXPECT_TRUE(j["mean_return"].is_number());
   // Same seed, same episodes.
-  const auto again = nlohmann::json::parse(run("--env Hopper-v3 --policy random --episodes 3 --seed 0 --json", false).out);
+  const auto again = nlohmann::json::parse(
+      run("--env Hopper-v3 --policy random --episodes 3 --seed 0 --json", false).out);
   EXPECT_EQ(j["returns"], again["returns"]);
 }
 
 TEST(SarlEnv, ZeroPolicyFromTheStartPose) {
-  const Result r = run("--env Walker2d-v3 --policy zero --no-reset-noise --episodes 2 --json", false);
+  const Result r =
+      run("--env Walker2d-v3 --policy zero --no-reset-noise --episodes 2 --json", false);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["mean_length"].get<double>(), 131.0);
@@ -52,7 +55,8 @@ TEST(SarlEnv, ZeroPolicyFromTheStartPose) {
 TEST(SarlEnv, BadInput) {
   Result r = run("--env Hopper-v9");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.out.find("unknown environment 'Hopper-v9' (environments: Hopper-v3, Walker2d-v3"), std::string::npos);
+  EXPECT_NE(r.out.find("unknown environment 'Hopper-v9' (environments: Hopper-v3, Walker2d-v3"),
+            std::string::npos);
   r = run("--env Hopper-v3 --policy smart");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("--policy: expected zero or random"), std::string::npos);

@@ -72,6 +72,7 @@ class MujocoEnv : public Env {
 
  private:
   bool state_is_valid() const;
+  void restore_initial_state();
   // MuJoCo's count of bad-state warnings; it resets the state itself when it raises one.
   int instability_warnings() const;
 
