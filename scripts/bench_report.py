@@ -47,7 +47,8 @@ def report_nn(times):
 
 
 def report_envs(times, labels):
-    print(f"{'task':<20} {'env steps/s':>12} {'raw steps/s':>12} {'env/raw':>8}")
+    if any(n.startswith("BM_EnvStep") for n in times):
+        print(f"{'task':<20} {'env steps/s':>12} {'raw steps/s':>12} {'env/raw':>8}")
     for name, t in sorted(times.items()):
         m = re.match(r"BM_EnvStep/task:(\d+)$", name)
         if not m:
@@ -56,10 +57,11 @@ def report_envs(times, labels):
         if raw is None:
             continue
         print(f"{labels.get(name, name):<20} {1 / t:>12.0f} {1 / raw:>12.0f} {raw / t:>8.2f}")
-    one = times.get("BM_VectorEnvStep/threads:1/real_time")
-    two = times.get("BM_VectorEnvStep/threads:2/real_time")
-    if one and two:
-        print(f"vector env (Hopper-v3 x8): 2 threads / 1 thread throughput = {one / two:.2f}")
+    for copies in (8, 16):
+        one = times.get(f"BM_VectorEnvStep/copies:{copies}/threads:1/real_time")
+        two = times.get(f"BM_VectorEnvStep/copies:{copies}/threads:2/real_time")
+        if one and two:
+            print(f"vector env (Hopper-v3 x{copies}): 2 threads / 1 thread throughput = {one / two:.2f}")
 
 
 def main(paths):
@@ -68,7 +70,7 @@ def main(paths):
         print(f"== {path}")
         if any(n.startswith("BM_ForwardRawEigen") for n in times):
             report_nn(times)
-        if any(n.startswith("BM_EnvStep") for n in times):
+        if any(n.startswith(("BM_EnvStep", "BM_VectorEnvStep")) for n in times):
             report_envs(times, labels)
 
 

@@ -89,8 +89,9 @@ void BM_RawMjStep(benchmark::State& state) {
 }
 
 void BM_VectorEnvStep(benchmark::State& state) {
-  const int threads = static_cast<int>(state.range(0));
-  envs::VectorEnv venv("Hopper-v3", 8, 0, threads);
+  const int copies = static_cast<int>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
+  envs::VectorEnv venv("Hopper-v3", copies, 0, threads);
   venv.reset();
   Rng rng(0);
   Eigen::MatrixXd actions(venv.size(), venv.action_size());
@@ -99,7 +100,7 @@ void BM_VectorEnvStep(benchmark::State& state) {
     benchmark::DoNotOptimize(venv.step(actions).rewards.data());
   }
   state.SetItemsProcessed(state.iterations() * venv.size());
-  state.SetLabel("Hopper-v3 x8, threads " + std::to_string(threads));
+  state.SetLabel("Hopper-v3 x" + std::to_string(copies) + ", threads " + std::to_string(threads));
 }
 
 // Registered pairwise (raw, env) per task.
@@ -110,7 +111,13 @@ const bool kRegistered = [] {
   }
   return true;
 }();
-BENCHMARK(BM_VectorEnvStep)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime();
+BENCHMARK(BM_VectorEnvStep)
+    ->ArgNames({"copies", "threads"})
+    ->Args({8, 1})
+    ->Args({8, 2})
+    ->Args({16, 1})
+    ->Args({16, 2})
+    ->UseRealTime();
 
 }  // namespace
 
