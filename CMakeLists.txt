@@ -27,6 +27,8 @@ catkin_package(
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
+  src/bounds/bounds.cpp
+  src/bounds/certificates.cpp
   src/common/atomic_file.cpp
   src/common/cli.cpp
   src/common/config.cpp
@@ -84,6 +86,8 @@ if(CATKIN_ENABLE_TESTING)
     common/test_config
     common/test_rng
     common/test_thread_pool
+    bounds/test_bounds
+    bounds/test_certificates
     envs/test_tasks
     envs/test_vector_env
     nn/test_tape

@@ -465,6 +465,104 @@ Var<T> stop_gradient(Var<T> a) {
   return a.tape->constant(a.value());
 }
 
+
+template <typename T>
+Var<T> reshape(Var<T> a, Index rows, Index cols) {
+  if (rows * cols != a.value().size()) throw std::invalid_argument("reshape: size changes");
+  Mat<T> out = Eigen::Map<const Mat<T>>(a.value().data(), rows, cols);
+  return a.tape->record(std::move(out), {a}, [a](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+    const Mat<T>& v = tp.value(a);
+    tp.accumulate(a, Eigen::Map<const Mat<T>>(g.data(), v.rows(), v.cols()));
+  });
+}
+
+template <typename T>
+Var<T> repeat_rows(Var<T> a, Index times) {
+  const Mat<T>& av = a.value();
+  Mat<T> out(av.rows() * times, av.cols());
+  for (Index i = 0; i < av.rows(); ++i) out.middleRows(i * times, times).rowwise() = av.row(i);
+  return a.tape->record(std::move(out), {a}, [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+    const Mat<T>& v = tp.value(a);
+    Mat<T> ga(v.rows(), v.cols());
+    for (Index i = 0; i < v.rows(); ++i) ga.row(i) = g.middleRows(i * times, times).colwise().sum();
+    tp.accumulate(a, ga);
+  });
+}
+
+template <typename T>
+Var<T> tile_rows(Var<T> a, Index times) {
+  Mat<T> out = a.value().replicate(times, 1);
+  return a.tape->record(std::move(out), {a}, [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+    const Index r = tp.value(a).rows();
+    Mat<T> ga = g.topRows(r);
+    for (Index k = 1; k < times; ++k) ga += g.middleRows(k * r, r);
+    tp.accumulate(a, ga);
+  });
+}
+
+template <typename T>
+Var<T> repeat_cols(Var<T> a, Index times) {
+  const Mat<T>& av = a.value();
+  Mat<T> out(av.rows(), av.cols() * times);
+  for (Index j = 0; j < av.cols(); ++j) out.middleCols(j * times, times).colwise() = av.col(j);
+  return a.tape->record(std::move(out), {a}, [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+    const Mat<T>& v = tp.value(a);
+    Mat<T> ga(v.rows(), v.cols());
+    for (Index j = 0; j < v.cols(); ++j) ga.col(j) = g.middleCols(j * times, times).rowwise().sum();
+    tp.accumulate(a, ga);
+  });
+}
+
+template <typename T>
+Var<T> select(const MatrixT<T>& mask, Var<T> a, Var<T> b) {
+  if (mask.rows() != a.rows() || mask.cols() != a.cols() || a.rows() != b.rows() ||
+      a.cols() != b.cols()) {
+    throw std::invalid_argument("select: shapes differ (mask " + std::to_string(mask.rows()) + "x" +
+                                std::to_string(mask.cols()) + ", operands " + std::to_string(a.rows()) +
+                                "x" + std::to_string(a.cols()) + " and " + std::to_string(b.rows()) +
+                                "x" + std::to_string(b.cols()) + ")");
+  }
+  Mat<T> out = (mask.array() != T(0)).select(a.value(), b.value());
+  return a.tape->record(std::move(out), {a, b},
+                        [a, b, mask](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          if (tp.requires_grad(a)) tp.accumulate(a, (mask.array() != T(0)).select(g, T(0)));
+                          if (tp.requires_grad(b)) tp.accumulate(b, (mask.array() != T(0)).select(T(0), g));
+                        });
+}
+
+template <typename T>
+Var<T> conv2d_matrix(Var<T> w, const Conv2dShape& s) {
+  const Mat<T>& wv = w.value();
+  if (wv.rows() != s.out_channels || wv.cols() != s.patch_size()) {
+    throw std::invalid_argument("conv2d_matrix: weight size does not match the layer shape");
+  }
+  // entry (o, oy, ox) x (c, iy, ix) = w(o, c, ki, kj) where the kernel tap lands on the pixel.
+  struct Tap {
+    Index row, col, weight;
+  };
+  std::vector<Tap> taps;
+  const int oh = s.out_height(), ow = s.out_width(), k = s.kernel_height;
+  for (int o = 0; o < s.out_channels; ++o)
+    for (int oy = 0; oy < oh; ++oy)
+      for (int ox = 0; ox < ow; ++ox)
+        for (int c = 0; c < s.in_channels; ++c)
+          for (int ki = 0; ki < k; ++ki)
+            for (int kj = 0; kj < s.kernel_width; ++kj) {
+              const int iy = oy * s.stride - s.padding + ki, ix = ox * s.stride - s.padding + kj;
+              if (iy < 0 || iy >= s.in_height || ix < 0 || ix >= s.in_width) continue;
+              taps.push_back({(o * oh + oy) * ow + ox, (c * s.in_height + iy) * s.in_width + ix,
+                              o * s.patch_size() + (c * k + ki) * s.kernel_width + kj});
+            }
+  Mat<T> out = Mat<T>::Zero(s.out_size(), s.in_size());
+  for (const Tap& t : taps) out(t.row, t.col) = wv.data()[t.weight];
+  return w.tape->record(std::move(out), {w}, [w, taps](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+    const Mat<T>& v = tp.value(w);
+    Mat<T> gw = Mat<T>::Zero(v.rows(), v.cols());
+    for (const Tap& t : taps) gw.data()[t.weight] += g(t.row, t.col);
+    tp.accumulate(w, gw);
+  });
+}
+
 namespace {
 
 // Unfolds one sample (C*H*W) into patches: row (c, ki, kj), column (oy, ox).
@@ -588,6 +686,12 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
   template Var<T> concat_cols(Var<T>, Var<T>);             \
   template Var<T> slice_cols(Var<T>, Index, Index);        \
   template Var<T> stop_gradient(Var<T>);                   \
+  template Var<T> reshape(Var<T>, Index, Index);           \
+  template Var<T> repeat_rows(Var<T>, Index);              \
+  template Var<T> tile_rows(Var<T>, Index);                \
+  template Var<T> repeat_cols(Var<T>, Index);              \
+  template Var<T> select(const MatrixT<T>&, Var<T>, Var<T>); \
+  template Var<T> conv2d_matrix(Var<T>, const Conv2dShape&); \
   template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);
 
 SA_RL_INSTANTIATE_TAPE(float)

@@ -11,6 +11,7 @@
 // finite-difference tests can check every gradient tightly.
 
 #include <Eigen/Core>
+#include <deque>
 #include <functional>
 #include <vector>
 
@@ -89,7 +90,9 @@ class Tape {
   Var<T> push(Node node);
 
   bool record_;
-  std::vector<Node> nodes_;
+  // A deque: values stay where they are while later operations append, so a reference from
+  // value() remains valid for the tape's lifetime.
+  std::deque<Node> nodes_;
 };
 
 // ---- operations -------------------------------------------------------------------------------
@@ -181,6 +184,21 @@ Var<T> slice_cols(Var<T> a, Eigen::Index begin, Eigen::Index count);
 // The same value, seen as a constant by backward().
 template <typename T>
 Var<T> stop_gradient(Var<T> a);
+// The same row-major data seen as rows x cols.
+template <typename T>
+Var<T> reshape(Var<T> a, Eigen::Index rows, Eigen::Index cols);
+// Each row repeated `times` times in place: r0 r0 r0 r1 r1 r1 ...
+template <typename T>
+Var<T> repeat_rows(Var<T> a, Eigen::Index times);
+// The whole matrix stacked `times` times: r0 r1 r0 r1 ...
+template <typename T>
+Var<T> tile_rows(Var<T> a, Eigen::Index times);
+// Each column repeated `times` times in place (e.g. a per-channel bias over the pixels).
+template <typename T>
+Var<T> repeat_cols(Var<T> a, Eigen::Index times);
+// where(mask, a, b) elementwise; mask is a constant of the same shape (nonzero: take a).
+template <typename T>
+Var<T> select(const MatrixT<T>& mask, Var<T> a, Var<T> b);
 
 struct Conv2dShape {
   int in_channels = 0, in_height = 0, in_width = 0;
@@ -198,5 +216,9 @@ struct Conv2dShape {
 // (out_channels*out_h*out_w), channel-major.
 template <typename T>
 Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& shape);
+// The conv layer's weights as the equivalent dense matrix (out_size x in_size), so that bound
+// propagation treats every layer as affine.
+template <typename T>
+Var<T> conv2d_matrix(Var<T> w, const Conv2dShape& shape);
 
 }  // namespace sa_rl::nn

@@ -1,0 +1,81 @@
+#pragma once
+
+// Bounds on a network's outputs over a box of inputs: interval bound propagation (IBP), CROWN
+// (backward linear relaxation, intermediate bounds by CROWN itself) and CROWN-IBP (IBP
+// intermediate bounds, CROWN for the output), and the mix beta * IBP + (1 - beta) * B used in
+// training. Every quantity is a tape operation, so any scalar function of the bounds has
+// gradients with respect to the network's parameters (the convex-relaxation regularizers of
+// SA-PPO, SA-DDPG and SA-DQN minimize such functions).
+//
+// Relaxations: ReLU: upper line through (l, 0) and (u, u); lower line y = a x with a = 1 if
+// u > -l else 0 (CROWN's adaptive choice). tanh: on a convex piece (u <= 0) the secant above and
+// the tangent at the midpoint below; on a concave piece (l >= 0) the reverse; across 0 two
+// parallel lines of slope min(tanh'(l), tanh'(u)) through the end points.
+
+#include <optional>
+#include <string>
+
+#include "sa_rl/nn/network.h"
+
+namespace sa_rl::bounds {
+
+using nn::MatrixT;
+using nn::Tape;
+using nn::Var;
+
+enum class Method { kIbp, kCrownIbp, kCrown };
+
+std::string to_string(Method m);  // "ibp", "crown-ibp", "crown"
+// Throws InputError listing the valid names.
+Method method_from_string(const std::string& name);
+
+// A box of inputs per sample (batch x input).
+template <typename T>
+struct InputBox {
+  MatrixT<T> lower, upper;
+};
+
+// The l-inf ball of per-dimension radius around each row of x, intersected with [lo, hi] when
+// `clip` is given. `radius` has one entry per input dimension (e.g. eps * std in raw units).
+template <typename T>
+InputBox<T> linf_box(const MatrixT<T>& x, const std::vector<T>& radius,
+                     std::optional<std::pair<T, T>> clip = std::nullopt);
+template <typename T>
+InputBox<T> linf_box(const MatrixT<T>& x, T radius, std::optional<std::pair<T, T>> clip = std::nullopt);
+
+// What to bound: C f(x). `matrix` is K x outputs for all samples (shared) or (batch*K) x outputs,
+// K rows per sample in sample order (per_sample).
+template <typename T>
+struct Specification {
+  MatrixT<T> matrix;
+  int rows_per_sample = 0;
+  bool per_sample = false;
+
+  static Specification shared(MatrixT<T> c) {
+    const int k = static_cast<int>(c.rows());
+    return {std::move(c), k, false};
+  }
+  static Specification per_sample_rows(MatrixT<T> c, int k) { return {std::move(c), k, true}; }
+};
+
+// batch x K (K = outputs without a specification).
+template <typename T>
+struct OutputBounds {
+  Var<T> lower, upper;
+};
+
+// Bounds of net (or of C net) over the box. If `grad` is given (sized like the parameters),
+// tape.backward() adds the parameter gradients into it.
+template <typename T>
+OutputBounds<T> compute_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net, const InputBox<T>& box,
+                               Method method, const Specification<T>* spec = nullptr,
+                               std::vector<T>* grad = nullptr);
+
+// beta * IBP + (1 - beta) * `inner` (CROWN-IBP or CROWN), for both bounds; sound for any beta in
+// [0, 1]. IBP's intermediate bounds are shared with CROWN-IBP.
+template <typename T>
+OutputBounds<T> mixed_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net, const InputBox<T>& box,
+                             T beta, Method inner, const Specification<T>* spec = nullptr,
+                             std::vector<T>* grad = nullptr);
+
+}  // namespace sa_rl::bounds

@@ -1,0 +1,80 @@
+#include "sa_rl/bounds/certificates.h"
+
+#include <stdexcept>
+
+namespace sa_rl::bounds {
+
+template <typename T>
+Var<T> gaussian_kl_upper_bound(const OutputBounds<T>& b, Var<T> clean_mean, Var<T> log_std) {
+  Var<T> deviation = maximum(abs(b.lower - clean_mean), abs(b.upper - clean_mean));
+  Var<T> two_var = exp(log_std * T(2)) * T(2);
+  return row_sum(square(deviation) / two_var);
+}
+
+ActionChangeBounds action_change_bounds(const nn::Matrix& lower, const nn::Matrix& upper,
+                                        const nn::Matrix& clean) {
+  if (lower.rows() != clean.rows() || lower.cols() != clean.cols() || upper.rows() != clean.rows() ||
+      upper.cols() != clean.cols()) {
+    throw std::invalid_argument("action_change_bounds: shapes differ");
+  }
+  const Eigen::MatrixXd d =
+      (upper - clean).cwiseMax(clean - lower).cwiseMax(0.0f).cast<double>();
+  ActionChangeBounds out;
+  out.l1 = d.rowwise().sum();
+  out.l2 = d.rowwise().norm();
+  out.linf = d.rowwise().maxCoeff();
+  out.range = (upper - lower).cast<double>().rowwise().sum() / static_cast<double>(clean.cols());
+  return out;
+}
+
+template <typename T>
+Specification<T> greedy_action_specification(const MatrixT<T>& q, std::vector<int>* greedy) {
+  const Eigen::Index n = q.rows(), a = q.cols();
+  if (a < 2) throw std::invalid_argument("greedy_action_specification: needs at least 2 actions");
+  MatrixT<T> c = MatrixT<T>::Zero(n * (a - 1), a);
+  if (greedy != nullptr) greedy->assign(static_cast<size_t>(n), 0);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::Index best;
+    q.row(i).maxCoeff(&best);
+    if (greedy != nullptr) (*greedy)[i] = static_cast<int>(best);
+    Eigen::Index row = i * (a - 1);
+    for (Eigen::Index j = 0; j < a; ++j) {
+      if (j == best) continue;
+      c(row, j) = 1;
+      c(row, best) = -1;
+      ++row;
+    }
+  }
+  return Specification<T>::per_sample_rows(std::move(c), static_cast<int>(a - 1));
+}
+
+ActionCertification certify_greedy_actions(const nn::Network& q, const nn::Matrix& states,
+                                           const InputBox<float>& box, Method method) {
+  ActionCertification out;
+  out.certified.assign(static_cast<size_t>(states.rows()), 1);
+  out.worst_margin = Eigen::VectorXd::Constant(states.rows(), -INFINITY);
+  const nn::Matrix qv = q.predict(states);
+  if (q.output_size() < 2) {
+    out.greedy.assign(static_cast<size_t>(states.rows()), 0);
+    out.rate = 1.0;
+    return out;
+  }
+  const Specification<float> spec = greedy_action_specification(qv, &out.greedy);
+  Tape<float> tape(false);
+  const nn::Matrix upper = compute_bounds(tape, q, box, method, &spec).upper.value();
+  int certified = 0;
+  for (Eigen::Index i = 0; i < upper.rows(); ++i) {
+    out.worst_margin(i) = upper.row(i).maxCoeff();
+    out.certified[i] = out.worst_margin(i) <= 0;
+    certified += out.certified[i];
+  }
+  out.rate = states.rows() > 0 ? certified / static_cast<double>(states.rows()) : 0.0;
+  return out;
+}
+
+template Var<float> gaussian_kl_upper_bound(const OutputBounds<float>&, Var<float>, Var<float>);
+template Var<double> gaussian_kl_upper_bound(const OutputBounds<double>&, Var<double>, Var<double>);
+template Specification<float> greedy_action_specification(const MatrixT<float>&, std::vector<int>*);
+template Specification<double> greedy_action_specification(const MatrixT<double>&, std::vector<int>*);
+
+}  // namespace sa_rl::bounds

@@ -1,0 +1,331 @@
+#include <gtest/gtest.h>
+
+#include "gradcheck.h"
+#include "sa_rl/bounds/bounds.h"
+#include "sa_rl/common/error.h"
+#include "sa_rl/nn/optimizer.h"
+
+namespace sa_rl::bounds {
+namespace {
+
+using nn::Activation;
+using nn::BasicNetwork;
+using nn::MatrixD;
+using test::random_matrix;
+using NetD = BasicNetwork<double>;
+
+NetD random_mlp(Rng& rng, int in, std::vector<int> hidden, int out, Activation act,
+                Activation out_act = Activation::kIdentity, double scale = 1.5) {
+  NetD net = NetD::mlp(in, hidden, out, act, out_act);
+  net.initialize_uniform(rng);
+  for (double& p : net.parameters()) p *= scale;  // larger weights: more unstable neurons
+  return net;
+}
+
+NetD random_convnet(Rng& rng) {
+  NetD net(2, 5, 5);
+  net.conv2d(3, 3, 1, 1, Activation::kRelu).conv2d(2, 3, 2, 0, Activation::kTanh).flatten().dense(
+      3, Activation::kIdentity);
+  net.initialize_uniform(rng);
+  return net;
+}
+
+struct Case {
+  const char* name;
+  Method method;
+  double beta;  // < 0: plain compute_bounds
+};
+const Case kCases[] = {{"ibp", Method::kIbp, -1},
+                       {"crown-ibp", Method::kCrownIbp, -1},
+                       {"crown", Method::kCrown, -1},
+                       {"mixed crown", Method::kCrown, 0.4},
+                       {"mixed crown-ibp", Method::kCrownIbp, 0.7}};
+
+std::pair<MatrixD, MatrixD> bounds_of(const NetD& net, const InputBox<double>& box, const Case& c,
+                                      const Specification<double>* spec = nullptr) {
+  Tape<double> tape(false);
+  const OutputBounds<double> b = c.beta < 0 ? compute_bounds(tape, net, box, c.method, spec)
+                                            : mixed_bounds(tape, net, box, c.beta, c.method, spec);
+  return {b.lower.value(), b.upper.value()};
+}
+
+MatrixD apply_spec(const MatrixD& y, const Specification<double>* spec) {
+  if (spec == nullptr) return y;
+  const int k = spec->rows_per_sample;
+  MatrixD out(y.rows(), k);
+  for (int i = 0; i < y.rows(); ++i) {
+    for (int r = 0; r < k; ++r) {
+      const int row = spec->per_sample ? i * k + r : r;
+      out(i, r) = spec->matrix.row(row).dot(y.row(i));
+    }
+  }
+  return out;
+}
+
+// Points of the box where the network is pushed hardest: random points, corners, and projected
+// gradient ascent/descent on every bounded quantity.
+std::vector<MatrixD> probe_points(const NetD& net, const InputBox<double>& box, Rng& rng,
+                                  const Specification<double>* spec) {
+  std::vector<MatrixD> points;
+  const MatrixD width = box.upper - box.lower;
+  for (int s = 0; s < 60; ++s) {
+    MatrixD x = box.lower;
+    for (int i = 0; i < x.size(); ++i) {
+      const double u = s < 20 ? (rng.uniform() < 0.5 ? 0.0 : 1.0) : rng.uniform();
+      x.data()[i] += u * width.data()[i];
+    }
+    points.push_back(x);
+  }
+  const int k = static_cast<int>(apply_spec(net.predict(box.lower), spec).cols());
+  for (int out = 0; out < k; ++out) {
+    for (double sign : {1.0, -1.0}) {
+      MatrixD x = (box.lower + box.upper) * 0.5;
+      for (int step = 0; step < 30; ++step) {
+        Tape<double> t;
+        Var<double> xv = t.variable(x);
+        Var<double> y = net.forward(t, xv);
+        if (spec != nullptr) {
+          MatrixD pick = MatrixD::Zero(x.rows(), net.output_size());
+          for (int i = 0; i < x.rows(); ++i) {
+            pick.row(i) = spec->matrix.row(spec->per_sample ? i * k + out : out);
+          }
+          t.backward(sum(y * t.constant(pick)) * sign);
+        } else {
+          t.backward(sum(slice_cols(y, out, 1)) * sign);
+        }
+        x += (width * 0.1).cwiseProduct(t.grad(xv).array().sign().matrix());
+        x = x.cwiseMax(box.lower).cwiseMin(box.upper);
+      }
+      points.push_back(x);
+    }
+  }
+  return points;
+}
+
+void expect_sound(const NetD& net, const InputBox<double>& box, Rng& rng,
+                  const Specification<double>* spec = nullptr) {
+  const std::vector<MatrixD> points = probe_points(net, box, rng, spec);
+  for (const Case& c : kCases) {
+    SCOPED_TRACE(c.name);
+    const auto [lb, ub] = bounds_of(net, box, c, spec);
+    for (const MatrixD& x : points) {
+      const MatrixD y = apply_spec(net.predict(x), spec);
+      ASSERT_TRUE((y.array() >= lb.array() - 1e-9).all()) << "below the lower bound";
+      ASSERT_TRUE((y.array() <= ub.array() + 1e-9).all()) << "above the upper bound";
+    }
+  }
+}
+
+TEST(Bounds, SoundOnRandomNetworks) {
+  Rng rng(1);
+  for (Activation act : {Activation::kTanh, Activation::kRelu}) {
+    for (double radius : {0.05, 0.3, 1.0}) {
+      const NetD net = random_mlp(rng, 5, {8, 7}, 3, act);
+      const InputBox<double> box = linf_box<double>(random_matrix(rng, 6, 5), radius);
+      expect_sound(net, box, rng);
+    }
+  }
+  // Mixed activations, a tanh output (DDPG's actor) and a conv net.
+  const NetD mixed = [&] {
+    NetD n(4);
+    n.dense(6, Activation::kTanh).dense(6, Activation::kRelu).dense(5, Activation::kIdentity).dense(
+        2, Activation::kTanh);
+    n.initialize_uniform(rng);
+    return n;
+  }();
+  expect_sound(mixed, linf_box<double>(random_matrix(rng, 5, 4), 0.4), rng);
+  expect_sound(random_convnet(rng), linf_box<double>(random_matrix(rng, 3, 50), 0.2), rng);
+}
+
+TEST(Bounds, SoundWithSpecifications) {
+  Rng rng(2);
+  const NetD net = random_mlp(rng, 4, {10}, 4, Activation::kRelu);
+  const MatrixD x = random_matrix(rng, 5, 4);
+  const InputBox<double> box = linf_box<double>(x, 0.2);
+  const Specification<double> shared = Specification<double>::shared(random_matrix(rng, 3, 4));
+  expect_sound(net, box, rng, &shared);
+  MatrixD per_sample = random_matrix(rng, 5 * 2, 4);
+  const Specification<double> rows = Specification<double>::per_sample_rows(per_sample, 2);
+  expect_sound(net, box, rng, &rows);
+}
+
+TEST(Bounds, SoundOnATrainedNetwork) {
+  Rng rng(3);
+  nn::Network net = nn::Network::mlp(6, {16, 16}, 2, Activation::kTanh, Activation::kIdentity);
+  net.initialize_orthogonal(rng, std::sqrt(2.0), 1.0);
+  nn::Adam adam(net.layout().total, nn::AdamOptions{1e-2f});
+  const nn::Matrix x = random_matrix(rng, 256, 6).cast<float>();
+  nn::Matrix y(256, 2);
+  y.col(0) = (3 * x.col(0)).array().sin();
+  y.col(1) = x.col(1).cwiseProduct(x.col(2)) * 4;
+  double first = 0, last = 0;
+  for (int step = 0; step < 400; ++step) {
+    std::vector<float> g(net.layout().total, 0.0f);
+    nn::Tape<float> t;
+    Var<float> loss = mean(square(net.forward(t, t.constant(x), &g) - t.constant(y)));
+    t.backward(loss);
+    (step == 0 ? first : last) = loss.value()(0, 0);
+    adam.step(net.parameters(), g);
+  }
+  ASSERT_LT(last, 0.5 * first);  // it did learn something
+  const NetD trained = net.cast<double>();
+  expect_sound(trained, linf_box<double>(random_matrix(rng, 8, 6), 0.1), rng);
+}
+
+TEST(Bounds, ZeroRadiusGivesTheValue) {
+  Rng rng(4);
+  for (Activation act : {Activation::kTanh, Activation::kRelu}) {
+    const NetD net = random_mlp(rng, 5, {8, 8}, 3, act, Activation::kTanh);
+    const MatrixD x = random_matrix(rng, 7, 5);
+    const MatrixD y = net.predict(x);
+    for (const Case& c : kCases) {
+      const auto [lb, ub] = bounds_of(net, linf_box<double>(x, 0.0), c);
+      EXPECT_LT((lb - y).cwiseAbs().maxCoeff(), 1e-9) << c.name;
+      EXPECT_LT((ub - y).cwiseAbs().maxCoeff(), 1e-9) << c.name;
+    }
+  }
+}
+
+TEST(Bounds, LinearNetworksAreBoundedExactly) {
+  Rng rng(5);
+  const NetD net = random_mlp(rng, 4, {6, 5}, 3, Activation::kIdentity);
+  const MatrixD x = random_matrix(rng, 4, 4);
+  const InputBox<double> box = linf_box<double>(x, 0.3);
+  // The composed affine map W x + b; its exact range over the box is W c + b +- |W| r.
+  MatrixD w = MatrixD::Identity(4, 4), b = MatrixD::Zero(1, 4);
+  for (size_t t = 0; t < net.layout().tensors.size(); t += 2) {
+    const auto& wt = net.layout().tensors[t];
+    const auto& bt = net.layout().tensors[t + 1];
+    const Eigen::Map<const MatrixD> wl(net.parameters().data() + wt.offset, wt.shape[0], wt.shape[1]);
+    const Eigen::Map<const MatrixD> bl(net.parameters().data() + bt.offset, 1, bt.shape[0]);
+    b = b * wl.transpose() + bl;
+    w = wl * w;
+  }
+  const MatrixD c = (x * w.transpose()).rowwise() + b.row(0);
+  const MatrixD r = MatrixD::Constant(4, 4, 0.3) * w.cwiseAbs().transpose();
+  for (Method m : {Method::kCrown, Method::kCrownIbp}) {
+    const auto [lb, ub] = bounds_of(net, box, {"", m, -1});
+    EXPECT_LT((lb - (c - r)).cwiseAbs().maxCoeff(), 1e-12) << to_string(m);
+    EXPECT_LT((ub - (c + r)).cwiseAbs().maxCoeff(), 1e-12) << to_string(m);
+  }
+  // IBP is exact for one affine layer, looser through several.
+  const auto [ilb, iub] = bounds_of(net, box, {"", Method::kIbp, -1});
+  EXPECT_GT((iub - ilb).sum(), (2 * r).sum() + 1e-6);
+  const NetD one = random_mlp(rng, 4, {}, 3, Activation::kIdentity);
+  MatrixD direct_lb, direct_ub;
+  {
+    const auto& wt = one.layout().tensors[0];
+    const Eigen::Map<const MatrixD> wl(one.parameters().data() + wt.offset, 3, 4);
+    const Eigen::Map<const MatrixD> bl(one.parameters().data() + wt.size, 1, 3);
+    const MatrixD cc = (x * wl.transpose()).rowwise() + bl.row(0);
+    const MatrixD rr = MatrixD::Constant(4, 4, 0.3) * wl.cwiseAbs().transpose();
+    direct_lb = cc - rr;
+    direct_ub = cc + rr;
+  }
+  const auto [olb, oub] = bounds_of(one, box, {"", Method::kIbp, -1});
+  EXPECT_LT((olb - direct_lb).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((oub - direct_ub).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(Bounds, CrownIsTighterThanIbpOnAverage) {
+  Rng rng(6);
+  for (Activation act : {Activation::kTanh, Activation::kRelu}) {
+    for (int trial = 0; trial < 4; ++trial) {
+      const NetD net = random_mlp(rng, 6, {16, 16}, 3, act);
+      const InputBox<double> box = linf_box<double>(random_matrix(rng, 16, 6), 0.1);
+      const auto [il, iu] = bounds_of(net, box, {"", Method::kIbp, -1});
+      const auto [cl, cu] = bounds_of(net, box, {"", Method::kCrown, -1});
+      EXPECT_LE((cu - cl).mean(), (iu - il).mean()) << "trial " << trial;
+    }
+  }
+}
+
+// d/dparams of a weighted sum of both bounds, against central differences.
+void expect_bound_gradients(NetD net, const InputBox<double>& box, const Case& c) {
+  Rng rng(7);
+  const MatrixD wl = random_matrix(rng, box.lower.rows(), net.output_size());
+  const MatrixD wu = random_matrix(rng, box.lower.rows(), net.output_size());
+  auto loss = [&](const NetD& n, std::vector<double>* grad) {
+    Tape<double> t(grad != nullptr);
+    const OutputBounds<double> b = c.beta < 0 ? compute_bounds<double>(t, n, box, c.method, nullptr, grad)
+                                              : mixed_bounds<double>(t, n, box, c.beta, c.method, nullptr, grad);
+    Var<double> l = sum(b.lower * t.constant(wl)) + sum(b.upper * t.constant(wu));
+    if (grad != nullptr) t.backward(l);
+    return l.value()(0, 0);
+  };
+  std::vector<double> analytic(net.layout().total, 0.0);
+  loss(net, &analytic);
+  const double h = 1e-6;
+  for (size_t i = 0; i < analytic.size(); ++i) {
+    const double p = net.parameters()[i];
+    net.parameters()[i] = p + h;
+    const double up = loss(net, nullptr);
+    net.parameters()[i] = p - h;
+    const double down = loss(net, nullptr);
+    net.parameters()[i] = p;
+    const double numeric = (up - down) / (2 * h);
+    ASSERT_NEAR(analytic[i], numeric, 1e-5 * std::max(1.0, std::abs(numeric)))
+        << c.name << ", parameter " << i;
+  }
+}
+
+TEST(Bounds, GradientsWithRespectToParameters) {
+  Rng rng(8);
+  for (Activation act : {Activation::kTanh, Activation::kRelu}) {
+    const NetD net = random_mlp(rng, 3, {5, 4}, 2, act, Activation::kIdentity, 1.0);
+    const InputBox<double> box = linf_box<double>(random_matrix(rng, 4, 3), 0.3);
+    for (const Case& c : kCases) expect_bound_gradients(net, box, c);
+  }
+  const NetD conv = random_convnet(rng);
+  const InputBox<double> box = linf_box<double>(random_matrix(rng, 2, 50), 0.1);
+  for (const Case& c : kCases) expect_bound_gradients(conv, box, c);
+}
+
+TEST(Bounds, FloatAgreesWithDouble) {
+  Rng rng(9);
+  const NetD net = random_mlp(rng, 11, {64, 64}, 3, Activation::kTanh);
+  const MatrixD x = random_matrix(rng, 16, 11);
+  const nn::Network netf = net.cast<float>();
+  for (const Case& c : kCases) {
+    const auto [lb, ub] = bounds_of(net, linf_box<double>(x, 0.075), c);
+    Tape<float> t(false);
+    const OutputBounds<float> f = compute_bounds(t, netf, linf_box<float>(x.cast<float>(), 0.075f), c.method);
+    if (c.beta >= 0) continue;
+    EXPECT_LT((f.lower.value().cast<double>() - lb).cwiseAbs().maxCoeff(), 1e-4) << c.name;
+    EXPECT_LT((f.upper.value().cast<double>() - ub).cwiseAbs().maxCoeff(), 1e-4) << c.name;
+  }
+}
+
+TEST(Bounds, InputBoxes) {
+  MatrixD x(2, 3);
+  x << 0.0, 1.0, 9.95, -9.99, 0.5, 0.0;
+  const InputBox<double> b = linf_box<double>(x, {0.1, 0.2, 0.3}, std::make_pair(-10.0, 10.0));
+  EXPECT_DOUBLE_EQ(b.lower(0, 1), 0.8);
+  EXPECT_DOUBLE_EQ(b.upper(0, 2), 10.0);  // clipped
+  EXPECT_DOUBLE_EQ(b.lower(1, 0), -10.0);
+  EXPECT_THROW(linf_box<double>(x, {0.1, 0.2}), std::invalid_argument);
+  EXPECT_THROW(linf_box<double>(x, -0.1), std::invalid_argument);
+}
+
+TEST(Bounds, BadInput) {
+  Rng rng(10);
+  const NetD net = random_mlp(rng, 3, {4}, 2, Activation::kRelu);
+  Tape<double> t(false);
+  EXPECT_THROW(compute_bounds(t, net, linf_box<double>(random_matrix(rng, 2, 4), 0.1), Method::kCrown),
+               std::invalid_argument);
+  InputBox<double> inverted = linf_box<double>(random_matrix(rng, 2, 3), 0.1);
+  std::swap(inverted.lower, inverted.upper);
+  EXPECT_THROW(compute_bounds(t, net, inverted, Method::kIbp), std::invalid_argument);
+  const Specification<double> wrong = Specification<double>::shared(MatrixD::Ones(2, 3));
+  EXPECT_THROW(compute_bounds(t, net, linf_box<double>(random_matrix(rng, 2, 3), 0.1), Method::kCrown, &wrong),
+               std::invalid_argument);
+  try {
+    method_from_string("alpha-crown");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "unknown bound method 'alpha-crown' (expected ibp, crown or crown-ibp)");
+  }
+}
+
+}  // namespace
+}  // namespace sa_rl::bounds
