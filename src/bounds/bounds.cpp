@@ -1,5 +1,6 @@
 #include "sa_rl/bounds/bounds.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "sa_rl/common/error.h"
@@ -74,11 +75,8 @@ Var<T> relax_lambda(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
   const Mat<T>& nv = neg.value();
   Mat<T> out(lv.rows(), lv.cols());
   for (Index r = 0; r < lv.rows(); ++r) {
-    const Index i = r / k;
-    for (Index j = 0; j < lv.cols(); ++j) {
-      const T l = lv(r, j);
-      out(r, j) = l * (l >= 0 ? pv(i, j) : nv(i, j));
-    }
+    const auto l = lv.row(r).array();
+    out.row(r) = l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array());
   }
   return lambda.tape->record(
       std::move(out), {lambda, pos, neg}, [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
@@ -118,13 +116,8 @@ Var<T> relax_bias(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
   const Mat<T>& nv = neg.value();
   Mat<T> out(lv.rows(), 1);
   for (Index r = 0; r < lv.rows(); ++r) {
-    const Index i = r / k;
-    T acc = 0;
-    for (Index j = 0; j < lv.cols(); ++j) {
-      const T l = lv(r, j);
-      acc += l * (l >= 0 ? pv(i, j) : nv(i, j));
-    }
-    out(r, 0) = acc;
+    const auto l = lv.row(r).array();
+    out(r, 0) = (l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array())).sum();
   }
   return lambda.tape->record(
       std::move(out), {lambda, pos, neg}, [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
@@ -312,6 +305,7 @@ class Propagator {
   void run_ibp() {
     Var<T> c = center_, r = radius_;
     ibp_.clear();
+    ibp_lines_.clear();
     for (int i = 0; i < num_layers(); ++i) {
       const Affine<T>& a = layers_[i];
       Var<T> cz = nn::linear(c, a.w, a.b);
@@ -333,6 +327,7 @@ class Propagator {
   void run_crown_intermediate() {
     if (ibp_.empty()) run_ibp();
     crown_.assign(1, ibp_[0]);
+    crown_lines_.clear();
     for (int j = 1; j < num_layers(); ++j) {
       const bool needed = layers_[j].act != Activation::kIdentity;
       if (!needed) {
@@ -408,7 +403,7 @@ class Propagator {
   void relax(int i, Var<T>& lambda, Var<T>& bias, Index k, bool upper,
              const std::vector<Interval<T>>& pre) {
     if (layers_[i].act == Activation::kIdentity) return;
-    const Lines<T> lines = activation_lines(layers_[i].act, pre[i].lower, pre[i].upper);
+    const Lines<T>& lines = lines_for(i, pre);
     // For an upper bound, positive coefficients take the upper line; for a lower bound, the
     // lower one.
     Var<T> pos_slope = upper ? lines.upper_slope : lines.lower_slope;
@@ -433,8 +428,18 @@ class Propagator {
     return upper ? at_center + spread + bias : at_center - spread + bias;
   }
 
+  // The relaxation of activation i for the interval set `pre`, computed once per layer and set
+  // (every backward pass through layer i uses the same lines).
+  const Lines<T>& lines_for(int i, const std::vector<Interval<T>>& pre) {
+    auto& cache = &pre == &crown_ ? crown_lines_ : ibp_lines_;
+    if (cache.size() != layers_.size()) cache.assign(layers_.size(), std::nullopt);
+    if (!cache[i]) cache[i] = activation_lines(layers_[i].act, pre[i].lower, pre[i].upper);
+    return *cache[i];
+  }
+
   Tape<T>& tape_;
   Index batch_;
+  std::vector<std::optional<Lines<T>>> ibp_lines_, crown_lines_;
   Var<T> center_, radius_;
   std::vector<Affine<T>> layers_;
   std::vector<Interval<T>> ibp_, crown_;
@@ -447,7 +452,7 @@ OutputBounds<T> bounds_by(Propagator<T>& p, Method method, const Specification<T
     case Method::kIbp:
       return p.ibp_output(spec);
     case Method::kCrownIbp:
-      p.run_ibp();
+      if (p.ibp_intervals().empty()) p.run_ibp();
       return p.crown_output(spec, p.ibp_intervals());
     case Method::kCrown:
       p.run_crown_intermediate();
@@ -456,36 +461,75 @@ OutputBounds<T> bounds_by(Propagator<T>& p, Method method, const Specification<T
   throw std::logic_error("bounds: unknown method");
 }
 
+// Without gradients, samples are independent: bound them in chunks, each on a tape of its own,
+// so that CROWN's (samples x neurons) x neurons coefficient matrices stay in cache instead of
+// growing to hundreds of megabytes (2048 Hopper states: 520 ms in one piece).
+constexpr Index kChunk = 64;
+
+template <typename T, typename Fn>
+OutputBounds<T> in_chunks(Tape<T>& tape, const InputBox<T>& box, const Specification<T>* spec, Fn bound) {
+  const Index n = box.lower.rows();
+  if (tape.recording() || n <= kChunk) return bound(tape, box, spec);
+  MatrixT<T> lower, upper;
+  for (Index begin = 0; begin < n; begin += kChunk) {
+    const Index rows = std::min(kChunk, n - begin);
+    const InputBox<T> part{box.lower.middleRows(begin, rows), box.upper.middleRows(begin, rows)};
+    std::optional<Specification<T>> part_spec;
+    if (spec != nullptr) {
+      part_spec = *spec;
+      if (spec->per_sample) {
+        part_spec->matrix = spec->matrix.middleRows(begin * spec->rows_per_sample, rows * spec->rows_per_sample);
+      }
+    }
+    Tape<T> local(false);
+    const OutputBounds<T> b = bound(local, part, part_spec ? &*part_spec : nullptr);
+    if (begin == 0) {
+      lower.resize(n, b.lower.cols());
+      upper.resize(n, b.upper.cols());
+    }
+    lower.middleRows(begin, rows) = b.lower.value();
+    upper.middleRows(begin, rows) = b.upper.value();
+  }
+  return {tape.constant(std::move(lower)), tape.constant(std::move(upper))};
+}
+
 }  // namespace
 
 template <typename T>
 OutputBounds<T> compute_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box,
-                               Method method, const Specification<T>* spec, std::vector<T>* grad) {
-  Propagator<T> p(tape, net, box, grad);
-  return bounds_by(p, method, spec);
+                               Method method, const NonDeducedT<Specification<T>>* spec,
+                               NonDeducedT<std::vector<T>>* grad) {
+  return in_chunks(tape, box, spec, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
+    Propagator<T> p(t, net, b, grad);
+    return bounds_by(p, method, s);
+  });
 }
 
 template <typename T>
 OutputBounds<T> mixed_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box,
-                             T beta, Method inner, const Specification<T>* spec,
-                             std::vector<T>* grad) {
+                             NonDeducedT<T> beta, Method inner,
+                             const NonDeducedT<Specification<T>>* spec,
+                             NonDeducedT<std::vector<T>>* grad) {
   if (!(beta >= 0 && beta <= 1)) throw std::invalid_argument("mixed_bounds: beta must be in [0, 1]");
   if (inner == Method::kIbp) throw std::invalid_argument("mixed_bounds: inner must be crown or crown-ibp");
-  Propagator<T> p(tape, net, box, grad);
-  const OutputBounds<T> ibp = p.ibp_output(spec);
-  if (beta == 1) return ibp;
-  const OutputBounds<T> b = bounds_by(p, inner, spec);
-  if (beta == 0) return b;
-  return {ibp.lower * beta + b.lower * (T(1) - beta), ibp.upper * beta + b.upper * (T(1) - beta)};
+  return in_chunks(tape, box, spec, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
+    Propagator<T> p(t, net, b, grad);
+    const OutputBounds<T> ibp = p.ibp_output(s);
+    if (beta == 1) return ibp;
+    const OutputBounds<T> other = bounds_by(p, inner, s);
+    if (beta == 0) return other;
+    return OutputBounds<T>{ibp.lower * beta + other.lower * (T(1) - beta),
+                           ibp.upper * beta + other.upper * (T(1) - beta)};
+  });
 }
 
 #define SA_RL_INSTANTIATE_BOUNDS(T)                                                               \
   template InputBox<T> linf_box(const MatrixT<T>&, const std::vector<T>&,                        \
                                 std::optional<std::pair<T, T>>);                                  \
   template InputBox<T> linf_box(const MatrixT<T>&, T, std::optional<std::pair<T, T>>);           \
-  template OutputBounds<T> compute_bounds(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&,  \
+  template OutputBounds<T> compute_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&,  \
                                           Method, const Specification<T>*, std::vector<T>*);      \
-  template OutputBounds<T> mixed_bounds(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, T, \
+  template OutputBounds<T> mixed_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, T, \
                                         Method, const Specification<T>*, std::vector<T>*);
 
 SA_RL_INSTANTIATE_BOUNDS(float)

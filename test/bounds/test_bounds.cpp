@@ -247,8 +247,8 @@ void expect_bound_gradients(NetD net, const InputBox<double>& box, const Case& c
   const MatrixD wu = random_matrix(rng, box.lower.rows(), net.output_size());
   auto loss = [&](const NetD& n, std::vector<double>* grad) {
     Tape<double> t(grad != nullptr);
-    const OutputBounds<double> b = c.beta < 0 ? compute_bounds<double>(t, n, box, c.method, nullptr, grad)
-                                              : mixed_bounds<double>(t, n, box, c.beta, c.method, nullptr, grad);
+    const OutputBounds<double> b = c.beta < 0 ? compute_bounds(t, n, box, c.method, nullptr, grad)
+                                              : mixed_bounds(t, n, box, c.beta, c.method, nullptr, grad);
     Var<double> l = sum(b.lower * t.constant(wl)) + sum(b.upper * t.constant(wu));
     if (grad != nullptr) t.backward(l);
     return l.value()(0, 0);

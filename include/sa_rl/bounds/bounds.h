@@ -25,6 +25,14 @@ using nn::Var;
 
 enum class Method { kIbp, kCrownIbp, kCrown };
 
+// Keeps the optional arguments out of template deduction, so nullptr can be passed for them.
+template <typename T>
+struct NonDeduced {
+  using type = T;
+};
+template <typename T>
+using NonDeducedT = typename NonDeduced<T>::type;
+
 std::string to_string(Method m);  // "ibp", "crown-ibp", "crown"
 // Throws InputError listing the valid names.
 Method method_from_string(const std::string& name);
@@ -68,14 +76,16 @@ struct OutputBounds {
 // tape.backward() adds the parameter gradients into it.
 template <typename T>
 OutputBounds<T> compute_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net, const InputBox<T>& box,
-                               Method method, const Specification<T>* spec = nullptr,
-                               std::vector<T>* grad = nullptr);
+                               Method method,
+                               const NonDeducedT<Specification<T>>* spec = nullptr,
+                               NonDeducedT<std::vector<T>>* grad = nullptr);
 
 // beta * IBP + (1 - beta) * `inner` (CROWN-IBP or CROWN), for both bounds; sound for any beta in
 // [0, 1]. IBP's intermediate bounds are shared with CROWN-IBP.
 template <typename T>
 OutputBounds<T> mixed_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net, const InputBox<T>& box,
-                             T beta, Method inner, const Specification<T>* spec = nullptr,
-                             std::vector<T>* grad = nullptr);
+                             NonDeducedT<T> beta, Method inner,
+                             const NonDeducedT<Specification<T>>* spec = nullptr,
+                             NonDeducedT<std::vector<T>>* grad = nullptr);
 
 }  // namespace sa_rl::bounds

@@ -1,0 +1,59 @@
+// Bound propagation on the Hopper policy shape (11 -> 64 -> 64 -> 3, tanh), 2048 states,
+// eps 0.075, single thread: bounds alone (certification) and bounds + parameter gradients
+// (the convex-relaxation regularizer in training).
+
+#include <benchmark/benchmark.h>
+
+#include "sa_rl/bounds/bounds.h"
+
+namespace {
+
+using namespace sa_rl;
+using bounds::Method;
+
+struct Fixture {
+  nn::Network net = nn::Network::mlp(11, {64, 64}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
+  bounds::InputBox<float> box;
+  explicit Fixture(int batch) {
+    Rng rng(0);
+    net.initialize_orthogonal(rng, std::sqrt(2.0), 0.01);
+    nn::Matrix x(batch, 11);
+    for (int i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.normal());
+    box = bounds::linf_box<float>(x, 0.075f);
+  }
+};
+
+const Method kMethods[] = {Method::kIbp, Method::kCrownIbp, Method::kCrown};
+
+void BM_Bounds(benchmark::State& state) {
+  const Method m = kMethods[state.range(0)];
+  Fixture f(2048);
+  for (auto _ : state) {
+    nn::Tape<float> tape(false);
+    const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, f.net, f.box, m);
+    benchmark::DoNotOptimize(b.upper.value().data());
+  }
+  state.SetLabel(bounds::to_string(m));
+  state.SetItemsProcessed(state.iterations() * 2048);
+}
+
+void BM_BoundsWithGradient(benchmark::State& state) {
+  const Method m = kMethods[state.range(0)];
+  Fixture f(2048);
+  std::vector<float> grad(f.net.layout().total, 0.0f);
+  for (auto _ : state) {
+    nn::Tape<float> tape;
+    const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, f.net, f.box, m, nullptr, &grad);
+    tape.backward(sum(b.upper - b.lower));
+    benchmark::DoNotOptimize(grad.data());
+  }
+  state.SetLabel(bounds::to_string(m));
+  state.SetItemsProcessed(state.iterations() * 2048);
+}
+
+BENCHMARK(BM_Bounds)->Arg(0)->Arg(1)->Arg(2)->ArgName("method")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BoundsWithGradient)->Arg(0)->Arg(1)->Arg(2)->ArgName("method")->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
