@@ -32,6 +32,7 @@ add_library(sa_rl_core
   src/common/atomic_file.cpp
   src/common/cli.cpp
   src/common/config.cpp
+  src/common/csv.cpp
   src/common/log.cpp
   src/common/rng.cpp
   src/common/thread_pool.cpp
@@ -61,8 +62,10 @@ add_executable(samdp_solve src/tools/samdp_solve.cpp)
 target_link_libraries(samdp_solve sa_rl_core)
 add_executable(sarl_env src/tools/sarl_env.cpp)
 target_link_libraries(sarl_env sa_rl_core)
+add_executable(certify_tool src/tools/certify_tool.cpp)
+target_link_libraries(certify_tool sa_rl_core)
 
-install(TARGETS sa_rl_core samdp_solve sarl_env
+install(TARGETS sa_rl_core samdp_solve sarl_env certify_tool
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -119,4 +122,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(tools_test_sarl_env sa_rl_core ${GTEST_MAIN_LIBRARIES})
   target_compile_definitions(tools_test_sarl_env PRIVATE SARL_ENV_PATH="$<TARGET_FILE:sarl_env>")
   add_dependencies(tools_test_sarl_env sarl_env)
+  catkin_add_gtest(tools_test_certify_tool test/tools/test_certify_tool.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  target_link_libraries(tools_test_certify_tool sa_rl_core ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(tools_test_certify_tool PRIVATE CERTIFY_TOOL_PATH="$<TARGET_FILE:certify_tool>")
+  add_dependencies(tools_test_certify_tool certify_tool)
 endif()

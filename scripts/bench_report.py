@@ -64,12 +64,26 @@ def report_envs(times, labels):
             print(f"vector env (Hopper-v3 x{copies}): 2 threads / 1 thread throughput = {one / two:.2f}")
 
 
+def report_bounds(times, labels):
+    print(f"{'method':<12} {'bounds':>10} {'+ gradient':>11} {'bounds / IBP':>13}")
+    ibp = times.get("BM_Bounds/method:0")
+    for i in range(3):
+        t = times.get(f"BM_Bounds/method:{i}")
+        g = times.get(f"BM_BoundsWithGradient/method:{i}")
+        if t is None:
+            continue
+        gtxt = f"{g * 1e3:>9.1f}ms" if g else f"{'-':>11}"
+        print(f"{labels.get(f'BM_Bounds/method:{i}', i):<12} {t * 1e3:>8.2f}ms {gtxt} {t / ibp:>13.1f}")
+
+
 def main(paths):
     for path in paths:
         times, labels = load(path)
         print(f"== {path}")
         if any(n.startswith("BM_ForwardRawEigen") for n in times):
             report_nn(times)
+        if any(n.startswith("BM_Bounds") for n in times):
+            report_bounds(times, labels)
         if any(n.startswith(("BM_EnvStep", "BM_VectorEnvStep")) for n in times):
             report_envs(times, labels)
 

@@ -12,7 +12,8 @@ using namespace sa_rl;
 using bounds::Method;
 
 struct Fixture {
-  nn::Network net = nn::Network::mlp(11, {64, 64}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
+  nn::Network net =
+      nn::Network::mlp(11, {64, 64}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
   bounds::InputBox<float> box;
   explicit Fixture(int batch) {
     Rng rng(0);
@@ -43,7 +44,8 @@ void BM_BoundsWithGradient(benchmark::State& state) {
   std::vector<float> grad(f.net.layout().total, 0.0f);
   for (auto _ : state) {
     nn::Tape<float> tape;
-    const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, f.net, f.box, m, nullptr, &grad);
+    const bounds::OutputBounds<float> b =
+        bounds::compute_bounds(tape, f.net, f.box, m, nullptr, &grad);
     tape.backward(sum(b.upper - b.lower));
     benchmark::DoNotOptimize(grad.data());
   }
@@ -52,7 +54,12 @@ void BM_BoundsWithGradient(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Bounds)->Arg(0)->Arg(1)->Arg(2)->ArgName("method")->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_BoundsWithGradient)->Arg(0)->Arg(1)->Arg(2)->ArgName("method")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BoundsWithGradient)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -79,7 +79,8 @@ Var<T> relax_lambda(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
     out.row(r) = l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array());
   }
   return lambda.tape->record(
-      std::move(out), {lambda, pos, neg}, [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+      std::move(out), {lambda, pos, neg},
+      [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
         const Mat<T>& l = tp.value(lambda);
         const Mat<T>& p = tp.value(pos);
         const Mat<T>& n = tp.value(neg);
@@ -89,16 +90,11 @@ Var<T> relax_lambda(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
         Mat<T> gp = Mat<T>::Zero(p.rows(), p.cols()), gn = Mat<T>::Zero(n.rows(), n.cols());
         for (Index r = 0; r < l.rows(); ++r) {
           const Index i = r / k;
-          for (Index j = 0; j < l.cols(); ++j) {
-            const T lr = l(r, j);
-            if (lr >= 0) {
-              if (want_l) gl(r, j) = g(r, j) * p(i, j);
-              gp(i, j) += g(r, j) * lr;
-            } else {
-              if (want_l) gl(r, j) = g(r, j) * n(i, j);
-              gn(i, j) += g(r, j) * lr;
-            }
-          }
+          const auto lr = l.row(r).array();
+          const auto gr = g.row(r).array();
+          if (want_l) gl.row(r) = gr * (lr >= 0).select(p.row(i).array(), n.row(i).array());
+          gp.row(i).array() += gr * lr.max(T(0));
+          gn.row(i).array() += gr * lr.min(T(0));
         }
         if (want_l) tp.accumulate(lambda, gl);
         if (want_pn) {
@@ -120,7 +116,8 @@ Var<T> relax_bias(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
     out(r, 0) = (l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array())).sum();
   }
   return lambda.tape->record(
-      std::move(out), {lambda, pos, neg}, [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+      std::move(out), {lambda, pos, neg},
+      [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
         const Mat<T>& l = tp.value(lambda);
         const Mat<T>& p = tp.value(pos);
         const Mat<T>& n = tp.value(neg);
@@ -130,16 +127,10 @@ Var<T> relax_bias(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
         for (Index r = 0; r < l.rows(); ++r) {
           const Index i = r / k;
           const T gr = g(r, 0);
-          for (Index j = 0; j < l.cols(); ++j) {
-            const T lr = l(r, j);
-            if (lr >= 0) {
-              if (want_l) gl(r, j) = gr * p(i, j);
-              gp(i, j) += gr * lr;
-            } else {
-              if (want_l) gl(r, j) = gr * n(i, j);
-              gn(i, j) += gr * lr;
-            }
-          }
+          const auto lr = l.row(r).array();
+          if (want_l) gl.row(r) = gr * (lr >= 0).select(p.row(i).array(), n.row(i).array());
+          gp.row(i).array() += gr * lr.max(T(0));
+          gn.row(i).array() += gr * lr.min(T(0));
         }
         if (want_l) tp.accumulate(lambda, gl);
         tp.accumulate(pos, gp);
@@ -154,20 +145,23 @@ Var<T> row_dot_repeated(Var<T> lambda, Var<T> x, Index k) {
   const Mat<T>& xv = x.value();
   Mat<T> out(lv.rows(), 1);
   for (Index r = 0; r < lv.rows(); ++r) out(r, 0) = lv.row(r).dot(xv.row(r / k));
-  return lambda.tape->record(std::move(out), {lambda, x}, [lambda, x, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-    const Mat<T>& l = tp.value(lambda);
-    const Mat<T>& xv2 = tp.value(x);
-    if (tp.requires_grad(lambda)) {
-      Mat<T> gl(l.rows(), l.cols());
-      for (Index r = 0; r < l.rows(); ++r) gl.row(r) = g(r, 0) * xv2.row(r / k);
-      tp.accumulate(lambda, gl);
-    }
-    if (tp.requires_grad(x)) {
-      Mat<T> gx = Mat<T>::Zero(xv2.rows(), xv2.cols());
-      for (Index r = 0; r < l.rows(); ++r) gx.row(r / k) += g(r, 0) * l.row(r);
-      tp.accumulate(x, gx);
-    }
-  });
+  return lambda.tape->record(std::move(out), {lambda, x},
+                             [lambda, x, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                               const Mat<T>& l = tp.value(lambda);
+                               const Mat<T>& xv2 = tp.value(x);
+                               if (tp.requires_grad(lambda)) {
+                                 Mat<T> gl(l.rows(), l.cols());
+                                 for (Index r = 0; r < l.rows(); ++r)
+                                   gl.row(r) = g(r, 0) * xv2.row(r / k);
+                                 tp.accumulate(lambda, gl);
+                               }
+                               if (tp.requires_grad(x)) {
+                                 Mat<T> gx = Mat<T>::Zero(xv2.rows(), xv2.cols());
+                                 for (Index r = 0; r < l.rows(); ++r)
+                                   gx.row(r / k) += g(r, 0) * l.row(r);
+                                 tp.accumulate(x, gx);
+                               }
+                             });
 }
 
 // ---- relaxations ------------------------------------------------------------------------------
@@ -224,8 +218,8 @@ Lines<T> tanh_lines(Var<T> l, Var<T> u) {
   Var<T> secant_bias = tl - secant * l;
   Var<T> k = minimum(1.0 - square(tl), 1.0 - square(tu));
   Lines<T> lines;
-  // Upper: secant on convex pieces, tangent on concave (and narrow) ones, slope k through (u, tanh u)
-  // across zero.
+  // Upper: secant on convex pieces, tangent on concave (and narrow) ones, slope k through (u, tanh
+  // u) across zero.
   lines.upper_slope = select(convex, secant, select(crossing, k, dm));
   lines.upper_bias = select(convex, secant_bias, select(crossing, tu - k * u, tangent_bias));
   lines.lower_slope = select(concave, secant, select(crossing, k, dm));
@@ -244,9 +238,9 @@ Lines<T> activation_lines(Activation a, Var<T> l, Var<T> u) {
 
 template <typename T>
 struct Affine {
-  Var<T> w;       // out x in
-  Var<T> b;       // 1 x out
-  Var<T> b_col;   // out x 1
+  Var<T> w;      // out x in
+  Var<T> b;      // 1 x out
+  Var<T> b_col;  // out x 1
   Activation act;
 };
 
@@ -258,7 +252,8 @@ struct Interval {
 template <typename T>
 class Propagator {
  public:
-  Propagator(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box, std::vector<T>* grad)
+  Propagator(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box,
+             std::vector<T>* grad)
       : tape_(tape), batch_(box.lower.rows()) {
     if (box.lower.cols() != net.input_size() || box.upper.rows() != box.lower.rows() ||
         box.upper.cols() != box.lower.cols()) {
@@ -387,8 +382,9 @@ class Propagator {
   Var<T> spec_matrix(const Specification<T>& spec) {
     const Index outputs = layers_.back().w.rows();
     if (spec.matrix.cols() != outputs || spec.rows_per_sample <= 0) {
-      throw std::invalid_argument("bounds: specification has " + std::to_string(spec.matrix.cols()) +
-                                  " columns for " + std::to_string(outputs) + " outputs");
+      throw std::invalid_argument("bounds: specification has " +
+                                  std::to_string(spec.matrix.cols()) + " columns for " +
+                                  std::to_string(outputs) + " outputs");
     }
     if (spec.per_sample) {
       if (spec.matrix.rows() != batch_ * spec.rows_per_sample) {
@@ -467,7 +463,8 @@ OutputBounds<T> bounds_by(Propagator<T>& p, Method method, const Specification<T
 constexpr Index kChunk = 64;
 
 template <typename T, typename Fn>
-OutputBounds<T> in_chunks(Tape<T>& tape, const InputBox<T>& box, const Specification<T>* spec, Fn bound) {
+OutputBounds<T> in_chunks(Tape<T>& tape, const InputBox<T>& box, const Specification<T>* spec,
+                          Fn bound) {
   const Index n = box.lower.rows();
   if (tape.recording() || n <= kChunk) return bound(tape, box, spec);
   MatrixT<T> lower, upper;
@@ -478,7 +475,8 @@ OutputBounds<T> in_chunks(Tape<T>& tape, const InputBox<T>& box, const Specifica
     if (spec != nullptr) {
       part_spec = *spec;
       if (spec->per_sample) {
-        part_spec->matrix = spec->matrix.middleRows(begin * spec->rows_per_sample, rows * spec->rows_per_sample);
+        part_spec->matrix =
+            spec->matrix.middleRows(begin * spec->rows_per_sample, rows * spec->rows_per_sample);
       }
     }
     Tape<T> local(false);
@@ -499,10 +497,11 @@ template <typename T>
 OutputBounds<T> compute_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box,
                                Method method, const NonDeducedT<Specification<T>>* spec,
                                NonDeducedT<std::vector<T>>* grad) {
-  return in_chunks(tape, box, spec, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
-    Propagator<T> p(t, net, b, grad);
-    return bounds_by(p, method, s);
-  });
+  return in_chunks(tape, box, spec,
+                   [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
+                     Propagator<T> p(t, net, b, grad);
+                     return bounds_by(p, method, s);
+                   });
 }
 
 template <typename T>
@@ -510,27 +509,30 @@ OutputBounds<T> mixed_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const In
                              NonDeducedT<T> beta, Method inner,
                              const NonDeducedT<Specification<T>>* spec,
                              NonDeducedT<std::vector<T>>* grad) {
-  if (!(beta >= 0 && beta <= 1)) throw std::invalid_argument("mixed_bounds: beta must be in [0, 1]");
-  if (inner == Method::kIbp) throw std::invalid_argument("mixed_bounds: inner must be crown or crown-ibp");
-  return in_chunks(tape, box, spec, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
-    Propagator<T> p(t, net, b, grad);
-    const OutputBounds<T> ibp = p.ibp_output(s);
-    if (beta == 1) return ibp;
-    const OutputBounds<T> other = bounds_by(p, inner, s);
-    if (beta == 0) return other;
-    return OutputBounds<T>{ibp.lower * beta + other.lower * (T(1) - beta),
-                           ibp.upper * beta + other.upper * (T(1) - beta)};
-  });
+  if (!(beta >= 0 && beta <= 1))
+    throw std::invalid_argument("mixed_bounds: beta must be in [0, 1]");
+  if (inner == Method::kIbp)
+    throw std::invalid_argument("mixed_bounds: inner must be crown or crown-ibp");
+  return in_chunks(tape, box, spec,
+                   [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
+                     Propagator<T> p(t, net, b, grad);
+                     const OutputBounds<T> ibp = p.ibp_output(s);
+                     if (beta == 1) return ibp;
+                     const OutputBounds<T> other = bounds_by(p, inner, s);
+                     if (beta == 0) return other;
+                     return OutputBounds<T>{ibp.lower * beta + other.lower * (T(1) - beta),
+                                            ibp.upper * beta + other.upper * (T(1) - beta)};
+                   });
 }
 
-#define SA_RL_INSTANTIATE_BOUNDS(T)                                                               \
-  template InputBox<T> linf_box(const MatrixT<T>&, const std::vector<T>&,                        \
-                                std::optional<std::pair<T, T>>);                                  \
-  template InputBox<T> linf_box(const MatrixT<T>&, T, std::optional<std::pair<T, T>>);           \
-  template OutputBounds<T> compute_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&,  \
-                                          Method, const Specification<T>*, std::vector<T>*);      \
-  template OutputBounds<T> mixed_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, T, \
-                                        Method, const Specification<T>*, std::vector<T>*);
+#define SA_RL_INSTANTIATE_BOUNDS(T)                                                                \
+  template InputBox<T> linf_box(const MatrixT<T>&, const std::vector<T>&,                          \
+                                std::optional<std::pair<T, T>>);                                   \
+  template InputBox<T> linf_box(const MatrixT<T>&, T, std::optional<std::pair<T, T>>);             \
+  template OutputBounds<T> compute_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, \
+                                             Method, const Specification<T>*, std::vector<T>*);    \
+  template OutputBounds<T> mixed_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&,   \
+                                           T, Method, const Specification<T>*, std::vector<T>*);
 
 SA_RL_INSTANTIATE_BOUNDS(float)
 SA_RL_INSTANTIATE_BOUNDS(double)

@@ -13,12 +13,11 @@ Var<T> gaussian_kl_upper_bound(const OutputBounds<T>& b, Var<T> clean_mean, Var<
 
 ActionChangeBounds action_change_bounds(const nn::Matrix& lower, const nn::Matrix& upper,
                                         const nn::Matrix& clean) {
-  if (lower.rows() != clean.rows() || lower.cols() != clean.cols() || upper.rows() != clean.rows() ||
-      upper.cols() != clean.cols()) {
+  if (lower.rows() != clean.rows() || lower.cols() != clean.cols() ||
+      upper.rows() != clean.rows() || upper.cols() != clean.cols()) {
     throw std::invalid_argument("action_change_bounds: shapes differ");
   }
-  const Eigen::MatrixXd d =
-      (upper - clean).cwiseMax(clean - lower).cwiseMax(0.0f).cast<double>();
+  const Eigen::MatrixXd d = (upper - clean).cwiseMax(clean - lower).cwiseMax(0.0f).cast<double>();
   ActionChangeBounds out;
   out.l1 = d.rowwise().sum();
   out.l2 = d.rowwise().norm();
@@ -75,6 +74,7 @@ ActionCertification certify_greedy_actions(const nn::Network& q, const nn::Matri
 template Var<float> gaussian_kl_upper_bound(const OutputBounds<float>&, Var<float>, Var<float>);
 template Var<double> gaussian_kl_upper_bound(const OutputBounds<double>&, Var<double>, Var<double>);
 template Specification<float> greedy_action_specification(const MatrixT<float>&, std::vector<int>*);
-template Specification<double> greedy_action_specification(const MatrixT<double>&, std::vector<int>*);
+template Specification<double> greedy_action_specification(const MatrixT<double>&,
+                                                           std::vector<int>*);
 
 }  // namespace sa_rl::bounds

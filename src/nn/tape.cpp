@@ -465,7 +465,6 @@ Var<T> stop_gradient(Var<T> a) {
   return a.tape->constant(a.value());
 }
 
-
 template <typename T>
 Var<T> reshape(Var<T> a, Index rows, Index cols) {
   if (rows * cols != a.value().size()) throw std::invalid_argument("reshape: size changes");
@@ -481,23 +480,26 @@ Var<T> repeat_rows(Var<T> a, Index times) {
   const Mat<T>& av = a.value();
   Mat<T> out(av.rows() * times, av.cols());
   for (Index i = 0; i < av.rows(); ++i) out.middleRows(i * times, times).rowwise() = av.row(i);
-  return a.tape->record(std::move(out), {a}, [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-    const Mat<T>& v = tp.value(a);
-    Mat<T> ga(v.rows(), v.cols());
-    for (Index i = 0; i < v.rows(); ++i) ga.row(i) = g.middleRows(i * times, times).colwise().sum();
-    tp.accumulate(a, ga);
-  });
+  return a.tape->record(std::move(out), {a},
+                        [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          const Mat<T>& v = tp.value(a);
+                          Mat<T> ga(v.rows(), v.cols());
+                          for (Index i = 0; i < v.rows(); ++i)
+                            ga.row(i) = g.middleRows(i * times, times).colwise().sum();
+                          tp.accumulate(a, ga);
+                        });
 }
 
 template <typename T>
 Var<T> tile_rows(Var<T> a, Index times) {
   Mat<T> out = a.value().replicate(times, 1);
-  return a.tape->record(std::move(out), {a}, [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-    const Index r = tp.value(a).rows();
-    Mat<T> ga = g.topRows(r);
-    for (Index k = 1; k < times; ++k) ga += g.middleRows(k * r, r);
-    tp.accumulate(a, ga);
-  });
+  return a.tape->record(std::move(out), {a},
+                        [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          const Index r = tp.value(a).rows();
+                          Mat<T> ga = g.topRows(r);
+                          for (Index k = 1; k < times; ++k) ga += g.middleRows(k * r, r);
+                          tp.accumulate(a, ga);
+                        });
 }
 
 template <typename T>
@@ -505,12 +507,14 @@ Var<T> repeat_cols(Var<T> a, Index times) {
   const Mat<T>& av = a.value();
   Mat<T> out(av.rows(), av.cols() * times);
   for (Index j = 0; j < av.cols(); ++j) out.middleCols(j * times, times).colwise() = av.col(j);
-  return a.tape->record(std::move(out), {a}, [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-    const Mat<T>& v = tp.value(a);
-    Mat<T> ga(v.rows(), v.cols());
-    for (Index j = 0; j < v.cols(); ++j) ga.col(j) = g.middleCols(j * times, times).rowwise().sum();
-    tp.accumulate(a, ga);
-  });
+  return a.tape->record(std::move(out), {a},
+                        [a, times](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          const Mat<T>& v = tp.value(a);
+                          Mat<T> ga(v.rows(), v.cols());
+                          for (Index j = 0; j < v.cols(); ++j)
+                            ga.col(j) = g.middleCols(j * times, times).rowwise().sum();
+                          tp.accumulate(a, ga);
+                        });
 }
 
 template <typename T>
@@ -518,15 +522,18 @@ Var<T> select(const MatrixT<T>& mask, Var<T> a, Var<T> b) {
   if (mask.rows() != a.rows() || mask.cols() != a.cols() || a.rows() != b.rows() ||
       a.cols() != b.cols()) {
     throw std::invalid_argument("select: shapes differ (mask " + std::to_string(mask.rows()) + "x" +
-                                std::to_string(mask.cols()) + ", operands " + std::to_string(a.rows()) +
-                                "x" + std::to_string(a.cols()) + " and " + std::to_string(b.rows()) +
-                                "x" + std::to_string(b.cols()) + ")");
+                                std::to_string(mask.cols()) + ", operands " +
+                                std::to_string(a.rows()) + "x" + std::to_string(a.cols()) +
+                                " and " + std::to_string(b.rows()) + "x" +
+                                std::to_string(b.cols()) + ")");
   }
   Mat<T> out = (mask.array() != T(0)).select(a.value(), b.value());
   return a.tape->record(std::move(out), {a, b},
                         [a, b, mask](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-                          if (tp.requires_grad(a)) tp.accumulate(a, (mask.array() != T(0)).select(g, T(0)));
-                          if (tp.requires_grad(b)) tp.accumulate(b, (mask.array() != T(0)).select(T(0), g));
+                          if (tp.requires_grad(a))
+                            tp.accumulate(a, (mask.array() != T(0)).select(g, T(0)));
+                          if (tp.requires_grad(b))
+                            tp.accumulate(b, (mask.array() != T(0)).select(T(0), g));
                         });
 }
 
@@ -555,12 +562,13 @@ Var<T> conv2d_matrix(Var<T> w, const Conv2dShape& s) {
             }
   Mat<T> out = Mat<T>::Zero(s.out_size(), s.in_size());
   for (const Tap& t : taps) out(t.row, t.col) = wv.data()[t.weight];
-  return w.tape->record(std::move(out), {w}, [w, taps](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-    const Mat<T>& v = tp.value(w);
-    Mat<T> gw = Mat<T>::Zero(v.rows(), v.cols());
-    for (const Tap& t : taps) gw.data()[t.weight] += g(t.row, t.col);
-    tp.accumulate(w, gw);
-  });
+  return w.tape->record(std::move(out), {w},
+                        [w, taps](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          const Mat<T>& v = tp.value(w);
+                          Mat<T> gw = Mat<T>::Zero(v.rows(), v.cols());
+                          for (const Tap& t : taps) gw.data()[t.weight] += g(t.row, t.col);
+                          tp.accumulate(w, gw);
+                        });
 }
 
 namespace {
@@ -656,40 +664,40 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
                         });
 }
 
-#define SA_RL_INSTANTIATE_TAPE(T)                          \
-  template class Tape<T>;                                  \
-  template Var<T> operator+(Var<T>, Var<T>);               \
-  template Var<T> operator-(Var<T>, Var<T>);               \
-  template Var<T> operator*(Var<T>, Var<T>);               \
-  template Var<T> operator/(Var<T>, Var<T>);               \
-  template Var<T> operator-(Var<T>);                       \
-  template Var<T> operator+(Var<T>, T);                    \
-  template Var<T> operator*(Var<T>, T);                    \
-  template Var<T> matmul(Var<T>, Var<T>);                  \
-  template Var<T> linear(Var<T>, Var<T>, Var<T>);          \
-  template Var<T> tanh(Var<T>);                            \
-  template Var<T> relu(Var<T>);                            \
-  template Var<T> exp(Var<T>);                             \
-  template Var<T> log(Var<T>);                             \
-  template Var<T> square(Var<T>);                          \
-  template Var<T> abs(Var<T>);                             \
-  template Var<T> clamp(Var<T>, T, T);                     \
-  template Var<T> minimum(Var<T>, Var<T>);                 \
-  template Var<T> maximum(Var<T>, Var<T>);                 \
-  template Var<T> huber(Var<T>, T);                        \
-  template Var<T> sum(Var<T>);                             \
-  template Var<T> mean(Var<T>);                            \
-  template Var<T> row_sum(Var<T>);                         \
-  template Var<T> row_max(Var<T>);                         \
-  template Var<T> log_softmax(Var<T>);                     \
-  template Var<T> gather(Var<T>, const std::vector<int>&); \
-  template Var<T> concat_cols(Var<T>, Var<T>);             \
-  template Var<T> slice_cols(Var<T>, Index, Index);        \
-  template Var<T> stop_gradient(Var<T>);                   \
-  template Var<T> reshape(Var<T>, Index, Index);           \
-  template Var<T> repeat_rows(Var<T>, Index);              \
-  template Var<T> tile_rows(Var<T>, Index);                \
-  template Var<T> repeat_cols(Var<T>, Index);              \
+#define SA_RL_INSTANTIATE_TAPE(T)                            \
+  template class Tape<T>;                                    \
+  template Var<T> operator+(Var<T>, Var<T>);                 \
+  template Var<T> operator-(Var<T>, Var<T>);                 \
+  template Var<T> operator*(Var<T>, Var<T>);                 \
+  template Var<T> operator/(Var<T>, Var<T>);                 \
+  template Var<T> operator-(Var<T>);                         \
+  template Var<T> operator+(Var<T>, T);                      \
+  template Var<T> operator*(Var<T>, T);                      \
+  template Var<T> matmul(Var<T>, Var<T>);                    \
+  template Var<T> linear(Var<T>, Var<T>, Var<T>);            \
+  template Var<T> tanh(Var<T>);                              \
+  template Var<T> relu(Var<T>);                              \
+  template Var<T> exp(Var<T>);                               \
+  template Var<T> log(Var<T>);                               \
+  template Var<T> square(Var<T>);                            \
+  template Var<T> abs(Var<T>);                               \
+  template Var<T> clamp(Var<T>, T, T);                       \
+  template Var<T> minimum(Var<T>, Var<T>);                   \
+  template Var<T> maximum(Var<T>, Var<T>);                   \
+  template Var<T> huber(Var<T>, T);                          \
+  template Var<T> sum(Var<T>);                               \
+  template Var<T> mean(Var<T>);                              \
+  template Var<T> row_sum(Var<T>);                           \
+  template Var<T> row_max(Var<T>);                           \
+  template Var<T> log_softmax(Var<T>);                       \
+  template Var<T> gather(Var<T>, const std::vector<int>&);   \
+  template Var<T> concat_cols(Var<T>, Var<T>);               \
+  template Var<T> slice_cols(Var<T>, Index, Index);          \
+  template Var<T> stop_gradient(Var<T>);                     \
+  template Var<T> reshape(Var<T>, Index, Index);             \
+  template Var<T> repeat_rows(Var<T>, Index);                \
+  template Var<T> tile_rows(Var<T>, Index);                  \
+  template Var<T> repeat_cols(Var<T>, Index);                \
   template Var<T> select(const MatrixT<T>&, Var<T>, Var<T>); \
   template Var<T> conv2d_matrix(Var<T>, const Conv2dShape&); \
   template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);

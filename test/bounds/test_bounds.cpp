@@ -24,8 +24,10 @@ NetD random_mlp(Rng& rng, int in, std::vector<int> hidden, int out, Activation a
 
 NetD random_convnet(Rng& rng) {
   NetD net(2, 5, 5);
-  net.conv2d(3, 3, 1, 1, Activation::kRelu).conv2d(2, 3, 2, 0, Activation::kTanh).flatten().dense(
-      3, Activation::kIdentity);
+  net.conv2d(3, 3, 1, 1, Activation::kRelu)
+      .conv2d(2, 3, 2, 0, Activation::kTanh)
+      .flatten()
+      .dense(3, Activation::kIdentity);
   net.initialize_uniform(rng);
   return net;
 }
@@ -128,8 +130,10 @@ TEST(Bounds, SoundOnRandomNetworks) {
   // Mixed activations, a tanh output (DDPG's actor) and a conv net.
   const NetD mixed = [&] {
     NetD n(4);
-    n.dense(6, Activation::kTanh).dense(6, Activation::kRelu).dense(5, Activation::kIdentity).dense(
-        2, Activation::kTanh);
+    n.dense(6, Activation::kTanh)
+        .dense(6, Activation::kRelu)
+        .dense(5, Activation::kIdentity)
+        .dense(2, Activation::kTanh);
     n.initialize_uniform(rng);
     return n;
   }();
@@ -196,7 +200,8 @@ TEST(Bounds, LinearNetworksAreBoundedExactly) {
   for (size_t t = 0; t < net.layout().tensors.size(); t += 2) {
     const auto& wt = net.layout().tensors[t];
     const auto& bt = net.layout().tensors[t + 1];
-    const Eigen::Map<const MatrixD> wl(net.parameters().data() + wt.offset, wt.shape[0], wt.shape[1]);
+    const Eigen::Map<const MatrixD> wl(net.parameters().data() + wt.offset, wt.shape[0],
+                                       wt.shape[1]);
     const Eigen::Map<const MatrixD> bl(net.parameters().data() + bt.offset, 1, bt.shape[0]);
     b = b * wl.transpose() + bl;
     w = wl * w;
@@ -247,8 +252,9 @@ void expect_bound_gradients(NetD net, const InputBox<double>& box, const Case& c
   const MatrixD wu = random_matrix(rng, box.lower.rows(), net.output_size());
   auto loss = [&](const NetD& n, std::vector<double>* grad) {
     Tape<double> t(grad != nullptr);
-    const OutputBounds<double> b = c.beta < 0 ? compute_bounds(t, n, box, c.method, nullptr, grad)
-                                              : mixed_bounds(t, n, box, c.beta, c.method, nullptr, grad);
+    const OutputBounds<double> b = c.beta < 0
+                                       ? compute_bounds(t, n, box, c.method, nullptr, grad)
+                                       : mixed_bounds(t, n, box, c.beta, c.method, nullptr, grad);
     Var<double> l = sum(b.lower * t.constant(wl)) + sum(b.upper * t.constant(wu));
     if (grad != nullptr) t.backward(l);
     return l.value()(0, 0);
@@ -289,7 +295,8 @@ TEST(Bounds, FloatAgreesWithDouble) {
   for (const Case& c : kCases) {
     const auto [lb, ub] = bounds_of(net, linf_box<double>(x, 0.075), c);
     Tape<float> t(false);
-    const OutputBounds<float> f = compute_bounds(t, netf, linf_box<float>(x.cast<float>(), 0.075f), c.method);
+    const OutputBounds<float> f =
+        compute_bounds(t, netf, linf_box<float>(x.cast<float>(), 0.075f), c.method);
     if (c.beta >= 0) continue;
     EXPECT_LT((f.lower.value().cast<double>() - lb).cwiseAbs().maxCoeff(), 1e-4) << c.name;
     EXPECT_LT((f.upper.value().cast<double>() - ub).cwiseAbs().maxCoeff(), 1e-4) << c.name;
@@ -311,19 +318,22 @@ TEST(Bounds, BadInput) {
   Rng rng(10);
   const NetD net = random_mlp(rng, 3, {4}, 2, Activation::kRelu);
   Tape<double> t(false);
-  EXPECT_THROW(compute_bounds(t, net, linf_box<double>(random_matrix(rng, 2, 4), 0.1), Method::kCrown),
-               std::invalid_argument);
+  EXPECT_THROW(
+      compute_bounds(t, net, linf_box<double>(random_matrix(rng, 2, 4), 0.1), Method::kCrown),
+      std::invalid_argument);
   InputBox<double> inverted = linf_box<double>(random_matrix(rng, 2, 3), 0.1);
   std::swap(inverted.lower, inverted.upper);
   EXPECT_THROW(compute_bounds(t, net, inverted, Method::kIbp), std::invalid_argument);
   const Specification<double> wrong = Specification<double>::shared(MatrixD::Ones(2, 3));
-  EXPECT_THROW(compute_bounds(t, net, linf_box<double>(random_matrix(rng, 2, 3), 0.1), Method::kCrown, &wrong),
+  EXPECT_THROW(compute_bounds(t, net, linf_box<double>(random_matrix(rng, 2, 3), 0.1),
+                              Method::kCrown, &wrong),
                std::invalid_argument);
   try {
     method_from_string("alpha-crown");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()), "unknown bound method 'alpha-crown' (expected ibp, crown or crown-ibp)");
+    EXPECT_EQ(std::string(e.what()),
+              "unknown bound method 'alpha-crown' (expected ibp, crown or crown-ibp)");
   }
 }
 

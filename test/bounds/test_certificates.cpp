@@ -57,7 +57,8 @@ TEST(Certificates, GaussianKlBoundIsTheKlAndIsSound) {
   ls << std::log(0.5f);
   const OutputBounds<float> manual{t.constant(lo), t.constant(hi)};
   // max deviation 0.3, sigma 0.5: 0.09 / (2 * 0.25) = 0.18
-  EXPECT_NEAR(gaussian_kl_upper_bound(manual, t.constant(mu), t.constant(ls)).value()(0, 0), 0.18f, 1e-6f);
+  EXPECT_NEAR(gaussian_kl_upper_bound(manual, t.constant(mu), t.constant(ls)).value()(0, 0), 0.18f,
+              1e-6f);
 }
 
 TEST(Certificates, KlBoundGradient) {
@@ -77,7 +78,8 @@ TEST(Certificates, ActionChangeBoundsAreSound) {
   const Matrix x = random_matrix(rng, 8, 5).cast<float>();
   const float eps = 0.2f;
   Tape<float> t(false);
-  const OutputBounds<float> b = compute_bounds(t, actor, linf_box<float>(x, eps), Method::kCrownIbp);
+  const OutputBounds<float> b =
+      compute_bounds(t, actor, linf_box<float>(x, eps), Method::kCrownIbp);
   const Matrix clean = actor.predict(x);
   const ActionChangeBounds c = action_change_bounds(b.lower.value(), b.upper.value(), clean);
   for (int s = 0; s < 300; ++s) {
@@ -102,7 +104,8 @@ TEST(Certificates, CertifiedActionsNeverChange) {
   q.initialize_uniform(rng);
   const Matrix x = random_matrix(rng, 40, 6).cast<float>();
   for (float eps : {0.0f, 0.01f, 0.05f, 0.3f}) {
-    const ActionCertification c = certify_greedy_actions(q, x, linf_box<float>(x, eps), Method::kCrown);
+    const ActionCertification c =
+        certify_greedy_actions(q, x, linf_box<float>(x, eps), Method::kCrown);
     ASSERT_EQ(c.greedy.size(), 40u);
     EXPECT_GE(c.rate, 0.0);
     EXPECT_LE(c.rate, 1.0);
@@ -117,8 +120,10 @@ TEST(Certificates, CertifiedActionsNeverChange) {
       }
     }
   }
-  const ActionCertification small = certify_greedy_actions(q, x, linf_box<float>(x, 0.01f), Method::kCrown);
-  const ActionCertification large = certify_greedy_actions(q, x, linf_box<float>(x, 0.3f), Method::kCrown);
+  const ActionCertification small =
+      certify_greedy_actions(q, x, linf_box<float>(x, 0.01f), Method::kCrown);
+  const ActionCertification large =
+      certify_greedy_actions(q, x, linf_box<float>(x, 0.3f), Method::kCrown);
   EXPECT_GE(small.rate, large.rate);
   EXPECT_LT(large.rate, 1.0);  // the test has states that are not certified
 }

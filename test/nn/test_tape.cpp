@@ -231,14 +231,16 @@ TEST(Tape, ShapeOpsGradients) {
   const MatrixD a = test::random_matrix(rng, 3, 4);
   using Vs = std::vector<Var<double>>;
   test::expect_gradients_match([](Tape<double>&, const Vs& v) { return reshape(v[0], 6, 2); }, {a});
-  test::expect_gradients_match([](Tape<double>&, const Vs& v) { return repeat_rows(v[0], 3); }, {a});
+  test::expect_gradients_match([](Tape<double>&, const Vs& v) { return repeat_rows(v[0], 3); },
+                               {a});
   test::expect_gradients_match([](Tape<double>&, const Vs& v) { return tile_rows(v[0], 2); }, {a});
-  test::expect_gradients_match([](Tape<double>&, const Vs& v) { return repeat_cols(v[0], 2); }, {a});
+  test::expect_gradients_match([](Tape<double>&, const Vs& v) { return repeat_cols(v[0], 2); },
+                               {a});
   MatrixD mask = MatrixD::Zero(3, 4);
   mask(0, 1) = mask(2, 3) = mask(1, 0) = 1;
   const MatrixD b = test::random_matrix(rng, 3, 4);
-  test::expect_gradients_match(
-      [&](Tape<double>&, const Vs& v) { return select(mask, v[0], v[1]); }, {a, b});
+  test::expect_gradients_match([&](Tape<double>&, const Vs& v) { return select(mask, v[0], v[1]); },
+                               {a, b});
   Tape<double> t(false);
   const MatrixD r = repeat_rows(t.constant(a), 2).value();
   EXPECT_EQ(MatrixD(r.row(3)), MatrixD(a.row(1)));
@@ -260,14 +262,15 @@ TEST(Tape, Conv2dMatrixIsTheSameLinearMap) {
   s.kernel_height = s.kernel_width = 3;
   s.stride = 2;
   s.padding = 1;
-  const MatrixD x = test::random_matrix(rng, 4, s.in_size()), w = test::random_matrix(rng, 3, s.patch_size()),
-                b = MatrixD::Zero(1, 3);
+  const MatrixD x = test::random_matrix(rng, 4, s.in_size()),
+                w = test::random_matrix(rng, 3, s.patch_size()), b = MatrixD::Zero(1, 3);
   Tape<double> t(false);
   const MatrixD conv = conv2d(t.constant(x), t.constant(w), t.constant(b), s).value();
   const MatrixD dense = x * conv2d_matrix(t.constant(w), s).value().transpose();
   EXPECT_LT((conv - dense).cwiseAbs().maxCoeff(), 1e-12);
   test::expect_gradients_match(
-      [s](Tape<double>&, const std::vector<Var<double>>& v) { return conv2d_matrix(v[0], s); }, {w});
+      [s](Tape<double>&, const std::vector<Var<double>>& v) { return conv2d_matrix(v[0], s); },
+      {w});
 }
 
 }  // namespace

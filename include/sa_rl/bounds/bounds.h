@@ -49,7 +49,8 @@ template <typename T>
 InputBox<T> linf_box(const MatrixT<T>& x, const std::vector<T>& radius,
                      std::optional<std::pair<T, T>> clip = std::nullopt);
 template <typename T>
-InputBox<T> linf_box(const MatrixT<T>& x, T radius, std::optional<std::pair<T, T>> clip = std::nullopt);
+InputBox<T> linf_box(const MatrixT<T>& x, T radius,
+                     std::optional<std::pair<T, T>> clip = std::nullopt);
 
 // What to bound: C f(x). `matrix` is K x outputs for all samples (shared) or (batch*K) x outputs,
 // K rows per sample in sample order (per_sample).
@@ -75,8 +76,8 @@ struct OutputBounds {
 // Bounds of net (or of C net) over the box. If `grad` is given (sized like the parameters),
 // tape.backward() adds the parameter gradients into it.
 template <typename T>
-OutputBounds<T> compute_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net, const InputBox<T>& box,
-                               Method method,
+OutputBounds<T> compute_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net,
+                               const InputBox<T>& box, Method method,
                                const NonDeducedT<Specification<T>>* spec = nullptr,
                                NonDeducedT<std::vector<T>>* grad = nullptr);
 

@@ -15,7 +15,8 @@ namespace sa_rl::bounds {
 // with the 1/2. (The reference's SA-PPO regularizer omits the 1/2: it is twice this.)
 // Differentiable in the bounds, the clean mean and log_std (1 x A).
 template <typename T>
-Var<T> gaussian_kl_upper_bound(const OutputBounds<T>& mean_bounds, Var<T> clean_mean, Var<T> log_std);
+Var<T> gaussian_kl_upper_bound(const OutputBounds<T>& mean_bounds, Var<T> clean_mean,
+                               Var<T> log_std);
 
 // Deterministic policy: upper bounds on ||pi(s') - pi(s)|| per state, from per-dimension
 // bounds lower <= pi(s') <= upper, and the average output range ||upper - lower||_1 / |A|
