@@ -87,43 +87,39 @@ endif()
 
 # ---- tests (./sarl test) ----------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
-  set(SA_RL_UNIT_TESTS
-    common/test_config
-    common/test_rng
-    common/test_thread_pool
-    bounds/test_bounds
-    bounds/test_certificates
-    envs/test_tasks
-    envs/test_vector_env
-    nn/test_tape
-    nn/test_network
-    nn/test_losses
-    nn/test_distributions
-    nn/test_optimizer
-    nn/test_observation_filter
-    nn/test_network_json
-    samdp/test_solver
-    samdp/test_loader
-  )
-  foreach(t ${SA_RL_UNIT_TESTS})
-    string(REPLACE "/" "_" target ${t})
-    catkin_add_gtest(${target} test/${t}.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  # A unit gtest: test/<area>/test_<name>.cpp mirrors src/<area>/<name>.cpp.
+  function(sa_rl_add_gtest path)
+    string(REPLACE "/" "_" target ${path})
+    catkin_add_gtest(${target} test/${path}.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     target_link_libraries(${target} sa_rl_core ${GTEST_MAIN_LIBRARIES})
     target_include_directories(${target} PRIVATE test)
+  endfunction()
+
+  foreach(t
+      common/test_config
+      common/test_rng
+      common/test_thread_pool
+      bounds/test_bounds
+      bounds/test_certificates
+      envs/test_tasks
+      envs/test_vector_env
+      nn/test_tape
+      nn/test_network
+      nn/test_losses
+      nn/test_distributions
+      nn/test_optimizer
+      nn/test_observation_filter
+      nn/test_network_json
+      samdp/test_solver
+      samdp/test_loader)
+    sa_rl_add_gtest(${t})
   endforeach()
-  # The command-line tool, end to end (exit codes, JSON, no partial files).
-  catkin_add_gtest(tools_test_samdp_solve test/tools/test_samdp_solve.cpp
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  target_link_libraries(tools_test_samdp_solve sa_rl_core ${GTEST_MAIN_LIBRARIES})
-  target_compile_definitions(tools_test_samdp_solve PRIVATE
-    SAMDP_SOLVE_PATH="$<TARGET_FILE:samdp_solve>")
-  add_dependencies(tools_test_samdp_solve samdp_solve)
-  catkin_add_gtest(tools_test_sarl_env test/tools/test_sarl_env.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  target_link_libraries(tools_test_sarl_env sa_rl_core ${GTEST_MAIN_LIBRARIES})
-  target_compile_definitions(tools_test_sarl_env PRIVATE SARL_ENV_PATH="$<TARGET_FILE:sarl_env>")
-  add_dependencies(tools_test_sarl_env sarl_env)
-  catkin_add_gtest(tools_test_certify_tool test/tools/test_certify_tool.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  target_link_libraries(tools_test_certify_tool sa_rl_core ${GTEST_MAIN_LIBRARIES})
-  target_compile_definitions(tools_test_certify_tool PRIVATE CERTIFY_TOOL_PATH="$<TARGET_FILE:certify_tool>")
-  add_dependencies(tools_test_certify_tool certify_tool)
+
+  # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
+  # runs the executable whose path it gets as TOOL_PATH.
+  foreach(tool samdp_solve sarl_env certify_tool)
+    sa_rl_add_gtest(tools/test_${tool})
+    target_compile_definitions(tools_test_${tool} PRIVATE TOOL_PATH="$<TARGET_FILE:${tool}>")
+    add_dependencies(tools_test_${tool} ${tool})
+  endforeach()
 endif()

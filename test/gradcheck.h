@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "sa_rl/common/rng.h"
+#include "sa_rl/nn/network.h"
 #include "sa_rl/nn/tape.h"
 
 namespace sa_rl::test {
@@ -63,6 +64,27 @@ inline void expect_gradients_match(const TapeFunction& f, const std::vector<Matr
       const double scale = std::max({1.0, std::abs(a), std::abs(numeric)});
       ASSERT_NEAR(a, numeric, tolerance * scale) << "input " << k << ", element " << i;
     }
+  }
+}
+
+// `loss(net, grad)` returns a scalar of the network; with grad non-null it records on a tape
+// and back-propagates into grad. Checks grad against central differences of the parameters.
+using NetworkLoss = std::function<double(const nn::BasicNetwork<double>&, std::vector<double>*)>;
+
+inline void expect_parameter_gradients_match(nn::BasicNetwork<double> net, const NetworkLoss& loss,
+                                             double tolerance = 1e-6, double h = 1e-6) {
+  std::vector<double> analytic(net.layout().total, 0.0);
+  loss(net, &analytic);
+  for (size_t i = 0; i < analytic.size(); ++i) {
+    const double p = net.parameters()[i];
+    net.parameters()[i] = p + h;
+    const double up = loss(net, nullptr);
+    net.parameters()[i] = p - h;
+    const double down = loss(net, nullptr);
+    net.parameters()[i] = p;
+    const double numeric = (up - down) / (2 * h);
+    ASSERT_NEAR(analytic[i], numeric, tolerance * std::max(1.0, std::abs(numeric)))
+        << "parameter " << i;
   }
 }
 

@@ -94,4 +94,16 @@ std::string CommandLine::usage() const {
   return out.str();
 }
 
+int run_tool_main(const char* tool, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const InputError& e) {
+    std::cerr << tool << ": error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << tool << ": internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
 }  // namespace sa_rl

@@ -158,13 +158,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const InputError& e) {
-    std::cerr << "certify_tool: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "certify_tool: internal error: " << e.what() << "\n";
-    return 1;
-  }
+  return run_tool_main("certify_tool", [&] { return run(argc, argv); });
 }

@@ -129,13 +129,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const InputError& e) {
-    std::cerr << "samdp_solve: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "samdp_solve: internal error: " << e.what() << "\n";
-    return 1;
-  }
+  return run_tool_main("samdp_solve", [&] { return run(argc, argv); });
 }

@@ -113,13 +113,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const InputError& e) {
-    std::cerr << "sarl_env: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "sarl_env: internal error: " << e.what() << "\n";
-    return 1;
-  }
+  return run_tool_main("sarl_env", [&] { return run(argc, argv); });
 }

@@ -246,33 +246,23 @@ TEST(Bounds, CrownIsTighterThanIbpOnAverage) {
 }
 
 // d/dparams of a weighted sum of both bounds, against central differences.
-void expect_bound_gradients(NetD net, const InputBox<double>& box, const Case& c) {
+void expect_bound_gradients(const NetD& net, const InputBox<double>& box, const Case& c) {
+  SCOPED_TRACE(c.name);
   Rng rng(7);
   const MatrixD wl = random_matrix(rng, box.lower.rows(), net.output_size());
   const MatrixD wu = random_matrix(rng, box.lower.rows(), net.output_size());
-  auto loss = [&](const NetD& n, std::vector<double>* grad) {
-    Tape<double> t(grad != nullptr);
-    const OutputBounds<double> b = c.beta < 0
-                                       ? compute_bounds(t, n, box, c.method, nullptr, grad)
-                                       : mixed_bounds(t, n, box, c.beta, c.method, nullptr, grad);
-    Var<double> l = sum(b.lower * t.constant(wl)) + sum(b.upper * t.constant(wu));
-    if (grad != nullptr) t.backward(l);
-    return l.value()(0, 0);
-  };
-  std::vector<double> analytic(net.layout().total, 0.0);
-  loss(net, &analytic);
-  const double h = 1e-6;
-  for (size_t i = 0; i < analytic.size(); ++i) {
-    const double p = net.parameters()[i];
-    net.parameters()[i] = p + h;
-    const double up = loss(net, nullptr);
-    net.parameters()[i] = p - h;
-    const double down = loss(net, nullptr);
-    net.parameters()[i] = p;
-    const double numeric = (up - down) / (2 * h);
-    ASSERT_NEAR(analytic[i], numeric, 1e-5 * std::max(1.0, std::abs(numeric)))
-        << c.name << ", parameter " << i;
-  }
+  test::expect_parameter_gradients_match(
+      net,
+      [&](const NetD& n, std::vector<double>* grad) {
+        Tape<double> t(grad != nullptr);
+        const OutputBounds<double> b =
+            c.beta < 0 ? compute_bounds(t, n, box, c.method, nullptr, grad)
+                       : mixed_bounds(t, n, box, c.beta, c.method, nullptr, grad);
+        Var<double> l = sum(b.lower * t.constant(wl)) + sum(b.upper * t.constant(wu));
+        if (grad != nullptr) t.backward(l);
+        return l.value()(0, 0);
+      },
+      1e-5);
 }
 
 TEST(Bounds, GradientsWithRespectToParameters) {

@@ -10,29 +10,16 @@ using test::expect_gradients_match;
 using test::random_matrix;
 
 // Gradient of sum(R * net(x)) with respect to the parameters, by central differences.
-void expect_parameter_gradients_match(BasicNetwork<double> net, const MatrixD& x) {
+void expect_parameter_gradients_match(const BasicNetwork<double>& net, const MatrixD& x) {
   Rng rng(17);
   const MatrixD weights = random_matrix(rng, x.rows(), net.output_size());
-  auto loss = [&](const BasicNetwork<double>& n, std::vector<double>* grad) {
-    Tape<double> tape(grad != nullptr);
-    Var<double> out = n.forward(tape, tape.constant(x), grad);
-    Var<double> l = sum(out * tape.constant(weights));
-    if (grad != nullptr) tape.backward(l);
-    return l.value()(0, 0);
-  };
-  std::vector<double> analytic(net.layout().total, 0.0);
-  loss(net, &analytic);
-  const double h = 1e-6;
-  for (size_t i = 0; i < analytic.size(); ++i) {
-    const double p = net.parameters()[i];
-    net.parameters()[i] = p + h;
-    const double up = loss(net, nullptr);
-    net.parameters()[i] = p - h;
-    const double down = loss(net, nullptr);
-    net.parameters()[i] = p;
-    const double numeric = (up - down) / (2 * h);
-    ASSERT_NEAR(analytic[i], numeric, 1e-6 * std::max(1.0, std::abs(numeric))) << "parameter " << i;
-  }
+  test::expect_parameter_gradients_match(
+      net, [&](const BasicNetwork<double>& n, std::vector<double>* grad) {
+        Tape<double> tape(grad != nullptr);
+        Var<double> l = sum(n.forward(tape, tape.constant(x), grad) * tape.constant(weights));
+        if (grad != nullptr) tape.backward(l);
+        return l.value()(0, 0);
+      });
 }
 
 TEST(Network, LayoutIsContiguousAndNamed) {

@@ -1,9 +1,7 @@
 // Runs certify_tool as a user would, on networks and states written here.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,26 +9,14 @@
 
 #include "sa_rl/bounds/certificates.h"
 #include "sa_rl/nn/network_json.h"
+#include "tool_runner.h"
 
 namespace sa_rl {
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string out;
-};
+using Result = sa_rl::test::ToolResult;
 
-Result run(const std::string& args) {
-  const std::string cmd = std::string(CERTIFY_TOOL_PATH) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  Result r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+Result run(const std::string& args) { return sa_rl::test::run_tool(TOOL_PATH, args); }
 
 class CertifyToolTest : public ::testing::Test {
  protected:

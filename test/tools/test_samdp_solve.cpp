@@ -1,33 +1,20 @@
 // Runs the samdp_solve executable as a user would.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tool_runner.h"
+
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string out;
-};
+using Result = sa_rl::test::ToolResult;
 
-Result run(const std::string& args) {
-  const std::string cmd = std::string(SAMDP_SOLVE_PATH) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  Result r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+Result run(const std::string& args) { return sa_rl::test::run_tool(TOOL_PATH, args); }
 
 std::string temp_path(const std::string& name) {
   return std::filesystem::temp_directory_path() /

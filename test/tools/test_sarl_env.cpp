@@ -1,29 +1,17 @@
 // Runs the sarl_env executable as a user would.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "tool_runner.h"
+
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string out;
-};
+using Result = sa_rl::test::ToolResult;
 
 Result run(const std::string& args, bool with_stderr = true) {
-  const std::string cmd =
-      std::string(SARL_ENV_PATH) + " " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
-  FILE* p = popen(cmd.c_str(), "r");
-  Result r;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return sa_rl::test::run_tool(TOOL_PATH, args, with_stderr);
 }
 
 TEST(SarlEnv, JsonSummary) {

@@ -3,6 +3,7 @@
 // Command-line options for the package's tools: `--name value` and `--flag`. Unknown options,
 // missing values and bad numbers throw InputError naming the option and what it accepts.
 
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -36,5 +37,9 @@ class CommandLine {
   std::vector<OptionSpec> options_;
   std::map<std::string, std::string> values_;
 };
+
+// A tool's main: runs `body`, mapping InputError to "<tool>: error: ..." and exit code 2, other
+// exceptions to "<tool>: internal error: ..." and exit code 1.
+int run_tool_main(const char* tool, const std::function<int()>& body);
 
 }  // namespace sa_rl
