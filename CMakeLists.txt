@@ -27,6 +27,8 @@ catkin_package(
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
+  src/algorithms/gae.cpp
+  src/algorithms/ppo.cpp
   src/bounds/bounds.cpp
   src/bounds/certificates.cpp
   src/common/atomic_file.cpp
@@ -81,6 +83,8 @@ if(benchmark_FOUND)
   target_link_libraries(bench_nn sa_rl_core benchmark::benchmark)
   add_executable(bench_bounds src/bench/bench_bounds.cpp)
   target_link_libraries(bench_bounds sa_rl_core benchmark::benchmark)
+  add_executable(bench_ppo src/bench/bench_ppo.cpp)
+  target_link_libraries(bench_ppo sa_rl_core benchmark::benchmark)
   add_executable(bench_envs src/bench/bench_envs.cpp)
   target_link_libraries(bench_envs sa_rl_core benchmark::benchmark)
 endif()
@@ -96,6 +100,8 @@ if(CATKIN_ENABLE_TESTING)
   endfunction()
 
   foreach(t
+      algorithms/test_gae
+      algorithms/test_ppo
       common/test_config
       common/test_rng
       common/test_thread_pool

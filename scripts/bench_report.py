@@ -82,6 +82,8 @@ def main(paths):
         print(f"== {path}")
         if any(n.startswith("BM_ForwardRawEigen") for n in times):
             report_nn(times)
+        if "BM_PpoUpdate/min_time:2.000" in times:
+            print(f"PPO update per iteration: {times['BM_PpoUpdate/min_time:2.000'] * 1e3:.1f} ms")
         if any(n.startswith("BM_Bounds") for n in times):
             report_bounds(times, labels)
         if any(n.startswith(("BM_EnvStep", "BM_VectorEnvStep")) for n in times):

@@ -1,14 +1,11 @@
 #include "sa_rl/nn/optimizer.h"
 
-#include <Eigen/Core>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
 namespace sa_rl::nn {
 namespace {
-
-using Vec = Eigen::Map<Eigen::VectorXf>;
 
 void check_sizes(size_t expected, const std::vector<float>& params,
                  const std::vector<float>& grads) {
@@ -21,11 +18,18 @@ void check_sizes(size_t expected, const std::vector<float>& params,
 
 }  // namespace
 
+// The updates below are plain loops, not Eigen maps over the vectors: Eigen peels unaligned
+// leading elements into scalar code that rounds differently (no fused multiply-add) from its
+// packet code, and std::vector's alignment changes from run to run; that broke bit-identical
+// seeded runs.
 float clip_grad_norm(std::vector<float>& grads, float max_norm) {
-  Vec g(grads.data(), static_cast<Eigen::Index>(grads.size()));
-  // Accumulate in double: the sum of squares of ~1e5 floats loses digits otherwise.
-  const float norm = static_cast<float>(std::sqrt(g.cast<double>().squaredNorm()));
-  if (max_norm > 0 && norm > max_norm) g *= max_norm / (norm + 1e-6f);
+  double sum = 0;  // in double: ~1e5 squares of floats lose digits otherwise
+  for (float g : grads) sum += static_cast<double>(g) * g;
+  const float norm = static_cast<float>(std::sqrt(sum));
+  if (max_norm > 0 && norm > max_norm) {
+    const float scale = max_norm / (norm + 1e-6f);
+    for (float& g : grads) g *= scale;
+  }
   return norm;
 }
 
@@ -35,15 +39,17 @@ float Adam::step(std::vector<float>& params, std::vector<float>& grads) {
   check_sizes(m_.size(), params, grads);
   const float norm = clip_grad_norm(grads, options_.max_grad_norm);
   ++t_;
-  const Eigen::Index n = static_cast<Eigen::Index>(params.size());
-  Vec p(params.data(), n), g(grads.data(), n), m(m_.data(), n), v(v_.data(), n);
   const float b1 = options_.beta1, b2 = options_.beta2;
-  m = b1 * m + (1.0f - b1) * g;
-  v = b2 * v + (1.0f - b2) * g.cwiseProduct(g);
   const float c1 = 1.0f - std::pow(b1, static_cast<float>(t_));
   const float c2 = 1.0f - std::pow(b2, static_cast<float>(t_));
   const float step = options_.learning_rate / c1;
-  p.array() -= step * m.array() / (v.array().sqrt() / std::sqrt(c2) + options_.epsilon);
+  const float root_c2 = std::sqrt(c2);
+  for (size_t i = 0; i < params.size(); ++i) {
+    const float g = grads[i];
+    m_[i] = b1 * m_[i] + (1.0f - b1) * g;
+    v_[i] = b2 * v_[i] + (1.0f - b2) * g * g;
+    params[i] -= step * m_[i] / (std::sqrt(v_[i]) / root_c2 + options_.epsilon);
+  }
   return norm;
 }
 
@@ -61,13 +67,14 @@ Sgd::Sgd(size_t size, SgdOptions options) : options_(options), velocity_(size, 0
 float Sgd::step(std::vector<float>& params, std::vector<float>& grads) {
   check_sizes(velocity_.size(), params, grads);
   const float norm = clip_grad_norm(grads, options_.max_grad_norm);
-  const Eigen::Index n = static_cast<Eigen::Index>(params.size());
-  Vec p(params.data(), n), g(grads.data(), n), vel(velocity_.data(), n);
-  if (options_.momentum > 0) {
-    vel = options_.momentum * vel + g;
-    p -= options_.learning_rate * vel;
-  } else {
-    p -= options_.learning_rate * g;
+  const float lr = options_.learning_rate, mu = options_.momentum;
+  for (size_t i = 0; i < params.size(); ++i) {
+    if (mu > 0) {
+      velocity_[i] = mu * velocity_[i] + grads[i];
+      params[i] -= lr * velocity_[i];
+    } else {
+      params[i] -= lr * grads[i];
+    }
   }
   return norm;
 }

@@ -1,0 +1,104 @@
+#pragma once
+
+// PPO (clipped surrogate, separate value network, GAE, minibatch Adam) as in the reference
+// implementation, and the rollout collection that feeds it. No ROS: the learner and actor nodes
+// call these.
+
+#include <vector>
+
+#include "sa_rl/algorithms/gae.h"
+#include "sa_rl/common/config.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/envs/vector_env.h"
+#include "sa_rl/nn/network.h"
+#include "sa_rl/nn/observation_filter.h"
+#include "sa_rl/nn/optimizer.h"
+
+namespace sa_rl::algorithms {
+
+struct PpoConfig {
+  int steps_per_iteration = 2048;
+  int epochs = 10;
+  int minibatches = 32;
+  double gamma = 0.99;
+  double gae_lambda = 0.95;
+  double clip = 0.2;
+  double value_clip = 0.2;  // <= 0: plain MSE value loss
+  double policy_lr = 3e-4;
+  double value_lr = 2.5e-4;
+  bool anneal_lr = true;  // linear decay to 0 over training
+  std::vector<int> hidden = {64, 64};
+  nn::Activation activation = nn::Activation::kTanh;
+  double initial_log_std = 0.0;
+  double entropy_coeff = 0.0;
+  double reward_clip = 10.0;
+  double observation_clip = 10.0;
+  double max_grad_norm = 0.0;  // <= 0: no clipping
+
+  // Reads the keys present in `node` (a YAML map), keeping the defaults for the others. Throws
+  // InputError naming the key for an unknown key or a value out of range.
+  static PpoConfig from_config(const ConfigNode& node);
+};
+
+struct GaussianPolicy {
+  nn::Network mean;
+  std::vector<float> log_std;
+
+  // Actions ~ N(mean(obs), exp(log_std)^2); fills log_prob (batch x 1) if given.
+  nn::Matrix sample(const nn::Matrix& obs, Rng& rng, nn::Matrix* log_prob) const;
+};
+
+// One iteration's experience, flattened over steps and envs.
+struct PpoBatch {
+  nn::Matrix observations;  // normalized, as the policy saw them
+  nn::Matrix actions;
+  nn::Matrix log_probs;   // batch x 1, under the policy that acted
+  nn::Matrix values;      // batch x 1, V at collection time
+  nn::Matrix advantages;  // batch x 1
+  nn::Matrix returns;     // batch x 1
+};
+
+struct PpoStats {
+  double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
+};
+
+class PpoLearner {
+ public:
+  PpoLearner(int observation_size, int action_size, const PpoConfig& config, uint64_t seed);
+
+  // config.epochs passes of config.minibatches minibatches; `progress` in [0, 1] (the share of
+  // training done) scales the learning rates when anneal_lr is set.
+  PpoStats update(const PpoBatch& batch, double progress);
+
+  const GaussianPolicy& policy() const { return policy_; }
+  const nn::Network& value_function() const { return value_; }
+  const PpoConfig& config() const { return config_; }
+
+ private:
+  PpoConfig config_;
+  Rng rng_;
+  GaussianPolicy policy_;
+  nn::Network value_;
+  nn::Adam policy_opt_, log_std_opt_, value_opt_;
+};
+
+// Steps a vectorized env with a Gaussian policy: normalizes observations with `filter`
+// (updating it), clips rewards, and returns the iteration's batch with GAE advantages.
+class RolloutCollector {
+ public:
+  RolloutCollector(envs::VectorEnv& env, nn::ObservationFilter& filter, double reward_clip);
+
+  // steps_per_env steps of every env copy.
+  PpoBatch collect(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
+                   double gamma, double lambda, Rng& rng,
+                   std::vector<envs::FinishedEpisode>* finished);
+
+ private:
+  envs::VectorEnv& env_;
+  nn::ObservationFilter& filter_;
+  double reward_clip_;
+  nn::Matrix observation_;  // normalized current observations
+  bool started_ = false;
+};
+
+}  // namespace sa_rl::algorithms

@@ -1,0 +1,306 @@
+#include "sa_rl/algorithms/ppo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "sa_rl/common/error.h"
+#include "sa_rl/nn/distributions.h"
+#include "sa_rl/nn/losses.h"
+
+namespace sa_rl::algorithms {
+
+using nn::Matrix;
+using nn::Tape;
+using nn::Var;
+
+PpoConfig PpoConfig::from_config(const ConfigNode& node) {
+  PpoConfig c;
+  const std::vector<std::string> allowed = {"steps_per_iteration",
+                                            "epochs",
+                                            "minibatches",
+                                            "gamma",
+                                            "gae_lambda",
+                                            "clip",
+                                            "value_clip",
+                                            "policy_lr",
+                                            "value_lr",
+                                            "anneal_lr",
+                                            "hidden",
+                                            "activation",
+                                            "initial_log_std",
+                                            "entropy_coeff",
+                                            "reward_clip",
+                                            "observation_clip",
+                                            "max_grad_norm"};
+  auto positive_int = [](const ConfigNode& n) {
+    const int v = n.as_int();
+    if (v < 1) n.fail("expected an integer >= 1, got " + n.repr());
+    return v;
+  };
+  auto in_range = [](const ConfigNode& n, double lo, double hi, bool open_lo) {
+    const double v = n.as_double();
+    if (!(open_lo ? v > lo : v >= lo) || !(v <= hi)) {
+      n.fail("expected a number in " + std::string(open_lo ? "(" : "[") + std::to_string(lo) +
+             ", " + std::to_string(hi) + "], got " + n.repr());
+    }
+    return v;
+  };
+  for (const std::string& key : node.as_map().keys()) {
+    const ConfigNode v = node[key];
+    if (key == "steps_per_iteration")
+      c.steps_per_iteration = positive_int(v);
+    else if (key == "epochs")
+      c.epochs = positive_int(v);
+    else if (key == "minibatches")
+      c.minibatches = positive_int(v);
+    else if (key == "gamma")
+      c.gamma = in_range(v, 0, 1, false);
+    else if (key == "gae_lambda")
+      c.gae_lambda = in_range(v, 0, 1, false);
+    else if (key == "clip")
+      c.clip = in_range(v, 0, 1, true);
+    else if (key == "value_clip")
+      c.value_clip = v.as_double();
+    else if (key == "policy_lr")
+      c.policy_lr = in_range(v, 0, 1, true);
+    else if (key == "value_lr")
+      c.value_lr = in_range(v, 0, 1, true);
+    else if (key == "anneal_lr")
+      c.anneal_lr = v.as_bool();
+    else if (key == "hidden") {
+      const ConfigNode list = v.as_sequence();
+      c.hidden.clear();
+      for (size_t i = 0; i < list.size(); ++i) c.hidden.push_back(positive_int(list[i]));
+    } else if (key == "activation") {
+      try {
+        c.activation = nn::activation_from_string(v.as_string());
+      } catch (const InputError& e) {
+        v.fail(e.what());
+      }
+    } else if (key == "initial_log_std")
+      c.initial_log_std = in_range(v, -20, 5, false);
+    else if (key == "entropy_coeff")
+      c.entropy_coeff = in_range(v, 0, 1e6, false);
+    else if (key == "reward_clip")
+      c.reward_clip = in_range(v, 0, 1e30, true);
+    else if (key == "observation_clip")
+      c.observation_clip = in_range(v, 0, 1e30, true);
+    else if (key == "max_grad_norm")
+      c.max_grad_norm = v.as_double();
+    else {
+      std::string names;
+      for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
+      v.fail("unknown key (allowed: " + names + ")");
+    }
+  }
+  if (c.steps_per_iteration < c.minibatches) {
+    node["minibatches"].fail("expected at most steps_per_iteration (" +
+                             std::to_string(c.steps_per_iteration) + ") minibatches");
+  }
+  return c;
+}
+
+Matrix GaussianPolicy::sample(const Matrix& obs, Rng& rng, Matrix* log_prob) const {
+  const Matrix mu = mean.predict(obs);
+  const Matrix ls =
+      Eigen::Map<const Matrix>(log_std.data(), 1, static_cast<Eigen::Index>(log_std.size()));
+  Matrix actions = nn::gaussian_sample(mu, ls, rng);
+  if (log_prob != nullptr) {
+    Tape<float> t(false);
+    *log_prob = nn::gaussian_log_prob(t.constant(mu), t.constant(ls), t.constant(actions)).value();
+  }
+  return actions;
+}
+
+namespace {
+
+nn::AdamOptions adam(double lr, double max_grad_norm) {
+  nn::AdamOptions o;
+  o.learning_rate = static_cast<float>(lr);
+  o.max_grad_norm = static_cast<float>(max_grad_norm);
+  return o;
+}
+
+Matrix rows_of(const Matrix& m, const std::vector<int>& index, size_t begin, size_t end) {
+  Matrix out(static_cast<Eigen::Index>(end - begin), m.cols());
+  for (size_t i = begin; i < end; ++i)
+    out.row(static_cast<Eigen::Index>(i - begin)) = m.row(index[i]);
+  return out;
+}
+
+}  // namespace
+
+PpoLearner::PpoLearner(int observation_size, int action_size, const PpoConfig& config,
+                       uint64_t seed)
+    : config_(config),
+      rng_(seed),
+      policy_{nn::Network::mlp(observation_size, config.hidden, action_size, config.activation,
+                               nn::Activation::kIdentity),
+              std::vector<float>(static_cast<size_t>(action_size),
+                                 static_cast<float>(config.initial_log_std))},
+      value_(nn::Network::mlp(observation_size, config.hidden, 1, config.activation,
+                              nn::Activation::kIdentity)),
+      policy_opt_(policy_.mean.layout().total, adam(config.policy_lr, config.max_grad_norm)),
+      log_std_opt_(static_cast<size_t>(action_size), adam(config.policy_lr, config.max_grad_norm)),
+      value_opt_(value_.layout().total, adam(config.value_lr, config.max_grad_norm)) {
+  // The reference's initialization: orthogonal, gain sqrt(2) inside; small policy outputs.
+  Rng init = rng_.split(1);
+  policy_.mean.initialize_orthogonal(init, std::sqrt(2.0), 0.01);
+  value_.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+}
+
+PpoStats PpoLearner::update(const PpoBatch& batch, double progress) {
+  const Eigen::Index n = batch.observations.rows();
+  if (n < config_.minibatches || batch.actions.rows() != n || batch.advantages.rows() != n ||
+      batch.returns.rows() != n || batch.log_probs.rows() != n || batch.values.rows() != n) {
+    throw std::invalid_argument("ppo: inconsistent batch");
+  }
+  const double scale = config_.anneal_lr ? std::max(0.0, 1.0 - progress) : 1.0;
+  policy_opt_.options().learning_rate = static_cast<float>(config_.policy_lr * scale);
+  log_std_opt_.options().learning_rate = static_cast<float>(config_.policy_lr * scale);
+  value_opt_.options().learning_rate = static_cast<float>(config_.value_lr * scale);
+
+  // Advantages normalized over the whole batch.
+  Matrix adv = batch.advantages;
+  const float mean = adv.mean();
+  const float stdev = std::sqrt((adv.array() - mean).square().mean());
+  adv = (adv.array() - mean) / (stdev + 1e-8f);
+
+  std::vector<int> index(static_cast<size_t>(n));
+  std::iota(index.begin(), index.end(), 0);
+  PpoStats stats;
+  int updates = 0;
+  const size_t minibatch = static_cast<size_t>(n) / static_cast<size_t>(config_.minibatches);
+  std::vector<float> g_policy(policy_.mean.layout().total), g_log_std(policy_.log_std.size()),
+      g_value(value_.layout().total);
+  for (int epoch = 0; epoch < config_.epochs; ++epoch) {
+    for (size_t i = index.size() - 1; i > 0; --i)
+      std::swap(index[i], index[rng_.uniform_int(i + 1)]);
+    for (int mb = 0; mb < config_.minibatches; ++mb) {
+      const size_t begin = static_cast<size_t>(mb) * minibatch, end = begin + minibatch;
+      const Matrix obs = rows_of(batch.observations, index, begin, end);
+      const Matrix old_lp = rows_of(batch.log_probs, index, begin, end);
+      const Matrix a = rows_of(adv, index, begin, end);
+      std::fill(g_policy.begin(), g_policy.end(), 0.0f);
+      std::fill(g_log_std.begin(), g_log_std.end(), 0.0f);
+      std::fill(g_value.begin(), g_value.end(), 0.0f);
+      {
+        Tape<float> t;
+        Var<float> mu = policy_.mean.forward(t, t.constant(obs), &g_policy);
+        Var<float> ls =
+            t.parameter(policy_.log_std.data(), 1,
+                        static_cast<Eigen::Index>(policy_.log_std.size()), g_log_std.data());
+        Var<float> lp =
+            nn::gaussian_log_prob(mu, ls, t.constant(rows_of(batch.actions, index, begin, end)));
+        Var<float> entropy = nn::gaussian_entropy(ls);
+        Var<float> loss =
+            nn::ppo_clipped_surrogate(lp, old_lp, a, static_cast<float>(config_.clip)) -
+            entropy * static_cast<float>(config_.entropy_coeff);
+        t.backward(loss);
+        const Matrix ratio = (lp.value() - old_lp).array().exp();
+        stats.policy_loss += loss.value()(0, 0);
+        stats.entropy += entropy.value()(0, 0);
+        stats.approx_kl += (old_lp - lp.value()).mean();
+        stats.clip_fraction +=
+            ((ratio.array() - 1.0f).abs() > static_cast<float>(config_.clip)).cast<float>().mean();
+      }
+      policy_opt_.step(policy_.mean.parameters(), g_policy);
+      log_std_opt_.step(policy_.log_std, g_log_std);
+      {
+        Tape<float> t;
+        Var<float> v = value_.forward(t, t.constant(obs), &g_value);
+        const Matrix ret = rows_of(batch.returns, index, begin, end);
+        Var<float> loss = config_.value_clip > 0
+                              ? nn::clipped_value_loss(v, rows_of(batch.values, index, begin, end),
+                                                       ret, static_cast<float>(config_.value_clip))
+                              : nn::mse_loss(v, ret);
+        t.backward(loss);
+        stats.value_loss += loss.value()(0, 0);
+      }
+      value_opt_.step(value_.parameters(), g_value);
+      ++updates;
+    }
+  }
+  stats.policy_loss /= updates;
+  stats.value_loss /= updates;
+  stats.entropy /= updates;
+  stats.approx_kl /= updates;
+  stats.clip_fraction /= updates;
+  return stats;
+}
+
+RolloutCollector::RolloutCollector(envs::VectorEnv& env, nn::ObservationFilter& filter,
+                                   double reward_clip)
+    : env_(env), filter_(filter), reward_clip_(reward_clip) {
+  if (filter.size() != env.observation_size()) {
+    throw std::invalid_argument("rollout: the filter's size differs from the observations'");
+  }
+}
+
+PpoBatch RolloutCollector::collect(const GaussianPolicy& policy, const nn::Network& value,
+                                   int steps_per_env, double gamma, double lambda, Rng& rng,
+                                   std::vector<envs::FinishedEpisode>* finished) {
+  const int envs = env_.size();
+  if (!started_) {
+    observation_ = env_.reset().cast<float>();
+    filter_.apply(observation_);
+    started_ = true;
+  }
+  const Eigen::Index rows = static_cast<Eigen::Index>(steps_per_env) * envs;
+  PpoBatch batch;
+  batch.observations.resize(rows, env_.observation_size());
+  batch.actions.resize(rows, env_.action_size());
+  batch.log_probs.resize(rows, 1);
+  batch.values.resize(rows, 1);
+  GaeInput gae;
+  gae.rewards.resize(steps_per_env, envs);
+  gae.values.resize(steps_per_env, envs);
+  gae.final_values = Eigen::MatrixXd::Zero(steps_per_env, envs);
+  gae.terminated.assign(static_cast<size_t>(steps_per_env), std::vector<uint8_t>(envs, 0));
+  gae.truncated = gae.terminated;
+  for (int t = 0; t < steps_per_env; ++t) {
+    Matrix log_prob;
+    const Matrix actions = policy.sample(observation_, rng, &log_prob);
+    const Matrix v = value.predict(observation_);
+    const envs::VectorStep s = env_.step(actions.cast<double>());
+    // Row t * envs + i: env i at step t.
+    batch.observations.middleRows(t * envs, envs) = observation_;
+    batch.actions.middleRows(t * envs, envs) = actions;
+    batch.log_probs.middleRows(t * envs, envs) = log_prob;
+    batch.values.middleRows(t * envs, envs) = v;
+    for (int i = 0; i < envs; ++i) {
+      gae.rewards(t, i) = std::clamp(s.rewards(i), -reward_clip_, reward_clip_);
+      gae.values(t, i) = v(i, 0);
+      gae.terminated[t][i] = s.terminated[i];
+      gae.truncated[t][i] = s.truncated[i];
+    }
+    bool any_truncated = false;
+    for (int i = 0; i < envs; ++i)
+      any_truncated = any_truncated || (s.truncated[i] && !s.terminated[i]);
+    if (any_truncated) {
+      // Bootstrap a time-limited episode from its last observation, normalized without
+      // updating the statistics (it is not a state the policy acts in).
+      const Matrix last = filter_.normalize(s.final_observations.cast<float>());
+      const Matrix vf = value.predict(last);
+      for (int i = 0; i < envs; ++i) gae.final_values(t, i) = vf(i, 0);
+    }
+    observation_ = s.observations.cast<float>();
+    filter_.apply(observation_);
+    if (finished != nullptr)
+      finished->insert(finished->end(), s.finished.begin(), s.finished.end());
+  }
+  gae.last_values = value.predict(observation_).col(0).cast<double>();
+  const GaeOutput out = compute_gae(gae, gamma, lambda);
+  batch.advantages.resize(rows, 1);
+  batch.returns.resize(rows, 1);
+  for (int t = 0; t < steps_per_env; ++t) {
+    for (int i = 0; i < envs; ++i) {
+      batch.advantages(t * envs + i, 0) = static_cast<float>(out.advantages(t, i));
+      batch.returns(t * envs + i, 0) = static_cast<float>(out.returns(t, i));
+    }
+  }
+  return batch;
+}
+
+}  // namespace sa_rl::algorithms

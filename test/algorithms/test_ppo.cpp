@@ -1,0 +1,114 @@
+#include <gtest/gtest.h>
+
+#include <numeric>
+
+#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::algorithms {
+namespace {
+
+std::string error_of(const std::string& yaml) {
+  try {
+    PpoConfig::from_config(ConfigNode::from_string(yaml, "ppo.yaml"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(PpoConfig, ReadsOverridesAndRejectsBadKeys) {
+  const PpoConfig c = PpoConfig::from_config(ConfigNode::from_string(
+      "policy_lr: 4.0e-4\nhidden: [32, 16]\nactivation: relu\nanneal_lr: false\n", "ppo.yaml"));
+  EXPECT_FLOAT_EQ(c.policy_lr, 4e-4);
+  EXPECT_EQ(c.hidden, (std::vector<int>{32, 16}));
+  EXPECT_EQ(c.activation, nn::Activation::kRelu);
+  EXPECT_FALSE(c.anneal_lr);
+  EXPECT_EQ(c.epochs, 10);  // default kept
+  EXPECT_NE(error_of("polcy_lr: 1e-3\n")
+                .find("ppo.yaml: polcy_lr: unknown key (allowed: steps_per_iteration, epochs"),
+            std::string::npos);
+  EXPECT_EQ(error_of("gamma: 1.5\n"),
+            "ppo.yaml: gamma: expected a number in [0.000000, 1.000000], got \"1.5\"");
+  EXPECT_EQ(error_of("epochs: 0\n"), "ppo.yaml: epochs: expected an integer >= 1, got \"0\"");
+  EXPECT_NE(
+      error_of("activation: sigmoid\n").find("ppo.yaml: activation: unknown activation 'sigmoid'"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of("steps_per_iteration: 16\nminibatches: 32\n").find("minibatches: expected at most"),
+      std::string::npos);
+}
+
+// A one-step problem with a known answer: the reward is -(a - 2)^2 whatever the state, so the
+// policy mean must move to 2.
+TEST(Ppo, MovesTheMeanToTheBestAction) {
+  PpoConfig c;
+  c.steps_per_iteration = 512;
+  c.minibatches = 8;
+  c.epochs = 5;
+  c.policy_lr = 3e-3;
+  c.anneal_lr = false;
+  c.hidden = {16};
+  PpoLearner learner(1, 1, c, 1);
+  Rng rng(2);
+  const nn::Matrix obs = nn::Matrix::Zero(512, 1);
+  for (int it = 0; it < 150; ++it) {
+    PpoBatch b;
+    b.observations = obs;
+    b.actions = learner.policy().sample(obs, rng, &b.log_probs);
+    b.values = nn::Matrix::Zero(512, 1);
+    b.advantages = -(b.actions.array() - 2.0f).square();
+    b.returns = b.advantages;
+    learner.update(b, 0.0);
+  }
+  EXPECT_NEAR(learner.policy().mean.predict(nn::Matrix::Zero(1, 1))(0, 0), 2.0, 0.2);
+  EXPECT_LT(learner.policy().log_std[0], 0.0);  // and it became more certain
+}
+
+struct TrainResult {
+  std::vector<double> mean_returns;
+  std::vector<float> policy_params;
+};
+
+TrainResult train_pendulum(uint64_t seed, int iterations) {
+  PpoConfig c;
+  c.steps_per_iteration = 1024;
+  c.minibatches = 16;
+  envs::VectorEnv env("InvertedPendulum-v2", 4, seed, 1);
+  nn::ObservationFilter filter(env.observation_size(), c.observation_clip);
+  RolloutCollector collector(env, filter, c.reward_clip);
+  PpoLearner learner(env.observation_size(), env.action_size(), c, seed);
+  Rng rng(seed + 1);
+  TrainResult r;
+  for (int it = 0; it < iterations; ++it) {
+    std::vector<envs::FinishedEpisode> done;
+    const PpoBatch b =
+        collector.collect(learner.policy(), learner.value_function(),
+                          c.steps_per_iteration / env.size(), c.gamma, c.gae_lambda, rng, &done);
+    double total = 0;
+    for (const auto& e : done) total += e.episode_return;
+    r.mean_returns.push_back(done.empty() ? c.steps_per_iteration / env.size()
+                                          : total / done.size());
+    learner.update(b, it / static_cast<double>(iterations));
+  }
+  r.policy_params = learner.policy().mean.parameters();
+  return r;
+}
+
+TEST(Ppo, LearnsInvertedPendulum) {
+  const TrainResult r = train_pendulum(7, 25);
+  const double first = r.mean_returns.front();
+  const double last = *std::max_element(r.mean_returns.end() - 3, r.mean_returns.end());
+  EXPECT_LT(first, 30.0);  // random policies drop the pole within a few dozen steps
+  EXPECT_GT(last, 10 * first) << "returns did not improve: first " << first << ", last " << last;
+  EXPECT_GT(last, 150.0);
+}
+
+TEST(Ppo, SameSeedSameRun) {
+  const TrainResult a = train_pendulum(3, 2), b = train_pendulum(3, 2);
+  EXPECT_EQ(a.mean_returns, b.mean_returns);
+  EXPECT_EQ(a.policy_params, b.policy_params);
+}
+
+}  // namespace
+}  // namespace sa_rl::algorithms
