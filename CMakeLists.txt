@@ -14,15 +14,34 @@ endif()
 # -Wno-maybe-uninitialized: GCC 12 false positives inside its AVX-512 intrinsics, reached via Eigen.
 add_compile_options(-Wall -Wextra -Wno-maybe-uninitialized)
 
-find_package(catkin REQUIRED)
+find_package(catkin REQUIRED COMPONENTS roscpp std_msgs message_generation)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(mujoco REQUIRED)
 
+# ---- messages and services (documented in README.md, "Messages and services") -----------------
+add_message_files(FILES
+  Certificate.msg
+  EpisodeStats.msg
+  NetworkParams.msg
+  ObservationFilterState.msg
+  PolicyParams.msg
+  Rollout.msg
+  TrainStats.msg
+)
+add_service_files(FILES
+  Certify.srv
+  LoadCheckpoint.srv
+  Perturb.srv
+  SaveCheckpoint.srv
+)
+generate_messages(DEPENDENCIES std_msgs)
+
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES sa_rl_core
+  LIBRARIES sa_rl_core sa_rl_ros
+  CATKIN_DEPENDS roscpp std_msgs message_runtime
 )
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
@@ -59,6 +78,12 @@ target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nl
 # Where the MJCF models are found unless EnvOptions or $SA_RL_MODEL_DIR say otherwise.
 target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
 
+# ---- the ROS side: conversions between core types and messages (nodes build on it) -------------
+add_library(sa_rl_ros src/ros/conversions.cpp)
+target_include_directories(sa_rl_ros PUBLIC include ${catkin_INCLUDE_DIRS})
+target_link_libraries(sa_rl_ros PUBLIC sa_rl_core ${catkin_LIBRARIES})
+add_dependencies(sa_rl_ros ${${PROJECT_NAME}_EXPORTED_TARGETS})
+
 # ---- tools ------------------------------------------------------------------------------------
 add_executable(samdp_solve src/tools/samdp_solve.cpp)
 target_link_libraries(samdp_solve sa_rl_core)
@@ -67,7 +92,7 @@ target_link_libraries(sarl_env sa_rl_core)
 add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 
-install(TARGETS sa_rl_core samdp_solve sarl_env certify_tool
+install(TARGETS sa_rl_core sa_rl_ros samdp_solve sarl_env certify_tool
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -120,6 +145,9 @@ if(CATKIN_ENABLE_TESTING)
       samdp/test_loader)
     sa_rl_add_gtest(${t})
   endforeach()
+
+  sa_rl_add_gtest(ros/test_conversions)
+  target_link_libraries(ros_test_conversions sa_rl_ros)
 
   # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
   # runs the executable whose path it gets as TOOL_PATH.

@@ -241,6 +241,56 @@ NetworkFile network_from_json(const json& j) {
   return file;
 }
 
+json architecture_to_json(const Network& network) {
+  NetworkFile file;
+  file.network = network;
+  json j = network_to_json(file);
+  for (json& layer : j["layers"]) {
+    if (layer.contains("weight")) layer["weight"].erase("data");
+    layer.erase("bias");
+  }
+  return j;
+}
+
+Network network_from_architecture(const json& architecture, const std::vector<float>& parameters) {
+  if (!architecture.is_object() || !architecture.contains("layers") ||
+      !architecture["layers"].is_array()) {
+    throw InputError("architecture: expected an object with a \"layers\" array");
+  }
+  json j = architecture;
+  size_t offset = 0;
+  auto take = [&](size_t n, const std::string& where) {
+    if (offset + n > parameters.size()) {
+      throw InputError("parameters: " + std::to_string(parameters.size()) +
+                       " values, the architecture needs more (at " + where + ")");
+    }
+    json a = floats(parameters.data() + offset, n);
+    offset += n;
+    return a;
+  };
+  for (size_t i = 0; i < j["layers"].size(); ++i) {
+    json& layer = j["layers"][i];
+    if (!layer.is_object() || !layer.contains("weight"))
+      continue;  // flatten (or malformed: reported below)
+    const Reader w(layer["weight"], "layers[" + std::to_string(i) + "].weight");
+    const std::vector<int> shape = w.numbers<int>("shape", SIZE_MAX);
+    size_t n = 1;
+    for (int d : shape) {
+      if (d <= 0)
+        Reader::fail("layers[" + std::to_string(i) + "].weight.shape", "expected positive sizes");
+      n *= static_cast<size_t>(d);
+    }
+    layer["weight"]["data"] = take(n, "layers[" + std::to_string(i) + "].weight");
+    layer["bias"] = take(static_cast<size_t>(shape.empty() ? 0 : shape[0]),
+                         "layers[" + std::to_string(i) + "].bias");
+  }
+  if (offset != parameters.size()) {
+    throw InputError("parameters: " + std::to_string(parameters.size()) +
+                     " values, the architecture has " + std::to_string(offset));
+  }
+  return network_from_json(j).network;
+}
+
 void save_network_file(const std::string& path, const NetworkFile& file) {
   write_file_atomically(path, network_to_json(file).dump(1) + "\n");
 }

@@ -40,6 +40,14 @@ nlohmann::json network_to_json(const NetworkFile& file);
 // Throws InputError naming the offending key (e.g. "layers[1].weight.shape").
 NetworkFile network_from_json(const nlohmann::json& json);
 
+// The architecture alone (the format above without "data", "bias", "log_std" and the filter)
+// and its inverse with the flat parameter vector in layout order: how messages carry networks.
+nlohmann::json architecture_to_json(const Network& network);
+// Throws InputError if the architecture is malformed or `parameters` has the wrong size or a
+// non-finite entry.
+Network network_from_architecture(const nlohmann::json& architecture,
+                                  const std::vector<float>& parameters);
+
 // Atomic write (temp file + rename).
 void save_network_file(const std::string& path, const NetworkFile& file);
 // Errors are prefixed with the path.

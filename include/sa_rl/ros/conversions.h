@@ -1,0 +1,41 @@
+#pragma once
+
+// Between the core's types and the package's messages. Everything arriving from the network is
+// validated here; a malformed message becomes an InputError saying what is wrong, which the
+// nodes count and log (throttled) instead of acting on it.
+
+#include <optional>
+#include <string>
+
+#include "sa_rl/NetworkParams.h"
+#include "sa_rl/ObservationFilterState.h"
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/Rollout.h"
+#include "sa_rl/nn/network_json.h"
+
+namespace sa_rl::ros_bridge {
+
+NetworkParams to_msg(const nn::Network& network);
+nn::Network network_from_msg(const NetworkParams& msg);
+
+ObservationFilterState to_msg(const nn::ObservationFilter& filter);
+// The filter for observations of `size` dimensions (frozen).
+nn::ObservationFilter filter_from_msg(const ObservationFilterState& msg, int size);
+
+// A policy version as the nodes hold it.
+struct PolicySnapshot {
+  uint64_t version = 0;
+  std::string algorithm;
+  nn::NetworkFile policy;  // network, log_std, observation filter
+  std::optional<nn::Network> value;
+};
+
+PolicyParams to_msg(const PolicySnapshot& snapshot);
+// Checks sizes (log_std per action, filter per observation, value network input), finiteness.
+PolicySnapshot snapshot_from_msg(const PolicyParams& msg);
+
+// Empty if the rollout is well-formed (every array of the size its header says, finite values,
+// consistent episode records); otherwise what is wrong, e.g. "rewards: 63 values, expected 64".
+std::string rollout_problem(const Rollout& msg);
+
+}  // namespace sa_rl::ros_bridge

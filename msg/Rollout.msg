@@ -1,0 +1,21 @@
+# One chunk of T steps of N env copies from one actor. Arrays are row-major: step t, copy i,
+# dimension j is at index (t * envs + i) * dim + j.
+std_msgs/Header header
+uint32 actor_id
+uint64 policy_version          # the policy that acted
+uint32 steps                   # T
+uint32 envs                    # N
+uint32 observation_size
+uint32 action_size
+float32[] observations         # true observations, raw (T*N*obs)
+float32[] policy_observations  # what the policy saw: normalized, after the adversary's nu (T*N*obs)
+float32[] actions              # T*N*act
+float32[] rewards              # T*N
+uint8[] terminated             # T*N: the task ended the episode after this step
+uint8[] truncated              # T*N: time limit or failed simulation
+float32[] log_probs            # T*N, under the acting policy
+float32[] values               # T*N, V(s) at collection time
+float32[] final_values         # T*N: V of the last observation where truncated, else 0
+float32[] last_values          # N: V of the observation after the chunk's last step
+float32[] episode_returns      # episodes that finished in this chunk
+uint32[] episode_lengths

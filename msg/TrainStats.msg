@@ -1,0 +1,14 @@
+# The learner's report of one iteration.
+std_msgs/Header header
+uint64 iteration
+uint64 policy_version
+uint64 env_steps               # total so far
+float64 steps_per_second       # env steps per wall-clock second over this iteration
+float64 mean_return            # of the episodes finished in this iteration (NaN if none)
+uint32 episodes
+float64 policy_loss
+float64 value_loss
+float64 entropy
+float64 approx_kl
+float64 clip_fraction
+float64 update_seconds         # learner time of the update

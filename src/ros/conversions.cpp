@@ -1,0 +1,150 @@
+#include "sa_rl/ros/conversions.h"
+
+#include <cmath>
+
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::ros_bridge {
+
+NetworkParams to_msg(const nn::Network& network) {
+  NetworkParams msg;
+  msg.architecture = nn::architecture_to_json(network).dump();
+  msg.parameters = network.parameters();
+  return msg;
+}
+
+nn::Network network_from_msg(const NetworkParams& msg) {
+  nlohmann::json architecture;
+  try {
+    architecture = nlohmann::json::parse(msg.architecture);
+  } catch (const nlohmann::json::parse_error&) {
+    throw InputError("architecture: not valid JSON");
+  }
+  return nn::network_from_architecture(architecture, msg.parameters);
+}
+
+ObservationFilterState to_msg(const nn::ObservationFilter& filter) {
+  ObservationFilterState msg;
+  msg.count = filter.stats().count();
+  msg.mean = filter.stats().mean();
+  msg.m2 = filter.stats().m2();
+  msg.clip = filter.clip();
+  return msg;
+}
+
+nn::ObservationFilter filter_from_msg(const ObservationFilterState& msg, int size) {
+  if (static_cast<int>(msg.mean.size()) != size || static_cast<int>(msg.m2.size()) != size) {
+    throw InputError("observation_filter: " + std::to_string(msg.mean.size()) + " means and " +
+                     std::to_string(msg.m2.size()) + " m2 values, expected " +
+                     std::to_string(size));
+  }
+  for (size_t i = 0; i < msg.mean.size(); ++i) {
+    if (!std::isfinite(msg.mean[i]) || !std::isfinite(msg.m2[i]) || msg.m2[i] < 0) {
+      throw InputError("observation_filter: non-finite or negative statistics");
+    }
+  }
+  if (!(msg.clip > 0) || !std::isfinite(msg.clip))
+    throw InputError("observation_filter.clip: expected > 0");
+  nn::ObservationFilter filter(size, msg.clip);
+  filter.stats().restore(msg.count, msg.mean, msg.m2);
+  filter.set_frozen(true);
+  return filter;
+}
+
+PolicyParams to_msg(const PolicySnapshot& s) {
+  PolicyParams msg;
+  msg.version = s.version;
+  msg.algorithm = s.algorithm;
+  msg.policy = to_msg(s.policy.network);
+  msg.log_std = s.policy.log_std;
+  if (s.value) msg.value = to_msg(*s.value);
+  if (s.policy.observation_filter) msg.observation_filter = to_msg(*s.policy.observation_filter);
+  return msg;
+}
+
+PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
+  PolicySnapshot s;
+  s.version = msg.version;
+  s.algorithm = msg.algorithm;
+  try {
+    s.policy.network = network_from_msg(msg.policy);
+  } catch (const InputError& e) {
+    throw InputError(std::string("policy.") + e.what());
+  }
+  const int obs = s.policy.network.input_size();
+  if (!msg.log_std.empty()) {
+    if (static_cast<int>(msg.log_std.size()) != s.policy.network.output_size()) {
+      throw InputError("log_std: " + std::to_string(msg.log_std.size()) + " values, expected " +
+                       std::to_string(s.policy.network.output_size()));
+    }
+    for (float v : msg.log_std) {
+      if (!std::isfinite(v)) throw InputError("log_std: non-finite value");
+    }
+    s.policy.log_std = msg.log_std;
+  }
+  if (!msg.value.architecture.empty()) {
+    try {
+      s.value = network_from_msg(msg.value);
+    } catch (const InputError& e) {
+      throw InputError(std::string("value.") + e.what());
+    }
+    if (s.value->input_size() != obs)
+      throw InputError("value: input size differs from the policy's");
+  }
+  if (!msg.observation_filter.mean.empty() || msg.observation_filter.count > 0) {
+    s.policy.observation_filter = filter_from_msg(msg.observation_filter, obs);
+  }
+  return s;
+}
+
+namespace {
+
+template <typename V>
+std::string size_problem(const char* name, const V& v, size_t expected) {
+  if (v.size() == expected) return "";
+  return std::string(name) + ": " + std::to_string(v.size()) + " values, expected " +
+         std::to_string(expected);
+}
+
+template <typename V>
+std::string finite_problem(const char* name, const V& v) {
+  for (const auto& x : v) {
+    if (!std::isfinite(x)) return std::string(name) + ": non-finite value";
+  }
+  return "";
+}
+
+}  // namespace
+
+std::string rollout_problem(const Rollout& m) {
+  if (m.steps == 0 || m.envs == 0 || m.observation_size == 0 || m.action_size == 0) {
+    return "steps, envs, observation_size and action_size must be positive";
+  }
+  const size_t tn = static_cast<size_t>(m.steps) * m.envs;
+  for (const std::string& p :
+       {size_problem("observations", m.observations, tn * m.observation_size),
+        size_problem("policy_observations", m.policy_observations, tn * m.observation_size),
+        size_problem("actions", m.actions, tn * m.action_size),
+        size_problem("rewards", m.rewards, tn),
+        size_problem("terminated", m.terminated, tn),
+        size_problem("truncated", m.truncated, tn),
+        size_problem("log_probs", m.log_probs, tn),
+        size_problem("values", m.values, tn),
+        size_problem("final_values", m.final_values, tn),
+        size_problem("last_values", m.last_values, m.envs),
+        size_problem("episode_lengths", m.episode_lengths, m.episode_returns.size()),
+        finite_problem("observations", m.observations),
+        finite_problem("policy_observations", m.policy_observations),
+        finite_problem("actions", m.actions),
+        finite_problem("rewards", m.rewards),
+        finite_problem("log_probs", m.log_probs),
+        finite_problem("values", m.values),
+        finite_problem("final_values", m.final_values),
+        finite_problem("last_values", m.last_values),
+        finite_problem("episode_returns", m.episode_returns)}) {
+    if (!p.empty()) return p;
+  }
+  return "";
+}
+
+}  // namespace sa_rl::ros_bridge

@@ -1,0 +1,126 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sa_rl/common/error.h"
+#include "sa_rl/ros/conversions.h"
+
+namespace sa_rl::ros_bridge {
+namespace {
+
+PolicySnapshot snapshot() {
+  Rng rng(1);
+  PolicySnapshot s;
+  s.version = 7;
+  s.algorithm = "ppo";
+  s.policy.network =
+      nn::Network::mlp(11, {64, 64}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
+  s.policy.network.initialize_orthogonal(rng, std::sqrt(2.0), 0.01);
+  s.policy.log_std = {-0.5f, -0.4f, -0.3f};
+  nn::ObservationFilter f(11, 10.0);
+  nn::Matrix obs = nn::Matrix::Random(50, 11);
+  f.apply(obs);
+  s.policy.observation_filter = f;
+  s.value = nn::Network::mlp(11, {64, 64}, 1, nn::Activation::kTanh, nn::Activation::kIdentity);
+  s.value->initialize_uniform(rng);
+  return s;
+}
+
+std::string error_of(const PolicyParams& msg) {
+  try {
+    snapshot_from_msg(msg);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Conversions, PolicyParamsRoundTripIsExact) {
+  const PolicySnapshot s = snapshot();
+  const PolicySnapshot back = snapshot_from_msg(to_msg(s));
+  EXPECT_EQ(back.version, 7u);
+  EXPECT_EQ(back.algorithm, "ppo");
+  EXPECT_EQ(back.policy.network.parameters(), s.policy.network.parameters());
+  EXPECT_TRUE(back.policy.network.layout() == s.policy.network.layout());
+  EXPECT_EQ(back.policy.log_std, s.policy.log_std);
+  ASSERT_TRUE(back.value.has_value());
+  EXPECT_EQ(back.value->parameters(), s.value->parameters());
+  ASSERT_TRUE(back.policy.observation_filter.has_value());
+  EXPECT_EQ(back.policy.observation_filter->stats().mean(),
+            s.policy.observation_filter->stats().mean());
+  EXPECT_EQ(back.policy.observation_filter->stats().count(), 50u);
+  const nn::Matrix x = nn::Matrix::Random(4, 11);
+  EXPECT_EQ(back.policy.network.predict(x), s.policy.network.predict(x));
+}
+
+TEST(Conversions, ConvNetworksTravelToo) {
+  nn::Network net(4, 10, 10);
+  net.conv2d(8, 3, 1, 0, nn::Activation::kRelu).flatten().dense(6, nn::Activation::kIdentity);
+  Rng rng(2);
+  net.initialize_uniform(rng);
+  EXPECT_EQ(network_from_msg(to_msg(net)).parameters(), net.parameters());
+}
+
+TEST(Conversions, MalformedPolicyParamsAreRefusedWithTheReason) {
+  PolicyParams m = to_msg(snapshot());
+  m.policy.parameters.pop_back();
+  EXPECT_NE(error_of(m).find("policy.parameters: "), std::string::npos) << error_of(m);
+  m = to_msg(snapshot());
+  m.policy.parameters[5] = std::nanf("");
+  EXPECT_NE(error_of(m).find("not finite"), std::string::npos) << error_of(m);
+  m = to_msg(snapshot());
+  m.policy.architecture = "{oops";
+  EXPECT_EQ(error_of(m), "policy.architecture: not valid JSON");
+  m = to_msg(snapshot());
+  m.log_std.push_back(0.0f);
+  EXPECT_EQ(error_of(m), "log_std: 4 values, expected 3");
+  m = to_msg(snapshot());
+  m.observation_filter.mean.pop_back();
+  EXPECT_EQ(error_of(m), "observation_filter: 10 means and 11 m2 values, expected 11");
+  m = to_msg(snapshot());
+  m.value = to_msg(nn::Network::mlp(5, {4}, 1, nn::Activation::kTanh, nn::Activation::kIdentity));
+  EXPECT_EQ(error_of(m), "value: input size differs from the policy's");
+  m = to_msg(snapshot());
+  m.policy.parameters.push_back(1.0f);
+  EXPECT_NE(error_of(m).find("the architecture has"), std::string::npos) << error_of(m);
+}
+
+Rollout good_rollout() {
+  Rollout r;
+  r.steps = 4;
+  r.envs = 2;
+  r.observation_size = 3;
+  r.action_size = 1;
+  r.observations.assign(24, 0.5f);
+  r.policy_observations.assign(24, 0.1f);
+  r.actions.assign(8, 0.0f);
+  r.rewards.assign(8, 1.0f);
+  r.terminated.assign(8, 0);
+  r.truncated.assign(8, 0);
+  r.log_probs.assign(8, -1.0f);
+  r.values.assign(8, 0.0f);
+  r.final_values.assign(8, 0.0f);
+  r.last_values.assign(2, 0.0f);
+  r.episode_returns = {3.0f};
+  r.episode_lengths = {3};
+  return r;
+}
+
+TEST(Conversions, RolloutValidation) {
+  EXPECT_EQ(rollout_problem(good_rollout()), "");
+  Rollout r = good_rollout();
+  r.rewards.pop_back();
+  EXPECT_EQ(rollout_problem(r), "rewards: 7 values, expected 8");
+  r = good_rollout();
+  r.policy_observations[3] = INFINITY;
+  EXPECT_EQ(rollout_problem(r), "policy_observations: non-finite value");
+  r = good_rollout();
+  r.episode_lengths.clear();
+  EXPECT_EQ(rollout_problem(r), "episode_lengths: 0 values, expected 1");
+  r = good_rollout();
+  r.steps = 0;
+  EXPECT_NE(rollout_problem(r), "");
+}
+
+}  // namespace
+}  // namespace sa_rl::ros_bridge
