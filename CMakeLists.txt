@@ -48,6 +48,7 @@ catkin_package(
 add_library(sa_rl_core
   src/algorithms/gae.cpp
   src/algorithms/ppo.cpp
+  src/attacks/attack.cpp
   src/bounds/bounds.cpp
   src/bounds/certificates.cpp
   src/common/atomic_file.cpp
@@ -126,6 +127,7 @@ if(CATKIN_ENABLE_TESTING)
 
   foreach(t
       algorithms/test_gae
+      attacks/test_attack
       algorithms/test_ppo
       common/test_config
       common/test_rng
