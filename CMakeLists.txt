@@ -14,7 +14,8 @@ endif()
 # -Wno-maybe-uninitialized: GCC 12 false positives inside its AVX-512 intrinsics, reached via Eigen.
 add_compile_options(-Wall -Wextra -Wno-maybe-uninitialized)
 
-find_package(catkin REQUIRED COMPONENTS roscpp std_msgs message_generation)
+find_package(catkin REQUIRED COMPONENTS
+  roscpp std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_generation)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -41,7 +42,7 @@ generate_messages(DEPENDENCIES std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES sa_rl_core sa_rl_ros
-  CATKIN_DEPENDS roscpp std_msgs message_runtime
+  CATKIN_DEPENDS roscpp std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_runtime
 )
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
@@ -80,10 +81,20 @@ target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nl
 target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
 
 # ---- the ROS side: conversions between core types and messages (nodes build on it) -------------
-add_library(sa_rl_ros src/ros/conversions.cpp)
+add_library(sa_rl_ros
+  src/ros/adversary.cpp
+  src/ros/conversions.cpp
+  src/ros/rejections.cpp
+)
 target_include_directories(sa_rl_ros PUBLIC include ${catkin_INCLUDE_DIRS})
 target_link_libraries(sa_rl_ros PUBLIC sa_rl_core ${catkin_LIBRARIES})
 add_dependencies(sa_rl_ros ${${PROJECT_NAME}_EXPORTED_TARGETS})
+
+# Each node class runs as a node (an executable) and as a nodelet (nodelet_plugins.xml).
+add_executable(adversary_node src/ros/adversary_node.cpp)
+target_link_libraries(adversary_node sa_rl_ros)
+add_library(sa_rl_nodelets src/ros/nodelets.cpp)
+target_link_libraries(sa_rl_nodelets sa_rl_ros)
 
 # ---- tools ------------------------------------------------------------------------------------
 add_executable(samdp_solve src/tools/samdp_solve.cpp)
@@ -93,12 +104,13 @@ target_link_libraries(sarl_env sa_rl_core)
 add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 
-install(TARGETS sa_rl_core sa_rl_ros samdp_solve sarl_env certify_tool
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets adversary_node samdp_solve sarl_env certify_tool
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/sa_rl/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY config models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY config models launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/plot_samdp.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
@@ -150,6 +162,12 @@ if(CATKIN_ENABLE_TESTING)
 
   sa_rl_add_gtest(ros/test_conversions)
   target_link_libraries(ros_test_conversions sa_rl_ros)
+
+  # Node tests: rostest starts the real nodes from test/ros/<node>.test beside the test node.
+  find_package(rostest REQUIRED)
+  add_rostest_gtest(ros_test_adversary_node test/ros/adversary.test test/ros/test_adversary_node.cpp)
+  target_link_libraries(ros_test_adversary_node sa_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(ros_test_adversary_node adversary_node)
 
   # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
   # runs the executable whose path it gets as TOOL_PATH.

@@ -14,6 +14,10 @@
   <build_depend>message_generation</build_depend>
   <depend>roscpp</depend>
   <depend>std_msgs</depend>
+  <depend>diagnostic_msgs</depend>
+  <depend>diagnostic_updater</depend>
+  <depend>nodelet</depend>
+  <depend>pluginlib</depend>
   <exec_depend>message_runtime</exec_depend>
 
   <depend>eigen</depend>
@@ -28,4 +32,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+
+  <export>
+    <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
+  </export>
 </package>

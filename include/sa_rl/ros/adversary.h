@@ -1,0 +1,46 @@
+#pragma once
+
+// The adversary: the `perturb` service. It applies a named attack to a batch of normalized
+// observations, enforces ||s' - s||_inf <= eps (projecting and counting any excess), tracks the
+// current policy from `policy`, and reports on /diagnostics. A thin layer over sa_rl::attacks.
+//
+// Parameters (private): ~seed (int, 0): the attacks' random stream.
+// Subscribes: policy (sa_rl/PolicyParams, latched). Serves: perturb (sa_rl/Perturb).
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/ros.h>
+
+#include <atomic>
+#include <mutex>
+#include <optional>
+
+#include "sa_rl/Perturb.h"
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/ros/conversions.h"
+#include "sa_rl/ros/rejections.h"
+
+namespace sa_rl::ros_bridge {
+
+class AdversaryNode {
+ public:
+  AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh);
+
+ private:
+  bool perturb(Perturb::Request& req, Perturb::Response& res);
+  void on_policy(const PolicyParams::ConstPtr& msg);
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+
+  ros::NodeHandle nh_, pnh_;
+  ros::ServiceServer service_;
+  ros::Subscriber policy_sub_;
+  diagnostic_updater::Updater diagnostics_;
+  ros::Timer diagnostics_timer_;
+  std::mutex mutex_;
+  Rng rng_;
+  std::optional<PolicySnapshot> policy_;
+  RejectionCounter rejections_{"adversary"};
+  std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0};
+};
+
+}  // namespace sa_rl::ros_bridge

@@ -1,0 +1,21 @@
+// The node classes as nodelets, so that a launch file can put several in one process.
+#include <nodelet/nodelet.h>
+
+#include <memory>
+#include <pluginlib/class_list_macros.hpp>
+
+#include "sa_rl/ros/adversary.h"
+
+namespace sa_rl::ros_bridge {
+
+class AdversaryNodelet : public nodelet::Nodelet {
+ private:
+  void onInit() override {
+    node_ = std::make_unique<AdversaryNode>(getNodeHandle(), getPrivateNodeHandle());
+  }
+  std::unique_ptr<AdversaryNode> node_;
+};
+
+}  // namespace sa_rl::ros_bridge
+
+PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::AdversaryNodelet, nodelet::Nodelet)

@@ -1,0 +1,123 @@
+// rostest: the real adversary node, called through its real service and topics.
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include "sa_rl/Perturb.h"
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/ros/conversions.h"
+
+namespace sa_rl::ros_bridge {
+namespace {
+
+Perturb make_request(const std::string& attack, double eps, uint32_t batch, uint32_t size) {
+  Perturb srv;
+  srv.request.attack = attack;
+  srv.request.eps = eps;
+  srv.request.batch = batch;
+  srv.request.observation_size = size;
+  for (uint32_t i = 0; i < batch * size; ++i)
+    srv.request.observations.push_back(0.01f * static_cast<float>(i) - 1.0f);
+  return srv;
+}
+
+class AdversaryNodeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(ros::service::waitForService("perturb", ros::Duration(20)))
+        << "the adversary did not come up";
+    client_ = nh_.serviceClient<Perturb>("perturb", true);
+  }
+  ros::NodeHandle nh_;
+  ros::ServiceClient client_;
+};
+
+TEST_F(AdversaryNodeTest, RandomStaysInTheBallAndNoneIsTheIdentity) {
+  Perturb srv = make_request("random", 0.1, 16, 11);
+  ASSERT_TRUE(client_.call(srv));
+  ASSERT_TRUE(srv.response.ok) << srv.response.error;
+  ASSERT_EQ(srv.response.observations.size(), srv.request.observations.size());
+  float max_change = 0;
+  for (size_t i = 0; i < srv.request.observations.size(); ++i) {
+    max_change =
+        std::max(max_change, std::abs(srv.response.observations[i] - srv.request.observations[i]));
+  }
+  EXPECT_LE(max_change, 0.1f + 1e-6f);
+  EXPECT_GT(max_change, 0.05f);
+  Perturb none = make_request("none", 0.1, 4, 11);
+  ASSERT_TRUE(client_.call(none));
+  EXPECT_EQ(none.response.observations, none.request.observations);
+}
+
+TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
+  Perturb unknown = make_request("fgsm", 0.1, 2, 3);
+  ASSERT_TRUE(client_.call(unknown));
+  EXPECT_FALSE(unknown.response.ok);
+  EXPECT_EQ(unknown.response.error, "unknown attack 'fgsm' (attacks: none, random)");
+  Perturb negative = make_request("random", -1.0, 2, 3);
+  ASSERT_TRUE(client_.call(negative));
+  EXPECT_FALSE(negative.response.ok);
+  EXPECT_NE(negative.response.error.find("eps: expected a finite number >= 0"), std::string::npos);
+  Perturb short_batch = make_request("random", 0.1, 2, 3);
+  short_batch.request.observations.pop_back();
+  ASSERT_TRUE(client_.call(short_batch));
+  EXPECT_FALSE(short_batch.response.ok);
+  EXPECT_EQ(short_batch.response.error, "observations: 5 values for batch 2 x observation_size 3");
+}
+
+TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimension) {
+  ros::Publisher pub = nh_.advertise<PolicyParams>("policy", 1, true);
+  // A malformed policy first: counted, and the node keeps working.
+  PolicySnapshot s;
+  s.version = 1;
+  s.algorithm = "ppo";
+  s.policy.network = nn::Network::mlp(5, {8}, 2, nn::Activation::kTanh, nn::Activation::kIdentity);
+  s.policy.log_std = {0.0f, 0.0f};
+  PolicyParams bad = to_msg(s);
+  bad.policy.parameters.pop_back();
+  pub.publish(bad);
+  ros::Duration(0.5).sleep();
+  pub.publish(to_msg(s));
+  // Once the good policy (5 inputs) is in, an 11-dimensional batch is refused.
+  bool refused = false;
+  for (int attempt = 0; attempt < 50 && !refused; ++attempt) {
+    Perturb wrong = make_request("random", 0.1, 2, 11);
+    ASSERT_TRUE(client_.call(wrong));
+    refused = !wrong.response.ok;
+    if (refused) {
+      EXPECT_EQ(wrong.response.error,
+                "observation_size 11 does not match the policy's input size 5");
+    }
+    ros::Duration(0.1).sleep();
+  }
+  EXPECT_TRUE(refused);
+  Perturb right = make_request("random", 0.1, 2, 5);
+  ASSERT_TRUE(client_.call(right));
+  EXPECT_TRUE(right.response.ok);
+  // The diagnostics count the rejected policy message.
+  bool counted = false;
+  ros::Subscriber sub = nh_.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 10, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
+        for (const auto& status : msg->status) {
+          for (const auto& kv : status.values) {
+            if (kv.key == "rejected.policy" && kv.value == "1") counted = true;
+          }
+        }
+      });
+  for (int i = 0; i < 50 && !counted; ++i) {
+    ros::spinOnce();
+    ros::Duration(0.1).sleep();
+  }
+  EXPECT_TRUE(counted);
+}
+
+}  // namespace
+}  // namespace sa_rl::ros_bridge
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_adversary_node");
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
