@@ -167,7 +167,8 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest_gtest(ros_test_adversary_node test/ros/adversary.test test/ros/test_adversary_node.cpp)
   target_link_libraries(ros_test_adversary_node sa_rl_ros ${GTEST_LIBRARIES})
-  add_dependencies(ros_test_adversary_node adversary_node)
+  add_dependencies(ros_test_adversary_node adversary_node sa_rl_nodelets)
+  add_rostest(test/ros/adversary_nodelet.test DEPENDENCIES ros_test_adversary_node)
 
   # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
   # runs the executable whose path it gets as TOOL_PATH.
