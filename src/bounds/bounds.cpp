@@ -67,6 +67,35 @@ using Mat = MatrixT<T>;
 // per-neuron lines are per sample (batch x n). These run on the largest matrices of the method,
 // so they avoid materializing repeated slopes and positive/negative parts.
 
+// Backward of out = lambda * (lambda >= 0 ? pos : neg), elementwise (g: rows x n) or summed
+// over each row (g: rows x 1). The two operations below share it.
+template <typename T>
+void relax_backward(Tape<T>& tp, Var<T> lambda, Var<T> pos, Var<T> neg, Index k, const Mat<T>& g) {
+  const Mat<T>& l = tp.value(lambda);
+  const Mat<T>& p = tp.value(pos);
+  const Mat<T>& n = tp.value(neg);
+  const bool summed = g.cols() == 1 && l.cols() != 1;
+  const bool want_l = tp.requires_grad(lambda);
+  Mat<T> gl = want_l ? Mat<T>(l.rows(), l.cols()) : Mat<T>();
+  Mat<T> gp = Mat<T>::Zero(p.rows(), p.cols()), gn = Mat<T>::Zero(n.rows(), n.cols());
+  Eigen::Array<T, 1, Eigen::Dynamic> gr(l.cols());
+  for (Index r = 0; r < l.rows(); ++r) {
+    const Index i = r / k;
+    const auto lr = l.row(r).array();
+    if (summed) {
+      gr.setConstant(g(r, 0));
+    } else {
+      gr = g.row(r).array();
+    }
+    if (want_l) gl.row(r) = gr * (lr >= 0).select(p.row(i).array(), n.row(i).array());
+    gp.row(i).array() += gr * lr.max(T(0));
+    gn.row(i).array() += gr * lr.min(T(0));
+  }
+  if (want_l) tp.accumulate(lambda, gl);
+  tp.accumulate(pos, gp);
+  tp.accumulate(neg, gn);
+}
+
 // out(r, j) = lambda(r, j) * (lambda(r, j) >= 0 ? pos(r / K, j) : neg(r / K, j))
 template <typename T>
 Var<T> relax_lambda(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
@@ -78,30 +107,10 @@ Var<T> relax_lambda(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
     const auto l = lv.row(r).array();
     out.row(r) = l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array());
   }
-  return lambda.tape->record(
-      std::move(out), {lambda, pos, neg},
-      [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-        const Mat<T>& l = tp.value(lambda);
-        const Mat<T>& p = tp.value(pos);
-        const Mat<T>& n = tp.value(neg);
-        const bool want_l = tp.requires_grad(lambda);
-        const bool want_pn = tp.requires_grad(pos) || tp.requires_grad(neg);
-        Mat<T> gl = want_l ? Mat<T>(l.rows(), l.cols()) : Mat<T>();
-        Mat<T> gp = Mat<T>::Zero(p.rows(), p.cols()), gn = Mat<T>::Zero(n.rows(), n.cols());
-        for (Index r = 0; r < l.rows(); ++r) {
-          const Index i = r / k;
-          const auto lr = l.row(r).array();
-          const auto gr = g.row(r).array();
-          if (want_l) gl.row(r) = gr * (lr >= 0).select(p.row(i).array(), n.row(i).array());
-          gp.row(i).array() += gr * lr.max(T(0));
-          gn.row(i).array() += gr * lr.min(T(0));
-        }
-        if (want_l) tp.accumulate(lambda, gl);
-        if (want_pn) {
-          tp.accumulate(pos, gp);
-          tp.accumulate(neg, gn);
-        }
-      });
+  return lambda.tape->record(std::move(out), {lambda, pos, neg},
+                             [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                               relax_backward(tp, lambda, pos, neg, k, g);
+                             });
 }
 
 // out(r) = sum_j lambda(r, j) * (lambda(r, j) >= 0 ? pos(r / K, j) : neg(r / K, j))
@@ -115,27 +124,10 @@ Var<T> relax_bias(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
     const auto l = lv.row(r).array();
     out(r, 0) = (l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array())).sum();
   }
-  return lambda.tape->record(
-      std::move(out), {lambda, pos, neg},
-      [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-        const Mat<T>& l = tp.value(lambda);
-        const Mat<T>& p = tp.value(pos);
-        const Mat<T>& n = tp.value(neg);
-        const bool want_l = tp.requires_grad(lambda);
-        Mat<T> gl = want_l ? Mat<T>(l.rows(), l.cols()) : Mat<T>();
-        Mat<T> gp = Mat<T>::Zero(p.rows(), p.cols()), gn = Mat<T>::Zero(n.rows(), n.cols());
-        for (Index r = 0; r < l.rows(); ++r) {
-          const Index i = r / k;
-          const T gr = g(r, 0);
-          const auto lr = l.row(r).array();
-          if (want_l) gl.row(r) = gr * (lr >= 0).select(p.row(i).array(), n.row(i).array());
-          gp.row(i).array() += gr * lr.max(T(0));
-          gn.row(i).array() += gr * lr.min(T(0));
-        }
-        if (want_l) tp.accumulate(lambda, gl);
-        tp.accumulate(pos, gp);
-        tp.accumulate(neg, gn);
-      });
+  return lambda.tape->record(std::move(out), {lambda, pos, neg},
+                             [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                               relax_backward(tp, lambda, pos, neg, k, g);
+                             });
 }
 
 // out(r) = sum_j lambda(r, j) * x(r / K, j)
