@@ -83,6 +83,7 @@ target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT
 # ---- the ROS side: conversions between core types and messages (nodes build on it) -------------
 add_library(sa_rl_ros
   src/ros/adversary.cpp
+  src/ros/certifier.cpp
   src/ros/conversions.cpp
   src/ros/rejections.cpp
 )
@@ -93,6 +94,8 @@ add_dependencies(sa_rl_ros ${${PROJECT_NAME}_EXPORTED_TARGETS})
 # Each node class runs as a node (an executable) and as a nodelet (nodelet_plugins.xml).
 add_executable(adversary_node src/ros/adversary_node.cpp)
 target_link_libraries(adversary_node sa_rl_ros)
+add_executable(certifier_node src/ros/certifier_node.cpp)
+target_link_libraries(certifier_node sa_rl_ros)
 add_library(sa_rl_nodelets src/ros/nodelets.cpp)
 target_link_libraries(sa_rl_nodelets sa_rl_ros)
 
@@ -104,7 +107,7 @@ target_link_libraries(sarl_env sa_rl_core)
 add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets adversary_node samdp_solve sarl_env certify_tool
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets adversary_node certifier_node samdp_solve sarl_env certify_tool
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -169,6 +172,9 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(ros_test_adversary_node sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_adversary_node adversary_node sa_rl_nodelets)
   add_rostest(test/ros/adversary_nodelet.test DEPENDENCIES ros_test_adversary_node)
+  add_rostest_gtest(ros_test_certifier_node test/ros/certifier.test test/ros/test_certifier_node.cpp)
+  target_link_libraries(ros_test_certifier_node sa_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(ros_test_certifier_node certifier_node)
 
   # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
   # runs the executable whose path it gets as TOOL_PATH.

@@ -5,6 +5,7 @@
 #include <pluginlib/class_list_macros.hpp>
 
 #include "sa_rl/ros/adversary.h"
+#include "sa_rl/ros/certifier.h"
 
 namespace sa_rl::ros_bridge {
 
@@ -16,6 +17,15 @@ class AdversaryNodelet : public nodelet::Nodelet {
   std::unique_ptr<AdversaryNode> node_;
 };
 
+class CertifierNodelet : public nodelet::Nodelet {
+ private:
+  void onInit() override {
+    node_ = std::make_unique<CertifierNode>(getNodeHandle(), getPrivateNodeHandle());
+  }
+  std::unique_ptr<CertifierNode> node_;
+};
+
 }  // namespace sa_rl::ros_bridge
 
 PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::AdversaryNodelet, nodelet::Nodelet)
+PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::CertifierNodelet, nodelet::Nodelet)

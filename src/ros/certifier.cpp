@@ -1,0 +1,252 @@
+#include "sa_rl/ros/certifier.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sa_rl/bounds/certificates.h"
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::ros_bridge {
+namespace {
+
+void summarize(CertificateResult& r) {
+  if (r.per_state.empty()) return;
+  std::vector<double> sorted = r.per_state;
+  std::sort(sorted.begin(), sorted.end());
+  const size_t n = sorted.size();
+  r.median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  r.max = sorted.back();
+  double sum = 0;
+  for (double v : sorted) sum += v;
+  r.mean = sum / static_cast<double>(n);
+}
+
+const char* const kKinds = "kl, action or dqn";
+
+}  // namespace
+
+CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix& states,
+                                 const std::string& kind, bounds::Method method, double eps) {
+  const nn::Network& net = policy.policy.network;
+  if (states.cols() != net.input_size()) {
+    throw InputError("states have " + std::to_string(states.cols()) + " dimensions, the policy " +
+                     std::to_string(net.input_size()));
+  }
+  if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
+  const float clip = policy.policy.observation_filter
+                         ? static_cast<float>(policy.policy.observation_filter->clip())
+                         : 1e30f;
+  const bounds::InputBox<float> box =
+      bounds::linf_box<float>(states, static_cast<float>(eps), std::make_pair(-clip, clip));
+  CertificateResult r;
+  if (kind == "dqn") {
+    if (net.output_size() < 2)
+      throw InputError("kind dqn: needs a Q network with at least 2 outputs");
+    const bounds::ActionCertification c = bounds::certify_greedy_actions(net, states, box, method);
+    r.per_state.assign(c.worst_margin.data(), c.worst_margin.data() + c.worst_margin.size());
+    summarize(r);
+    r.mean = c.rate;
+    return r;
+  }
+  nn::Tape<float> tape(false);
+  const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, net, box, method);
+  if (kind == "kl") {
+    if (static_cast<int>(policy.policy.log_std.size()) != net.output_size()) {
+      throw InputError("kind kl: needs a Gaussian policy (log_std)");
+    }
+    nn::Matrix ls(1, net.output_size());
+    std::copy(policy.policy.log_std.begin(), policy.policy.log_std.end(), ls.data());
+    const nn::Matrix kl =
+        bounds::gaussian_kl_upper_bound(b, tape.constant(net.predict(states)), tape.constant(ls))
+            .value();
+    r.per_state.assign(kl.data(), kl.data() + kl.size());
+  } else if (kind == "action") {
+    const bounds::ActionChangeBounds c =
+        bounds::action_change_bounds(b.lower.value(), b.upper.value(), net.predict(states));
+    r.per_state.assign(c.l2.data(), c.l2.data() + c.l2.size());
+  } else {
+    throw InputError("kind: expected " + std::string(kKinds) + ", got '" + kind + "'");
+  }
+  summarize(r);
+  return r;
+}
+
+CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : nh_(nh), pnh_(pnh), diagnostics_(nh, pnh) {
+  route_core_log_to_rosconsole();
+  std::string method;
+  pnh_.param<std::string>("kind", kind_, "kl");
+  pnh_.param<std::string>("method", method, "crown-ibp");
+  pnh_.param("eps", eps_, 0.075);
+  pnh_.param("num_states", num_states_, 256);
+  auto fatal = [](const std::string& what) {
+    ROS_FATAL("certifier: %s", what.c_str());
+    throw InputError(what);
+  };
+  if (kind_ != "kl" && kind_ != "action" && kind_ != "dqn") {
+    fatal("~kind: expected " + std::string(kKinds) + ", got '" + kind_ + "'");
+  }
+  try {
+    method_ = bounds::method_from_string(method);
+  } catch (const InputError& e) {
+    fatal(std::string("~method: ") + e.what());
+  }
+  if (!(eps_ >= 0) || !std::isfinite(eps_)) fatal("~eps: expected a finite number >= 0");
+  if (num_states_ < 1) fatal("~num_states: expected an integer >= 1");
+  ROS_INFO("certifier: ~kind = %s, ~method = %s, ~eps = %g, ~num_states = %d", kind_.c_str(),
+           method.c_str(), eps_, num_states_);
+  certificate_pub_ = nh_.advertise<Certificate>("certificate", 10, true);
+  policy_sub_ = nh_.subscribe("policy", 1, &CertifierNode::on_policy, this);
+  rollout_sub_ = nh_.subscribe("rollouts", 10, &CertifierNode::on_rollout, this);
+  service_ = nh_.advertiseService("certify", &CertifierNode::certify, this);
+  diagnostics_.setHardwareID("sa_rl");
+  diagnostics_.add("certifier", this, &CertifierNode::diagnose);
+  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
+                                       [this](const ros::TimerEvent&) { diagnostics_.update(); });
+  ROS_INFO("certifier: waiting for %s and %s", policy_sub_.getTopic().c_str(),
+           rollout_sub_.getTopic().c_str());
+}
+
+void CertifierNode::on_policy(const PolicyParams::ConstPtr& msg) {
+  try {
+    PolicySnapshot s = snapshot_from_msg(*msg);
+    std::lock_guard<std::mutex> lock(mutex_);
+    policy_ = std::move(s);
+    pending_ = true;
+  } catch (const InputError& e) {
+    rejections_.reject("policy", e.what());
+    return;
+  }
+  publish_certificate();
+}
+
+void CertifierNode::on_rollout(const Rollout::ConstPtr& msg) {
+  const std::string problem = rollout_problem(*msg);
+  if (!problem.empty()) {
+    rejections_.reject("rollout", problem);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const size_t d = msg->observation_size;
+    const size_t rows = msg->policy_observations.size() / d;
+    for (size_t r = 0; r < rows; ++r) {
+      states_.emplace_back(msg->policy_observations.begin() + static_cast<long>(r * d),
+                           msg->policy_observations.begin() + static_cast<long>((r + 1) * d));
+      if (static_cast<int>(states_.size()) > num_states_) states_.pop_front();
+    }
+  }
+  publish_certificate();
+}
+
+void CertifierNode::publish_certificate() {
+  PolicySnapshot policy;
+  nn::Matrix states;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!pending_ || !policy_ || states_.empty()) return;
+    const int d = policy_->policy.network.input_size();
+    if (static_cast<int>(states_.front().size()) != d) {
+      rejections_.reject("states", "recent states have " + std::to_string(states_.front().size()) +
+                                       " dimensions, the policy " + std::to_string(d));
+      states_.clear();
+      return;
+    }
+    policy = *policy_;
+    states.resize(static_cast<Eigen::Index>(states_.size()), d);
+    for (size_t r = 0; r < states_.size(); ++r)
+      std::copy(states_[r].begin(), states_[r].end(), states.row(r).data());
+    pending_ = false;
+  }
+  try {
+    const CertificateResult r = certify_states(policy, states, kind_, method_, eps_);
+    Certificate msg;
+    msg.header.stamp = ros::Time::now();
+    msg.policy_version = policy.version;
+    msg.kind = kind_;
+    msg.method = bounds::to_string(method_);
+    msg.eps = eps_;
+    msg.num_states = static_cast<uint32_t>(states.rows());
+    msg.mean = r.mean;
+    msg.median = r.median;
+    msg.max = r.max;
+    certificate_pub_.publish(msg);
+    std::lock_guard<std::mutex> lock(mutex_);
+    certified_version_ = policy.version;
+    ++certificates_;
+    last_mean_ = r.mean;
+  } catch (const InputError& e) {
+    rejections_.reject("policy.kind", e.what());
+  }
+}
+
+bool CertifierNode::certify(Certify::Request& req, Certify::Response& res) {
+  auto refuse = [&](const std::string& kind, const std::string& why) {
+    res.ok = false;
+    res.error = why;
+    rejections_.reject(kind, why);
+    return true;
+  };
+  std::optional<PolicySnapshot> policy;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    policy = policy_;
+  }
+  if (!policy)
+    return refuse("request.policy", "no policy received yet on " + policy_sub_.getTopic());
+  bounds::Method method;
+  try {
+    method =
+        bounds::method_from_string(req.method.empty() ? bounds::to_string(method_) : req.method);
+  } catch (const InputError& e) {
+    return refuse("request.method", e.what());
+  }
+  const std::string kind = req.kind.empty() ? kind_ : req.kind;
+  if (req.batch == 0 ||
+      req.observations.size() != static_cast<size_t>(req.batch) * req.observation_size) {
+    return refuse("request.size", "observations: " + std::to_string(req.observations.size()) +
+                                      " values for batch " + std::to_string(req.batch) +
+                                      " x observation_size " +
+                                      std::to_string(req.observation_size));
+  }
+  for (float v : req.observations) {
+    if (!std::isfinite(v)) return refuse("request.values", "observations: non-finite value");
+  }
+  const nn::Matrix states =
+      Eigen::Map<const nn::Matrix>(req.observations.data(), req.batch, req.observation_size);
+  try {
+    const CertificateResult r = certify_states(*policy, states, kind, method, req.eps);
+    res.ok = true;
+    res.per_state = r.per_state;
+    res.certificate.header.stamp = ros::Time::now();
+    res.certificate.policy_version = policy->version;
+    res.certificate.kind = kind;
+    res.certificate.method = bounds::to_string(method);
+    res.certificate.eps = req.eps;
+    res.certificate.num_states = req.batch;
+    res.certificate.mean = r.mean;
+    res.certificate.median = r.median;
+    res.certificate.max = r.max;
+  } catch (const InputError& e) {
+    return refuse("request", e.what());
+  }
+  return true;
+}
+
+void CertifierNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  const long rejected = rejections_.total();
+  status.summary(rejected > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
+                              : diagnostic_msgs::DiagnosticStatus::OK,
+                 rejected > 0 ? "some messages or requests were rejected" : "ok");
+  for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
+  std::lock_guard<std::mutex> lock(mutex_);
+  status.add("certificates", certificates_);
+  status.add("states_kept", states_.size());
+  status.add("policy_version",
+             policy_ ? std::to_string(policy_->version) : std::string("none yet"));
+  status.add("certified_version",
+             certified_version_ ? std::to_string(*certified_version_) : std::string("none yet"));
+  status.add("last_mean", last_mean_);
+}
+
+}  // namespace sa_rl::ros_bridge
