@@ -238,69 +238,150 @@ RolloutCollector::RolloutCollector(envs::VectorEnv& env, nn::ObservationFilter& 
   }
 }
 
-PpoBatch RolloutCollector::collect(const GaussianPolicy& policy, const nn::Network& value,
-                                   int steps_per_env, double gamma, double lambda, Rng& rng,
-                                   std::vector<envs::FinishedEpisode>* finished) {
+StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn::Network& value,
+                                          int steps_per_env, Rng& rng,
+                                          const Perturbation* perturb) {
   const int envs = env_.size();
   if (!started_) {
-    observation_ = env_.reset().cast<float>();
+    raw_observation_ = env_.reset().cast<float>();
+    observation_ = raw_observation_;
     filter_.apply(observation_);
     started_ = true;
   }
   const Eigen::Index rows = static_cast<Eigen::Index>(steps_per_env) * envs;
-  PpoBatch batch;
-  batch.observations.resize(rows, env_.observation_size());
-  batch.actions.resize(rows, env_.action_size());
-  batch.log_probs.resize(rows, 1);
-  batch.values.resize(rows, 1);
-  GaeInput gae;
-  gae.rewards.resize(steps_per_env, envs);
-  gae.values.resize(steps_per_env, envs);
-  gae.final_values = Eigen::MatrixXd::Zero(steps_per_env, envs);
-  gae.terminated.assign(static_cast<size_t>(steps_per_env), std::vector<uint8_t>(envs, 0));
-  gae.truncated = gae.terminated;
+  StepChunk c;
+  c.steps = steps_per_env;
+  c.envs = envs;
+  c.raw_observations.resize(rows, env_.observation_size());
+  c.observations.resize(rows, env_.observation_size());
+  c.actions.resize(rows, env_.action_size());
+  c.log_probs.resize(rows, 1);
+  c.values.resize(rows, 1);
+  c.rewards.resize(rows, 1);
+  c.final_values = Matrix::Zero(rows, 1);
+  c.terminated.assign(static_cast<size_t>(rows), 0);
+  c.truncated.assign(static_cast<size_t>(rows), 0);
   for (int t = 0; t < steps_per_env; ++t) {
+    const Matrix seen = perturb != nullptr ? (*perturb)(observation_) : observation_;
     Matrix log_prob;
-    const Matrix actions = policy.sample(observation_, rng, &log_prob);
+    const Matrix actions = policy.sample(seen, rng, &log_prob);
+    // The value of the true state: the critic is not what the adversary attacks.
     const Matrix v = value.predict(observation_);
     const envs::VectorStep s = env_.step(actions.cast<double>());
-    // Row t * envs + i: env i at step t.
-    batch.observations.middleRows(t * envs, envs) = observation_;
-    batch.actions.middleRows(t * envs, envs) = actions;
-    batch.log_probs.middleRows(t * envs, envs) = log_prob;
-    batch.values.middleRows(t * envs, envs) = v;
-    for (int i = 0; i < envs; ++i) {
-      gae.rewards(t, i) = std::clamp(s.rewards(i), -reward_clip_, reward_clip_);
-      gae.values(t, i) = v(i, 0);
-      gae.terminated[t][i] = s.terminated[i];
-      gae.truncated[t][i] = s.truncated[i];
-    }
+    c.raw_observations.middleRows(t * envs, envs) = raw_observation_;
+    c.observations.middleRows(t * envs, envs) = seen;
+    c.actions.middleRows(t * envs, envs) = actions;
+    c.log_probs.middleRows(t * envs, envs) = log_prob;
+    c.values.middleRows(t * envs, envs) = v;
     bool any_truncated = false;
-    for (int i = 0; i < envs; ++i)
+    for (int i = 0; i < envs; ++i) {
+      const Eigen::Index r = t * envs + i;
+      c.rewards(r, 0) = static_cast<float>(s.rewards(i));
+      c.terminated[r] = s.terminated[i];
+      c.truncated[r] = s.truncated[i];
       any_truncated = any_truncated || (s.truncated[i] && !s.terminated[i]);
+    }
     if (any_truncated) {
       // Bootstrap a time-limited episode from its last observation, normalized without
       // updating the statistics (it is not a state the policy acts in).
-      const Matrix last = filter_.normalize(s.final_observations.cast<float>());
-      const Matrix vf = value.predict(last);
-      for (int i = 0; i < envs; ++i) gae.final_values(t, i) = vf(i, 0);
+      const Matrix vf = value.predict(filter_.normalize(s.final_observations.cast<float>()));
+      for (int i = 0; i < envs; ++i) c.final_values(t * envs + i, 0) = vf(i, 0);
     }
-    observation_ = s.observations.cast<float>();
+    raw_observation_ = s.observations.cast<float>();
+    observation_ = raw_observation_;
     filter_.apply(observation_);
-    if (finished != nullptr)
-      finished->insert(finished->end(), s.finished.begin(), s.finished.end());
+    c.finished.insert(c.finished.end(), s.finished.begin(), s.finished.end());
   }
-  gae.last_values = value.predict(observation_).col(0).cast<double>();
+  c.last_values = value.predict(observation_);
+  return c;
+}
+
+PpoBatch make_ppo_batch(const std::vector<const StepChunk*>& chunks, double gamma, double lambda,
+                        double reward_clip) {
+  if (chunks.empty()) throw std::invalid_argument("make_ppo_batch: no chunks");
+  const int envs = chunks.front()->envs;
+  int steps = 0;
+  for (const StepChunk* c : chunks) {
+    if (c->envs != envs)
+      throw std::invalid_argument("make_ppo_batch: chunks of different env counts");
+    steps += c->steps;
+  }
+  GaeInput gae;
+  gae.rewards.resize(steps, envs);
+  gae.values.resize(steps, envs);
+  gae.final_values.resize(steps, envs);
+  gae.terminated.assign(static_cast<size_t>(steps), std::vector<uint8_t>(envs, 0));
+  gae.truncated = gae.terminated;
+  PpoBatch batch;
+  const Eigen::Index rows = static_cast<Eigen::Index>(steps) * envs;
+  batch.observations.resize(rows, chunks.front()->observations.cols());
+  batch.actions.resize(rows, chunks.front()->actions.cols());
+  batch.log_probs.resize(rows, 1);
+  batch.values.resize(rows, 1);
+  Eigen::Index row = 0;
+  int t0 = 0;
+  for (const StepChunk* c : chunks) {
+    const Eigen::Index n = static_cast<Eigen::Index>(c->steps) * envs;
+    batch.observations.middleRows(row, n) = c->observations;
+    batch.actions.middleRows(row, n) = c->actions;
+    batch.log_probs.middleRows(row, n) = c->log_probs;
+    batch.values.middleRows(row, n) = c->values;
+    for (int t = 0; t < c->steps; ++t) {
+      for (int i = 0; i < envs; ++i) {
+        const Eigen::Index r = t * envs + i;
+        gae.rewards(t0 + t, i) =
+            std::clamp(static_cast<double>(c->rewards(r, 0)), -reward_clip, reward_clip);
+        gae.values(t0 + t, i) = c->values(r, 0);
+        gae.final_values(t0 + t, i) = c->final_values(r, 0);
+        gae.terminated[t0 + t][i] = c->terminated[r];
+        gae.truncated[t0 + t][i] = c->truncated[r];
+      }
+    }
+    row += n;
+    t0 += c->steps;
+  }
+  gae.last_values = chunks.back()->last_values.col(0).cast<double>();
   const GaeOutput out = compute_gae(gae, gamma, lambda);
   batch.advantages.resize(rows, 1);
   batch.returns.resize(rows, 1);
-  for (int t = 0; t < steps_per_env; ++t) {
+  for (int t = 0; t < steps; ++t) {
     for (int i = 0; i < envs; ++i) {
       batch.advantages(t * envs + i, 0) = static_cast<float>(out.advantages(t, i));
       batch.returns(t * envs + i, 0) = static_cast<float>(out.returns(t, i));
     }
   }
   return batch;
+}
+
+PpoBatch concatenate(const std::vector<PpoBatch>& batches) {
+  if (batches.size() == 1) return batches.front();
+  Eigen::Index rows = 0;
+  for (const PpoBatch& b : batches) rows += b.observations.rows();
+  PpoBatch out;
+  auto stack = [&](auto member) {
+    nn::Matrix m(rows, (batches.front().*member).cols());
+    Eigen::Index r = 0;
+    for (const PpoBatch& b : batches) {
+      m.middleRows(r, (b.*member).rows()) = b.*member;
+      r += (b.*member).rows();
+    }
+    return m;
+  };
+  out.observations = stack(&PpoBatch::observations);
+  out.actions = stack(&PpoBatch::actions);
+  out.log_probs = stack(&PpoBatch::log_probs);
+  out.values = stack(&PpoBatch::values);
+  out.advantages = stack(&PpoBatch::advantages);
+  out.returns = stack(&PpoBatch::returns);
+  return out;
+}
+
+PpoBatch RolloutCollector::collect(const GaussianPolicy& policy, const nn::Network& value,
+                                   int steps_per_env, double gamma, double lambda, Rng& rng,
+                                   std::vector<envs::FinishedEpisode>* finished) {
+  const StepChunk c = collect_steps(policy, value, steps_per_env, rng);
+  if (finished != nullptr) finished->insert(finished->end(), c.finished.begin(), c.finished.end());
+  return make_ppo_batch({&c}, gamma, lambda, reward_clip_);
 }
 
 }  // namespace sa_rl::algorithms

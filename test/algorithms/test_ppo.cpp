@@ -112,3 +112,35 @@ TEST(Ppo, SameSeedSameRun) {
 
 }  // namespace
 }  // namespace sa_rl::algorithms
+
+namespace sa_rl::algorithms {
+namespace {
+
+TEST(Ppo, ChunkedCollectionGivesTheSameBatch) {
+  PpoConfig c;
+  auto run = [&](std::vector<int> chunk_steps) {
+    envs::VectorEnv env("Hopper-v3", 3, 11, 1);
+    nn::ObservationFilter filter(env.observation_size(), 10.0);
+    RolloutCollector collector(env, filter, c.reward_clip);
+    PpoLearner learner(env.observation_size(), env.action_size(), c, 5);
+    Rng rng(6);
+    std::vector<StepChunk> chunks;
+    for (int steps : chunk_steps)
+      chunks.push_back(
+          collector.collect_steps(learner.policy(), learner.value_function(), steps, rng));
+    std::vector<const StepChunk*> pointers;
+    for (const StepChunk& ch : chunks) pointers.push_back(&ch);
+    return make_ppo_batch(pointers, c.gamma, c.gae_lambda, c.reward_clip);
+  };
+  const PpoBatch whole = run({40}), pieces = run({16, 8, 16});
+  EXPECT_EQ(whole.observations, pieces.observations);
+  EXPECT_EQ(whole.actions, pieces.actions);
+  EXPECT_EQ(whole.advantages, pieces.advantages);  // GAE runs across the chunk boundaries
+  EXPECT_EQ(whole.returns, pieces.returns);
+  const PpoBatch both = concatenate({whole, pieces});
+  EXPECT_EQ(both.observations.rows(), 2 * whole.observations.rows());
+  EXPECT_EQ(nn::Matrix(both.returns.bottomRows(whole.returns.rows())), pieces.returns);
+}
+
+}  // namespace
+}  // namespace sa_rl::algorithms

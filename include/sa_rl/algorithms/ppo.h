@@ -4,6 +4,7 @@
 // implementation, and the rollout collection that feeds it. No ROS: the learner and actor nodes
 // call these.
 
+#include <functional>
 #include <vector>
 
 #include "sa_rl/algorithms/gae.h"
@@ -82,13 +83,38 @@ class PpoLearner {
   nn::Adam policy_opt_, log_std_opt_, value_opt_;
 };
 
-// Steps a vectorized env with a Gaussian policy: normalizes observations with `filter`
-// (updating it), clips rewards, and returns the iteration's batch with GAE advantages.
+// T consecutive steps of N env copies as collected; row t * N + i is copy i at step t.
+struct StepChunk {
+  int steps = 0, envs = 0;
+  nn::Matrix raw_observations;  // as the env returned them
+  nn::Matrix observations;      // what the policy saw: normalized (and perturbed, if attacked)
+  nn::Matrix actions, log_probs, values, rewards, final_values;  // per row (x 1 but actions)
+  std::vector<uint8_t> terminated, truncated;
+  nn::Matrix last_values;  // N x 1: V of the observation after the last step
+  std::vector<envs::FinishedEpisode> finished;
+};
+
+// The iteration's batch from consecutive chunks of the same env copies (GAE runs across the
+// chunk boundaries), rewards clipped to +-reward_clip.
+PpoBatch make_ppo_batch(const std::vector<const StepChunk*>& chunks, double gamma, double lambda,
+                        double reward_clip);
+// Batches of several actors, one after the other.
+PpoBatch concatenate(const std::vector<PpoBatch>& batches);
+
+// Maps the normalized observations the policy is about to see to the ones it will see (an
+// adversary's nu); must keep the shape.
+using Perturbation = std::function<nn::Matrix(const nn::Matrix&)>;
+
+// Steps a vectorized env with a Gaussian policy, normalizing observations with `filter`
+// (updating it).
 class RolloutCollector {
  public:
   RolloutCollector(envs::VectorEnv& env, nn::ObservationFilter& filter, double reward_clip);
 
-  // steps_per_env steps of every env copy.
+  // steps_per_env steps of every env copy; the observations go through `perturb` if given.
+  StepChunk collect_steps(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
+                          Rng& rng, const Perturbation* perturb = nullptr);
+  // collect_steps then make_ppo_batch.
   PpoBatch collect(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
                    double gamma, double lambda, Rng& rng,
                    std::vector<envs::FinishedEpisode>* finished);
@@ -97,7 +123,7 @@ class RolloutCollector {
   envs::VectorEnv& env_;
   nn::ObservationFilter& filter_;
   double reward_clip_;
-  nn::Matrix observation_;  // normalized current observations
+  nn::Matrix raw_observation_, observation_;  // current observations, raw and normalized
   bool started_ = false;
 };
 
