@@ -82,9 +82,11 @@ target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT
 
 # ---- the ROS side: conversions between core types and messages (nodes build on it) -------------
 add_library(sa_rl_ros
+  src/ros/actor.cpp
   src/ros/adversary.cpp
   src/ros/certifier.cpp
   src/ros/conversions.cpp
+  src/ros/learner.cpp
   src/ros/rejections.cpp
 )
 target_include_directories(sa_rl_ros PUBLIC include ${catkin_INCLUDE_DIRS})
@@ -96,6 +98,10 @@ add_executable(adversary_node src/ros/adversary_node.cpp)
 target_link_libraries(adversary_node sa_rl_ros)
 add_executable(certifier_node src/ros/certifier_node.cpp)
 target_link_libraries(certifier_node sa_rl_ros)
+add_executable(actor_node src/ros/actor_node.cpp)
+target_link_libraries(actor_node sa_rl_ros)
+add_executable(learner_node src/ros/learner_node.cpp)
+target_link_libraries(learner_node sa_rl_ros)
 add_library(sa_rl_nodelets src/ros/nodelets.cpp)
 target_link_libraries(sa_rl_nodelets sa_rl_ros)
 
@@ -107,7 +113,7 @@ target_link_libraries(sarl_env sa_rl_core)
 add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets adversary_node certifier_node samdp_solve sarl_env certify_tool
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node samdp_solve sarl_env certify_tool
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -172,6 +178,10 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(ros_test_adversary_node sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_adversary_node adversary_node sa_rl_nodelets)
   add_rostest(test/ros/adversary_nodelet.test DEPENDENCIES ros_test_adversary_node)
+  add_rostest_gtest(ros_test_train test/ros/train_one_actor.test test/ros/test_train.cpp)
+  target_link_libraries(ros_test_train sa_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(ros_test_train actor_node learner_node)
+  add_rostest(test/ros/train_two_actors.test DEPENDENCIES ros_test_train)
   add_rostest_gtest(ros_test_certifier_node test/ros/certifier.test test/ros/test_certifier_node.cpp)
   target_link_libraries(ros_test_certifier_node sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_certifier_node certifier_node)

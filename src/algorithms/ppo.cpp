@@ -150,6 +150,15 @@ PpoLearner::PpoLearner(int observation_size, int action_size, const PpoConfig& c
   value_.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
 }
 
+void PpoLearner::restore(const GaussianPolicy& policy, const nn::Network& value) {
+  if (!(policy.mean.layout() == policy_.mean.layout()) || policy.log_std.size() != policy_.log_std.size() ||
+      !(value.layout() == value_.layout())) {
+    throw InputError("ppo: the restored networks do not match the configured shapes");
+  }
+  policy_ = policy;
+  value_ = value;
+}
+
 PpoStats PpoLearner::update(const PpoBatch& batch, double progress) {
   const Eigen::Index n = batch.observations.rows();
   if (n < config_.minibatches || batch.actions.rows() != n || batch.advantages.rows() != n ||
@@ -374,6 +383,10 @@ PpoBatch concatenate(const std::vector<PpoBatch>& batches) {
   out.advantages = stack(&PpoBatch::advantages);
   out.returns = stack(&PpoBatch::returns);
   return out;
+}
+
+void RolloutCollector::renormalize() {
+  if (started_) observation_ = filter_.normalize(raw_observation_);
 }
 
 PpoBatch RolloutCollector::collect(const GaussianPolicy& policy, const nn::Network& value,

@@ -147,4 +147,64 @@ std::string rollout_problem(const Rollout& m) {
   return "";
 }
 
+namespace {
+
+std::vector<float> flat(const nn::Matrix& m) {
+  return std::vector<float>(m.data(), m.data() + m.size());
+}
+
+nn::Matrix matrix(const std::vector<float>& v, Eigen::Index rows, Eigen::Index cols) {
+  return Eigen::Map<const nn::Matrix>(v.data(), rows, cols);
+}
+
+}  // namespace
+
+Rollout to_msg(const algorithms::StepChunk& c, uint32_t actor_id, uint64_t policy_version) {
+  Rollout m;
+  m.actor_id = actor_id;
+  m.policy_version = policy_version;
+  m.steps = static_cast<uint32_t>(c.steps);
+  m.envs = static_cast<uint32_t>(c.envs);
+  m.observation_size = static_cast<uint32_t>(c.observations.cols());
+  m.action_size = static_cast<uint32_t>(c.actions.cols());
+  m.observations = flat(c.raw_observations);
+  m.policy_observations = flat(c.observations);
+  m.actions = flat(c.actions);
+  m.rewards = flat(c.rewards);
+  m.terminated = c.terminated;
+  m.truncated = c.truncated;
+  m.log_probs = flat(c.log_probs);
+  m.values = flat(c.values);
+  m.final_values = flat(c.final_values);
+  m.last_values = flat(c.last_values);
+  for (const envs::FinishedEpisode& e : c.finished) {
+    m.episode_returns.push_back(static_cast<float>(e.episode_return));
+    m.episode_lengths.push_back(static_cast<uint32_t>(e.length));
+  }
+  return m;
+}
+
+algorithms::StepChunk chunk_from_msg(const Rollout& m) {
+  const std::string problem = rollout_problem(m);
+  if (!problem.empty()) throw InputError(problem);
+  algorithms::StepChunk c;
+  c.steps = static_cast<int>(m.steps);
+  c.envs = static_cast<int>(m.envs);
+  const Eigen::Index rows = static_cast<Eigen::Index>(m.steps) * m.envs;
+  c.raw_observations = matrix(m.observations, rows, m.observation_size);
+  c.observations = matrix(m.policy_observations, rows, m.observation_size);
+  c.actions = matrix(m.actions, rows, m.action_size);
+  c.rewards = matrix(m.rewards, rows, 1);
+  c.log_probs = matrix(m.log_probs, rows, 1);
+  c.values = matrix(m.values, rows, 1);
+  c.final_values = matrix(m.final_values, rows, 1);
+  c.last_values = matrix(m.last_values, m.envs, 1);
+  c.terminated = m.terminated;
+  c.truncated = m.truncated;
+  for (size_t k = 0; k < m.episode_returns.size(); ++k) {
+    c.finished.push_back({0, m.episode_returns[k], static_cast<int>(m.episode_lengths[k]), false});
+  }
+  return c;
+}
+
 }  // namespace sa_rl::ros_bridge

@@ -71,6 +71,9 @@ class PpoLearner {
   // training done) scales the learning rates when anneal_lr is set.
   PpoStats update(const PpoBatch& batch, double progress);
 
+  // Continues from given networks (a checkpoint); shapes must match.
+  void restore(const GaussianPolicy& policy, const nn::Network& value);
+
   const GaussianPolicy& policy() const { return policy_; }
   const nn::Network& value_function() const { return value_; }
   const PpoConfig& config() const { return config_; }
@@ -114,6 +117,8 @@ class RolloutCollector {
   // steps_per_env steps of every env copy; the observations go through `perturb` if given.
   StepChunk collect_steps(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
                           Rng& rng, const Perturbation* perturb = nullptr);
+  // After the filter's statistics were replaced: re-normalizes the current observations.
+  void renormalize();
   // collect_steps then make_ppo_batch.
   PpoBatch collect(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
                    double gamma, double lambda, Rng& rng,

@@ -11,6 +11,7 @@
 #include "sa_rl/ObservationFilterState.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
+#include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/nn/network_json.h"
 
 namespace sa_rl::ros_bridge {
@@ -37,5 +38,9 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg);
 // Empty if the rollout is well-formed (every array of the size its header says, finite values,
 // consistent episode records); otherwise what is wrong, e.g. "rewards: 63 values, expected 64".
 std::string rollout_problem(const Rollout& msg);
+
+Rollout to_msg(const algorithms::StepChunk& chunk, uint32_t actor_id, uint64_t policy_version);
+// Throws InputError with rollout_problem()'s reason for a malformed message.
+algorithms::StepChunk chunk_from_msg(const Rollout& msg);
 
 }  // namespace sa_rl::ros_bridge

@@ -1,0 +1,64 @@
+#pragma once
+
+// The actor: owns a vectorized env, acts with the latest policy from `policy`, optionally asks
+// the adversary (`perturb`) for the observations the policy sees, and publishes its experience
+// in Rollout chunks. On-policy mode collects exactly ~steps_per_version steps per policy version
+// and then waits for the next one; streaming mode keeps acting with the latest policy.
+//
+// Parameters (private, validated before any work): ~env (a registered task, default
+// InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
+// ~steps_per_version (2048), ~chunk_steps (steps per copy per Rollout, 64), ~mode (on_policy |
+// streaming), ~attack (none), ~eps (0).
+// Subscribes: policy. Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
+// /diagnostics. Calls: perturb (when ~attack is not none).
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/ros.h>
+
+#include <condition_variable>
+#include <memory>
+#include <thread>
+
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/envs/vector_env.h"
+#include "sa_rl/ros/conversions.h"
+#include "sa_rl/ros/rejections.h"
+
+namespace sa_rl::ros_bridge {
+
+class ActorNode {
+ public:
+  ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh);
+  ~ActorNode();
+
+ private:
+  void on_policy(const PolicyParams::ConstPtr& msg);
+  void run();
+  nn::Matrix perturb(const nn::Matrix& observations);
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+
+  ros::NodeHandle nh_, pnh_;
+  std::string env_name_, mode_, attack_;
+  int envs_ = 4, threads_ = 1, seed_ = 0, actor_id_ = 0, steps_per_version_ = 2048,
+      chunk_steps_ = 64;
+  double eps_ = 0;
+  std::unique_ptr<envs::VectorEnv> env_;
+  nn::ObservationFilter filter_;
+  std::unique_ptr<algorithms::RolloutCollector> collector_;
+  ros::Subscriber policy_sub_;
+  ros::Publisher rollout_pub_, episode_pub_;
+  ros::ServiceClient perturb_client_;
+  diagnostic_updater::Updater diagnostics_;
+  ros::Timer diagnostics_timer_;
+  std::mutex mutex_;
+  std::condition_variable policy_changed_;
+  std::optional<PolicySnapshot> latest_;
+  RejectionCounter rejections_{"actor"};
+  std::atomic<long> steps_{0}, chunks_{0}, episodes_{0}, perturb_failures_{0};
+  std::atomic<uint64_t> acting_version_{0};
+  std::atomic<bool> stop_{false};
+  std::thread worker_;
+};
+
+}  // namespace sa_rl::ros_bridge

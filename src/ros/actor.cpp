@@ -1,0 +1,183 @@
+#include "sa_rl/ros/actor.h"
+
+#include "sa_rl/EpisodeStats.h"
+#include "sa_rl/Perturb.h"
+#include "sa_rl/Rollout.h"
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::ros_bridge {
+
+ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : nh_(nh), pnh_(pnh), diagnostics_(nh, pnh) {
+  route_core_log_to_rosconsole();
+  pnh_.param<std::string>("env", env_name_, "InvertedPendulum-v2");
+  pnh_.param("envs", envs_, 4);
+  pnh_.param("threads", threads_, 1);
+  pnh_.param("seed", seed_, 0);
+  pnh_.param("actor_id", actor_id_, 0);
+  pnh_.param("steps_per_version", steps_per_version_, 2048);
+  pnh_.param("chunk_steps", chunk_steps_, 64);
+  pnh_.param<std::string>("mode", mode_, "on_policy");
+  pnh_.param<std::string>("attack", attack_, "none");
+  pnh_.param("eps", eps_, 0.0);
+  auto fatal = [](const std::string& what) {
+    ROS_FATAL("actor: %s", what.c_str());
+    throw InputError(what);
+  };
+  if (envs_ < 1) fatal("~envs: expected an integer >= 1");
+  if (threads_ < 1) fatal("~threads: expected an integer >= 1");
+  if (seed_ < 0 || actor_id_ < 0) fatal("~seed and ~actor_id: expected integers >= 0");
+  if (chunk_steps_ < 1) fatal("~chunk_steps: expected an integer >= 1");
+  if (steps_per_version_ < envs_ || steps_per_version_ % envs_ != 0) {
+    fatal("~steps_per_version: expected a positive multiple of ~envs (" + std::to_string(envs_) +
+          ")");
+  }
+  if (mode_ != "on_policy" && mode_ != "streaming")
+    fatal("~mode: expected on_policy or streaming, got '" + mode_ + "'");
+  if (!(eps_ >= 0)) fatal("~eps: expected a number >= 0");
+  try {
+    env_ =
+        std::make_unique<envs::VectorEnv>(env_name_, envs_, static_cast<uint64_t>(seed_), threads_);
+  } catch (const InputError& e) {
+    fatal(std::string("~env: ") + e.what());
+  }
+  ROS_INFO(
+      "actor %d: ~env = %s, ~envs = %d, ~steps_per_version = %d, ~chunk_steps = %d, ~mode = %s, "
+      "~attack = %s, "
+      "~eps = %g, ~seed = %d",
+      actor_id_, env_name_.c_str(), envs_, steps_per_version_, chunk_steps_, mode_.c_str(),
+      attack_.c_str(), eps_, seed_);
+  filter_ = nn::ObservationFilter(env_->observation_size(), 10.0);
+  collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
+  rollout_pub_ = nh_.advertise<Rollout>("rollouts", 100);
+  episode_pub_ = nh_.advertise<EpisodeStats>("episodes", 100);
+  policy_sub_ = nh_.subscribe("policy", 1, &ActorNode::on_policy, this);
+  diagnostics_.setHardwareID("sa_rl");
+  diagnostics_.add("actor " + std::to_string(actor_id_), this, &ActorNode::diagnose);
+  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
+                                       [this](const ros::TimerEvent&) { diagnostics_.update(); });
+  worker_ = std::thread([this] { run(); });
+}
+
+ActorNode::~ActorNode() {
+  stop_ = true;
+  policy_changed_.notify_all();
+  if (worker_.joinable()) worker_.join();
+}
+
+void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
+  try {
+    PolicySnapshot s = snapshot_from_msg(*msg);
+    if (s.policy.network.input_size() != env_->observation_size() ||
+        s.policy.network.output_size() != env_->action_size() ||
+        static_cast<int>(s.policy.log_std.size()) != env_->action_size() || !s.value) {
+      throw InputError("a Gaussian policy and a value network for " + env_name_ + " (" +
+                       std::to_string(env_->observation_size()) + " observations, " +
+                       std::to_string(env_->action_size()) + " actions) were expected");
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      latest_ = std::move(s);
+    }
+    policy_changed_.notify_all();
+  } catch (const InputError& e) {
+    rejections_.reject("policy", e.what());
+  }
+}
+
+nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
+  Perturb srv;
+  srv.request.policy_version = acting_version_;
+  srv.request.attack = attack_;
+  srv.request.eps = eps_;
+  srv.request.batch = static_cast<uint32_t>(observations.rows());
+  srv.request.observation_size = static_cast<uint32_t>(observations.cols());
+  srv.request.observations.assign(observations.data(), observations.data() + observations.size());
+  if (!perturb_client_.call(srv) || !srv.response.ok ||
+      srv.response.observations.size() != srv.request.observations.size()) {
+    ++perturb_failures_;
+    rejections_.reject("perturb",
+                       srv.response.error.empty() ? "the perturb call failed" : srv.response.error);
+    return observations;  // act on the clean observation rather than stall
+  }
+  return Eigen::Map<const nn::Matrix>(srv.response.observations.data(), observations.rows(),
+                                      observations.cols());
+}
+
+void ActorNode::run() {
+  if (attack_ != "none") {
+    ROS_INFO("actor %d: waiting for the perturb service", actor_id_);
+    while (!stop_ && ros::ok() && !ros::service::waitForService("perturb", ros::Duration(1.0))) {
+    }
+    perturb_client_ = nh_.serviceClient<Perturb>("perturb", true);
+  }
+  ROS_INFO("actor %d: waiting for a policy on %s", actor_id_, policy_sub_.getTopic().c_str());
+  std::optional<uint64_t> done_version;
+  Rng rng(static_cast<uint64_t>(seed_) * 7919 + static_cast<uint64_t>(actor_id_));
+  const algorithms::Perturbation hook = [this](const nn::Matrix& obs) { return perturb(obs); };
+  while (!stop_ && ros::ok()) {
+    PolicySnapshot policy;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      policy_changed_.wait_for(lock, std::chrono::milliseconds(200), [&] {
+        return stop_ || (latest_ && (mode_ == "streaming" || !done_version ||
+                                     latest_->version > *done_version));
+      });
+      if (stop_ || !latest_ ||
+          (mode_ == "on_policy" && done_version && latest_->version <= *done_version))
+        continue;
+      policy = *latest_;
+    }
+    acting_version_ = policy.version;
+    // The policy's filter is the learner's: start from it, keep updating it while acting.
+    if (policy.policy.observation_filter && policy.policy.observation_filter->stats().count() > 0) {
+      filter_.stats().restore(policy.policy.observation_filter->stats().count(),
+                              policy.policy.observation_filter->stats().mean(),
+                              policy.policy.observation_filter->stats().m2());
+      collector_->renormalize();
+    }
+    const algorithms::GaussianPolicy gaussian{policy.policy.network, policy.policy.log_std};
+    int left = steps_per_version_ / envs_;
+    while (left > 0 && !stop_ && ros::ok()) {
+      const int n = std::min(left, chunk_steps_);
+      const algorithms::StepChunk chunk = collector_->collect_steps(
+          gaussian, *policy.value, n, rng, attack_ != "none" ? &hook : nullptr);
+      Rollout msg = to_msg(chunk, static_cast<uint32_t>(actor_id_), policy.version);
+      msg.header.stamp = ros::Time::now();
+      rollout_pub_.publish(msg);
+      if (!chunk.finished.empty()) {
+        EpisodeStats e;
+        e.header.stamp = msg.header.stamp;
+        e.actor_id = static_cast<uint32_t>(actor_id_);
+        e.policy_version = policy.version;
+        e.returns.assign(msg.episode_returns.begin(), msg.episode_returns.end());
+        e.lengths = msg.episode_lengths;
+        episode_pub_.publish(e);
+        episodes_ += static_cast<long>(chunk.finished.size());
+      }
+      steps_ += static_cast<long>(n) * envs_;
+      ++chunks_;
+      left -= n;
+      if (mode_ == "streaming") {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (latest_ && latest_->version != policy.version) break;  // act with the newer policy
+      }
+    }
+    done_version = policy.version;
+  }
+}
+
+void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  const long rejected = rejections_.total();
+  status.summary(rejected > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
+                              : diagnostic_msgs::DiagnosticStatus::OK,
+                 rejected > 0 ? "some messages were rejected or perturb calls failed" : "ok");
+  status.add("env_steps", steps_.load());
+  status.add("chunks", chunks_.load());
+  status.add("episodes", episodes_.load());
+  status.add("policy_version", acting_version_.load());
+  status.add("perturb_failures", perturb_failures_.load());
+  for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
+}
+
+}  // namespace sa_rl::ros_bridge

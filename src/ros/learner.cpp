@@ -1,0 +1,286 @@
+#include "sa_rl/ros/learner.h"
+
+#include <sys/stat.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/TrainStats.h"
+#include "sa_rl/common/atomic_file.h"
+#include "sa_rl/common/config.h"
+#include "sa_rl/common/error.h"
+#include "sa_rl/envs/env.h"
+
+namespace sa_rl::ros_bridge {
+
+LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : nh_(nh), pnh_(pnh), diagnostics_(nh, pnh) {
+  route_core_log_to_rosconsole();
+  std::string config_path;
+  int seed = 0;
+  bool resume = false;
+  pnh_.param<std::string>("env", env_name_, "InvertedPendulum-v2");
+  pnh_.param<std::string>("config", config_path, "");
+  pnh_.param("iterations", iterations_, 100);
+  pnh_.param("seed", seed, 0);
+  pnh_.param<std::string>("checkpoint_dir", checkpoint_dir_, "");
+  pnh_.param("checkpoint_every", checkpoint_every_, 10);
+  pnh_.param("resume", resume, false);
+  auto fatal = [](const std::string& what) {
+    ROS_FATAL("learner: %s", what.c_str());
+    throw InputError(what);
+  };
+  if (iterations_ < 1) fatal("~iterations: expected an integer >= 1");
+  if (seed < 0) fatal("~seed: expected an integer >= 0");
+  if (checkpoint_every_ < 1) fatal("~checkpoint_every: expected an integer >= 1");
+  if (resume && checkpoint_dir_.empty()) fatal("~resume: needs ~checkpoint_dir");
+  try {
+    if (!config_path.empty())
+      config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
+    const auto env = envs::make_env(env_name_);
+    observation_size_ = env->observation_size();
+    action_size_ = env->action_size();
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
+  ROS_INFO(
+      "learner: ~env = %s, ~config = %s, ~iterations = %d, ~seed = %d, ~checkpoint_dir = '%s', "
+      "~checkpoint_every = %d, ~resume = %s; %d steps per iteration",
+      env_name_.c_str(), config_path.empty() ? "(built-in defaults)" : config_path.c_str(),
+      iterations_, seed, checkpoint_dir_.c_str(), checkpoint_every_, resume ? "true" : "false",
+      config_.steps_per_iteration);
+  learner_ =
+      std::make_unique<algorithms::PpoLearner>(observation_size_, action_size_, config_, seed);
+  filter_ = nn::ObservationFilter(observation_size_, config_.observation_clip);
+  if (resume) {
+    try {
+      load(checkpoint_dir_);
+      ROS_INFO("learner: resumed from %s at iteration %lu", checkpoint_dir_.c_str(),
+               static_cast<unsigned long>(iteration_));
+    } catch (const InputError& e) {
+      fatal(std::string("~resume: ") + e.what());
+    }
+  }
+  policy_pub_ = nh_.advertise<PolicyParams>("policy", 1, true);
+  stats_pub_ = nh_.advertise<TrainStats>("train_stats", 100, true);
+  rollout_sub_ = nh_.subscribe("rollouts", 1000, &LearnerNode::on_rollout, this,
+                               ros::TransportHints().tcpNoDelay());
+  save_srv_ = nh_.advertiseService("save_checkpoint", &LearnerNode::save_service, this);
+  load_srv_ = nh_.advertiseService("load_checkpoint", &LearnerNode::load_service, this);
+  diagnostics_.setHardwareID("sa_rl");
+  diagnostics_.add("learner", this, &LearnerNode::diagnose);
+  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
+                                       [this](const ros::TimerEvent&) { diagnostics_.update(); });
+  training_start_ = iteration_start_ = std::chrono::steady_clock::now();
+  publish_policy();
+  ROS_INFO("learner: published policy version %lu; waiting for rollouts on %s",
+           static_cast<unsigned long>(version_), rollout_sub_.getTopic().c_str());
+}
+
+PolicySnapshot LearnerNode::snapshot() const {
+  PolicySnapshot s;
+  s.version = version_;
+  s.algorithm = "ppo";
+  s.policy.network = learner_->policy().mean;
+  s.policy.log_std = learner_->policy().log_std;
+  s.policy.observation_filter = filter_;
+  s.value = learner_->value_function();
+  return s;
+}
+
+void LearnerNode::publish_policy() {
+  PolicyParams msg = to_msg(snapshot());
+  msg.header.stamp = ros::Time::now();
+  policy_pub_.publish(msg);
+}
+
+void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (iteration_ >= static_cast<uint64_t>(iterations_)) return;  // training is over
+  algorithms::StepChunk chunk;
+  try {
+    chunk = chunk_from_msg(*msg);
+  } catch (const InputError& e) {
+    rejections_.reject("rollout", e.what());
+    return;
+  }
+  if (static_cast<int>(msg->observation_size) != observation_size_ ||
+      static_cast<int>(msg->action_size) != action_size_) {
+    rejections_.reject("rollout",
+                       "observation/action sizes " + std::to_string(msg->observation_size) + "/" +
+                           std::to_string(msg->action_size) + " do not match " + env_name_);
+    return;
+  }
+  if (msg->policy_version != version_) {
+    rejections_.reject("stale_rollout", "policy version " + std::to_string(msg->policy_version) +
+                                            ", current " + std::to_string(version_));
+    return;
+  }
+  buffered_steps_ += static_cast<long>(chunk.steps) * chunk.envs;
+  buffer_[msg->actor_id].push_back(std::move(chunk));
+  if (buffered_steps_ >= config_.steps_per_iteration) run_iteration();
+}
+
+void LearnerNode::run_iteration() {
+  // Raw observations update the filter in actor order, then chunk order (deterministic).
+  std::vector<algorithms::PpoBatch> batches;
+  double returns = 0;
+  unsigned episodes = 0;
+  for (auto& [actor, chunks] : buffer_) {
+    std::vector<const algorithms::StepChunk*> pointers;
+    for (algorithms::StepChunk& c : chunks) {
+      pointers.push_back(&c);
+      filter_.apply(c.raw_observations);
+      for (const envs::FinishedEpisode& e : c.finished) {
+        returns += e.episode_return;
+        ++episodes;
+      }
+    }
+    batches.push_back(algorithms::make_ppo_batch(pointers, config_.gamma, config_.gae_lambda,
+                                                 config_.reward_clip));
+  }
+  const algorithms::PpoBatch batch = algorithms::concatenate(batches);
+  const auto update_start = std::chrono::steady_clock::now();
+  const algorithms::PpoStats stats =
+      learner_->update(batch, static_cast<double>(iteration_) / iterations_);
+  const auto now = std::chrono::steady_clock::now();
+  env_steps_ += static_cast<uint64_t>(buffered_steps_);
+  ++iteration_;
+  ++version_;
+  const double seconds = std::chrono::duration<double>(now - iteration_start_).count();
+  TrainStats s;
+  s.header.stamp = ros::Time::now();
+  s.iteration = iteration_;
+  s.policy_version = version_;
+  s.env_steps = env_steps_;
+  s.steps_per_second = buffered_steps_ / std::max(seconds, 1e-9);
+  s.mean_return = episodes > 0 ? returns / episodes : std::nan("");
+  s.episodes = episodes;
+  s.policy_loss = stats.policy_loss;
+  s.value_loss = stats.value_loss;
+  s.entropy = stats.entropy;
+  s.approx_kl = stats.approx_kl;
+  s.clip_fraction = stats.clip_fraction;
+  s.update_seconds = std::chrono::duration<double>(now - update_start).count();
+  stats_pub_.publish(s);
+  const double elapsed = std::chrono::duration<double>(now - training_start_).count();
+  const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
+  ROS_INFO(
+      "learner: iteration %lu/%d, %lu env steps, %.0f steps/s, mean return %.1f (%u episodes), ETA "
+      "%.0f s",
+      static_cast<unsigned long>(iteration_), iterations_, static_cast<unsigned long>(env_steps_),
+      s.steps_per_second, s.mean_return, episodes, eta);
+  buffer_.clear();
+  buffered_steps_ = 0;
+  if (!checkpoint_dir_.empty() &&
+      (iteration_ % checkpoint_every_ == 0 || iteration_ == static_cast<uint64_t>(iterations_))) {
+    try {
+      save(checkpoint_dir_);
+    } catch (const std::exception& e) {
+      ROS_ERROR("learner: checkpoint failed: %s", e.what());
+    }
+  }
+  if (iteration_ < static_cast<uint64_t>(iterations_)) {
+    publish_policy();
+  } else {
+    ROS_INFO("learner: done after %d iterations (%.1f s)", iterations_, elapsed);
+    publish_policy();
+  }
+  iteration_start_ = std::chrono::steady_clock::now();
+}
+
+std::string LearnerNode::save(const std::string& dir) {
+  ::mkdir(dir.c_str(), 0755);
+  nn::NetworkFile policy;
+  policy.network = learner_->policy().mean;
+  policy.log_std = learner_->policy().log_std;
+  policy.observation_filter = filter_;
+  nn::NetworkFile value;
+  value.network = learner_->value_function();
+  // Each file is atomic; state.json last, so a checkpoint is complete once it names the version.
+  nn::save_network_file(dir + "/policy.json", policy);
+  nn::save_network_file(dir + "/value.json", value);
+  nlohmann::json state = {{"version", version_},
+                          {"iteration", iteration_},
+                          {"env_steps", env_steps_},
+                          {"env", env_name_},
+                          {"algorithm", "ppo"}};
+  write_file_atomically(dir + "/state.json", state.dump(1) + "\n");
+  return dir;
+}
+
+void LearnerNode::load(const std::string& dir) {
+  const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");
+  const nn::NetworkFile value = nn::load_network_file(dir + "/value.json");
+  nlohmann::json state;
+  try {
+    state = nlohmann::json::parse(read_file(dir + "/state.json"));
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(dir + "/state.json: not valid JSON");
+  }
+  if (!state.contains("version") || !state.contains("iteration") || !state.contains("env_steps")) {
+    throw InputError(dir + "/state.json: expected version, iteration and env_steps");
+  }
+  if (state.value("env", env_name_) != env_name_) {
+    throw InputError(dir + ": a checkpoint of " + state.value("env", std::string()) + ", not " +
+                     env_name_);
+  }
+  learner_->restore({policy.network, policy.log_std}, value.network);
+  if (policy.observation_filter) filter_ = *policy.observation_filter;
+  filter_.set_frozen(false);
+  version_ = state["version"].get<uint64_t>();
+  iteration_ = state["iteration"].get<uint64_t>();
+  env_steps_ = state["env_steps"].get<uint64_t>();
+}
+
+bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const std::string dir = req.path.empty() ? checkpoint_dir_ : req.path;
+  if (dir.empty()) {
+    res.ok = false;
+    res.error = "no path given and no ~checkpoint_dir set";
+    return true;
+  }
+  try {
+    res.path = save(dir);
+    res.ok = true;
+    res.policy_version = version_;
+  } catch (const std::exception& e) {
+    res.ok = false;
+    res.error = e.what();
+  }
+  return true;
+}
+
+bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  try {
+    load(req.path.empty() ? checkpoint_dir_ : req.path);
+    buffer_.clear();
+    buffered_steps_ = 0;
+    res.ok = true;
+    res.policy_version = version_;
+    publish_policy();
+  } catch (const std::exception& e) {
+    res.ok = false;
+    res.error = e.what();
+  }
+  return true;
+}
+
+void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  const long rejected = rejections_.total();
+  status.summary(rejected > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
+                              : diagnostic_msgs::DiagnosticStatus::OK,
+                 rejected > 0 ? "some rollouts were rejected" : "ok");
+  for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
+  std::lock_guard<std::mutex> lock(mutex_);
+  status.add("iteration", iteration_);
+  status.add("policy_version", version_);
+  status.add("env_steps", env_steps_);
+  status.add("buffered_steps", buffered_steps_);
+  status.add("actors_this_iteration", buffer_.size());
+}
+
+}  // namespace sa_rl::ros_bridge
