@@ -20,6 +20,8 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("mode", mode_, "on_policy");
   pnh_.param<std::string>("attack", attack_, "none");
   pnh_.param("eps", eps_, 0.0);
+  pnh_.param<std::string>("learner", learner_name_, "learner");
+  learner_name_ = ros::names::resolve(nh_.getNamespace(), learner_name_);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("actor: %s", what.c_str());
     throw InputError(what);
@@ -49,7 +51,18 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       attack_.c_str(), eps_, seed_);
   filter_ = nn::ObservationFilter(env_->observation_size(), 10.0);
   collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
-  rollout_pub_ = nh_.advertise<Rollout>("rollouts", 100);
+  // Messages published before a subscriber is connected are lost, and an on-policy iteration
+  // would then never complete: note who is connected and publish only once the learner is.
+  ros::AdvertiseOptions options = ros::AdvertiseOptions::create<Rollout>(
+      "rollouts", 100,
+      [this](const ros::SingleSubscriberPublisher& p) {
+        on_subscriber(p.getSubscriberName(), true);
+      },
+      [this](const ros::SingleSubscriberPublisher& p) {
+        on_subscriber(p.getSubscriberName(), false);
+      },
+      ros::VoidConstPtr(), nullptr);
+  rollout_pub_ = nh_.advertise(options);
   episode_pub_ = nh_.advertise<EpisodeStats>("episodes", 100);
   policy_sub_ = nh_.subscribe("policy", 1, &ActorNode::on_policy, this);
   diagnostics_.setHardwareID("sa_rl");
@@ -63,6 +76,14 @@ ActorNode::~ActorNode() {
   stop_ = true;
   policy_changed_.notify_all();
   if (worker_.joinable()) worker_.join();
+}
+
+void ActorNode::on_subscriber(const std::string& name, bool connected) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (name == learner_name_) learner_connected_ = connected;
+  }
+  policy_changed_.notify_all();
 }
 
 void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
@@ -111,7 +132,8 @@ void ActorNode::run() {
     }
     perturb_client_ = nh_.serviceClient<Perturb>("perturb", true);
   }
-  ROS_INFO("actor %d: waiting for a policy on %s", actor_id_, policy_sub_.getTopic().c_str());
+  ROS_INFO("actor %d: waiting for a policy on %s and for %s to subscribe to %s", actor_id_,
+           policy_sub_.getTopic().c_str(), learner_name_.c_str(), rollout_pub_.getTopic().c_str());
   std::optional<uint64_t> done_version;
   Rng rng(static_cast<uint64_t>(seed_) * 7919 + static_cast<uint64_t>(actor_id_));
   const algorithms::Perturbation hook = [this](const nn::Matrix& obs) { return perturb(obs); };
@@ -177,6 +199,10 @@ void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   status.add("episodes", episodes_.load());
   status.add("policy_version", acting_version_.load());
   status.add("perturb_failures", perturb_failures_.load());
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    status.add("learner_connected", learner_connected_ ? "yes" : "no");
+  }
   for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
 }
 

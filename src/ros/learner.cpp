@@ -27,6 +27,8 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("checkpoint_dir", checkpoint_dir_, "");
   pnh_.param("checkpoint_every", checkpoint_every_, 10);
   pnh_.param("resume", resume, false);
+  int steps_override = 0;
+  pnh_.param("steps_per_iteration", steps_override, 0);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("learner: %s", what.c_str());
     throw InputError(what);

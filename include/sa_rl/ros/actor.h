@@ -8,7 +8,8 @@
 // Parameters (private, validated before any work): ~env (a registered task, default
 // InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
 // ~steps_per_version (2048), ~chunk_steps (steps per copy per Rollout, 64), ~mode (on_policy |
-// streaming), ~attack (none), ~eps (0).
+// streaming), ~attack (none), ~eps (0), ~learner (the learner's node name, "learner": the actor
+// publishes only once that node is connected to `rollouts`, so no chunk is lost at start).
 // Subscribes: policy. Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
 // /diagnostics. Calls: perturb (when ~attack is not none).
 
@@ -34,12 +35,14 @@ class ActorNode {
 
  private:
   void on_policy(const PolicyParams::ConstPtr& msg);
+  void on_subscriber(const std::string& name, bool connected);
   void run();
   nn::Matrix perturb(const nn::Matrix& observations);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
-  std::string env_name_, mode_, attack_;
+  std::string env_name_, mode_, attack_, learner_name_;
+  bool learner_connected_ = false;
   int envs_ = 4, threads_ = 1, seed_ = 0, actor_id_ = 0, steps_per_version_ = 2048,
       chunk_steps_ = 64;
   double eps_ = 0;

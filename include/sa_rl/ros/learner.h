@@ -8,7 +8,8 @@
 // Parameters (private, validated before any work): ~env (the task, for the shapes; default
 // InvertedPendulum-v2), ~config (a PPO YAML file; default: the built-in reference settings),
 // ~iterations (for learning-rate annealing and the ETA; default 100), ~seed (0),
-// ~checkpoint_dir ("" = none), ~checkpoint_every (10), ~resume (false).
+// ~checkpoint_dir ("" = none), ~checkpoint_every (10), ~resume (false), ~steps_per_iteration
+// (0: the config's; otherwise overrides it, so a launch file can hand the same number to actors).
 // Subscribes: rollouts. Publishes: policy (latched), train_stats, /diagnostics.
 // Serves: save_checkpoint, load_checkpoint.
 

@@ -1,0 +1,27 @@
+<launch>
+  <!-- One actor, as a node or as a nodelet; train.launch includes it once per actor. -->
+  <arg name="env" default="InvertedPendulum-v2" doc="task name"/>
+  <arg name="envs_per_actor" default="4" doc="vectorized env copies"/>
+  <arg name="steps_per_actor" default="1024" doc="env steps per policy version (on-policy)"/>
+  <arg name="seed" default="0" doc="base seed; the actor uses seed + actor_id"/>
+  <arg name="actor_id" default="0" doc="actor index (names the node actor&lt;id&gt;)"/>
+  <arg name="attack" default="none" doc="attack applied through the perturb service"/>
+  <arg name="eps" default="0.0" doc="attack budget"/>
+  <arg name="in_process" default="false" doc="load into the nodelet manager named 'manager'"/>
+  <!-- accepted and ignored so that train.launch can pass all its args -->
+  <arg name="algo" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
+  <arg name="steps_per_iteration" default=""/> <arg name="iterations" default=""/> <arg name="record" default=""/>
+  <arg name="out_dir" default=""/> <arg name="resume" default=""/> <arg name="cert_eps" default=""/>
+
+  <arg name="actor_seed" value="$(eval int(arg('seed')) + int(arg('actor_id')))"/>
+  <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'actor_node')"
+        args="$(eval 'load sa_rl/Actor manager' if in_process else '')" name="actor$(arg actor_id)" output="screen">
+    <param name="env" value="$(arg env)"/>
+    <param name="envs" value="$(arg envs_per_actor)"/>
+    <param name="steps_per_version" value="$(arg steps_per_actor)"/>
+    <param name="seed" value="$(arg actor_seed)"/>
+    <param name="actor_id" value="$(arg actor_id)"/>
+    <param name="attack" value="$(arg attack)"/>
+    <param name="eps" value="$(arg eps)"/>
+  </node>
+</launch>

@@ -1,0 +1,54 @@
+<launch>
+  <!-- Training graph: learner + actors (+ adversary when training under attack) + certifier.
+       Example: roslaunch sa_rl train.launch env:=Hopper-v3 actors:=2 iterations:=976 out_dir:=/tmp/run -->
+  <arg name="algo" default="ppo" doc="learning algorithm (this version: ppo)"/>
+  <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3"/>
+  <arg name="config" default="$(find sa_rl)/config/ppo/$(arg env).yaml" doc="PPO YAML file (config/ppo/*.yaml)"/>
+  <arg name="actors" default="1" doc="number of actor nodes: 1 to 4"/>
+  <arg name="envs_per_actor" default="4" doc="vectorized env copies per actor"/>
+  <arg name="steps_per_iteration" default="1024" doc="env steps per learner iteration, split evenly over the actors"/>
+  <arg name="iterations" default="100" doc="learner iterations (learning-rate annealing and ETA)"/>
+  <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
+  <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none or random"/>
+  <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations); also the certifier's eps when > 0"/>
+  <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
+  <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
+  <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
+
+  <arg name="steps_per_actor" value="$(eval int(arg('steps_per_iteration')) // int(arg('actors')))"/>
+  <arg name="cert_eps" value="$(eval 0.075 if float(arg('eps')) == 0 else float(arg('eps')))"/>
+
+  <node pkg="sa_rl" type="learner_node" name="learner" output="screen" required="true">
+    <param name="env" value="$(arg env)"/>
+    <param name="config" value="$(arg config)"/>
+    <param name="iterations" value="$(arg iterations)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="steps_per_iteration" value="$(eval int(arg('steps_per_actor')) * int(arg('actors')))"/>
+    <param name="checkpoint_dir" value="$(arg out_dir)"/>
+    <param name="resume" value="$(arg resume)"/>
+  </node>
+
+  <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
+    <arg name="seed" value="$(arg seed)"/>
+  </include>
+
+  <include file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
+    <arg name="actor_id" value="0"/>
+  </include>
+  <include if="$(eval int(actors) >= 2)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
+    <arg name="actor_id" value="1"/>
+  </include>
+  <include if="$(eval int(actors) >= 3)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
+    <arg name="actor_id" value="2"/>
+  </include>
+  <include if="$(eval int(actors) >= 4)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
+    <arg name="actor_id" value="3"/>
+  </include>
+
+  <include file="$(find sa_rl)/launch/certifier.launch">
+    <arg name="eps" value="$(arg cert_eps)"/>
+  </include>
+
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record"
+        args="-O $(arg out_dir)/train.bag /rollouts /policy /train_stats /certificate /episodes"/>
+</launch>
