@@ -27,6 +27,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("checkpoint_dir", checkpoint_dir_, "");
   pnh_.param("checkpoint_every", checkpoint_every_, 10);
   pnh_.param("resume", resume, false);
+  pnh_.param("stall_timeout", stall_timeout_, 5.0);
   int steps_override = 0;
   pnh_.param("steps_per_iteration", steps_override, 0);
   auto fatal = [](const std::string& what) {
@@ -37,6 +38,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (seed < 0) fatal("~seed: expected an integer >= 0");
   if (checkpoint_every_ < 1) fatal("~checkpoint_every: expected an integer >= 1");
   if (resume && checkpoint_dir_.empty()) fatal("~resume: needs ~checkpoint_dir");
+  if (!(stall_timeout_ > 0)) fatal("~stall_timeout: expected a number of seconds > 0");
   try {
     if (!config_path.empty())
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
@@ -74,7 +76,9 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   diagnostics_.add("learner", this, &LearnerNode::diagnose);
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
                                        [this](const ros::TimerEvent&) { diagnostics_.update(); });
-  training_start_ = iteration_start_ = std::chrono::steady_clock::now();
+  training_start_ = iteration_start_ = last_rollout_ = std::chrono::steady_clock::now();
+  stall_timer_ =
+      nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { check_stall(); });
   publish_policy();
   ROS_INFO("learner: published policy version %lu; waiting for rollouts on %s",
            static_cast<unsigned long>(version_), rollout_sub_.getTopic().c_str());
@@ -95,6 +99,31 @@ void LearnerNode::publish_policy() {
   PolicyParams msg = to_msg(snapshot());
   msg.header.stamp = ros::Time::now();
   policy_pub_.publish(msg);
+  last_publish_ = std::chrono::steady_clock::now();
+}
+
+void LearnerNode::check_stall() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (iteration_ >= static_cast<uint64_t>(iterations_)) return;
+  const auto now = std::chrono::steady_clock::now();
+  const double since_rollout = std::chrono::duration<double>(now - last_rollout_).count();
+  const double since_publish = std::chrono::duration<double>(now - last_publish_).count();
+  // Part of an iteration arrived and then nothing: a chunk was lost. Nothing at all for much
+  // longer: every chunk of the version may have been lost. Either way re-issue the policy.
+  const bool partial = buffered_steps_ > 0 && since_rollout > stall_timeout_;
+  const bool silent = buffered_steps_ == 0 && since_publish > 3 * stall_timeout_ &&
+                      since_rollout > 3 * stall_timeout_;
+  if (!partial && !silent) return;
+  ++stalls_;
+  ROS_WARN(
+      "learner: iteration %lu stalled with %ld of %d steps from %zu actors; re-issuing the policy "
+      "as version %lu",
+      static_cast<unsigned long>(iteration_ + 1), buffered_steps_, config_.steps_per_iteration,
+      buffer_.size(), static_cast<unsigned long>(version_ + 1));
+  buffer_.clear();
+  buffered_steps_ = 0;
+  ++version_;
+  publish_policy();
 }
 
 void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
@@ -121,6 +150,7 @@ void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
   }
   buffered_steps_ += static_cast<long>(chunk.steps) * chunk.envs;
   buffer_[msg->actor_id].push_back(std::move(chunk));
+  last_rollout_ = std::chrono::steady_clock::now();
   if (buffered_steps_ >= config_.steps_per_iteration) run_iteration();
 }
 
@@ -283,6 +313,7 @@ void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("env_steps", env_steps_);
   status.add("buffered_steps", buffered_steps_);
   status.add("actors_this_iteration", buffer_.size());
+  status.add("stalled_iterations", stalls_);
 }
 
 }  // namespace sa_rl::ros_bridge

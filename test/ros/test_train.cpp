@@ -37,35 +37,35 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
           well_formed = false;
         }
       });
+  // Done when the last iteration's stats arrive (TrainStats is latched, so a test node that
+  // connects late still sees it; it may miss earlier ones, which the checks allow).
   const ros::Time deadline = ros::Time::now() + ros::Duration(200);
   for (;;) {
     {
       std::lock_guard<std::mutex> lock(m);
-      if (static_cast<int>(stats.size()) >= iterations) break;
+      if (!stats.empty() && static_cast<int>(stats.back().iteration) >= iterations) break;
     }
     ASSERT_LT(ros::Time::now(), deadline) << "training did not finish in time";
     ros::Duration(0.1).sleep();
   }
   std::lock_guard<std::mutex> lock(m);
   EXPECT_TRUE(well_formed);
-  ASSERT_GE(versions.size(), 2u);
+  ASSERT_GE(versions.size(), 1u);
   for (size_t i = 1; i < versions.size(); ++i)
     EXPECT_GT(versions[i], versions[i - 1]) << "versions must advance";
-  for (int i = 0; i < iterations; ++i) {
-    EXPECT_EQ(stats[i].iteration, static_cast<uint64_t>(i + 1));
-    EXPECT_EQ(stats[i].env_steps, static_cast<uint64_t>((i + 1) * steps))
+  EXPECT_GE(versions.back(), static_cast<uint64_t>(iterations));
+  for (const TrainStats& st : stats) {
+    EXPECT_EQ(st.env_steps, st.iteration * static_cast<uint64_t>(steps))
         << "exactly the configured steps";
   }
-  // A random policy drops the pole within a few dozen steps; PPO must do much better.
-  const double first = stats.front().mean_return;
-  double last = 0;
-  for (int i = iterations - 3; i < iterations; ++i) {
-    if (std::isfinite(stats[i].mean_return)) last = std::max(last, stats[i].mean_return);
-    if (!std::isfinite(stats[i].mean_return))
-      last = std::max(last, 1000.0);  // no episode ended: balanced all along
+  // A random policy drops the pole within ~10 steps (mean return 7.7-8.5 in the first iteration
+  // of every run seen); PPO must do much better by the end. NaN: no episode ended in the
+  // iteration, i.e. the pole stayed up for the whole share.
+  const double last = stats.back().mean_return;
+  EXPECT_TRUE(!std::isfinite(last) || last > 50.0) << "final mean return " << last;
+  if (stats.front().iteration == 1) {
+    EXPECT_LT(stats.front().mean_return, 40.0);
   }
-  EXPECT_LT(first, 40.0);
-  EXPECT_GT(last, 5 * first) << "first " << first << ", last " << last;
 }
 
 }  // namespace

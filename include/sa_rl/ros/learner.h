@@ -8,7 +8,9 @@
 // Parameters (private, validated before any work): ~env (the task, for the shapes; default
 // InvertedPendulum-v2), ~config (a PPO YAML file; default: the built-in reference settings),
 // ~iterations (for learning-rate annealing and the ETA; default 100), ~seed (0),
-// ~checkpoint_dir ("" = none), ~checkpoint_every (10), ~resume (false), ~steps_per_iteration
+// ~checkpoint_dir ("" = none), ~checkpoint_every (10), ~resume (false), ~stall_timeout (5 s: an
+// iteration that received some steps but no rollout for this long is abandoned and the policy
+// re-issued as the next version, so a lost chunk cannot stall training), ~steps_per_iteration
 // (0: the config's; otherwise overrides it, so a launch file can hand the same number to actors).
 // Subscribes: rollouts. Publishes: policy (latched), train_stats, /diagnostics.
 // Serves: save_checkpoint, load_checkpoint.
@@ -43,6 +45,7 @@ class LearnerNode {
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
   bool load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  void check_stall();
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, checkpoint_dir_;
@@ -59,7 +62,11 @@ class LearnerNode {
   uint64_t version_ = 0, iteration_ = 0, env_steps_ = 0;
   std::map<uint32_t, std::vector<algorithms::StepChunk>> buffer_;  // per actor, in arrival order
   long buffered_steps_ = 0;
-  std::chrono::steady_clock::time_point iteration_start_, training_start_;
+  std::chrono::steady_clock::time_point iteration_start_, training_start_, last_rollout_,
+      last_publish_;
+  double stall_timeout_ = 5.0;
+  long stalls_ = 0;
+  ros::Timer stall_timer_;
   RejectionCounter rejections_{"learner"};
 };
 
