@@ -1,14 +1,7 @@
 // The adversary as a standalone node (see sa_rl/ros/adversary.h; the nodelet is the same class).
-#include "sa_rl/common/error.h"
 #include "sa_rl/ros/adversary.h"
+#include "sa_rl/ros/node_main.h"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "adversary");
-  try {
-    sa_rl::ros_bridge::AdversaryNode node(ros::NodeHandle(), ros::NodeHandle("~"));
-    ros::spin();
-  } catch (const sa_rl::InputError&) {
-    return 2;  // already reported with ROS_FATAL
-  }
-  return 0;
+  return sa_rl::ros_bridge::node_main<sa_rl::ros_bridge::AdversaryNode>(argc, argv, "adversary");
 }

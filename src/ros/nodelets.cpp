@@ -11,22 +11,6 @@
 
 namespace sa_rl::ros_bridge {
 
-class AdversaryNodelet : public nodelet::Nodelet {
- private:
-  void onInit() override {
-    node_ = std::make_unique<AdversaryNode>(getNodeHandle(), getPrivateNodeHandle());
-  }
-  std::unique_ptr<AdversaryNode> node_;
-};
-
-class CertifierNodelet : public nodelet::Nodelet {
- private:
-  void onInit() override {
-    node_ = std::make_unique<CertifierNode>(getNodeHandle(), getPrivateNodeHandle());
-  }
-  std::unique_ptr<CertifierNode> node_;
-};
-
 template <typename Node>
 class NodeletOf : public nodelet::Nodelet {
  private:
@@ -36,11 +20,13 @@ class NodeletOf : public nodelet::Nodelet {
   std::unique_ptr<Node> node_;
 };
 using ActorNodelet = NodeletOf<ActorNode>;
+using AdversaryNodelet = NodeletOf<AdversaryNode>;
+using CertifierNodelet = NodeletOf<CertifierNode>;
 using LearnerNodelet = NodeletOf<LearnerNode>;
 
 }  // namespace sa_rl::ros_bridge
 
+PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::ActorNodelet, nodelet::Nodelet)
 PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::AdversaryNodelet, nodelet::Nodelet)
 PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::CertifierNodelet, nodelet::Nodelet)
-PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::ActorNodelet, nodelet::Nodelet)
 PLUGINLIB_EXPORT_CLASS(sa_rl::ros_bridge::LearnerNodelet, nodelet::Nodelet)
