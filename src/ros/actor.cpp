@@ -190,10 +190,7 @@ void ActorNode::run() {
 }
 
 void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
-  const long rejected = rejections_.total();
-  status.summary(rejected > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
-                              : diagnostic_msgs::DiagnosticStatus::OK,
-                 rejected > 0 ? "some messages were rejected or perturb calls failed" : "ok");
+  rejections_.report(status, "some messages were rejected or perturb calls failed");
   status.add("env_steps", steps_.load());
   status.add("chunks", chunks_.load());
   status.add("episodes", episodes_.load());
@@ -203,7 +200,6 @@ void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
     std::lock_guard<std::mutex> lock(mutex_);
     status.add("learner_connected", learner_connected_ ? "yes" : "no");
   }
-  for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
 }
 
 }  // namespace sa_rl::ros_bridge

@@ -88,14 +88,10 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
 }
 
 void AdversaryNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
-  const long rejected = rejections_.total();
-  status.summary(rejected > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
-                              : diagnostic_msgs::DiagnosticStatus::OK,
-                 rejected > 0 ? "some requests or messages were rejected" : "ok");
+  rejections_.report(status, "some requests or messages were rejected");
   status.add("requests", requests_.load());
   status.add("perturbed_rows", perturbed_rows_.load());
   status.add("out_of_budget_entries", out_of_budget_.load());
-  for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
   std::lock_guard<std::mutex> lock(mutex_);
   status.add("policy_version",
              policy_ ? std::to_string(policy_->version) : std::string("none yet"));

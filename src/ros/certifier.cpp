@@ -234,11 +234,7 @@ bool CertifierNode::certify(Certify::Request& req, Certify::Response& res) {
 }
 
 void CertifierNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
-  const long rejected = rejections_.total();
-  status.summary(rejected > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
-                              : diagnostic_msgs::DiagnosticStatus::OK,
-                 rejected > 0 ? "some messages or requests were rejected" : "ok");
-  for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
+  rejections_.report(status, "some messages or requests were rejected");
   std::lock_guard<std::mutex> lock(mutex_);
   status.add("certificates", certificates_);
   status.add("states_kept", states_.size());

@@ -302,11 +302,7 @@ bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Res
 }
 
 void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
-  const long rejected = rejections_.total();
-  status.summary(rejected > 0 ? diagnostic_msgs::DiagnosticStatus::WARN
-                              : diagnostic_msgs::DiagnosticStatus::OK,
-                 rejected > 0 ? "some rollouts were rejected" : "ok");
-  for (const auto& [kind, n] : rejections_.counts()) status.add("rejected." + kind, n);
+  rejections_.report(status, "some rollouts were rejected");
   std::lock_guard<std::mutex> lock(mutex_);
   status.add("iteration", iteration_);
   status.add("policy_version", version_);

@@ -29,6 +29,16 @@ long RejectionCounter::total() const {
   return t;
 }
 
+void RejectionCounter::report(diagnostic_updater::DiagnosticStatusWrapper& status,
+                              const std::string& problem) const {
+  const std::map<std::string, long> counts = this->counts();
+  const bool any = !counts.empty();
+  status.summary(
+      any ? diagnostic_msgs::DiagnosticStatus::WARN : diagnostic_msgs::DiagnosticStatus::OK,
+      any ? problem : std::string("ok"));
+  for (const auto& [kind, n] : counts) status.add("rejected." + kind, n);
+}
+
 void route_core_log_to_rosconsole() {
   set_log_sink([](LogLevel level, const std::string& message) {
     switch (level) {

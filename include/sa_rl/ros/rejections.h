@@ -3,6 +3,8 @@
 // Counts rejected inputs (malformed messages, refused requests) by kind and logs each kind
 // with throttling (1st, 10th, 100th, ... occurrence), so a node keeps working and says why.
 
+#include <diagnostic_updater/DiagnosticStatusWrapper.h>
+
 #include <map>
 #include <mutex>
 #include <string>
@@ -15,6 +17,10 @@ class RejectionCounter {
   void reject(const std::string& kind, const std::string& reason);
   std::map<std::string, long> counts() const;
   long total() const;
+  // The node's summary (WARN with `problem` once anything was rejected, else OK) and one
+  // "rejected.<kind>" value per kind.
+  void report(diagnostic_updater::DiagnosticStatusWrapper& status,
+              const std::string& problem) const;
 
  private:
   std::string node_;
