@@ -15,7 +15,7 @@ endif()
 add_compile_options(-Wall -Wextra -Wno-maybe-uninitialized)
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_generation)
+  roscpp rosbag std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_generation)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -42,7 +42,7 @@ generate_messages(DEPENDENCIES std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES sa_rl_core sa_rl_ros
-  CATKIN_DEPENDS roscpp std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_runtime
+  CATKIN_DEPENDS roscpp rosbag std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_runtime
 )
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
@@ -86,6 +86,7 @@ add_library(sa_rl_ros
   src/ros/adversary.cpp
   src/ros/certifier.cpp
   src/ros/conversions.cpp
+  src/ros/evaluator.cpp
   src/ros/learner.cpp
   src/ros/rejections.cpp
 )
@@ -102,6 +103,8 @@ add_executable(actor_node src/ros/actor_node.cpp)
 target_link_libraries(actor_node sa_rl_ros)
 add_executable(learner_node src/ros/learner_node.cpp)
 target_link_libraries(learner_node sa_rl_ros)
+add_executable(evaluator_node src/ros/evaluator_node.cpp)
+target_link_libraries(evaluator_node sa_rl_ros)
 add_library(sa_rl_nodelets src/ros/nodelets.cpp)
 target_link_libraries(sa_rl_nodelets sa_rl_ros)
 
@@ -113,7 +116,7 @@ target_link_libraries(sarl_env sa_rl_core)
 add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node samdp_solve sarl_env certify_tool
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

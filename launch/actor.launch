@@ -8,10 +8,15 @@
   <arg name="attack" default="none" doc="attack applied through the perturb service"/>
   <arg name="eps" default="0.0" doc="attack budget"/>
   <arg name="in_process" default="false" doc="load into the nodelet manager named 'manager'"/>
+  <arg name="mode" default="on_policy" doc="on_policy (exactly steps_per_actor steps per policy version) or streaming"/>
+  <arg name="learner" default="learner" doc="the node that consumes the rollouts: the actor publishes once it is connected"/>
+  <arg name="deterministic" default="false" doc="act with the policy's mean (evaluation) instead of sampling"/>
+  <arg name="update_filter" default="true" doc="keep updating the observation filter while acting (training); false: frozen"/>
   <!-- accepted and ignored so that train.launch can pass all its args -->
   <arg name="algo" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
   <arg name="steps_per_iteration" default=""/> <arg name="iterations" default=""/> <arg name="record" default=""/>
-  <arg name="out_dir" default=""/> <arg name="resume" default=""/> <arg name="cert_eps" default=""/>
+  <arg name="out_dir" default=""/> <arg name="resume" default=""/> <arg name="cert_eps" default=""/> <arg name="exit_when_done" default=""/>
+  <arg name="checkpoint" default=""/> <arg name="episodes" default=""/> <arg name="bag" default=""/> <arg name="out" default=""/>
 
   <arg name="actor_seed" value="$(eval int(arg('seed')) + int(arg('actor_id')))"/>
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'actor_node')"
@@ -23,5 +28,9 @@
     <param name="actor_id" value="$(arg actor_id)"/>
     <param name="attack" value="$(arg attack)"/>
     <param name="eps" value="$(arg eps)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="learner" value="$(arg learner)"/>
+    <param name="deterministic" value="$(arg deterministic)"/>
+    <param name="update_filter" value="$(arg update_filter)"/>
   </node>
 </launch>

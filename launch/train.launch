@@ -14,6 +14,7 @@
   <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
   <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
   <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
+  <arg name="exit_when_done" default="true" doc="end the launch after the last iteration (false: keep the graph up)"/>
 
   <arg name="steps_per_actor" value="$(eval int(arg('steps_per_iteration')) // int(arg('actors')))"/>
   <arg name="cert_eps" value="$(eval 0.075 if float(arg('eps')) == 0 else float(arg('eps')))"/>
@@ -26,6 +27,7 @@
     <param name="steps_per_iteration" value="$(eval int(arg('steps_per_actor')) * int(arg('actors')))"/>
     <param name="checkpoint_dir" value="$(arg out_dir)"/>
     <param name="resume" value="$(arg resume)"/>
+    <param name="exit_when_done" value="$(arg exit_when_done)"/>
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">

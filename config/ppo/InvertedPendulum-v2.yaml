@@ -12,5 +12,6 @@ value_lr: 2.5e-4
 anneal_lr: true
 hidden: [64, 64]
 activation: tanh
+reward_normalization: true  # divide by the running std of the discounted return
 reward_clip: 10.0
 observation_clip: 10.0

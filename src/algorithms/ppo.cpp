@@ -31,6 +31,7 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
                                             "initial_log_std",
                                             "entropy_coeff",
                                             "reward_clip",
+                                            "reward_normalization",
                                             "observation_clip",
                                             "max_grad_norm"};
   auto positive_int = [](const ConfigNode& n) {
@@ -84,6 +85,8 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
       c.entropy_coeff = in_range(v, 0, 1e6, false);
     else if (key == "reward_clip")
       c.reward_clip = in_range(v, 0, 1e30, true);
+    else if (key == "reward_normalization")
+      c.reward_normalization = v.as_bool();
     else if (key == "observation_clip")
       c.observation_clip = in_range(v, 0, 1e30, true);
     else if (key == "max_grad_norm")
@@ -111,6 +114,17 @@ Matrix GaussianPolicy::sample(const Matrix& obs, Rng& rng, Matrix* log_prob) con
     *log_prob = nn::gaussian_log_prob(t.constant(mu), t.constant(ls), t.constant(actions)).value();
   }
   return actions;
+}
+
+Matrix GaussianPolicy::mode(const Matrix& obs, Matrix* log_prob) const {
+  Matrix mu = mean.predict(obs);
+  if (log_prob != nullptr) {
+    const Matrix ls =
+        Eigen::Map<const Matrix>(log_std.data(), 1, static_cast<Eigen::Index>(log_std.size()));
+    Tape<float> t(false);
+    *log_prob = nn::gaussian_log_prob(t.constant(mu), t.constant(ls), t.constant(mu)).value();
+  }
+  return mu;
 }
 
 namespace {
@@ -151,8 +165,8 @@ PpoLearner::PpoLearner(int observation_size, int action_size, const PpoConfig& c
 }
 
 void PpoLearner::restore(const GaussianPolicy& policy, const nn::Network& value) {
-  if (!(policy.mean.layout() == policy_.mean.layout()) || policy.log_std.size() != policy_.log_std.size() ||
-      !(value.layout() == value_.layout())) {
+  if (!(policy.mean.layout() == policy_.mean.layout()) ||
+      policy.log_std.size() != policy_.log_std.size() || !(value.layout() == value_.layout())) {
     throw InputError("ppo: the restored networks do not match the configured shapes");
   }
   policy_ = policy;
@@ -273,7 +287,8 @@ StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn
   for (int t = 0; t < steps_per_env; ++t) {
     const Matrix seen = perturb != nullptr ? (*perturb)(observation_) : observation_;
     Matrix log_prob;
-    const Matrix actions = policy.sample(seen, rng, &log_prob);
+    const Matrix actions =
+        deterministic_ ? policy.mode(seen, &log_prob) : policy.sample(seen, rng, &log_prob);
     // The value of the true state: the critic is not what the adversary attacks.
     const Matrix v = value.predict(observation_);
     const envs::VectorStep s = env_.step(actions.cast<double>());
@@ -360,6 +375,38 @@ PpoBatch make_ppo_batch(const std::vector<const StepChunk*>& chunks, double gamm
     }
   }
   return batch;
+}
+
+RewardScaler::RewardScaler(double gamma) : gamma_(gamma) {}
+
+void RewardScaler::apply(uint32_t group, StepChunk& chunk) {
+  for (int t = 0; t < chunk.steps; ++t) {
+    for (int i = 0; i < chunk.envs; ++i) {
+      const Eigen::Index r = static_cast<Eigen::Index>(t) * chunk.envs + i;
+      double& g = returns_[{group, i}];
+      g = gamma_ * g + chunk.rewards(r, 0);
+      const float x = static_cast<float>(g);
+      stats_.push(&x);
+      chunk.rewards(r, 0) = static_cast<float>(chunk.rewards(r, 0) / (stats_.std(0) + 1e-8));
+      if (chunk.terminated[static_cast<size_t>(r)] || chunk.truncated[static_cast<size_t>(r)])
+        g = 0;
+    }
+  }
+}
+
+RewardScaler::State RewardScaler::state() const {
+  State s;
+  s.count = stats_.count();
+  s.mean = stats_.count() > 0 ? stats_.mean()[0] : 0.0;
+  s.m2 = stats_.count() > 0 ? stats_.m2()[0] : 0.0;
+  s.returns.assign(returns_.begin(), returns_.end());
+  return s;
+}
+
+void RewardScaler::restore(const State& s) {
+  stats_.restore(s.count, {s.mean}, {s.m2});
+  returns_.clear();
+  for (const auto& [key, g] : s.returns) returns_[key] = g;
 }
 
 PpoBatch concatenate(const std::vector<PpoBatch>& batches) {

@@ -21,6 +21,8 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("attack", attack_, "none");
   pnh_.param("eps", eps_, 0.0);
   pnh_.param<std::string>("learner", learner_name_, "learner");
+  pnh_.param("deterministic", deterministic_, false);
+  pnh_.param("update_filter", update_filter_, true);
   learner_name_ = ros::names::resolve(nh_.getNamespace(), learner_name_);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("actor: %s", what.c_str());
@@ -46,11 +48,14 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   ROS_INFO(
       "actor %d: ~env = %s, ~envs = %d, ~steps_per_version = %d, ~chunk_steps = %d, ~mode = %s, "
       "~attack = %s, "
-      "~eps = %g, ~seed = %d",
+      "~eps = %g, ~seed = %d, ~deterministic = %s, ~update_filter = %s",
       actor_id_, env_name_.c_str(), envs_, steps_per_version_, chunk_steps_, mode_.c_str(),
-      attack_.c_str(), eps_, seed_);
+      attack_.c_str(), eps_, seed_, deterministic_ ? "true" : "false",
+      update_filter_ ? "true" : "false");
   filter_ = nn::ObservationFilter(env_->observation_size(), 10.0);
+  filter_.set_frozen(!update_filter_);
   collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
+  collector_->set_deterministic(deterministic_);
   // Messages published before a subscriber is connected are lost, and an on-policy iteration
   // would then never complete: note who is connected and publish only once the learner is.
   ros::AdvertiseOptions options = ros::AdvertiseOptions::create<Rollout>(

@@ -28,6 +28,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("checkpoint_every", checkpoint_every_, 10);
   pnh_.param("resume", resume, false);
   pnh_.param("stall_timeout", stall_timeout_, 5.0);
+  pnh_.param("exit_when_done", exit_when_done_, false);
   int steps_override = 0;
   pnh_.param("steps_per_iteration", steps_override, 0);
   auto fatal = [](const std::string& what) {
@@ -57,6 +58,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   learner_ =
       std::make_unique<algorithms::PpoLearner>(observation_size_, action_size_, config_, seed);
   filter_ = nn::ObservationFilter(observation_size_, config_.observation_clip);
+  reward_scaler_ = algorithms::RewardScaler(config_.gamma);
   if (resume) {
     try {
       load(checkpoint_dir_);
@@ -164,6 +166,7 @@ void LearnerNode::run_iteration() {
     for (algorithms::StepChunk& c : chunks) {
       pointers.push_back(&c);
       filter_.apply(c.raw_observations);
+      if (config_.reward_normalization) reward_scaler_.apply(actor, c);
       for (const envs::FinishedEpisode& e : c.finished) {
         returns += e.episode_return;
         ++episodes;
@@ -218,9 +221,34 @@ void LearnerNode::run_iteration() {
   } else {
     ROS_INFO("learner: done after %d iterations (%.1f s)", iterations_, elapsed);
     publish_policy();
+    if (exit_when_done_) {
+      // A moment for the certifier and a recorder to take the final version, then end the run.
+      exit_timer_ = nh_.createTimer(
+          ros::Duration(2.0), [](const ros::TimerEvent&) { ros::requestShutdown(); }, true);
+    }
   }
   iteration_start_ = std::chrono::steady_clock::now();
 }
+
+namespace {
+
+nlohmann::json adam_to_json(const nn::Adam& adam) {
+  return {{"steps", adam.steps()}, {"m", adam.first_moment()}, {"v", adam.second_moment()}};
+}
+
+void adam_from_json(const nlohmann::json& j, nn::Adam& adam, const std::string& where) {
+  try {
+    auto m = j.at("m").get<std::vector<float>>();
+    auto v = j.at("v").get<std::vector<float>>();
+    if (m.size() != adam.first_moment().size() || v.size() != m.size())
+      throw InputError(where + ": optimizer moments of the wrong size");
+    adam.restore(std::move(m), std::move(v), j.at("steps").get<long>());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(where + ": " + e.what());
+  }
+}
+
+}  // namespace
 
 std::string LearnerNode::save(const std::string& dir) {
   ::mkdir(dir.c_str(), 0755);
@@ -233,11 +261,22 @@ std::string LearnerNode::save(const std::string& dir) {
   // Each file is atomic; state.json last, so a checkpoint is complete once it names the version.
   nn::save_network_file(dir + "/policy.json", policy);
   nn::save_network_file(dir + "/value.json", value);
-  nlohmann::json state = {{"version", version_},
-                          {"iteration", iteration_},
-                          {"env_steps", env_steps_},
-                          {"env", env_name_},
-                          {"algorithm", "ppo"}};
+  const auto optimizers = learner_->optimizers();
+  const nlohmann::json optimizer = {{"policy", adam_to_json(*optimizers[0])},
+                                    {"log_std", adam_to_json(*optimizers[1])},
+                                    {"value", adam_to_json(*optimizers[2])}};
+  write_file_atomically(dir + "/optimizer.json", optimizer.dump() + "\n");
+  const algorithms::RewardScaler::State rs = reward_scaler_.state();
+  nlohmann::json returns = nlohmann::json::array();
+  for (const auto& [key, g] : rs.returns) returns.push_back({key.first, key.second, g});
+  nlohmann::json state = {
+      {"version", version_},
+      {"iteration", iteration_},
+      {"env_steps", env_steps_},
+      {"env", env_name_},
+      {"algorithm", "ppo"},
+      {"reward_scaler",
+       {{"count", rs.count}, {"mean", rs.mean}, {"m2", rs.m2}, {"returns", returns}}}};
   write_file_atomically(dir + "/state.json", state.dump(1) + "\n");
   return dir;
 }
@@ -245,11 +284,12 @@ std::string LearnerNode::save(const std::string& dir) {
 void LearnerNode::load(const std::string& dir) {
   const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");
   const nn::NetworkFile value = nn::load_network_file(dir + "/value.json");
-  nlohmann::json state;
+  nlohmann::json state, optimizer;
   try {
     state = nlohmann::json::parse(read_file(dir + "/state.json"));
+    optimizer = nlohmann::json::parse(read_file(dir + "/optimizer.json"));
   } catch (const nlohmann::json::exception&) {
-    throw InputError(dir + "/state.json: not valid JSON");
+    throw InputError(dir + "/state.json or optimizer.json: not valid JSON");
   }
   if (!state.contains("version") || !state.contains("iteration") || !state.contains("env_steps")) {
     throw InputError(dir + "/state.json: expected version, iteration and env_steps");
@@ -259,6 +299,29 @@ void LearnerNode::load(const std::string& dir) {
                      env_name_);
   }
   learner_->restore({policy.network, policy.log_std}, value.network);
+  const auto optimizers = learner_->optimizers();
+  const std::string where = dir + "/optimizer.json";
+  if (!optimizer.contains("policy") || !optimizer.contains("log_std") ||
+      !optimizer.contains("value"))
+    throw InputError(where + ": expected policy, log_std and value");
+  adam_from_json(optimizer["policy"], *optimizers[0], where);
+  adam_from_json(optimizer["log_std"], *optimizers[1], where);
+  adam_from_json(optimizer["value"], *optimizers[2], where);
+  if (state.contains("reward_scaler")) {
+    try {
+      const nlohmann::json& j = state["reward_scaler"];
+      algorithms::RewardScaler::State rs;
+      rs.count = j.at("count").get<uint64_t>();
+      rs.mean = j.at("mean").get<double>();
+      rs.m2 = j.at("m2").get<double>();
+      for (const auto& r : j.at("returns"))
+        rs.returns.push_back(
+            {{r.at(0).get<uint32_t>(), r.at(1).get<int>()}, r.at(2).get<double>()});
+      reward_scaler_.restore(rs);
+    } catch (const std::exception& e) {
+      throw InputError(dir + "/state.json: reward_scaler: " + e.what());
+    }
+  }
   if (policy.observation_filter) filter_ = *policy.observation_filter;
   filter_.set_frozen(false);
   version_ = state["version"].get<uint64_t>();

@@ -142,5 +142,43 @@ TEST(Ppo, ChunkedCollectionGivesTheSameBatch) {
   EXPECT_EQ(nn::Matrix(both.returns.bottomRows(whole.returns.rows())), pieces.returns);
 }
 
+TEST(RewardScaler, DividesByTheRunningStdOfTheDiscountedReturn) {
+  // Two copies, three steps; copy 0's episode ends after step 1 (its return restarts).
+  StepChunk c;
+  c.steps = 3;
+  c.envs = 2;
+  c.rewards.resize(6, 1);
+  c.rewards << 1, 2, 3, 4, 5, 6;  // row t * 2 + i
+  c.terminated = {0, 0, 1, 0, 0, 0};
+  c.truncated = {0, 0, 0, 0, 0, 0};
+  const double gamma = 0.5;
+  RewardScaler scaler(gamma);
+  StepChunk scaled = c;
+  scaler.apply(7, scaled);
+  // By hand: the returns pushed, in row order, and the sample std after each push.
+  const std::vector<double> g = {1, 2, 0.5 * 1 + 3, 0.5 * 2 + 4, 5, 0.5 * 5 + 6};
+  std::vector<double> pushed;
+  for (int r = 0; r < 6; ++r) {
+    pushed.push_back(g[static_cast<size_t>(r)]);
+    double mean = 0;
+    for (double x : pushed) mean += x / static_cast<double>(pushed.size());
+    double var = mean * mean;  // one sample: the reference's convention
+    if (pushed.size() > 1) {
+      var = 0;
+      for (double x : pushed)
+        var += (x - mean) * (x - mean) / static_cast<double>(pushed.size() - 1);
+    }
+    EXPECT_NEAR(scaled.rewards(r, 0), c.rewards(r, 0) / (std::sqrt(var) + 1e-8), 1e-5) << r;
+  }
+  // The state round-trips: a restored scaler continues exactly like the original.
+  RewardScaler restored(gamma);
+  restored.restore(scaler.state());
+  StepChunk a = c, b = c;
+  scaler.apply(7, a);
+  restored.apply(7, b);
+  for (int r = 0; r < 6; ++r) EXPECT_FLOAT_EQ(a.rewards(r, 0), b.rewards(r, 0));
+  EXPECT_GT(scaler.std(), 0);
+}
+
 }  // namespace
 }  // namespace sa_rl::algorithms

@@ -4,7 +4,9 @@
 // implementation, and the rollout collection that feeds it. No ROS: the learner and actor nodes
 // call these.
 
+#include <array>
 #include <functional>
+#include <map>
 #include <vector>
 
 #include "sa_rl/algorithms/gae.h"
@@ -33,6 +35,9 @@ struct PpoConfig {
   double initial_log_std = 0.0;
   double entropy_coeff = 0.0;
   double reward_clip = 10.0;
+  // Rewards divided by the running std of the discounted return (the reference's RewardFilter,
+  // "norm_rewards: returns") before clipping; false: clipping only.
+  bool reward_normalization = true;
   double observation_clip = 10.0;
   double max_grad_norm = 0.0;  // <= 0: no clipping
 
@@ -47,6 +52,8 @@ struct GaussianPolicy {
 
   // Actions ~ N(mean(obs), exp(log_std)^2); fills log_prob (batch x 1) if given.
   nn::Matrix sample(const nn::Matrix& obs, Rng& rng, nn::Matrix* log_prob) const;
+  // The mean action (evaluation); log_prob as for sample.
+  nn::Matrix mode(const nn::Matrix& obs, nn::Matrix* log_prob) const;
 };
 
 // One iteration's experience, flattened over steps and envs.
@@ -77,6 +84,8 @@ class PpoLearner {
   const GaussianPolicy& policy() const { return policy_; }
   const nn::Network& value_function() const { return value_; }
   const PpoConfig& config() const { return config_; }
+  // The Adam states (policy mean, log std, value), for checkpoints.
+  std::array<nn::Adam*, 3> optimizers() { return {&policy_opt_, &log_std_opt_, &value_opt_}; }
 
  private:
   PpoConfig config_;
@@ -104,6 +113,30 @@ PpoBatch make_ppo_batch(const std::vector<const StepChunk*>& chunks, double gamm
 // Batches of several actors, one after the other.
 PpoBatch concatenate(const std::vector<PpoBatch>& batches);
 
+// The reference's reward filter: per env stream a discounted return G <- gamma G + r, its
+// running std over all streams (Welford), and r / (std + 1e-8); G restarts after an episode's
+// last step. Streams are (group, copy) pairs, so the learner keeps one per actor and copy.
+class RewardScaler {
+ public:
+  explicit RewardScaler(double gamma = 0.99);
+  // Scales chunk.rewards in place, rows in order (step-major), updating the statistics first.
+  void apply(uint32_t group, StepChunk& chunk);
+
+  struct State {
+    uint64_t count = 0;
+    double mean = 0, m2 = 0;
+    std::vector<std::pair<std::pair<uint32_t, int>, double>> returns;  // ((group, copy), G)
+  };
+  State state() const;
+  void restore(const State& state);
+  double std() const { return stats_.count() > 0 ? stats_.std(0) : 0.0; }
+
+ private:
+  double gamma_;
+  nn::RunningMeanStd stats_{1};
+  std::map<std::pair<uint32_t, int>, double> returns_;
+};
+
 // Maps the normalized observations the policy is about to see to the ones it will see (an
 // adversary's nu); must keep the shape.
 using Perturbation = std::function<nn::Matrix(const nn::Matrix&)>;
@@ -119,6 +152,8 @@ class RolloutCollector {
                           Rng& rng, const Perturbation* perturb = nullptr);
   // After the filter's statistics were replaced: re-normalizes the current observations.
   void renormalize();
+  // Act with the policy's mean instead of sampling (evaluation).
+  void set_deterministic(bool deterministic) { deterministic_ = deterministic; }
   // collect_steps then make_ppo_batch.
   PpoBatch collect(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
                    double gamma, double lambda, Rng& rng,
@@ -129,7 +164,7 @@ class RolloutCollector {
   nn::ObservationFilter& filter_;
   double reward_clip_;
   nn::Matrix raw_observation_, observation_;  // current observations, raw and normalized
-  bool started_ = false;
+  bool started_ = false, deterministic_ = false;
 };
 
 }  // namespace sa_rl::algorithms

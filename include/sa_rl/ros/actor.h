@@ -9,7 +9,10 @@
 // InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
 // ~steps_per_version (2048), ~chunk_steps (steps per copy per Rollout, 64), ~mode (on_policy |
 // streaming), ~attack (none), ~eps (0), ~learner (the learner's node name, "learner": the actor
-// publishes only once that node is connected to `rollouts`, so no chunk is lost at start).
+// publishes only once that node is connected to `rollouts`, so no chunk is lost at start),
+// ~deterministic (false: sample actions; true: act with the mean, for evaluation),
+// ~update_filter (true: keep updating the policy's observation filter while acting, as in
+// training; false: use it frozen, for evaluation).
 // Subscribes: policy. Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
 // /diagnostics. Calls: perturb (when ~attack is not none).
 
@@ -42,7 +45,7 @@ class ActorNode {
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, mode_, attack_, learner_name_;
-  bool learner_connected_ = false;
+  bool learner_connected_ = false, deterministic_ = false, update_filter_ = true;
   int envs_ = 4, threads_ = 1, seed_ = 0, actor_id_ = 0, steps_per_version_ = 2048,
       chunk_steps_ = 64;
   double eps_ = 0;

@@ -11,7 +11,9 @@
 // ~checkpoint_dir ("" = none), ~checkpoint_every (10), ~resume (false), ~stall_timeout (5 s: an
 // iteration that received some steps but no rollout for this long is abandoned and the policy
 // re-issued as the next version, so a lost chunk cannot stall training), ~steps_per_iteration
-// (0: the config's; otherwise overrides it, so a launch file can hand the same number to actors).
+// (0: the config's; otherwise overrides it, so a launch file can hand the same number to actors),
+// ~exit_when_done (false; true: shut the node down 2 s after the last iteration, which ends a
+// launch that marks the learner required).
 // Subscribes: rollouts. Publishes: policy (latched), train_stats, /diagnostics.
 // Serves: save_checkpoint, load_checkpoint.
 
@@ -53,6 +55,7 @@ class LearnerNode {
   algorithms::PpoConfig config_;
   std::unique_ptr<algorithms::PpoLearner> learner_;
   nn::ObservationFilter filter_;
+  algorithms::RewardScaler reward_scaler_;
   ros::Subscriber rollout_sub_;
   ros::Publisher policy_pub_, stats_pub_;
   ros::ServiceServer save_srv_, load_srv_;
@@ -65,6 +68,8 @@ class LearnerNode {
   std::chrono::steady_clock::time_point iteration_start_, training_start_, last_rollout_,
       last_publish_;
   double stall_timeout_ = 5.0;
+  bool exit_when_done_ = false;
+  ros::Timer exit_timer_;
   long stalls_ = 0;
   ros::Timer stall_timer_;
   RejectionCounter rejections_{"learner"};

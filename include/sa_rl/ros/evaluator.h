@@ -1,0 +1,69 @@
+#pragma once
+
+// The evaluator: plays a frozen policy from a checkpoint through the graph (it publishes the
+// policy; actors act on it, through the adversary when attacked), collects the first ~episodes
+// finished episodes from `rollouts`, certifies the policy on a sample of the clean normalized
+// states it saw (the certifier's `certify` service), writes summary.json atomically and, with
+// ~bag, a bag of the attacked rollouts through the rosbag API; then shuts the graph down.
+//
+// Parameters (private, validated before any work): ~checkpoint (a directory written by the
+// learner: policy.json, value.json, state.json; required), ~env (must match the checkpoint),
+// ~out (directory of summary.json; required), ~episodes (>= 1, default 50), ~bag (a path, ""
+// = none), ~attack, ~eps, ~seed, ~deterministic (recorded in the summary: the actors' settings),
+// ~certify (true), ~certificate_eps (default: ~eps if > 0, else 0.075), ~certificate_method
+// (ibp | crown | crown-ibp, default crown-ibp), ~num_states (256), ~command (recorded).
+// Publishes: policy (latched), /diagnostics. Subscribes: rollouts. Calls: certify.
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/ros.h>
+#include <rosbag/bag.h>
+
+#include <chrono>
+#include <mutex>
+#include <optional>
+
+#include "sa_rl/Rollout.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/ros/conversions.h"
+#include "sa_rl/ros/rejections.h"
+
+namespace sa_rl::ros_bridge {
+
+// A learner checkpoint directory as the graph's policy message (the filter frozen).
+PolicySnapshot load_checkpoint(const std::string& dir, std::string* env_name);
+
+class EvaluatorNode {
+ public:
+  EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh);
+  ~EvaluatorNode();
+
+ private:
+  void on_rollout(const Rollout::ConstPtr& msg);
+  void finish();
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+
+  ros::NodeHandle nh_, pnh_;
+  std::string checkpoint_, env_name_, out_, bag_path_, attack_, certificate_method_, command_;
+  int episodes_wanted_ = 50, num_states_ = 256, seed_ = 0;
+  double eps_ = 0, certificate_eps_ = 0.075;
+  bool deterministic_ = true, certify_ = true, done_ = false;
+  PolicySnapshot policy_;
+  ros::Publisher policy_pub_;
+  ros::Subscriber rollout_sub_;
+  ros::ServiceClient certify_client_;
+  diagnostic_updater::Updater diagnostics_;
+  ros::Timer diagnostics_timer_;
+  std::mutex mutex_;
+  std::optional<rosbag::Bag> bag_;
+  std::vector<double> returns_;
+  std::vector<uint32_t> lengths_;
+  long env_steps_ = 0, rollouts_ = 0;
+  double max_perturbation_ = 0, sum_perturbation_ = 0;
+  std::vector<std::vector<float>> sample_;  // reservoir of clean normalized states
+  long seen_states_ = 0;
+  Rng rng_{0};
+  std::chrono::steady_clock::time_point start_;
+  RejectionCounter rejections_{"evaluator"};
+};
+
+}  // namespace sa_rl::ros_bridge

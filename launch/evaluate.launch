@@ -1,0 +1,52 @@
+<launch>
+  <!-- Evaluation of a frozen policy: evaluator (publishes the checkpoint's policy, collects episodes,
+       writes summary.json and the bag) + actor + adversary + certifier. The run ends by itself.
+       Example: roslaunch sa_rl evaluate.launch checkpoint:=out/run/checkpoint attack:=random eps:=0.075 out:=out/run/eval_random -->
+  <arg name="checkpoint" doc="checkpoint directory written by the learner (policy.json, value.json, state.json)"/>
+  <arg name="env" doc="task name (must be the checkpoint's), e.g. Hopper-v3"/>
+  <arg name="attack" default="none" doc="attack applied by the adversary: none or random"/>
+  <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations)"/>
+  <arg name="episodes" default="50" doc="episodes to evaluate"/>
+  <arg name="seed" default="0" doc="seed of the env resets and of the adversary"/>
+  <arg name="deterministic" default="true" doc="act with the policy's mean (as the paper evaluates) instead of sampling"/>
+  <arg name="bag" default="" doc="bag file of the attacked rollouts (true and perturbed observations, actions, rewards); empty: none"/>
+  <arg name="out" doc="output directory of summary.json"/>
+  <arg name="certificate_eps" default="-1" doc="eps of the KL certificate in the summary; negative: eps if > 0, else 0.075"/>
+  <arg name="certificate_method" default="crown" doc="bound propagation of the certificate: ibp, crown or crown-ibp"/>
+
+  <node pkg="sa_rl" type="evaluator_node" name="evaluator" output="screen" required="true">
+    <param name="checkpoint" value="$(arg checkpoint)"/>
+    <param name="env" value="$(arg env)"/>
+    <param name="attack" value="$(arg attack)"/>
+    <param name="eps" value="$(arg eps)"/>
+    <param name="episodes" value="$(arg episodes)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="deterministic" value="$(arg deterministic)"/>
+    <param name="bag" value="$(arg bag)"/>
+    <param name="out" value="$(arg out)"/>
+    <param name="certificate_eps" value="$(arg certificate_eps)"/>
+    <param name="certificate_method" value="$(arg certificate_method)"/>
+    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out)"/>
+  </node>
+
+  <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
+    <arg name="seed" value="$(arg seed)"/>
+  </include>
+
+  <!-- one env copy: episodes then come one after another, so "the first N" has no length bias -->
+  <include file="$(find sa_rl)/launch/actor.launch">
+    <arg name="env" value="$(arg env)"/>
+    <arg name="envs_per_actor" value="1"/>
+    <arg name="steps_per_actor" value="1000"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="actor_id" value="0"/>
+    <arg name="attack" value="$(arg attack)"/>
+    <arg name="eps" value="$(arg eps)"/>
+    <arg name="mode" value="streaming"/>
+    <arg name="learner" value="evaluator"/>
+    <arg name="deterministic" value="$(arg deterministic)"/>
+    <arg name="update_filter" value="false"/>
+  </include>
+
+  <include file="$(find sa_rl)/launch/certifier.launch"/>
+</launch>
