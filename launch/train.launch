@@ -11,15 +11,22 @@
   <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
   <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none or random"/>
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations); also the certifier's eps when > 0"/>
+  <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer (services still use loopback TCP)"/>
   <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
   <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
   <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
   <arg name="exit_when_done" default="true" doc="end the launch after the last iteration (false: keep the graph up)"/>
 
   <arg name="steps_per_actor" value="$(eval int(arg('steps_per_iteration')) // int(arg('actors')))"/>
+  <!-- the node name on the learner's subscription: in a nodelet manager, the manager's -->
+  <arg name="learner" value="$(eval 'manager' if in_process else 'learner')"/>
   <arg name="cert_eps" value="$(eval 0.075 if float(arg('eps')) == 0 else float(arg('eps')))"/>
 
-  <node pkg="sa_rl" type="learner_node" name="learner" output="screen" required="true">
+  <node if="$(arg in_process)" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen" required="true">
+    <param name="num_worker_threads" value="4"/>
+  </node>
+  <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'learner_node')"
+        args="$(eval 'load sa_rl/Learner manager' if in_process else '')" name="learner" output="screen" required="true">
     <param name="env" value="$(arg env)"/>
     <param name="config" value="$(arg config)"/>
     <param name="iterations" value="$(arg iterations)"/>
@@ -32,6 +39,7 @@
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="nodelet_manager" value="$(eval 'manager' if in_process else '')"/>
   </include>
 
   <include file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
@@ -39,12 +47,15 @@
   </include>
   <include if="$(eval int(actors) >= 2)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
     <arg name="actor_id" value="1"/>
+    <arg name="in_process" value="false"/>
   </include>
   <include if="$(eval int(actors) >= 3)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
     <arg name="actor_id" value="2"/>
+    <arg name="in_process" value="false"/>
   </include>
   <include if="$(eval int(actors) >= 4)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
     <arg name="actor_id" value="3"/>
+    <arg name="in_process" value="false"/>
   </include>
 
   <include file="$(find sa_rl)/launch/certifier.launch">

@@ -1,5 +1,7 @@
 #include "sa_rl/ros/actor.h"
 
+#include <boost/make_shared.hpp>
+
 #include "sa_rl/EpisodeStats.h"
 #include "sa_rl/Perturb.h"
 #include "sa_rl/Rollout.h"
@@ -146,13 +148,14 @@ void ActorNode::run() {
     PolicySnapshot policy;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      policy_changed_.wait_for(lock, std::chrono::milliseconds(200), [&] {
-        return stop_ || (latest_ && (mode_ == "streaming" || !done_version ||
-                                     latest_->version > *done_version));
-      });
-      if (stop_ || !latest_ ||
-          (mode_ == "on_policy" && done_version && latest_->version <= *done_version))
-        continue;
+      // Chunks published before the learner's subscription is connected are lost.
+      auto ready = [&] {
+        return learner_connected_ && latest_ &&
+               (mode_ == "streaming" || !done_version || latest_->version > *done_version);
+      };
+      policy_changed_.wait_for(lock, std::chrono::milliseconds(200),
+                               [&] { return stop_ || ready(); });
+      if (stop_ || !ready()) continue;
       policy = *latest_;
     }
     acting_version_ = policy.version;
@@ -169,9 +172,12 @@ void ActorNode::run() {
       const int n = std::min(left, chunk_steps_);
       const algorithms::StepChunk chunk = collector_->collect_steps(
           gaussian, *policy.value, n, rng, attack_ != "none" ? &hook : nullptr);
-      Rollout msg = to_msg(chunk, static_cast<uint32_t>(actor_id_), policy.version);
+      // Published as a shared pointer: subscribers in the same process get it without a copy.
+      const Rollout::Ptr out = boost::make_shared<Rollout>(
+          to_msg(chunk, static_cast<uint32_t>(actor_id_), policy.version));
+      Rollout& msg = *out;
       msg.header.stamp = ros::Time::now();
-      rollout_pub_.publish(msg);
+      rollout_pub_.publish(out);
       if (!chunk.finished.empty()) {
         EpisodeStats e;
         e.header.stamp = msg.header.stamp;

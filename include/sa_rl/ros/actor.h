@@ -9,7 +9,8 @@
 // InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
 // ~steps_per_version (2048), ~chunk_steps (steps per copy per Rollout, 64), ~mode (on_policy |
 // streaming), ~attack (none), ~eps (0), ~learner (the learner's node name, "learner": the actor
-// publishes only once that node is connected to `rollouts`, so no chunk is lost at start),
+// publishes only once that node is connected to `rollouts`, so no chunk is lost at start; when
+// the learner is a nodelet in the actor's manager, its subscription has the manager's name),
 // ~deterministic (false: sample actions; true: act with the mean, for evaluation),
 // ~update_filter (true: keep updating the policy's observation filter while acting, as in
 // training; false: use it frozen, for evaluation).
