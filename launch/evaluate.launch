@@ -12,9 +12,10 @@
   <arg name="bag" default="" doc="bag file of the attacked rollouts (true and perturbed observations, actions, rewards); empty: none"/>
   <arg name="out" doc="output directory of summary.json"/>
   <arg name="certificate_eps" default="-1" doc="eps of the KL certificate in the summary; negative: eps if > 0, else 0.075"/>
+  <arg name="required" default="true" doc="end the whole launch when the evaluator is done (false: only the evaluator exits, as the rostest needs)"/>
   <arg name="certificate_method" default="crown" doc="bound propagation of the certificate: ibp, crown or crown-ibp"/>
 
-  <node pkg="sa_rl" type="evaluator_node" name="evaluator" output="screen" required="true">
+  <node pkg="sa_rl" type="evaluator_node" name="evaluator" output="screen" required="$(arg required)">
     <param name="checkpoint" value="$(arg checkpoint)"/>
     <param name="env" value="$(arg env)"/>
     <param name="attack" value="$(arg attack)"/>
