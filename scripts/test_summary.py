@@ -32,7 +32,9 @@ def main(results_dir: str) -> int:
         print(f"FAILED: {f}")
     if not files:
         print("no test result files found", file=sys.stderr)
-    print(f"{passed} passed, {failed} failed" + (f", {skipped} skipped" if skipped else ""))
+    if skipped:
+        print(f"{skipped} skipped (each says why in its result file)")
+    print(f"{passed} passed, {failed} failed")
     return 0 if files and failed == 0 else 1
 
 

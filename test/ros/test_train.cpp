@@ -3,6 +3,8 @@
 #include <ros/ros.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <mutex>
 
 #include "sa_rl/PolicyParams.h"
@@ -18,6 +20,33 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
   int iterations = 20, steps = 1024;
   pnh.param("iterations", iterations, 20);
   pnh.param("steps_per_iteration", steps, 1024);
+  // Actors in a network namespace (train_netns.test): skip, saying why, where the machine does
+  // not allow creating one; otherwise check that they really advertise the other address.
+  std::string netns_status, netns_script, remote_host;
+  std::vector<std::string> remote_nodes;
+  pnh.param<std::string>("netns_status", netns_status, "");
+  pnh.param<std::string>("netns_script", netns_script, "");
+  pnh.param<std::string>("remote_host", remote_host, "");
+  pnh.param("remote_nodes", remote_nodes, {});
+  struct NetnsDown {
+    std::string script;
+    ~NetnsDown() {
+      if (!script.empty() && std::system((script + " --down").c_str()) != 0) {
+        ADD_FAILURE() << script << " --down failed";
+      }
+    }
+  } netns_down;
+  if (!netns_status.empty()) {
+    std::string status;
+    for (int i = 0; i < 100 && status.empty(); ++i) {
+      std::ifstream in(netns_status);
+      std::getline(in, status);
+      if (status.empty()) ros::WallDuration(0.1).sleep();
+    }
+    ASSERT_FALSE(status.empty()) << "in_netns.sh wrote no status to " << netns_status;
+    if (status != "ok") GTEST_SKIP() << status;
+    netns_down.script = netns_script;
+  }
   std::mutex m;
   std::vector<TrainStats> stats;
   std::vector<uint64_t> versions;
@@ -47,6 +76,14 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
     }
     ASSERT_LT(ros::Time::now(), deadline) << "training did not finish in time";
     ros::Duration(0.1).sleep();
+  }
+  for (const std::string& node : remote_nodes) {
+    XmlRpc::XmlRpcValue request, response, payload;
+    request[0] = ros::this_node::getName();
+    request[1] = node;
+    ASSERT_TRUE(ros::master::execute("lookupNode", request, response, payload, false)) << node;
+    EXPECT_NE(static_cast<std::string>(payload).find("//" + remote_host + ":"), std::string::npos)
+        << node << " is at " << static_cast<std::string>(payload);
   }
   std::lock_guard<std::mutex> lock(m);
   EXPECT_TRUE(well_formed);

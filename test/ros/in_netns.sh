@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# launch-prefix that runs a node in a network namespace, as if on another host: the namespace
+# reaches this machine only through a veth pair (10.200.1.1 here, 10.200.1.2 there), the node
+# advertises itself as ROS_IP=10.200.1.2 and finds the master at 10.200.1.1. Used by
+# test/ros/train_netns.test; `in_netns.sh --down` removes the namespace.
+# Without the privilege to create namespaces (CAP_NET_ADMIN) it writes the reason to
+# $SA_RL_NETNS_STATUS (default /tmp/sa_rl_netns.status) and exits 3; the test node then skips.
+set -euo pipefail
+NS="${SA_RL_NETNS:-sa_rl_test}"
+HOST_IP=10.200.1.1
+NS_IP=10.200.1.2
+STATUS="${SA_RL_NETNS_STATUS:-/tmp/sa_rl_netns.status}"
+
+down() {
+  ip link del sa_rl_h0 2>/dev/null || true
+  ip netns del "$NS" 2>/dev/null || true
+}
+
+up() {
+  ip netns list | grep -qw "$NS" && return 0
+  if ! err="$(ip netns add "$NS" 2>&1)"; then
+    echo "cannot create a network namespace: $err" >"$STATUS"
+    exit 3
+  fi
+  ip link add sa_rl_h0 type veth peer name sa_rl_n0
+  ip link set sa_rl_n0 netns "$NS"
+  ip addr add "$HOST_IP/24" dev sa_rl_h0
+  ip link set sa_rl_h0 up
+  ip netns exec "$NS" ip addr add "$NS_IP/24" dev sa_rl_n0
+  ip netns exec "$NS" ip link set sa_rl_n0 up
+  ip netns exec "$NS" ip link set lo up
+  # This machine's other addresses (where nodes without ROS_IP would be) go through the veth.
+  ip netns exec "$NS" ip route add default via "$HOST_IP"
+  echo "ok" >"$STATUS"
+}
+
+if [ "${1:-}" = "--down" ]; then
+  down
+  exit 0
+fi
+# Two actors start at once: one sets the namespace up, the other waits for it.
+exec 9>"/tmp/sa_rl_netns.lock"
+flock 9
+up
+flock -u 9
+port="${ROS_MASTER_URI##*:}"
+port="${port%/}"
+exec ip netns exec "$NS" env ROS_IP="$NS_IP" ROS_HOSTNAME="$NS_IP" \
+  ROS_MASTER_URI="http://$HOST_IP:$port" "$@"
