@@ -4,7 +4,10 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/envs/vector_env.h"
 
 namespace {
 
@@ -28,6 +31,43 @@ void BM_PpoUpdate(benchmark::State& state) {
 }
 
 BENCHMARK(BM_PpoUpdate)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// The loop the training graph distributes, in one process: an actor's work (4 copies of
+// Hopper-v3, 512 steps each in chunks of 64) and the learner's (observation filter, reward
+// scaling, GAE, the PPO update) for one 2048-step iteration. `./sarl bench` compares the
+// graph's env steps/s with this one's (scripts/bench_graph.py).
+void BM_PpoCoreLoop(benchmark::State& state) {
+  algorithms::PpoConfig c;
+  envs::VectorEnv env("Hopper-v3", 4, 0, 1);
+  nn::ObservationFilter actor_filter(env.observation_size(), c.observation_clip);
+  nn::ObservationFilter learner_filter(env.observation_size(), c.observation_clip);
+  algorithms::RolloutCollector collector(env, actor_filter, c.reward_clip);
+  algorithms::PpoLearner learner(env.observation_size(), env.action_size(), c, 0);
+  algorithms::RewardScaler scaler(c.gamma);
+  Rng rng(1);
+  int iteration = 0;
+  for (auto _ : state) {
+    std::vector<algorithms::StepChunk> chunks;
+    for (int left = 512; left > 0; left -= 64)
+      chunks.push_back(
+          collector.collect_steps(learner.policy(), learner.value_function(), 64, rng));
+    std::vector<const algorithms::StepChunk*> pointers;
+    for (algorithms::StepChunk& chunk : chunks) {
+      learner_filter.apply(chunk.raw_observations);
+      scaler.apply(0, chunk);
+      pointers.push_back(&chunk);
+    }
+    const algorithms::PpoBatch batch =
+        algorithms::make_ppo_batch(pointers, c.gamma, c.gae_lambda, c.reward_clip);
+    benchmark::DoNotOptimize(
+        learner.update(batch, std::min(0.99, iteration++ / 976.0)).policy_loss);
+  }
+  state.counters["env_steps_per_second"] = benchmark::Counter(
+      2048.0 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.SetLabel("Hopper-v3, 4 copies, 2048 steps + update per iteration, one thread");
+}
+
+BENCHMARK(BM_PpoCoreLoop)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 }  // namespace
 

@@ -121,7 +121,13 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
   srv.request.batch = static_cast<uint32_t>(observations.rows());
   srv.request.observation_size = static_cast<uint32_t>(observations.cols());
   srv.request.observations.assign(observations.data(), observations.data() + observations.size());
-  if (!perturb_client_.call(srv) || !srv.response.ok ||
+  const auto start = std::chrono::steady_clock::now();
+  const bool called = perturb_client_.call(srv);
+  perturb_nanoseconds_ +=
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start)
+          .count();
+  ++perturb_calls_;
+  if (!called || !srv.response.ok ||
       srv.response.observations.size() != srv.request.observations.size()) {
     ++perturb_failures_;
     rejections_.reject("perturb",
@@ -207,6 +213,12 @@ void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   status.add("episodes", episodes_.load());
   status.add("policy_version", acting_version_.load());
   status.add("perturb_failures", perturb_failures_.load());
+  status.add("perturb_calls", perturb_calls_.load());
+  // Mean round trip of a perturb call (one batch of envs observations), since the start.
+  status.add("perturb_round_trip_us",
+             perturb_calls_ > 0 ? 1e-3 * static_cast<double>(perturb_nanoseconds_.load()) /
+                                      static_cast<double>(perturb_calls_.load())
+                                : 0.0);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     status.add("learner_connected", learner_connected_ ? "yes" : "no");

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "sa_rl/Certify.h"
@@ -105,8 +106,13 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   if (!policy_.policy.observation_filter)
     fatal("~checkpoint: policy.json has no observation filter");
-  ::mkdir(out_.c_str(), 0755);
+  std::error_code ec;
+  std::filesystem::create_directories(out_, ec);
+  if (ec) fatal("~out: cannot create " + out_ + ": " + ec.message());
   if (!bag_path_.empty()) {
+    const std::filesystem::path parent = std::filesystem::path(bag_path_).parent_path();
+    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+    if (ec) fatal("~bag: cannot create " + parent.string() + ": " + ec.message());
     bag_.emplace();
     try {
       bag_->open(bag_path_ + ".active", rosbag::bagmode::Write);

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "sa_rl/PolicyParams.h"
@@ -251,7 +252,9 @@ void adam_from_json(const nlohmann::json& j, nn::Adam& adam, const std::string& 
 }  // namespace
 
 std::string LearnerNode::save(const std::string& dir) {
-  ::mkdir(dir.c_str(), 0755);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError("cannot create " + dir + ": " + ec.message());
   nn::NetworkFile policy;
   policy.network = learner_->policy().mean;
   policy.log_std = learner_->policy().log_std;

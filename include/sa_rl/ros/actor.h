@@ -20,6 +20,8 @@
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 
+#include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <memory>
 #include <thread>
@@ -62,7 +64,8 @@ class ActorNode {
   std::condition_variable policy_changed_;
   std::optional<PolicySnapshot> latest_;
   RejectionCounter rejections_{"actor"};
-  std::atomic<long> steps_{0}, chunks_{0}, episodes_{0}, perturb_failures_{0};
+  std::atomic<long> steps_{0}, chunks_{0}, episodes_{0}, perturb_failures_{0}, perturb_calls_{0},
+      perturb_nanoseconds_{0};
   std::atomic<uint64_t> acting_version_{0};
   std::atomic<bool> stop_{false};
   std::thread worker_;

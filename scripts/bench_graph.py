@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Benchmarks of the training graph, run by `./sarl bench` after the Google Benchmarks.
+
+Starts a master of its own on a free port, then runs train.launch on Hopper-v3 (one actor, 4
+env copies, 2048 steps per iteration) in four layouts: actor and learner as separate processes
+(rollouts over TCPROS) or as nodelets in one manager (in_process:=true, rollouts by pointer),
+each without and with the random attack (a perturb call per step). From the learner's
+TrainStats it takes the median env steps/s of an iteration (collection + transport + update)
+after a warm-up; from the actor's /diagnostics the mean perturb round trip per call (a batch of
+4 observations). The core loop's env steps/s (BM_PpoCoreLoop in bench_ppo's JSON, the same
+iteration in one process) gives the graph's cost: graph / core, target >= 0.85 (<= 15%).
+Writes out/bench/bench_graph.json atomically and prints a table.
+"""
+import argparse
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def write_atomically(path, text):
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tmp-")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def core_loop_steps_per_second(path):
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except (OSError, json.JSONDecodeError):
+        return None
+    best = None
+    for b in data.get("benchmarks", []):
+        if b.get("run_name", b["name"]).startswith("BM_PpoCoreLoop"):
+            if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
+                continue
+            best = b.get("env_steps_per_second", best)
+    return best
+
+
+def run_layout(name, launch_args, iterations, warmup, log_dir):
+    import rospy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sa_rl.msg import TrainStats
+
+    stats, round_trips = [], []
+
+    def on_stats(msg):
+        stats.append((msg.iteration, msg.steps_per_second, msg.update_seconds))
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            if "actor" in status.name:
+                values = {kv.key: kv.value for kv in status.values}
+                if float(values.get("perturb_calls", 0)) > 0:
+                    round_trips.append(float(values["perturb_round_trip_us"]))
+
+    subs = [rospy.Subscriber("/train_stats", TrainStats, on_stats, queue_size=1000),
+            rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics, queue_size=100)]
+    log = open(os.path.join(log_dir, f"bench_graph_{name}.log"), "w")
+    cmd = ["roslaunch", "sa_rl", "train.launch", "env:=Hopper-v3", "steps_per_iteration:=2048",
+           f"iterations:={iterations}", "seed:=0"] + launch_args
+    start = time.time()
+    proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, timeout=600)
+    for s in subs:
+        s.unregister()
+    if proc.returncode != 0:
+        sys.exit(f"bench_graph: {' '.join(cmd)} failed (log: {log.name})")
+    rates = [r for (it, r, _) in stats if it > warmup]
+    updates = [u for (it, _, u) in stats if it > warmup]
+    if not rates:
+        sys.exit(f"bench_graph: no TrainStats after iteration {warmup} from {' '.join(cmd)}")
+    return {
+        "command": " ".join(cmd),
+        "iterations_measured": len(rates),
+        "env_steps_per_second": statistics.median(rates),
+        "update_seconds": statistics.median(updates),
+        "perturb_round_trip_us": round_trips[-1] if round_trips else None,
+        "wall_seconds": time.time() - start,
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="out/bench", help="directory of bench_ppo.json and bench_graph.json")
+    ap.add_argument("--iterations", type=int, default=60, help="learner iterations per layout")
+    ap.add_argument("--warmup", type=int, default=5, help="iterations left out of the medians")
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    port = free_port()
+    os.environ["ROS_MASTER_URI"] = f"http://localhost:{port}"
+    master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        import rospy
+
+        time.sleep(1.0)
+        rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
+        layouts = {
+            "tcpros": ["in_process:=false"],
+            "in_process": ["in_process:=true"],
+            "tcpros_random_attack": ["in_process:=false", "attack:=random", "eps:=0.075"],
+            "in_process_random_attack": ["in_process:=true", "attack:=random", "eps:=0.075"],
+        }
+        results = {n: run_layout(n, a, args.iterations, args.warmup, args.out) for n, a in layouts.items()}
+    finally:
+        master.terminate()
+        master.wait()
+    core = core_loop_steps_per_second(os.path.join(args.out, "bench_ppo.json"))
+    report = {"core_loop_env_steps_per_second": core, "layouts": results}
+    write_atomically(os.path.join(args.out, "bench_graph.json"), json.dumps(report, indent=1) + "\n")
+    print(f"{'layout (Hopper-v3, 1 actor x 4 copies)':<40} {'env steps/s':>12} {'graph/core':>11} "
+          f"{'update':>8} {'perturb round trip':>19}")
+    if core:
+        print(f"{'core loop (BM_PpoCoreLoop, one process)':<40} {core:>12.0f} {1.0:>11.2f}")
+    for n, r in results.items():
+        ratio = f"{r['env_steps_per_second'] / core:>11.2f}" if core else f"{'-':>11}"
+        rt = f"{r['perturb_round_trip_us']:>16.0f} us" if r["perturb_round_trip_us"] else f"{'-':>19}"
+        print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {r['update_seconds'] * 1e3:>6.1f}ms {rt}")
+
+
+if __name__ == "__main__":
+    main()
