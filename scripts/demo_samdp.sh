@@ -3,7 +3,7 @@
 # erratum), then the V-tilde grid and its heatmaps (Figures 6-8). Run through `./sarl demo`.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-OUT="${1:-$ROOT/out/demo}"
+OUT="${1:-$ROOT/out/samdp}"
 SOLVE="$ROOT/.build/ws/devel/lib/sa_rl/samdp_solve"
 MODEL="$ROOT/config/samdp/toy3.yaml"
 mkdir -p "$OUT"
