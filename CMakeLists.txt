@@ -50,6 +50,7 @@ add_library(sa_rl_core
   src/algorithms/gae.cpp
   src/algorithms/ppo.cpp
   src/attacks/attack.cpp
+  src/attacks/ball_search.cpp
   src/bounds/bounds.cpp
   src/bounds/certificates.cpp
   src/common/atomic_file.cpp

@@ -12,3 +12,6 @@ float64 entropy
 float64 approx_kl
 float64 clip_fraction
 float64 update_seconds         # learner time of the update
+float64 sa_regularizer         # SA-PPO: mean of the regularizer R_PPO over the minibatches (0 for PPO)
+float64 sa_eps                 # SA-PPO: eps of the last minibatch (the ramp's current value)
+float64 sa_seconds             # SA-PPO: seconds of update_seconds spent in the regularized passes

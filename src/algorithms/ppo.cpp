@@ -1,9 +1,13 @@
 #include "sa_rl/algorithms/ppo.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 
+#include "sa_rl/attacks/ball_search.h"
+#include "sa_rl/bounds/bounds.h"
+#include "sa_rl/bounds/certificates.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/nn/distributions.h"
 #include "sa_rl/nn/losses.h"
@@ -33,7 +37,14 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
                                             "reward_clip",
                                             "reward_normalization",
                                             "observation_clip",
-                                            "max_grad_norm"};
+                                            "max_grad_norm",
+                                            "regularizer",
+                                            "kappa",
+                                            "robust_eps",
+                                            "robust_eps_ramp",
+                                            "sgld_steps",
+                                            "sgld_beta",
+                                            "convex_inner"};
   auto positive_int = [](const ConfigNode& n) {
     const int v = n.as_int();
     if (v < 1) n.fail("expected an integer >= 1, got " + n.repr());
@@ -91,7 +102,35 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
       c.observation_clip = in_range(v, 0, 1e30, true);
     else if (key == "max_grad_norm")
       c.max_grad_norm = v.as_double();
-    else {
+    else if (key == "regularizer") {
+      const std::string r = v.as_string();
+      if (r == "none")
+        c.regularizer = Regularizer::kNone;
+      else if (r == "sgld")
+        c.regularizer = Regularizer::kSgld;
+      else if (r == "convex")
+        c.regularizer = Regularizer::kConvex;
+      else
+        v.fail("expected none, sgld or convex, got " + v.repr());
+    } else if (key == "kappa")
+      c.kappa = in_range(v, 0, 1e6, false);
+    else if (key == "robust_eps")
+      c.robust_eps = in_range(v, 0, 1e3, false);
+    else if (key == "robust_eps_ramp")
+      c.robust_eps_ramp = in_range(v, 0, 1, false);
+    else if (key == "sgld_steps")
+      c.sgld_steps = positive_int(v);
+    else if (key == "sgld_beta")
+      c.sgld_beta = in_range(v, 0, 1e6, false);
+    else if (key == "convex_inner") {
+      const std::string m = v.as_string();
+      if (m == "crown-ibp")
+        c.convex_inner = static_cast<int>(bounds::Method::kCrownIbp);
+      else if (m == "crown")
+        c.convex_inner = static_cast<int>(bounds::Method::kCrown);
+      else
+        v.fail("expected crown-ibp or crown, got " + v.repr());
+    } else {
       std::string names;
       for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
       v.fail("unknown key (allowed: " + names + ")");
@@ -173,7 +212,52 @@ void PpoLearner::restore(const GaussianPolicy& policy, const nn::Network& value)
   value_ = value;
 }
 
-PpoStats PpoLearner::update(const PpoBatch& batch, double progress) {
+namespace {
+
+// The SA-PPO regularizer on `t`: mean over rows of sum_j (mu_j(s*) - mu_j(s))^2 / sigma_j^2 at
+// the SGLD state s*, or the convex upper bound of the same. `mu` is the clean mean on `t`
+// (gradients flow through both terms; sigma is held constant).
+Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Matrix& obs,
+                          Var<float> mu, double eps, Regularizer which, double beta,
+                          const PpoConfig& c, Rng& rng, std::vector<float>* grad) {
+  Matrix inv_var(1, policy.mean.output_size());
+  Matrix ls(1, policy.mean.output_size());
+  for (int j = 0; j < policy.mean.output_size(); ++j) {
+    ls(0, j) = policy.log_std[static_cast<size_t>(j)];
+    inv_var(0, j) = std::exp(-2.0f * ls(0, j));
+  }
+  const float clip = static_cast<float>(c.observation_clip);
+  if (which == Regularizer::kSgld) {
+    attacks::SgldOptions o;
+    o.steps = c.sgld_steps;
+    o.beta = c.sgld_beta;
+    const Matrix adv = attacks::maximize_in_ball(
+        obs, eps, attacks::gaussian_mean_divergence(policy.mean, mu.value(), policy.log_std), o,
+        rng, std::make_pair(-clip, clip));
+    Var<float> d = policy.mean.forward(t, t.constant(adv), grad) - mu;
+    return nn::mean(nn::row_sum(nn::square(d) * t.constant(inv_var.replicate(obs.rows(), 1))));
+  }
+  const bounds::InputBox<float> box =
+      bounds::linf_box<float>(obs, static_cast<float>(eps), std::make_pair(-clip, clip));
+  const bounds::OutputBounds<float> b =
+      bounds::mixed_bounds(t, policy.mean, box, static_cast<float>(beta),
+                           static_cast<bounds::Method>(c.convex_inner), nullptr, grad);
+  // gaussian_kl_upper_bound has the KL's 1/2; the reference's regularizer does not.
+  return nn::mean(bounds::gaussian_kl_upper_bound(b, mu, t.constant(ls))) * 2.0f;
+}
+
+}  // namespace
+
+double PpoLearner::regularizer_value(const Matrix& states, double eps, Regularizer which,
+                                     double beta) {
+  if (which == Regularizer::kNone || eps <= 0) return 0;
+  Tape<float> t(false);
+  Var<float> mu = t.constant(policy_.mean.predict(states));
+  return sa_regularizer(t, policy_, states, mu, eps, which, beta, config_, rng_, nullptr)
+      .value()(0, 0);
+}
+
+PpoStats PpoLearner::update(const PpoBatch& batch, double progress, double progress_step) {
   const Eigen::Index n = batch.observations.rows();
   if (n < config_.minibatches || batch.actions.rows() != n || batch.advantages.rows() != n ||
       batch.returns.rows() != n || batch.log_probs.rows() != n || batch.values.rows() != n) {
@@ -197,6 +281,8 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress) {
   const size_t minibatch = static_cast<size_t>(n) / static_cast<size_t>(config_.minibatches);
   std::vector<float> g_policy(policy_.mean.layout().total), g_log_std(policy_.log_std.size()),
       g_value(value_.layout().total);
+  const int total_updates = config_.epochs * config_.minibatches;
+  int reg_terms = 0;
   for (int epoch = 0; epoch < config_.epochs; ++epoch) {
     for (size_t i = index.size() - 1; i > 0; --i)
       std::swap(index[i], index[rng_.uniform_int(i + 1)]);
@@ -220,7 +306,29 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress) {
         Var<float> loss =
             nn::ppo_clipped_surrogate(lp, old_lp, a, static_cast<float>(config_.clip)) -
             entropy * static_cast<float>(config_.entropy_coeff);
-        t.backward(loss);
+        if (config_.regularizer != Regularizer::kNone) {
+          // eps (and the convex bound's IBP weight) ramp per minibatch.
+          const double p = progress + progress_step * (updates + 1) / total_updates;
+          const double ramp =
+              config_.robust_eps_ramp > 0 ? std::min(1.0, p / config_.robust_eps_ramp) : 1.0;
+          const double eps = config_.robust_eps * ramp;
+          stats.robust_eps = eps;
+          if (eps > 0) {
+            const auto start = std::chrono::steady_clock::now();
+            Var<float> reg = sa_regularizer(t, policy_, obs, mu, eps, config_.regularizer, ramp,
+                                            config_, rng_, &g_policy);
+            loss = loss + reg * static_cast<float>(config_.kappa);
+            t.backward(loss);
+            stats.regularizer_seconds +=
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            stats.regularizer += reg.value()(0, 0);
+            ++reg_terms;
+          } else {
+            t.backward(loss);
+          }
+        } else {
+          t.backward(loss);
+        }
         const Matrix ratio = (lp.value() - old_lp).array().exp();
         stats.policy_loss += loss.value()(0, 0);
         stats.entropy += entropy.value()(0, 0);
@@ -250,6 +358,7 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress) {
   stats.entropy /= updates;
   stats.approx_kl /= updates;
   stats.clip_fraction /= updates;
+  if (reg_terms > 0) stats.regularizer /= reg_terms;
   return stats;
 }
 

@@ -12,7 +12,9 @@ namespace {
 class NoAttack : public Attack {
  public:
   const std::string& name() const override { return name_; }
-  nn::Matrix perturb(const nn::Matrix& obs, double, Rng&) const override { return obs; }
+  nn::Matrix perturb(const nn::Matrix& obs, double, const Victim&, Rng&) const override {
+    return obs;
+  }
 
  private:
   std::string name_ = "none";
@@ -22,7 +24,7 @@ class NoAttack : public Attack {
 class RandomAttack : public Attack {
  public:
   const std::string& name() const override { return name_; }
-  nn::Matrix perturb(const nn::Matrix& obs, double eps, Rng& rng) const override {
+  nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim&, Rng& rng) const override {
     nn::Matrix out = obs;
     for (Eigen::Index i = 0; i < out.size(); ++i)
       out.data()[i] += static_cast<float>(rng.uniform(-eps, eps));
@@ -33,12 +35,90 @@ class RandomAttack : public Attack {
   std::string name_ = "random";
 };
 
-const std::vector<std::pair<std::string, std::function<std::unique_ptr<Attack>()>>>& registry() {
-  static const std::vector<std::pair<std::string, std::function<std::unique_ptr<Attack>()>>> table =
-      {
-          {"none", [] { return std::make_unique<NoAttack>(); }},
-          {"random", [] { return std::make_unique<RandomAttack>(); }},
-      };
+const nn::Network& need_policy(const Victim& v, const std::string& attack) {
+  if (v.policy_mean == nullptr ||
+      static_cast<int>(v.log_std.size()) != v.policy_mean->output_size())
+    throw InputError("attack " + attack + " needs the Gaussian policy under attack");
+  return *v.policy_mean;
+}
+
+const nn::Network& need_rs_critic(const Victim& v, const std::string& attack) {
+  if (v.rs_critic == nullptr) {
+    throw InputError("attack " + attack +
+                     " needs a Robust Sarsa critic: train one with `./sarl run rs_train "
+                     "--checkpoint DIR --env ENV --out critic.json` and give it to the adversary "
+                     "(~rs_critic, evaluate.launch rs_critic:=critic.json)");
+  }
+  return *v.rs_critic;
+}
+
+// The gradient attacks: an objective of the perturbed states, maximized over the ball by the
+// shared search.
+class SearchAttack : public Attack {
+ public:
+  using MakeObjective = std::function<BallObjective(const nn::Matrix&, const Victim&)>;
+  SearchAttack(std::string name, SgldOptions search, MakeObjective make)
+      : name_(std::move(name)), search_(search), make_(std::move(make)) {}
+  const std::string& name() const override { return name_; }
+  nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim& victim,
+                     Rng& rng) const override {
+    return maximize_in_ball(obs, eps, make_(obs, victim), search_, rng, victim.clip);
+  }
+
+ private:
+  std::string name_;
+  SgldOptions search_;
+  MakeObjective make_;
+};
+
+BallObjective mad_objective(const nn::Matrix& obs, const Victim& v, const std::string& name) {
+  const nn::Network& mean = need_policy(v, name);
+  return gaussian_mean_divergence(mean, mean.predict(obs), v.log_std);
+}
+
+using Factory = std::function<std::unique_ptr<Attack>(const AttackOptions&)>;
+
+const std::vector<std::pair<std::string, Factory>>& registry() {
+  static const std::vector<std::pair<std::string, Factory>> table = {
+      {"none", [](const AttackOptions&) { return std::make_unique<NoAttack>(); }},
+      {"random", [](const AttackOptions&) { return std::make_unique<RandomAttack>(); }},
+      // Algorithm 2 on V (the reference's critic attack for PPO): the state of lowest value.
+      {"critic",
+       [](const AttackOptions& o) {
+         return std::make_unique<SearchAttack>(
+             "critic", o.search, [](const nn::Matrix&, const Victim& v) {
+               if (v.value == nullptr) throw InputError("attack critic needs the value network");
+               return negative_value(*v.value);
+             });
+       }},
+      // Algorithm 3: the largest action distribution change.
+      {"mad",
+       [](const AttackOptions& o) {
+         return std::make_unique<SearchAttack>(
+             "mad", o.search,
+             [](const nn::Matrix& obs, const Victim& v) { return mad_objective(obs, v, "mad"); });
+       }},
+      // Algorithm 2 on the Robust Sarsa critic: min over s' of Q_RS(s, pi(s')).
+      {"rs",
+       [](const AttackOptions& o) {
+         return std::make_unique<SearchAttack>(
+             "rs", o.search, [](const nn::Matrix& obs, const Victim& v) {
+               const nn::Network& q = need_rs_critic(v, "rs");  // says how to train one
+               return negative_q_of_policy(q, need_policy(v, "rs"), obs);
+             });
+       }},
+      // Section D.4: alpha * Q_RS(s, pi(s')) + (1 - alpha) * L_MAD(s'), minimized.
+      {"rs_mad",
+       [](const AttackOptions& o) {
+         const double alpha = o.rs_mad_alpha;
+         return std::make_unique<SearchAttack>(
+             "rs_mad", o.search, [alpha](const nn::Matrix& obs, const Victim& v) {
+               const nn::Network& q = need_rs_critic(v, "rs_mad");
+               return blend(negative_q_of_policy(q, need_policy(v, "rs_mad"), obs),
+                            mad_objective(obs, v, "rs_mad"), alpha);
+             });
+       }},
+  };
   return table;
 }
 
@@ -50,9 +130,12 @@ std::vector<std::string> attack_names() {
   return names;
 }
 
-std::unique_ptr<Attack> make_attack(const std::string& name) {
+std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions& options) {
+  if (!(options.rs_mad_alpha >= 0 && options.rs_mad_alpha <= 1))
+    throw InputError("rs_mad_alpha: expected a number in [0, 1]");
+  if (options.search.steps < 1) throw InputError("attack steps: expected an integer >= 1");
   for (const auto& e : registry()) {
-    if (e.first == name) return e.second();
+    if (e.first == name) return e.second(options);
   }
   std::string names;
   for (const auto& e : registry()) names += (names.empty() ? "" : ", ") + e.first;
@@ -60,10 +143,10 @@ std::unique_ptr<Attack> make_attack(const std::string& name) {
 }
 
 BudgetedPerturbation perturb_within_budget(const Attack& attack, const nn::Matrix& obs, double eps,
-                                           Rng& rng) {
+                                           const Victim& victim, Rng& rng) {
   if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
   BudgetedPerturbation out;
-  out.observations = attack.perturb(obs, eps, rng);
+  out.observations = attack.perturb(obs, eps, victim, rng);
   if (out.observations.rows() != obs.rows() || out.observations.cols() != obs.cols()) {
     throw std::logic_error("attack " + attack.name() + " changed the batch shape");
   }

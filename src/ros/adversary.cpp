@@ -10,13 +10,39 @@ namespace sa_rl::ros_bridge {
 AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     : nh_(nh), pnh_(pnh), diagnostics_(nh, pnh), rng_(0) {
   route_core_log_to_rosconsole();
-  int seed = 0;
+  int seed = 0, steps = 10;
+  double step_size = 0, beta = 1e-5, alpha = 0.9;
+  std::string rs_critic;
   pnh_.param("seed", seed, 0);
-  if (seed < 0) {
-    ROS_FATAL("adversary: ~seed: expected an integer >= 0, got %d", seed);
-    throw InputError("~seed: expected an integer >= 0");
+  pnh_.param("attack_steps", steps, 10);
+  pnh_.param("attack_step_size", step_size, 0.0);
+  pnh_.param("sgld_beta", beta, 1e-5);
+  pnh_.param("rs_mad_alpha", alpha, 0.9);
+  pnh_.param<std::string>("rs_critic", rs_critic, "");
+  auto fatal = [](const std::string& what) {
+    ROS_FATAL("adversary: %s", what.c_str());
+    throw InputError(what);
+  };
+  if (seed < 0) fatal("~seed: expected an integer >= 0");
+  if (steps < 1) fatal("~attack_steps: expected an integer >= 1");
+  if (!(step_size >= 0)) fatal("~attack_step_size: expected a number >= 0 (0: eps / steps)");
+  if (!(beta >= 0)) fatal("~sgld_beta: expected a number >= 0");
+  if (!(alpha >= 0 && alpha <= 1)) fatal("~rs_mad_alpha: expected a number in [0, 1]");
+  options_.search.steps = steps;
+  options_.search.step_size = step_size;
+  options_.search.beta = beta;
+  options_.rs_mad_alpha = alpha;
+  if (!rs_critic.empty()) {
+    try {
+      rs_critic_ = nn::load_network_file(rs_critic).network;
+    } catch (const InputError& e) {
+      fatal(std::string("~rs_critic: ") + e.what());
+    }
   }
-  ROS_INFO("adversary: ~seed = %d", seed);
+  ROS_INFO(
+      "adversary: ~seed = %d, ~attack_steps = %d, ~attack_step_size = %g (0: eps / steps), "
+      "~sgld_beta = %g, ~rs_mad_alpha = %g, ~rs_critic = '%s'",
+      seed, steps, step_size, beta, alpha, rs_critic.c_str());
   rng_ = Rng(static_cast<uint64_t>(seed));
   policy_sub_ = nh_.subscribe("policy", 1, &AdversaryNode::on_policy, this);
   service_ = nh_.advertiseService("perturb", &AdversaryNode::perturb, this);
@@ -24,7 +50,9 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   diagnostics_.add("adversary", this, &AdversaryNode::diagnose);
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
                                        [this](const ros::TimerEvent&) { diagnostics_.update(); });
-  ROS_INFO("adversary: serving %s (attacks: none, random)", service_.getService().c_str());
+  std::string names;
+  for (const std::string& n : attacks::attack_names()) names += (names.empty() ? "" : ", ") + n;
+  ROS_INFO("adversary: serving %s (attacks: %s)", service_.getService().c_str(), names.c_str());
 }
 
 void AdversaryNode::on_policy(const PolicyParams::ConstPtr& msg) {
@@ -47,7 +75,7 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
   };
   std::unique_ptr<attacks::Attack> attack;
   try {
-    attack = attacks::make_attack(req.attack);
+    attack = attacks::make_attack(req.attack, options_);
   } catch (const InputError& e) {
     return refuse("request.attack", e.what());
   }
@@ -76,9 +104,22 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
   }
   const Eigen::Map<const nn::Matrix> obs(req.observations.data(), req.batch, req.observation_size);
   attacks::BudgetedPerturbation p;
-  {
+  try {
     std::lock_guard<std::mutex> lock(mutex_);
-    p = attacks::perturb_within_budget(*attack, obs, req.eps, rng_);
+    attacks::Victim victim;
+    if (policy_) {
+      victim.policy_mean = &policy_->policy.network;
+      victim.log_std = policy_->policy.log_std;
+      if (policy_->value) victim.value = &*policy_->value;
+      if (policy_->policy.observation_filter) {
+        const float c = static_cast<float>(policy_->policy.observation_filter->clip());
+        victim.clip = std::make_pair(-c, c);
+      }
+    }
+    if (rs_critic_) victim.rs_critic = &*rs_critic_;
+    p = attacks::perturb_within_budget(*attack, obs, req.eps, victim, rng_);
+  } catch (const InputError& e) {
+    return refuse("request.attack", e.what());
   }
   out_of_budget_ += p.out_of_budget;
   perturbed_rows_ += req.batch;

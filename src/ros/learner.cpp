@@ -87,10 +87,21 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
            static_cast<unsigned long>(version_), rollout_sub_.getTopic().c_str());
 }
 
+std::string LearnerNode::algorithm_name() const {
+  switch (config_.regularizer) {
+    case algorithms::Regularizer::kSgld:
+      return "sa_ppo_sgld";
+    case algorithms::Regularizer::kConvex:
+      return "sa_ppo_convex";
+    default:
+      return "ppo";
+  }
+}
+
 PolicySnapshot LearnerNode::snapshot() const {
   PolicySnapshot s;
   s.version = version_;
-  s.algorithm = "ppo";
+  s.algorithm = algorithm_name();
   s.policy.network = learner_->policy().mean;
   s.policy.log_std = learner_->policy().log_std;
   s.policy.observation_filter = filter_;
@@ -179,7 +190,7 @@ void LearnerNode::run_iteration() {
   const algorithms::PpoBatch batch = algorithms::concatenate(batches);
   const auto update_start = std::chrono::steady_clock::now();
   const algorithms::PpoStats stats =
-      learner_->update(batch, static_cast<double>(iteration_) / iterations_);
+      learner_->update(batch, static_cast<double>(iteration_) / iterations_, 1.0 / iterations_);
   const auto now = std::chrono::steady_clock::now();
   env_steps_ += static_cast<uint64_t>(buffered_steps_);
   ++iteration_;
@@ -199,6 +210,9 @@ void LearnerNode::run_iteration() {
   s.approx_kl = stats.approx_kl;
   s.clip_fraction = stats.clip_fraction;
   s.update_seconds = std::chrono::duration<double>(now - update_start).count();
+  s.sa_regularizer = stats.regularizer;
+  s.sa_eps = stats.robust_eps;
+  s.sa_seconds = stats.regularizer_seconds;
   stats_pub_.publish(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
   const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
@@ -277,7 +291,7 @@ std::string LearnerNode::save(const std::string& dir) {
       {"iteration", iteration_},
       {"env_steps", env_steps_},
       {"env", env_name_},
-      {"algorithm", "ppo"},
+      {"algorithm", algorithm_name()},
       {"reward_scaler",
        {{"count", rs.count}, {"mean", rs.mean}, {"m2", rs.m2}, {"returns", returns}}}};
   write_file_atomically(dir + "/state.json", state.dump(1) + "\n");

@@ -53,7 +53,8 @@ TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   Perturb unknown = make_request("fgsm", 0.1, 2, 3);
   ASSERT_TRUE(client_.call(unknown));
   EXPECT_FALSE(unknown.response.ok);
-  EXPECT_EQ(unknown.response.error, "unknown attack 'fgsm' (attacks: none, random)");
+  EXPECT_EQ(unknown.response.error,
+            "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad)");
   Perturb negative = make_request("random", -1.0, 2, 3);
   ASSERT_TRUE(client_.call(negative));
   EXPECT_FALSE(negative.response.ok);

@@ -41,10 +41,26 @@ struct PpoConfig {
   double observation_clip = 10.0;
   double max_grad_norm = 0.0;  // <= 0: no clipping
 
+  // SA-PPO (the seed appendix's Algorithm 5): kappa * R_PPO added to the policy loss, with
+  // R_PPO = mean over the minibatch of max over B(s) of sum_j (mu_j(s') - mu_j(s))^2 / sigma_j^2
+  // (the reference's form: twice the KL), solved by SGLD (a lower bound, attacks/ball_search.h)
+  // or bounded by convex relaxation (beta * IBP + (1 - beta) * convex_inner, an upper bound).
+  // eps ramps linearly from 0, per minibatch, over the first robust_eps_ramp of training; beta
+  // ramps from 0 to 1 with it (the CROWN part fades out, then the bound is IBP's).
+  enum class Regularizer { kNone, kSgld, kConvex };
+  Regularizer regularizer = Regularizer::kNone;
+  double kappa = 0.1;
+  double robust_eps = 0.075;  // l-inf radius in normalized observation space
+  double robust_eps_ramp = 0.75;
+  int sgld_steps = 10;  // step size robust_eps_t / sgld_steps
+  double sgld_beta = 1e-5;
+  int convex_inner = 1;  // bounds::Method as int: 1 CROWN-IBP ("IBP+Backward"), 2 CROWN
+
   // Reads the keys present in `node` (a YAML map), keeping the defaults for the others. Throws
   // InputError naming the key for an unknown key or a value out of range.
   static PpoConfig from_config(const ConfigNode& node);
 };
+using Regularizer = PpoConfig::Regularizer;
 
 struct GaussianPolicy {
   nn::Network mean;
@@ -68,6 +84,9 @@ struct PpoBatch {
 
 struct PpoStats {
   double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
+  // SA-PPO: the regularizer's mean value, the eps of the last minibatch, and the seconds spent
+  // computing it (search or bounds, forward and backward).
+  double regularizer = 0, robust_eps = 0, regularizer_seconds = 0;
 };
 
 class PpoLearner {
@@ -75,8 +94,15 @@ class PpoLearner {
   PpoLearner(int observation_size, int action_size, const PpoConfig& config, uint64_t seed);
 
   // config.epochs passes of config.minibatches minibatches; `progress` in [0, 1] (the share of
-  // training done) scales the learning rates when anneal_lr is set.
-  PpoStats update(const PpoBatch& batch, double progress);
+  // training done) scales the learning rates when anneal_lr is set. SA-PPO's eps schedule moves
+  // on per minibatch from `progress` to `progress + progress_step` (one iteration's share).
+  PpoStats update(const PpoBatch& batch, double progress, double progress_step = 0);
+
+  // SA-PPO's regularizer on a batch of normalized states at radius eps (SGLD: the value at the
+  // state found; convex: the upper bound, mixed with IBP weight beta), without gradients; what
+  // update() adds, times kappa. For tests and reports.
+  double regularizer_value(const nn::Matrix& states, double eps, Regularizer which,
+                           double beta = 0);
 
   // Continues from given networks (a checkpoint); shapes must match.
   void restore(const GaussianPolicy& policy, const nn::Network& value);

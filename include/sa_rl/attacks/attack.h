@@ -2,28 +2,48 @@
 
 // Attacks perturb a batch of normalized observations inside the l-inf ball of radius eps. One
 // interface, a registry by name; every attack's output is projected onto the ball by
-// `perturb_within_budget`, which also reports whether the attack itself stayed inside.
+// `perturb_within_budget`, which also reports whether the attack itself stayed inside. The
+// gradient attacks share one search, attacks/ball_search.h.
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/nn/tape.h"
 
 namespace sa_rl::attacks {
+
+// What an attack may know about the agent under attack (all optional; an attack that needs a
+// missing one throws InputError saying what it needs).
+struct Victim {
+  const nn::Network* policy_mean = nullptr;  // Gaussian policy: the mean network
+  std::vector<float> log_std;
+  const nn::Network* value = nullptr;           // V(s): the critic attack on PPO
+  const nn::Network* rs_critic = nullptr;       // Q_RS(s, a) over [state, action]: RS and RS+MAD
+  std::optional<std::pair<float, float>> clip;  // range of normalized observations
+};
+
+struct AttackOptions {
+  SgldOptions search;         // steps, step size (0: eps / steps), beta
+  double rs_mad_alpha = 0.9;  // RS+MAD: weight of -Q_RS against the KL term
+};
 
 class Attack {
  public:
   virtual ~Attack() = default;
   virtual const std::string& name() const = 0;
   // Perturbed observations (same shape); may leave the ball (the caller projects).
-  virtual nn::Matrix perturb(const nn::Matrix& observations, double eps, Rng& rng) const = 0;
+  virtual nn::Matrix perturb(const nn::Matrix& observations, double eps, const Victim& victim,
+                             Rng& rng) const = 0;
 };
 
+// none, random, critic, mad, rs, rs_mad.
 std::vector<std::string> attack_names();
 // Throws InputError listing the valid names.
-std::unique_ptr<Attack> make_attack(const std::string& name);
+std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions& options = {});
 
 struct BudgetedPerturbation {
   nn::Matrix observations;  // within the ball
@@ -32,6 +52,6 @@ struct BudgetedPerturbation {
 
 // Runs the attack and enforces ||s' - s||_inf <= eps.
 BudgetedPerturbation perturb_within_budget(const Attack& attack, const nn::Matrix& observations,
-                                           double eps, Rng& rng);
+                                           double eps, const Victim& victim, Rng& rng);
 
 }  // namespace sa_rl::attacks

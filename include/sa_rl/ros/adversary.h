@@ -4,7 +4,10 @@
 // observations, enforces ||s' - s||_inf <= eps (projecting and counting any excess), tracks the
 // current policy from `policy`, and reports on /diagnostics. A thin layer over sa_rl::attacks.
 //
-// Parameters (private): ~seed (int, 0): the attacks' random stream.
+// Parameters (private, validated before any work): ~seed (int, 0): the attacks' random stream;
+// ~attack_steps (10), ~attack_step_size (0: eps / steps), ~sgld_beta (1e-5): the gradient
+// attacks' search (attacks/ball_search.h); ~rs_mad_alpha (0.9); ~rs_critic ("": a Robust Sarsa
+// critic network file written by rs_train, needed by the rs and rs_mad attacks).
 // Subscribes: policy (sa_rl/PolicyParams, latched). Serves: perturb (sa_rl/Perturb).
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -16,6 +19,7 @@
 
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
+#include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
@@ -39,6 +43,8 @@ class AdversaryNode {
   std::mutex mutex_;
   Rng rng_;
   std::optional<PolicySnapshot> policy_;
+  attacks::AttackOptions options_;
+  std::optional<nn::Network> rs_critic_;
   RejectionCounter rejections_{"adversary"};
   std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0};
 };

@@ -42,6 +42,7 @@ class LearnerNode {
   void run_iteration();
   void publish_policy();
   PolicySnapshot snapshot() const;
+  std::string algorithm_name() const;        // ppo, sa_ppo_sgld, sa_ppo_convex
   std::string save(const std::string& dir);  // returns the directory written
   void load(const std::string& dir);
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);

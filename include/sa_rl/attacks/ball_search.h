@@ -1,0 +1,55 @@
+#pragma once
+
+// The one inner maximization over B(s) = {s' : ||s' - s||_inf <= eps}: SGLD with sign steps,
+// projected to the ball (seed appendix C.2, Algorithms 2-3). SA-PPO's SGLD regularizer and the
+// critic, MAD, RS and RS+MAD attacks all call maximize_in_ball with their objective; the convex
+// counterpart (an upper bound instead of a lower one) is sa_rl::bounds.
+
+#include <functional>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "sa_rl/common/rng.h"
+#include "sa_rl/nn/network.h"
+
+namespace sa_rl::attacks {
+
+// Per-row objective values (batch x 1) of a batch of candidate states and, when `grad` is not
+// null, the gradient of their sum with respect to the states (batch x dim).
+using BallObjective = std::function<nn::Matrix(const nn::Matrix& states, nn::Matrix* grad)>;
+
+struct SgldOptions {
+  int steps = 10;
+  double step_size = 0;  // 0: eps / steps
+  // Inverse temperature as the reference uses it: the gradient noise is
+  // sqrt(2 / step_size) * beta * N(0, 1) before the sign. With beta = 1e-5 it only matters where
+  // the gradient vanishes (KL at s' = s), which is what lets the search leave s.
+  double beta = 1e-5;
+};
+
+// Maximizes the sum of `objective` over the ball around each row of `center` (rows are
+// independent: the objective's gradient of the sum is per-row), starting from s, taking
+// `steps` steps s <- proj(s + step * sign(grad + noise)), intersected with [clip.first,
+// clip.second] when given. Returns the last iterate.
+nn::Matrix maximize_in_ball(const nn::Matrix& center, double eps, const BallObjective& objective,
+                            const SgldOptions& options, Rng& rng,
+                            std::optional<std::pair<float, float>> clip = std::nullopt);
+
+// sum_j (mu_j(s') - mu_j(s))^2 / sigma_j^2 per row: the reference's SA-PPO regularizer and MAD
+// objective for a Gaussian policy with state-independent std (twice KL(pi(.|s) || pi(.|s'))).
+BallObjective gaussian_mean_divergence(const nn::Network& mean, nn::Matrix clean_mean,
+                                       std::vector<float> log_std);
+
+// -V(s'): the critic attack on a value network (what the reference does for PPO).
+BallObjective negative_value(const nn::Network& value);
+
+// -Q(s, mu(s')) for a critic over [state, action] inputs, at the true states `states`: Algorithm
+// 2's corrected critic attack (and Robust Sarsa's, with Q_RS).
+BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean,
+                                   nn::Matrix states);
+
+// alpha * a + (1 - alpha) * b (RS+MAD: alpha * (-Q) + (1 - alpha) * divergence).
+BallObjective blend(BallObjective a, BallObjective b, double alpha);
+
+}  // namespace sa_rl::attacks

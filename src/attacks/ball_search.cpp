@@ -1,0 +1,111 @@
+#include "sa_rl/attacks/ball_search.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::attacks {
+
+using nn::Matrix;
+using nn::Tape;
+using nn::Var;
+
+Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& objective,
+                        const SgldOptions& options, Rng& rng,
+                        std::optional<std::pair<float, float>> clip) {
+  if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
+  if (options.steps < 0) throw InputError("steps: expected an integer >= 0");
+  Matrix s = center;
+  if (eps == 0 || options.steps == 0) return s;
+  const double step = options.step_size > 0 ? options.step_size : eps / options.steps;
+  const double noise = std::sqrt(2.0 / step) * options.beta;
+  const float e = static_cast<float>(eps);
+  Matrix grad(s.rows(), s.cols());
+  for (int k = 0; k < options.steps; ++k) {
+    grad.setZero();
+    objective(s, &grad);
+    for (Eigen::Index i = 0; i < s.size(); ++i) {
+      const double g = grad.data()[i] + noise * rng.normal();
+      float& v = s.data()[i];
+      v += static_cast<float>(g > 0 ? step : (g < 0 ? -step : 0.0));
+      const float c = center.data()[i];
+      v = std::min(std::max(v, c - e), c + e);
+      if (clip) v = std::min(std::max(v, clip->first), clip->second);
+    }
+  }
+  return s;
+}
+
+namespace {
+
+// Runs `f` on a tape whose input is the states (gradient to *grad if given) and returns the
+// per-row values.
+template <typename F>
+Matrix evaluate(const Matrix& states, Matrix* grad, F f) {
+  Tape<float> t(grad != nullptr);
+  Var<float> x = grad != nullptr
+                     ? t.parameter(states.data(), states.rows(), states.cols(), grad->data())
+                     : t.constant(states);
+  Var<float> values = f(t, x);
+  if (grad != nullptr) t.backward(nn::sum(values));
+  return values.value();
+}
+
+}  // namespace
+
+BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mean,
+                                       std::vector<float> log_std) {
+  if (static_cast<int>(log_std.size()) != mean.output_size() ||
+      clean_mean.cols() != mean.output_size()) {
+    throw std::invalid_argument("gaussian_mean_divergence: sizes of the mean and log_std differ");
+  }
+  Matrix inv_var(1, mean.output_size());
+  for (int j = 0; j < mean.output_size(); ++j)
+    inv_var(0, j) = std::exp(-2.0f * log_std[static_cast<size_t>(j)]);
+  return [&mean, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
+    if (s.rows() != clean_mean.rows())
+      throw std::invalid_argument("gaussian_mean_divergence: batch size changed");
+    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
+      Var<float> d = mean.forward(t, x) - t.constant(clean_mean);
+      return nn::row_sum(nn::square(d) * t.constant(inv_var.replicate(s.rows(), 1)));
+    });
+  };
+}
+
+BallObjective negative_value(const nn::Network& value) {
+  if (value.output_size() != 1) throw std::invalid_argument("negative_value: V has one output");
+  return [&value](const Matrix& s, Matrix* grad) {
+    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) { return -value.forward(t, x); });
+  };
+}
+
+BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean, Matrix states) {
+  if (q.input_size() != mean.input_size() + mean.output_size() || q.output_size() != 1) {
+    throw InputError("the critic takes " + std::to_string(q.input_size()) + " inputs and has " +
+                     std::to_string(q.output_size()) + " outputs; expected state + action (" +
+                     std::to_string(mean.input_size() + mean.output_size()) + ") and 1");
+  }
+  return [&q, &mean, states = std::move(states)](const Matrix& s, Matrix* grad) {
+    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
+      return -q.forward(t, nn::concat_cols(t.constant(states), mean.forward(t, x)));
+    });
+  };
+}
+
+BallObjective blend(BallObjective a, BallObjective b, double alpha) {
+  return [a = std::move(a), b = std::move(b), alpha](const Matrix& s, Matrix* grad) {
+    Matrix ga, gb;
+    if (grad != nullptr) {
+      ga = Matrix::Zero(s.rows(), s.cols());
+      gb = Matrix::Zero(s.rows(), s.cols());
+    }
+    const Matrix va = a(s, grad != nullptr ? &ga : nullptr);
+    const Matrix vb = b(s, grad != nullptr ? &gb : nullptr);
+    const float w = static_cast<float>(alpha);
+    if (grad != nullptr) *grad += w * ga + (1 - w) * gb;
+    return Matrix(w * va + (1 - w) * vb);
+  };
+}
+
+}  // namespace sa_rl::attacks
