@@ -148,11 +148,13 @@ if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(${target} test/${path}.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     target_link_libraries(${target} sa_rl_core ${GTEST_MAIN_LIBRARIES})
     target_include_directories(${target} PRIVATE test)
+    target_compile_definitions(${target} PRIVATE SA_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endfunction()
 
   foreach(t
       algorithms/test_gae
       attacks/test_attack
+      attacks/test_ball_search
       algorithms/test_ppo
       common/test_config
       common/test_rng

@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <numeric>
 
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/bounds/bounds.h"
+#include "sa_rl/bounds/certificates.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::algorithms {
@@ -68,10 +71,12 @@ TEST(Ppo, MovesTheMeanToTheBestAction) {
 struct TrainResult {
   std::vector<double> mean_returns;
   std::vector<float> policy_params;
+  double kl_certificate = 0;  // IBP KL bound on the last iteration's states
+  double last_regularizer = 0;
 };
 
-TrainResult train_pendulum(uint64_t seed, int iterations) {
-  PpoConfig c;
+TrainResult train_pendulum(uint64_t seed, int iterations, PpoConfig c = {},
+                           double certificate_eps = 0.1) {
   c.steps_per_iteration = 1024;
   c.minibatches = 16;
   envs::VectorEnv env("InvertedPendulum-v2", 4, seed, 1);
@@ -89,7 +94,22 @@ TrainResult train_pendulum(uint64_t seed, int iterations) {
     for (const auto& e : done) total += e.episode_return;
     r.mean_returns.push_back(done.empty() ? c.steps_per_iteration / env.size()
                                           : total / done.size());
-    learner.update(b, it / static_cast<double>(iterations));
+    const PpoStats st = learner.update(b, it / static_cast<double>(iterations), 1.0 / iterations);
+    r.last_regularizer = st.regularizer;
+    if (it + 1 == iterations) {
+      const bounds::InputBox<float> box = bounds::linf_box<float>(
+          b.observations, static_cast<float>(certificate_eps), std::make_pair(-10.0f, 10.0f));
+      nn::Tape<float> t(false);
+      const bounds::OutputBounds<float> bb =
+          bounds::compute_bounds(t, learner.policy().mean, box, bounds::Method::kIbp);
+      nn::Matrix ls(1, 1);
+      ls(0, 0) = learner.policy().log_std[0];
+      r.kl_certificate =
+          bounds::gaussian_kl_upper_bound(
+              bb, t.constant(learner.policy().mean.predict(b.observations)), t.constant(ls))
+              .value()
+              .mean();
+    }
   }
   r.policy_params = learner.policy().mean.parameters();
   return r;
@@ -140,6 +160,58 @@ TEST(Ppo, ChunkedCollectionGivesTheSameBatch) {
   const PpoBatch both = concatenate({whole, pieces});
   EXPECT_EQ(both.observations.rows(), 2 * whole.observations.rows());
   EXPECT_EQ(nn::Matrix(both.returns.bottomRows(whole.returns.rows())), pieces.returns);
+}
+
+TEST(SaPpo, SgldRegularizerIsBelowTheConvexUpperBound) {
+  PpoConfig c;
+  PpoLearner learner(11, 3, c, 4);
+  Rng rng(5);
+  nn::Matrix states(64, 11);
+  for (Eigen::Index i = 0; i < states.size(); ++i)
+    states.data()[i] = static_cast<float>(rng.normal());
+  for (double eps : {0.01, 0.075, 0.3}) {
+    const double sgld = learner.regularizer_value(states, eps, Regularizer::kSgld);
+    const double crown_ibp = learner.regularizer_value(states, eps, Regularizer::kConvex, 0.0);
+    const double ibp = learner.regularizer_value(states, eps, Regularizer::kConvex, 1.0);
+    EXPECT_GT(sgld, 0) << eps;
+    EXPECT_LE(sgld, crown_ibp * (1 + 1e-5)) << eps;  // a value found in the ball <= a bound
+    EXPECT_LE(crown_ibp, ibp * (1 + 1e-5)) << eps;   // CROWN-IBP is tighter than IBP here
+  }
+  EXPECT_EQ(learner.regularizer_value(states, 0.0, Regularizer::kSgld), 0.0);
+}
+
+TEST(SaPpo, ConfigReadsTheRegularizerKeys) {
+  const PpoConfig c = PpoConfig::from_config(ConfigNode::from_string(
+      "regularizer: convex\nkappa: 0.03\nrobust_eps: 0.05\nsgld_steps: 5\nconvex_inner: crown\n",
+      "sa.yaml"));
+  EXPECT_EQ(c.regularizer, Regularizer::kConvex);
+  EXPECT_DOUBLE_EQ(c.kappa, 0.03);
+  EXPECT_DOUBLE_EQ(c.robust_eps, 0.05);
+  EXPECT_EQ(c.sgld_steps, 5);
+  EXPECT_NE(error_of("regularizer: pgd\n").find("expected none, sgld or convex"),
+            std::string::npos);
+  EXPECT_NE(error_of("convex_inner: ibp\n").find("expected crown-ibp or crown"), std::string::npos);
+  EXPECT_NE(error_of("kappa: -1\n").find("kappa"), std::string::npos);
+}
+
+// The paper's claim at small scale: the same seeded run with the SA regularizer ends with a
+// tighter KL certificate than without it.
+TEST(SaPpo, RegularizedRunHasALowerKlCertificateThanPpo) {
+  PpoConfig plain;
+  const TrainResult ppo = train_pendulum(11, 20, plain, 0.1);
+  for (Regularizer which : {Regularizer::kSgld, Regularizer::kConvex}) {
+    PpoConfig sa;
+    sa.regularizer = which;
+    sa.kappa = 1.0;
+    sa.robust_eps = 0.1;
+    const TrainResult r = train_pendulum(11, 20, sa, 0.1);
+    EXPECT_GT(r.last_regularizer, 0);
+    EXPECT_LT(r.kl_certificate, 0.8 * ppo.kl_certificate)
+        << (which == Regularizer::kSgld ? "sgld" : "convex") << ": " << r.kl_certificate
+        << " vs PPO " << ppo.kl_certificate;
+    std::printf("%s: KL certificate %.4f, PPO %.4f\n", which == Regularizer::kSgld ? "sgld" : "convex",
+                r.kl_certificate, ppo.kl_certificate);
+  }
 }
 
 TEST(RewardScaler, DividesByTheRunningStdOfTheDiscountedReturn) {

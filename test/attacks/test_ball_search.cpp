@@ -1,0 +1,102 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sa_rl/attacks/attack.h"
+#include "sa_rl/attacks/ball_search.h"
+#include "sa_rl/nn/network_json.h"
+
+namespace sa_rl::attacks {
+namespace {
+
+nn::Network random_mlp(int in, int out, uint64_t seed) {
+  Rng rng(seed);
+  nn::Network n =
+      nn::Network::mlp(in, {16, 16}, out, nn::Activation::kTanh, nn::Activation::kIdentity);
+  n.initialize_orthogonal(rng, std::sqrt(2.0), 1.0);
+  return n;
+}
+
+nn::Matrix random_states(int rows, int cols, uint64_t seed) {
+  Rng rng(seed);
+  nn::Matrix m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.normal());
+  return m;
+}
+
+// d(sum f)/ds by central differences against the objective's own gradient.
+void expect_gradient_matches(const BallObjective& f, const nn::Matrix& s, double tol) {
+  nn::Matrix grad = nn::Matrix::Zero(s.rows(), s.cols());
+  f(s, &grad);
+  const float h = 1e-2f;
+  for (Eigen::Index i = 0; i < s.size(); ++i) {
+    nn::Matrix up = s, down = s;
+    up.data()[i] += h;
+    down.data()[i] -= h;
+    const double fd = (f(up, nullptr).sum() - f(down, nullptr).sum()) / (2.0 * h);
+    EXPECT_NEAR(grad.data()[i], fd, tol * (1 + std::abs(fd))) << "entry " << i;
+  }
+}
+
+TEST(BallSearch, ReachesTheCornerOfALinearObjective) {
+  const nn::Matrix w = (nn::Matrix(1, 3) << 1.0f, -2.0f, 0.5f).finished();
+  const BallObjective linear = [&](const nn::Matrix& s, nn::Matrix* grad) {
+    if (grad != nullptr) *grad = w.replicate(s.rows(), 1);
+    return nn::Matrix(s * w.transpose());
+  };
+  const nn::Matrix s = random_states(5, 3, 1);
+  Rng rng(2);
+  const nn::Matrix best = maximize_in_ball(s, 0.2, linear, SgldOptions{}, rng);
+  const nn::Matrix corner = s + 0.2f * w.array().sign().matrix().replicate(5, 1);
+  EXPECT_LT((best - corner).cwiseAbs().maxCoeff(), 1e-5f);
+  // With a clip range the search stays inside it too.
+  const nn::Matrix clipped =
+      maximize_in_ball(s, 0.2, linear, SgldOptions{}, rng, std::make_pair(-0.1f, 0.1f));
+  EXPECT_LE(clipped.maxCoeff(), 0.1f);
+  EXPECT_GE(clipped.minCoeff(), -0.1f);
+}
+
+TEST(BallSearch, ObjectiveGradientsMatchFiniteDifferences) {
+  const nn::Network mean = random_mlp(4, 2, 3), value = random_mlp(4, 1, 4),
+                    q = random_mlp(6, 1, 5);
+  const nn::Matrix s = random_states(3, 4, 6);
+  const nn::Matrix s_moved = s.array() + 0.1f;
+  expect_gradient_matches(gaussian_mean_divergence(mean, mean.predict(s), {-0.3f, 0.2f}), s_moved,
+                          2e-2);
+  expect_gradient_matches(negative_value(value), s, 2e-2);
+  expect_gradient_matches(negative_q_of_policy(q, mean, s), s_moved, 2e-2);
+  expect_gradient_matches(
+      blend(negative_q_of_policy(q, mean, s),
+            gaussian_mean_divergence(mean, mean.predict(s), {-0.3f, 0.2f}), 0.7),
+      s_moved, 2e-2);
+}
+
+// On a trained policy (the committed pendulum checkpoint), MAD moves the action distribution
+// more than random noise of the same budget, and the critic attack finds lower values.
+TEST(BallSearch, MadAndCriticBeatRandomOnATrainedPolicy) {
+  const std::string dir = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
+  const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");
+  const nn::Network value = nn::load_network_file(dir + "/value.json").network;
+  // Normalized states near the upright pose, as the trained policy visits them.
+  const nn::Matrix states = random_states(200, 4, 7) * 0.5f;
+  Victim v;
+  v.policy_mean = &policy.network;
+  v.log_std = policy.log_std;
+  v.value = &value;
+  Rng rng(8);
+  const double eps = 0.1;
+  const nn::Matrix rand =
+      perturb_within_budget(*make_attack("random"), states, eps, v, rng).observations;
+  const nn::Matrix mad =
+      perturb_within_budget(*make_attack("mad"), states, eps, v, rng).observations;
+  const nn::Matrix critic =
+      perturb_within_budget(*make_attack("critic"), states, eps, v, rng).observations;
+  const BallObjective kl =
+      gaussian_mean_divergence(policy.network, policy.network.predict(states), policy.log_std);
+  EXPECT_GT(kl(mad, nullptr).mean(), 2 * kl(rand, nullptr).mean());
+  EXPECT_LT(value.predict(critic).mean(), value.predict(rand).mean());
+  EXPECT_LT(value.predict(critic).mean(), value.predict(states).mean());
+}
+
+}  // namespace
+}  // namespace sa_rl::attacks
