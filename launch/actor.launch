@@ -13,7 +13,7 @@
   <arg name="deterministic" default="false" doc="act with the policy's mean (evaluation) instead of sampling"/>
   <arg name="update_filter" default="true" doc="keep updating the observation filter while acting (training); false: frozen"/>
   <!-- accepted and ignored so that train.launch can pass all its args -->
-  <arg name="algo" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
+  <arg name="algo" default=""/> <arg name="solver" default=""/> <arg name="config_dir" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
   <arg name="steps_per_iteration" default=""/> <arg name="iterations" default=""/> <arg name="record" default=""/>
   <arg name="out_dir" default=""/> <arg name="resume" default=""/> <arg name="cert_eps" default=""/> <arg name="exit_when_done" default=""/>
   <arg name="checkpoint" default=""/> <arg name="episodes" default=""/> <arg name="bag" default=""/> <arg name="out" default=""/>

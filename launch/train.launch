@@ -1,9 +1,12 @@
 <launch>
   <!-- Training graph: learner + actors (+ adversary when training under attack) + certifier.
        Example: roslaunch sa_rl train.launch env:=Hopper-v3 actors:=2 iterations:=976 out_dir:=/tmp/run -->
-  <arg name="algo" default="ppo" doc="learning algorithm (this version: ppo)"/>
+  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo"/>
+  <arg name="solver" default="sgld" doc="sa_ppo's regularizer solver: sgld or convex"/>
   <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3"/>
-  <arg name="config" default="$(find sa_rl)/config/ppo/$(arg env).yaml" doc="PPO YAML file (config/ppo/*.yaml)"/>
+  <arg name="config_dir" value="$(eval 'ppo' if algo == 'ppo' else 'sa_ppo_' + solver)"/>
+  <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env).yaml"
+       doc="YAML settings; default config/ppo/ENV.yaml, or config/sa_ppo_SOLVER/ENV.yaml for sa_ppo"/>
   <arg name="actors" default="1" doc="number of actor nodes: 1 to 4"/>
   <arg name="envs_per_actor" default="4" doc="vectorized env copies per actor"/>
   <arg name="steps_per_iteration" default="1024" doc="env steps per learner iteration, split evenly over the actors"/>

@@ -1,4 +1,4 @@
-# PPO on Hopper-v3 with the reference implementation's settings (paper_results.md).
+# PPO on Hopper-v3 with the reference implementation's settings (paper_results.md); 976 iterations (~2M steps).
 steps_per_iteration: 2048
 epochs: 10
 minibatches: 32

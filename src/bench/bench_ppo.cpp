@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <string>
 
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/envs/vector_env.h"
@@ -13,8 +14,25 @@ namespace {
 
 using namespace sa_rl;
 
+// state.range(0): 0 PPO, 1 SA-PPO (SGLD), 2 SA-PPO (convex, CROWN part on: progress 0.3),
+// 3 SA-PPO (convex after the ramp: IBP only).
 void BM_PpoUpdate(benchmark::State& state) {
   algorithms::PpoConfig c;
+  double progress = 0.3;
+  switch (state.range(0)) {
+    case 1:
+      c.regularizer = algorithms::Regularizer::kSgld;
+      break;
+    case 2:
+      c.regularizer = algorithms::Regularizer::kConvex;
+      break;
+    case 3:
+      c.regularizer = algorithms::Regularizer::kConvex;
+      progress = 0.9;
+      break;
+    default:
+      break;
+  }
   algorithms::PpoLearner learner(11, 3, c, 0);
   Rng rng(1);
   algorithms::PpoBatch b;
@@ -26,11 +44,26 @@ void BM_PpoUpdate(benchmark::State& state) {
   b.advantages = nn::Matrix(2048, 1);
   for (int i = 0; i < 2048; ++i) b.advantages(i, 0) = static_cast<float>(rng.normal());
   b.returns = b.values + b.advantages;
-  for (auto _ : state) benchmark::DoNotOptimize(learner.update(b, 0.0).policy_loss);
-  state.SetLabel("2048 samples, 10 x 32 minibatches, policy + value");
+  double regularizer_seconds = 0;
+  for (auto _ : state) {
+    const algorithms::PpoStats st = learner.update(b, progress, 0.0);
+    regularizer_seconds += st.regularizer_seconds;
+    benchmark::DoNotOptimize(st.policy_loss);
+  }
+  state.counters["regularizer_share"] = benchmark::Counter(
+      regularizer_seconds, benchmark::Counter::kIsRate);  // seconds per second of update
+  static const char* const labels[] = {"PPO", "SA-PPO SGLD (10 steps)",
+                                       "SA-PPO convex (IBP + CROWN-IBP mix)",
+                                       "SA-PPO convex after the ramp (IBP)"};
+  state.SetLabel(std::string(labels[state.range(0)]) +
+                 ", 2048 samples, 10 x 32 minibatches, policy + value");
 }
 
-BENCHMARK(BM_PpoUpdate)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_PpoUpdate)
+    ->ArgName("algorithm")
+    ->DenseRange(0, 3)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 
 // The loop the training graph distributes, in one process: an actor's work (4 copies of
 // Hopper-v3, 512 steps each in chunks of 64) and the learner's (observation filter, reward

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <numeric>
 
 #include "sa_rl/algorithms/ppo.h"
@@ -194,6 +195,19 @@ TEST(SaPpo, ConfigReadsTheRegularizerKeys) {
   EXPECT_NE(error_of("kappa: -1\n").find("kappa"), std::string::npos);
 }
 
+TEST(SaPpo, EveryShippedConfigLoads) {
+  int files = 0;
+  for (const char* dir : {"ppo", "sa_ppo_sgld", "sa_ppo_convex"}) {
+    for (const auto& entry :
+         std::filesystem::directory_iterator(std::string(SA_RL_SOURCE_DIR) + "/config/" + dir)) {
+      const PpoConfig c = PpoConfig::from_config(ConfigNode::load_file(entry.path().string()));
+      EXPECT_EQ(c.regularizer == Regularizer::kNone, std::string(dir) == "ppo") << entry.path();
+      ++files;
+    }
+  }
+  EXPECT_GE(files, 10);
+}
+
 // The paper's claim at small scale: the same seeded run with the SA regularizer ends with a
 // tighter KL certificate than without it.
 TEST(SaPpo, RegularizedRunHasALowerKlCertificateThanPpo) {
@@ -209,8 +223,9 @@ TEST(SaPpo, RegularizedRunHasALowerKlCertificateThanPpo) {
     EXPECT_LT(r.kl_certificate, 0.8 * ppo.kl_certificate)
         << (which == Regularizer::kSgld ? "sgld" : "convex") << ": " << r.kl_certificate
         << " vs PPO " << ppo.kl_certificate;
-    std::printf("%s: KL certificate %.4f, PPO %.4f\n", which == Regularizer::kSgld ? "sgld" : "convex",
-                r.kl_certificate, ppo.kl_certificate);
+    std::printf("%s: KL certificate %.4f, PPO %.4f\n",
+                which == Regularizer::kSgld ? "sgld" : "convex", r.kl_certificate,
+                ppo.kl_certificate);
   }
 }
 

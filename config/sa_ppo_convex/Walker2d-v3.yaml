@@ -1,0 +1,22 @@
+# SA-PPO (convex) on Walker2d-v3: PPO's settings plus the regularizer; 976 iterations (~2M steps).
+steps_per_iteration: 2048
+epochs: 10
+minibatches: 32
+gamma: 0.99
+gae_lambda: 0.95
+clip: 0.2
+value_clip: 0.2
+policy_lr: 4.0e-4
+value_lr: 3.0e-4
+anneal_lr: true
+hidden: [64, 64]
+activation: tanh
+reward_normalization: true  # divide by the running std of the discounted return
+reward_clip: 10.0
+observation_clip: 10.0
+# SA-PPO (convex): the state-adversarial regularizer (Algorithm 5), the reference's values.
+regularizer: convex
+kappa: 0.03
+robust_eps: 0.05        # l-inf, normalized observations; also the evaluation eps of Table 1
+robust_eps_ramp: 0.75     # eps ramps from 0 over the first 3/4 of training, per minibatch
+convex_inner: crown-ibp   # beta * IBP + (1 - beta) * CROWN-IBP, beta ramped 0 -> 1 with eps
