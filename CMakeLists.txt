@@ -49,6 +49,7 @@ catkin_package(
 add_library(sa_rl_core
   src/algorithms/gae.cpp
   src/algorithms/ppo.cpp
+  src/algorithms/robust_sarsa.cpp
   src/attacks/attack.cpp
   src/attacks/ball_search.cpp
   src/bounds/bounds.cpp
@@ -114,10 +115,12 @@ add_executable(samdp_solve src/tools/samdp_solve.cpp)
 target_link_libraries(samdp_solve sa_rl_core)
 add_executable(sarl_env src/tools/sarl_env.cpp)
 target_link_libraries(sarl_env sa_rl_core)
+add_executable(rs_train src/tools/rs_train.cpp)
+target_link_libraries(rs_train sa_rl_core)
 add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -156,6 +159,7 @@ if(CATKIN_ENABLE_TESTING)
       attacks/test_attack
       attacks/test_ball_search
       algorithms/test_ppo
+      algorithms/test_robust_sarsa
       common/test_config
       common/test_rng
       common/test_thread_pool

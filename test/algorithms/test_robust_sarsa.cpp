@@ -1,0 +1,69 @@
+#include <gtest/gtest.h>
+
+#include <numeric>
+
+#include "sa_rl/algorithms/robust_sarsa.h"
+#include "sa_rl/attacks/attack.h"
+#include "sa_rl/common/error.h"
+#include "sa_rl/nn/network_json.h"
+
+namespace sa_rl::algorithms {
+namespace {
+
+nn::NetworkFile pendulum_policy() {
+  return nn::load_network_file(std::string(SA_RL_SOURCE_DIR) +
+                               "/test/fixtures/ppo_pendulum/policy.json");
+}
+
+double mean_of(const std::vector<double>& v, size_t begin, size_t end) {
+  return std::accumulate(v.begin() + static_cast<long>(begin), v.begin() + static_cast<long>(end),
+                         0.0) /
+         static_cast<double>(end - begin);
+}
+
+TEST(RobustSarsa, TrainingReducesTheTdLossAndTheCriticDrivesTheAttack) {
+  const nn::NetworkFile p = pendulum_policy();
+  RobustSarsaConfig c;
+  c.iterations = 12;
+  c.steps_per_iteration = 512;
+  c.minibatches = 8;
+  c.epochs = 5;
+  c.eps = 0.05;
+  c.lambda = 1.0;
+  RobustSarsaReport report;
+  const nn::Network q = train_robust_sarsa("InvertedPendulum-v2", {p.network, p.log_std},
+                                           *p.observation_filter, c, 1, &report);
+  ASSERT_EQ(report.td_loss.size(), 12u);
+  EXPECT_LT(mean_of(report.td_loss, 9, 12), 0.5 * mean_of(report.td_loss, 0, 3))
+      << "TD loss " << report.td_loss.front() << " -> " << report.td_loss.back();
+  EXPECT_EQ(report.robust_loss.front() > 0, true);  // eps ramps from its first round
+  EXPECT_EQ(q.input_size(), 5);
+  EXPECT_EQ(q.output_size(), 1);
+
+  // The rs attack, given the critic, runs and stays in the ball.
+  attacks::Victim v;
+  v.policy_mean = &p.network;
+  v.log_std = p.log_std;
+  v.rs_critic = &q;
+  Rng rng(2);
+  const nn::Matrix s = nn::Matrix::Random(16, 4) * 0.5f;
+  const attacks::BudgetedPerturbation out =
+      attacks::perturb_within_budget(*attacks::make_attack("rs"), s, 0.1, v, rng);
+  EXPECT_EQ(out.out_of_budget, 0);
+  EXPECT_GT((out.observations - s).cwiseAbs().maxCoeff(), 0.05f);
+}
+
+TEST(RobustSarsa, BadSettingsAreRefused) {
+  const nn::NetworkFile p = pendulum_policy();
+  RobustSarsaConfig c;
+  c.lambda = -1;
+  EXPECT_THROW(train_robust_sarsa("InvertedPendulum-v2", {p.network, p.log_std},
+                                  *p.observation_filter, c, 0),
+               InputError);
+  c = RobustSarsaConfig{};
+  EXPECT_THROW(train_robust_sarsa("Hopper-v3", {p.network, p.log_std}, *p.observation_filter, c, 0),
+               InputError);  // the policy does not fit the task
+}
+
+}  // namespace
+}  // namespace sa_rl::algorithms
