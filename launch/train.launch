@@ -12,7 +12,7 @@
   <arg name="steps_per_iteration" default="1024" doc="env steps per learner iteration, split evenly over the actors"/>
   <arg name="iterations" default="100" doc="learner iterations (learning-rate annealing and ETA)"/>
   <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
-  <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none or random"/>
+  <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none, random, critic or mad"/>
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations); also the certifier's eps when > 0"/>
   <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer (services still use loopback TCP)"/>
   <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>

@@ -216,11 +216,15 @@ void LearnerNode::run_iteration() {
   stats_pub_.publish(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
   const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
+  const std::string sa = config_.regularizer == algorithms::Regularizer::kNone
+                             ? std::string()
+                             : ", SA regularizer " + std::to_string(stats.regularizer) +
+                                   " at eps " + std::to_string(stats.robust_eps);
   ROS_INFO(
-      "learner: iteration %lu/%d, %lu env steps, %.0f steps/s, mean return %.1f (%u episodes), ETA "
-      "%.0f s",
+      "learner: iteration %lu/%d, %lu env steps, %.0f steps/s, mean return %.1f (%u episodes)%s, "
+      "ETA %.0f s",
       static_cast<unsigned long>(iteration_), iterations_, static_cast<unsigned long>(env_steps_),
-      s.steps_per_second, s.mean_return, episodes, eta);
+      s.steps_per_second, s.mean_return, episodes, sa.c_str(), eta);
   buffer_.clear();
   buffered_steps_ = 0;
   if (!checkpoint_dir_.empty() &&

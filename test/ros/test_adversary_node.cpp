@@ -64,6 +64,11 @@ TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   ASSERT_TRUE(client_.call(short_batch));
   EXPECT_FALSE(short_batch.response.ok);
   EXPECT_EQ(short_batch.response.error, "observations: 5 values for batch 2 x observation_size 3");
+  // The Robust Sarsa attacks without a critic say how to train one.
+  Perturb rs = make_request("rs", 0.1, 2, 3);
+  ASSERT_TRUE(client_.call(rs));
+  EXPECT_FALSE(rs.response.ok);
+  EXPECT_NE(rs.response.error.find("rs_train"), std::string::npos) << rs.response.error;
 }
 
 TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimension) {

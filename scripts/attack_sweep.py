@@ -1,0 +1,217 @@
+#!/usr/bin/env python3
+"""Every attack on one checkpoint, through evaluate.launch: the shape of the paper's Table 1.
+
+For each eps: natural (no attack, once), random, critic, MAD, RS over a grid of Robust Sarsa
+critics (sarsa eps x lambda_RS, each trained once by rs_train and reused for every eps; the
+lowest reward is reported) and RS+MAD with the best critic (over --rs-mad-alpha; the lowest is
+reported). The best attack is the lowest mean reward over all attacks. Each evaluation runs
+--episodes episodes with deterministic actions and writes its summary.json (and, with --bags,
+its bag) under OUT/eps_<eps>/<attack>/.
+
+Writes, each atomically: OUT/sweep.json (every evaluation's mean/std/median/min and the
+commands), OUT/table.md (natural, critic, random, MAD, RS, RS+MAD, best attack, KL certificate
+per eps), OUT/boxplot_eps_<eps>.png (episode returns per attack, appendix Figure 9) and, with
+several eps, OUT/eps_sweep.png (reward against eps per attack, appendix Figure 10).
+The reference's RS grid is --sarsa-eps 0.02 0.05 0.1 0.15 0.2 0.3 --sarsa-lambda 0.1 0.3 1 3 10.
+"""
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def write_atomically(path, data):
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tmp-")
+    with os.fdopen(fd, "wb") as f:
+        f.write(data if isinstance(data, bytes) else data.encode())
+    os.replace(tmp, path)
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+class Sweep:
+    def __init__(self, args):
+        self.args = args
+        self.out = os.path.abspath(args.out)
+        self.checkpoint = os.path.abspath(args.checkpoint)
+        self.commands = []
+
+    def run(self, cmd, log):
+        self.commands.append(" ".join(cmd))
+        start = time.time()
+        with open(log, "w") as f:
+            rc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT).returncode
+        if rc != 0:
+            sys.exit(f"attack_sweep: {' '.join(cmd)} failed (exit {rc}; log: {log})")
+        return time.time() - start
+
+    def evaluate(self, eps, attack, name, extra=()):
+        d = os.path.join(self.out, f"eps_{eps:g}", name)
+        summary = os.path.join(d, "summary.json")
+        if not (self.args.resume and os.path.isfile(summary)):
+            os.makedirs(d, exist_ok=True)
+            cmd = ["roslaunch", "sa_rl", "evaluate.launch", f"checkpoint:={self.checkpoint}",
+                   f"env:={self.args.env}", f"attack:={attack}", f"eps:={eps if attack != 'none' else 0.0}",
+                   f"episodes:={self.args.episodes}", f"seed:={self.args.seed}", f"out:={d}",
+                   f"certificate_eps:={eps}"] + list(extra)
+            if self.args.bags:
+                cmd.append(f"bag:={d}.bag")
+            seconds = self.run(cmd, os.path.join(d, "evaluate.log"))
+            print(f"attack_sweep: eps {eps:g} {name}: {seconds:.0f} s", flush=True)
+        with open(summary) as f:
+            return json.load(f)
+
+    def train_critic(self, sarsa_eps, lam):
+        d = os.path.join(self.out, "rs_critics")
+        os.makedirs(d, exist_ok=True)
+        path = os.path.join(d, f"critic_eps{sarsa_eps:g}_lambda{lam:g}.json")
+        if not (self.args.resume and os.path.isfile(path)):
+            cmd = [os.path.join(ROOT, ".build/ws/devel/lib/sa_rl/rs_train"), "--checkpoint", self.checkpoint,
+                   "--env", self.args.env, "--out", path, "--eps", str(sarsa_eps), "--lambda", str(lam),
+                   "--iterations", str(self.args.rs_iterations), "--seed", str(self.args.seed)]
+            seconds = self.run(cmd, path + ".log")
+            print(f"attack_sweep: critic sarsa eps {sarsa_eps:g} lambda {lam:g}: {seconds:.0f} s", flush=True)
+        return path
+
+
+def brief(s):
+    return {k: s[k] for k in ("mean", "std", "median", "min", "max", "episodes")} | {
+        "returns": s["returns"], "certificate": s.get("certificate")}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint", required=True, help="learner checkpoint directory")
+    ap.add_argument("--env", required=True, help="task name (the checkpoint's)")
+    ap.add_argument("--eps", type=float, nargs="+", required=True, help="attack budgets")
+    ap.add_argument("--out", required=True, help="output directory")
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--sarsa-eps", type=float, nargs="+", default=[0.02, 0.05, 0.1])
+    ap.add_argument("--sarsa-lambda", type=float, nargs="+", default=[0.3, 1.0, 3.0])
+    ap.add_argument("--rs-iterations", type=int, default=50, help="rs_train rounds of 2048 steps")
+    ap.add_argument("--rs-mad-alpha", type=float, nargs="+", default=[0.9])
+    ap.add_argument("--bags", action="store_true", help="record each evaluation's bag")
+    ap.add_argument("--resume", action="store_true", help="reuse evaluations and critics already written")
+    args = ap.parse_args()
+    if not os.path.isfile(os.path.join(args.checkpoint, "state.json")):
+        sys.exit(f"attack_sweep: {args.checkpoint}: not a checkpoint directory (no state.json)")
+    if args.episodes < 1 or any(e <= 0 for e in args.eps):
+        sys.exit("attack_sweep: --episodes must be >= 1 and every --eps > 0")
+    sweep = Sweep(args)
+    os.makedirs(sweep.out, exist_ok=True)
+    start = time.time()
+    port = free_port()
+    os.environ["ROS_MASTER_URI"] = f"http://localhost:{port}"
+    master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(1.0)
+        critics = [((se, lam), sweep.train_critic(se, lam)) for se in args.sarsa_eps for lam in args.sarsa_lambda]
+        results = {}
+        natural = None
+        for eps in args.eps:
+            r = {}
+            natural = natural or sweep.evaluate(eps, "none", "natural")
+            r["natural"] = natural
+            for attack in ("random", "critic", "mad"):
+                r[attack] = sweep.evaluate(eps, attack, attack)
+            rs_grid = []
+            for (se, lam), path in critics:
+                s = sweep.evaluate(eps, "rs", f"rs_eps{se:g}_lambda{lam:g}", [f"rs_critic:={path}"])
+                rs_grid.append({"sarsa_eps": se, "lambda": lam, "critic": path, **brief(s)})
+            best_rs = min(rs_grid, key=lambda g: g["mean"])
+            r["rs"] = best_rs
+            mad_grid = []
+            for alpha in args.rs_mad_alpha:
+                s = sweep.evaluate(eps, "rs_mad", f"rs_mad_alpha{alpha:g}",
+                                   [f"rs_critic:={best_rs['critic']}", f"rs_mad_alpha:={alpha}"])
+                mad_grid.append({"alpha": alpha, **brief(s)})
+            r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
+            attacks = {k: r[k] for k in ("random", "critic", "mad", "rs", "rs_mad")}
+            best = min(attacks, key=lambda k: attacks[k]["mean"])
+            results[f"{eps:g}"] = {
+                "natural": brief(r["natural"]),
+                **{k: (v if k in ("rs", "rs_mad") else brief(v)) for k, v in attacks.items()},
+                "rs_grid": rs_grid,
+                "rs_mad_grid": mad_grid,
+                "best_attack": {"attack": best, "mean": attacks[best]["mean"]},
+                "certificate": natural.get("certificate"),
+            }
+    finally:
+        master.terminate()
+        master.wait()
+
+    report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
+              "episodes": args.episodes, "policy_version": natural["policy_version"],
+              "algorithm": natural["algorithm"], "wall_seconds": time.time() - start,
+              "results": results, "commands": sweep.commands,
+              "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])}
+    write_atomically(os.path.join(sweep.out, "sweep.json"), json.dumps(report, indent=1) + "\n")
+
+    def cell(v):
+        return f"{v['mean']:.1f} +- {v['std']:.1f}"
+
+    lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
+             f"policy version {natural['policy_version']})", "",
+             "| eps | natural | critic | random | MAD | RS | RS+MAD | best attack | KL certificate |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for eps, r in results.items():
+        c = r["certificate"]
+        cert = f"{c['mean']:.4g} ({c['method']}, eps {c['eps']:g})" if c and c.get("mean") is not None else "-"
+        lines.append(f"| {eps} | {cell(r['natural'])} | {cell(r['critic'])} | {cell(r['random'])} | "
+                     f"{cell(r['mad'])} | {cell(r['rs'])} | {cell(r['rs_mad'])} | "
+                     f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
+    lines += ["", f"RS: the lowest over {len(args.sarsa_eps) * len(args.sarsa_lambda)} critics (sarsa eps "
+              f"{args.sarsa_eps}, lambda {args.sarsa_lambda}); RS+MAD: alpha {args.rs_mad_alpha}, with the best "
+              f"RS critic. Wall time {report['wall_seconds']:.0f} s."]
+    write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+    import io
+    order = ["natural", "critic", "random", "mad", "rs", "rs_mad"]
+    for eps, r in results.items():
+        fig, ax = plt.subplots(figsize=(9, 4))
+        ax.boxplot([r[k]["returns"] for k in order], labels=order)
+        ax.set_ylabel("episode return")
+        ax.set_title(f"{natural['algorithm']} on {args.env}, eps {eps}")
+        fig.tight_layout()
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=100)
+        plt.close(fig)
+        write_atomically(os.path.join(sweep.out, f"boxplot_eps_{eps}.png"), png.getvalue())
+    if len(results) > 1:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        xs = [float(e) for e in results]
+        for k in order[1:]:
+            ax.plot(xs, [results[e][k]["mean"] for e in results], marker="o", label=k)
+        ax.axhline(natural["mean"], color="gray", ls="--", label="natural")
+        ax.set_xlabel("eps")
+        ax.set_ylabel("mean episode return")
+        ax.legend()
+        fig.tight_layout()
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=100)
+        plt.close(fig)
+        write_atomically(os.path.join(sweep.out, "eps_sweep.png"), png.getvalue())
+
+
+if __name__ == "__main__":
+    main()
