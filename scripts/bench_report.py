@@ -82,8 +82,18 @@ def main(paths):
         print(f"== {path}")
         if any(n.startswith("BM_ForwardRawEigen") for n in times):
             report_nn(times)
-        if "BM_PpoUpdate/min_time:2.000" in times:
-            print(f"PPO update per iteration: {times['BM_PpoUpdate/min_time:2.000'] * 1e3:.1f} ms")
+        updates = {0: ("PPO", 0.05), 1: ("SA-PPO SGLD", 0.25), 2: ("SA-PPO convex, CROWN part on", 0.2),
+                   3: ("SA-PPO convex, IBP only (after the ramp)", None)}
+        ppo = times.get("BM_PpoUpdate/algorithm:0/min_time:2.000")
+        for i, (name, target) in updates.items():
+            t = times.get(f"BM_PpoUpdate/algorithm:{i}/min_time:2.000")
+            if t is None:
+                continue
+            goal = f", target <= {target:g} s" if target else ""
+            print(f"update per iteration, {name}: {t * 1e3:.1f} ms ({t / ppo:.1f}x PPO{goal})")
+        core = times.get("BM_PpoCoreLoop/min_time:3.000")
+        if core:
+            print(f"core loop iteration (Hopper-v3, 2048 steps + update): {core * 1e3:.1f} ms")
         if any(n.startswith("BM_Bounds") for n in times):
             report_bounds(times, labels)
         if any(n.startswith(("BM_EnvStep", "BM_VectorEnvStep")) for n in times):
