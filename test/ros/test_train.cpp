@@ -98,6 +98,28 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
   // A random policy drops the pole within ~10 steps (mean return 7.7-8.5 in the first iteration
   // of every run seen); PPO must do much better by the end. NaN: no episode ended in the
   // iteration, i.e. the pole stayed up for the whole share.
+  // SA-PPO through the graph: the regularizer is on, its eps ramps, and its time is part of the
+  // update's; PPO reports none.
+  bool expect_sa = false;
+  double sa_eps = 0;
+  pnh.param("expect_sa", expect_sa, false);
+  pnh.param("sa_eps", sa_eps, 0.0);
+  for (const TrainStats& st : stats) {
+    if (!expect_sa) {
+      EXPECT_EQ(st.sa_regularizer, 0.0);
+      EXPECT_EQ(st.sa_seconds, 0.0);
+      continue;
+    }
+    EXPECT_GT(st.sa_regularizer, 0.0) << "iteration " << st.iteration;
+    EXPECT_GT(st.sa_eps, 0.0);
+    EXPECT_LE(st.sa_eps, sa_eps + 1e-9);
+    EXPECT_GT(st.sa_seconds, 0.0);
+    EXPECT_LT(st.sa_seconds, st.update_seconds);
+  }
+  if (expect_sa) {
+    EXPECT_NEAR(stats.back().sa_eps, sa_eps, 1e-9) << "eps reaches its target by the end";
+    for (size_t i = 1; i < stats.size(); ++i) EXPECT_GE(stats[i].sa_eps, stats[i - 1].sa_eps);
+  }
   const double last = stats.back().mean_return;
   EXPECT_TRUE(!std::isfinite(last) || last > 50.0) << "final mean return " << last;
   if (stats.front().iteration == 1) {
