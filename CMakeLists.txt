@@ -48,6 +48,7 @@ catkin_package(
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
   src/algorithms/gae.cpp
+  src/algorithms/minibatches.cpp
   src/algorithms/ppo.cpp
   src/algorithms/robust_sarsa.cpp
   src/attacks/attack.cpp
@@ -60,6 +61,7 @@ add_library(sa_rl_core
   src/common/csv.cpp
   src/common/log.cpp
   src/common/rng.cpp
+  src/common/stats.cpp
   src/common/thread_pool.cpp
   src/envs/env.cpp
   src/envs/mujoco_env.cpp
@@ -87,6 +89,7 @@ add_library(sa_rl_ros
   src/ros/actor.cpp
   src/ros/adversary.cpp
   src/ros/certifier.cpp
+  src/ros/checkpoint.cpp
   src/ros/conversions.cpp
   src/ros/evaluator.cpp
   src/ros/learner.cpp
@@ -162,6 +165,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_robust_sarsa
       common/test_config
       common/test_rng
+      common/test_stats
       common/test_thread_pool
       bounds/test_bounds
       bounds/test_certificates

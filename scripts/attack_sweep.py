@@ -25,7 +25,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from sarl_common import write_atomically, free_port  # noqa: E402
+from sarl_common import private_master, write_atomically  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -102,12 +102,7 @@ def main():
     sweep = Sweep(args)
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
-    port = free_port()
-    os.environ["ROS_MASTER_URI"] = f"http://localhost:{port}"
-    master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    try:
-        time.sleep(1.0)
+    with private_master():
         critics = [((se, lam), sweep.train_critic(se, lam)) for se in args.sarsa_eps for lam in args.sarsa_lambda]
         results = {}
         natural = None
@@ -139,9 +134,6 @@ def main():
                 "best_attack": {"attack": best, "mean": attacks[best]["mean"]},
                 "certificate": natural.get("certificate"),
             }
-    finally:
-        master.terminate()
-        master.wait()
 
     report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
               "episodes": args.episodes, "policy_version": natural["policy_version"],

@@ -18,7 +18,7 @@ import statistics
 import subprocess
 import sys
 import time
-from sarl_common import write_atomically, free_port  # noqa: E402
+from sarl_common import private_master, write_atomically  # noqa: E402
 
 
 def core_loop_steps_per_second(path):
@@ -85,14 +85,9 @@ def main():
     ap.add_argument("--warmup", type=int, default=5, help="iterations left out of the medians")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
-    port = free_port()
-    os.environ["ROS_MASTER_URI"] = f"http://localhost:{port}"
-    master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    try:
+    with private_master():
         import rospy
 
-        time.sleep(1.0)
         rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
         layouts = {
             "tcpros": ["in_process:=false"],
@@ -101,9 +96,6 @@ def main():
             "in_process_random_attack": ["in_process:=true", "attack:=random", "eps:=0.075"],
         }
         results = {n: run_layout(n, a, args.iterations, args.warmup, args.out) for n, a in layouts.items()}
-    finally:
-        master.terminate()
-        master.wait()
     core = core_loop_steps_per_second(os.path.join(args.out, "bench_ppo.json"))
     report = {"core_loop_env_steps_per_second": core, "layouts": results}
     write_atomically(os.path.join(args.out, "bench_graph.json"), json.dumps(report, indent=1) + "\n")

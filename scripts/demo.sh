@@ -17,7 +17,7 @@ OUT="$(cd "$OUT" && pwd)"
 PY=/usr/bin/python3
 
 # A master of our own on a free port: never talk to (or disturb) a roscore already running.
-PORT="$($PY -c 'import socket; s = socket.socket(); s.bind(("", 0)); print(s.getsockname()[1])')"
+PORT="$($PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts")"
 export ROS_MASTER_URI="http://localhost:$PORT"
 : >"$OUT/commands.txt"
 run() {  # run NAME COMMAND...: log to NAME.log, record the command

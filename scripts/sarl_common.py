@@ -1,7 +1,10 @@
 """Helpers shared by the package's Python scripts (imported from scripts/, not run)."""
+import contextlib
 import os
 import socket
+import subprocess
 import tempfile
+import time
 
 
 def write_atomically(path, data):
@@ -22,3 +25,19 @@ def free_port():
     port = s.getsockname()[1]
     s.close()
     return port
+
+
+@contextlib.contextmanager
+def private_master():
+    """A ROS master of our own on a free port for the duration (ROS_MASTER_URI points at it):
+    never talks to, or disturbs, a roscore already running."""
+    port = free_port()
+    os.environ["ROS_MASTER_URI"] = f"http://localhost:{port}"
+    master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(1.0)
+        yield port
+    finally:
+        master.terminate()
+        master.wait()

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "sa_rl/algorithms/minibatches.h"
 #include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/bounds/certificates.h"
@@ -17,6 +18,25 @@ namespace sa_rl::algorithms {
 using nn::Matrix;
 using nn::Tape;
 using nn::Var;
+
+namespace {
+
+// The value among `choices` that the node names; otherwise fails with "expected a, b or c".
+template <typename E>
+E one_of(const ConfigNode& v, std::initializer_list<std::pair<const char*, E>> choices) {
+  const std::string name = v.as_string();
+  std::string names;
+  size_t i = 0;
+  for (const auto& [n, e] : choices) {
+    if (name == n) return e;
+    if (i > 0) names += i + 1 == choices.size() ? " or " : ", ";
+    names += n;
+    ++i;
+  }
+  v.fail("expected " + names + ", got " + v.repr());
+}
+
+}  // namespace
 
 PpoConfig PpoConfig::from_config(const ConfigNode& node) {
   PpoConfig c;
@@ -102,17 +122,11 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
       c.observation_clip = in_range(v, 0, 1e30, true);
     else if (key == "max_grad_norm")
       c.max_grad_norm = v.as_double();
-    else if (key == "regularizer") {
-      const std::string r = v.as_string();
-      if (r == "none")
-        c.regularizer = Regularizer::kNone;
-      else if (r == "sgld")
-        c.regularizer = Regularizer::kSgld;
-      else if (r == "convex")
-        c.regularizer = Regularizer::kConvex;
-      else
-        v.fail("expected none, sgld or convex, got " + v.repr());
-    } else if (key == "kappa")
+    else if (key == "regularizer")
+      c.regularizer = one_of<Regularizer>(v, {{"none", Regularizer::kNone},
+                                              {"sgld", Regularizer::kSgld},
+                                              {"convex", Regularizer::kConvex}});
+    else if (key == "kappa")
       c.kappa = in_range(v, 0, 1e6, false);
     else if (key == "robust_eps")
       c.robust_eps = in_range(v, 0, 1e3, false);
@@ -122,15 +136,10 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
       c.sgld_steps = positive_int(v);
     else if (key == "sgld_beta")
       c.sgld_beta = in_range(v, 0, 1e6, false);
-    else if (key == "convex_inner") {
-      const std::string m = v.as_string();
-      if (m == "crown-ibp")
-        c.convex_inner = static_cast<int>(bounds::Method::kCrownIbp);
-      else if (m == "crown")
-        c.convex_inner = static_cast<int>(bounds::Method::kCrown);
-      else
-        v.fail("expected crown-ibp or crown, got " + v.repr());
-    } else {
+    else if (key == "convex_inner")
+      c.convex_inner = one_of<bounds::Method>(
+          v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
+    else {
       std::string names;
       for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
       v.fail("unknown key (allowed: " + names + ")");
@@ -173,13 +182,6 @@ nn::AdamOptions adam(double lr, double max_grad_norm) {
   o.learning_rate = static_cast<float>(lr);
   o.max_grad_norm = static_cast<float>(max_grad_norm);
   return o;
-}
-
-Matrix rows_of(const Matrix& m, const std::vector<int>& index, size_t begin, size_t end) {
-  Matrix out(static_cast<Eigen::Index>(end - begin), m.cols());
-  for (size_t i = begin; i < end; ++i)
-    out.row(static_cast<Eigen::Index>(i - begin)) = m.row(index[i]);
-  return out;
 }
 
 }  // namespace
@@ -239,9 +241,8 @@ Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Ma
   }
   const bounds::InputBox<float> box =
       bounds::linf_box<float>(obs, static_cast<float>(eps), std::make_pair(-clip, clip));
-  const bounds::OutputBounds<float> b =
-      bounds::mixed_bounds(t, policy.mean, box, static_cast<float>(beta),
-                           static_cast<bounds::Method>(c.convex_inner), nullptr, grad);
+  const bounds::OutputBounds<float> b = bounds::mixed_bounds(
+      t, policy.mean, box, static_cast<float>(beta), c.convex_inner, nullptr, grad);
   // gaussian_kl_upper_bound has the KL's 1/2; the reference's regularizer does not.
   return nn::mean(bounds::gaussian_kl_upper_bound(b, mu, t.constant(ls))) * 2.0f;
 }
@@ -284,8 +285,7 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress, double progr
   const int total_updates = config_.epochs * config_.minibatches;
   int reg_terms = 0;
   for (int epoch = 0; epoch < config_.epochs; ++epoch) {
-    for (size_t i = index.size() - 1; i > 0; --i)
-      std::swap(index[i], index[rng_.uniform_int(i + 1)]);
+    shuffle(index, rng_);
     for (int mb = 0; mb < config_.minibatches; ++mb) {
       const size_t begin = static_cast<size_t>(mb) * minibatch, end = begin + minibatch;
       const Matrix obs = rows_of(batch.observations, index, begin, end);
@@ -516,6 +516,18 @@ void RewardScaler::restore(const State& s) {
   stats_.restore(s.count, {s.mean}, {s.m2});
   returns_.clear();
   for (const auto& [key, g] : s.returns) returns_[key] = g;
+}
+
+PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint32_t actor,
+                       nn::ObservationFilter& filter, RewardScaler& scaler,
+                       const PpoConfig& config) {
+  std::vector<const StepChunk*> pointers;
+  for (StepChunk& c : chunks) {
+    filter.apply(c.raw_observations);
+    if (config.reward_normalization) scaler.apply(actor, c);
+    pointers.push_back(&c);
+  }
+  return make_ppo_batch(pointers, config.gamma, config.gae_lambda, config.reward_clip);
 }
 
 PpoBatch concatenate(const std::vector<PpoBatch>& batches) {

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <numeric>
 
+#include "sa_rl/algorithms/minibatches.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/vector_env.h"
@@ -16,13 +17,6 @@ using nn::Tape;
 using nn::Var;
 
 namespace {
-
-Matrix rows_of(const Matrix& m, const std::vector<int>& index, size_t begin, size_t end) {
-  Matrix out(static_cast<Eigen::Index>(end - begin), m.cols());
-  for (size_t i = begin; i < end; ++i)
-    out.row(static_cast<Eigen::Index>(i - begin)) = m.row(index[i]);
-  return out;
-}
 
 Matrix act(const GaussianPolicy& policy, const Matrix& obs, bool deterministic, Rng& rng) {
   return deterministic ? policy.mode(obs, nullptr) : policy.sample(obs, rng, nullptr);
@@ -109,8 +103,7 @@ nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy
     double td_sum = 0, robust_sum = 0;
     int updates = 0;
     for (int epoch = 0; epoch < c.epochs; ++epoch) {
-      for (size_t i = index.size() - 1; i > 0; --i)
-        std::swap(index[i], index[rng.uniform_int(i + 1)]);
+      shuffle(index, rng);
       for (int mb = 0; mb < c.minibatches; ++mb) {
         const size_t begin = static_cast<size_t>(mb) * minibatch, end = begin + minibatch;
         const Matrix xb = rows_of(x, index, begin, end);

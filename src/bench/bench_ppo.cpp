@@ -84,14 +84,8 @@ void BM_PpoCoreLoop(benchmark::State& state) {
     for (int left = 512; left > 0; left -= 64)
       chunks.push_back(
           collector.collect_steps(learner.policy(), learner.value_function(), 64, rng));
-    std::vector<const algorithms::StepChunk*> pointers;
-    for (algorithms::StepChunk& chunk : chunks) {
-      learner_filter.apply(chunk.raw_observations);
-      scaler.apply(0, chunk);
-      pointers.push_back(&chunk);
-    }
     const algorithms::PpoBatch batch =
-        algorithms::make_ppo_batch(pointers, c.gamma, c.gae_lambda, c.reward_clip);
+        algorithms::learner_batch(chunks, 0, learner_filter, scaler, c);
     benchmark::DoNotOptimize(
         learner.update(batch, std::min(0.99, iteration++ / 976.0)).policy_loss);
   }

@@ -5,20 +5,18 @@
 
 #include "sa_rl/bounds/certificates.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/common/stats.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
 
 void summarize(CertificateResult& r) {
   if (r.per_state.empty()) return;
-  std::vector<double> sorted = r.per_state;
-  std::sort(sorted.begin(), sorted.end());
-  const size_t n = sorted.size();
-  r.median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
-  r.max = sorted.back();
+  r.median = median(r.per_state);
+  r.max = *std::max_element(r.per_state.begin(), r.per_state.end());
   double sum = 0;
-  for (double v : sorted) sum += v;
-  r.mean = sum / static_cast<double>(n);
+  for (double v : r.per_state) sum += v;
+  r.mean = sum / static_cast<double>(r.per_state.size());
 }
 
 const char* const kKinds = "kl, action or dqn";

@@ -1,7 +1,5 @@
 #include "sa_rl/ros/evaluator.h"
 
-#include <sys/stat.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -13,39 +11,13 @@
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
+#include "sa_rl/ros/checkpoint.h"
 
 namespace sa_rl::ros_bridge {
 
-PolicySnapshot load_checkpoint(const std::string& dir, std::string* env_name) {
-  nlohmann::json state;
-  try {
-    state = nlohmann::json::parse(read_file(dir + "/state.json"));
-  } catch (const nlohmann::json::exception&) {
-    throw InputError(dir + "/state.json: not valid JSON");
-  }
-  if (!state.contains("version") || !state["version"].is_number_unsigned())
-    throw InputError(dir + "/state.json: expected an unsigned integer 'version'");
-  PolicySnapshot s;
-  s.version = state["version"].get<uint64_t>();
-  s.algorithm = state.value("algorithm", std::string("ppo"));
-  if (env_name != nullptr) *env_name = state.value("env", std::string());
-  s.policy = nn::load_network_file(dir + "/policy.json");
-  if (s.policy.observation_filter) s.policy.observation_filter->set_frozen(true);
-  struct stat st {};
-  if (::stat((dir + "/value.json").c_str(), &st) == 0)
-    s.value = nn::load_network_file(dir + "/value.json").network;
-  return s;
-}
-
 namespace {
-
-double median_of(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // JSON has no NaN: absent values are null.
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -87,7 +59,9 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   std::string checkpoint_env;
   try {
-    policy_ = load_checkpoint(checkpoint_, &checkpoint_env);
+    Checkpoint c = read_checkpoint(checkpoint_);
+    policy_ = std::move(c.policy);
+    checkpoint_env = c.env;
   } catch (const InputError& e) {
     fatal(std::string("~checkpoint: ") + e.what());
   }
@@ -181,14 +155,14 @@ void EvaluatorNode::on_rollout(const Rollout::ConstPtr& msg) {
     const double d = (chunk.observations.row(r) - clean.row(r)).cwiseAbs().maxCoeff();
     max_perturbation_ = std::max(max_perturbation_, d);
     sum_perturbation_ += d;
-    // Reservoir sample of clean states for the certificate.
+    // Reservoir sample of clean states for the certificate (a row is copied only when kept).
     ++seen_states_;
-    std::vector<float> row(clean.row(r).data(), clean.row(r).data() + clean.cols());
+    const float* row = clean.row(r).data();
     if (static_cast<int>(sample_.size()) < num_states_) {
-      sample_.push_back(std::move(row));
+      sample_.emplace_back(row, row + clean.cols());
     } else {
       const uint64_t j = rng_.uniform_int(static_cast<uint64_t>(seen_states_));
-      if (j < static_cast<uint64_t>(num_states_)) sample_[j] = std::move(row);
+      if (j < static_cast<uint64_t>(num_states_)) sample_[j].assign(row, row + clean.cols());
     }
   }
   for (size_t e = 0; e < msg->episode_returns.size(); ++e) {
@@ -211,6 +185,7 @@ void EvaluatorNode::finish() {
   double mean = 0, var = 0;
   for (double r : returns_) mean += r / n;
   for (double r : returns_) var += (r - mean) * (r - mean) / n;
+  const double median_return = median(returns_);
   nlohmann::json summary = {
       {"env", env_name_},
       {"checkpoint", checkpoint_},
@@ -225,7 +200,7 @@ void EvaluatorNode::finish() {
       {"lengths", lengths_},
       {"mean", mean},
       {"std", std::sqrt(var)},
-      {"median", median_of(returns_)},
+      {"median", median_return},
       {"min", *std::min_element(returns_.begin(), returns_.end())},
       {"max", *std::max_element(returns_.begin(), returns_.end())},
       {"env_steps", env_steps_},
@@ -271,7 +246,7 @@ void EvaluatorNode::finish() {
       "evaluator: %zu episodes of policy version %lu under attack %s (eps %g): mean %.2f +- %.2f, "
       "median %.2f; wrote %s",
       returns_.size(), static_cast<unsigned long>(policy_.version), attack_.c_str(), eps_, mean,
-      std::sqrt(var), median_of(returns_), path.c_str());
+      std::sqrt(var), median_return, path.c_str());
   ros::requestShutdown();
 }
 

@@ -1,7 +1,5 @@
 #include "sa_rl/ros/learner.h"
 
-#include <sys/stat.h>
-
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -12,6 +10,7 @@
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
+#include "sa_rl/ros/checkpoint.h"
 
 namespace sa_rl::ros_bridge {
 
@@ -174,18 +173,13 @@ void LearnerNode::run_iteration() {
   double returns = 0;
   unsigned episodes = 0;
   for (auto& [actor, chunks] : buffer_) {
-    std::vector<const algorithms::StepChunk*> pointers;
-    for (algorithms::StepChunk& c : chunks) {
-      pointers.push_back(&c);
-      filter_.apply(c.raw_observations);
-      if (config_.reward_normalization) reward_scaler_.apply(actor, c);
+    for (const algorithms::StepChunk& c : chunks) {
       for (const envs::FinishedEpisode& e : c.finished) {
         returns += e.episode_return;
         ++episodes;
       }
     }
-    batches.push_back(algorithms::make_ppo_batch(pointers, config_.gamma, config_.gae_lambda,
-                                                 config_.reward_clip));
+    batches.push_back(algorithms::learner_batch(chunks, actor, filter_, reward_scaler_, config_));
   }
   const algorithms::PpoBatch batch = algorithms::concatenate(batches);
   const auto update_start = std::chrono::steady_clock::now();
@@ -303,23 +297,21 @@ std::string LearnerNode::save(const std::string& dir) {
 }
 
 void LearnerNode::load(const std::string& dir) {
-  const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");
-  const nn::NetworkFile value = nn::load_network_file(dir + "/value.json");
-  nlohmann::json state, optimizer;
+  const Checkpoint checkpoint = read_checkpoint(dir);
+  const nlohmann::json& state = checkpoint.state;
+  const nn::NetworkFile& policy = checkpoint.policy.policy;
+  nlohmann::json optimizer;
   try {
-    state = nlohmann::json::parse(read_file(dir + "/state.json"));
     optimizer = nlohmann::json::parse(read_file(dir + "/optimizer.json"));
   } catch (const nlohmann::json::exception&) {
-    throw InputError(dir + "/state.json or optimizer.json: not valid JSON");
+    throw InputError(dir + "/optimizer.json: not valid JSON");
   }
-  if (!state.contains("version") || !state.contains("iteration") || !state.contains("env_steps")) {
+  if (!state.contains("iteration") || !state.contains("env_steps"))
     throw InputError(dir + "/state.json: expected version, iteration and env_steps");
-  }
-  if (state.value("env", env_name_) != env_name_) {
-    throw InputError(dir + ": a checkpoint of " + state.value("env", std::string()) + ", not " +
-                     env_name_);
-  }
-  learner_->restore({policy.network, policy.log_std}, value.network);
+  if (!checkpoint.env.empty() && checkpoint.env != env_name_)
+    throw InputError(dir + ": a checkpoint of " + checkpoint.env + ", not " + env_name_);
+  if (!checkpoint.policy.value) throw InputError(dir + "/value.json: missing");
+  learner_->restore({policy.network, policy.log_std}, *checkpoint.policy.value);
   const auto optimizers = learner_->optimizers();
   const std::string where = dir + "/optimizer.json";
   if (!optimizer.contains("policy") || !optimizer.contains("log_std") ||
@@ -345,7 +337,7 @@ void LearnerNode::load(const std::string& dir) {
   }
   if (policy.observation_filter) filter_ = *policy.observation_filter;
   filter_.set_frozen(false);
-  version_ = state["version"].get<uint64_t>();
+  version_ = checkpoint.policy.version;
   iteration_ = state["iteration"].get<uint64_t>();
   env_steps_ = state["env_steps"].get<uint64_t>();
 }

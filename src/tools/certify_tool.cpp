@@ -10,6 +10,7 @@
 #include "sa_rl/common/cli.h"
 #include "sa_rl/common/csv.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/common/stats.h"
 #include "sa_rl/nn/network_json.h"
 
 using namespace sa_rl;
@@ -18,11 +19,8 @@ using nlohmann::ordered_json;
 namespace {
 
 double mean_of(const Eigen::VectorXd& v) { return v.size() ? v.mean() : 0.0; }
-double median_of(Eigen::VectorXd v) {
-  if (v.size() == 0) return 0.0;
-  std::sort(v.data(), v.data() + v.size());
-  const Eigen::Index n = v.size();
-  return n % 2 ? v(n / 2) : 0.5 * (v(n / 2 - 1) + v(n / 2));
+double median_of(const Eigen::VectorXd& v) {
+  return v.size() ? median(std::vector<double>(v.data(), v.data() + v.size())) : 0.0;
 }
 
 int run(int argc, char** argv) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "sa_rl/algorithms/gae.h"
+#include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/envs/vector_env.h"
@@ -54,7 +55,7 @@ struct PpoConfig {
   double robust_eps_ramp = 0.75;
   int sgld_steps = 10;  // step size robust_eps_t / sgld_steps
   double sgld_beta = 1e-5;
-  int convex_inner = 1;  // bounds::Method as int: 1 CROWN-IBP ("IBP+Backward"), 2 CROWN
+  bounds::Method convex_inner = bounds::Method::kCrownIbp;  // the reference's "IBP+Backward"
 
   // Reads the keys present in `node` (a YAML map), keeping the defaults for the others. Throws
   // InputError naming the key for an unknown key or a value out of range.
@@ -162,6 +163,13 @@ class RewardScaler {
   nn::RunningMeanStd stats_{1};
   std::map<std::pair<uint32_t, int>, double> returns_;
 };
+
+// The learner's side of one actor's consecutive chunks: their raw observations update `filter`
+// and their rewards are scaled (config.reward_normalization, stream group `actor`) in chunk
+// order, then make_ppo_batch. The learner node and the core-loop benchmark both use it.
+PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint32_t actor,
+                       nn::ObservationFilter& filter, RewardScaler& scaler,
+                       const PpoConfig& config);
 
 // Maps the normalized observations the policy is about to see to the ones it will see (an
 // adversary's nu); must keep the shape.

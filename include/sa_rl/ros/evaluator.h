@@ -29,9 +29,6 @@
 
 namespace sa_rl::ros_bridge {
 
-// A learner checkpoint directory as the graph's policy message (the filter frozen).
-PolicySnapshot load_checkpoint(const std::string& dir, std::string* env_name);
-
 class EvaluatorNode {
  public:
   EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh);
