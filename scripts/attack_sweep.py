@@ -12,7 +12,9 @@ Writes, each atomically: OUT/sweep.json (every evaluation's mean/std/median/min 
 commands), OUT/table.md (natural, critic, random, MAD, RS, RS+MAD, best attack, KL certificate
 per eps), OUT/boxplot_eps_<eps>.png (episode returns per attack, appendix Figure 9) and, with
 several eps, OUT/eps_sweep.png (reward against eps per attack, appendix Figure 10).
-The reference's RS grid is --sarsa-eps 0.02 0.05 0.1 0.15 0.2 0.3 --sarsa-lambda 0.1 0.3 1 3 10.
+The default RS grid is the reference's: sarsa eps {0.02, 0.05, 0.1, 0.15, 0.2, 0.3} x lambda_RS
+{0.1, 0.3, 1, 3, 10}. Wall times: every critic's training and every evaluation is timed into
+OUT/timings.json (kept across --resume), and sweep.json's wall_seconds is their sum.
 """
 import argparse
 import json
@@ -36,6 +38,15 @@ class Sweep:
         self.out = os.path.abspath(args.out)
         self.checkpoint = os.path.abspath(args.checkpoint)
         self.commands = []
+        self.timings_path = os.path.join(self.out, "timings.json")
+        self.timings = {}
+        if args.resume and os.path.isfile(self.timings_path):
+            with open(self.timings_path) as f:
+                self.timings = json.load(f)
+
+    def timed(self, key, seconds):
+        self.timings[key] = seconds
+        write_atomically(self.timings_path, json.dumps(self.timings, indent=1, sort_keys=True) + "\n")
 
     def run(self, cmd, log):
         self.commands.append(" ".join(cmd))
@@ -58,6 +69,7 @@ class Sweep:
             if self.args.bags:
                 cmd.append(f"bag:={d}.bag")
             seconds = self.run(cmd, os.path.join(d, "evaluate.log"))
+            self.timed(f"eps_{eps:g}/{name}", seconds)
             print(f"attack_sweep: eps {eps:g} {name}: {seconds:.0f} s", flush=True)
         with open(summary) as f:
             return json.load(f)
@@ -71,6 +83,7 @@ class Sweep:
                    "--env", self.args.env, "--out", path, "--eps", str(sarsa_eps), "--lambda", str(lam),
                    "--iterations", str(self.args.rs_iterations), "--seed", str(self.args.seed)]
             seconds = self.run(cmd, path + ".log")
+            self.timed(f"rs_critics/{os.path.basename(path)}", seconds)
             print(f"attack_sweep: critic sarsa eps {sarsa_eps:g} lambda {lam:g}: {seconds:.0f} s", flush=True)
         return path
 
@@ -88,8 +101,8 @@ def main():
     ap.add_argument("--out", required=True, help="output directory")
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--sarsa-eps", type=float, nargs="+", default=[0.02, 0.05, 0.1])
-    ap.add_argument("--sarsa-lambda", type=float, nargs="+", default=[0.3, 1.0, 3.0])
+    ap.add_argument("--sarsa-eps", type=float, nargs="+", default=[0.02, 0.05, 0.1, 0.15, 0.2, 0.3])
+    ap.add_argument("--sarsa-lambda", type=float, nargs="+", default=[0.1, 0.3, 1.0, 3.0, 10.0])
     ap.add_argument("--rs-iterations", type=int, default=50, help="rs_train rounds of 2048 steps")
     ap.add_argument("--rs-mad-alpha", type=float, nargs="+", default=[0.9])
     ap.add_argument("--bags", action="store_true", help="record each evaluation's bag")
@@ -120,7 +133,9 @@ def main():
             r["rs"] = best_rs
             mad_grid = []
             for alpha in args.rs_mad_alpha:
-                s = sweep.evaluate(eps, "rs_mad", f"rs_mad_alpha{alpha:g}",
+                # Named by its critic too, so --resume never reuses one made with another critic.
+                s = sweep.evaluate(eps, "rs_mad", f"rs_mad_alpha{alpha:g}_eps{best_rs['sarsa_eps']:g}"
+                                   f"_lambda{best_rs['lambda']:g}",
                                    [f"rs_critic:={best_rs['critic']}", f"rs_mad_alpha:={alpha}"])
                 mad_grid.append({"alpha": alpha, **brief(s)})
             r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
@@ -137,7 +152,8 @@ def main():
 
     report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
               "episodes": args.episodes, "policy_version": natural["policy_version"],
-              "algorithm": natural["algorithm"], "wall_seconds": time.time() - start,
+              "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
+              "invocation_seconds": time.time() - start,
               "results": results, "commands": sweep.commands,
               "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])}
     write_atomically(os.path.join(sweep.out, "sweep.json"), json.dumps(report, indent=1) + "\n")
@@ -157,7 +173,8 @@ def main():
                      f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
     lines += ["", f"RS: the lowest over {len(args.sarsa_eps) * len(args.sarsa_lambda)} critics (sarsa eps "
               f"{args.sarsa_eps}, lambda {args.sarsa_lambda}); RS+MAD: alpha {args.rs_mad_alpha}, with the best "
-              f"RS critic. Wall time {report['wall_seconds']:.0f} s."]
+              f"RS critic. Wall time {report['wall_seconds']:.0f} s (critics and evaluations, over all "
+              f"--resume invocations)."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -1,6 +1,7 @@
 #include "sa_rl/bounds/bounds.h"
 
 #include <algorithm>
+#include <memory>
 #include <stdexcept>
 
 #include "sa_rl/common/error.h"
@@ -64,20 +65,32 @@ using Mat = MatrixT<T>;
 
 // ---- fused operations of the backward (CROWN) pass ---------------------------------------------
 // Lambda holds K rows of linear coefficients per sample (row r belongs to sample r / K); the
-// per-neuron lines are per sample (batch x n). These run on the largest matrices of the method,
-// so they avoid materializing repeated slopes and positive/negative parts.
+// per-neuron lines are per sample, packed as [upper slope | upper bias | lower slope | lower bias]
+// (batch x 4n). These run on the largest matrices of the method, so they read the lines in place
+// instead of materializing repeated slopes and positive/negative parts.
+
+enum LinePart : Index { kUpperSlope = 0, kUpperBias = 1, kLowerSlope = 2, kLowerBias = 3 };
+
+// One layer's relaxation: upper a_u x + b_u >= act(x), lower a_l x + b_l <= act(x) on [l, u].
+template <typename T>
+struct Lines {
+  Var<T> packed;  // batch x 4n
+  Index n = 0;
+};
 
 // Backward of out = lambda * (lambda >= 0 ? pos : neg), elementwise (g: rows x n) or summed
-// over each row (g: rows x 1). The two operations below share it.
+// over each row (g: rows x 1), pos and neg being parts of the packed lines. The two operations
+// below share it.
 template <typename T>
-void relax_backward(Tape<T>& tp, Var<T> lambda, Var<T> pos, Var<T> neg, Index k, const Mat<T>& g) {
+void relax_backward(Tape<T>& tp, Var<T> lambda, const Lines<T>& lines, Index pos, Index neg,
+                    Index k, const Mat<T>& g) {
   const Mat<T>& l = tp.value(lambda);
-  const Mat<T>& p = tp.value(pos);
-  const Mat<T>& n = tp.value(neg);
+  const Mat<T>& packed = tp.value(lines.packed);
+  const Index n = lines.n;
   const bool summed = g.cols() == 1 && l.cols() != 1;
   const bool want_l = tp.requires_grad(lambda);
   Mat<T> gl = want_l ? Mat<T>(l.rows(), l.cols()) : Mat<T>();
-  Mat<T> gp = Mat<T>::Zero(p.rows(), p.cols()), gn = Mat<T>::Zero(n.rows(), n.cols());
+  Mat<T> gpacked = Mat<T>::Zero(packed.rows(), packed.cols());
   Eigen::Array<T, 1, Eigen::Dynamic> gr(l.cols());
   for (Index r = 0; r < l.rows(); ++r) {
     const Index i = r / k;
@@ -87,47 +100,54 @@ void relax_backward(Tape<T>& tp, Var<T> lambda, Var<T> pos, Var<T> neg, Index k,
     } else {
       gr = g.row(r).array();
     }
-    if (want_l) gl.row(r) = gr * (lr >= 0).select(p.row(i).array(), n.row(i).array());
-    gp.row(i).array() += gr * lr.max(T(0));
-    gn.row(i).array() += gr * lr.min(T(0));
+    if (want_l) {
+      gl.row(r) = gr * (lr >= 0).select(packed.row(i).segment(pos * n, n).array(),
+                                        packed.row(i).segment(neg * n, n).array());
+    }
+    gpacked.row(i).segment(pos * n, n).array() += gr * lr.max(T(0));
+    gpacked.row(i).segment(neg * n, n).array() += gr * lr.min(T(0));
   }
   if (want_l) tp.accumulate(lambda, gl);
-  tp.accumulate(pos, gp);
-  tp.accumulate(neg, gn);
+  tp.accumulate(lines.packed, gpacked);
 }
 
 // out(r, j) = lambda(r, j) * (lambda(r, j) >= 0 ? pos(r / K, j) : neg(r / K, j))
 template <typename T>
-Var<T> relax_lambda(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
+Var<T> relax_lambda(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, Index k) {
   const Mat<T>& lv = lambda.value();
-  const Mat<T>& pv = pos.value();
-  const Mat<T>& nv = neg.value();
+  const Mat<T>& pv = lines.packed.value();
+  const Index n = lines.n;
   Mat<T> out(lv.rows(), lv.cols());
   for (Index r = 0; r < lv.rows(); ++r) {
     const auto l = lv.row(r).array();
-    out.row(r) = l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array());
+    out.row(r) = l * (l >= 0).select(pv.row(r / k).segment(pos * n, n).array(),
+                                     pv.row(r / k).segment(neg * n, n).array());
   }
-  return lambda.tape->record(std::move(out), {lambda, pos, neg},
-                             [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-                               relax_backward(tp, lambda, pos, neg, k, g);
-                             });
+  return lambda.tape->record(
+      std::move(out), {lambda, lines.packed},
+      [lambda, lines, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+        relax_backward(tp, lambda, lines, pos, neg, k, g);
+      });
 }
 
 // out(r) = sum_j lambda(r, j) * (lambda(r, j) >= 0 ? pos(r / K, j) : neg(r / K, j))
 template <typename T>
-Var<T> relax_bias(Var<T> lambda, Var<T> pos, Var<T> neg, Index k) {
+Var<T> relax_bias(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, Index k) {
   const Mat<T>& lv = lambda.value();
-  const Mat<T>& pv = pos.value();
-  const Mat<T>& nv = neg.value();
+  const Mat<T>& pv = lines.packed.value();
+  const Index n = lines.n;
   Mat<T> out(lv.rows(), 1);
   for (Index r = 0; r < lv.rows(); ++r) {
     const auto l = lv.row(r).array();
-    out(r, 0) = (l * (l >= 0).select(pv.row(r / k).array(), nv.row(r / k).array())).sum();
+    out(r, 0) = (l * (l >= 0).select(pv.row(r / k).segment(pos * n, n).array(),
+                                     pv.row(r / k).segment(neg * n, n).array()))
+                    .sum();
   }
-  return lambda.tape->record(std::move(out), {lambda, pos, neg},
-                             [lambda, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-                               relax_backward(tp, lambda, pos, neg, k, g);
-                             });
+  return lambda.tape->record(
+      std::move(out), {lambda, lines.packed},
+      [lambda, lines, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+        relax_backward(tp, lambda, lines, pos, neg, k, g);
+      });
 }
 
 // out(r) = sum_j lambda(r, j) * x(r / K, j)
@@ -158,11 +178,11 @@ Var<T> row_dot_repeated(Var<T> lambda, Var<T> x, Index k) {
 
 // ---- relaxations ------------------------------------------------------------------------------
 
-// upper: a_u x + b_u >= act(x), lower: a_l x + b_l <= act(x) for x in [l, u] (batch x n each).
 template <typename T>
-struct Lines {
-  Var<T> upper_slope, upper_bias, lower_slope, lower_bias;
-};
+Lines<T> pack(Var<T> upper_slope, Var<T> upper_bias, Var<T> lower_slope, Var<T> lower_bias) {
+  return {concat_cols(concat_cols(upper_slope, upper_bias), concat_cols(lower_slope, lower_bias)),
+          upper_slope.cols()};
+}
 
 template <typename T>
 Lines<T> relu_lines(Var<T> l, Var<T> u) {
@@ -178,45 +198,125 @@ Lines<T> relu_lines(Var<T> l, Var<T> u) {
   // The division only where it is defined, so that no 0/0 reaches values or gradients.
   Var<T> width = select(unstable, u - l, one);
   Var<T> slope = u / width;
-  Lines<T> lines;
-  lines.upper_slope = select(unstable, slope, t.constant(active));
-  lines.upper_bias = select(unstable, -(slope * l), zero);
-  lines.lower_slope = t.constant(active + adaptive);
-  lines.lower_bias = zero;
-  return lines;
+  return pack(select(unstable, slope, t.constant(active)), select(unstable, -(slope * l), zero),
+              t.constant(active + adaptive), zero);
 }
 
+// Intervals narrower than this use the tangent at the midpoint for both lines: the secant's
+// division would be all rounding, and the curvature error is below float resolution.
+template <typename T>
+constexpr T kNarrow = T(1e-6);
+
+// One row of n neurons of tanh_lines below: the lines packed into out (4n). Branch-free, with
+// the conditions inline, so that GCC vectorizes it (it does not with bool temporaries, nor does
+// Eigen 3.4's select on boolean masks).
+template <typename T>
+void tanh_lines_row(const T* __restrict lo, const T* __restrict hi, const T* __restrict tl,
+                    const T* __restrict tu, const T* __restrict tm, T* __restrict out, Index n) {
+  for (Index j = 0; j < n; ++j) {
+    const T a = lo[j], b = hi[j], w = b - a;
+    const T m = (a + b) * T(0.5), dm = 1 - tm[j] * tm[j], tangent_bias = tm[j] - dm * m;
+    const T secant = (tu[j] - tl[j]) / (w >= kNarrow<T> ? w : T(1));
+    const T secant_bias = tl[j] - secant * a;
+    const T k = std::min(1 - tl[j] * tl[j], 1 - tu[j] * tu[j]);
+    const T slope_else = (a < 0 && b > 0) ? k : dm;
+    const T upper_bias_else = (a < 0 && b > 0) ? tu[j] - k * b : tangent_bias;
+    const T lower_bias_else = (a < 0 && b > 0) ? tl[j] - k * a : tangent_bias;
+    out[kUpperSlope * n + j] =
+        (w >= kNarrow<T> && b <= 0) ? secant : (w >= kNarrow<T> ? slope_else : dm);
+    out[kUpperBias * n + j] = (w >= kNarrow<T> && b <= 0)
+                                  ? secant_bias
+                                  : (w >= kNarrow<T> ? upper_bias_else : tangent_bias);
+    out[kLowerSlope * n + j] =
+        (w >= kNarrow<T> && a >= 0) ? secant : (w >= kNarrow<T> ? slope_else : dm);
+    out[kLowerBias * n + j] = (w >= kNarrow<T> && a >= 0)
+                                  ? secant_bias
+                                  : (w >= kNarrow<T> ? lower_bias_else : tangent_bias);
+  }
+}
+
+// Its backward: g (4n) is the gradient of the packed lines; writes d/dl and d/du.
+template <typename T>
+void tanh_lines_row_backward(const T* __restrict lo, const T* __restrict hi, const T* __restrict tl,
+                             const T* __restrict tu, const T* __restrict tm, const T* __restrict gr,
+                             T* __restrict dl_out, T* __restrict du_out, Index n) {
+  for (Index j = 0; j < n; ++j) {
+    const T a = lo[j], b = hi[j], w = b - a;
+    const T g_us = gr[kUpperSlope * n + j], g_ub = gr[kUpperBias * n + j];
+    const T g_ls = gr[kLowerSlope * n + j], g_lb = gr[kLowerBias * n + j];
+    // Tangent at the midpoint m = (l + u) / 2: d/dl = d/du = d/dm / 2.
+    const T m = (a + b) * T(0.5), dm = 1 - tm[j] * tm[j];
+    const T tangent_slope_d = -tm[j] * dm, tangent_bias_d = tm[j] * dm * m;
+    const T tangent_upper = g_us * tangent_slope_d + g_ub * tangent_bias_d;
+    const T tangent_lower = g_ls * tangent_slope_d + g_lb * tangent_bias_d;
+    // Secant through (l, tanh l) and (u, tanh u).
+    const T dtl = 1 - tl[j] * tl[j], dtu = 1 - tu[j] * tu[j];
+    const T width = w >= kNarrow<T> ? w : T(1);
+    const T secant = (tu[j] - tl[j]) / width;
+    const T secant_dl = (secant - dtl) / width, secant_du = (dtu - secant) / width;
+    const T secant_bias_dl = dtl - a * secant_dl - secant, secant_bias_du = -a * secant_du;
+    // Across zero: k = min(tanh'(l), tanh'(u)), ties to l.
+    const T k = std::min(dtl, dtu);
+    const T k_dl = dtl <= dtu ? -2 * tl[j] * dtl : T(0);
+    const T k_du = dtl <= dtu ? T(0) : -2 * tu[j] * dtu;
+    const T upper_dl_else = (a < 0 && b > 0) ? g_us * k_dl - g_ub * b * k_dl : tangent_upper;
+    const T upper_du_else =
+        (a < 0 && b > 0) ? g_us * k_du + g_ub * (dtu - b * k_du - k) : tangent_upper;
+    const T lower_dl_else =
+        (a < 0 && b > 0) ? g_ls * k_dl + g_lb * (dtl - a * k_dl - k) : tangent_lower;
+    const T lower_du_else = (a < 0 && b > 0) ? g_ls * k_du - g_lb * a * k_du : tangent_lower;
+    const T upper_dl = (w >= kNarrow<T> && b <= 0)
+                           ? g_us * secant_dl + g_ub * secant_bias_dl
+                           : (w >= kNarrow<T> ? upper_dl_else : tangent_upper);
+    const T upper_du = (w >= kNarrow<T> && b <= 0)
+                           ? g_us * secant_du + g_ub * secant_bias_du
+                           : (w >= kNarrow<T> ? upper_du_else : tangent_upper);
+    const T lower_dl = (w >= kNarrow<T> && a >= 0)
+                           ? g_ls * secant_dl + g_lb * secant_bias_dl
+                           : (w >= kNarrow<T> ? lower_dl_else : tangent_lower);
+    const T lower_du = (w >= kNarrow<T> && a >= 0)
+                           ? g_ls * secant_du + g_lb * secant_bias_du
+                           : (w >= kNarrow<T> ? lower_du_else : tangent_lower);
+    dl_out[j] = upper_dl + lower_dl;
+    du_out[j] = upper_du + lower_du;
+  }
+}
+
+// The tanh relaxation as one tape operation with a hand-written backward: it runs on every
+// layer of every CROWN pass, and as a composition of tape operations it cost more than the
+// backward's matrix products. Cases: wide (u - l >= kNarrow) and convex (u <= 0), concave
+// (l >= 0) or crossing zero; narrow intervals take the tangent both ways. Upper line: secant on
+// convex pieces, tangent on concave ones, slope k = min(tanh'(l), tanh'(u)) through (u, tanh u)
+// across zero; the lower line mirrors it.
 template <typename T>
 Lines<T> tanh_lines(Var<T> l, Var<T> u) {
-  Tape<T>& t = *l.tape;
-  const Mat<T>& lv = l.value();
-  const Mat<T>& uv = u.value();
-  // Intervals narrower than this use the tangent at the midpoint for both lines: the secant's
-  // division would be all rounding, and the curvature error is below float resolution.
-  const T kNarrow = T(1e-6);
-  const Mat<T> narrow = ((uv - lv).array() < kNarrow).template cast<T>();
-  const Mat<T> convex = (narrow.array() == 0 && uv.array() <= 0).template cast<T>();
-  const Mat<T> concave = (narrow.array() == 0 && lv.array() >= 0).template cast<T>();
-  const Mat<T> crossing =
-      (narrow.array() == 0 && lv.array() < 0 && uv.array() > 0).template cast<T>();
-  Var<T> one = t.constant(Mat<T>::Ones(lv.rows(), lv.cols()));
-  Var<T> tl = tanh(l), tu = tanh(u);
-  Var<T> m = (l + u) * T(0.5);
-  Var<T> tm = tanh(m);
-  Var<T> dm = 1.0 - square(tm);
-  Var<T> tangent_bias = tm - dm * m;
-  Var<T> width = select(narrow, one, u - l);
-  Var<T> secant = (tu - tl) / width;
-  Var<T> secant_bias = tl - secant * l;
-  Var<T> k = minimum(1.0 - square(tl), 1.0 - square(tu));
-  Lines<T> lines;
-  // Upper: secant on convex pieces, tangent on concave (and narrow) ones, slope k through (u, tanh
-  // u) across zero.
-  lines.upper_slope = select(convex, secant, select(crossing, k, dm));
-  lines.upper_bias = select(convex, secant_bias, select(crossing, tu - k * u, tangent_bias));
-  lines.lower_slope = select(concave, secant, select(crossing, k, dm));
-  lines.lower_bias = select(concave, secant_bias, select(crossing, tl - k * l, tangent_bias));
-  return lines;
+  const Index rows = l.value().rows(), n = l.value().cols();
+  struct Tanh {
+    Mat<T> l, u, m;  // tanh of the lower and upper ends and of the midpoint
+  };
+  auto th = std::make_shared<Tanh>();
+  th->l = l.value().array().tanh();
+  th->u = u.value().array().tanh();
+  th->m = ((l.value() + u.value()) * T(0.5)).array().tanh();
+  Mat<T> packed(rows, 4 * n);
+  for (Index i = 0; i < rows; ++i) {
+    tanh_lines_row(l.value().row(i).data(), u.value().row(i).data(), th->l.row(i).data(),
+                   th->u.row(i).data(), th->m.row(i).data(), packed.row(i).data(), n);
+  }
+  Var<T> out = l.tape->record(
+      std::move(packed), {l, u}, [l, u, th, n](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+        const Mat<T>& lv = tp.value(l);
+        const Mat<T>& uv = tp.value(u);
+        Mat<T> gl(lv.rows(), n), gu(lv.rows(), n);
+        for (Index i = 0; i < lv.rows(); ++i) {
+          tanh_lines_row_backward(lv.row(i).data(), uv.row(i).data(), th->l.row(i).data(),
+                                  th->u.row(i).data(), th->m.row(i).data(), g.row(i).data(),
+                                  gl.row(i).data(), gu.row(i).data(), n);
+        }
+        if (tp.requires_grad(l)) tp.accumulate(l, gl);
+        if (tp.requires_grad(u)) tp.accumulate(u, gu);
+      });
+  return {out, n};
 }
 
 template <typename T>
@@ -336,8 +436,11 @@ class Propagator {
     if (spec == nullptr) return {ibp_output_.lower, ibp_output_.upper};
     Var<T> c = spec_matrix(*spec);
     const Index k = spec->rows_per_sample;
-    Var<T> lower = relax_bias(c, ibp_output_.lower, ibp_output_.upper, k);
-    Var<T> upper = relax_bias(c, ibp_output_.upper, ibp_output_.lower, k);
+    // The output interval packed as [lower | upper]: parts 0 and 1.
+    const Lines<T> interval{concat_cols(ibp_output_.lower, ibp_output_.upper),
+                            ibp_output_.lower.cols()};
+    Var<T> lower = relax_bias(c, interval, 0, 1, k);
+    Var<T> upper = relax_bias(c, interval, 1, 0, k);
     return {nn::reshape(lower, batch_, k), nn::reshape(upper, batch_, k)};
   }
 
@@ -394,12 +497,12 @@ class Propagator {
     const Lines<T>& lines = lines_for(i, pre);
     // For an upper bound, positive coefficients take the upper line; for a lower bound, the
     // lower one.
-    Var<T> pos_slope = upper ? lines.upper_slope : lines.lower_slope;
-    Var<T> neg_slope = upper ? lines.lower_slope : lines.upper_slope;
-    Var<T> pos_bias = upper ? lines.upper_bias : lines.lower_bias;
-    Var<T> neg_bias = upper ? lines.lower_bias : lines.upper_bias;
-    bias = bias + relax_bias(lambda, pos_bias, neg_bias, k);
-    lambda = relax_lambda(lambda, pos_slope, neg_slope, k);
+    const Index pos_slope = upper ? kUpperSlope : kLowerSlope;
+    const Index neg_slope = upper ? kLowerSlope : kUpperSlope;
+    const Index pos_bias = upper ? kUpperBias : kLowerBias;
+    const Index neg_bias = upper ? kLowerBias : kUpperBias;
+    bias = bias + relax_bias(lambda, lines, pos_bias, neg_bias, k);
+    lambda = relax_lambda(lambda, lines, pos_slope, neg_slope, k);
   }
 
   // lambda, bias: coefficients on h_{j-1} (the input of affine layer j). Goes down to the input

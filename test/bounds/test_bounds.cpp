@@ -267,10 +267,16 @@ void expect_bound_gradients(const NetD& net, const InputBox<double>& box, const 
 
 TEST(Bounds, GradientsWithRespectToParameters) {
   Rng rng(8);
+  // Radius 0 makes every tanh interval narrow (tangent lines), 0.3 mixes convex, concave and
+  // crossing pieces, 2 makes most of them cross zero.
   for (Activation act : {Activation::kTanh, Activation::kRelu}) {
     const NetD net = random_mlp(rng, 3, {5, 4}, 2, act, Activation::kIdentity, 1.0);
-    const InputBox<double> box = linf_box<double>(random_matrix(rng, 4, 3), 0.3);
-    for (const Case& c : kCases) expect_bound_gradients(net, box, c);
+    const MatrixD x = random_matrix(rng, 4, 3);
+    for (double radius : {0.0, 0.3, 2.0}) {
+      SCOPED_TRACE("radius " + std::to_string(radius));
+      const InputBox<double> box = linf_box<double>(x, radius);
+      for (const Case& c : kCases) expect_bound_gradients(net, box, c);
+    }
   }
   const NetD conv = random_convnet(rng);
   const InputBox<double> box = linf_box<double>(random_matrix(rng, 2, 50), 0.1);
