@@ -213,4 +213,10 @@ if(CATKIN_ENABLE_TESTING)
     target_compile_definitions(tools_test_${tool} PRIVATE TOOL_PATH="$<TARGET_FILE:${tool}>")
     add_dependencies(tools_test_${tool} ${tool})
   endforeach()
+  # The attack sweep script, end to end through evaluate.launch and rs_train.
+  sa_rl_add_gtest(tools/test_attack_sweep)
+  target_compile_definitions(tools_test_attack_sweep
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/attack_sweep.py")
+  add_dependencies(tools_test_attack_sweep rs_train evaluator_node actor_node adversary_node
+    certifier_node)
 endif()

@@ -23,13 +23,8 @@ import subprocess
 import sys
 import time
 
-import matplotlib
+from sarl_common import private_master, write_atomically
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from sarl_common import private_master, write_atomically  # noqa: E402
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 class Sweep:
@@ -79,7 +74,7 @@ class Sweep:
         os.makedirs(d, exist_ok=True)
         path = os.path.join(d, f"critic_eps{sarsa_eps:g}_lambda{lam:g}.json")
         if not (self.args.resume and os.path.isfile(path)):
-            cmd = [os.path.join(ROOT, ".build/ws/devel/lib/sa_rl/rs_train"), "--checkpoint", self.checkpoint,
+            cmd = ["rosrun", "sa_rl", "rs_train", "--checkpoint", self.checkpoint,
                    "--env", self.args.env, "--out", path, "--eps", str(sarsa_eps), "--lambda", str(lam),
                    "--iterations", str(self.args.rs_iterations), "--seed", str(self.args.seed)]
             seconds = self.run(cmd, path + ".log")
@@ -109,9 +104,22 @@ def main():
     ap.add_argument("--resume", action="store_true", help="reuse evaluations and critics already written")
     args = ap.parse_args()
     if not os.path.isfile(os.path.join(args.checkpoint, "state.json")):
-        sys.exit(f"attack_sweep: {args.checkpoint}: not a checkpoint directory (no state.json)")
-    if args.episodes < 1 or any(e <= 0 for e in args.eps):
-        sys.exit("attack_sweep: --episodes must be >= 1 and every --eps > 0")
+        ap.error(f"{args.checkpoint}: not a checkpoint directory (no state.json)")
+    with open(os.path.join(args.checkpoint, "state.json")) as f:
+        trained_on = json.load(f).get("env")
+    if trained_on and trained_on != args.env:
+        ap.error(f"--env {args.env}: the checkpoint was trained on {trained_on}")
+    if args.episodes < 1:
+        ap.error(f"--episodes {args.episodes}: must be >= 1")
+    for name, values, ok, allowed in (("--eps", args.eps, lambda v: v > 0, "> 0"),
+                                      ("--sarsa-eps", args.sarsa_eps, lambda v: v > 0, "> 0"),
+                                      ("--sarsa-lambda", args.sarsa_lambda, lambda v: v >= 0, ">= 0"),
+                                      ("--rs-mad-alpha", args.rs_mad_alpha, lambda v: 0 <= v <= 1, "in [0, 1]")):
+        bad = [v for v in values if not ok(v)]
+        if bad:
+            ap.error(f"{name} {bad[0]:g}: every value must be {allowed}")
+    if args.rs_iterations < 1:
+        ap.error(f"--rs-iterations {args.rs_iterations}: must be >= 1")
     sweep = Sweep(args)
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
@@ -178,7 +186,12 @@ def main():
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
 
+    # matplotlib only now: it takes a second to import, and bad arguments should fail at once.
     import io
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     order = ["natural", "critic", "random", "mad", "rs", "rs_mad"]
     for eps, r in results.items():
         fig, ax = plt.subplots(figsize=(9, 4))

@@ -1,0 +1,133 @@
+// Runs scripts/attack_sweep.py as a user would, on the committed pendulum checkpoint: every
+// attack through evaluate.launch, a small Robust Sarsa grid, the best attack, the files it
+// writes, and --resume reusing what is there.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "tool_runner.h"
+
+namespace sa_rl {
+namespace {
+
+using nlohmann::json;
+using Result = sa_rl::test::ToolResult;
+
+const std::string kCheckpoint = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
+
+Result sweep(const std::string& args) {
+  return sa_rl::test::run_tool("/usr/bin/python3 " + std::string(TOOL_PATH), args);
+}
+
+json read_json(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return json::parse(in);
+}
+
+class AttackSweepTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("sa_rl_sweep_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string args() const {
+    return "--checkpoint " + kCheckpoint +
+           " --env InvertedPendulum-v2 --eps 0.1 0.3 --episodes 2 " +
+           "--sarsa-eps 0.05 0.1 --sarsa-lambda 1 --rs-iterations 2 --rs-mad-alpha 0.9 --out " +
+           dir_.string();
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {
+  const Result r = sweep(args());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const json s = read_json(dir_ / "sweep.json");
+  EXPECT_EQ(s["env"], "InvertedPendulum-v2");
+  EXPECT_EQ(s["episodes"], 2);
+  EXPECT_EQ(s["algorithm"], "ppo");
+  ASSERT_EQ(s["results"].size(), 2u);
+  for (const std::string eps : {"0.1", "0.3"}) {
+    SCOPED_TRACE("eps " + eps);
+    const json& e = s["results"][eps];
+    double lowest = 1e300;
+    std::string lowest_name;
+    for (const std::string a : {"random", "critic", "mad", "rs", "rs_mad"}) {
+      ASSERT_TRUE(e.contains(a)) << a;
+      EXPECT_EQ(e[a]["returns"].size(), 2u) << a;
+      if (e[a]["mean"].get<double>() < lowest) {
+        lowest = e[a]["mean"];
+        lowest_name = a;
+      }
+    }
+    EXPECT_EQ(e["best_attack"]["attack"], lowest_name);
+    EXPECT_DOUBLE_EQ(e["best_attack"]["mean"].get<double>(), lowest);
+    // RS is the lowest over its grid; RS+MAD used that critic.
+    ASSERT_EQ(e["rs_grid"].size(), 2u);
+    double rs_lowest = 1e300;
+    for (const json& g : e["rs_grid"]) rs_lowest = std::min(rs_lowest, g["mean"].get<double>());
+    EXPECT_DOUBLE_EQ(e["rs"]["mean"].get<double>(), rs_lowest);
+    EXPECT_TRUE(std::filesystem::is_regular_file(e["rs"]["critic"].get<std::string>()));
+    EXPECT_EQ(e["rs_mad_grid"].size(), 1u);
+    EXPECT_NEAR(e["certificate"]["eps"].get<double>(), 0.1, 1e-12)
+        << "the certificate is at the first eps";
+    // Every evaluation ran at its eps, from the checkpoint, for the episodes asked.
+    const json random = read_json(dir_ / ("eps_" + eps) / "random" / "summary.json");
+    EXPECT_NEAR(random["eps"].get<double>(), std::stod(eps), 1e-12);
+    EXPECT_EQ(random["attack"], "random");
+    EXPECT_LE(random["perturbation_linf"]["max"].get<double>(), std::stod(eps) + 1e-5);
+    EXPECT_GT(random["perturbation_linf"]["max"].get<double>(), 0.0);
+  }
+  // Natural once; 3 attacks + 2 RS critics + 1 RS+MAD per eps; 2 critics trained.
+  const json timings = read_json(dir_ / "timings.json");
+  EXPECT_EQ(timings.size(), 1u + 2u * 6u + 2u);
+  double total = 0;
+  for (const auto& [key, seconds] : timings.items()) total += seconds.get<double>();
+  EXPECT_NEAR(s["wall_seconds"].get<double>(), total, 1e-6);
+  for (const char* f : {"table.md", "boxplot_eps_0.1.png", "boxplot_eps_0.3.png", "eps_sweep.png"})
+    EXPECT_TRUE(std::filesystem::is_regular_file(dir_ / f)) << f;
+  std::ifstream table(dir_ / "table.md");
+  const std::string text((std::istreambuf_iterator<char>(table)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("| 0.1 |"), std::string::npos) << text;
+  EXPECT_NE(text.find("| 0.3 |"), std::string::npos) << text;
+
+  // --resume finds everything done: no critic trained, no evaluation run, the same results.
+  const Result again = sweep(args() + " --resume");
+  ASSERT_EQ(again.exit_code, 0) << again.out;
+  EXPECT_EQ(again.out.find("attack_sweep: eps"), std::string::npos) << again.out;
+  EXPECT_EQ(again.out.find("attack_sweep: critic"), std::string::npos) << again.out;
+  const json s2 = read_json(dir_ / "sweep.json");
+  EXPECT_EQ(s2["results"], s["results"]);
+  EXPECT_EQ(read_json(dir_ / "timings.json"), timings);
+}
+
+TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {
+  const std::string base = "--checkpoint " + kCheckpoint + " --out " + dir_.string();
+  const struct {
+    std::string args, message;
+  } cases[] = {
+      {"--env InvertedPendulum-v2 --eps -0.1", "--eps -0.1: every value must be > 0"},
+      {"--env Hopper-v3 --eps 0.1", "trained on InvertedPendulum-v2"},
+      {"--env InvertedPendulum-v2 --eps 0.1 --sarsa-lambda -1", "--sarsa-lambda -1"},
+      {"--env InvertedPendulum-v2 --eps 0.1 --rs-mad-alpha 2", "--rs-mad-alpha 2"},
+      {"--env InvertedPendulum-v2 --eps 0.1 --episodes 0", "--episodes 0"},
+  };
+  for (const auto& c : cases) {
+    const Result r = sweep(base + " " + c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.args << "\n" << r.out;
+    EXPECT_FALSE(std::filesystem::exists(dir_)) << c.args << ": wrote before checking";
+  }
+  const Result missing =
+      sweep("--checkpoint /nonexistent --env InvertedPendulum-v2 --eps 0.1 --out " + dir_.string());
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.out.find("not a checkpoint directory"), std::string::npos) << missing.out;
+}
+
+}  // namespace
+}  // namespace sa_rl
