@@ -78,6 +78,30 @@ struct Lines {
   Index n = 0;
 };
 
+// Row kernels, branch-free with the conditions inline so that GCC vectorizes them (Eigen 3.4's
+// select on boolean masks runs element by element with branches).
+// out[j] = l[j] * (l[j] >= 0 ? pos[j] : neg[j])
+template <typename T>
+void signed_product(const T* __restrict l, const T* __restrict pos, const T* __restrict neg,
+                    T* __restrict out, Index n) {
+  for (Index j = 0; j < n; ++j) out[j] = l[j] * (l[j] >= 0 ? pos[j] : neg[j]);
+}
+
+// Its backward: gl[j] = g[j] * (l[j] >= 0 ? pos[j] : neg[j]) (if gl), gpos[j] += g[j] max(l[j],
+// 0), gneg[j] += g[j] min(l[j], 0).
+template <typename T>
+void signed_product_backward(const T* __restrict l, const T* __restrict pos,
+                             const T* __restrict neg, const T* __restrict g, T* __restrict gl,
+                             T* __restrict gpos, T* __restrict gneg, Index n) {
+  if (gl != nullptr) {
+    for (Index j = 0; j < n; ++j) gl[j] = g[j] * (l[j] >= 0 ? pos[j] : neg[j]);
+  }
+  for (Index j = 0; j < n; ++j) {
+    gpos[j] += g[j] * (l[j] >= 0 ? l[j] : T(0));
+    gneg[j] += g[j] * (l[j] >= 0 ? T(0) : l[j]);
+  }
+}
+
 // Backward of out = lambda * (lambda >= 0 ? pos : neg), elementwise (g: rows x n) or summed
 // over each row (g: rows x 1), pos and neg being parts of the packed lines. The two operations
 // below share it.
@@ -91,21 +115,15 @@ void relax_backward(Tape<T>& tp, Var<T> lambda, const Lines<T>& lines, Index pos
   const bool want_l = tp.requires_grad(lambda);
   Mat<T> gl = want_l ? Mat<T>(l.rows(), l.cols()) : Mat<T>();
   Mat<T> gpacked = Mat<T>::Zero(packed.rows(), packed.cols());
-  Eigen::Array<T, 1, Eigen::Dynamic> gr(l.cols());
+  Eigen::Matrix<T, 1, Eigen::Dynamic> gr(l.cols());
   for (Index r = 0; r < l.rows(); ++r) {
     const Index i = r / k;
-    const auto lr = l.row(r).array();
-    if (summed) {
-      gr.setConstant(g(r, 0));
-    } else {
-      gr = g.row(r).array();
-    }
-    if (want_l) {
-      gl.row(r) = gr * (lr >= 0).select(packed.row(i).segment(pos * n, n).array(),
-                                        packed.row(i).segment(neg * n, n).array());
-    }
-    gpacked.row(i).segment(pos * n, n).array() += gr * lr.max(T(0));
-    gpacked.row(i).segment(neg * n, n).array() += gr * lr.min(T(0));
+    if (summed) gr.setConstant(g(r, 0));
+    const T* g_row = summed ? gr.data() : g.row(r).data();
+    signed_product_backward(l.row(r).data(), packed.row(i).data() + pos * n,
+                            packed.row(i).data() + neg * n, g_row,
+                            want_l ? gl.row(r).data() : nullptr, gpacked.row(i).data() + pos * n,
+                            gpacked.row(i).data() + neg * n, n);
   }
   if (want_l) tp.accumulate(lambda, gl);
   tp.accumulate(lines.packed, gpacked);
@@ -119,9 +137,8 @@ Var<T> relax_lambda(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, 
   const Index n = lines.n;
   Mat<T> out(lv.rows(), lv.cols());
   for (Index r = 0; r < lv.rows(); ++r) {
-    const auto l = lv.row(r).array();
-    out.row(r) = l * (l >= 0).select(pv.row(r / k).segment(pos * n, n).array(),
-                                     pv.row(r / k).segment(neg * n, n).array());
+    signed_product(lv.row(r).data(), pv.row(r / k).data() + pos * n, pv.row(r / k).data() + neg * n,
+                   out.row(r).data(), n);
   }
   return lambda.tape->record(
       std::move(out), {lambda, lines.packed},
@@ -137,11 +154,11 @@ Var<T> relax_bias(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, In
   const Mat<T>& pv = lines.packed.value();
   const Index n = lines.n;
   Mat<T> out(lv.rows(), 1);
+  Eigen::Matrix<T, 1, Eigen::Dynamic> terms(n);
   for (Index r = 0; r < lv.rows(); ++r) {
-    const auto l = lv.row(r).array();
-    out(r, 0) = (l * (l >= 0).select(pv.row(r / k).segment(pos * n, n).array(),
-                                     pv.row(r / k).segment(neg * n, n).array()))
-                    .sum();
+    signed_product(lv.row(r).data(), pv.row(r / k).data() + pos * n, pv.row(r / k).data() + neg * n,
+                   terms.data(), n);
+    out(r, 0) = terms.sum();
   }
   return lambda.tape->record(
       std::move(out), {lambda, lines.packed},
