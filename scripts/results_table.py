@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """One markdown table, shaped like the paper's Table 1, from several attack_sweep.py outputs.
 
-Each SWEEP is a sweep.json; one row per (sweep, eps): env, algorithm, natural reward, critic,
-random, MAD, RS, RS+MAD, best attack, the KL certificate, and the training and sweep wall times
-when --walltimes gives the files train/sweep times were appended to ("<name> <seconds> s ...").
+Each SWEEP is a sweep.json; one row per (sweep, eps): the run (the sweep's directory name),
+env, algorithm, natural reward, critic, random, MAD, RS, RS+MAD, best attack, the KL certificate,
+the training wall time when --walltimes gives the files it was appended to ("<name> <seconds> s
+...") and the sweep's wall time (sweep.json's wall_seconds). Then, against the paper's targets,
+each SA-PPO row's natural and best-attack reward over PPO's and PPO's KL certificate over its
+own, PPO being the median over the PPO runs of the same env and eps among the SWEEPs.
 """
+import statistics
 import argparse
 import json
 import os
@@ -29,8 +33,7 @@ def main():
     ap.add_argument("--walltimes", nargs="*", help="files of '<name> <seconds> s' lines")
     args = ap.parse_args()
     times = load_walltimes(args.walltimes)
-    print("| env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | best attack | KL certificate | train / sweep wall time |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    rows = []
     for path in args.sweeps:
         try:
             with open(path) as f:
@@ -38,14 +41,41 @@ def main():
         except (OSError, json.JSONDecodeError) as e:
             sys.exit(f"results_table: {path}: {e}")
         name = os.path.basename(os.path.dirname(os.path.abspath(path)))
-        t = times.get((name, "train")), times.get((name, "sweep"))
-        wall = " / ".join(f"{x} s" if x else "-" for x in t)
         for eps, r in s["results"].items():
-            c = r.get("certificate") or {}
-            cert = f"{c['mean']:.4g}" if c.get("mean") is not None else "-"
-            cells = " | ".join(f"{r[k]['mean']:.0f} +- {r[k]['std']:.0f}" for k in ("natural", "critic", "random", "mad", "rs", "rs_mad"))
-            print(f"| {s['env']} | {s['algorithm']} | {eps} | {cells} | {r['best_attack']['mean']:.0f} | {cert} | {wall} |")
+            rows.append((name, s, eps, r))
+    print("| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | best attack | KL certificate | train / sweep wall time |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, s, eps, r in rows:
+        train = times.get((name, "train"))
+        sweep = s.get("wall_seconds")
+        wall = f"{f'{train} s' if train else '-'} / {f'{sweep:.0f} s' if sweep else '-'}"
+        c = r.get("certificate") or {}
+        cert = f"{c['mean']:.4g}" if c.get("mean") is not None else "-"
+        cells = " | ".join(f"{r[k]['mean']:.0f} +- {r[k]['std']:.0f}" for k in ("natural", "critic", "random", "mad", "rs", "rs_mad"))
+        print(f"| {name} | {s['env']} | {s['algorithm']} | {eps} | {cells} | {r['best_attack']['mean']:.0f} | {cert} | {wall} |")
 
+    def ppo_median(env, eps, key):
+        values = [key(r) for _, s, e, r in rows if s["env"] == env and e == eps and s["algorithm"] == "ppo"]
+        return statistics.median(values) if values else None
+
+    targets = []
+    for name, s, eps, r in rows:
+        if s["algorithm"] == "ppo":
+            continue
+        natural = ppo_median(s["env"], eps, lambda r: r["natural"]["mean"])
+        best = ppo_median(s["env"], eps, lambda r: r["best_attack"]["mean"])
+        kl = ppo_median(s["env"], eps, lambda r: (r.get("certificate") or {}).get("mean"))
+        if natural is None:
+            continue
+        cert = (r.get("certificate") or {}).get("mean")
+        targets.append(f"| {name} | {s['env']} | {eps} | {r['natural']['mean'] / natural:.2f} | "
+                       f"{r['best_attack']['mean'] / best:.2f} | "
+                       f"{f'{kl / cert:.0f}' if kl and cert else '-'} |")
+    if targets:
+        print()
+        print("| run | env | eps | natural / PPO's (target >= 0.9) | best attack / PPO's (target >= 1.5) | PPO's KL / KL (target >= 10) |")
+        print("|---|---|---|---|---|---|")
+        print("\n".join(targets))
 
 if __name__ == "__main__":
     main()
