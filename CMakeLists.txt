@@ -163,6 +163,7 @@ if(CATKIN_ENABLE_TESTING)
       attacks/test_ball_search
       algorithms/test_ppo
       algorithms/test_robust_sarsa
+      common/test_cli
       common/test_config
       common/test_rng
       common/test_stats
@@ -186,6 +187,16 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(ros/test_conversions)
   target_link_libraries(ros_test_conversions sa_rl_ros)
 
+  # Every launch file parses, with the args a user must give.
+  find_package(roslaunch REQUIRED)
+  foreach(f train actor adversary certifier)
+    roslaunch_add_file_check(launch/${f}.launch)
+  endforeach()
+  roslaunch_add_file_check(launch/evaluate.launch checkpoint:=/tmp/run env:=Hopper-v3 out:=/tmp/eval)
+  roslaunch_add_file_check(launch/rs_train.launch checkpoint:=/tmp/run env:=Hopper-v3
+    out:=/tmp/critic.json)
+  roslaunch_add_file_check(launch/multihost.launch address:=10.0.0.2 env_loader:=/opt/env.sh)
+
   # Node tests: rostest starts the real nodes from test/ros/<node>.test beside the test node.
   find_package(rostest REQUIRED)
   add_rostest_gtest(ros_test_adversary_node test/ros/adversary.test test/ros/test_adversary_node.cpp)
@@ -208,7 +219,7 @@ if(CATKIN_ENABLE_TESTING)
 
   # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
   # runs the executable whose path it gets as TOOL_PATH.
-  foreach(tool samdp_solve sarl_env certify_tool)
+  foreach(tool samdp_solve sarl_env certify_tool rs_train)
     sa_rl_add_gtest(tools/test_${tool})
     target_compile_definitions(tools_test_${tool} PRIVATE TOOL_PATH="$<TARGET_FILE:${tool}>")
     add_dependencies(tools_test_${tool} ${tool})

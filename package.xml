@@ -28,6 +28,7 @@
 
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>roslaunch</test_depend>
   <test_depend>benchmark</test_depend>
 
   <exec_depend>python3-matplotlib</exec_depend>

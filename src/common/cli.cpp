@@ -23,6 +23,8 @@ const OptionSpec& CommandLine::spec(const std::string& name) const {
 bool CommandLine::parse(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string arg = argv[i];
+    // roslaunch appends remapping arguments (__name:=..., __log:=...) to every node it starts.
+    if (arg.rfind("__", 0) == 0 && arg.find(":=") != std::string::npos) continue;
     if (arg == "--help" || arg == "-h") {
       std::cout << usage();
       return false;

@@ -1,6 +1,10 @@
 // rs_train: trains the Robust Sarsa critic Q_RS(s, a) of a frozen policy (the seed appendix's
 // Algorithm 4) and saves it for the rs and rs_mad attacks; one critic serves many attack runs.
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -48,6 +52,21 @@ int run(int argc, char** argv) {
     throw InputError("option --steps: expected a multiple of 4, >= 64");
   if (!(seed >= 0)) throw InputError("option --seed: expected an integer >= 0");
   envs::make_env(env);  // an unknown task fails here, naming the registered ones
+  {
+    std::ifstream state(dir + "/state.json");
+    if (state) {
+      const nlohmann::json s = nlohmann::json::parse(state, nullptr, false);
+      if (s.is_object() && s.contains("env") && s["env"] != env)
+        throw InputError("option --env " + env + ": the checkpoint was trained on " +
+                         s["env"].get<std::string>());
+    }
+  }
+  // The output's directory before the training, so that a bad path loses no work.
+  const std::filesystem::path out_dir = std::filesystem::absolute(out).parent_path();
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || access(out_dir.c_str(), W_OK) != 0)
+    throw InputError("option --out " + out + ": cannot write in " + out_dir.string());
   const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");
   if (!policy.observation_filter ||
       static_cast<int>(policy.log_std.size()) != policy.network.output_size())

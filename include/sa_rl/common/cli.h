@@ -1,6 +1,7 @@
 #pragma once
 
-// Command-line options for the package's tools: `--name value` and `--flag`. Unknown options,
+// Command-line options for the package's tools: `--name value` and `--flag` (ROS remapping
+// arguments such as `__name:=x`, which roslaunch appends, are skipped). Unknown options,
 // missing values and bad numbers throw InputError naming the option and what it accepts.
 
 #include <functional>

@@ -1,0 +1,83 @@
+// Runs rs_train as a user would, on the committed pendulum checkpoint.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "sa_rl/nn/network_json.h"
+#include "tool_runner.h"
+
+namespace sa_rl {
+namespace {
+
+using Result = sa_rl::test::ToolResult;
+
+const std::string kCheckpoint = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
+
+Result run(const std::string& args) { return sa_rl::test::run_tool(TOOL_PATH, args); }
+
+class RsTrainTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        std::filesystem::temp_directory_path() / ("sa_rl_rs_train_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(RsTrainTest, WritesACriticOverStateAndActionAndAReport) {
+  // The output's directory does not exist yet: rs_train makes it.
+  const std::string out = (dir_ / "critics" / "q.json").string();
+  const Result r = run("--checkpoint " + kCheckpoint +
+                       " --env InvertedPendulum-v2 --eps 0.1 --lambda 3 --iterations 3 --steps 256 "
+                       "--seed 4 --out " +
+                       out + " __name:=rs_train __log:=/tmp/ignored.log");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("wrote " + out), std::string::npos) << r.out;
+  const nn::NetworkFile q = nn::load_network_file(out);
+  EXPECT_EQ(q.network.input_size(), 4 + 1);  // pendulum: 4 observations, 1 action
+  EXPECT_EQ(q.network.output_size(), 1);
+  std::ifstream in(out + ".report.json");
+  const nlohmann::json report = nlohmann::json::parse(in);
+  EXPECT_EQ(report["env"], "InvertedPendulum-v2");
+  EXPECT_DOUBLE_EQ(report["eps"].get<double>(), 0.1);
+  EXPECT_DOUBLE_EQ(report["lambda"].get<double>(), 3.0);
+  EXPECT_EQ(report["seed"], 4);
+  EXPECT_EQ(report["td_loss"].size(), 3u);
+  EXPECT_EQ(report["robust_loss"].size(), 3u);
+  for (const auto& f : std::filesystem::directory_iterator(dir_ / "critics"))
+    EXPECT_EQ(f.path().string().find(".tmp"), std::string::npos) << f.path() << " left behind";
+}
+
+TEST_F(RsTrainTest, BadInputIsRefusedBeforeTraining) {
+  const std::string out = (dir_ / "q.json").string();
+  const struct {
+    std::string args, message;
+  } cases[] = {
+      {"--env Hopper-v3",
+       "option --env Hopper-v3: the checkpoint was trained on InvertedPendulum-v2"},
+      {"--env Nope-v0", "Nope-v0"},
+      {"--env InvertedPendulum-v2 --eps -1", "option --eps: expected a number >= 0"},
+      {"--env InvertedPendulum-v2 --steps 30", "option --steps"},
+      {"--env InvertedPendulum-v2 --iterations 0", "option --iterations"},
+  };
+  for (const auto& c : cases) {
+    const Result r = run("--checkpoint " + kCheckpoint + " --out " + out + " " + c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << c.args << "\n" << r.out;
+    EXPECT_FALSE(std::filesystem::exists(out)) << c.args;
+  }
+  const Result unwritable =
+      run("--checkpoint " + kCheckpoint + " --env InvertedPendulum-v2 --out /proc/sa_rl/q.json");
+  EXPECT_EQ(unwritable.exit_code, 2) << unwritable.out;
+  EXPECT_NE(unwritable.out.find("option --out /proc/sa_rl/q.json: cannot write in /proc/sa_rl"),
+            std::string::npos)
+      << unwritable.out;
+}
+
+}  // namespace
+}  // namespace sa_rl
