@@ -51,7 +51,12 @@ def main():
         wall = f"{f'{train} s' if train else '-'} / {f'{sweep:.0f} s' if sweep else '-'}"
         c = r.get("certificate") or {}
         cert = f"{c['mean']:.4g}" if c.get("mean") is not None else "-"
-        cells = " | ".join(f"{r[k]['mean']:.0f} +- {r[k]['std']:.0f}" for k in ("natural", "critic", "random", "mad", "rs", "rs_mad"))
+        def cell(k):
+            text = f"{r[k]['mean']:.0f} +- {r[k]['std']:.0f}"
+            if k == "rs" and "sarsa_eps" in r[k]:  # the best critic of the grid
+                text += f" ({r[k]['sarsa_eps']:g}, {r[k]['lambda']:g})"
+            return text
+        cells = " | ".join(cell(k) for k in ("natural", "critic", "random", "mad", "rs", "rs_mad"))
         print(f"| {name} | {s['env']} | {s['algorithm']} | {eps} | {cells} | {r['best_attack']['mean']:.0f} | {cert} | {wall} |")
 
     def ppo_median(env, eps, key):
