@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# Table 1's experiment in one command: for every (env, agent, seed), train through train.launch
+# (skipped when OUT/runs/<run> already holds the final checkpoint), sweep every attack through
+# attack_sweep.py (--resume: what is written is kept), then one table of all runs and the
+# targets (scripts/results_table.py) in OUT/table1.md. Runs go JOBS at a time, each with a ROS
+# master of its own; every command is appended to OUT/commands.txt, wall times to
+# OUT/runs/walltimes.txt.
+#
+#   ./sarl run reproduce_table1.sh [--envs "Hopper-v3 Walker2d-v3"] [--agents "ppo sa_ppo_sgld sa_ppo_convex"]
+#       [--seeds "0"] [--jobs 2] [--iterations N] [--out out] [--sweep-args "..."]
+#
+# --iterations overrides the reference's (976 for Hopper and Walker2d, 4882 for Humanoid);
+# --sweep-args goes to attack_sweep.py (e.g. "--episodes 5 --sarsa-eps 0.05 --sarsa-lambda 1").
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+PY=/usr/bin/python3
+ENVS="Hopper-v3 Walker2d-v3"
+AGENTS="ppo sa_ppo_sgld sa_ppo_convex"
+SEEDS="0"
+JOBS=2
+ITERATIONS=""
+OUT="$ROOT/out"
+SWEEP_ARGS=""
+die() { echo "reproduce_table1: $*" >&2; exit 2; }
+while [ $# -gt 0 ]; do
+  [ $# -ge 2 ] || die "$1 needs a value"
+  case "$1" in
+    --envs) ENVS="$2" ;;
+    --agents) AGENTS="$2" ;;
+    --seeds) SEEDS="$2" ;;
+    --jobs) JOBS="$2" ;;
+    --iterations) ITERATIONS="$2" ;;
+    --out) OUT="$2" ;;
+    --sweep-args) SWEEP_ARGS="$2" ;;
+    *) die "unknown option $1 (options: --envs, --agents, --seeds, --jobs, --iterations, --out, --sweep-args)" ;;
+  esac
+  shift 2
+done
+# Everything checked before anything runs.
+for env in $ENVS; do
+  case "$env" in
+    Hopper-v3 | Walker2d-v3 | Humanoid-v3 | InvertedPendulum-v2) ;;
+    *) die "--envs: $env has no attack budget here (Hopper-v3, Walker2d-v3, Humanoid-v3, InvertedPendulum-v2)" ;;
+  esac
+  for agent in $AGENTS; do
+    case "$agent" in
+      ppo) config="$ROOT/config/ppo/$env.yaml" ;;
+      sa_ppo_sgld | sa_ppo_convex) config="$ROOT/config/$agent/$env.yaml" ;;
+      *) die "--agents: $agent is not one of ppo, sa_ppo_sgld, sa_ppo_convex" ;;
+    esac
+    [ -f "$config" ] || die "--agents $agent on $env: no config ($config)"
+  done
+done
+for seed in $SEEDS; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not an integer >= 0"; done
+[[ "$JOBS" =~ ^[1-9][0-9]*$ ]] || die "--jobs: $JOBS is not an integer >= 1"
+[ -z "$ITERATIONS" ] || [[ "$ITERATIONS" =~ ^[1-9][0-9]*$ ]] || die "--iterations: $ITERATIONS is not an integer >= 1"
+mkdir -p "$OUT/runs" "$OUT/sweeps"
+OUT="$(cd "$OUT" && pwd)"
+
+free_port() { $PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts"; }
+
+# one_run ENV AGENT SEED: train unless done, then sweep.
+one_run() {
+  local env="$1" agent="$2" seed="$3"
+  local short eps iterations algo solver
+  short="$(echo "${env%%-*}" | tr '[:upper:]' '[:lower:]')"
+  short="${short/walker2d/walker}"
+  case "$env" in
+    Walker2d-v3) eps=0.05 iterations=976 ;;
+    Humanoid-v3) eps=0.075 iterations=4882 ;;
+    InvertedPendulum-v2) eps=0.3 iterations=100 ;;
+    *) eps=0.075 iterations=976 ;;
+  esac
+  iterations="${ITERATIONS:-$iterations}"
+  algo=ppo solver=sgld
+  case "$agent" in sa_ppo_*) algo=sa_ppo solver="${agent#sa_ppo_}" ;; esac
+  local name="${agent}_${short}_seed${seed}"
+  local run="$OUT/runs/$name" port
+  port="$(free_port)"
+  if [ "$($PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("iteration"))' "$run/state.json" 2>/dev/null)" != "$iterations" ]; then
+    local cmd=(roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver"
+      steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" exit_when_done:=true out_dir:="$run")
+    echo "${cmd[*]}" >>"$OUT/commands.txt"
+    local start=$SECONDS
+    "${cmd[@]}" >"$OUT/runs/$name.log" 2>&1 || { echo "reproduce_table1: training $name failed (log: $OUT/runs/$name.log)" >&2; return 1; }
+    echo "$name $((SECONDS - start)) s rc=0" >>"$OUT/runs/walltimes.txt"
+    echo "trained $name: $((SECONDS - start)) s"
+  fi
+  # shellcheck disable=SC2206
+  local sweep=($PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$run" --env "$env" --eps "$eps"
+    --seed 0 --out "$OUT/sweeps/$name" --resume $SWEEP_ARGS)
+  echo "${sweep[*]}" >>"$OUT/commands.txt"
+  "${sweep[@]}" >"$OUT/sweeps/$name.log" 2>&1 || { echo "reproduce_table1: sweep of $name failed (log: $OUT/sweeps/$name.log)" >&2; return 1; }
+  echo "swept $name: $(tail -n 1 "$OUT/sweeps/$name.log" | sed 's/.*Wall time/wall time/')"
+}
+
+failed=0
+for seed in $SEEDS; do
+  for env in $ENVS; do
+    for agent in $AGENTS; do
+      while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || failed=1; done
+      one_run "$env" "$agent" "$seed" &
+    done
+  done
+done
+while [ "$(jobs -rp | wc -l)" -gt 0 ]; do wait -n || failed=1; done
+
+sweeps=("$OUT"/sweeps/*/sweep.json)
+$PY "$ROOT/scripts/results_table.py" "${sweeps[@]}" --walltimes "$OUT/runs/walltimes.txt" >"$OUT/table1.md.tmp"
+mv "$OUT/table1.md.tmp" "$OUT/table1.md"
+cat "$OUT/table1.md"
+[ "$failed" = 0 ] || { echo "reproduce_table1: some runs failed (see above)" >&2; exit 1; }
