@@ -6,7 +6,8 @@ env, algorithm, natural reward, critic, random, MAD, RS, RS+MAD, best attack, th
 the training wall time when --walltimes gives the files it was appended to ("<name> <seconds> s
 ...") and the sweep's wall time (sweep.json's wall_seconds). Then, against the paper's targets,
 each SA-PPO row's natural and best-attack reward over PPO's and PPO's KL certificate over its
-own, PPO being the median over the PPO runs of the same env and eps among the SWEEPs.
+own, PPO being the median over the PPO runs of the same env and eps among the SWEEPs; for agents
+with several runs (seeds), also their medians.
 """
 import statistics
 import argparse
@@ -63,20 +64,37 @@ def main():
         values = [key(r) for _, s, e, r in rows if s["env"] == env and e == eps and s["algorithm"] == "ppo"]
         return statistics.median(values) if values else None
 
+    def ratios(label, env, eps, natural, best, cert):
+        p_natural = ppo_median(env, eps, lambda r: r["natural"]["mean"])
+        p_best = ppo_median(env, eps, lambda r: r["best_attack"]["mean"])
+        p_kl = ppo_median(env, eps, lambda r: (r.get("certificate") or {}).get("mean"))
+        if p_natural is None:
+            return None
+        kl = f"{p_kl / cert:.0f}" if p_kl and cert else "-"
+        return f"| {label} | {env} | {eps} | {natural / p_natural:.2f} | {best / p_best:.2f} | {kl} |"
+
     targets = []
+    groups = {}
     for name, s, eps, r in rows:
         if s["algorithm"] == "ppo":
             continue
-        natural = ppo_median(s["env"], eps, lambda r: r["natural"]["mean"])
-        best = ppo_median(s["env"], eps, lambda r: r["best_attack"]["mean"])
-        kl = ppo_median(s["env"], eps, lambda r: (r.get("certificate") or {}).get("mean"))
-        if natural is None:
-            continue
         cert = (r.get("certificate") or {}).get("mean")
-        targets.append(f"| {name} | {s['env']} | {eps} | {r['natural']['mean'] / natural:.2f} | "
-                       f"{r['best_attack']['mean'] / best:.2f} | "
-                       f"{f'{kl / cert:.0f}' if kl and cert else '-'} |")
+        line = ratios(name, s["env"], eps, r["natural"]["mean"], r["best_attack"]["mean"], cert)
+        if line:
+            targets.append(line)
+            groups.setdefault((s["algorithm"], s["env"], eps), []).append(r)
+    # Medians over the runs (seeds) of each agent, as the paper reports agents.
+    for (algorithm, env, eps), rs in sorted(groups.items()):
+        if len(rs) < 2:
+            continue
+        certs = [(r.get("certificate") or {}).get("mean") for r in rs]
+        targets.append(ratios(f"{algorithm}: median of {len(rs)} runs", env, eps,
+                              statistics.median(r["natural"]["mean"] for r in rs),
+                              statistics.median(r["best_attack"]["mean"] for r in rs),
+                              statistics.median(certs) if None not in certs else None))
     if targets:
+        print()
+        print("SA-PPO against PPO (PPO: the median over its runs of the same env and eps):")
         print()
         print("| run | env | eps | natural / PPO's (target >= 0.9) | best attack / PPO's (target >= 1.5) | PPO's KL / KL (target >= 10) |")
         print("|---|---|---|---|---|---|")
