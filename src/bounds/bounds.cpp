@@ -102,16 +102,12 @@ void signed_product_backward(const T* __restrict l, const T* __restrict pos,
   }
 }
 
-// The CROWN passes bound both sides at once: each sample owns K rows of coefficients, the first
-// `split` of them for lower bounds and the rest for upper bounds, which take the two lines the
-// other way round. Row r uses (pos, neg) if r % K < split, else (neg, pos).
-
 // Backward of out = lambda * (lambda >= 0 ? pos : neg), elementwise (g: rows x n) or summed
 // over each row (g: rows x 1), pos and neg being parts of the packed lines. The two operations
 // below share it.
 template <typename T>
 void relax_backward(Tape<T>& tp, Var<T> lambda, const Lines<T>& lines, Index pos, Index neg,
-                    Index k, Index split, const Mat<T>& g) {
+                    Index k, const Mat<T>& g) {
   const Mat<T>& l = tp.value(lambda);
   const Mat<T>& packed = tp.value(lines.packed);
   const Index n = lines.n;
@@ -122,13 +118,12 @@ void relax_backward(Tape<T>& tp, Var<T> lambda, const Lines<T>& lines, Index pos
   Eigen::Matrix<T, 1, Eigen::Dynamic> gr(l.cols());
   for (Index r = 0; r < l.rows(); ++r) {
     const Index i = r / k;
-    const Index p = r % k < split ? pos : neg, q = r % k < split ? neg : pos;
     if (summed) gr.setConstant(g(r, 0));
     const T* g_row = summed ? gr.data() : g.row(r).data();
-    signed_product_backward(l.row(r).data(), packed.row(i).data() + p * n,
-                            packed.row(i).data() + q * n, g_row,
-                            want_l ? gl.row(r).data() : nullptr, gpacked.row(i).data() + p * n,
-                            gpacked.row(i).data() + q * n, n);
+    signed_product_backward(l.row(r).data(), packed.row(i).data() + pos * n,
+                            packed.row(i).data() + neg * n, g_row,
+                            want_l ? gl.row(r).data() : nullptr, gpacked.row(i).data() + pos * n,
+                            gpacked.row(i).data() + neg * n, n);
   }
   if (want_l) tp.accumulate(lambda, gl);
   tp.accumulate(lines.packed, gpacked);
@@ -136,43 +131,39 @@ void relax_backward(Tape<T>& tp, Var<T> lambda, const Lines<T>& lines, Index pos
 
 // out(r, j) = lambda(r, j) * (lambda(r, j) >= 0 ? pos(r / K, j) : neg(r / K, j))
 template <typename T>
-Var<T> relax_lambda(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, Index k,
-                    Index split) {
+Var<T> relax_lambda(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, Index k) {
   const Mat<T>& lv = lambda.value();
   const Mat<T>& pv = lines.packed.value();
   const Index n = lines.n;
   Mat<T> out(lv.rows(), lv.cols());
   for (Index r = 0; r < lv.rows(); ++r) {
-    const Index p = r % k < split ? pos : neg, q = r % k < split ? neg : pos;
-    signed_product(lv.row(r).data(), pv.row(r / k).data() + p * n, pv.row(r / k).data() + q * n,
+    signed_product(lv.row(r).data(), pv.row(r / k).data() + pos * n, pv.row(r / k).data() + neg * n,
                    out.row(r).data(), n);
   }
   return lambda.tape->record(
       std::move(out), {lambda, lines.packed},
-      [lambda, lines, pos, neg, k, split](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-        relax_backward(tp, lambda, lines, pos, neg, k, split, g);
+      [lambda, lines, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+        relax_backward(tp, lambda, lines, pos, neg, k, g);
       });
 }
 
 // out(r) = sum_j lambda(r, j) * (lambda(r, j) >= 0 ? pos(r / K, j) : neg(r / K, j))
 template <typename T>
-Var<T> relax_bias(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, Index k,
-                  Index split) {
+Var<T> relax_bias(Var<T> lambda, const Lines<T>& lines, Index pos, Index neg, Index k) {
   const Mat<T>& lv = lambda.value();
   const Mat<T>& pv = lines.packed.value();
   const Index n = lines.n;
   Mat<T> out(lv.rows(), 1);
   Eigen::Matrix<T, 1, Eigen::Dynamic> terms(n);
   for (Index r = 0; r < lv.rows(); ++r) {
-    const Index p = r % k < split ? pos : neg, q = r % k < split ? neg : pos;
-    signed_product(lv.row(r).data(), pv.row(r / k).data() + p * n, pv.row(r / k).data() + q * n,
+    signed_product(lv.row(r).data(), pv.row(r / k).data() + pos * n, pv.row(r / k).data() + neg * n,
                    terms.data(), n);
     out(r, 0) = terms.sum();
   }
   return lambda.tape->record(
       std::move(out), {lambda, lines.packed},
-      [lambda, lines, pos, neg, k, split](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-        relax_backward(tp, lambda, lines, pos, neg, k, split, g);
+      [lambda, lines, pos, neg, k](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+        relax_backward(tp, lambda, lines, pos, neg, k, g);
       });
 }
 
@@ -448,93 +439,101 @@ class Propagator {
         continue;
       }
       const Index n = layers_[j].w.rows();
-      // Coefficients of z_j on h_{j-1}: W_j for every sample, once per side.
-      Var<T> lambda = nn::tile_rows(layers_[j].w, 2 * batch_);
-      Var<T> bias = nn::tile_rows(layers_[j].b_col, 2 * batch_);
-      const Var<T> both = nn::reshape(backward(j, lambda, bias, n, crown_), batch_, 2 * n);
-      crown_.push_back({nn::slice_cols(both, 0, n), nn::slice_cols(both, n, n)});
+      // Coefficients of z_j on h_{j-1}: W_j for every sample.
+      Var<T> lambda = nn::tile_rows(layers_[j].w, batch_);
+      Var<T> bias = nn::tile_rows(layers_[j].b_col, batch_);
+      Var<T> upper = backward(j, lambda, bias, n, true, crown_);
+      Var<T> lower = backward(j, lambda, bias, n, false, crown_);
+      crown_.push_back({nn::reshape(lower, batch_, n), nn::reshape(upper, batch_, n)});
     }
   }
 
   OutputBounds<T> ibp_output(const Specification<T>* spec) {
     if (ibp_.empty()) run_ibp();
     if (spec == nullptr) return {ibp_output_.lower, ibp_output_.upper};
+    Var<T> c = spec_matrix(*spec);
     const Index k = spec->rows_per_sample;
     // The output interval packed as [lower | upper]: parts 0 and 1.
     const Lines<T> interval{concat_cols(ibp_output_.lower, ibp_output_.upper),
                             ibp_output_.lower.cols()};
-    const Var<T> both =
-        nn::reshape(relax_bias(stacked_spec(*spec), interval, 0, 1, 2 * k, k), batch_, 2 * k);
-    return {nn::slice_cols(both, 0, k), nn::slice_cols(both, k, k)};
+    Var<T> lower = relax_bias(c, interval, 0, 1, k);
+    Var<T> upper = relax_bias(c, interval, 1, 0, k);
+    return {nn::reshape(lower, batch_, k), nn::reshape(upper, batch_, k)};
   }
 
   // The output by a backward pass using `pre` as pre-activation intervals.
   OutputBounds<T> crown_output(const Specification<T>* spec, const std::vector<Interval<T>>& pre) {
     const int last = num_layers() - 1;
     const Index outputs = layers_[last].w.rows();
-    const Index k = spec == nullptr ? outputs : spec->rows_per_sample;
-    Var<T> lambda =
-        spec == nullptr
-            ? tape_.constant(Mat<T>::Identity(outputs, outputs).replicate(2 * batch_, 1))
-            : stacked_spec(*spec);
-    Var<T> bias = tape_.constant(Mat<T>::Zero(lambda.rows(), 1));
-    relax(last, lambda, bias, 2 * k, pre);
-    bias = bias + nn::matmul(lambda, layers_[last].b_col);
-    lambda = nn::matmul(lambda, layers_[last].w);
-    const Var<T> both = nn::reshape(backward(last, lambda, bias, k, pre), batch_, 2 * k);
-    return {nn::slice_cols(both, 0, k), nn::slice_cols(both, k, k)};
+    Var<T> c;
+    Index k;
+    if (spec == nullptr) {
+      c = tape_.constant(Mat<T>::Identity(outputs, outputs).replicate(batch_, 1));
+      k = outputs;
+    } else {
+      c = spec_matrix(*spec);
+      k = spec->rows_per_sample;
+    }
+    Var<T> bounds[2];
+    for (int side = 0; side < 2; ++side) {
+      const bool upper = side == 1;
+      Var<T> lambda = c;
+      Var<T> bias = tape_.constant(Mat<T>::Zero(c.rows(), 1));
+      relax(last, lambda, bias, k, upper, pre);
+      bias = bias + nn::matmul(lambda, layers_[last].b_col);
+      lambda = nn::matmul(lambda, layers_[last].w);
+      bounds[side] = nn::reshape(backward(last, lambda, bias, k, upper, pre), batch_, k);
+    }
+    return {bounds[0], bounds[1]};
   }
 
   const std::vector<Interval<T>>& ibp_intervals() const { return ibp_; }
   const std::vector<Interval<T>>& crown_intervals() const { return crown_; }
 
  private:
-  // The specification's rows twice per sample (lower-bound rows, then upper-bound rows).
-  Var<T> stacked_spec(const Specification<T>& spec) {
+  Var<T> spec_matrix(const Specification<T>& spec) {
     const Index outputs = layers_.back().w.rows();
     if (spec.matrix.cols() != outputs || spec.rows_per_sample <= 0) {
       throw std::invalid_argument("bounds: specification has " +
                                   std::to_string(spec.matrix.cols()) + " columns for " +
                                   std::to_string(outputs) + " outputs");
     }
-    const Index k = spec.rows_per_sample;
-    if (!spec.per_sample) return tape_.constant(spec.matrix.replicate(2 * batch_, 1));
-    if (spec.matrix.rows() != batch_ * k) {
-      throw std::invalid_argument("bounds: per-sample specification needs batch * K rows");
+    if (spec.per_sample) {
+      if (spec.matrix.rows() != batch_ * spec.rows_per_sample) {
+        throw std::invalid_argument("bounds: per-sample specification needs batch * K rows");
+      }
+      return tape_.constant(spec.matrix);
     }
-    Mat<T> stacked(2 * batch_ * k, spec.matrix.cols());
-    for (Index i = 0; i < batch_; ++i) {
-      stacked.middleRows(2 * i * k, k) = spec.matrix.middleRows(i * k, k);
-      stacked.middleRows((2 * i + 1) * k, k) = spec.matrix.middleRows(i * k, k);
-    }
-    return tape_.constant(std::move(stacked));
+    return tape_.constant(spec.matrix.replicate(batch_, 1));
   }
 
-  // Passes the coefficients through activation i (pre-activation intervals pre[i]); k rows
-  // per sample, the first half for lower bounds.
-  void relax(int i, Var<T>& lambda, Var<T>& bias, Index k, const std::vector<Interval<T>>& pre) {
+  // Passes the coefficients through activation i (pre-activation intervals pre[i]).
+  void relax(int i, Var<T>& lambda, Var<T>& bias, Index k, bool upper,
+             const std::vector<Interval<T>>& pre) {
     if (layers_[i].act == Activation::kIdentity) return;
     const Lines<T>& lines = lines_for(i, pre);
-    // For a lower bound, positive coefficients take the lower line and negative ones the upper
-    // line; for an upper bound, the other way round.
-    bias = bias + relax_bias(lambda, lines, kLowerBias, kUpperBias, k, k / 2);
-    lambda = relax_lambda(lambda, lines, kLowerSlope, kUpperSlope, k, k / 2);
+    // For an upper bound, positive coefficients take the upper line; for a lower bound, the
+    // lower one.
+    const Index pos_slope = upper ? kUpperSlope : kLowerSlope;
+    const Index neg_slope = upper ? kLowerSlope : kUpperSlope;
+    const Index pos_bias = upper ? kUpperBias : kLowerBias;
+    const Index neg_bias = upper ? kLowerBias : kUpperBias;
+    bias = bias + relax_bias(lambda, lines, pos_bias, neg_bias, k);
+    lambda = relax_lambda(lambda, lines, pos_slope, neg_slope, k);
   }
 
-  // lambda, bias: coefficients on h_{j-1} (the input of affine layer j), 2k rows per sample (k
-  // for the lower bounds, then k for the upper ones). Goes down to the input and concretizes
-  // over the box.
-  Var<T> backward(int j, Var<T> lambda, Var<T> bias, Index k, const std::vector<Interval<T>>& pre) {
+  // lambda, bias: coefficients on h_{j-1} (the input of affine layer j). Goes down to the input
+  // and concretizes over the box.
+  Var<T> backward(int j, Var<T> lambda, Var<T> bias, Index k, bool upper,
+                  const std::vector<Interval<T>>& pre) {
     for (int i = j - 1; i >= 0; --i) {
-      relax(i, lambda, bias, 2 * k, pre);
+      relax(i, lambda, bias, k, upper, pre);
       bias = bias + nn::matmul(lambda, layers_[i].b_col);
       lambda = nn::matmul(lambda, layers_[i].w);
     }
-    Var<T> at_center = row_dot_repeated(lambda, center_, 2 * k);
-    Var<T> spread = row_dot_repeated(nn::abs(lambda), radius_, 2 * k);
-    Mat<T> sign(lambda.rows(), 1);
-    for (Index r = 0; r < sign.rows(); ++r) sign(r, 0) = r % (2 * k) < k ? T(-1) : T(1);
-    return at_center + spread * tape_.constant(std::move(sign)) + bias;
+    Var<T> at_center = row_dot_repeated(lambda, center_, k);
+    Var<T> spread = row_dot_repeated(nn::abs(lambda), radius_, k);
+    return upper ? at_center + spread + bias : at_center - spread + bias;
   }
 
   // The relaxation of activation i for the interval set `pre`, computed once per layer and set
