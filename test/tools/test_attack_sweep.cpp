@@ -17,7 +17,7 @@ namespace {
 using nlohmann::json;
 using Result = sa_rl::test::ToolResult;
 
-const std::string kCheckpoint = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
+const std::string kCheckpoint = sa_rl::test::fixture("ppo_pendulum");
 
 Result sweep(const std::string& args) {
   return sa_rl::test::run_tool("/usr/bin/python3 " + std::string(TOOL_PATH), args);
@@ -30,18 +30,14 @@ json read_json(const std::filesystem::path& p) {
 
 class AttackSweepTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() / ("sa_rl_sweep_" + std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
   std::string args() const {
     return "--checkpoint " + kCheckpoint +
            " --env InvertedPendulum-v2 --eps 0.1 0.3 --episodes 2 " +
            "--sarsa-eps 0.05 0.1 --sarsa-lambda 1 --rs-iterations 2 --rs-mad-alpha 0.9 --out " +
            dir_.string();
   }
-  std::filesystem::path dir_;
+  sa_rl::test::ScratchDir scratch_{"sweep"};
+  const std::filesystem::path& dir_ = scratch_.path();
 };
 
 TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {

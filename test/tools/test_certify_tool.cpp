@@ -21,7 +21,6 @@ Result run(const std::string& args) { return sa_rl::test::run_tool(TOOL_PATH, ar
 class CertifyToolTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() / ("sa_rl_certify_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir_);
     Rng rng(1);
     // A Gaussian policy with an observation filter.
@@ -49,10 +48,10 @@ class CertifyToolTest : public ::testing::Test {
       csv << "\n";
     }
   }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string path(const std::string& name) const { return scratch_.file(name); }
 
-  std::filesystem::path dir_;
+  sa_rl::test::ScratchDir scratch_{"certify"};
+  const std::filesystem::path& dir_ = scratch_.path();
   nn::NetworkFile policy_;
   nn::Matrix states_;
 };

@@ -14,19 +14,14 @@ namespace {
 
 using Result = sa_rl::test::ToolResult;
 
-const std::string kCheckpoint = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
+const std::string kCheckpoint = sa_rl::test::fixture("ppo_pendulum");
 
 Result run(const std::string& args) { return sa_rl::test::run_tool(TOOL_PATH, args); }
 
 class RsTrainTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ =
-        std::filesystem::temp_directory_path() / ("sa_rl_rs_train_" + std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::filesystem::path dir_;
+  sa_rl::test::ScratchDir scratch_{"rs_train"};
+  const std::filesystem::path& dir_ = scratch_.path();
 };
 
 TEST_F(RsTrainTest, WritesACriticOverStateAndActionAndAReport) {
