@@ -66,13 +66,16 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
           well_formed = false;
         }
       });
-  // Done when the last iteration's stats arrive (TrainStats is latched, so a test node that
-  // connects late still sees it; it may miss earlier ones, which the checks allow).
+  // Done when the last iteration's stats and the policy it made have both arrived (TrainStats is
+  // latched, so a test node that connects late still sees it; it may miss earlier ones, which the
+  // checks allow). They come on two topics, in either order: the policy can land after the stats.
   const ros::Time deadline = ros::Time::now() + ros::Duration(200);
   for (;;) {
     {
       std::lock_guard<std::mutex> lock(m);
-      if (!stats.empty() && static_cast<int>(stats.back().iteration) >= iterations) break;
+      if (!stats.empty() && static_cast<int>(stats.back().iteration) >= iterations &&
+          !versions.empty() && versions.back() >= static_cast<uint64_t>(iterations))
+        break;
     }
     ASSERT_LT(ros::Time::now(), deadline) << "training did not finish in time";
     ros::Duration(0.1).sleep();
