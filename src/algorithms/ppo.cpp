@@ -214,11 +214,6 @@ void PpoLearner::restore(const GaussianPolicy& policy, const nn::Network& value)
   value_ = value;
 }
 
-namespace {
-
-// The SA-PPO regularizer on `t`: mean over rows of sum_j (mu_j(s*) - mu_j(s))^2 / sigma_j^2 at
-// the SGLD state s*, or the convex upper bound of the same. `mu` is the clean mean on `t`
-// (gradients flow through both terms; sigma is held constant).
 Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Matrix& obs,
                           Var<float> mu, double eps, Regularizer which, double beta,
                           const PpoConfig& c, Rng& rng, std::vector<float>* grad) {
@@ -236,7 +231,7 @@ Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Ma
     const Matrix adv = attacks::maximize_in_ball(
         obs, eps, attacks::gaussian_mean_divergence(policy.mean, mu.value(), policy.log_std), o,
         rng, std::make_pair(-clip, clip));
-    Var<float> d = policy.mean.forward(t, t.constant(adv), grad) - mu;
+    Var<float> d = policy.mean.forward(t, t.constant(adv), grad) - t.constant(mu.value());
     return nn::mean(nn::row_sum(nn::square(d) * t.constant(inv_var.replicate(obs.rows(), 1))));
   }
   const bounds::InputBox<float> box =
@@ -246,8 +241,6 @@ Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Ma
   // gaussian_kl_upper_bound has the KL's 1/2; the reference's regularizer does not.
   return nn::mean(bounds::gaussian_kl_upper_bound(b, mu, t.constant(ls))) * 2.0f;
 }
-
-}  // namespace
 
 double PpoLearner::regularizer_value(const Matrix& states, double eps, Regularizer which,
                                      double beta) {

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
@@ -179,6 +180,39 @@ TEST(SaPpo, SgldRegularizerIsBelowTheConvexUpperBound) {
     EXPECT_LE(crown_ibp, ibp * (1 + 1e-5)) << eps;   // CROWN-IBP is tighter than IBP here
   }
   EXPECT_EQ(learner.regularizer_value(states, 0.0, Regularizer::kSgld), 0.0);
+}
+
+// Where the regularizer's gradient goes: SGLD (as the reference) holds the clean mean constant,
+// so nothing reaches the parameters through mu(s); the convex bound's gradient flows through both.
+TEST(SaPpo, SgldRegularizerHoldsTheCleanMeanConstant) {
+  PpoConfig c;
+  c.hidden = {16};
+  PpoLearner learner(5, 2, c, 3);
+  const GaussianPolicy& policy = learner.policy();
+  Rng rng(8);
+  nn::Matrix obs(32, 5);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.normal());
+  const size_t n = policy.mean.layout().total;
+  auto norm = [](const std::vector<float>& g) {
+    double s = 0;
+    for (float v : g) s += static_cast<double>(v) * v;
+    return std::sqrt(s);
+  };
+  for (Regularizer which : {Regularizer::kSgld, Regularizer::kConvex}) {
+    std::vector<float> through_clean(n, 0.0f), through_perturbed(n, 0.0f);
+    nn::Tape<float> t;
+    nn::Var<float> mu = policy.mean.forward(t, t.constant(obs), &through_clean);
+    nn::Var<float> r =
+        sa_regularizer(t, policy, obs, mu, 0.2, which, 0.5, c, rng, &through_perturbed);
+    t.backward(r);
+    const char* name = which == Regularizer::kSgld ? "sgld" : "convex";
+    EXPECT_GT(r.value()(0, 0), 0) << name;
+    EXPECT_GT(norm(through_perturbed), 0) << name;
+    if (which == Regularizer::kSgld)
+      EXPECT_EQ(norm(through_clean), 0) << name;
+    else
+      EXPECT_GT(norm(through_clean), 1e-3 * norm(through_perturbed)) << name;
+  }
 }
 
 TEST(SaPpo, ConfigReadsTheRegularizerKeys) {

@@ -90,6 +90,18 @@ struct PpoStats {
   double regularizer = 0, robust_eps = 0, regularizer_seconds = 0;
 };
 
+// SA-PPO's regularizer on a minibatch of normalized states `obs`, recorded on `t` (parameter
+// gradients of `policy.mean` into `grad`): the mean over rows of
+// sum_j (mu_j(s') - mu_j(s))^2 / sigma_j^2, sigma held constant.
+// - SGLD: s' is the state the search finds in B(s); the clean mean `mu` is a constant (the
+//   reference detaches it), so the gradient pulls mu(s') toward mu(s) and leaves mu(s) to PPO.
+// - Convex: the upper bound of the same over B(s) (IBP weight `beta`); the gradient flows through
+//   `mu` too, as in the reference.
+nn::Var<float> sa_regularizer(nn::Tape<float>& t, const GaussianPolicy& policy,
+                              const nn::Matrix& obs, nn::Var<float> mu, double eps,
+                              Regularizer which, double beta, const PpoConfig& config, Rng& rng,
+                              std::vector<float>* grad);
+
 class PpoLearner {
  public:
   PpoLearner(int observation_size, int action_size, const PpoConfig& config, uint64_t seed);
