@@ -47,6 +47,7 @@ catkin_package(
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
+  src/algorithms/checkpoint.cpp
   src/algorithms/gae.cpp
   src/algorithms/minibatches.cpp
   src/algorithms/ppo.cpp
@@ -89,7 +90,6 @@ add_library(sa_rl_ros
   src/ros/actor.cpp
   src/ros/adversary.cpp
   src/ros/certifier.cpp
-  src/ros/checkpoint.cpp
   src/ros/conversions.cpp
   src/ros/evaluator.cpp
   src/ros/learner.cpp
@@ -158,6 +158,7 @@ if(CATKIN_ENABLE_TESTING)
   endfunction()
 
   foreach(t
+      algorithms/test_checkpoint
       algorithms/test_gae
       attacks/test_attack
       attacks/test_ball_search

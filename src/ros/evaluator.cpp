@@ -8,12 +8,12 @@
 
 #include "sa_rl/Certify.h"
 #include "sa_rl/PolicyParams.h"
+#include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
-#include "sa_rl/ros/checkpoint.h"
 
 namespace sa_rl::ros_bridge {
 
@@ -59,7 +59,7 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   std::string checkpoint_env;
   try {
-    Checkpoint c = read_checkpoint(checkpoint_);
+    algorithms::Checkpoint c = algorithms::read_checkpoint(checkpoint_);
     policy_ = std::move(c.policy);
     checkpoint_env = c.env;
   } catch (const InputError& e) {

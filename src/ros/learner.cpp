@@ -6,11 +6,11 @@
 
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
-#include "sa_rl/ros/checkpoint.h"
 
 namespace sa_rl::ros_bridge {
 
@@ -297,7 +297,7 @@ std::string LearnerNode::save(const std::string& dir) {
 }
 
 void LearnerNode::load(const std::string& dir) {
-  const Checkpoint checkpoint = read_checkpoint(dir);
+  const algorithms::Checkpoint checkpoint = algorithms::read_checkpoint(dir);
   const nlohmann::json& state = checkpoint.state;
   const nn::NetworkFile& policy = checkpoint.policy.policy;
   nlohmann::json optimizer;

@@ -4,10 +4,10 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/robust_sarsa.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/cli.h"
@@ -52,27 +52,20 @@ int run(int argc, char** argv) {
     throw InputError("option --steps: expected a multiple of 4, >= 64");
   if (!(seed >= 0)) throw InputError("option --seed: expected an integer >= 0");
   envs::make_env(env);  // an unknown task fails here, naming the registered ones
-  {
-    std::ifstream state(dir + "/state.json");
-    if (state) {
-      const nlohmann::json s = nlohmann::json::parse(state, nullptr, false);
-      if (s.is_object() && s.contains("env") && s["env"] != env)
-        throw InputError("option --env " + env + ": the checkpoint was trained on " +
-                         s["env"].get<std::string>());
-    }
-  }
+  const algorithms::Checkpoint checkpoint = algorithms::read_checkpoint(dir);
+  if (!checkpoint.env.empty() && checkpoint.env != env)
+    throw InputError("option --env " + env + ": the checkpoint was trained on " + checkpoint.env);
   // The output's directory before the training, so that a bad path loses no work.
   const std::filesystem::path out_dir = std::filesystem::absolute(out).parent_path();
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec || access(out_dir.c_str(), W_OK) != 0)
     throw InputError("option --out " + out + ": cannot write in " + out_dir.string());
-  const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");
+  const nn::NetworkFile& policy = checkpoint.policy.policy;
   if (!policy.observation_filter ||
       static_cast<int>(policy.log_std.size()) != policy.network.output_size())
     throw InputError(dir + "/policy.json: expected a Gaussian policy with an observation filter");
-  nn::ObservationFilter filter = *policy.observation_filter;
-  filter.set_frozen(true);
+  const nn::ObservationFilter& filter = *policy.observation_filter;  // frozen by the reader
   algorithms::RobustSarsaReport report;
   const nn::Network q = algorithms::train_robust_sarsa(
       env, {policy.network, policy.log_std}, filter, c, static_cast<uint64_t>(seed), &report);

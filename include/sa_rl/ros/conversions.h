@@ -11,6 +11,7 @@
 #include "sa_rl/ObservationFilterState.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
+#include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/nn/network_json.h"
 
@@ -23,13 +24,7 @@ ObservationFilterState to_msg(const nn::ObservationFilter& filter);
 // The filter for observations of `size` dimensions (frozen).
 nn::ObservationFilter filter_from_msg(const ObservationFilterState& msg, int size);
 
-// A policy version as the nodes hold it.
-struct PolicySnapshot {
-  uint64_t version = 0;
-  std::string algorithm;
-  nn::NetworkFile policy;  // network, log_std, observation filter
-  std::optional<nn::Network> value;
-};
+using algorithms::PolicySnapshot;
 
 PolicyParams to_msg(const PolicySnapshot& snapshot);
 // Checks sizes (log_std per action, filter per observation, value network input), finiteness.

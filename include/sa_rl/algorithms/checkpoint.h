@@ -1,0 +1,32 @@
+#pragma once
+
+// A learner checkpoint directory (README "Checkpoints and file formats"): read by the learner's
+// resume, the evaluator and the tools, so that every reader checks the same things.
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "sa_rl/nn/network_json.h"
+
+namespace sa_rl::algorithms {
+
+// A policy version as the learner publishes it and the nodes and tools hold it.
+struct PolicySnapshot {
+  uint64_t version = 0;
+  std::string algorithm;
+  nn::NetworkFile policy;  // network, log_std, observation filter
+  std::optional<nn::Network> value;
+};
+
+struct Checkpoint {
+  PolicySnapshot policy;  // version and algorithm from state.json; the filter frozen
+  std::string env;        // the task it was trained on ("" if state.json does not say)
+  nlohmann::json state;   // state.json as read
+};
+
+// Throws InputError naming the file and what is wrong. value.json is optional.
+Checkpoint read_checkpoint(const std::string& dir);
+
+}  // namespace sa_rl::algorithms

@@ -1,0 +1,95 @@
+// read_checkpoint on the committed pendulum checkpoint and on broken copies of it.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/common/atomic_file.h"
+#include "sa_rl/common/error.h"
+#include "tool_runner.h"
+
+namespace sa_rl::algorithms {
+namespace {
+
+namespace fs = std::filesystem;
+using test::fixture;
+using test::ScratchDir;
+
+const std::string kCheckpoint = fixture("ppo_pendulum");
+
+// A copy of the fixture with `file` replaced by `text` ("" removes it).
+std::string broken_copy(const ScratchDir& scratch, const std::string& file,
+                        const std::string& text) {
+  fs::create_directories(scratch.path());
+  fs::copy(kCheckpoint, scratch.path(),
+           fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+  if (text.empty())
+    fs::remove(scratch.file(file));
+  else
+    write_file_atomically(scratch.file(file), text);
+  return scratch.path().string();
+}
+
+std::string error_of(const std::string& dir) {
+  try {
+    read_checkpoint(dir);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Checkpoint, ReadsTheLearnersFiles) {
+  const Checkpoint c = read_checkpoint(kCheckpoint);
+  EXPECT_EQ(c.env, "InvertedPendulum-v2");
+  EXPECT_EQ(c.policy.algorithm, "ppo");
+  EXPECT_EQ(c.policy.version, 100u);
+  EXPECT_EQ(c.state["iteration"], 100);
+  EXPECT_EQ(c.policy.policy.network.input_size(), 4);
+  EXPECT_EQ(c.policy.policy.network.output_size(), 1);
+  ASSERT_EQ(c.policy.policy.log_std.size(), 1u);
+  ASSERT_TRUE(c.policy.policy.observation_filter.has_value());
+  // Readers evaluate the policy: its filter must not move with what it sees.
+  EXPECT_TRUE(c.policy.policy.observation_filter->frozen());
+  ASSERT_TRUE(c.policy.value.has_value());
+  EXPECT_EQ(c.policy.value->input_size(), 4);
+}
+
+TEST(Checkpoint, ValueNetworkIsOptional) {
+  ScratchDir scratch("checkpoint_no_value");
+  const Checkpoint c = read_checkpoint(broken_copy(scratch, "value.json", ""));
+  EXPECT_FALSE(c.policy.value.has_value());
+  EXPECT_EQ(c.policy.version, 100u);
+}
+
+TEST(Checkpoint, BrokenFilesAreNamed) {
+  ScratchDir scratch("checkpoint_broken");
+  const std::string dir = scratch.path().string();
+  struct Case {
+    std::string file, text, error;
+  };
+  const std::vector<Case> cases = {
+      {"state.json", "{\"version\": ", "state.json: not valid JSON"},
+      {"state.json", "{\"iteration\": 3}", "state.json: expected an unsigned integer 'version'"},
+      {"state.json", "{\"version\": -1}", "state.json: expected an unsigned integer 'version'"},
+      {"state.json", "[1, 2]", "state.json: expected an unsigned integer 'version'"},
+      {"state.json", "{\"version\": 3, \"env\": 7}",
+       "state.json: expected 'env' to be a task name"},
+      {"state.json", "{\"version\": 3, \"algorithm\": []}",
+       "state.json: expected 'algorithm' to be a name"},
+      {"state.json", "", "state.json: cannot open file"},
+      {"policy.json", "", "policy.json: cannot open file"},
+  };
+  for (const Case& c : cases) {
+    const std::string error = error_of(broken_copy(scratch, c.file, c.text));
+    EXPECT_NE(error.find(c.error), std::string::npos) << c.file << " '" << c.text << "': " << error;
+    EXPECT_NE(error.find(dir), std::string::npos) << error;
+    fs::remove_all(scratch.path());
+  }
+  EXPECT_NE(error_of(scratch.file("absent")).find("not a directory"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sa_rl::algorithms
