@@ -225,6 +225,10 @@ if(CATKIN_ENABLE_TESTING)
     target_compile_definitions(tools_test_${tool} PRIVATE TOOL_PATH="$<TARGET_FILE:${tool}>")
     add_dependencies(tools_test_${tool} ${tool})
   endforeach()
+  # The Table 1 script on hand-made sweeps with known ratios.
+  sa_rl_add_gtest(tools/test_results_table)
+  target_compile_definitions(tools_test_results_table
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/results_table.py")
   # The attack sweep script, end to end through evaluate.launch and rs_train.
   sa_rl_add_gtest(tools/test_attack_sweep)
   target_compile_definitions(tools_test_attack_sweep

@@ -7,7 +7,9 @@ the training wall time when --walltimes gives the files it was appended to ("<na
 ...") and the sweep's wall time (sweep.json's wall_seconds). Then, against the paper's targets,
 each SA-PPO row's natural and best-attack reward over PPO's and PPO's KL certificate over its
 own, PPO being the median over the PPO runs of the same env and eps among the SWEEPs; for agents
-with several runs (seeds), also their medians.
+with several runs (seeds), also their medians. An agent is a run name without its "_seed<N>"
+suffix (sa_ppo_sgld_walker_seed0 and _seed1 are one agent; a variant such as
+sa_ppo_sgld_kappa0.3_walker_seed0 is another).
 """
 import statistics
 import argparse
@@ -82,13 +84,14 @@ def main():
         line = ratios(name, s["env"], eps, r["natural"]["mean"], r["best_attack"]["mean"], cert)
         if line:
             targets.append(line)
-            groups.setdefault((s["algorithm"], s["env"], eps), []).append(r)
+            agent = re.sub(r"_seed\d+$", "", name)
+            groups.setdefault((agent, s["env"], eps), []).append(r)
     # Medians over the runs (seeds) of each agent, as the paper reports agents.
-    for (algorithm, env, eps), rs in sorted(groups.items()):
+    for (agent, env, eps), rs in sorted(groups.items()):
         if len(rs) < 2:
             continue
         certs = [(r.get("certificate") or {}).get("mean") for r in rs]
-        targets.append(ratios(f"{algorithm}: median of {len(rs)} runs", env, eps,
+        targets.append(ratios(f"{agent}: median of {len(rs)} runs", env, eps,
                               statistics.median(r["natural"]["mean"] for r in rs),
                               statistics.median(r["best_attack"]["mean"] for r in rs),
                               statistics.median(certs) if None not in certs else None))

@@ -1,0 +1,92 @@
+// Runs scripts/results_table.py as a user would on hand-made sweep.json files whose ratios are
+// known: per-run rows, PPO medians, and agents grouped by run name without the seed.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "sa_rl/common/atomic_file.h"
+#include "tool_runner.h"
+
+namespace sa_rl {
+namespace {
+
+using nlohmann::json;
+
+json attack(double mean) { return {{"mean", mean}, {"std", 1.0}}; }
+
+// A sweep.json at eps 0.05 whose every attack but the best one scores `natural`.
+std::string write_sweep(const test::ScratchDir& dir, const std::string& run,
+                        const std::string& algorithm, double natural, double best, double kl) {
+  json r;
+  for (const char* a : {"natural", "critic", "random", "mad", "rs_mad"}) r[a] = attack(natural);
+  r["rs"] = attack(best);
+  r["rs"]["sarsa_eps"] = 0.3;
+  r["rs"]["lambda"] = 10;
+  r["best_attack"] = attack(best);
+  r["certificate"] = {{"mean", kl}};
+  const json s = {{"env", "Walker2d-v3"},
+                  {"algorithm", algorithm},
+                  {"wall_seconds", 100.0},
+                  {"results", {{"0.05", r}}}};
+  std::filesystem::create_directories(dir.path() / run);
+  const std::string path = dir.file(run + "/sweep.json");
+  write_file_atomically(path, s.dump());
+  return path;
+}
+
+test::ToolResult table(const std::string& args) {
+  return test::run_tool("/usr/bin/python3 " + std::string(TOOL_PATH), args);
+}
+
+bool has_line(const std::string& out, const std::string& line) {
+  return out.find("\n" + line + "\n") != std::string::npos;
+}
+
+TEST(ResultsTable, RatiosAgainstPposMedianAndAgentMedians) {
+  test::ScratchDir dir("results_table");
+  std::string files;
+  // PPO medians: natural 1500, best attack 200, KL 20.
+  files += " " + write_sweep(dir, "ppo_walker_seed0", "ppo", 1000, 100, 10);
+  files += " " + write_sweep(dir, "ppo_walker_seed1", "ppo", 2000, 300, 30);
+  // One agent over two seeds: medians natural 1350, best 300, KL 2.5.
+  files += " " + write_sweep(dir, "sa_ppo_sgld_walker_seed0", "sa_ppo_sgld", 1500, 400, 1);
+  files += " " + write_sweep(dir, "sa_ppo_sgld_walker_seed1", "sa_ppo_sgld", 1200, 200, 4);
+  // A variant of the same algorithm is its own agent (one run: no median row).
+  files += " " + write_sweep(dir, "sa_ppo_sgld_kappa0.3_walker_seed0", "sa_ppo_sgld", 600, 900, 2);
+  write_file_atomically(dir.file("walltimes.txt"), "sa_ppo_sgld_walker_seed0 321 s rc=0\n");
+  const test::ToolResult r = table(files + " --walltimes " + dir.file("walltimes.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(
+      has_line(r.out,
+               "| sa_ppo_sgld_walker_seed0 | Walker2d-v3 | sa_ppo_sgld | 0.05 | 1500 +- 1 | "
+               "1500 +- 1 | 1500 +- 1 | 1500 +- 1 | 400 +- 1 (0.3, 10) | 1500 +- 1 | 400 | "
+               "1 | 321 s / 100 s |"))
+      << r.out;
+  EXPECT_TRUE(
+      has_line(r.out, "| sa_ppo_sgld_walker_seed0 | Walker2d-v3 | 0.05 | 1.00 | 2.00 | 20 |"))
+      << r.out;
+  EXPECT_TRUE(
+      has_line(r.out, "| sa_ppo_sgld_walker_seed1 | Walker2d-v3 | 0.05 | 0.80 | 1.00 | 5 |"))
+      << r.out;
+  EXPECT_TRUE(has_line(
+      r.out, "| sa_ppo_sgld_walker: median of 2 runs | Walker2d-v3 | 0.05 | 0.90 | 1.50 | 8 |"))
+      << r.out;
+  EXPECT_TRUE(has_line(
+      r.out, "| sa_ppo_sgld_kappa0.3_walker_seed0 | Walker2d-v3 | 0.05 | 0.40 | 4.50 | 10 |"))
+      << r.out;
+  EXPECT_EQ(r.out.find("kappa0.3_walker: median"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("ppo_walker: median"), std::string::npos) << r.out;  // PPO is the baseline
+}
+
+TEST(ResultsTable, UnreadableSweepIsNamed) {
+  test::ScratchDir dir("results_table_bad");
+  std::filesystem::create_directories(dir.path() / "run");
+  write_file_atomically(dir.file("run/sweep.json"), "{\"env\": ");
+  const test::ToolResult r = table(dir.file("run/sweep.json"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.out.find("results_table: " + dir.file("run/sweep.json")), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace sa_rl
