@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "input_error.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
@@ -33,12 +34,7 @@ std::string broken_copy(const ScratchDir& scratch, const std::string& file,
 }
 
 std::string error_of(const std::string& dir) {
-  try {
-    read_checkpoint(dir);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return test::input_error_of([&] { read_checkpoint(dir); });
 }
 
 TEST(Checkpoint, ReadsTheLearnersFiles) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <numeric>
 
+#include "input_error.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/bounds/certificates.h"
@@ -14,12 +15,8 @@ namespace sa_rl::algorithms {
 namespace {
 
 std::string error_of(const std::string& yaml) {
-  try {
-    PpoConfig::from_config(ConfigNode::from_string(yaml, "ppo.yaml"));
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return test::input_error_of(
+      [&] { PpoConfig::from_config(ConfigNode::from_string(yaml, "ppo.yaml")); });
 }
 
 TEST(PpoConfig, ReadsOverridesAndRejectsBadKeys) {

@@ -1,19 +1,14 @@
 #include <gtest/gtest.h>
 
+#include "input_error.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl {
 namespace {
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::input_error_of;
+std::string error_of(const std::function<void()>& f) { return input_error_of(f); }
 
 TEST(Config, ErrorsNameFileAndKeyPath) {
   const ConfigNode root =

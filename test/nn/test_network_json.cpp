@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "input_error.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/nn/network_json.h"
 
@@ -95,12 +96,7 @@ TEST(NetworkJson, AcceptsAFilterGivenAsStd) {
 }
 
 std::string error_of(const json& j) {
-  try {
-    network_from_json(j);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return test::input_error_of([&] { network_from_json(j); });
 }
 
 TEST(NetworkJson, ErrorsNameTheKey) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "input_error.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/ros/conversions.h"
 
@@ -27,12 +28,7 @@ PolicySnapshot snapshot() {
 }
 
 std::string error_of(const PolicyParams& msg) {
-  try {
-    snapshot_from_msg(msg);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return test::input_error_of([&] { snapshot_from_msg(msg); });
 }
 
 TEST(Conversions, PolicyParamsRoundTripIsExact) {
