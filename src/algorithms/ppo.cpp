@@ -64,7 +64,8 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
                                             "robust_eps_ramp",
                                             "sgld_steps",
                                             "sgld_beta",
-                                            "convex_inner"};
+                                            "convex_inner",
+                                            "robust_detach_log_std"};
   auto positive_int = [](const ConfigNode& n) {
     const int v = n.as_int();
     if (v < 1) n.fail("expected an integer >= 1, got " + n.repr());
@@ -136,6 +137,8 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
       c.sgld_steps = positive_int(v);
     else if (key == "sgld_beta")
       c.sgld_beta = in_range(v, 0, 1e6, false);
+    else if (key == "robust_detach_log_std")
+      c.robust_detach_log_std = v.as_bool();
     else if (key == "convex_inner")
       c.convex_inner = one_of<bounds::Method>(
           v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
@@ -215,14 +218,10 @@ void PpoLearner::restore(const GaussianPolicy& policy, const nn::Network& value)
 }
 
 Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Matrix& obs,
-                          Var<float> mu, double eps, Regularizer which, double beta,
-                          const PpoConfig& c, Rng& rng, std::vector<float>* grad) {
-  Matrix inv_var(1, policy.mean.output_size());
-  Matrix ls(1, policy.mean.output_size());
-  for (int j = 0; j < policy.mean.output_size(); ++j) {
-    ls(0, j) = policy.log_std[static_cast<size_t>(j)];
-    inv_var(0, j) = std::exp(-2.0f * ls(0, j));
-  }
+                          Var<float> mu, Var<float> log_std, double eps, Regularizer which,
+                          double beta, const PpoConfig& c, Rng& rng, std::vector<float>* grad) {
+  if (log_std.value().rows() != 1 || log_std.value().cols() != policy.mean.output_size())
+    throw std::invalid_argument("sa_regularizer: log_std must be 1 x action size");
   const float clip = static_cast<float>(c.observation_clip);
   if (which == Regularizer::kSgld) {
     attacks::SgldOptions o;
@@ -232,14 +231,14 @@ Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Ma
         obs, eps, attacks::gaussian_mean_divergence(policy.mean, mu.value(), policy.log_std), o,
         rng, std::make_pair(-clip, clip));
     Var<float> d = policy.mean.forward(t, t.constant(adv), grad) - t.constant(mu.value());
-    return nn::mean(nn::row_sum(nn::square(d) * t.constant(inv_var.replicate(obs.rows(), 1))));
+    return nn::mean(nn::row_sum(nn::square(d) / nn::exp(log_std * 2.0f)));
   }
   const bounds::InputBox<float> box =
       bounds::linf_box<float>(obs, static_cast<float>(eps), std::make_pair(-clip, clip));
   const bounds::OutputBounds<float> b = bounds::mixed_bounds(
       t, policy.mean, box, static_cast<float>(beta), c.convex_inner, nullptr, grad);
   // gaussian_kl_upper_bound has the KL's 1/2; the reference's regularizer does not.
-  return nn::mean(bounds::gaussian_kl_upper_bound(b, mu, t.constant(ls))) * 2.0f;
+  return nn::mean(bounds::gaussian_kl_upper_bound(b, mu, log_std)) * 2.0f;
 }
 
 double PpoLearner::regularizer_value(const Matrix& states, double eps, Regularizer which,
@@ -247,7 +246,9 @@ double PpoLearner::regularizer_value(const Matrix& states, double eps, Regulariz
   if (which == Regularizer::kNone || eps <= 0) return 0;
   Tape<float> t(false);
   Var<float> mu = t.constant(policy_.mean.predict(states));
-  return sa_regularizer(t, policy_, states, mu, eps, which, beta, config_, rng_, nullptr)
+  Var<float> ls = t.constant(Eigen::Map<const Matrix>(
+      policy_.log_std.data(), 1, static_cast<Eigen::Index>(policy_.log_std.size())));
+  return sa_regularizer(t, policy_, states, mu, ls, eps, which, beta, config_, rng_, nullptr)
       .value()(0, 0);
 }
 
@@ -308,8 +309,9 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress, double progr
           stats.robust_eps = eps;
           if (eps > 0) {
             const auto start = std::chrono::steady_clock::now();
-            Var<float> reg = sa_regularizer(t, policy_, obs, mu, eps, config_.regularizer, ramp,
-                                            config_, rng_, &g_policy);
+            Var<float> reg = sa_regularizer(
+                t, policy_, obs, mu, config_.robust_detach_log_std ? t.constant(ls.value()) : ls,
+                eps, config_.regularizer, ramp, config_, rng_, &g_policy);
             loss = loss + reg * static_cast<float>(config_.kappa);
             t.backward(loss);
             stats.regularizer_seconds +=

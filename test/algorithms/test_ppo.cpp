@@ -199,8 +199,9 @@ TEST(SaPpo, SgldRegularizerHoldsTheCleanMeanConstant) {
     std::vector<float> through_clean(n, 0.0f), through_perturbed(n, 0.0f);
     nn::Tape<float> t;
     nn::Var<float> mu = policy.mean.forward(t, t.constant(obs), &through_clean);
+    nn::Var<float> ls = t.constant(nn::Matrix::Constant(1, 2, -0.5f));
     nn::Var<float> r =
-        sa_regularizer(t, policy, obs, mu, 0.2, which, 0.5, c, rng, &through_perturbed);
+        sa_regularizer(t, policy, obs, mu, ls, 0.2, which, 0.5, c, rng, &through_perturbed);
     t.backward(r);
     const char* name = which == Regularizer::kSgld ? "sgld" : "convex";
     EXPECT_GT(r.value()(0, 0), 0) << name;
@@ -212,10 +213,93 @@ TEST(SaPpo, SgldRegularizerHoldsTheCleanMeanConstant) {
   }
 }
 
+// The gradient into log_std (the reference's default, robust_detach_log_std false) against
+// central differences, with the same search (same rng state) at every evaluation.
+TEST(SaPpo, RegularizerGradientIntoLogStdMatchesFiniteDifferences) {
+  PpoConfig c;
+  c.hidden = {16};
+  PpoLearner learner(5, 3, c, 6);
+  const GaussianPolicy& policy = learner.policy();
+  Rng data(9);
+  nn::Matrix obs(16, 5);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(data.normal());
+  const nn::Matrix mu = policy.mean.predict(obs);
+  for (Regularizer which : {Regularizer::kSgld, Regularizer::kConvex}) {
+    const char* name = which == Regularizer::kSgld ? "sgld" : "convex";
+    auto value_and_grad = [&](std::vector<float> ls, std::vector<float>* g) {
+      Rng rng(21);
+      nn::Tape<float> t;
+      std::vector<float> g_ls(ls.size(), 0.0f);
+      nn::Var<float> r = sa_regularizer(
+          t, policy, obs, t.constant(mu),
+          t.parameter(ls.data(), 1, static_cast<Eigen::Index>(ls.size()), g_ls.data()), 0.2, which,
+          0.5, c, rng, nullptr);
+      t.backward(r);
+      if (g != nullptr) *g = g_ls;
+      return static_cast<double>(r.value()(0, 0));
+    };
+    const std::vector<float> ls = {-0.3f, 0.1f, -0.7f};
+    std::vector<float> g;
+    const double r0 = value_and_grad(ls, &g);
+    EXPECT_GT(r0, 0) << name;
+    for (size_t j = 0; j < ls.size(); ++j) {
+      const float h = 1e-2f;
+      std::vector<float> up = ls, down = ls;
+      up[j] += h;
+      down[j] -= h;
+      const double fd = (value_and_grad(up, nullptr) - value_and_grad(down, nullptr)) / (2 * h);
+      EXPECT_LT(g[j], 0) << name << " dim " << j;  // a wider sigma lowers the KL
+      EXPECT_NEAR(g[j], fd, 2e-2 * std::abs(fd) + 1e-6) << name << " dim " << j;
+    }
+  }
+}
+
+// With the gradient into log_std the regularizer widens sigma; detached, it cannot.
+TEST(SaPpo, RegularizerWidensSigmaUnlessDetached) {
+  auto log_std_after = [](bool detach) {
+    PpoConfig c;
+    c.hidden = {16};
+    c.steps_per_iteration = 256;
+    c.minibatches = 4;
+    c.epochs = 2;
+    c.regularizer = Regularizer::kSgld;
+    c.kappa = 100.0;
+    c.robust_eps = 0.5;
+    c.robust_eps_ramp = 0;
+    c.robust_detach_log_std = detach;
+    PpoLearner learner(4, 2, c, 12);
+    // Full-size outputs: the shipped 0.01-gain last layer starts with a regularizer near 0.
+    GaussianPolicy sharp = learner.policy();
+    Rng init(14);
+    sharp.mean.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+    learner.restore(sharp, learner.value_function());
+    Rng rng(13);
+    PpoBatch b;
+    b.observations.resize(256, 4);
+    for (Eigen::Index i = 0; i < b.observations.size(); ++i)
+      b.observations.data()[i] = static_cast<float>(rng.normal());
+    b.actions = learner.policy().sample(b.observations, rng, &b.log_probs);
+    b.values = nn::Matrix::Zero(256, 1);
+    b.advantages.resize(256, 1);
+    for (Eigen::Index i = 0; i < 256; ++i) b.advantages(i, 0) = static_cast<float>(rng.normal());
+    b.returns = b.advantages;
+    learner.update(b, 0.0);
+    return learner.policy().log_std;
+  };
+  const std::vector<float> attached = log_std_after(false), detached = log_std_after(true);
+  for (size_t j = 0; j < attached.size(); ++j) {
+    EXPECT_GT(attached[j], detached[j] + 1e-3f) << "dim " << j;
+    EXPECT_GT(attached[j], 0.0f) << "dim " << j;  // from the initial log_std 0
+  }
+}
+
 TEST(SaPpo, ConfigReadsTheRegularizerKeys) {
   const PpoConfig c = PpoConfig::from_config(ConfigNode::from_string(
-      "regularizer: convex\nkappa: 0.03\nrobust_eps: 0.05\nsgld_steps: 5\nconvex_inner: crown\n",
+      "regularizer: convex\nkappa: 0.03\nrobust_eps: 0.05\nsgld_steps: 5\nconvex_inner: crown\n"
+      "robust_detach_log_std: true\n",
       "sa.yaml"));
+  EXPECT_TRUE(c.robust_detach_log_std);
+  EXPECT_FALSE(PpoConfig().robust_detach_log_std);  // the reference's default
   EXPECT_EQ(c.regularizer, Regularizer::kConvex);
   EXPECT_DOUBLE_EQ(c.kappa, 0.03);
   EXPECT_DOUBLE_EQ(c.robust_eps, 0.05);

@@ -56,6 +56,10 @@ struct PpoConfig {
   int sgld_steps = 10;  // step size robust_eps_t / sgld_steps
   double sgld_beta = 1e-5;
   bounds::Method convex_inner = bounds::Method::kCrownIbp;  // the reference's "IBP+Backward"
+  // false (the reference's configs, ROBUST_PPO_DETACH_STDEV False): the regularizer's gradient
+  // reaches log_std too, so it can also shrink the KL by widening sigma; true: sigma is held
+  // constant in the regularizer (PPO's surrogate and entropy still train it).
+  bool robust_detach_log_std = false;
 
   // Reads the keys present in `node` (a YAML map), keeping the defaults for the others. Throws
   // InputError naming the key for an unknown key or a value out of range.
@@ -92,15 +96,16 @@ struct PpoStats {
 
 // SA-PPO's regularizer on a minibatch of normalized states `obs`, recorded on `t` (parameter
 // gradients of `policy.mean` into `grad`): the mean over rows of
-// sum_j (mu_j(s') - mu_j(s))^2 / sigma_j^2, sigma held constant.
+// sum_j (mu_j(s') - mu_j(s))^2 / sigma_j^2 with sigma = exp(log_std); `log_std` (1 x actions,
+// the values of policy.log_std) is a tape parameter or a constant (robust_detach_log_std).
 // - SGLD: s' is the state the search finds in B(s); the clean mean `mu` is a constant (the
 //   reference detaches it), so the gradient pulls mu(s') toward mu(s) and leaves mu(s) to PPO.
 // - Convex: the upper bound of the same over B(s) (IBP weight `beta`); the gradient flows through
 //   `mu` too, as in the reference.
 nn::Var<float> sa_regularizer(nn::Tape<float>& t, const GaussianPolicy& policy,
-                              const nn::Matrix& obs, nn::Var<float> mu, double eps,
-                              Regularizer which, double beta, const PpoConfig& config, Rng& rng,
-                              std::vector<float>* grad);
+                              const nn::Matrix& obs, nn::Var<float> mu, nn::Var<float> log_std,
+                              double eps, Regularizer which, double beta, const PpoConfig& config,
+                              Rng& rng, std::vector<float>* grad);
 
 class PpoLearner {
  public:
