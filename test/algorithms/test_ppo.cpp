@@ -161,13 +161,17 @@ TEST(Ppo, ChunkedCollectionGivesTheSameBatch) {
   EXPECT_EQ(nn::Matrix(both.returns.bottomRows(whole.returns.rows())), pieces.returns);
 }
 
+nn::Matrix standard_normal(Eigen::Index rows, Eigen::Index cols, Rng& rng) {
+  nn::Matrix m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.normal());
+  return m;
+}
+
 TEST(SaPpo, SgldRegularizerIsBelowTheConvexUpperBound) {
   PpoConfig c;
   PpoLearner learner(11, 3, c, 4);
   Rng rng(5);
-  nn::Matrix states(64, 11);
-  for (Eigen::Index i = 0; i < states.size(); ++i)
-    states.data()[i] = static_cast<float>(rng.normal());
+  const nn::Matrix states = standard_normal(64, 11, rng);
   for (double eps : {0.01, 0.075, 0.3}) {
     const double sgld = learner.regularizer_value(states, eps, Regularizer::kSgld);
     const double crown_ibp = learner.regularizer_value(states, eps, Regularizer::kConvex, 0.0);
@@ -187,8 +191,7 @@ TEST(SaPpo, SgldRegularizerHoldsTheCleanMeanConstant) {
   PpoLearner learner(5, 2, c, 3);
   const GaussianPolicy& policy = learner.policy();
   Rng rng(8);
-  nn::Matrix obs(32, 5);
-  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.normal());
+  const nn::Matrix obs = standard_normal(32, 5, rng);
   const size_t n = policy.mean.layout().total;
   auto norm = [](const std::vector<float>& g) {
     double s = 0;
@@ -221,8 +224,7 @@ TEST(SaPpo, RegularizerGradientIntoLogStdMatchesFiniteDifferences) {
   PpoLearner learner(5, 3, c, 6);
   const GaussianPolicy& policy = learner.policy();
   Rng data(9);
-  nn::Matrix obs(16, 5);
-  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(data.normal());
+  const nn::Matrix obs = standard_normal(16, 5, data);
   const nn::Matrix mu = policy.mean.predict(obs);
   for (Regularizer which : {Regularizer::kSgld, Regularizer::kConvex}) {
     const char* name = which == Regularizer::kSgld ? "sgld" : "convex";
@@ -275,13 +277,10 @@ TEST(SaPpo, RegularizerWidensSigmaUnlessDetached) {
     learner.restore(sharp, learner.value_function());
     Rng rng(13);
     PpoBatch b;
-    b.observations.resize(256, 4);
-    for (Eigen::Index i = 0; i < b.observations.size(); ++i)
-      b.observations.data()[i] = static_cast<float>(rng.normal());
+    b.observations = standard_normal(256, 4, rng);
     b.actions = learner.policy().sample(b.observations, rng, &b.log_probs);
     b.values = nn::Matrix::Zero(256, 1);
-    b.advantages.resize(256, 1);
-    for (Eigen::Index i = 0; i < 256; ++i) b.advantages(i, 0) = static_cast<float>(rng.normal());
+    b.advantages = standard_normal(256, 1, rng);
     b.returns = b.advantages;
     learner.update(b, 0.0);
     return learner.policy().log_std;
