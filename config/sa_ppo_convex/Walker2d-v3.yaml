@@ -20,3 +20,4 @@ kappa: 0.03
 robust_eps: 0.05        # l-inf, normalized observations; also the evaluation eps of Table 1
 robust_eps_ramp: 0.75     # eps ramps from 0 over the first 3/4 of training, per minibatch
 convex_inner: crown-ibp   # beta * IBP + (1 - beta) * CROWN-IBP, beta ramped 0 -> 1 with eps
+robust_detach_log_std: false  # the reference: R also trains log_std (robust_ppo_detach_stdev False)

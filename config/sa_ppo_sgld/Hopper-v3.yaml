@@ -21,3 +21,4 @@ robust_eps: 0.075        # l-inf, normalized observations; also the evaluation e
 robust_eps_ramp: 0.75     # eps ramps from 0 over the first 3/4 of training, per minibatch
 sgld_steps: 10            # step size eps_t / 10
 sgld_beta: 1.0e-5
+robust_detach_log_std: false  # the reference: R also trains log_std (robust_ppo_detach_stdev False)
