@@ -167,6 +167,17 @@ nn::Matrix standard_normal(Eigen::Index rows, Eigen::Index cols, Rng& rng) {
   return m;
 }
 
+const char* solver_name(Regularizer which) {
+  return which == Regularizer::kSgld ? "sgld" : "convex";
+}
+
+// The small policies of the regularizer-gradient tests: PPO's defaults with one hidden layer.
+PpoConfig small_config() {
+  PpoConfig c;
+  c.hidden = {16};
+  return c;
+}
+
 TEST(SaPpo, SgldRegularizerIsBelowTheConvexUpperBound) {
   PpoConfig c;
   PpoLearner learner(11, 3, c, 4);
@@ -186,8 +197,7 @@ TEST(SaPpo, SgldRegularizerIsBelowTheConvexUpperBound) {
 // Where the regularizer's gradient goes: SGLD (as the reference) holds the clean mean constant,
 // so nothing reaches the parameters through mu(s); the convex bound's gradient flows through both.
 TEST(SaPpo, SgldRegularizerHoldsTheCleanMeanConstant) {
-  PpoConfig c;
-  c.hidden = {16};
+  const PpoConfig c = small_config();
   PpoLearner learner(5, 2, c, 3);
   const GaussianPolicy& policy = learner.policy();
   Rng rng(8);
@@ -206,7 +216,7 @@ TEST(SaPpo, SgldRegularizerHoldsTheCleanMeanConstant) {
     nn::Var<float> r =
         sa_regularizer(t, policy, obs, mu, ls, 0.2, which, 0.5, c, rng, &through_perturbed);
     t.backward(r);
-    const char* name = which == Regularizer::kSgld ? "sgld" : "convex";
+    const char* name = solver_name(which);
     EXPECT_GT(r.value()(0, 0), 0) << name;
     EXPECT_GT(norm(through_perturbed), 0) << name;
     if (which == Regularizer::kSgld)
@@ -219,15 +229,14 @@ TEST(SaPpo, SgldRegularizerHoldsTheCleanMeanConstant) {
 // The gradient into log_std (the reference's default, robust_detach_log_std false) against
 // central differences, with the same search (same rng state) at every evaluation.
 TEST(SaPpo, RegularizerGradientIntoLogStdMatchesFiniteDifferences) {
-  PpoConfig c;
-  c.hidden = {16};
+  const PpoConfig c = small_config();
   PpoLearner learner(5, 3, c, 6);
   const GaussianPolicy& policy = learner.policy();
   Rng data(9);
   const nn::Matrix obs = standard_normal(16, 5, data);
   const nn::Matrix mu = policy.mean.predict(obs);
   for (Regularizer which : {Regularizer::kSgld, Regularizer::kConvex}) {
-    const char* name = which == Regularizer::kSgld ? "sgld" : "convex";
+    const char* name = solver_name(which);
     auto value_and_grad = [&](std::vector<float> ls, std::vector<float>* g) {
       Rng rng(21);
       nn::Tape<float> t;
@@ -259,8 +268,7 @@ TEST(SaPpo, RegularizerGradientIntoLogStdMatchesFiniteDifferences) {
 // With the gradient into log_std the regularizer widens sigma; detached, it cannot.
 TEST(SaPpo, RegularizerWidensSigmaUnlessDetached) {
   auto log_std_after = [](bool detach) {
-    PpoConfig c;
-    c.hidden = {16};
+    PpoConfig c = small_config();
     c.steps_per_iteration = 256;
     c.minibatches = 4;
     c.epochs = 2;
@@ -335,10 +343,8 @@ TEST(SaPpo, RegularizedRunHasALowerKlCertificateThanPpo) {
     const TrainResult r = train_pendulum(11, 20, sa, 0.1);
     EXPECT_GT(r.last_regularizer, 0);
     EXPECT_LT(r.kl_certificate, 0.8 * ppo.kl_certificate)
-        << (which == Regularizer::kSgld ? "sgld" : "convex") << ": " << r.kl_certificate
-        << " vs PPO " << ppo.kl_certificate;
-    std::printf("%s: KL certificate %.4f, PPO %.4f\n",
-                which == Regularizer::kSgld ? "sgld" : "convex", r.kl_certificate,
+        << solver_name(which) << ": " << r.kl_certificate << " vs PPO " << ppo.kl_certificate;
+    std::printf("%s: KL certificate %.4f, PPO %.4f\n", solver_name(which), r.kl_certificate,
                 ppo.kl_certificate);
   }
 }
