@@ -23,6 +23,7 @@ find_package(mujoco REQUIRED)
 
 # ---- messages and services (documented in README.md, "Messages and services") -----------------
 add_message_files(FILES
+  ActorStatus.msg
   Certificate.msg
   EpisodeStats.msg
   NetworkParams.msg
@@ -50,6 +51,7 @@ add_library(sa_rl_core
   src/algorithms/checkpoint.cpp
   src/algorithms/gae.cpp
   src/algorithms/minibatches.cpp
+  src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
   src/algorithms/robust_sarsa.cpp
   src/attacks/attack.cpp
@@ -93,6 +95,7 @@ add_library(sa_rl_ros
   src/ros/conversions.cpp
   src/ros/evaluator.cpp
   src/ros/learner.cpp
+  src/ros/process.cpp
   src/ros/rejections.cpp
 )
 target_include_directories(sa_rl_ros PUBLIC include ${catkin_INCLUDE_DIRS})

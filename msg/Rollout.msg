@@ -2,6 +2,9 @@
 # dimension j is at index (t * envs + i) * dim + j.
 std_msgs/Header header
 uint32 actor_id
+uint64 actor_epoch             # the actor process: drawn at start, so a restarted actor is a new stream
+uint64 sequence                # chunk number within the actor epoch, from 0 (gaps: lost chunks)
+uint64 learner_epoch           # the learner epoch of the policy that acted (PolicyParams.learner_epoch)
 uint64 policy_version          # the policy that acted
 uint32 steps                   # T
 uint32 envs                    # N
@@ -13,6 +16,7 @@ float32[] actions              # T*N*act
 float32[] rewards              # T*N
 uint8[] terminated             # T*N: the task ended the episode after this step
 uint8[] truncated              # T*N: time limit or failed simulation
+uint8[] perturbed              # T*N: 1 where the adversary answered for this step (0: clean, no attack)
 float32[] log_probs            # T*N, under the acting policy
 float32[] values               # T*N, V(s) at collection time
 float32[] final_values         # T*N: V of the last observation where truncated, else 0

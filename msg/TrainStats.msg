@@ -15,3 +15,6 @@ float64 update_seconds         # learner time of the update
 float64 sa_regularizer         # SA-PPO: mean of the regularizer R_PPO over the minibatches (0 for PPO)
 float64 sa_eps                 # SA-PPO: eps of the last minibatch (the ramp's current value)
 float64 sa_seconds             # SA-PPO: seconds of update_seconds spent in the regularized passes
+uint32 actors                  # actor processes whose steps this iteration used
+uint32 regrants                # times part of this iteration was granted again (dead or stalled actors)
+float64 checkpoint_seconds     # time to write the previous iteration's checkpoint (0: none)

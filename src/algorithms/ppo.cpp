@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "sa_rl/algorithms/minibatches.h"
@@ -388,6 +389,7 @@ StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn
   c.final_values = Matrix::Zero(rows, 1);
   c.terminated.assign(static_cast<size_t>(rows), 0);
   c.truncated.assign(static_cast<size_t>(rows), 0);
+  c.perturbed.assign(static_cast<size_t>(rows), perturb != nullptr ? 1 : 0);
   for (int t = 0; t < steps_per_env; ++t) {
     const Matrix seen = perturb != nullptr ? (*perturb)(observation_) : observation_;
     Matrix log_prob;
@@ -483,7 +485,12 @@ PpoBatch make_ppo_batch(const std::vector<const StepChunk*>& chunks, double gamm
 
 RewardScaler::RewardScaler(double gamma) : gamma_(gamma) {}
 
-void RewardScaler::apply(uint32_t group, StepChunk& chunk) {
+void RewardScaler::forget(uint64_t group) {
+  returns_.erase(returns_.lower_bound({group, std::numeric_limits<int>::min()}),
+                 returns_.lower_bound({group + 1, std::numeric_limits<int>::min()}));
+}
+
+void RewardScaler::apply(uint64_t group, StepChunk& chunk) {
   for (int t = 0; t < chunk.steps; ++t) {
     for (int i = 0; i < chunk.envs; ++i) {
       const Eigen::Index r = static_cast<Eigen::Index>(t) * chunk.envs + i;
@@ -513,13 +520,13 @@ void RewardScaler::restore(const State& s) {
   for (const auto& [key, g] : s.returns) returns_[key] = g;
 }
 
-PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint32_t actor,
+PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint64_t group,
                        nn::ObservationFilter& filter, RewardScaler& scaler,
                        const PpoConfig& config) {
   std::vector<const StepChunk*> pointers;
   for (StepChunk& c : chunks) {
     filter.apply(c.raw_observations);
-    if (config.reward_normalization) scaler.apply(actor, c);
+    if (config.reward_normalization) scaler.apply(group, c);
     pointers.push_back(&c);
   }
   return make_ppo_batch(pointers, config.gamma, config.gae_lambda, config.reward_clip);

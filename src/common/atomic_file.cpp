@@ -1,10 +1,14 @@
 #include "sa_rl/common/atomic_file.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <atomic>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -40,6 +44,89 @@ std::string read_file(const std::string& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+namespace {
+
+void sync_directory(const std::string& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd < 0) return;
+  ::fsync(fd);
+  ::close(fd);
+}
+
+}  // namespace
+
+void replace_directory_atomically(const std::string& dir,
+                                  const std::function<void(const std::string& staging)>& write) {
+  namespace fs = std::filesystem;
+  static std::atomic<unsigned> counter{0};
+  const fs::path target = fs::path(dir).lexically_normal();
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (ec) throw std::runtime_error("cannot create " + parent.string() + ": " + ec.message());
+  const std::string staging = (parent / ("." + target.filename().string() + ".staging." +
+                                         std::to_string(::getpid()) + "." +
+                                         std::to_string(counter++)))
+                                  .string();
+  fs::remove_all(staging, ec);
+  if (!fs::create_directory(staging, ec) || ec)
+    throw std::runtime_error("cannot create " + staging + ": " + ec.message());
+  try {
+    write(staging);
+    sync_directory(staging);
+  } catch (...) {
+    fs::remove_all(staging, ec);
+    throw;
+  }
+  const bool existed = fs::exists(target, ec);
+  const int rc = existed ? ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(),
+                                       RENAME_EXCHANGE)
+                         : ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(),
+                                       RENAME_NOREPLACE);
+  if (rc != 0 && existed && (errno == EINVAL || errno == ENOSYS)) {
+    // A file system without RENAME_EXCHANGE: two renames, with a moment without `dir`.
+    const std::string old = staging + ".old";
+    if (::rename(target.c_str(), old.c_str()) == 0) {
+      if (::rename(staging.c_str(), target.c_str()) == 0) {
+        fs::remove_all(old, ec);
+        sync_directory(parent.string());
+        return;
+      }
+      ::rename(old.c_str(), target.c_str());
+    }
+  }
+  if (rc != 0) {
+    const std::string reason = std::strerror(errno);
+    fs::remove_all(staging, ec);
+    throw std::runtime_error("cannot move " + staging + " to " + target.string() + ": " + reason);
+  }
+  sync_directory(parent.string());
+  if (existed) fs::remove_all(staging, ec);  // the previous version, now under the staging name
+}
+
+PinnedDirectory::PinnedDirectory(const std::string& dir) {
+  fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd_ < 0) throw InputError(dir + ": cannot open the directory: " + std::strerror(errno));
+}
+
+PinnedDirectory::~PinnedDirectory() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+std::string PinnedDirectory::path(const std::string& name) const {
+  return "/proc/self/fd/" + std::to_string(fd_) + "/" + name;
+}
+
+bool PinnedDirectory::replaced() const {
+  struct stat st {};
+  return ::fstat(fd_, &st) != 0 || st.st_nlink == 0;
+}
+
+bool PinnedDirectory::exists(const std::string& name) const {
+  struct stat st {};
+  return ::fstatat(fd_, name.c_str(), &st, 0) == 0;
 }
 
 }  // namespace sa_rl

@@ -1,6 +1,7 @@
 #include "sa_rl/nn/network_json.h"
 
 #include <cmath>
+#include <limits>
 
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
@@ -13,6 +14,17 @@ namespace {
 
 constexpr const char* kFormat = "sa_rl.network";
 constexpr int kVersion = 1;
+// Caps on what a file or message may ask us to allocate (checked before allocating).
+constexpr long long kMaxDimension = 1 << 16;        // any one size: units, channels, kernel
+constexpr long long kMaxActivations = 1 << 20;      // a layer's output (or the input), flattened
+constexpr long long kMaxParameters = 1LL << 26;     // the whole network (256 MB of floats)
+
+// a * b, or -1 if it exceeds `cap` (or overflows).
+long long capped_product(long long a, long long b, long long cap) {
+  if (a < 0 || b < 0) return -1;
+  if (a != 0 && b > cap / a) return -1;
+  return a * b;
+}
 
 json floats(const float* data, size_t n) {
   json a = json::array();
@@ -34,12 +46,16 @@ class Reader {
   bool has(const std::string& key) const { return j_.is_object() && j_.contains(key); }
   Reader child(const std::string& key) const { return Reader(at(key), sub(key)); }
 
-  int integer(const std::string& key, int min_value) const {
+  int integer(const std::string& key, int min_value, long long max_value = kMaxDimension) const {
     const json& v = at(key);
-    if (!v.is_number_integer() || v.get<long long>() < min_value) {
-      fail(sub(key), "expected an integer >= " + std::to_string(min_value));
+    if (!v.is_number_integer() ||
+        (v.is_number_unsigned() && v.get<unsigned long long>() > static_cast<unsigned long long>(
+                                                                    max_value)) ||
+        v.get<long long>() < min_value || v.get<long long>() > max_value) {
+      fail(sub(key), "expected an integer in [" + std::to_string(min_value) + ", " +
+                         std::to_string(max_value) + "]");
     }
-    return v.get<int>();
+    return static_cast<int>(v.get<long long>());
   }
   double number(const std::string& key) const {
     const json& v = at(key);
@@ -65,6 +81,9 @@ class Reader {
       if (!v[i].is_number()) fail(sub(key) + "[" + std::to_string(i) + "]", "expected a number");
       const double x = v[i].get<double>();
       if (!std::isfinite(x)) fail(sub(key) + "[" + std::to_string(i) + "]", "not finite");
+      if (x < static_cast<double>(std::numeric_limits<T>::lowest()) ||
+          x > static_cast<double>(std::numeric_limits<T>::max()))
+        fail(sub(key) + "[" + std::to_string(i) + "]", "out of range");
       out.push_back(static_cast<T>(x));
     }
     return out;
@@ -153,9 +172,24 @@ NetworkFile network_from_json(const json& j) {
   }
   NetworkFile file;
   const Reader input = root.child("input");
-  Network net = input.has("size") ? Network(input.integer("size", 1))
+  if (input.has("size")) {
+    input.integer("size", 1, kMaxActivations);
+  } else if (capped_product(capped_product(input.integer("channels", 1), input.integer("height", 1),
+                                           kMaxActivations),
+                            input.integer("width", 1), kMaxActivations) < 0) {
+    Reader::fail("input", "more than " + std::to_string(kMaxActivations) + " values");
+  }
+  Network net = input.has("size") ? Network(input.integer("size", 1, kMaxActivations))
                                   : Network(input.integer("channels", 1),
                                             input.integer("height", 1), input.integer("width", 1));
+  // Before a layer allocates: its weights fit the cap on the whole network.
+  auto check_budget = [&](const Reader& l, long long weights, long long outputs) {
+    const long long total = static_cast<long long>(net.parameters().size());
+    if (weights < 0 || weights > kMaxParameters - total)
+      Reader::fail(l.sub("type"), "the network would exceed " + std::to_string(kMaxParameters) +
+                                      " parameters");
+    if (outputs < 0) Reader::fail(l.sub("type"), "the layer's output is too large");
+  };
   const json& layers = root.at("layers");
   if (!layers.is_array() || layers.empty()) Reader::fail("layers", "expected a non-empty array");
   for (size_t i = 0; i < layers.size(); ++i) {
@@ -178,12 +212,24 @@ NetworkFile network_from_json(const json& j) {
           Reader::fail(l.sub("in"), "expected " + std::to_string(net.output_size()) +
                                         " (the previous layer's output)");
         }
-        net.dense(l.integer("out", 1), act);
+        const int out = l.integer("out", 1);
+        check_budget(l, capped_product(static_cast<long long>(in) + 1, out, kMaxParameters), out);
+        net.dense(out, act);
         check_weight_shape(l, {net.layers().back().out, in});
       } else if (type == "conv2d") {
         const int kernel = l.integer("kernel", 1);
-        net.conv2d(l.integer("out_channels", 1), kernel, l.integer("stride", 1),
-                   l.integer("padding", 0), act);
+        const int out_channels = l.integer("out_channels", 1);
+        const long long in_channels = l.integer("in_channels", 1);
+        const long long in_height = l.integer("in_height", 1), in_width = l.integer("in_width", 1);
+        const long long per_filter =
+            capped_product(capped_product(in_channels, kernel, kMaxParameters), kernel,
+                           kMaxParameters);
+        const long long outputs = capped_product(
+            capped_product(out_channels, in_height + 2LL * l.integer("padding", 0), kMaxActivations),
+            in_width + 2LL * l.integer("padding", 0), kMaxActivations);
+        check_budget(l, per_filter < 0 ? -1 : capped_product(per_filter + 1, out_channels, kMaxParameters),
+                     outputs);
+        net.conv2d(out_channels, kernel, l.integer("stride", 1), l.integer("padding", 0), act);
         const Conv2dShape& c = net.layers().back().conv;
         if (l.integer("in_channels", 1) != c.in_channels ||
             l.integer("in_height", 1) != c.in_height || l.integer("in_width", 1) != c.in_width) {
@@ -260,7 +306,7 @@ Network network_from_architecture(const json& architecture, const std::vector<fl
   json j = architecture;
   size_t offset = 0;
   auto take = [&](size_t n, const std::string& where) {
-    if (offset + n > parameters.size()) {
+    if (n > parameters.size() - offset) {
       throw InputError("parameters: " + std::to_string(parameters.size()) +
                        " values, the architecture needs more (at " + where + ")");
     }
@@ -273,14 +319,22 @@ Network network_from_architecture(const json& architecture, const std::vector<fl
     if (!layer.is_object() || !layer.contains("weight"))
       continue;  // flatten (or malformed: reported below)
     const Reader w(layer["weight"], "layers[" + std::to_string(i) + "].weight");
-    const std::vector<int> shape = w.numbers<int>("shape", SIZE_MAX);
-    size_t n = 1;
-    for (int d : shape) {
-      if (d <= 0)
-        Reader::fail("layers[" + std::to_string(i) + "].weight.shape", "expected positive sizes");
-      n *= static_cast<size_t>(d);
+    const std::vector<double> dims = w.numbers<double>("shape", SIZE_MAX);
+    if (dims.size() > 4)
+      Reader::fail("layers[" + std::to_string(i) + "].weight.shape", "expected at most 4 sizes");
+    std::vector<int> shape;
+    long long n = 1;
+    for (double d : dims) {
+      if (!(d >= 1 && d <= static_cast<double>(kMaxDimension)) || d != std::floor(d))
+        Reader::fail("layers[" + std::to_string(i) + "].weight.shape",
+                     "expected integer sizes in [1, " + std::to_string(kMaxDimension) + "]");
+      shape.push_back(static_cast<int>(d));
+      n = capped_product(n, static_cast<long long>(d), kMaxParameters);
+      if (n < 0)
+        Reader::fail("layers[" + std::to_string(i) + "].weight.shape",
+                     "more than " + std::to_string(kMaxParameters) + " weights");
     }
-    layer["weight"]["data"] = take(n, "layers[" + std::to_string(i) + "].weight");
+    layer["weight"]["data"] = take(static_cast<size_t>(n), "layers[" + std::to_string(i) + "].weight");
     layer["bias"] = take(static_cast<size_t>(shape.empty() ? 0 : shape[0]),
                          "layers[" + std::to_string(i) + "].bias");
   }

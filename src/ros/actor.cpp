@@ -1,6 +1,7 @@
 #include "sa_rl/ros/actor.h"
 
 #include <boost/make_shared.hpp>
+#include <cmath>
 
 #include "sa_rl/EpisodeStats.h"
 #include "sa_rl/Perturb.h"
@@ -23,8 +24,12 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("attack", attack_, "none");
   pnh_.param("eps", eps_, 0.0);
   pnh_.param<std::string>("learner", learner_name_, "learner");
+  epoch_ = draw_process_epoch();
   pnh_.param("deterministic", deterministic_, false);
   pnh_.param("update_filter", update_filter_, true);
+  pnh_.param("perturb_timeout", perturb_timeout_, 2.0);
+  pnh_.param("perturb_retries", perturb_retries_, 3);
+  pnh_.param("service_timeout", service_timeout_, 30.0);
   learner_name_ = ros::names::resolve(nh_.getNamespace(), learner_name_);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("actor: %s", what.c_str());
@@ -41,6 +46,9 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (mode_ != "on_policy" && mode_ != "streaming")
     fatal("~mode: expected on_policy or streaming, got '" + mode_ + "'");
   if (!(eps_ >= 0)) fatal("~eps: expected a number >= 0");
+  if (!(perturb_timeout_ > 0)) fatal("~perturb_timeout: expected a number of seconds > 0");
+  if (perturb_retries_ < 0) fatal("~perturb_retries: expected an integer >= 0");
+  if (!(service_timeout_ > 0)) fatal("~service_timeout: expected a number of seconds > 0");
   try {
     env_ =
         std::make_unique<envs::VectorEnv>(env_name_, envs_, static_cast<uint64_t>(seed_), threads_);
@@ -50,10 +58,12 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   ROS_INFO(
       "actor %d: ~env = %s, ~envs = %d, ~steps_per_version = %d, ~chunk_steps = %d, ~mode = %s, "
       "~attack = %s, "
-      "~eps = %g, ~seed = %d, ~deterministic = %s, ~update_filter = %s",
+      "~eps = %g, ~seed = %d, ~deterministic = %s, ~update_filter = %s, ~perturb_timeout = %g s, "
+      "~perturb_retries = %d, ~service_timeout = %g s; epoch %lu",
       actor_id_, env_name_.c_str(), envs_, steps_per_version_, chunk_steps_, mode_.c_str(),
       attack_.c_str(), eps_, seed_, deterministic_ ? "true" : "false",
-      update_filter_ ? "true" : "false");
+      update_filter_ ? "true" : "false", perturb_timeout_, perturb_retries_, service_timeout_,
+      static_cast<unsigned long>(epoch_));
   filter_ = nn::ObservationFilter(env_->observation_size(), 10.0);
   filter_.set_frozen(!update_filter_);
   collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
@@ -71,7 +81,11 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       ros::VoidConstPtr(), nullptr);
   rollout_pub_ = nh_.advertise(options);
   episode_pub_ = nh_.advertise<EpisodeStats>("episodes", 100);
+  status_pub_ = nh_.advertise<ActorStatus>("actor_status", 10);
+  if (attack_ != "none") perturb_client_ = std::make_unique<DeadlineClient<Perturb>>(nh_, "perturb", true);
   policy_sub_ = nh_.subscribe("policy", 1, &ActorNode::on_policy, this);
+  status_timer_ =
+      nh_.createWallTimer(ros::WallDuration(0.5), [this](const ros::WallTimerEvent&) { publish_status(); });
   diagnostics_.setHardwareID("sa_rl");
   diagnostics_.add("actor " + std::to_string(actor_id_), this, &ActorNode::diagnose);
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
@@ -103,12 +117,23 @@ void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
                        std::to_string(env_->observation_size()) + " observations, " +
                        std::to_string(env_->action_size()) + " actions) were expected");
     }
+    std::map<uint32_t, long> mine;
+    for (const algorithms::Grant& g : grants_from_msg(*msg)) {
+      if (g.stream.actor != static_cast<uint32_t>(actor_id_) || g.stream.epoch != epoch_) continue;
+      if (g.steps % envs_ != 0) {
+        throw InputError("grant " + std::to_string(g.id) + " of " + std::to_string(g.steps) +
+                         " steps is not a multiple of ~envs (" + std::to_string(envs_) + ")");
+      }
+      mine[g.id] = g.steps;
+    }
     {
       std::lock_guard<std::mutex> lock(mutex_);
       latest_ = std::move(s);
+      latest_learner_epoch_ = msg->learner_epoch;
+      latest_grants_ = std::move(mine);
     }
     policy_changed_.notify_all();
-  } catch (const InputError& e) {
+  } catch (const std::exception& e) {
     rejections_.reject("policy", e.what());
   }
 }
@@ -120,89 +145,220 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
   srv.request.eps = eps_;
   srv.request.batch = static_cast<uint32_t>(observations.rows());
   srv.request.observation_size = static_cast<uint32_t>(observations.cols());
-  srv.request.observations.assign(observations.data(), observations.data() + observations.size());
-  const auto start = std::chrono::steady_clock::now();
-  const bool called = perturb_client_.call(srv);
-  perturb_nanoseconds_ +=
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start)
-          .count();
-  ++perturb_calls_;
-  if (!called || !srv.response.ok ||
-      srv.response.observations.size() != srv.request.observations.size()) {
-    ++perturb_failures_;
-    rejections_.reject("perturb",
-                       srv.response.error.empty() ? "the perturb call failed" : srv.response.error);
-    return observations;  // act on the clean observation rather than stall
+  const std::vector<float> request(observations.data(), observations.data() + observations.size());
+  std::string why;
+  for (int attempt = 0; attempt <= perturb_retries_ && !stop_ && ros::ok(); ++attempt) {
+    if (attempt > 0) {
+      ++perturb_retries_done_;
+      ROS_WARN("actor %d: perturb failed (%s); retry %d of %d with a new client", actor_id_,
+               why.c_str(), attempt, perturb_retries_);
+      if (!perturb_client_->wait_for_service(service_timeout_)) {
+        why = "the perturb service did not come back within " + std::to_string(service_timeout_) +
+              " s (" + why + ")";
+        continue;
+      }
+    }
+    srv.request.observations = request;
+    srv.response = Perturb::Response();
+    const auto start = std::chrono::steady_clock::now();
+    const bool called = perturb_client_->call(srv, perturb_timeout_, &why);
+    perturb_nanoseconds_ += std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::steady_clock::now() - start)
+                                .count();
+    ++perturb_calls_;
+    if (!called) {
+      ++perturb_failures_;
+      rejections_.reject("perturb.call", why);
+      continue;
+    }
+    if (!srv.response.ok) {
+      // The adversary refused (bad attack name, sizes): asking again gives the same answer.
+      ++perturb_failures_;
+      rejections_.reject("perturb.refused", srv.response.error);
+      throw AdversaryUnavailable("the adversary refused the perturb request: " +
+                                 srv.response.error);
+    }
+    if (srv.response.observations.size() != request.size()) {
+      ++perturb_failures_;
+      why = "the adversary answered with " + std::to_string(srv.response.observations.size()) +
+            " values for " + std::to_string(request.size());
+      rejections_.reject("perturb.response", why);
+      continue;
+    }
+    bool finite = true;
+    for (float v : srv.response.observations) finite = finite && std::isfinite(v);
+    if (!finite) {
+      ++perturb_failures_;
+      why = "the adversary answered with non-finite observations";
+      rejections_.reject("perturb.response", why);
+      continue;
+    }
+    return Eigen::Map<const nn::Matrix>(srv.response.observations.data(), observations.rows(),
+                                        observations.cols());
   }
-  return Eigen::Map<const nn::Matrix>(srv.response.observations.data(), observations.rows(),
-                                      observations.cols());
+  throw AdversaryUnavailable("no perturbation after " + std::to_string(perturb_retries_ + 1) +
+                             " attempts: " + why);
+}
+
+void ActorNode::publish_status() {
+  try {
+    ActorStatus s;
+    s.header.stamp = ros::Time::now();
+    s.actor_id = static_cast<uint32_t>(actor_id_);
+    s.actor_epoch = epoch_;
+    s.envs = static_cast<uint32_t>(envs_);
+    s.learner_epoch = acting_learner_epoch_;
+    s.policy_version = acting_version_;
+    s.env_steps = static_cast<uint64_t>(steps_.load());
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      s.state = state_;
+      s.error = error_;
+    }
+    status_pub_.publish(s);
+  } catch (const std::exception& e) {
+    rejections_.reject("exception.status", e.what());
+  }
+}
+
+void ActorNode::fail(const std::string& why) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    state_ = "failed";
+    error_ = why;
+  }
+  ROS_FATAL("actor %d: %s; no more steps are published", actor_id_, why.c_str());
+  // Tell the learner or evaluator before going: they stop the run with this reason.
+  for (int i = 0; i < 3; ++i) {
+    publish_status();
+    ros::WallDuration(0.2).sleep();
+  }
+  if (standalone_process()) request_exit(3);
+}
+
+void ActorNode::publish_chunk(const algorithms::StepChunk& chunk, const PolicySnapshot& policy) {
+  ChunkOrigin origin;
+  origin.actor_id = static_cast<uint32_t>(actor_id_);
+  origin.actor_epoch = epoch_;
+  origin.sequence = sequence_++;
+  origin.learner_epoch = acting_learner_epoch_;
+  origin.policy_version = policy.version;
+  // Published as a shared pointer: subscribers in the same process get it without a copy.
+  const Rollout::Ptr out = boost::make_shared<Rollout>(to_msg(chunk, origin));
+  out->header.stamp = ros::Time::now();
+  rollout_pub_.publish(out);
+  if (!chunk.finished.empty()) {
+    EpisodeStats e;
+    e.header.stamp = out->header.stamp;
+    e.actor_id = static_cast<uint32_t>(actor_id_);
+    e.policy_version = policy.version;
+    e.returns.assign(out->episode_returns.begin(), out->episode_returns.end());
+    e.lengths = out->episode_lengths;
+    episode_pub_.publish(e);
+    episodes_ += static_cast<long>(chunk.finished.size());
+  }
+  steps_ += static_cast<long>(chunk.steps) * chunk.envs;
+  ++chunks_;
 }
 
 void ActorNode::run() {
+  try {
+    act();
+  } catch (const AdversaryUnavailable& e) {
+    fail(e.what());
+  } catch (const std::exception& e) {
+    fail(std::string("unexpected error: ") + e.what());
+  }
+}
+
+void ActorNode::act() {
   if (attack_ != "none") {
-    ROS_INFO("actor %d: waiting for the perturb service", actor_id_);
-    while (!stop_ && ros::ok() && !ros::service::waitForService("perturb", ros::Duration(1.0))) {
+    ROS_INFO("actor %d: waiting up to %g s for the perturb service", actor_id_, service_timeout_);
+    if (!perturb_client_->wait_for_service(service_timeout_)) {
+      throw AdversaryUnavailable("the perturb service did not come up within " +
+                                 std::to_string(service_timeout_) + " s (~service_timeout)");
     }
-    perturb_client_ = nh_.serviceClient<Perturb>("perturb", true);
   }
   ROS_INFO("actor %d: waiting for a policy on %s and for %s to subscribe to %s", actor_id_,
            policy_sub_.getTopic().c_str(), learner_name_.c_str(), rollout_pub_.getTopic().c_str());
-  std::optional<uint64_t> done_version;
+  // What this process collected: per (learner epoch, version), the steps of each grant.
+  uint64_t collected_epoch = 0, collected_version = 0;
+  std::map<uint32_t, long> collected;
+  std::optional<std::pair<uint64_t, uint64_t>> streamed;  // streaming: (learner epoch, version)
   Rng rng(static_cast<uint64_t>(seed_) * 7919 + static_cast<uint64_t>(actor_id_));
   const algorithms::Perturbation hook = [this](const nn::Matrix& obs) { return perturb(obs); };
+  const bool on_policy = mode_ == "on_policy";
+  // The grant this process still owes steps for in the latest policy (id, steps left), if any.
+  auto owed = [&]() -> std::optional<std::pair<uint32_t, long>> {
+    if (!latest_) return std::nullopt;
+    const bool same = latest_learner_epoch_ == collected_epoch && latest_->version == collected_version;
+    for (const auto& [id, steps] : latest_grants_) {
+      const long done = same && collected.count(id) ? collected.at(id) : 0;
+      if (done < steps) return std::make_pair(id, steps - done);
+    }
+    return std::nullopt;
+  };
   while (!stop_ && ros::ok()) {
     PolicySnapshot policy;
+    uint64_t learner_epoch = 0;
+    std::pair<uint32_t, long> grant{0, 0};
     {
       std::unique_lock<std::mutex> lock(mutex_);
+      state_ = "waiting";
       // Chunks published before the learner's subscription is connected are lost.
       auto ready = [&] {
-        return learner_connected_ && latest_ &&
-               (mode_ == "streaming" || !done_version || latest_->version > *done_version);
+        if (!learner_connected_ || !latest_) return false;
+        if (on_policy) return owed().has_value();
+        return true;
       };
       policy_changed_.wait_for(lock, std::chrono::milliseconds(200),
                                [&] { return stop_ || ready(); });
       if (stop_ || !ready()) continue;
       policy = *latest_;
+      learner_epoch = latest_learner_epoch_;
+      if (on_policy) {
+        grant = *owed();
+        if (learner_epoch != collected_epoch || policy.version != collected_version) {
+          collected.clear();
+          collected_epoch = learner_epoch;
+          collected_version = policy.version;
+        }
+      }
+      state_ = "collecting";
     }
+    const bool new_policy = !streamed || streamed->first != learner_epoch ||
+                            streamed->second != policy.version;
     acting_version_ = policy.version;
+    acting_learner_epoch_ = learner_epoch;
     // The policy's filter is the learner's: start from it, keep updating it while acting.
-    if (policy.policy.observation_filter && policy.policy.observation_filter->stats().count() > 0) {
+    if (new_policy && policy.policy.observation_filter &&
+        policy.policy.observation_filter->stats().count() > 0) {
       filter_.stats().restore(policy.policy.observation_filter->stats().count(),
                               policy.policy.observation_filter->stats().mean(),
                               policy.policy.observation_filter->stats().m2());
       collector_->renormalize();
     }
+    streamed = std::make_pair(learner_epoch, policy.version);
     const algorithms::GaussianPolicy gaussian{policy.policy.network, policy.policy.log_std};
-    int left = steps_per_version_ / envs_;
+    int left = on_policy ? static_cast<int>(grant.second / envs_) : steps_per_version_ / envs_;
     while (left > 0 && !stop_ && ros::ok()) {
       const int n = std::min(left, chunk_steps_);
       const algorithms::StepChunk chunk = collector_->collect_steps(
           gaussian, *policy.value, n, rng, attack_ != "none" ? &hook : nullptr);
-      // Published as a shared pointer: subscribers in the same process get it without a copy.
-      const Rollout::Ptr out = boost::make_shared<Rollout>(
-          to_msg(chunk, static_cast<uint32_t>(actor_id_), policy.version));
-      Rollout& msg = *out;
-      msg.header.stamp = ros::Time::now();
-      rollout_pub_.publish(out);
-      if (!chunk.finished.empty()) {
-        EpisodeStats e;
-        e.header.stamp = msg.header.stamp;
-        e.actor_id = static_cast<uint32_t>(actor_id_);
-        e.policy_version = policy.version;
-        e.returns.assign(msg.episode_returns.begin(), msg.episode_returns.end());
-        e.lengths = msg.episode_lengths;
-        episode_pub_.publish(e);
-        episodes_ += static_cast<long>(chunk.finished.size());
-      }
-      steps_ += static_cast<long>(n) * envs_;
-      ++chunks_;
+      publish_chunk(chunk, policy);
       left -= n;
-      if (mode_ == "streaming") {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (latest_ && latest_->version != policy.version) break;  // act with the newer policy
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (on_policy) {
+        collected[grant.first] += static_cast<long>(n) * envs_;
+        // The learner may have shrunk the grant (it gave up on us) or moved on.
+        const auto o = owed();
+        if (!o || o->first != grant.first) break;
+        left = std::min<long>(left, o->second / envs_);
+      } else if (latest_ && (latest_->version != policy.version ||
+                             latest_learner_epoch_ != learner_epoch)) {
+        break;  // act with the newer policy
       }
     }
-    done_version = policy.version;
   }
 }
 
@@ -214,6 +370,9 @@ void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   status.add("policy_version", acting_version_.load());
   status.add("perturb_failures", perturb_failures_.load());
   status.add("perturb_calls", perturb_calls_.load());
+  status.add("perturb_retries", perturb_retries_done_.load());
+  status.add("actor_epoch", epoch_);
+  status.add("chunk_sequence", sequence_.load());
   // Mean round trip of a perturb call (one batch of envs observations), since the start.
   status.add("perturb_round_trip_us",
              perturb_calls_ > 0 ? 1e-3 * static_cast<double>(perturb_nanoseconds_.load()) /
@@ -222,6 +381,8 @@ void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     status.add("learner_connected", learner_connected_ ? "yes" : "no");
+    status.add("state", state_);
+    if (!error_.empty()) status.add("error", error_);
   }
 }
 

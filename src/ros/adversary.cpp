@@ -60,12 +60,24 @@ void AdversaryNode::on_policy(const PolicyParams::ConstPtr& msg) {
     PolicySnapshot s = snapshot_from_msg(*msg);
     std::lock_guard<std::mutex> lock(mutex_);
     policy_ = std::move(s);
-  } catch (const InputError& e) {
+  } catch (const std::exception& e) {
     rejections_.reject("policy", e.what());
   }
 }
 
 bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
+  try {
+    return answer(req, res);
+  } catch (const std::exception& e) {
+    res.ok = false;
+    res.error = std::string("internal error: ") + e.what();
+    res.observations.clear();
+    rejections_.reject("exception.perturb", e.what());
+    return true;
+  }
+}
+
+bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
   ++requests_;
   auto refuse = [&](const std::string& kind, const std::string& why) {
     res.ok = false;
@@ -83,7 +95,8 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
     return refuse("request.eps",
                   "eps: expected a finite number >= 0, got " + std::to_string(req.eps));
   }
-  if (req.batch == 0 || req.observation_size == 0 ||
+  if (req.batch == 0 || req.observation_size == 0 || req.batch > kMaxRolloutValues ||
+      req.observation_size > kMaxObservationSize ||
       req.observations.size() != static_cast<size_t>(req.batch) * req.observation_size) {
     return refuse("request.size", "observations: " + std::to_string(req.observations.size()) +
                                       " values for batch " + std::to_string(req.batch) +

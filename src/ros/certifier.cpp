@@ -111,14 +111,27 @@ void CertifierNode::on_policy(const PolicyParams::ConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     policy_ = std::move(s);
     pending_ = true;
-  } catch (const InputError& e) {
+  } catch (const std::exception& e) {
     rejections_.reject("policy", e.what());
     return;
   }
-  publish_certificate();
+  try {
+    publish_certificate();
+  } catch (const std::exception& e) {
+    rejections_.reject("exception.certificate", e.what());
+  }
 }
 
 void CertifierNode::on_rollout(const Rollout::ConstPtr& msg) {
+  try {
+    take_rollout(*msg);
+  } catch (const std::exception& e) {
+    rejections_.reject("exception.rollout", e.what());
+  }
+}
+
+void CertifierNode::take_rollout(const Rollout& m) {
+  const Rollout* msg = &m;
   const std::string problem = rollout_problem(*msg);
   if (!problem.empty()) {
     rejections_.reject("rollout", problem);
@@ -127,6 +140,16 @@ void CertifierNode::on_rollout(const Rollout::ConstPtr& msg) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const size_t d = msg->observation_size;
+    // Every kept state has the same size: a rollout of another size is refused, not mixed in.
+    const int expected = policy_ ? policy_->policy.network.input_size()
+                                 : (states_.empty() ? static_cast<int>(d)
+                                                    : static_cast<int>(states_.front().size()));
+    if (static_cast<int>(d) != expected) {
+      rejections_.reject("rollout.size", "observation_size " + std::to_string(d) + ", expected " +
+                                             std::to_string(expected));
+      return;
+    }
+    if (!states_.empty() && states_.front().size() != d) states_.clear();
     const size_t rows = msg->policy_observations.size() / d;
     for (size_t r = 0; r < rows; ++r) {
       states_.emplace_back(msg->policy_observations.begin() + static_cast<long>(r * d),
@@ -179,6 +202,17 @@ void CertifierNode::publish_certificate() {
 }
 
 bool CertifierNode::certify(Certify::Request& req, Certify::Response& res) {
+  try {
+    return answer(req, res);
+  } catch (const std::exception& e) {
+    res.ok = false;
+    res.error = std::string("internal error: ") + e.what();
+    rejections_.reject("exception.certify", e.what());
+    return true;
+  }
+}
+
+bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
   auto refuse = [&](const std::string& kind, const std::string& why) {
     res.ok = false;
     res.error = why;
@@ -200,7 +234,8 @@ bool CertifierNode::certify(Certify::Request& req, Certify::Response& res) {
     return refuse("request.method", e.what());
   }
   const std::string kind = req.kind.empty() ? kind_ : req.kind;
-  if (req.batch == 0 ||
+  if (req.batch == 0 || req.observation_size == 0 || req.batch > kMaxRolloutValues ||
+      req.observation_size > kMaxObservationSize ||
       req.observations.size() != static_cast<size_t>(req.batch) * req.observation_size) {
     return refuse("request.size", "observations: " + std::to_string(req.observations.size()) +
                                       " values for batch " + std::to_string(req.batch) +

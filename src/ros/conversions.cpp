@@ -14,11 +14,16 @@ NetworkParams to_msg(const nn::Network& network) {
 }
 
 nn::Network network_from_msg(const NetworkParams& msg) {
+  if (msg.architecture.size() > kMaxArchitectureBytes)
+    throw InputError("architecture: more than " + std::to_string(kMaxArchitectureBytes) + " bytes");
   nlohmann::json architecture;
   try {
     architecture = nlohmann::json::parse(msg.architecture);
-  } catch (const nlohmann::json::parse_error&) {
+  } catch (const nlohmann::json::exception&) {
     throw InputError("architecture: not valid JSON");
+  }
+  for (float v : msg.parameters) {
+    if (!std::isfinite(v)) throw InputError("parameters: non-finite value");
   }
   return nn::network_from_architecture(architecture, msg.parameters);
 }
@@ -97,6 +102,37 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
   return s;
 }
 
+std::vector<algorithms::Grant> grants_from_msg(const PolicyParams& msg) {
+  const size_t n = msg.share_actor_ids.size();
+  if (msg.share_actor_epochs.size() != n || msg.share_grants.size() != n ||
+      msg.share_steps.size() != n) {
+    throw InputError("share_*: " + std::to_string(n) + " actor ids, " +
+                     std::to_string(msg.share_actor_epochs.size()) + " epochs, " +
+                     std::to_string(msg.share_grants.size()) + " grants and " +
+                     std::to_string(msg.share_steps.size()) + " step counts (expected equal)");
+  }
+  if (n > kMaxGrants) throw InputError("share_*: more than " + std::to_string(kMaxGrants) + " grants");
+  std::vector<algorithms::Grant> grants;
+  for (size_t k = 0; k < n; ++k) {
+    grants.push_back({msg.share_grants[k], {msg.share_actor_ids[k], msg.share_actor_epochs[k]},
+                      static_cast<long>(msg.share_steps[k])});
+  }
+  return grants;
+}
+
+void set_grants(PolicyParams& msg, const std::vector<algorithms::Grant>& grants) {
+  msg.share_actor_ids.clear();
+  msg.share_actor_epochs.clear();
+  msg.share_grants.clear();
+  msg.share_steps.clear();
+  for (const algorithms::Grant& g : grants) {
+    msg.share_actor_ids.push_back(g.stream.actor);
+    msg.share_actor_epochs.push_back(g.stream.epoch);
+    msg.share_grants.push_back(g.id);
+    msg.share_steps.push_back(static_cast<uint32_t>(g.steps));
+  }
+}
+
 namespace {
 
 template <typename V>
@@ -120,7 +156,20 @@ std::string rollout_problem(const Rollout& m) {
   if (m.steps == 0 || m.envs == 0 || m.observation_size == 0 || m.action_size == 0) {
     return "steps, envs, observation_size and action_size must be positive";
   }
-  const size_t tn = static_cast<size_t>(m.steps) * m.envs;
+  // Sizes from the wire are multiplied only below a cap, so a product cannot wrap around and
+  // pass for the length of a shorter array.
+  if (m.steps > kMaxRolloutSteps || m.envs > kMaxRolloutEnvs ||
+      m.observation_size > kMaxObservationSize || m.action_size > kMaxActionSize) {
+    return "steps/envs/observation_size/action_size above their caps (" +
+           std::to_string(kMaxRolloutSteps) + "/" + std::to_string(kMaxRolloutEnvs) + "/" +
+           std::to_string(kMaxObservationSize) + "/" + std::to_string(kMaxActionSize) + ")";
+  }
+  const uint64_t tn = static_cast<uint64_t>(m.steps) * m.envs;
+  if (tn * m.observation_size > kMaxRolloutValues || tn * m.action_size > kMaxRolloutValues) {
+    return "steps x envs x observation_size above the cap of " +
+           std::to_string(kMaxRolloutValues) + " values";
+  }
+  if (m.episode_returns.size() > tn) return "more finished episodes than steps";
   for (const std::string& p :
        {size_problem("observations", m.observations, tn * m.observation_size),
         size_problem("policy_observations", m.policy_observations, tn * m.observation_size),
@@ -128,6 +177,7 @@ std::string rollout_problem(const Rollout& m) {
         size_problem("rewards", m.rewards, tn),
         size_problem("terminated", m.terminated, tn),
         size_problem("truncated", m.truncated, tn),
+        size_problem("perturbed", m.perturbed, tn),
         size_problem("log_probs", m.log_probs, tn),
         size_problem("values", m.values, tn),
         size_problem("final_values", m.final_values, tn),
@@ -159,10 +209,13 @@ nn::Matrix matrix(const std::vector<float>& v, Eigen::Index rows, Eigen::Index c
 
 }  // namespace
 
-Rollout to_msg(const algorithms::StepChunk& c, uint32_t actor_id, uint64_t policy_version) {
+Rollout to_msg(const algorithms::StepChunk& c, const ChunkOrigin& origin) {
   Rollout m;
-  m.actor_id = actor_id;
-  m.policy_version = policy_version;
+  m.actor_id = origin.actor_id;
+  m.actor_epoch = origin.actor_epoch;
+  m.sequence = origin.sequence;
+  m.learner_epoch = origin.learner_epoch;
+  m.policy_version = origin.policy_version;
   m.steps = static_cast<uint32_t>(c.steps);
   m.envs = static_cast<uint32_t>(c.envs);
   m.observation_size = static_cast<uint32_t>(c.observations.cols());
@@ -173,6 +226,8 @@ Rollout to_msg(const algorithms::StepChunk& c, uint32_t actor_id, uint64_t polic
   m.rewards = flat(c.rewards);
   m.terminated = c.terminated;
   m.truncated = c.truncated;
+  m.perturbed = c.perturbed;
+  if (m.perturbed.empty()) m.perturbed.assign(m.terminated.size(), 0);
   m.log_probs = flat(c.log_probs);
   m.values = flat(c.values);
   m.final_values = flat(c.final_values);
@@ -201,6 +256,7 @@ algorithms::StepChunk chunk_from_msg(const Rollout& m) {
   c.last_values = matrix(m.last_values, m.envs, 1);
   c.terminated = m.terminated;
   c.truncated = m.truncated;
+  c.perturbed = m.perturbed;
   for (size_t k = 0; k < m.episode_returns.size(); ++k) {
     c.finished.push_back({0, m.episode_returns[k], static_cast<int>(m.episode_lengths[k]), false});
   }

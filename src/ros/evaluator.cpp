@@ -14,6 +14,7 @@
 #include "sa_rl/common/error.h"
 #include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
+#include "sa_rl/ros/process.h"
 
 namespace sa_rl::ros_bridge {
 
@@ -41,6 +42,8 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("certificate_method", certificate_method_, "crown-ibp");
   pnh_.param("num_states", num_states_, 256);
   pnh_.param<std::string>("command", command_, "");
+  pnh_.param("certify_timeout", certify_timeout_, 30.0);
+  pnh_.param("rollout_timeout", rollout_timeout_, 60.0);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("evaluator: %s", what.c_str());
     throw InputError(what);
@@ -52,6 +55,8 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (seed_ < 0) fatal("~seed: expected an integer >= 0");
   if (!(eps_ >= 0) || !std::isfinite(eps_)) fatal("~eps: expected a finite number >= 0");
   if (certificate_eps_ < 0) certificate_eps_ = eps_ > 0 ? eps_ : 0.075;
+  if (!(certify_timeout_ > 0)) fatal("~certify_timeout: expected a number of seconds > 0");
+  if (!(rollout_timeout_ > 0)) fatal("~rollout_timeout: expected a number of seconds > 0");
   try {
     bounds::method_from_string(certificate_method_);
   } catch (const InputError& e) {
@@ -83,6 +88,10 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   std::error_code ec;
   std::filesystem::create_directories(out_, ec);
   if (ec) fatal("~out: cannot create " + out_ + ": " + ec.message());
+  // A result of an earlier run in this directory must not pass for this run's.
+  std::filesystem::remove(out_ + "/failure.json", ec);
+  if (std::filesystem::exists(out_ + "/summary.json"))
+    std::filesystem::rename(out_ + "/summary.json", out_ + "/summary.previous.json", ec);
   if (!bag_path_.empty()) {
     const std::filesystem::path parent = std::filesystem::path(bag_path_).parent_path();
     if (!parent.empty()) std::filesystem::create_directories(parent, ec);
@@ -106,14 +115,13 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   policy_msg.header.stamp = ros::Time::now();
   policy_pub_.publish(policy_msg);
   if (bag_) bag_->write("/policy", ros::Time::now(), policy_msg);
-  if (certify_) {
-    ROS_INFO("evaluator: waiting for the certify service");
-    while (ros::ok() && !ros::service::waitForService("certify", ros::Duration(1.0))) {
-    }
-    certify_client_ = nh_.serviceClient<Certify>("certify");
-  }
+  if (certify_) certify_client_ = std::make_unique<DeadlineClient<Certify>>(nh_, "certify", false);
   rollout_sub_ = nh_.subscribe("rollouts", 1000, &EvaluatorNode::on_rollout, this,
                                ros::TransportHints().tcpNoDelay());
+  status_sub_ = nh_.subscribe("actor_status", 100, &EvaluatorNode::on_status, this);
+  last_rollout_ = std::chrono::steady_clock::now();
+  progress_timer_ = nh_.createWallTimer(ros::WallDuration(0.5),
+                                        [this](const ros::WallTimerEvent&) { check_progress(); });
   diagnostics_.setHardwareID("sa_rl");
   diagnostics_.add("evaluator", this, &EvaluatorNode::diagnose);
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
@@ -129,6 +137,58 @@ EvaluatorNode::~EvaluatorNode() {
 }
 
 void EvaluatorNode::on_rollout(const Rollout::ConstPtr& msg) {
+  try {
+    take_rollout(*msg);
+  } catch (const std::exception& e) {
+    rejections_.reject("exception.rollout", e.what());
+  }
+}
+
+void EvaluatorNode::on_status(const ActorStatus::ConstPtr& msg) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (done_ || msg->state != "failed") return;
+  fail("actor " + std::to_string(msg->actor_id) + " failed: " + msg->error);
+}
+
+void EvaluatorNode::check_progress() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (done_) return;
+  const double silent =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - last_rollout_).count();
+  if (silent > rollout_timeout_) {
+    fail("no rollout for " + std::to_string(silent) + " s (~rollout_timeout " +
+         std::to_string(rollout_timeout_) + " s): is an actor running?");
+  }
+}
+
+void EvaluatorNode::fail(const std::string& why) {
+  done_ = true;
+  ROS_FATAL("evaluator: %s; no summary.json is written", why.c_str());
+  const nlohmann::json failure = {{"failed", why},
+                                  {"env", env_name_},
+                                  {"checkpoint", checkpoint_},
+                                  {"attack", attack_},
+                                  {"eps", eps_},
+                                  {"seed", seed_},
+                                  {"episodes_wanted", episodes_wanted_},
+                                  {"episodes_done", returns_.size()},
+                                  {"env_steps", env_steps_},
+                                  {"perturbed_steps", perturbed_steps_},
+                                  {"perturb_failures", unperturbed_steps_},
+                                  {"rejected", rejections_.counts()},
+                                  {"command", command_}};
+  try {
+    write_file_atomically(out_ + "/failure.json", failure.dump(1) + "\n");
+  } catch (const std::exception& e) {
+    ROS_ERROR("evaluator: could not write failure.json: %s", e.what());
+  }
+  if (bag_ && bag_->isOpen()) bag_->close();  // stays .active: not a finished recording
+  request_exit(3);
+  if (!standalone_process()) ros::requestShutdown();
+}
+
+void EvaluatorNode::take_rollout(const Rollout& msg_ref) {
+  const Rollout* msg = &msg_ref;
   std::lock_guard<std::mutex> lock(mutex_);
   if (done_) return;
   algorithms::StepChunk chunk;
@@ -145,6 +205,19 @@ void EvaluatorNode::on_rollout(const Rollout::ConstPtr& msg) {
                                              " or of other sizes; evaluating version " +
                                              std::to_string(policy_.version));
     return;
+  }
+  last_rollout_ = std::chrono::steady_clock::now();
+  // Under attack, a step counts only if the adversary answered for it.
+  if (attack_ != "none") {
+    long unperturbed = 0;
+    for (uint8_t p : msg->perturbed) unperturbed += p == 0 ? 1 : 0;
+    perturbed_steps_ += static_cast<long>(msg->perturbed.size()) - unperturbed;
+    if (unperturbed > 0) {
+      unperturbed_steps_ += unperturbed;
+      fail(std::to_string(unperturbed) + " steps of a rollout were not perturbed under attack " +
+           attack_);
+      return;
+    }
   }
   if (bag_) bag_->write("/rollouts", ros::Time::now(), *msg);
   ++rollouts_;
@@ -204,32 +277,20 @@ void EvaluatorNode::finish() {
       {"min", *std::min_element(returns_.begin(), returns_.end())},
       {"max", *std::max_element(returns_.begin(), returns_.end())},
       {"env_steps", env_steps_},
+      {"perturbed_steps", perturbed_steps_},
+      {"perturb_failures", unperturbed_steps_},
       {"wall_seconds", seconds},
       {"perturbation_linf",
        {{"max", max_perturbation_},
         {"mean", env_steps_ > 0 ? sum_perturbation_ / static_cast<double>(env_steps_) : 0.0}}},
       {"command", command_}};
   summary["certificate"] = nullptr;
-  if (certify_ && !sample_.empty()) {
-    Certify srv;
-    srv.request.kind = "kl";
-    srv.request.method = certificate_method_;
-    srv.request.eps = certificate_eps_;
-    srv.request.batch = static_cast<uint32_t>(sample_.size());
-    srv.request.observation_size = static_cast<uint32_t>(sample_.front().size());
-    for (const auto& s : sample_)
-      srv.request.observations.insert(srv.request.observations.end(), s.begin(), s.end());
-    if (certify_client_.call(srv) && srv.response.ok) {
-      const Certificate& c = srv.response.certificate;
-      summary["certificate"] = {{"kind", c.kind},         {"method", c.method},
-                                {"eps", c.eps},           {"num_states", c.num_states},
-                                {"mean", number(c.mean)}, {"median", number(c.median)},
-                                {"max", number(c.max)},   {"policy_version", c.policy_version}};
-      if (bag_) bag_->write("/certificate", ros::Time::now(), c);
-    } else {
-      ROS_ERROR("evaluator: the certify call failed: %s", srv.response.error.c_str());
-      summary["certificate_error"] =
-          srv.response.error.empty() ? "the call failed" : srv.response.error;
+  if (certify_) {
+    std::string error;
+    summary["certificate"] = certify(&error);
+    if (!error.empty()) {
+      ROS_ERROR("evaluator: no certificate: %s", error.c_str());
+      summary["certificate_error"] = error;
     }
   }
   if (bag_) {
@@ -250,6 +311,37 @@ void EvaluatorNode::finish() {
   ros::requestShutdown();
 }
 
+nlohmann::json EvaluatorNode::certify(std::string* error) {
+  if (sample_.empty()) {
+    *error = "no states to certify";
+    return nullptr;
+  }
+  if (!certify_client_->wait_for_service(certify_timeout_)) {
+    *error = "the certify service did not come up within " + std::to_string(certify_timeout_) +
+             " s (~certify_timeout)";
+    return nullptr;
+  }
+  Certify srv;
+  srv.request.kind = "kl";
+  srv.request.method = certificate_method_;
+  srv.request.eps = certificate_eps_;
+  srv.request.batch = static_cast<uint32_t>(sample_.size());
+  srv.request.observation_size = static_cast<uint32_t>(sample_.front().size());
+  for (const auto& s : sample_)
+    srv.request.observations.insert(srv.request.observations.end(), s.begin(), s.end());
+  if (!certify_client_->call(srv, certify_timeout_, error)) return nullptr;
+  if (!srv.response.ok) {
+    *error = "the certifier refused: " + srv.response.error;
+    return nullptr;
+  }
+  const Certificate& c = srv.response.certificate;
+  if (bag_) bag_->write("/certificate", ros::Time::now(), c);
+  return {{"kind", c.kind},         {"method", c.method},
+          {"eps", c.eps},           {"num_states", c.num_states},
+          {"mean", number(c.mean)}, {"median", number(c.median)},
+          {"max", number(c.max)},   {"policy_version", c.policy_version}};
+}
+
 void EvaluatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   rejections_.report(status, "some rollouts were rejected");
   std::lock_guard<std::mutex> lock(mutex_);
@@ -258,6 +350,8 @@ void EvaluatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("env_steps", env_steps_);
   status.add("rollouts", rollouts_);
   status.add("policy_version", policy_.version);
+  status.add("perturbed_steps", perturbed_steps_);
+  status.add("perturb_failures", unperturbed_steps_);
 }
 
 }  // namespace sa_rl::ros_bridge

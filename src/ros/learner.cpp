@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "sa_rl/PolicyParams.h"
@@ -11,6 +12,7 @@
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
+#include "sa_rl/ros/process.h"
 
 namespace sa_rl::ros_bridge {
 
@@ -25,9 +27,11 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("iterations", iterations_, 100);
   pnh_.param("seed", seed, 0);
   pnh_.param<std::string>("checkpoint_dir", checkpoint_dir_, "");
-  pnh_.param("checkpoint_every", checkpoint_every_, 10);
+  pnh_.param("checkpoint_every", checkpoint_every_, 1);
   pnh_.param("resume", resume, false);
   pnh_.param("stall_timeout", stall_timeout_, 5.0);
+  pnh_.param("actor_timeout", actor_timeout_, 2.0);
+  pnh_.param("allow_any_checkpoint_path", allow_any_checkpoint_path_, false);
   pnh_.param("exit_when_done", exit_when_done_, false);
   int steps_override = 0;
   pnh_.param("steps_per_iteration", steps_override, 0);
@@ -40,6 +44,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (checkpoint_every_ < 1) fatal("~checkpoint_every: expected an integer >= 1");
   if (resume && checkpoint_dir_.empty()) fatal("~resume: needs ~checkpoint_dir");
   if (!(stall_timeout_ > 0)) fatal("~stall_timeout: expected a number of seconds > 0");
+  if (!(actor_timeout_ > 0)) fatal("~actor_timeout: expected a number of seconds > 0");
   try {
     if (!config_path.empty())
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
@@ -51,12 +56,16 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   ROS_INFO(
       "learner: ~env = %s, ~config = %s, ~iterations = %d, ~seed = %d, ~checkpoint_dir = '%s', "
-      "~checkpoint_every = %d, ~resume = %s; %d steps per iteration",
+      "~checkpoint_every = %d, ~resume = %s, ~stall_timeout = %g s, ~actor_timeout = %g s, "
+      "~allow_any_checkpoint_path = %s; %d steps per iteration",
       env_name_.c_str(), config_path.empty() ? "(built-in defaults)" : config_path.c_str(),
       iterations_, seed, checkpoint_dir_.c_str(), checkpoint_every_, resume ? "true" : "false",
+      stall_timeout_, actor_timeout_, allow_any_checkpoint_path_ ? "true" : "false",
       config_.steps_per_iteration);
   learner_ =
       std::make_unique<algorithms::PpoLearner>(observation_size_, action_size_, config_, seed);
+  learner_epoch_ = draw_process_epoch();
+  iteration_steps_ = algorithms::OnPolicyIteration(config_.steps_per_iteration);
   filter_ = nn::ObservationFilter(observation_size_, config_.observation_clip);
   reward_scaler_ = algorithms::RewardScaler(config_.gamma);
   if (resume) {
@@ -72,18 +81,23 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   stats_pub_ = nh_.advertise<TrainStats>("train_stats", 100, true);
   rollout_sub_ = nh_.subscribe("rollouts", 1000, &LearnerNode::on_rollout, this,
                                ros::TransportHints().tcpNoDelay());
+  status_sub_ = nh_.subscribe("actor_status", 100, &LearnerNode::on_status, this);
   save_srv_ = nh_.advertiseService("save_checkpoint", &LearnerNode::save_service, this);
   load_srv_ = nh_.advertiseService("load_checkpoint", &LearnerNode::load_service, this);
   diagnostics_.setHardwareID("sa_rl");
   diagnostics_.add("learner", this, &LearnerNode::diagnose);
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
                                        [this](const ros::TimerEvent&) { diagnostics_.update(); });
-  training_start_ = iteration_start_ = last_rollout_ = std::chrono::steady_clock::now();
-  stall_timer_ =
-      nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { check_stall(); });
-  publish_policy();
-  ROS_INFO("learner: published policy version %lu; waiting for rollouts on %s",
-           static_cast<unsigned long>(version_), rollout_sub_.getTopic().c_str());
+  training_start_ = iteration_start_ = Clock::now();
+  actors_timer_ = nh_.createWallTimer(ros::WallDuration(0.25),
+                                      [this](const ros::WallTimerEvent&) { check_actors(); });
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    begin_iteration();
+  }
+  ROS_INFO("learner: epoch %lu, published policy version %lu; waiting for actors on %s",
+           static_cast<unsigned long>(learner_epoch_), static_cast<unsigned long>(version_),
+           status_sub_.getTopic().c_str());
 }
 
 std::string LearnerNode::algorithm_name() const {
@@ -111,82 +125,229 @@ PolicySnapshot LearnerNode::snapshot() const {
 void LearnerNode::publish_policy() {
   PolicyParams msg = to_msg(snapshot());
   msg.header.stamp = ros::Time::now();
+  msg.learner_epoch = learner_epoch_;
+  set_grants(msg, iteration_steps_.grants());
   policy_pub_.publish(msg);
-  last_publish_ = std::chrono::steady_clock::now();
 }
 
-void LearnerNode::check_stall() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (iteration_ >= static_cast<uint64_t>(iterations_)) return;
-  const auto now = std::chrono::steady_clock::now();
-  const double since_rollout = std::chrono::duration<double>(now - last_rollout_).count();
-  const double since_publish = std::chrono::duration<double>(now - last_publish_).count();
-  // Part of an iteration arrived and then nothing: a chunk was lost. Nothing at all for much
-  // longer: every chunk of the version may have been lost. Either way re-issue the policy.
-  const bool partial = buffered_steps_ > 0 && since_rollout > stall_timeout_;
-  const bool silent = buffered_steps_ == 0 && since_publish > 3 * stall_timeout_ &&
-                      since_rollout > 3 * stall_timeout_;
-  if (!partial && !silent) return;
-  ++stalls_;
-  ROS_WARN(
-      "learner: iteration %lu stalled with %ld of %d steps from %zu actors; re-issuing the policy "
-      "as version %lu",
-      static_cast<unsigned long>(iteration_ + 1), buffered_steps_, config_.steps_per_iteration,
-      buffer_.size(), static_cast<unsigned long>(version_ + 1));
-  buffer_.clear();
-  buffered_steps_ = 0;
-  ++version_;
+algorithms::LiveActors LearnerNode::live_actors(const algorithms::StreamId* except) const {
+  algorithms::LiveActors live;
+  for (const auto& [stream, record] : actors_) {
+    if (except == nullptr || stream != *except) live[stream] = record.envs;
+  }
+  return live;
+}
+
+void LearnerNode::begin_iteration() {
+  iteration_steps_.begin(live_actors());
+  regrants_this_iteration_ = 0;
+  const Clock::time_point now = Clock::now();
+  for (auto& [stream, record] : actors_) record.progress = now;
   publish_policy();
 }
 
+void LearnerNode::end_stream(const algorithms::StreamId& stream, const char* why) {
+  // Its steps so far stay; what it still owed goes to the live actors.
+  const long owed = iteration_steps_.granted(stream) - iteration_steps_.received(stream);
+  const bool regranted = iteration_steps_.revoke(stream, live_actors(&stream));
+  if (owed > 0) {
+    ++regrants_this_iteration_;
+    ROS_WARN(
+        "learner: actor %u (epoch %lu) %s owing %ld of iteration %lu's steps; %s (%ld steps kept "
+        "from it)",
+        stream.actor, static_cast<unsigned long>(stream.epoch), why, owed,
+        static_cast<unsigned long>(iteration_ + 1),
+        regranted ? "granted to the live actors" : "waiting for an actor to grant them to",
+        iteration_steps_.received(stream));
+    const Clock::time_point now = Clock::now();
+    for (auto& [s, record] : actors_) record.progress = now;
+    publish_policy();
+  }
+}
+
+void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
+  try {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (failed_ || iteration_ >= static_cast<uint64_t>(iterations_)) return;
+    const algorithms::StreamId stream{msg->actor_id, msg->actor_epoch};
+    if (msg->state == "failed") {
+      failed_ = true;
+      ROS_FATAL("learner: actor %u failed (%s); training stops at iteration %lu", msg->actor_id,
+                msg->error.c_str(), static_cast<unsigned long>(iteration_));
+      request_exit(3);
+      return;
+    }
+    if (msg->envs == 0 || config_.steps_per_iteration % static_cast<int>(msg->envs) != 0) {
+      rejections_.reject("actor_status.envs",
+                         "actor " + std::to_string(msg->actor_id) + " has " +
+                             std::to_string(msg->envs) + " env copies, which do not divide " +
+                             std::to_string(config_.steps_per_iteration) + " steps");
+      return;
+    }
+    const Clock::time_point now = Clock::now();
+    auto it = actors_.find(stream);
+    if (it != actors_.end()) {
+      it->second.heard = now;
+      return;
+    }
+    // A new process. One with the id of a live one replaces it (a restart).
+    for (auto old = actors_.begin(); old != actors_.end();) {
+      if (old->first.actor == stream.actor) {
+        const algorithms::StreamId gone = old->first;
+        old = actors_.erase(old);
+        ++deaths_;
+        end_stream(gone, "was replaced by a new process");
+        sequences_.forget(gone);
+        last_sequence_.erase(gone);
+      } else {
+        ++old;
+      }
+    }
+    actors_[stream] = {static_cast<int>(msg->envs), now, now};
+    ROS_INFO("learner: actor %u (epoch %lu, %u env copies) joined; %zu live", stream.actor,
+             static_cast<unsigned long>(stream.epoch), msg->envs, actors_.size());
+    if (iteration_steps_.grant_unassigned(live_actors())) {
+      ++regrants_this_iteration_;
+      publish_policy();
+    }
+  } catch (const std::exception& e) {
+    rejections_.reject("exception.actor_status", e.what());
+  }
+}
+
+void LearnerNode::check_actors() {
+  try {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (failed_ || iteration_ >= static_cast<uint64_t>(iterations_)) return;
+    const Clock::time_point now = Clock::now();
+    auto seconds = [&](Clock::time_point t) { return std::chrono::duration<double>(now - t).count(); };
+    for (auto it = actors_.begin(); it != actors_.end();) {
+      if (seconds(it->second.heard) > actor_timeout_) {
+        const algorithms::StreamId gone = it->first;
+        ROS_WARN("learner: actor %u (epoch %lu) silent for %.1f s: taken as dead", gone.actor,
+                 static_cast<unsigned long>(gone.epoch), seconds(it->second.heard));
+        it = actors_.erase(it);
+        ++deaths_;
+        end_stream(gone, "died");
+        sequences_.forget(gone);
+        last_sequence_.erase(gone);
+      } else {
+        ++it;
+      }
+    }
+    // Alive but not delivering (a lost chunk, a hung adversary): give its share to the others.
+    for (const algorithms::StreamId& stream : iteration_steps_.streams_owing()) {
+      auto it = actors_.find(stream);
+      if (it == actors_.end() || seconds(it->second.progress) <= stall_timeout_) continue;
+      ++stalls_;
+      const double silent = seconds(it->second.progress);
+      const bool alone = actors_.size() == 1;
+      const long owed = iteration_steps_.granted(stream) - iteration_steps_.received(stream);
+      iteration_steps_.revoke(stream, alone ? live_actors() : live_actors(&stream));
+      ++regrants_this_iteration_;
+      ROS_WARN("learner: actor %u delivered nothing for %.1f s while owing %ld steps; granted "
+               "them %s",
+               stream.actor, silent, owed, alone ? "to it again" : "to the other actors");
+      for (auto& [s, record] : actors_) record.progress = now;
+      publish_policy();
+    }
+  } catch (const std::exception& e) {
+    rejections_.reject("exception.check_actors", e.what());
+  }
+}
+
 void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
+  try {
+    take_rollout(*msg);
+  } catch (const std::exception& e) {
+    rejections_.reject("exception.rollout", e.what());
+  }
+}
+
+void LearnerNode::take_rollout(const Rollout& msg) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (iteration_ >= static_cast<uint64_t>(iterations_)) return;  // training is over
+  if (failed_ || iteration_ >= static_cast<uint64_t>(iterations_)) return;  // training is over
   algorithms::StepChunk chunk;
   try {
-    chunk = chunk_from_msg(*msg);
+    chunk = chunk_from_msg(msg);
   } catch (const InputError& e) {
     rejections_.reject("rollout", e.what());
     return;
   }
-  if (static_cast<int>(msg->observation_size) != observation_size_ ||
-      static_cast<int>(msg->action_size) != action_size_) {
+  if (static_cast<int>(msg.observation_size) != observation_size_ ||
+      static_cast<int>(msg.action_size) != action_size_) {
     rejections_.reject("rollout",
-                       "observation/action sizes " + std::to_string(msg->observation_size) + "/" +
-                           std::to_string(msg->action_size) + " do not match " + env_name_);
+                       "observation/action sizes " + std::to_string(msg.observation_size) + "/" +
+                           std::to_string(msg.action_size) + " do not match " + env_name_);
     return;
   }
-  if (msg->policy_version != version_) {
-    rejections_.reject("stale_rollout", "policy version " + std::to_string(msg->policy_version) +
+  const algorithms::StreamId stream{msg.actor_id, msg.actor_epoch};
+  if (!sequences_.accept(stream, msg.sequence)) {
+    rejections_.reject("duplicate_rollout", "actor " + std::to_string(msg.actor_id) +
+                                                " chunk " + std::to_string(msg.sequence) +
+                                                " again (or out of order)");
+    return;
+  }
+  if (msg.learner_epoch != learner_epoch_) {
+    rejections_.reject("stale_epoch", "a rollout for learner epoch " +
+                                          std::to_string(msg.learner_epoch) + ", this one is " +
+                                          std::to_string(learner_epoch_));
+    return;
+  }
+  if (msg.policy_version != version_) {
+    rejections_.reject("stale_rollout", "policy version " + std::to_string(msg.policy_version) +
                                             ", current " + std::to_string(version_));
     return;
   }
-  buffered_steps_ += static_cast<long>(chunk.steps) * chunk.envs;
-  buffer_[msg->actor_id].push_back(std::move(chunk));
-  last_rollout_ = std::chrono::steady_clock::now();
-  if (buffered_steps_ >= config_.steps_per_iteration) run_iteration();
+  switch (iteration_steps_.add(stream, msg.sequence, std::move(chunk))) {
+    case algorithms::OnPolicyIteration::Verdict::kNoGrant:
+      rejections_.reject("ungranted_rollout",
+                         "actor " + std::to_string(msg.actor_id) + " has no grant in version " +
+                             std::to_string(version_));
+      return;
+    case algorithms::OnPolicyIteration::Verdict::kOverGrant:
+      rejections_.reject("over_grant_rollout", "actor " + std::to_string(msg.actor_id) +
+                                                   " sent more steps than granted");
+      return;
+    case algorithms::OnPolicyIteration::Verdict::kAccepted:
+      break;
+  }
+  auto it = actors_.find(stream);
+  if (it != actors_.end()) it->second.progress = Clock::now();
+  if (iteration_steps_.complete()) run_iteration();
 }
 
 void LearnerNode::run_iteration() {
-  // Raw observations update the filter in actor order, then chunk order (deterministic).
+  // Raw observations update the filter in stream order, then chunk order (deterministic). Each
+  // segment is consecutive steps of one actor process: GAE and the reward filter per stream.
   std::vector<algorithms::PpoBatch> batches;
   double returns = 0;
   unsigned episodes = 0;
-  for (auto& [actor, chunks] : buffer_) {
-    for (const algorithms::StepChunk& c : chunks) {
+  const long steps = iteration_steps_.received();
+  std::vector<algorithms::OnPolicyIteration::Segment> segments = iteration_steps_.take_segments();
+  std::set<algorithms::StreamId> streams;
+  for (algorithms::OnPolicyIteration::Segment& segment : segments) {
+    for (const algorithms::StepChunk& c : segment.chunks) {
       for (const envs::FinishedEpisode& e : c.finished) {
         returns += e.episode_return;
         ++episodes;
       }
     }
-    batches.push_back(algorithms::learner_batch(chunks, actor, filter_, reward_scaler_, config_));
+    streams.insert(segment.stream);
+    // A segment that does not continue the stream's last one: its trajectories restart.
+    const auto last = last_sequence_.find(segment.stream);
+    if (last != last_sequence_.end() && segment.first_sequence != last->second + 1)
+      reward_scaler_.forget(segment.stream.group());
+    last_sequence_[segment.stream] = segment.first_sequence + segment.chunks.size() - 1;
+    batches.push_back(algorithms::learner_batch(segment.chunks, segment.stream.group(), filter_,
+                                                reward_scaler_, config_));
   }
   const algorithms::PpoBatch batch = algorithms::concatenate(batches);
   const auto update_start = std::chrono::steady_clock::now();
   const algorithms::PpoStats stats =
       learner_->update(batch, static_cast<double>(iteration_) / iterations_, 1.0 / iterations_);
   const auto now = std::chrono::steady_clock::now();
-  env_steps_ += static_cast<uint64_t>(buffered_steps_);
+  env_steps_ += static_cast<uint64_t>(steps);
   ++iteration_;
   ++version_;
   const double seconds = std::chrono::duration<double>(now - iteration_start_).count();
@@ -195,7 +356,7 @@ void LearnerNode::run_iteration() {
   s.iteration = iteration_;
   s.policy_version = version_;
   s.env_steps = env_steps_;
-  s.steps_per_second = buffered_steps_ / std::max(seconds, 1e-9);
+  s.steps_per_second = static_cast<double>(steps) / std::max(seconds, 1e-9);
   s.mean_return = episodes > 0 ? returns / episodes : std::nan("");
   s.episodes = episodes;
   s.policy_loss = stats.policy_loss;
@@ -207,6 +368,9 @@ void LearnerNode::run_iteration() {
   s.sa_regularizer = stats.regularizer;
   s.sa_eps = stats.robust_eps;
   s.sa_seconds = stats.regularizer_seconds;
+  s.actors = static_cast<uint32_t>(streams.size());
+  s.regrants = static_cast<uint32_t>(regrants_this_iteration_);
+  s.checkpoint_seconds = checkpoint_seconds_;
   stats_pub_.publish(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
   const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
@@ -219,20 +383,21 @@ void LearnerNode::run_iteration() {
       "ETA %.0f s",
       static_cast<unsigned long>(iteration_), iterations_, static_cast<unsigned long>(env_steps_),
       s.steps_per_second, s.mean_return, episodes, sa.c_str(), eta);
-  buffer_.clear();
-  buffered_steps_ = 0;
   if (!checkpoint_dir_.empty() &&
       (iteration_ % checkpoint_every_ == 0 || iteration_ == static_cast<uint64_t>(iterations_))) {
+    const auto checkpoint_start = Clock::now();
     try {
       save(checkpoint_dir_);
+      checkpoint_seconds_ = std::chrono::duration<double>(Clock::now() - checkpoint_start).count();
     } catch (const std::exception& e) {
       ROS_ERROR("learner: checkpoint failed: %s", e.what());
     }
   }
   if (iteration_ < static_cast<uint64_t>(iterations_)) {
-    publish_policy();
+    begin_iteration();
   } else {
     ROS_INFO("learner: done after %d iterations (%.1f s)", iterations_, elapsed);
+    iteration_steps_.begin({});
     publish_policy();
     if (exit_when_done_) {
       // A moment for the certifier and a recorder to take the final version, then end the run.
@@ -240,7 +405,7 @@ void LearnerNode::run_iteration() {
           ros::Duration(2.0), [](const ros::TimerEvent&) { ros::requestShutdown(); }, true);
     }
   }
-  iteration_start_ = std::chrono::steady_clock::now();
+  iteration_start_ = Clock::now();
 }
 
 namespace {
@@ -249,13 +414,19 @@ nlohmann::json adam_to_json(const nn::Adam& adam) {
   return {{"steps", adam.steps()}, {"m", adam.first_moment()}, {"v", adam.second_moment()}};
 }
 
-void adam_from_json(const nlohmann::json& j, nn::Adam& adam, const std::string& where) {
+struct AdamState {
+  std::vector<float> m, v;
+  long steps = 0;
+};
+
+AdamState adam_from_json(const nlohmann::json& j, const nn::Adam& adam, const std::string& where) {
   try {
-    auto m = j.at("m").get<std::vector<float>>();
-    auto v = j.at("v").get<std::vector<float>>();
-    if (m.size() != adam.first_moment().size() || v.size() != m.size())
+    AdamState a{j.at("m").get<std::vector<float>>(), j.at("v").get<std::vector<float>>(),
+                j.at("steps").get<long>()};
+    if (a.m.size() != adam.first_moment().size() || a.v.size() != a.m.size())
       throw InputError(where + ": optimizer moments of the wrong size");
-    adam.restore(std::move(m), std::move(v), j.at("steps").get<long>());
+    if (a.steps < 0) throw InputError(where + ": negative step count");
+    return a;
   } catch (const nlohmann::json::exception& e) {
     throw InputError(where + ": " + e.what());
   }
@@ -264,27 +435,20 @@ void adam_from_json(const nlohmann::json& j, nn::Adam& adam, const std::string& 
 }  // namespace
 
 std::string LearnerNode::save(const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw InputError("cannot create " + dir + ": " + ec.message());
   nn::NetworkFile policy;
   policy.network = learner_->policy().mean;
   policy.log_std = learner_->policy().log_std;
   policy.observation_filter = filter_;
   nn::NetworkFile value;
   value.network = learner_->value_function();
-  // Each file is atomic; state.json last, so a checkpoint is complete once it names the version.
-  nn::save_network_file(dir + "/policy.json", policy);
-  nn::save_network_file(dir + "/value.json", value);
   const auto optimizers = learner_->optimizers();
   const nlohmann::json optimizer = {{"policy", adam_to_json(*optimizers[0])},
                                     {"log_std", adam_to_json(*optimizers[1])},
                                     {"value", adam_to_json(*optimizers[2])}};
-  write_file_atomically(dir + "/optimizer.json", optimizer.dump() + "\n");
   const algorithms::RewardScaler::State rs = reward_scaler_.state();
   nlohmann::json returns = nlohmann::json::array();
   for (const auto& [key, g] : rs.returns) returns.push_back({key.first, key.second, g});
-  nlohmann::json state = {
+  const nlohmann::json state = {
       {"version", version_},
       {"iteration", iteration_},
       {"env_steps", env_steps_},
@@ -292,34 +456,47 @@ std::string LearnerNode::save(const std::string& dir) {
       {"algorithm", algorithm_name()},
       {"reward_scaler",
        {{"count", rs.count}, {"mean", rs.mean}, {"m2", rs.m2}, {"returns", returns}}}};
-  write_file_atomically(dir + "/state.json", state.dump(1) + "\n");
+  // One unit: a reader (resume, the evaluator) never mixes files of two iterations.
+  replace_directory_atomically(dir, [&](const std::string& staging) {
+    nn::save_network_file(staging + "/policy.json", policy);
+    nn::save_network_file(staging + "/value.json", value);
+    write_file_atomically(staging + "/optimizer.json", optimizer.dump() + "\n");
+    write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
+  });
   return dir;
 }
 
 void LearnerNode::load(const std::string& dir) {
+  // Everything is read and checked before anything is changed: a bad checkpoint loses nothing.
   const algorithms::Checkpoint checkpoint = algorithms::read_checkpoint(dir);
   const nlohmann::json& state = checkpoint.state;
   const nn::NetworkFile& policy = checkpoint.policy.policy;
-  nlohmann::json optimizer;
-  try {
-    optimizer = nlohmann::json::parse(read_file(dir + "/optimizer.json"));
-  } catch (const nlohmann::json::exception&) {
-    throw InputError(dir + "/optimizer.json: not valid JSON");
-  }
-  if (!state.contains("iteration") || !state.contains("env_steps"))
+  const nlohmann::json& optimizer = checkpoint.optimizer;
+  const std::string where = dir + "/optimizer.json";
+  if (optimizer.is_null()) throw InputError(where + ": missing");
+  if (!state.contains("iteration") || !state["iteration"].is_number_unsigned() ||
+      !state.contains("env_steps") || !state["env_steps"].is_number_unsigned())
     throw InputError(dir + "/state.json: expected version, iteration and env_steps");
   if (!checkpoint.env.empty() && checkpoint.env != env_name_)
     throw InputError(dir + ": a checkpoint of " + checkpoint.env + ", not " + env_name_);
   if (!checkpoint.policy.value) throw InputError(dir + "/value.json: missing");
-  learner_->restore({policy.network, policy.log_std}, *checkpoint.policy.value);
-  const auto optimizers = learner_->optimizers();
-  const std::string where = dir + "/optimizer.json";
-  if (!optimizer.contains("policy") || !optimizer.contains("log_std") ||
+  if (policy.network.input_size() != observation_size_ ||
+      policy.network.output_size() != action_size_ ||
+      static_cast<int>(policy.log_std.size()) != action_size_ ||
+      checkpoint.policy.value->input_size() != observation_size_)
+    throw InputError(dir + ": its networks do not fit " + env_name_);
+  if (!optimizer.is_object() || !optimizer.contains("policy") || !optimizer.contains("log_std") ||
       !optimizer.contains("value"))
     throw InputError(where + ": expected policy, log_std and value");
-  adam_from_json(optimizer["policy"], *optimizers[0], where);
-  adam_from_json(optimizer["log_std"], *optimizers[1], where);
-  adam_from_json(optimizer["value"], *optimizers[2], where);
+  // The optimizers' sizes follow the networks: check against a learner holding the new ones.
+  algorithms::PpoLearner candidate = *learner_;
+  candidate.restore({policy.network, policy.log_std}, *checkpoint.policy.value);
+  const auto candidate_optimizers = candidate.optimizers();
+  const AdamState adam_policy = adam_from_json(optimizer["policy"], *candidate_optimizers[0], where);
+  const AdamState adam_log_std =
+      adam_from_json(optimizer["log_std"], *candidate_optimizers[1], where);
+  const AdamState adam_value = adam_from_json(optimizer["value"], *candidate_optimizers[2], where);
+  algorithms::RewardScaler scaler = reward_scaler_;
   if (state.contains("reward_scaler")) {
     try {
       const nlohmann::json& j = state["reward_scaler"];
@@ -329,12 +506,17 @@ void LearnerNode::load(const std::string& dir) {
       rs.m2 = j.at("m2").get<double>();
       for (const auto& r : j.at("returns"))
         rs.returns.push_back(
-            {{r.at(0).get<uint32_t>(), r.at(1).get<int>()}, r.at(2).get<double>()});
-      reward_scaler_.restore(rs);
+            {{r.at(0).get<uint64_t>(), r.at(1).get<int>()}, r.at(2).get<double>()});
+      scaler.restore(rs);
     } catch (const std::exception& e) {
       throw InputError(dir + "/state.json: reward_scaler: " + e.what());
     }
   }
+  candidate_optimizers[0]->restore(adam_policy.m, adam_policy.v, adam_policy.steps);
+  candidate_optimizers[1]->restore(adam_log_std.m, adam_log_std.v, adam_log_std.steps);
+  candidate_optimizers[2]->restore(adam_value.m, adam_value.v, adam_value.steps);
+  *learner_ = std::move(candidate);
+  reward_scaler_ = std::move(scaler);
   if (policy.observation_filter) filter_ = *policy.observation_filter;
   filter_.set_frozen(false);
   version_ = checkpoint.policy.version;
@@ -342,15 +524,39 @@ void LearnerNode::load(const std::string& dir) {
   env_steps_ = state["env_steps"].get<uint64_t>();
 }
 
-bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  const std::string dir = req.path.empty() ? checkpoint_dir_ : req.path;
-  if (dir.empty()) {
-    res.ok = false;
-    res.error = "no path given and no ~checkpoint_dir set";
-    return true;
+std::string LearnerNode::checkpoint_path(const std::string& requested) const {
+  namespace fs = std::filesystem;
+  const std::string path = requested.empty() ? checkpoint_dir_ : requested;
+  if (path.empty()) return "";
+  if (allow_any_checkpoint_path_) return path;
+  if (checkpoint_dir_.empty()) return "";
+  // Under ~checkpoint_dir (itself included), after resolving "..", symlinks and relative parts.
+  std::error_code ec;
+  const fs::path root = fs::weakly_canonical(fs::absolute(checkpoint_dir_), ec);
+  if (ec) return "";
+  const fs::path target = fs::weakly_canonical(fs::absolute(path), ec);
+  if (ec) return "";
+  auto r = root.begin();
+  auto t = target.begin();
+  for (; r != root.end(); ++r, ++t) {
+    if (t == target.end() || *r != *t) return "";
   }
+  return target.string();
+}
+
+bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
   try {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const std::string dir = checkpoint_path(req.path);
+    if (dir.empty()) {
+      res.ok = false;
+      res.error = checkpoint_dir_.empty() && req.path.empty()
+                      ? "no path given and no ~checkpoint_dir set"
+                      : "path '" + req.path + "' is not under ~checkpoint_dir ('" +
+                            checkpoint_dir_ + "'; ~allow_any_checkpoint_path allows any)";
+      rejections_.reject("save_checkpoint.path", res.error);
+      return true;
+    }
     res.path = save(dir);
     res.ok = true;
     res.policy_version = version_;
@@ -362,14 +568,20 @@ bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Res
 }
 
 bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res) {
-  std::lock_guard<std::mutex> lock(mutex_);
   try {
-    load(req.path.empty() ? checkpoint_dir_ : req.path);
-    buffer_.clear();
-    buffered_steps_ = 0;
+    std::lock_guard<std::mutex> lock(mutex_);
+    const std::string dir = checkpoint_path(req.path);
+    if (dir.empty()) {
+      res.ok = false;
+      res.error = "path '" + req.path + "' is not under ~checkpoint_dir ('" + checkpoint_dir_ +
+                  "'; ~allow_any_checkpoint_path allows any)";
+      rejections_.reject("load_checkpoint.path", res.error);
+      return true;
+    }
+    load(dir);
     res.ok = true;
     res.policy_version = version_;
-    publish_policy();
+    begin_iteration();
   } catch (const std::exception& e) {
     res.ok = false;
     res.error = e.what();
@@ -383,9 +595,14 @@ void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("iteration", iteration_);
   status.add("policy_version", version_);
   status.add("env_steps", env_steps_);
-  status.add("buffered_steps", buffered_steps_);
-  status.add("actors_this_iteration", buffer_.size());
-  status.add("stalled_iterations", stalls_);
+  status.add("learner_epoch", learner_epoch_);
+  status.add("received_steps", iteration_steps_.received());
+  status.add("unassigned_steps", iteration_steps_.unassigned());
+  status.add("live_actors", actors_.size());
+  status.add("actor_deaths", deaths_);
+  status.add("stalls", stalls_);
+  status.add("last_checkpoint_seconds", checkpoint_seconds_);
+  if (failed_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "an actor failed");
 }
 
 }  // namespace sa_rl::ros_bridge

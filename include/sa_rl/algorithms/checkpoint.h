@@ -24,9 +24,12 @@ struct Checkpoint {
   PolicySnapshot policy;  // version and algorithm from state.json; the filter frozen
   std::string env;        // the task it was trained on ("" if state.json does not say)
   nlohmann::json state;   // state.json as read
+  nlohmann::json optimizer;  // optimizer.json (null if absent)
 };
 
-// Throws InputError naming the file and what is wrong. value.json is optional.
+// Every file from one version of the directory, even while the learner replaces it
+// (replace_directory_atomically). Throws InputError naming the file and what is wrong.
+// value.json and optimizer.json are optional.
 Checkpoint read_checkpoint(const std::string& dir);
 
 }  // namespace sa_rl::algorithms

@@ -146,6 +146,7 @@ struct StepChunk {
   nn::Matrix observations;      // what the policy saw: normalized (and perturbed, if attacked)
   nn::Matrix actions, log_probs, values, rewards, final_values;  // per row (x 1 but actions)
   std::vector<uint8_t> terminated, truncated;
+  std::vector<uint8_t> perturbed;  // per row: 1 where the perturbation gave what the policy saw
   nn::Matrix last_values;  // N x 1: V of the observation after the last step
   std::vector<envs::FinishedEpisode> finished;
 };
@@ -159,17 +160,20 @@ PpoBatch concatenate(const std::vector<PpoBatch>& batches);
 
 // The reference's reward filter: per env stream a discounted return G <- gamma G + r, its
 // running std over all streams (Welford), and r / (std + 1e-8); G restarts after an episode's
-// last step. Streams are (group, copy) pairs, so the learner keeps one per actor and copy.
+// last step. Streams are (group, copy) pairs, so the learner keeps one per actor process
+// (StreamId::group()) and copy.
 class RewardScaler {
  public:
   explicit RewardScaler(double gamma = 0.99);
   // Scales chunk.rewards in place, rows in order (step-major), updating the statistics first.
-  void apply(uint32_t group, StepChunk& chunk);
+  void apply(uint64_t group, StepChunk& chunk);
+  // The group's streams end (a gap in its chunks, or its process is gone): their G restart.
+  void forget(uint64_t group);
 
   struct State {
     uint64_t count = 0;
     double mean = 0, m2 = 0;
-    std::vector<std::pair<std::pair<uint32_t, int>, double>> returns;  // ((group, copy), G)
+    std::vector<std::pair<std::pair<uint64_t, int>, double>> returns;  // ((group, copy), G)
   };
   State state() const;
   void restore(const State& state);
@@ -178,18 +182,19 @@ class RewardScaler {
  private:
   double gamma_;
   nn::RunningMeanStd stats_{1};
-  std::map<std::pair<uint32_t, int>, double> returns_;
+  std::map<std::pair<uint64_t, int>, double> returns_;
 };
 
 // The learner's side of one actor's consecutive chunks: their raw observations update `filter`
-// and their rewards are scaled (config.reward_normalization, stream group `actor`) in chunk
+// and their rewards are scaled (config.reward_normalization, stream group `group`) in chunk
 // order, then make_ppo_batch. The learner node and the core-loop benchmark both use it.
-PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint32_t actor,
+PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint64_t group,
                        nn::ObservationFilter& filter, RewardScaler& scaler,
                        const PpoConfig& config);
 
 // Maps the normalized observations the policy is about to see to the ones it will see (an
-// adversary's nu); must keep the shape.
+// adversary's nu); must keep the shape. It throws if it cannot answer: a step is never
+// recorded as perturbed with the clean observation in its place.
 using Perturbation = std::function<nn::Matrix(const nn::Matrix&)>;
 
 // Steps a vectorized env with a Gaussian policy, normalizing observations with `filter`

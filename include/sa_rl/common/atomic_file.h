@@ -1,5 +1,6 @@
 #pragma once
 
+#include <functional>
 #include <string>
 
 namespace sa_rl {
@@ -10,5 +11,29 @@ void write_file_atomically(const std::string& path, const std::string& content);
 
 // Reads a whole file; throws InputError naming the path if it cannot be read.
 std::string read_file(const std::string& path);
+
+// Replaces the directory `dir` as one unit: `write` fills a fresh sibling directory, which then
+// takes dir's place in one atomic exchange (renameat2 RENAME_EXCHANGE; a plain rename if dir
+// did not exist) before the old contents are removed. A reader that pins dir (PinnedDirectory)
+// sees every file of one version or of the other, never a mix; a crash leaves the old one.
+// Throws std::runtime_error on I/O failure (dir is then untouched).
+void replace_directory_atomically(const std::string& dir,
+                                  const std::function<void(const std::string& staging)>& write);
+
+// Holds a directory open so that files read through path() all come from the directory as it
+// was when pinned, even if replace_directory_atomically swaps it meanwhile.
+class PinnedDirectory {
+ public:
+  explicit PinnedDirectory(const std::string& dir);  // throws InputError if it cannot be opened
+  ~PinnedDirectory();
+  PinnedDirectory(const PinnedDirectory&) = delete;
+  PinnedDirectory& operator=(const PinnedDirectory&) = delete;
+  std::string path(const std::string& name) const;  // the pinned directory's file `name`
+  bool replaced() const;  // the pinned directory was swapped out and removed since
+  bool exists(const std::string& name) const;
+
+ private:
+  int fd_ = -1;
+};
 
 }  // namespace sa_rl

@@ -2,8 +2,15 @@
 
 // The actor: owns a vectorized env, acts with the latest policy from `policy`, optionally asks
 // the adversary (`perturb`) for the observations the policy sees, and publishes its experience
-// in Rollout chunks. On-policy mode collects exactly ~steps_per_version steps per policy version
-// and then waits for the next one; streaming mode keeps acting with the latest policy.
+// in Rollout chunks. On-policy mode collects, per policy version, exactly the steps the learner
+// granted this actor process in PolicyParams (share_*), and otherwise waits; streaming mode
+// keeps acting with the latest policy, ~steps_per_version steps between looks at a new one.
+// Each process draws an epoch at start and numbers its chunks, so the learner never splices a
+// restarted actor's steps onto its predecessor's. It announces itself on `actor_status` (2 Hz).
+// Under attack, a step is published only if the adversary answered for it: a failed or late
+// perturb call is retried with a fresh client (~perturb_retries times, ~perturb_timeout s each,
+// waiting up to ~service_timeout s for the service); after that the actor reports "failed" on
+// actor_status and, as a standalone node, exits with code 3.
 //
 // Parameters (private, validated before any work): ~env (a registered task, default
 // InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
@@ -13,9 +20,10 @@
 // the learner is a nodelet in the actor's manager, its subscription has the manager's name),
 // ~deterministic (false: sample actions; true: act with the mean, for evaluation),
 // ~update_filter (true: keep updating the policy's observation filter while acting, as in
-// training; false: use it frozen, for evaluation).
+// training; false: use it frozen, for evaluation), ~perturb_timeout (2 s), ~perturb_retries (3),
+// ~service_timeout (30 s: the wait for the perturb service at start and between retries).
 // Subscribes: policy. Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
-// /diagnostics. Calls: perturb (when ~attack is not none).
+// actor_status (sa_rl/ActorStatus), /diagnostics. Calls: perturb (when ~attack is not none).
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
@@ -23,13 +31,18 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <map>
 #include <memory>
 #include <thread>
 
+#include "sa_rl/ActorStatus.h"
+#include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/ros/conversions.h"
+#include "sa_rl/ros/deadline_client.h"
+#include "sa_rl/ros/process.h"
 #include "sa_rl/ros/rejections.h"
 
 namespace sa_rl::ros_bridge {
@@ -43,7 +56,11 @@ class ActorNode {
   void on_policy(const PolicyParams::ConstPtr& msg);
   void on_subscriber(const std::string& name, bool connected);
   void run();
+  void act();
   nn::Matrix perturb(const nn::Matrix& observations);
+  void publish_chunk(const algorithms::StepChunk& chunk, const PolicySnapshot& policy);
+  void publish_status();
+  void fail(const std::string& why);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
@@ -51,22 +68,29 @@ class ActorNode {
   bool learner_connected_ = false, deterministic_ = false, update_filter_ = true;
   int envs_ = 4, threads_ = 1, seed_ = 0, actor_id_ = 0, steps_per_version_ = 2048,
       chunk_steps_ = 64;
-  double eps_ = 0;
+  double eps_ = 0, perturb_timeout_ = 2.0, service_timeout_ = 30.0;
+  int perturb_retries_ = 3;
+  uint64_t epoch_ = 0;
+  std::atomic<uint64_t> sequence_{0};
   std::unique_ptr<envs::VectorEnv> env_;
   nn::ObservationFilter filter_;
   std::unique_ptr<algorithms::RolloutCollector> collector_;
   ros::Subscriber policy_sub_;
-  ros::Publisher rollout_pub_, episode_pub_;
-  ros::ServiceClient perturb_client_;
+  ros::Publisher rollout_pub_, episode_pub_, status_pub_;
+  std::unique_ptr<DeadlineClient<Perturb>> perturb_client_;
+  ros::WallTimer status_timer_;
   diagnostic_updater::Updater diagnostics_;
   ros::Timer diagnostics_timer_;
   std::mutex mutex_;
   std::condition_variable policy_changed_;
   std::optional<PolicySnapshot> latest_;
+  uint64_t latest_learner_epoch_ = 0;
+  std::map<uint32_t, long> latest_grants_;  // this process's grants in the latest policy: id, steps
+  std::string state_ = "waiting", error_;
   RejectionCounter rejections_{"actor"};
   std::atomic<long> steps_{0}, chunks_{0}, episodes_{0}, perturb_failures_{0}, perturb_calls_{0},
-      perturb_nanoseconds_{0};
-  std::atomic<uint64_t> acting_version_{0};
+      perturb_nanoseconds_{0}, perturb_retries_done_{0};
+  std::atomic<uint64_t> acting_version_{0}, acting_learner_epoch_{0};
   std::atomic<bool> stop_{false};
   std::thread worker_;
 };

@@ -32,6 +32,7 @@ class AdversaryNode {
 
  private:
   bool perturb(Perturb::Request& req, Perturb::Response& res);
+  bool answer(Perturb::Request& req, Perturb::Response& res);
   void on_policy(const PolicyParams::ConstPtr& msg);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 

@@ -45,7 +45,9 @@ class CertifierNode {
  private:
   void on_policy(const PolicyParams::ConstPtr& msg);
   void on_rollout(const Rollout::ConstPtr& msg);
+  void take_rollout(const Rollout& msg);
   bool certify(Certify::Request& req, Certify::Response& res);
+  bool answer(Certify::Request& req, Certify::Response& res);
   void publish_certificate();  // for the current policy, if there are states
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 

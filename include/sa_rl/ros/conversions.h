@@ -12,10 +12,17 @@
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/nn/network_json.h"
 
 namespace sa_rl::ros_bridge {
+
+// Caps on sizes taken from messages, checked before any product of them or any allocation.
+constexpr uint32_t kMaxRolloutSteps = 1u << 16, kMaxRolloutEnvs = 1u << 12,
+                   kMaxObservationSize = 1u << 16, kMaxActionSize = 1u << 12;
+constexpr uint64_t kMaxRolloutValues = 1ull << 26;  // any one array of a Rollout
+constexpr size_t kMaxArchitectureBytes = 1u << 20, kMaxGrants = 1u << 12;
 
 NetworkParams to_msg(const nn::Network& network);
 nn::Network network_from_msg(const NetworkParams& msg);
@@ -29,12 +36,20 @@ using algorithms::PolicySnapshot;
 PolicyParams to_msg(const PolicySnapshot& snapshot);
 // Checks sizes (log_std per action, filter per observation, value network input), finiteness.
 PolicySnapshot snapshot_from_msg(const PolicyParams& msg);
+// The on-policy grants of a PolicyParams (the share_* arrays), checked for equal lengths.
+std::vector<algorithms::Grant> grants_from_msg(const PolicyParams& msg);
+void set_grants(PolicyParams& msg, const std::vector<algorithms::Grant>& grants);
 
 // Empty if the rollout is well-formed (every array of the size its header says, finite values,
 // consistent episode records); otherwise what is wrong, e.g. "rewards: 63 values, expected 64".
 std::string rollout_problem(const Rollout& msg);
 
-Rollout to_msg(const algorithms::StepChunk& chunk, uint32_t actor_id, uint64_t policy_version);
+// Where a chunk comes from: the actor process and its chunk number, the policy that acted.
+struct ChunkOrigin {
+  uint32_t actor_id = 0;
+  uint64_t actor_epoch = 0, sequence = 0, learner_epoch = 0, policy_version = 0;
+};
+Rollout to_msg(const algorithms::StepChunk& chunk, const ChunkOrigin& origin);
 // Throws InputError with rollout_problem()'s reason for a malformed message.
 algorithms::StepChunk chunk_from_msg(const Rollout& msg);
 

@@ -11,8 +11,14 @@
 // ~out (directory of summary.json; required), ~episodes (>= 1, default 50), ~bag (a path, ""
 // = none), ~attack, ~eps, ~seed, ~deterministic (recorded in the summary: the actors' settings),
 // ~certify (true), ~certificate_eps (default: ~eps if > 0, else 0.075), ~certificate_method
-// (ibp | crown | crown-ibp, default crown-ibp), ~num_states (256), ~command (recorded).
-// Publishes: policy (latched), /diagnostics. Subscribes: rollouts. Calls: certify.
+// (ibp | crown | crown-ibp, default crown-ibp), ~num_states (256), ~command (recorded),
+// ~certify_timeout (30 s: the wait for the certify service, then for its answer; past it the
+// summary has certificate null and certificate_error), ~rollout_timeout (60 s without a rollout
+// fails the run).
+// Faults: under attack every step must have been perturbed (Rollout.perturbed); an unperturbed
+// step, an actor reporting "failed" or no rollouts for ~rollout_timeout end the run with
+// failure.json (the reason and the counts) instead of summary.json, and exit code 3.
+// Publishes: policy (latched), /diagnostics. Subscribes: rollouts, actor_status. Calls: certify.
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
@@ -20,11 +26,16 @@
 
 #include <chrono>
 #include <mutex>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 
+#include "sa_rl/ActorStatus.h"
+#include "sa_rl/Certify.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/ros/conversions.h"
+#include "sa_rl/ros/deadline_client.h"
 #include "sa_rl/ros/rejections.h"
 
 namespace sa_rl::ros_bridge {
@@ -36,18 +47,27 @@ class EvaluatorNode {
 
  private:
   void on_rollout(const Rollout::ConstPtr& msg);
+  void take_rollout(const Rollout& msg);
+  void on_status(const ActorStatus::ConstPtr& msg);
+  void check_progress();
   void finish();
+  void fail(const std::string& why);  // with mutex_ held
+  nlohmann::json certify(std::string* error);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
   std::string checkpoint_, env_name_, out_, bag_path_, attack_, certificate_method_, command_;
   int episodes_wanted_ = 50, num_states_ = 256, seed_ = 0;
-  double eps_ = 0, certificate_eps_ = 0.075;
+  double eps_ = 0, certificate_eps_ = 0.075, certify_timeout_ = 30, rollout_timeout_ = 60;
   bool deterministic_ = true, certify_ = true, done_ = false;
   PolicySnapshot policy_;
   ros::Publisher policy_pub_;
   ros::Subscriber rollout_sub_;
-  ros::ServiceClient certify_client_;
+  std::unique_ptr<DeadlineClient<Certify>> certify_client_;
+  ros::Subscriber status_sub_;
+  ros::WallTimer progress_timer_;
+  std::chrono::steady_clock::time_point last_rollout_;
+  long perturbed_steps_ = 0, unperturbed_steps_ = 0;
   diagnostic_updater::Updater diagnostics_;
   ros::Timer diagnostics_timer_;
   std::mutex mutex_;

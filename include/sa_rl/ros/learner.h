@@ -1,20 +1,31 @@
 #pragma once
 
 // The learner: PPO over the rollouts of any number of actors. Each iteration takes exactly
-// steps_per_iteration steps of the current policy version (older versions are rejected as
-// stale), updates the observation filter from the raw observations, runs the PPO update, then
-// publishes the next policy version, TrainStats and a progress line, and checkpoints.
+// steps_per_iteration steps of the current policy version (older versions and other learner
+// epochs are rejected as stale), updates the observation filter from the raw observations,
+// runs the PPO update, then publishes the next policy version, TrainStats and a progress line,
+// and checkpoints.
+//
+// Actors come and go: the learner hears them on actor_status and grants each version's steps
+// to the live ones (PolicyParams share_*). An actor silent for ~actor_timeout is dead, and one
+// that owes steps but delivers none for ~stall_timeout is stalled: its grant shrinks to what it
+// delivered (those steps are kept) and the rest is granted to the others. A restarted actor
+// (same id, new epoch) replaces its predecessor and is granted steps at the next version, or
+// at once if steps are waiting for someone. Each actor process is its own stream (GAE, reward
+// filter); a gap in its chunk numbers ends a trajectory with a bootstrap; duplicated or
+// replayed chunks are rejected and counted. An actor reporting "failed" stops the training.
 //
 // Parameters (private, validated before any work): ~env (the task, for the shapes; default
 // InvertedPendulum-v2), ~config (a PPO YAML file; default: the built-in reference settings),
 // ~iterations (for learning-rate annealing and the ETA; default 100), ~seed (0),
-// ~checkpoint_dir ("" = none), ~checkpoint_every (10), ~resume (false), ~stall_timeout (5 s: an
-// iteration that received some steps but no rollout for this long is abandoned and the policy
-// re-issued as the next version, so a lost chunk cannot stall training), ~steps_per_iteration
+// ~checkpoint_dir ("" = none), ~checkpoint_every (1: the checkpoint costs well under 2% of an
+// iteration, README "Faults"), ~resume (false), ~stall_timeout (5 s), ~actor_timeout (2 s),
+// ~allow_any_checkpoint_path (false: the services write and read only under ~checkpoint_dir),
+// ~steps_per_iteration
 // (0: the config's; otherwise overrides it, so a launch file can hand the same number to actors),
 // ~exit_when_done (false; true: shut the node down 2 s after the last iteration, which ends a
 // launch that marks the learner required).
-// Subscribes: rollouts. Publishes: policy (latched), train_stats, /diagnostics.
+// Subscribes: rollouts, actor_status. Publishes: policy (latched), train_stats, /diagnostics.
 // Serves: save_checkpoint, load_checkpoint.
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -24,9 +35,11 @@
 #include <map>
 #include <mutex>
 
+#include "sa_rl/ActorStatus.h"
 #include "sa_rl/LoadCheckpoint.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/SaveCheckpoint.h"
+#include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
@@ -39,6 +52,13 @@ class LearnerNode {
 
  private:
   void on_rollout(const Rollout::ConstPtr& msg);
+  void take_rollout(const Rollout& msg);
+  void on_status(const ActorStatus::ConstPtr& msg);
+  void check_actors();
+  void begin_iteration();
+  void end_stream(const algorithms::StreamId& stream, const char* why);
+  algorithms::LiveActors live_actors(const algorithms::StreamId* except = nullptr) const;
+  std::string checkpoint_path(const std::string& requested) const;  // "" if not allowed
   void run_iteration();
   void publish_policy();
   PolicySnapshot snapshot() const;
@@ -48,7 +68,6 @@ class LearnerNode {
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
   bool load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
-  void check_stall();
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, checkpoint_dir_;
@@ -64,15 +83,23 @@ class LearnerNode {
   ros::Timer diagnostics_timer_;
   std::mutex mutex_;
   uint64_t version_ = 0, iteration_ = 0, env_steps_ = 0;
-  std::map<uint32_t, std::vector<algorithms::StepChunk>> buffer_;  // per actor, in arrival order
-  long buffered_steps_ = 0;
-  std::chrono::steady_clock::time_point iteration_start_, training_start_, last_rollout_,
-      last_publish_;
-  double stall_timeout_ = 5.0;
-  bool exit_when_done_ = false;
+  uint64_t learner_epoch_ = 0;
+  algorithms::OnPolicyIteration iteration_steps_;
+  algorithms::SequenceTracker sequences_;
+  struct ActorRecord {
+    int envs = 1;
+    std::chrono::steady_clock::time_point heard, progress;  // last heartbeat; last grant or chunk
+  };
+  std::map<algorithms::StreamId, ActorRecord> actors_;        // live actor processes
+  std::map<algorithms::StreamId, uint64_t> last_sequence_;    // of the last chunk used in an update
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point iteration_start_, training_start_;
+  double stall_timeout_ = 5.0, actor_timeout_ = 2.0, checkpoint_seconds_ = 0;
+  bool exit_when_done_ = false, allow_any_checkpoint_path_ = false, failed_ = false;
   ros::Timer exit_timer_;
-  long stalls_ = 0;
-  ros::Timer stall_timer_;
+  long stalls_ = 0, deaths_ = 0, regrants_this_iteration_ = 0;
+  ros::Subscriber status_sub_;
+  ros::WallTimer actors_timer_;
   RejectionCounter rejections_{"learner"};
 };
 

@@ -1,0 +1,141 @@
+#include "sa_rl/algorithms/on_policy_iteration.h"
+
+#include <algorithm>
+
+namespace sa_rl::algorithms {
+
+std::vector<std::pair<StreamId, long>> split_steps(long steps, const LiveActors& live) {
+  std::vector<std::pair<StreamId, long>> shares;
+  if (live.empty() || steps <= 0) return shares;
+  const long n = static_cast<long>(live.size());
+  long left = steps;
+  for (const auto& [stream, envs] : live) {
+    const long unit = std::max(envs, 1);
+    const long share = steps / n / unit * unit;
+    shares.emplace_back(stream, share);
+    left -= share;
+  }
+  // The rest one unit at a time, round-robin, so that shares differ by at most a unit.
+  for (bool progress = true; left > 0 && progress;) {
+    progress = false;
+    for (auto& [stream, share] : shares) {
+      const long unit = std::max(live.at(stream), 1);
+      if (unit <= left) {
+        share += unit;
+        left -= unit;
+        progress = true;
+      }
+      if (left == 0) break;
+    }
+  }
+  if (left != 0) return {};
+  shares.erase(std::remove_if(shares.begin(), shares.end(), [](const auto& s) { return s.second == 0; }),
+               shares.end());
+  return shares;
+}
+
+bool SequenceTracker::accept(const StreamId& stream, uint64_t sequence) {
+  auto it = highest_.find(stream);
+  if (it != highest_.end() && sequence <= it->second) return false;
+  highest_[stream] = sequence;
+  return true;
+}
+
+void OnPolicyIteration::begin(const LiveActors& live) {
+  received_ = 0;
+  next_grant_ = 1;
+  grants_.clear();
+  allowance_.clear();
+  delivered_.clear();
+  chunks_.clear();
+  grant(split_steps(steps_, live));
+}
+
+void OnPolicyIteration::grant(const std::vector<std::pair<StreamId, long>>& shares) {
+  for (const auto& [stream, steps] : shares) {
+    grants_.push_back({next_grant_++, stream, steps});
+    allowance_[stream] += steps;
+  }
+}
+
+OnPolicyIteration::Verdict OnPolicyIteration::add(const StreamId& stream, uint64_t sequence,
+                                                  StepChunk chunk) {
+  const auto allowance = allowance_.find(stream);
+  if (allowance == allowance_.end()) return Verdict::kNoGrant;
+  const long n = static_cast<long>(chunk.steps) * chunk.envs;
+  long& delivered = delivered_[stream];
+  if (delivered + n > allowance->second) return Verdict::kOverGrant;
+  delivered += n;
+  received_ += n;
+  chunks_[stream].emplace(sequence, std::move(chunk));
+  return Verdict::kAccepted;
+}
+
+bool OnPolicyIteration::revoke(const StreamId& stream, const LiveActors& live) {
+  const auto allowance = allowance_.find(stream);
+  if (allowance == allowance_.end()) return false;
+  const long delivered = received(stream);
+  if (allowance->second == delivered) return false;
+  allowance->second = delivered;
+  // The message says so too: the stream's grants, in order, add up to what it delivered.
+  long left = delivered;
+  for (Grant& g : grants_) {
+    if (g.stream != stream) continue;
+    g.steps = std::min(g.steps, left);
+    left -= g.steps;
+  }
+  grant_unassigned(live);
+  return true;
+}
+
+bool OnPolicyIteration::grant_unassigned(const LiveActors& live) {
+  const long rest = unassigned();
+  if (rest <= 0) return false;
+  const auto shares = split_steps(rest, live);
+  if (shares.empty()) return false;
+  grant(shares);
+  return true;
+}
+
+long OnPolicyIteration::received(const StreamId& stream) const {
+  const auto it = delivered_.find(stream);
+  return it == delivered_.end() ? 0 : it->second;
+}
+
+long OnPolicyIteration::granted(const StreamId& stream) const {
+  const auto it = allowance_.find(stream);
+  return it == allowance_.end() ? 0 : it->second;
+}
+
+long OnPolicyIteration::unassigned() const {
+  long granted = 0;
+  for (const auto& [stream, steps] : allowance_) granted += steps;
+  return steps_ - granted;
+}
+
+std::vector<StreamId> OnPolicyIteration::streams_owing() const {
+  std::vector<StreamId> out;
+  for (const auto& [stream, steps] : allowance_) {
+    if (received(stream) < steps) out.push_back(stream);
+  }
+  return out;
+}
+
+std::vector<OnPolicyIteration::Segment> OnPolicyIteration::take_segments() {
+  std::vector<Segment> out;
+  for (auto& [stream, chunks] : chunks_) {
+    uint64_t next = 0;
+    for (auto& [sequence, chunk] : chunks) {
+      if (out.empty() || out.back().stream != stream || sequence != next ||
+          chunk.envs != out.back().chunks.back().envs) {
+        out.push_back({stream, sequence, {}});
+      }
+      out.back().chunks.push_back(std::move(chunk));
+      next = sequence + 1;
+    }
+  }
+  chunks_.clear();
+  return out;
+}
+
+}  // namespace sa_rl::algorithms
