@@ -163,10 +163,12 @@ if(CATKIN_ENABLE_TESTING)
   foreach(t
       algorithms/test_checkpoint
       algorithms/test_gae
+      algorithms/test_on_policy_iteration
       attacks/test_attack
       attacks/test_ball_search
       algorithms/test_ppo
       algorithms/test_robust_sarsa
+      common/test_atomic_file
       common/test_cli
       common/test_config
       common/test_rng

@@ -8,17 +8,19 @@
 namespace sa_rl::algorithms {
 namespace {
 
-nlohmann::json parse_json_file(const std::string& path, const std::string& name) {
+nlohmann::json parse_json_text(const std::string& text, const std::string& name) {
   try {
-    return nlohmann::json::parse(read_file(path));
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception&) {
     throw InputError(name + ": not valid JSON");
   }
 }
 
-Checkpoint read_pinned(const PinnedDirectory& pinned, const std::string& dir) {
+}  // namespace
+
+Checkpoint parse_checkpoint(const CheckpointTexts& files, const std::string& dir) {
   Checkpoint c;
-  c.state = parse_json_file(pinned.path("state.json"), dir + "/state.json");
+  c.state = parse_json_text(files.state, dir + "/state.json");
   if (!c.state.is_object() || !c.state.contains("version") ||
       !c.state["version"].is_number_unsigned())
     throw InputError(dir + "/state.json: expected an unsigned integer 'version'");
@@ -29,24 +31,16 @@ Checkpoint read_pinned(const PinnedDirectory& pinned, const std::string& dir) {
   c.policy.version = c.state["version"].get<uint64_t>();
   c.policy.algorithm = c.state.value("algorithm", std::string("ppo"));
   c.env = c.state.value("env", std::string());
-  try {
-    c.policy.policy = nn::load_network_file(pinned.path("policy.json"));
-    if (c.policy.policy.observation_filter) c.policy.policy.observation_filter->set_frozen(true);
-    if (pinned.exists("value.json"))
-      c.policy.value = nn::load_network_file(pinned.path("value.json")).network;
-  } catch (const InputError& e) {
-    // Name the file by the directory the user gave, not by /proc/self/fd.
-    std::string what = e.what();
-    const std::string prefix = pinned.path("");
-    if (what.rfind(prefix, 0) == 0) what = dir + "/" + what.substr(prefix.size());
-    throw InputError(what);
+  c.policy.policy = nn::parse_network_file(files.policy, dir + "/policy.json");
+  if (c.policy.policy.observation_filter) c.policy.policy.observation_filter->set_frozen(true);
+  if (files.value) {
+    c.policy.value = nn::parse_network_file(*files.value, dir + "/value.json").network;
+    if (c.policy.value->input_size() != c.policy.policy.network.input_size())
+      throw InputError(dir + "/value.json: its input size differs from the policy's");
   }
-  if (pinned.exists("optimizer.json"))
-    c.optimizer = parse_json_file(pinned.path("optimizer.json"), dir + "/optimizer.json");
+  if (files.optimizer) c.optimizer = parse_json_text(*files.optimizer, dir + "/optimizer.json");
   return c;
 }
-
-}  // namespace
 
 Checkpoint read_checkpoint(const std::string& dir) {
   // A writer may swap the directory while we read: read again from the new one.
@@ -54,11 +48,24 @@ Checkpoint read_checkpoint(const std::string& dir) {
     if (!std::filesystem::is_directory(dir))
       throw InputError(dir + ": not a directory (a learner checkpoint is a directory)");
     const PinnedDirectory pinned(dir);
+    CheckpointTexts files;
     try {
-      return read_pinned(pinned, dir);
+      auto read = [&](const char* name) {
+        try {
+          return read_file(pinned.path(name));
+        } catch (const InputError&) {
+          throw InputError(dir + "/" + name + ": cannot open file");
+        }
+      };
+      files.state = read("state.json");
+      files.policy = read("policy.json");
+      if (pinned.exists("value.json")) files.value = read("value.json");
+      if (pinned.exists("optimizer.json")) files.optimizer = read("optimizer.json");
     } catch (const InputError&) {
       if (!pinned.replaced() || attempt >= 4) throw;
+      continue;
     }
+    return parse_checkpoint(files, dir);
   }
 }
 

@@ -130,6 +130,13 @@ std::vector<std::string> attack_names() {
   return names;
 }
 
+bool is_attack_name(const std::string& name) {
+  for (const auto& e : registry()) {
+    if (e.first == name) return true;
+  }
+  return false;
+}
+
 std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions& options) {
   if (!(options.rs_mad_alpha >= 0 && options.rs_mad_alpha <= 1))
     throw InputError("rs_mad_alpha: expected a number in [0, 1]");

@@ -106,7 +106,7 @@ void replace_directory_atomically(const std::string& dir,
   if (existed) fs::remove_all(staging, ec);  // the previous version, now under the staging name
 }
 
-PinnedDirectory::PinnedDirectory(const std::string& dir) {
+PinnedDirectory::PinnedDirectory(const std::string& dir) : dir_(dir) {
   fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd_ < 0) throw InputError(dir + ": cannot open the directory: " + std::strerror(errno));
 }
@@ -120,8 +120,11 @@ std::string PinnedDirectory::path(const std::string& name) const {
 }
 
 bool PinnedDirectory::replaced() const {
-  struct stat st {};
-  return ::fstat(fd_, &st) != 0 || st.st_nlink == 0;
+  struct stat pinned {}, now {};
+  if (::fstat(fd_, &pinned) != 0 || pinned.st_nlink == 0) return true;
+  // Swapped out but not yet removed: the path names another directory now.
+  return ::stat(dir_.c_str(), &now) != 0 || now.st_ino != pinned.st_ino ||
+         now.st_dev != pinned.st_dev;
 }
 
 bool PinnedDirectory::exists(const std::string& name) const {

@@ -18,6 +18,7 @@ constexpr int kVersion = 1;
 constexpr long long kMaxDimension = 1 << 16;        // any one size: units, channels, kernel
 constexpr long long kMaxActivations = 1 << 20;      // a layer's output (or the input), flattened
 constexpr long long kMaxParameters = 1LL << 26;     // the whole network (256 MB of floats)
+constexpr size_t kMaxFileBytes = size_t{1} << 31;   // a network file's text
 
 // a * b, or -1 if it exceeds `cap` (or overflows).
 long long capped_product(long long a, long long b, long long cap) {
@@ -349,19 +350,26 @@ void save_network_file(const std::string& path, const NetworkFile& file) {
   write_file_atomically(path, network_to_json(file).dump(1) + "\n");
 }
 
-NetworkFile load_network_file(const std::string& path) {
-  const std::string text = read_file(path);
+NetworkFile parse_network_file(const std::string& text, const std::string& name) {
+  if (text.size() > kMaxFileBytes)
+    throw InputError(name + ": larger than " + std::to_string(kMaxFileBytes) + " bytes");
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(path + ": not valid JSON (" + e.what() + ")");
+  } catch (const json::exception& e) {
+    throw InputError(name + ": not valid JSON (" + e.what() + ")");
   }
   try {
     return network_from_json(j);
   } catch (const InputError& e) {
-    throw InputError(path + ": " + e.what());
+    throw InputError(name + ": " + e.what());
+  } catch (const json::exception& e) {
+    throw InputError(name + ": " + e.what());
   }
+}
+
+NetworkFile load_network_file(const std::string& path) {
+  return parse_network_file(read_file(path), path);
 }
 
 }  // namespace sa_rl::nn

@@ -91,30 +91,13 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
   } catch (const InputError& e) {
     return refuse("request.attack", e.what());
   }
-  if (!(req.eps >= 0) || !std::isfinite(req.eps)) {
-    return refuse("request.eps",
-                  "eps: expected a finite number >= 0, got " + std::to_string(req.eps));
-  }
-  if (req.batch == 0 || req.observation_size == 0 || req.batch > kMaxRolloutValues ||
-      req.observation_size > kMaxObservationSize ||
-      req.observations.size() != static_cast<size_t>(req.batch) * req.observation_size) {
-    return refuse("request.size", "observations: " + std::to_string(req.observations.size()) +
-                                      " values for batch " + std::to_string(req.batch) +
-                                      " x observation_size " +
-                                      std::to_string(req.observation_size));
-  }
+  int expected_size = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (policy_ && static_cast<int>(req.observation_size) != policy_->policy.network.input_size()) {
-      return refuse("request.dimension", "observation_size " +
-                                             std::to_string(req.observation_size) +
-                                             " does not match the policy's input size " +
-                                             std::to_string(policy_->policy.network.input_size()));
-    }
+    if (policy_) expected_size = policy_->policy.network.input_size();
   }
-  for (float v : req.observations) {
-    if (!std::isfinite(v)) return refuse("request.values", "observations: non-finite value");
-  }
+  if (const auto problem = perturb_request_problem(req, expected_size))
+    return refuse(problem->kind, problem->reason);
   const Eigen::Map<const nn::Matrix> obs(req.observations.data(), req.batch, req.observation_size);
   attacks::BudgetedPerturbation p;
   try {

@@ -234,17 +234,8 @@ bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
     return refuse("request.method", e.what());
   }
   const std::string kind = req.kind.empty() ? kind_ : req.kind;
-  if (req.batch == 0 || req.observation_size == 0 || req.batch > kMaxRolloutValues ||
-      req.observation_size > kMaxObservationSize ||
-      req.observations.size() != static_cast<size_t>(req.batch) * req.observation_size) {
-    return refuse("request.size", "observations: " + std::to_string(req.observations.size()) +
-                                      " values for batch " + std::to_string(req.batch) +
-                                      " x observation_size " +
-                                      std::to_string(req.observation_size));
-  }
-  for (float v : req.observations) {
-    if (!std::isfinite(v)) return refuse("request.values", "observations: non-finite value");
-  }
+  if (const auto problem = certify_request_problem(req, policy->policy.network.input_size()))
+    return refuse(problem->kind, problem->reason);
   const nn::Matrix states =
       Eigen::Map<const nn::Matrix>(req.observations.data(), req.batch, req.observation_size);
   try {

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "sa_rl/attacks/attack.h"
+#include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::ros_bridge {
@@ -261,6 +263,64 @@ algorithms::StepChunk chunk_from_msg(const Rollout& m) {
     c.finished.push_back({0, m.episode_returns[k], static_cast<int>(m.episode_lengths[k]), false});
   }
   return c;
+}
+
+std::optional<RequestProblem> observation_batch_problem(uint32_t batch, uint32_t observation_size,
+                                                        const std::vector<float>& observations,
+                                                        int expected_size) {
+  if (batch == 0 || observation_size == 0 || batch > kMaxRolloutValues ||
+      observation_size > kMaxObservationSize ||
+      observations.size() != static_cast<uint64_t>(batch) * observation_size) {
+    return RequestProblem{"request.size", "observations: " + std::to_string(observations.size()) +
+                                              " values for batch " + std::to_string(batch) +
+                                              " x observation_size " +
+                                              std::to_string(observation_size)};
+  }
+  if (expected_size > 0 && static_cast<int>(observation_size) != expected_size) {
+    return RequestProblem{"request.dimension", "observation_size " +
+                                                   std::to_string(observation_size) +
+                                                   " does not match the policy's input size " +
+                                                   std::to_string(expected_size)};
+  }
+  for (float v : observations) {
+    if (!std::isfinite(v)) return RequestProblem{"request.values", "observations: non-finite value"};
+  }
+  return std::nullopt;
+}
+
+std::optional<RequestProblem> perturb_request_problem(const Perturb::Request& req,
+                                                      int expected_size) {
+  if (!attacks::is_attack_name(req.attack)) {
+    std::string names;
+    for (const std::string& n : attacks::attack_names()) names += (names.empty() ? "" : ", ") + n;
+    return RequestProblem{"request.attack", "attack: expected one of " + names + ", got '" +
+                                                req.attack.substr(0, 64) + "'"};
+  }
+  if (!(req.eps >= 0) || !std::isfinite(req.eps)) {
+    return RequestProblem{"request.eps",
+                          "eps: expected a finite number >= 0, got " + std::to_string(req.eps)};
+  }
+  return observation_batch_problem(req.batch, req.observation_size, req.observations,
+                                   expected_size);
+}
+
+std::optional<RequestProblem> certify_request_problem(const Certify::Request& req,
+                                                      int expected_size) {
+  if (!req.kind.empty() && req.kind != "kl" && req.kind != "action" && req.kind != "dqn") {
+    return RequestProblem{"request.kind", "kind: expected kl, action or dqn, got '" +
+                                              req.kind.substr(0, 64) + "'"};
+  }
+  if (!req.method.empty()) {
+    try {
+      bounds::method_from_string(req.method);
+    } catch (const InputError& e) {
+      return RequestProblem{"request.method", e.what()};
+    }
+  }
+  if (!(req.eps >= 0) || !std::isfinite(req.eps))
+    return RequestProblem{"request.eps", "eps: expected a finite number >= 0"};
+  return observation_batch_problem(req.batch, req.observation_size, req.observations,
+                                   expected_size);
 }
 
 }  // namespace sa_rl::ros_bridge

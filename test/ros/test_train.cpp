@@ -91,8 +91,9 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
   std::lock_guard<std::mutex> lock(m);
   EXPECT_TRUE(well_formed);
   ASSERT_GE(versions.size(), 1u);
+  // A version is published again when its grants change (an actor joined or left).
   for (size_t i = 1; i < versions.size(); ++i)
-    EXPECT_GT(versions[i], versions[i - 1]) << "versions must advance";
+    EXPECT_GE(versions[i], versions[i - 1]) << "versions never go back";
   EXPECT_GE(versions.back(), static_cast<uint64_t>(iterations));
   for (const TrainStats& st : stats) {
     EXPECT_EQ(st.env_steps, st.iteration * static_cast<uint64_t>(steps))

@@ -27,6 +27,14 @@ struct Checkpoint {
   nlohmann::json optimizer;  // optimizer.json (null if absent)
 };
 
+// The files' texts, as read.
+struct CheckpointTexts {
+  std::string state, policy;
+  std::optional<std::string> value, optimizer;
+};
+// Parses and checks them (what read_checkpoint does after reading); `dir` names the files.
+Checkpoint parse_checkpoint(const CheckpointTexts& files, const std::string& dir);
+
 // Every file from one version of the directory, even while the learner replaces it
 // (replace_directory_atomically). Throws InputError naming the file and what is wrong.
 // value.json and optimizer.json are optional.

@@ -42,6 +42,7 @@ class Attack {
 
 // none, random, critic, mad, rs, rs_mad.
 std::vector<std::string> attack_names();
+bool is_attack_name(const std::string& name);
 // Throws InputError listing the valid names.
 std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions& options = {});
 

@@ -33,6 +33,7 @@ class PinnedDirectory {
   bool exists(const std::string& name) const;
 
  private:
+  std::string dir_;
   int fd_ = -1;
 };
 

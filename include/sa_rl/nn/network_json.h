@@ -52,5 +52,7 @@ Network network_from_architecture(const nlohmann::json& architecture,
 void save_network_file(const std::string& path, const NetworkFile& file);
 // Errors are prefixed with the path.
 NetworkFile load_network_file(const std::string& path);
+// The same from the file's text; `name` names it in errors.
+NetworkFile parse_network_file(const std::string& text, const std::string& name);
 
 }  // namespace sa_rl::nn

@@ -7,8 +7,10 @@
 #include <optional>
 #include <string>
 
+#include "sa_rl/Certify.h"
 #include "sa_rl/NetworkParams.h"
 #include "sa_rl/ObservationFilterState.h"
+#include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/algorithms/checkpoint.h"
@@ -50,6 +52,23 @@ struct ChunkOrigin {
   uint64_t actor_epoch = 0, sequence = 0, learner_epoch = 0, policy_version = 0;
 };
 Rollout to_msg(const algorithms::StepChunk& chunk, const ChunkOrigin& origin);
+
+// Why a request is refused: a kind to count it under and what to tell the caller.
+struct RequestProblem {
+  std::string kind, reason;
+};
+// A batch of normalized observations as the Perturb and Certify requests carry them: sizes
+// capped, the array of batch x observation_size values, all finite; `expected_size` (if > 0)
+// is the policy's input size.
+std::optional<RequestProblem> observation_batch_problem(uint32_t batch, uint32_t observation_size,
+                                                        const std::vector<float>& observations,
+                                                        int expected_size);
+// The adversary's checks of a Perturb request (attack name, eps, the batch).
+std::optional<RequestProblem> perturb_request_problem(const Perturb::Request& req,
+                                                      int expected_size);
+// The certifier's checks of a Certify request (kind, method, eps, the batch).
+std::optional<RequestProblem> certify_request_problem(const Certify::Request& req,
+                                                      int expected_size);
 // Throws InputError with rollout_problem()'s reason for a malformed message.
 algorithms::StepChunk chunk_from_msg(const Rollout& msg);
 
