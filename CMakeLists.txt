@@ -192,6 +192,9 @@ if(CATKIN_ENABLE_TESTING)
 
   sa_rl_add_gtest(ros/test_conversions)
   target_link_libraries(ros_test_conversions sa_rl_ros)
+  # >= 10^6 mutated messages, files and configs of each kind through the nodes' validation.
+  sa_rl_add_gtest(ros/test_fuzz)
+  target_link_libraries(ros_test_fuzz sa_rl_ros)
 
   # Every launch file parses, with the args a user must give.
   find_package(roslaunch REQUIRED)
@@ -214,11 +217,24 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_two_actors.test DEPENDENCIES ros_test_train)
   add_rostest(test/ros/train_in_process.test DEPENDENCIES ros_test_train sa_rl_nodelets)
-  add_rostest(test/ros/train_netns.test DEPENDENCIES ros_test_train)
+  # Its master must be reachable from a network namespace: in_netns.sh binds it to the veth.
+  catkin_run_tests_target("rostest" "test_ros_train_netns.test" "rostest-test_ros_train_netns.xml"
+    COMMAND "bash ${PROJECT_SOURCE_DIR}/test/ros/in_netns.sh --rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_ros_train_netns.xml --results-base-dir ${CATKIN_TEST_RESULTS_DIR} ${PROJECT_SOURCE_DIR}/test/ros/train_netns.test"
+    DEPENDENCIES ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_sa_ppo.test DEPENDENCIES ros_test_train)
   add_rostest_gtest(ros_test_evaluate test/ros/evaluate.test test/ros/test_evaluate.cpp)
   target_link_libraries(ros_test_evaluate sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_evaluate evaluator_node actor_node adversary_node certifier_node)
+  # Faults: the test starts, kills and restarts the node executables itself.
+  add_rostest_gtest(ros_test_faults test/ros/faults.test test/ros/test_faults.cpp)
+  target_link_libraries(ros_test_faults sa_rl_ros ${GTEST_LIBRARIES})
+  target_include_directories(ros_test_faults PRIVATE test)
+  target_compile_definitions(ros_test_faults PRIVATE SA_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    LEARNER_NODE="$<TARGET_FILE:learner_node>" ACTOR_NODE="$<TARGET_FILE:actor_node>"
+    ADVERSARY_NODE="$<TARGET_FILE:adversary_node>" CERTIFIER_NODE="$<TARGET_FILE:certifier_node>"
+    EVALUATOR_NODE="$<TARGET_FILE:evaluator_node>")
+  add_dependencies(ros_test_faults learner_node actor_node adversary_node certifier_node
+    evaluator_node)
   add_rostest_gtest(ros_test_certifier_node test/ros/certifier.test test/ros/test_certifier_node.cpp)
   target_link_libraries(ros_test_certifier_node sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_certifier_node certifier_node)

@@ -12,15 +12,20 @@
   <arg name="learner" default="learner" doc="the node that consumes the rollouts: the actor publishes once it is connected"/>
   <arg name="deterministic" default="false" doc="act with the policy's mean (evaluation) instead of sampling"/>
   <arg name="update_filter" default="true" doc="keep updating the observation filter while acting (training); false: frozen"/>
+  <arg name="respawn" default="true" doc="restart the actor 1 s after it dies: a new process (new epoch) that the learner grants steps to again"/>
+  <arg name="perturb_timeout" default="2.0" doc="seconds a perturb call may take before it is retried with a new client"/>
+  <arg name="perturb_retries" default="3" doc="retries of a failed perturb call; then the actor reports failed and stops (no unperturbed step is published)"/>
   <!-- accepted and ignored so that train.launch can pass all its args -->
   <arg name="algo" default=""/> <arg name="solver" default=""/> <arg name="config_dir" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
   <arg name="steps_per_iteration" default=""/> <arg name="iterations" default=""/> <arg name="record" default=""/>
   <arg name="out_dir" default=""/> <arg name="resume" default=""/> <arg name="cert_eps" default=""/> <arg name="exit_when_done" default=""/>
   <arg name="checkpoint" default=""/> <arg name="episodes" default=""/> <arg name="bag" default=""/> <arg name="out" default=""/>
+  <arg name="checkpoint_every" default=""/>
 
   <arg name="actor_seed" value="$(eval int(arg('seed')) + int(arg('actor_id')))"/>
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'actor_node')"
-        args="$(eval 'load sa_rl/Actor manager' if in_process else '')" name="actor$(arg actor_id)" output="screen">
+        args="$(eval 'load sa_rl/Actor manager' if in_process else '')" name="actor$(arg actor_id)" output="screen"
+        respawn="$(arg respawn)" respawn_delay="1">
     <param name="env" value="$(arg env)"/>
     <param name="envs" value="$(arg envs_per_actor)"/>
     <param name="steps_per_version" value="$(arg steps_per_actor)"/>
@@ -32,5 +37,7 @@
     <param name="learner" value="$(arg learner)"/>
     <param name="deterministic" value="$(arg deterministic)"/>
     <param name="update_filter" value="$(arg update_filter)"/>
+    <param name="perturb_timeout" value="$(arg perturb_timeout)"/>
+    <param name="perturb_retries" value="$(arg perturb_retries)"/>
   </node>
 </launch>

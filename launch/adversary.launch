@@ -4,10 +4,11 @@
   <arg name="rs_critic" default="" doc="Robust Sarsa critic file (rs_train); needed by the rs and rs_mad attacks"/>
   <arg name="attack_steps" default="10" doc="steps of the gradient attacks' search (critic, mad, rs, rs_mad)"/>
   <arg name="rs_mad_alpha" default="0.9" doc="RS+MAD: weight of the critic term"/>
+  <arg name="respawn" default="true" doc="restart it 1 s after it dies (the actors and the evaluator reconnect)"/>
   <arg name="nodelet_manager" default=""
        doc="name of a running nodelet manager to load the adversary into (zero-copy with the actor); empty: a node of its own"/>
 
-  <node if="$(eval nodelet_manager == '')" pkg="sa_rl" type="adversary_node" name="adversary" output="screen">
+  <node if="$(eval nodelet_manager == '')" pkg="sa_rl" type="adversary_node" name="adversary" output="screen" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam file="$(find sa_rl)/config/adversary.yaml" command="load"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="rs_critic" value="$(arg rs_critic)"/>
@@ -15,7 +16,7 @@
     <param name="rs_mad_alpha" value="$(arg rs_mad_alpha)"/>
   </node>
   <node unless="$(eval nodelet_manager == '')" pkg="nodelet" type="nodelet" name="adversary"
-        args="load sa_rl/Adversary $(arg nodelet_manager)" output="screen">
+        args="load sa_rl/Adversary $(arg nodelet_manager)" output="screen" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam file="$(find sa_rl)/config/adversary.yaml" command="load"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="rs_critic" value="$(arg rs_critic)"/>

@@ -3,16 +3,17 @@
   <arg name="eps" default="0.075" doc="l-inf radius in normalized observation space"/>
   <arg name="method" default="crown-ibp" doc="bound propagation: ibp, crown or crown-ibp"/>
   <arg name="kind" default="kl" doc="certificate: kl (Gaussian policy), action (deterministic policy), dqn"/>
+  <arg name="respawn" default="true" doc="restart it 1 s after it dies (the actors and the evaluator reconnect)"/>
   <arg name="nodelet_manager" default="" doc="name of a running nodelet manager to load into; empty: a node of its own"/>
 
-  <node if="$(eval nodelet_manager == '')" pkg="sa_rl" type="certifier_node" name="certifier" output="screen">
+  <node if="$(eval nodelet_manager == '')" pkg="sa_rl" type="certifier_node" name="certifier" output="screen" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam file="$(find sa_rl)/config/certifier.yaml" command="load"/>
     <param name="eps" value="$(arg eps)"/>
     <param name="method" value="$(arg method)"/>
     <param name="kind" value="$(arg kind)"/>
   </node>
   <node unless="$(eval nodelet_manager == '')" pkg="nodelet" type="nodelet" name="certifier"
-        args="load sa_rl/Certifier $(arg nodelet_manager)" output="screen">
+        args="load sa_rl/Certifier $(arg nodelet_manager)" output="screen" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam file="$(find sa_rl)/config/certifier.yaml" command="load"/>
     <param name="eps" value="$(arg eps)"/>
     <param name="method" value="$(arg method)"/>

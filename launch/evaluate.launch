@@ -18,6 +18,10 @@
   <arg name="required" default="true" doc="end the whole launch when the evaluator is done (false: only the evaluator exits, as the rostest needs)"/>
   <arg name="certificate_method" default="crown" doc="bound propagation of the certificate: ibp, crown or crown-ibp"/>
 
+  <!-- Private by default: every node binds loopback unless ROS_IP or ROS_HOSTNAME say otherwise. -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
+  <arg name="certify_timeout" default="30" doc="seconds to wait for the certify service and then for its answer; past it: certificate null with the reason"/>
+
   <node pkg="sa_rl" type="evaluator_node" name="evaluator" output="screen" required="$(arg required)">
     <param name="checkpoint" value="$(arg checkpoint)"/>
     <param name="env" value="$(arg env)"/>
@@ -30,6 +34,7 @@
     <param name="out" value="$(arg out)"/>
     <param name="certificate_eps" value="$(arg certificate_eps)"/>
     <param name="certificate_method" value="$(arg certificate_method)"/>
+    <param name="certify_timeout" value="$(arg certify_timeout)"/>
     <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha)"/>
   </node>
 
@@ -53,6 +58,8 @@
     <arg name="learner" value="evaluator"/>
     <arg name="deterministic" value="$(arg deterministic)"/>
     <arg name="update_filter" value="false"/>
+    <!-- one process for the whole evaluation: a failed actor fails the run (failure.json) -->
+    <arg name="respawn" value="false"/>
   </include>
 
   <include file="$(find sa_rl)/launch/certifier.launch"/>

@@ -19,6 +19,11 @@
   <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
   <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
   <arg name="exit_when_done" default="true" doc="end the launch after the last iteration (false: keep the graph up)"/>
+  <arg name="respawn" default="true" doc="restart a dead actor, adversary or certifier after 1 s; the learner grants the restarted actor steps again"/>
+  <arg name="checkpoint_every" default="1" doc="checkpoint every N iterations (with out_dir); resume:=true then loses at most N"/>
+
+  <!-- Private by default: every node binds loopback unless ROS_IP or ROS_HOSTNAME say otherwise. -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
 
   <arg name="steps_per_actor" value="$(eval int(arg('steps_per_iteration')) // int(arg('actors')))"/>
   <!-- the node name on the learner's subscription: in a nodelet manager, the manager's -->
@@ -37,12 +42,14 @@
     <param name="steps_per_iteration" value="$(eval int(arg('steps_per_actor')) * int(arg('actors')))"/>
     <param name="checkpoint_dir" value="$(arg out_dir)"/>
     <param name="resume" value="$(arg resume)"/>
+    <param name="checkpoint_every" value="$(arg checkpoint_every)"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
     <arg name="seed" value="$(arg seed)"/>
     <arg name="nodelet_manager" value="$(eval 'manager' if in_process else '')"/>
+    <arg name="respawn" value="$(arg respawn)"/>
   </include>
 
   <include file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
@@ -63,6 +70,7 @@
 
   <include file="$(find sa_rl)/launch/certifier.launch">
     <arg name="eps" value="$(arg cert_eps)"/>
+    <arg name="respawn" value="$(arg respawn)"/>
   </include>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="record"

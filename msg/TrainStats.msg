@@ -17,4 +17,5 @@ float64 sa_eps                 # SA-PPO: eps of the last minibatch (the ramp's c
 float64 sa_seconds             # SA-PPO: seconds of update_seconds spent in the regularized passes
 uint32 actors                  # actor processes whose steps this iteration used
 uint32 regrants                # times part of this iteration was granted again (dead or stalled actors)
-float64 checkpoint_seconds     # time to write the previous iteration's checkpoint (0: none)
+float64 checkpoint_seconds     # training time the previous iteration's checkpoint took (its copy; 0: none)
+float64 checkpoint_write_seconds  # the last checkpoint's write, in the background (files, fsync, rename)

@@ -23,7 +23,7 @@ import subprocess
 import sys
 import time
 
-from sarl_common import private_master, write_atomically
+from sarl_common import private_master, run_with_deadline, write_atomically
 
 
 
@@ -47,15 +47,42 @@ class Sweep:
         self.commands.append(" ".join(cmd))
         start = time.time()
         with open(log, "w") as f:
-            rc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT).returncode
+            try:
+                rc = run_with_deadline(cmd, f, self.args.timeout)
+            except TimeoutError:
+                sys.exit(f"attack_sweep: {' '.join(cmd)} did not finish within {self.args.timeout:g} s "
+                         f"(--timeout); stopped it (log: {log})")
         if rc != 0:
             sys.exit(f"attack_sweep: {' '.join(cmd)} failed (exit {rc}; log: {log})")
         return time.time() - start
 
-    def evaluate(self, eps, attack, name, extra=()):
+    def reusable(self, summary, attack, eps, critic):
+        """--resume takes a summary only if it is of this very evaluation and a valid one."""
+        if not (self.args.resume and os.path.isfile(summary)):
+            return False
+        try:
+            with open(summary) as f:
+                s = json.load(f)
+        except (OSError, ValueError):
+            return False
+        launched = dict(a.split(":=", 1) for a in s.get("command", "").split() if ":=" in a)
+        same = (os.path.abspath(s.get("checkpoint", "")) == self.checkpoint and s.get("attack") == attack
+                and abs(float(s.get("eps", -1)) - (eps if attack != "none" else 0.0)) < 1e-12
+                and s.get("episodes") == self.args.episodes and s.get("seed") == self.args.seed
+                and launched.get("rs_critic", "") == (critic or ""))
+        # Written before steps carried their perturbed flags: not known to be really attacked.
+        valid = attack == "none" or s.get("perturb_failures") == 0
+        if not same or not valid:
+            print(f"attack_sweep: {summary}: {'other parameters' if not same else 'no perturb_failures = 0'}"
+                  f"; evaluating again", flush=True)
+        return same and valid
+
+    def evaluate(self, eps, attack, name, extra=(), critic=None):
         d = os.path.join(self.out, f"eps_{eps:g}", name)
         summary = os.path.join(d, "summary.json")
-        if not (self.args.resume and os.path.isfile(summary)):
+        if critic is not None:
+            extra = [f"rs_critic:={critic}"] + list(extra)
+        if not self.reusable(summary, attack, eps, critic):
             os.makedirs(d, exist_ok=True)
             cmd = ["roslaunch", "sa_rl", "evaluate.launch", f"checkpoint:={self.checkpoint}",
                    f"env:={self.args.env}", f"attack:={attack}", f"eps:={eps if attack != 'none' else 0.0}",
@@ -64,6 +91,13 @@ class Sweep:
             if self.args.bags:
                 cmd.append(f"bag:={d}.bag")
             seconds = self.run(cmd, os.path.join(d, "evaluate.log"))
+            failure = os.path.join(d, "failure.json")
+            if os.path.isfile(failure):
+                with open(failure) as f:
+                    reason = json.load(f).get("failed", "?")
+                sys.exit(f"attack_sweep: eps {eps:g} {name} failed: {reason} ({failure})")
+            if not os.path.isfile(summary):
+                sys.exit(f"attack_sweep: eps {eps:g} {name} wrote no summary.json (log: {d}/evaluate.log)")
             self.timed(f"eps_{eps:g}/{name}", seconds)
             print(f"attack_sweep: eps {eps:g} {name}: {seconds:.0f} s", flush=True)
         with open(summary) as f:
@@ -101,7 +135,10 @@ def main():
     ap.add_argument("--rs-iterations", type=int, default=50, help="rs_train rounds of 2048 steps")
     ap.add_argument("--rs-mad-alpha", type=float, nargs="+", default=[0.9])
     ap.add_argument("--bags", action="store_true", help="record each evaluation's bag")
-    ap.add_argument("--resume", action="store_true", help="reuse evaluations and critics already written")
+    ap.add_argument("--resume", action="store_true",
+                    help="reuse critics and the evaluations whose summary has the same parameters")
+    ap.add_argument("--timeout", type=float, default=3600,
+                    help="seconds one evaluation or critic training may take before it is stopped")
     args = ap.parse_args()
     if not os.path.isfile(os.path.join(args.checkpoint, "state.json")):
         ap.error(f"{args.checkpoint}: not a checkpoint directory (no state.json)")
@@ -120,6 +157,8 @@ def main():
             ap.error(f"{name} {bad[0]:g}: every value must be {allowed}")
     if args.rs_iterations < 1:
         ap.error(f"--rs-iterations {args.rs_iterations}: must be >= 1")
+    if not args.timeout > 0:
+        ap.error(f"--timeout {args.timeout:g}: must be > 0")
     sweep = Sweep(args)
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
@@ -135,7 +174,7 @@ def main():
                 r[attack] = sweep.evaluate(eps, attack, attack)
             rs_grid = []
             for (se, lam), path in critics:
-                s = sweep.evaluate(eps, "rs", f"rs_eps{se:g}_lambda{lam:g}", [f"rs_critic:={path}"])
+                s = sweep.evaluate(eps, "rs", f"rs_eps{se:g}_lambda{lam:g}", critic=path)
                 rs_grid.append({"sarsa_eps": se, "lambda": lam, "critic": path, **brief(s)})
             best_rs = min(rs_grid, key=lambda g: g["mean"])
             r["rs"] = best_rs
@@ -144,7 +183,7 @@ def main():
                 # Named by its critic too, so --resume never reuses one made with another critic.
                 s = sweep.evaluate(eps, "rs_mad", f"rs_mad_alpha{alpha:g}_eps{best_rs['sarsa_eps']:g}"
                                    f"_lambda{best_rs['lambda']:g}",
-                                   [f"rs_critic:={best_rs['critic']}", f"rs_mad_alpha:={alpha}"])
+                                   [f"rs_mad_alpha:={alpha}"], critic=best_rs["critic"])
                 mad_grid.append({"alpha": alpha, **brief(s)})
             r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
             attacks = {k: r[k] for k in ("random", "critic", "mad", "rs", "rs_mad")}

@@ -4,7 +4,8 @@
 # attack_sweep.py (--resume: what is written is kept), then one table of all runs and the
 # targets (scripts/results_table.py) in OUT/table1.md. Runs go JOBS at a time, each with a ROS
 # master of its own; every command is appended to OUT/commands.txt, wall times to
-# OUT/runs/walltimes.txt.
+# OUT/runs/walltimes.txt. An interrupted training resumes from its checkpoint (resume:=true);
+# TRAIN_TIMEOUT (21600 s) bounds one training.
 #
 #   ./sarl run reproduce_table1.sh [--envs "Hopper-v3 Walker2d-v3"] [--agents "ppo sa_ppo_sgld sa_ppo_convex"]
 #       [--seeds "0"] [--jobs 2] [--iterations N] [--out out] [--sweep-args "..."]
@@ -57,6 +58,9 @@ for seed in $SEEDS; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not a
 mkdir -p "$OUT/runs" "$OUT/sweeps"
 OUT="$(cd "$OUT" && pwd)"
 
+TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-21600}"
+# Private by default: the masters and the nodes bind loopback unless the user chose an address.
+if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
 free_port() { $PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts"; }
 
 # one_run ENV AGENT SEED: train unless done, then sweep.
@@ -78,11 +82,18 @@ one_run() {
   local run="$OUT/runs/$name" port
   port="$(free_port)"
   if [ "$($PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("iteration"))' "$run/state.json" 2>/dev/null)" != "$iterations" ]; then
+    local resume=false
+    [ -f "$run/state.json" ] && resume=true  # an interrupted run continues from its checkpoint
     local cmd=(roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver"
-      steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" exit_when_done:=true out_dir:="$run")
+      steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" exit_when_done:=true out_dir:="$run"
+      resume:="$resume")
     echo "${cmd[*]}" >>"$OUT/commands.txt"
-    local start=$SECONDS
-    "${cmd[@]}" >"$OUT/runs/$name.log" 2>&1 || { echo "reproduce_table1: training $name failed (log: $OUT/runs/$name.log)" >&2; return 1; }
+    local start=$SECONDS rc=0
+    timeout -s INT -k 30 "$TRAIN_TIMEOUT" "${cmd[@]}" >"$OUT/runs/$name.log" 2>&1 || rc=$?
+    [ "$rc" != 124 ] || { echo "reproduce_table1: training $name did not finish within $TRAIN_TIMEOUT s (TRAIN_TIMEOUT); stopped, resume with the same command (log: $OUT/runs/$name.log)" >&2; return 1; }
+    [ "$rc" = 0 ] || { echo "reproduce_table1: training $name failed (log: $OUT/runs/$name.log)" >&2; return 1; }
+    [ "$($PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("iteration"))' "$run/state.json" 2>/dev/null)" = "$iterations" ] ||
+      { echo "reproduce_table1: training $name ended before iteration $iterations (log: $OUT/runs/$name.log)" >&2; return 1; }
     echo "$name $((SECONDS - start)) s rc=0" >>"$OUT/runs/walltimes.txt"
     echo "trained $name: $((SECONDS - start)) s"
   fi

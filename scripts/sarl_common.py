@@ -1,6 +1,7 @@
 """Helpers shared by the package's Python scripts (imported from scripts/, not run)."""
 import contextlib
 import os
+import signal
 import socket
 import subprocess
 import tempfile
@@ -18,10 +19,33 @@ def write_atomically(path, data):
     os.replace(tmp, path)
 
 
+def loopback_unless_set(env=os.environ):
+    """Nodes and masters bind loopback unless the user chose an address (multi-host use)."""
+    if not env.get("ROS_IP") and not env.get("ROS_HOSTNAME"):
+        env["ROS_IP"] = "127.0.0.1"
+        env["ROS_HOSTNAME"] = "localhost"
+
+
+def run_with_deadline(cmd, out, seconds):
+    """Runs `cmd` (output to the file `out`) in its own process group; returns its exit code,
+    or stops the whole group (SIGINT, then SIGKILL) and raises TimeoutError after `seconds`."""
+    proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        return proc.wait(timeout=seconds)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGINT)  # roslaunch shuts its nodes down on SIGINT
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        raise TimeoutError(f"{cmd[0]} did not finish within {seconds:g} s")
+
+
 def free_port():
     """A TCP port nothing listens on now: for a ROS master of our own."""
     s = socket.socket()
-    s.bind(("", 0))
+    s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
     return port
@@ -32,6 +56,7 @@ def private_master():
     """A ROS master of our own on a free port for the duration (ROS_MASTER_URI points at it):
     never talks to, or disturbs, a roscore already running."""
     port = free_port()
+    loopback_unless_set()
     os.environ["ROS_MASTER_URI"] = f"http://localhost:{port}"
     master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)

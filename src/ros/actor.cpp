@@ -233,7 +233,7 @@ void ActorNode::fail(const std::string& why) {
     publish_status();
     ros::WallDuration(0.2).sleep();
   }
-  if (standalone_process()) request_exit(3);
+  request_exit(3);
 }
 
 void ActorNode::publish_chunk(const algorithms::StepChunk& chunk, const PolicySnapshot& policy) {

@@ -24,8 +24,9 @@ nn::Network network_from_msg(const NetworkParams& msg) {
   } catch (const nlohmann::json::exception&) {
     throw InputError("architecture: not valid JSON");
   }
-  for (float v : msg.parameters) {
-    if (!std::isfinite(v)) throw InputError("parameters: non-finite value");
+  for (size_t i = 0; i < msg.parameters.size(); ++i) {
+    if (!std::isfinite(msg.parameters[i]))
+      throw InputError("parameters[" + std::to_string(i) + "]: not finite");
   }
   return nn::network_from_architecture(architecture, msg.parameters);
 }

@@ -184,7 +184,6 @@ void EvaluatorNode::fail(const std::string& why) {
   }
   if (bag_ && bag_->isOpen()) bag_->close();  // stays .active: not a finished recording
   request_exit(3);
-  if (!standalone_process()) ros::requestShutdown();
 }
 
 void EvaluatorNode::take_rollout(const Rollout& msg_ref) {

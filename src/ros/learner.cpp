@@ -48,6 +48,8 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   try {
     if (!config_path.empty())
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
+    if (steps_override < 0) throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
+    if (steps_override > 0) config_.steps_per_iteration = steps_override;
     const auto env = envs::make_env(env_name_);
     observation_size_ = env->observation_size();
     action_size_ = env->action_size();
@@ -77,6 +79,8 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       fatal(std::string("~resume: ") + e.what());
     }
   }
+  // Started once nothing in the constructor can throw any more.
+  checkpoint_thread_ = std::thread([this] { checkpoint_worker(); });
   policy_pub_ = nh_.advertise<PolicyParams>("policy", 1, true);
   stats_pub_ = nh_.advertise<TrainStats>("train_stats", 100, true);
   rollout_sub_ = nh_.subscribe("rollouts", 1000, &LearnerNode::on_rollout, this,
@@ -281,17 +285,17 @@ void LearnerNode::take_rollout(const Rollout& msg) {
                            std::to_string(msg.action_size) + " do not match " + env_name_);
     return;
   }
+  if (msg.learner_epoch != learner_epoch_) {
+    rejections_.reject("stale_epoch", "a rollout for learner epoch " +
+                                          std::to_string(msg.learner_epoch) + ", this one is " +
+                                          std::to_string(learner_epoch_));
+    return;
+  }
   const algorithms::StreamId stream{msg.actor_id, msg.actor_epoch};
   if (!sequences_.accept(stream, msg.sequence)) {
     rejections_.reject("duplicate_rollout", "actor " + std::to_string(msg.actor_id) +
                                                 " chunk " + std::to_string(msg.sequence) +
                                                 " again (or out of order)");
-    return;
-  }
-  if (msg.learner_epoch != learner_epoch_) {
-    rejections_.reject("stale_epoch", "a rollout for learner epoch " +
-                                          std::to_string(msg.learner_epoch) + ", this one is " +
-                                          std::to_string(learner_epoch_));
     return;
   }
   if (msg.policy_version != version_) {
@@ -371,6 +375,10 @@ void LearnerNode::run_iteration() {
   s.actors = static_cast<uint32_t>(streams.size());
   s.regrants = static_cast<uint32_t>(regrants_this_iteration_);
   s.checkpoint_seconds = checkpoint_seconds_;
+  {
+    std::lock_guard<std::mutex> lock(checkpoint_mutex_);
+    s.checkpoint_write_seconds = checkpoint_write_seconds_;
+  }
   stats_pub_.publish(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
   const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
@@ -385,13 +393,12 @@ void LearnerNode::run_iteration() {
       s.steps_per_second, s.mean_return, episodes, sa.c_str(), eta);
   if (!checkpoint_dir_.empty() &&
       (iteration_ % checkpoint_every_ == 0 || iteration_ == static_cast<uint64_t>(iterations_))) {
+    // On the training thread only the copy; the files are written in the background (the last
+    // iteration's before the node reports done, so a finished run's checkpoint is complete).
     const auto checkpoint_start = Clock::now();
-    try {
-      save(checkpoint_dir_);
-      checkpoint_seconds_ = std::chrono::duration<double>(Clock::now() - checkpoint_start).count();
-    } catch (const std::exception& e) {
-      ROS_ERROR("learner: checkpoint failed: %s", e.what());
-    }
+    save_in_background(checkpoint_dir_);
+    checkpoint_seconds_ = std::chrono::duration<double>(Clock::now() - checkpoint_start).count();
+    if (iteration_ == static_cast<uint64_t>(iterations_)) wait_for_checkpoints();
   }
   if (iteration_ < static_cast<uint64_t>(iterations_)) {
     begin_iteration();
@@ -434,36 +441,100 @@ AdamState adam_from_json(const nlohmann::json& j, const nn::Adam& adam, const st
 
 }  // namespace
 
-std::string LearnerNode::save(const std::string& dir) {
-  nn::NetworkFile policy;
-  policy.network = learner_->policy().mean;
-  policy.log_std = learner_->policy().log_std;
-  policy.observation_filter = filter_;
-  nn::NetworkFile value;
-  value.network = learner_->value_function();
-  const auto optimizers = learner_->optimizers();
-  const nlohmann::json optimizer = {{"policy", adam_to_json(*optimizers[0])},
-                                    {"log_std", adam_to_json(*optimizers[1])},
-                                    {"value", adam_to_json(*optimizers[2])}};
-  const algorithms::RewardScaler::State rs = reward_scaler_.state();
+LearnerNode::CheckpointData LearnerNode::capture() const {
+  CheckpointData d;
+  d.policy.network = learner_->policy().mean;
+  d.policy.log_std = learner_->policy().log_std;
+  d.policy.observation_filter = filter_;
+  d.value.network = learner_->value_function();
+  const auto optimizers = const_cast<algorithms::PpoLearner&>(*learner_).optimizers();
+  for (int k = 0; k < 3; ++k)
+    d.adam[k] = {optimizers[k]->steps(), optimizers[k]->first_moment(),
+                 optimizers[k]->second_moment()};
+  d.reward_scaler = reward_scaler_.state();
+  d.version = version_;
+  d.iteration = iteration_;
+  d.env_steps = env_steps_;
+  d.env = env_name_;
+  d.algorithm = algorithm_name();
+  return d;
+}
+
+void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData& d) {
+  auto adam = [](const CheckpointData::AdamState& a) {
+    return nlohmann::json{{"steps", a.steps}, {"m", a.m}, {"v", a.v}};
+  };
+  const nlohmann::json optimizer = {
+      {"policy", adam(d.adam[0])}, {"log_std", adam(d.adam[1])}, {"value", adam(d.adam[2])}};
   nlohmann::json returns = nlohmann::json::array();
-  for (const auto& [key, g] : rs.returns) returns.push_back({key.first, key.second, g});
-  const nlohmann::json state = {
-      {"version", version_},
-      {"iteration", iteration_},
-      {"env_steps", env_steps_},
-      {"env", env_name_},
-      {"algorithm", algorithm_name()},
-      {"reward_scaler",
-       {{"count", rs.count}, {"mean", rs.mean}, {"m2", rs.m2}, {"returns", returns}}}};
+  for (const auto& [key, g] : d.reward_scaler.returns) returns.push_back({key.first, key.second, g});
+  const nlohmann::json state = {{"version", d.version},
+                                {"iteration", d.iteration},
+                                {"env_steps", d.env_steps},
+                                {"env", d.env},
+                                {"algorithm", d.algorithm},
+                                {"reward_scaler",
+                                 {{"count", d.reward_scaler.count},
+                                  {"mean", d.reward_scaler.mean},
+                                  {"m2", d.reward_scaler.m2},
+                                  {"returns", returns}}}};
   // One unit: a reader (resume, the evaluator) never mixes files of two iterations.
   replace_directory_atomically(dir, [&](const std::string& staging) {
-    nn::save_network_file(staging + "/policy.json", policy);
-    nn::save_network_file(staging + "/value.json", value);
+    nn::save_network_file(staging + "/policy.json", d.policy);
+    nn::save_network_file(staging + "/value.json", d.value);
     write_file_atomically(staging + "/optimizer.json", optimizer.dump() + "\n");
     write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
   });
+}
+
+std::string LearnerNode::save(const std::string& dir) {
+  wait_for_checkpoints();
+  write_checkpoint(dir, capture());
   return dir;
+}
+
+void LearnerNode::save_in_background(const std::string& dir) {
+  std::lock_guard<std::mutex> lock(checkpoint_mutex_);
+  // The newest wins: a write still waiting is replaced, never queued behind.
+  pending_checkpoint_.emplace(dir, capture());
+  checkpoint_changed_.notify_all();
+}
+
+void LearnerNode::wait_for_checkpoints() {
+  std::unique_lock<std::mutex> lock(checkpoint_mutex_);
+  checkpoint_changed_.wait(lock, [&] { return !pending_checkpoint_ && !checkpoint_writing_; });
+}
+
+void LearnerNode::checkpoint_worker() {
+  std::unique_lock<std::mutex> lock(checkpoint_mutex_);
+  for (;;) {
+    checkpoint_changed_.wait(lock, [&] { return pending_checkpoint_ || stop_checkpoints_; });
+    if (!pending_checkpoint_) return;  // stopping, nothing left to write
+    auto [dir, data] = std::move(*pending_checkpoint_);
+    pending_checkpoint_.reset();
+    checkpoint_writing_ = true;
+    lock.unlock();
+    const auto start = Clock::now();
+    try {
+      write_checkpoint(dir, data);
+    } catch (const std::exception& e) {
+      ROS_ERROR("learner: checkpoint of iteration %lu to %s failed: %s",
+                static_cast<unsigned long>(data.iteration), dir.c_str(), e.what());
+    }
+    lock.lock();
+    checkpoint_write_seconds_ = std::chrono::duration<double>(Clock::now() - start).count();
+    checkpoint_writing_ = false;
+    checkpoint_changed_.notify_all();
+  }
+}
+
+LearnerNode::~LearnerNode() {
+  {
+    std::lock_guard<std::mutex> lock(checkpoint_mutex_);
+    stop_checkpoints_ = true;  // the pending write, if any, still happens
+    checkpoint_changed_.notify_all();
+  }
+  if (checkpoint_thread_.joinable()) checkpoint_thread_.join();
 }
 
 void LearnerNode::load(const std::string& dir) {
@@ -602,6 +673,10 @@ void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("actor_deaths", deaths_);
   status.add("stalls", stalls_);
   status.add("last_checkpoint_seconds", checkpoint_seconds_);
+  {
+    std::lock_guard<std::mutex> checkpoint_lock(checkpoint_mutex_);
+    status.add("last_checkpoint_write_seconds", checkpoint_write_seconds_);
+  }
   if (failed_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "an actor failed");
 }
 

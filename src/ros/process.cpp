@@ -31,7 +31,8 @@ bool standalone_process() { return g_standalone; }
 void request_exit(int code) {
   int expected = 0;
   g_exit_code.compare_exchange_strong(expected, code);
-  if (g_standalone) ros::requestShutdown();
+  // A nodelet ends its manager too: the run it belongs to cannot go on.
+  ros::requestShutdown();
 }
 
 int requested_exit_code() { return g_exit_code; }

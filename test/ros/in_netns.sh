@@ -5,6 +5,9 @@
 # test/ros/train_netns.test; `in_netns.sh --down` removes the namespace.
 # Without the privilege to create namespaces (CAP_NET_ADMIN) it writes the reason to
 # $SA_RL_NETNS_STATUS (default /tmp/sa_rl_netns.status) and exits 3; the test node then skips.
+# `in_netns.sh --rostest ARGS...` runs rostest ARGS with its master bound to the host side of
+# the veth (10.200.1.1), the one address the namespace can reach: still not a public interface
+# (every other master of the project binds loopback). Without the privilege, on loopback.
 set -euo pipefail
 NS="${SA_RL_NETNS:-sa_rl_test}"
 HOST_IP=10.200.1.1
@@ -37,6 +40,17 @@ up() {
 if [ "${1:-}" = "--down" ]; then
   down
   exit 0
+fi
+if [ "${1:-}" = "--rostest" ]; then
+  shift
+  exec 9>"/tmp/sa_rl_netns.lock"
+  flock 9
+  if (up); then
+    flock -u 9
+    exec env ROS_IP="$HOST_IP" ROS_HOSTNAME="$HOST_IP" rostest "$@"
+  fi
+  flock -u 9
+  exec env ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost rostest "$@"
 fi
 # Two actors start at once: one sets the namespace up, the other waits for it.
 exec 9>"/tmp/sa_rl_netns.lock"

@@ -38,6 +38,7 @@ Rollout rollout(int steps) {
   r.actions.assign(static_cast<size_t>(steps) * 2, 0.0f);
   r.rewards.assign(steps, 1.0f);
   r.terminated.assign(steps, 0);
+  r.perturbed.assign(steps, 0);
   r.truncated.assign(steps, 0);
   r.log_probs.assign(steps, 0.0f);
   r.values.assign(steps, 0.0f);
@@ -142,7 +143,7 @@ TEST_F(CertifierNodeTest, MalformedRolloutsAreCountedAndTheServiceAnswers) {
   srv.request.batch = 3;
   ASSERT_TRUE(client.call(srv));
   EXPECT_FALSE(srv.response.ok);
-  EXPECT_EQ(srv.response.error, "states have 4 dimensions, the policy 3");
+  EXPECT_EQ(srv.response.error, "observation_size 4 does not match the policy's input size 3");
 }
 
 }  // namespace

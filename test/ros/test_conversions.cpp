@@ -93,6 +93,7 @@ Rollout good_rollout() {
   r.rewards.assign(8, 1.0f);
   r.terminated.assign(8, 0);
   r.truncated.assign(8, 0);
+  r.perturbed.assign(8, 1);
   r.log_probs.assign(8, -1.0f);
   r.values.assign(8, 0.0f);
   r.final_values.assign(8, 0.0f);
@@ -116,6 +117,77 @@ TEST(Conversions, RolloutValidation) {
   r = good_rollout();
   r.steps = 0;
   EXPECT_NE(rollout_problem(r), "");
+  r = good_rollout();
+  r.perturbed.pop_back();
+  EXPECT_EQ(rollout_problem(r), "perturbed: 7 values, expected 8");
+}
+
+TEST(Conversions, RolloutSizesWhoseProductWrapsAreRefusedBeforeAnyProduct) {
+  // 2^31 x 2^31 x 3 wraps a 64-bit product around to a small number in naive code.
+  Rollout r = good_rollout();
+  r.steps = 0x80000000u;
+  r.envs = 2;
+  EXPECT_NE(rollout_problem(r).find("above their caps"), std::string::npos) << rollout_problem(r);
+  r = good_rollout();
+  r.steps = 1u << 16;
+  r.envs = 1u << 12;
+  r.observation_size = 1u << 16;
+  EXPECT_NE(rollout_problem(r).find("above the cap"), std::string::npos) << rollout_problem(r);
+  r = good_rollout();
+  r.episode_returns.assign(9, 1.0f);
+  r.episode_lengths.assign(9, 1);
+  EXPECT_EQ(rollout_problem(r), "more finished episodes than steps");
+}
+
+TEST(Conversions, ChunkOriginAndPerturbedStepsTravel) {
+  algorithms::StepChunk c = chunk_from_msg(good_rollout());
+  c.perturbed = {1, 1, 0, 1, 1, 1, 1, 0};
+  const Rollout m = to_msg(c, {3, 44, 5, 66, 7});
+  EXPECT_EQ(m.actor_id, 3u);
+  EXPECT_EQ(m.actor_epoch, 44u);
+  EXPECT_EQ(m.sequence, 5u);
+  EXPECT_EQ(m.learner_epoch, 66u);
+  EXPECT_EQ(m.policy_version, 7u);
+  EXPECT_EQ(chunk_from_msg(m).perturbed, c.perturbed);
+}
+
+TEST(Conversions, GrantsTravelAndMismatchedArraysAreRefused) {
+  PolicyParams m = to_msg(snapshot());
+  set_grants(m, {{1, {0, 9}, 512}, {2, {1, 8}, 256}});
+  const std::vector<algorithms::Grant> g = grants_from_msg(m);
+  ASSERT_EQ(g.size(), 2u);
+  EXPECT_EQ(g[1].id, 2u);
+  EXPECT_EQ(g[1].stream, (algorithms::StreamId{1, 8}));
+  EXPECT_EQ(g[1].steps, 256);
+  m.share_steps.pop_back();
+  EXPECT_NE(test::input_error_of([&] { grants_from_msg(m); }).find("expected equal"),
+            std::string::npos);
+}
+
+TEST(Conversions, RequestChecksNameWhatIsWrong) {
+  Perturb::Request p;
+  p.attack = "random";
+  p.eps = 0.1;
+  p.batch = 2;
+  p.observation_size = 3;
+  p.observations.assign(6, 0.0f);
+  EXPECT_FALSE(perturb_request_problem(p, 3).has_value());
+  EXPECT_EQ(perturb_request_problem(p, 4)->kind, "request.dimension");
+  p.batch = 0x80000000u;  // x 3 does not fit 32 bits
+  EXPECT_EQ(perturb_request_problem(p, 3)->kind, "request.size");
+  p.batch = 2;
+  p.attack = "nope";
+  EXPECT_EQ(perturb_request_problem(p, 3)->kind, "request.attack");
+  Certify::Request c;
+  c.batch = 1;
+  c.observation_size = 2;
+  c.observations = {0.0f, NAN};
+  EXPECT_EQ(certify_request_problem(c, 2)->kind, "request.values");
+  c.observations = {0.0f, 1.0f};
+  c.method = "crown";
+  EXPECT_FALSE(certify_request_problem(c, 2).has_value());
+  c.kind = "other";
+  EXPECT_EQ(certify_request_problem(c, 2)->kind, "request.kind");
 }
 
 }  // namespace

@@ -32,6 +32,9 @@
 #include <ros/ros.h>
 
 #include <chrono>
+#include <condition_variable>
+#include <optional>
+#include <thread>
 #include <map>
 #include <mutex>
 
@@ -49,6 +52,7 @@ namespace sa_rl::ros_bridge {
 class LearnerNode {
  public:
   LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh);
+  ~LearnerNode();
 
  private:
   void on_rollout(const Rollout::ConstPtr& msg);
@@ -63,7 +67,24 @@ class LearnerNode {
   void publish_policy();
   PolicySnapshot snapshot() const;
   std::string algorithm_name() const;        // ppo, sa_ppo_sgld, sa_ppo_convex
-  std::string save(const std::string& dir);  // returns the directory written
+  // A checkpoint's contents, copied so that the files can be written off the training thread.
+  struct CheckpointData {
+    nn::NetworkFile policy, value;
+    struct AdamState {
+      long steps = 0;
+      std::vector<float> m, v;
+    };
+    AdamState adam[3];  // policy mean, log std, value
+    algorithms::RewardScaler::State reward_scaler;
+    uint64_t version = 0, iteration = 0, env_steps = 0;
+    std::string env, algorithm;
+  };
+  CheckpointData capture() const;
+  static void write_checkpoint(const std::string& dir, const CheckpointData& data);
+  std::string save(const std::string& dir);  // now, waiting for a background write first
+  void save_in_background(const std::string& dir);
+  void wait_for_checkpoints();
+  void checkpoint_worker();
   void load(const std::string& dir);
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
   bool load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
@@ -99,6 +120,12 @@ class LearnerNode {
   ros::Timer exit_timer_;
   long stalls_ = 0, deaths_ = 0, regrants_this_iteration_ = 0;
   ros::Subscriber status_sub_;
+  std::thread checkpoint_thread_;
+  std::mutex checkpoint_mutex_;
+  std::condition_variable checkpoint_changed_;
+  std::optional<std::pair<std::string, CheckpointData>> pending_checkpoint_;
+  bool checkpoint_writing_ = false, stop_checkpoints_ = false;
+  double checkpoint_write_seconds_ = 0;  // the last background write (guarded by checkpoint_mutex_)
   ros::WallTimer actors_timer_;
   RejectionCounter rejections_{"learner"};
 };

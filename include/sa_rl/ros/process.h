@@ -12,10 +12,11 @@ namespace sa_rl::ros_bridge {
 // messages (an actor's chunks, a learner's versions) so that a restart is told apart.
 uint64_t draw_process_epoch();
 
-// node_main marks the process as owned by one node: only then may a node end the process.
+// node_main marks the process as owned by one node (not a nodelet manager).
 void set_standalone_process();
 bool standalone_process();
-// Standalone: shut ROS down so that main returns `code` (the first code asked for wins).
+// Shuts ROS down (a nodelet's manager too: the run cannot go on) so that a node's main returns
+// `code` (the first code asked for wins).
 void request_exit(int code);
 int requested_exit_code();
 

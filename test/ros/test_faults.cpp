@@ -1,0 +1,502 @@
+// rostest: the graph under faults. The test starts the real node executables itself (each test
+// in its own namespace), kills some with SIGKILL mid-run, restarts them, and checks the
+// messages: exact step counts, no spliced or stale steps, bounded recovery times, no result
+// claiming an attack that did not happen, hostile input counted and survived.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "child_process.h"
+#include "diagnostic_msgs/DiagnosticArray.h"
+#include "sa_rl/ActorStatus.h"
+#include "sa_rl/Certify.h"
+#include "sa_rl/Perturb.h"
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/Rollout.h"
+#include "sa_rl/TrainStats.h"
+
+namespace sa_rl::ros_bridge {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using test::ChildProcess;
+namespace fs = std::filesystem;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string source(const std::string& relative) { return std::string(SA_RL_SOURCE_DIR) + "/" + relative; }
+
+// argv for a node executable in namespace `ns` with private parameters.
+std::vector<std::string> node(const char* executable, const std::string& ns, const std::string& name,
+                              const std::map<std::string, std::string>& params) {
+  std::vector<std::string> argv{executable, "__ns:=" + ns, "__name:=" + name};
+  for (const auto& [k, v] : params) argv.push_back("_" + k + ":=" + v);
+  return argv;
+}
+
+// Everything the graph in one namespace says, with arrival times.
+struct Monitor {
+  explicit Monitor(const std::string& ns) : nh(ns) {
+    stats_sub = nh.subscribe<TrainStats>("train_stats", 1000, [this](const TrainStats::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex);
+      stats.push_back({Clock::now(), *m});
+    });
+    policy_sub = nh.subscribe<PolicyParams>("policy", 100, [this](const PolicyParams::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex);
+      policies.push_back({Clock::now(), m->learner_epoch, m->version});
+    });
+    rollout_sub = nh.subscribe<Rollout>("rollouts", 10000, [this](const Rollout::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex);
+      rollouts.push_back({Clock::now(), m->actor_id, m->actor_epoch, m->sequence, m->learner_epoch,
+                          m->policy_version, m->perturbed});
+      last_rollout = m;
+    });
+    diagnostics_sub = ros::NodeHandle().subscribe<diagnostic_msgs::DiagnosticArray>(
+        "/diagnostics", 1000, [this](const diagnostic_msgs::DiagnosticArray::ConstPtr& m) {
+          std::lock_guard<std::mutex> lock(mutex);
+          for (const auto& status : m->status) {
+            for (const auto& kv : status.values) diagnostics[status.name][kv.key] = kv.value;
+          }
+        });
+  }
+  struct Stat {
+    Clock::time_point at;
+    TrainStats msg;
+  };
+  struct Policy {
+    Clock::time_point at;
+    uint64_t learner_epoch, version;
+  };
+  struct Chunk {
+    Clock::time_point at;
+    uint32_t actor;
+    uint64_t epoch, sequence, learner_epoch, version;
+    std::vector<uint8_t> perturbed;
+  };
+  // Waits until `done()` (called with the lock held) or `seconds` pass.
+  bool wait(double seconds, const std::function<bool()>& done) {
+    const auto start = Clock::now();
+    while (since(start) < seconds) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (done()) return true;
+      }
+      ros::WallDuration(0.01).sleep();
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    return done();
+  }
+  uint64_t last_iteration() const { return stats.empty() ? 0 : stats.back().msg.iteration; }
+
+  ros::NodeHandle nh;
+  ros::Subscriber stats_sub, policy_sub, rollout_sub, diagnostics_sub;
+  std::mutex mutex;
+  std::vector<Stat> stats;
+  std::vector<Policy> policies;
+  std::vector<Chunk> rollouts;
+  Rollout::ConstPtr last_rollout;
+  std::map<std::string, std::map<std::string, std::string>> diagnostics;
+};
+
+// Every (actor, epoch) stream numbers its chunks 0, 1, 2, ... as this subscriber saw them.
+void expect_unspliced_streams(const std::vector<Monitor::Chunk>& rollouts) {
+  std::map<std::pair<uint32_t, uint64_t>, uint64_t> next;
+  for (const Monitor::Chunk& c : rollouts) {
+    auto it = next.find({c.actor, c.epoch});
+    const uint64_t expected = it == next.end() ? 0 : it->second;
+    EXPECT_EQ(c.sequence, expected) << "actor " << c.actor << " epoch " << c.epoch;
+    next[{c.actor, c.epoch}] = c.sequence + 1;
+  }
+}
+
+void expect_exact_steps(const std::vector<Monitor::Stat>& stats, long steps_per_iteration) {
+  for (const Monitor::Stat& s : stats) {
+    EXPECT_EQ(s.msg.env_steps, s.msg.iteration * static_cast<uint64_t>(steps_per_iteration))
+        << "iteration " << s.msg.iteration;
+  }
+}
+
+std::map<std::string, std::string> learner_params(int iterations, long steps) {
+  return {{"env", "Hopper-v3"},
+          {"config", source("config/ppo/Hopper-v3.yaml")},
+          {"iterations", std::to_string(iterations)},
+          {"steps_per_iteration", std::to_string(steps)},
+          {"stall_timeout", "3.0"},
+          {"actor_timeout", "1.0"}};
+}
+
+std::map<std::string, std::string> actor_params(int id, const std::string& env = "Hopper-v3") {
+  return {{"env", env}, {"envs", "4"}, {"seed", std::to_string(id + 1)},
+          {"actor_id", std::to_string(id)}, {"chunk_steps", "16"}};
+}
+
+constexpr long kSteps = 4096;
+
+TEST(Faults, AnActorKilledMidIterationLeavesExactIterationsAndARestartRejoins) {
+  const std::string ns = "/actor_death";
+  Monitor m(ns);
+  ChildProcess learner(node(LEARNER_NODE, ns, "learner", learner_params(14, kSteps)), "death_learner");
+  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0)), "death_actor0");
+  auto actor1 = std::make_unique<ChildProcess>(node(ACTOR_NODE, ns, "actor1", actor_params(1)),
+                                               "death_actor1");
+  // Both actors in the iteration, then a kill right after one of actor 1's chunks: it owes most
+  // of its grant.
+  ASSERT_TRUE(m.wait(60, [&] { return !m.stats.empty() && m.stats.back().msg.actors == 2; }))
+      << "two actors never shared an iteration";
+  uint64_t killed_during = 0, dead_epoch = 0;
+  ASSERT_TRUE(m.wait(30, [&] {
+    const uint64_t done = m.last_iteration();
+    // Chunks of version `done` belong to iteration done + 1, the one in progress.
+    for (auto it = m.rollouts.rbegin(); it != m.rollouts.rend(); ++it) {
+      if (it->version < done) break;
+      if (it->actor == 1 && it->version == done) {
+        killed_during = done + 1;
+        dead_epoch = it->epoch;
+        return true;
+      }
+    }
+    return false;
+  }));
+  actor1->kill();
+  const auto killed_at = Clock::now();
+  actor1->wait(5);
+  // The iteration completes from actor 0 alone within stall_timeout + 2 s.
+  ASSERT_TRUE(m.wait(3.0 + 2.0 + 2.0, [&] { return m.last_iteration() >= killed_during; }));
+  double completed_after = 0;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    for (const auto& s : m.stats) {
+      if (s.msg.iteration == killed_during) {
+        completed_after = std::chrono::duration<double>(s.at - killed_at).count();
+        EXPECT_GE(s.msg.regrants, 1u) << "the kill landed mid-iteration";
+      }
+    }
+  }
+  EXPECT_LE(completed_after, 3.0 + 2.0);
+  std::printf("iteration %lu completed %.2f s after actor 1 was killed\n",
+              static_cast<unsigned long>(killed_during), completed_after);
+  // Restart with the same id: it rejoins (its first chunk used) within 5 s.
+  const auto restarted_at = Clock::now();
+  actor1 = std::make_unique<ChildProcess>(node(ACTOR_NODE, ns, "actor1", actor_params(1)),
+                                          "death_actor1b");
+  double rejoined_after = -1;
+  ASSERT_TRUE(m.wait(10, [&] {
+    for (const auto& c : m.rollouts) {
+      if (c.actor == 1 && c.epoch != dead_epoch && c.at > restarted_at) {
+        rejoined_after = std::chrono::duration<double>(c.at - restarted_at).count();
+        return true;
+      }
+    }
+    return false;
+  })) << "the restarted actor sent nothing";
+  EXPECT_LE(rejoined_after, 5.0);
+  std::printf("restarted actor 1 rejoined after %.2f s\n", rejoined_after);
+  ASSERT_TRUE(m.wait(120, [&] { return m.last_iteration() >= 14; })) << "training did not finish";
+  std::lock_guard<std::mutex> lock(m.mutex);
+  expect_exact_steps(m.stats, kSteps);
+  expect_unspliced_streams(m.rollouts);
+  EXPECT_EQ(m.stats.back().msg.actors, 2u) << "both actors in the last iteration";
+}
+
+TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
+  const std::string ns = "/learner_death";
+  const fs::path dir = fs::temp_directory_path() / ("sa_rl_faults_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Monitor m(ns);
+  auto params = learner_params(10, kSteps);
+  params["checkpoint_dir"] = dir.string();
+  auto learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "resume_learner");
+  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0)), "resume_actor0");
+  ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", actor_params(1)), "resume_actor1");
+  ASSERT_TRUE(m.wait(90, [&] { return m.last_iteration() >= 3; }));
+  ros::WallDuration(0.3).sleep();  // into the next iteration
+  learner->kill();
+  learner->wait(5);
+  uint64_t reached, old_epoch;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    reached = m.last_iteration();
+    old_epoch = m.policies.back().learner_epoch;
+  }
+  params["resume"] = "true";
+  const auto restarted_at = Clock::now();
+  learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "resume_learner2");
+  uint64_t new_epoch = 0;
+  ASSERT_TRUE(m.wait(20, [&] {
+    for (const auto& p : m.policies)
+      if (p.learner_epoch != old_epoch) new_epoch = p.learner_epoch;
+    return new_epoch != 0;
+  }));
+  // Actors follow: their chunks carry the new learner epoch within 5 s of its first policy.
+  double followed_after = -1;
+  ASSERT_TRUE(m.wait(10, [&] {
+    Clock::time_point first_policy{};
+    for (const auto& p : m.policies)
+      if (p.learner_epoch == new_epoch) {
+        first_policy = p.at;
+        break;
+      }
+    for (const auto& c : m.rollouts)
+      if (c.learner_epoch == new_epoch) {
+        followed_after = std::chrono::duration<double>(c.at - first_policy).count();
+        return true;
+      }
+    return false;
+  }));
+  EXPECT_LE(followed_after, 5.0);
+  ASSERT_TRUE(m.wait(90, [&] { return m.last_iteration() >= 10; }));
+  std::lock_guard<std::mutex> lock(m.mutex);
+  // The first iteration after the restart: at most one iteration redone.
+  uint64_t first_after = 0;
+  for (const auto& s : m.stats)
+    if (s.at > restarted_at) {
+      first_after = s.msg.iteration;
+      break;
+    }
+  EXPECT_GE(first_after, reached) << "more than one iteration lost";
+  EXPECT_LE(first_after, reached + 1);
+  std::printf("killed after iteration %lu; resumed with iteration %lu; actors followed %.2f s after "
+              "the new learner's first policy (%.2f s after its start)\n",
+              static_cast<unsigned long>(reached), static_cast<unsigned long>(first_after),
+              followed_after, since(restarted_at));
+  expect_exact_steps(m.stats, kSteps);
+  // What a checkpoint every iteration costs, as a share of the iteration (README "Faults").
+  double checkpoint = 0, write = 0, iteration = 0;
+  int n = 0;
+  for (size_t i = 1; i < m.stats.size(); ++i) {
+    if (m.stats[i].msg.iteration != m.stats[i - 1].msg.iteration + 1 || m.stats[i].msg.regrants) continue;
+    iteration += std::chrono::duration<double>(m.stats[i].at - m.stats[i - 1].at).count();
+    checkpoint += m.stats[i].msg.checkpoint_seconds;
+    write += m.stats[i].msg.checkpoint_write_seconds;
+    ++n;
+  }
+  ASSERT_GT(n, 0);
+  EXPECT_GT(write, 0.0) << "checkpoints were written";
+  std::printf("checkpoint every iteration: %.2f ms of a %.0f ms iteration on the training thread "
+              "(%.2f%%), %.1f ms written in the background\n",
+              1e3 * checkpoint / n, 1e3 * iteration / n, 100 * checkpoint / iteration,
+              1e3 * write / n);
+  learner.reset();  // it may still be writing its last checkpoint
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+std::map<std::string, std::string> evaluator_params(const fs::path& out, const std::string& attack) {
+  return {{"checkpoint", source("test/fixtures/ppo_pendulum")},
+          {"env", "InvertedPendulum-v2"},
+          {"out", out.string()},
+          {"episodes", "30"},
+          {"attack", attack},
+          {"eps", attack == "none" ? "0.0" : "0.3"},
+          {"certify", "false"},
+          {"rollout_timeout", "10.0"}};
+}
+
+std::map<std::string, std::string> evaluating_actor(const std::string& attack) {
+  return {{"env", "InvertedPendulum-v2"}, {"envs", "1"}, {"steps_per_version", "1000"},
+          {"mode", "streaming"},          {"learner", "evaluator"},
+          {"attack", attack},             {"eps", attack == "none" ? "0.0" : "0.3"},
+          {"deterministic", "true"},      {"update_filter", "false"},
+          {"perturb_timeout", "1.0"},     {"perturb_retries", "2"},
+          {"service_timeout", "1.0"}};
+}
+
+TEST(Faults, AnAdversaryKilledDuringAnAttackedEvaluationGivesNoAttackedSummary) {
+  const std::string ns = "/eval_adversary_death";
+  const fs::path out = fs::temp_directory_path() / ("sa_rl_faults_eval_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  Monitor m(ns);
+  ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "eval_adversary");
+  ChildProcess evaluator(node(EVALUATOR_NODE, ns, "evaluator", evaluator_params(out, "random")),
+                         "eval_evaluator");
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", evaluating_actor("random")), "eval_actor");
+  ASSERT_TRUE(m.wait(30, [&] { return m.rollouts.size() >= 20; }));
+  adversary.kill();
+  const int evaluator_code = evaluator.wait(30);
+  EXPECT_EQ(evaluator_code, 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
+  EXPECT_EQ(actor.wait(10), 3) << "the actor reports the failure and exits";
+  EXPECT_FALSE(fs::exists(out / "summary.json")) << "no summary claiming the attack";
+  ASSERT_TRUE(fs::exists(out / "failure.json"));
+  std::ifstream in(out / "failure.json");
+  const nlohmann::json failure = nlohmann::json::parse(in);
+  EXPECT_NE(failure["failed"].get<std::string>().find("actor 0 failed"), std::string::npos)
+      << failure.dump();
+  EXPECT_EQ(failure["attack"], "random");
+  EXPECT_LT(failure["episodes_done"].get<int>(), 30);
+  std::lock_guard<std::mutex> lock(m.mutex);
+  for (const auto& c : m.rollouts)
+    for (uint8_t p : c.perturbed) EXPECT_EQ(p, 1) << "an attacked rollout with an unperturbed step";
+  fs::remove_all(out);
+}
+
+TEST(Faults, AnAdversaryKilledDuringAttackedTrainingStopsTheTraining) {
+  const std::string ns = "/train_adversary_death";
+  Monitor m(ns);
+  auto params = learner_params(50, 1024);
+  params["env"] = "InvertedPendulum-v2";
+  params["config"] = source("config/ppo/InvertedPendulum-v2.yaml");
+  ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "train_adversary");
+  ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "train_learner");
+  auto a = actor_params(0, "InvertedPendulum-v2");
+  a["attack"] = "random";
+  a["eps"] = "0.1";
+  a["perturb_timeout"] = "1.0";
+  a["perturb_retries"] = "2";
+  a["service_timeout"] = "1.0";
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", a), "train_actor");
+  ASSERT_TRUE(m.wait(60, [&] { return m.last_iteration() >= 2; }));
+  adversary.kill();
+  EXPECT_EQ(learner.wait(30), 3) << "training stops with an error (log: " << learner.log() << ")";
+  EXPECT_EQ(actor.wait(10), 3);
+  std::lock_guard<std::mutex> lock(m.mutex);
+  EXPECT_LT(m.last_iteration(), 50u);
+  for (const auto& c : m.rollouts)
+    for (uint8_t p : c.perturbed) EXPECT_EQ(p, 1);
+}
+
+TEST(Faults, AnAbsentCertifierGivesANullCertificateWithTheReason) {
+  const std::string ns = "/no_certifier";
+  const fs::path out = fs::temp_directory_path() / ("sa_rl_faults_cert_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  auto params = evaluator_params(out, "none");
+  params["episodes"] = "2";
+  params["certify"] = "true";
+  params["certify_timeout"] = "2.0";
+  ChildProcess evaluator(node(EVALUATOR_NODE, ns, "evaluator", params), "cert_evaluator");
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", evaluating_actor("none")), "cert_actor");
+  const auto start = Clock::now();
+  EXPECT_EQ(evaluator.wait(60), 0) << evaluator.log();
+  std::printf("evaluation without a certifier ended after %.1f s\n", since(start));
+  ASSERT_TRUE(fs::exists(out / "summary.json"));
+  std::ifstream in(out / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(in);
+  EXPECT_TRUE(summary["certificate"].is_null());
+  EXPECT_NE(summary.value("certificate_error", "").find("did not come up within 2"),
+            std::string::npos)
+      << summary.dump();
+  EXPECT_EQ(summary["perturb_failures"], 0);
+  EXPECT_EQ(summary["episodes"], 2);
+  fs::remove_all(out);
+}
+
+TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
+  const std::string ns = "/hostile";
+  Monitor m(ns);
+  auto params = learner_params(400, 1024);
+  params["env"] = "InvertedPendulum-v2";
+  params["config"] = source("config/ppo/InvertedPendulum-v2.yaml");
+  ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "hostile_learner");
+  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")), "hostile_actor0");
+  ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", actor_params(1, "InvertedPendulum-v2")), "hostile_actor1");
+  ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "hostile_adversary");
+  ChildProcess certifier(node(CERTIFIER_NODE, ns, "certifier", {}), "hostile_certifier");
+  ASSERT_TRUE(m.wait(60, [&] { return m.last_iteration() >= 2 && m.last_rollout; }));
+  ros::NodeHandle nh(ns);
+  ros::Publisher rollouts = nh.advertise<Rollout>("rollouts", 1000);
+  ros::Publisher policies = nh.advertise<PolicyParams>("policy", 100);
+  ros::Publisher statuses = nh.advertise<ActorStatus>("actor_status", 100);
+  ASSERT_TRUE(m.wait(10, [&] { return rollouts.getNumSubscribers() >= 2 && policies.getNumSubscribers() >= 4; }));
+  Rollout real;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    real = *m.last_rollout;
+  }
+  int sent = 0;
+  for (int round = 0; round < 20; ++round) {
+    Rollout r = real;  // a duplicate of a chunk the learner already took (or refused)
+    rollouts.publish(r);
+    r.rewards.pop_back();  // wrong size
+    rollouts.publish(r);
+    r = real;
+    r.observations[0] = std::nanf("");
+    r.sequence += 1000000;
+    rollouts.publish(r);
+    r = real;
+    r.steps = 0xffffffffu;  // sizes whose product wraps
+    r.envs = 0x10000001u;
+    r.sequence += 2000000 + round;
+    rollouts.publish(r);
+    r = real;
+    r.learner_epoch ^= 0x5a5a;
+    r.sequence += 3000000 + round;
+    rollouts.publish(r);
+    PolicyParams p;
+    p.policy.architecture = "{\"layers\": [{\"type\": \"dense\", \"in\": 99999999999}]}";
+    policies.publish(p);
+    p.policy.architecture = "not json";
+    p.log_std = {std::nanf("")};
+    policies.publish(p);
+    ActorStatus s;
+    s.actor_id = 77;
+    s.actor_epoch = 5;
+    s.envs = 0;
+    statuses.publish(s);
+    sent += 8;
+  }
+  // Hostile requests to the services.
+  Perturb perturb;
+  perturb.request.attack = "random";
+  perturb.request.eps = 0.1;
+  perturb.request.batch = 0x40000000u;
+  perturb.request.observation_size = 16;
+  perturb.request.observations = {1, 2, 3};
+  ASSERT_TRUE(ros::service::call(ns + "/perturb", perturb));
+  EXPECT_FALSE(perturb.response.ok);
+  perturb.request.batch = 1;
+  perturb.request.observation_size = 3;
+  perturb.request.eps = std::nan("");
+  ASSERT_TRUE(ros::service::call(ns + "/perturb", perturb));
+  EXPECT_FALSE(perturb.response.ok);
+  Certify certify;
+  certify.request.batch = 2;
+  certify.request.observation_size = 4;  // the policy has 4 inputs; values missing
+  certify.request.observations = {1, 2};
+  ASSERT_TRUE(ros::service::call(ns + "/certify", certify));
+  EXPECT_FALSE(certify.response.ok);
+  certify.request.method = "no-such-method";
+  ASSERT_TRUE(ros::service::call(ns + "/certify", certify));
+  EXPECT_FALSE(certify.response.ok);
+  // Still training: more iterations after the batch, all exact.
+  const uint64_t after = m.last_iteration();
+  EXPECT_TRUE(m.wait(60, [&] { return m.last_iteration() >= after + 5; })) << "training stopped";
+  EXPECT_TRUE(learner.running() && actor0.running() && actor1.running() && adversary.running() &&
+              certifier.running());
+  ros::WallDuration(2.5).sleep();  // a diagnostics period
+  std::lock_guard<std::mutex> lock(m.mutex);
+  expect_exact_steps(m.stats, 1024);
+  auto count = [&](const std::string& node, const std::string& key) {
+    for (const auto& [name, values] : m.diagnostics) {
+      if (name.find(node) == std::string::npos) continue;
+      auto it = values.find(key);
+      if (it != values.end()) return std::stol(it->second);
+    }
+    return 0L;
+  };
+  EXPECT_GE(count("learner", "rejected.duplicate_rollout"), 20);
+  EXPECT_GE(count("learner", "rejected.rollout"), 60);
+  EXPECT_GE(count("learner", "rejected.stale_epoch"), 20);
+  EXPECT_GE(count("learner", "rejected.actor_status.envs"), 1);
+  EXPECT_GE(count("actor0", "rejected.policy"), 1);
+  EXPECT_GE(count("adversary", "rejected.request.size"), 1);
+  EXPECT_GE(count("certifier", "rejected.rollout"), 1);
+  std::printf("%d hostile messages and 4 hostile requests sent; training went on to iteration %lu\n",
+              sent, static_cast<unsigned long>(m.last_iteration()));
+}
+
+}  // namespace
+}  // namespace sa_rl::ros_bridge
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_faults");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
