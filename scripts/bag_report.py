@@ -64,6 +64,7 @@ def read_bag(path):
     running = {}  # (actor, copy) -> [return, length, perturbations]
     steps = []  # perturbation per step, in bag order
     rollouts = 0
+    flags = {"perturbed": 0, "clean": 0, "unknown": 0}  # Rollout.perturbed (absent in old bags)
     with bag:
         for topic, msg, _ in bag.read_messages(topics=["/policy", "/rollouts"]):
             if topic == "/policy":
@@ -76,6 +77,12 @@ def read_bag(path):
             seen = np.asarray(msg.policy_observations, dtype=np.float64).reshape(T * N, d)
             rewards = np.asarray(msg.rewards, dtype=np.float64)
             done = np.asarray(bytearray(msg.terminated)) | np.asarray(bytearray(msg.truncated))
+            perturbed = bytearray(getattr(msg, "perturbed", b""))
+            if len(perturbed) == T * N:
+                flags["perturbed"] += sum(1 for p in perturbed if p)
+                flags["clean"] += sum(1 for p in perturbed if not p)
+            else:
+                flags["unknown"] += T * N
             if normalizer is not None:
                 perturbation = np.abs(seen - normalizer(raw)).max(axis=1)
             else:
@@ -105,7 +112,7 @@ def read_bag(path):
                         del running[key]
     if rollouts == 0:
         fail(f"{path}: no /rollouts messages (record a bag with evaluate.launch bag:=FILE)")
-    return episodes, np.asarray(steps), normalizer is not None
+    return episodes, np.asarray(steps), normalizer is not None, flags
 
 
 def main():
@@ -116,7 +123,10 @@ def main():
     if not os.path.isfile(args.bag):
         fail(f"{args.bag}: no such file")
     out = args.out or (args.bag[:-4] if args.bag.endswith(".bag") else args.bag) + "_report"
-    episodes, steps, have_filter = read_bag(args.bag)
+    episodes, steps, have_filter, flags = read_bag(args.bag)
+    # An attacked run perturbs every step; a step the adversary did not answer for is a failure.
+    attacked = flags["perturbed"] > 0
+    perturb_failures = flags["clean"] if attacked else 0
     os.makedirs(out, exist_ok=True)
 
     fields = ["episode", "actor", "copy", "policy_version", "return", "length", "mean_perturbation",
@@ -147,6 +157,10 @@ def main():
         lines.append("No episode finished in this bag.")
     if not have_filter:
         lines += ["", "The bag has no /policy message: perturbations could not be measured."]
+    lines += ["", f"Steps the adversary answered for: {flags['perturbed']} of {len(steps)}; "
+                  f"perturb_failures: {perturb_failures}"
+                  + (" (a valid attacked result has 0)" if attacked else " (not attacked)")
+                  + (f"; {flags['unknown']} steps from a bag without the perturbed flags" if flags["unknown"] else "")]
     write_atomically(os.path.join(out, "report.md"), "\n".join(lines) + "\n")
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
@@ -163,7 +177,8 @@ def main():
     png = io.BytesIO()
     fig.savefig(png, format="png", dpi=100)
     write_atomically(os.path.join(out, "report.png"), png.getvalue())
-    print(f"bag_report: {len(episodes)} episodes, {len(steps)} steps; wrote {out}/episodes.csv, report.md, report.png")
+    print(f"bag_report: {len(episodes)} episodes, {len(steps)} steps ({flags['perturbed']} perturbed, "
+          f"perturb_failures {perturb_failures}); wrote {out}/episodes.csv, report.md, report.png")
 
 
 if __name__ == "__main__":

@@ -29,8 +29,9 @@ std::vector<std::pair<StreamId, long>> split_steps(long steps, const LiveActors&
     }
   }
   if (left != 0) return {};
-  shares.erase(std::remove_if(shares.begin(), shares.end(), [](const auto& s) { return s.second == 0; }),
-               shares.end());
+  shares.erase(
+      std::remove_if(shares.begin(), shares.end(), [](const auto& s) { return s.second == 0; }),
+      shares.end());
   return shares;
 }
 

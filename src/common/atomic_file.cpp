@@ -4,11 +4,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <atomic>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -66,10 +66,10 @@ void replace_directory_atomically(const std::string& dir,
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (ec) throw std::runtime_error("cannot create " + parent.string() + ": " + ec.message());
-  const std::string staging = (parent / ("." + target.filename().string() + ".staging." +
-                                         std::to_string(::getpid()) + "." +
-                                         std::to_string(counter++)))
-                                  .string();
+  const std::string staging =
+      (parent / ("." + target.filename().string() + ".staging." + std::to_string(::getpid()) + "." +
+                 std::to_string(counter++)))
+          .string();
   fs::remove_all(staging, ec);
   if (!fs::create_directory(staging, ec) || ec)
     throw std::runtime_error("cannot create " + staging + ": " + ec.message());
@@ -81,10 +81,9 @@ void replace_directory_atomically(const std::string& dir,
     throw;
   }
   const bool existed = fs::exists(target, ec);
-  const int rc = existed ? ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(),
-                                       RENAME_EXCHANGE)
-                         : ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(),
-                                       RENAME_NOREPLACE);
+  const int rc =
+      existed ? ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE)
+              : ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(), RENAME_NOREPLACE);
   if (rc != 0 && existed && (errno == EINVAL || errno == ENOSYS)) {
     // A file system without RENAME_EXCHANGE: two renames, with a moment without `dir`.
     const std::string old = staging + ".old";
@@ -120,7 +119,8 @@ std::string PinnedDirectory::path(const std::string& name) const {
 }
 
 bool PinnedDirectory::replaced() const {
-  struct stat pinned {}, now {};
+  struct stat pinned {
+  }, now{};
   if (::fstat(fd_, &pinned) != 0 || pinned.st_nlink == 0) return true;
   // Swapped out but not yet removed: the path names another directory now.
   return ::stat(dir_.c_str(), &now) != 0 || now.st_ino != pinned.st_ino ||

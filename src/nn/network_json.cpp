@@ -15,10 +15,10 @@ namespace {
 constexpr const char* kFormat = "sa_rl.network";
 constexpr int kVersion = 1;
 // Caps on what a file or message may ask us to allocate (checked before allocating).
-constexpr long long kMaxDimension = 1 << 16;        // any one size: units, channels, kernel
-constexpr long long kMaxActivations = 1 << 20;      // a layer's output (or the input), flattened
-constexpr long long kMaxParameters = 1LL << 26;     // the whole network (256 MB of floats)
-constexpr size_t kMaxFileBytes = size_t{1} << 31;   // a network file's text
+constexpr long long kMaxDimension = 1 << 16;       // any one size: units, channels, kernel
+constexpr long long kMaxActivations = 1 << 20;     // a layer's output (or the input), flattened
+constexpr long long kMaxParameters = 1LL << 26;    // the whole network (256 MB of floats)
+constexpr size_t kMaxFileBytes = size_t{1} << 31;  // a network file's text
 
 // a * b, or -1 if it exceeds `cap` (or overflows).
 long long capped_product(long long a, long long b, long long cap) {
@@ -50,8 +50,8 @@ class Reader {
   int integer(const std::string& key, int min_value, long long max_value = kMaxDimension) const {
     const json& v = at(key);
     if (!v.is_number_integer() ||
-        (v.is_number_unsigned() && v.get<unsigned long long>() > static_cast<unsigned long long>(
-                                                                    max_value)) ||
+        (v.is_number_unsigned() &&
+         v.get<unsigned long long>() > static_cast<unsigned long long>(max_value)) ||
         v.get<long long>() < min_value || v.get<long long>() > max_value) {
       fail(sub(key), "expected an integer in [" + std::to_string(min_value) + ", " +
                          std::to_string(max_value) + "]");
@@ -187,8 +187,8 @@ NetworkFile network_from_json(const json& j) {
   auto check_budget = [&](const Reader& l, long long weights, long long outputs) {
     const long long total = static_cast<long long>(net.parameters().size());
     if (weights < 0 || weights > kMaxParameters - total)
-      Reader::fail(l.sub("type"), "the network would exceed " + std::to_string(kMaxParameters) +
-                                      " parameters");
+      Reader::fail(l.sub("type"),
+                   "the network would exceed " + std::to_string(kMaxParameters) + " parameters");
     if (outputs < 0) Reader::fail(l.sub("type"), "the layer's output is too large");
   };
   const json& layers = root.at("layers");
@@ -222,14 +222,15 @@ NetworkFile network_from_json(const json& j) {
         const int out_channels = l.integer("out_channels", 1);
         const long long in_channels = l.integer("in_channels", 1);
         const long long in_height = l.integer("in_height", 1), in_width = l.integer("in_width", 1);
-        const long long per_filter =
-            capped_product(capped_product(in_channels, kernel, kMaxParameters), kernel,
-                           kMaxParameters);
-        const long long outputs = capped_product(
-            capped_product(out_channels, in_height + 2LL * l.integer("padding", 0), kMaxActivations),
-            in_width + 2LL * l.integer("padding", 0), kMaxActivations);
-        check_budget(l, per_filter < 0 ? -1 : capped_product(per_filter + 1, out_channels, kMaxParameters),
-                     outputs);
+        const long long per_filter = capped_product(
+            capped_product(in_channels, kernel, kMaxParameters), kernel, kMaxParameters);
+        const long long outputs =
+            capped_product(capped_product(out_channels, in_height + 2LL * l.integer("padding", 0),
+                                          kMaxActivations),
+                           in_width + 2LL * l.integer("padding", 0), kMaxActivations);
+        check_budget(
+            l, per_filter < 0 ? -1 : capped_product(per_filter + 1, out_channels, kMaxParameters),
+            outputs);
         net.conv2d(out_channels, kernel, l.integer("stride", 1), l.integer("padding", 0), act);
         const Conv2dShape& c = net.layers().back().conv;
         if (l.integer("in_channels", 1) != c.in_channels ||
@@ -335,7 +336,8 @@ Network network_from_architecture(const json& architecture, const std::vector<fl
         Reader::fail("layers[" + std::to_string(i) + "].weight.shape",
                      "more than " + std::to_string(kMaxParameters) + " weights");
     }
-    layer["weight"]["data"] = take(static_cast<size_t>(n), "layers[" + std::to_string(i) + "].weight");
+    layer["weight"]["data"] =
+        take(static_cast<size_t>(n), "layers[" + std::to_string(i) + "].weight");
     layer["bias"] = take(static_cast<size_t>(shape.empty() ? 0 : shape[0]),
                          "layers[" + std::to_string(i) + "].bias");
   }

@@ -82,10 +82,11 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   rollout_pub_ = nh_.advertise(options);
   episode_pub_ = nh_.advertise<EpisodeStats>("episodes", 100);
   status_pub_ = nh_.advertise<ActorStatus>("actor_status", 10);
-  if (attack_ != "none") perturb_client_ = std::make_unique<DeadlineClient<Perturb>>(nh_, "perturb", true);
+  if (attack_ != "none")
+    perturb_client_ = std::make_unique<DeadlineClient<Perturb>>(nh_, "perturb", true);
   policy_sub_ = nh_.subscribe("policy", 1, &ActorNode::on_policy, this);
-  status_timer_ =
-      nh_.createWallTimer(ros::WallDuration(0.5), [this](const ros::WallTimerEvent&) { publish_status(); });
+  status_timer_ = nh_.createWallTimer(ros::WallDuration(0.5),
+                                      [this](const ros::WallTimerEvent&) { publish_status(); });
   diagnostics_.setHardwareID("sa_rl");
   diagnostics_.add("actor " + std::to_string(actor_id_), this, &ActorNode::diagnose);
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
@@ -172,11 +173,13 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
       continue;
     }
     if (!srv.response.ok) {
-      // The adversary refused (bad attack name, sizes): asking again gives the same answer.
+      // A restarted adversary may refuse until it has the policy; a bad request is refused
+      // every time, which the retries then report.
       ++perturb_failures_;
+      why = "the adversary refused: " + srv.response.error;
       rejections_.reject("perturb.refused", srv.response.error);
-      throw AdversaryUnavailable("the adversary refused the perturb request: " +
-                                 srv.response.error);
+      ros::WallDuration(0.5).sleep();
+      continue;
     }
     if (srv.response.observations.size() != request.size()) {
       ++perturb_failures_;
@@ -291,7 +294,8 @@ void ActorNode::act() {
   // The grant this process still owes steps for in the latest policy (id, steps left), if any.
   auto owed = [&]() -> std::optional<std::pair<uint32_t, long>> {
     if (!latest_) return std::nullopt;
-    const bool same = latest_learner_epoch_ == collected_epoch && latest_->version == collected_version;
+    const bool same =
+        latest_learner_epoch_ == collected_epoch && latest_->version == collected_version;
     for (const auto& [id, steps] : latest_grants_) {
       const long done = same && collected.count(id) ? collected.at(id) : 0;
       if (done < steps) return std::make_pair(id, steps - done);
@@ -326,8 +330,8 @@ void ActorNode::act() {
       }
       state_ = "collecting";
     }
-    const bool new_policy = !streamed || streamed->first != learner_epoch ||
-                            streamed->second != policy.version;
+    const bool new_policy =
+        !streamed || streamed->first != learner_epoch || streamed->second != policy.version;
     acting_version_ = policy.version;
     acting_learner_epoch_ = learner_epoch;
     // The policy's filter is the learner's: start from it, keep updating it while acting.
@@ -354,8 +358,8 @@ void ActorNode::act() {
         const auto o = owed();
         if (!o || o->first != grant.first) break;
         left = std::min<long>(left, o->second / envs_);
-      } else if (latest_ && (latest_->version != policy.version ||
-                             latest_learner_epoch_ != learner_epoch)) {
+      } else if (latest_ &&
+                 (latest_->version != policy.version || latest_learner_epoch_ != learner_epoch)) {
         break;  // act with the newer policy
       }
     }

@@ -114,10 +114,12 @@ std::vector<algorithms::Grant> grants_from_msg(const PolicyParams& msg) {
                      std::to_string(msg.share_grants.size()) + " grants and " +
                      std::to_string(msg.share_steps.size()) + " step counts (expected equal)");
   }
-  if (n > kMaxGrants) throw InputError("share_*: more than " + std::to_string(kMaxGrants) + " grants");
+  if (n > kMaxGrants)
+    throw InputError("share_*: more than " + std::to_string(kMaxGrants) + " grants");
   std::vector<algorithms::Grant> grants;
   for (size_t k = 0; k < n; ++k) {
-    grants.push_back({msg.share_grants[k], {msg.share_actor_ids[k], msg.share_actor_epochs[k]},
+    grants.push_back({msg.share_grants[k],
+                      {msg.share_actor_ids[k], msg.share_actor_epochs[k]},
                       static_cast<long>(msg.share_steps[k])});
   }
   return grants;
@@ -169,8 +171,8 @@ std::string rollout_problem(const Rollout& m) {
   }
   const uint64_t tn = static_cast<uint64_t>(m.steps) * m.envs;
   if (tn * m.observation_size > kMaxRolloutValues || tn * m.action_size > kMaxRolloutValues) {
-    return "steps x envs x observation_size above the cap of " +
-           std::to_string(kMaxRolloutValues) + " values";
+    return "steps x envs x observation_size above the cap of " + std::to_string(kMaxRolloutValues) +
+           " values";
   }
   if (m.episode_returns.size() > tn) return "more finished episodes than steps";
   for (const std::string& p :
@@ -284,7 +286,8 @@ std::optional<RequestProblem> observation_batch_problem(uint32_t batch, uint32_t
                                                    std::to_string(expected_size)};
   }
   for (float v : observations) {
-    if (!std::isfinite(v)) return RequestProblem{"request.values", "observations: non-finite value"};
+    if (!std::isfinite(v))
+      return RequestProblem{"request.values", "observations: non-finite value"};
   }
   return std::nullopt;
 }
@@ -308,8 +311,8 @@ std::optional<RequestProblem> perturb_request_problem(const Perturb::Request& re
 std::optional<RequestProblem> certify_request_problem(const Certify::Request& req,
                                                       int expected_size) {
   if (!req.kind.empty() && req.kind != "kl" && req.kind != "action" && req.kind != "dqn") {
-    return RequestProblem{"request.kind", "kind: expected kl, action or dqn, got '" +
-                                              req.kind.substr(0, 64) + "'"};
+    return RequestProblem{"request.kind",
+                          "kind: expected kl, action or dqn, got '" + req.kind.substr(0, 64) + "'"};
   }
   if (!req.method.empty()) {
     try {

@@ -2,8 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
-#include <set>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/TrainStats.h"
@@ -48,7 +48,8 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   try {
     if (!config_path.empty())
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
-    if (steps_override < 0) throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
+    if (steps_override < 0)
+      throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
     if (steps_override > 0) config_.steps_per_iteration = steps_override;
     const auto env = envs::make_env(env_name_);
     observation_size_ = env->observation_size();
@@ -224,7 +225,9 @@ void LearnerNode::check_actors() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (failed_ || iteration_ >= static_cast<uint64_t>(iterations_)) return;
     const Clock::time_point now = Clock::now();
-    auto seconds = [&](Clock::time_point t) { return std::chrono::duration<double>(now - t).count(); };
+    auto seconds = [&](Clock::time_point t) {
+      return std::chrono::duration<double>(now - t).count();
+    };
     for (auto it = actors_.begin(); it != actors_.end();) {
       if (seconds(it->second.heard) > actor_timeout_) {
         const algorithms::StreamId gone = it->first;
@@ -249,9 +252,10 @@ void LearnerNode::check_actors() {
       const long owed = iteration_steps_.granted(stream) - iteration_steps_.received(stream);
       iteration_steps_.revoke(stream, alone ? live_actors() : live_actors(&stream));
       ++regrants_this_iteration_;
-      ROS_WARN("learner: actor %u delivered nothing for %.1f s while owing %ld steps; granted "
-               "them %s",
-               stream.actor, silent, owed, alone ? "to it again" : "to the other actors");
+      ROS_WARN(
+          "learner: actor %u delivered nothing for %.1f s while owing %ld steps; granted "
+          "them %s",
+          stream.actor, silent, owed, alone ? "to it again" : "to the other actors");
       for (auto& [s, record] : actors_) record.progress = now;
       publish_policy();
     }
@@ -293,8 +297,8 @@ void LearnerNode::take_rollout(const Rollout& msg) {
   }
   const algorithms::StreamId stream{msg.actor_id, msg.actor_epoch};
   if (!sequences_.accept(stream, msg.sequence)) {
-    rejections_.reject("duplicate_rollout", "actor " + std::to_string(msg.actor_id) +
-                                                " chunk " + std::to_string(msg.sequence) +
+    rejections_.reject("duplicate_rollout", "actor " + std::to_string(msg.actor_id) + " chunk " +
+                                                std::to_string(msg.sequence) +
                                                 " again (or out of order)");
     return;
   }
@@ -305,13 +309,13 @@ void LearnerNode::take_rollout(const Rollout& msg) {
   }
   switch (iteration_steps_.add(stream, msg.sequence, std::move(chunk))) {
     case algorithms::OnPolicyIteration::Verdict::kNoGrant:
-      rejections_.reject("ungranted_rollout",
-                         "actor " + std::to_string(msg.actor_id) + " has no grant in version " +
-                             std::to_string(version_));
+      rejections_.reject("ungranted_rollout", "actor " + std::to_string(msg.actor_id) +
+                                                  " has no grant in version " +
+                                                  std::to_string(version_));
       return;
     case algorithms::OnPolicyIteration::Verdict::kOverGrant:
-      rejections_.reject("over_grant_rollout", "actor " + std::to_string(msg.actor_id) +
-                                                   " sent more steps than granted");
+      rejections_.reject("over_grant_rollout",
+                         "actor " + std::to_string(msg.actor_id) + " sent more steps than granted");
       return;
     case algorithms::OnPolicyIteration::Verdict::kAccepted:
       break;
@@ -467,7 +471,8 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
   const nlohmann::json optimizer = {
       {"policy", adam(d.adam[0])}, {"log_std", adam(d.adam[1])}, {"value", adam(d.adam[2])}};
   nlohmann::json returns = nlohmann::json::array();
-  for (const auto& [key, g] : d.reward_scaler.returns) returns.push_back({key.first, key.second, g});
+  for (const auto& [key, g] : d.reward_scaler.returns)
+    returns.push_back({key.first, key.second, g});
   const nlohmann::json state = {{"version", d.version},
                                 {"iteration", d.iteration},
                                 {"env_steps", d.env_steps},
@@ -563,7 +568,8 @@ void LearnerNode::load(const std::string& dir) {
   algorithms::PpoLearner candidate = *learner_;
   candidate.restore({policy.network, policy.log_std}, *checkpoint.policy.value);
   const auto candidate_optimizers = candidate.optimizers();
-  const AdamState adam_policy = adam_from_json(optimizer["policy"], *candidate_optimizers[0], where);
+  const AdamState adam_policy =
+      adam_from_json(optimizer["policy"], *candidate_optimizers[0], where);
   const AdamState adam_log_std =
       adam_from_json(optimizer["log_std"], *candidate_optimizers[1], where);
   const AdamState adam_value = adam_from_json(optimizer["value"], *candidate_optimizers[2], where);

@@ -17,10 +17,10 @@ std::atomic<int> g_exit_code{0};
 
 uint64_t draw_process_epoch() {
   std::random_device device;
-  const uint64_t noise = (static_cast<uint64_t>(device()) << 32) ^ device() ^
-                         static_cast<uint64_t>(
-                             std::chrono::steady_clock::now().time_since_epoch().count()) ^
-                         (static_cast<uint64_t>(::getpid()) << 16);
+  const uint64_t noise =
+      (static_cast<uint64_t>(device()) << 32) ^ device() ^
+      static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
+      (static_cast<uint64_t>(::getpid()) << 16);
   const uint64_t epoch = (noise ^ (noise >> 32)) & 0xffffffffu;
   return epoch == 0 ? 1 : epoch;
 }

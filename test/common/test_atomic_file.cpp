@@ -14,10 +14,13 @@ namespace {
 namespace fs = std::filesystem;
 
 struct ScratchDir {
-  fs::path path = fs::temp_directory_path() /
-                  ("sa_rl_atomic_" + std::to_string(::getpid()) + "_" +
-                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  ScratchDir() { fs::remove_all(path); fs::create_directories(path); }
+  fs::path path =
+      fs::temp_directory_path() / ("sa_rl_atomic_" + std::to_string(::getpid()) + "_" +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  ScratchDir() {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
   ~ScratchDir() { fs::remove_all(path); }
 };
 

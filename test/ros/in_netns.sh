@@ -20,7 +20,7 @@ down() {
 }
 
 up() {
-  ip netns list | grep -qw "$NS" && return 0
+  ip netns list | grep -qw "$NS" && { echo "ok" >"$STATUS"; return 0; }
   if ! err="$(ip netns add "$NS" 2>&1)"; then
     echo "cannot create a network namespace: $err" >"$STATUS"
     exit 3
@@ -38,7 +38,8 @@ up() {
 }
 
 if [ "${1:-}" = "--down" ]; then
-  down
+  # Under --rostest the namespace carries the master's address: it goes when rostest is done.
+  [ "${SA_RL_NETNS_KEEP:-0}" = 1 ] || down
   exit 0
 fi
 if [ "${1:-}" = "--rostest" ]; then
@@ -47,7 +48,11 @@ if [ "${1:-}" = "--rostest" ]; then
   flock 9
   if (up); then
     flock -u 9
-    exec env ROS_IP="$HOST_IP" ROS_HOSTNAME="$HOST_IP" rostest "$@"
+    exec 9>&-
+    rc=0
+    SA_RL_NETNS_KEEP=1 ROS_IP="$HOST_IP" ROS_HOSTNAME="$HOST_IP" rostest "$@" || rc=$?
+    down
+    exit "$rc"
   fi
   flock -u 9
   exec env ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost rostest "$@"

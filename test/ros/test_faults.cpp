@@ -29,12 +29,17 @@ using Clock = std::chrono::steady_clock;
 using test::ChildProcess;
 namespace fs = std::filesystem;
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
-std::string source(const std::string& relative) { return std::string(SA_RL_SOURCE_DIR) + "/" + relative; }
+std::string source(const std::string& relative) {
+  return std::string(SA_RL_SOURCE_DIR) + "/" + relative;
+}
 
 // argv for a node executable in namespace `ns` with private parameters.
-std::vector<std::string> node(const char* executable, const std::string& ns, const std::string& name,
+std::vector<std::string> node(const char* executable, const std::string& ns,
+                              const std::string& name,
                               const std::map<std::string, std::string>& params) {
   std::vector<std::string> argv{executable, "__ns:=" + ns, "__name:=" + name};
   for (const auto& [k, v] : params) argv.push_back("_" + k + ":=" + v);
@@ -44,10 +49,11 @@ std::vector<std::string> node(const char* executable, const std::string& ns, con
 // Everything the graph in one namespace says, with arrival times.
 struct Monitor {
   explicit Monitor(const std::string& ns) : nh(ns) {
-    stats_sub = nh.subscribe<TrainStats>("train_stats", 1000, [this](const TrainStats::ConstPtr& m) {
-      std::lock_guard<std::mutex> lock(mutex);
-      stats.push_back({Clock::now(), *m});
-    });
+    stats_sub =
+        nh.subscribe<TrainStats>("train_stats", 1000, [this](const TrainStats::ConstPtr& m) {
+          std::lock_guard<std::mutex> lock(mutex);
+          stats.push_back({Clock::now(), *m});
+        });
     policy_sub = nh.subscribe<PolicyParams>("policy", 100, [this](const PolicyParams::ConstPtr& m) {
       std::lock_guard<std::mutex> lock(mutex);
       policies.push_back({Clock::now(), m->learner_epoch, m->version});
@@ -94,6 +100,15 @@ struct Monitor {
     return done();
   }
   uint64_t last_iteration() const { return stats.empty() ? 0 : stats.back().msg.iteration; }
+  // A counter a node of this namespace reports on /diagnostics (0 if not seen), lock held.
+  long count(const std::string& node, const std::string& key) const {
+    for (const auto& [name, values] : diagnostics) {
+      if (name.find(node) == std::string::npos) continue;
+      auto it = values.find(key);
+      if (it != values.end()) return std::stol(it->second);
+    }
+    return 0;
+  }
 
   ros::NodeHandle nh;
   ros::Subscriber stats_sub, policy_sub, rollout_sub, diagnostics_sub;
@@ -133,8 +148,11 @@ std::map<std::string, std::string> learner_params(int iterations, long steps) {
 }
 
 std::map<std::string, std::string> actor_params(int id, const std::string& env = "Hopper-v3") {
-  return {{"env", env}, {"envs", "4"}, {"seed", std::to_string(id + 1)},
-          {"actor_id", std::to_string(id)}, {"chunk_steps", "16"}};
+  return {{"env", env},
+          {"envs", "4"},
+          {"seed", std::to_string(id + 1)},
+          {"actor_id", std::to_string(id)},
+          {"chunk_steps", "16"}};
 }
 
 constexpr long kSteps = 4096;
@@ -142,7 +160,8 @@ constexpr long kSteps = 4096;
 TEST(Faults, AnActorKilledMidIterationLeavesExactIterationsAndARestartRejoins) {
   const std::string ns = "/actor_death";
   Monitor m(ns);
-  ChildProcess learner(node(LEARNER_NODE, ns, "learner", learner_params(14, kSteps)), "death_learner");
+  ChildProcess learner(node(LEARNER_NODE, ns, "learner", learner_params(14, kSteps)),
+                       "death_learner");
   ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0)), "death_actor0");
   auto actor1 = std::make_unique<ChildProcess>(node(ACTOR_NODE, ns, "actor1", actor_params(1)),
                                                "death_actor1");
@@ -212,7 +231,8 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
   Monitor m(ns);
   auto params = learner_params(10, kSteps);
   params["checkpoint_dir"] = dir.string();
-  auto learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "resume_learner");
+  auto learner =
+      std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "resume_learner");
   ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0)), "resume_actor0");
   ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", actor_params(1)), "resume_actor1");
   ASSERT_TRUE(m.wait(90, [&] { return m.last_iteration() >= 3; }));
@@ -227,7 +247,8 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
   }
   params["resume"] = "true";
   const auto restarted_at = Clock::now();
-  learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "resume_learner2");
+  learner =
+      std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "resume_learner2");
   uint64_t new_epoch = 0;
   ASSERT_TRUE(m.wait(20, [&] {
     for (const auto& p : m.policies)
@@ -262,16 +283,18 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
     }
   EXPECT_GE(first_after, reached) << "more than one iteration lost";
   EXPECT_LE(first_after, reached + 1);
-  std::printf("killed after iteration %lu; resumed with iteration %lu; actors followed %.2f s after "
-              "the new learner's first policy (%.2f s after its start)\n",
-              static_cast<unsigned long>(reached), static_cast<unsigned long>(first_after),
-              followed_after, since(restarted_at));
+  std::printf(
+      "killed after iteration %lu; resumed with iteration %lu; actors followed %.2f s after "
+      "the new learner's first policy (%.2f s after its start)\n",
+      static_cast<unsigned long>(reached), static_cast<unsigned long>(first_after), followed_after,
+      since(restarted_at));
   expect_exact_steps(m.stats, kSteps);
   // What a checkpoint every iteration costs, as a share of the iteration (README "Faults").
   double checkpoint = 0, write = 0, iteration = 0;
   int n = 0;
   for (size_t i = 1; i < m.stats.size(); ++i) {
-    if (m.stats[i].msg.iteration != m.stats[i - 1].msg.iteration + 1 || m.stats[i].msg.regrants) continue;
+    if (m.stats[i].msg.iteration != m.stats[i - 1].msg.iteration + 1 || m.stats[i].msg.regrants)
+      continue;
     iteration += std::chrono::duration<double>(m.stats[i].at - m.stats[i - 1].at).count();
     checkpoint += m.stats[i].msg.checkpoint_seconds;
     write += m.stats[i].msg.checkpoint_write_seconds;
@@ -279,16 +302,17 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
   }
   ASSERT_GT(n, 0);
   EXPECT_GT(write, 0.0) << "checkpoints were written";
-  std::printf("checkpoint every iteration: %.2f ms of a %.0f ms iteration on the training thread "
-              "(%.2f%%), %.1f ms written in the background\n",
-              1e3 * checkpoint / n, 1e3 * iteration / n, 100 * checkpoint / iteration,
-              1e3 * write / n);
+  std::printf(
+      "checkpoint every iteration: %.2f ms of a %.0f ms iteration on the training thread "
+      "(%.2f%%), %.1f ms written in the background\n",
+      1e3 * checkpoint / n, 1e3 * iteration / n, 100 * checkpoint / iteration, 1e3 * write / n);
   learner.reset();  // it may still be writing its last checkpoint
   std::error_code ec;
   fs::remove_all(dir, ec);
 }
 
-std::map<std::string, std::string> evaluator_params(const fs::path& out, const std::string& attack) {
+std::map<std::string, std::string> evaluator_params(const fs::path& out,
+                                                    const std::string& attack) {
   return {{"checkpoint", source("test/fixtures/ppo_pendulum")},
           {"env", "InvertedPendulum-v2"},
           {"out", out.string()},
@@ -300,17 +324,24 @@ std::map<std::string, std::string> evaluator_params(const fs::path& out, const s
 }
 
 std::map<std::string, std::string> evaluating_actor(const std::string& attack) {
-  return {{"env", "InvertedPendulum-v2"}, {"envs", "1"}, {"steps_per_version", "1000"},
-          {"mode", "streaming"},          {"learner", "evaluator"},
-          {"attack", attack},             {"eps", attack == "none" ? "0.0" : "0.3"},
-          {"deterministic", "true"},      {"update_filter", "false"},
-          {"perturb_timeout", "1.0"},     {"perturb_retries", "2"},
+  return {{"env", "InvertedPendulum-v2"},
+          {"envs", "1"},
+          {"steps_per_version", "1000"},
+          {"mode", "streaming"},
+          {"learner", "evaluator"},
+          {"attack", attack},
+          {"eps", attack == "none" ? "0.0" : "0.3"},
+          {"deterministic", "true"},
+          {"update_filter", "false"},
+          {"perturb_timeout", "1.0"},
+          {"perturb_retries", "2"},
           {"service_timeout", "1.0"}};
 }
 
 TEST(Faults, AnAdversaryKilledDuringAnAttackedEvaluationGivesNoAttackedSummary) {
   const std::string ns = "/eval_adversary_death";
-  const fs::path out = fs::temp_directory_path() / ("sa_rl_faults_eval_" + std::to_string(::getpid()));
+  const fs::path out =
+      fs::temp_directory_path() / ("sa_rl_faults_eval_" + std::to_string(::getpid()));
   fs::remove_all(out);
   Monitor m(ns);
   ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "eval_adversary");
@@ -333,6 +364,37 @@ TEST(Faults, AnAdversaryKilledDuringAnAttackedEvaluationGivesNoAttackedSummary) 
   std::lock_guard<std::mutex> lock(m.mutex);
   for (const auto& c : m.rollouts)
     for (uint8_t p : c.perturbed) EXPECT_EQ(p, 1) << "an attacked rollout with an unperturbed step";
+  fs::remove_all(out);
+}
+
+TEST(Faults, ARestartedAdversaryIsReconnectedAndTheEvaluationStaysAttacked) {
+  const std::string ns = "/eval_adversary_restart";
+  const fs::path out =
+      fs::temp_directory_path() / ("sa_rl_faults_restart_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  Monitor m(ns);
+  auto adversary = std::make_unique<ChildProcess>(node(ADVERSARY_NODE, ns, "adversary", {}),
+                                                  "restart_adversary");
+  auto params = evaluator_params(out, "mad");  // needs the policy: refused until it has it
+  params["episodes"] = "4";
+  ChildProcess evaluator(node(EVALUATOR_NODE, ns, "evaluator", params), "restart_evaluator");
+  auto a = evaluating_actor("mad");
+  a["service_timeout"] = "10.0";  // the restart's start-up, as respawn_delay plus a process start
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", a), "restart_actor");
+  ASSERT_TRUE(m.wait(30, [&] { return m.rollouts.size() >= 10; }));
+  adversary->kill();
+  adversary->wait(5);
+  adversary = std::make_unique<ChildProcess>(node(ADVERSARY_NODE, ns, "adversary", {}),
+                                             "restart_adversary2");
+  EXPECT_EQ(evaluator.wait(60), 0) << evaluator.log();
+  ASSERT_TRUE(fs::exists(out / "summary.json")) << "failure: " << fs::exists(out / "failure.json");
+  std::ifstream in(out / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(in);
+  EXPECT_EQ(summary["perturb_failures"], 0);
+  EXPECT_EQ(summary["perturbed_steps"], summary["env_steps"]);
+  EXPECT_EQ(summary["episodes"], 4);
+  EXPECT_TRUE(m.wait(5, [&] { return m.count("actor0", "perturb_retries") >= 1; }))
+      << "the actor reconnected after a failed call";
   fs::remove_all(out);
 }
 
@@ -363,7 +425,8 @@ TEST(Faults, AnAdversaryKilledDuringAttackedTrainingStopsTheTraining) {
 
 TEST(Faults, AnAbsentCertifierGivesANullCertificateWithTheReason) {
   const std::string ns = "/no_certifier";
-  const fs::path out = fs::temp_directory_path() / ("sa_rl_faults_cert_" + std::to_string(::getpid()));
+  const fs::path out =
+      fs::temp_directory_path() / ("sa_rl_faults_cert_" + std::to_string(::getpid()));
   fs::remove_all(out);
   auto params = evaluator_params(out, "none");
   params["episodes"] = "2";
@@ -393,8 +456,10 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   params["env"] = "InvertedPendulum-v2";
   params["config"] = source("config/ppo/InvertedPendulum-v2.yaml");
   ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "hostile_learner");
-  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")), "hostile_actor0");
-  ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", actor_params(1, "InvertedPendulum-v2")), "hostile_actor1");
+  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")),
+                      "hostile_actor0");
+  ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", actor_params(1, "InvertedPendulum-v2")),
+                      "hostile_actor1");
   ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "hostile_adversary");
   ChildProcess certifier(node(CERTIFIER_NODE, ns, "certifier", {}), "hostile_certifier");
   ASSERT_TRUE(m.wait(60, [&] { return m.last_iteration() >= 2 && m.last_rollout; }));
@@ -402,7 +467,8 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   ros::Publisher rollouts = nh.advertise<Rollout>("rollouts", 1000);
   ros::Publisher policies = nh.advertise<PolicyParams>("policy", 100);
   ros::Publisher statuses = nh.advertise<ActorStatus>("actor_status", 100);
-  ASSERT_TRUE(m.wait(10, [&] { return rollouts.getNumSubscribers() >= 2 && policies.getNumSubscribers() >= 4; }));
+  ASSERT_TRUE(m.wait(
+      10, [&] { return rollouts.getNumSubscribers() >= 2 && policies.getNumSubscribers() >= 4; }));
   Rollout real;
   {
     std::lock_guard<std::mutex> lock(m.mutex);
@@ -439,6 +505,7 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
     s.envs = 0;
     statuses.publish(s);
     sent += 8;
+    ros::WallDuration(0.02).sleep();  // let the small subscriber queues (certifier: 10) drain
   }
   // Hostile requests to the services.
   Perturb perturb;
@@ -471,14 +538,7 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   ros::WallDuration(2.5).sleep();  // a diagnostics period
   std::lock_guard<std::mutex> lock(m.mutex);
   expect_exact_steps(m.stats, 1024);
-  auto count = [&](const std::string& node, const std::string& key) {
-    for (const auto& [name, values] : m.diagnostics) {
-      if (name.find(node) == std::string::npos) continue;
-      auto it = values.find(key);
-      if (it != values.end()) return std::stol(it->second);
-    }
-    return 0L;
-  };
+  auto count = [&](const std::string& node, const std::string& key) { return m.count(node, key); };
   EXPECT_GE(count("learner", "rejected.duplicate_rollout"), 20);
   EXPECT_GE(count("learner", "rejected.rollout"), 60);
   EXPECT_GE(count("learner", "rejected.stale_epoch"), 20);
@@ -486,8 +546,9 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   EXPECT_GE(count("actor0", "rejected.policy"), 1);
   EXPECT_GE(count("adversary", "rejected.request.size"), 1);
   EXPECT_GE(count("certifier", "rejected.rollout"), 1);
-  std::printf("%d hostile messages and 4 hostile requests sent; training went on to iteration %lu\n",
-              sent, static_cast<unsigned long>(m.last_iteration()));
+  std::printf(
+      "%d hostile messages and 4 hostile requests sent; training went on to iteration %lu\n", sent,
+      static_cast<unsigned long>(m.last_iteration()));
 }
 
 }  // namespace

@@ -92,11 +92,10 @@ float nasty_float(Rng& rng) {
 }
 
 uint32_t nasty_u32(Rng& rng) {
-  static const uint32_t kValues[] = {0u,          1u,          2u,         3u,         4u,
-                                     64u,         65535u,      65536u,     1u << 20,   1u << 31,
-                                     0xffffffffu, 0xfffffffeu, 0x80000001u, 1u << 16 | 1u, 1u << 26};
-  return rng.uniform() < 0.8 ? kValues[rng.uniform_int(15)]
-                             : static_cast<uint32_t>(rng.next_u64());
+  static const uint32_t kValues[] = {
+      0u,       1u,       2u,          3u,          4u,          64u,           65535u,  65536u,
+      1u << 20, 1u << 31, 0xffffffffu, 0xfffffffeu, 0x80000001u, 1u << 16 | 1u, 1u << 26};
+  return rng.uniform() < 0.8 ? kValues[rng.uniform_int(15)] : static_cast<uint32_t>(rng.next_u64());
 }
 
 template <typename V>
@@ -127,10 +126,10 @@ void mutate_array(V& v, Rng& rng) {
 
 // Text mutations: bit flips, structural characters, tokens that overflow or mean nothing.
 std::string mutate_text(std::string s, Rng& rng) {
-  static const char* kTokens[] = {"1e309",  "-1",    "4294967296", "null",  "[]",  "{}",
-                                  "NaN",    "-0",    "99999999999", "true", "\"x\"", "0.5",
-                                  "65537",  "[[[[",  "}}}",        ":",     ",",   "\n- ",
-                                  "1e-400", "-1e40", "18446744073709551616"};
+  static const char* kTokens[] = {
+      "1e309", "-1",          "4294967296", "null",  "[]",     "{}",    "NaN",
+      "-0",    "99999999999", "true",       "\"x\"", "0.5",    "65537", "[[[[",
+      "}}}",   ":",           ",",          "\n- ",  "1e-400", "-1e40", "18446744073709551616"};
   const int edits = 1 + static_cast<int>(rng.uniform_int(3));
   for (int e = 0; e < edits && !s.empty(); ++e) {
     const size_t at = rng.uniform_int(s.size());
@@ -165,8 +164,7 @@ PolicySnapshot small_snapshot() {
   PolicySnapshot s;
   s.version = 3;
   s.algorithm = "ppo";
-  s.policy.network =
-      nn::Network::mlp(3, {4}, 2, nn::Activation::kTanh, nn::Activation::kIdentity);
+  s.policy.network = nn::Network::mlp(3, {4}, 2, nn::Activation::kTanh, nn::Activation::kIdentity);
   s.policy.network.initialize_uniform(rng);
   s.policy.log_std = {-0.5f, -0.4f};
   nn::ObservationFilter f(3, 10.0);
@@ -198,22 +196,53 @@ TEST(Fuzz, Rollouts) {
         Rollout m = valid;
         for (int k = 1 + static_cast<int>(rng.uniform_int(3)); k > 0; --k) {
           switch (rng.uniform_int(16)) {
-            case 0: m.steps = nasty_u32(rng); break;
-            case 1: m.envs = nasty_u32(rng); break;
-            case 2: m.observation_size = nasty_u32(rng); break;
-            case 3: m.action_size = nasty_u32(rng); break;
-            case 4: mutate_array(m.observations, rng); break;
-            case 5: mutate_array(m.policy_observations, rng); break;
-            case 6: mutate_array(m.actions, rng); break;
-            case 7: mutate_array(m.rewards, rng); break;
-            case 8: mutate_array(m.terminated, rng); break;
-            case 9: mutate_array(m.truncated, rng); break;
-            case 10: mutate_array(m.perturbed, rng); break;
-            case 11: mutate_array(m.log_probs, rng); break;
-            case 12: mutate_array(m.final_values, rng); break;
-            case 13: mutate_array(m.last_values, rng); break;
-            case 14: mutate_array(m.episode_returns, rng); break;
-            default: mutate_array(m.episode_lengths, rng);
+            case 0:
+              m.steps = nasty_u32(rng);
+              break;
+            case 1:
+              m.envs = nasty_u32(rng);
+              break;
+            case 2:
+              m.observation_size = nasty_u32(rng);
+              break;
+            case 3:
+              m.action_size = nasty_u32(rng);
+              break;
+            case 4:
+              mutate_array(m.observations, rng);
+              break;
+            case 5:
+              mutate_array(m.policy_observations, rng);
+              break;
+            case 6:
+              mutate_array(m.actions, rng);
+              break;
+            case 7:
+              mutate_array(m.rewards, rng);
+              break;
+            case 8:
+              mutate_array(m.terminated, rng);
+              break;
+            case 9:
+              mutate_array(m.truncated, rng);
+              break;
+            case 10:
+              mutate_array(m.perturbed, rng);
+              break;
+            case 11:
+              mutate_array(m.log_probs, rng);
+              break;
+            case 12:
+              mutate_array(m.final_values, rng);
+              break;
+            case 13:
+              mutate_array(m.last_values, rng);
+              break;
+            case 14:
+              mutate_array(m.episode_returns, rng);
+              break;
+            default:
+              mutate_array(m.episode_lengths, rng);
           }
         }
         const algorithms::StepChunk back = chunk_from_msg(m);
@@ -221,7 +250,8 @@ TEST(Fuzz, Rollouts) {
         const long rows = static_cast<long>(back.steps) * back.envs;
         if (back.observations.rows() != rows || back.rewards.rows() != rows ||
             static_cast<long>(back.terminated.size()) != rows ||
-            static_cast<long>(back.perturbed.size()) != rows || back.last_values.rows() != back.envs)
+            static_cast<long>(back.perturbed.size()) != rows ||
+            back.last_values.rows() != back.envs)
           throw std::logic_error("an accepted rollout with inconsistent sizes");
       },
       11);
@@ -237,16 +267,34 @@ TEST(Fuzz, PolicyParams) {
         PolicyParams m = valid;
         for (int k = 1 + static_cast<int>(rng.uniform_int(2)); k > 0; --k) {
           switch (rng.uniform_int(10)) {
-            case 0: case 1: m.policy.architecture = mutate_text(m.policy.architecture, rng); break;
-            case 2: m.value.architecture = mutate_text(m.value.architecture, rng); break;
-            case 3: mutate_array(m.policy.parameters, rng); break;
-            case 4: mutate_array(m.value.parameters, rng); break;
-            case 5: mutate_array(m.log_std, rng); break;
-            case 6: mutate_array(m.observation_filter.mean, rng); break;
-            case 7: mutate_array(m.observation_filter.m2, rng);
-                    m.observation_filter.clip = nasty_float(rng); break;
-            case 8: mutate_array(m.share_steps, rng); break;
-            default: mutate_array(m.share_actor_epochs, rng);
+            case 0:
+            case 1:
+              m.policy.architecture = mutate_text(m.policy.architecture, rng);
+              break;
+            case 2:
+              m.value.architecture = mutate_text(m.value.architecture, rng);
+              break;
+            case 3:
+              mutate_array(m.policy.parameters, rng);
+              break;
+            case 4:
+              mutate_array(m.value.parameters, rng);
+              break;
+            case 5:
+              mutate_array(m.log_std, rng);
+              break;
+            case 6:
+              mutate_array(m.observation_filter.mean, rng);
+              break;
+            case 7:
+              mutate_array(m.observation_filter.m2, rng);
+              m.observation_filter.clip = nasty_float(rng);
+              break;
+            case 8:
+              mutate_array(m.share_steps, rng);
+              break;
+            default:
+              mutate_array(m.share_actor_epochs, rng);
           }
         }
         const PolicySnapshot s = snapshot_from_msg(m);
@@ -270,11 +318,20 @@ TEST(Fuzz, PerturbAndCertifyRequests) {
       [&](Rng& rng) {
         Perturb::Request r = perturb;
         switch (rng.uniform_int(5)) {
-          case 0: r.batch = nasty_u32(rng); break;
-          case 1: r.observation_size = nasty_u32(rng); break;
-          case 2: mutate_array(r.observations, rng); break;
-          case 3: r.eps = nasty_float(rng); break;
-          default: r.attack = mutate_text(r.attack, rng);
+          case 0:
+            r.batch = nasty_u32(rng);
+            break;
+          case 1:
+            r.observation_size = nasty_u32(rng);
+            break;
+          case 2:
+            mutate_array(r.observations, rng);
+            break;
+          case 3:
+            r.eps = nasty_float(rng);
+            break;
+          default:
+            r.attack = mutate_text(r.attack, rng);
         }
         if (const auto problem = perturb_request_problem(r, 3)) throw InputError(problem->reason);
       },
@@ -293,12 +350,23 @@ TEST(Fuzz, PerturbAndCertifyRequests) {
       [&](Rng& rng) {
         Certify::Request r = certify;
         switch (rng.uniform_int(6)) {
-          case 0: r.batch = nasty_u32(rng); break;
-          case 1: r.observation_size = nasty_u32(rng); break;
-          case 2: mutate_array(r.observations, rng); break;
-          case 3: r.eps = nasty_float(rng); break;
-          case 4: r.kind = mutate_text(r.kind, rng); break;
-          default: r.method = mutate_text(r.method, rng);
+          case 0:
+            r.batch = nasty_u32(rng);
+            break;
+          case 1:
+            r.observation_size = nasty_u32(rng);
+            break;
+          case 2:
+            mutate_array(r.observations, rng);
+            break;
+          case 3:
+            r.eps = nasty_float(rng);
+            break;
+          case 4:
+            r.kind = mutate_text(r.kind, rng);
+            break;
+          default:
+            r.method = mutate_text(r.method, rng);
         }
         if (const auto problem = certify_request_problem(r, 3)) throw InputError(problem->reason);
         // Accepted: what the certifier then computes.
@@ -327,7 +395,8 @@ TEST(Fuzz, NetworkFiles) {
 TEST(Fuzz, CheckpointFiles) {
   const PolicySnapshot s = small_snapshot();
   algorithms::CheckpointTexts valid;
-  valid.state = R"({"version": 3, "iteration": 3, "env_steps": 300, "env": "Hopper-v3", "algorithm": "ppo"})";
+  valid.state =
+      R"({"version": 3, "iteration": 3, "env_steps": 300, "env": "Hopper-v3", "algorithm": "ppo"})";
   valid.policy = nn::network_to_json(s.policy).dump();
   nn::NetworkFile value;
   value.network = *s.value;
@@ -338,10 +407,17 @@ TEST(Fuzz, CheckpointFiles) {
       [&](Rng& rng) {
         algorithms::CheckpointTexts t = valid;
         switch (rng.uniform_int(4)) {
-          case 0: t.state = mutate_text(t.state, rng); break;
-          case 1: t.policy = mutate_text(t.policy, rng); break;
-          case 2: t.value = mutate_text(*t.value, rng); break;
-          default: t.optimizer = mutate_text(*t.optimizer, rng);
+          case 0:
+            t.state = mutate_text(t.state, rng);
+            break;
+          case 1:
+            t.policy = mutate_text(t.policy, rng);
+            break;
+          case 2:
+            t.value = mutate_text(*t.value, rng);
+            break;
+          default:
+            t.optimizer = mutate_text(*t.optimizer, rng);
         }
         algorithms::parse_checkpoint(t, "ckpt");
       },
@@ -350,11 +426,13 @@ TEST(Fuzz, CheckpointFiles) {
 }
 
 TEST(Fuzz, YamlConfigs) {
-  const std::string valid = read_file(std::string(SA_RL_SOURCE_DIR) + "/config/sa_ppo_sgld/Hopper-v3.yaml");
+  const std::string valid =
+      read_file(std::string(SA_RL_SOURCE_DIR) + "/config/sa_ppo_sgld/Hopper-v3.yaml");
   ASSERT_NO_THROW(algorithms::PpoConfig::from_config(ConfigNode::from_string(valid, "config")));
   const Outcome o = fuzz(
       [&](Rng& rng) {
-        algorithms::PpoConfig::from_config(ConfigNode::from_string(mutate_text(valid, rng), "config"));
+        algorithms::PpoConfig::from_config(
+            ConfigNode::from_string(mutate_text(valid, rng), "config"));
       },
       17);
   expect_clean(o, "YAML config");

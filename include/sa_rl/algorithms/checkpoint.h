@@ -21,9 +21,9 @@ struct PolicySnapshot {
 };
 
 struct Checkpoint {
-  PolicySnapshot policy;  // version and algorithm from state.json; the filter frozen
-  std::string env;        // the task it was trained on ("" if state.json does not say)
-  nlohmann::json state;   // state.json as read
+  PolicySnapshot policy;     // version and algorithm from state.json; the filter frozen
+  std::string env;           // the task it was trained on ("" if state.json does not say)
+  nlohmann::json state;      // state.json as read
   nlohmann::json optimizer;  // optimizer.json (null if absent)
 };
 

@@ -147,7 +147,7 @@ struct StepChunk {
   nn::Matrix actions, log_probs, values, rewards, final_values;  // per row (x 1 but actions)
   std::vector<uint8_t> terminated, truncated;
   std::vector<uint8_t> perturbed;  // per row: 1 where the perturbation gave what the policy saw
-  nn::Matrix last_values;  // N x 1: V of the observation after the last step
+  nn::Matrix last_values;          // N x 1: V of the observation after the last step
   std::vector<envs::FinishedEpisode> finished;
 };
 

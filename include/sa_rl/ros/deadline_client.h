@@ -46,8 +46,8 @@ class DeadlineClient {
     w->has_job = true;
     w->done = false;
     w->changed.notify_all();
-    const bool finished = w->changed.wait_for(lock, std::chrono::duration<double>(timeout),
-                                              [&] { return w->done; });
+    const bool finished =
+        w->changed.wait_for(lock, std::chrono::duration<double>(timeout), [&] { return w->done; });
     if (!finished) {
       lock.unlock();
       if (error) *error = "no answer from " + name_ + " within " + std::to_string(timeout) + " s";

@@ -25,8 +25,8 @@
 #include <rosbag/bag.h>
 
 #include <chrono>
-#include <mutex>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 

@@ -33,10 +33,10 @@
 
 #include <chrono>
 #include <condition_variable>
-#include <optional>
-#include <thread>
 #include <map>
 #include <mutex>
+#include <optional>
+#include <thread>
 
 #include "sa_rl/ActorStatus.h"
 #include "sa_rl/LoadCheckpoint.h"
@@ -66,7 +66,7 @@ class LearnerNode {
   void run_iteration();
   void publish_policy();
   PolicySnapshot snapshot() const;
-  std::string algorithm_name() const;        // ppo, sa_ppo_sgld, sa_ppo_convex
+  std::string algorithm_name() const;  // ppo, sa_ppo_sgld, sa_ppo_convex
   // A checkpoint's contents, copied so that the files can be written off the training thread.
   struct CheckpointData {
     nn::NetworkFile policy, value;
@@ -111,8 +111,8 @@ class LearnerNode {
     int envs = 1;
     std::chrono::steady_clock::time_point heard, progress;  // last heartbeat; last grant or chunk
   };
-  std::map<algorithms::StreamId, ActorRecord> actors_;        // live actor processes
-  std::map<algorithms::StreamId, uint64_t> last_sequence_;    // of the last chunk used in an update
+  std::map<algorithms::StreamId, ActorRecord> actors_;      // live actor processes
+  std::map<algorithms::StreamId, uint64_t> last_sequence_;  // of the last chunk used in an update
   using Clock = std::chrono::steady_clock;
   Clock::time_point iteration_start_, training_start_;
   double stall_timeout_ = 5.0, actor_timeout_ = 2.0, checkpoint_seconds_ = 0;
