@@ -81,6 +81,19 @@ void replace_directory_atomically(const std::string& dir,
     throw;
   }
   const bool existed = fs::exists(target, ec);
+  // Entries of dir the writer did not write (a bag being recorded, snapshots) stay: files are
+  // hard-linked into the new version (an open file keeps being written, no moment without its
+  // name), directories moved; what appears meanwhile is moved over after the exchange.
+  if (existed) {
+    for (const auto& entry : fs::directory_iterator(target, ec)) {
+      const fs::path into = fs::path(staging) / entry.path().filename();
+      if (fs::exists(into)) continue;
+      if (entry.is_directory())
+        fs::rename(entry.path(), into, ec);
+      else
+        ::link(entry.path().c_str(), into.c_str());
+    }
+  }
   const int rc =
       existed ? ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE)
               : ::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(), RENAME_NOREPLACE);
@@ -102,7 +115,14 @@ void replace_directory_atomically(const std::string& dir,
     throw std::runtime_error("cannot move " + staging + " to " + target.string() + ": " + reason);
   }
   sync_directory(parent.string());
-  if (existed) fs::remove_all(staging, ec);  // the previous version, now under the staging name
+  if (existed) {
+    // The previous version, now under the staging name.
+    for (const auto& entry : fs::directory_iterator(staging, ec)) {
+      const fs::path into = target / entry.path().filename();
+      if (!fs::exists(into)) fs::rename(entry.path(), into, ec);
+    }
+    fs::remove_all(staging, ec);
+  }
 }
 
 PinnedDirectory::PinnedDirectory(const std::string& dir) : dir_(dir) {

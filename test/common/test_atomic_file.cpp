@@ -44,6 +44,25 @@ TEST(ReplaceDirectoryAtomically, CreatesThenReplacesAndLeavesNoStagingBehind) {
   EXPECT_EQ(entries, 1) << "only the checkpoint directory itself";
 }
 
+TEST(ReplaceDirectoryAtomically, KeepsWhatOthersWroteThereAndOpenFilesStayWritable) {
+  ScratchDir scratch;
+  const std::string dir = (scratch.path / "checkpoint").string();
+  replace_directory_atomically(dir, [](const std::string& s) { write_version(s, 1); });
+  // A recorder writing its bag into the checkpoint directory, and a snapshot below it.
+  std::FILE* bag = std::fopen((dir + "/train.bag.active").c_str(), "w");
+  ASSERT_NE(bag, nullptr);
+  std::fputs("first ", bag);
+  std::fflush(bag);
+  fs::create_directories(dir + "/snapshots/early");
+  write_file_atomically(dir + "/snapshots/early/state.json", "{}");
+  replace_directory_atomically(dir, [](const std::string& s) { write_version(s, 2); });
+  std::fputs("second", bag);
+  std::fclose(bag);
+  EXPECT_EQ(read_file(dir + "/a.txt"), "2");
+  EXPECT_EQ(read_file(dir + "/train.bag.active"), "first second");
+  EXPECT_EQ(read_file(dir + "/snapshots/early/state.json"), "{}");
+}
+
 TEST(ReplaceDirectoryAtomically, AFailedWriteLeavesThePreviousVersion) {
   ScratchDir scratch;
   const std::string dir = (scratch.path / "checkpoint").string();

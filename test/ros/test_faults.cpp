@@ -19,7 +19,9 @@
 #include "sa_rl/Certify.h"
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
+#include "sa_rl/LoadCheckpoint.h"
 #include "sa_rl/Rollout.h"
+#include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/TrainStats.h"
 
 namespace sa_rl::ros_bridge {
@@ -236,6 +238,21 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
   ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0)), "resume_actor0");
   ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", actor_params(1)), "resume_actor1");
   ASSERT_TRUE(m.wait(90, [&] { return m.last_iteration() >= 3; }));
+  // The services write and read only under ~checkpoint_dir.
+  SaveCheckpoint save;
+  save.request.path = (dir / "snapshots" / "early").string();
+  ASSERT_TRUE(ros::service::call(ns + "/save_checkpoint", save));
+  EXPECT_TRUE(save.response.ok) << save.response.error;
+  EXPECT_TRUE(fs::exists(dir / "snapshots" / "early" / "state.json"));
+  save.request.path = (dir / ".." / ("sa_rl_outside_" + std::to_string(::getpid()))).string();
+  ASSERT_TRUE(ros::service::call(ns + "/save_checkpoint", save));
+  EXPECT_FALSE(save.response.ok);
+  EXPECT_NE(save.response.error.find("not under ~checkpoint_dir"), std::string::npos);
+  EXPECT_FALSE(fs::exists(save.request.path));
+  LoadCheckpoint load;
+  load.request.path = "/etc";
+  ASSERT_TRUE(ros::service::call(ns + "/load_checkpoint", load));
+  EXPECT_FALSE(load.response.ok);
   ros::WallDuration(0.3).sleep();  // into the next iteration
   learner->kill();
   learner->wait(5);
@@ -539,9 +556,11 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   std::lock_guard<std::mutex> lock(m.mutex);
   expect_exact_steps(m.stats, 1024);
   auto count = [&](const std::string& node, const std::string& key) { return m.count(node, key); };
-  EXPECT_GE(count("learner", "rejected.duplicate_rollout"), 20);
-  EXPECT_GE(count("learner", "rejected.rollout"), 60);
-  EXPECT_GE(count("learner", "rejected.stale_epoch"), 20);
+  // Sent: 20 duplicates, 60 malformed, 20 of another learner epoch. A topic may drop a message
+  // (a new connection's first, a full queue), so at least half of each must have been counted.
+  EXPECT_GE(count("learner", "rejected.duplicate_rollout"), 10);
+  EXPECT_GE(count("learner", "rejected.rollout"), 30);
+  EXPECT_GE(count("learner", "rejected.stale_epoch"), 10);
   EXPECT_GE(count("learner", "rejected.actor_status.envs"), 1);
   EXPECT_GE(count("actor0", "rejected.policy"), 1);
   EXPECT_GE(count("adversary", "rejected.request.size"), 1);

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <functional>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -100,6 +101,24 @@ TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {
   const json s2 = read_json(dir_ / "sweep.json");
   EXPECT_EQ(s2["results"], s["results"]);
   EXPECT_EQ(read_json(dir_ / "timings.json"), timings);
+
+  // --resume takes a summary only if it is this very evaluation's and a valid one: one of
+  // another seed, and one without perturb_failures (written before steps carried the flag),
+  // are evaluated again; the rest are kept.
+  auto rewrite = [](const std::filesystem::path& path, const std::function<void(json&)>& edit) {
+    json j = read_json(path);
+    edit(j);
+    std::ofstream(path) << j.dump(1);
+  };
+  rewrite(dir_ / "eps_0.1" / "random" / "summary.json", [](json& j) { j["seed"] = 99; });
+  rewrite(dir_ / "eps_0.1" / "mad" / "summary.json", [](json& j) { j.erase("perturb_failures"); });
+  const Result third = sweep(args() + " --resume");
+  ASSERT_EQ(third.exit_code, 0) << third.out;
+  EXPECT_NE(third.out.find("attack_sweep: eps 0.1 random:"), std::string::npos) << third.out;
+  EXPECT_NE(third.out.find("attack_sweep: eps 0.1 mad:"), std::string::npos) << third.out;
+  EXPECT_EQ(third.out.find("attack_sweep: eps 0.1 critic:"), std::string::npos) << third.out;
+  EXPECT_EQ(read_json(dir_ / "eps_0.1" / "random" / "summary.json")["seed"], 0);
+  EXPECT_EQ(read_json(dir_ / "eps_0.1" / "mad" / "summary.json")["perturb_failures"], 0);
 }
 
 TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {

@@ -16,6 +16,7 @@ std::string read_file(const std::string& path);
 // takes dir's place in one atomic exchange (renameat2 RENAME_EXCHANGE; a plain rename if dir
 // did not exist) before the old contents are removed. A reader that pins dir (PinnedDirectory)
 // sees every file of one version or of the other, never a mix; a crash leaves the old one.
+// Entries of dir that `write` did not write (a bag being recorded there, snapshots) are kept.
 // Throws std::runtime_error on I/O failure (dir is then untouched).
 void replace_directory_atomically(const std::string& dir,
                                   const std::function<void(const std::string& staging)>& write);
