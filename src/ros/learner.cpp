@@ -170,6 +170,17 @@ void LearnerNode::end_stream(const algorithms::StreamId& stream, const char* why
   }
 }
 
+std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::remove_actor(
+    std::map<algorithms::StreamId, ActorRecord>::iterator it, const char* why) {
+  const algorithms::StreamId gone = it->first;
+  it = actors_.erase(it);
+  ++deaths_;
+  end_stream(gone, why);
+  sequences_.forget(gone);
+  last_sequence_.erase(gone);
+  return it;
+}
+
 void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
   try {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -198,12 +209,7 @@ void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
     // A new process. One with the id of a live one replaces it (a restart).
     for (auto old = actors_.begin(); old != actors_.end();) {
       if (old->first.actor == stream.actor) {
-        const algorithms::StreamId gone = old->first;
-        old = actors_.erase(old);
-        ++deaths_;
-        end_stream(gone, "was replaced by a new process");
-        sequences_.forget(gone);
-        last_sequence_.erase(gone);
+        old = remove_actor(old, "was replaced by a new process");
       } else {
         ++old;
       }
@@ -230,14 +236,9 @@ void LearnerNode::check_actors() {
     };
     for (auto it = actors_.begin(); it != actors_.end();) {
       if (seconds(it->second.heard) > actor_timeout_) {
-        const algorithms::StreamId gone = it->first;
-        ROS_WARN("learner: actor %u (epoch %lu) silent for %.1f s: taken as dead", gone.actor,
-                 static_cast<unsigned long>(gone.epoch), seconds(it->second.heard));
-        it = actors_.erase(it);
-        ++deaths_;
-        end_stream(gone, "died");
-        sequences_.forget(gone);
-        last_sequence_.erase(gone);
+        ROS_WARN("learner: actor %u (epoch %lu) silent for %.1f s: taken as dead", it->first.actor,
+                 static_cast<unsigned long>(it->first.epoch), seconds(it->second.heard));
+        it = remove_actor(it, "died");
       } else {
         ++it;
       }

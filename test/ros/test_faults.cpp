@@ -17,9 +17,9 @@
 #include "diagnostic_msgs/DiagnosticArray.h"
 #include "sa_rl/ActorStatus.h"
 #include "sa_rl/Certify.h"
+#include "sa_rl/LoadCheckpoint.h"
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
-#include "sa_rl/LoadCheckpoint.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/TrainStats.h"
@@ -158,6 +158,14 @@ std::map<std::string, std::string> actor_params(int id, const std::string& env =
 }
 
 constexpr long kSteps = 4096;
+
+// The quick task, for the tests that need many iterations rather than long ones.
+std::map<std::string, std::string> pendulum_learner_params(int iterations) {
+  auto params = learner_params(iterations, 1024);
+  params["env"] = "InvertedPendulum-v2";
+  params["config"] = source("config/ppo/InvertedPendulum-v2.yaml");
+  return params;
+}
 
 TEST(Faults, AnActorKilledMidIterationLeavesExactIterationsAndARestartRejoins) {
   const std::string ns = "/actor_death";
@@ -418,9 +426,7 @@ TEST(Faults, ARestartedAdversaryIsReconnectedAndTheEvaluationStaysAttacked) {
 TEST(Faults, AnAdversaryKilledDuringAttackedTrainingStopsTheTraining) {
   const std::string ns = "/train_adversary_death";
   Monitor m(ns);
-  auto params = learner_params(50, 1024);
-  params["env"] = "InvertedPendulum-v2";
-  params["config"] = source("config/ppo/InvertedPendulum-v2.yaml");
+  auto params = pendulum_learner_params(50);
   ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "train_adversary");
   ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "train_learner");
   auto a = actor_params(0, "InvertedPendulum-v2");
@@ -469,9 +475,7 @@ TEST(Faults, AnAbsentCertifierGivesANullCertificateWithTheReason) {
 TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   const std::string ns = "/hostile";
   Monitor m(ns);
-  auto params = learner_params(400, 1024);
-  params["env"] = "InvertedPendulum-v2";
-  params["config"] = source("config/ppo/InvertedPendulum-v2.yaml");
+  auto params = pendulum_learner_params(400);
   ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "hostile_learner");
   ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")),
                       "hostile_actor0");

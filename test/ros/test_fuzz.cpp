@@ -307,6 +307,27 @@ TEST(Fuzz, PolicyParams) {
   expect_clean(o, "PolicyParams");
 }
 
+// The fields a Perturb and a Certify request share: the batch of observations and eps.
+template <typename Request>
+bool mutate_batch(Request& r, Rng& rng) {
+  switch (rng.uniform_int(5)) {
+    case 0:
+      r.batch = nasty_u32(rng);
+      return true;
+    case 1:
+      r.observation_size = nasty_u32(rng);
+      return true;
+    case 2:
+      mutate_array(r.observations, rng);
+      return true;
+    case 3:
+      r.eps = nasty_float(rng);
+      return true;
+    default:
+      return false;  // the caller mutates one of its own fields
+  }
+}
+
 TEST(Fuzz, PerturbAndCertifyRequests) {
   Perturb::Request perturb;
   perturb.attack = "random";
@@ -317,22 +338,7 @@ TEST(Fuzz, PerturbAndCertifyRequests) {
   const Outcome p = fuzz(
       [&](Rng& rng) {
         Perturb::Request r = perturb;
-        switch (rng.uniform_int(5)) {
-          case 0:
-            r.batch = nasty_u32(rng);
-            break;
-          case 1:
-            r.observation_size = nasty_u32(rng);
-            break;
-          case 2:
-            mutate_array(r.observations, rng);
-            break;
-          case 3:
-            r.eps = nasty_float(rng);
-            break;
-          default:
-            r.attack = mutate_text(r.attack, rng);
-        }
+        if (!mutate_batch(r, rng)) r.attack = mutate_text(r.attack, rng);
         if (const auto problem = perturb_request_problem(r, 3)) throw InputError(problem->reason);
       },
       13);
@@ -349,23 +355,10 @@ TEST(Fuzz, PerturbAndCertifyRequests) {
   const Outcome c = fuzz(
       [&](Rng& rng) {
         Certify::Request r = certify;
-        switch (rng.uniform_int(6)) {
-          case 0:
-            r.batch = nasty_u32(rng);
-            break;
-          case 1:
-            r.observation_size = nasty_u32(rng);
-            break;
-          case 2:
-            mutate_array(r.observations, rng);
-            break;
-          case 3:
-            r.eps = nasty_float(rng);
-            break;
-          case 4:
+        if (!mutate_batch(r, rng)) {
+          if (rng.uniform() < 0.5)
             r.kind = mutate_text(r.kind, rng);
-            break;
-          default:
+          else
             r.method = mutate_text(r.method, rng);
         }
         if (const auto problem = certify_request_problem(r, 3)) throw InputError(problem->reason);

@@ -111,7 +111,10 @@ class LearnerNode {
     int envs = 1;
     std::chrono::steady_clock::time_point heard, progress;  // last heartbeat; last grant or chunk
   };
-  std::map<algorithms::StreamId, ActorRecord> actors_;      // live actor processes
+  std::map<algorithms::StreamId, ActorRecord> actors_;  // live actor processes
+  // A dead or replaced actor process: its stream ends (end_stream) and is forgotten.
+  std::map<algorithms::StreamId, ActorRecord>::iterator remove_actor(
+      std::map<algorithms::StreamId, ActorRecord>::iterator it, const char* why);
   std::map<algorithms::StreamId, uint64_t> last_sequence_;  // of the last chunk used in an update
   using Clock = std::chrono::steady_clock;
   Clock::time_point iteration_start_, training_start_;
