@@ -2,6 +2,7 @@
 
 #include <boost/make_shared.hpp>
 #include <cmath>
+#include <optional>
 
 #include "sa_rl/EpisodeStats.h"
 #include "sa_rl/Perturb.h"
@@ -148,12 +149,22 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
   srv.request.observation_size = static_cast<uint32_t>(observations.cols());
   const std::vector<float> request(observations.data(), observations.data() + observations.size());
   std::string why;
-  for (int attempt = 0; attempt <= perturb_retries_ && !stop_ && ros::ok(); ++attempt) {
+  // At least ~perturb_retries retries, and for ~service_timeout after the first failure: an
+  // adversary that restarts is back after its respawn delay, and refuses until it has the policy.
+  std::optional<std::chrono::steady_clock::time_point> first_failure;
+  int attempt = 0;
+  for (;; ++attempt) {
+    if (stop_ || !ros::ok()) break;
     if (attempt > 0) {
+      if (!first_failure) first_failure = std::chrono::steady_clock::now();
+      const double failing =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - *first_failure).count();
+      if (attempt > perturb_retries_ && failing > service_timeout_) break;
       ++perturb_retries_done_;
-      ROS_WARN("actor %d: perturb failed (%s); retry %d of %d with a new client", actor_id_,
-               why.c_str(), attempt, perturb_retries_);
-      if (!perturb_client_->wait_for_service(service_timeout_)) {
+      ROS_WARN("actor %d: perturb failed (%s); retry %d with a new client (%.1f of %g s)",
+               actor_id_, why.c_str(), attempt, failing, service_timeout_);
+      ros::WallDuration(0.25).sleep();
+      if (!perturb_client_->wait_for_service(std::max(0.1, service_timeout_ - failing))) {
         why = "the perturb service did not come back within " + std::to_string(service_timeout_) +
               " s (" + why + ")";
         continue;
@@ -178,7 +189,6 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
       ++perturb_failures_;
       why = "the adversary refused: " + srv.response.error;
       rejections_.reject("perturb.refused", srv.response.error);
-      ros::WallDuration(0.5).sleep();
       continue;
     }
     if (srv.response.observations.size() != request.size()) {
@@ -199,7 +209,7 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
     return Eigen::Map<const nn::Matrix>(srv.response.observations.data(), observations.rows(),
                                         observations.cols());
   }
-  throw AdversaryUnavailable("no perturbation after " + std::to_string(perturb_retries_ + 1) +
+  throw AdversaryUnavailable("no perturbation after " + std::to_string(attempt) +
                              " attempts: " + why);
 }
 

@@ -7,10 +7,10 @@
 // keeps acting with the latest policy, ~steps_per_version steps between looks at a new one.
 // Each process draws an epoch at start and numbers its chunks, so the learner never splices a
 // restarted actor's steps onto its predecessor's. It announces itself on `actor_status` (2 Hz).
-// Under attack, a step is published only if the adversary answered for it: a failed or late
-// perturb call is retried with a fresh client (~perturb_retries times, ~perturb_timeout s each,
-// waiting up to ~service_timeout s for the service); after that the actor reports "failed" on
-// actor_status and, as a standalone node, exits with code 3.
+// Under attack, a step is published only if the adversary answered for it: a failed, late or
+// refused perturb call is retried with a fresh client, at least ~perturb_retries times and for
+// ~service_timeout s after the first failure (a respawned adversary refuses until it has the
+// policy); after that the actor reports "failed" on actor_status and ends its process (code 3).
 //
 // Parameters (private, validated before any work): ~env (a registered task, default
 // InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
@@ -21,7 +21,8 @@
 // ~deterministic (false: sample actions; true: act with the mean, for evaluation),
 // ~update_filter (true: keep updating the policy's observation filter while acting, as in
 // training; false: use it frozen, for evaluation), ~perturb_timeout (2 s), ~perturb_retries (3),
-// ~service_timeout (30 s: the wait for the perturb service at start and between retries).
+// ~service_timeout (30 s: the wait for the perturb service at start, and how long a failing
+// adversary is retried).
 // Subscribes: policy. Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
 // actor_status (sa_rl/ActorStatus), /diagnostics. Calls: perturb (when ~attack is not none).
 
