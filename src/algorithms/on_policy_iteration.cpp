@@ -98,6 +98,29 @@ bool OnPolicyIteration::grant_unassigned(const LiveActors& live) {
   return true;
 }
 
+bool OnPolicyIteration::rebalance(const LiveActors& live) {
+  if (received_ != 0) return false;
+  const auto shares = split_steps(steps_, live);
+  if (shares.empty()) return false;
+  std::map<StreamId, long> left(shares.begin(), shares.end());
+  bool changed = false;
+  for (Grant& g : grants_) {
+    long& share = left[g.stream];  // 0 for a stream no longer live
+    const long steps = std::min(g.steps, share);
+    changed = changed || steps != g.steps;
+    g.steps = steps;
+    share -= steps;
+  }
+  allowance_.clear();
+  for (const Grant& g : grants_) allowance_[g.stream] += g.steps;
+  std::vector<std::pair<StreamId, long>> more;
+  for (const auto& [stream, steps] : left) {
+    if (steps > 0) more.emplace_back(stream, steps);
+  }
+  grant(more);
+  return changed || !more.empty();
+}
+
 long OnPolicyIteration::received(const StreamId& stream) const {
   const auto it = delivered_.find(stream);
   return it == delivered_.end() ? 0 : it->second;

@@ -67,9 +67,11 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
                                             "sgld_beta",
                                             "convex_inner",
                                             "robust_detach_log_std"};
-  auto positive_int = [](const ConfigNode& n) {
+  // Capped, so that a config cannot ask for more memory than the machine has.
+  auto positive_int = [](const ConfigNode& n, int max_value = 1 << 24) {
     const int v = n.as_int();
-    if (v < 1) n.fail("expected an integer >= 1, got " + n.repr());
+    if (v < 1 || v > max_value)
+      n.fail("expected an integer in [1, " + std::to_string(max_value) + "], got " + n.repr());
     return v;
   };
   auto in_range = [](const ConfigNode& n, double lo, double hi, bool open_lo) {
@@ -85,7 +87,7 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
     if (key == "steps_per_iteration")
       c.steps_per_iteration = positive_int(v);
     else if (key == "epochs")
-      c.epochs = positive_int(v);
+      c.epochs = positive_int(v, 10000);
     else if (key == "minibatches")
       c.minibatches = positive_int(v);
     else if (key == "gamma")
@@ -105,7 +107,8 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
     else if (key == "hidden") {
       const ConfigNode list = v.as_sequence();
       c.hidden.clear();
-      for (size_t i = 0; i < list.size(); ++i) c.hidden.push_back(positive_int(list[i]));
+      if (list.size() > 16) v.fail("expected at most 16 hidden layers");
+      for (size_t i = 0; i < list.size(); ++i) c.hidden.push_back(positive_int(list[i], 1 << 14));
     } else if (key == "activation") {
       try {
         c.activation = nn::activation_from_string(v.as_string());
@@ -135,7 +138,7 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
     else if (key == "robust_eps_ramp")
       c.robust_eps_ramp = in_range(v, 0, 1, false);
     else if (key == "sgld_steps")
-      c.sgld_steps = positive_int(v);
+      c.sgld_steps = positive_int(v, 10000);
     else if (key == "sgld_beta")
       c.sgld_beta = in_range(v, 0, 1e6, false);
     else if (key == "robust_detach_log_std")

@@ -137,6 +137,21 @@ TEST(OnPolicyIteration, AGapInTheSequenceEndsASegment) {
   EXPECT_EQ(segments[1].first_sequence, 8u);
 }
 
+TEST(OnPolicyIteration, AnActorJoiningBeforeAnyStepArrivedGetsItsShareAtOnce) {
+  OnPolicyIteration it(16);
+  it.begin({{kA, 2}});
+  ASSERT_EQ(it.granted(kA), 16);
+  EXPECT_TRUE(it.rebalance({{kA, 2}, {kB, 2}}));
+  EXPECT_EQ(it.granted(kA), 8);
+  EXPECT_EQ(it.granted(kB), 8);
+  EXPECT_EQ(it.grants()[0].id, 1u) << "A's grant keeps its id and shrinks";
+  EXPECT_EQ(it.grants()[0].steps, 8);
+  EXPECT_FALSE(it.rebalance({{kA, 2}, {kB, 2}})) << "already balanced";
+  ASSERT_EQ(it.add(kA, 0, chunk(1, 2)), OnPolicyIteration::Verdict::kAccepted);
+  EXPECT_FALSE(it.rebalance({{kA, 2}, {kB, 2}, {kC, 2}})) << "steps arrived: too late";
+  EXPECT_EQ(it.granted(kA) + it.granted(kB), 16);
+}
+
 TEST(OnPolicyIteration, AStalledActorAloneIsGrantedItsRemainderAgain) {
   OnPolicyIteration it(8);
   it.begin({{kA, 2}});

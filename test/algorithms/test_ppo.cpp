@@ -32,7 +32,11 @@ TEST(PpoConfig, ReadsOverridesAndRejectsBadKeys) {
             std::string::npos);
   EXPECT_EQ(error_of("gamma: 1.5\n"),
             "ppo.yaml: gamma: expected a number in [0.000000, 1.000000], got \"1.5\"");
-  EXPECT_EQ(error_of("epochs: 0\n"), "ppo.yaml: epochs: expected an integer >= 1, got \"0\"");
+  EXPECT_EQ(error_of("epochs: 0\n"),
+            "ppo.yaml: epochs: expected an integer in [1, 10000], got \"0\"");
+  // Sizes are capped before anything is allocated.
+  EXPECT_EQ(error_of("hidden: [64, 1000000000]\n"),
+            "ppo.yaml: hidden[1]: expected an integer in [1, 16384], got \"1000000000\"");
   EXPECT_NE(
       error_of("activation: sigmoid\n").find("ppo.yaml: activation: unknown activation 'sigmoid'"),
       std::string::npos);

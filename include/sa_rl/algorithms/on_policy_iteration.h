@@ -71,6 +71,10 @@ class OnPolicyIteration {
   bool revoke(const StreamId& stream, const LiveActors& live);
   // Grants what no grant covers (after revocations while nobody else was live) to `live`.
   bool grant_unassigned(const LiveActors& live);
+  // While nothing has arrived yet: splits all steps over `live` again (an actor joined just
+  // after the version went out). Grants keep their ids and only shrink, so an actor already
+  // collecting stops at its new share. True if grants changed.
+  bool rebalance(const LiveActors& live);
 
   bool complete() const { return steps_ > 0 && received_ == steps_; }
   long steps_per_iteration() const { return steps_; }
