@@ -502,8 +502,10 @@ std::string LearnerNode::save(const std::string& dir) {
 }
 
 void LearnerNode::save_in_background(const std::string& dir) {
-  std::lock_guard<std::mutex> lock(checkpoint_mutex_);
-  // The newest wins: a write still waiting is replaced, never queued behind.
+  // The previous iteration's write must be done first (it is, unless the disk is slower than an
+  // iteration; the wait then shows in checkpoint_seconds): a resume loses at most one iteration.
+  std::unique_lock<std::mutex> lock(checkpoint_mutex_);
+  checkpoint_changed_.wait(lock, [&] { return !pending_checkpoint_ && !checkpoint_writing_; });
   pending_checkpoint_.emplace(dir, capture());
   checkpoint_changed_.notify_all();
 }
