@@ -2,13 +2,13 @@
   <!-- One actor, as a node or as a nodelet; train.launch includes it once per actor. -->
   <arg name="env" default="InvertedPendulum-v2" doc="task name"/>
   <arg name="envs_per_actor" default="4" doc="vectorized env copies"/>
-  <arg name="steps_per_actor" default="1024" doc="env steps per policy version (on-policy)"/>
+  <arg name="steps_per_actor" default="1024" doc="streaming mode: env steps between looks at a newer policy (on-policy actors collect what the learner grants them)"/>
   <arg name="seed" default="0" doc="base seed; the actor uses seed + actor_id"/>
   <arg name="actor_id" default="0" doc="actor index (names the node actor&lt;id&gt;)"/>
   <arg name="attack" default="none" doc="attack applied through the perturb service"/>
   <arg name="eps" default="0.0" doc="attack budget"/>
   <arg name="in_process" default="false" doc="load into the nodelet manager named 'manager'"/>
-  <arg name="mode" default="on_policy" doc="on_policy (exactly steps_per_actor steps per policy version) or streaming"/>
+  <arg name="mode" default="on_policy" doc="on_policy (exactly the steps the learner grants this actor per policy version) or streaming"/>
   <arg name="learner" default="learner" doc="the node that consumes the rollouts: the actor publishes once it is connected"/>
   <arg name="deterministic" default="false" doc="act with the policy's mean (evaluation) instead of sampling"/>
   <arg name="update_filter" default="true" doc="keep updating the observation filter while acting (training); false: frozen"/>
