@@ -23,7 +23,7 @@ import subprocess
 import sys
 import time
 
-from sarl_common import private_master, run_with_deadline, write_atomically
+from sarl_common import package_executable, private_master, run_with_deadline, write_atomically
 
 
 
@@ -108,7 +108,7 @@ class Sweep:
         os.makedirs(d, exist_ok=True)
         path = os.path.join(d, f"critic_eps{sarsa_eps:g}_lambda{lam:g}.json")
         if not (self.args.resume and os.path.isfile(path)):
-            cmd = ["rosrun", "sa_rl", "rs_train", "--checkpoint", self.checkpoint,
+            cmd = [package_executable("rs_train"), "--checkpoint", self.checkpoint,
                    "--env", self.args.env, "--out", path, "--eps", str(sarsa_eps), "--lambda", str(lam),
                    "--iterations", str(self.args.rs_iterations), "--seed", str(self.args.seed)]
             seconds = self.run(cmd, path + ".log")

@@ -42,6 +42,20 @@ def run_with_deadline(cmd, out, seconds):
         raise TimeoutError(f"{cmd[0]} did not finish within {seconds:g} s")
 
 
+def package_executable(name):
+    """The package's executable `name` in the sourced workspace (catkin_find: unlike rosrun it
+    does not also crawl the source tree, where other build trees may hold copies)."""
+    try:
+        found = subprocess.run(["catkin_find", "--libexec", "sa_rl", name], capture_output=True,
+                               text=True, timeout=30).stdout.split()
+    except (OSError, subprocess.TimeoutExpired):
+        found = []
+    for path in found:
+        if os.access(path, os.X_OK):
+            return path
+    raise FileNotFoundError(f"{name}: not found in the sourced workspace (run through ./sarl run)")
+
+
 def free_port():
     """A TCP port nothing listens on now: for a ROS master of our own."""
     s = socket.socket()
