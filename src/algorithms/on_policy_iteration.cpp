@@ -99,17 +99,21 @@ bool OnPolicyIteration::grant_unassigned(const LiveActors& live) {
 }
 
 bool OnPolicyIteration::rebalance(const LiveActors& live) {
-  if (received_ != 0) return false;
-  const auto shares = split_steps(steps_, live);
+  const long outstanding = steps_ - received_;
+  if (outstanding <= 0) return false;
+  const auto shares = split_steps(outstanding, live);
   if (shares.empty()) return false;
-  std::map<StreamId, long> left(shares.begin(), shares.end());
+  // Each stream keeps what it delivered plus its share of what is still to come.
+  std::map<StreamId, long> left;
+  for (const auto& [stream, steps] : allowance_) left[stream] = received(stream);
+  for (const auto& [stream, share] : shares) left[stream] = received(stream) + share;
   bool changed = false;
   for (Grant& g : grants_) {
-    long& share = left[g.stream];  // 0 for a stream no longer live
-    const long steps = std::min(g.steps, share);
+    long& rest = left[g.stream];
+    const long steps = std::min(g.steps, rest);
     changed = changed || steps != g.steps;
     g.steps = steps;
-    share -= steps;
+    rest -= steps;
   }
   allowance_.clear();
   for (const Grant& g : grants_) allowance_[g.stream] += g.steps;

@@ -217,9 +217,8 @@ void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
     actors_[stream] = {static_cast<int>(msg->envs), now, now};
     ROS_INFO("learner: actor %u (epoch %lu, %u env copies) joined; %zu live", stream.actor,
              static_cast<unsigned long>(stream.epoch), msg->envs, actors_.size());
-    // Nothing arrived yet: it shares this version; otherwise it takes what waits for an actor.
-    if (iteration_steps_.rebalance(live_actors()) ||
-        iteration_steps_.grant_unassigned(live_actors())) {
+    // It shares what is still to come of this version (whatever waited for an actor included).
+    if (iteration_steps_.rebalance(live_actors())) {
       ++regrants_this_iteration_;
       publish_policy();
     }

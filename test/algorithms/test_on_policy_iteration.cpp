@@ -137,7 +137,7 @@ TEST(OnPolicyIteration, AGapInTheSequenceEndsASegment) {
   EXPECT_EQ(segments[1].first_sequence, 8u);
 }
 
-TEST(OnPolicyIteration, AnActorJoiningBeforeAnyStepArrivedGetsItsShareAtOnce) {
+TEST(OnPolicyIteration, AnActorThatJoinsGetsItsShareOfWhatIsStillToCome) {
   OnPolicyIteration it(16);
   it.begin({{kA, 2}});
   ASSERT_EQ(it.granted(kA), 16);
@@ -147,9 +147,18 @@ TEST(OnPolicyIteration, AnActorJoiningBeforeAnyStepArrivedGetsItsShareAtOnce) {
   EXPECT_EQ(it.grants()[0].id, 1u) << "A's grant keeps its id and shrinks";
   EXPECT_EQ(it.grants()[0].steps, 8);
   EXPECT_FALSE(it.rebalance({{kA, 2}, {kB, 2}})) << "already balanced";
-  ASSERT_EQ(it.add(kA, 0, chunk(1, 2)), OnPolicyIteration::Verdict::kAccepted);
-  EXPECT_FALSE(it.rebalance({{kA, 2}, {kB, 2}, {kC, 2}})) << "steps arrived: too late";
-  EXPECT_EQ(it.granted(kA) + it.granted(kB), 16);
+  // Later, with steps delivered: what is still to come is split, what arrived stays.
+  ASSERT_EQ(it.add(kA, 0, chunk(2, 2)), OnPolicyIteration::Verdict::kAccepted);
+  EXPECT_TRUE(it.rebalance({{kA, 2}, {kB, 2}, {kC, 2}}));
+  EXPECT_EQ(it.granted(kA) + it.granted(kB) + it.granted(kC), 16);
+  EXPECT_GE(it.granted(kC), 2);
+  EXPECT_GE(it.granted(kA), it.received(kA));
+  for (const Grant& g : it.grants()) EXPECT_EQ(g.steps % 2, 0);
+  ASSERT_EQ(it.add(kC, 0, chunk(it.granted(kC) / 2, 2)), OnPolicyIteration::Verdict::kAccepted);
+  ASSERT_EQ(it.add(kB, 0, chunk(it.granted(kB) / 2, 2)), OnPolicyIteration::Verdict::kAccepted);
+  ASSERT_EQ(it.add(kA, 1, chunk((it.granted(kA) - 4) / 2, 2)),
+            OnPolicyIteration::Verdict::kAccepted);
+  EXPECT_TRUE(it.complete());
 }
 
 TEST(OnPolicyIteration, AStalledActorAloneIsGrantedItsRemainderAgain) {

@@ -71,9 +71,10 @@ class OnPolicyIteration {
   bool revoke(const StreamId& stream, const LiveActors& live);
   // Grants what no grant covers (after revocations while nobody else was live) to `live`.
   bool grant_unassigned(const LiveActors& live);
-  // While nothing has arrived yet: splits all steps over `live` again (an actor joined just
-  // after the version went out). Grants keep their ids and only shrink, so an actor already
-  // collecting stops at its new share. True if grants changed.
+  // An actor joined: the steps still to come are split over `live` again (each stream keeps
+  // what it delivered). Grants keep their ids and only shrink (new ones cover the rest), so an
+  // actor already collecting stops at its new share; a chunk it had on the way beyond that is
+  // refused as over its grant, never counted twice. True if grants changed.
   bool rebalance(const LiveActors& live);
 
   bool complete() const { return steps_ > 0 && received_ == steps_; }

@@ -10,8 +10,8 @@
 // to the live ones (PolicyParams share_*). An actor silent for ~actor_timeout is dead, and one
 // that owes steps but delivers none for ~stall_timeout is stalled: its grant shrinks to what it
 // delivered (those steps are kept) and the rest is granted to the others. A restarted actor
-// (same id, new epoch) replaces its predecessor and is granted steps at the next version, or
-// at once if steps are waiting for someone. Each actor process is its own stream (GAE, reward
+// (same id, new epoch) replaces its predecessor; a joining actor gets its share of what is
+// still to come of the current version at once. Each actor process is its own stream (GAE, reward
 // filter); a gap in its chunk numbers ends a trajectory with a bootstrap; duplicated or
 // replayed chunks are rejected and counted. An actor reporting "failed" stops the training.
 //
