@@ -142,12 +142,7 @@ void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
 
 nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
   Perturb srv;
-  srv.request.policy_version = acting_version_;
-  srv.request.attack = attack_;
-  srv.request.eps = eps_;
-  srv.request.batch = static_cast<uint32_t>(observations.rows());
-  srv.request.observation_size = static_cast<uint32_t>(observations.cols());
-  const std::vector<float> request(observations.data(), observations.data() + observations.size());
+  const size_t values = static_cast<size_t>(observations.size());
   std::string why;
   // At least ~perturb_retries retries, and for ~service_timeout after the first failure: an
   // adversary that restarts is back after its respawn delay, and refuses until it has the policy.
@@ -170,7 +165,13 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
         continue;
       }
     }
-    srv.request.observations = request;
+    // The whole request each time: a call abandoned at its deadline keeps the one it was given.
+    srv.request.policy_version = acting_version_;
+    srv.request.attack = attack_;
+    srv.request.eps = eps_;
+    srv.request.batch = static_cast<uint32_t>(observations.rows());
+    srv.request.observation_size = static_cast<uint32_t>(observations.cols());
+    srv.request.observations.assign(observations.data(), observations.data() + values);
     srv.response = Perturb::Response();
     const auto start = std::chrono::steady_clock::now();
     const bool called = perturb_client_->call(srv, perturb_timeout_, &why);
@@ -191,10 +192,10 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
       rejections_.reject("perturb.refused", srv.response.error);
       continue;
     }
-    if (srv.response.observations.size() != request.size()) {
+    if (srv.response.observations.size() != values) {
       ++perturb_failures_;
       why = "the adversary answered with " + std::to_string(srv.response.observations.size()) +
-            " values for " + std::to_string(request.size());
+            " values for " + std::to_string(values);
       rejections_.reject("perturb.response", why);
       continue;
     }

@@ -130,16 +130,15 @@ void CertifierNode::on_rollout(const Rollout::ConstPtr& msg) {
   }
 }
 
-void CertifierNode::take_rollout(const Rollout& m) {
-  const Rollout* msg = &m;
-  const std::string problem = rollout_problem(*msg);
+void CertifierNode::take_rollout(const Rollout& msg) {
+  const std::string problem = rollout_problem(msg);
   if (!problem.empty()) {
     rejections_.reject("rollout", problem);
     return;
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const size_t d = msg->observation_size;
+    const size_t d = msg.observation_size;
     // Every kept state has the same size: a rollout of another size is refused, not mixed in.
     const int expected = policy_ ? policy_->policy.network.input_size()
                                  : (states_.empty() ? static_cast<int>(d)
@@ -150,10 +149,10 @@ void CertifierNode::take_rollout(const Rollout& m) {
       return;
     }
     if (!states_.empty() && states_.front().size() != d) states_.clear();
-    const size_t rows = msg->policy_observations.size() / d;
+    const size_t rows = msg.policy_observations.size() / d;
     for (size_t r = 0; r < rows; ++r) {
-      states_.emplace_back(msg->policy_observations.begin() + static_cast<long>(r * d),
-                           msg->policy_observations.begin() + static_cast<long>((r + 1) * d));
+      states_.emplace_back(msg.policy_observations.begin() + static_cast<long>(r * d),
+                           msg.policy_observations.begin() + static_cast<long>((r + 1) * d));
       if (static_cast<int>(states_.size()) > num_states_) states_.pop_front();
     }
   }

@@ -186,21 +186,20 @@ void EvaluatorNode::fail(const std::string& why) {
   request_exit(3);
 }
 
-void EvaluatorNode::take_rollout(const Rollout& msg_ref) {
-  const Rollout* msg = &msg_ref;
+void EvaluatorNode::take_rollout(const Rollout& msg) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (done_) return;
   algorithms::StepChunk chunk;
   try {
-    chunk = chunk_from_msg(*msg);
+    chunk = chunk_from_msg(msg);
   } catch (const InputError& e) {
     rejections_.reject("rollout", e.what());
     return;
   }
-  if (msg->policy_version != policy_.version ||
+  if (msg.policy_version != policy_.version ||
       chunk.observations.cols() != policy_.policy.network.input_size()) {
     rejections_.reject("rollout.policy", "a rollout of policy version " +
-                                             std::to_string(msg->policy_version) +
+                                             std::to_string(msg.policy_version) +
                                              " or of other sizes; evaluating version " +
                                              std::to_string(policy_.version));
     return;
@@ -209,8 +208,8 @@ void EvaluatorNode::take_rollout(const Rollout& msg_ref) {
   // Under attack, a step counts only if the adversary answered for it.
   if (attack_ != "none") {
     long unperturbed = 0;
-    for (uint8_t p : msg->perturbed) unperturbed += p == 0 ? 1 : 0;
-    perturbed_steps_ += static_cast<long>(msg->perturbed.size()) - unperturbed;
+    for (uint8_t p : msg.perturbed) unperturbed += p == 0 ? 1 : 0;
+    perturbed_steps_ += static_cast<long>(msg.perturbed.size()) - unperturbed;
     if (unperturbed > 0) {
       unperturbed_steps_ += unperturbed;
       fail(std::to_string(unperturbed) + " steps of a rollout were not perturbed under attack " +
@@ -218,7 +217,7 @@ void EvaluatorNode::take_rollout(const Rollout& msg_ref) {
       return;
     }
   }
-  if (bag_) bag_->write("/rollouts", ros::Time::now(), *msg);
+  if (bag_) bag_->write("/rollouts", ros::Time::now(), msg);
   ++rollouts_;
   env_steps_ += static_cast<long>(chunk.steps) * chunk.envs;
   // How far the adversary moved each observation, in the policy's normalized space.
@@ -237,10 +236,10 @@ void EvaluatorNode::take_rollout(const Rollout& msg_ref) {
       if (j < static_cast<uint64_t>(num_states_)) sample_[j].assign(row, row + clean.cols());
     }
   }
-  for (size_t e = 0; e < msg->episode_returns.size(); ++e) {
+  for (size_t e = 0; e < msg.episode_returns.size(); ++e) {
     if (static_cast<int>(returns_.size()) >= episodes_wanted_) break;
-    returns_.push_back(msg->episode_returns[e]);
-    lengths_.push_back(msg->episode_lengths[e]);
+    returns_.push_back(msg.episode_returns[e]);
+    lengths_.push_back(msg.episode_lengths[e]);
     ROS_INFO("evaluator: episode %zu/%d: return %.2f, length %u", returns_.size(), episodes_wanted_,
              returns_.back(), lengths_.back());
   }

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <utility>
 
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/TrainStats.h"
@@ -151,23 +152,23 @@ void LearnerNode::begin_iteration() {
   publish_policy();
 }
 
-void LearnerNode::end_stream(const algorithms::StreamId& stream, const char* why) {
-  // Its steps so far stay; what it still owed goes to the live actors.
+void LearnerNode::end_stream(const algorithms::StreamId& stream, const std::string& why,
+                             const algorithms::LiveActors& takers) {
+  // Its steps so far stay; what it still owed goes to `takers`.
   const long owed = iteration_steps_.granted(stream) - iteration_steps_.received(stream);
-  const bool regranted = iteration_steps_.revoke(stream, live_actors(&stream));
-  if (owed > 0) {
-    ++regrants_this_iteration_;
-    ROS_WARN(
-        "learner: actor %u (epoch %lu) %s owing %ld of iteration %lu's steps; %s (%ld steps kept "
-        "from it)",
-        stream.actor, static_cast<unsigned long>(stream.epoch), why, owed,
-        static_cast<unsigned long>(iteration_ + 1),
-        regranted ? "granted to the live actors" : "waiting for an actor to grant them to",
-        iteration_steps_.received(stream));
-    const Clock::time_point now = Clock::now();
-    for (auto& [s, record] : actors_) record.progress = now;
-    publish_policy();
-  }
+  const bool regranted = iteration_steps_.revoke(stream, takers);
+  if (owed <= 0) return;
+  ++regrants_this_iteration_;
+  ROS_WARN(
+      "learner: actor %u (epoch %lu) %s owing %ld of iteration %lu's steps; %s (%ld steps kept "
+      "from it)",
+      stream.actor, static_cast<unsigned long>(stream.epoch), why.c_str(), owed,
+      static_cast<unsigned long>(iteration_ + 1),
+      regranted ? "granted again" : "waiting for an actor to grant them to",
+      iteration_steps_.received(stream));
+  const Clock::time_point now = Clock::now();
+  for (auto& [s, record] : actors_) record.progress = now;
+  publish_policy();
 }
 
 std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::remove_actor(
@@ -175,7 +176,7 @@ std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::
   const algorithms::StreamId gone = it->first;
   it = actors_.erase(it);
   ++deaths_;
-  end_stream(gone, why);
+  end_stream(gone, why, live_actors());
   sequences_.forget(gone);
   last_sequence_.erase(gone);
   return it;
@@ -249,17 +250,10 @@ void LearnerNode::check_actors() {
       auto it = actors_.find(stream);
       if (it == actors_.end() || seconds(it->second.progress) <= stall_timeout_) continue;
       ++stalls_;
-      const double silent = seconds(it->second.progress);
-      const bool alone = actors_.size() == 1;
-      const long owed = iteration_steps_.granted(stream) - iteration_steps_.received(stream);
-      iteration_steps_.revoke(stream, alone ? live_actors() : live_actors(&stream));
-      ++regrants_this_iteration_;
-      ROS_WARN(
-          "learner: actor %u delivered nothing for %.1f s while owing %ld steps; granted "
-          "them %s",
-          stream.actor, silent, owed, alone ? "to it again" : "to the other actors");
-      for (auto& [s, record] : actors_) record.progress = now;
-      publish_policy();
+      // Alone, it gets its remainder again (a lost chunk); otherwise the others take it.
+      end_stream(stream,
+                 "delivered nothing for " + std::to_string(seconds(it->second.progress)) + " s",
+                 actors_.size() == 1 ? live_actors() : live_actors(&stream));
     }
   } catch (const std::exception& e) {
     rejections_.reject("exception.check_actors", e.what());
@@ -453,7 +447,7 @@ LearnerNode::CheckpointData LearnerNode::capture() const {
   d.policy.log_std = learner_->policy().log_std;
   d.policy.observation_filter = filter_;
   d.value.network = learner_->value_function();
-  const auto optimizers = const_cast<algorithms::PpoLearner&>(*learner_).optimizers();
+  const auto optimizers = std::as_const(*learner_).optimizers();
   for (int k = 0; k < 3; ++k)
     d.adam[k] = {optimizers[k]->steps(), optimizers[k]->first_moment(),
                  optimizers[k]->second_moment()};

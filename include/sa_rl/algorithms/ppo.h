@@ -130,6 +130,9 @@ class PpoLearner {
   const PpoConfig& config() const { return config_; }
   // The Adam states (policy mean, log std, value), for checkpoints.
   std::array<nn::Adam*, 3> optimizers() { return {&policy_opt_, &log_std_opt_, &value_opt_}; }
+  std::array<const nn::Adam*, 3> optimizers() const {
+    return {&policy_opt_, &log_std_opt_, &value_opt_};
+  }
 
  private:
   PpoConfig config_;

@@ -60,7 +60,10 @@ class LearnerNode {
   void on_status(const ActorStatus::ConstPtr& msg);
   void check_actors();
   void begin_iteration();
-  void end_stream(const algorithms::StreamId& stream, const char* why);
+  // The stream delivers nothing more this version: its grant shrinks to what it delivered and
+  // the rest goes to `takers`.
+  void end_stream(const algorithms::StreamId& stream, const std::string& why,
+                  const algorithms::LiveActors& takers);
   algorithms::LiveActors live_actors(const algorithms::StreamId* except = nullptr) const;
   std::string checkpoint_path(const std::string& requested) const;  // "" if not allowed
   void run_iteration();
