@@ -49,10 +49,14 @@ catkin_package(
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
   src/algorithms/checkpoint.cpp
+  src/algorithms/ddpg.cpp
+  src/algorithms/exploration.cpp
   src/algorithms/gae.cpp
   src/algorithms/minibatches.cpp
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
+  src/algorithms/rate_limiter.cpp
+  src/algorithms/replay_buffer.cpp
   src/algorithms/robust_sarsa.cpp
   src/attacks/attack.cpp
   src/attacks/ball_search.cpp
@@ -162,11 +166,15 @@ if(CATKIN_ENABLE_TESTING)
 
   foreach(t
       algorithms/test_checkpoint
+      algorithms/test_ddpg
+      algorithms/test_exploration
       algorithms/test_gae
       algorithms/test_on_policy_iteration
       attacks/test_attack
       attacks/test_ball_search
       algorithms/test_ppo
+      algorithms/test_rate_limiter
+      algorithms/test_replay_buffer
       algorithms/test_robust_sarsa
       common/test_atomic_file
       common/test_cli

@@ -20,25 +20,6 @@ using nn::Matrix;
 using nn::Tape;
 using nn::Var;
 
-namespace {
-
-// The value among `choices` that the node names; otherwise fails with "expected a, b or c".
-template <typename E>
-E one_of(const ConfigNode& v, std::initializer_list<std::pair<const char*, E>> choices) {
-  const std::string name = v.as_string();
-  std::string names;
-  size_t i = 0;
-  for (const auto& [n, e] : choices) {
-    if (name == n) return e;
-    if (i > 0) names += i + 1 == choices.size() ? " or " : ", ";
-    names += n;
-    ++i;
-  }
-  v.fail("expected " + names + ", got " + v.repr());
-}
-
-}  // namespace
-
 PpoConfig PpoConfig::from_config(const ConfigNode& node) {
   PpoConfig c;
   const std::vector<std::string> allowed = {"steps_per_iteration",
@@ -67,21 +48,10 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
                                             "sgld_beta",
                                             "convex_inner",
                                             "robust_detach_log_std"};
-  // Capped, so that a config cannot ask for more memory than the machine has.
   auto positive_int = [](const ConfigNode& n, int max_value = 1 << 24) {
-    const int v = n.as_int();
-    if (v < 1 || v > max_value)
-      n.fail("expected an integer in [1, " + std::to_string(max_value) + "], got " + n.repr());
-    return v;
+    return int_in_range(n, 1, max_value);
   };
-  auto in_range = [](const ConfigNode& n, double lo, double hi, bool open_lo) {
-    const double v = n.as_double();
-    if (!(open_lo ? v > lo : v >= lo) || !(v <= hi)) {
-      n.fail("expected a number in " + std::string(open_lo ? "(" : "[") + std::to_string(lo) +
-             ", " + std::to_string(hi) + "], got " + n.repr());
-    }
-    return v;
-  };
+  auto in_range = number_in_range;
   for (const std::string& key : node.as_map().keys()) {
     const ConfigNode v = node[key];
     if (key == "steps_per_iteration")
@@ -146,11 +116,8 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
     else if (key == "convex_inner")
       c.convex_inner = one_of<bounds::Method>(
           v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
-    else {
-      std::string names;
-      for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
-      v.fail("unknown key (allowed: " + names + ")");
-    }
+    else
+      fail_unknown_key(v, allowed);
   }
   if (c.steps_per_iteration < c.minibatches) {
     node["minibatches"].fail("expected at most steps_per_iteration (" +

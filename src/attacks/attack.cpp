@@ -24,10 +24,13 @@ class NoAttack : public Attack {
 class RandomAttack : public Attack {
  public:
   const std::string& name() const override { return name_; }
-  nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim&, Rng& rng) const override {
+  nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim& v, Rng& rng) const override {
+    check_ball_scale(v.eps_scale, obs.cols());
     nn::Matrix out = obs;
-    for (Eigen::Index i = 0; i < out.size(); ++i)
-      out.data()[i] += static_cast<float>(rng.uniform(-eps, eps));
+    for (Eigen::Index i = 0; i < out.size(); ++i) {
+      const double r = v.eps_scale.empty() ? eps : eps * v.eps_scale[i % obs.cols()];
+      out.data()[i] += static_cast<float>(rng.uniform(-r, r));
+    }
     return out;
   }
 
@@ -35,7 +38,9 @@ class RandomAttack : public Attack {
   std::string name_ = "random";
 };
 
+// The network mapping states to actions (the deterministic actor, or the Gaussian mean).
 const nn::Network& need_policy(const Victim& v, const std::string& attack) {
+  if (v.actor != nullptr) return *v.actor;
   if (v.policy_mean == nullptr ||
       static_cast<int>(v.log_std.size()) != v.policy_mean->output_size())
     throw InputError("attack " + attack + " needs the Gaussian policy under attack");
@@ -57,21 +62,27 @@ const nn::Network& need_rs_critic(const Victim& v, const std::string& attack) {
 class SearchAttack : public Attack {
  public:
   using MakeObjective = std::function<BallObjective(const nn::Matrix&, const Victim&)>;
-  SearchAttack(std::string name, SgldOptions search, MakeObjective make)
-      : name_(std::move(name)), search_(search), make_(std::move(make)) {}
+  SearchAttack(std::string name, const AttackOptions& options, MakeObjective make)
+      : name_(std::move(name)),
+        search_(options.search),
+        deterministic_search_(options.deterministic_search),
+        make_(std::move(make)) {}
   const std::string& name() const override { return name_; }
   nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim& victim,
                      Rng& rng) const override {
-    return maximize_in_ball(obs, eps, make_(obs, victim), search_, rng, victim.clip);
+    return maximize_in_ball(obs, eps, make_(obs, victim),
+                            victim.actor != nullptr ? deterministic_search_ : search_, rng,
+                            victim.clip, victim.eps_scale);
   }
 
  private:
   std::string name_;
-  SgldOptions search_;
+  SgldOptions search_, deterministic_search_;
   MakeObjective make_;
 };
 
 BallObjective mad_objective(const nn::Matrix& obs, const Victim& v, const std::string& name) {
+  if (v.actor != nullptr) return action_divergence(*v.actor, v.actor->predict(obs), v.action_scale);
   const nn::Network& mean = need_policy(v, name);
   return gaussian_mean_divergence(mean, mean.predict(obs), v.log_std);
 }
@@ -83,10 +94,15 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
       {"none", [](const AttackOptions&) { return std::make_unique<NoAttack>(); }},
       {"random", [](const AttackOptions&) { return std::make_unique<RandomAttack>(); }},
       // Algorithm 2 on V (the reference's critic attack for PPO): the state of lowest value.
+      // On a deterministic policy: the agent's own Q(s, mu(s')) at the true state.
       {"critic",
        [](const AttackOptions& o) {
          return std::make_unique<SearchAttack>(
-             "critic", o.search, [](const nn::Matrix&, const Victim& v) {
+             "critic", o, [](const nn::Matrix& obs, const Victim& v) {
+               if (v.actor != nullptr) {
+                 if (v.q == nullptr) throw InputError("attack critic needs the agent's critic Q");
+                 return negative_q_of_policy(*v.q, *v.actor, obs);
+               }
                if (v.value == nullptr) throw InputError("attack critic needs the value network");
                return negative_value(*v.value);
              });
@@ -95,24 +111,23 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
       {"mad",
        [](const AttackOptions& o) {
          return std::make_unique<SearchAttack>(
-             "mad", o.search,
+             "mad", o,
              [](const nn::Matrix& obs, const Victim& v) { return mad_objective(obs, v, "mad"); });
        }},
       // Algorithm 2 on the Robust Sarsa critic: min over s' of Q_RS(s, pi(s')).
       {"rs",
        [](const AttackOptions& o) {
-         return std::make_unique<SearchAttack>(
-             "rs", o.search, [](const nn::Matrix& obs, const Victim& v) {
-               const nn::Network& q = need_rs_critic(v, "rs");  // says how to train one
-               return negative_q_of_policy(q, need_policy(v, "rs"), obs);
-             });
+         return std::make_unique<SearchAttack>("rs", o, [](const nn::Matrix& obs, const Victim& v) {
+           const nn::Network& q = need_rs_critic(v, "rs");  // says how to train one
+           return negative_q_of_policy(q, need_policy(v, "rs"), obs);
+         });
        }},
       // Section D.4: alpha * Q_RS(s, pi(s')) + (1 - alpha) * L_MAD(s'), minimized.
       {"rs_mad",
        [](const AttackOptions& o) {
          const double alpha = o.rs_mad_alpha;
          return std::make_unique<SearchAttack>(
-             "rs_mad", o.search, [alpha](const nn::Matrix& obs, const Victim& v) {
+             "rs_mad", o, [alpha](const nn::Matrix& obs, const Victim& v) {
                const nn::Network& q = need_rs_critic(v, "rs_mad");
                return blend(negative_q_of_policy(q, need_policy(v, "rs_mad"), obs),
                             mad_objective(obs, v, "rs_mad"), alpha);
@@ -140,7 +155,8 @@ bool is_attack_name(const std::string& name) {
 std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions& options) {
   if (!(options.rs_mad_alpha >= 0 && options.rs_mad_alpha <= 1))
     throw InputError("rs_mad_alpha: expected a number in [0, 1]");
-  if (options.search.steps < 1) throw InputError("attack steps: expected an integer >= 1");
+  if (options.search.steps < 1 || options.deterministic_search.steps < 1)
+    throw InputError("attack steps: expected an integer >= 1");
   for (const auto& e : registry()) {
     if (e.first == name) return e.second(options);
   }
@@ -152,13 +168,15 @@ std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions
 BudgetedPerturbation perturb_within_budget(const Attack& attack, const nn::Matrix& obs, double eps,
                                            const Victim& victim, Rng& rng) {
   if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
+  check_ball_scale(victim.eps_scale, obs.cols());
   BudgetedPerturbation out;
   out.observations = attack.perturb(obs, eps, victim, rng);
   if (out.observations.rows() != obs.rows() || out.observations.cols() != obs.cols()) {
     throw std::logic_error("attack " + attack.name() + " changed the batch shape");
   }
-  const float e = static_cast<float>(eps);
   for (Eigen::Index i = 0; i < obs.size(); ++i) {
+    const float e =
+        static_cast<float>(victim.eps_scale.empty() ? eps : eps * victim.eps_scale[i % obs.cols()]);
     const float lo = obs.data()[i] - e, hi = obs.data()[i] + e;
     float& v = out.observations.data()[i];
     if (!(v >= lo && v <= hi)) {

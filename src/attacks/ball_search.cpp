@@ -11,27 +11,61 @@ using nn::Matrix;
 using nn::Tape;
 using nn::Var;
 
+void check_ball_scale(const BallScale& scale, Eigen::Index dim) {
+  if (scale.empty()) return;
+  if (static_cast<Eigen::Index>(scale.size()) != dim) {
+    throw InputError("ball scale: " + std::to_string(scale.size()) + " entries for " +
+                     std::to_string(dim) + " observation dimensions");
+  }
+  for (float v : scale) {
+    if (!(v >= 0) || !std::isfinite(v))
+      throw InputError("ball scale: expected finite entries >= 0");
+  }
+}
+
 Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& objective,
                         const SgldOptions& options, Rng& rng,
-                        std::optional<std::pair<float, float>> clip) {
+                        std::optional<std::pair<float, float>> clip, const BallScale& scale) {
   if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
   if (options.steps < 0) throw InputError("steps: expected an integer >= 0");
+  check_ball_scale(scale, center.cols());
   Matrix s = center;
   if (eps == 0 || options.steps == 0) return s;
   const double step = options.step_size > 0 ? options.step_size : eps / options.steps;
-  const double noise = std::sqrt(2.0 / step) * options.beta;
-  const float e = static_cast<float>(eps);
+  const Eigen::Index dim = center.cols();
+  // Radius and step of entry i (row-major: column i % dim).
+  auto unit = [&](Eigen::Index i) { return scale.empty() ? 1.0 : double(scale[i % dim]); };
+  auto project = [&](Eigen::Index i) {
+    const float r = static_cast<float>(eps * unit(i));
+    const float c = center.data()[i];
+    float& v = s.data()[i];
+    v = std::min(std::max(v, c - r), c + r);
+    if (clip) v = std::min(std::max(v, clip->first), clip->second);
+  };
+  if (options.start != SgldOptions::Start::kCenter) {
+    for (Eigen::Index i = 0; i < s.size(); ++i) {
+      const double h = step * unit(i);
+      s.data()[i] += static_cast<float>(options.start == SgldOptions::Start::kUniformStep
+                                            ? rng.uniform(-h, h)
+                                            : (rng.normal() > 0 ? h : -h));
+      project(i);
+    }
+  }
   Matrix grad(s.rows(), s.cols());
   for (int k = 0; k < options.steps; ++k) {
     grad.setZero();
     objective(s, &grad);
     for (Eigen::Index i = 0; i < s.size(); ++i) {
-      const double g = grad.data()[i] + noise * rng.normal();
-      float& v = s.data()[i];
-      v += static_cast<float>(g > 0 ? step : (g < 0 ? -step : 0.0));
-      const float c = center.data()[i];
-      v = std::min(std::max(v, c - e), c + e);
-      if (clip) v = std::min(std::max(v, clip->first), clip->second);
+      const double h = step * unit(i);
+      double noise = 0;
+      if (options.beta > 0 && h > 0) {
+        noise = options.noise == SgldOptions::Noise::kConstant
+                    ? std::sqrt(2.0 / h) * options.beta
+                    : std::sqrt(2.0 * h) * options.beta / (k + 2);
+      }
+      const double g = grad.data()[i] + (noise > 0 ? noise * rng.normal() : 0.0);
+      s.data()[i] += static_cast<float>(g > 0 ? h : (g < 0 ? -h : 0.0));
+      project(i);
     }
   }
   return s;
@@ -89,6 +123,30 @@ BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean
   return [&q, &mean, states = std::move(states)](const Matrix& s, Matrix* grad) {
     return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
       return -q.forward(t, nn::concat_cols(t.constant(states), mean.forward(t, x)));
+    });
+  };
+}
+
+BallObjective action_divergence(const nn::Network& actor, Matrix clean_actions,
+                                std::vector<float> action_scale) {
+  if (clean_actions.cols() != actor.output_size() ||
+      (!action_scale.empty() && static_cast<int>(action_scale.size()) != actor.output_size())) {
+    throw InputError(
+        "action_divergence: the actions or the action scale do not match the actor's " +
+        std::to_string(actor.output_size()) + " outputs");
+  }
+  Matrix weight(1, actor.output_size());
+  for (int j = 0; j < actor.output_size(); ++j) {
+    const float sd = action_scale.empty() ? 1.0f : action_scale[static_cast<size_t>(j)];
+    if (!(sd > 0)) throw InputError("action_divergence: action scale entries must be > 0");
+    weight(0, j) = 1.0f / (sd * sd * static_cast<float>(actor.output_size()));
+  }
+  return [&actor, clean_actions = std::move(clean_actions), weight](const Matrix& s, Matrix* grad) {
+    if (s.rows() != clean_actions.rows())
+      throw std::invalid_argument("action_divergence: batch size changed");
+    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
+      Var<float> d = actor.forward(t, x) - t.constant(clean_actions);
+      return nn::row_sum(nn::square(d) * t.constant(weight.replicate(s.rows(), 1)));
     });
   };
 }

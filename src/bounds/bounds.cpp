@@ -361,8 +361,9 @@ struct Interval {
 template <typename T>
 class Propagator {
  public:
+  // head_as_identity: the last layer's activation is left out (monotone_head_bounds).
   Propagator(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box,
-             std::vector<T>* grad)
+             std::vector<T>* grad, bool head_as_identity = false)
       : tape_(tape), batch_(box.lower.rows()) {
     if (box.lower.cols() != net.input_size() || box.upper.rows() != box.lower.rows() ||
         box.upper.cols() != box.lower.cols()) {
@@ -401,6 +402,7 @@ class Propagator {
       a.b_col = nn::reshape(a.b, a.b.cols(), 1);
       layers_.push_back(a);
     }
+    if (head_as_identity && !layers_.empty()) layers_.back().act = Activation::kIdentity;
   }
 
   int num_layers() const { return static_cast<int>(layers_.size()); }
@@ -603,6 +605,17 @@ OutputBounds<T> in_chunks(Tape<T>& tape, const InputBox<T>& box, const Specifica
   return {tape.constant(std::move(lower)), tape.constant(std::move(upper))};
 }
 
+// beta * IBP + (1 - beta) * inner; IBP's intermediate bounds are shared with CROWN-IBP.
+template <typename T>
+OutputBounds<T> mix(Propagator<T>& p, T beta, Method inner, const Specification<T>* spec) {
+  const OutputBounds<T> ibp = p.ibp_output(spec);
+  if (beta == 1) return ibp;
+  const OutputBounds<T> other = bounds_by(p, inner, spec);
+  if (beta == 0) return other;
+  return OutputBounds<T>{ibp.lower * beta + other.lower * (T(1) - beta),
+                         ibp.upper * beta + other.upper * (T(1) - beta)};
+}
+
 }  // namespace
 
 template <typename T>
@@ -628,13 +641,29 @@ OutputBounds<T> mixed_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const In
   return in_chunks(tape, box, spec,
                    [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
                      Propagator<T> p(t, net, b, grad);
-                     const OutputBounds<T> ibp = p.ibp_output(s);
-                     if (beta == 1) return ibp;
-                     const OutputBounds<T> other = bounds_by(p, inner, s);
-                     if (beta == 0) return other;
-                     return OutputBounds<T>{ibp.lower * beta + other.lower * (T(1) - beta),
-                                            ibp.upper * beta + other.upper * (T(1) - beta)};
+                     return mix(p, beta, inner, s);
                    });
+}
+
+template <typename T>
+OutputBounds<T> monotone_head_bounds(Tape<T>& tape, const BasicNetwork<T>& net,
+                                     const InputBox<T>& box, NonDeducedT<T> beta, Method inner,
+                                     NonDeducedT<std::vector<T>>* grad) {
+  if (!(beta >= 0 && beta <= 1))
+    throw std::invalid_argument("monotone_head_bounds: beta must be in [0, 1]");
+  if (inner == Method::kIbp)
+    throw std::invalid_argument("monotone_head_bounds: inner must be crown or crown-ibp");
+  if (net.layers().empty()) throw std::invalid_argument("monotone_head_bounds: empty network");
+  const Activation head = net.layers().back().activation;
+  if (head != Activation::kTanh && head != Activation::kRelu && head != Activation::kIdentity)
+    throw std::invalid_argument("monotone_head_bounds: the last activation is not monotone");
+  const Specification<T>* none = nullptr;
+  const OutputBounds<T> pre =
+      in_chunks(tape, box, none, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>*) {
+        Propagator<T> p(t, net, b, grad, true);
+        return mix(p, beta, inner, none);
+      });
+  return {nn::activate(pre.lower, head), nn::activate(pre.upper, head)};
 }
 
 #define SA_RL_INSTANTIATE_BOUNDS(T)                                                                \
@@ -643,6 +672,8 @@ OutputBounds<T> mixed_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const In
   template InputBox<T> linf_box(const MatrixT<T>&, T, std::optional<std::pair<T, T>>);             \
   template OutputBounds<T> compute_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, \
                                              Method, const Specification<T>*, std::vector<T>*);    \
+  template OutputBounds<T> monotone_head_bounds<T>(                                                \
+      Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, T, Method, std::vector<T>*);           \
   template OutputBounds<T> mixed_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&,   \
                                            T, Method, const Specification<T>*, std::vector<T>*);
 

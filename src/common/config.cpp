@@ -104,4 +104,32 @@ ConfigNode ConfigNode::as_map() const {
   return *this;
 }
 
+int int_in_range(const ConfigNode& node, int lo, int hi) {
+  return static_cast<int>(int64_in_range(node, lo, hi));
+}
+
+int64_t int64_in_range(const ConfigNode& node, int64_t lo, int64_t hi) {
+  const double v = node.as_double();
+  if (!(v >= static_cast<double>(lo) && v <= static_cast<double>(hi)) || v != std::floor(v)) {
+    node.fail("expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+              "], got " + node.repr());
+  }
+  return static_cast<int64_t>(v);
+}
+
+double number_in_range(const ConfigNode& node, double lo, double hi, bool open_lo) {
+  const double v = node.as_double();
+  if (!(open_lo ? v > lo : v >= lo) || !(v <= hi)) {
+    node.fail("expected a number in " + std::string(open_lo ? "(" : "[") + std::to_string(lo) +
+              ", " + std::to_string(hi) + "], got " + node.repr());
+  }
+  return v;
+}
+
+void fail_unknown_key(const ConfigNode& value, const std::vector<std::string>& allowed) {
+  std::string names;
+  for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
+  value.fail("unknown key (allowed: " + names + ")");
+}
+
 }  // namespace sa_rl

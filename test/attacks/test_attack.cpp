@@ -57,6 +57,59 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
   }
 }
 
+// The SA-DDPG reference's attacks on a deterministic actor: each stays in the box scaled by the
+// per-dimension state std (a zero-std dimension is never moved), reaches its faces, and the
+// gradient attacks do worse to their objective than the random one does.
+TEST(Attacks, DeterministicPolicyAttacksStayInTheScaledBallAndUseIt) {
+  Rng init(5);
+  nn::Network actor =
+      nn::Network::mlp(11, {16, 16}, 3, nn::Activation::kRelu, nn::Activation::kTanh);
+  actor.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  nn::Network q = nn::Network::mlp(14, {16}, 1, nn::Activation::kRelu, nn::Activation::kIdentity);
+  q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  nn::Network rs = q;
+  rs.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  Victim victim;
+  victim.actor = &actor;
+  victim.q = &q;
+  victim.rs_critic = &rs;
+  victim.action_scale = {0.5f, 1.0f, 2.0f};
+  victim.eps_scale = {0.1f, 1.0f, 3.0f, 0.0f, 0.5f, 1.0f, 1.0f, 2.0f, 0.2f, 1.0f, 0.7f};
+  Rng rng(6);
+  const nn::Matrix x = nn::Matrix::Random(64, 11) * 2.0f;
+  const double eps = 0.2;
+  auto objective = [&](const std::string& name, const nn::Matrix& s) {
+    Victim v = victim;
+    if (name == "critic") return negative_q_of_policy(q, actor, x)(s, nullptr).sum();
+    if (name == "rs") return negative_q_of_policy(rs, actor, x)(s, nullptr).sum();
+    return action_divergence(actor, actor.predict(x), v.action_scale)(s, nullptr).sum();
+  };
+  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad"}) {
+    const BudgetedPerturbation p = perturb_within_budget(*make_attack(name), x, eps, victim, rng);
+    EXPECT_EQ(p.out_of_budget, 0) << name;
+    double reach = 0;
+    for (Eigen::Index r = 0; r < x.rows(); ++r) {
+      for (Eigen::Index j = 0; j < x.cols(); ++j) {
+        const double d = std::abs(p.observations(r, j) - x(r, j));
+        const double radius = eps * victim.eps_scale[static_cast<size_t>(j)];
+        EXPECT_LE(d, radius * (1 + 1e-5) + 1e-7) << name << " dim " << j;
+        if (radius > 0) reach = std::max(reach, d / radius);
+      }
+    }
+    EXPECT_GT(reach, 0.9) << name << " does use the ball";
+    if (name == "critic" || name == "mad" || name == "rs") {
+      const nn::Matrix random =
+          perturb_within_budget(*make_attack("random"), x, eps, victim, rng).observations;
+      EXPECT_GT(objective(name, p.observations), objective(name, random)) << name;
+      EXPECT_GT(objective(name, p.observations), objective(name, x)) << name;
+    }
+  }
+  victim.q = nullptr;
+  EXPECT_THROW(perturb_within_budget(*make_attack("critic"), x, eps, victim, rng), InputError);
+  victim.eps_scale = {1.0f};
+  EXPECT_THROW(perturb_within_budget(*make_attack("random"), x, eps, victim, rng), InputError);
+}
+
 TEST(Attacks, OutOfBudgetOutputIsProjectedAndCounted) {
   Rng rng(2);
   const nn::Matrix x = nn::Matrix::Random(4, 3);

@@ -4,6 +4,7 @@
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/attacks/ball_search.h"
+#include "sa_rl/common/error.h"
 #include "sa_rl/nn/network_json.h"
 
 namespace sa_rl::attacks {
@@ -54,6 +55,64 @@ TEST(BallSearch, ReachesTheCornerOfALinearObjective) {
       maximize_in_ball(s, 0.2, linear, SgldOptions{}, rng, std::make_pair(-0.1f, 0.1f));
   EXPECT_LE(clipped.maxCoeff(), 0.1f);
   EXPECT_GE(clipped.minCoeff(), -0.1f);
+}
+
+// A per-dimension scale stretches the ball and the steps; the reference DDPG starts (a random
+// corner of one step, uniform within one step) stay inside it.
+TEST(BallSearch, ScaledBallAndTheReferenceStarts) {
+  const nn::Matrix w = (nn::Matrix(1, 3) << 1.0f, -2.0f, 0.5f).finished();
+  const BallObjective linear = [&](const nn::Matrix& s, nn::Matrix* grad) {
+    if (grad != nullptr) *grad = w.replicate(s.rows(), 1);
+    return nn::Matrix(s * w.transpose());
+  };
+  const nn::Matrix s = random_states(7, 3, 11);
+  const BallScale scale = {2.0f, 0.0f, 0.5f};
+  for (auto start : {SgldOptions::Start::kCenter, SgldOptions::Start::kUniformStep,
+                     SgldOptions::Start::kSignStep}) {
+    SgldOptions o;
+    o.steps = 6;  // from as far as one step back: 6 steps of eps / 5 reach the face
+    o.step_size = 0.02;
+    o.start = start;
+    o.noise = SgldOptions::Noise::kDecaying;
+    Rng rng(12);
+    const nn::Matrix best = maximize_in_ball(s, 0.1, linear, o, rng, std::nullopt, scale);
+    for (Eigen::Index r = 0; r < s.rows(); ++r) {
+      EXPECT_NEAR(best(r, 0), s(r, 0) + 0.2f, 1e-5f);  // the corner of the stretched face
+      EXPECT_EQ(best(r, 1), s(r, 1));                  // scale 0: never moved
+      EXPECT_NEAR(best(r, 2), s(r, 2) + 0.05f, 1e-5f);
+    }
+  }
+  // One step from the starts alone: within one (scaled) step of s, and random.
+  SgldOptions none;
+  none.steps = 1;
+  none.start = SgldOptions::Start::kSignStep;
+  const BallObjective flat = [](const nn::Matrix& x, nn::Matrix* grad) {
+    if (grad != nullptr) grad->setZero();
+    return nn::Matrix(nn::Matrix::Zero(x.rows(), 1));
+  };
+  none.beta = 0;
+  Rng rng(13);
+  const nn::Matrix corner = maximize_in_ball(s, 0.1, flat, none, rng, std::nullopt, scale);
+  EXPECT_NEAR((corner - s).col(0).cwiseAbs().minCoeff(), 0.2f, 1e-5f);  // +-1 step exactly
+  EXPECT_GT((corner - s).col(0).maxCoeff(), 0);
+  EXPECT_LT((corner - s).col(0).minCoeff(), 0);
+  EXPECT_THROW(maximize_in_ball(s, 0.1, flat, none, rng, std::nullopt, BallScale{1.0f}),
+               InputError);
+}
+
+TEST(BallSearch, ActionDivergenceGradientMatchesFiniteDifferences) {
+  Rng init(14);
+  nn::Network actor =
+      nn::Network::mlp(4, {16, 16}, 2, nn::Activation::kTanh, nn::Activation::kTanh);
+  actor.initialize_orthogonal(init, 1.0, 1.0);
+  const nn::Matrix s = random_states(6, 4, 15);
+  const nn::Matrix moved = s.array() + 0.3f;
+  const BallObjective f = action_divergence(actor, actor.predict(s), {0.5f, 2.0f});
+  expect_gradient_matches(f, moved, 2e-2);
+  // The value is the mean over dimensions of the scaled squared change.
+  const nn::Matrix d = actor.predict(moved) - actor.predict(s);
+  const nn::Matrix v = f(moved, nullptr);
+  EXPECT_NEAR(v(0, 0), 0.5 * (std::pow(d(0, 0) / 0.5, 2) + std::pow(d(0, 1) / 2.0, 2)), 1e-5);
 }
 
 TEST(BallSearch, ObjectiveGradientsMatchFiniteDifferences) {

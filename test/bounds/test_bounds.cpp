@@ -141,6 +141,43 @@ TEST(Bounds, SoundOnRandomNetworks) {
   expect_sound(random_convnet(rng), linf_box<double>(random_matrix(rng, 3, 50), 0.2), rng);
 }
 
+// DDPG's actor: bounds of the pre-tanh output, tanh applied to both ends. Sound on sampled
+// points (box corners and the search's worst points included), never looser than relaxing the
+// tanh (beta = 0), and for beta = 1 exactly IBP's.
+TEST(Bounds, MonotoneHeadBoundsAreSoundAndTighter) {
+  Rng rng(21);
+  for (Activation hidden : {Activation::kRelu, Activation::kTanh}) {
+    NetD net = random_mlp(rng, 5, {12, 9}, 3, hidden);
+    NetD head(5);
+    head.dense(12, hidden).dense(9, hidden).dense(3, Activation::kTanh);
+    head.set_parameters(net.parameters());
+    for (double radius : {0.05, 0.4}) {
+      const InputBox<double> box = linf_box<double>(random_matrix(rng, 6, 5), radius);
+      const std::vector<MatrixD> points = probe_points(head, box, rng, nullptr);
+      for (double beta : {0.0, 0.5, 1.0}) {
+        for (Method inner : {Method::kCrownIbp, Method::kCrown}) {
+          Tape<double> t(false);
+          const OutputBounds<double> b = monotone_head_bounds(t, head, box, beta, inner);
+          for (const MatrixD& x : points) {
+            const MatrixD y = head.predict(x);
+            ASSERT_TRUE((y.array() >= b.lower.value().array() - 1e-9).all()) << beta;
+            ASSERT_TRUE((y.array() <= b.upper.value().array() + 1e-9).all()) << beta;
+          }
+          if (beta == 0.0) {
+            const OutputBounds<double> relaxed = compute_bounds(t, head, box, inner);
+            EXPECT_TRUE((b.upper.value().array() <= relaxed.upper.value().array() + 1e-9).all());
+            EXPECT_TRUE((b.lower.value().array() >= relaxed.lower.value().array() - 1e-9).all());
+          }
+          if (beta == 1.0) {
+            const OutputBounds<double> ibp = compute_bounds(t, head, box, Method::kIbp);
+            EXPECT_LT((b.upper.value() - ibp.upper.value()).cwiseAbs().maxCoeff(), 1e-12);
+          }
+        }
+      }
+    }
+  }
+}
+
 TEST(Bounds, SoundWithSpecifications) {
   Rng rng(2);
   const NetD net = random_mlp(rng, 4, {10}, 4, Activation::kRelu);

@@ -12,22 +12,10 @@
 #include <tuple>
 #include <vector>
 
+#include "sa_rl/algorithms/actor_stream.h"
 #include "sa_rl/algorithms/ppo.h"
 
 namespace sa_rl::algorithms {
-
-// One actor process: the actor id names the node, the epoch the process (drawn at its start).
-struct StreamId {
-  uint32_t actor = 0;
-  uint64_t epoch = 0;
-  bool operator<(const StreamId& o) const {
-    return std::tie(actor, epoch) < std::tie(o.actor, o.epoch);
-  }
-  bool operator==(const StreamId& o) const { return actor == o.actor && epoch == o.epoch; }
-  bool operator!=(const StreamId& o) const { return !(*this == o); }
-  // The reward filter's stream group: unique per process as long as epochs fit in 32 bits.
-  uint64_t group() const { return (static_cast<uint64_t>(actor) << 32) | (epoch & 0xffffffffu); }
-};
 
 struct Grant {
   uint32_t id = 0;  // per version, from 1

@@ -21,14 +21,23 @@ namespace sa_rl::attacks {
 struct Victim {
   const nn::Network* policy_mean = nullptr;  // Gaussian policy: the mean network
   std::vector<float> log_std;
-  const nn::Network* value = nullptr;           // V(s): the critic attack on PPO
+  const nn::Network* value = nullptr;  // V(s): the critic attack on PPO
+  // Deterministic policy a = actor(s) (DDPG); when set, the attacks are the SA-DDPG reference's.
+  const nn::Network* actor = nullptr;
+  const nn::Network* q = nullptr;   // its critic Q(s, a) over [state, action]: the critic attack
+  std::vector<float> action_scale;  // per-dimension action std dividing MAD's MSE (empty: 1)
   const nn::Network* rs_critic = nullptr;       // Q_RS(s, a) over [state, action]: RS and RS+MAD
   std::optional<std::pair<float, float>> clip;  // range of normalized observations
+  BallScale eps_scale;  // the ball's per-dimension scale (empty: 1): DDPG's state std
 };
 
 struct AttackOptions {
-  SgldOptions search;         // steps, step size (0: eps / steps), beta
-  double rs_mad_alpha = 0.9;  // RS+MAD: weight of -Q_RS against the KL term
+  SgldOptions search;  // Gaussian policies: steps, step size (0: eps / steps), beta
+  // Deterministic policies, as the SA-DDPG reference attacks them: signed steps from a random
+  // start in +-step, no noise.
+  SgldOptions deterministic_search = {10, 0, 0, SgldOptions::Noise::kConstant,
+                                      SgldOptions::Start::kUniformStep};
+  double rs_mad_alpha = 0.9;  // RS+MAD: weight of -Q_RS against the divergence term
 };
 
 class Attack {
@@ -51,7 +60,7 @@ struct BudgetedPerturbation {
   long out_of_budget = 0;   // entries the attack put outside the ball (before projection)
 };
 
-// Runs the attack and enforces ||s' - s||_inf <= eps.
+// Runs the attack and enforces |s'_i - s_i| <= eps * victim.eps_scale_i.
 BudgetedPerturbation perturb_within_budget(const Attack& attack, const nn::Matrix& observations,
                                            double eps, const Victim& victim, Rng& rng);
 

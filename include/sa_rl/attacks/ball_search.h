@@ -23,18 +23,35 @@ struct SgldOptions {
   int steps = 10;
   double step_size = 0;  // 0: eps / steps
   // Inverse temperature as the reference uses it: the gradient noise is
-  // sqrt(2 / step_size) * beta * N(0, 1) before the sign. With beta = 1e-5 it only matters where
-  // the gradient vanishes (KL at s' = s), which is what lets the search leave s.
+  // sqrt(2 / step_size) * beta * N(0, 1) before the sign (kConstant, the SA-PPO reference) or
+  // sqrt(2 * step_size) * beta / (k + 2) at step k (kDecaying, the SA-DDPG reference). With
+  // beta = 1e-5 it only matters where the gradient vanishes (a divergence at s' = s), which is
+  // what lets the search leave s.
   double beta = 1e-5;
+  enum class Noise { kConstant, kDecaying };
+  Noise noise = Noise::kConstant;
+  // Where the search starts: at s; at s + U(-step, step) per dimension (the SA-DDPG reference's
+  // attacks); at a random corner s + sign(N(0, 1)) * step (its SGLD regularizer).
+  enum class Start { kCenter, kUniformStep, kSignStep };
+  Start start = Start::kCenter;
 };
 
+// Per-dimension scale of the ball: B(s) = {s' : |s'_i - s_i| <= eps * scale_i}, steps scaled
+// alike. Empty: 1 for every dimension (PPO's normalized observations); DDPG's raw observations
+// are scaled by the per-dimension state std, as in its reference.
+using BallScale = std::vector<float>;
+
 // Maximizes the sum of `objective` over the ball around each row of `center` (rows are
-// independent: the objective's gradient of the sum is per-row), starting from s, taking
+// independent: the objective's gradient of the sum is per-row), from options.start, taking
 // `steps` steps s <- proj(s + step * sign(grad + noise)), intersected with [clip.first,
 // clip.second] when given. Returns the last iterate.
 nn::Matrix maximize_in_ball(const nn::Matrix& center, double eps, const BallObjective& objective,
                             const SgldOptions& options, Rng& rng,
-                            std::optional<std::pair<float, float>> clip = std::nullopt);
+                            std::optional<std::pair<float, float>> clip = std::nullopt,
+                            const BallScale& scale = {});
+
+// Throws InputError unless `scale` is empty or has `dim` finite entries >= 0.
+void check_ball_scale(const BallScale& scale, Eigen::Index dim);
 
 // sum_j (mu_j(s') - mu_j(s))^2 / sigma_j^2 per row: the reference's SA-PPO regularizer and MAD
 // objective for a Gaussian policy with state-independent std (twice KL(pi(.|s) || pi(.|s'))).
@@ -48,6 +65,12 @@ BallObjective negative_value(const nn::Network& value);
 // 2's corrected critic attack (and Robust Sarsa's, with Q_RS).
 BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean,
                                    nn::Matrix states);
+
+// Deterministic policy a = mu(s): mean_j ((mu_j(s') - mu_j(s)) / scale_j)^2 per row, the MSE
+// of the actions divided by the per-dimension action std `action_scale` (empty: 1). The SA-DDPG
+// reference's MAD attack and (with scale 1) its SGLD regularizer.
+BallObjective action_divergence(const nn::Network& actor, nn::Matrix clean_actions,
+                                std::vector<float> action_scale = {});
 
 // alpha * a + (1 - alpha) * b (RS+MAD: alpha * (-Q) + (1 - alpha) * divergence).
 BallObjective blend(BallObjective a, BallObjective b, double alpha);

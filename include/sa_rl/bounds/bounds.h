@@ -89,4 +89,14 @@ OutputBounds<T> mixed_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net, cons
                              const NonDeducedT<Specification<T>>* spec = nullptr,
                              NonDeducedT<std::vector<T>>* grad = nullptr);
 
+// The same for a network whose last activation is elementwise monotone (tanh, ReLU), without a
+// specification: the pre-activation of the last layer is bounded (beta * IBP + (1 - beta) *
+// `inner`; beta = 1: IBP alone), then the activation is applied to both ends. Tighter than
+// relaxing the last activation, and what the SA-DDPG reference does (tanh outside the bounded
+// module).
+template <typename T>
+OutputBounds<T> monotone_head_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net,
+                                     const InputBox<T>& box, NonDeducedT<T> beta, Method inner,
+                                     NonDeducedT<std::vector<T>>* grad = nullptr);
+
 }  // namespace sa_rl::bounds

@@ -7,7 +7,10 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cstdint>
+#include <initializer_list>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace sa_rl {
@@ -51,5 +54,29 @@ class ConfigNode {
   std::string file_;
   std::string path_;
 };
+
+// Value checks shared by the config readers; each fails naming the key and the allowed range.
+// An integer in [lo, hi] (capped, so that a config cannot ask for more memory than there is).
+int int_in_range(const ConfigNode& node, int lo, int hi);
+int64_t int64_in_range(const ConfigNode& node, int64_t lo, int64_t hi);
+// A number in [lo, hi], or (lo, hi] when open_lo.
+double number_in_range(const ConfigNode& node, double lo, double hi, bool open_lo = false);
+// The value among `choices` that the node names; otherwise fails with "expected a, b or c".
+template <typename E>
+E one_of(const ConfigNode& v, std::initializer_list<std::pair<const char*, E>> choices) {
+  const std::string name = v.as_string();
+  std::string names;
+  size_t i = 0;
+  for (const auto& [n, e] : choices) {
+    if (name == n) return e;
+    if (i > 0) names += i + 1 == choices.size() ? " or " : ", ";
+    names += n;
+    ++i;
+  }
+  v.fail("expected " + names + ", got " + v.repr());
+}
+// Fails for a key not in `allowed`, listing them.
+[[noreturn]] void fail_unknown_key(const ConfigNode& value,
+                                   const std::vector<std::string>& allowed);
 
 }  // namespace sa_rl
