@@ -30,6 +30,7 @@ add_message_files(FILES
   ObservationFilterState.msg
   PolicyParams.msg
   Rollout.msg
+  StepCredits.msg
   TrainStats.msg
 )
 add_service_files(FILES
@@ -53,6 +54,7 @@ add_library(sa_rl_core
   src/algorithms/exploration.cpp
   src/algorithms/gae.cpp
   src/algorithms/minibatches.cpp
+  src/algorithms/off_policy.cpp
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
   src/algorithms/rate_limiter.cpp
@@ -99,6 +101,7 @@ add_library(sa_rl_ros
   src/ros/conversions.cpp
   src/ros/evaluator.cpp
   src/ros/learner.cpp
+  src/ros/learner_off_policy.cpp
   src/ros/process.cpp
   src/ros/rejections.cpp
 )
@@ -147,6 +150,8 @@ if(benchmark_FOUND)
   target_link_libraries(bench_nn sa_rl_core benchmark::benchmark)
   add_executable(bench_bounds src/bench/bench_bounds.cpp)
   target_link_libraries(bench_bounds sa_rl_core benchmark::benchmark)
+  add_executable(bench_ddpg src/bench/bench_ddpg.cpp)
+  target_link_libraries(bench_ddpg sa_rl_core benchmark::benchmark)
   add_executable(bench_ppo src/bench/bench_ppo.cpp)
   target_link_libraries(bench_ppo sa_rl_core benchmark::benchmark)
   add_executable(bench_envs src/bench/bench_envs.cpp)
@@ -230,6 +235,10 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND "bash ${PROJECT_SOURCE_DIR}/test/ros/in_netns.sh --rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_ros_train_netns.xml --results-base-dir ${CATKIN_TEST_RESULTS_DIR} ${PROJECT_SOURCE_DIR}/test/ros/train_netns.test"
     DEPENDENCIES ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_sa_ppo.test DEPENDENCIES ros_test_train)
+  add_rostest_gtest(ros_test_train_ddpg test/ros/train_ddpg.test test/ros/test_train_ddpg.cpp)
+  target_link_libraries(ros_test_train_ddpg sa_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(ros_test_train_ddpg actor_node learner_node certifier_node)
+  add_rostest(test/ros/train_sa_ddpg.test DEPENDENCIES ros_test_train_ddpg)
   add_rostest_gtest(ros_test_evaluate test/ros/evaluate.test test/ros/test_evaluate.cpp)
   target_link_libraries(ros_test_evaluate sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_evaluate evaluator_node actor_node adversary_node certifier_node)

@@ -2,13 +2,16 @@
   <!-- One actor, as a node or as a nodelet; train.launch includes it once per actor. -->
   <arg name="env" default="InvertedPendulum-v2" doc="task name"/>
   <arg name="envs_per_actor" default="4" doc="vectorized env copies"/>
+  <arg name="envs" default="$(arg envs_per_actor)" doc="the same (train.launch passes its choice here)"/>
+  <arg name="off_policy" default="false" doc="the learner is off-policy (DDPG): mode off_policy"/>
+  <arg name="chunk_steps" default="$(eval 16 if off_policy else 64)" doc="env steps per copy in each rollout chunk"/>
   <arg name="steps_per_actor" default="1024" doc="streaming mode: env steps between looks at a newer policy (on-policy actors collect what the learner grants them)"/>
   <arg name="seed" default="0" doc="base seed; the actor uses seed + actor_id"/>
   <arg name="actor_id" default="0" doc="actor index (names the node actor&lt;id&gt;)"/>
   <arg name="attack" default="none" doc="attack applied through the perturb service"/>
   <arg name="eps" default="0.0" doc="attack budget"/>
   <arg name="in_process" default="false" doc="load into the nodelet manager named 'manager'"/>
-  <arg name="mode" default="on_policy" doc="on_policy (exactly the steps the learner grants this actor per policy version) or streaming"/>
+  <arg name="mode" default="$(eval 'off_policy' if off_policy else 'on_policy')" doc="on_policy (exactly the steps the learner grants this actor per policy version), off_policy (chunks as the learner's step credits allow) or streaming"/>
   <arg name="learner" default="learner" doc="the node that consumes the rollouts: the actor publishes once it is connected"/>
   <arg name="deterministic" default="false" doc="act with the policy's mean (evaluation) instead of sampling"/>
   <arg name="update_filter" default="true" doc="keep updating the observation filter while acting (training); false: frozen"/>
@@ -20,14 +23,15 @@
   <arg name="steps_per_iteration" default=""/> <arg name="iterations" default=""/> <arg name="record" default=""/>
   <arg name="out_dir" default=""/> <arg name="resume" default=""/> <arg name="cert_eps" default=""/> <arg name="exit_when_done" default=""/>
   <arg name="checkpoint" default=""/> <arg name="episodes" default=""/> <arg name="bag" default=""/> <arg name="out" default=""/>
-  <arg name="checkpoint_every" default=""/>
+  <arg name="checkpoint_every" default=""/> <arg name="total_steps" default=""/> <arg name="ddpg_eps" default=""/> <arg name="every" default=""/>
 
   <arg name="actor_seed" value="$(eval int(arg('seed')) + int(arg('actor_id')))"/>
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'actor_node')"
         args="$(eval 'load sa_rl/Actor manager' if in_process else '')" name="actor$(arg actor_id)" output="screen"
         respawn="$(arg respawn)" respawn_delay="1">
     <param name="env" value="$(arg env)"/>
-    <param name="envs" value="$(arg envs_per_actor)"/>
+    <param name="envs" value="$(arg envs)"/>
+    <param name="chunk_steps" value="$(arg chunk_steps)"/>
     <param name="steps_per_version" value="$(arg steps_per_actor)"/>
     <param name="seed" value="$(arg actor_seed)"/>
     <param name="actor_id" value="$(arg actor_id)"/>

@@ -1,26 +1,31 @@
 <launch>
   <!-- Training graph: learner + actors (+ adversary when training under attack) + certifier.
-       Example: roslaunch sa_rl train.launch env:=Hopper-v3 actors:=2 iterations:=976 out_dir:=/tmp/run -->
-  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo"/>
-  <arg name="solver" default="sgld" doc="sa_ppo's regularizer solver: sgld or convex"/>
+       Example: roslaunch sa_rl train.launch env:=Hopper-v3 actors:=2 iterations:=976 out_dir:=/tmp/run
+                roslaunch sa_rl train.launch algo:=sa_ddpg solver:=convex env:=Hopper-v3 out_dir:=/tmp/run -->
+  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), ddpg or sa_ddpg (off-policy)"/>
+  <arg name="solver" default="sgld" doc="sa_ppo's or sa_ddpg's regularizer solver: sgld or convex"/>
   <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3"/>
-  <arg name="config_dir" value="$(eval 'ppo' if algo == 'ppo' else 'sa_ppo_' + solver)"/>
+  <arg name="off_policy" value="$(eval algo in ('ddpg', 'sa_ddpg'))"/>
+  <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg') else algo + '_' + solver)"/>
   <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env).yaml"
-       doc="YAML settings; default config/ppo/ENV.yaml, or config/sa_ppo_SOLVER/ENV.yaml for sa_ppo"/>
+       doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg) or config/ALGO_SOLVER/ENV.yaml (sa_ppo, sa_ddpg)"/>
   <arg name="actors" default="1" doc="number of actor nodes: 1 to 4"/>
-  <arg name="envs_per_actor" default="4" doc="vectorized env copies per actor"/>
+  <arg name="envs_per_actor" default="0" doc="vectorized env copies per actor; 0: 4 on-policy, 1 off-policy (the DDPG reference steps one env)"/>
+  <arg name="envs" value="$(eval int(envs_per_actor) if int(envs_per_actor) > 0 else (1 if off_policy else 4))"/>
+  <arg name="chunk_steps" default="16" doc="off-policy: env steps per copy in each rollout chunk (the unit of the learner's step credits)"/>
+  <arg name="total_steps" default="0" doc="off-policy: env steps of the run; 0: the config's total_steps"/>
   <arg name="steps_per_iteration" default="1024" doc="env steps per learner iteration, split evenly over the actors"/>
   <arg name="iterations" default="100" doc="learner iterations (learning-rate annealing and ETA)"/>
   <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
   <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none, random, critic or mad"/>
-  <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations); also the certifier's eps when > 0"/>
+  <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations; DDPG: in units of the state std); also the certifier's eps when > 0"/>
   <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer (services still use loopback TCP)"/>
   <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
   <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
   <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
   <arg name="exit_when_done" default="true" doc="end the launch after the last iteration (false: keep the graph up)"/>
   <arg name="respawn" default="true" doc="restart a dead actor, adversary or certifier after 1 s; the learner grants the restarted actor steps again"/>
-  <arg name="checkpoint_every" default="1" doc="checkpoint every N iterations (with out_dir); resume:=true then loses at most N"/>
+  <arg name="checkpoint_every" default="0" doc="checkpoint every N iterations (off-policy: policy versions) with out_dir; resume:=true then loses at most N; 0: 1 on-policy, 100 off-policy"/>
 
   <!-- Private by default: every node binds loopback unless ROS_IP or ROS_HOSTNAME say otherwise. -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
@@ -28,21 +33,26 @@
   <arg name="steps_per_actor" value="$(eval int(arg('steps_per_iteration')) // int(arg('actors')))"/>
   <!-- the node name on the learner's subscription: in a nodelet manager, the manager's -->
   <arg name="learner" value="$(eval 'manager' if in_process else 'learner')"/>
-  <arg name="cert_eps" value="$(eval 0.075 if float(arg('eps')) == 0 else float(arg('eps')))"/>
+  <!-- The certificate's eps: the attack's, else the paper's for the task (Table 2's for DDPG). -->
+  <arg name="ddpg_eps" value="$(eval {'Ant-v3': 0.2, 'Hopper-v3': 0.075, 'InvertedPendulum-v2': 0.3, 'Reacher-v2': 1.5, 'Walker2d-v3': 0.05}.get(arg('env'), 0.075))"/>
+  <arg name="cert_eps" value="$(eval float(arg('eps')) if float(arg('eps')) > 0 else (float(arg('ddpg_eps')) if off_policy else 0.075))"/>
+  <arg name="every" value="$(eval int(checkpoint_every) if int(checkpoint_every) > 0 else (100 if off_policy else 1))"/>
 
   <node if="$(arg in_process)" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen" required="true">
     <param name="num_worker_threads" value="4"/>
   </node>
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'learner_node')"
         args="$(eval 'load sa_rl/Learner manager' if in_process else '')" name="learner" output="screen" required="true">
+    <param name="algorithm" value="$(arg algo)"/>
     <param name="env" value="$(arg env)"/>
     <param name="config" value="$(arg config)"/>
     <param name="iterations" value="$(arg iterations)"/>
+    <param name="total_steps" value="$(arg total_steps)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="steps_per_iteration" value="$(eval int(arg('steps_per_actor')) * int(arg('actors')))"/>
     <param name="checkpoint_dir" value="$(arg out_dir)"/>
     <param name="resume" value="$(arg resume)"/>
-    <param name="checkpoint_every" value="$(arg checkpoint_every)"/>
+    <param name="checkpoint_every" value="$(arg every)"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
   </node>
 
@@ -70,9 +80,11 @@
 
   <include file="$(find sa_rl)/launch/certifier.launch">
     <arg name="eps" value="$(arg cert_eps)"/>
+    <arg if="$(arg off_policy)" name="kind" value="action"/>
+    <arg if="$(arg off_policy)" name="method" value="ibp"/>
     <arg name="respawn" value="$(arg respawn)"/>
   </include>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="record"
-        args="-O $(arg out_dir)/train.bag /rollouts /policy /train_stats /certificate /episodes"/>
+        args="-O $(arg out_dir)/train.bag /rollouts /policy /train_stats /certificate /episodes /step_credits"/>
 </launch>

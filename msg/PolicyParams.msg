@@ -9,8 +9,16 @@ uint32[] share_actor_ids
 uint64[] share_actor_epochs
 uint32[] share_grants
 uint32[] share_steps
-string algorithm               # "ppo", ...
-NetworkParams policy           # Gaussian policies: the mean network
-float32[] log_std              # Gaussian policies: state-independent log std, one per action
-NetworkParams value            # the value (or Q) network; empty architecture if none
-ObservationFilterState observation_filter
+string algorithm               # "ppo", "sa_ppo_sgld", "sa_ppo_convex", "ddpg", "sa_ddpg_sgld", "sa_ddpg_convex"
+NetworkParams policy           # Gaussian policies: the mean network; deterministic (DDPG): the actor
+float32[] log_std              # Gaussian policies: state-independent log std, one per action; empty: deterministic
+NetworkParams value            # the value network V(s), or the critic Q(s, a) over [state, action]; empty architecture if none
+ObservationFilterState observation_filter   # empty: the policy sees raw observations (DDPG)
+float32[] eps_scale            # the perturbation ball |s'_i - s_i| <= eps * eps_scale[i] (DDPG: the state std); empty: 1
+float32[] action_scale         # per-dimension action std that MAD divides by; empty: 1
+# Off-policy exploration (DDPG actors): uniform random actions while warmup is set, otherwise the
+# actor's action plus Ornstein-Uhlenbeck noise (theta, sigma, dt; restarted per episode), clipped.
+bool warmup
+float64 ou_theta
+float64 ou_sigma
+float64 ou_dt

@@ -21,5 +21,6 @@ float32[] log_probs            # T*N, under the acting policy
 float32[] values               # T*N, V(s) at collection time
 float32[] final_values         # T*N: V of the last observation where truncated, else 0
 float32[] last_values          # N: V of the observation after the chunk's last step
+float32[] next_observations    # off-policy: the raw observation after each step (the episode's last one where it ended), T*N*obs; empty on-policy
 float32[] episode_returns      # episodes that finished in this chunk
 uint32[] episode_lengths

@@ -35,8 +35,11 @@ Checkpoint parse_checkpoint(const CheckpointTexts& files, const std::string& dir
   if (c.policy.policy.observation_filter) c.policy.policy.observation_filter->set_frozen(true);
   if (files.value) {
     c.policy.value = nn::parse_network_file(*files.value, dir + "/value.json").network;
-    if (c.policy.value->input_size() != c.policy.policy.network.input_size())
-      throw InputError(dir + "/value.json: its input size differs from the policy's");
+    const int obs = c.policy.policy.network.input_size();
+    const int q_input = obs + c.policy.policy.network.output_size();
+    if (c.policy.value->input_size() != obs && c.policy.value->input_size() != q_input)
+      throw InputError(dir + "/value.json: its input is neither the policy's (V) nor state + "
+                       "action (Q)");
   }
   if (files.optimizer) c.optimizer = parse_json_text(*files.optimizer, dir + "/optimizer.json");
   return c;

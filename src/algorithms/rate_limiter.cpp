@@ -66,6 +66,12 @@ int64_t StepCredits::outstanding() const {
   return sum;
 }
 
+int64_t StepCredits::largest_quantum() const {
+  int64_t q = 1;
+  for (const auto& [stream, a] : actors_) q = std::max(q, a.quantum);
+  return q;
+}
+
 bool StepCredits::distribute(int64_t allowance, int64_t received_total, int64_t cap) {
   int64_t available = allowance - received_total - outstanding();
   bool changed = false;

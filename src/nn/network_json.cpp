@@ -153,6 +153,10 @@ json network_to_json(const NetworkFile& file) {
   }
   j["layers"] = layers;
   if (!file.log_std.empty()) j["log_std"] = floats(file.log_std.data(), file.log_std.size());
+  if (!file.eps_scale.empty())
+    j["eps_scale"] = floats(file.eps_scale.data(), file.eps_scale.size());
+  if (!file.action_scale.empty())
+    j["action_scale"] = floats(file.action_scale.data(), file.action_scale.size());
   if (file.observation_filter) {
     const ObservationFilter& f = *file.observation_filter;
     std::vector<double> stds(f.size());
@@ -254,6 +258,18 @@ NetworkFile network_from_json(const json& j) {
   }
   file.network = std::move(net);
   if (root.has("log_std")) file.log_std = root.numbers<float>("log_std", SIZE_MAX);
+  auto scale = [&](const char* key, size_t n, bool zero_ok) {
+    std::vector<float> v = root.numbers<float>(key, n);
+    for (float x : v) {
+      if (!(zero_ok ? x >= 0 : x > 0))
+        Reader::fail(key, zero_ok ? "expected values >= 0" : "expected values > 0");
+    }
+    return v;
+  };
+  if (root.has("eps_scale"))
+    file.eps_scale = scale("eps_scale", static_cast<size_t>(file.network.input_size()), true);
+  if (root.has("action_scale"))
+    file.action_scale = scale("action_scale", static_cast<size_t>(file.network.output_size()), false);
   if (root.has("observation_filter")) {
     const Reader f = root.child("observation_filter");
     const int n = file.network.input_size();

@@ -44,8 +44,8 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     fatal("~steps_per_version: expected a positive multiple of ~envs (" + std::to_string(envs_) +
           ")");
   }
-  if (mode_ != "on_policy" && mode_ != "streaming")
-    fatal("~mode: expected on_policy or streaming, got '" + mode_ + "'");
+  if (mode_ != "on_policy" && mode_ != "streaming" && mode_ != "off_policy")
+    fatal("~mode: expected on_policy, streaming or off_policy, got '" + mode_ + "'");
   if (!(eps_ >= 0)) fatal("~eps: expected a number >= 0");
   if (!(perturb_timeout_ > 0)) fatal("~perturb_timeout: expected a number of seconds > 0");
   if (perturb_retries_ < 0) fatal("~perturb_retries: expected an integer >= 0");
@@ -69,6 +69,7 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   filter_.set_frozen(!update_filter_);
   collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
   collector_->set_deterministic(deterministic_);
+  deterministic_collector_ = std::make_unique<algorithms::DeterministicCollector>(*env_);
   // Messages published before a subscriber is connected are lost, and an on-policy iteration
   // would then never complete: note who is connected and publish only once the learner is.
   ros::AdvertiseOptions options = ros::AdvertiseOptions::create<Rollout>(
@@ -86,6 +87,8 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (attack_ != "none")
     perturb_client_ = std::make_unique<DeadlineClient<Perturb>>(nh_, "perturb", true);
   policy_sub_ = nh_.subscribe("policy", 1, &ActorNode::on_policy, this);
+  if (mode_ == "off_policy")
+    credits_sub_ = nh_.subscribe("step_credits", 10, &ActorNode::on_credits, this);
   status_timer_ = nh_.createWallTimer(ros::WallDuration(0.5),
                                       [this](const ros::WallTimerEvent&) { publish_status(); });
   diagnostics_.setHardwareID("sa_rl");
@@ -112,12 +115,21 @@ void ActorNode::on_subscriber(const std::string& name, bool connected) {
 void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
   try {
     PolicySnapshot s = snapshot_from_msg(*msg);
-    if (s.policy.network.input_size() != env_->observation_size() ||
-        s.policy.network.output_size() != env_->action_size() ||
-        static_cast<int>(s.policy.log_std.size()) != env_->action_size() || !s.value) {
+    const bool fits = s.policy.network.input_size() == env_->observation_size() &&
+                      s.policy.network.output_size() == env_->action_size();
+    if (is_deterministic(s)) {
+      if (!fits || mode_ == "on_policy") {
+        throw InputError("a deterministic policy for " + env_name_ + " (" +
+                         std::to_string(env_->observation_size()) + " observations, " +
+                         std::to_string(env_->action_size()) +
+                         " actions) acts in off_policy or streaming mode");
+      }
+    } else if (!fits || static_cast<int>(s.policy.log_std.size()) != env_->action_size() ||
+               !s.value || mode_ == "off_policy") {
       throw InputError("a Gaussian policy and a value network for " + env_name_ + " (" +
                        std::to_string(env_->observation_size()) + " observations, " +
-                       std::to_string(env_->action_size()) + " actions) were expected");
+                       std::to_string(env_->action_size()) +
+                       " actions) acting on_policy or streaming were expected");
     }
     std::map<uint32_t, long> mine;
     for (const algorithms::Grant& g : grants_from_msg(*msg)) {
@@ -137,6 +149,28 @@ void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
     policy_changed_.notify_all();
   } catch (const std::exception& e) {
     rejections_.reject("policy", e.what());
+  }
+}
+
+void ActorNode::on_credits(const StepCredits::ConstPtr& msg) {
+  try {
+    const size_t n = msg->actor_ids.size();
+    if (msg->actor_epochs.size() != n || msg->allowed_steps.size() != n || n > kMaxGrants) {
+      throw InputError("step_credits: " + std::to_string(n) + " actor ids, " +
+                       std::to_string(msg->actor_epochs.size()) + " epochs, " +
+                       std::to_string(msg->allowed_steps.size()) + " step counts");
+    }
+    for (size_t k = 0; k < n; ++k) {
+      if (msg->actor_ids[k] != static_cast<uint32_t>(actor_id_) || msg->actor_epochs[k] != epoch_)
+        continue;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        credit_ = std::make_pair(msg->learner_epoch, static_cast<long>(msg->allowed_steps[k]));
+      }
+      policy_changed_.notify_all();
+    }
+  } catch (const std::exception& e) {
+    rejections_.reject("step_credits", e.what());
   }
 }
 
@@ -221,6 +255,7 @@ void ActorNode::publish_status() {
     s.actor_id = static_cast<uint32_t>(actor_id_);
     s.actor_epoch = epoch_;
     s.envs = static_cast<uint32_t>(envs_);
+    s.chunk_steps = static_cast<uint32_t>(chunk_steps_);
     s.learner_epoch = acting_learner_epoch_;
     s.policy_version = acting_version_;
     s.env_steps = static_cast<uint64_t>(steps_.load());
@@ -301,7 +336,13 @@ void ActorNode::act() {
   std::optional<std::pair<uint64_t, uint64_t>> streamed;  // streaming: (learner epoch, version)
   Rng rng(static_cast<uint64_t>(seed_) * 7919 + static_cast<uint64_t>(actor_id_));
   const algorithms::Perturbation hook = [this](const nn::Matrix& obs) { return perturb(obs); };
-  const bool on_policy = mode_ == "on_policy";
+  const bool on_policy = mode_ == "on_policy", off_policy = mode_ == "off_policy";
+  const long chunk_size = static_cast<long>(chunk_steps_) * envs_;
+  // Off-policy: the learner's credit for this process allows one more chunk.
+  auto credited = [&] {
+    return credit_ && latest_ && credit_->first == latest_learner_epoch_ &&
+           steps_.load() + chunk_size <= credit_->second;
+  };
   // The grant this process still owes steps for in the latest policy (id, steps left), if any.
   auto owed = [&]() -> std::optional<std::pair<uint32_t, long>> {
     if (!latest_) return std::nullopt;
@@ -324,6 +365,7 @@ void ActorNode::act() {
       auto ready = [&] {
         if (!learner_connected_ || !latest_) return false;
         if (on_policy) return owed().has_value();
+        if (off_policy) return credited();
         return true;
       };
       policy_changed_.wait_for(lock, std::chrono::milliseconds(200),
@@ -354,6 +396,10 @@ void ActorNode::act() {
       collector_->renormalize();
     }
     streamed = std::make_pair(learner_epoch, policy.version);
+    if (is_deterministic(policy)) {
+      act_deterministic(policy, rng, attack_ != "none" ? &hook : nullptr);
+      continue;
+    }
     const algorithms::GaussianPolicy gaussian{policy.policy.network, policy.policy.log_std};
     int left = on_policy ? static_cast<int>(grant.second / envs_) : steps_per_version_ / envs_;
     while (left > 0 && !stop_ && ros::ok()) {
@@ -374,6 +420,24 @@ void ActorNode::act() {
         break;  // act with the newer policy
       }
     }
+  }
+}
+
+void ActorNode::act_deterministic(const PolicySnapshot& policy, Rng& rng,
+                                  const algorithms::Perturbation* hook) {
+  // Off-policy: one credited chunk, then look for a newer policy and more credit. Streaming
+  // (evaluation): ~steps_per_version steps, without noise when ~deterministic.
+  const bool off_policy = mode_ == "off_policy";
+  int left = off_policy ? chunk_steps_ : steps_per_version_ / envs_;
+  const algorithms::OuOptions* noise = deterministic_ ? nullptr : &policy.exploration;
+  while (left > 0 && !stop_ && ros::ok()) {
+    const int n = std::min(left, chunk_steps_);
+    const algorithms::StepChunk chunk = deterministic_collector_->collect_steps(
+        policy.policy.network, noise, off_policy && policy.warmup, n, rng, hook);
+    publish_chunk(chunk, policy);
+    left -= n;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (latest_ && latest_->version != policy.version) break;
   }
 }
 

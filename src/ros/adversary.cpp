@@ -31,6 +31,10 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   options_.search.steps = steps;
   options_.search.step_size = step_size;
   options_.search.beta = beta;
+  // Deterministic policies: the SA-DDPG reference's search (random start, no noise) with the
+  // same step count and size.
+  options_.deterministic_search.steps = steps;
+  options_.deterministic_search.step_size = step_size;
   options_.rs_mad_alpha = alpha;
   if (!rs_critic.empty()) {
     try {
@@ -103,7 +107,14 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
   try {
     std::lock_guard<std::mutex> lock(mutex_);
     attacks::Victim victim;
-    if (policy_) {
+    if (policy_ && is_deterministic(*policy_)) {
+      // DDPG: the actor, its critic Q(s, a), the ball scaled by the state std.
+      victim.actor = &policy_->policy.network;
+      if (policy_->value && policy_->value->input_size() > victim.actor->input_size())
+        victim.q = &*policy_->value;
+      victim.action_scale = policy_->policy.action_scale;
+      victim.eps_scale = policy_->policy.eps_scale;
+    } else if (policy_) {
       victim.policy_mean = &policy_->policy.network;
       victim.log_std = policy_->policy.log_std;
       if (policy_->value) victim.value = &*policy_->value;

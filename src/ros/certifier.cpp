@@ -34,8 +34,15 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
   const float clip = policy.policy.observation_filter
                          ? static_cast<float>(policy.policy.observation_filter->clip())
                          : 1e30f;
+  const std::vector<float>& scale = policy.policy.eps_scale;
+  std::vector<float> radius(static_cast<size_t>(net.input_size()), static_cast<float>(eps));
+  if (!scale.empty()) {
+    if (static_cast<int>(scale.size()) != net.input_size())
+      throw InputError("eps_scale: does not match the policy's input size");
+    for (size_t i = 0; i < radius.size(); ++i) radius[i] = static_cast<float>(eps * scale[i]);
+  }
   const bounds::InputBox<float> box =
-      bounds::linf_box<float>(states, static_cast<float>(eps), std::make_pair(-clip, clip));
+      bounds::linf_box<float>(states, radius, std::make_pair(-clip, clip));
   CertificateResult r;
   if (kind == "dqn") {
     if (net.output_size() < 2)
@@ -47,6 +54,23 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
     return r;
   }
   nn::Tape<float> tape(false);
+  if (kind == "action") {
+    // A tanh (or other monotone) head is bounded before it and applied to both ends.
+    const nn::Activation head = net.layers().back().activation;
+    const bounds::OutputBounds<float> b =
+        method == bounds::Method::kIbp || head == nn::Activation::kIdentity
+            ? bounds::compute_bounds(tape, net, box, method)
+            : bounds::monotone_head_bounds(tape, net, box, 0.0f, method);
+    const bounds::ActionChangeBounds c =
+        bounds::action_change_bounds(b.lower.value(), b.upper.value(), net.predict(states));
+    r.per_state.assign(c.l2.data(), c.l2.data() + c.l2.size());
+    summarize(r);
+    r.action_l1 = c.l1.mean();
+    r.action_l2 = c.l2.mean();
+    r.action_linf = c.linf.mean();
+    r.action_range = c.range.mean();
+    return r;
+  }
   const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, net, box, method);
   if (kind == "kl") {
     if (static_cast<int>(policy.policy.log_std.size()) != net.output_size()) {
@@ -58,10 +82,6 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
         bounds::gaussian_kl_upper_bound(b, tape.constant(net.predict(states)), tape.constant(ls))
             .value();
     r.per_state.assign(kl.data(), kl.data() + kl.size());
-  } else if (kind == "action") {
-    const bounds::ActionChangeBounds c =
-        bounds::action_change_bounds(b.lower.value(), b.upper.value(), net.predict(states));
-    r.per_state.assign(c.l2.data(), c.l2.data() + c.l2.size());
   } else {
     throw InputError("kind: expected " + std::string(kKinds) + ", got '" + kind + "'");
   }
@@ -190,6 +210,10 @@ void CertifierNode::publish_certificate() {
     msg.mean = r.mean;
     msg.median = r.median;
     msg.max = r.max;
+    msg.action_l1 = r.action_l1;
+    msg.action_l2 = r.action_l2;
+    msg.action_linf = r.action_linf;
+    msg.action_range = r.action_range;
     certificate_pub_.publish(msg);
     std::lock_guard<std::mutex> lock(mutex_);
     certified_version_ = policy.version;
@@ -250,6 +274,10 @@ bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
     res.certificate.mean = r.mean;
     res.certificate.median = r.median;
     res.certificate.max = r.max;
+    res.certificate.action_l1 = r.action_l1;
+    res.certificate.action_l2 = r.action_l2;
+    res.certificate.action_linf = r.action_linf;
+    res.certificate.action_range = r.action_range;
   } catch (const InputError& e) {
     return refuse("request", e.what());
   }

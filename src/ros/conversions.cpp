@@ -67,6 +67,12 @@ PolicyParams to_msg(const PolicySnapshot& s) {
   msg.log_std = s.policy.log_std;
   if (s.value) msg.value = to_msg(*s.value);
   if (s.policy.observation_filter) msg.observation_filter = to_msg(*s.policy.observation_filter);
+  msg.eps_scale = s.policy.eps_scale;
+  msg.action_scale = s.policy.action_scale;
+  msg.warmup = s.warmup;
+  msg.ou_theta = s.exploration.theta;
+  msg.ou_sigma = s.exploration.sigma;
+  msg.ou_dt = s.exploration.dt;
   return msg;
 }
 
@@ -96,8 +102,34 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
     } catch (const InputError& e) {
       throw InputError(std::string("value.") + e.what());
     }
-    if (s.value->input_size() != obs)
-      throw InputError("value: input size differs from the policy's");
+    const int actions = s.policy.network.output_size();
+    if (s.value->input_size() != obs && s.value->input_size() != obs + actions)
+      throw InputError("value: input size is neither the policy's (V) nor state + action (Q)");
+  }
+  auto scales = [](const std::vector<float>& v, size_t n, const char* name, bool zero_ok) {
+    if (!v.empty() && v.size() != n) {
+      throw InputError(std::string(name) + ": " + std::to_string(v.size()) + " values, expected " +
+                       std::to_string(n));
+    }
+    for (float x : v) {
+      if (!std::isfinite(x) || !(zero_ok ? x >= 0 : x > 0))
+        throw InputError(std::string(name) + (zero_ok ? ": expected finite values >= 0"
+                                                      : ": expected finite values > 0"));
+    }
+    return v;
+  };
+  s.policy.eps_scale = scales(msg.eps_scale, static_cast<size_t>(obs), "eps_scale", true);
+  s.policy.action_scale = scales(msg.action_scale,
+                                 static_cast<size_t>(s.policy.network.output_size()),
+                                 "action_scale", false);
+  s.warmup = msg.warmup;
+  if (is_deterministic(s)) {
+    s.exploration = {msg.ou_theta, msg.ou_sigma, msg.ou_dt, 0.0};
+    try {
+      algorithms::OrnsteinUhlenbeck(1, s.exploration);
+    } catch (const InputError& e) {
+      throw InputError(std::string("ou_*: ") + e.what());
+    }
   }
   if (!msg.observation_filter.mean.empty() || msg.observation_filter.count > 0) {
     s.policy.observation_filter = filter_from_msg(msg.observation_filter, obs);
@@ -188,6 +220,10 @@ std::string rollout_problem(const Rollout& m) {
         size_problem("final_values", m.final_values, tn),
         size_problem("last_values", m.last_values, m.envs),
         size_problem("episode_lengths", m.episode_lengths, m.episode_returns.size()),
+        m.next_observations.empty()
+            ? std::string()
+            : size_problem("next_observations", m.next_observations, tn * m.observation_size),
+        finite_problem("next_observations", m.next_observations),
         finite_problem("observations", m.observations),
         finite_problem("policy_observations", m.policy_observations),
         finite_problem("actions", m.actions),
@@ -237,6 +273,7 @@ Rollout to_msg(const algorithms::StepChunk& c, const ChunkOrigin& origin) {
   m.values = flat(c.values);
   m.final_values = flat(c.final_values);
   m.last_values = flat(c.last_values);
+  m.next_observations = flat(c.next_raw_observations);
   for (const envs::FinishedEpisode& e : c.finished) {
     m.episode_returns.push_back(static_cast<float>(e.episode_return));
     m.episode_lengths.push_back(static_cast<uint32_t>(e.length));
@@ -262,6 +299,8 @@ algorithms::StepChunk chunk_from_msg(const Rollout& m) {
   c.terminated = m.terminated;
   c.truncated = m.truncated;
   c.perturbed = m.perturbed;
+  if (!m.next_observations.empty())
+    c.next_raw_observations = matrix(m.next_observations, rows, m.observation_size);
   for (size_t k = 0; k < m.episode_returns.size(); ++k) {
     c.finished.push_back({0, m.episode_returns[k], static_cast<int>(m.episode_lengths[k]), false});
   }

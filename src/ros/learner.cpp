@@ -36,19 +36,78 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("exit_when_done", exit_when_done_, false);
   int steps_override = 0;
   pnh_.param("steps_per_iteration", steps_override, 0);
+  std::string family;
+  pnh_.param<std::string>("algorithm", family, "ppo");
+  int total_steps = 0;
+  pnh_.param("total_steps", total_steps, 0);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("learner: %s", what.c_str());
     throw InputError(what);
   };
+  if (family != "ppo" && family != "sa_ppo" && !algorithms::is_off_policy_family(family))
+    fatal("~algorithm: expected ppo, sa_ppo, ddpg or sa_ddpg, got '" + family + "'");
+  if (total_steps < 0) fatal("~total_steps: expected an integer >= 0 (0: the config's)");
+  learner_epoch_ = draw_process_epoch();
   if (iterations_ < 1) fatal("~iterations: expected an integer >= 1");
   if (seed < 0) fatal("~seed: expected an integer >= 0");
   if (checkpoint_every_ < 1) fatal("~checkpoint_every: expected an integer >= 1");
   if (resume && checkpoint_dir_.empty()) fatal("~resume: needs ~checkpoint_dir");
   if (!(stall_timeout_ > 0)) fatal("~stall_timeout: expected a number of seconds > 0");
   if (!(actor_timeout_ > 0)) fatal("~actor_timeout: expected a number of seconds > 0");
+  const bool off = algorithms::is_off_policy_family(family);
+  if (off) {
+    // The algorithm, its buffer and limiter (and the resumed state) before anything is served.
+    start_off_policy(family, config_path, seed, total_steps, resume);
+  } else {
+    start_on_policy(family, config_path, seed, steps_override, resume);
+  }
+  // Started once nothing in the constructor can throw any more.
+  checkpoint_thread_ = std::thread([this] { checkpoint_worker(); });
+  policy_pub_ = nh_.advertise<PolicyParams>("policy", 1, true);
+  stats_pub_ = nh_.advertise<TrainStats>("train_stats", 100, true);
+  if (off) credits_pub_ = nh_.advertise<StepCredits>("step_credits", 10, true);
+  rollout_sub_ = nh_.subscribe("rollouts", 1000, &LearnerNode::on_rollout, this,
+                               ros::TransportHints().tcpNoDelay());
+  status_sub_ = nh_.subscribe("actor_status", 100, &LearnerNode::on_status, this);
+  save_srv_ = nh_.advertiseService("save_checkpoint", &LearnerNode::save_service, this);
+  load_srv_ = nh_.advertiseService("load_checkpoint", &LearnerNode::load_service, this);
+  diagnostics_.setHardwareID("sa_rl");
+  diagnostics_.add("learner", this, &LearnerNode::diagnose);
+  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
+                                       [this](const ros::TimerEvent&) { diagnostics_.update(); });
+  training_start_ = iteration_start_ = Clock::now();
+  actors_timer_ = nh_.createWallTimer(ros::WallDuration(0.25),
+                                      [this](const ros::WallTimerEvent&) { check_actors(); });
+  if (off) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      publish_policy();
+      publish_credits();
+    }
+    update_thread_ = std::thread([this] { off_policy_loop(); });
+  } else {
+    std::lock_guard<std::mutex> lock(mutex_);
+    begin_iteration();
+  }
+  ROS_INFO("learner: epoch %lu, published policy version %lu; waiting for actors on %s",
+           static_cast<unsigned long>(learner_epoch_), static_cast<unsigned long>(version_),
+           status_sub_.getTopic().c_str());
+}
+
+void LearnerNode::start_on_policy(const std::string& family, const std::string& config_path,
+                                  int seed, int steps_override, bool resume) {
+  auto fatal = [](const std::string& what) {
+    ROS_FATAL("learner: %s", what.c_str());
+    throw InputError(what);
+  };
   try {
     if (!config_path.empty())
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
+    if ((family == "sa_ppo") != (config_.regularizer != algorithms::Regularizer::kNone)) {
+      throw InputError((config_path.empty() ? std::string("(built-in defaults)") : config_path) +
+                       ": regularizer: algorithm " + family +
+                       (family == "sa_ppo" ? " needs sgld or convex" : " trains without one; use sa_ppo"));
+    }
     if (steps_override < 0)
       throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
     if (steps_override > 0) config_.steps_per_iteration = steps_override;
@@ -68,7 +127,6 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       config_.steps_per_iteration);
   learner_ =
       std::make_unique<algorithms::PpoLearner>(observation_size_, action_size_, config_, seed);
-  learner_epoch_ = draw_process_epoch();
   iteration_steps_ = algorithms::OnPolicyIteration(config_.steps_per_iteration);
   filter_ = nn::ObservationFilter(observation_size_, config_.observation_clip);
   reward_scaler_ = algorithms::RewardScaler(config_.gamma);
@@ -81,29 +139,6 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       fatal(std::string("~resume: ") + e.what());
     }
   }
-  // Started once nothing in the constructor can throw any more.
-  checkpoint_thread_ = std::thread([this] { checkpoint_worker(); });
-  policy_pub_ = nh_.advertise<PolicyParams>("policy", 1, true);
-  stats_pub_ = nh_.advertise<TrainStats>("train_stats", 100, true);
-  rollout_sub_ = nh_.subscribe("rollouts", 1000, &LearnerNode::on_rollout, this,
-                               ros::TransportHints().tcpNoDelay());
-  status_sub_ = nh_.subscribe("actor_status", 100, &LearnerNode::on_status, this);
-  save_srv_ = nh_.advertiseService("save_checkpoint", &LearnerNode::save_service, this);
-  load_srv_ = nh_.advertiseService("load_checkpoint", &LearnerNode::load_service, this);
-  diagnostics_.setHardwareID("sa_rl");
-  diagnostics_.add("learner", this, &LearnerNode::diagnose);
-  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
-                                       [this](const ros::TimerEvent&) { diagnostics_.update(); });
-  training_start_ = iteration_start_ = Clock::now();
-  actors_timer_ = nh_.createWallTimer(ros::WallDuration(0.25),
-                                      [this](const ros::WallTimerEvent&) { check_actors(); });
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    begin_iteration();
-  }
-  ROS_INFO("learner: epoch %lu, published policy version %lu; waiting for actors on %s",
-           static_cast<unsigned long>(learner_epoch_), static_cast<unsigned long>(version_),
-           status_sub_.getTopic().c_str());
 }
 
 std::string LearnerNode::algorithm_name() const {
@@ -129,7 +164,7 @@ PolicySnapshot LearnerNode::snapshot() const {
 }
 
 void LearnerNode::publish_policy() {
-  PolicyParams msg = to_msg(snapshot());
+  PolicyParams msg = to_msg(off_policy() ? off_policy_snapshot() : snapshot());
   msg.header.stamp = ros::Time::now();
   msg.learner_epoch = learner_epoch_;
   set_grants(msg, iteration_steps_.grants());
@@ -176,6 +211,14 @@ std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::
   const algorithms::StreamId gone = it->first;
   it = actors_.erase(it);
   ++deaths_;
+  if (off_policy()) {
+    credits_.leave(gone);  // its unused credit returns to the others
+    sequences_.forget(gone);
+    ROS_WARN("learner: actor %u (epoch %lu) %s; its credit goes to the %zu others", gone.actor,
+             static_cast<unsigned long>(gone.epoch), why, actors_.size());
+    redistribute_credits();
+    return it;
+  }
   end_stream(gone, why, live_actors());
   sequences_.forget(gone);
   last_sequence_.erase(gone);
@@ -185,13 +228,18 @@ std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::
 void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
   try {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (failed_ || iteration_ >= static_cast<uint64_t>(iterations_)) return;
+    if (failed_ || done_ || (!off_policy() && iteration_ >= static_cast<uint64_t>(iterations_)))
+      return;
     const algorithms::StreamId stream{msg->actor_id, msg->actor_epoch};
     if (msg->state == "failed") {
       failed_ = true;
       ROS_FATAL("learner: actor %u failed (%s); training stops at iteration %lu", msg->actor_id,
                 msg->error.c_str(), static_cast<unsigned long>(iteration_));
       request_exit(3);
+      return;
+    }
+    if (off_policy()) {
+      off_policy_join(stream, *msg);
       return;
     }
     if (msg->envs == 0 || config_.steps_per_iteration % static_cast<int>(msg->envs) != 0) {
@@ -231,7 +279,8 @@ void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
 void LearnerNode::check_actors() {
   try {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (failed_ || iteration_ >= static_cast<uint64_t>(iterations_)) return;
+    if (failed_ || done_ || (!off_policy() && iteration_ >= static_cast<uint64_t>(iterations_)))
+      return;
     const Clock::time_point now = Clock::now();
     auto seconds = [&](Clock::time_point t) {
       return std::chrono::duration<double>(now - t).count();
@@ -245,6 +294,7 @@ void LearnerNode::check_actors() {
         ++it;
       }
     }
+    if (off_policy()) return;  // no grants to stall on
     // Alive but not delivering (a lost chunk, a hung adversary): give its share to the others.
     for (const algorithms::StreamId& stream : iteration_steps_.streams_owing()) {
       auto it = actors_.find(stream);
@@ -270,7 +320,8 @@ void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
 
 void LearnerNode::take_rollout(const Rollout& msg) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (failed_ || iteration_ >= static_cast<uint64_t>(iterations_)) return;  // training is over
+  if (failed_ || done_ || (!off_policy() && iteration_ >= static_cast<uint64_t>(iterations_)))
+    return;  // training is over
   algorithms::StepChunk chunk;
   try {
     chunk = chunk_from_msg(msg);
@@ -296,6 +347,10 @@ void LearnerNode::take_rollout(const Rollout& msg) {
     rejections_.reject("duplicate_rollout", "actor " + std::to_string(msg.actor_id) + " chunk " +
                                                 std::to_string(msg.sequence) +
                                                 " again (or out of order)");
+    return;
+  }
+  if (off_policy()) {
+    take_off_policy_rollout(stream, std::move(chunk));
     return;
   }
   if (msg.policy_version != version_) {
@@ -488,9 +543,14 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
   });
 }
 
+LearnerNode::CheckpointJob LearnerNode::checkpoint_job() const {
+  if (off_policy()) return off_policy_checkpoint_job();
+  return [data = capture()](const std::string& dir) { write_checkpoint(dir, data); };
+}
+
 std::string LearnerNode::save(const std::string& dir) {
   wait_for_checkpoints();
-  write_checkpoint(dir, capture());
+  checkpoint_job()(dir);
   return dir;
 }
 
@@ -499,7 +559,7 @@ void LearnerNode::save_in_background(const std::string& dir) {
   // iteration; the wait then shows in checkpoint_seconds): a resume loses at most one iteration.
   std::unique_lock<std::mutex> lock(checkpoint_mutex_);
   checkpoint_changed_.wait(lock, [&] { return !pending_checkpoint_ && !checkpoint_writing_; });
-  pending_checkpoint_.emplace(dir, capture());
+  pending_checkpoint_.emplace(dir, checkpoint_job());
   checkpoint_changed_.notify_all();
 }
 
@@ -513,16 +573,15 @@ void LearnerNode::checkpoint_worker() {
   for (;;) {
     checkpoint_changed_.wait(lock, [&] { return pending_checkpoint_ || stop_checkpoints_; });
     if (!pending_checkpoint_) return;  // stopping, nothing left to write
-    auto [dir, data] = std::move(*pending_checkpoint_);
+    auto [dir, job] = std::move(*pending_checkpoint_);
     pending_checkpoint_.reset();
     checkpoint_writing_ = true;
     lock.unlock();
     const auto start = Clock::now();
     try {
-      write_checkpoint(dir, data);
+      job(dir);
     } catch (const std::exception& e) {
-      ROS_ERROR("learner: checkpoint of iteration %lu to %s failed: %s",
-                static_cast<unsigned long>(data.iteration), dir.c_str(), e.what());
+      ROS_ERROR("learner: checkpoint to %s failed: %s", dir.c_str(), e.what());
     }
     lock.lock();
     checkpoint_write_seconds_ = std::chrono::duration<double>(Clock::now() - start).count();
@@ -532,6 +591,12 @@ void LearnerNode::checkpoint_worker() {
 }
 
 LearnerNode::~LearnerNode() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_updates_ = true;
+    data_arrived_.notify_all();
+  }
+  if (update_thread_.joinable()) update_thread_.join();
   {
     std::lock_guard<std::mutex> lock(checkpoint_mutex_);
     stop_checkpoints_ = true;  // the pending write, if any, still happens
@@ -651,6 +716,12 @@ bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Res
       res.error = "path '" + req.path + "' is not under ~checkpoint_dir ('" + checkpoint_dir_ +
                   "'; ~allow_any_checkpoint_path allows any)";
       rejections_.reject("load_checkpoint.path", res.error);
+      return true;
+    }
+    if (off_policy()) {
+      load_off_policy(dir);
+      res.ok = true;
+      res.policy_version = version_;
       return true;
     }
     load(dir);

@@ -74,5 +74,41 @@ TEST(ReplayBuffer, StorageIsSizedToTheTaskUpFront) {
   EXPECT_THROW(ReplayBuffer(10, 0, 3), InputError);
 }
 
+// What a checkpoint writes reads back as the same buffer (contents, positions, what comes next);
+// a damaged file is refused naming it.
+TEST(ReplayBuffer, SerializesForCheckpoints) {
+  ReplayBuffer b(5, 2, 1);
+  for (int k = 0; k < 7; ++k) add_numbered(b, k);
+  const std::string data = b.serialize();
+  ReplayBuffer back = ReplayBuffer::deserialize(data, 2, 1, "replay.bin");
+  EXPECT_EQ(back.size(), 5);
+  EXPECT_EQ(back.inserted(), 7u);
+  const std::vector<int64_t> all = {0, 1, 2, 3, 4};
+  EXPECT_EQ(back.gather(all).states, b.gather(all).states);
+  EXPECT_EQ(back.gather(all).done, b.gather(all).done);
+  add_numbered(b, 7);
+  add_numbered(back, 7);  // both overwrite the same slot next
+  EXPECT_EQ(back.gather(all).rewards, b.gather(all).rewards);
+  ReplayBuffer partial(10, 2, 1);
+  add_numbered(partial, 0);
+  EXPECT_EQ(ReplayBuffer::deserialize(partial.serialize(), 2, 1, "r").size(), 1);
+  auto error = [](const std::string& d, int obs) {
+    try {
+      ReplayBuffer::deserialize(d, obs, 1, "replay.bin");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error(data.substr(0, data.size() - 1), 2), "replay.bin: truncated");
+  EXPECT_EQ(error(data + "x", 2), "replay.bin: trailing bytes");
+  EXPECT_EQ(error(data, 3),
+            "replay.bin: transitions of 2 observations and 1 actions, expected 3 and 1");
+  EXPECT_NE(error("garbage\n", 2).find("expected the header"), std::string::npos);
+  std::string bad = data;
+  bad.replace(0, bad.find('\n'), "sa_rl.replay 1 5 2 1 9 0 7");
+  EXPECT_EQ(error(bad, 2), "replay.bin: inconsistent capacity, size and positions");
+}
+
 }  // namespace
 }  // namespace sa_rl::algorithms

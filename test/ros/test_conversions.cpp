@@ -75,7 +75,21 @@ TEST(Conversions, MalformedPolicyParamsAreRefusedWithTheReason) {
   EXPECT_EQ(error_of(m), "observation_filter: 10 means and 11 m2 values, expected 11");
   m = to_msg(snapshot());
   m.value = to_msg(nn::Network::mlp(5, {4}, 1, nn::Activation::kTanh, nn::Activation::kIdentity));
-  EXPECT_EQ(error_of(m), "value: input size differs from the policy's");
+  EXPECT_EQ(error_of(m), "value: input size is neither the policy's (V) nor state + action (Q)");
+  m = to_msg(snapshot());
+  m.eps_scale = {1.0f, 2.0f};
+  EXPECT_EQ(error_of(m), "eps_scale: 2 values, expected 11");
+  m.eps_scale.assign(11, 1.0f);
+  m.eps_scale[3] = -1.0f;
+  EXPECT_EQ(error_of(m), "eps_scale: expected finite values >= 0");
+  m = to_msg(snapshot());
+  m.action_scale = {1.0f, 0.0f, 1.0f};
+  EXPECT_EQ(error_of(m), "action_scale: expected finite values > 0");
+  // A deterministic policy's exploration noise is checked too.
+  m = to_msg(snapshot());
+  m.log_std.clear();
+  m.ou_dt = 0;
+  EXPECT_NE(error_of(m).find("ou_*: ou_dt"), std::string::npos) << error_of(m);
   m = to_msg(snapshot());
   m.policy.parameters.push_back(1.0f);
   EXPECT_NE(error_of(m).find("the architecture has"), std::string::npos) << error_of(m);

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "sa_rl/algorithms/exploration.h"
 #include "sa_rl/nn/network_json.h"
 
 namespace sa_rl::algorithms {
@@ -16,9 +17,15 @@ namespace sa_rl::algorithms {
 struct PolicySnapshot {
   uint64_t version = 0;
   std::string algorithm;
-  nn::NetworkFile policy;  // network, log_std, observation filter
-  std::optional<nn::Network> value;
+  nn::NetworkFile policy;  // network, log_std (empty: deterministic), filter, eps/action scales
+  std::optional<nn::Network> value;  // V(s), or Q(s, a) over [state, action] (DDPG)
+  // Off-policy actors: uniform random actions while warming up, otherwise OU noise.
+  bool warmup = false;
+  OuOptions exploration;
 };
+
+// Deterministic policies (DDPG): no Gaussian head.
+inline bool is_deterministic(const PolicySnapshot& s) { return s.policy.log_std.empty(); }
 
 struct Checkpoint {
   PolicySnapshot policy;     // version and algorithm from state.json; the filter frozen

@@ -152,6 +152,9 @@ struct StepChunk {
   std::vector<uint8_t> perturbed;  // per row: 1 where the perturbation gave what the policy saw
   nn::Matrix last_values;          // N x 1: V of the observation after the last step
   std::vector<envs::FinishedEpisode> finished;
+  // Off-policy: per row the raw observation after the step (the episode's last one where it
+  // ended); empty on-policy.
+  nn::Matrix next_raw_observations;
 };
 
 // The iteration's batch from consecutive chunks of the same env copies (GAE runs across the

@@ -64,6 +64,7 @@ class StepCredits {
   // Each process's cumulative credit: it may step until its own count reaches it.
   std::vector<std::pair<StreamId, int64_t>> credits() const;
   int64_t outstanding() const;  // credit handed out and not yet used
+  int64_t largest_quantum() const;
   size_t size() const { return actors_.size(); }
 
  private:

@@ -6,6 +6,7 @@
 // same storage.
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "sa_rl/common/rng.h"
@@ -41,6 +42,15 @@ class ReplayBuffer {
   int action_size() const { return act_; }
   // Bytes of the storage, allocated up front.
   size_t storage_bytes() const;
+
+  // The buffer as a checkpoint holds it (README "replay.bin"): a header line
+  // "sa_rl.replay 1 capacity obs act size next inserted\n", then the held slots' states,
+  // actions, rewards, next states (float32, little-endian) and done bytes.
+  std::string serialize() const;
+  // Throws InputError (prefixed with `name`) for a malformed or truncated text, or one whose
+  // sizes differ from expected_obs / expected_act.
+  static ReplayBuffer deserialize(const std::string& data, int expected_obs, int expected_act,
+                                  const std::string& name);
 
  private:
   int64_t capacity_;

@@ -16,6 +16,9 @@
 //   "log_std": [...],                           optional: Gaussian policy head
 //   "observation_filter": {"count": n, "mean": [...], "m2": [...], "std": [...],
 //                          "clip": 10.0, "frozen": true}   optional; "m2" or "std" suffices
+//   "eps_scale": [...input size...]              optional: the perturbation ball's per-dimension
+//                                                scale (DDPG: the state std); absent: 1
+//   "action_scale": [...output size...]          optional: per-dimension action std (MAD)
 // }
 //
 // Floats are written with enough digits to round-trip exactly.
@@ -34,6 +37,9 @@ struct NetworkFile {
   Network network;
   std::vector<float> log_std;  // empty when the network has no Gaussian head
   std::optional<ObservationFilter> observation_filter;
+  // The attack/certificate ball |s'_i - s_i| <= eps * eps_scale_i (empty: 1), and the action
+  // std MAD divides by (empty: 1).
+  std::vector<float> eps_scale, action_scale;
 };
 
 nlohmann::json network_to_json(const NetworkFile& file);

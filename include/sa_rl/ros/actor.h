@@ -15,7 +15,7 @@
 // Parameters (private, validated before any work): ~env (a registered task, default
 // InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
 // ~steps_per_version (2048), ~chunk_steps (steps per copy per Rollout, 64), ~mode (on_policy |
-// streaming), ~attack (none), ~eps (0), ~learner (the learner's node name, "learner": the actor
+// streaming | off_policy), ~attack (none), ~eps (0), ~learner (the learner's node name, "learner": the actor
 // publishes only once that node is connected to `rollouts`, so no chunk is lost at start; when
 // the learner is a nodelet in the actor's manager, its subscription has the manager's name),
 // ~deterministic (false: sample actions; true: act with the mean, for evaluation),
@@ -23,7 +23,7 @@
 // training; false: use it frozen, for evaluation), ~perturb_timeout (2 s), ~perturb_retries (3),
 // ~service_timeout (30 s: the wait for the perturb service at start, and how long a failing
 // adversary is retried).
-// Subscribes: policy. Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
+// Subscribes: policy, step_credits (off_policy). Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
 // actor_status (sa_rl/ActorStatus), /diagnostics. Calls: perturb (when ~attack is not none).
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -39,6 +39,8 @@
 #include "sa_rl/ActorStatus.h"
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
+#include "sa_rl/StepCredits.h"
+#include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/ros/conversions.h"
@@ -55,6 +57,9 @@ class ActorNode {
 
  private:
   void on_policy(const PolicyParams::ConstPtr& msg);
+  void on_credits(const StepCredits::ConstPtr& msg);
+  void act_deterministic(const PolicySnapshot& policy, Rng& rng,
+                         const algorithms::Perturbation* hook);
   void on_subscriber(const std::string& name, bool connected);
   void run();
   void act();
@@ -76,6 +81,9 @@ class ActorNode {
   std::unique_ptr<envs::VectorEnv> env_;
   nn::ObservationFilter filter_;
   std::unique_ptr<algorithms::RolloutCollector> collector_;
+  std::unique_ptr<algorithms::DeterministicCollector> deterministic_collector_;
+  ros::Subscriber credits_sub_;
+  std::optional<std::pair<uint64_t, long>> credit_;  // off-policy: (learner epoch, allowed steps)
   ros::Subscriber policy_sub_;
   ros::Publisher rollout_pub_, episode_pub_, status_pub_;
   std::unique_ptr<DeadlineClient<Perturb>> perturb_client_;

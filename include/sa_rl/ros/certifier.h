@@ -34,6 +34,8 @@ namespace sa_rl::ros_bridge {
 struct CertificateResult {
   std::vector<double> per_state;
   double mean = 0, median = 0, max = 0;
+  // kind action: means of the l1, l2, l-inf bounds and of the output range.
+  double action_l1 = 0, action_l2 = 0, action_linf = 0, action_range = 0;
 };
 CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix& states,
                                  const std::string& kind, bounds::Method method, double eps);

@@ -15,8 +15,16 @@
 // filter); a gap in its chunk numbers ends a trajectory with a bootstrap; duplicated or
 // replayed chunks are rejected and counted. An actor reporting "failed" stops the training.
 //
-// Parameters (private, validated before any work): ~env (the task, for the shapes; default
-// InvertedPendulum-v2), ~config (a PPO YAML file; default: the built-in reference settings),
+// Off-policy algorithms (~algorithm ddpg or sa_ddpg) take every chunk of any policy version into
+// a replay buffer and update on uniform samples at the config's updates_per_step, enforced by
+// a rate limiter: the learner hands the actors step credits (step_credits) as it updates, so an
+// actor that runs ahead waits, and the learner waits for data (after warmup_steps). It
+// publishes the policy (and a TrainStats report) every publish_every updates and stops after
+// total_steps env steps. A dead actor's unused credit goes to the others.
+//
+// Parameters (private, validated before any work): ~algorithm (ppo, sa_ppo, ddpg or sa_ddpg;
+// default ppo; checked against the config's regularizer), ~env (the task, for the shapes; default
+// InvertedPendulum-v2), ~config (a PPO or DDPG YAML file; default: the built-in reference settings),
 // ~iterations (for learning-rate annealing and the ETA; default 100), ~seed (0),
 // ~checkpoint_dir ("" = none), ~checkpoint_every (1: the checkpoint costs well under 2% of an
 // iteration, README "Faults"), ~resume (false), ~stall_timeout (5 s), ~actor_timeout (2 s),
@@ -25,13 +33,17 @@
 // (0: the config's; otherwise overrides it, so a launch file can hand the same number to actors),
 // ~exit_when_done (false; true: shut the node down 2 s after the last iteration, which ends a
 // launch that marks the learner required).
-// Subscribes: rollouts, actor_status. Publishes: policy (latched), train_stats, /diagnostics.
+// ~total_steps (off-policy: env steps of the run; 0: the config's).
+// Subscribes: rollouts, actor_status. Publishes: policy (latched), train_stats, step_credits
+// (off-policy), /diagnostics.
 // Serves: save_checkpoint, load_checkpoint.
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 
 #include <chrono>
+#include <functional>
+#include <memory>
 #include <condition_variable>
 #include <map>
 #include <mutex>
@@ -42,7 +54,10 @@
 #include "sa_rl/LoadCheckpoint.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/SaveCheckpoint.h"
+#include "sa_rl/StepCredits.h"
+#include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
+#include "sa_rl/algorithms/rate_limiter.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
@@ -84,6 +99,9 @@ class LearnerNode {
   };
   CheckpointData capture() const;
   static void write_checkpoint(const std::string& dir, const CheckpointData& data);
+  // The current state copied (on the calling thread) into a job writing it to a directory.
+  using CheckpointJob = std::function<void(const std::string& dir)>;
+  CheckpointJob checkpoint_job() const;
   std::string save(const std::string& dir);  // now, waiting for a background write first
   void save_in_background(const std::string& dir);
   void wait_for_checkpoints();
@@ -92,6 +110,38 @@ class LearnerNode {
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
   bool load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+
+  // ---- the off-policy family (learner_off_policy.cpp) ----
+  bool off_policy() const { return off_policy_ != nullptr; }
+  void start_on_policy(const std::string& family, const std::string& config_path, int seed,
+                       int steps_override, bool resume);
+  void start_off_policy(const std::string& family, const std::string& config_path, int seed,
+                        int64_t total_steps, bool resume);
+  void take_off_policy_rollout(const algorithms::StreamId& stream, algorithms::StepChunk chunk);
+  void off_policy_join(const algorithms::StreamId& stream, const ActorStatus& status);
+  void off_policy_loop();
+  void publish_off_policy(const algorithms::OffPolicyStats& stats, double seconds, long updates);
+  void publish_credits();
+  void redistribute_credits();  // under mutex_
+  PolicySnapshot off_policy_snapshot() const;
+  CheckpointJob off_policy_checkpoint_job() const;
+  void load_off_policy(const std::string& dir);
+
+  std::unique_ptr<algorithms::OffPolicyAlgorithm> off_policy_;
+  std::unique_ptr<algorithms::ReplayBuffer> replay_;
+  std::unique_ptr<algorithms::RateLimiter> limiter_;
+  algorithms::StepCredits credits_;
+  ros::Publisher credits_pub_;
+  std::thread update_thread_;
+  std::condition_variable data_arrived_;
+  bool stop_updates_ = false, done_ = false;
+  int64_t total_steps_ = 0;
+  Rng sample_rng_{0};
+  mutable std::mutex algorithm_mutex_;  // off_policy_'s networks: updates vs. snapshots (after mutex_)
+  uint64_t report_steps_ = 0;           // env steps at the last report
+  // Episodes finished since the last report.
+  double report_returns_ = 0;
+  unsigned report_episodes_ = 0;
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, checkpoint_dir_;
@@ -129,7 +179,7 @@ class LearnerNode {
   std::thread checkpoint_thread_;
   std::mutex checkpoint_mutex_;
   std::condition_variable checkpoint_changed_;
-  std::optional<std::pair<std::string, CheckpointData>> pending_checkpoint_;
+  std::optional<std::pair<std::string, CheckpointJob>> pending_checkpoint_;
   bool checkpoint_writing_ = false, stop_checkpoints_ = false;
   double checkpoint_write_seconds_ = 0;  // the last background write (guarded by checkpoint_mutex_)
   ros::WallTimer actors_timer_;

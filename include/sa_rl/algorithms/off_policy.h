@@ -1,0 +1,90 @@
+#pragma once
+
+// The off-policy family as the learner node hosts it: an algorithm over replayed transitions
+// (DDPG/SA-DDPG here; DQN/SA-DQN implement the same interface), the transitions taken from
+// streamed chunks, and the actors' side: collecting chunks with a deterministic policy plus
+// exploration noise. No ROS.
+
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/algorithms/ddpg.h"
+#include "sa_rl/algorithms/exploration.h"
+#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/replay_buffer.h"
+#include "sa_rl/envs/vector_env.h"
+#include "sa_rl/nn/optimizer.h"
+
+namespace sa_rl::algorithms {
+
+// What the learner's loop needs to know about an off-policy algorithm.
+struct OffPolicySettings {
+  int batch_size = 64;
+  double updates_per_step = 1.0;
+  int64_t warmup_steps = 10000, replay_capacity = 1000000, total_steps = 2000000, rate_slack = 256;
+  int publish_every = 200;
+  bool bootstrap_truncated = false;
+  OuOptions exploration;
+};
+
+struct OffPolicyStats {
+  double actor_loss = 0, critic_loss = 0, q_mean = 0;
+  double regularizer = 0, robust_eps = 0, regularizer_seconds = 0;
+};
+
+class OffPolicyAlgorithm {
+ public:
+  virtual ~OffPolicyAlgorithm() = default;
+  virtual const std::string& name() const = 0;  // ddpg, sa_ddpg_sgld, sa_ddpg_convex
+  virtual const OffPolicySettings& settings() const = 0;
+  // One update on a sampled batch; `env_steps` drives the schedules.
+  virtual OffPolicyStats update(const TransitionBatch& batch, int64_t env_steps) = 0;
+  // The policy as published (the caller sets version and warmup).
+  virtual PolicySnapshot snapshot() const = 0;
+  // What a checkpoint holds, by file stem: the networks (the snapshot's are "policy" and
+  // "value") and the optimizers.
+  virtual std::vector<std::pair<std::string, const nn::Network*>> networks() const = 0;
+  // Replaces them all; throws InputError if one is missing or of another shape.
+  virtual void restore(const std::map<std::string, nn::Network>& networks) = 0;
+  virtual std::vector<std::pair<std::string, nn::Adam*>> optimizers() = 0;
+};
+
+// The off-policy algorithm named `family` ("ddpg" or "sa_ddpg"), configured by `config` (keys of
+// DdpgConfig). Throws InputError naming the key for a bad config, and for a family that does not
+// match the config's regularizer (sa_ddpg needs one, ddpg must have none).
+std::unique_ptr<OffPolicyAlgorithm> make_off_policy_algorithm(const std::string& family,
+                                                             const ConfigNode* config,
+                                                             int observation_size,
+                                                             int action_size, uint64_t seed);
+bool is_off_policy_family(const std::string& family);
+
+// The chunk's transitions into the buffer: (raw s, a, r, s', done) with done = terminated, or
+// also truncated unless bootstrap_truncated (the reference stores time limits as terminal).
+// Throws InputError if the chunk has no next observations.
+void add_transitions(ReplayBuffer& buffer, const StepChunk& chunk, bool bootstrap_truncated);
+
+// Steps a vectorized env with a deterministic policy over raw observations: uniform random
+// actions within the env's bounds (warm-up), or actor(s) plus OU noise per env copy (restarted
+// when its episode ends; none when deterministic), clipped to the bounds. Chunks carry the next
+// observations for replay.
+class DeterministicCollector {
+ public:
+  explicit DeterministicCollector(envs::VectorEnv& env);
+  // `noise` null: no exploration noise (evaluation).
+  StepChunk collect_steps(const nn::Network& actor, const OuOptions* noise, bool random_actions,
+                          int steps_per_env, Rng& rng, const Perturbation* perturb = nullptr);
+
+ private:
+  envs::VectorEnv& env_;
+  Eigen::VectorXd low_, high_;
+  nn::Matrix observation_;
+  bool started_ = false;
+  std::vector<OrnsteinUhlenbeck> noise_;
+  OuOptions noise_options_;
+};
+
+}  // namespace sa_rl::algorithms

@@ -1,0 +1,154 @@
+// rostest: a short DDPG (or SA-DDPG) run through the real off-policy learner, actors and
+// certifier: the actors stream chunks under the learner's step credits, the learner updates at
+// one update per env step after the warm-up, policy versions advance, every version is
+// certified, the final checkpoint holds the networks and the replay buffer.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <filesystem>
+#include <mutex>
+#include <set>
+
+#include "sa_rl/Certificate.h"
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/Rollout.h"
+#include "sa_rl/StepCredits.h"
+#include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/ros/conversions.h"
+
+namespace sa_rl::ros_bridge {
+namespace {
+
+TEST(TrainDdpg, OffPolicyThroughTheGraph) {
+  ros::NodeHandle nh, pnh("~");
+  int actors = 2;
+  bool expect_sa = false;
+  std::string checkpoint_dir;
+  pnh.param("actors", actors, 2);
+  pnh.param("expect_sa", expect_sa, false);
+  pnh.param<std::string>("checkpoint_dir", checkpoint_dir, "");
+  int total_steps = 0;
+  pnh.param("total_steps", total_steps, 0);
+  std::filesystem::remove_all(checkpoint_dir);
+  std::mutex m;
+  std::vector<TrainStats> stats;
+  std::vector<PolicyParams> policies;
+  std::vector<Certificate> certificates;
+  std::set<uint32_t> streaming;
+  long rollout_steps = 0, malformed = 0;
+  uint64_t max_credit = 0;
+  ros::Subscriber s1 =
+      nh.subscribe<TrainStats>("train_stats", 1000, [&](const TrainStats::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        stats.push_back(*msg);
+      });
+  ros::Subscriber s2 =
+      nh.subscribe<PolicyParams>("policy", 100, [&](const PolicyParams::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        policies.push_back(*msg);
+      });
+  ros::Subscriber s3 = nh.subscribe<Rollout>("rollouts", 1000, [&](const Rollout::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(m);
+    if (!rollout_problem(*msg).empty() ||
+        msg->next_observations.size() != msg->observations.size())
+      ++malformed;
+    streaming.insert(msg->actor_id);
+    rollout_steps += static_cast<long>(msg->steps) * msg->envs;
+  });
+  ros::Subscriber s4 =
+      nh.subscribe<Certificate>("certificate", 100, [&](const Certificate::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        certificates.push_back(*msg);
+      });
+  ros::Subscriber s5 =
+      nh.subscribe<StepCredits>("step_credits", 1000, [&](const StepCredits::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        for (uint64_t c : msg->allowed_steps) max_credit = std::max(max_credit, c);
+      });
+  // Done when the final checkpoint is there and the last policy has been certified.
+  const ros::Time deadline = ros::Time::now() + ros::Duration(200);
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(m);
+      // The run ends at the first chunk boundary at or past total_steps.
+      bool finished = !stats.empty() && static_cast<int>(stats.back().env_steps) >= total_steps;
+      if (finished) {
+        try {
+          finished = algorithms::read_checkpoint(checkpoint_dir).state.at("env_steps") ==
+                     stats.back().env_steps;
+        } catch (const std::exception&) {
+          finished = false;  // not written yet
+        }
+      }
+      if (finished && !policies.empty() && !certificates.empty() &&
+          certificates.back().policy_version == policies.back().version &&
+          stats.back().policy_version == policies.back().version)
+        break;
+    }
+    ASSERT_LT(ros::Time::now(), deadline) << "training did not finish in time";
+    ros::Duration(0.1).sleep();
+  }
+  ros::Duration(1.0).sleep();  // a last report, if one is under way
+  std::lock_guard<std::mutex> lock(m);
+  EXPECT_EQ(malformed, 0);
+  EXPECT_EQ(static_cast<int>(streaming.size()), actors) << "every actor streamed";
+  // Versions advance; the policy is deterministic with its exploration settings.
+  for (size_t i = 1; i < policies.size(); ++i) EXPECT_GT(policies[i].version, policies[i - 1].version);
+  ASSERT_GE(policies.size(), 10u);
+  const PolicySnapshot last = snapshot_from_msg(policies.back());
+  EXPECT_TRUE(is_deterministic(last));
+  EXPECT_EQ(last.algorithm, expect_sa ? "sa_ddpg_convex" : "ddpg");
+  EXPECT_TRUE(policies.front().warmup) << "the first version says: act at random";
+  EXPECT_FALSE(policies.back().warmup);
+  EXPECT_DOUBLE_EQ(policies.back().ou_sigma, 0.2);
+  // The learner's reports: updates follow the env steps at 1:1 after the warm-up.
+  const TrainStats& final = stats.back();
+  EXPECT_LT(static_cast<int>(final.env_steps), total_steps + 16) << "one chunk past at most";
+  const double after_warmup = static_cast<double>(final.env_steps) - 1000;
+  EXPECT_NEAR(static_cast<double>(final.updates) / after_warmup, 1.0, 0.05);
+  EXPECT_NEAR(final.update_ratio, 1.0, 0.05);
+  for (const TrainStats& st : stats) {
+    EXPECT_LE(static_cast<double>(st.updates), static_cast<double>(st.env_steps) - 1000 + 1);
+    EXPECT_GT(st.updates_per_second, 0);
+    EXPECT_EQ(st.replay_size, std::min<uint64_t>(st.env_steps, 1000000));
+    if (expect_sa && st.env_steps > 1500) {
+      EXPECT_GT(st.sa_regularizer, 0.0) << "at " << st.env_steps;
+      EXPECT_GT(st.sa_eps, 0.0);
+      EXPECT_LE(st.sa_eps, 0.3 + 1e-9);
+    } else if (!expect_sa) {
+      EXPECT_EQ(st.sa_regularizer, 0.0);
+    }
+  }
+  // The actors stepped no more than their credit allowed (a chunk at most past it).
+  EXPECT_LE(rollout_steps, static_cast<long>(final.env_steps) + 16 * actors);
+  EXPECT_GE(max_credit, 16u);
+  // Every certificate is the action kind's IBP bound, positive and at most the widest change
+  // (tanh actions move within [-1, 1]: ||.||_2 <= 2).
+  for (const Certificate& c : certificates) {
+    EXPECT_EQ(c.kind, "action");
+    EXPECT_EQ(c.method, "ibp");
+    EXPECT_GT(c.action_l2, 0.0);
+    EXPECT_LE(c.action_l2, 2.0 + 1e-6);
+    EXPECT_LE(c.action_linf, c.action_l2 + 1e-9);
+    EXPECT_LE(c.action_l2, c.action_l1 + 1e-9);
+  }
+  // The final checkpoint reads back: the networks, deterministic, and the whole buffer.
+  const algorithms::Checkpoint cp = algorithms::read_checkpoint(checkpoint_dir);
+  EXPECT_TRUE(is_deterministic(cp.policy));
+  ASSERT_TRUE(cp.policy.value.has_value());
+  EXPECT_EQ(cp.policy.value->input_size(), 5);
+  EXPECT_EQ(cp.state.at("env_steps").get<uint64_t>(), final.env_steps);
+  if (expect_sa) EXPECT_EQ(cp.policy.policy.eps_scale.size(), 4u);
+}
+
+}  // namespace
+}  // namespace sa_rl::ros_bridge
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_train_ddpg");
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
