@@ -132,8 +132,10 @@ add_executable(rs_train src/tools/rs_train.cpp)
 target_link_libraries(rs_train sa_rl_core)
 add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
+add_executable(state_stats src/tools/state_stats.cpp)
+target_link_libraries(state_stats sa_rl_core)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train state_stats
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -258,7 +260,7 @@ if(CATKIN_ENABLE_TESTING)
 
   # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
   # runs the executable whose path it gets as TOOL_PATH.
-  foreach(tool samdp_solve sarl_env certify_tool rs_train)
+  foreach(tool samdp_solve sarl_env certify_tool rs_train state_stats)
     sa_rl_add_gtest(tools/test_${tool})
     target_compile_definitions(tools_test_${tool} PRIVATE TOOL_PATH="$<TARGET_FILE:${tool}>")
     add_dependencies(tools_test_${tool} ${tool})

@@ -17,6 +17,7 @@
   <arg name="certificate_eps" default="-1" doc="eps of the KL certificate in the summary; negative: eps if > 0, else 0.075"/>
   <arg name="required" default="true" doc="end the whole launch when the evaluator is done (false: only the evaluator exits, as the rostest needs)"/>
   <arg name="certificate_method" default="crown" doc="bound propagation of the certificate: ibp, crown or crown-ibp"/>
+  <arg name="state_stats" default="" doc="DDPG: a YAML with state_std (and action_std) as state_stats writes; eps is then in units of the state std; empty: the checkpoint's eps_scale"/>
 
   <!-- Private by default: every node binds loopback unless ROS_IP or ROS_HOSTNAME say otherwise. -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
@@ -35,7 +36,8 @@
     <param name="certificate_eps" value="$(arg certificate_eps)"/>
     <param name="certificate_method" value="$(arg certificate_method)"/>
     <param name="certify_timeout" value="$(arg certify_timeout)"/>
-    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha)"/>
+    <param name="state_stats" value="$(arg state_stats)"/>
+    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha) state_stats:=$(arg state_stats)"/>
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">

@@ -46,6 +46,8 @@ DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
                                             "ou_dt",
                                             "bootstrap_truncated",
                                             "publish_every",
+                                            "eval_every",
+                                            "eval_episodes",
                                             "rate_slack",
                                             "regularizer",
                                             "kappa",
@@ -96,6 +98,10 @@ DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
       c.bootstrap_truncated = v.as_bool();
     else if (key == "publish_every")
       c.publish_every = int_in_range(v, 1, 1 << 24);
+    else if (key == "eval_every")
+      c.eval_every = int64_in_range(v, 0, kMaxSteps);
+    else if (key == "eval_episodes")
+      c.eval_episodes = int_in_range(v, 1, 10000);
     else if (key == "rate_slack")
       c.rate_slack = int64_in_range(v, 1, 1 << 24);
     else if (key == "regularizer")

@@ -32,6 +32,11 @@ class DdpgAlgorithm : public OffPolicyAlgorithm {
     settings_.publish_every = c.publish_every;
     settings_.bootstrap_truncated = c.bootstrap_truncated;
     settings_.exploration = {c.ou_theta, c.ou_sigma, c.ou_dt, 0.0};
+    settings_.eval_every = c.eval_every;
+    settings_.eval_episodes = c.eval_episodes;
+    settings_.best_from_steps = c.regularizer == DdpgConfig::Regularizer::kNone
+                                    ? 0
+                                    : c.eps_start_steps + c.eps_ramp_steps;
   }
   const std::string& name() const override { return name_; }
   const OffPolicySettings& settings() const override { return settings_; }
@@ -116,6 +121,21 @@ void add_transitions(ReplayBuffer& buffer, const StepChunk& chunk, bool bootstra
     buffer.add(chunk.raw_observations.row(r).data(), chunk.actions.row(r).data(),
                chunk.rewards(r, 0), chunk.next_raw_observations.row(r).data(), done);
   }
+}
+
+std::vector<double> evaluate_actor(const std::string& env_name, const nn::Network& actor,
+                                   int episodes, uint64_t seed) {
+  envs::VectorEnv env(env_name, 1, seed, 1);
+  DeterministicCollector collector(env);
+  Rng unused(seed);
+  std::vector<double> returns;
+  while (static_cast<int>(returns.size()) < episodes) {
+    const StepChunk c = collector.collect_steps(actor, nullptr, false, 256, unused);
+    for (const envs::FinishedEpisode& e : c.finished) {
+      if (static_cast<int>(returns.size()) < episodes) returns.push_back(e.episode_return);
+    }
+  }
+  return returns;
 }
 
 DeterministicCollector::DeterministicCollector(envs::VectorEnv& env)

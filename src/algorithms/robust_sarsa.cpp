@@ -1,9 +1,13 @@
 #include "sa_rl/algorithms/robust_sarsa.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <numeric>
 
+#include "sa_rl/algorithms/ddpg.h"
 #include "sa_rl/algorithms/minibatches.h"
+#include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/vector_env.h"
@@ -130,6 +134,100 @@ nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy
     if (report != nullptr) {
       report->td_loss.push_back(td_sum / updates);
       report->robust_loss.push_back(robust_sum / updates);
+    }
+  }
+  if (report != nullptr)
+    report->seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return q;
+}
+
+nn::Network train_robust_sarsa_deterministic(const std::string& env_name,
+                                             const nn::Network& actor,
+                                             const DeterministicSarsaConfig& c, uint64_t seed,
+                                             RobustSarsaReport* report) {
+  if (c.sample_size < 1 || c.updates < 1 || c.batch_size < 1 || c.wait_updates < 0 ||
+      c.ramp_updates < 0 || !(c.learning_rate > 0) || !(c.tau > 0 && c.tau <= 1) ||
+      !(c.gamma >= 0 && c.gamma <= 1) || !(c.action_eps >= 0) || !(c.lambda >= 0)) {
+    throw InputError(
+        "robust sarsa: sample_size, updates, batch_size >= 1; learning_rate > 0; tau in (0, 1]; "
+        "gamma in [0, 1]; action_eps, lambda >= 0");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  envs::VectorEnv env(env_name, 1, seed, 1);
+  const int d = env.observation_size(), k = env.action_size();
+  if (actor.input_size() != d || actor.output_size() != k)
+    throw InputError("robust sarsa: the actor does not fit " + env_name);
+  if (!c.action_scale.empty() && static_cast<int>(c.action_scale.size()) != k)
+    throw InputError("robust sarsa: action_scale has " + std::to_string(c.action_scale.size()) +
+                     " entries for " + std::to_string(k) + " actions");
+  Rng rng(seed * 7 + 5);
+  // The sample: the frozen actor with its exploration noise, as the agent trained.
+  ReplayBuffer buffer(c.sample_size, d, k);
+  DeterministicCollector collector(env);
+  while (buffer.size() < c.sample_size) {
+    const int steps = static_cast<int>(std::min<int64_t>(256, c.sample_size - buffer.size()));
+    add_transitions(buffer, collector.collect_steps(actor, &c.noise, false, steps, rng),
+                    c.bootstrap_truncated);
+  }
+  Rng init = rng.split(1);
+  nn::Network q =
+      nn::Network::mlp(d + k, c.hidden, 1, nn::Activation::kRelu, nn::Activation::kIdentity);
+  for (size_t t = 0; t + 1 < q.layout().tensors.size(); t += 2) {
+    const nn::ParameterTensor& w = q.layout().tensors[t];
+    const nn::ParameterTensor& b = q.layout().tensors[t + 1];
+    const double bound = std::sqrt(6.0 / static_cast<double>(w.shape[1]));  // kaiming_uniform_
+    for (size_t i = 0; i < w.size; ++i)
+      q.parameters()[w.offset + i] = static_cast<float>(init.uniform(-bound, bound));
+    for (size_t i = 0; i < b.size; ++i)
+      q.parameters()[b.offset + i] = static_cast<float>(init.normal());
+  }
+  nn::Network target = q;
+  nn::AdamOptions o;
+  o.learning_rate = static_cast<float>(c.learning_rate);
+  nn::Adam adam(q.layout().total, o);
+  std::vector<float> grad(q.layout().total);
+  Matrix radius_row = Matrix::Ones(1, d + k);
+  radius_row.leftCols(d).setZero();
+  for (int j = 0; j < k; ++j)
+    radius_row(0, d + j) = c.action_scale.empty() ? 1.0f : c.action_scale[static_cast<size_t>(j)];
+  double td_sum = 0, robust_sum = 0;
+  int in_report = 0;
+  const int report_every = std::max(1, c.updates / 50);
+  for (int u = 0; u < c.updates; ++u) {
+    const TransitionBatch b = buffer.sample(c.batch_size, rng);
+    const Matrix next_q = target.predict(join(b.next_states, actor.predict(b.next_states)));
+    const Matrix y = b.rewards.array() +
+                     static_cast<float>(c.gamma) * (1.0f - b.done.array()) * next_q.array();
+    std::fill(grad.begin(), grad.end(), 0.0f);
+    Tape<float> t;
+    const Matrix x = join(b.states, b.actions);
+    Var<float> loss = nn::mse_loss(q.forward(t, t.constant(x), &grad), y) * 0.5f;
+    td_sum += loss.value()(0, 0);
+    const double ramp =
+        c.ramp_updates == 0
+            ? (u >= c.wait_updates ? 1.0 : 0.0)
+            : std::clamp(static_cast<double>(u - c.wait_updates) / c.ramp_updates, 0.0, 1.0);
+    const double eps = c.action_eps * ramp;
+    if (eps > 0 && c.lambda > 0) {
+      const Matrix r = (radius_row * static_cast<float>(eps)).replicate(x.rows(), 1);
+      const bounds::InputBox<float> box{x - r, x + r};
+      const bounds::OutputBounds<float> ob = bounds::mixed_bounds(
+          t, q, box, static_cast<float>(ramp), bounds::Method::kCrownIbp, nullptr, &grad);
+      Var<float> width = nn::mean(ob.upper - ob.lower);
+      robust_sum += width.value()(0, 0);
+      loss = loss + width * static_cast<float>(c.lambda);
+    }
+    t.backward(loss);
+    adam.step(q.parameters(), grad);
+    soft_update(target, q, c.tau);
+    if (++in_report == report_every || u + 1 == c.updates) {
+      if (report != nullptr) {
+        report->td_loss.push_back(td_sum / in_report);
+        report->robust_loss.push_back(robust_sum / in_report);
+      }
+      td_sum = robust_sum = 0;
+      in_report = 0;
     }
   }
   if (report != nullptr)

@@ -1,6 +1,10 @@
 #include "sa_rl/bounds/certificates.h"
 
+#include <cmath>
+
 #include <stdexcept>
+
+#include "sa_rl/common/error.h"
 
 namespace sa_rl::bounds {
 
@@ -76,5 +80,32 @@ template Var<double> gaussian_kl_upper_bound(const OutputBounds<double>&, Var<do
 template Specification<float> greedy_action_specification(const MatrixT<float>&, std::vector<int>*);
 template Specification<double> greedy_action_specification(const MatrixT<double>&,
                                                            std::vector<int>*);
+
+InputBox<float> scaled_box(const nn::Matrix& states, double eps, const std::vector<float>& scale,
+                           std::optional<std::pair<float, float>> clip) {
+  if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
+  std::vector<float> radius(static_cast<size_t>(states.cols()), static_cast<float>(eps));
+  if (!scale.empty()) {
+    if (static_cast<Eigen::Index>(scale.size()) != states.cols()) {
+      throw InputError("eps_scale: " + std::to_string(scale.size()) + " entries for " +
+                       std::to_string(states.cols()) + " dimensions");
+    }
+    for (size_t i = 0; i < radius.size(); ++i) {
+      if (!(scale[i] >= 0)) throw InputError("eps_scale: expected entries >= 0");
+      radius[i] = static_cast<float>(eps * scale[i]);
+    }
+  }
+  return linf_box<float>(states, radius, clip);
+}
+
+ActionChangeBounds certify_action_change(const nn::Network& actor, const nn::Matrix& states,
+                                         const InputBox<float>& box, Method method) {
+  Tape<float> tape(false);
+  const nn::Activation head = actor.layers().back().activation;
+  const OutputBounds<float> b = method == Method::kIbp || head == nn::Activation::kIdentity
+                                    ? compute_bounds(tape, actor, box, method)
+                                    : monotone_head_bounds(tape, actor, box, 0.0f, method);
+  return action_change_bounds(b.lower.value(), b.upper.value(), actor.predict(states));
+}
 
 }  // namespace sa_rl::bounds

@@ -30,19 +30,11 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
     throw InputError("states have " + std::to_string(states.cols()) + " dimensions, the policy " +
                      std::to_string(net.input_size()));
   }
-  if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
   const float clip = policy.policy.observation_filter
                          ? static_cast<float>(policy.policy.observation_filter->clip())
                          : 1e30f;
-  const std::vector<float>& scale = policy.policy.eps_scale;
-  std::vector<float> radius(static_cast<size_t>(net.input_size()), static_cast<float>(eps));
-  if (!scale.empty()) {
-    if (static_cast<int>(scale.size()) != net.input_size())
-      throw InputError("eps_scale: does not match the policy's input size");
-    for (size_t i = 0; i < radius.size(); ++i) radius[i] = static_cast<float>(eps * scale[i]);
-  }
   const bounds::InputBox<float> box =
-      bounds::linf_box<float>(states, radius, std::make_pair(-clip, clip));
+      bounds::scaled_box(states, eps, policy.policy.eps_scale, std::make_pair(-clip, clip));
   CertificateResult r;
   if (kind == "dqn") {
     if (net.output_size() < 2)
@@ -53,16 +45,8 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
     r.mean = c.rate;
     return r;
   }
-  nn::Tape<float> tape(false);
   if (kind == "action") {
-    // A tanh (or other monotone) head is bounded before it and applied to both ends.
-    const nn::Activation head = net.layers().back().activation;
-    const bounds::OutputBounds<float> b =
-        method == bounds::Method::kIbp || head == nn::Activation::kIdentity
-            ? bounds::compute_bounds(tape, net, box, method)
-            : bounds::monotone_head_bounds(tape, net, box, 0.0f, method);
-    const bounds::ActionChangeBounds c =
-        bounds::action_change_bounds(b.lower.value(), b.upper.value(), net.predict(states));
+    const bounds::ActionChangeBounds c = bounds::certify_action_change(net, states, box, method);
     r.per_state.assign(c.l2.data(), c.l2.data() + c.l2.size());
     summarize(r);
     r.action_l1 = c.l1.mean();
@@ -71,6 +55,7 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
     r.action_range = c.range.mean();
     return r;
   }
+  nn::Tape<float> tape(false);
   const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, net, box, method);
   if (kind == "kl") {
     if (static_cast<int>(policy.policy.log_std.size()) != net.output_size()) {

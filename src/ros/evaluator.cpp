@@ -1,5 +1,7 @@
 #include "sa_rl/ros/evaluator.h"
 
+#include "sa_rl/common/config.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -44,6 +46,7 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("command", command_, "");
   pnh_.param("certify_timeout", certify_timeout_, 30.0);
   pnh_.param("rollout_timeout", rollout_timeout_, 60.0);
+  pnh_.param<std::string>("state_stats", state_stats_, "");
   auto fatal = [](const std::string& what) {
     ROS_FATAL("evaluator: %s", what.c_str());
     throw InputError(what);
@@ -83,8 +86,38 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   } catch (const InputError& e) {
     fatal(std::string("~env: ") + e.what());
   }
-  if (!policy_.policy.observation_filter)
+  if (!policy_.policy.observation_filter && !is_deterministic(policy_))
     fatal("~checkpoint: policy.json has no observation filter");
+  if (!state_stats_.empty()) {
+    // DDPG: the per-dimension std that scales eps (the reference's data_config), measured on a
+    // trained agent after this one may have been trained without it.
+    try {
+      const ConfigNode stats = ConfigNode::load_file(state_stats_);
+      auto floats = [&](const char* key, size_t n, bool required) {
+        std::vector<float> v;
+        if (!stats.has(key)) {
+          if (required) stats[key];  // throws naming the missing key
+          return v;
+        }
+        const ConfigNode list = stats[key].as_sequence();
+        if (list.size() != n) stats[key].fail("expected " + std::to_string(n) + " values");
+        for (size_t i = 0; i < n; ++i) {
+          const double x = list[i].as_double();
+          if (!(x >= 0) || !std::isfinite(x)) list[i].fail("expected a finite number >= 0");
+          v.push_back(static_cast<float>(x));
+        }
+        return v;
+      };
+      policy_.policy.eps_scale =
+          floats("state_std", static_cast<size_t>(policy_.policy.network.input_size()), true);
+      std::vector<float> action_std =
+          floats("action_std", static_cast<size_t>(policy_.policy.network.output_size()), false);
+      for (float& a : action_std) a = std::max(a, 1e-6f);  // MAD divides by it
+      if (!action_std.empty()) policy_.policy.action_scale = action_std;
+    } catch (const InputError& e) {
+      fatal(std::string("~state_stats: ") + e.what());
+    }
+  }
   std::error_code ec;
   std::filesystem::create_directories(out_, ec);
   if (ec) fatal("~out: cannot create " + out_ + ": " + ec.message());
@@ -266,6 +299,8 @@ void EvaluatorNode::finish() {
       {"eps", eps_},
       {"seed", seed_},
       {"deterministic", deterministic_},
+      {"state_stats", state_stats_},
+      {"eps_scaled", !policy_.policy.eps_scale.empty()},
       {"episodes", returns_.size()},
       {"returns", returns_},
       {"lengths", lengths_},
@@ -320,7 +355,7 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
     return nullptr;
   }
   Certify srv;
-  srv.request.kind = "kl";
+  srv.request.kind = is_deterministic(policy_) ? "action" : "kl";
   srv.request.method = certificate_method_;
   srv.request.eps = certificate_eps_;
   srv.request.batch = static_cast<uint32_t>(sample_.size());
@@ -334,10 +369,17 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
   }
   const Certificate& c = srv.response.certificate;
   if (bag_) bag_->write("/certificate", ros::Time::now(), c);
-  return {{"kind", c.kind},         {"method", c.method},
-          {"eps", c.eps},           {"num_states", c.num_states},
-          {"mean", number(c.mean)}, {"median", number(c.median)},
-          {"max", number(c.max)},   {"policy_version", c.policy_version}};
+  nlohmann::json j = {{"kind", c.kind},         {"method", c.method},
+                      {"eps", c.eps},           {"num_states", c.num_states},
+                      {"mean", number(c.mean)}, {"median", number(c.median)},
+                      {"max", number(c.max)},   {"policy_version", c.policy_version}};
+  if (c.kind == "action") {
+    j["l1"] = number(c.action_l1);
+    j["l2"] = number(c.action_l2);
+    j["linf"] = number(c.action_linf);
+    j["range"] = number(c.action_range);
+  }
+  return j;
 }
 
 void EvaluatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {

@@ -557,9 +557,13 @@ std::string LearnerNode::save(const std::string& dir) {
 void LearnerNode::save_in_background(const std::string& dir) {
   // The previous iteration's write must be done first (it is, unless the disk is slower than an
   // iteration; the wait then shows in checkpoint_seconds): a resume loses at most one iteration.
+  submit_checkpoint(dir, checkpoint_job());
+}
+
+void LearnerNode::submit_checkpoint(const std::string& dir, CheckpointJob job) {
   std::unique_lock<std::mutex> lock(checkpoint_mutex_);
   checkpoint_changed_.wait(lock, [&] { return !pending_checkpoint_ && !checkpoint_writing_; });
-  pending_checkpoint_.emplace(dir, checkpoint_job());
+  pending_checkpoint_.emplace(dir, std::move(job));
   checkpoint_changed_.notify_all();
 }
 
@@ -597,6 +601,7 @@ LearnerNode::~LearnerNode() {
     data_arrived_.notify_all();
   }
   if (update_thread_.joinable()) update_thread_.join();
+  if (eval_thread_.joinable()) eval_thread_.join();
   {
     std::lock_guard<std::mutex> lock(checkpoint_mutex_);
     stop_checkpoints_ = true;  // the pending write, if any, still happens

@@ -202,6 +202,11 @@ void LearnerNode::off_policy_loop() {
     lock.lock();
     limiter_->record_update();
     redistribute_credits();
+    if (settings.eval_every > 0 && !evaluating_ && limiter_->steps() >= next_eval_steps_ &&
+        limiter_->steps() >= settings.warmup_steps) {
+      next_eval_steps_ = (limiter_->steps() / settings.eval_every + 1) * settings.eval_every;
+      start_evaluation();
+    }
     if (++since_report >= settings.publish_every) {
       ++version_;
       publish_policy();
@@ -218,6 +223,58 @@ void LearnerNode::off_policy_loop() {
       }
     }
   }
+}
+
+void LearnerNode::start_evaluation() {
+  if (eval_thread_.joinable()) eval_thread_.join();  // the last one is over (!evaluating_)
+  evaluating_ = true;
+  PolicySnapshot snapshot = off_policy_snapshot();
+  const uint64_t steps = env_steps_;
+  const algorithms::OffPolicySettings settings = off_policy_->settings();
+  eval_thread_ = std::thread([this, snapshot, steps, settings] {
+    std::vector<double> returns;
+    try {
+      returns = algorithms::evaluate_actor(env_name_, snapshot.policy.network,
+                                           settings.eval_episodes, 1000003 + steps);
+    } catch (const std::exception& e) {
+      ROS_ERROR("learner: evaluation at %lu steps failed: %s", static_cast<unsigned long>(steps),
+                e.what());
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    evaluating_ = false;
+    if (returns.empty()) return;
+    double mean = 0;
+    for (double r : returns) mean += r;
+    mean /= static_cast<double>(returns.size());
+    const bool eligible = static_cast<int64_t>(steps) >= settings.best_from_steps;
+    const bool best = eligible && mean > best_eval_mean_;
+    ROS_INFO("learner: evaluation of version %lu at %lu env steps: mean return %.1f over %zu "
+             "episodes%s",
+             static_cast<unsigned long>(snapshot.version), static_cast<unsigned long>(steps), mean,
+             returns.size(),
+             best ? " (best so far)" : (eligible ? "" : " (eps not at its target yet: not kept)"));
+    if (!best) return;
+    best_eval_mean_ = mean;
+    best_eval_version_ = snapshot.version;
+    best_eval_steps_ = steps;
+    if (checkpoint_dir_.empty()) return;
+    const nlohmann::json state = {{"version", snapshot.version},
+                                  {"iteration", snapshot.version},
+                                  {"env_steps", steps},
+                                  {"env", env_name_},
+                                  {"algorithm", snapshot.algorithm},
+                                  {"eval_mean", mean},
+                                  {"eval_returns", returns}};
+    submit_checkpoint(checkpoint_dir_ + "/best", [snapshot, state](const std::string& dir) {
+      replace_directory_atomically(dir, [&](const std::string& staging) {
+        nn::save_network_file(staging + "/policy.json", snapshot.policy);
+        nn::NetworkFile value;
+        value.network = *snapshot.value;
+        nn::save_network_file(staging + "/value.json", value);
+        write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
+      });
+    });
+  });
 }
 
 void LearnerNode::publish_off_policy(const algorithms::OffPolicyStats& stats, double seconds,
@@ -294,6 +351,11 @@ LearnerNode::CheckpointJob LearnerNode::off_policy_checkpoint_job() const {
            {"updates", limiter_->updates()},
            {"limiter_steps", limiter_->steps()},
            {"total_steps", total_steps_},
+           {"best_eval_mean", std::isfinite(best_eval_mean_) ? nlohmann::json(best_eval_mean_)
+                                                             : nlohmann::json(nullptr)},
+           {"best_eval_version", best_eval_version_},
+           {"best_eval_steps", best_eval_steps_},
+           {"next_eval_steps", next_eval_steps_},
            {"env", env_name_},
            {"algorithm", off_policy_->name()}};
   return [snapshot, networks, optimizer, replay, state](const std::string& dir) {
@@ -380,6 +442,12 @@ void LearnerNode::load_off_policy(const std::string& dir) {
   version_ = version;
   env_steps_ = env_steps;
   report_steps_ = env_steps;
+  if (state.contains("best_eval_mean") && state["best_eval_mean"].is_number()) {
+    best_eval_mean_ = state["best_eval_mean"].get<double>();
+    best_eval_version_ = state.value("best_eval_version", uint64_t{0});
+    best_eval_steps_ = state.value("best_eval_steps", uint64_t{0});
+  }
+  next_eval_steps_ = state.value("next_eval_steps", int64_t{0});
 }
 
 }  // namespace sa_rl::ros_bridge

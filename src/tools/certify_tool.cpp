@@ -29,7 +29,8 @@ int run(int argc, char** argv) {
       "Bounds a network's outputs over the l-inf ball of radius eps around each state and\n"
       "computes the paper's certificates. With an observation filter in the network file, states\n"
       "are normalized first and eps is in normalized units (eps * std per raw dimension), the\n"
-      "box clipped to the filter's range.",
+      "box clipped to the filter's range. With an eps_scale (DDPG: the state std), the ball's\n"
+      "radius in dimension i is eps * eps_scale[i].",
       {{"network", "NET.json", "the network (sa_rl JSON format; required)"},
        {"states", "S.csv", "one state per row (required)"},
        {"eps", "EPS", "radius of the l-inf ball (required)"},
@@ -71,7 +72,8 @@ int run(int argc, char** argv) {
     const float c = static_cast<float>(file.observation_filter->clip());
     clip = std::make_pair(-c, c);
   }
-  const bounds::InputBox<float> box = bounds::linf_box<float>(x, static_cast<float>(eps), clip);
+  // DDPG's policy files scale the ball per dimension (eps_scale: the state std).
+  const bounds::InputBox<float> box = bounds::scaled_box(x, eps, file.eps_scale, clip);
 
   ordered_json out;
   out["network"] = network_path;
@@ -79,6 +81,7 @@ int run(int argc, char** argv) {
   out["num_states"] = x.rows();
   out["eps"] = eps;
   out["normalized"] = file.observation_filter.has_value();
+  out["eps_scaled"] = !file.eps_scale.empty();
   out["method"] = bounds::to_string(method);
   out["certificate"] = certificate;
   ordered_json per_state = ordered_json::array();
@@ -125,8 +128,7 @@ int run(int argc, char** argv) {
       text << "KL upper bound: mean " << mean_of(kl) << ", median " << median_of(kl) << ", max "
            << kl.maxCoeff() << "\n";
     } else {
-      const bounds::ActionChangeBounds c =
-          bounds::action_change_bounds(lower, upper, net.predict(x));
+      const bounds::ActionChangeBounds c = bounds::certify_action_change(net, x, box, method);
       for (Eigen::Index i = 0; i < x.rows(); ++i) {
         per_state.push_back(
             {{"l1", c.l1(i)}, {"l2", c.l2(i)}, {"linf", c.linf(i)}, {"range", c.range(i)}});

@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 #include "sa_rl/algorithms/robust_sarsa.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/cli.h"
+#include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/nn/network_json.h"
@@ -19,13 +21,79 @@ using namespace sa_rl;
 
 namespace {
 
+// DDPG: the SA-DDPG reference's Robust Sarsa (policy evaluation of the deterministic actor).
+int train_deterministic(const CommandLine& cli, const algorithms::Checkpoint& checkpoint,
+                        const std::string& env, const std::string& out,
+                        const algorithms::RobustSarsaConfig& common, uint64_t seed) {
+  algorithms::DeterministicSarsaConfig c;
+  c.action_eps = common.eps;
+  c.lambda = common.lambda;
+  auto count = [&](const char* name, double fallback) {
+    const double v = cli.number(name, fallback);
+    if (!(v >= 0) || v != std::floor(v) || v > 1e9)
+      throw InputError(std::string("option --") + name + ": expected an integer >= 0");
+    return v;
+  };
+  c.sample_size = static_cast<int64_t>(count("sample-size", 100000));
+  c.updates = static_cast<int>(count("updates", 30000));
+  c.wait_updates = static_cast<int>(count("wait", 10000));
+  c.ramp_updates = static_cast<int>(count("ramp", 10000));
+  c.learning_rate = cli.number("lr", 1e-3);
+  if (c.sample_size < 1 || c.updates < 1)
+    throw InputError("options --sample-size and --updates: expected integers >= 1");
+  if (!(c.learning_rate > 0) || !(c.learning_rate < 1))
+    throw InputError("option --lr: expected a number in (0, 1)");
+  const nn::NetworkFile& policy = checkpoint.policy.policy;
+  c.action_scale = policy.action_scale;
+  if (auto stats = cli.value("state-stats")) {
+    const ConfigNode node = ConfigNode::load_file(*stats);
+    const ConfigNode list = node["action_std"].as_sequence();
+    if (static_cast<int>(list.size()) != policy.network.output_size())
+      node["action_std"].fail("expected " + std::to_string(policy.network.output_size()) +
+                              " values");
+    c.action_scale.clear();
+    for (size_t i = 0; i < list.size(); ++i)
+      c.action_scale.push_back(static_cast<float>(std::max(1e-6, list[i].as_double())));
+  }
+  c.noise = checkpoint.policy.exploration;
+  algorithms::RobustSarsaReport report;
+  const nn::Network q =
+      algorithms::train_robust_sarsa_deterministic(env, policy.network, c, seed, &report);
+  nn::NetworkFile file;
+  file.network = q;
+  nn::save_network_file(out, file);
+  const nlohmann::ordered_json summary = {{"checkpoint", cli.required("checkpoint")},
+                                          {"env", env},
+                                          {"policy", "deterministic"},
+                                          {"action_eps", c.action_eps},
+                                          {"lambda", c.lambda},
+                                          {"action_scale", c.action_scale},
+                                          {"sample_size", c.sample_size},
+                                          {"updates", c.updates},
+                                          {"lr", c.learning_rate},
+                                          {"wait", c.wait_updates},
+                                          {"ramp", c.ramp_updates},
+                                          {"seed", seed},
+                                          {"td_loss", report.td_loss},
+                                          {"robust_loss", report.robust_loss},
+                                          {"seconds", report.seconds}};
+  write_file_atomically(out + ".report.json", summary.dump(1) + "\n");
+  std::cout << "rs_train: TD loss " << report.td_loss.front() << " -> " << report.td_loss.back()
+            << ", Q bound width " << report.robust_loss.back() << ", " << report.seconds
+            << " s; wrote " << out << "\n";
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CommandLine cli(
       "rs_train",
       "Trains a Robust Sarsa critic Q_RS(s, a) over [normalized state, action] from rollouts of\n"
       "the checkpoint's frozen policy: TD loss + lambda * max over the action ball of\n"
       "(Q(s, a') - Q(s, a))^2 (bounded by CROWN-IBP), eps ramped over the first half. Writes the\n"
-      "critic (network JSON) atomically, and a report next to it (OUT.report.json).",
+      "critic (network JSON) atomically, and a report next to it (OUT.report.json).\n"
+      "A deterministic (DDPG) checkpoint gets the SA-DDPG reference's version: --sample-size\n"
+      "steps of the actor with its OU noise, --updates critic steps on 0.5 TD^2 + lambda * the\n"
+      "width of Q over actions +- eps * action_std (eps ramped after --wait over --ramp).",
       {{"checkpoint", "DIR", "learner checkpoint directory with policy.json (required)"},
        {"env", "ENV", "task name; must be the checkpoint's (required)"},
        {"out", "FILE", "critic file to write (required)"},
@@ -34,7 +102,14 @@ int run(int argc, char** argv) {
        {"iterations", "N", "collection + training rounds (default 50)"},
        {"steps", "N", "env steps per round over 4 copies (default 2048)"},
        {"seed", "N", "seed of the rollouts and of the critic (default 0)"},
-       {"deterministic", "", "collect with the policy's mean action instead of sampling"}});
+       {"deterministic", "", "collect with the policy's mean action instead of sampling"},
+       {"sample-size", "N", "deterministic (DDPG) policies: env steps collected (default 100000)"},
+       {"updates", "N", "deterministic policies: critic updates (default 30000; Ant: 60000)"},
+       {"lr", "LR", "deterministic policies: the critic's learning rate, the training's (default 1e-3)"},
+       {"wait", "N", "deterministic policies: updates before the action eps ramps (default 10000)"},
+       {"ramp", "N", "deterministic policies: updates of the ramp (default 10000)"},
+       {"state-stats", "FILE", "deterministic policies: a YAML with action_std (state_stats'"
+                               " output) when policy.json has no action_scale"}});
   if (!cli.parse(argc, argv)) return 0;
   const std::string dir = cli.required("checkpoint"), env = cli.required("env"),
                     out = cli.required("out");
@@ -62,6 +137,8 @@ int run(int argc, char** argv) {
   if (ec || access(out_dir.c_str(), W_OK) != 0)
     throw InputError("option --out " + out + ": cannot write in " + out_dir.string());
   const nn::NetworkFile& policy = checkpoint.policy.policy;
+  if (algorithms::is_deterministic(checkpoint.policy))
+    return train_deterministic(cli, checkpoint, env, out, c, static_cast<uint64_t>(seed));
   if (!policy.observation_filter ||
       static_cast<int>(policy.log_std.size()) != policy.network.output_size())
     throw InputError(dir + "/policy.json: expected a Gaussian policy with an observation filter");

@@ -140,6 +140,14 @@ TEST(TrainDdpg, OffPolicyThroughTheGraph) {
   EXPECT_EQ(cp.policy.value->input_size(), 5);
   EXPECT_EQ(cp.state.at("env_steps").get<uint64_t>(), final.env_steps);
   if (expect_sa) EXPECT_EQ(cp.policy.policy.eps_scale.size(), 4u);
+  // Model selection: the best evaluated version, kept beside (for SA-DDPG only once eps reached
+  // its target, 3000 steps here).
+  const algorithms::Checkpoint best = algorithms::read_checkpoint(checkpoint_dir + "/best");
+  EXPECT_TRUE(is_deterministic(best.policy));
+  EXPECT_EQ(best.state.at("eval_returns").size(), 2u);
+  EXPECT_DOUBLE_EQ(best.state.at("eval_mean").get<double>(),
+                   cp.state.at("best_eval_mean").get<double>());
+  if (expect_sa) EXPECT_GE(best.state.at("env_steps").get<int>(), 3000);
 }
 
 }  // namespace

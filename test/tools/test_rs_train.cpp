@@ -48,6 +48,28 @@ TEST_F(RsTrainTest, WritesACriticOverStateAndActionAndAReport) {
     EXPECT_EQ(f.path().string().find(".tmp"), std::string::npos) << f.path() << " left behind";
 }
 
+// A DDPG checkpoint: the SA-DDPG reference's policy evaluation of the deterministic actor, with
+// the action box scaled by action_std from a state_stats file.
+TEST_F(RsTrainTest, DeterministicPolicyGetsTheDdpgReferenceVersion) {
+  const std::string out = (dir_ / "q_ddpg.json").string();
+  const Result r = run("--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
+                       " --env InvertedPendulum-v2 --eps 0.1 --lambda 0.3 --sample-size 2000"
+                       " --updates 300 --wait 100 --ramp 100 --lr 1e-3 --state-stats " +
+                       sa_rl::test::fixture("ddpg_pendulum_stats.yaml") + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nn::NetworkFile q = nn::load_network_file(out);
+  EXPECT_EQ(q.network.input_size(), 5);
+  std::ifstream in(out + ".report.json");
+  const nlohmann::json report = nlohmann::json::parse(in);
+  EXPECT_EQ(report["policy"], "deterministic");
+  EXPECT_EQ(report["updates"], 300);
+  EXPECT_NEAR(report["action_scale"][0].get<double>(), 0.601304, 1e-6);
+  // Before the ramp no robustness term; after it, the bound's width is there and penalized.
+  EXPECT_EQ(report["robust_loss"].front().get<double>(), 0.0);
+  EXPECT_GT(report["robust_loss"].back().get<double>(), 0.0);
+  EXPECT_LT(report["td_loss"].back().get<double>(), report["td_loss"].front().get<double>());
+}
+
 TEST_F(RsTrainTest, BadInputIsRefusedBeforeTraining) {
   const std::string out = (dir_ / "q.json").string();
   const struct {

@@ -36,6 +36,11 @@ struct DdpgConfig {
   // transition bootstraps from the episode's last observation.
   bool bootstrap_truncated = false;
   int publish_every = 200;   // updates between published policy versions
+  // The reference's model selection: every eval_every env steps (after the warm-up),
+  // eval_episodes deterministic episodes; the best mean (once eps has reached its target, when
+  // regularized) is kept as the run's model ("best" in the checkpoint directory).
+  int64_t eval_every = 10000;
+  int eval_episodes = 20;
   int64_t rate_slack = 256;  // env steps the actors may run ahead of the update ratio
 
   enum class Regularizer { kNone, kSgld, kConvex };

@@ -29,6 +29,11 @@ struct OffPolicySettings {
   int publish_every = 200;
   bool bootstrap_truncated = false;
   OuOptions exploration;
+  // Model selection: evaluate every eval_every env steps (0: never) with eval_episodes
+  // deterministic episodes; a model counts as best only from best_from_steps on (the step at
+  // which a regularized run's eps reaches its target).
+  int64_t eval_every = 10000, best_from_steps = 0;
+  int eval_episodes = 20;
 };
 
 struct OffPolicyStats {
@@ -71,6 +76,11 @@ void add_transitions(ReplayBuffer& buffer, const StepChunk& chunk, bool bootstra
 // actions within the env's bounds (warm-up), or actor(s) plus OU noise per env copy (restarted
 // when its episode ends; none when deterministic), clipped to the bounds. Chunks carry the next
 // observations for replay.
+// Returns of `episodes` deterministic episodes of `actor` on one copy of `env_name` (episode
+// seeds from `seed`), one after another.
+std::vector<double> evaluate_actor(const std::string& env_name, const nn::Network& actor,
+                                   int episodes, uint64_t seed);
+
 class DeterministicCollector {
  public:
   explicit DeterministicCollector(envs::VectorEnv& env);

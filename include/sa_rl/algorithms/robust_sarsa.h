@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "sa_rl/algorithms/exploration.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/nn/network.h"
 #include "sa_rl/nn/observation_filter.h"
@@ -42,5 +43,32 @@ struct RobustSarsaReport {
 nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy& policy,
                                const nn::ObservationFilter& filter, const RobustSarsaConfig& config,
                                uint64_t seed, RobustSarsaReport* report = nullptr);
+
+// Robust Sarsa for a deterministic actor, as the SA-DDPG reference's train_sarsa.py has it:
+// policy evaluation Q(s, a) over [raw state, action] of the frozen actor from sample_size steps
+// it takes with its OU exploration noise, `updates` minibatch steps of a freshly initialized
+// critic (weights kaiming-uniform, biases N(0, 1)) on 0.5 (Q(s, a) - y)^2 with
+// y = r + gamma (1 - done) Q'(s', actor(s')) (target mixed by tau), plus lambda times the mean
+// width ub - lb of Q over the action box a +- eps_t * action_scale (the state fixed), eps_t
+// ramping 0 -> action_eps over ramp_updates after wait_updates, the bounds from CROWN-IBP to IBP
+// over the same window.
+struct DeterministicSarsaConfig {
+  int64_t sample_size = 100000;
+  int updates = 30000;
+  int batch_size = 64;
+  double learning_rate = 1e-3;  // the training's critic lr
+  double tau = 0.01, gamma = 0.99;
+  std::vector<int> hidden = {400, 300};
+  double action_eps = 0.05, lambda = 0.3;
+  int wait_updates = 10000, ramp_updates = 10000;
+  std::vector<float> action_scale;  // per-dimension action std (empty: 1)
+  OuOptions noise;
+  bool bootstrap_truncated = false;  // as the agent was trained: time limits terminal
+};
+
+nn::Network train_robust_sarsa_deterministic(const std::string& env_name,
+                                             const nn::Network& actor,
+                                             const DeterministicSarsaConfig& config,
+                                             uint64_t seed, RobustSarsaReport* report = nullptr);
 
 }  // namespace sa_rl::algorithms

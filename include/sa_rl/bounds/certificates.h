@@ -27,6 +27,18 @@ struct ActionChangeBounds {
 ActionChangeBounds action_change_bounds(const nn::Matrix& lower, const nn::Matrix& upper,
                                         const nn::Matrix& clean_actions);
 
+// The box |s'_i - s_i| <= eps * scale_i around each state (scale empty: eps in every
+// dimension; DDPG's scale is the state std), intersected with `clip` when given. Throws
+// InputError for a scale of the wrong size or a negative entry.
+InputBox<float> scaled_box(const nn::Matrix& states, double eps, const std::vector<float>& scale,
+                           std::optional<std::pair<float, float>> clip = std::nullopt);
+
+// The deterministic policy's action-change bounds over the box. A monotone last activation
+// (DDPG's tanh) is bounded before it and applied to both ends (monotone_head_bounds) for CROWN
+// and CROWN-IBP; IBP does exactly that anyway.
+ActionChangeBounds certify_action_change(const nn::Network& actor, const nn::Matrix& states,
+                                         const InputBox<float>& box, Method method);
+
 // Q network: rows e_a - e_{a*} (a != a*, a* = argmax of q_values per state) as a per-sample
 // specification; K = actions - 1.
 template <typename T>

@@ -12,6 +12,8 @@
 // = none), ~attack, ~eps, ~seed, ~deterministic (recorded in the summary: the actors' settings),
 // ~certify (true), ~certificate_eps (default: ~eps if > 0, else 0.075), ~certificate_method
 // (ibp | crown | crown-ibp, default crown-ibp), ~num_states (256), ~command (recorded),
+// ~state_stats ("": a YAML with state_std and optionally action_std, as state_stats writes:
+// the deterministic policy's attack/certificate ball is scaled by state_std, MAD by action_std),
 // ~certify_timeout (30 s: the wait for the certify service, then for its answer; past it the
 // summary has certificate null and certificate_error), ~rollout_timeout (60 s without a rollout
 // fails the run).
@@ -56,7 +58,8 @@ class EvaluatorNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
-  std::string checkpoint_, env_name_, out_, bag_path_, attack_, certificate_method_, command_;
+  std::string checkpoint_, env_name_, out_, bag_path_, attack_, certificate_method_, command_,
+      state_stats_;
   int episodes_wanted_ = 50, num_states_ = 256, seed_ = 0;
   double eps_ = 0, certificate_eps_ = 0.075, certify_timeout_ = 30, rollout_timeout_ = 60;
   bool deterministic_ = true, certify_ = true, done_ = false;

@@ -43,6 +43,7 @@
 
 #include <chrono>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <condition_variable>
 #include <map>
@@ -139,6 +140,15 @@ class LearnerNode {
   Rng sample_rng_{0};
   mutable std::mutex algorithm_mutex_;  // off_policy_'s networks: updates vs. snapshots (after mutex_)
   uint64_t report_steps_ = 0;           // env steps at the last report
+  // Model selection (the reference's model_best): deterministic episodes every eval_every env
+  // steps on a thread of their own; the best is written to <checkpoint_dir>/best.
+  void start_evaluation();  // under mutex_
+  std::thread eval_thread_;
+  bool evaluating_ = false;
+  int64_t next_eval_steps_ = 0;
+  double best_eval_mean_ = -std::numeric_limits<double>::infinity();
+  uint64_t best_eval_version_ = 0, best_eval_steps_ = 0;
+  void submit_checkpoint(const std::string& dir, CheckpointJob job);  // under mutex_
   // Episodes finished since the last report.
   double report_returns_ = 0;
   unsigned report_episodes_ = 0;
