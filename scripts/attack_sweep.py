@@ -1,5 +1,12 @@
 #!/usr/bin/env python3
-"""Every attack on one checkpoint, through evaluate.launch: the shape of the paper's Table 1.
+"""Every attack on one checkpoint, through evaluate.launch: the shape of the paper's Tables 1 and 2.
+
+PPO checkpoints (Gaussian policies) get the SA-PPO reference's attacks and the KL certificate;
+DDPG checkpoints (deterministic actors) the SA-DDPG reference's: the ball scaled per dimension by
+the state std (--state-stats, or the checkpoint's eps_scale), MAD on the action MSE divided by
+the action std, the critic attack on the agent's Q, Robust Sarsa by policy evaluation of the
+actor (rs_train's deterministic version: --rs-sample-size steps, --rs-updates updates at
+--rs-lr), and the action certificate (IBP l2 bound, --certificate-method).
 
 For each eps: natural (no attack, once), random, critic, MAD, RS over a grid of Robust Sarsa
 critics (sarsa eps x lambda_RS, each trained once by rs_train and reused for every eps; the
@@ -35,6 +42,10 @@ class Sweep:
         self.commands = []
         self.timings_path = os.path.join(self.out, "timings.json")
         self.timings = {}
+        with open(os.path.join(self.checkpoint, "state.json")) as f:
+            self.algorithm = json.load(f).get("algorithm", "ppo")
+        self.deterministic = "ddpg" in self.algorithm
+        self.certificate_method = args.certificate_method or ("ibp" if self.deterministic else "crown")
         if args.resume and os.path.isfile(self.timings_path):
             with open(self.timings_path) as f:
                 self.timings = json.load(f)
@@ -87,7 +98,9 @@ class Sweep:
             cmd = ["roslaunch", "sa_rl", "evaluate.launch", f"checkpoint:={self.checkpoint}",
                    f"env:={self.args.env}", f"attack:={attack}", f"eps:={eps if attack != 'none' else 0.0}",
                    f"episodes:={self.args.episodes}", f"seed:={self.args.seed}", f"out:={d}",
-                   f"certificate_eps:={eps}"] + list(extra)
+                   f"certificate_eps:={eps}", f"certificate_method:={self.certificate_method}"] + list(extra)
+            if self.args.state_stats:
+                cmd.append(f"state_stats:={os.path.abspath(self.args.state_stats)}")
             if self.args.bags:
                 cmd.append(f"bag:={d}.bag")
             seconds = self.run(cmd, os.path.join(d, "evaluate.log"))
@@ -111,6 +124,11 @@ class Sweep:
             cmd = [package_executable("rs_train"), "--checkpoint", self.checkpoint,
                    "--env", self.args.env, "--out", path, "--eps", str(sarsa_eps), "--lambda", str(lam),
                    "--iterations", str(self.args.rs_iterations), "--seed", str(self.args.seed)]
+            if self.deterministic:
+                cmd += ["--sample-size", str(self.args.rs_sample_size), "--updates", str(self.args.rs_updates),
+                        "--lr", str(self.args.rs_lr)]
+                if self.args.state_stats:
+                    cmd += ["--state-stats", os.path.abspath(self.args.state_stats)]
             seconds = self.run(cmd, path + ".log")
             self.timed(f"rs_critics/{os.path.basename(path)}", seconds)
             print(f"attack_sweep: critic sarsa eps {sarsa_eps:g} lambda {lam:g}: {seconds:.0f} s", flush=True)
@@ -134,6 +152,13 @@ def main():
     ap.add_argument("--sarsa-lambda", type=float, nargs="+", default=[0.1, 0.3, 1.0, 3.0, 10.0])
     ap.add_argument("--rs-iterations", type=int, default=50, help="rs_train rounds of 2048 steps")
     ap.add_argument("--rs-mad-alpha", type=float, nargs="+", default=[0.9])
+    ap.add_argument("--state-stats", help="DDPG: YAML with state_std and action_std (state_stats' output) scaling "
+                    "eps and MAD; default: the checkpoint's eps_scale")
+    ap.add_argument("--rs-sample-size", type=int, default=100000, help="DDPG: env steps of the RS critic's sample")
+    ap.add_argument("--rs-updates", type=int, default=30000, help="DDPG: updates of the RS critic")
+    ap.add_argument("--rs-lr", type=float, default=1e-3, help="DDPG: the RS critic's lr (the training's critic lr)")
+    ap.add_argument("--certificate-method", choices=["ibp", "crown", "crown-ibp"],
+                    help="the certificate's bounds (default: crown for PPO, ibp for DDPG as its reference)")
     ap.add_argument("--bags", action="store_true", help="record each evaluation's bag")
     ap.add_argument("--resume", action="store_true",
                     help="reuse critics and the evaluations whose summary has the same parameters")
@@ -155,6 +180,10 @@ def main():
         bad = [v for v in values if not ok(v)]
         if bad:
             ap.error(f"{name} {bad[0]:g}: every value must be {allowed}")
+    if args.state_stats and not os.path.isfile(args.state_stats):
+        ap.error(f"--state-stats {args.state_stats}: no such file")
+    if args.rs_sample_size < 1 or args.rs_updates < 1 or not 0 < args.rs_lr < 1:
+        ap.error("--rs-sample-size and --rs-updates must be >= 1, --rs-lr in (0, 1)")
     if args.rs_iterations < 1:
         ap.error(f"--rs-iterations {args.rs_iterations}: must be >= 1")
     if not args.timeout > 0:
@@ -198,6 +227,7 @@ def main():
             }
 
     report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
+              "state_stats": os.path.abspath(args.state_stats) if args.state_stats else None,
               "episodes": args.episodes, "policy_version": natural["policy_version"],
               "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
               "invocation_seconds": time.time() - start,
@@ -210,7 +240,8 @@ def main():
 
     lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
              f"policy version {natural['policy_version']})", "",
-             "| eps | natural | critic | random | MAD | RS | RS+MAD | best attack | KL certificate |",
+             f"| eps | natural | critic | random | MAD | RS | RS+MAD | best attack | "
+             f"{'l2 action certificate' if sweep.deterministic else 'KL certificate'} |",
              "|---|---|---|---|---|---|---|---|---|"]
     for eps, r in results.items():
         c = r["certificate"]

@@ -127,8 +127,14 @@ one_run() {
   fi
   [ "$TRAIN_ONLY" = false ] || return 0
   # shellcheck disable=SC2206
-  local sweep=($PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$run" --env "$env" --eps "$eps"
-    --seed 0 --out "$OUT/sweeps/$name" --resume $SWEEP_ARGS)
+  # The model the reference evaluates: the best of the periodic evaluations (model_best).
+  local model="$run/best" lr=1e-3
+  [ -f "$model/state.json" ] || { echo "reproduce_table2: $name has no selected model ($model)" >&2; return 1; }
+  case "$env" in Hopper-v3 | Ant-v3) lr=1e-4 ;; esac
+  [ -f "$ROOT/config/state_stats/$env.yaml" ] || { echo "reproduce_table2: no state std for $env (config/state_stats/$env.yaml: run state_stats on a trained DDPG agent)" >&2; return 1; }
+  local sweep=($PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$model" --env "$env" --eps "$eps"
+    --seed 0 --out "$OUT/sweeps/$name" --resume --state-stats "$ROOT/config/state_stats/$env.yaml"
+    --rs-lr "$lr" $SWEEP_ARGS)
   echo "${sweep[*]}" >>"$OUT/commands.txt"
   "${sweep[@]}" >"$OUT/sweeps/$name.log" 2>&1 || { echo "reproduce_table2: sweep of $name failed (log: $OUT/sweeps/$name.log)" >&2; return 1; }
   echo "swept $name: $(tail -n 1 "$OUT/sweeps/$name.log" | sed 's/.*Wall time/wall time/')"

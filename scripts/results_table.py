@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""One markdown table, shaped like the paper's Table 1, from several attack_sweep.py outputs.
+"""One markdown table, shaped like the paper's Table 1 (--table 1: PPO, SA-PPO) or Table 2
+(--table 2: DDPG, SA-DDPG), from several attack_sweep.py outputs.
 
 Each SWEEP is a sweep.json; one row per (sweep, eps): the run (the sweep's directory name),
 env, algorithm, natural reward, critic, random, MAD, RS, RS+MAD, best attack, the KL certificate,
@@ -34,7 +35,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("sweeps", nargs="+", help="sweep.json files")
     ap.add_argument("--walltimes", nargs="*", help="files of '<name> <seconds> s' lines")
+    ap.add_argument("--table", type=int, choices=[1, 2], default=1,
+                    help="1: SA-PPO against PPO; 2: SA-DDPG against DDPG (the baseline's algorithm name)")
     args = ap.parse_args()
+    base = "ppo" if args.table == 1 else "ddpg"
+    cert_name = "KL certificate" if args.table == 1 else "l2 action certificate"
     times = load_walltimes(args.walltimes)
     rows = []
     for path in args.sweeps:
@@ -46,7 +51,7 @@ def main():
         name = os.path.basename(os.path.dirname(os.path.abspath(path)))
         for eps, r in s["results"].items():
             rows.append((name, s, eps, r))
-    print("| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | best attack | KL certificate | train / sweep wall time |")
+    print(f"| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | best attack | {cert_name} | train / sweep wall time |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, s, eps, r in rows:
         train = times.get((name, "train"))
@@ -54,16 +59,17 @@ def main():
         wall = f"{f'{train} s' if train else '-'} / {f'{sweep:.0f} s' if sweep else '-'}"
         c = r.get("certificate") or {}
         cert = f"{c['mean']:.4g}" if c.get("mean") is not None else "-"
+        digits = 2 if abs(r["natural"]["mean"]) < 100 else 0  # Reacher's returns are small
         def cell(k):
-            text = f"{r[k]['mean']:.0f} +- {r[k]['std']:.0f}"
+            text = f"{r[k]['mean']:.{digits}f} +- {r[k]['std']:.{digits}f}"
             if k == "rs" and "sarsa_eps" in r[k]:  # the best critic of the grid
                 text += f" ({r[k]['sarsa_eps']:g}, {r[k]['lambda']:g})"
             return text
         cells = " | ".join(cell(k) for k in ("natural", "critic", "random", "mad", "rs", "rs_mad"))
-        print(f"| {name} | {s['env']} | {s['algorithm']} | {eps} | {cells} | {r['best_attack']['mean']:.0f} | {cert} | {wall} |")
+        print(f"| {name} | {s['env']} | {s['algorithm']} | {eps} | {cells} | {r['best_attack']['mean']:.{digits}f} | {cert} | {wall} |")
 
     def ppo_median(env, eps, key):
-        values = [key(r) for _, s, e, r in rows if s["env"] == env and e == eps and s["algorithm"] == "ppo"]
+        values = [key(r) for _, s, e, r in rows if s["env"] == env and e == eps and s["algorithm"] == base]
         return statistics.median(values) if values else None
 
     def ratios(label, env, eps, natural, best, cert):
@@ -77,6 +83,9 @@ def main():
 
     targets = []
     groups = {}
+    if args.table == 2:
+        table2_targets(rows, ppo_median)
+        return
     for name, s, eps, r in rows:
         if s["algorithm"] == "ppo":
             continue
@@ -102,6 +111,47 @@ def main():
         print("| run | env | eps | natural / PPO's (target >= 0.9) | best attack / PPO's (target >= 1.5) | PPO's KL / KL (target >= 10) |")
         print("|---|---|---|---|---|---|")
         print("\n".join(targets))
+
+def table2_targets(rows, base_median):
+    """Issue 14's targets: each agent's median against DDPG's (the median over its runs)."""
+    groups = {}
+    for name, s, eps, r in rows:
+        groups.setdefault((re.sub(r"_seed\d+$", "", name), s["algorithm"], s["env"], eps), []).append(r)
+    lines = []
+    for (agent, algorithm, env, eps), rs in sorted(groups.items()):
+        natural = statistics.median(r["natural"]["mean"] for r in rs)
+        best = statistics.median(r["best_attack"]["mean"] for r in rs)
+        certs = [(r.get("certificate") or {}).get("mean") for r in rs]
+        cert = statistics.median(certs) if None not in certs else None
+        d_natural = base_median(env, eps, lambda r: r["natural"]["mean"])
+        d_best = base_median(env, eps, lambda r: r["best_attack"]["mean"])
+        d_cert = base_median(env, eps, lambda r: (r.get("certificate") or {}).get("mean"))
+        reacher = env.startswith("Reacher")
+        if algorithm == "ddpg":
+            collapse = (f"{best:.2f} (target < -15)" if reacher
+                        else f"{best / natural:.2f} of natural (target < 0.4)")
+            lines.append(f"| {agent} ({len(rs)} runs) | {env} | {natural:.2f} | {best:.2f} | vanilla: best attack {collapse} | - | - |")
+            continue
+        if d_natural is None:
+            continue
+        nat = (f"{natural - d_natural:+.2f} (target >= -1.5)" if reacher
+               else f"{natural / d_natural:.2f} (target >= 0.9)")
+        if env.startswith("Hopper"):
+            robust = f"{best / d_best:.2f}x DDPG's (target >= 2)"
+        elif env.startswith("InvertedPendulum") and "convex" in algorithm:
+            robust = f"{best:.0f} (target >= 900)"
+        else:
+            robust = f"{best / d_best:.2f}x DDPG's" if d_best and not reacher else f"{best:.2f} vs DDPG's {d_best:.2f}"
+        tighter = f"{d_cert / cert:.1f}x (target >= 5)" if d_cert and cert else "-"
+        lines.append(f"| {agent} ({len(rs)} runs) | {env} | {natural:.2f} | {best:.2f} | natural vs DDPG's: {nat} | {robust} | {tighter} |")
+    if lines:
+        print()
+        print("Medians over the runs of each agent, against DDPG's (the median over its runs of the same env and eps):")
+        print()
+        print("| agent | env | natural | best attack | natural target | best-attack target | DDPG's l2 / l2 |")
+        print("|---|---|---|---|---|---|---|")
+        print("\n".join(lines))
+
 
 if __name__ == "__main__":
     main()

@@ -17,3 +17,8 @@ ou_dt: 0.01
 bootstrap_truncated: false  # the reference stores time limits as terminal
 publish_every: 200
 regularizer: none
+# state std and action std: config/state_stats/InvertedPendulum-v2.yaml, computed by
+# state_stats --checkpoint out/table2/runs/ddpg_pendulum_seed0/best --env InvertedPendulum-v2 --episodes 50 --seed 0: 50000 states, mean return 1000
+# (the model selected from `reproduce_table2.sh --envs InvertedPendulum-v2 --agents ddpg --seeds 0`, 100k-step schedule)
+state_std: [0.054399, 0.0847512, 0.418686, 0.73168]
+action_std: [0.550396]

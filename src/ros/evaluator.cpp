@@ -254,7 +254,10 @@ void EvaluatorNode::take_rollout(const Rollout& msg) {
   ++rollouts_;
   env_steps_ += static_cast<long>(chunk.steps) * chunk.envs;
   // How far the adversary moved each observation, in the policy's normalized space.
-  const nn::Matrix clean = policy_.policy.observation_filter->normalize(chunk.raw_observations);
+  // What the policy would see unperturbed: normalized (PPO), or the raw state (DDPG).
+  const nn::Matrix clean = policy_.policy.observation_filter
+                               ? policy_.policy.observation_filter->normalize(chunk.raw_observations)
+                               : chunk.raw_observations;
   for (Eigen::Index r = 0; r < clean.rows(); ++r) {
     const double d = (chunk.observations.row(r) - clean.row(r)).cwiseAbs().maxCoeff();
     max_perturbation_ = std::max(max_perturbation_, d);
