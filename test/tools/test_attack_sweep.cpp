@@ -121,6 +121,38 @@ TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {
   EXPECT_EQ(read_json(dir_ / "eps_0.1" / "mad" / "summary.json")["perturb_failures"], 0);
 }
 
+// A DDPG checkpoint: the SA-DDPG reference's attacks in the ball scaled by the state std, its
+// Robust Sarsa (policy evaluation of the actor) and the IBP action certificate.
+TEST_F(AttackSweepTest, DdpgCheckpointGetsTheDeterministicPolicyAttacks) {
+  const std::string stats = sa_rl::test::fixture("ddpg_pendulum_stats.yaml");
+  const Result r = sweep("--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
+                         " --env InvertedPendulum-v2 --eps 0.3 --episodes 2 --sarsa-eps 0.05"
+                         " --sarsa-lambda 1 --rs-sample-size 1000 --rs-updates 100"
+                         " --rs-mad-alpha 0.5 --state-stats " + stats + " --out " + dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const json s = read_json(dir_ / "sweep.json");
+  EXPECT_EQ(s["algorithm"], "ddpg");
+  const json& e = s["results"]["0.3"];
+  EXPECT_EQ(e["certificate"]["kind"], "action");
+  EXPECT_EQ(e["certificate"]["method"], "ibp");
+  EXPECT_GT(e["certificate"]["l2"].get<double>(), 0.0);
+  EXPECT_LE(e["certificate"]["linf"].get<double>(), e["certificate"]["l2"].get<double>() + 1e-9);
+  // The largest state std of the stats file (0.467894): no attack moves a state further than
+  // eps times it, and the random attack uses the ball.
+  for (const std::string a : {"random", "critic", "mad"}) {
+    const json summary = read_json(dir_ / "eps_0.3" / a / "summary.json");
+    EXPECT_TRUE(summary["eps_scaled"].get<bool>()) << a;
+    EXPECT_LE(summary["perturbation_linf"]["max"].get<double>(), 0.3 * 0.467894 + 1e-5) << a;
+    EXPECT_EQ(summary["perturb_failures"], 0) << a;
+  }
+  EXPECT_GT(read_json(dir_ / "eps_0.3" / "random" / "summary.json")["perturbation_linf"]["max"]
+                .get<double>(),
+            0.1);
+  const json critic = read_json(e["rs"]["critic"].get<std::string>() + ".report.json");
+  EXPECT_EQ(critic["policy"], "deterministic");
+  EXPECT_EQ(critic["updates"], 100);
+}
+
 TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {
   const std::string base = "--checkpoint " + kCheckpoint + " --out " + dir_.string();
   const struct {
