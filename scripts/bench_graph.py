@@ -9,6 +9,8 @@ TrainStats it takes the median env steps/s of an iteration (collection + transpo
 after a warm-up; from the actor's /diagnostics the mean perturb round trip per call (a batch of
 4 observations). The core loop's env steps/s (BM_PpoCoreLoop in bench_ppo's JSON, the same
 iteration in one process) gives the graph's cost: graph / core, target >= 0.85 (<= 15%).
+Then DDPG on Hopper-v3 (algo:=ddpg, one actor): the learner's updates/s while the actor steps
+on the other core, against one thread's update rate (bench_ddpg's BM_DdpgUpdate/0).
 Writes out/bench/bench_graph.json atomically and prints a table.
 """
 import argparse
@@ -78,11 +80,54 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
     }
 
 
+def run_ddpg(out_dir, total_steps, warmup):
+    """DDPG through the graph on Hopper-v3: the learner's updates/s with the actor stepping on
+    the other core (TrainStats.updates_per_second, median after the warm-up)."""
+    import rospy
+    from sa_rl.msg import TrainStats
+
+    rates = []
+
+    def on_stats(msg):
+        if msg.env_steps > warmup + 2000:
+            rates.append(msg.updates_per_second)
+
+    sub = rospy.Subscriber("/train_stats", TrainStats, on_stats, queue_size=1000)
+    config = os.path.join(out_dir, "bench_ddpg_hopper.yaml")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with open(os.path.join(root, "config", "ddpg", "Hopper-v3.yaml")) as f:
+        text = f.read()
+    text = "\n".join(l for l in text.splitlines() if not l.startswith(("warmup_steps", "total_steps", "eval_every")))
+    write_atomically(config, text + f"\nwarmup_steps: {warmup}\ntotal_steps: {total_steps}\neval_every: 0\n")
+    log = open(os.path.join(out_dir, "bench_graph_ddpg.log"), "w")
+    cmd = ["roslaunch", "sa_rl", "train.launch", "env:=Hopper-v3", "algo:=ddpg", f"config:={config}", "seed:=0"]
+    start = time.time()
+    proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, timeout=900)
+    sub.unregister()
+    if proc.returncode != 0 or not rates:
+        sys.exit(f"bench_graph: {' '.join(cmd)} failed or reported nothing (log: {log.name})")
+    return {"command": " ".join(cmd), "reports": len(rates), "updates_per_second": statistics.median(rates),
+            "wall_seconds": time.time() - start}
+
+
+def ddpg_update_seconds(path):
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except (OSError, json.JSONDecodeError):
+        return None
+    for b in data.get("benchmarks", []):
+        if b.get("run_name", b["name"]) == "BM_DdpgUpdate/0" and b.get("aggregate_name", "median") == "median":
+            return b["real_time"] * {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b["time_unit"]]
+    return None
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="out/bench", help="directory of bench_ppo.json and bench_graph.json")
     ap.add_argument("--iterations", type=int, default=60, help="learner iterations per layout")
     ap.add_argument("--warmup", type=int, default=5, help="iterations left out of the medians")
+    ap.add_argument("--ddpg-steps", type=int, default=20000, help="env steps of the DDPG graph run")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     with private_master():
@@ -96,8 +141,11 @@ def main():
             "in_process_random_attack": ["in_process:=true", "attack:=random", "eps:=0.075"],
         }
         results = {n: run_layout(n, a, args.iterations, args.warmup, args.out) for n, a in layouts.items()}
+        ddpg = run_ddpg(args.out, args.ddpg_steps, 5000)
     core = core_loop_steps_per_second(os.path.join(args.out, "bench_ppo.json"))
-    report = {"core_loop_env_steps_per_second": core, "layouts": results}
+    update = ddpg_update_seconds(os.path.join(args.out, "bench_ddpg.json"))
+    report = {"core_loop_env_steps_per_second": core, "layouts": results, "ddpg": ddpg,
+              "ddpg_update_seconds_one_thread": update}
     write_atomically(os.path.join(args.out, "bench_graph.json"), json.dumps(report, indent=1) + "\n")
     print(f"{'layout (Hopper-v3, 1 actor x 4 copies)':<40} {'env steps/s':>12} {'graph/core':>11} "
           f"{'update':>8} {'perturb round trip':>19}")
@@ -107,6 +155,8 @@ def main():
         ratio = f"{r['env_steps_per_second'] / core:>11.2f}" if core else f"{'-':>11}"
         rt = f"{r['perturb_round_trip_us']:>16.0f} us" if r["perturb_round_trip_us"] else f"{'-':>19}"
         print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {r['update_seconds'] * 1e3:>6.1f}ms {rt}")
+    bound = f" = {ddpg['updates_per_second'] * update:.2f} of one thread's update rate (BM_DdpgUpdate/0)" if update else ""
+    print(f"DDPG learner (Hopper-v3, actor on the other core): {ddpg['updates_per_second']:.0f} updates/s{bound}")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 """Summarizes Google Benchmark JSON files from `./sarl bench` as ratios within one run.
 
 For bench_nn: per shape, the tape's forward time over the raw-Eigen forward (the tape's
-overhead) and forward+backward over forward.
+overhead) and forward+backward over forward. For bench_ddpg: the update over the passes it
+contains, SA-DDPG's updates over DDPG's.
 """
 import json
 import re
@@ -91,6 +92,17 @@ def main(paths):
                 continue
             goal = f", target <= {target:g} s" if target else ""
             print(f"update per iteration, {name}: {t * 1e3:.1f} ms ({t / ppo:.1f}x PPO{goal})")
+        ddpg = times.get("BM_DdpgUpdate/0")
+        if ddpg:
+            passes = times.get("BM_DdpgPasses")
+            if passes:
+                print(f"DDPG update (Hopper shapes, batch 64): {ddpg * 1e3:.2f} ms = {ddpg / passes:.2f}x the "
+                      f"forward+backward passes it contains ({passes * 1e3:.2f} ms; target <= 2)")
+            for i, (name, target) in {1: ("SA-DDPG SGLD", 3), 2: ("SA-DDPG convex, CROWN part on", 3),
+                                      3: ("SA-DDPG convex, IBP only (after the ramp)", 3)}.items():
+                t = times.get(f"BM_DdpgUpdate/{i}")
+                if t:
+                    print(f"{name} update: {t * 1e3:.2f} ms = {t / ddpg:.2f}x DDPG's (target <= {target})")
         core = times.get("BM_PpoCoreLoop/min_time:3.000")
         if core:
             print(f"core loop iteration (Hopper-v3, 2048 steps + update): {core * 1e3:.1f} ms")

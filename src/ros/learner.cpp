@@ -37,14 +37,16 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   int steps_override = 0;
   pnh_.param("steps_per_iteration", steps_override, 0);
   std::string family;
-  pnh_.param<std::string>("algorithm", family, "ppo");
+  // "": the on-policy family, PPO or SA-PPO as the config says.
+  pnh_.param<std::string>("algorithm", family, "");
   int total_steps = 0;
   pnh_.param("total_steps", total_steps, 0);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("learner: %s", what.c_str());
     throw InputError(what);
   };
-  if (family != "ppo" && family != "sa_ppo" && !algorithms::is_off_policy_family(family))
+  if (!family.empty() && family != "ppo" && family != "sa_ppo" &&
+      !algorithms::is_off_policy_family(family))
     fatal("~algorithm: expected ppo, sa_ppo, ddpg or sa_ddpg, got '" + family + "'");
   if (total_steps < 0) fatal("~total_steps: expected an integer >= 0 (0: the config's)");
   learner_epoch_ = draw_process_epoch();
@@ -103,7 +105,8 @@ void LearnerNode::start_on_policy(const std::string& family, const std::string& 
   try {
     if (!config_path.empty())
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
-    if ((family == "sa_ppo") != (config_.regularizer != algorithms::Regularizer::kNone)) {
+    if (!family.empty() &&
+        (family == "sa_ppo") != (config_.regularizer != algorithms::Regularizer::kNone)) {
       throw InputError((config_path.empty() ? std::string("(built-in defaults)") : config_path) +
                        ": regularizer: algorithm " + family +
                        (family == "sa_ppo" ? " needs sgld or convex" : " trains without one; use sa_ppo"));

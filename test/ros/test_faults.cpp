@@ -472,6 +472,75 @@ TEST(Faults, AnAbsentCertifierGivesANullCertificateWithTheReason) {
   fs::remove_all(out);
 }
 
+// Off-policy: an actor killed mid-run loses the credit it held; the other actor gets it and the
+// run completes at the update ratio, without waiting for the dead one.
+TEST(Faults, AKilledOffPolicyActorsCreditGoesToTheOtherAndTheRunCompletes) {
+  const std::string ns = "/ddpg_death";
+  Monitor m(ns);
+  std::map<std::string, std::string> learner = {
+      {"algorithm", "ddpg"}, {"env", "InvertedPendulum-v2"},
+      {"config", source("test/fixtures/ddpg_pendulum.yaml")}, {"total_steps", "12000"},
+      {"actor_timeout", "1.0"}};
+  auto ddpg_actor = [](int id) {
+    auto p = actor_params(id, "InvertedPendulum-v2");
+    p["envs"] = "1";
+    p["mode"] = "off_policy";
+    return p;
+  };
+  ChildProcess l(node(LEARNER_NODE, ns, "learner", learner), "ddpg_death_learner");
+  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", ddpg_actor(0)), "ddpg_death_actor0");
+  ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", ddpg_actor(1)), "ddpg_death_actor1");
+  // Both stream, the learner updates; then actor 1 dies.
+  ASSERT_TRUE(m.wait(60, [&] {
+    std::set<uint32_t> actors;
+    for (const Monitor::Chunk& c : m.rollouts) actors.insert(c.actor);
+    return actors.size() == 2 && !m.stats.empty() && m.stats.back().msg.updates > 500;
+  })) << "two actors never streamed to an updating learner";
+  actor1.kill();
+  actor1.wait(5);
+  // The run completes from actor 0 alone; every report keeps the ratio.
+  ASSERT_TRUE(m.wait(120, [&] { return !m.stats.empty() && m.stats.back().msg.env_steps >= 12000; }))
+      << "the run did not complete after an actor died";
+  std::lock_guard<std::mutex> lock(m.mutex);
+  const TrainStats& last = m.stats.back().msg;
+  EXPECT_NEAR(static_cast<double>(last.updates) / (static_cast<double>(last.env_steps) - 1000), 1.0,
+              0.05);
+  EXPECT_EQ(last.actors, 1u) << "the dead actor was noticed";
+  expect_unspliced_streams(m.rollouts);
+}
+
+// A bad off-policy config is refused before any work, naming the key; so is an algorithm that
+// does not match the config.
+TEST(Faults, BadDdpgConfigsAreRefusedNamingTheKey) {
+  const std::string dir = ::testing::TempDir();
+  const struct {
+    std::string yaml, algorithm, message;
+  } cases[] = {
+      {"tau: 2\n", "ddpg", "tau: expected a number in (0.000000, 1.000000], got \"2\""},
+      {"regularizer: sgld\nrobust_eps: 0.1\nstate_std: [1, 1, 1, 1]\n", "ddpg",
+       "regularizer: algorithm ddpg trains without one; use sa_ddpg"},
+      {"regularizer: convex\nrobust_eps: 0.1\nstate_std: [1, 1]\n", "sa_ddpg",
+       "state_std: 2 values for 4 observation dimensions"},
+      {"replay_capacity: 0\n", "ddpg", "replay_capacity: expected an integer in [1, 67108864]"},
+      {"batch: 64\n", "ddpg", "batch: unknown key (allowed: hidden, "},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    const std::string path = dir + "/bad_ddpg_" + std::to_string(k) + ".yaml";
+    std::ofstream(path) << c.yaml;
+    ChildProcess l(node(LEARNER_NODE, "/bad_ddpg", "learner" + std::to_string(k),
+                        {{"algorithm", c.algorithm},
+                         {"env", "InvertedPendulum-v2"},
+                         {"config", path}}),
+                   "bad_ddpg_" + std::to_string(k));
+    EXPECT_EQ(l.wait(30), 2) << c.yaml;
+    std::ifstream in(l.log());
+    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(log.find(c.message), std::string::npos) << c.yaml << " -> " << log;
+    ++k;
+  }
+}
+
 TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   const std::string ns = "/hostile";
   Monitor m(ns);

@@ -22,8 +22,8 @@
 // publishes the policy (and a TrainStats report) every publish_every updates and stops after
 // total_steps env steps. A dead actor's unused credit goes to the others.
 //
-// Parameters (private, validated before any work): ~algorithm (ppo, sa_ppo, ddpg or sa_ddpg;
-// default ppo; checked against the config's regularizer), ~env (the task, for the shapes; default
+// Parameters (private, validated before any work): ~algorithm (ppo, sa_ppo, ddpg or sa_ddpg,
+// checked against the config's regularizer; default "": PPO or SA-PPO as the config says), ~env (the task, for the shapes; default
 // InvertedPendulum-v2), ~config (a PPO or DDPG YAML file; default: the built-in reference settings),
 // ~iterations (for learning-rate annealing and the ETA; default 100), ~seed (0),
 // ~checkpoint_dir ("" = none), ~checkpoint_every (1: the checkpoint costs well under 2% of an
