@@ -17,3 +17,8 @@ ou_dt: 0.01
 bootstrap_truncated: false  # the reference stores time limits as terminal
 publish_every: 200
 regularizer: none
+# state std and action std: config/state_stats/Reacher-v2.yaml, computed by
+# state_stats --checkpoint out/table2/runs/ddpg_reacher_seed0/best --env Reacher-v2 --episodes 50 --seed 0: 2500 states, mean return -4.77583
+# (the model selected from `reproduce_table2.sh --envs Reacher-v2 --agents ddpg --seeds 0`, 200k-step schedule)
+state_std: [0.50109, 0.688015, 0.628388, 0.718616, 0.0881201, 0.0907906, 2.36511, 3.12618, 0.0904808, 0.0489825, 0]
+action_std: [0.0930371, 0.0994912]
