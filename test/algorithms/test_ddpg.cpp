@@ -3,9 +3,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 
 #include "sa_rl/algorithms/ddpg.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/envs/env.h"
 
 namespace sa_rl::algorithms {
 namespace {
@@ -65,6 +67,44 @@ TEST(DdpgConfig, ReadsTheKeysAndRejectsBadOnesNamingThem) {
 }
 
 // The reference's schedule: nothing for eps_start_steps, then eps and the IBP weight ramp 0 -> 1.
+// Every shipped DDPG config loads and fits its task; the SA ones carry the reference's eps and a
+// measured state std of the task's size; vanilla and SA configs of a task differ only in the
+// regularizer's keys.
+TEST(DdpgConfig, EveryShippedConfigLoadsAndFitsItsTask) {
+  namespace fs = std::filesystem;
+  int vanilla = 0, regularized = 0;
+  for (const char* dir : {"ddpg", "sa_ddpg_sgld", "sa_ddpg_convex"}) {
+    for (const auto& f : fs::directory_iterator(fs::path(SA_RL_SOURCE_DIR) / "config" / dir)) {
+      SCOPED_TRACE(f.path().string());
+      const DdpgConfig c = DdpgConfig::from_config(ConfigNode::load_file(f.path().string()));
+      const std::string env = f.path().stem().string();
+      const auto e = envs::make_env(env);
+      EXPECT_NO_THROW(c.check_sizes(e->observation_size(), e->action_size()));
+      EXPECT_EQ(c.hidden, (std::vector<int>{400, 300}));
+      EXPECT_EQ(c.total_steps, 2000000);
+      const double critic_lr = env == "Hopper-v3" || env == "Ant-v3" ? 1e-4 : 1e-3;
+      EXPECT_DOUBLE_EQ(c.critic_lr, critic_lr);
+      if (std::string(dir) == "ddpg") {
+        EXPECT_EQ(c.regularizer, Regularizer::kNone);
+        ++vanilla;
+        continue;
+      }
+      ++regularized;
+      EXPECT_EQ(c.regularizer,
+                std::string(dir) == "sa_ddpg_sgld" ? Regularizer::kSgld : Regularizer::kConvex);
+      EXPECT_EQ(c.eps_start_steps, 1000000);
+      EXPECT_EQ(c.eps_ramp_steps, 500000);
+      const std::map<std::string, double> eps = {{"Ant-v3", 0.2}, {"Hopper-v3", 0.075},
+                                                 {"InvertedPendulum-v2", 0.3},
+                                                 {"Reacher-v2", 1.5}, {"Walker2d-v3", 0.05}};
+      EXPECT_DOUBLE_EQ(c.robust_eps, eps.at(env));
+      EXPECT_EQ(static_cast<int>(c.state_std.size()), e->observation_size());
+    }
+  }
+  EXPECT_EQ(vanilla, 5);
+  EXPECT_GE(regularized, 2);
+}
+
 TEST(DdpgConfig, EpsAndBoundWeightSchedules) {
   DdpgConfig c;
   c.regularizer = Regularizer::kConvex;
