@@ -14,6 +14,7 @@
 #include <set>
 
 #include "child_process.h"
+#include "sa_rl/algorithms/checkpoint.h"
 #include "diagnostic_msgs/DiagnosticArray.h"
 #include "sa_rl/ActorStatus.h"
 #include "sa_rl/Certify.h"
@@ -507,6 +508,65 @@ TEST(Faults, AKilledOffPolicyActorsCreditGoesToTheOtherAndTheRunCompletes) {
               0.05);
   EXPECT_EQ(last.actors, 1u) << "the dead actor was noticed";
   expect_unspliced_streams(m.rollouts);
+}
+
+// Off-policy resume: a learner killed mid-run (SIGKILL) and started again with ~resume continues
+// from its last checkpoint (networks, optimizers, the replay buffer, the counts), the actors
+// follow the new learner epoch, and the run completes at the update ratio.
+TEST(Faults, AKilledOffPolicyLearnerResumesWithItsBuffer) {
+  const std::string ns = "/ddpg_resume";
+  const std::string dir = ::testing::TempDir() + "/ddpg_resume_checkpoint";
+  std::filesystem::remove_all(dir);
+  Monitor m(ns);
+  std::map<std::string, std::string> params = {
+      {"algorithm", "ddpg"}, {"env", "InvertedPendulum-v2"},
+      {"config", source("test/fixtures/ddpg_pendulum.yaml")}, {"total_steps", "16000"},
+      {"checkpoint_dir", dir}, {"checkpoint_every", "5"}, {"actor_timeout", "1.0"},
+      {"resume", "false"}};
+  auto actor_p = actor_params(0, "InvertedPendulum-v2");
+  actor_p["envs"] = "1";
+  actor_p["mode"] = "off_policy";
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", actor_p), "ddpg_resume_actor0");
+  auto learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params),
+                                                "ddpg_resume_learner");
+  // Past the warm-up and a few checkpoints, then kill it.
+  ASSERT_TRUE(m.wait(60, [&] { return !m.stats.empty() && m.stats.back().msg.env_steps > 6000; }));
+  learner->kill();
+  learner->wait(5);
+  const algorithms::Checkpoint saved = algorithms::read_checkpoint(dir);
+  const uint64_t saved_steps = saved.state.at("env_steps").get<uint64_t>();
+  const int64_t saved_updates = saved.state.at("updates").get<int64_t>();
+  EXPECT_GT(saved_steps, 1000u);
+  params["resume"] = "true";
+  learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params),
+                                           "ddpg_resume_learner2");
+  // Done: the final report is in and the final checkpoint written.
+  auto final_checkpoint_steps = [&]() -> uint64_t {
+    try {
+      return algorithms::read_checkpoint(dir).state.at("env_steps").get<uint64_t>();
+    } catch (const std::exception&) {
+      return 0;  // being replaced right now
+    }
+  };
+  ASSERT_TRUE(m.wait(120, [&] {
+    return !m.stats.empty() && m.stats.back().msg.env_steps >= 16000 &&
+           final_checkpoint_steps() == m.stats.back().msg.env_steps;
+  })) << "the resumed run did not complete";
+  std::lock_guard<std::mutex> lock(m.mutex);
+  // The resumed learner's first report continues the saved counts, not zero.
+  const Monitor::Stat* first_after = nullptr;
+  for (const Monitor::Stat& st : m.stats) {
+    if (st.msg.env_steps > saved_steps && st.msg.updates >= static_cast<uint64_t>(saved_updates) &&
+        st.msg.replay_size >= saved_steps) {
+      first_after = &st;
+      break;
+    }
+  }
+  ASSERT_NE(first_after, nullptr) << "no report continued from the checkpoint";
+  const TrainStats& last = m.stats.back().msg;
+  EXPECT_NEAR(static_cast<double>(last.updates) / (static_cast<double>(last.env_steps) - 1000), 1.0,
+              0.05);
+  EXPECT_EQ(last.replay_size, last.env_steps) << "the buffer came back whole";
 }
 
 // A bad off-policy config is refused before any work, naming the key; so is an algorithm that
