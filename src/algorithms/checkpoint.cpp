@@ -38,7 +38,8 @@ Checkpoint parse_checkpoint(const CheckpointTexts& files, const std::string& dir
     const int obs = c.policy.policy.network.input_size();
     const int q_input = obs + c.policy.policy.network.output_size();
     if (c.policy.value->input_size() != obs && c.policy.value->input_size() != q_input)
-      throw InputError(dir + "/value.json: its input is neither the policy's (V) nor state + "
+      throw InputError(dir +
+                       "/value.json: its input is neither the policy's (V) nor state + "
                        "action (Q)");
   }
   if (files.optimizer) c.optimizer = parse_json_text(*files.optimizer, dir + "/optimizer.json");

@@ -34,16 +34,15 @@ class DdpgAlgorithm : public OffPolicyAlgorithm {
     settings_.exploration = {c.ou_theta, c.ou_sigma, c.ou_dt, 0.0};
     settings_.eval_every = c.eval_every;
     settings_.eval_episodes = c.eval_episodes;
-    settings_.best_from_steps = c.regularizer == DdpgConfig::Regularizer::kNone
-                                    ? 0
-                                    : c.eps_start_steps + c.eps_ramp_steps;
+    settings_.best_from_steps =
+        c.regularizer == DdpgConfig::Regularizer::kNone ? 0 : c.eps_start_steps + c.eps_ramp_steps;
   }
   const std::string& name() const override { return name_; }
   const OffPolicySettings& settings() const override { return settings_; }
   OffPolicyStats update(const TransitionBatch& batch, int64_t env_steps) override {
     const DdpgStats s = learner_.update(batch, env_steps);
-    return {s.actor_loss, s.critic_loss, s.q_mean, s.regularizer, s.robust_eps,
-            s.regularizer_seconds};
+    return {s.actor_loss,  s.critic_loss, s.q_mean,
+            s.regularizer, s.robust_eps,  s.regularizer_seconds};
   }
   PolicySnapshot snapshot() const override {
     PolicySnapshot s;
@@ -63,7 +62,8 @@ class DdpgAlgorithm : public OffPolicyAlgorithm {
   }
   void restore(const std::map<std::string, nn::Network>& n) override {
     for (const char* key : {"policy", "value", "target_policy", "target_value"}) {
-      if (n.count(key) == 0) throw InputError(std::string("ddpg checkpoint: no ") + key + " network");
+      if (n.count(key) == 0)
+        throw InputError(std::string("ddpg checkpoint: no ") + key + " network");
     }
     learner_.restore(n.at("policy"), n.at("value"), n.at("target_policy"), n.at("target_value"));
   }
@@ -85,9 +85,9 @@ bool is_off_policy_family(const std::string& family) {
 }
 
 std::unique_ptr<OffPolicyAlgorithm> make_off_policy_algorithm(const std::string& family,
-                                                             const ConfigNode* config,
-                                                             int observation_size,
-                                                             int action_size, uint64_t seed) {
+                                                              const ConfigNode* config,
+                                                              int observation_size, int action_size,
+                                                              uint64_t seed) {
   if (!is_off_policy_family(family))
     throw InputError("algorithm: expected ddpg or sa_ddpg for an off-policy learner, got '" +
                      family + "'");

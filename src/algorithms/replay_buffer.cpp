@@ -106,8 +106,8 @@ std::string ReplayBuffer::serialize() const {
   return out;
 }
 
-ReplayBuffer ReplayBuffer::deserialize(const std::string& data, int expected_obs,
-                                       int expected_act, const std::string& name) {
+ReplayBuffer ReplayBuffer::deserialize(const std::string& data, int expected_obs, int expected_act,
+                                       const std::string& name) {
   const size_t eol = data.find('\n');
   if (eol == std::string::npos || eol > 256) throw InputError(name + ": no header line");
   std::istringstream header(data.substr(0, eol));
@@ -118,16 +118,17 @@ ReplayBuffer ReplayBuffer::deserialize(const std::string& data, int expected_obs
   uint64_t inserted = 0;
   if (!(header >> magic >> version >> capacity >> obs >> act >> size >> next >> inserted) ||
       magic != "sa_rl.replay" || version != 1) {
-    throw InputError(name + ": expected the header 'sa_rl.replay 1 capacity obs act size next "
-                            "inserted'");
+    throw InputError(name +
+                     ": expected the header 'sa_rl.replay 1 capacity obs act size next "
+                     "inserted'");
   }
   if (obs != expected_obs || act != expected_act) {
     throw InputError(name + ": transitions of " + std::to_string(obs) + " observations and " +
                      std::to_string(act) + " actions, expected " + std::to_string(expected_obs) +
                      " and " + std::to_string(expected_act));
   }
-  if (capacity < 1 || capacity > (int64_t(1) << 26) || size < 0 || size > capacity ||
-      next < 0 || next >= capacity || inserted < static_cast<uint64_t>(size) ||
+  if (capacity < 1 || capacity > (int64_t(1) << 26) || size < 0 || size > capacity || next < 0 ||
+      next >= capacity || inserted < static_cast<uint64_t>(size) ||
       (size < capacity && next != size)) {
     throw InputError(name + ": inconsistent capacity, size and positions");
   }

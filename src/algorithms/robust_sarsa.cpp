@@ -142,8 +142,7 @@ nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy
   return q;
 }
 
-nn::Network train_robust_sarsa_deterministic(const std::string& env_name,
-                                             const nn::Network& actor,
+nn::Network train_robust_sarsa_deterministic(const std::string& env_name, const nn::Network& actor,
                                              const DeterministicSarsaConfig& c, uint64_t seed,
                                              RobustSarsaReport* report) {
   if (c.sample_size < 1 || c.updates < 1 || c.batch_size < 1 || c.wait_updates < 0 ||
@@ -197,8 +196,8 @@ nn::Network train_robust_sarsa_deterministic(const std::string& env_name,
   for (int u = 0; u < c.updates; ++u) {
     const TransitionBatch b = buffer.sample(c.batch_size, rng);
     const Matrix next_q = target.predict(join(b.next_states, actor.predict(b.next_states)));
-    const Matrix y = b.rewards.array() +
-                     static_cast<float>(c.gamma) * (1.0f - b.done.array()) * next_q.array();
+    const Matrix y =
+        b.rewards.array() + static_cast<float>(c.gamma) * (1.0f - b.done.array()) * next_q.array();
     std::fill(grad.begin(), grad.end(), 0.0f);
     Tape<float> t;
     const Matrix x = join(b.states, b.actions);

@@ -34,7 +34,8 @@ algorithms::ReplayBuffer filled_buffer(Rng& rng) {
 DdpgConfig config_for(int variant) {
   DdpgConfig c;
   if (variant > 0) {
-    c.regularizer = variant == 1 ? DdpgConfig::Regularizer::kSgld : DdpgConfig::Regularizer::kConvex;
+    c.regularizer =
+        variant == 1 ? DdpgConfig::Regularizer::kSgld : DdpgConfig::Regularizer::kConvex;
     c.robust_eps = 0.075;
     c.kappa = 1000;
     c.state_std.assign(kObs, 0.5f);

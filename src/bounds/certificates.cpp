@@ -1,7 +1,6 @@
 #include "sa_rl/bounds/certificates.h"
 
 #include <cmath>
-
 #include <stdexcept>
 
 #include "sa_rl/common/error.h"

@@ -269,7 +269,8 @@ NetworkFile network_from_json(const json& j) {
   if (root.has("eps_scale"))
     file.eps_scale = scale("eps_scale", static_cast<size_t>(file.network.input_size()), true);
   if (root.has("action_scale"))
-    file.action_scale = scale("action_scale", static_cast<size_t>(file.network.output_size()), false);
+    file.action_scale =
+        scale("action_scale", static_cast<size_t>(file.network.output_size()), false);
   if (root.has("observation_filter")) {
     const Reader f = root.child("observation_filter");
     const int n = file.network.input_size();

@@ -119,9 +119,8 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
     return v;
   };
   s.policy.eps_scale = scales(msg.eps_scale, static_cast<size_t>(obs), "eps_scale", true);
-  s.policy.action_scale = scales(msg.action_scale,
-                                 static_cast<size_t>(s.policy.network.output_size()),
-                                 "action_scale", false);
+  s.policy.action_scale = scales(
+      msg.action_scale, static_cast<size_t>(s.policy.network.output_size()), "action_scale", false);
   s.warmup = msg.warmup;
   if (is_deterministic(s)) {
     s.exploration = {msg.ou_theta, msg.ou_sigma, msg.ou_dt, 0.0};

@@ -1,7 +1,5 @@
 #include "sa_rl/ros/evaluator.h"
 
-#include "sa_rl/common/config.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +11,7 @@
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/atomic_file.h"
+#include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
@@ -255,9 +254,10 @@ void EvaluatorNode::take_rollout(const Rollout& msg) {
   env_steps_ += static_cast<long>(chunk.steps) * chunk.envs;
   // How far the adversary moved each observation, in the policy's normalized space.
   // What the policy would see unperturbed: normalized (PPO), or the raw state (DDPG).
-  const nn::Matrix clean = policy_.policy.observation_filter
-                               ? policy_.policy.observation_filter->normalize(chunk.raw_observations)
-                               : chunk.raw_observations;
+  const nn::Matrix clean =
+      policy_.policy.observation_filter
+          ? policy_.policy.observation_filter->normalize(chunk.raw_observations)
+          : chunk.raw_observations;
   for (Eigen::Index r = 0; r < clean.rows(); ++r) {
     const double d = (chunk.observations.row(r) - clean.row(r)).cwiseAbs().maxCoeff();
     max_perturbation_ = std::max(max_perturbation_, d);

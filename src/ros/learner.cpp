@@ -17,6 +17,11 @@
 
 namespace sa_rl::ros_bridge {
 
+void LearnerNode::fatal(const std::string& what) {
+  ROS_FATAL("learner: %s", what.c_str());
+  throw InputError(what);
+}
+
 LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     : nh_(nh), pnh_(pnh), diagnostics_(nh, pnh) {
   route_core_log_to_rosconsole();
@@ -41,10 +46,6 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("algorithm", family, "");
   int total_steps = 0;
   pnh_.param("total_steps", total_steps, 0);
-  auto fatal = [](const std::string& what) {
-    ROS_FATAL("learner: %s", what.c_str());
-    throw InputError(what);
-  };
   if (!family.empty() && family != "ppo" && family != "sa_ppo" &&
       !algorithms::is_off_policy_family(family))
     fatal("~algorithm: expected ppo, sa_ppo, ddpg or sa_ddpg, got '" + family + "'");
@@ -98,18 +99,15 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 
 void LearnerNode::start_on_policy(const std::string& family, const std::string& config_path,
                                   int seed, int steps_override, bool resume) {
-  auto fatal = [](const std::string& what) {
-    ROS_FATAL("learner: %s", what.c_str());
-    throw InputError(what);
-  };
   try {
     if (!config_path.empty())
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
     if (!family.empty() &&
         (family == "sa_ppo") != (config_.regularizer != algorithms::Regularizer::kNone)) {
-      throw InputError((config_path.empty() ? std::string("(built-in defaults)") : config_path) +
-                       ": regularizer: algorithm " + family +
-                       (family == "sa_ppo" ? " needs sgld or convex" : " trains without one; use sa_ppo"));
+      throw InputError(
+          (config_path.empty() ? std::string("(built-in defaults)") : config_path) +
+          ": regularizer: algorithm " + family +
+          (family == "sa_ppo" ? " needs sgld or convex" : " trains without one; use sa_ppo"));
     }
     if (steps_override < 0)
       throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");

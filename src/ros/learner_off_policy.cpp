@@ -25,10 +25,6 @@ nlohmann::json adam_json(const nn::Adam& a) {
 
 void LearnerNode::start_off_policy(const std::string& family, const std::string& config_path,
                                    int seed, int64_t total_steps, bool resume) {
-  auto fatal = [](const std::string& what) {
-    ROS_FATAL("learner: %s", what.c_str());
-    throw InputError(what);
-  };
   try {
     const auto env = envs::make_env(env_name_);
     observation_size_ = env->observation_size();
@@ -50,7 +46,8 @@ void LearnerNode::start_off_policy(const std::string& family, const std::string&
   sample_rng_ = Rng(static_cast<uint64_t>(seed) * 7919 + 17);
   ROS_INFO(
       "learner: ~algorithm = %s (%s), ~env = %s, ~config = %s, ~seed = %d, ~checkpoint_dir = '%s', "
-      "~checkpoint_every = %d policy versions, ~resume = %s, ~actor_timeout = %g s; %lld env steps, "
+      "~checkpoint_every = %d policy versions, ~resume = %s, ~actor_timeout = %g s; %lld env "
+      "steps, "
       "%g updates per step after %lld warm-up steps, batch %d, replay %lld (%.0f MB), policy "
       "published every %d updates",
       family.c_str(), off_policy_->name().c_str(), env_name_.c_str(),
@@ -102,15 +99,15 @@ void LearnerNode::off_policy_join(const algorithms::StreamId& stream, const Acto
   credits_.join(stream, static_cast<int64_t>(status.env_steps),
                 static_cast<int64_t>(status.envs) * status.chunk_steps);
   ROS_INFO("learner: actor %u (epoch %lu, %u env copies, chunks of %u steps) joined; %zu live",
-           stream.actor, static_cast<unsigned long>(stream.epoch), status.envs,
-           status.chunk_steps, actors_.size());
+           stream.actor, static_cast<unsigned long>(stream.epoch), status.envs, status.chunk_steps,
+           actors_.size());
   redistribute_credits();
 }
 
 void LearnerNode::redistribute_credits() {
   // Actors step whole chunks: the run ends at the first chunk boundary at or past total_steps.
-  const int64_t allowance = std::min<int64_t>(limiter_->step_allowance(),
-                                              total_steps_ + credits_.largest_quantum() - 1);
+  const int64_t allowance =
+      std::min<int64_t>(limiter_->step_allowance(), total_steps_ + credits_.largest_quantum() - 1);
   if (credits_.distribute(allowance, limiter_->steps(), off_policy_->settings().rate_slack))
     publish_credits();
 }
@@ -248,11 +245,12 @@ void LearnerNode::start_evaluation() {
     mean /= static_cast<double>(returns.size());
     const bool eligible = static_cast<int64_t>(steps) >= settings.best_from_steps;
     const bool best = eligible && mean > best_eval_mean_;
-    ROS_INFO("learner: evaluation of version %lu at %lu env steps: mean return %.1f over %zu "
-             "episodes%s",
-             static_cast<unsigned long>(snapshot.version), static_cast<unsigned long>(steps), mean,
-             returns.size(),
-             best ? " (best so far)" : (eligible ? "" : " (eps not at its target yet: not kept)"));
+    ROS_INFO(
+        "learner: evaluation of version %lu at %lu env steps: mean return %.1f over %zu "
+        "episodes%s",
+        static_cast<unsigned long>(snapshot.version), static_cast<unsigned long>(steps), mean,
+        returns.size(),
+        best ? " (best so far)" : (eligible ? "" : " (eps not at its target yet: not kept)"));
     if (!best) return;
     best_eval_mean_ = mean;
     best_eval_version_ = snapshot.version;
@@ -286,8 +284,7 @@ void LearnerNode::publish_off_policy(const algorithms::OffPolicyStats& stats, do
   s.iteration = version_;
   s.policy_version = version_;
   s.env_steps = env_steps_;
-  s.steps_per_second =
-      static_cast<double>(env_steps_ - report_steps_) / std::max(window, 1e-9);
+  s.steps_per_second = static_cast<double>(env_steps_ - report_steps_) / std::max(window, 1e-9);
   s.mean_return = report_episodes_ > 0 ? report_returns_ / report_episodes_ : std::nan("");
   s.episodes = report_episodes_;
   s.policy_loss = stats.actor_loss;
@@ -309,10 +306,12 @@ void LearnerNode::publish_off_policy(const algorithms::OffPolicyStats& stats, do
   s.q_mean = stats.q_mean;
   stats_pub_.publish(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
-  const double eta = env_steps_ > 0 ? elapsed / static_cast<double>(env_steps_) *
-                                          static_cast<double>(total_steps_ - static_cast<int64_t>(
-                                                                                 std::min<uint64_t>(env_steps_, total_steps_)))
-                                    : 0.0;
+  const double eta =
+      env_steps_ > 0
+          ? elapsed / static_cast<double>(env_steps_) *
+                static_cast<double>(total_steps_ - static_cast<int64_t>(std::min<uint64_t>(
+                                                       env_steps_, total_steps_)))
+          : 0.0;
   ROS_INFO(
       "learner: version %lu, %lu/%lld env steps, %lld updates (ratio %.3f, %.0f/s), %.0f steps/s, "
       "mean return %.1f (%u episodes), critic loss %.4g%s, ETA %.0f s",
@@ -320,8 +319,8 @@ void LearnerNode::publish_off_policy(const algorithms::OffPolicyStats& stats, do
       static_cast<long long>(total_steps_), static_cast<long long>(limiter_->updates()),
       s.update_ratio, s.updates_per_second, s.steps_per_second, s.mean_return, s.episodes,
       s.value_loss,
-      stats.robust_eps > 0 ? (", SA regularizer " + std::to_string(stats.regularizer) +
-                              " at eps " + std::to_string(stats.robust_eps))
+      stats.robust_eps > 0 ? (", SA regularizer " + std::to_string(stats.regularizer) + " at eps " +
+                              std::to_string(stats.robust_eps))
                                  .c_str()
                            : "",
       eta);
@@ -398,8 +397,8 @@ void LearnerNode::load_off_policy(const std::string& dir) {
     updates = state.at("updates").get<int64_t>();
     limiter_steps = state.at("limiter_steps").get<int64_t>();
     if (state.at("env").get<std::string>() != env_name_)
-      throw InputError(dir + ": a checkpoint of " + state.at("env").get<std::string>() +
-                       ", not " + env_name_);
+      throw InputError(dir + ": a checkpoint of " + state.at("env").get<std::string>() + ", not " +
+                       env_name_);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(dir + "/state.json: " + e.what());
   }
@@ -408,7 +407,8 @@ void LearnerNode::load_off_policy(const std::string& dir) {
                      off_policy_->name());
   std::map<std::string, nn::Network> networks;
   for (const auto& [name, net] : std::as_const(*off_policy_).networks()) {
-    networks[name] = nn::parse_network_file(file(name + ".json"), dir + "/" + name + ".json").network;
+    networks[name] =
+        nn::parse_network_file(file(name + ".json"), dir + "/" + name + ".json").network;
   }
   algorithms::ReplayBuffer replay = algorithms::ReplayBuffer::deserialize(
       file("replay.bin"), observation_size_, action_size_, dir + "/replay.bin");

@@ -105,11 +105,13 @@ int run(int argc, char** argv) {
        {"deterministic", "", "collect with the policy's mean action instead of sampling"},
        {"sample-size", "N", "deterministic (DDPG) policies: env steps collected (default 100000)"},
        {"updates", "N", "deterministic policies: critic updates (default 30000; Ant: 60000)"},
-       {"lr", "LR", "deterministic policies: the critic's learning rate, the training's (default 1e-3)"},
+       {"lr", "LR",
+        "deterministic policies: the critic's learning rate, the training's (default 1e-3)"},
        {"wait", "N", "deterministic policies: updates before the action eps ramps (default 10000)"},
        {"ramp", "N", "deterministic policies: updates of the ramp (default 10000)"},
-       {"state-stats", "FILE", "deterministic policies: a YAML with action_std (state_stats'"
-                               " output) when policy.json has no action_scale"}});
+       {"state-stats", "FILE",
+        "deterministic policies: a YAML with action_std (state_stats'"
+        " output) when policy.json has no action_scale"}});
   if (!cli.parse(argc, argv)) return 0;
   const std::string dir = cli.required("checkpoint"), env = cli.required("env"),
                     out = cli.required("out");

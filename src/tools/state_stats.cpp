@@ -29,15 +29,16 @@ std::string yaml_list(const std::vector<double>& v) {
 }
 
 int run(int argc, char** argv) {
-  CommandLine cli("state_stats",
-                  "Runs deterministic episodes of a checkpoint's policy and prints the per-dimension\n"
-                  "mean and std of the raw states and of the actions (YAML keys state_mean,\n"
-                  "state_std, action_std: paste state_std and action_std into a DDPG config).",
-                  {{"checkpoint", "DIR", "a learner checkpoint directory (required)"},
-                   {"env", "ENV", "the task (default: the checkpoint's)"},
-                   {"episodes", "N", "episodes (default 50, the reference's evaluation count)"},
-                   {"seed", "S", "episode seeds (default 0)"},
-                   {"output", "FILE", "also write the YAML to FILE (atomically)"}});
+  CommandLine cli(
+      "state_stats",
+      "Runs deterministic episodes of a checkpoint's policy and prints the per-dimension\n"
+      "mean and std of the raw states and of the actions (YAML keys state_mean,\n"
+      "state_std, action_std: paste state_std and action_std into a DDPG config).",
+      {{"checkpoint", "DIR", "a learner checkpoint directory (required)"},
+       {"env", "ENV", "the task (default: the checkpoint's)"},
+       {"episodes", "N", "episodes (default 50, the reference's evaluation count)"},
+       {"seed", "S", "episode seeds (default 0)"},
+       {"output", "FILE", "also write the YAML to FILE (atomically)"}});
   if (!cli.parse(argc, argv)) return 0;
   const std::string dir = cli.required("checkpoint");
   const double episodes_d = cli.number("episodes", 50), seed_d = cli.number("seed", 0);

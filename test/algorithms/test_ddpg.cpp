@@ -94,9 +94,11 @@ TEST(DdpgConfig, EveryShippedConfigLoadsAndFitsItsTask) {
                 std::string(dir) == "sa_ddpg_sgld" ? Regularizer::kSgld : Regularizer::kConvex);
       EXPECT_EQ(c.eps_start_steps, 1000000);
       EXPECT_EQ(c.eps_ramp_steps, 500000);
-      const std::map<std::string, double> eps = {{"Ant-v3", 0.2}, {"Hopper-v3", 0.075},
+      const std::map<std::string, double> eps = {{"Ant-v3", 0.2},
+                                                 {"Hopper-v3", 0.075},
                                                  {"InvertedPendulum-v2", 0.3},
-                                                 {"Reacher-v2", 1.5}, {"Walker2d-v3", 0.05}};
+                                                 {"Reacher-v2", 1.5},
+                                                 {"Walker2d-v3", 0.05}};
       EXPECT_DOUBLE_EQ(c.robust_eps, eps.at(env));
       EXPECT_EQ(static_cast<int>(c.state_std.size()), e->observation_size());
     }
@@ -162,23 +164,35 @@ TEST(Ddpg, SoftUpdateMovesTheTargetByTau) {
     EXPECT_FLOAT_EQ(target.parameters()[i], 0.75f * before[i] + 0.25f * source.parameters()[i]);
 }
 
-// A problem with a known optimum: one-step episodes with r = -(a - s / 2)^2 over s, a in
-// [-1, 1]. Q(s, a) = r, and the optimal deterministic policy is mu(s) = s / 2.
-TEST(Ddpg, LearnsTheOptimumOfAOneStepProblem) {
+// Transitions of the problems below: s, a uniform in [-1, 1], r = -(a - s / 2)^2 + bonus; one-step
+// episodes (terminal) or a continuing chain whose s' is drawn independently of (s, a).
+ReplayBuffer half_s_problem(Rng& rng, bool terminal, float bonus) {
+  ReplayBuffer buffer(10000, 1, 1);
+  for (int k = 0; k < 10000; ++k) {
+    const float s = static_cast<float>(rng.uniform(-1, 1)),
+                a = static_cast<float>(rng.uniform(-1, 1));
+    const float next = terminal ? 0.0f : static_cast<float>(rng.uniform(-1, 1));
+    buffer.add(&s, &a, -(a - s / 2) * (a - s / 2) + bonus, &next, terminal);
+  }
+  return buffer;
+}
+
+DdpgConfig small_ddpg(double tau, double gamma) {
   DdpgConfig c;
   c.hidden = {32, 32};
   c.actor_lr = 1e-3;
   c.critic_lr = 1e-3;
-  c.tau = 0.01;
-  DdpgLearner learner(1, 1, c, 3);
-  ReplayBuffer buffer(10000, 1, 1);
+  c.tau = tau;
+  c.gamma = gamma;
+  return c;
+}
+
+// A problem with a known optimum: one-step episodes with r = -(a - s / 2)^2 over s, a in
+// [-1, 1]. Q(s, a) = r, and the optimal deterministic policy is mu(s) = s / 2.
+TEST(Ddpg, LearnsTheOptimumOfAOneStepProblem) {
+  DdpgLearner learner(1, 1, small_ddpg(0.01, 0.99), 3);
   Rng rng(4);
-  for (int k = 0; k < 10000; ++k) {
-    const float s = static_cast<float>(rng.uniform(-1, 1)),
-                a = static_cast<float>(rng.uniform(-1, 1));
-    const float next = 0;
-    buffer.add(&s, &a, -(a - s / 2) * (a - s / 2), &next, true);
-  }
+  const ReplayBuffer buffer = half_s_problem(rng, true, 0.0f);
   DdpgStats stats;
   for (int u = 0; u < 4000; ++u) stats = learner.update(buffer.sample(64, rng), u);
   EXPECT_LT(stats.critic_loss, 2e-3);
@@ -194,21 +208,9 @@ TEST(Ddpg, LearnsTheOptimumOfAOneStepProblem) {
 // Q(s, a) = r + gamma V with V = E[Q(s', mu(s'))] = 0 at the optimum: a wrong bootstrap (or a
 // missing (1 - done)) moves Q's level, which the critic's value at the optimum shows.
 TEST(Ddpg, BootstrapsThroughNonTerminalTransitions) {
-  DdpgConfig c;
-  c.hidden = {32, 32};
-  c.actor_lr = 1e-3;
-  c.critic_lr = 1e-3;
-  c.tau = 0.02;
-  c.gamma = 0.5;
-  DdpgLearner learner(1, 1, c, 5);
-  ReplayBuffer buffer(10000, 1, 1);
+  DdpgLearner learner(1, 1, small_ddpg(0.02, 0.5), 5);
   Rng rng(6);
-  for (int k = 0; k < 10000; ++k) {
-    const float s = static_cast<float>(rng.uniform(-1, 1)),
-                a = static_cast<float>(rng.uniform(-1, 1));
-    const float next = static_cast<float>(rng.uniform(-1, 1));
-    buffer.add(&s, &a, -(a - s / 2) * (a - s / 2) + 1.0f, &next, false);
-  }
+  const ReplayBuffer buffer = half_s_problem(rng, false, 1.0f);
   for (int u = 0; u < 5000; ++u) learner.update(buffer.sample(64, rng), u);
   // With the +1 per step: Q at the optimum is 1 / (1 - gamma) = 2.
   nn::Matrix sa(1, 2);

@@ -14,7 +14,6 @@
 #include <set>
 
 #include "child_process.h"
-#include "sa_rl/algorithms/checkpoint.h"
 #include "diagnostic_msgs/DiagnosticArray.h"
 #include "sa_rl/ActorStatus.h"
 #include "sa_rl/Certify.h"
@@ -24,6 +23,7 @@
 #include "sa_rl/Rollout.h"
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/checkpoint.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
@@ -479,8 +479,10 @@ TEST(Faults, AKilledOffPolicyActorsCreditGoesToTheOtherAndTheRunCompletes) {
   const std::string ns = "/ddpg_death";
   Monitor m(ns);
   std::map<std::string, std::string> learner = {
-      {"algorithm", "ddpg"}, {"env", "InvertedPendulum-v2"},
-      {"config", source("test/fixtures/ddpg_pendulum.yaml")}, {"total_steps", "12000"},
+      {"algorithm", "ddpg"},
+      {"env", "InvertedPendulum-v2"},
+      {"config", source("test/fixtures/ddpg_pendulum.yaml")},
+      {"total_steps", "12000"},
       {"actor_timeout", "1.0"}};
   auto ddpg_actor = [](int id) {
     auto p = actor_params(id, "InvertedPendulum-v2");
@@ -500,8 +502,9 @@ TEST(Faults, AKilledOffPolicyActorsCreditGoesToTheOtherAndTheRunCompletes) {
   actor1.kill();
   actor1.wait(5);
   // The run completes from actor 0 alone; every report keeps the ratio.
-  ASSERT_TRUE(m.wait(120, [&] { return !m.stats.empty() && m.stats.back().msg.env_steps >= 12000; }))
-      << "the run did not complete after an actor died";
+  ASSERT_TRUE(m.wait(120, [&] {
+    return !m.stats.empty() && m.stats.back().msg.env_steps >= 12000;
+  })) << "the run did not complete after an actor died";
   std::lock_guard<std::mutex> lock(m.mutex);
   const TrainStats& last = m.stats.back().msg;
   EXPECT_NEAR(static_cast<double>(last.updates) / (static_cast<double>(last.env_steps) - 1000), 1.0,
@@ -519,9 +522,13 @@ TEST(Faults, AKilledOffPolicyLearnerResumesWithItsBuffer) {
   std::filesystem::remove_all(dir);
   Monitor m(ns);
   std::map<std::string, std::string> params = {
-      {"algorithm", "ddpg"}, {"env", "InvertedPendulum-v2"},
-      {"config", source("test/fixtures/ddpg_pendulum.yaml")}, {"total_steps", "16000"},
-      {"checkpoint_dir", dir}, {"checkpoint_every", "5"}, {"actor_timeout", "1.0"},
+      {"algorithm", "ddpg"},
+      {"env", "InvertedPendulum-v2"},
+      {"config", source("test/fixtures/ddpg_pendulum.yaml")},
+      {"total_steps", "16000"},
+      {"checkpoint_dir", dir},
+      {"checkpoint_every", "5"},
+      {"actor_timeout", "1.0"},
       {"resume", "false"}};
   auto actor_p = actor_params(0, "InvertedPendulum-v2");
   actor_p["envs"] = "1";
@@ -588,11 +595,10 @@ TEST(Faults, BadDdpgConfigsAreRefusedNamingTheKey) {
   for (const auto& c : cases) {
     const std::string path = dir + "/bad_ddpg_" + std::to_string(k) + ".yaml";
     std::ofstream(path) << c.yaml;
-    ChildProcess l(node(LEARNER_NODE, "/bad_ddpg", "learner" + std::to_string(k),
-                        {{"algorithm", c.algorithm},
-                         {"env", "InvertedPendulum-v2"},
-                         {"config", path}}),
-                   "bad_ddpg_" + std::to_string(k));
+    ChildProcess l(
+        node(LEARNER_NODE, "/bad_ddpg", "learner" + std::to_string(k),
+             {{"algorithm", c.algorithm}, {"env", "InvertedPendulum-v2"}, {"config", path}}),
+        "bad_ddpg_" + std::to_string(k));
     EXPECT_EQ(l.wait(30), 2) << c.yaml;
     std::ifstream in(l.log());
     const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -50,8 +50,7 @@ TEST(TrainDdpg, OffPolicyThroughTheGraph) {
       });
   ros::Subscriber s3 = nh.subscribe<Rollout>("rollouts", 1000, [&](const Rollout::ConstPtr& msg) {
     std::lock_guard<std::mutex> lock(m);
-    if (!rollout_problem(*msg).empty() ||
-        msg->next_observations.size() != msg->observations.size())
+    if (!rollout_problem(*msg).empty() || msg->next_observations.size() != msg->observations.size())
       ++malformed;
     streaming.insert(msg->actor_id);
     rollout_steps += static_cast<long>(msg->steps) * msg->envs;
@@ -94,7 +93,8 @@ TEST(TrainDdpg, OffPolicyThroughTheGraph) {
   EXPECT_EQ(malformed, 0);
   EXPECT_EQ(static_cast<int>(streaming.size()), actors) << "every actor streamed";
   // Versions advance; the policy is deterministic with its exploration settings.
-  for (size_t i = 1; i < policies.size(); ++i) EXPECT_GT(policies[i].version, policies[i - 1].version);
+  for (size_t i = 1; i < policies.size(); ++i)
+    EXPECT_GT(policies[i].version, policies[i - 1].version);
   ASSERT_GE(policies.size(), 10u);
   const PolicySnapshot last = snapshot_from_msg(policies.back());
   EXPECT_TRUE(is_deterministic(last));

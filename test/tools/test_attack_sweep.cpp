@@ -5,9 +5,9 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <functional>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "tool_runner.h"
@@ -128,7 +128,8 @@ TEST_F(AttackSweepTest, DdpgCheckpointGetsTheDeterministicPolicyAttacks) {
   const Result r = sweep("--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
                          " --env InvertedPendulum-v2 --eps 0.3 --episodes 2 --sarsa-eps 0.05"
                          " --sarsa-lambda 1 --rs-sample-size 1000 --rs-updates 100"
-                         " --rs-mad-alpha 0.5 --state-stats " + stats + " --out " + dir_.string());
+                         " --rs-mad-alpha 0.5 --state-stats " +
+                         stats + " --out " + dir_.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const json s = read_json(dir_ / "sweep.json");
   EXPECT_EQ(s["algorithm"], "ddpg");

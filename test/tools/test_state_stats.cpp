@@ -18,8 +18,8 @@ TEST(StateStats, MeanAndStdOfTheStatesTheAgentVisits) {
   sa_rl::test::ScratchDir scratch("state_stats");
   std::filesystem::create_directories(scratch.path());
   const std::string out = (scratch.path() / "stats.yaml").string();
-  const auto r = sa_rl::test::run_tool(TOOL_PATH, "--checkpoint " + kCheckpoint +
-                                                      " --episodes 3 --seed 5 --output " + out);
+  const auto r = sa_rl::test::run_tool(
+      TOOL_PATH, "--checkpoint " + kCheckpoint + " --episodes 3 --seed 5 --output " + out);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const ConfigNode y = ConfigNode::load_file(out);
   ASSERT_EQ(y["state_std"].size(), 4u);
@@ -55,8 +55,7 @@ TEST(StateStats, BadInput) {
   EXPECT_NE(r.out.find("--checkpoint"), std::string::npos) << r.out;
   r = sa_rl::test::run_tool(TOOL_PATH, "--checkpoint " + kCheckpoint + " --episodes 0");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.out.find("option --episodes: expected an integer in [1, 1000000]"),
-            std::string::npos)
+  EXPECT_NE(r.out.find("option --episodes: expected an integer in [1, 1000000]"), std::string::npos)
       << r.out;
   r = sa_rl::test::run_tool(TOOL_PATH, "--checkpoint " + kCheckpoint + " --env Hopper-v3");
   EXPECT_EQ(r.exit_code, 2);

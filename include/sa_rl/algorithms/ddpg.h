@@ -35,7 +35,7 @@ struct DdpgConfig {
   // false (the reference): a time-limit truncation is stored as terminal (done = 1); true: the
   // transition bootstraps from the episode's last observation.
   bool bootstrap_truncated = false;
-  int publish_every = 200;   // updates between published policy versions
+  int publish_every = 200;  // updates between published policy versions
   // The reference's model selection: every eval_every env steps (after the warm-up),
   // eval_episodes deterministic episodes; the best mean (once eps has reached its target, when
   // regularized) is kept as the run's model ("best" in the checkpoint directory).

@@ -62,9 +62,9 @@ class OffPolicyAlgorithm {
 // DdpgConfig). Throws InputError naming the key for a bad config, and for a family that does not
 // match the config's regularizer (sa_ddpg needs one, ddpg must have none).
 std::unique_ptr<OffPolicyAlgorithm> make_off_policy_algorithm(const std::string& family,
-                                                             const ConfigNode* config,
-                                                             int observation_size,
-                                                             int action_size, uint64_t seed);
+                                                              const ConfigNode* config,
+                                                              int observation_size, int action_size,
+                                                              uint64_t seed);
 bool is_off_policy_family(const std::string& family);
 
 // The chunk's transitions into the buffer: (raw s, a, r, s', done) with done = terminated, or

@@ -66,9 +66,8 @@ struct DeterministicSarsaConfig {
   bool bootstrap_truncated = false;  // as the agent was trained: time limits terminal
 };
 
-nn::Network train_robust_sarsa_deterministic(const std::string& env_name,
-                                             const nn::Network& actor,
-                                             const DeterministicSarsaConfig& config,
-                                             uint64_t seed, RobustSarsaReport* report = nullptr);
+nn::Network train_robust_sarsa_deterministic(const std::string& env_name, const nn::Network& actor,
+                                             const DeterministicSarsaConfig& config, uint64_t seed,
+                                             RobustSarsaReport* report = nullptr);
 
 }  // namespace sa_rl::algorithms

@@ -15,16 +15,17 @@
 // Parameters (private, validated before any work): ~env (a registered task, default
 // InvertedPendulum-v2), ~envs (copies, default 4), ~threads (1), ~seed (0), ~actor_id (0),
 // ~steps_per_version (2048), ~chunk_steps (steps per copy per Rollout, 64), ~mode (on_policy |
-// streaming | off_policy), ~attack (none), ~eps (0), ~learner (the learner's node name, "learner": the actor
-// publishes only once that node is connected to `rollouts`, so no chunk is lost at start; when
-// the learner is a nodelet in the actor's manager, its subscription has the manager's name),
+// streaming | off_policy), ~attack (none), ~eps (0), ~learner (the learner's node name, "learner":
+// the actor publishes only once that node is connected to `rollouts`, so no chunk is lost at start;
+// when the learner is a nodelet in the actor's manager, its subscription has the manager's name),
 // ~deterministic (false: sample actions; true: act with the mean, for evaluation),
 // ~update_filter (true: keep updating the policy's observation filter while acting, as in
 // training; false: use it frozen, for evaluation), ~perturb_timeout (2 s), ~perturb_retries (3),
 // ~service_timeout (30 s: the wait for the perturb service at start, and how long a failing
 // adversary is retried).
-// Subscribes: policy, step_credits (off_policy). Publishes: rollouts (sa_rl/Rollout), episodes (sa_rl/EpisodeStats),
-// actor_status (sa_rl/ActorStatus), /diagnostics. Calls: perturb (when ~attack is not none).
+// Subscribes: policy, step_credits (off_policy). Publishes: rollouts (sa_rl/Rollout), episodes
+// (sa_rl/EpisodeStats), actor_status (sa_rl/ActorStatus), /diagnostics. Calls: perturb (when
+// ~attack is not none).
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>

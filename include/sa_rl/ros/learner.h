@@ -23,30 +23,28 @@
 // total_steps env steps. A dead actor's unused credit goes to the others.
 //
 // Parameters (private, validated before any work): ~algorithm (ppo, sa_ppo, ddpg or sa_ddpg,
-// checked against the config's regularizer; default "": PPO or SA-PPO as the config says), ~env (the task, for the shapes; default
-// InvertedPendulum-v2), ~config (a PPO or DDPG YAML file; default: the built-in reference settings),
-// ~iterations (for learning-rate annealing and the ETA; default 100), ~seed (0),
-// ~checkpoint_dir ("" = none), ~checkpoint_every (1: the checkpoint costs well under 2% of an
-// iteration, README "Faults"), ~resume (false), ~stall_timeout (5 s), ~actor_timeout (2 s),
-// ~allow_any_checkpoint_path (false: the services write and read only under ~checkpoint_dir),
-// ~steps_per_iteration
-// (0: the config's; otherwise overrides it, so a launch file can hand the same number to actors),
-// ~exit_when_done (false; true: shut the node down 2 s after the last iteration, which ends a
-// launch that marks the learner required).
-// ~total_steps (off-policy: env steps of the run; 0: the config's).
-// Subscribes: rollouts, actor_status. Publishes: policy (latched), train_stats, step_credits
-// (off-policy), /diagnostics.
-// Serves: save_checkpoint, load_checkpoint.
+// checked against the config's regularizer; default "": PPO or SA-PPO as the config says), ~env
+// (the task, for the shapes; default InvertedPendulum-v2), ~config (a PPO or DDPG YAML file;
+// default: the built-in reference settings), ~iterations (for learning-rate annealing and the ETA;
+// default 100), ~seed (0), ~checkpoint_dir ("" = none), ~checkpoint_every (1: the checkpoint costs
+// well under 2% of an iteration, README "Faults"), ~resume (false), ~stall_timeout (5 s),
+// ~actor_timeout (2 s), ~allow_any_checkpoint_path (false: the services write and read only under
+// ~checkpoint_dir), ~steps_per_iteration (0: the config's; otherwise overrides it, so a launch file
+// can hand the same number to actors), ~exit_when_done (false; true: shut the node down 2 s after
+// the last iteration, which ends a launch that marks the learner required). ~total_steps
+// (off-policy: env steps of the run; 0: the config's). Subscribes: rollouts, actor_status.
+// Publishes: policy (latched), train_stats, step_credits (off-policy), /diagnostics. Serves:
+// save_checkpoint, load_checkpoint.
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <functional>
 #include <limits>
-#include <memory>
-#include <condition_variable>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -58,8 +56,8 @@
 #include "sa_rl/StepCredits.h"
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
-#include "sa_rl/algorithms/rate_limiter.h"
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/rate_limiter.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
 
@@ -71,6 +69,8 @@ class LearnerNode {
   ~LearnerNode();
 
  private:
+  // A bad parameter or config: logged and thrown (the node's main exits with code 2).
+  [[noreturn]] static void fatal(const std::string& what);
   void on_rollout(const Rollout::ConstPtr& msg);
   void take_rollout(const Rollout& msg);
   void on_status(const ActorStatus::ConstPtr& msg);
@@ -138,8 +138,9 @@ class LearnerNode {
   bool stop_updates_ = false, done_ = false;
   int64_t total_steps_ = 0;
   Rng sample_rng_{0};
-  mutable std::mutex algorithm_mutex_;  // off_policy_'s networks: updates vs. snapshots (after mutex_)
-  uint64_t report_steps_ = 0;           // env steps at the last report
+  mutable std::mutex
+      algorithm_mutex_;        // off_policy_'s networks: updates vs. snapshots (after mutex_)
+  uint64_t report_steps_ = 0;  // env steps at the last report
   // Model selection (the reference's model_best): deterministic episodes every eval_every env
   // steps on a thread of their own; the best is written to <checkpoint_dir>/best.
   void start_evaluation();  // under mutex_
