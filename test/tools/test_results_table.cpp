@@ -17,7 +17,8 @@ json attack(double mean) { return {{"mean", mean}, {"std", 1.0}}; }
 
 // A sweep.json at eps 0.05 whose every attack but the best one scores `natural`.
 std::string write_sweep(const test::ScratchDir& dir, const std::string& run,
-                        const std::string& algorithm, double natural, double best, double kl) {
+                        const std::string& algorithm, double natural, double best, double kl,
+                        const std::string& env = "Walker2d-v3") {
   json r;
   for (const char* a : {"natural", "critic", "random", "mad", "rs_mad"}) r[a] = attack(natural);
   r["rs"] = attack(best);
@@ -25,7 +26,7 @@ std::string write_sweep(const test::ScratchDir& dir, const std::string& run,
   r["rs"]["lambda"] = 10;
   r["best_attack"] = attack(best);
   r["certificate"] = {{"mean", kl}};
-  const json s = {{"env", "Walker2d-v3"},
+  const json s = {{"env", env},
                   {"algorithm", algorithm},
                   {"wall_seconds", 100.0},
                   {"results", {{"0.05", r}}}};
@@ -41,6 +42,34 @@ test::ToolResult table(const std::string& args) {
 
 bool has_line(const std::string& out, const std::string& line) {
   return out.find("\n" + line + "\n") != std::string::npos;
+}
+
+// --table 2: SA-DDPG agents against DDPG's medians, with issue 14's targets per task.
+TEST(ResultsTable, Table2AgainstDdpgsMedians) {
+  test::ScratchDir dir("results_table2");
+  std::string files;
+  files += " " + write_sweep(dir, "ddpg_hopper_seed0", "ddpg", 3000, 500, 2.0, "Hopper-v3");
+  files += " " + write_sweep(dir, "ddpg_hopper_seed1", "ddpg", 3400, 700, 3.0, "Hopper-v3");
+  files += " " + write_sweep(dir, "sa_ddpg_convex_hopper_seed0", "sa_ddpg_convex", 3150, 1500, 0.1,
+                             "Hopper-v3");
+  files += " " + write_sweep(dir, "sa_ddpg_convex_hopper_seed1", "sa_ddpg_convex", 3050, 1300, 0.3,
+                             "Hopper-v3");
+  const test::ToolResult r = table("--table 2" + files);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  // DDPG: medians natural 3200, best 600 (0.19 of natural), l2 2.5. SA-DDPG: 3100, 1400, 0.2.
+  EXPECT_TRUE(has_line(r.out,
+                       "| ddpg_hopper (2 runs) | Hopper-v3 | 3200.00 | 600.00 | vanilla: best attack "
+                       "0.19 of natural (target < 0.4) | - | - |"))
+      << r.out;
+  EXPECT_TRUE(has_line(r.out,
+                       "| sa_ddpg_convex_hopper (2 runs) | Hopper-v3 | 3100.00 | 1400.00 | natural "
+                       "vs DDPG's: 0.97 (target >= 0.9) | 2.33x DDPG's (target >= 2) | 12.5x "
+                       "(target >= 5) |"))
+      << r.out;
+  EXPECT_NE(r.out.find("| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | "
+                       "best attack | l2 action certificate |"),
+            std::string::npos)
+      << r.out;
 }
 
 TEST(ResultsTable, RatiosAgainstPposMedianAndAgentMedians) {
