@@ -162,7 +162,13 @@ void LearnerNode::off_policy_loop() {
   while (!stop_updates_ && !failed_ && !done_) {
     if (!limiter_->can_update()) {
       if (static_cast<int64_t>(env_steps_) >= total_steps_) {
-        // Every step is in and every update it allows is done: the run is complete.
+        // Every step is in and every update it allows is done: the run is complete. A model
+        // evaluation still running finishes first, so the final checkpoint records its verdict.
+        if (eval_thread_.joinable()) {
+          lock.unlock();
+          eval_thread_.join();
+          lock.lock();
+        }
         done_ = true;
         ++version_;
         publish_policy();
