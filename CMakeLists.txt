@@ -73,6 +73,12 @@ add_library(sa_rl_core
   src/common/stats.cpp
   src/common/thread_pool.cpp
   src/envs/env.cpp
+  src/envs/minatar/asterix.cpp
+  src/envs/minatar/breakout.cpp
+  src/envs/minatar/freeway.cpp
+  src/envs/minatar/minatar_env.cpp
+  src/envs/minatar/seaquest.cpp
+  src/envs/minatar/space_invaders.cpp
   src/envs/mujoco_env.cpp
   src/envs/tasks.cpp
   src/envs/vector_env.cpp
@@ -191,6 +197,7 @@ if(CATKIN_ENABLE_TESTING)
       common/test_thread_pool
       bounds/test_bounds
       bounds/test_certificates
+      envs/test_minatar
       envs/test_tasks
       envs/test_vector_env
       nn/test_tape

@@ -1,6 +1,6 @@
 #pragma once
 
-// The registry's table: one line per task (src/envs/tasks.cpp).
+// The registry's tables: one line per task.
 
 #include <utility>
 #include <vector>
@@ -10,5 +10,6 @@
 namespace sa_rl::envs {
 
 std::vector<std::pair<std::string, EnvFactory>> mujoco_tasks();
+std::vector<std::pair<std::string, EnvFactory>> minatar_tasks();  // src/envs/minatar/
 
 }  // namespace sa_rl::envs

@@ -7,7 +7,11 @@ namespace sa_rl::envs {
 namespace {
 
 const std::vector<std::pair<std::string, EnvFactory>>& registry() {
-  static const auto table = mujoco_tasks();
+  static const auto table = [] {
+    auto tasks = mujoco_tasks();
+    for (auto& task : minatar_tasks()) tasks.push_back(std::move(task));
+    return tasks;
+  }();
   return table;
 }
 

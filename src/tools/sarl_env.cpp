@@ -66,7 +66,9 @@ int run(int argc, char** argv) {
     int length = 0;
     Eigen::VectorXd action = Eigen::VectorXd::Zero(env->action_size());
     for (;;) {
-      if (policy == "random") {
+      if (policy == "random" && env->num_actions() > 0) {
+        action(0) = static_cast<double>(rng.uniform_int(env->num_actions()));
+      } else if (policy == "random") {
         for (int i = 0; i < action.size(); ++i) action(i) = rng.uniform(low(i), high(i));
       }
       const envs::StepResult r = env->step(action);

@@ -23,6 +23,12 @@ struct StepResult {
   std::array<double, kMaxRewardTerms> terms{};
 };
 
+// The layout of an image observation: channels x height x width, channel-major.
+struct ImageShape {
+  int channels = 0, height = 0, width = 0;
+  bool is_image() const { return channels > 0; }
+};
+
 class Env {
  public:
   virtual ~Env() = default;
@@ -34,6 +40,11 @@ class Env {
   virtual Eigen::VectorXd action_high() const = 0;
   virtual int max_episode_steps() const = 0;
   virtual const std::vector<std::string>& reward_term_names() const = 0;
+  // Discrete tasks: the number of actions, and the action is one number, the action's index
+  // (action_size() 1, bounds 0 and n - 1). 0 for continuous tasks.
+  virtual int num_actions() const { return 0; }
+  // Image tasks: the observation's layout; an all-zero shape for flat observations.
+  virtual ImageShape observation_shape() const { return {}; }
 
   // Starts an episode; the same seed gives the same initial state.
   virtual Eigen::VectorXd reset(uint64_t seed) = 0;
@@ -51,6 +62,11 @@ struct EnvOptions {
   // Multiplies every task's reset noise; 0 starts exactly from the model's qpos0 (Reacher's goal
   // included), as in the spec's deterministic rollouts.
   double reset_noise_scale = 1.0;
+  // MinAtar games: probability that the previous action repeats (MinAtar's default 0.1), its
+  // difficulty ramping, and the time limit (0: the task's own, 15,000 steps).
+  double sticky_action_prob = 0.1;
+  bool difficulty_ramping = true;
+  int max_episode_steps = 0;
 };
 
 using EnvFactory = std::function<std::unique_ptr<Env>(const EnvOptions&)>;
