@@ -68,6 +68,7 @@ add_library(sa_rl_core
   src/common/cli.cpp
   src/common/config.cpp
   src/common/csv.cpp
+  src/common/image.cpp
   src/common/log.cpp
   src/common/rng.cpp
   src/common/stats.cpp
@@ -80,6 +81,7 @@ add_library(sa_rl_core
   src/envs/minatar/seaquest.cpp
   src/envs/minatar/space_invaders.cpp
   src/envs/mujoco_env.cpp
+  src/envs/render_planes.cpp
   src/envs/tasks.cpp
   src/envs/vector_env.cpp
   src/nn/distributions.cpp
@@ -94,8 +96,9 @@ add_library(sa_rl_core
 )
 target_include_directories(sa_rl_core PUBLIC include)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json mujoco::mujoco
-  Threads::Threads)
+  Threads::Threads ZLIB::ZLIB)
 # Where the MJCF models are found unless EnvOptions or $SA_RL_MODEL_DIR say otherwise.
 target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
 
@@ -192,12 +195,14 @@ if(CATKIN_ENABLE_TESTING)
       common/test_atomic_file
       common/test_cli
       common/test_config
+      common/test_image
       common/test_rng
       common/test_stats
       common/test_thread_pool
       bounds/test_bounds
       bounds/test_certificates
       envs/test_minatar
+      envs/test_render_planes
       envs/test_tasks
       envs/test_vector_env
       nn/test_tape

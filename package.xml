@@ -25,6 +25,7 @@
   <depend>yaml-cpp</depend>
   <depend>nlohmann-json-dev</depend>
   <depend>mujoco</depend>
+  <depend>zlib</depend>
 
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>

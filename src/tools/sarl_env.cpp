@@ -1,5 +1,6 @@
 // sarl_env: runs episodes of a task with a zero or uniformly random policy and reports returns,
-// lengths and speed.
+// lengths and speed; for image tasks (MinAtar) it also draws the first episode as a GIF and its
+// first frame as a PNG.
 
 #include <chrono>
 #include <iomanip>
@@ -10,6 +11,7 @@
 #include "sa_rl/common/error.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/envs/env.h"
+#include "sa_rl/envs/render_planes.h"
 
 using namespace sa_rl;
 
@@ -27,6 +29,11 @@ int run(int argc, char** argv) {
        {"seed", "S", "seed of the first episode; episode k uses S + k (default 0)"},
        {"no-reset-noise", "", "start every episode exactly at the model's qpos0"},
        {"contact-forces", "on|off", "compute cfrc_ext with mj_rnePostConstraint (default on)"},
+       {"sticky", "P", "MinAtar: probability that the previous action repeats (default 0.1)"},
+       {"no-ramping", "", "MinAtar: keep the starting difficulty"},
+       {"gif", "PATH", "image tasks: write the first episode as an animated GIF"},
+       {"png", "PATH", "image tasks: write the first episode's first frame as a PNG"},
+       {"cell", "PX", "pixels per cell of the pictures (default 16)"},
        {"json", "", "print one JSON object"}});
   if (!cli.parse(argc, argv)) return 0;
   const std::string name = cli.required("env");
@@ -49,10 +56,28 @@ int run(int argc, char** argv) {
     throw InputError("option --contact-forces: expected on or off, got '" + contact + "'");
   }
   options.contact_forces = contact == "on";
+  options.sticky_action_prob = cli.number("sticky", 0.1);
+  if (!(options.sticky_action_prob >= 0 && options.sticky_action_prob <= 1)) {
+    throw InputError("option --sticky: expected a probability in [0, 1]");
+  }
+  options.difficulty_ramping = !cli.flag("no-ramping");
+  const std::string gif_path = cli.value("gif").value_or("");
+  const std::string png_path = cli.value("png").value_or("");
+  const double cell_d = cli.number("cell", 16);
+  if (cell_d < 2 || cell_d > 64 || cell_d != static_cast<int>(cell_d)) {
+    throw InputError("option --cell: expected an integer in [2, 64]");
+  }
+  const int cell = static_cast<int>(cell_d);
   const int episodes = static_cast<int>(episodes_d);
   const uint64_t seed = static_cast<uint64_t>(seed_d);
 
   std::unique_ptr<envs::Env> env = envs::make_env(name, options);
+  const envs::ImageShape shape = env->observation_shape();
+  if ((!gif_path.empty() || !png_path.empty()) && !shape.is_image()) {
+    throw InputError("options --gif and --png: " + name +
+                     " has no image observation (image tasks: MinAtar/*)");
+  }
+  std::unique_ptr<GifEncoder> gif;
   const Eigen::VectorXd low = env->action_low(), high = env->action_high();
   Rng rng(seed ^ 0x5eedULL);
   double total_return = 0, total_length = 0;
@@ -61,7 +86,14 @@ int run(int argc, char** argv) {
   std::vector<int> lengths;
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < episodes; ++k) {
-    env->reset(seed + static_cast<uint64_t>(k));
+    const Eigen::VectorXd first = env->reset(seed + static_cast<uint64_t>(k));
+    if (k == 0 && !png_path.empty()) write_png(png_path, envs::render_planes(first, shape, cell));
+    if (k == 0 && !gif_path.empty()) {
+      const RgbImage frame = envs::render_planes(first, shape, cell);
+      gif = std::make_unique<GifEncoder>(frame.width, frame.height, 8,
+                                         envs::plane_palette(shape.channels));
+      gif->add_frame(frame);
+    }
     double ret = 0;
     int length = 0;
     Eigen::VectorXd action = Eigen::VectorXd::Zero(env->action_size());
@@ -72,6 +104,7 @@ int run(int argc, char** argv) {
         for (int i = 0; i < action.size(); ++i) action(i) = rng.uniform(low(i), high(i));
       }
       const envs::StepResult r = env->step(action);
+      if (k == 0 && gif) gif->add_frame(envs::render_planes(r.observation, shape, cell));
       ret += r.reward;
       ++length;
       if (r.terminated || r.truncated) break;
@@ -84,11 +117,13 @@ int run(int argc, char** argv) {
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (gif) gif->save(gif_path);
   if (cli.flag("json")) {
     nlohmann::ordered_json j;
     j["env"] = name;
     j["obs_dim"] = env->observation_size();
     j["act_dim"] = env->action_size();
+    if (env->num_actions() > 0) j["num_actions"] = env->num_actions();
     j["episodes"] = episodes;
     j["mean_return"] = total_return / episodes;
     j["mean_length"] = total_length / episodes;
