@@ -57,6 +57,7 @@ add_library(sa_rl_core
   src/algorithms/off_policy.cpp
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
+  src/algorithms/prioritized_replay.cpp
   src/algorithms/rate_limiter.cpp
   src/algorithms/replay_buffer.cpp
   src/algorithms/robust_sarsa.cpp
@@ -189,6 +190,7 @@ if(CATKIN_ENABLE_TESTING)
       attacks/test_attack
       attacks/test_ball_search
       algorithms/test_ppo
+      algorithms/test_prioritized_replay
       algorithms/test_rate_limiter
       algorithms/test_replay_buffer
       algorithms/test_robust_sarsa
