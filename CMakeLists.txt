@@ -51,6 +51,7 @@ catkin_package(
 add_library(sa_rl_core
   src/algorithms/checkpoint.cpp
   src/algorithms/ddpg.cpp
+  src/algorithms/dqn.cpp
   src/algorithms/exploration.cpp
   src/algorithms/gae.cpp
   src/algorithms/minibatches.cpp
@@ -184,6 +185,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(t
       algorithms/test_checkpoint
       algorithms/test_ddpg
+      algorithms/test_dqn
       algorithms/test_exploration
       algorithms/test_gae
       algorithms/test_on_policy_iteration

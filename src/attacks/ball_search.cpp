@@ -44,10 +44,22 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
   };
   if (options.start != SgldOptions::Start::kCenter) {
     for (Eigen::Index i = 0; i < s.size(); ++i) {
-      const double h = step * unit(i);
-      s.data()[i] += static_cast<float>(options.start == SgldOptions::Start::kUniformStep
-                                            ? rng.uniform(-h, h)
-                                            : (rng.normal() > 0 ? h : -h));
+      const double h = step * unit(i), r = eps * unit(i);
+      double offset = 0;
+      switch (options.start) {
+        case SgldOptions::Start::kUniformStep:
+          offset = rng.uniform(-h, h);
+          break;
+        case SgldOptions::Start::kSignStep:
+          offset = rng.normal() > 0 ? h : -h;
+          break;
+        case SgldOptions::Start::kUniformBall:
+          offset = rng.uniform(-r, r);
+          break;
+        case SgldOptions::Start::kCenter:
+          break;
+      }
+      s.data()[i] += static_cast<float>(offset);
       project(i);
     }
   }
@@ -147,6 +159,48 @@ BallObjective action_divergence(const nn::Network& actor, Matrix clean_actions,
     return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
       Var<float> d = actor.forward(t, x) - t.constant(clean_actions);
       return nn::row_sum(nn::square(d) * t.constant(weight.replicate(s.rows(), 1)));
+    });
+  };
+}
+
+namespace {
+
+void check_actions(const nn::Network& q, const std::vector<int>& actions, const char* what) {
+  for (const int a : actions) {
+    if (a < 0 || a >= q.output_size()) {
+      throw std::invalid_argument(std::string(what) + ": action " + std::to_string(a) +
+                                  " outside the Q network's " + std::to_string(q.output_size()) +
+                                  " outputs");
+    }
+  }
+}
+
+}  // namespace
+
+BallObjective greedy_margin(const nn::Network& q, std::vector<int> actions) {
+  check_actions(q, actions, "greedy_margin");
+  if (q.output_size() < 2) throw std::invalid_argument("greedy_margin: needs at least 2 actions");
+  return [&q, actions = std::move(actions)](const Matrix& s, Matrix* grad) {
+    if (static_cast<size_t>(s.rows()) != actions.size())
+      throw std::invalid_argument("greedy_margin: batch size changed");
+    // Q_y pushed below every other entry by a constant mask, so row_max picks max_{j != y}.
+    Matrix mask = Matrix::Zero(s.rows(), q.output_size());
+    for (Eigen::Index i = 0; i < s.rows(); ++i) mask(i, actions[i]) = -1e30f;
+    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
+      Var<float> values = q.forward(t, x);
+      Var<float> others = nn::row_max(values + t.constant(mask));
+      return others - nn::gather(values, actions);
+    });
+  };
+}
+
+BallObjective q_cross_entropy(const nn::Network& q, std::vector<int> actions) {
+  check_actions(q, actions, "q_cross_entropy");
+  return [&q, actions = std::move(actions)](const Matrix& s, Matrix* grad) {
+    if (static_cast<size_t>(s.rows()) != actions.size())
+      throw std::invalid_argument("q_cross_entropy: batch size changed");
+    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
+      return -nn::gather(nn::log_softmax(q.forward(t, x)), actions);
     });
   };
 }

@@ -31,8 +31,9 @@ struct SgldOptions {
   enum class Noise { kConstant, kDecaying };
   Noise noise = Noise::kConstant;
   // Where the search starts: at s; at s + U(-step, step) per dimension (the SA-DDPG reference's
-  // attacks); at a random corner s + sign(N(0, 1)) * step (its SGLD regularizer).
-  enum class Start { kCenter, kUniformStep, kSignStep };
+  // attacks); at a random corner s + sign(N(0, 1)) * step (its SGLD regularizer); at
+  // s + U(-eps, eps) (PGD's random start, the SA-DQN reference).
+  enum class Start { kCenter, kUniformStep, kSignStep, kUniformBall };
   Start start = Start::kCenter;
 };
 
@@ -71,6 +72,14 @@ BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean
 // reference's MAD attack and (with scale 1) its SGLD regularizer.
 BallObjective action_divergence(const nn::Network& actor, nn::Matrix clean_actions,
                                 std::vector<float> action_scale = {});
+
+// Discrete actions, Q network: per row max_{j != y} Q_j(s') - Q_y(s') for the given actions y
+// (the clean greedy ones): positive once the perturbation changes the greedy action. The
+// SA-DQN reference's PGD regularizer ascends its batch sum.
+BallObjective greedy_margin(const nn::Network& q, std::vector<int> actions);
+
+// Cross-entropy of softmax(Q(s')) with the actions y: the PGD attack's loss (SA-DQN reference).
+BallObjective q_cross_entropy(const nn::Network& q, std::vector<int> actions);
 
 // alpha * a + (1 - alpha) * b (RS+MAD: alpha * (-Q) + (1 - alpha) * divergence).
 BallObjective blend(BallObjective a, BallObjective b, double alpha);

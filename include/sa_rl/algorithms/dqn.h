@@ -1,0 +1,156 @@
+#pragma once
+
+// DQN and SA-DQN as the SA-DQN reference (chenhongge/SA_DQN) has them, on MinAtar's network:
+// conv 16@3x3 -> ReLU -> a dueling head whose value and advantage streams have `hidden` units
+// each, Q = V + A - mean(A); Huber TD loss weighted by prioritized replay's importance weights,
+// Adam, a hard target copy every target_update updates, epsilon-greedy on the actor side.
+// SA-DQN adds kappa * the reference's hinge on the margins Q_y - Q_j (y the clean greedy action)
+// over the l-inf box of radius eps clipped to [0, 1]: bounded below by beta-mixed CROWN-IBP -> IBP
+// (convex), or maximized by PGD (pgd). No ROS: the learner node calls this.
+//
+// The dueling head is trained in its own parameters (w_v, b_v, W_a, b_a) and published as the
+// equivalent plain network conv -> dense(2 hidden, ReLU) -> dense(actions) whose last layer is
+// [1 w_v^T, C W_a] (C = I - 11^T / n), so the adversary, the certifier, the bounds and the
+// checkpoints see one ordinary network.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sa_rl/algorithms/replay_buffer.h"
+#include "sa_rl/bounds/bounds.h"
+#include "sa_rl/common/config.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/envs/env.h"
+#include "sa_rl/nn/network.h"
+#include "sa_rl/nn/optimizer.h"
+
+namespace sa_rl::algorithms {
+
+struct DqnConfig {
+  int conv_channels = 16, kernel = 3;
+  int hidden = 128;         // units per stream (dueling) or of the one hidden layer
+  bool dueling = true;      // the reference's DuelingCnnDQN
+  bool double_dqn = false;  // the reference's active code uses the plain max
+  double lr = 1e-4, adam_eps = 1.5e-4;
+  int batch_size = 32;
+  double gamma = 0.99, huber_delta = 1.0;
+  int64_t replay_capacity = 100000;
+  int64_t learning_starts = 5000;  // uniform random actions and no update before
+  double updates_per_step = 1.0;
+  int64_t total_steps = 5000000;
+  int64_t target_update = 1000;  // updates between hard target copies
+  // epsilon-greedy: epsilon_start until learning_starts, linear to epsilon_end over
+  // epsilon_decay_steps, then linear to epsilon_final at total_steps (the reference decays to 0).
+  double epsilon_start = 1.0, epsilon_end = 0.1, epsilon_final = 0.1;
+  int64_t epsilon_decay_steps = 100000;
+  bool prioritized = true;
+  double per_alpha = 0.5, per_beta = 0.4, per_eps = 1e-5;
+  bool bootstrap_truncated = false;  // as DDPG: the reference stores time limits as terminal
+  int publish_every = 1000;          // updates between published policy versions
+  int64_t eval_every = 100000;       // model selection as the reference: greedy mini-tests
+  int eval_episodes = 10;
+  int64_t rate_slack = 256;
+  enum class Regularizer { kNone, kConvex, kPgd };
+  Regularizer regularizer = Regularizer::kNone;
+  double kappa = 0.005;
+  double robust_eps = 0.0;  // l-inf radius in [0, 1] input units
+  // The reference's smoothed schedule (CROWN-IBP's): 0 before eps_start_steps, then
+  // alpha (t - t0)^4 over the first quarter of eps_ramp_steps, linear to robust_eps after.
+  int64_t eps_start_steps = 1250000, eps_ramp_steps = 3330000;
+  double hinge_c = 1.0;
+  int pgd_steps = 5;  // the PGD regularizer: fixed radius robust_eps, step eps / pgd_steps
+  bounds::Method convex_inner = bounds::Method::kCrownIbp;
+  // The adversarial-training baseline (actor side): this fraction of behaviour actions is
+  // chosen on PGD-perturbed states (adv_train_steps steps at the scheduled eps, cross-entropy).
+  double adv_train_ratio = 0.0;
+  int adv_train_steps = 10;
+
+  // Reads the keys present, keeping the defaults for the others. Throws InputError naming the
+  // key for an unknown key or a value out of range.
+  static DqnConfig from_config(const ConfigNode& node);
+
+  double epsilon_at(int64_t env_steps) const;
+  // The regularizer's eps (smoothed schedule) and the bounds' IBP weight eps_t / robust_eps.
+  double eps_at(int64_t env_steps) const;
+  double ibp_weight_at(int64_t env_steps) const;
+  double beta_at(int64_t env_steps) const;  // PER beta: per_beta at learning_starts -> 1
+};
+
+// MinAtar's network over a C x H x W image with `actions` outputs (the published form).
+nn::Network make_q_network(const envs::ImageShape& shape, int actions, const DqnConfig& config,
+                           Rng& rng);
+// The same for flat observations (tests, small tasks): dense(hidden) instead of the conv.
+nn::Network make_q_network(int observation_size, int actions, const DqnConfig& config, Rng& rng);
+
+// The dueling head's own parameters and their map onto the plain network's last layer.
+class DuelingHead {
+ public:
+  DuelingHead() = default;
+  // Reads the head from `net` (whose last layer must be dense over 2 * hidden inputs):
+  // w_v = the mean over actions of the value half, W_a = the advantage half (centred).
+  explicit DuelingHead(const nn::Network& net);
+  // The training parameters: [body parameters of the network..., w_v, b_v, W_a, b_a].
+  size_t size() const { return body_ + 2 * hidden_ + 1 + actions_ * 2 * hidden_ + actions_; }
+  void pack(const nn::Network& net, std::vector<float>& train) const;
+  // Writes the effective last layer and the body into `net`.
+  void unpack(const std::vector<float>& train, nn::Network& net) const;
+  // Gradient of the network's parameters -> gradient of the training parameters.
+  void pull_back(const std::vector<float>& net_grad, std::vector<float>& train_grad) const;
+
+ private:
+  size_t body_ = 0, weight_offset_ = 0, bias_offset_ = 0;
+  int hidden_ = 0, actions_ = 0;
+  std::vector<float> head_;  // w_v, b_v, W_a, b_a of the head as last packed
+};
+
+struct DqnStats {
+  double td_loss = 0, q_mean = 0, regularizer = 0, robust_eps = 0, regularizer_seconds = 0;
+  std::vector<double> priorities;  // new raw priorities of the batch's slots
+};
+
+// SA-DQN's regularizer as a tape node (parameter gradients into `grad` on backward):
+// convex: mean_i w_i max(max_j ub_ij(Q_j - Q_y), -c) over the box; pgd: the reference's
+// max(sum_i margin_i(s_adv), -c) * mean_i w_i. `weights` empty: all ones.
+nn::Var<float> sa_dqn_regularizer(nn::Tape<float>& t, const nn::Network& q,
+                                  const nn::Matrix& states, const std::vector<int>& greedy,
+                                  const nn::Matrix& weights, double eps, double ibp_weight,
+                                  const DqnConfig& config, Rng& rng, std::vector<float>* grad);
+
+class DqnLearner {
+ public:
+  // shape.is_image(): the conv network; otherwise a dense network over observation_size.
+  DqnLearner(const envs::ImageShape& shape, int observation_size, int actions,
+             const DqnConfig& config, uint64_t seed);
+  // One Adam step on the batch (weights: PER's importance weights, empty for uniform), the
+  // target copied every target_update updates.
+  DqnStats update(const TransitionBatch& batch, const nn::Matrix& weights, int64_t env_steps);
+  const nn::Network& q() const { return q_; }
+  const nn::Network& target_q() const { return target_; }
+  const DqnConfig& config() const { return config_; }
+  int64_t updates() const { return updates_; }
+  void restore(const nn::Network& q, const nn::Network& target, int64_t updates);
+  nn::Adam& optimizer() { return opt_; }
+  const nn::Adam& optimizer() const { return opt_; }
+  // The training parameters and their map (tests).
+  const std::vector<float>& training_parameters() const { return train_; }
+
+ private:
+  DqnConfig config_;
+  Rng rng_;
+  nn::Network q_, target_;
+  DuelingHead head_;
+  std::vector<float> train_, net_grad_, train_grad_;
+  nn::Adam opt_;
+  int64_t updates_ = 0;
+};
+
+// TD targets r + gamma (1 - done) Q_target(s', a'), a' = argmax Q_target (plain) or argmax Q
+// (double DQN).
+nn::Matrix dqn_targets(const nn::Network& q, const nn::Network& target, const TransitionBatch& b,
+                       double gamma, bool double_dqn);
+
+// Greedy actions of a Q network per row.
+std::vector<int> greedy_actions(const nn::Network& q, const nn::Matrix& states);
+
+}  // namespace sa_rl::algorithms

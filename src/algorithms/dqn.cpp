@@ -1,0 +1,504 @@
+#include "sa_rl/algorithms/dqn.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "sa_rl/algorithms/prioritized_replay.h"
+#include "sa_rl/attacks/ball_search.h"
+#include "sa_rl/bounds/certificates.h"
+#include "sa_rl/common/error.h"
+#include "sa_rl/nn/losses.h"
+
+namespace sa_rl::algorithms {
+
+using nn::Matrix;
+using nn::Tape;
+using nn::Var;
+
+DqnConfig DqnConfig::from_config(const ConfigNode& node) {
+  DqnConfig c;
+  const std::vector<std::string> allowed = {"conv_channels",
+                                            "kernel",
+                                            "hidden",
+                                            "dueling",
+                                            "double_dqn",
+                                            "lr",
+                                            "adam_eps",
+                                            "batch_size",
+                                            "gamma",
+                                            "huber_delta",
+                                            "replay_capacity",
+                                            "learning_starts",
+                                            "updates_per_step",
+                                            "total_steps",
+                                            "target_update",
+                                            "epsilon_start",
+                                            "epsilon_end",
+                                            "epsilon_final",
+                                            "epsilon_decay_steps",
+                                            "prioritized",
+                                            "per_alpha",
+                                            "per_beta",
+                                            "per_eps",
+                                            "bootstrap_truncated",
+                                            "publish_every",
+                                            "eval_every",
+                                            "eval_episodes",
+                                            "rate_slack",
+                                            "regularizer",
+                                            "kappa",
+                                            "robust_eps",
+                                            "eps_start_steps",
+                                            "eps_ramp_steps",
+                                            "hinge_c",
+                                            "pgd_steps",
+                                            "convex_inner",
+                                            "adv_train_ratio",
+                                            "adv_train_steps"};
+  constexpr int64_t kMaxSteps = int64_t(1) << 40;
+  for (const std::string& key : node.as_map().keys()) {
+    const ConfigNode v = node[key];
+    if (key == "conv_channels")
+      c.conv_channels = int_in_range(v, 1, 1024);
+    else if (key == "kernel")
+      c.kernel = int_in_range(v, 1, 9);
+    else if (key == "hidden")
+      c.hidden = int_in_range(v, 1, 1 << 14);
+    else if (key == "dueling")
+      c.dueling = v.as_bool();
+    else if (key == "double_dqn")
+      c.double_dqn = v.as_bool();
+    else if (key == "lr")
+      c.lr = number_in_range(v, 0, 1, true);
+    else if (key == "adam_eps")
+      c.adam_eps = number_in_range(v, 0, 1, true);
+    else if (key == "batch_size")
+      c.batch_size = int_in_range(v, 1, 1 << 16);
+    else if (key == "gamma")
+      c.gamma = number_in_range(v, 0, 1);
+    else if (key == "huber_delta")
+      c.huber_delta = number_in_range(v, 0, 1e6, true);
+    else if (key == "replay_capacity")
+      c.replay_capacity = int64_in_range(v, 1, 1 << 26);
+    else if (key == "learning_starts")
+      c.learning_starts = int64_in_range(v, 0, kMaxSteps);
+    else if (key == "updates_per_step")
+      c.updates_per_step = number_in_range(v, 0, 1e3, true);
+    else if (key == "total_steps")
+      c.total_steps = int64_in_range(v, 1, kMaxSteps);
+    else if (key == "target_update")
+      c.target_update = int64_in_range(v, 1, kMaxSteps);
+    else if (key == "epsilon_start")
+      c.epsilon_start = number_in_range(v, 0, 1);
+    else if (key == "epsilon_end")
+      c.epsilon_end = number_in_range(v, 0, 1);
+    else if (key == "epsilon_final")
+      c.epsilon_final = number_in_range(v, 0, 1);
+    else if (key == "epsilon_decay_steps")
+      c.epsilon_decay_steps = int64_in_range(v, 0, kMaxSteps);
+    else if (key == "prioritized")
+      c.prioritized = v.as_bool();
+    else if (key == "per_alpha")
+      c.per_alpha = number_in_range(v, 0, 10);
+    else if (key == "per_beta")
+      c.per_beta = number_in_range(v, 0, 1);
+    else if (key == "per_eps")
+      c.per_eps = number_in_range(v, 0, 1, true);
+    else if (key == "bootstrap_truncated")
+      c.bootstrap_truncated = v.as_bool();
+    else if (key == "publish_every")
+      c.publish_every = int_in_range(v, 1, 1 << 24);
+    else if (key == "eval_every")
+      c.eval_every = int64_in_range(v, 0, kMaxSteps);
+    else if (key == "eval_episodes")
+      c.eval_episodes = int_in_range(v, 1, 10000);
+    else if (key == "rate_slack")
+      c.rate_slack = int64_in_range(v, 1, 1 << 24);
+    else if (key == "regularizer")
+      c.regularizer = one_of<Regularizer>(v, {{"none", Regularizer::kNone},
+                                              {"convex", Regularizer::kConvex},
+                                              {"pgd", Regularizer::kPgd}});
+    else if (key == "kappa")
+      c.kappa = number_in_range(v, 0, 1e9);
+    else if (key == "robust_eps")
+      c.robust_eps = number_in_range(v, 0, 1);
+    else if (key == "eps_start_steps")
+      c.eps_start_steps = int64_in_range(v, 0, kMaxSteps);
+    else if (key == "eps_ramp_steps")
+      c.eps_ramp_steps = int64_in_range(v, 0, kMaxSteps);
+    else if (key == "hinge_c")
+      c.hinge_c = number_in_range(v, 0, 1e6);
+    else if (key == "pgd_steps")
+      c.pgd_steps = int_in_range(v, 1, 1000);
+    else if (key == "convex_inner")
+      c.convex_inner = one_of<bounds::Method>(
+          v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
+    else if (key == "adv_train_ratio")
+      c.adv_train_ratio = number_in_range(v, 0, 1);
+    else if (key == "adv_train_steps")
+      c.adv_train_steps = int_in_range(v, 1, 1000);
+    else
+      fail_unknown_key(v, allowed);
+  }
+  if (c.regularizer != Regularizer::kNone && !(c.robust_eps > 0)) {
+    (node.has("robust_eps") ? node["robust_eps"] : node["regularizer"])
+        .fail("a regularized config needs robust_eps > 0");
+  }
+  if (c.adv_train_ratio > 0 && !(c.robust_eps > 0)) {
+    node["adv_train_ratio"].fail("adversarial training needs robust_eps > 0");
+  }
+  if (c.adv_train_ratio > 0 && c.regularizer != Regularizer::kNone) {
+    node["adv_train_ratio"].fail("the adversarial-training baseline has no regularizer");
+  }
+  return c;
+}
+
+double DqnConfig::epsilon_at(int64_t t) const {
+  if (t <= learning_starts) return epsilon_start;
+  const int64_t decay_end = learning_starts + epsilon_decay_steps;
+  if (t < decay_end) {
+    const double f = static_cast<double>(t - learning_starts) / epsilon_decay_steps;
+    return epsilon_start + f * (epsilon_end - epsilon_start);
+  }
+  if (t >= total_steps || total_steps <= decay_end)
+    return t >= total_steps ? epsilon_final : epsilon_end;
+  const double f = static_cast<double>(t - decay_end) / (total_steps - decay_end);
+  return epsilon_end + f * (epsilon_final - epsilon_end);
+}
+
+double DqnConfig::eps_at(int64_t t) const {
+  if (regularizer == Regularizer::kNone && adv_train_ratio == 0) return 0;
+  if (t <= eps_start_steps) return 0;
+  if (eps_ramp_steps == 0) return robust_eps;
+  const double t0 = static_cast<double>(eps_start_steps);
+  const double t1 = t0 + static_cast<double>(eps_ramp_steps);
+  if (t >= t1) return robust_eps;
+  // CROWN-IBP's smoothed schedule: mid-point 0.25, exponent 4, the polynomial's slope at the
+  // mid-point equal to the linear part's.
+  const double mid = t0 + std::floor(eps_ramp_steps * 0.25);
+  const double exponent = 4;
+  const double k = std::pow(mid - t0, exponent - 1);
+  const double alpha = robust_eps / ((t1 - mid) * exponent * k + (mid - t0) * k);
+  const double mid_value = alpha * std::pow(mid - t0, exponent);
+  if (t > mid) return mid_value + (t - mid) * (robust_eps - mid_value) / (t1 - mid);
+  return alpha * std::pow(t - t0, exponent);
+}
+
+double DqnConfig::ibp_weight_at(int64_t t) const {
+  return robust_eps > 0 ? std::min(1.0, eps_at(t) / robust_eps) : 1.0;
+}
+
+double DqnConfig::beta_at(int64_t t) const {
+  return per_beta_at(per_beta, learning_starts, total_steps, t);
+}
+
+namespace {
+
+nn::Network finish_q_network(nn::Network net, int actions, const DqnConfig& config, Rng& rng) {
+  net.dense(config.dueling ? 2 * config.hidden : config.hidden, nn::Activation::kRelu)
+      .dense(actions, nn::Activation::kIdentity);
+  net.initialize_uniform(rng);  // PyTorch's default, as the reference
+  return net;
+}
+
+}  // namespace
+
+nn::Network make_q_network(const envs::ImageShape& shape, int actions, const DqnConfig& config,
+                           Rng& rng) {
+  if (!shape.is_image() || actions < 2) {
+    throw InputError("make_q_network: needs an image observation and at least 2 actions");
+  }
+  nn::Network net(shape.channels, shape.height, shape.width);
+  net.conv2d(config.conv_channels, config.kernel, 1, 0, nn::Activation::kRelu).flatten();
+  return finish_q_network(std::move(net), actions, config, rng);
+}
+
+nn::Network make_q_network(int observation_size, int actions, const DqnConfig& config, Rng& rng) {
+  if (observation_size < 1 || actions < 2) {
+    throw InputError("make_q_network: needs observations and at least 2 actions");
+  }
+  nn::Network net(observation_size);
+  net.dense(config.hidden, nn::Activation::kRelu);
+  return finish_q_network(std::move(net), actions, config, rng);
+}
+
+DuelingHead::DuelingHead(const nn::Network& net) {
+  const auto& tensors = net.layout().tensors;
+  const nn::LayerSpec& last = net.layers().back();
+  if (tensors.size() < 2 || last.type != nn::LayerType::kDense || last.in % 2 != 0) {
+    throw std::invalid_argument("DuelingHead: the last layer must be dense over 2 x hidden inputs");
+  }
+  weight_offset_ = tensors[tensors.size() - 2].offset;
+  bias_offset_ = tensors.back().offset;
+  body_ = weight_offset_;
+  hidden_ = last.in / 2;
+  actions_ = last.out;
+}
+
+void DuelingHead::pack(const nn::Network& net, std::vector<float>& train) const {
+  const std::vector<float>& p = net.parameters();
+  train.assign(size(), 0.0f);
+  std::copy(p.begin(), p.begin() + static_cast<long>(body_), train.begin());
+  float* wv = &train[body_];
+  float* bv = wv + hidden_;
+  float* wa = bv + 1;
+  float* ba = wa + actions_ * hidden_;
+  const int in = 2 * hidden_;
+  const float inv_n = 1.0f / static_cast<float>(actions_);
+  for (int j = 0; j < hidden_; ++j) {
+    float value = 0, adv = 0;
+    for (int a = 0; a < actions_; ++a) {
+      value += p[weight_offset_ + a * in + j];
+      adv += p[weight_offset_ + a * in + hidden_ + j];
+    }
+    wv[j] = value * inv_n;
+    for (int a = 0; a < actions_; ++a) {
+      wa[a * hidden_ + j] = p[weight_offset_ + a * in + hidden_ + j] - adv * inv_n;
+    }
+  }
+  float bias_mean = 0;
+  for (int a = 0; a < actions_; ++a) bias_mean += p[bias_offset_ + a];
+  bias_mean *= inv_n;
+  *bv = bias_mean;
+  for (int a = 0; a < actions_; ++a) ba[a] = p[bias_offset_ + a] - bias_mean;
+}
+
+void DuelingHead::unpack(const std::vector<float>& train, nn::Network& net) const {
+  std::vector<float>& p = net.parameters();
+  std::copy(train.begin(), train.begin() + static_cast<long>(body_), p.begin());
+  const float* wv = &train[body_];
+  const float* bv = wv + hidden_;
+  const float* wa = bv + 1;
+  const float* ba = wa + actions_ * hidden_;
+  const int in = 2 * hidden_;
+  const float inv_n = 1.0f / static_cast<float>(actions_);
+  for (int j = 0; j < hidden_; ++j) {
+    float adv = 0;
+    for (int a = 0; a < actions_; ++a) adv += wa[a * hidden_ + j];
+    adv *= inv_n;
+    for (int a = 0; a < actions_; ++a) {
+      p[weight_offset_ + a * in + j] = wv[j];
+      p[weight_offset_ + a * in + hidden_ + j] = wa[a * hidden_ + j] - adv;
+    }
+  }
+  float bias_mean = 0;
+  for (int a = 0; a < actions_; ++a) bias_mean += ba[a];
+  bias_mean *= inv_n;
+  for (int a = 0; a < actions_; ++a) p[bias_offset_ + a] = *bv + ba[a] - bias_mean;
+}
+
+void DuelingHead::pull_back(const std::vector<float>& g, std::vector<float>& out) const {
+  out.assign(size(), 0.0f);
+  std::copy(g.begin(), g.begin() + static_cast<long>(body_), out.begin());
+  float* wv = &out[body_];
+  float* bv = wv + hidden_;
+  float* wa = bv + 1;
+  float* ba = wa + actions_ * hidden_;
+  const int in = 2 * hidden_;
+  const float inv_n = 1.0f / static_cast<float>(actions_);
+  for (int j = 0; j < hidden_; ++j) {
+    float value = 0, adv = 0;
+    for (int a = 0; a < actions_; ++a) {
+      value += g[weight_offset_ + a * in + j];
+      adv += g[weight_offset_ + a * in + hidden_ + j];
+    }
+    wv[j] = value;
+    for (int a = 0; a < actions_; ++a) {
+      wa[a * hidden_ + j] = g[weight_offset_ + a * in + hidden_ + j] - adv * inv_n;
+    }
+  }
+  float bias_sum = 0;
+  for (int a = 0; a < actions_; ++a) bias_sum += g[bias_offset_ + a];
+  *bv = bias_sum;
+  for (int a = 0; a < actions_; ++a) ba[a] = g[bias_offset_ + a] - bias_sum * inv_n;
+}
+
+std::vector<int> greedy_actions(const nn::Network& q, const Matrix& states) {
+  const Matrix values = q.predict(states);
+  std::vector<int> out(static_cast<size_t>(values.rows()));
+  for (Eigen::Index i = 0; i < values.rows(); ++i) {
+    Eigen::Index best;
+    values.row(i).maxCoeff(&best);
+    out[i] = static_cast<int>(best);
+  }
+  return out;
+}
+
+Matrix dqn_targets(const nn::Network& q, const nn::Network& target, const TransitionBatch& b,
+                   double gamma, bool double_dqn) {
+  const Matrix next = target.predict(b.next_states);
+  Matrix best(next.rows(), 1);
+  if (double_dqn) {
+    const std::vector<int> a = greedy_actions(q, b.next_states);
+    for (Eigen::Index i = 0; i < next.rows(); ++i) best(i, 0) = next(i, a[i]);
+  } else {
+    best = next.rowwise().maxCoeff();
+  }
+  return b.rewards.array() + static_cast<float>(gamma) * (1.0f - b.done.array()) * best.array();
+}
+
+Var<float> sa_dqn_regularizer(Tape<float>& t, const nn::Network& q, const Matrix& states,
+                              const std::vector<int>& greedy, const Matrix& weights, double eps,
+                              double ibp_weight, const DqnConfig& config, Rng& rng,
+                              std::vector<float>* grad) {
+  const Eigen::Index n = states.rows();
+  const Matrix w = weights.size() == 0 ? Matrix::Ones(n, 1) : weights;
+  const float c = static_cast<float>(config.hinge_c);
+  if (config.regularizer == DqnConfig::Regularizer::kConvex) {
+    // Rows e_j - e_y: upper bounds of Q_j - Q_y, i.e. minus the lower bounds of the margins.
+    Matrix spec_matrix = Matrix::Zero(n * (q.output_size() - 1), q.output_size());
+    for (Eigen::Index i = 0; i < n; ++i) {
+      Eigen::Index row = i * (q.output_size() - 1);
+      for (int j = 0; j < q.output_size(); ++j) {
+        if (j == greedy[i]) continue;
+        spec_matrix(row, j) = 1;
+        spec_matrix(row, greedy[i]) = -1;
+        ++row;
+      }
+    }
+    const auto spec =
+        bounds::Specification<float>::per_sample_rows(std::move(spec_matrix), q.output_size() - 1);
+    const auto box = bounds::linf_box(states, static_cast<float>(eps),
+                                      std::make_optional(std::make_pair(0.0f, 1.0f)));
+    const bounds::OutputBounds<float> b = bounds::mixed_bounds(
+        t, q, box, static_cast<float>(ibp_weight), config.convex_inner, &spec, grad);
+    Var<float> worst = nn::row_max(b.upper);
+    Var<float> hinge = nn::maximum(worst, t.constant(Matrix::Constant(n, 1, -c)));
+    return nn::mean(hinge * t.constant(w));
+  }
+  if (config.regularizer == DqnConfig::Regularizer::kPgd) {
+    attacks::SgldOptions pgd;
+    pgd.steps = config.pgd_steps;
+    pgd.beta = 0;
+    pgd.start = attacks::SgldOptions::Start::kUniformBall;
+    const Matrix adversarial =
+        attacks::maximize_in_ball(states, config.robust_eps, attacks::greedy_margin(q, greedy), pgd,
+                                  rng, std::make_pair(0.0f, 1.0f));
+    Matrix mask = Matrix::Zero(n, q.output_size());
+    for (Eigen::Index i = 0; i < n; ++i) mask(i, greedy[i]) = -1e30f;
+    Var<float> values = q.forward(t, t.constant(adversarial), grad);
+    Var<float> margins = nn::row_max(values + t.constant(mask)) - nn::gather(values, greedy);
+    Var<float> hinge = nn::maximum(nn::sum(margins), t.constant(Matrix::Constant(1, 1, -c)));
+    return hinge * w.mean();
+  }
+  return t.constant(Matrix::Zero(1, 1));
+}
+
+DqnLearner::DqnLearner(const envs::ImageShape& shape, int observation_size, int actions,
+                       const DqnConfig& config, uint64_t seed)
+    : config_(config),
+      rng_(seed),
+      q_(shape.is_image() ? make_q_network(shape, actions, config, rng_)
+                          : make_q_network(observation_size, actions, config, rng_)),
+      target_(q_),
+      opt_(1, nn::AdamOptions{}) {
+  if (config_.dueling) {
+    head_ = DuelingHead(q_);
+    // The streams' own PyTorch-default initialization: fan-in `hidden`.
+    head_.pack(q_, train_);
+    const float bound = 1.0f / std::sqrt(static_cast<float>(config_.hidden));
+    for (size_t i = q_.layout().tensors[q_.layout().tensors.size() - 2].offset; i < train_.size();
+         ++i) {
+      train_[i] = static_cast<float>(rng_.uniform(-bound, bound));
+    }
+    head_.unpack(train_, q_);
+  } else {
+    train_ = q_.parameters();
+  }
+  target_ = q_;
+  nn::AdamOptions options;
+  options.learning_rate = static_cast<float>(config_.lr);
+  options.epsilon = static_cast<float>(config_.adam_eps);
+  opt_ = nn::Adam(train_.size(), options);
+  net_grad_.assign(q_.parameters().size(), 0.0f);
+}
+
+void DqnLearner::restore(const nn::Network& q, const nn::Network& target, int64_t updates) {
+  if (!(q.layout() == q_.layout()) || !(target.layout() == q_.layout())) {
+    throw InputError("DQN checkpoint: the Q networks do not match the configured shape");
+  }
+  q_ = q;
+  target_ = target;
+  if (config_.dueling) {
+    head_.pack(q_, train_);
+    head_.unpack(train_, q_);
+  } else {
+    train_ = q_.parameters();
+  }
+  updates_ = updates;
+}
+
+DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
+                            int64_t env_steps) {
+  const Eigen::Index n = batch.states.rows();
+  if (n == 0 || batch.actions.rows() != n || batch.actions.cols() != 1 ||
+      batch.rewards.rows() != n || batch.next_states.rows() != n || batch.done.rows() != n ||
+      batch.states.cols() != q_.input_size() ||
+      (weights.size() != 0 && (weights.rows() != n || weights.cols() != 1))) {
+    throw std::invalid_argument("DqnLearner::update: inconsistent batch");
+  }
+  std::vector<int> actions(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const float a = batch.actions(i, 0);
+    if (!(a >= 0 && a < q_.output_size()) || a != std::floor(a)) {
+      throw std::invalid_argument("DqnLearner::update: action " + std::to_string(a) +
+                                  " is not an index of the " + std::to_string(q_.output_size()) +
+                                  " actions");
+    }
+    actions[i] = static_cast<int>(a);
+  }
+  DqnStats stats;
+  const Matrix target = dqn_targets(q_, target_, batch, config_.gamma, config_.double_dqn);
+  std::fill(net_grad_.begin(), net_grad_.end(), 0.0f);
+  Tape<float> t;
+  Var<float> q = q_.forward(t, t.constant(batch.states), &net_grad_);
+  const float delta = static_cast<float>(config_.huber_delta);
+  Var<float> per_sample = nn::huber(nn::gather(q, actions) - t.constant(target), delta);
+  Var<float> loss = nn::dqn_loss(q, actions, target, weights, delta);
+  stats.td_loss = loss.value()(0, 0);
+  stats.q_mean = q.value().mean();
+  // The reference's priorities: importance weight x per-sample Huber loss + eps, before the
+  // regularizer.
+  stats.priorities.resize(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double w = weights.size() == 0 ? 1.0 : weights(i, 0);
+    stats.priorities[i] = w * per_sample.value()(i, 0) + config_.per_eps;
+  }
+  const double eps =
+      config_.regularizer == DqnConfig::Regularizer::kNone ? 0.0 : config_.eps_at(env_steps);
+  stats.robust_eps = eps;
+  if (eps > 0) {
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<int> greedy(static_cast<size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) {
+      Eigen::Index best;
+      q.value().row(i).maxCoeff(&best);
+      greedy[i] = static_cast<int>(best);
+    }
+    Var<float> r = sa_dqn_regularizer(t, q_, batch.states, greedy, weights, eps,
+                                      config_.ibp_weight_at(env_steps), config_, rng_, &net_grad_);
+    stats.regularizer = r.value()(0, 0);
+    loss = loss + r * static_cast<float>(config_.kappa);
+    t.backward(loss);
+    stats.regularizer_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  } else {
+    t.backward(loss);
+  }
+  if (config_.dueling) {
+    head_.pull_back(net_grad_, train_grad_);
+    opt_.step(train_, train_grad_);
+    head_.unpack(train_, q_);
+  } else {
+    train_grad_ = net_grad_;
+    opt_.step(train_, train_grad_);
+    q_.set_parameters(train_);
+  }
+  ++updates_;
+  if (updates_ % config_.target_update == 0) target_ = q_;
+  return stats;
+}
+
+}  // namespace sa_rl::algorithms

@@ -1,0 +1,368 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "input_error.h"
+#include "sa_rl/algorithms/dqn.h"
+#include "sa_rl/attacks/ball_search.h"
+#include "sa_rl/common/config.h"
+#include "sa_rl/nn/losses.h"
+
+namespace sa_rl::algorithms {
+namespace {
+
+using nn::Matrix;
+
+DqnConfig small_config() {
+  DqnConfig c;
+  c.conv_channels = 3;
+  c.hidden = 6;
+  return c;
+}
+
+Matrix random_cells(Rng& rng, int rows, int cols) {
+  Matrix m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = rng.uniform() < 0.3 ? 1.0f : 0.0f;
+  return m;
+}
+
+TEST(DuelingHead, PublishedNetworkComputesVPlusCentredA) {
+  const DqnConfig c = small_config();
+  DqnLearner learner(envs::ImageShape{2, 5, 5}, 50, 4, c, 3);
+  const nn::Network& q = learner.q();
+  // The published network is conv -> flatten -> dense(2 hidden) -> dense(4).
+  ASSERT_EQ(q.layers().back().in, 2 * c.hidden);
+  const std::vector<float>& train = learner.training_parameters();
+  const size_t body = q.layout().tensors[q.layout().tensors.size() - 2].offset;
+  const float* wv = &train[body];
+  const float bv = train[body + c.hidden];
+  const float* wa = &train[body + c.hidden + 1];
+  const float* ba = wa + 4 * c.hidden;
+  // The hidden features by a network without the last layer, recomputed by hand.
+  nn::Network body_net(2, 5, 5);
+  body_net.conv2d(3, 3, 1, 0, nn::Activation::kRelu)
+      .flatten()
+      .dense(2 * c.hidden, nn::Activation::kRelu);
+  std::vector<float> p(q.parameters().begin(), q.parameters().begin() + body_net.layout().total);
+  body_net.set_parameters(p);
+  Rng rng(5);
+  const Matrix s = random_cells(rng, 6, 50);
+  const Matrix h = body_net.predict(s), out = q.predict(s);
+  for (int i = 0; i < 6; ++i) {
+    double v = bv, a[4], mean_a = 0;
+    for (int j = 0; j < c.hidden; ++j) v += wv[j] * h(i, j);
+    for (int k = 0; k < 4; ++k) {
+      a[k] = ba[k];
+      for (int j = 0; j < c.hidden; ++j) a[k] += wa[k * c.hidden + j] * h(i, c.hidden + j);
+      mean_a += a[k] / 4;
+    }
+    for (int k = 0; k < 4; ++k) EXPECT_NEAR(out(i, k), v + a[k] - mean_a, 1e-5);
+  }
+}
+
+TEST(DuelingHead, PullBackIsTheGradientOfTheTrainingParameters) {
+  const DqnConfig c = small_config();
+  Rng rng(2);
+  nn::Network q = make_q_network(8, 3, c, rng);
+  DuelingHead head(q);
+  std::vector<float> train;
+  head.pack(q, train);
+  head.unpack(train, q);
+  Rng data(4);
+  Matrix s(5, 8);
+  for (Eigen::Index i = 0; i < s.size(); ++i) s.data()[i] = static_cast<float>(data.normal());
+  Matrix weights(5, 3);
+  for (Eigen::Index i = 0; i < weights.size(); ++i) weights.data()[i] = float(data.normal());
+  // L = sum(weights * Q(s)) as a function of the training parameters.
+  const auto loss = [&](const std::vector<float>& tp, std::vector<float>* tgrad) {
+    nn::Network net = q;
+    head.unpack(tp, net);
+    std::vector<float> g(net.parameters().size(), 0.0f);
+    nn::Tape<float> t;
+    nn::Var<float> out = nn::sum(net.forward(t, t.constant(s), &g) * t.constant(weights));
+    if (tgrad != nullptr) {
+      t.backward(out);
+      head.pull_back(g, *tgrad);
+    }
+    return static_cast<double>(out.value()(0, 0));
+  };
+  std::vector<float> grad;
+  loss(train, &grad);
+  ASSERT_EQ(grad.size(), head.size());
+  int checked = 0;
+  for (size_t k = 0; k < train.size(); k += 3) {
+    std::vector<float> up = train, down = train;
+    up[k] += 1e-3f;
+    down[k] -= 1e-3f;
+    const double fd = (loss(up, nullptr) - loss(down, nullptr)) / 2e-3;
+    EXPECT_NEAR(grad[k], fd, 2e-2 * std::abs(fd) + 2e-3) << "training parameter " << k;
+    ++checked;
+  }
+  EXPECT_GT(checked, 20);
+  // Packing a published network gives back the same function.
+  std::vector<float> again;
+  head.pack(q, again);
+  nn::Network copy = q;
+  head.unpack(again, copy);
+  EXPECT_TRUE(copy.predict(s).isApprox(q.predict(s), 1e-5f));
+}
+
+TEST(Dqn, TargetsArePlainMaxOrDoubleDqn) {
+  DqnConfig c = small_config();
+  c.dueling = false;
+  Rng rng(1);
+  nn::Network online = make_q_network(3, 2, c, rng), target = make_q_network(3, 2, c, rng);
+  TransitionBatch b;
+  b.next_states = Matrix::Random(4, 3);
+  b.rewards = Matrix::Constant(4, 1, 0.5f);
+  b.done = Matrix::Zero(4, 1);
+  b.done(3, 0) = 1;
+  const Matrix plain = dqn_targets(online, target, b, 0.9, false);
+  const Matrix dbl = dqn_targets(online, target, b, 0.9, true);
+  const Matrix tq = target.predict(b.next_states);
+  const std::vector<int> a = greedy_actions(online, b.next_states);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(plain(i, 0), 0.5 + 0.9 * tq.row(i).maxCoeff(), 1e-5);
+    EXPECT_NEAR(dbl(i, 0), 0.5 + 0.9 * tq(i, a[i]), 1e-5);
+  }
+  EXPECT_FLOAT_EQ(plain(3, 0), 0.5f);  // done: no bootstrap
+}
+
+// A 5-state chain (one-hot states), actions left/right, reward 1 for stepping right out of the
+// last state (which ends the episode), gamma 0.9: Q*(s, right) = 0.9^(4 - s), Q*(s, left) =
+// 0.9 Q*(max(s - 1, 0), right).
+TEST(Dqn, LearnsTheOptimalQOfASmallChain) {
+  DqnConfig c;
+  c.hidden = 32;
+  c.lr = 3e-3;
+  c.adam_eps = 1e-8;
+  c.gamma = 0.9;
+  c.target_update = 50;
+  c.batch_size = 10;
+  DqnLearner learner(envs::ImageShape{}, 5, 2, c, 7);
+  TransitionBatch all;
+  all.states = Matrix::Zero(10, 5);
+  all.next_states = Matrix::Zero(10, 5);
+  all.actions.resize(10, 1);
+  all.rewards = Matrix::Zero(10, 1);
+  all.done = Matrix::Zero(10, 1);
+  for (int s = 0; s < 5; ++s) {
+    for (int a = 0; a < 2; ++a) {
+      const int row = 2 * s + a;
+      all.states(row, s) = 1;
+      all.actions(row, 0) = static_cast<float>(a);
+      const int next = a == 1 ? s + 1 : std::max(s - 1, 0);
+      if (next == 5) {
+        all.rewards(row, 0) = 1;
+        all.done(row, 0) = 1;
+        all.next_states(row, 4) = 1;  // unused
+      } else {
+        all.next_states(row, next) = 1;
+      }
+    }
+  }
+  for (int k = 0; k < 3000; ++k) learner.update(all, Matrix(), k);
+  const Matrix q = learner.q().predict(Matrix::Identity(5, 5));
+  for (int s = 0; s < 5; ++s) {
+    const double right = std::pow(0.9, 4 - s);
+    const double left = 0.9 * std::pow(0.9, 4 - std::max(s - 1, 0));
+    EXPECT_NEAR(q(s, 1), right, 0.03) << s;
+    EXPECT_NEAR(q(s, 0), left, 0.03) << s;
+    EXPECT_GT(q(s, 1), q(s, 0));
+  }
+  EXPECT_EQ(learner.updates(), 3000);
+}
+
+TEST(Dqn, PrioritiesAreWeightedHuberPlusEps) {
+  DqnConfig c = small_config();
+  c.dueling = false;
+  DqnLearner learner(envs::ImageShape{}, 3, 2, c, 1);
+  TransitionBatch b;
+  b.states = Matrix::Random(4, 3);
+  b.next_states = Matrix::Random(4, 3);
+  b.actions = Matrix::Zero(4, 1);
+  b.actions(1, 0) = 1;
+  b.rewards = Matrix::Constant(4, 1, 3.0f);
+  b.done = Matrix::Ones(4, 1);
+  Matrix w(4, 1);
+  w << 1.0f, 0.5f, 0.25f, 1.0f;
+  const Matrix q = learner.q().predict(b.states);
+  const DqnStats stats = learner.update(b, w, 0);
+  for (int i = 0; i < 4; ++i) {
+    const double td = std::abs(q(i, static_cast<int>(b.actions(i, 0))) - 3.0);
+    const double huber = td <= 1 ? 0.5 * td * td : td - 0.5;
+    EXPECT_NEAR(stats.priorities[i], w(i, 0) * huber + c.per_eps, 1e-5);
+  }
+  b.actions(0, 0) = 2;  // not an action index
+  EXPECT_THROW(learner.update(b, w, 0), std::invalid_argument);
+  b.actions(0, 0) = 0.5f;
+  EXPECT_THROW(learner.update(b, w, 0), std::invalid_argument);
+}
+
+TEST(Dqn, TargetNetworkIsCopiedEveryTargetUpdate) {
+  DqnConfig c = small_config();
+  c.target_update = 3;
+  c.lr = 1e-2;
+  DqnLearner learner(envs::ImageShape{}, 3, 2, c, 1);
+  TransitionBatch b;
+  b.states = Matrix::Random(4, 3);
+  b.next_states = Matrix::Random(4, 3);
+  b.actions = Matrix::Zero(4, 1);
+  b.rewards = Matrix::Ones(4, 1);
+  b.done = Matrix::Zero(4, 1);
+  const std::vector<float> start = learner.target_q().parameters();
+  learner.update(b, Matrix(), 0);
+  learner.update(b, Matrix(), 0);
+  EXPECT_EQ(learner.target_q().parameters(), start);
+  learner.update(b, Matrix(), 0);
+  EXPECT_EQ(learner.target_q().parameters(), learner.q().parameters());
+  EXPECT_NE(learner.q().parameters(), start);
+}
+
+TEST(Dqn, SchedulesOfEpsilonRobustEpsAndBeta) {
+  DqnConfig c;
+  c.learning_starts = 1000;
+  c.epsilon_decay_steps = 1000;
+  c.total_steps = 10000;
+  c.epsilon_end = 0.1;
+  c.epsilon_final = 0.0;
+  EXPECT_DOUBLE_EQ(c.epsilon_at(0), 1.0);
+  EXPECT_DOUBLE_EQ(c.epsilon_at(1000), 1.0);
+  EXPECT_NEAR(c.epsilon_at(1500), 0.55, 1e-12);
+  EXPECT_NEAR(c.epsilon_at(2000), 0.1, 1e-12);
+  EXPECT_NEAR(c.epsilon_at(6000), 0.05, 1e-12);
+  EXPECT_DOUBLE_EQ(c.epsilon_at(20000), 0.0);
+  c.regularizer = DqnConfig::Regularizer::kConvex;
+  c.robust_eps = 0.1;
+  c.eps_start_steps = 1000;
+  c.eps_ramp_steps = 4000;
+  EXPECT_EQ(c.eps_at(1000), 0);
+  double last = 0;
+  for (int64_t t = 1000; t <= 6000; t += 50) {
+    const double e = c.eps_at(t);
+    EXPECT_GE(e, last - 1e-12);
+    EXPECT_LE(e, 0.1 + 1e-12);
+    // Continuous: no jump larger than the linear part's slope allows.
+    EXPECT_LE(e - last, 50 * 0.1 / 3000 * 1.0001 + 1e-12);
+    last = e;
+  }
+  EXPECT_NEAR(c.eps_at(5000), 0.1, 1e-12);
+  // Slow start: a quarter into the ramp eps is (slope-matched) a small fraction of the target.
+  EXPECT_LT(c.eps_at(1500), 0.002);
+  EXPECT_NEAR(c.ibp_weight_at(3000), c.eps_at(3000) / 0.1, 1e-12);
+  EXPECT_DOUBLE_EQ(c.beta_at(0), 0.4);
+  EXPECT_NEAR(c.beta_at(5500), 0.7, 1e-12);
+  EXPECT_DOUBLE_EQ(c.beta_at(10000), 1.0);
+}
+
+TEST(Dqn, BadConfigsAreRefusedNamingTheKey) {
+  const auto error = [](const std::string& yaml) {
+    return test::input_error_of(
+        [&] { DqnConfig::from_config(ConfigNode::from_string(yaml, "dqn.yaml")); });
+  };
+  EXPECT_NE(error("lr: 0").find("lr"), std::string::npos);
+  EXPECT_NE(error("regularizer: ibp").find("convex"), std::string::npos);
+  EXPECT_NE(error("regularizer: convex").find("robust_eps"), std::string::npos);
+  EXPECT_NE(error("per_alpah: 0.5").find("per_alpha"), std::string::npos);
+  EXPECT_NE(
+      error("robust_eps: 0.1\nadv_train_ratio: 0.5\nregularizer: pgd").find("adv_train_ratio"),
+      std::string::npos);
+  EXPECT_EQ(error("dueling: false\ndouble_dqn: true\nrobust_eps: 0.1\nregularizer: pgd"), "");
+}
+
+// Convex: the hinge's value bounds every sampled perturbation's margin from above, and its
+// parameter gradients match finite differences. PGD: the search stays in the box and in [0, 1]
+// and finds margins at least as large as the clean ones.
+TEST(SaDqn, ConvexRegularizerIsSoundAndItsGradientsMatchFiniteDifferences) {
+  DqnConfig c = small_config();
+  c.regularizer = DqnConfig::Regularizer::kConvex;
+  c.robust_eps = 0.05;
+  c.hinge_c = 100;  // no clipping: the value is the mean worst margin upper bound
+  Rng rng(3);
+  const nn::Network q = make_q_network(envs::ImageShape{2, 4, 4}, 3, c, rng);
+  const Matrix states = random_cells(rng, 6, 32);
+  const std::vector<int> greedy = greedy_actions(q, states);
+  const auto value = [&](const nn::Network& net, std::vector<float>* grad, double ibp_weight) {
+    nn::Tape<float> t;
+    Rng unused(1);
+    nn::Var<float> r =
+        sa_dqn_regularizer(t, net, states, greedy, Matrix(), 0.05, ibp_weight, c, unused, grad);
+    if (grad != nullptr) t.backward(r);
+    return static_cast<double>(r.value()(0, 0));
+  };
+  // Soundness of the per-sample worst margin upper bound against sampled perturbations.
+  for (const double ibp_weight : {0.0, 0.5, 1.0}) {
+    const double bound = value(q, nullptr, ibp_weight);
+    Rng sampler(9);
+    double sampled = 0;
+    for (int k = 0; k < 200; ++k) {
+      Matrix s = states;
+      for (Eigen::Index i = 0; i < s.size(); ++i) {
+        s.data()[i] = std::clamp(s.data()[i] + float(sampler.uniform(-0.05, 0.05)), 0.0f, 1.0f);
+      }
+      const Matrix out = q.predict(s);
+      double mean = 0;
+      for (int i = 0; i < 6; ++i) {
+        double worst = -1e30;
+        for (int j = 0; j < 3; ++j) {
+          if (j != greedy[i]) worst = std::max(worst, double(out(i, j) - out(i, greedy[i])));
+        }
+        mean += worst / 6;
+      }
+      sampled = std::max(sampled, mean);
+      EXPECT_LE(mean, bound + 1e-5) << ibp_weight;
+    }
+  }
+  std::vector<float> grad(q.layout().total, 0.0f);
+  value(q, &grad, 0.5);
+  int checked = 0;
+  const size_t n = grad.size();
+  for (size_t k = 0; k < n; k += n / 29) {
+    const auto difference = [&](float h) {
+      nn::Network up = q, down = q;
+      up.parameters()[k] += h;
+      down.parameters()[k] -= h;
+      return (value(up, nullptr, 0.5) - value(down, nullptr, 0.5)) / (2 * h);
+    };
+    const double fd = difference(2e-3f), half = difference(1e-3f);
+    if (std::abs(fd - half) > 0.05 * std::abs(half) + 1e-4) continue;  // a kink
+    EXPECT_NEAR(grad[k], half, 3e-2 * std::abs(half) + 2e-4) << "parameter " << k;
+    ++checked;
+  }
+  EXPECT_GT(checked, 15);
+}
+
+TEST(SaDqn, PgdRegularizerSearchesTheClippedBoxAndHinges) {
+  DqnConfig c = small_config();
+  c.regularizer = DqnConfig::Regularizer::kPgd;
+  c.robust_eps = 0.2;
+  c.pgd_steps = 5;
+  c.hinge_c = 1;
+  Rng rng(4);
+  const nn::Network q = make_q_network(envs::ImageShape{2, 4, 4}, 3, c, rng);
+  const Matrix states = random_cells(rng, 8, 32);
+  const std::vector<int> greedy = greedy_actions(q, states);
+  attacks::SgldOptions pgd;
+  pgd.steps = 5;
+  pgd.beta = 0;
+  pgd.start = attacks::SgldOptions::Start::kUniformBall;
+  Rng search(2);
+  const attacks::BallObjective margin = attacks::greedy_margin(q, greedy);
+  const Matrix found =
+      attacks::maximize_in_ball(states, 0.2, margin, pgd, search, std::make_pair(0.0f, 1.0f));
+  EXPECT_LE((found - states).cwiseAbs().maxCoeff(), 0.2f + 1e-6f);
+  EXPECT_GE(found.minCoeff(), 0.0f);
+  EXPECT_LE(found.maxCoeff(), 1.0f);
+  EXPECT_GT((found - states).cwiseAbs().maxCoeff(), 0.1f);  // it moved
+  EXPECT_GE(margin(found, nullptr).sum(), margin(states, nullptr).sum());
+  // The regularizer: the hinge on the batch sum, at least the clean sum when not clipped.
+  nn::Tape<float> t;
+  Rng r1(2);
+  const double reg =
+      sa_dqn_regularizer(t, q, states, greedy, Matrix(), 0.2, 1.0, c, r1, nullptr).value()(0, 0);
+  EXPECT_GE(reg, -1.0 - 1e-6);
+  EXPECT_GE(reg, std::max(-1.0, double(margin(states, nullptr).sum())) - 1e-4);
+}
+
+}  // namespace
+}  // namespace sa_rl::algorithms
