@@ -1,14 +1,17 @@
 <launch>
   <!-- Training graph: learner + actors (+ adversary when training under attack) + certifier.
        Example: roslaunch sa_rl train.launch env:=Hopper-v3 actors:=2 iterations:=976 out_dir:=/tmp/run
-                roslaunch sa_rl train.launch algo:=sa_ddpg solver:=convex env:=Hopper-v3 out_dir:=/tmp/run -->
-  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), ddpg or sa_ddpg (off-policy)"/>
-  <arg name="solver" default="sgld" doc="sa_ppo's or sa_ddpg's regularizer solver: sgld or convex"/>
-  <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3"/>
-  <arg name="off_policy" value="$(eval algo in ('ddpg', 'sa_ddpg'))"/>
-  <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg') else algo + '_' + solver)"/>
-  <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env).yaml"
-       doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg) or config/ALGO_SOLVER/ENV.yaml (sa_ppo, sa_ddpg)"/>
+                roslaunch sa_rl train.launch algo:=sa_ddpg solver:=convex env:=Hopper-v3 out_dir:=/tmp/run
+                roslaunch sa_rl train.launch algo:=dqn env:=MinAtar/Breakout-v1 out_dir:=/tmp/run -->
+  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), ddpg or sa_ddpg (off-policy, continuous actions), dqn or sa_dqn (off-policy, discrete actions: MinAtar)"/>
+  <arg name="solver" default="sgld" doc="the regularizer's solver: sgld or convex (sa_ppo, sa_ddpg), pgd or convex (sa_dqn)"/>
+  <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3 or MinAtar/Breakout-v1"/>
+  <arg name="discrete" value="$(eval algo in ('dqn', 'sa_dqn'))"/>
+  <arg name="off_policy" value="$(eval algo in ('ddpg', 'sa_ddpg', 'dqn', 'sa_dqn'))"/>
+  <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg', 'dqn') else algo + '_' + solver)"/>
+  <!-- Config files are named by task; MinAtar/Breakout-v1 -> MinAtar_Breakout-v1.yaml -->
+  <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(eval env.replace('/', '_')).yaml"
+       doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn) or config/ALGO_SOLVER/ENV.yaml (sa_*), a '/' in ENV written '_'"/>
   <arg name="actors" default="1" doc="number of actor nodes: 1 to 4"/>
   <arg name="envs_per_actor" default="0" doc="vectorized env copies per actor; 0: 4 on-policy, 1 off-policy (the DDPG reference steps one env)"/>
   <arg name="envs" value="$(eval int(envs_per_actor) if int(envs_per_actor) > 0 else (1 if off_policy else 4))"/>
@@ -18,7 +21,7 @@
   <arg name="iterations" default="100" doc="learner iterations (learning-rate annealing and ETA)"/>
   <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
   <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none, random, critic or mad"/>
-  <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations; DDPG: in units of the state std); also the certifier's eps when > 0"/>
+  <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations; DDPG: in units of the state std; DQN: in [0, 1] cell units); also the certifier's eps when > 0 (DQN: required for a certificate)"/>
   <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer (services still use loopback TCP)"/>
   <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
   <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
@@ -35,7 +38,7 @@
   <arg name="learner" value="$(eval 'manager' if in_process else 'learner')"/>
   <!-- The certificate's eps: the attack's, else the paper's for the task (Table 2's for DDPG). -->
   <arg name="ddpg_eps" value="$(eval {'Ant-v3': 0.2, 'Hopper-v3': 0.075, 'InvertedPendulum-v2': 0.3, 'Reacher-v2': 1.5, 'Walker2d-v3': 0.05}.get(arg('env'), 0.075))"/>
-  <arg name="cert_eps" value="$(eval float(arg('eps')) if float(arg('eps')) > 0 else (float(arg('ddpg_eps')) if off_policy else 0.075))"/>
+  <arg name="cert_eps" value="$(eval float(arg('eps')) if float(arg('eps')) > 0 else (0.0 if discrete else (float(arg('ddpg_eps')) if off_policy else 0.075)))"/>
   <arg name="every" value="$(eval int(checkpoint_every) if int(checkpoint_every) > 0 else (100 if off_policy else 1))"/>
 
   <node if="$(arg in_process)" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen" required="true">
@@ -78,9 +81,10 @@
     <arg name="in_process" value="false"/>
   </include>
 
-  <include file="$(find sa_rl)/launch/certifier.launch">
+  <!-- DQN: the certified action rate at eps (IBP, as the reference certifies), when eps > 0 -->
+  <include if="$(eval float(arg('cert_eps')) > 0)" file="$(find sa_rl)/launch/certifier.launch">
     <arg name="eps" value="$(arg cert_eps)"/>
-    <arg if="$(arg off_policy)" name="kind" value="action"/>
+    <arg if="$(arg off_policy)" name="kind" value="$(eval 'dqn' if discrete else 'action')"/>
     <arg if="$(arg off_policy)" name="method" value="ibp"/>
     <arg name="respawn" value="$(arg respawn)"/>
   </include>

@@ -22,3 +22,10 @@ bool warmup
 float64 ou_theta
 float64 ou_sigma
 float64 ou_dt
+# Discrete actions (DQN actors; the policy is a Q network): the greedy action, uniformly random
+# with probability epsilon. adv_ratio > 0 (the adversarial-training baseline): that fraction of
+# behaviour actions is greedy on a PGD-perturbed observation (adv_steps steps, radius adv_eps).
+float64 epsilon
+float64 adv_ratio
+float64 adv_eps
+int32 adv_steps

@@ -7,7 +7,7 @@ float64 steps_per_second       # env steps per wall-clock second over this itera
 float64 mean_return            # of the episodes finished in this iteration (NaN if none)
 uint32 episodes
 float64 policy_loss            # PPO: the clipped surrogate; DDPG: the actor loss -mean Q(s, mu(s))
-float64 value_loss             # PPO: the value loss; DDPG: the critic's TD loss
+float64 value_loss             # PPO: the value loss; DDPG: the critic's TD loss; DQN: the TD (Huber) loss
 float64 entropy
 float64 approx_kl
 float64 clip_fraction

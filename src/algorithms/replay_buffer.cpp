@@ -24,8 +24,8 @@ ReplayBuffer::ReplayBuffer(int64_t capacity, int observation_size, int action_si
   done_.resize(n);
 }
 
-void ReplayBuffer::add(const float* state, const float* action, float reward,
-                       const float* next_state, bool done) {
+int64_t ReplayBuffer::add(const float* state, const float* action, float reward,
+                          const float* next_state, bool done) {
   const auto slot = static_cast<size_t>(next_);
   std::copy(state, state + obs_, states_.begin() + slot * obs_);
   std::copy(next_state, next_state + obs_, next_states_.begin() + slot * obs_);
@@ -35,6 +35,7 @@ void ReplayBuffer::add(const float* state, const float* action, float reward,
   next_ = (next_ + 1) % capacity_;
   size_ = std::min(size_ + 1, capacity_);
   ++inserted_;
+  return static_cast<int64_t>(slot);
 }
 
 TransitionBatch ReplayBuffer::sample(int batch, Rng& rng) const {

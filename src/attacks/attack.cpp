@@ -87,6 +87,36 @@ BallObjective mad_objective(const nn::Matrix& obs, const Victim& v, const std::s
   return gaussian_mean_divergence(mean, mean.predict(obs), v.log_std);
 }
 
+// The SA-DQN reference's PGD on a Q policy.
+class PgdAttack : public Attack {
+ public:
+  explicit PgdAttack(int steps) : steps_(steps) {}
+  const std::string& name() const override { return name_; }
+  nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim& v, Rng& rng) const override {
+    if (v.q_policy == nullptr)
+      throw InputError(
+          "attack pgd needs a Q policy (a DQN agent); for other agents use mad, "
+          "critic, rs or rs_mad");
+    std::vector<int> greedy(static_cast<size_t>(obs.rows()));
+    const nn::Matrix q = v.q_policy->predict(obs);
+    for (Eigen::Index i = 0; i < q.rows(); ++i) {
+      Eigen::Index best;
+      q.row(i).maxCoeff(&best);
+      greedy[i] = static_cast<int>(best);
+    }
+    SgldOptions pgd;
+    pgd.steps = steps_;
+    pgd.beta = 0;
+    pgd.start = SgldOptions::Start::kUniformBall;
+    return maximize_in_ball(obs, eps, q_cross_entropy(*v.q_policy, std::move(greedy)), pgd, rng,
+                            v.clip, v.eps_scale);
+  }
+
+ private:
+  int steps_;
+  std::string name_ = "pgd";
+};
+
 using Factory = std::function<std::unique_ptr<Attack>(const AttackOptions&)>;
 
 const std::vector<std::pair<std::string, Factory>>& registry() {
@@ -133,6 +163,8 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
                             mad_objective(obs, v, "rs_mad"), alpha);
              });
        }},
+      // The SA-DQN reference's test-time attack on a Q policy.
+      {"pgd", [](const AttackOptions& o) { return std::make_unique<PgdAttack>(o.pgd_steps); }},
   };
   return table;
 }
@@ -155,7 +187,7 @@ bool is_attack_name(const std::string& name) {
 std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions& options) {
   if (!(options.rs_mad_alpha >= 0 && options.rs_mad_alpha <= 1))
     throw InputError("rs_mad_alpha: expected a number in [0, 1]");
-  if (options.search.steps < 1 || options.deterministic_search.steps < 1)
+  if (options.search.steps < 1 || options.deterministic_search.steps < 1 || options.pgd_steps < 1)
     throw InputError("attack steps: expected an integer >= 1");
   for (const auto& e : registry()) {
     if (e.first == name) return e.second(options);

@@ -115,13 +115,15 @@ void ActorNode::on_subscriber(const std::string& name, bool connected) {
 void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
   try {
     PolicySnapshot s = snapshot_from_msg(*msg);
+    // Discrete tasks: the policy is a Q network with one output per action.
+    const int outputs = env_->num_actions() > 0 ? env_->num_actions() : env_->action_size();
     const bool fits = s.policy.network.input_size() == env_->observation_size() &&
-                      s.policy.network.output_size() == env_->action_size();
+                      s.policy.network.output_size() == outputs;
     if (is_deterministic(s)) {
       if (!fits || mode_ == "on_policy") {
         throw InputError("a deterministic policy for " + env_name_ + " (" +
                          std::to_string(env_->observation_size()) + " observations, " +
-                         std::to_string(env_->action_size()) +
+                         std::to_string(outputs) +
                          " actions) acts in off_policy or streaming mode");
       }
     } else if (!fits || static_cast<int>(s.policy.log_std.size()) != env_->action_size() ||
@@ -430,10 +432,15 @@ void ActorNode::act_deterministic(const PolicySnapshot& policy, Rng& rng,
   const bool off_policy = mode_ == "off_policy";
   int left = off_policy ? chunk_steps_ : steps_per_version_ / envs_;
   const algorithms::OuOptions* noise = deterministic_ ? nullptr : &policy.exploration;
+  const double epsilon = deterministic_ ? 0.0 : policy.epsilon;
+  // The adversarial-training baseline's behaviour (training only).
+  deterministic_collector_->set_adversarial_behaviour(
+      off_policy && !deterministic_ ? policy.adv_ratio : 0.0, policy.adv_eps,
+      std::max(1, policy.adv_steps));
   while (left > 0 && !stop_ && ros::ok()) {
     const int n = std::min(left, chunk_steps_);
     const algorithms::StepChunk chunk = deterministic_collector_->collect_steps(
-        policy.policy.network, noise, off_policy && policy.warmup, n, rng, hook);
+        policy.policy.network, noise, off_policy && policy.warmup, n, rng, hook, epsilon);
     publish_chunk(chunk, policy);
     left -= n;
     std::lock_guard<std::mutex> lock(mutex_);

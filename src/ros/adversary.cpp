@@ -35,6 +35,7 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   // same step count and size.
   options_.deterministic_search.steps = steps;
   options_.deterministic_search.step_size = step_size;
+  options_.pgd_steps = steps;  // PGD-10 / PGD-50: ~attack_steps
   options_.rs_mad_alpha = alpha;
   if (!rs_critic.empty()) {
     try {
@@ -107,7 +108,12 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
   try {
     std::lock_guard<std::mutex> lock(mutex_);
     attacks::Victim victim;
-    if (policy_ && is_deterministic(*policy_)) {
+    if (policy_ && is_q_policy(*policy_)) {
+      // DQN: the Q network; observations are cells in [0, 1], as the reference clips pixels.
+      victim.q_policy = &policy_->policy.network;
+      victim.eps_scale = policy_->policy.eps_scale;
+      victim.clip = std::make_pair(0.0f, 1.0f);
+    } else if (policy_ && is_deterministic(*policy_)) {
       // DDPG: the actor, its critic Q(s, a), the ball scaled by the state std.
       victim.actor = &policy_->policy.network;
       if (policy_->value && policy_->value->input_size() > victim.actor->input_size())

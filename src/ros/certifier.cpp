@@ -33,8 +33,10 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
   const float clip = policy.policy.observation_filter
                          ? static_cast<float>(policy.policy.observation_filter->clip())
                          : 1e30f;
-  const bounds::InputBox<float> box =
-      bounds::scaled_box(states, eps, policy.policy.eps_scale, std::make_pair(-clip, clip));
+  // A Q policy's observations are cells in [0, 1] (MinAtar), clipped as the reference clips pixels.
+  const bounds::InputBox<float> box = bounds::scaled_box(
+      states, eps, policy.policy.eps_scale,
+      is_q_policy(policy) ? std::make_pair(0.0f, 1.0f) : std::make_pair(-clip, clip));
   CertificateResult r;
   if (kind == "dqn") {
     if (net.output_size() < 2)

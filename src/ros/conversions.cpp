@@ -73,6 +73,10 @@ PolicyParams to_msg(const PolicySnapshot& s) {
   msg.ou_theta = s.exploration.theta;
   msg.ou_sigma = s.exploration.sigma;
   msg.ou_dt = s.exploration.dt;
+  msg.epsilon = s.epsilon;
+  msg.adv_ratio = s.adv_ratio;
+  msg.adv_eps = s.adv_eps;
+  msg.adv_steps = s.adv_steps;
   return msg;
 }
 
@@ -122,6 +126,16 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
   s.policy.action_scale = scales(
       msg.action_scale, static_cast<size_t>(s.policy.network.output_size()), "action_scale", false);
   s.warmup = msg.warmup;
+  if (!(msg.epsilon >= 0 && msg.epsilon <= 1))
+    throw InputError("epsilon: expected a number in [0, 1]");
+  if (!(msg.adv_ratio >= 0 && msg.adv_ratio <= 1) || !(msg.adv_eps >= 0 && msg.adv_eps <= 1) ||
+      (msg.adv_ratio > 0 && (msg.adv_steps < 1 || msg.adv_steps > 1000))) {
+    throw InputError("adv_*: expected adv_ratio and adv_eps in [0, 1], adv_steps in [1, 1000]");
+  }
+  s.epsilon = msg.epsilon;
+  s.adv_ratio = msg.adv_ratio;
+  s.adv_eps = msg.adv_eps;
+  s.adv_steps = msg.adv_ratio > 0 ? msg.adv_steps : 10;
   if (is_deterministic(s)) {
     s.exploration = {msg.ou_theta, msg.ou_sigma, msg.ou_dt, 0.0};
     try {

@@ -78,8 +78,9 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   try {
     const auto env = envs::make_env(env_name_);
+    const int outputs = env->num_actions() > 0 ? env->num_actions() : env->action_size();
     if (env->observation_size() != policy_.policy.network.input_size() ||
-        env->action_size() != policy_.policy.network.output_size()) {
+        outputs != policy_.policy.network.output_size()) {
       fatal("~checkpoint: its policy does not fit " + env_name_ + "'s observations and actions");
     }
   } catch (const InputError& e) {

@@ -48,7 +48,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("total_steps", total_steps, 0);
   if (!family.empty() && family != "ppo" && family != "sa_ppo" &&
       !algorithms::is_off_policy_family(family))
-    fatal("~algorithm: expected ppo, sa_ppo, ddpg or sa_ddpg, got '" + family + "'");
+    fatal("~algorithm: expected ppo, sa_ppo, ddpg, sa_ddpg, dqn or sa_dqn, got '" + family + "'");
   if (total_steps < 0) fatal("~total_steps: expected an integer >= 0 (0: the config's)");
   learner_epoch_ = draw_process_epoch();
   if (iterations_ < 1) fatal("~iterations: expected an integer >= 1");

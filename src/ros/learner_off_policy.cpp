@@ -32,7 +32,7 @@ void LearnerNode::start_off_policy(const std::string& family, const std::string&
     std::optional<ConfigNode> config;
     if (!config_path.empty()) config = ConfigNode::load_file(config_path);
     off_policy_ = algorithms::make_off_policy_algorithm(family, config ? &*config : nullptr,
-                                                        observation_size_, action_size_,
+                                                        algorithms::OffPolicyTask::of(*env),
                                                         static_cast<uint64_t>(seed));
   } catch (const InputError& e) {
     fatal(e.what());
@@ -41,6 +41,8 @@ void LearnerNode::start_off_policy(const std::string& family, const std::string&
   total_steps_ = total_steps > 0 ? total_steps : o.total_steps;
   replay_ = std::make_unique<algorithms::ReplayBuffer>(o.replay_capacity, observation_size_,
                                                        action_size_);
+  if (o.prioritized)
+    priorities_ = std::make_unique<algorithms::PrioritizedSampler>(o.replay_capacity, o.per_alpha);
   limiter_ = std::make_unique<algorithms::RateLimiter>(
       algorithms::RateLimiterOptions{o.updates_per_step, o.warmup_steps, o.rate_slack});
   sample_rng_ = Rng(static_cast<uint64_t>(seed) * 7919 + 17);
@@ -49,13 +51,14 @@ void LearnerNode::start_off_policy(const std::string& family, const std::string&
       "~checkpoint_every = %d policy versions, ~resume = %s, ~actor_timeout = %g s; %lld env "
       "steps, "
       "%g updates per step after %lld warm-up steps, batch %d, replay %lld (%.0f MB), policy "
-      "published every %d updates",
+      "published every %d updates%s",
       family.c_str(), off_policy_->name().c_str(), env_name_.c_str(),
       config_path.empty() ? "(built-in defaults)" : config_path.c_str(), seed,
       checkpoint_dir_.c_str(), checkpoint_every_, resume ? "true" : "false", actor_timeout_,
       static_cast<long long>(total_steps_), o.updates_per_step,
       static_cast<long long>(o.warmup_steps), o.batch_size,
-      static_cast<long long>(o.replay_capacity), replay_->storage_bytes() / 1e6, o.publish_every);
+      static_cast<long long>(o.replay_capacity), replay_->storage_bytes() / 1e6, o.publish_every,
+      o.prioritized ? (", prioritized (alpha " + std::to_string(o.per_alpha) + ")").c_str() : "");
   if (resume) {
     try {
       load_off_policy(checkpoint_dir_);
@@ -69,7 +72,7 @@ void LearnerNode::start_off_policy(const std::string& family, const std::string&
 
 PolicySnapshot LearnerNode::off_policy_snapshot() const {
   std::lock_guard<std::mutex> lock(algorithm_mutex_);
-  PolicySnapshot s = off_policy_->snapshot();
+  PolicySnapshot s = off_policy_->snapshot(limiter_->steps());
   s.version = version_;
   s.warmup = limiter_->steps() < off_policy_->settings().warmup_steps;
   return s;
@@ -127,7 +130,8 @@ void LearnerNode::publish_credits() {
 void LearnerNode::take_off_policy_rollout(const algorithms::StreamId& stream,
                                           algorithms::StepChunk chunk) {
   try {
-    algorithms::add_transitions(*replay_, chunk, off_policy_->settings().bootstrap_truncated);
+    algorithms::add_transitions(*replay_, chunk, off_policy_->settings().bootstrap_truncated,
+                                priorities_.get());
   } catch (const InputError& e) {
     rejections_.reject("rollout.transitions", e.what());
     return;
@@ -193,16 +197,47 @@ void LearnerNode::off_policy_loop() {
       data_arrived_.wait_for(lock, std::chrono::milliseconds(100));
       continue;
     }
-    const algorithms::TransitionBatch batch = replay_->sample(settings.batch_size, sample_rng_);
     const int64_t steps = limiter_->steps();
+    const uint64_t sampled_at = replay_->inserted();
+    algorithms::TransitionBatch batch;
+    nn::Matrix weights;
+    if (priorities_) {
+      batch =
+          replay_->gather(priorities_->sample(settings.batch_size, replay_->size(), sample_rng_));
+      const std::vector<float> w =
+          priorities_->weights(batch.indices, off_policy_->per_beta(steps), replay_->size());
+      weights = Eigen::Map<const nn::Matrix>(w.data(), static_cast<Eigen::Index>(w.size()), 1);
+    } else {
+      batch = replay_->sample(settings.batch_size, sample_rng_);
+    }
     lock.unlock();
     const Clock::time_point start = Clock::now();
     {
       std::lock_guard<std::mutex> algorithm_lock(algorithm_mutex_);
-      stats = off_policy_->update(batch, steps);
+      stats = off_policy_->update(batch, weights, steps);
     }
     update_seconds += std::chrono::duration<double>(Clock::now() - start).count();
     lock.lock();
+    // Slots overwritten meanwhile got the max priority on insertion; the update's priorities
+    // are about the old transitions, so those slots keep theirs.
+    if (priorities_ && !stats.priorities.empty()) {
+      std::vector<int64_t> slots;
+      std::vector<double> values;
+      const uint64_t written = replay_->inserted() - sampled_at;
+      const auto capacity = static_cast<uint64_t>(replay_->capacity());
+      for (size_t k = 0; k < batch.indices.size(); ++k) {
+        // Insertion number n writes slot n % capacity.
+        const uint64_t slot = static_cast<uint64_t>(batch.indices[k]);
+        const uint64_t first = sampled_at % capacity;
+        const bool overwritten =
+            written >= capacity || (slot + capacity - first) % capacity < written;
+        if (!overwritten) {
+          slots.push_back(batch.indices[k]);
+          values.push_back(stats.priorities[k]);
+        }
+      }
+      priorities_->update(slots, values);
+    }
     limiter_->record_update();
     redistribute_credits();
     if (settings.eval_every > 0 && !evaluating_ && limiter_->steps() >= next_eval_steps_ &&
@@ -272,9 +307,11 @@ void LearnerNode::start_evaluation() {
     submit_checkpoint(checkpoint_dir_ + "/best", [snapshot, state](const std::string& dir) {
       replace_directory_atomically(dir, [&](const std::string& staging) {
         nn::save_network_file(staging + "/policy.json", snapshot.policy);
-        nn::NetworkFile value;
-        value.network = *snapshot.value;
-        nn::save_network_file(staging + "/value.json", value);
+        if (snapshot.value) {  // DDPG's critic; a DQN policy is its own Q network
+          nn::NetworkFile value;
+          value.network = *snapshot.value;
+          nn::save_network_file(staging + "/value.json", value);
+        }
         write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
       });
     });
@@ -342,14 +379,16 @@ LearnerNode::CheckpointJob LearnerNode::off_policy_checkpoint_job() const {
   std::vector<std::pair<std::string, nn::Network>> networks;
   nlohmann::json optimizer = nlohmann::json::object();
   std::shared_ptr<const algorithms::ReplayBuffer> replay;
+  std::shared_ptr<const std::string> priorities;
   nlohmann::json state;
   {
     std::lock_guard<std::mutex> lock(algorithm_mutex_);
-    snapshot = off_policy_->snapshot();
+    snapshot = off_policy_->snapshot(limiter_->steps());
     for (const auto& [name, net] : off_policy_->networks()) networks.emplace_back(name, *net);
     for (const auto& [name, adam] : off_policy_->optimizers()) optimizer[name] = adam_json(*adam);
   }
   replay = std::make_shared<const algorithms::ReplayBuffer>(*replay_);
+  if (priorities_) priorities = std::make_shared<const std::string>(priorities_->serialize());
   state = {{"version", version_},
            {"iteration", version_},
            {"env_steps", env_steps_},
@@ -363,7 +402,7 @@ LearnerNode::CheckpointJob LearnerNode::off_policy_checkpoint_job() const {
            {"next_eval_steps", next_eval_steps_},
            {"env", env_name_},
            {"algorithm", off_policy_->name()}};
-  return [snapshot, networks, optimizer, replay, state](const std::string& dir) {
+  return [snapshot, networks, optimizer, replay, priorities, state](const std::string& dir) {
     replace_directory_atomically(dir, [&](const std::string& staging) {
       nn::save_network_file(staging + "/policy.json", snapshot.policy);
       for (const auto& [name, net] : networks) {
@@ -374,6 +413,7 @@ LearnerNode::CheckpointJob LearnerNode::off_policy_checkpoint_job() const {
       }
       write_file_atomically(staging + "/optimizer.json", optimizer.dump() + "\n");
       write_file_atomically(staging + "/replay.bin", replay->serialize());
+      if (priorities) write_file_atomically(staging + "/priorities.bin", *priorities);
       write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
     });
   };
@@ -421,6 +461,11 @@ void LearnerNode::load_off_policy(const std::string& dir) {
   if (replay.capacity() != replay_->capacity())
     throw InputError(dir + "/replay.bin: capacity " + std::to_string(replay.capacity()) +
                      ", the config's is " + std::to_string(replay_->capacity()));
+  std::optional<algorithms::PrioritizedSampler> priorities;
+  if (priorities_) {
+    priorities = algorithms::PrioritizedSampler::deserialize(
+        file("priorities.bin"), replay_->capacity(), dir + "/priorities.bin");
+  }
   struct Moments {
     std::vector<float> m, v;
     long steps = 0;
@@ -444,6 +489,7 @@ void LearnerNode::load_off_policy(const std::string& dir) {
   for (size_t k = 0; k < optimizers.size(); ++k)
     optimizers[k].second->restore(moments[k].m, moments[k].v, moments[k].steps);
   *replay_ = std::move(replay);
+  if (priorities) *priorities_ = std::move(*priorities);
   limiter_->restore(limiter_steps, updates);
   version_ = version;
   env_steps_ = env_steps;

@@ -41,6 +41,7 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
   victim.value = &value;
   victim.rs_critic = &q;
   for (const std::string& name : attack_names()) {
+    if (name == "pgd") continue;  // a Q policy's attack: its own test below
     const auto attack = make_attack(name);
     for (double eps : {0.0, 0.01, 0.3}) {
       const BudgetedPerturbation p = perturb_within_budget(*attack, x, eps, victim, rng);
@@ -55,6 +56,54 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
         perturb_within_budget(*make_attack(name), x, 0.3, victim, rng).observations;
     EXPECT_GT((r - x).cwiseAbs().maxCoeff(), 0.25f) << name << " does use the ball";
   }
+}
+
+// PGD on a Q policy (the SA-DQN reference's attack): inside the ball and the [0, 1] cell range,
+// using the ball, raising the cross-entropy with the clean greedy action, more with more steps,
+// and refusing a victim that is not a Q policy.
+TEST(Attacks, PgdOnAQPolicyStaysInTheClippedBallAndFlipsActions) {
+  Rng init(6);
+  nn::Network q = nn::Network::mlp(20, {32}, 4, nn::Activation::kRelu, nn::Activation::kIdentity);
+  q.initialize_uniform(init);
+  for (float& w : q.parameters()) w *= 4.0f;  // Q gaps of a trained agent, not of an init
+  nn::Matrix x(128, 20);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = init.uniform() < 0.3 ? 1.0f : 0.0f;
+  Victim victim;
+  victim.q_policy = &q;
+  victim.clip = std::make_pair(0.0f, 1.0f);
+  std::vector<int> greedy(128);
+  const nn::Matrix clean_q = q.predict(x);
+  for (int i = 0; i < 128; ++i) clean_q.row(i).maxCoeff(&greedy[i]);
+  const BallObjective ce = q_cross_entropy(q, greedy);
+  const double clean_loss = ce(x, nullptr).sum();
+  double loss10 = 0;
+  for (const int steps : {10, 50}) {
+    AttackOptions o;
+    o.pgd_steps = steps;
+    Rng rng(3);
+    const BudgetedPerturbation p =
+        perturb_within_budget(*make_attack("pgd", o), x, 0.3, victim, rng);
+    EXPECT_EQ(p.out_of_budget, 0);
+    EXPECT_LE((p.observations - x).cwiseAbs().maxCoeff(), 0.3f + 1e-6f);
+    EXPECT_GE(p.observations.minCoeff(), 0.0f);
+    EXPECT_LE(p.observations.maxCoeff(), 1.0f);
+    EXPECT_GT((p.observations - x).cwiseAbs().maxCoeff(), 0.25f) << "uses the ball";
+    const double loss = ce(p.observations, nullptr).sum();
+    EXPECT_GT(loss, clean_loss * 1.5) << steps;
+    if (steps == 10) loss10 = loss;
+    if (steps == 50) EXPECT_GE(loss, loss10 * 0.95);
+    int flipped = 0;
+    const nn::Matrix attacked = q.predict(p.observations);
+    for (int i = 0; i < 128; ++i) {
+      Eigen::Index a;
+      attacked.row(i).maxCoeff(&a);
+      flipped += a != greedy[i];
+    }
+    EXPECT_GT(flipped, 16) << steps << " steps flip some greedy actions";
+  }
+  Victim gaussian;
+  Rng rng(1);
+  EXPECT_THROW(make_attack("pgd")->perturb(x, 0.1, gaussian, rng), InputError);
 }
 
 // The SA-DDPG reference's attacks on a deterministic actor: each stays in the box scaled by the
@@ -125,7 +174,7 @@ TEST(Attacks, BadInput) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()),
-              "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad)");
+              "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd)");
   }
   Rng rng(3);
   EXPECT_THROW(

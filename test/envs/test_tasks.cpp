@@ -40,9 +40,10 @@ const Structure kStructures[] = {
     {"Reacher-v2", 4, 4, 2, 5, 4, 10, 11, 1.0, 0.02, 0.078452, 50},
 };
 
-TEST(Tasks, RegistryHasTheSevenTasks) {
+TEST(Tasks, RegistryHasTheSevenMujocoTasksThenTheMinAtarGames) {
   const std::vector<std::string> names = registered_envs();
-  ASSERT_EQ(names.size(), 7u);
+  ASSERT_EQ(names.size(), 7u + 10u);  // 5 MinAtar games x (full, minimal) action sets
+  EXPECT_EQ(names[7], "MinAtar/Asterix-v0");
   for (const Structure& s : kStructures) {
     EXPECT_NE(std::find(names.begin(), names.end(), s.name), names.end()) << s.name;
   }

@@ -19,13 +19,23 @@ struct PolicySnapshot {
   std::string algorithm;
   nn::NetworkFile policy;  // network, log_std (empty: deterministic), filter, eps/action scales
   std::optional<nn::Network> value;  // V(s), or Q(s, a) over [state, action] (DDPG)
-  // Off-policy actors: uniform random actions while warming up, otherwise OU noise.
+  // Off-policy actors: uniform random actions while warming up, otherwise OU noise (continuous)
+  // or epsilon-greedy (discrete: the policy network is a Q network).
   bool warmup = false;
   OuOptions exploration;
+  double epsilon = 0.0;
+  // The adversarial-training baseline (discrete): this fraction of behaviour actions is greedy on
+  // a PGD-perturbed observation (adv_steps steps at radius adv_eps, cross-entropy loss).
+  double adv_ratio = 0.0, adv_eps = 0.0;
+  int adv_steps = 10;
 };
 
-// Deterministic policies (DDPG): no Gaussian head.
+// Deterministic policies (DDPG, and DQN's greedy policy): no Gaussian head.
 inline bool is_deterministic(const PolicySnapshot& s) { return s.policy.log_std.empty(); }
+// The policy network is a Q network acting greedily (the DQN family: dqn, adv_dqn, sa_dqn_*).
+inline bool is_q_policy(const PolicySnapshot& s) {
+  return s.algorithm.find("dqn") != std::string::npos;
+}
 
 struct Checkpoint {
   PolicySnapshot policy;     // version and algorithm from state.json; the filter frozen

@@ -13,8 +13,10 @@
 
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/ddpg.h"
+#include "sa_rl/algorithms/dqn.h"
 #include "sa_rl/algorithms/exploration.h"
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/prioritized_replay.h"
 #include "sa_rl/algorithms/replay_buffer.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/nn/optimizer.h"
@@ -28,7 +30,10 @@ struct OffPolicySettings {
   int64_t warmup_steps = 10000, replay_capacity = 1000000, total_steps = 2000000, rate_slack = 256;
   int publish_every = 200;
   bool bootstrap_truncated = false;
-  OuOptions exploration;
+  OuOptions exploration;  // continuous actions
+  // Prioritized replay (DQN): sampling by priority^alpha, importance weights at per_beta().
+  bool prioritized = false;
+  double per_alpha = 0.5;
   // Model selection: evaluate every eval_every env steps (0: never) with eval_episodes
   // deterministic episodes; a model counts as best only from best_from_steps on (the step at
   // which a regularized run's eps reaches its target).
@@ -37,19 +42,32 @@ struct OffPolicySettings {
 };
 
 struct OffPolicyStats {
-  double actor_loss = 0, critic_loss = 0, q_mean = 0;
+  double actor_loss = 0, critic_loss = 0, q_mean = 0;  // DQN: critic_loss is the TD loss
   double regularizer = 0, robust_eps = 0, regularizer_seconds = 0;
+  std::vector<double> priorities;  // prioritized replay: the batch's new priorities
+};
+
+// The task an off-policy algorithm is built for.
+struct OffPolicyTask {
+  int observation_size = 0, action_size = 0;
+  int num_actions = 0;     // discrete tasks (DQN); 0: continuous (DDPG)
+  envs::ImageShape image;  // image observations (the DQN conv network)
+  static OffPolicyTask of(const envs::Env& env);
 };
 
 class OffPolicyAlgorithm {
  public:
   virtual ~OffPolicyAlgorithm() = default;
-  virtual const std::string& name() const = 0;  // ddpg, sa_ddpg_sgld, sa_ddpg_convex
+  // ddpg, sa_ddpg_sgld, sa_ddpg_convex, dqn, sa_dqn_convex, sa_dqn_pgd, adv_dqn
+  virtual const std::string& name() const = 0;
   virtual const OffPolicySettings& settings() const = 0;
-  // One update on a sampled batch; `env_steps` drives the schedules.
-  virtual OffPolicyStats update(const TransitionBatch& batch, int64_t env_steps) = 0;
-  // The policy as published (the caller sets version and warmup).
-  virtual PolicySnapshot snapshot() const = 0;
+  // One update on a sampled batch (`weights`: prioritized replay's importance weights, batch x 1,
+  // or empty); `env_steps` drives the schedules.
+  virtual OffPolicyStats update(const TransitionBatch& batch, const nn::Matrix& weights,
+                                int64_t env_steps) = 0;
+  virtual double per_beta(int64_t /*env_steps*/) const { return 1.0; }
+  // The policy as published (the caller sets version and warmup), its exploration at env_steps.
+  virtual PolicySnapshot snapshot(int64_t env_steps) const = 0;
   // What a checkpoint holds, by file stem: the networks (the snapshot's are "policy" and
   // "value") and the optimizers.
   virtual std::vector<std::pair<std::string, const nn::Network*>> networks() const = 0;
@@ -58,9 +76,16 @@ class OffPolicyAlgorithm {
   virtual std::vector<std::pair<std::string, nn::Adam*>> optimizers() = 0;
 };
 
-// The off-policy algorithm named `family` ("ddpg" or "sa_ddpg"), configured by `config` (keys of
-// DdpgConfig). Throws InputError naming the key for a bad config, and for a family that does not
-// match the config's regularizer (sa_ddpg needs one, ddpg must have none).
+// The off-policy algorithm named `family`, configured by `config`: "ddpg" / "sa_ddpg" (keys of
+// DdpgConfig, continuous tasks), "dqn" / "sa_dqn" (keys of DqnConfig, discrete tasks; dqn covers
+// the adversarial-training baseline, adv_train_ratio > 0). Throws InputError naming the key for a
+// bad config, for a family that does not match the config's regularizer (sa_* needs one, the
+// others must have none), and for a family that does not fit the task's action space.
+std::unique_ptr<OffPolicyAlgorithm> make_off_policy_algorithm(const std::string& family,
+                                                              const ConfigNode* config,
+                                                              const OffPolicyTask& task,
+                                                              uint64_t seed);
+// Continuous tasks of these sizes.
 std::unique_ptr<OffPolicyAlgorithm> make_off_policy_algorithm(const std::string& family,
                                                               const ConfigNode* config,
                                                               int observation_size, int action_size,
@@ -69,32 +94,44 @@ bool is_off_policy_family(const std::string& family);
 
 // The chunk's transitions into the buffer: (raw s, a, r, s', done) with done = terminated, or
 // also truncated unless bootstrap_truncated (the reference stores time limits as terminal).
-// Throws InputError if the chunk has no next observations.
-void add_transitions(ReplayBuffer& buffer, const StepChunk& chunk, bool bootstrap_truncated);
+// Throws InputError if the chunk has no next observations. `sampler`, if given, gives every
+// slot written the largest priority so far.
+void add_transitions(ReplayBuffer& buffer, const StepChunk& chunk, bool bootstrap_truncated,
+                     PrioritizedSampler* sampler = nullptr);
 
-// Steps a vectorized env with a deterministic policy over raw observations: uniform random
-// actions within the env's bounds (warm-up), or actor(s) plus OU noise per env copy (restarted
-// when its episode ends; none when deterministic), clipped to the bounds. Chunks carry the next
-// observations for replay.
-// Returns of `episodes` deterministic episodes of `actor` on one copy of `env_name` (episode
-// seeds from `seed`), one after another.
+// Returns of `episodes` deterministic episodes of `actor` (greedy for a Q network on a discrete
+// task) on one copy of `env_name` (episode seeds from `seed`), one after another.
 std::vector<double> evaluate_actor(const std::string& env_name, const nn::Network& actor,
                                    int episodes, uint64_t seed);
 
+// Steps a vectorized env with a deterministic policy over raw observations: uniform random
+// actions within the env's bounds (warm-up), or actor(s) plus OU noise per env copy (restarted
+// when its episode ends; none when deterministic), clipped to the bounds. On a discrete task the
+// actor is a Q network: the greedy action (the lowest index on ties), uniformly random with
+// probability `epsilon` (epsilon-greedy), uniformly random throughout the warm-up. Chunks carry
+// the next observations for replay.
 class DeterministicCollector {
  public:
   explicit DeterministicCollector(envs::VectorEnv& env);
   // `noise` null: no exploration noise (evaluation).
   StepChunk collect_steps(const nn::Network& actor, const OuOptions* noise, bool random_actions,
-                          int steps_per_env, Rng& rng, const Perturbation* perturb = nullptr);
+                          int steps_per_env, Rng& rng, const Perturbation* perturb = nullptr,
+                          double epsilon = 0.0);
+  // The adversarial-training baseline's behaviour: per step and copy with probability `ratio`,
+  // the greedy action on a PGD-perturbed observation (radius eps, `steps` steps, clipped to
+  // [0, 1]); the clean observation is what the chunk stores. ratio 0: off.
+  void set_adversarial_behaviour(double ratio, double eps, int steps);
 
  private:
   envs::VectorEnv& env_;
+  int num_actions_;
   Eigen::VectorXd low_, high_;
   nn::Matrix observation_;
   bool started_ = false;
   std::vector<OrnsteinUhlenbeck> noise_;
   OuOptions noise_options_;
+  double adv_ratio_ = 0, adv_eps_ = 0;
+  int adv_steps_ = 10;
 };
 
 }  // namespace sa_rl::algorithms

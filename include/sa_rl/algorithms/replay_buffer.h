@@ -26,9 +26,9 @@ class ReplayBuffer {
   ReplayBuffer(int64_t capacity, int observation_size, int action_size);
 
   // Appends one transition (arrays of observation_size / action_size floats); `done` masks the
-  // bootstrap of s'.
-  void add(const float* state, const float* action, float reward, const float* next_state,
-           bool done);
+  // bootstrap of s'. Returns the slot written.
+  int64_t add(const float* state, const float* action, float reward, const float* next_state,
+              bool done);
   // `batch` transitions drawn uniformly with replacement from those stored. Throws
   // std::logic_error when empty.
   TransitionBatch sample(int batch, Rng& rng) const;

@@ -26,8 +26,10 @@ struct Victim {
   const nn::Network* actor = nullptr;
   const nn::Network* q = nullptr;   // its critic Q(s, a) over [state, action]: the critic attack
   std::vector<float> action_scale;  // per-dimension action std dividing MAD's MSE (empty: 1)
-  const nn::Network* rs_critic = nullptr;       // Q_RS(s, a) over [state, action]: RS and RS+MAD
-  std::optional<std::pair<float, float>> clip;  // range of normalized observations
+  const nn::Network* rs_critic = nullptr;  // Q_RS(s, a) over [state, action]: RS and RS+MAD
+  // Discrete actions (DQN): the Q network whose greedy action is the policy; PGD attacks it.
+  const nn::Network* q_policy = nullptr;
+  std::optional<std::pair<float, float>> clip;  // range of (normalized) observations
   BallScale eps_scale;  // the ball's per-dimension scale (empty: 1): DDPG's state std
 };
 
@@ -38,6 +40,10 @@ struct AttackOptions {
   SgldOptions deterministic_search = {10, 0, 0, SgldOptions::Noise::kConstant,
                                       SgldOptions::Start::kUniformStep};
   double rs_mad_alpha = 0.9;  // RS+MAD: weight of -Q_RS against the divergence term
+  // Q policies, as the SA-DQN reference's test-time attack: untargeted l-inf PGD on the
+  // cross-entropy with the clean greedy action, K steps of eps / K from a random start in the
+  // ball, clipped to the observation range.
+  int pgd_steps = 10;
 };
 
 class Attack {
@@ -49,7 +55,7 @@ class Attack {
                              Rng& rng) const = 0;
 };
 
-// none, random, critic, mad, rs, rs_mad.
+// none, random, critic, mad, rs, rs_mad, pgd.
 std::vector<std::string> attack_names();
 bool is_attack_name(const std::string& name);
 // Throws InputError listing the valid names.

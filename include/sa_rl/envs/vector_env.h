@@ -38,6 +38,7 @@ class VectorEnv {
   int size() const { return static_cast<int>(envs_.size()); }
   int observation_size() const { return envs_.front()->observation_size(); }
   int action_size() const { return envs_.front()->action_size(); }
+  int num_actions() const { return envs_.front()->num_actions(); }
   const Env& env(int i) const { return *envs_[i]; }
 
   Eigen::MatrixXd reset();

@@ -130,6 +130,7 @@ class LearnerNode {
 
   std::unique_ptr<algorithms::OffPolicyAlgorithm> off_policy_;
   std::unique_ptr<algorithms::ReplayBuffer> replay_;
+  std::unique_ptr<algorithms::PrioritizedSampler> priorities_;  // prioritized replay (DQN)
   std::unique_ptr<algorithms::RateLimiter> limiter_;
   algorithms::StepCredits credits_;
   ros::Publisher credits_pub_;

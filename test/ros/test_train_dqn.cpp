@@ -1,0 +1,159 @@
+// rostest: a short DQN (or SA-DQN) run on MinAtar Breakout through the real off-policy learner,
+// actors and certifier: epsilon-greedy actors stream chunks under step credits, the learner
+// samples by priority and updates 1:1 after learning starts, versions advance with a decaying
+// epsilon, every version gets a certified action rate, the final checkpoint holds the Q
+// networks, the replay buffer and the priorities.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <filesystem>
+#include <mutex>
+#include <set>
+
+#include "sa_rl/Certificate.h"
+#include "sa_rl/PolicyParams.h"
+#include "sa_rl/Rollout.h"
+#include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/algorithms/prioritized_replay.h"
+#include "sa_rl/common/atomic_file.h"
+#include "sa_rl/ros/conversions.h"
+
+namespace sa_rl::ros_bridge {
+namespace {
+
+TEST(TrainDqn, DiscreteOffPolicyThroughTheGraph) {
+  ros::NodeHandle nh, pnh("~");
+  bool expect_sa = false;
+  std::string checkpoint_dir;
+  int total_steps = 0;
+  pnh.param("expect_sa", expect_sa, false);
+  pnh.param<std::string>("checkpoint_dir", checkpoint_dir, "");
+  pnh.param("total_steps", total_steps, 0);
+  std::filesystem::remove_all(checkpoint_dir);
+  std::mutex m;
+  std::vector<TrainStats> stats;
+  std::vector<PolicyParams> policies;
+  std::vector<Certificate> certificates;
+  std::set<uint32_t> streaming;
+  std::set<int> actions_seen;
+  long malformed = 0, non_index_actions = 0;
+  ros::Subscriber s1 =
+      nh.subscribe<TrainStats>("train_stats", 1000, [&](const TrainStats::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        stats.push_back(*msg);
+      });
+  ros::Subscriber s2 =
+      nh.subscribe<PolicyParams>("policy", 100, [&](const PolicyParams::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        policies.push_back(*msg);
+      });
+  ros::Subscriber s3 = nh.subscribe<Rollout>("rollouts", 1000, [&](const Rollout::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(m);
+    if (!rollout_problem(*msg).empty() || msg->next_observations.size() != msg->observations.size())
+      ++malformed;
+    streaming.insert(msg->actor_id);
+    for (float a : msg->actions) {
+      if (a != static_cast<int>(a) || a < 0 || a > 2) ++non_index_actions;
+      actions_seen.insert(static_cast<int>(a));
+    }
+  });
+  ros::Subscriber s4 =
+      nh.subscribe<Certificate>("certificate", 100, [&](const Certificate::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        certificates.push_back(*msg);
+      });
+  const ros::Time deadline = ros::Time::now() + ros::Duration(200);
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(m);
+      bool finished = !stats.empty() && static_cast<int>(stats.back().env_steps) >= total_steps;
+      if (finished) {
+        try {
+          finished = algorithms::read_checkpoint(checkpoint_dir).state.at("env_steps") ==
+                     stats.back().env_steps;
+        } catch (const std::exception&) {
+          finished = false;
+        }
+      }
+      if (finished && !policies.empty() && !certificates.empty() &&
+          certificates.back().policy_version == policies.back().version &&
+          stats.back().policy_version == policies.back().version)
+        break;
+    }
+    ASSERT_LT(ros::Time::now(), deadline) << "training did not finish in time";
+    ros::Duration(0.1).sleep();
+  }
+  ros::Duration(1.0).sleep();
+  std::lock_guard<std::mutex> lock(m);
+  EXPECT_EQ(malformed, 0);
+  EXPECT_EQ(non_index_actions, 0) << "Breakout-v1's actions are the indices 0, 1, 2";
+  EXPECT_EQ(actions_seen, std::set<int>({0, 1, 2}));
+  EXPECT_EQ(streaming.size(), 2u) << "both actors streamed";
+  for (size_t i = 1; i < policies.size(); ++i)
+    EXPECT_GT(policies[i].version, policies[i - 1].version);
+  ASSERT_GE(policies.size(), 10u);
+  const PolicySnapshot last = snapshot_from_msg(policies.back());
+  EXPECT_TRUE(is_q_policy(last));
+  EXPECT_EQ(last.algorithm, expect_sa ? "sa_dqn_convex" : "dqn");
+  EXPECT_EQ(last.policy.network.output_size(), 3);
+  EXPECT_EQ(last.policy.network.input_size(), 400);
+  EXPECT_TRUE(policies.front().warmup);
+  EXPECT_FALSE(policies.back().warmup);
+  // Epsilon: 1 until learning starts, then down to 0.1 by 3000 steps, then towards 0.
+  EXPECT_DOUBLE_EQ(policies.front().epsilon, 1.0);
+  for (size_t i = 1; i < policies.size(); ++i)
+    EXPECT_LE(policies[i].epsilon, policies[i - 1].epsilon + 1e-12);
+  EXPECT_LT(policies.back().epsilon, 0.1);
+  const TrainStats& final = stats.back();
+  const double after_start = static_cast<double>(final.env_steps) - 1000;
+  EXPECT_NEAR(static_cast<double>(final.updates) / after_start, 1.0, 0.05);
+  for (const TrainStats& st : stats) {
+    EXPECT_LE(static_cast<double>(st.updates), static_cast<double>(st.env_steps) - 1000 + 1);
+    EXPECT_EQ(st.replay_size, std::min<uint64_t>(st.env_steps, 20000));
+    if (st.updates > 0) {
+      EXPECT_GT(st.value_loss, 0.0) << "the TD loss";
+    }
+    if (expect_sa && st.env_steps > 2000) {
+      EXPECT_GT(st.sa_eps, 0.0) << "at " << st.env_steps;
+      EXPECT_LE(st.sa_eps, 0.05 + 1e-9);
+      EXPECT_NE(st.sa_regularizer, 0.0);
+    } else if (!expect_sa) {
+      EXPECT_EQ(st.sa_regularizer, 0.0);
+    }
+  }
+  for (const Certificate& c : certificates) {
+    EXPECT_EQ(c.kind, "dqn");
+    EXPECT_EQ(c.method, "ibp");
+    EXPECT_GE(c.mean, 0.0) << "a certified action rate";
+    EXPECT_LE(c.mean, 1.0);
+  }
+  const algorithms::Checkpoint cp = algorithms::read_checkpoint(checkpoint_dir);
+  EXPECT_TRUE(is_q_policy(cp.policy));
+  EXPECT_EQ(cp.state.at("env_steps").get<uint64_t>(), final.env_steps);
+  EXPECT_TRUE(std::filesystem::exists(checkpoint_dir + "/target_policy.json"));
+  // The priorities: every stored transition has one, some were updated away from the max.
+  const algorithms::PrioritizedSampler p = algorithms::PrioritizedSampler::deserialize(
+      read_file(checkpoint_dir + "/priorities.bin"), 20000, "priorities.bin");
+  int set = 0, distinct_from_max = 0;
+  for (int i = 0; i < 20000; ++i) {
+    set += p.priority(i) > 0;
+    distinct_from_max += p.priority(i) > 0 && p.priority(i) != p.max_priority();
+  }
+  EXPECT_EQ(set, static_cast<int>(final.env_steps));
+  EXPECT_GT(distinct_from_max, 1000);
+  const algorithms::Checkpoint best = algorithms::read_checkpoint(checkpoint_dir + "/best");
+  EXPECT_TRUE(is_q_policy(best.policy));
+  EXPECT_EQ(best.state.at("eval_returns").size(), 2u);
+}
+
+}  // namespace
+}  // namespace sa_rl::ros_bridge
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_train_dqn");
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
