@@ -77,6 +77,31 @@ def report_bounds(times, labels):
         print(f"{labels.get(f'BM_Bounds/method:{i}', i):<12} {t * 1e3:>8.2f}ms {gtxt} {t / ibp:>13.1f}")
 
 
+def report_dqn(times, labels, dqn):
+    # MinAtar's Python games run ~1e4-1e5 steps/s; ours should be >= 10x that per core.
+    for i in range(5):
+        t = times.get(f"BM_MinAtarStep/{i}")
+        if t:
+            rate = 1.0 / t
+            print(f"{labels.get(f'BM_MinAtarStep/{i}', i)}: {rate / 1e6:.2f} M steps/s on one core "
+                  f"= {rate / 1e5:.0f}x MinAtar's upper figure of 1e5 (target >= 10x)")
+    passes = times.get("BM_DqnPasses")
+    dense = times.get("BM_DqnPassesDenseOnly")
+    if passes:
+        print(f"DQN update (MinAtar net, dueling, batch 32): {dqn * 1e3:.2f} ms = {dqn / passes:.2f}x the "
+              f"conv net's forward+backward passes it contains ({passes * 1e3:.2f} ms"
+              + (f"; the conv layer's share {1 - dense / passes:.0%})" if dense else ")"))
+        print(f"  a 5M-step run at 1 update per step on one learner thread: {5e6 * dqn / 3600:.1f} h of updates")
+    for i, name in {1: "SA-DQN convex, CROWN part on", 2: "SA-DQN convex, IBP only (after the ramp)",
+                    3: "SA-DQN PGD (5 steps)"}.items():
+        t = times.get(f"BM_DqnUpdate/{i}")
+        if t:
+            print(f"{name} update: {t * 1e3:.2f} ms = {t / dqn:.2f}x DQN's, {t / passes:.2f}x the passes")
+    per = times.get("BM_PrioritizedSample")
+    if per:
+        print(f"prioritized sampling of a batch of 32 + weights + priority update (100k slots): {per * 1e6:.1f} us")
+
+
 def main(paths):
     for path in paths:
         times, labels = load(path)
@@ -103,6 +128,9 @@ def main(paths):
                 t = times.get(f"BM_DdpgUpdate/{i}")
                 if t:
                     print(f"{name} update: {t * 1e3:.2f} ms = {t / ddpg:.2f}x DDPG's (target <= {target})")
+        dqn = times.get("BM_DqnUpdate/0")
+        if dqn:
+            report_dqn(times, labels, dqn)
         core = times.get("BM_PpoCoreLoop/min_time:3.000")
         if core:
             print(f"core loop iteration (Hopper-v3, 2048 steps + update): {core * 1e3:.1f} ms")

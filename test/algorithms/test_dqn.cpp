@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "input_error.h"
 #include "sa_rl/algorithms/dqn.h"
+#include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/nn/losses.h"
@@ -253,6 +255,33 @@ TEST(Dqn, SchedulesOfEpsilonRobustEpsAndBeta) {
   EXPECT_DOUBLE_EQ(c.beta_at(0), 0.4);
   EXPECT_NEAR(c.beta_at(5500), 0.7, 1e-12);
   EXPECT_DOUBLE_EQ(c.beta_at(10000), 1.0);
+}
+
+// Every shipped DQN config loads and builds its game's learner: MinAtar's network with the
+// dueling head, the reference's PER and the 5M-step schedule.
+TEST(Dqn, EveryShippedConfigLoadsAndFitsItsGame) {
+  namespace fs = std::filesystem;
+  int games = 0;
+  for (const auto& f : fs::directory_iterator(fs::path(SA_RL_SOURCE_DIR) / "config" / "dqn")) {
+    SCOPED_TRACE(f.path().string());
+    const ConfigNode node = ConfigNode::load_file(f.path().string());
+    const DqnConfig c = DqnConfig::from_config(node);
+    std::string env = f.path().stem().string();
+    env[env.find('_')] = '/';
+    const auto e = envs::make_env(env);
+    const auto algorithm = make_off_policy_algorithm("dqn", &node, OffPolicyTask::of(*e), 0);
+    EXPECT_EQ(algorithm->name(), "dqn");
+    EXPECT_TRUE(algorithm->settings().prioritized);
+    const nn::Network& q = *algorithm->networks().front().second;
+    EXPECT_EQ(q.input_size(), e->observation_size());
+    EXPECT_EQ(q.output_size(), e->num_actions());
+    EXPECT_EQ(q.layers().front().type, nn::LayerType::kConv2d);
+    EXPECT_TRUE(c.dueling);
+    EXPECT_FALSE(c.double_dqn);
+    EXPECT_EQ(c.total_steps, 5000000);
+    ++games;
+  }
+  EXPECT_EQ(games, 5);
 }
 
 TEST(Dqn, BadConfigsAreRefusedNamingTheKey) {

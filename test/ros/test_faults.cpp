@@ -607,6 +607,38 @@ TEST(Faults, BadDdpgConfigsAreRefusedNamingTheKey) {
   }
 }
 
+// The same for the DQN family, and for an algorithm that does not fit the task's actions.
+TEST(Faults, BadDqnConfigsAreRefusedNamingTheKey) {
+  const std::string dir = ::testing::TempDir();
+  const struct {
+    std::string yaml, algorithm, env, message;
+  } cases[] = {
+      {"per_alpha: -1\n", "dqn", "MinAtar/Breakout-v1",
+       "per_alpha: expected a number in [0.000000, 10.000000], got \"-1\""},
+      {"regularizer: convex\nrobust_eps: 0.1\n", "dqn", "MinAtar/Breakout-v1",
+       "regularizer: algorithm dqn trains without one; use sa_dqn"},
+      {"robust_eps: 0.1\n", "sa_dqn", "MinAtar/Freeway-v1",
+       "regularizer: algorithm sa_dqn needs convex or pgd"},
+      {"lr: 1.0e-4\n", "dqn", "InvertedPendulum-v2",
+       "algorithm: dqn needs a task with discrete actions"},
+      {"hidden: [64, 64]\n", "ddpg", "MinAtar/Breakout-v1",
+       "algorithm: ddpg needs a task with continuous actions"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    const std::string path = dir + "/bad_dqn_" + std::to_string(k) + ".yaml";
+    std::ofstream(path) << c.yaml;
+    ChildProcess l(node(LEARNER_NODE, "/bad_dqn", "learner" + std::to_string(k),
+                        {{"algorithm", c.algorithm}, {"env", c.env}, {"config", path}}),
+                   "bad_dqn_" + std::to_string(k));
+    EXPECT_EQ(l.wait(30), 2) << c.yaml;
+    std::ifstream in(l.log());
+    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(log.find(c.message), std::string::npos) << c.yaml << " -> " << log;
+    ++k;
+  }
+}
+
 TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   const std::string ns = "/hostile";
   Monitor m(ns);
