@@ -8,6 +8,13 @@ the action std, the critic attack on the agent's Q, Robust Sarsa by policy evalu
 actor (rs_train's deterministic version: --rs-sample-size steps, --rs-updates updates at
 --rs-lr), and the action certificate (IBP l2 bound, --certificate-method).
 
+DQN checkpoints (Q policies on MinAtar) get the SA-DQN reference's evaluation: natural, random,
+PGD-10 and PGD-50 (untargeted l-inf PGD on the cross-entropy with the clean greedy action, step
+eps/K from a random start, clipped to [0, 1]), the best attack, and the certified action rate
+(IBP, on the states of the natural episodes at each eps). With several eps the table also names
+the smallest eps at which PGD-10 costs >= 80% of the natural reward (how each game's eps is
+picked). No critics are trained.
+
 For each eps: natural (no attack, once), random, critic, MAD, RS over a grid of Robust Sarsa
 critics (sarsa eps x lambda_RS, each trained once by rs_train and reused for every eps; the
 lowest reward is reported) and RS+MAD with the best critic (over --rs-mad-alpha; the lowest is
@@ -42,10 +49,13 @@ class Sweep:
         self.commands = []
         self.timings_path = os.path.join(self.out, "timings.json")
         self.timings = {}
+        self.attack_steps = {"pgd10": "10", "pgd50": "50"}  # evaluation name -> its PGD steps
         with open(os.path.join(self.checkpoint, "state.json")) as f:
             self.algorithm = json.load(f).get("algorithm", "ppo")
+        self.q_policy = "dqn" in self.algorithm
         self.deterministic = "ddpg" in self.algorithm
-        self.certificate_method = args.certificate_method or ("ibp" if self.deterministic else "crown")
+        self.certificate_method = args.certificate_method or (
+            "ibp" if self.deterministic or self.q_policy else "crown")
         if args.resume and os.path.isfile(self.timings_path):
             with open(self.timings_path) as f:
                 self.timings = json.load(f)
@@ -80,7 +90,9 @@ class Sweep:
         same = (os.path.abspath(s.get("checkpoint", "")) == self.checkpoint and s.get("attack") == attack
                 and abs(float(s.get("eps", -1)) - (eps if attack != "none" else 0.0)) < 1e-12
                 and s.get("episodes") == self.args.episodes and s.get("seed") == self.args.seed
-                and launched.get("rs_critic", "") == (critic or ""))
+                and launched.get("rs_critic", "") == (critic or "")
+                and launched.get("attack_steps", "10") == self.attack_steps.get(
+                    os.path.basename(os.path.dirname(summary)), launched.get("attack_steps", "10")))
         # Written before steps carried their perturbed flags: not known to be really attacked.
         valid = attack == "none" or s.get("perturb_failures") == 0
         if not same or not valid:
@@ -140,6 +152,79 @@ def brief(s):
         "returns": s["returns"], "certificate": s.get("certificate")}
 
 
+def dqn_sweep(sweep, args, start):
+    """Natural, random, PGD-10, PGD-50 and the certified rate per eps (Table 3's shape)."""
+    results = {}
+    natural = None
+    for eps in args.eps:
+        # Natural at every eps: its certificate is the certified action rate at that eps on the
+        # states of unattacked episodes, as the reference certifies (same seed, same episodes).
+        here = sweep.evaluate(eps, "none", "natural")
+        natural = natural or here
+        r = {"natural": brief(here), "random": brief(sweep.evaluate(eps, "random", "random"))}
+        for steps in (10, 50):
+            r[f"pgd{steps}"] = brief(sweep.evaluate(eps, "pgd", f"pgd{steps}", [f"attack_steps:={steps}"]))
+        attacks = {k: r[k] for k in ("random", "pgd10", "pgd50")}
+        best = min(attacks, key=lambda k: attacks[k]["mean"])
+        r["best_attack"] = {"attack": best, "mean": attacks[best]["mean"]}
+        r["certificate"] = here.get("certificate")
+        results[f"{eps:g}"] = r
+    chosen = None
+    for eps in sorted(results, key=float):
+        if natural["mean"] > 0 and results[eps]["pgd10"]["mean"] <= 0.2 * natural["mean"]:
+            chosen = float(eps)
+            break
+    report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
+              "episodes": args.episodes, "policy_version": natural["policy_version"],
+              "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
+              "invocation_seconds": time.time() - start, "results": results,
+              "eps_pgd10_loses_80_percent": chosen,
+              "commands": sweep.commands,
+              "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])}
+    write_atomically(os.path.join(sweep.out, "sweep.json"), json.dumps(report, indent=1) + "\n")
+
+    def cell(v):
+        return f"{v['mean']:.1f} +- {v['std']:.1f}"
+
+    lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
+             f"policy version {natural['policy_version']})", "",
+             "| eps | natural | random | PGD-10 | PGD-50 | best attack | certified action rate |",
+             "|---|---|---|---|---|---|---|"]
+    for eps, r in results.items():
+        c = r["certificate"]
+        cert = f"{c['mean']:.3f} ({c['method']})" if c and c.get("mean") is not None else "-"
+        lines.append(f"| {eps} | {cell(r['natural'])} | {cell(r['random'])} | {cell(r['pgd10'])} | "
+                     f"{cell(r['pgd50'])} | {r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | "
+                     f"{cert} |")
+    if len(results) > 1:
+        lines += ["", "Smallest eps at which PGD-10 costs >= 80% of the natural reward: "
+                  + (f"{chosen:g}" if chosen is not None else "none of the eps swept")]
+    lines += ["", f"Wall time {report['wall_seconds']:.0f} s (evaluations, over all --resume invocations)."]
+    write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
+    print("\n".join(lines))
+    if len(results) > 1:
+        import io
+
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(6, 4))
+        xs = [float(e) for e in results]
+        for k, label in (("random", "random"), ("pgd10", "PGD-10"), ("pgd50", "PGD-50")):
+            ax.plot(xs, [results[e][k]["mean"] for e in results], marker="o", label=label)
+        ax.axhline(natural["mean"], color="gray", ls="--", label="natural")
+        ax.axhline(0.2 * natural["mean"], color="red", ls=":", label="20% of natural")
+        ax.set_xlabel("eps (l-inf, cell units)")
+        ax.set_ylabel("mean episode return")
+        ax.set_title(f"{natural['algorithm']} on {args.env}")
+        ax.legend()
+        fig.tight_layout()
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=100)
+        plt.close(fig)
+        write_atomically(os.path.join(sweep.out, "eps_sweep.png"), png.getvalue())
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", required=True, help="learner checkpoint directory")
@@ -191,6 +276,10 @@ def main():
     sweep = Sweep(args)
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
+    if sweep.q_policy:
+        with private_master():
+            dqn_sweep(sweep, args, start)
+        return
     with private_master():
         critics = [((se, lam), sweep.train_critic(se, lam)) for se in args.sarsa_eps for lam in args.sarsa_lambda]
         results = {}
