@@ -145,8 +145,10 @@ add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 add_executable(state_stats src/tools/state_stats.cpp)
 target_link_libraries(state_stats sa_rl_core)
+add_executable(render_episode src/tools/render_episode.cpp)
+target_link_libraries(render_episode sa_rl_ros)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train state_stats
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train state_stats render_episode
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -263,6 +265,11 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(ros_test_train_dqn sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train_dqn actor_node learner_node certifier_node)
   add_rostest(test/ros/train_sa_dqn.test DEPENDENCIES ros_test_train_dqn)
+  add_rostest_gtest(ros_test_evaluate_dqn test/ros/evaluate_dqn.test test/ros/test_evaluate_dqn.cpp)
+  target_link_libraries(ros_test_evaluate_dqn sa_rl_ros ${GTEST_LIBRARIES})
+  target_compile_definitions(ros_test_evaluate_dqn PRIVATE
+    RENDER_EPISODE="$<TARGET_FILE:render_episode>")
+  add_dependencies(ros_test_evaluate_dqn evaluator_node actor_node adversary_node certifier_node render_episode)
   add_rostest_gtest(ros_test_evaluate test/ros/evaluate.test test/ros/test_evaluate.cpp)
   target_link_libraries(ros_test_evaluate sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_evaluate evaluator_node actor_node adversary_node certifier_node)

@@ -10,7 +10,8 @@
   <arg name="off_policy" value="$(eval algo in ('ddpg', 'sa_ddpg', 'dqn', 'sa_dqn'))"/>
   <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg', 'dqn') else algo + '_' + solver)"/>
   <!-- Config files are named by task; MinAtar/Breakout-v1 -> MinAtar_Breakout-v1.yaml -->
-  <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(eval env.replace('/', '_')).yaml"
+  <arg name="env_file" value="$(eval arg('env').replace('/', '_'))"/>
+  <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env_file).yaml"
        doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn) or config/ALGO_SOLVER/ENV.yaml (sa_*), a '/' in ENV written '_'"/>
   <arg name="actors" default="1" doc="number of actor nodes: 1 to 4"/>
   <arg name="envs_per_actor" default="0" doc="vectorized env copies per actor; 0: 4 on-policy, 1 off-policy (the DDPG reference steps one env)"/>

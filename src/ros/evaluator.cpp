@@ -359,8 +359,10 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
     return nullptr;
   }
   Certify srv;
-  srv.request.kind = is_deterministic(policy_) ? "action" : "kl";
-  srv.request.method = certificate_method_;
+  // DQN: the certified action rate by IBP, as the reference certifies (and reports "rate").
+  const bool q_policy = is_q_policy(policy_);
+  srv.request.kind = q_policy ? "dqn" : (is_deterministic(policy_) ? "action" : "kl");
+  srv.request.method = q_policy ? "ibp" : certificate_method_;
   srv.request.eps = certificate_eps_;
   srv.request.batch = static_cast<uint32_t>(sample_.size());
   srv.request.observation_size = static_cast<uint32_t>(sample_.front().size());
@@ -377,6 +379,7 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
                       {"eps", c.eps},           {"num_states", c.num_states},
                       {"mean", number(c.mean)}, {"median", number(c.median)},
                       {"max", number(c.max)},   {"policy_version", c.policy_version}};
+  if (c.kind == "dqn") j["rate"] = number(c.mean);
   if (c.kind == "action") {
     j["l1"] = number(c.action_l1);
     j["l2"] = number(c.action_l2);
