@@ -154,6 +154,51 @@ TEST_F(AttackSweepTest, DdpgCheckpointGetsTheDeterministicPolicyAttacks) {
   EXPECT_EQ(critic["updates"], 100);
 }
 
+// A DQN checkpoint gets Table 3's evaluation: natural, random, PGD-10, PGD-50 and the certified
+// action rate per eps, and the eps rule (the smallest eps whose PGD-10 reward is <= 20% of the
+// natural one). The committed agent (train_dqn.test's) scores 2-5 and PGD at eps 0.2 takes it to 0.
+TEST_F(AttackSweepTest, DqnCheckpointGetsPgdAndTheCertifiedRate) {
+  const Result r =
+      sweep("--checkpoint " + sa_rl::test::fixture("dqn_breakout_checkpoint") +
+            " --env MinAtar/Breakout-v1 --eps 0.001 0.2 --episodes 3 --out " + dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const json s = read_json(dir_ / "sweep.json");
+  EXPECT_EQ(s["algorithm"], "dqn");
+  for (const std::string eps : {"0.001", "0.2"}) {
+    SCOPED_TRACE("eps " + eps);
+    const json& e = s["results"][eps];
+    for (const std::string a : {"natural", "random", "pgd10", "pgd50"}) {
+      ASSERT_TRUE(e.contains(a)) << a;
+      EXPECT_EQ(e[a]["returns"].size(), 3u) << a;
+    }
+    EXPECT_EQ(e["certificate"]["kind"], "dqn");
+    EXPECT_EQ(e["certificate"]["method"], "ibp");
+    EXPECT_DOUBLE_EQ(e["certificate"]["eps"].get<double>(), std::stod(eps));
+    const json pgd50 = read_json(dir_ / ("eps_" + eps) / "pgd50" / "summary.json");
+    EXPECT_NE(pgd50["command"].get<std::string>().find("attack_steps:=50"), std::string::npos);
+    EXPECT_LE(pgd50["perturbation_linf"]["max"].get<double>(), std::stod(eps) + 1e-6);
+  }
+  // A tiny box certifies more states than a large one.
+  EXPECT_GE(s["results"]["0.001"]["certificate"]["rate"].get<double>(),
+            s["results"]["0.2"]["certificate"]["rate"].get<double>());
+  EXPECT_GT(s["results"]["0.001"]["natural"]["mean"].get<double>(), 0.0);
+  EXPECT_EQ(s["results"]["0.2"]["pgd10"]["mean"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(s["eps_pgd10_loses_80_percent"].get<double>(),
+                   s["results"]["0.001"]["pgd10"]["mean"].get<double>() <=
+                           0.2 * s["results"]["0.001"]["natural"]["mean"].get<double>()
+                       ? 0.001
+                       : 0.2);
+  std::ifstream table(dir_ / "table.md");
+  const std::string text((std::istreambuf_iterator<char>(table)), std::istreambuf_iterator<char>());
+  EXPECT_NE(
+      text.find(
+          "| eps | natural | random | PGD-10 | PGD-50 | best attack | certified action rate |"),
+      std::string::npos);
+  EXPECT_NE(text.find("Smallest eps at which PGD-10 costs >= 80% of the natural reward"),
+            std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "eps_sweep.png"));
+}
+
 TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {
   const std::string base = "--checkpoint " + kCheckpoint + " --out " + dir_.string();
   const struct {
