@@ -33,7 +33,6 @@ OUT/timings.json (kept across --resume), and sweep.json's wall_seconds is their 
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 
@@ -147,6 +146,33 @@ class Sweep:
         return path
 
 
+def cell(v):
+    return f"{v['mean']:.1f} +- {v['std']:.1f}"
+
+
+def write_report(sweep, args, natural, results, start, **extra):
+    """sweep.json: the run's settings, every result and every command."""
+    report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed, **extra,
+              "episodes": args.episodes, "policy_version": natural["policy_version"],
+              "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
+              "invocation_seconds": time.time() - start, "results": results,
+              "commands": sweep.commands,
+              "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])}
+    write_atomically(os.path.join(sweep.out, "sweep.json"), json.dumps(report, indent=1) + "\n")
+    return report
+
+
+def save_png(fig, path):
+    import io
+
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=100)
+    plt.close(fig)
+    write_atomically(path, png.getvalue())
+
+
 def brief(s):
     return {k: s[k] for k in ("mean", "std", "median", "min", "max", "episodes")} | {
         "returns": s["returns"], "certificate": s.get("certificate")}
@@ -174,18 +200,7 @@ def dqn_sweep(sweep, args, start):
         if natural["mean"] > 0 and results[eps]["pgd10"]["mean"] <= 0.2 * natural["mean"]:
             chosen = float(eps)
             break
-    report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
-              "episodes": args.episodes, "policy_version": natural["policy_version"],
-              "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
-              "invocation_seconds": time.time() - start, "results": results,
-              "eps_pgd10_loses_80_percent": chosen,
-              "commands": sweep.commands,
-              "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])}
-    write_atomically(os.path.join(sweep.out, "sweep.json"), json.dumps(report, indent=1) + "\n")
-
-    def cell(v):
-        return f"{v['mean']:.1f} +- {v['std']:.1f}"
-
+    report = write_report(sweep, args, natural, results, start, eps_pgd10_loses_80_percent=chosen)
     lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
              f"policy version {natural['policy_version']})", "",
              "| eps | natural | random | PGD-10 | PGD-50 | best attack | certified action rate |",
@@ -203,8 +218,6 @@ def dqn_sweep(sweep, args, start):
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
     if len(results) > 1:
-        import io
-
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
@@ -218,11 +231,7 @@ def dqn_sweep(sweep, args, start):
         ax.set_ylabel("mean episode return")
         ax.set_title(f"{natural['algorithm']} on {args.env}")
         ax.legend()
-        fig.tight_layout()
-        png = io.BytesIO()
-        fig.savefig(png, format="png", dpi=100)
-        plt.close(fig)
-        write_atomically(os.path.join(sweep.out, "eps_sweep.png"), png.getvalue())
+        save_png(fig, os.path.join(sweep.out, "eps_sweep.png"))
 
 
 def main():
@@ -315,18 +324,8 @@ def main():
                 "certificate": natural.get("certificate"),
             }
 
-    report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
-              "state_stats": os.path.abspath(args.state_stats) if args.state_stats else None,
-              "episodes": args.episodes, "policy_version": natural["policy_version"],
-              "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
-              "invocation_seconds": time.time() - start,
-              "results": results, "commands": sweep.commands,
-              "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])}
-    write_atomically(os.path.join(sweep.out, "sweep.json"), json.dumps(report, indent=1) + "\n")
-
-    def cell(v):
-        return f"{v['mean']:.1f} +- {v['std']:.1f}"
-
+    report = write_report(sweep, args, natural, results, start,
+                          state_stats=os.path.abspath(args.state_stats) if args.state_stats else None)
     lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
              f"policy version {natural['policy_version']})", "",
              f"| eps | natural | critic | random | MAD | RS | RS+MAD | best attack | "
@@ -346,8 +345,6 @@ def main():
     print("\n".join(lines))
 
     # matplotlib only now: it takes a second to import, and bad arguments should fail at once.
-    import io
-
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -357,11 +354,7 @@ def main():
         ax.boxplot([r[k]["returns"] for k in order], labels=order)
         ax.set_ylabel("episode return")
         ax.set_title(f"{natural['algorithm']} on {args.env}, eps {eps}")
-        fig.tight_layout()
-        png = io.BytesIO()
-        fig.savefig(png, format="png", dpi=100)
-        plt.close(fig)
-        write_atomically(os.path.join(sweep.out, f"boxplot_eps_{eps}.png"), png.getvalue())
+        save_png(fig, os.path.join(sweep.out, f"boxplot_eps_{eps}.png"))
     if len(results) > 1:
         fig, ax = plt.subplots(figsize=(6, 4))
         xs = [float(e) for e in results]
@@ -371,11 +364,7 @@ def main():
         ax.set_xlabel("eps")
         ax.set_ylabel("mean episode return")
         ax.legend()
-        fig.tight_layout()
-        png = io.BytesIO()
-        fig.savefig(png, format="png", dpi=100)
-        plt.close(fig)
-        write_atomically(os.path.join(sweep.out, "eps_sweep.png"), png.getvalue())
+        save_png(fig, os.path.join(sweep.out, "eps_sweep.png"))
 
 
 if __name__ == "__main__":
