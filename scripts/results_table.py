@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""One markdown table, shaped like the paper's Table 1 (--table 1: PPO, SA-PPO) or Table 2
-(--table 2: DDPG, SA-DDPG), from several attack_sweep.py outputs.
+"""One markdown table, shaped like the paper's Table 1 (--table 1: PPO, SA-PPO), Table 2
+(--table 2: DDPG, SA-DDPG) or Table 3 (--table 3: DQN, SA-DQN, the adversarial-training baseline
+on MinAtar: natural, random, PGD-10, PGD-50, certified action rate), from attack_sweep.py outputs.
+Table 3 keeps only each game's eps given by --game-eps ENV=EPS (the DQN eps sweeps hold many).
 
 Each SWEEP is a sweep.json; one row per (sweep, eps): the run (the sweep's directory name),
 env, algorithm, natural reward, critic, random, MAD, RS, RS+MAD, best attack, the KL certificate,
@@ -35,9 +37,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("sweeps", nargs="+", help="sweep.json files")
     ap.add_argument("--walltimes", nargs="*", help="files of '<name> <seconds> s' lines")
-    ap.add_argument("--table", type=int, choices=[1, 2], default=1,
-                    help="1: SA-PPO against PPO; 2: SA-DDPG against DDPG (the baseline's algorithm name)")
+    ap.add_argument("--table", type=int, choices=[1, 2, 3], default=1,
+                    help="1: SA-PPO against PPO; 2: SA-DDPG against DDPG; 3: SA-DQN against DQN")
+    ap.add_argument("--game-eps", nargs="*", default=[], help="table 3: ENV=EPS ..., the eps kept per game (after the sweeps)")
     args = ap.parse_args()
+    if args.table == 3:
+        table3(args)
+        return
     base = "ppo" if args.table == 1 else "ddpg"
     cert_name = "KL certificate" if args.table == 1 else "l2 action certificate"
     times = load_walltimes(args.walltimes)
@@ -111,6 +117,85 @@ def main():
         print("| run | env | eps | natural / PPO's (target >= 0.9) | best attack / PPO's (target >= 1.5) | PPO's KL / KL (target >= 10) |")
         print("|---|---|---|---|---|---|")
         print("\n".join(targets))
+
+def table3(args):
+    """Issue 15's rows and targets: each agent's medians against DQN's at the game's eps."""
+    keep = {}
+    for kv in args.game_eps:
+        env, _, eps = kv.partition("=")
+        try:
+            keep[env] = float(eps)
+        except ValueError:
+            sys.exit(f"results_table: --game-eps {kv}: expected ENV=EPS")
+    times = load_walltimes(args.walltimes)
+    rows = []
+    for path in args.sweeps:
+        try:
+            with open(path) as f:
+                s = json.load(f)
+        except (OSError, json.JSONDecodeError) as e:
+            sys.exit(f"results_table: {path}: {e}")
+        if "pgd10" not in next(iter(s["results"].values()), {}):
+            sys.exit(f"results_table: {path}: not a DQN sweep (no PGD results)")
+        name = os.path.basename(os.path.dirname(os.path.abspath(path)))
+        for eps, r in s["results"].items():
+            if s["env"] in keep and abs(float(eps) - keep[s["env"]]) > 1e-12:
+                continue
+            rows.append((name, s, eps, r))
+
+    def rate(r):
+        return (r.get("certificate") or {}).get("mean")
+
+    print("| run | env | agent | eps | natural | random | PGD-10 | PGD-50 | best attack | certified action rate | train / sweep wall time |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, s, eps, r in rows:
+        train = times.get((name, "train"))
+        sweep = s.get("wall_seconds")
+        wall = f"{f'{train} s' if train else '-'} / {f'{sweep:.0f} s' if sweep else '-'}"
+        cells = " | ".join(f"{r[k]['mean']:.1f} +- {r[k]['std']:.1f}" for k in ("natural", "random", "pgd10", "pgd50"))
+        c = rate(r)
+        print(f"| {name} | {s['env']} | {s['algorithm']} | {eps} | {cells} | {r['best_attack']['mean']:.1f} | "
+              f"{f'{c:.3f}' if c is not None else '-'} | {wall} |")
+    groups = {}
+    for name, s, eps, r in rows:
+        groups.setdefault((re.sub(r"_seed\d+$", "", name), s["algorithm"], s["env"], eps), []).append(r)
+
+    def med(rs, f):
+        values = [f(r) for r in rs]
+        return statistics.median(values) if values and None not in values else None
+
+    dqn = {(env, eps): rs for (_, algorithm, env, eps), rs in groups.items() if algorithm == "dqn"}
+    lines = []
+    for (agent, algorithm, env, eps), rs in sorted(groups.items()):
+        natural = med(rs, lambda r: r["natural"]["mean"])
+        pgd10 = med(rs, lambda r: r["pgd10"]["mean"])
+        pgd50 = med(rs, lambda r: r["pgd50"]["mean"])
+        cert = med(rs, rate)
+        cert_text = f"{cert:.3f}" if cert is not None else "-"
+        if algorithm == "dqn":
+            share = f"{pgd10 / natural:.2f}" if natural else "-"
+            lines.append(f"| {agent} ({len(rs)} runs) | {env} | {eps} | {natural:.1f} | {pgd10:.1f} | {pgd50:.1f} | "
+                         f"{cert_text} | PGD-10 / natural {share} (target <= 0.2); certified rate {cert_text} (target near 0) |")
+            continue
+        base = dqn.get((env, eps))
+        d_natural = med(base, lambda r: r["natural"]["mean"]) if base else None
+        vs = f"natural / DQN's {natural / d_natural:.2f}" if d_natural else "natural / DQN's -"
+        if algorithm == "sa_dqn_convex":
+            held = f"{pgd50 / natural:.2f}" if natural else "-"
+            text = (f"{vs} (target >= 0.8); PGD-50 / natural {held} (target >= 0.9); "
+                    f"certified rate {cert_text} (target >= 0.9)")
+        else:
+            text = f"{vs}; PGD-50 / natural {pgd50 / natural:.2f}" if natural else vs
+        lines.append(f"| {agent} ({len(rs)} runs) | {env} | {eps} | {natural:.1f} | {pgd10:.1f} | {pgd50:.1f} | "
+                     f"{cert_text} | {text} |")
+    if lines:
+        print()
+        print("Medians over the runs of each agent (DQN: the median over its runs of the same game and eps):")
+        print()
+        print("| agent | env | eps | natural | PGD-10 | PGD-50 | certified rate | targets |")
+        print("|---|---|---|---|---|---|---|---|")
+        print("\n".join(lines))
+
 
 def table2_targets(rows, base_median):
     """Issue 14's targets: each agent's median against DDPG's (the median over its runs)."""

@@ -26,10 +26,8 @@ std::string write_sweep(const test::ScratchDir& dir, const std::string& run,
   r["rs"]["lambda"] = 10;
   r["best_attack"] = attack(best);
   r["certificate"] = {{"mean", kl}};
-  const json s = {{"env", env},
-                  {"algorithm", algorithm},
-                  {"wall_seconds", 100.0},
-                  {"results", {{"0.05", r}}}};
+  const json s = {
+      {"env", env}, {"algorithm", algorithm}, {"wall_seconds", 100.0}, {"results", {{"0.05", r}}}};
   std::filesystem::create_directories(dir.path() / run);
   const std::string path = dir.file(run + "/sweep.json");
   write_file_atomically(path, s.dump());
@@ -42,6 +40,72 @@ test::ToolResult table(const std::string& args) {
 
 bool has_line(const std::string& out, const std::string& line) {
   return out.find("\n" + line + "\n") != std::string::npos;
+}
+
+// A DQN sweep.json: natural, random, PGD-10, PGD-50 and the certified rate at each eps given.
+std::string write_dqn_sweep(
+    const test::ScratchDir& dir, const std::string& run, const std::string& algorithm,
+    const std::vector<std::tuple<std::string, double, double, double, double>>& at) {
+  json results;
+  for (const auto& [eps, natural, pgd10, pgd50, rate] : at) {
+    json r;
+    r["natural"] = attack(natural);
+    r["random"] = attack(natural);
+    r["pgd10"] = attack(pgd10);
+    r["pgd50"] = attack(pgd50);
+    r["best_attack"] = attack(std::min(pgd10, pgd50));
+    r["certificate"] = {{"mean", rate}, {"kind", "dqn"}};
+    results[eps] = r;
+  }
+  const json s = {{"env", "MinAtar/Freeway-v1"},
+                  {"algorithm", algorithm},
+                  {"wall_seconds", 50.0},
+                  {"results", results}};
+  std::filesystem::create_directories(dir.path() / run);
+  const std::string path = dir.file(run + "/sweep.json");
+  write_file_atomically(path, s.dump());
+  return path;
+}
+
+// --table 3: the game's eps kept from DQN's eps sweeps, SA-DQN against DQN's medians with issue
+// 15's targets.
+TEST(ResultsTable, Table3KeepsTheGamesEpsAndComparesWithDqn) {
+  test::ScratchDir dir("results_table3");
+  std::string files;
+  files += " " + write_dqn_sweep(dir, "dqn_freeway_seed0", "dqn",
+                                 {{"0.05", 30, 20, 18, 0.0}, {"0.1", 30, 3, 2, 0.0}});
+  files += " " + write_dqn_sweep(dir, "dqn_freeway_seed1", "dqn",
+                                 {{"0.05", 34, 25, 20, 0.0}, {"0.1", 34, 5, 4, 0.02}});
+  files += " " + write_dqn_sweep(dir, "sa_dqn_convex_freeway_seed0", "sa_dqn_convex",
+                                 {{"0.1", 28, 28, 27, 0.95}});
+  files += " " + write_dqn_sweep(dir, "sa_dqn_convex_freeway_seed1", "sa_dqn_convex",
+                                 {{"0.1", 26, 25, 25, 0.85}});
+  const test::ToolResult r = table("--table 3" + files + " --game-eps MinAtar/Freeway-v1=0.1");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(r.out.find("| 0.05 |"), std::string::npos) << "only the game's eps is kept";
+  EXPECT_TRUE(
+      has_line(r.out,
+               "| dqn_freeway_seed0 | MinAtar/Freeway-v1 | dqn | 0.1 | 30.0 +- 1.0 | 30.0 +- "
+               "1.0 | 3.0 +- 1.0 | 2.0 +- 1.0 | 2.0 | 0.000 | - / 50 s |"))
+      << r.out;
+  // DQN: medians natural 32, PGD-10 4 (0.12 of natural), rate 0.01. SA-DQN convex: natural 27
+  // (0.84 of DQN's), PGD-50 26 (0.96 of its natural), rate 0.90.
+  EXPECT_TRUE(
+      has_line(r.out,
+               "| dqn_freeway (2 runs) | MinAtar/Freeway-v1 | 0.1 | 32.0 | 4.0 | 3.0 | 0.010 | "
+               "PGD-10 / natural 0.12 (target <= 0.2); certified rate 0.010 (target near 0) |"))
+      << r.out;
+  EXPECT_TRUE(
+      has_line(r.out,
+               "| sa_dqn_convex_freeway (2 runs) | MinAtar/Freeway-v1 | 0.1 | 27.0 | 26.5 | 26.0 | "
+               "0.900 | natural / DQN's 0.84 (target >= 0.8); PGD-50 / natural 0.96 (target >= "
+               "0.9); certified rate 0.900 (target >= 0.9) |"))
+      << r.out;
+  // A sweep of another kind is refused, naming it.
+  const std::string ppo = write_sweep(dir, "ppo_walker_seed0", "ppo", 1000, 100, 10);
+  const test::ToolResult bad = table("--table 3 " + ppo);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.out.find("not a DQN sweep"), std::string::npos) << bad.out;
 }
 
 // --table 2: SA-DDPG agents against DDPG's medians, with issue 14's targets per task.
@@ -57,18 +121,20 @@ TEST(ResultsTable, Table2AgainstDdpgsMedians) {
   const test::ToolResult r = table("--table 2" + files);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   // DDPG: medians natural 3200, best 600 (0.19 of natural), l2 2.5. SA-DDPG: 3100, 1400, 0.2.
-  EXPECT_TRUE(has_line(r.out,
-                       "| ddpg_hopper (2 runs) | Hopper-v3 | 3200.00 | 600.00 | vanilla: best attack "
-                       "0.19 of natural (target < 0.4) | - | - |"))
+  EXPECT_TRUE(
+      has_line(r.out,
+               "| ddpg_hopper (2 runs) | Hopper-v3 | 3200.00 | 600.00 | vanilla: best attack "
+               "0.19 of natural (target < 0.4) | - | - |"))
       << r.out;
   EXPECT_TRUE(has_line(r.out,
                        "| sa_ddpg_convex_hopper (2 runs) | Hopper-v3 | 3100.00 | 1400.00 | natural "
                        "vs DDPG's: 0.97 (target >= 0.9) | 2.33x DDPG's (target >= 2) | 12.5x "
                        "(target >= 5) |"))
       << r.out;
-  EXPECT_NE(r.out.find("| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | "
-                       "best attack | l2 action certificate |"),
-            std::string::npos)
+  EXPECT_NE(
+      r.out.find("| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | "
+                 "best attack | l2 action certificate |"),
+      std::string::npos)
       << r.out;
 }
 

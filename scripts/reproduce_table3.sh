@@ -1,0 +1,164 @@
+#!/usr/bin/env bash
+# Table 3's experiment on MinAtar in one command, in the order the issue asks:
+#   1. DQN per (game, seed) through train.launch (resumed when interrupted, skipped when done);
+#   2. each DQN agent's eps sweep (attack_sweep.py --eps EPS_GRID: PGD-10 at every eps), and the
+#      game's eps = the smallest eps at which PGD-10 costs >= 80% of the natural reward, the
+#      largest over the game's seeds (OUT/eps/<game>.txt, with the sweeps it came from);
+#   3. the robust agents with that eps: SA-DQN (convex), SA-DQN (PGD) and the adversarial-training
+#      baseline, their configs = the shipped DQN config plus the regularizer's keys (written to
+#      OUT/configs/<agent>/, the reference's proportions: eps from 25% of training, ramped over
+#      67%, kappa 0.005; the baseline: adv_train_ratio 0.5);
+#   4. every agent swept at its game's eps (natural, random, PGD-10, PGD-50, certified rate) and
+#      one table with the issue's targets (results_table.py --table 3) in OUT/table3.md.
+# Every command goes to OUT/commands.txt, wall times to OUT/runs/walltimes.txt; TRAIN_TIMEOUT
+# (43200 s) bounds one training.
+#
+#   ./sarl run reproduce_table3.sh [--games "Breakout Freeway SpaceInvaders"] [--seeds "0 1"]
+#       [--agents "dqn sa_dqn_convex sa_dqn_pgd adv_dqn"] [--scale F] [--eps-grid "0.01 0.02 ..."]
+#       [--episodes 50] [--out out/table3] [--dqn-only]
+#
+# --scale F runs every agent on F times the shipped schedule (total steps and the eps schedule;
+# the replay, learning start and epsilon decay stay); --dqn-only stops after step 2.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+PY=/usr/bin/python3
+GAMES="Breakout Freeway SpaceInvaders"
+SEEDS="0 1"
+AGENTS="dqn sa_dqn_convex sa_dqn_pgd adv_dqn"
+SCALE=1
+EPS_GRID="0.01 0.02 0.05 0.1 0.2 0.3"
+EPISODES=50
+OUT="$ROOT/out/table3"
+DQN_ONLY=false
+die() { echo "reproduce_table3: $*" >&2; exit 2; }
+while [ $# -gt 0 ]; do
+  if [ "$1" = "--dqn-only" ]; then DQN_ONLY=true; shift; continue; fi
+  [ $# -ge 2 ] || die "$1 needs a value"
+  case "$1" in
+    --games) GAMES="$2" ;;
+    --seeds) SEEDS="$2" ;;
+    --agents) AGENTS="$2" ;;
+    --scale) SCALE="$2" ;;
+    --eps-grid) EPS_GRID="$2" ;;
+    --episodes) EPISODES="$2" ;;
+    --out) OUT="$2" ;;
+    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only)" ;;
+  esac
+  shift 2
+done
+# Everything checked before anything runs.
+for game in $GAMES; do
+  [ -f "$ROOT/config/dqn/MinAtar_$game-v1.yaml" ] || die "--games: $game has no DQN config (Asterix, Breakout, Freeway, Seaquest, SpaceInvaders)"
+done
+for agent in $AGENTS; do
+  case "$agent" in dqn | sa_dqn_convex | sa_dqn_pgd | adv_dqn) ;; *) die "--agents: $agent is not one of dqn, sa_dqn_convex, sa_dqn_pgd, adv_dqn" ;; esac
+done
+for seed in $SEEDS; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not an integer >= 0"; done
+[[ "$SCALE" =~ ^(0?\.[0-9]+|1(\.0*)?)$ ]] || die "--scale: $SCALE: expected 0 < F <= 1"
+for e in $EPS_GRID; do [[ "$e" =~ ^(0?\.[0-9]+|1(\.0*)?)$ ]] || die "--eps-grid: $e: expected numbers in (0, 1]"; done
+[[ "$EPISODES" =~ ^[1-9][0-9]*$ ]] || die "--episodes: $EPISODES is not an integer >= 1"
+mkdir -p "$OUT/runs" "$OUT/sweeps" "$OUT/configs" "$OUT/eps"
+OUT="$(cd "$OUT" && pwd)"
+TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-43200}"
+if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
+free_port() { $PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts"; }
+
+# The config an agent trains with: the shipped DQN config, scaled, plus the agent's keys.
+config_for() {
+  local game="$1" agent="$2" eps="${3:-}"
+  mkdir -p "$OUT/configs/$agent"
+  local dst="$OUT/configs/$agent/MinAtar_$game-v1.yaml"
+  $PY - "$ROOT/config/dqn/MinAtar_$game-v1.yaml" "$SCALE" "$agent" "$eps" "$dst" <<'PYEOF'
+import os, re, sys
+src, scale, agent, eps, dst = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5]
+text = open(src).read()
+m = re.search(r'^total_steps:\s*([0-9.e+]+)', text, re.M)
+total = round(int(float(m.group(1))) * scale)
+body = re.sub(r'^total_steps:.*\n', '', text, flags=re.M)
+out = '# %s for %s (reproduce_table3.sh: schedule x %g%s)\n' % (
+    src.split('/config/')[-1], agent, scale, ', eps %s measured by the DQN eps sweep' % eps if eps else '')
+out += body.rstrip() + '\ntotal_steps: %d\n' % total
+if agent != 'dqn':
+    # The reference's proportions (6M steps): eps from 1.5M, ramped over 4M.
+    out += 'robust_eps: %s\neps_start_steps: %d\neps_ramp_steps: %d\n' % (eps, round(0.25 * total), round(0.667 * total))
+if agent in ('sa_dqn_convex', 'sa_dqn_pgd'):
+    out += 'regularizer: %s\nkappa: 0.005\n' % ('convex' if agent == 'sa_dqn_convex' else 'pgd')
+if agent == 'adv_dqn':
+    out += 'adv_train_ratio: 0.5\n'
+open(dst + '.tmp', 'w').write(out)
+os.replace(dst + '.tmp', dst)
+PYEOF
+  echo "$dst"
+}
+
+steps_done() { $PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("env_steps", 0))' "$1/state.json" 2>/dev/null || echo 0; }
+total_of() { $PY -c 'import re,sys; print(int(float(re.search(r"^total_steps:\s*([0-9.e+]+)", open(sys.argv[1]).read(), re.M).group(1))))' "$1"; }
+
+train() {
+  local game="$1" agent="$2" seed="$3" config="$4"
+  local name="${agent}_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
+  local run="$OUT/runs/$name" total algo=dqn solver=convex
+  total="$(total_of "$config")"
+  case "$agent" in sa_dqn_*) algo=sa_dqn solver="${agent#sa_dqn_}" ;; esac
+  if [ "$(steps_done "$run")" -lt "$total" ]; then
+    local resume=false
+    [ -f "$run/state.json" ] && resume=true
+    local cmd=(roslaunch -p "$(free_port)" sa_rl train.launch env:="MinAtar/$game-v1" algo:="$algo"
+      solver:="$solver" config:="$config" seed:="$seed" exit_when_done:=true out_dir:="$run" resume:="$resume")
+    echo "${cmd[*]}" >>"$OUT/commands.txt"
+    local start=$SECONDS rc=0
+    timeout -s INT -k 30 "$TRAIN_TIMEOUT" "${cmd[@]}" >>"$OUT/runs/$name.log" 2>&1 || rc=$?
+    [ "$rc" != 124 ] || { echo "reproduce_table3: training $name did not finish within $TRAIN_TIMEOUT s; run again to resume (log: $OUT/runs/$name.log)" >&2; return 1; }
+    [ "$rc" = 0 ] && [ "$(steps_done "$run")" -ge "$total" ] || { echo "reproduce_table3: training $name failed (log: $OUT/runs/$name.log)" >&2; return 1; }
+    echo "$name $((SECONDS - start)) s rc=0" >>"$OUT/runs/walltimes.txt"
+  fi
+  [ -f "$run/best/state.json" ] || { echo "reproduce_table3: $name has no selected model ($run/best)" >&2; return 1; }
+  echo "$run/best"
+}
+
+sweep() {
+  local game="$1" name="$2" model="$3"
+  shift 3
+  local cmd=($PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$model" --env "MinAtar/$game-v1"
+    --eps "$@" --episodes "$EPISODES" --seed 0 --out "$OUT/sweeps/$name" --resume)
+  echo "${cmd[*]}" >>"$OUT/commands.txt"
+  "${cmd[@]}" >"$OUT/sweeps/$name.log" 2>&1 || { echo "reproduce_table3: sweep of $name failed (log: $OUT/sweeps/$name.log)" >&2; return 1; }
+}
+
+# 1-2: DQN and each game's eps.
+for game in $GAMES; do
+  config="$(config_for "$game" dqn)"
+  chosen=()
+  for seed in $SEEDS; do
+    model="$(train "$game" dqn "$seed" "$config")"
+    name="dqn_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
+    # shellcheck disable=SC2086
+    sweep "$game" "$name" "$model" $EPS_GRID
+    chosen+=("$($PY -c 'import json,sys; e=json.load(open(sys.argv[1]))["eps_pgd10_loses_80_percent"]; print("none" if e is None else e)' "$OUT/sweeps/$name/sweep.json")")
+  done
+  eps="$($PY -c 'import sys; v=[float(x) for x in sys.argv[1:] if x != "none"]; print(max(v) if v and len(v) == len(sys.argv) - 1 else "none")' "${chosen[@]}")"
+  echo "$eps" >"$OUT/eps/$game.txt"
+  echo "eps of $game: $eps (per seed: ${chosen[*]})"
+done
+[ "$DQN_ONLY" = false ] || exit 0
+
+# 3-4: the robust agents at their game's eps, every agent swept there.
+for game in $GAMES; do
+  eps="$(cat "$OUT/eps/$game.txt")"
+  [ "$eps" != none ] || { echo "reproduce_table3: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
+  for agent in $AGENTS; do
+    config="$(config_for "$game" "$agent" "$eps")"
+    for seed in $SEEDS; do
+      model="$(train "$game" "$agent" "$seed" "$config")"
+      name="${agent}_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
+      # DQN's eps sweep holds the game's eps already (the table keeps that one).
+      [ "$agent" = dqn ] || sweep "$game" "$name" "$model" "$eps"
+    done
+  done
+done
+game_eps=()
+for game in $GAMES; do game_eps+=("MinAtar/$game-v1=$(cat "$OUT/eps/$game.txt")"); done
+$PY "$ROOT/scripts/results_table.py" --table 3 "$OUT"/sweeps/*_seed*/sweep.json --game-eps "${game_eps[@]}" \
+  --walltimes "$OUT/runs/walltimes.txt" >"$OUT/table3.md.tmp"
+mv "$OUT/table3.md.tmp" "$OUT/table3.md"
+cat "$OUT/table3.md"
