@@ -24,6 +24,8 @@
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/algorithms/prioritized_replay.h"
+#include "sa_rl/common/atomic_file.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
@@ -574,6 +576,71 @@ TEST(Faults, AKilledOffPolicyLearnerResumesWithItsBuffer) {
   EXPECT_NEAR(static_cast<double>(last.updates) / (static_cast<double>(last.env_steps) - 1000), 1.0,
               0.05);
   EXPECT_EQ(last.replay_size, last.env_steps) << "the buffer came back whole";
+}
+
+// The same for DQN: the resumed learner also gets its priorities back (priorities.bin), so every
+// stored transition keeps the priority its updates gave it.
+TEST(Faults, AKilledDqnLearnerResumesWithItsBufferAndPriorities) {
+  const std::string ns = "/dqn_resume";
+  const std::string dir = ::testing::TempDir() + "/dqn_resume_checkpoint";
+  std::filesystem::remove_all(dir);
+  Monitor m(ns);
+  std::map<std::string, std::string> params = {
+      {"algorithm", "dqn"},
+      {"env", "MinAtar/Breakout-v1"},
+      {"config", source("test/fixtures/dqn_breakout.yaml")},
+      {"total_steps", "9000"},
+      {"checkpoint_dir", dir},
+      {"checkpoint_every", "5"},
+      {"actor_timeout", "1.0"},
+      {"resume", "false"}};
+  auto actor_p = actor_params(0, "MinAtar/Breakout-v1");
+  actor_p["envs"] = "1";
+  actor_p["mode"] = "off_policy";
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", actor_p), "dqn_resume_actor0");
+  auto learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params),
+                                                "dqn_resume_learner");
+  ASSERT_TRUE(m.wait(60, [&] { return !m.stats.empty() && m.stats.back().msg.env_steps > 4000; }));
+  learner->kill();
+  learner->wait(5);
+  const algorithms::Checkpoint saved = algorithms::read_checkpoint(dir);
+  const uint64_t saved_steps = saved.state.at("env_steps").get<uint64_t>();
+  const algorithms::PrioritizedSampler saved_p = algorithms::PrioritizedSampler::deserialize(
+      read_file(dir + "/priorities.bin"), 20000, "priorities.bin");
+  EXPECT_GT(saved_steps, 1000u);
+  params["resume"] = "true";
+  learner = std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params),
+                                           "dqn_resume_learner2");
+  auto final_checkpoint_steps = [&]() -> uint64_t {
+    try {
+      return algorithms::read_checkpoint(dir).state.at("env_steps").get<uint64_t>();
+    } catch (const std::exception&) {
+      return 0;
+    }
+  };
+  ASSERT_TRUE(m.wait(120, [&] {
+    return !m.stats.empty() && m.stats.back().msg.env_steps >= 9000 &&
+           final_checkpoint_steps() == m.stats.back().msg.env_steps;
+  })) << "the resumed run did not complete";
+  std::lock_guard<std::mutex> lock(m.mutex);
+  const TrainStats& last = m.stats.back().msg;
+  EXPECT_NEAR(static_cast<double>(last.updates) / (static_cast<double>(last.env_steps) - 1000), 1.0,
+              0.05);
+  EXPECT_EQ(last.replay_size, last.env_steps) << "the buffer came back whole";
+  // Every stored transition has a priority: the saved slots' came back with the buffer (a fresh
+  // sampler would hold none for them and never sample them), and the run updated most of them.
+  const algorithms::PrioritizedSampler end = algorithms::PrioritizedSampler::deserialize(
+      read_file(dir + "/priorities.bin"), 20000, "priorities.bin");
+  int set = 0, saved_set = 0, updated = 0;
+  for (int i = 0; i < 20000; ++i) {
+    set += end.priority(i) > 0;
+    saved_set += saved_p.priority(i) > 0;
+    updated += end.priority(i) > 0 && end.priority(i) != end.max_priority();
+  }
+  EXPECT_EQ(saved_set, static_cast<int>(saved_steps));
+  EXPECT_EQ(set, static_cast<int>(last.env_steps));
+  EXPECT_GT(updated, static_cast<int>(last.env_steps) / 2);
+  EXPECT_GE(end.max_priority(), saved_p.max_priority()) << "the largest priority carried on";
 }
 
 // A bad off-policy config is refused before any work, naming the key; so is an algorithm that
