@@ -6,6 +6,7 @@
 #include "input_error.h"
 #include "sa_rl/algorithms/dqn.h"
 #include "sa_rl/algorithms/off_policy.h"
+#include "sa_rl/algorithms/prioritized_replay.h"
 #include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/nn/losses.h"
@@ -173,6 +174,88 @@ TEST(Dqn, LearnsTheOptimalQOfASmallChain) {
     EXPECT_GT(q(s, 1), q(s, 0));
   }
   EXPECT_EQ(learner.updates(), 3000);
+}
+
+// A small game in MinAtar's form: "catch" on 5x5 cells, two planes (ball, paddle). The ball
+// starts in a random column of the top row and falls one row per step; the paddle (bottom row,
+// starting in the middle) moves left, stays or moves right; the episode ends when the ball
+// reaches the bottom row, with reward 1 if the paddle is under it. Every ball can be caught
+// (at most 2 columns away, 4 moves left), so the optimal return is 1; a uniformly random policy
+// catches about a third of them. DQN with prioritized replay, the conv network and the dueling
+// head, as the graph runs it (epsilon-greedy behaviour, PER sampling and priority updates).
+TEST(Dqn, LearnsASmallCatchGameWithPrioritizedReplay) {
+  struct Catch {
+    int ball_x = 0, ball_y = 0, paddle = 2;
+    void reset(Rng& rng) {
+      ball_x = static_cast<int>(rng.uniform_int(5));
+      ball_y = 0;
+      paddle = 2;
+    }
+    Matrix observe() const {
+      Matrix o = Matrix::Zero(1, 50);
+      o(0, ball_y * 5 + ball_x) = 1;
+      o(0, 25 + 4 * 5 + paddle) = 1;
+      return o;
+    }
+    // Returns the reward; sets done.
+    float step(int a, bool& done) {
+      paddle = std::clamp(paddle + a - 1, 0, 4);
+      ++ball_y;
+      done = ball_y == 4;
+      return done && paddle == ball_x ? 1.0f : 0.0f;
+    }
+  };
+  DqnConfig c;
+  c.conv_channels = 4;
+  c.hidden = 16;
+  c.lr = 2e-3;
+  c.adam_eps = 1e-8;
+  c.gamma = 0.9;
+  c.target_update = 100;
+  DqnLearner learner(envs::ImageShape{2, 5, 5}, 50, 3, c, 11);
+  ReplayBuffer buffer(5000, 50, 1);
+  PrioritizedSampler per(5000, c.per_alpha);
+  Rng rng(5), sample_rng(6);
+  Catch game;
+  game.reset(rng);
+  const auto evaluate = [&](int episodes) {
+    Rng eval_rng(99);
+    Catch g;
+    double caught = 0;
+    for (int e = 0; e < episodes; ++e) {
+      g.reset(eval_rng);
+      bool done = false;
+      while (!done) caught += g.step(greedy_actions(learner.q(), g.observe())[0], done);
+    }
+    return caught / episodes;
+  };
+  const double before = evaluate(200);
+  const int steps = 8000;
+  for (int t = 0; t < steps; ++t) {
+    const Matrix s = game.observe();
+    const double epsilon = std::max(0.05, 1.0 - t / 3000.0);
+    const int a = rng.uniform() < epsilon ? static_cast<int>(rng.uniform_int(3))
+                                          : greedy_actions(learner.q(), s)[0];
+    bool done = false;
+    const float r = game.step(a, done);
+    const Matrix next = game.observe();
+    const float action = static_cast<float>(a);
+    per.on_insert(buffer.add(s.data(), &action, r, next.data(), done));
+    if (done) game.reset(rng);
+    if (t < 200) continue;
+    TransitionBatch b = buffer.gather(per.sample(32, buffer.size(), sample_rng));
+    const std::vector<float> w =
+        per.weights(b.indices, per_beta_at(0.4, 200, steps, t), buffer.size());
+    const DqnStats st = learner.update(b, Eigen::Map<const Matrix>(w.data(), 32, 1), t);
+    per.update(b.indices, st.priorities);
+  }
+  const double after = evaluate(200);
+  EXPECT_GT(after, 0.95) << "before training: " << before;
+  EXPECT_LT(before, 0.7);
+  // The greedy values approach the discounted catch: Q(start, best) ~ 0.9^3 for the 4-step episode.
+  const Matrix q0 = learner.q().predict(game.observe());
+  EXPECT_GT(q0.maxCoeff(), 0.5);
+  EXPECT_LT(q0.maxCoeff(), 1.2);
 }
 
 TEST(Dqn, PrioritiesAreWeightedHuberPlusEps) {
