@@ -425,6 +425,40 @@ TEST(SaDqn, ConvexRegularizerIsSoundAndItsGradientsMatchFiniteDifferences) {
       EXPECT_LE(mean, bound + 1e-5) << ibp_weight;
     }
   }
+  // Values: at a vanishing radius the bound is the clean margin max_j (Q_j - Q_y) <= 0 (y greedy),
+  // averaged; with a small hinge constant every such margin is clipped to -c.
+  {
+    const Matrix out = q.predict(states);
+    double mean_margin = 0;
+    for (int i = 0; i < 6; ++i) {
+      double worst = -1e30;
+      for (int j = 0; j < 3; ++j) {
+        if (j != greedy[i]) worst = std::max(worst, double(out(i, j) - out(i, greedy[i])));
+      }
+      mean_margin += worst / 6;
+    }
+    nn::Tape<float> t;
+    Rng unused(1);
+    EXPECT_NEAR(sa_dqn_regularizer(t, q, states, greedy, Matrix(), 1e-7, 1.0, c, unused, nullptr)
+                    .value()(0, 0),
+                mean_margin, 1e-4);
+    DqnConfig clipped = c;
+    clipped.hinge_c = 1e-6;
+    EXPECT_NEAR(
+        sa_dqn_regularizer(t, q, states, greedy, Matrix(), 1e-7, 1.0, clipped, unused, nullptr)
+            .value()(0, 0),
+        -1e-6, 1e-9);
+    // Importance weights weigh the samples.
+    Matrix w = Matrix::Zero(6, 1);
+    w(0, 0) = 6;
+    double first = -1e30;
+    for (int j = 0; j < 3; ++j) {
+      if (j != greedy[0]) first = std::max(first, double(out(0, j) - out(0, greedy[0])));
+    }
+    EXPECT_NEAR(
+        sa_dqn_regularizer(t, q, states, greedy, w, 1e-7, 1.0, c, unused, nullptr).value()(0, 0),
+        first, 1e-4);
+  }
   std::vector<float> grad(q.layout().total, 0.0f);
   value(q, &grad, 0.5);
   int checked = 0;
