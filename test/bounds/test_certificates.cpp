@@ -128,6 +128,47 @@ TEST(Certificates, CertifiedActionsNeverChange) {
   EXPECT_LT(large.rate, 1.0);  // the test has states that are not certified
 }
 
+// The DQN certificate as the certifier computes it on MinAtar: a conv Q network, IBP, the box
+// clipped to the [0, 1] cell range; no sampled perturbation in that box (corners included)
+// changes a certified greedy action, and some states are certified, some not.
+TEST(Certificates, CertifiedActionsOfAConvQNetworkInTheClippedBoxNeverChange) {
+  Rng rng(8);
+  Network q(3, 5, 5);
+  q.conv2d(4, 3, 1, 0, Activation::kRelu)
+      .flatten()
+      .dense(16, Activation::kRelu)
+      .dense(3, Activation::kIdentity);
+  q.initialize_uniform(rng);
+  for (float& w : q.parameters()) w *= 2.0f;
+  Matrix x(60, 75);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = rng.uniform() < 0.3 ? 1.0f : 0.0f;
+  std::vector<int> counts;
+  for (const float eps : {0.002f, 0.01f, 0.05f}) {
+    const ActionCertification c = certify_greedy_actions(
+        q, x, linf_box<float>(x, eps, std::make_pair(0.0f, 1.0f)), Method::kIbp);
+    int certified = 0;
+    for (int i = 0; i < x.rows(); ++i) certified += c.certified[i];
+    counts.push_back(certified);
+    for (int s = 0; s < 200; ++s) {
+      Matrix p = x;
+      for (Eigen::Index i = 0; i < p.size(); ++i) {
+        const float d = s % 2 == 0 ? static_cast<float>(rng.uniform(-eps, eps))
+                                   : (rng.uniform() < 0.5 ? -eps : eps);  // corners
+        p.data()[i] = std::clamp(p.data()[i] + d, 0.0f, 1.0f);
+      }
+      const Matrix qp = q.predict(p);
+      for (int i = 0; i < x.rows(); ++i) {
+        if (!c.certified[i]) continue;
+        Eigen::Index best;
+        qp.row(i).maxCoeff(&best);
+        ASSERT_EQ(best, c.greedy[i]) << "a certified action changed (eps " << eps << ")";
+      }
+    }
+  }
+  EXPECT_GT(counts.front(), 30) << "most states certified in a tiny box";
+  EXPECT_LT(counts.back(), counts.front()) << "fewer in a larger one";
+}
+
 TEST(Certificates, GreedySpecification) {
   MatrixD q(2, 3);
   q << 1, 5, 2, 0, -1, -3;
