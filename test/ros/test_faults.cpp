@@ -125,13 +125,16 @@ struct Monitor {
   std::map<std::string, std::map<std::string, std::string>> diagnostics;
 };
 
-// Every (actor, epoch) stream numbers its chunks 0, 1, 2, ... as this subscriber saw them.
+// Every (actor, epoch) stream numbers its chunks consecutively as this subscriber saw them. A
+// (re)started actor's first chunks can precede this monitor's connection to its new publisher
+// (ROS delivers nothing before the connection; the learner's own is waited for), so a stream may
+// be first seen past 0 (seen on a loaded CI machine: first at 5), but never with a gap after.
 void expect_unspliced_streams(const std::vector<Monitor::Chunk>& rollouts) {
   std::map<std::pair<uint32_t, uint64_t>, uint64_t> next;
   for (const Monitor::Chunk& c : rollouts) {
     auto it = next.find({c.actor, c.epoch});
-    const uint64_t expected = it == next.end() ? 0 : it->second;
-    EXPECT_EQ(c.sequence, expected) << "actor " << c.actor << " epoch " << c.epoch;
+    if (it != next.end())
+      EXPECT_EQ(c.sequence, it->second) << "actor " << c.actor << " epoch " << c.epoch;
     next[{c.actor, c.epoch}] = c.sequence + 1;
   }
 }
