@@ -33,6 +33,24 @@ def load_walltimes(paths):
     return times
 
 
+def load_rows(paths, keep=None):
+    """(run name, sweep, eps, result) for every eps of every sweep.json; `keep` (env -> eps)
+    keeps only that eps of an env's sweeps."""
+    rows = []
+    for path in paths:
+        try:
+            with open(path) as f:
+                s = json.load(f)
+        except (OSError, json.JSONDecodeError) as e:
+            sys.exit(f"results_table: {path}: {e}")
+        name = os.path.basename(os.path.dirname(os.path.abspath(path)))
+        for eps, r in s["results"].items():
+            if keep and s["env"] in keep and abs(float(eps) - keep[s["env"]]) > 1e-12:
+                continue
+            rows.append((name, s, eps, r))
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("sweeps", nargs="+", help="sweep.json files")
@@ -47,16 +65,7 @@ def main():
     base = "ppo" if args.table == 1 else "ddpg"
     cert_name = "KL certificate" if args.table == 1 else "l2 action certificate"
     times = load_walltimes(args.walltimes)
-    rows = []
-    for path in args.sweeps:
-        try:
-            with open(path) as f:
-                s = json.load(f)
-        except (OSError, json.JSONDecodeError) as e:
-            sys.exit(f"results_table: {path}: {e}")
-        name = os.path.basename(os.path.dirname(os.path.abspath(path)))
-        for eps, r in s["results"].items():
-            rows.append((name, s, eps, r))
+    rows = load_rows(args.sweeps)
     print(f"| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | best attack | {cert_name} | train / sweep wall time |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, s, eps, r in rows:
@@ -128,20 +137,10 @@ def table3(args):
         except ValueError:
             sys.exit(f"results_table: --game-eps {kv}: expected ENV=EPS")
     times = load_walltimes(args.walltimes)
-    rows = []
-    for path in args.sweeps:
-        try:
-            with open(path) as f:
-                s = json.load(f)
-        except (OSError, json.JSONDecodeError) as e:
-            sys.exit(f"results_table: {path}: {e}")
-        if "pgd10" not in next(iter(s["results"].values()), {}):
-            sys.exit(f"results_table: {path}: not a DQN sweep (no PGD results)")
-        name = os.path.basename(os.path.dirname(os.path.abspath(path)))
-        for eps, r in s["results"].items():
-            if s["env"] in keep and abs(float(eps) - keep[s["env"]]) > 1e-12:
-                continue
-            rows.append((name, s, eps, r))
+    rows = load_rows(args.sweeps, keep)
+    for name, s, _, r in rows:
+        if "pgd10" not in r:
+            sys.exit(f"results_table: {name}/sweep.json: not a DQN sweep (no PGD results)")
 
     def rate(r):
         return (r.get("certificate") or {}).get("mean")
