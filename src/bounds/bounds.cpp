@@ -1,8 +1,11 @@
 #include "sa_rl/bounds/bounds.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
+#include <vector>
 
 #include "sa_rl/common/error.h"
 
@@ -224,28 +227,107 @@ Lines<T> relu_lines(Var<T> l, Var<T> u) {
 template <typename T>
 constexpr T kNarrow = T(1e-6);
 
+// CROWN's lines across zero where the secant cuts the curve: below, the tangent at the point
+// d <= 0 whose tangent passes through (u, tanh u), which then lies under tanh on all of
+// (-inf, u]; above, its mirror image (tanh is odd). d depends on u alone. As auto_LiRPA does, it
+// is tabulated by bisection for u on a grid of step 0.01 up to 500 and read at the grid point
+// after u (further left: still sound), so that our bounds are the verifier's; past the table the
+// constant interval bound is used.
+template <typename T>
+class TanhTangentTable {
+ public:
+  static const TanhTangentTable& instance() {
+    static const TanhTangentTable table;
+    return table;
+  }
+
+  static constexpr int kPoints = 50005;  // 500 / step, and the verifier's 5 spare entries
+  static constexpr T kStep = T(0.01);
+
+  // (slope, bias) pairs of the tangent for u = step * i, i < kPoints, then the past-the-table
+  // line (0, -1), the constant bound of tanh.
+  const T* lines() const { return lines_.data(); }
+
+ private:
+  TanhTangentTable() : lines_(2 * (kPoints + 1)) {
+    // Whether the tangent at d stays under tanh up to u.
+    auto under = [](double u, double d) {
+      const double t = std::tanh(d);
+      return (1 - t * t) * (u - d) + t <= std::tanh(u);
+    };
+    for (int i = 0; i < kPoints; ++i) {
+      const double u = 0.01 * i;
+      double lo = -1, hi = 0;
+      while (!under(u, lo)) lo *= 2;
+      for (int it = 0; it < 100; ++it) {
+        const double mid = (lo + hi) / 2;
+        (under(u, mid) ? lo : hi) = mid;
+      }
+      const double t = std::tanh(lo), slope = 1 - t * t;
+      lines_[2 * i] = static_cast<T>(slope);
+      lines_[2 * i + 1] = static_cast<T>(t - slope * lo);
+    }
+    lines_[2 * kPoints] = 0;
+    lines_[2 * kPoints + 1] = -1;
+  }
+
+  // Tabulated lines, so that the bounds pay no tanh for them.
+  std::vector<T> lines_;
+};
+
+// The crossing lines of tanh_lines_row for one row, packed like its output (read only where the
+// interval crosses zero): below, the entry after u; above, by symmetry, slope s and bias -b of
+// the entry after -l. Branch-free (gathers).
+template <typename T>
+void crossing_tangents_row(const T* __restrict table, const T* __restrict lo,
+                           const T* __restrict hi, T* __restrict out, Index n) {
+  using Table = TanhTangentTable<T>;
+  constexpr T kLast = static_cast<T>(Table::kPoints);
+  for (Index j = 0; j < n; ++j) {
+    const T cell_below = (hi[j] > 0 ? hi[j] : T(0)) / Table::kStep + 1;
+    const T cell_above = (lo[j] < 0 ? -lo[j] : T(0)) / Table::kStep + 1;
+    const int below = static_cast<int>(cell_below < kLast ? cell_below : kLast);
+    const int above = static_cast<int>(cell_above < kLast ? cell_above : kLast);
+    out[kLowerSlope * n + j] = table[2 * below];
+    out[kLowerBias * n + j] = table[2 * below + 1];
+    out[kUpperSlope * n + j] = table[2 * above];
+    out[kUpperBias * n + j] = -table[2 * above + 1];
+  }
+}
+
 // One row of n neurons of tanh_lines below: the lines packed into out (4n). Branch-free, with
 // the conditions inline, so that GCC vectorizes it (it does not with bool temporaries, nor does
-// Eigen 3.4's select on boolean masks).
+// Eigen 3.4's select on boolean masks). `cross` holds the tangent lines of neurons whose
+// interval crosses zero (crossing_tangents), packed like out.
 template <typename T>
 void tanh_lines_row(const T* __restrict lo, const T* __restrict hi, const T* __restrict tl,
-                    const T* __restrict tu, const T* __restrict tm, T* __restrict out, Index n) {
+                    const T* __restrict tu, const T* __restrict tm, const T* __restrict cross,
+                    T* __restrict out, Index n) {
   for (Index j = 0; j < n; ++j) {
     const T a = lo[j], b = hi[j], w = b - a;
     const T m = (a + b) * T(0.5), dm = 1 - tm[j] * tm[j], tangent_bias = tm[j] - dm * m;
     const T secant = (tu[j] - tl[j]) / (w >= kNarrow<T> ? w : T(1));
     const T secant_bias = tl[j] - secant * a;
-    const T k = std::min(1 - tl[j] * tl[j], 1 - tu[j] * tu[j]);
-    const T slope_else = (a < 0 && b > 0) ? k : dm;
-    const T upper_bias_else = (a < 0 && b > 0) ? tu[j] - k * b : tangent_bias;
-    const T lower_bias_else = (a < 0 && b > 0) ? tl[j] - k * a : tangent_bias;
+    // Across zero the secant is sound below while it starts under the curve at l, above while
+    // it ends over it at u; otherwise the precomputed tangents.
+    const T dtl = 1 - tl[j] * tl[j], dtu = 1 - tu[j] * tu[j];
+    const T cus = cross[kUpperSlope * n + j], cub = cross[kUpperBias * n + j];
+    const T cls = cross[kLowerSlope * n + j], clb = cross[kLowerBias * n + j];
+    const T cross_upper_slope = secant < dtu ? secant : cus;
+    const T cross_upper_bias = secant < dtu ? secant_bias : cub;
+    const T cross_lower_slope = secant < dtl ? secant : cls;
+    const T cross_lower_bias = secant < dtl ? secant_bias : clb;
+    const T upper_slope_else = (a < 0 && b > 0) ? cross_upper_slope : dm;
+    const T upper_bias_else = (a < 0 && b > 0) ? cross_upper_bias : tangent_bias;
+    const T lower_slope_else = (a < 0 && b > 0) ? cross_lower_slope : dm;
+    const T lower_bias_else = (a < 0 && b > 0) ? cross_lower_bias : tangent_bias;
     out[kUpperSlope * n + j] =
-        (w >= kNarrow<T> && b <= 0) ? secant : (w >= kNarrow<T> ? slope_else : dm);
+        (w >= kNarrow<T> && b <= 0) ? secant : (w >= kNarrow<T> ? upper_slope_else : dm);
     out[kUpperBias * n + j] = (w >= kNarrow<T> && b <= 0)
                                   ? secant_bias
                                   : (w >= kNarrow<T> ? upper_bias_else : tangent_bias);
     out[kLowerSlope * n + j] =
-        (w >= kNarrow<T> && a >= 0) ? secant : (w >= kNarrow<T> ? slope_else : dm);
+        (w >= kNarrow<T> && a >= 0) ? secant : (w >= kNarrow<T> ? lower_slope_else : dm);
     out[kLowerBias * n + j] = (w >= kNarrow<T> && a >= 0)
                                   ? secant_bias
                                   : (w >= kNarrow<T> ? lower_bias_else : tangent_bias);
@@ -272,27 +354,31 @@ void tanh_lines_row_backward(const T* __restrict lo, const T* __restrict hi, con
     const T secant = (tu[j] - tl[j]) / width;
     const T secant_dl = (secant - dtl) / width, secant_du = (dtu - secant) / width;
     const T secant_bias_dl = dtl - a * secant_dl - secant, secant_bias_du = -a * secant_du;
-    // Across zero: k = min(tanh'(l), tanh'(u)), ties to l.
-    const T k = std::min(dtl, dtu);
-    const T k_dl = dtl <= dtu ? -2 * tl[j] * dtl : T(0);
-    const T k_du = dtl <= dtu ? T(0) : -2 * tu[j] * dtu;
-    const T upper_dl_else = (a < 0 && b > 0) ? g_us * k_dl - g_ub * b * k_dl : tangent_upper;
-    const T upper_du_else =
-        (a < 0 && b > 0) ? g_us * k_du + g_ub * (dtu - b * k_du - k) : tangent_upper;
-    const T lower_dl_else =
-        (a < 0 && b > 0) ? g_ls * k_dl + g_lb * (dtl - a * k_dl - k) : tangent_lower;
-    const T lower_du_else = (a < 0 && b > 0) ? g_ls * k_du - g_lb * a * k_du : tangent_lower;
+    // Across zero: the secant where it is sound, else a tangent at a point that is a step
+    // function of l or u (a table), whose derivative is zero.
+    const T secant_upper_dl = g_us * secant_dl + g_ub * secant_bias_dl;
+    const T secant_upper_du = g_us * secant_du + g_ub * secant_bias_du;
+    const T secant_lower_dl = g_ls * secant_dl + g_lb * secant_bias_dl;
+    const T secant_lower_du = g_ls * secant_du + g_lb * secant_bias_du;
+    const T cross_upper_dl = secant < dtu ? secant_upper_dl : T(0);
+    const T cross_upper_du = secant < dtu ? secant_upper_du : T(0);
+    const T cross_lower_dl = secant < dtl ? secant_lower_dl : T(0);
+    const T cross_lower_du = secant < dtl ? secant_lower_du : T(0);
+    const T upper_dl_else = (a < 0 && b > 0) ? cross_upper_dl : tangent_upper;
+    const T upper_du_else = (a < 0 && b > 0) ? cross_upper_du : tangent_upper;
+    const T lower_dl_else = (a < 0 && b > 0) ? cross_lower_dl : tangent_lower;
+    const T lower_du_else = (a < 0 && b > 0) ? cross_lower_du : tangent_lower;
     const T upper_dl = (w >= kNarrow<T> && b <= 0)
-                           ? g_us * secant_dl + g_ub * secant_bias_dl
+                           ? secant_upper_dl
                            : (w >= kNarrow<T> ? upper_dl_else : tangent_upper);
     const T upper_du = (w >= kNarrow<T> && b <= 0)
-                           ? g_us * secant_du + g_ub * secant_bias_du
+                           ? secant_upper_du
                            : (w >= kNarrow<T> ? upper_du_else : tangent_upper);
     const T lower_dl = (w >= kNarrow<T> && a >= 0)
-                           ? g_ls * secant_dl + g_lb * secant_bias_dl
+                           ? secant_lower_dl
                            : (w >= kNarrow<T> ? lower_dl_else : tangent_lower);
     const T lower_du = (w >= kNarrow<T> && a >= 0)
-                           ? g_ls * secant_du + g_lb * secant_bias_du
+                           ? secant_lower_du
                            : (w >= kNarrow<T> ? lower_du_else : tangent_lower);
     dl_out[j] = upper_dl + lower_dl;
     du_out[j] = upper_du + lower_du;
@@ -303,8 +389,8 @@ void tanh_lines_row_backward(const T* __restrict lo, const T* __restrict hi, con
 // layer of every CROWN pass, and as a composition of tape operations it cost more than the
 // backward's matrix products. Cases: wide (u - l >= kNarrow) and convex (u <= 0), concave
 // (l >= 0) or crossing zero; narrow intervals take the tangent both ways. Upper line: secant on
-// convex pieces, tangent on concave ones, slope k = min(tanh'(l), tanh'(u)) through (u, tanh u)
-// across zero; the lower line mirrors it.
+// convex pieces, tangent at the midpoint on concave ones, across zero the secant if it is sound
+// else the tabulated tangent; the lower line mirrors it (bound_relaxations.md).
 template <typename T>
 Lines<T> tanh_lines(Var<T> l, Var<T> u) {
   const Index rows = l.value().rows(), n = l.value().cols();
@@ -316,9 +402,12 @@ Lines<T> tanh_lines(Var<T> l, Var<T> u) {
   th->u = u.value().array().tanh();
   th->m = ((l.value() + u.value()) * T(0.5)).array().tanh();
   Mat<T> packed(rows, 4 * n);
+  Eigen::Matrix<T, 1, Eigen::Dynamic> cross(4 * n);
+  const T* table = TanhTangentTable<T>::instance().lines();
   for (Index i = 0; i < rows; ++i) {
+    crossing_tangents_row(table, l.value().row(i).data(), u.value().row(i).data(), cross.data(), n);
     tanh_lines_row(l.value().row(i).data(), u.value().row(i).data(), th->l.row(i).data(),
-                   th->u.row(i).data(), th->m.row(i).data(), packed.row(i).data(), n);
+                   th->u.row(i).data(), th->m.row(i).data(), cross.data(), packed.row(i).data(), n);
   }
   Var<T> out = l.tape->record(
       std::move(packed), {l, u}, [l, u, th, n](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
@@ -335,6 +424,19 @@ Lines<T> tanh_lines(Var<T> l, Var<T> u) {
       });
   return {out, n};
 }
+
+}  // namespace
+
+LinearRelaxation tanh_relaxation(double l, double u) {
+  if (!(l <= u)) throw std::invalid_argument("tanh_relaxation: needs l <= u");
+  const double tl = std::tanh(l), tu = std::tanh(u), tm = std::tanh((l + u) / 2);
+  double cross[4], out[4];
+  crossing_tangents_row(TanhTangentTable<double>::instance().lines(), &l, &u, cross, 1);
+  tanh_lines_row(&l, &u, &tl, &tu, &tm, cross, out, 1);
+  return {out[kUpperSlope], out[kUpperBias], out[kLowerSlope], out[kLowerBias]};
+}
+
+namespace {
 
 template <typename T>
 Lines<T> activation_lines(Activation a, Var<T> l, Var<T> u) {

@@ -218,10 +218,10 @@ TEST(Ddpg, BootstrapsThroughNonTerminalTransitions) {
   EXPECT_NEAR(learner.critic().predict(sa)(0, 0), 2.0, 0.1);
 }
 
-nn::Network smooth_actor(int obs, int act, uint64_t seed) {
+nn::Network smooth_actor(int obs, int act, uint64_t seed,
+                         nn::Activation hidden = nn::Activation::kTanh) {
   Rng rng(seed);
-  nn::Network n =
-      nn::Network::mlp(obs, {16, 16}, act, nn::Activation::kTanh, nn::Activation::kTanh);
+  nn::Network n = nn::Network::mlp(obs, {16, 16}, act, hidden, nn::Activation::kTanh);
   n.initialize_orthogonal(rng, 1.5, 1.5);
   return n;
 }
@@ -241,14 +241,18 @@ DdpgConfig regularized(Regularizer which, int obs) {
 // (the search is a maximizer, not part of the graph), so that state is held fixed here. The
 // convex bound is piecewise smooth (a relaxation changes form where an interval's end crosses
 // a kink): a parameter whose differences at h and h / 2 disagree straddles such a jump and is
-// skipped, at most a few of them.
+// skipped, at most a few of them. The convex case runs on DDPG's own actor shape (ReLU hidden
+// layers, tanh head): CROWN's tanh lines across zero use tabulated tangent points, a staircase
+// in the parameters at a step of 0.01 that differences in float cannot resolve (test_bounds
+// checks those gradients in double).
 TEST(SaDdpg, RegularizerGradientsMatchFiniteDifferences) {
   const int obs = 4, act = 2;
   Rng data(7);
   nn::Matrix states(16, obs);
   for (Eigen::Index i = 0; i < states.size(); ++i) states.data()[i] = float(data.normal());
-  const nn::Network actor = smooth_actor(obs, act, 8);
   for (Regularizer which : {Regularizer::kSgld, Regularizer::kConvex}) {
+    const nn::Network actor = smooth_actor(
+        obs, act, 8, which == Regularizer::kSgld ? nn::Activation::kTanh : nn::Activation::kRelu);
     const DdpgConfig c = regularized(which, obs);
     const char* name = which == Regularizer::kSgld ? "sgld" : "convex";
     Rng search(31);
@@ -288,6 +292,7 @@ TEST(SaDdpg, RegularizerGradientsMatchFiniteDifferences) {
     EXPECT_GE(checked, 20) << name;
   }
   // The composition: the regularizer's SGLD value is that of the state the search finds.
+  const nn::Network actor = smooth_actor(obs, act, 8);
   const DdpgConfig c = regularized(Regularizer::kSgld, obs);
   Rng a(40), b(40);
   nn::Tape<float> t;

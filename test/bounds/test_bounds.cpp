@@ -1,9 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
 #include "gradcheck.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/nn/network_json.h"
 #include "sa_rl/nn/optimizer.h"
+#include "tool_runner.h"
 
 namespace sa_rl::bounds {
 namespace {
@@ -333,6 +339,99 @@ TEST(Bounds, FloatAgreesWithDouble) {
     if (c.beta >= 0) continue;
     EXPECT_LT((f.lower.value().cast<double>() - lb).cwiseAbs().maxCoeff(), 1e-4) << c.name;
     EXPECT_LT((f.upper.value().cast<double>() - ub).cwiseAbs().maxCoeff(), 1e-4) << c.name;
+  }
+}
+
+TEST(TanhRelaxation, SoundOnEveryKindOfInterval) {
+  Rng rng(11);
+  int crossing = 0;
+  for (double scale : {1e-7, 0.01, 0.3, 2.0, 8.0, 60.0, 700.0}) {
+    for (int trial = 0; trial < 400; ++trial) {
+      double l = scale * (2 * rng.uniform() - 1), u = scale * (2 * rng.uniform() - 1);
+      if (l > u) std::swap(l, u);
+      if (l < 0 && u > 0) ++crossing;
+      const LinearRelaxation r = tanh_relaxation(l, u);
+      for (int k = 0; k <= 200; ++k) {
+        const double x = l + (u - l) * k / 200.0, y = std::tanh(x);
+        ASSERT_LE(r.lower_slope * x + r.lower_bias, y + 1e-12)
+            << "[" << l << ", " << u << "] at " << x;
+        ASSERT_GE(r.upper_slope * x + r.upper_bias, y - 1e-12)
+            << "[" << l << ", " << u << "] at " << x;
+      }
+    }
+  }
+  EXPECT_GT(crossing, 1000);
+}
+
+TEST(TanhRelaxation, CrossingZeroTakesTheSecantOrTheTangentThroughTheFarEnd) {
+  // [-0.5, 3]: the secant starts under the curve at -0.5 (lower line) but ends above the
+  // curve's slope at 3, so the upper line is the tangent that passes (just) over (-0.5, tanh).
+  const double l = -0.5, u = 3;
+  const LinearRelaxation r = tanh_relaxation(l, u);
+  const double secant = (std::tanh(u) - std::tanh(l)) / (u - l);
+  EXPECT_NEAR(r.lower_slope, secant, 1e-12);
+  EXPECT_NEAR(r.lower_slope * l + r.lower_bias, std::tanh(l), 1e-12);
+  const double over = r.upper_slope * l + r.upper_bias - std::tanh(l);
+  EXPECT_GE(over, 0);
+  EXPECT_LT(over, 0.01 * r.upper_slope + 1e-9);  // the table's step, moved along the tangent
+  EXPECT_GT(r.upper_slope, 1 - std::tanh(u) * std::tanh(u));  // a tangent left of u
+  // The mirror interval mirrors the lines (tanh is odd).
+  const LinearRelaxation m = tanh_relaxation(-u, -l);
+  EXPECT_NEAR(m.upper_slope, r.lower_slope, 1e-12);
+  EXPECT_NEAR(m.upper_bias, -r.lower_bias, 1e-12);
+  EXPECT_NEAR(m.lower_slope, r.upper_slope, 1e-12);
+  EXPECT_NEAR(m.lower_bias, -r.upper_bias, 1e-12);
+  // One-sided pieces: secant and tangent at the midpoint.
+  const LinearRelaxation concave = tanh_relaxation(0.5, 2.5);
+  EXPECT_NEAR(concave.upper_slope, 1 - std::pow(std::tanh(1.5), 2), 1e-12);
+  EXPECT_NEAR(concave.lower_slope, (std::tanh(2.5) - std::tanh(0.5)) / 2, 1e-12);
+  EXPECT_THROW(tanh_relaxation(1, 0), std::invalid_argument);
+}
+
+// auto_LiRPA's IBP, CROWN-IBP and CROWN bounds on an 11-64-64-3 tanh network (a peer's fixture):
+// ours are the verifier's, in double and in float.
+TEST(Bounds, EqualAutoLirpaOnATanhNetwork) {
+  std::ifstream in(test::fixture("auto_lirpa_tanh_bounds.json"));
+  ASSERT_TRUE(in) << "missing fixture";
+  const nlohmann::json fixture = nlohmann::json::parse(in);
+  const nn::Network netf = nn::network_from_json(fixture.at("network")).network;
+  const NetD net = netf.cast<double>();
+  const auto& states = fixture.at("states");
+  MatrixD x(states.size(), net.input_size());
+  for (int i = 0; i < x.rows(); ++i)
+    for (int j = 0; j < x.cols(); ++j) x(i, j) = states[i][j].get<double>();
+  auto matrix = [&](const nlohmann::json& rows) {
+    MatrixD m(rows.size(), rows[0].size());
+    for (int i = 0; i < m.rows(); ++i)
+      for (int j = 0; j < m.cols(); ++j) m(i, j) = rows[i][j].get<double>();
+    return m;
+  };
+  auto expect_equal = [](const MatrixD& ours, const MatrixD& theirs, const std::string& what) {
+    ASSERT_EQ(ours.rows(), theirs.rows());
+    for (int i = 0; i < ours.size(); ++i) {
+      const double t = theirs.data()[i];
+      ASSERT_NEAR(ours.data()[i], t, 1e-4 * std::max(1.0, std::abs(t))) << what << " entry " << i;
+    }
+  };
+  const std::pair<const char*, Method> methods[] = {
+      {"IBP", Method::kIbp}, {"CROWN-IBP", Method::kCrownIbp}, {"CROWN", Method::kCrown}};
+  const auto& eps = fixture.at("eps");
+  for (size_t e = 0; e < eps.size(); ++e) {
+    const double radius = eps[e].get<double>();
+    for (const auto& [name, method] : methods) {
+      const std::string what = std::string(name) + " eps " + std::to_string(radius);
+      const MatrixD lower = matrix(fixture.at("bounds").at(name).at("lower")[e]);
+      const MatrixD upper = matrix(fixture.at("bounds").at(name).at("upper")[e]);
+      Tape<double> t(false);
+      const OutputBounds<double> d = compute_bounds(t, net, linf_box<double>(x, radius), method);
+      expect_equal(d.lower.value(), lower, what + " lower (double)");
+      expect_equal(d.upper.value(), upper, what + " upper (double)");
+      Tape<float> tf(false);
+      const OutputBounds<float> f = compute_bounds(
+          tf, netf, linf_box<float>(x.cast<float>(), static_cast<float>(radius)), method);
+      expect_equal(f.lower.value().cast<double>(), lower, what + " lower (float)");
+      expect_equal(f.upper.value().cast<double>(), upper, what + " upper (float)");
+    }
   }
 }
 

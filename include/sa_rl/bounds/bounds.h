@@ -8,9 +8,10 @@
 // SA-PPO, SA-DDPG and SA-DQN minimize such functions).
 //
 // Relaxations: ReLU: upper line through (l, 0) and (u, u); lower line y = a x with a = 1 if
-// u > -l else 0 (CROWN's adaptive choice). tanh: on a convex piece (u <= 0) the secant above and
-// the tangent at the midpoint below; on a concave piece (l >= 0) the reverse; across 0 two
-// parallel lines of slope min(tanh'(l), tanh'(u)) through the end points.
+// u > -l else 0 (CROWN's adaptive choice). tanh: CROWN's (auto_LiRPA's) lines: on a convex piece
+// (u <= 0) the secant above and the tangent at the midpoint below; on a concave piece (l >= 0)
+// the reverse; across 0 the secant on each side where it is sound, else the tangent through the
+// far end point, at a tabulated point (tanh_relaxation).
 
 #include <optional>
 #include <string>
@@ -36,6 +37,13 @@ using NonDeducedT = typename NonDeduced<T>::type;
 std::string to_string(Method m);  // "ibp", "crown-ibp", "crown"
 // Throws InputError listing the valid names.
 Method method_from_string(const std::string& name);
+
+// One neuron's tanh relaxation on [l, u] as crown and crown-ibp use it:
+// lower_slope x + lower_bias <= tanh(x) <= upper_slope x + upper_bias on [l, u].
+struct LinearRelaxation {
+  double upper_slope, upper_bias, lower_slope, lower_bias;
+};
+LinearRelaxation tanh_relaxation(double l, double u);
 
 // A box of inputs per sample (batch x input).
 template <typename T>
