@@ -1,7 +1,8 @@
 <launch>
   <!-- The certifier on its own, as a node or as a nodelet. -->
   <arg name="eps" default="0.075" doc="l-inf radius in normalized observation space"/>
-  <arg name="method" default="crown-ibp" doc="bound propagation: ibp, crown or crown-ibp"/>
+  <arg name="method" default="crown-ibp" doc="bound propagation: ibp, crown-ibp, crown or alpha-crown"/>
+  <arg name="alpha_iterations" default="20" doc="alpha-crown: Adam steps on the relaxation (0: crown)"/>
   <arg name="kind" default="kl" doc="certificate: kl (Gaussian policy), action (deterministic policy), dqn"/>
   <arg name="respawn" default="true" doc="restart it 1 s after it dies (the actors and the evaluator reconnect)"/>
   <arg name="nodelet_manager" default="" doc="name of a running nodelet manager to load into; empty: a node of its own"/>
@@ -10,6 +11,7 @@
     <rosparam file="$(find sa_rl)/config/certifier.yaml" command="load"/>
     <param name="eps" value="$(arg eps)"/>
     <param name="method" value="$(arg method)"/>
+    <param name="alpha_iterations" value="$(arg alpha_iterations)"/>
     <param name="kind" value="$(arg kind)"/>
   </node>
   <node unless="$(eval nodelet_manager == '')" pkg="nodelet" type="nodelet" name="certifier"
@@ -17,6 +19,7 @@
     <rosparam file="$(find sa_rl)/config/certifier.yaml" command="load"/>
     <param name="eps" value="$(arg eps)"/>
     <param name="method" value="$(arg method)"/>
+    <param name="alpha_iterations" value="$(arg alpha_iterations)"/>
     <param name="kind" value="$(arg kind)"/>
   </node>
 </launch>

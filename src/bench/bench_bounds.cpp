@@ -1,6 +1,7 @@
 // Bound propagation on the Hopper policy shape (11 -> 64 -> 64 -> 3, tanh), 2048 states,
 // eps 0.075, single thread: bounds alone (certification) and bounds + parameter gradients
-// (the convex-relaxation regularizer in training).
+// (the convex-relaxation regularizer in training). alpha-CROWN (20 iterations, bounds alone) also
+// reports its mean output width relative to CROWN's on the same states.
 
 #include <benchmark/benchmark.h>
 
@@ -53,7 +54,28 @@ void BM_BoundsWithGradient(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * 2048);
 }
 
+void BM_AlphaCrown(benchmark::State& state) {
+  Fixture f(2048);
+  bounds::AlphaCrownOptions options;
+  options.iterations = static_cast<int>(state.range(0));
+  nn::Tape<float> plain(false);
+  const bounds::OutputBounds<float> crown =
+      bounds::compute_bounds(plain, f.net, f.box, Method::kCrown);
+  double width = 0;
+  for (auto _ : state) {
+    nn::Tape<float> tape(false);
+    const bounds::OutputBounds<float> b =
+        bounds::compute_bounds(tape, f.net, f.box, Method::kAlphaCrown, nullptr, nullptr, options);
+    width = (b.upper.value() - b.lower.value()).mean();
+    benchmark::DoNotOptimize(b.upper.value().data());
+  }
+  state.counters["width_vs_crown"] = width / (crown.upper.value() - crown.lower.value()).mean();
+  state.SetLabel("alpha-crown");
+  state.SetItemsProcessed(state.iterations() * 2048);
+}
+
 BENCHMARK(BM_Bounds)->Arg(0)->Arg(1)->Arg(2)->ArgName("method")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AlphaCrown)->Arg(20)->ArgName("iterations")->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BoundsWithGradient)
     ->Arg(0)
     ->Arg(1)

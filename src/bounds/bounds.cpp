@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "sa_rl/common/error.h"
+#include "sa_rl/nn/optimizer.h"
 
 namespace sa_rl::bounds {
 
@@ -24,6 +25,8 @@ std::string to_string(Method m) {
       return "crown-ibp";
     case Method::kCrown:
       return "crown";
+    case Method::kAlphaCrown:
+      return "alpha-crown";
   }
   return "?";
 }
@@ -32,7 +35,9 @@ Method method_from_string(const std::string& name) {
   if (name == "ibp") return Method::kIbp;
   if (name == "crown-ibp") return Method::kCrownIbp;
   if (name == "crown") return Method::kCrown;
-  throw InputError("unknown bound method '" + name + "' (expected ibp, crown or crown-ibp)");
+  if (name == "alpha-crown") return Method::kAlphaCrown;
+  throw InputError("unknown bound method '" + name +
+                   "' (expected ibp, crown-ibp, crown or alpha-crown)");
 }
 
 template <typename T>
@@ -248,8 +253,16 @@ class TanhTangentTable {
   // line (0, -1), the constant bound of tanh.
   const T* lines() const { return lines_.data(); }
 
+  // The tangent point of the lower line for upper end u (the entry crossing_tangents_row reads);
+  // past the table a point far enough left that its tangent is that constant line.
+  T point_below(T u) const { return points_[entry(u)]; }
+  static int entry(T u) {
+    const T cell = (u > 0 ? u : T(0)) / kStep + 1;
+    return static_cast<int>(cell < static_cast<T>(kPoints) ? cell : static_cast<T>(kPoints));
+  }
+
  private:
-  TanhTangentTable() : lines_(2 * (kPoints + 1)) {
+  TanhTangentTable() : lines_(2 * (kPoints + 1)), points_(kPoints + 1) {
     // Whether the tangent at d stays under tanh up to u.
     auto under = [](double u, double d) {
       const double t = std::tanh(d);
@@ -266,13 +279,15 @@ class TanhTangentTable {
       const double t = std::tanh(lo), slope = 1 - t * t;
       lines_[2 * i] = static_cast<T>(slope);
       lines_[2 * i + 1] = static_cast<T>(t - slope * lo);
+      points_[i] = static_cast<T>(lo);
     }
     lines_[2 * kPoints] = 0;
     lines_[2 * kPoints + 1] = -1;
+    points_[kPoints] = T(-1e4);
   }
 
   // Tabulated lines, so that the bounds pay no tanh for them.
-  std::vector<T> lines_;
+  std::vector<T> lines_, points_;
 };
 
 // The crossing lines of tanh_lines_row for one row, packed like its output (read only where the
@@ -282,12 +297,9 @@ template <typename T>
 void crossing_tangents_row(const T* __restrict table, const T* __restrict lo,
                            const T* __restrict hi, T* __restrict out, Index n) {
   using Table = TanhTangentTable<T>;
-  constexpr T kLast = static_cast<T>(Table::kPoints);
   for (Index j = 0; j < n; ++j) {
-    const T cell_below = (hi[j] > 0 ? hi[j] : T(0)) / Table::kStep + 1;
-    const T cell_above = (lo[j] < 0 ? -lo[j] : T(0)) / Table::kStep + 1;
-    const int below = static_cast<int>(cell_below < kLast ? cell_below : kLast);
-    const int above = static_cast<int>(cell_above < kLast ? cell_above : kLast);
+    const int below = Table::entry(hi[j]);
+    const int above = Table::entry(-lo[j]);
     out[kLowerSlope * n + j] = table[2 * below];
     out[kLowerBias * n + j] = table[2 * below + 1];
     out[kUpperSlope * n + j] = table[2 * above];
@@ -593,6 +605,40 @@ class Propagator {
 
   const std::vector<Interval<T>>& ibp_intervals() const { return ibp_; }
   const std::vector<Interval<T>>& crown_intervals() const { return crown_; }
+  const Affine<T>& layer(int i) const { return layers_[i]; }
+  Index batch() const { return batch_; }
+
+  // CROWN's intermediate intervals computed elsewhere (on another tape), as constants here.
+  void set_crown_intervals(const std::vector<std::pair<Mat<T>, Mat<T>>>& intervals) {
+    crown_.clear();
+    crown_lines_.clear();
+    for (const auto& [lo, hi] : intervals)
+      crown_.push_back({tape_.constant(lo), tape_.constant(hi)});
+  }
+
+  // The specification as coefficient rows (identity without one) and K, its rows per sample.
+  std::pair<Var<T>, Index> output_coefficients(const Specification<T>* spec) {
+    if (spec != nullptr) return {spec_matrix(*spec), spec->rows_per_sample};
+    const Index outputs = layers_.back().w.rows();
+    return {tape_.constant(Mat<T>::Identity(outputs, outputs).replicate(batch_, 1)), outputs};
+  }
+
+  // One side of the output bound of C f by a backward pass whose relaxation of each activation
+  // i is lines[i], one row per row of c (alpha-CROWN's per-output lines).
+  Var<T> output_side_with_lines(Var<T> c, Index k, bool upper,
+                                const std::vector<std::optional<Lines<T>>>& lines) {
+    Var<T> lambda = c;
+    Var<T> bias = tape_.constant(Mat<T>::Zero(c.rows(), 1));
+    for (int i = num_layers() - 1; i >= 0; --i) {
+      if (layers_[i].act != Activation::kIdentity) apply_lines(*lines[i], 1, lambda, bias, upper);
+      bias = bias + nn::matmul(lambda, layers_[i].b_col);
+      lambda = nn::matmul(lambda, layers_[i].w);
+    }
+    Var<T> at_center = row_dot_repeated(lambda, center_, k);
+    Var<T> spread = row_dot_repeated(nn::abs(lambda), radius_, k);
+    Var<T> side = upper ? at_center + spread + bias : at_center - spread + bias;
+    return nn::reshape(side, batch_, k);
+  }
 
  private:
   Var<T> spec_matrix(const Specification<T>& spec) {
@@ -615,7 +661,12 @@ class Propagator {
   void relax(int i, Var<T>& lambda, Var<T>& bias, Index k, bool upper,
              const std::vector<Interval<T>>& pre) {
     if (layers_[i].act == Activation::kIdentity) return;
-    const Lines<T>& lines = lines_for(i, pre);
+    apply_lines(lines_for(i, pre), k, lambda, bias, upper);
+  }
+
+  // lines: one row per `k` rows of lambda.
+  static void apply_lines(const Lines<T>& lines, Index k, Var<T>& lambda, Var<T>& bias,
+                          bool upper) {
     // For an upper bound, positive coefficients take the upper line; for a lower bound, the
     // lower one.
     const Index pos_slope = upper ? kUpperSlope : kLowerSlope;
@@ -669,8 +720,174 @@ OutputBounds<T> bounds_by(Propagator<T>& p, Method method, const Specification<T
     case Method::kCrown:
       p.run_crown_intermediate();
       return p.crown_output(spec, p.crown_intervals());
+    case Method::kAlphaCrown:
+      break;  // alpha_crown: it needs a tape per iteration
   }
   throw std::logic_error("bounds: unknown method");
+}
+
+// ---- alpha-CROWN -------------------------------------------------------------------------------
+
+// One relaxed layer's free parameters, one row per bounded quantity (batch * K rows).
+template <typename T>
+struct FreeLines {
+  Activation act = Activation::kIdentity;
+  Index n = 0;
+  Mat<T> base;                    // CROWN's lines, packed
+  Mat<T> lower_free, upper_free;  // 1 where that line is optimized
+  size_t offset[2][2] = {};       // [side][line: 0 lower, 1 upper] into the parameter vector
+};
+
+template <typename T>
+OutputBounds<T> alpha_crown(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box,
+                            const Specification<T>* spec, const AlphaCrownOptions& options,
+                            bool head_as_identity) {
+  if (options.iterations < 0 || !(options.learning_rate > 0)) {
+    throw std::invalid_argument("alpha-crown: iterations must be >= 0 and learning_rate > 0");
+  }
+  // CROWN first: its intermediate intervals are kept, its output bound is the first best.
+  Tape<T> plain(false);
+  Propagator<T> crown(plain, net, box, nullptr, head_as_identity);
+  crown.run_crown_intermediate();
+  const OutputBounds<T> start = crown.crown_output(spec, crown.crown_intervals());
+  Mat<T> best[2] = {start.lower.value(), start.upper.value()};
+  const Index k = best[0].cols(), rows = crown.batch() * k;
+  std::vector<std::pair<Mat<T>, Mat<T>>> intervals;
+  for (const Interval<T>& iv : crown.crown_intervals())
+    intervals.emplace_back(iv.lower.value(), iv.upper.value());
+
+  // The parameters: tanh tangent points of the lower and upper lines, ReLU lower slopes; per
+  // side, since the lower and the upper bound want different lines. Started at CROWN's choice.
+  std::vector<float> params, low, high;
+  std::vector<std::optional<FreeLines<T>>> free(crown.num_layers());
+  const TanhTangentTable<T>& table = TanhTangentTable<T>::instance();
+  const float kFar = 1e4f;  // a tangent point this far out gives the constant line
+  for (int i = 0; i < crown.num_layers(); ++i) {
+    const Activation act = crown.layer(i).act;
+    if (act == Activation::kIdentity) continue;
+    const Index n = intervals[i].first.cols();
+    Mat<T> lo(rows, n), hi(rows, n);
+    for (Index r = 0; r < rows; ++r) {
+      lo.row(r) = intervals[i].first.row(r / k);
+      hi.row(r) = intervals[i].second.row(r / k);
+    }
+    FreeLines<T> f;
+    f.act = act;
+    f.n = n;
+    f.base = activation_lines(act, plain.constant(lo), plain.constant(hi)).packed.value();
+    f.lower_free = Mat<T>::Zero(rows, n);
+    f.upper_free = Mat<T>::Zero(rows, n);
+    std::vector<float> init[2], range_lo[2], range_hi[2];  // per line
+    for (int line = 0; line < 2; ++line) {
+      init[line].assign(rows * n, 0.0f);
+      range_lo[line].assign(rows * n, 0.0f);
+      range_hi[line].assign(rows * n, 0.0f);
+    }
+    for (Index r = 0; r < rows; ++r) {
+      for (Index j = 0; j < n; ++j) {
+        const T a = lo(r, j), b = hi(r, j);
+        const size_t e = static_cast<size_t>(r * n + j);
+        if (act == Activation::kRelu) {
+          if (a < 0 && b > 0) {
+            f.lower_free(r, j) = 1;
+            init[0][e] = static_cast<float>(f.base(r, kLowerSlope * n + j));
+            range_hi[0][e] = 1;
+          }
+          continue;
+        }
+        if (!(b - a >= kNarrow<T>)) continue;
+        const T tl = std::tanh(a), tu = std::tanh(b), secant = (tu - tl) / (b - a);
+        const bool crossing = a < 0 && b > 0;
+        if (b <= 0 || (crossing && !(secant < 1 - tl * tl))) {
+          f.lower_free(r, j) = 1;
+          const T d = table.point_below(b);
+          init[0][e] = static_cast<float>(b <= 0 ? (a + b) / 2 : d);
+          range_lo[0][e] = b <= 0 ? static_cast<float>(a) : -kFar;
+          range_hi[0][e] = static_cast<float>(b <= 0 ? b : d);
+        }
+        if (a >= 0 || (crossing && !(secant < 1 - tu * tu))) {
+          f.upper_free(r, j) = 1;
+          const T d = -table.point_below(-a);
+          init[1][e] = static_cast<float>(a >= 0 ? (a + b) / 2 : d);
+          range_lo[1][e] = static_cast<float>(a >= 0 ? a : d);
+          range_hi[1][e] = a >= 0 ? static_cast<float>(b) : kFar;
+        }
+      }
+    }
+    const int lines = act == Activation::kRelu ? 1 : 2;
+    for (int side = 0; side < 2; ++side) {
+      for (int line = 0; line < lines; ++line) {
+        f.offset[side][line] = params.size();
+        params.insert(params.end(), init[line].begin(), init[line].end());
+        low.insert(low.end(), range_lo[line].begin(), range_lo[line].end());
+        high.insert(high.end(), range_hi[line].begin(), range_hi[line].end());
+      }
+    }
+    free[i] = std::move(f);
+  }
+  if (params.empty() || options.iterations == 0) {
+    return {tape.constant(std::move(best[0])), tape.constant(std::move(best[1]))};
+  }
+
+  nn::AdamOptions adam_options;
+  adam_options.learning_rate = static_cast<float>(options.learning_rate);
+  nn::Adam adam(params.size(), adam_options);
+  std::vector<float> grads(params.size());
+  for (int it = 0;; ++it) {
+    Tape<T> t(true);
+    Propagator<T> p(t, net, box, nullptr, head_as_identity);
+    p.set_crown_intervals(intervals);
+    const auto [c, kk] = p.output_coefficients(spec);
+    std::vector<std::pair<size_t, Var<T>>> blocks;
+    auto block = [&](size_t offset, Index n) {
+      Mat<T> m(rows, n);
+      for (Index e = 0; e < m.size(); ++e) m.data()[e] = static_cast<T>(params[offset + e]);
+      Var<T> v = t.variable(std::move(m));
+      blocks.emplace_back(offset, v);
+      return v;
+    };
+    Var<T> sides[2];
+    for (int side = 0; side < 2; ++side) {
+      std::vector<std::optional<Lines<T>>> lines(p.num_layers());
+      for (int i = 0; i < p.num_layers(); ++i) {
+        if (!free[i]) continue;
+        const FreeLines<T>& f = *free[i];
+        const Index n = f.n;
+        auto part = [&](Index which) { return t.constant(f.base.middleCols(which * n, n)); };
+        if (f.act == Activation::kRelu) {
+          lines[i] = pack(part(kUpperSlope), part(kUpperBias),
+                          select(f.lower_free, block(f.offset[side][0], n), part(kLowerSlope)),
+                          part(kLowerBias));
+          continue;
+        }
+        // The tangent at x: slope tanh'(x), through (x, tanh x).
+        auto tangent = [](Var<T> x) {
+          Var<T> th = nn::tanh(x);
+          Var<T> slope = T(1) - th * th;
+          return std::make_pair(slope, th - slope * x);
+        };
+        const auto [ls, lb] = tangent(block(f.offset[side][0], n));
+        const auto [us, ub] = tangent(block(f.offset[side][1], n));
+        lines[i] = pack(select(f.upper_free, us, part(kUpperSlope)),
+                        select(f.upper_free, ub, part(kUpperBias)),
+                        select(f.lower_free, ls, part(kLowerSlope)),
+                        select(f.lower_free, lb, part(kLowerBias)));
+      }
+      sides[side] = p.output_side_with_lines(c, kk, side == 1, lines);
+    }
+    best[0] = best[0].cwiseMax(sides[0].value());
+    best[1] = best[1].cwiseMin(sides[1].value());
+    if (it == options.iterations) break;
+    t.backward(sum(sides[1]) - sum(sides[0]));
+    std::fill(grads.begin(), grads.end(), 0.0f);
+    for (const auto& [offset, v] : blocks) {
+      const Mat<T>& g = t.grad(v);
+      for (Index e = 0; e < g.size(); ++e) grads[offset + e] += static_cast<float>(g.data()[e]);
+    }
+    adam.step(params, grads);
+    for (size_t e = 0; e < params.size(); ++e) params[e] = std::clamp(params[e], low[e], high[e]);
+  }
+  return {tape.constant(std::move(best[0])), tape.constant(std::move(best[1]))};
 }
 
 // Without gradients, samples are independent: bound them in chunks, each on a tape of its own,
@@ -723,7 +940,17 @@ OutputBounds<T> mix(Propagator<T>& p, T beta, Method inner, const Specification<
 template <typename T>
 OutputBounds<T> compute_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const InputBox<T>& box,
                                Method method, const NonDeducedT<Specification<T>>* spec,
-                               NonDeducedT<std::vector<T>>* grad) {
+                               NonDeducedT<std::vector<T>>* grad, const AlphaCrownOptions& alpha) {
+  if (method == Method::kAlphaCrown) {
+    if (grad != nullptr)
+      throw std::invalid_argument("bounds: alpha-crown has no parameter gradients");
+    Tape<T> untaped(false);
+    const OutputBounds<T> b = in_chunks(
+        untaped, box, spec, [&](Tape<T>& t, const InputBox<T>& part, const Specification<T>* s) {
+          return alpha_crown(t, net, part, s, alpha, false);
+        });
+    return {tape.constant(b.lower.value()), tape.constant(b.upper.value())};
+  }
   return in_chunks(tape, box, spec,
                    [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
                      Propagator<T> p(t, net, b, grad);
@@ -738,7 +965,7 @@ OutputBounds<T> mixed_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const In
                              NonDeducedT<std::vector<T>>* grad) {
   if (!(beta >= 0 && beta <= 1))
     throw std::invalid_argument("mixed_bounds: beta must be in [0, 1]");
-  if (inner == Method::kIbp)
+  if (inner == Method::kIbp || inner == Method::kAlphaCrown)
     throw std::invalid_argument("mixed_bounds: inner must be crown or crown-ibp");
   return in_chunks(tape, box, spec,
                    [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
@@ -750,7 +977,8 @@ OutputBounds<T> mixed_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const In
 template <typename T>
 OutputBounds<T> monotone_head_bounds(Tape<T>& tape, const BasicNetwork<T>& net,
                                      const InputBox<T>& box, NonDeducedT<T> beta, Method inner,
-                                     NonDeducedT<std::vector<T>>* grad) {
+                                     NonDeducedT<std::vector<T>>* grad,
+                                     const AlphaCrownOptions& alpha) {
   if (!(beta >= 0 && beta <= 1))
     throw std::invalid_argument("monotone_head_bounds: beta must be in [0, 1]");
   if (inner == Method::kIbp)
@@ -760,6 +988,18 @@ OutputBounds<T> monotone_head_bounds(Tape<T>& tape, const BasicNetwork<T>& net,
   if (head != Activation::kTanh && head != Activation::kRelu && head != Activation::kIdentity)
     throw std::invalid_argument("monotone_head_bounds: the last activation is not monotone");
   const Specification<T>* none = nullptr;
+  if (inner == Method::kAlphaCrown) {
+    if (beta != 0 || grad != nullptr)
+      throw std::invalid_argument(
+          "monotone_head_bounds: alpha-crown only with beta 0 and without gradients");
+    Tape<T> untaped(false);
+    const OutputBounds<T> pre = in_chunks(
+        untaped, box, none, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>*) {
+          return alpha_crown(t, net, b, none, alpha, true);
+        });
+    return {tape.constant(nn::activate(pre.lower, head).value()),
+            tape.constant(nn::activate(pre.upper, head).value())};
+  }
   const OutputBounds<T> pre =
       in_chunks(tape, box, none, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>*) {
         Propagator<T> p(t, net, b, grad, true);
@@ -773,9 +1013,11 @@ OutputBounds<T> monotone_head_bounds(Tape<T>& tape, const BasicNetwork<T>& net,
                                 std::optional<std::pair<T, T>>);                                   \
   template InputBox<T> linf_box(const MatrixT<T>&, T, std::optional<std::pair<T, T>>);             \
   template OutputBounds<T> compute_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, \
-                                             Method, const Specification<T>*, std::vector<T>*);    \
-  template OutputBounds<T> monotone_head_bounds<T>(                                                \
-      Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&, T, Method, std::vector<T>*);           \
+                                             Method, const Specification<T>*, std::vector<T>*,     \
+                                             const AlphaCrownOptions&);                            \
+  template OutputBounds<T> monotone_head_bounds<T>(Tape<T>&, const BasicNetwork<T>&,               \
+                                                   const InputBox<T>&, T, Method, std::vector<T>*, \
+                                                   const AlphaCrownOptions&);                      \
   template OutputBounds<T> mixed_bounds<T>(Tape<T>&, const BasicNetwork<T>&, const InputBox<T>&,   \
                                            T, Method, const Specification<T>*, std::vector<T>*);
 

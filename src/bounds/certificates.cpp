@@ -51,7 +51,8 @@ Specification<T> greedy_action_specification(const MatrixT<T>& q, std::vector<in
 }
 
 ActionCertification certify_greedy_actions(const nn::Network& q, const nn::Matrix& states,
-                                           const InputBox<float>& box, Method method) {
+                                           const InputBox<float>& box, Method method,
+                                           const AlphaCrownOptions& alpha) {
   ActionCertification out;
   out.certified.assign(static_cast<size_t>(states.rows()), 1);
   out.worst_margin = Eigen::VectorXd::Constant(states.rows(), -INFINITY);
@@ -63,7 +64,8 @@ ActionCertification certify_greedy_actions(const nn::Network& q, const nn::Matri
   }
   const Specification<float> spec = greedy_action_specification(qv, &out.greedy);
   Tape<float> tape(false);
-  const nn::Matrix upper = compute_bounds(tape, q, box, method, &spec).upper.value();
+  const nn::Matrix upper =
+      compute_bounds(tape, q, box, method, &spec, nullptr, alpha).upper.value();
   int certified = 0;
   for (Eigen::Index i = 0; i < upper.rows(); ++i) {
     out.worst_margin(i) = upper.row(i).maxCoeff();
@@ -98,12 +100,14 @@ InputBox<float> scaled_box(const nn::Matrix& states, double eps, const std::vect
 }
 
 ActionChangeBounds certify_action_change(const nn::Network& actor, const nn::Matrix& states,
-                                         const InputBox<float>& box, Method method) {
+                                         const InputBox<float>& box, Method method,
+                                         const AlphaCrownOptions& alpha) {
   Tape<float> tape(false);
   const nn::Activation head = actor.layers().back().activation;
-  const OutputBounds<float> b = method == Method::kIbp || head == nn::Activation::kIdentity
-                                    ? compute_bounds(tape, actor, box, method)
-                                    : monotone_head_bounds(tape, actor, box, 0.0f, method);
+  const OutputBounds<float> b =
+      method == Method::kIbp || head == nn::Activation::kIdentity
+          ? compute_bounds(tape, actor, box, method, nullptr, nullptr, alpha)
+          : monotone_head_bounds(tape, actor, box, 0.0f, method, nullptr, alpha);
   return action_change_bounds(b.lower.value(), b.upper.value(), actor.predict(states));
 }
 

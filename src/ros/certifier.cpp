@@ -24,7 +24,8 @@ const char* const kKinds = "kl, action or dqn";
 }  // namespace
 
 CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix& states,
-                                 const std::string& kind, bounds::Method method, double eps) {
+                                 const std::string& kind, bounds::Method method, double eps,
+                                 const bounds::AlphaCrownOptions& alpha) {
   const nn::Network& net = policy.policy.network;
   if (states.cols() != net.input_size()) {
     throw InputError("states have " + std::to_string(states.cols()) + " dimensions, the policy " +
@@ -41,14 +42,16 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
   if (kind == "dqn") {
     if (net.output_size() < 2)
       throw InputError("kind dqn: needs a Q network with at least 2 outputs");
-    const bounds::ActionCertification c = bounds::certify_greedy_actions(net, states, box, method);
+    const bounds::ActionCertification c =
+        bounds::certify_greedy_actions(net, states, box, method, alpha);
     r.per_state.assign(c.worst_margin.data(), c.worst_margin.data() + c.worst_margin.size());
     summarize(r);
     r.mean = c.rate;
     return r;
   }
   if (kind == "action") {
-    const bounds::ActionChangeBounds c = bounds::certify_action_change(net, states, box, method);
+    const bounds::ActionChangeBounds c =
+        bounds::certify_action_change(net, states, box, method, alpha);
     r.per_state.assign(c.l2.data(), c.l2.data() + c.l2.size());
     summarize(r);
     r.action_l1 = c.l1.mean();
@@ -58,7 +61,8 @@ CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix&
     return r;
   }
   nn::Tape<float> tape(false);
-  const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, net, box, method);
+  const bounds::OutputBounds<float> b =
+      bounds::compute_bounds(tape, net, box, method, nullptr, nullptr, alpha);
   if (kind == "kl") {
     if (static_cast<int>(policy.policy.log_std.size()) != net.output_size()) {
       throw InputError("kind kl: needs a Gaussian policy (log_std)");
@@ -84,6 +88,7 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("method", method, "crown-ibp");
   pnh_.param("eps", eps_, 0.075);
   pnh_.param("num_states", num_states_, 256);
+  pnh_.param("alpha_iterations", alpha_.iterations, 20);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("certifier: %s", what.c_str());
     throw InputError(what);
@@ -98,8 +103,11 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   if (!(eps_ >= 0) || !std::isfinite(eps_)) fatal("~eps: expected a finite number >= 0");
   if (num_states_ < 1) fatal("~num_states: expected an integer >= 1");
-  ROS_INFO("certifier: ~kind = %s, ~method = %s, ~eps = %g, ~num_states = %d", kind_.c_str(),
-           method.c_str(), eps_, num_states_);
+  if (alpha_.iterations < 0) fatal("~alpha_iterations: expected an integer >= 0");
+  ROS_INFO(
+      "certifier: ~kind = %s, ~method = %s, ~eps = %g, ~num_states = %d, ~alpha_iterations = %d "
+      "(alpha-crown only)",
+      kind_.c_str(), method.c_str(), eps_, num_states_, alpha_.iterations);
   certificate_pub_ = nh_.advertise<Certificate>("certificate", 10, true);
   policy_sub_ = nh_.subscribe("policy", 1, &CertifierNode::on_policy, this);
   rollout_sub_ = nh_.subscribe("rollouts", 10, &CertifierNode::on_rollout, this);
@@ -186,7 +194,7 @@ void CertifierNode::publish_certificate() {
     pending_ = false;
   }
   try {
-    const CertificateResult r = certify_states(policy, states, kind_, method_, eps_);
+    const CertificateResult r = certify_states(policy, states, kind_, method_, eps_, alpha_);
     Certificate msg;
     msg.header.stamp = ros::Time::now();
     msg.policy_version = policy.version;
@@ -249,7 +257,7 @@ bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
   const nn::Matrix states =
       Eigen::Map<const nn::Matrix>(req.observations.data(), req.batch, req.observation_size);
   try {
-    const CertificateResult r = certify_states(*policy, states, kind, method, req.eps);
+    const CertificateResult r = certify_states(*policy, states, kind, method, req.eps, alpha_);
     res.ok = true;
     res.per_state = r.per_state;
     res.certificate.header.stamp = ros::Time::now();

@@ -34,7 +34,9 @@ int run(int argc, char** argv) {
       {{"network", "NET.json", "the network (sa_rl JSON format; required)"},
        {"states", "S.csv", "one state per row (required)"},
        {"eps", "EPS", "radius of the l-inf ball (required)"},
-       {"method", "ibp|crown|crown-ibp", "bound propagation method (default crown)"},
+       {"method", "ibp|crown-ibp|crown|alpha-crown", "bound propagation method (default crown)"},
+       {"alpha-iterations", "N",
+        "alpha-crown: Adam steps on the relaxation (default 20; 0 gives crown)"},
        {"certificate", "bounds|kl|action|dqn",
         "bounds: output bounds; kl: Gaussian policy KL bound; action: deterministic policy action "
         "change; dqn: action certification (default bounds)"},
@@ -47,6 +49,13 @@ int run(int argc, char** argv) {
   const double eps = cli.number("eps", 0);
   if (!(eps >= 0)) throw InputError("option --eps: expected a number >= 0");
   const bounds::Method method = bounds::method_from_string(cli.value("method").value_or("crown"));
+  bounds::AlphaCrownOptions alpha;
+  if (cli.value("alpha-iterations")) {
+    const double n = cli.number("alpha-iterations", 20);
+    if (!(n >= 0 && n <= 100000 && n == static_cast<int>(n)))
+      throw InputError("option --alpha-iterations: expected an integer >= 0");
+    alpha.iterations = static_cast<int>(n);
+  }
   const std::string certificate = cli.value("certificate").value_or("bounds");
   if (certificate != "bounds" && certificate != "kl" && certificate != "action" &&
       certificate != "dqn") {
@@ -83,6 +92,7 @@ int run(int argc, char** argv) {
   out["normalized"] = file.observation_filter.has_value();
   out["eps_scaled"] = !file.eps_scale.empty();
   out["method"] = bounds::to_string(method);
+  if (method == bounds::Method::kAlphaCrown) out["alpha_iterations"] = alpha.iterations;
   out["certificate"] = certificate;
   ordered_json per_state = ordered_json::array();
   ordered_json summary;
@@ -91,7 +101,8 @@ int run(int argc, char** argv) {
 
   nn::Tape<float> tape(false);
   if (certificate == "dqn") {
-    const bounds::ActionCertification c = bounds::certify_greedy_actions(net, x, box, method);
+    const bounds::ActionCertification c =
+        bounds::certify_greedy_actions(net, x, box, method, alpha);
     int certified = 0;
     for (Eigen::Index i = 0; i < x.rows(); ++i) {
       per_state.push_back({{"greedy", c.greedy[i]},
@@ -103,7 +114,8 @@ int run(int argc, char** argv) {
     text << "action certification rate: " << c.rate << " (" << certified << " of " << x.rows()
          << " states)\n";
   } else {
-    const bounds::OutputBounds<float> b = bounds::compute_bounds(tape, net, box, method);
+    const bounds::OutputBounds<float> b =
+        bounds::compute_bounds(tape, net, box, method, nullptr, nullptr, alpha);
     const nn::Matrix lower = b.lower.value(), upper = b.upper.value();
     if (certificate == "bounds") {
       const Eigen::VectorXd width = (upper - lower).cast<double>().rowwise().mean();
@@ -128,7 +140,8 @@ int run(int argc, char** argv) {
       text << "KL upper bound: mean " << mean_of(kl) << ", median " << median_of(kl) << ", max "
            << kl.maxCoeff() << "\n";
     } else {
-      const bounds::ActionChangeBounds c = bounds::certify_action_change(net, x, box, method);
+      const bounds::ActionChangeBounds c =
+          bounds::certify_action_change(net, x, box, method, alpha);
       for (Eigen::Index i = 0; i < x.rows(); ++i) {
         per_state.push_back(
             {{"l1", c.l1(i)}, {"l2", c.l2(i)}, {"linf", c.linf(i)}, {"range", c.range(i)}});

@@ -46,6 +46,7 @@ struct Case {
 const Case kCases[] = {{"ibp", Method::kIbp, -1},
                        {"crown-ibp", Method::kCrownIbp, -1},
                        {"crown", Method::kCrown, -1},
+                       {"alpha-crown", Method::kAlphaCrown, -1},
                        {"mixed crown", Method::kCrown, 0.4},
                        {"mixed crown-ibp", Method::kCrownIbp, 0.7}};
 
@@ -290,6 +291,7 @@ TEST(Bounds, CrownIsTighterThanIbpOnAverage) {
 
 // d/dparams of a weighted sum of both bounds, against central differences.
 void expect_bound_gradients(const NetD& net, const InputBox<double>& box, const Case& c) {
+  if (c.method == Method::kAlphaCrown) return;  // no parameter gradients (BadInput)
   SCOPED_TRACE(c.name);
   Rng rng(7);
   const MatrixD wl = random_matrix(rng, box.lower.rows(), net.output_size());
@@ -336,7 +338,7 @@ TEST(Bounds, FloatAgreesWithDouble) {
     Tape<float> t(false);
     const OutputBounds<float> f =
         compute_bounds(t, netf, linf_box<float>(x.cast<float>(), 0.075f), c.method);
-    if (c.beta >= 0) continue;
+    if (c.beta >= 0 || c.method == Method::kAlphaCrown) continue;  // optimized: paths differ
     EXPECT_LT((f.lower.value().cast<double>() - lb).cwiseAbs().maxCoeff(), 1e-4) << c.name;
     EXPECT_LT((f.upper.value().cast<double>() - ub).cwiseAbs().maxCoeff(), 1e-4) << c.name;
   }
@@ -435,6 +437,68 @@ TEST(Bounds, EqualAutoLirpaOnATanhNetwork) {
   }
 }
 
+// alpha-CROWN starts from CROWN's lines and keeps the best bound: never looser, per entry, and
+// tighter on average on networks with unstable neurons (tanh and ReLU), with specifications
+// too; more iterations never loosen it; zero iterations is CROWN.
+TEST(AlphaCrown, NeverLooserThanCrownAndTighterOnAverage) {
+  Rng rng(12);
+  struct Net {
+    NetD net;
+    double radius;
+  };
+  std::vector<Net> nets;
+  for (Activation act : {Activation::kTanh, Activation::kRelu})
+    nets.push_back({random_mlp(rng, 6, {16, 16}, 3, act), 0.2});
+  std::ifstream in(test::fixture("auto_lirpa_tanh_bounds.json"));
+  nets.push_back(
+      {nn::network_from_json(nlohmann::json::parse(in).at("network")).network.cast<double>(), 0.3});
+  const Specification<double> spec =
+      Specification<double>::shared((MatrixD(2, 3) << 1, -1, 0, 0, 1, -1).finished());
+  for (const Net& n : nets) {
+    const InputBox<double> box =
+        linf_box<double>(random_matrix(rng, 8, n.net.input_size()), n.radius);
+    for (const Specification<double>* s :
+         {static_cast<const Specification<double>*>(nullptr), &spec}) {
+      Tape<double> t(false);
+      const auto crown = compute_bounds(t, n.net, box, Method::kCrown, s);
+      AlphaCrownOptions none, few, more;
+      none.iterations = 0;
+      few.iterations = 5;
+      more.iterations = 30;
+      const auto zero = compute_bounds(t, n.net, box, Method::kAlphaCrown, s, nullptr, none);
+      const auto a5 = compute_bounds(t, n.net, box, Method::kAlphaCrown, s, nullptr, few);
+      const auto a30 = compute_bounds(t, n.net, box, Method::kAlphaCrown, s, nullptr, more);
+      EXPECT_EQ(zero.lower.value(), crown.lower.value());
+      EXPECT_EQ(zero.upper.value(), crown.upper.value());
+      EXPECT_TRUE((a5.lower.value().array() >= crown.lower.value().array()).all());
+      EXPECT_TRUE((a5.upper.value().array() <= crown.upper.value().array()).all());
+      EXPECT_TRUE((a30.lower.value().array() >= a5.lower.value().array()).all());
+      EXPECT_TRUE((a30.upper.value().array() <= a5.upper.value().array()).all());
+      const double crown_width = (crown.upper.value() - crown.lower.value()).mean();
+      const double alpha_width = (a30.upper.value() - a30.lower.value()).mean();
+      EXPECT_LT(alpha_width, 0.995 * crown_width) << "no tightening";
+    }
+  }
+}
+
+TEST(AlphaCrown, MonotoneHeadBoundsAreSoundAndTighter) {
+  Rng rng(13);
+  const NetD net = random_mlp(rng, 5, {12, 12}, 2, Activation::kRelu, Activation::kTanh);
+  const InputBox<double> box = linf_box<double>(random_matrix(rng, 6, 5), 0.3);
+  Tape<double> t(false);
+  const auto crown = monotone_head_bounds(t, net, box, 0.0, Method::kCrown);
+  const auto alpha = monotone_head_bounds(t, net, box, 0.0, Method::kAlphaCrown);
+  EXPECT_TRUE((alpha.lower.value().array() >= crown.lower.value().array()).all());
+  EXPECT_TRUE((alpha.upper.value().array() <= crown.upper.value().array()).all());
+  const std::vector<MatrixD> points = probe_points(net, box, rng, nullptr);
+  for (const MatrixD& x : points) {
+    const MatrixD y = net.predict(x);
+    ASSERT_TRUE((y.array() >= alpha.lower.value().array() - 1e-9).all());
+    ASSERT_TRUE((y.array() <= alpha.upper.value().array() + 1e-9).all());
+  }
+  EXPECT_THROW(monotone_head_bounds(t, net, box, 0.5, Method::kAlphaCrown), std::invalid_argument);
+}
+
 TEST(Bounds, InputBoxes) {
   MatrixD x(2, 3);
   x << 0.0, 1.0, 9.95, -9.99, 0.5, 0.0;
@@ -461,12 +525,23 @@ TEST(Bounds, BadInput) {
                               Method::kCrown, &wrong),
                std::invalid_argument);
   try {
-    method_from_string("alpha-crown");
+    method_from_string("beta-crown");
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()),
-              "unknown bound method 'alpha-crown' (expected ibp, crown or crown-ibp)");
+              "unknown bound method 'beta-crown' (expected ibp, crown-ibp, crown or alpha-crown)");
   }
+  EXPECT_EQ(method_from_string("alpha-crown"), Method::kAlphaCrown);
+  std::vector<double> grad(net.layout().total, 0.0);
+  Tape<double> recording;
+  EXPECT_THROW(compute_bounds(recording, net, linf_box<double>(random_matrix(rng, 2, 3), 0.1),
+                              Method::kAlphaCrown, nullptr, &grad),
+               std::invalid_argument);
+  AlphaCrownOptions negative;
+  negative.iterations = -1;
+  EXPECT_THROW(compute_bounds(t, net, linf_box<double>(random_matrix(rng, 2, 3), 0.1),
+                              Method::kAlphaCrown, nullptr, nullptr, negative),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -119,12 +119,31 @@ TEST_F(CertifyToolTest, ActionAndDqnCertificates) {
   EXPECT_NE(r.out.find("action certification rate"), std::string::npos);
 }
 
+// alpha-crown's KL certificate is at most crown's, and equals it with 0 iterations.
+TEST_F(CertifyToolTest, AlphaCrownTightensTheKlCertificate) {
+  const std::string base = "--network " + path("policy.json") + " --states " + path("states.csv") +
+                           " --eps 0.3 --certificate kl --json";
+  auto mean_of = [](const Result& r) {
+    EXPECT_EQ(r.exit_code, 0) << r.out;
+    return nlohmann::json::parse(r.out)["summary"]["mean"].get<double>();
+  };
+  const double crown = mean_of(run(base + " --method crown"));
+  const Result alpha = run(base + " --method alpha-crown --alpha-iterations 20");
+  EXPECT_EQ(nlohmann::json::parse(alpha.out)["alpha_iterations"], 20);
+  EXPECT_LT(mean_of(alpha), crown);
+  EXPECT_DOUBLE_EQ(mean_of(run(base + " --method alpha-crown --alpha-iterations 0")), crown);
+}
+
 TEST_F(CertifyToolTest, BadInput) {
   const std::string base = "--network " + path("policy.json") + " --states " + path("states.csv");
   Result r = run(base + " --eps 0.1 --method alpha");
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.out.find("unknown bound method 'alpha' (expected ibp, crown or crown-ibp)"),
-            std::string::npos);
+  EXPECT_NE(
+      r.out.find("unknown bound method 'alpha' (expected ibp, crown-ibp, crown or alpha-crown)"),
+      std::string::npos);
+  r = run(base + " --eps 0.1 --method alpha-crown --alpha-iterations 2.5");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("--alpha-iterations: expected an integer >= 0"), std::string::npos);
   r = run(base + " --eps -1");
   EXPECT_EQ(r.exit_code, 2);
   r = run(base);

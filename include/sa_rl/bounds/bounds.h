@@ -24,7 +24,18 @@ using nn::MatrixT;
 using nn::Tape;
 using nn::Var;
 
-enum class Method { kIbp, kCrownIbp, kCrown };
+enum class Method { kIbp, kCrownIbp, kCrown, kAlphaCrown };
+
+// alpha-CROWN ("CROWN-Optimized"): CROWN's intermediate intervals, then the output bound's
+// relaxation optimized per neuron and per bounded quantity (each sample's each output or
+// specification row, each side): tanh tangent points (within [l, u] on one-sided pieces, left
+// of / right of CROWN's tabulated points across zero) and ReLU lower slopes (in [0, 1]), by Adam
+// on the bound itself. The result is the tightest bound met (CROWN's included): never looser
+// than crown, sound for every iterate. No parameter gradients.
+struct AlphaCrownOptions {
+  int iterations = 20;         // Adam steps (auto_LiRPA's default)
+  double learning_rate = 0.5;  // auto_LiRPA's for these parameters
+};
 
 // Keeps the optional arguments out of template deduction, so nullptr can be passed for them.
 template <typename T>
@@ -34,7 +45,7 @@ struct NonDeduced {
 template <typename T>
 using NonDeducedT = typename NonDeduced<T>::type;
 
-std::string to_string(Method m);  // "ibp", "crown-ibp", "crown"
+std::string to_string(Method m);  // "ibp", "crown-ibp", "crown", "alpha-crown"
 // Throws InputError listing the valid names.
 Method method_from_string(const std::string& name);
 
@@ -82,12 +93,13 @@ struct OutputBounds {
 };
 
 // Bounds of net (or of C net) over the box. If `grad` is given (sized like the parameters),
-// tape.backward() adds the parameter gradients into it.
+// tape.backward() adds the parameter gradients into it (not for alpha-crown: invalid_argument).
 template <typename T>
 OutputBounds<T> compute_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net,
                                const InputBox<T>& box, Method method,
                                const NonDeducedT<Specification<T>>* spec = nullptr,
-                               NonDeducedT<std::vector<T>>* grad = nullptr);
+                               NonDeducedT<std::vector<T>>* grad = nullptr,
+                               const AlphaCrownOptions& alpha = {});
 
 // beta * IBP + (1 - beta) * `inner` (CROWN-IBP or CROWN), for both bounds; sound for any beta in
 // [0, 1]. IBP's intermediate bounds are shared with CROWN-IBP.
@@ -101,10 +113,11 @@ OutputBounds<T> mixed_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net, cons
 // specification: the pre-activation of the last layer is bounded (beta * IBP + (1 - beta) *
 // `inner`; beta = 1: IBP alone), then the activation is applied to both ends. Tighter than
 // relaxing the last activation, and what the SA-DDPG reference does (tanh outside the bounded
-// module).
+// module). inner alpha-crown: only with beta = 0, without gradients.
 template <typename T>
 OutputBounds<T> monotone_head_bounds(Tape<T>& tape, const nn::BasicNetwork<T>& net,
                                      const InputBox<T>& box, NonDeducedT<T> beta, Method inner,
-                                     NonDeducedT<std::vector<T>>* grad = nullptr);
+                                     NonDeducedT<std::vector<T>>* grad = nullptr,
+                                     const AlphaCrownOptions& alpha = {});
 
 }  // namespace sa_rl::bounds

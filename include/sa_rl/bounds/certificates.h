@@ -37,7 +37,8 @@ InputBox<float> scaled_box(const nn::Matrix& states, double eps, const std::vect
 // (DDPG's tanh) is bounded before it and applied to both ends (monotone_head_bounds) for CROWN
 // and CROWN-IBP; IBP does exactly that anyway.
 ActionChangeBounds certify_action_change(const nn::Network& actor, const nn::Matrix& states,
-                                         const InputBox<float>& box, Method method);
+                                         const InputBox<float>& box, Method method,
+                                         const AlphaCrownOptions& alpha = {});
 
 // Q network: rows e_a - e_{a*} (a != a*, a* = argmax of q_values per state) as a per-sample
 // specification; K = actions - 1.
@@ -53,6 +54,7 @@ struct ActionCertification {
   double rate = 0;
 };
 ActionCertification certify_greedy_actions(const nn::Network& q, const nn::Matrix& states,
-                                           const InputBox<float>& box, Method method);
+                                           const InputBox<float>& box, Method method,
+                                           const AlphaCrownOptions& alpha = {});
 
 }  // namespace sa_rl::bounds

@@ -38,7 +38,8 @@ struct CertificateResult {
   double action_l1 = 0, action_l2 = 0, action_linf = 0, action_range = 0;
 };
 CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix& states,
-                                 const std::string& kind, bounds::Method method, double eps);
+                                 const std::string& kind, bounds::Method method, double eps,
+                                 const bounds::AlphaCrownOptions& alpha = {});
 
 class CertifierNode {
  public:
@@ -56,6 +57,7 @@ class CertifierNode {
   ros::NodeHandle nh_, pnh_;
   std::string kind_;
   bounds::Method method_ = bounds::Method::kCrownIbp;
+  bounds::AlphaCrownOptions alpha_;
   double eps_ = 0.075;
   int num_states_ = 256;
   ros::Subscriber policy_sub_, rollout_sub_;
