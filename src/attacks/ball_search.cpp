@@ -1,6 +1,7 @@
 #include "sa_rl/attacks/ball_search.h"
 
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 
 #include "sa_rl/common/error.h"
@@ -63,21 +64,48 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
       project(i);
     }
   }
+  // Per dimension: the step and the noise scale (as in the per-entry formula, computed once).
+  std::vector<double> h_of(static_cast<size_t>(dim)), noise_of(static_cast<size_t>(dim));
+  std::vector<float> radius_of(static_cast<size_t>(dim));
+  for (Eigen::Index j = 0; j < dim; ++j)
+    radius_of[static_cast<size_t>(j)] = static_cast<float>(eps * unit(j));
   Matrix grad(s.rows(), s.cols());
   for (int k = 0; k < options.steps; ++k) {
-    grad.setZero();
-    objective(s, &grad);
-    for (Eigen::Index i = 0; i < s.size(); ++i) {
-      const double h = step * unit(i);
+    for (Eigen::Index j = 0; j < dim; ++j) {
+      const double h = step * unit(j);
       double noise = 0;
       if (options.beta > 0 && h > 0) {
         noise = options.noise == SgldOptions::Noise::kConstant
                     ? std::sqrt(2.0 / h) * options.beta
                     : std::sqrt(2.0 * h) * options.beta / (k + 2);
       }
-      const double g = grad.data()[i] + (noise > 0 ? noise * rng.normal() : 0.0);
-      s.data()[i] += static_cast<float>(g > 0 ? h : (g < 0 ? -h : 0.0));
-      project(i);
+      h_of[static_cast<size_t>(j)] = h;
+      noise_of[static_cast<size_t>(j)] = noise;
+    }
+    grad.setZero();
+    objective(s, &grad);
+    for (Eigen::Index row = 0, i = 0; row < s.rows(); ++row) {
+      for (Eigen::Index j = 0; j < dim; ++j, ++i) {
+        const double h = h_of[static_cast<size_t>(j)];
+        const double noise = noise_of[static_cast<size_t>(j)];
+        const double gi = grad.data()[i];
+        double direction = gi;  // the sign of gi + noise * N(0, 1), as if computed in full
+        if (noise > 0) {
+          const Rng::NormalParts n = rng.normal_parts();
+          // Same signs (or a zero term): the sum has that sign. Opposed: the noise term is
+          // bounded without the logarithm (m^2 <= 2 (1 - s) / s^2) and computed only when it
+          // could reach half of |gi|, which is rare. Branch-free but for that case.
+          const bool opposed = (gi > 0 && n.x < 0) || (gi < 0 && n.x > 0);
+          const double bound_sq = noise * noise * n.x * n.x * 2.0 * (1.0 - n.s) / (n.s * n.s);
+          direction = gi == 0 ? n.x : gi;
+          if (opposed && !(4.0 * bound_sq < gi * gi)) direction = gi + noise * n.value();
+        }
+        float& v = s.data()[i];
+        v += static_cast<float>(direction > 0 ? h : (direction < 0 ? -h : 0.0));
+        v = std::min(std::max(v, center.data()[i] - radius_of[static_cast<size_t>(j)]),
+                     center.data()[i] + radius_of[static_cast<size_t>(j)]);
+        if (clip) v = std::min(std::max(v, clip->first), clip->second);
+      }
     }
   }
   return s;
@@ -109,6 +137,20 @@ BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mea
   Matrix inv_var(1, mean.output_size());
   for (int j = 0; j < mean.output_size(); ++j)
     inv_var(0, j) = std::exp(-2.0f * log_std[static_cast<size_t>(j)]);
+  if (nn::InputGradient<float>::supports(mean)) {
+    // Without a tape (the SGLD regularizer's inner loop; the tape's values, gradients to an ulp): the
+    // gradient of sum_j inv_var_j (mu_j - clean_j)^2 is 2 (inv_var .* d), d = mu - clean.
+    auto pass = std::make_shared<nn::InputGradient<float>>(mean);
+    return [pass, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
+      if (s.rows() != clean_mean.rows())
+        throw std::invalid_argument("gaussian_mean_divergence: batch size changed");
+      const Matrix d = pass->forward(s) - clean_mean;
+      const Matrix weights = inv_var.replicate(s.rows(), 1);
+      const Matrix weighted = d.array().square().matrix().cwiseProduct(weights);
+      if (grad != nullptr) *grad += pass->backward(2.0f * weights.cwiseProduct(d));
+      return Matrix(weighted.rowwise().sum());
+    };
+  }
   return [&mean, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
     if (s.rows() != clean_mean.rows())
       throw std::invalid_argument("gaussian_mean_divergence: batch size changed");

@@ -12,28 +12,12 @@ uint64_t splitmix64(uint64_t& x) {
   return z ^ (z >> 31);
 }
 
-uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
 }  // namespace
 
 Rng::Rng(uint64_t seed) : seed_(seed) {
   uint64_t x = seed;
   for (uint64_t& s : s_) s = splitmix64(x);
 }
-
-uint64_t Rng::next_u64() {
-  const uint64_t result = rotl(s_[1] * 5, 7) * 9;
-  const uint64_t t = s_[1] << 17;
-  s_[2] ^= s_[0];
-  s_[3] ^= s_[1];
-  s_[1] ^= s_[2];
-  s_[0] ^= s_[3];
-  s_[2] ^= t;
-  s_[3] = rotl(s_[3], 45);
-  return result;
-}
-
-double Rng::uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
 
 uint64_t Rng::uniform_int(uint64_t n) {
   // Rejection keeps the result exactly uniform.
@@ -45,7 +29,9 @@ uint64_t Rng::uniform_int(uint64_t n) {
   return x % n;
 }
 
-double Rng::normal() {
+double Rng::normal() { return normal_parts().value(); }
+
+Rng::NormalParts Rng::normal_parts() {
   if (has_spare_) {
     has_spare_ = false;
     return spare_;
@@ -56,10 +42,9 @@ double Rng::normal() {
     v = 2.0 * uniform() - 1.0;
     s = u * u + v * v;
   } while (s >= 1.0 || s == 0.0);
-  const double m = std::sqrt(-2.0 * std::log(s) / s);
-  spare_ = v * m;
+  spare_ = {v, s};
   has_spare_ = true;
-  return u * m;
+  return {u, s};
 }
 
 Rng Rng::split(uint64_t stream) const {

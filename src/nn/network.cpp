@@ -258,6 +258,84 @@ MatrixT<T> BasicNetwork<T>::predict(const MatrixT<T>& x) const {
   return forward(tape, tape.constant(x)).value();
 }
 
+template <typename T>
+bool InputGradient<T>::supports(const BasicNetwork<T>& net) {
+  for (const LayerSpec& layer : net.layers())
+    if (layer.type == LayerType::kConv2d) return false;
+  return !net.layers().empty();
+}
+
+template <typename T>
+InputGradient<T>::InputGradient(const BasicNetwork<T>& net) {
+  if (!supports(net)) throw std::invalid_argument("InputGradient: dense networks only");
+  size_t tensor = 0;
+  for (const LayerSpec& layer : net.layers()) {
+    if (layer.type == LayerType::kFlatten) continue;
+    const ParameterTensor& w = net.layout().tensors[tensor];
+    const ParameterTensor& b = net.layout().tensors[tensor + 1];
+    tensor += 2;
+    const Eigen::Index rows = w.shape[0], cols = static_cast<Eigen::Index>(fan_in(w));
+    weights_.push_back(
+        Eigen::Map<const MatrixT<T>>(net.parameters().data() + w.offset, rows, cols));
+    biases_.push_back(Eigen::Map<const MatrixT<T>>(net.parameters().data() + b.offset, 1,
+                                                   static_cast<Eigen::Index>(b.size)));
+    activations_.push_back(layer.activation);
+  }
+  pre_.resize(weights_.size());
+  post_.resize(weights_.size());
+}
+
+template <typename T>
+const MatrixT<T>& InputGradient<T>::forward(const MatrixT<T>& x) {
+  if (x.cols() != weights_.front().cols()) {
+    throw std::invalid_argument("InputGradient: input has " + std::to_string(x.cols()) +
+                                " columns, expected " + std::to_string(weights_.front().cols()));
+  }
+  const MatrixT<T>* h = &x;
+  for (size_t i = 0; i < weights_.size(); ++i) {
+    MatrixT<T>& z = pre_[i];
+    z.resize(h->rows(), weights_[i].rows());
+    z.noalias() = *h * weights_[i].transpose();  // linear(), as on the tape
+    z.rowwise() += biases_[i].row(0);
+    switch (activations_[i]) {
+      case Activation::kTanh:
+        post_[i] = z.array().tanh();
+        break;
+      case Activation::kRelu:
+        post_[i] = z.cwiseMax(T(0));
+        break;
+      case Activation::kIdentity:
+        post_[i] = z;
+        break;
+    }
+    h = &post_[i];
+  }
+  return post_.back();
+}
+
+template <typename T>
+MatrixT<T> InputGradient<T>::backward(const MatrixT<T>& output_grad) const {
+  MatrixT<T> g = output_grad;
+  for (size_t i = weights_.size(); i-- > 0;) {
+    switch (activations_[i]) {
+      case Activation::kTanh:
+        g = g.array() * (T(1) - post_[i].array().square());
+        break;
+      case Activation::kRelu:
+        g = (pre_[i].array() > T(0)).select(g, T(0));
+        break;
+      case Activation::kIdentity:
+        break;
+    }
+    MatrixT<T> next = g * weights_[i];  // linear()'s input gradient
+    g = std::move(next);
+  }
+  return g;
+}
+
+template class InputGradient<float>;
+template class InputGradient<double>;
+
 template Var<float> activate(Var<float>, Activation);
 template Var<double> activate(Var<double>, Activation);
 template class BasicNetwork<float>;

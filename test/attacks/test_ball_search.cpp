@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/attacks/ball_search.h"
@@ -36,6 +37,68 @@ void expect_gradient_matches(const BallObjective& f, const nn::Matrix& s, double
     down.data()[i] -= h;
     const double fd = (f(up, nullptr).sum() - f(down, nullptr).sum()) / (2.0 * h);
     EXPECT_NEAR(grad.data()[i], fd, tol * (1 + std::abs(fd))) << "entry " << i;
+  }
+}
+
+// The search as first written (one full normal draw per entry, per-entry step, noise and radius),
+// kept here as the specification: maximize_in_ball skips the logarithm where only a sign is
+// needed, and must stay bit-identical to this.
+nn::Matrix reference_search(const nn::Matrix& center, double eps, const BallObjective& objective,
+                            const SgldOptions& o, Rng& rng,
+                            std::optional<std::pair<float, float>> clip, const BallScale& scale) {
+  nn::Matrix s = center;
+  const double step = o.step_size > 0 ? o.step_size : eps / o.steps;
+  const Eigen::Index dim = center.cols();
+  auto unit = [&](Eigen::Index i) { return scale.empty() ? 1.0 : double(scale[i % dim]); };
+  auto project = [&](Eigen::Index i) {
+    const float r = static_cast<float>(eps * unit(i));
+    float& v = s.data()[i];
+    v = std::min(std::max(v, center.data()[i] - r), center.data()[i] + r);
+    if (clip) v = std::min(std::max(v, clip->first), clip->second);
+  };
+  nn::Matrix grad(s.rows(), s.cols());
+  for (int k = 0; k < o.steps; ++k) {
+    grad.setZero();
+    objective(s, &grad);
+    for (Eigen::Index i = 0; i < s.size(); ++i) {
+      const double h = step * unit(i);
+      double noise = 0;
+      if (o.beta > 0 && h > 0) {
+        noise = o.noise == SgldOptions::Noise::kConstant ? std::sqrt(2.0 / h) * o.beta
+                                                         : std::sqrt(2.0 * h) * o.beta / (k + 2);
+      }
+      const double g = grad.data()[i] + (noise > 0 ? noise * rng.normal() : 0.0);
+      s.data()[i] += static_cast<float>(g > 0 ? h : (g < 0 ? -h : 0.0));
+      project(i);
+    }
+  }
+  return s;
+}
+
+TEST(BallSearch, BitIdenticalToTheReferenceSearch) {
+  const nn::Network net = random_mlp(5, 3, 3);
+  const nn::Matrix x = random_states(40, 5, 4);
+  const nn::Matrix clean = net.predict(x);
+  // beta 1e-5: the noise decides only where the gradient vanishes; 0.3 and 3: often, so the
+  // exact fallback runs too.
+  for (double beta : {1e-5, 0.3, 3.0}) {
+    for (auto noise : {SgldOptions::Noise::kConstant, SgldOptions::Noise::kDecaying}) {
+      for (bool scaled : {false, true}) {
+        SgldOptions o;
+        o.steps = 7;
+        o.beta = beta;
+        o.noise = noise;
+        const BallScale scale = scaled ? BallScale{0.5f, 1.0f, 2.0f, 0.0f, 1.5f} : BallScale{};
+        const auto clip = std::make_optional(std::make_pair(-1.5f, 1.5f));
+        const BallObjective f = gaussian_mean_divergence(net, clean, {-0.5f, 0.0f, 0.3f});
+        Rng a(11), b(11);
+        const nn::Matrix ours = maximize_in_ball(x, 0.2, f, o, a, clip, scale);
+        const nn::Matrix theirs = reference_search(x, 0.2, f, o, b, clip, scale);
+        ASSERT_TRUE(ours == theirs) << "beta " << beta << " scaled " << scaled;
+        EXPECT_EQ(a.next_u64(), b.next_u64());  // the same draws were consumed
+        EXPECT_EQ(a.normal(), b.normal());      // and the same spare is pending
+      }
+    }
   }
 }
 

@@ -52,5 +52,18 @@ TEST(Rng, SplitStreamsAreDeterministicAndDistinct) {
   EXPECT_NE(Rng(5).split(0).next_u64(), Rng(6).split(0).next_u64());
 }
 
+TEST(Rng, NormalPartsAreTheSameDraws) {
+  Rng a(21), b(21);
+  for (int i = 0; i < 1001; ++i) {
+    if (i % 7 == 0) ASSERT_EQ(a.uniform(), b.uniform());
+    const Rng::NormalParts p = b.normal_parts();
+    ASSERT_GT(p.s, 0.0);
+    ASSERT_LT(p.s, 1.0);
+    const double m2 = -2.0 * std::log(p.s) / p.s;
+    ASSERT_LE(m2, 2.0 * (1.0 - p.s) / (p.s * p.s) * (1 + 1e-12));  // the bound callers use
+    ASSERT_EQ(a.normal(), p.value()) << i;
+  }
+}
+
 }  // namespace
 }  // namespace sa_rl

@@ -140,5 +140,32 @@ TEST(Network, RejectsBadShapes) {
   EXPECT_THROW(net.set_parameters(std::vector<float>(3)), std::invalid_argument);
 }
 
+// The tape-free pass computes what the tape computes: equal values, and input gradients equal
+// to float rounding (the products' summation order can differ by an ulp in chains of layers).
+TEST(InputGradient, EqualsTheTape) {
+  Rng rng(31);
+  for (Activation act : {Activation::kTanh, Activation::kRelu}) {
+    for (Activation out : {Activation::kIdentity, Activation::kTanh}) {
+      Network net = Network::mlp(7, {32, 16}, 3, act, out);
+      net.initialize_uniform(rng);
+      Matrix x(50, 7), g(50, 3);
+      for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.normal());
+      for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = static_cast<float>(rng.normal());
+      Tape<float> t;
+      Var<float> xv = t.variable(x);
+      Var<float> y = net.forward(t, xv);
+      t.backward(sum(y * t.constant(g)));
+      InputGradient<float> pass(net);
+      EXPECT_TRUE(pass.forward(x) == y.value());
+      const Matrix ours = pass.backward(g), tape = t.grad(xv);
+      EXPECT_LE((ours - tape).cwiseAbs().maxCoeff(), 1e-6f * tape.cwiseAbs().maxCoeff());
+    }
+  }
+  Network conv(1, 4, 4);
+  conv.conv2d(2, 3, 1, 0, Activation::kRelu).flatten().dense(2, Activation::kIdentity);
+  EXPECT_FALSE(InputGradient<float>::supports(conv));
+  EXPECT_THROW(InputGradient<float>{conv}, std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace sa_rl::nn

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace sa_rl {
@@ -10,23 +11,45 @@ class Rng {
  public:
   explicit Rng(uint64_t seed = 0);
 
-  uint64_t next_u64();
+  // Inline: the SGLD inner loops draw one or two per perturbed coordinate.
+  uint64_t next_u64() {
+    const uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
   // Uniform in [0, 1).
-  double uniform();
+  double uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   // Uniform integer in [0, n).
   uint64_t uniform_int(uint64_t n);
   // Standard normal (Marsaglia polar method, the spare value is kept).
   double normal();
 
+  // The same draw as normal() (same stream, same value) in two parts, value = x * m(s) with
+  // m(s) = sqrt(-2 log(s) / s) > 0 and 0 < s < 1: its sign is that of x, and m(s)^2 <=
+  // 2 (1 - s) / s^2 bounds it, so a caller that needs only a sign can skip the logarithm.
+  struct NormalParts {
+    double x, s;
+    double value() const { return x * std::sqrt(-2.0 * std::log(s) / s); }
+  };
+  NormalParts normal_parts();
+
   // An independent stream derived from this generator's seed and `stream` (e.g. one per env copy).
   Rng split(uint64_t stream) const;
 
  private:
+  static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
   uint64_t seed_;
   uint64_t s_[4];
   bool has_spare_ = false;
-  double spare_ = 0.0;
+  NormalParts spare_{0.0, 0.5};
 };
 
 }  // namespace sa_rl

@@ -114,4 +114,27 @@ class BasicNetwork {
 
 using Network = BasicNetwork<float>;
 
+// A dense network's forward pass and input gradient without a tape, for the inner loops that
+// need only d/dx (SGLD and the attacks: ten passes per minibatch). The weights are copied once;
+// the expressions are forward()'s on a tape: the same values, and input gradients equal to
+// float rounding (an ulp where a chain of products sums in another order).
+template <typename T>
+class InputGradient {
+ public:
+  // Networks of dense layers only (flatten layers of flat inputs are no-ops).
+  static bool supports(const BasicNetwork<T>& net);
+  // Throws std::invalid_argument unless supports(net).
+  explicit InputGradient(const BasicNetwork<T>& net);
+
+  // y = f(x); keeps what backward needs.
+  const MatrixT<T>& forward(const MatrixT<T>& x);
+  // d/dx of sum(output_grad .* y) at the last forward's x.
+  MatrixT<T> backward(const MatrixT<T>& output_grad) const;
+
+ private:
+  std::vector<MatrixT<T>> weights_, biases_;
+  std::vector<Activation> activations_;
+  std::vector<MatrixT<T>> pre_, post_;  // per layer, from the last forward
+};
+
 }  // namespace sa_rl::nn
