@@ -92,13 +92,17 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
         double direction = gi;  // the sign of gi + noise * N(0, 1), as if computed in full
         if (noise > 0) {
           const Rng::NormalParts n = rng.normal_parts();
-          // Same signs (or a zero term): the sum has that sign. Opposed: the noise term is
-          // bounded without the logarithm (m^2 <= 2 (1 - s) / s^2) and computed only when it
-          // could reach half of |gi|, which is rare. Branch-free but for that case.
+          // Same signs (or a zero term): the sum has that sign. Opposed: the noise term's size
+          // is bracketed without the logarithm, 2 (1 - s) / s <= m^2 <= 2 (1 - s) / s^2, and
+          // computed only when neither term is sure to be over twice the other (rare).
+          // Branch-free but for that case.
           const bool opposed = (gi > 0 && n.x < 0) || (gi < 0 && n.x > 0);
-          const double bound_sq = noise * noise * n.x * n.x * 2.0 * (1.0 - n.s) / (n.s * n.s);
-          direction = gi == 0 ? n.x : gi;
-          if (opposed && !(4.0 * bound_sq < gi * gi)) direction = gi + noise * n.value();
+          const double low_sq = noise * noise * n.x * n.x * 2.0 * (1.0 - n.s) / n.s;
+          const double high_sq = low_sq / n.s;
+          const bool noise_wins = low_sq > 4.0 * gi * gi;
+          direction = gi == 0 || (opposed && noise_wins) ? n.x : gi;
+          if (opposed && !noise_wins && !(4.0 * high_sq < gi * gi))
+            direction = gi + noise * n.value();
         }
         float& v = s.data()[i];
         v += static_cast<float>(direction > 0 ? h : (direction < 0 ? -h : 0.0));
@@ -138,8 +142,8 @@ BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mea
   for (int j = 0; j < mean.output_size(); ++j)
     inv_var(0, j) = std::exp(-2.0f * log_std[static_cast<size_t>(j)]);
   if (nn::InputGradient<float>::supports(mean)) {
-    // Without a tape (the SGLD regularizer's inner loop; the tape's values, gradients to an ulp): the
-    // gradient of sum_j inv_var_j (mu_j - clean_j)^2 is 2 (inv_var .* d), d = mu - clean.
+    // Without a tape (the SGLD regularizer's inner loop; the tape's values, gradients to an ulp):
+    // the gradient of sum_j inv_var_j (mu_j - clean_j)^2 is 2 (inv_var .* d), d = mu - clean.
     auto pass = std::make_shared<nn::InputGradient<float>>(mean);
     return [pass, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
       if (s.rows() != clean_mean.rows())
