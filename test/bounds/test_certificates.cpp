@@ -90,6 +90,16 @@ TEST(Certificates, ActionChangeBoundsAreSound) {
       ASSERT_LE(d.row(i).maxCoeff(), c.linf(i) + 1e-5);
     }
   }
+  // alpha-CROWN's action-change bounds (tanh head bounded before it) are sound and no looser.
+  const ActionChangeBounds crown =
+      certify_action_change(actor, x, linf_box<float>(x, eps), Method::kCrown);
+  const ActionChangeBounds alpha =
+      certify_action_change(actor, x, linf_box<float>(x, eps), Method::kAlphaCrown);
+  for (int i = 0; i < x.rows(); ++i) EXPECT_LE(alpha.l2(i), crown.l2(i) + 1e-6);
+  for (int s = 0; s < 300; ++s) {
+    const Matrix d = (actor.predict(perturb(x, eps, rng)) - clean).cwiseAbs();
+    for (int i = 0; i < x.rows(); ++i) ASSERT_LE(d.row(i).norm(), alpha.l2(i) + 1e-5);
+  }
   for (int i = 0; i < x.rows(); ++i) {
     EXPECT_LE(c.linf(i), c.l2(i) + 1e-12);
     EXPECT_LE(c.l2(i), c.l1(i) + 1e-12);
@@ -126,6 +136,27 @@ TEST(Certificates, CertifiedActionsNeverChange) {
       certify_greedy_actions(q, x, linf_box<float>(x, 0.3f), Method::kCrown);
   EXPECT_GE(small.rate, large.rate);
   EXPECT_LT(large.rate, 1.0);  // the test has states that are not certified
+  // alpha-CROWN through the per-sample specification: every CROWN-certified state stays
+  // certified, margins never worse, and what it certifies never changes under sampling.
+  for (float eps : {0.05f, 0.3f}) {
+    const ActionCertification crown =
+        certify_greedy_actions(q, x, linf_box<float>(x, eps), Method::kCrown);
+    const ActionCertification alpha =
+        certify_greedy_actions(q, x, linf_box<float>(x, eps), Method::kAlphaCrown);
+    for (int i = 0; i < x.rows(); ++i) {
+      EXPECT_LE(alpha.worst_margin(i), crown.worst_margin(i) + 1e-6);
+      if (crown.certified[i]) EXPECT_TRUE(alpha.certified[i]);
+    }
+    for (int s = 0; s < 100; ++s) {
+      const Matrix qp = q.predict(perturb(x, eps, rng));
+      for (int i = 0; i < x.rows(); ++i) {
+        if (!alpha.certified[i]) continue;
+        Eigen::Index best;
+        qp.row(i).maxCoeff(&best);
+        ASSERT_EQ(best, alpha.greedy[i]) << "an alpha-crown certified action changed";
+      }
+    }
+  }
 }
 
 // The DQN certificate as the certifier computes it on MinAtar: a conv Q network, IBP, the box
