@@ -16,7 +16,7 @@
   <arg name="out" doc="output directory of summary.json"/>
   <arg name="certificate_eps" default="-1" doc="eps of the KL certificate in the summary; negative: eps if > 0, else 0.075"/>
   <arg name="required" default="true" doc="end the whole launch when the evaluator is done (false: only the evaluator exits, as the rostest needs)"/>
-  <arg name="certificate_method" default="crown" doc="bound propagation of the certificate: ibp, crown or crown-ibp"/>
+  <arg name="certificate_method" default="crown" doc="bound propagation of the certificate: ibp, crown-ibp, crown or alpha-crown (20 iterations)"/>
   <arg name="state_stats" default="" doc="DDPG: a YAML with state_std (and action_std) as state_stats writes; eps is then in units of the state std; empty: the checkpoint's eps_scale"/>
 
   <!-- Private by default: every node binds loopback unless ROS_IP or ROS_HOSTNAME say otherwise. -->
