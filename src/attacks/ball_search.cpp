@@ -142,7 +142,7 @@ BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mea
   for (int j = 0; j < mean.output_size(); ++j)
     inv_var(0, j) = std::exp(-2.0f * log_std[static_cast<size_t>(j)]);
   if (nn::InputGradient<float>::supports(mean)) {
-    // Without a tape (the SGLD regularizer's inner loop; the tape's values, gradients to an ulp):
+    // Without a tape (the SGLD regularizer's inner loop; bit-identical to the tape):
     // the gradient of sum_j inv_var_j (mu_j - clean_j)^2 is 2 (inv_var .* d), d = mu - clean.
     auto pass = std::make_shared<nn::InputGradient<float>>(mean);
     return [pass, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {

@@ -313,6 +313,17 @@ const MatrixT<T>& InputGradient<T>::forward(const MatrixT<T>& x) {
   return post_.back();
 }
 
+namespace {
+
+// Tape::accumulate assigns products through Eigen::MatrixBase, which evaluates them coefficient
+// by coefficient rather than by GEMM: assigning the same way keeps the sums in the tape's order.
+template <typename T, typename Derived>
+void assign_as_the_tape(MatrixT<T>& dst, const Eigen::MatrixBase<Derived>& value) {
+  dst = value;
+}
+
+}  // namespace
+
 template <typename T>
 MatrixT<T> InputGradient<T>::backward(const MatrixT<T>& output_grad) const {
   MatrixT<T> g = output_grad;
@@ -327,7 +338,8 @@ MatrixT<T> InputGradient<T>::backward(const MatrixT<T>& output_grad) const {
       case Activation::kIdentity:
         break;
     }
-    MatrixT<T> next = g * weights_[i];  // linear()'s input gradient
+    MatrixT<T> next;
+    assign_as_the_tape(next, g * weights_[i]);  // linear()'s input gradient
     g = std::move(next);
   }
   return g;

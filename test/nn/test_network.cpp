@@ -140,15 +140,15 @@ TEST(Network, RejectsBadShapes) {
   EXPECT_THROW(net.set_parameters(std::vector<float>(3)), std::invalid_argument);
 }
 
-// The tape-free pass computes what the tape computes: equal values, and input gradients equal
-// to float rounding (the products' summation order can differ by an ulp in chains of layers).
-TEST(InputGradient, EqualsTheTape) {
+// The tape-free pass is the tape's arithmetic: equal values and input gradients, bit for bit
+// (products assigned as Tape::accumulate assigns them; by GEMM they differ by an ulp).
+TEST(InputGradient, EqualsTheTapeExactly) {
   Rng rng(31);
   for (Activation act : {Activation::kTanh, Activation::kRelu}) {
     for (Activation out : {Activation::kIdentity, Activation::kTanh}) {
-      Network net = Network::mlp(7, {32, 16}, 3, act, out);
+      Network net = Network::mlp(11, {64, 64}, 3, act, out);
       net.initialize_uniform(rng);
-      Matrix x(50, 7), g(50, 3);
+      Matrix x(64, 11), g(64, 3);
       for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.normal());
       for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = static_cast<float>(rng.normal());
       Tape<float> t;
@@ -157,8 +157,7 @@ TEST(InputGradient, EqualsTheTape) {
       t.backward(sum(y * t.constant(g)));
       InputGradient<float> pass(net);
       EXPECT_TRUE(pass.forward(x) == y.value());
-      const Matrix ours = pass.backward(g), tape = t.grad(xv);
-      EXPECT_LE((ours - tape).cwiseAbs().maxCoeff(), 1e-6f * tape.cwiseAbs().maxCoeff());
+      EXPECT_TRUE(pass.backward(g) == t.grad(xv));
     }
   }
   Network conv(1, 4, 4);

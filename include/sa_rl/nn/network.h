@@ -116,8 +116,8 @@ using Network = BasicNetwork<float>;
 
 // A dense network's forward pass and input gradient without a tape, for the inner loops that
 // need only d/dx (SGLD and the attacks: ten passes per minibatch). The weights are copied once;
-// the expressions are forward()'s on a tape: the same values, and input gradients equal to
-// float rounding (an ulp where a chain of products sums in another order).
+// the arithmetic is forward()'s on a tape (the same Eigen expressions, evaluated the same way), so
+// the values and gradients are identical to the tape's.
 template <typename T>
 class InputGradient {
  public:
