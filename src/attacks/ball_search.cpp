@@ -34,52 +34,56 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
   if (eps == 0 || options.steps == 0) return s;
   const double step = options.step_size > 0 ? options.step_size : eps / options.steps;
   const Eigen::Index dim = center.cols();
-  // Radius and step of entry i (row-major: column i % dim).
-  auto unit = [&](Eigen::Index i) { return scale.empty() ? 1.0 : double(scale[i % dim]); };
-  auto project = [&](Eigen::Index i) {
-    const float r = static_cast<float>(eps * unit(i));
+  // Per dimension: the scale, step and radius.
+  auto unit = [&](Eigen::Index j) { return scale.empty() ? 1.0 : double(scale[j]); };
+  std::vector<double> h_of(static_cast<size_t>(dim)), noise_of(static_cast<size_t>(dim));
+  std::vector<float> radius_of(static_cast<size_t>(dim));
+  for (Eigen::Index j = 0; j < dim; ++j) {
+    h_of[static_cast<size_t>(j)] = step * unit(j);
+    radius_of[static_cast<size_t>(j)] = static_cast<float>(eps * unit(j));
+  }
+  // Entry i of the row-major states, in dimension j.
+  auto project = [&](Eigen::Index i, Eigen::Index j) {
+    const float r = radius_of[static_cast<size_t>(j)];
     const float c = center.data()[i];
     float& v = s.data()[i];
     v = std::min(std::max(v, c - r), c + r);
     if (clip) v = std::min(std::max(v, clip->first), clip->second);
   };
   if (options.start != SgldOptions::Start::kCenter) {
-    for (Eigen::Index i = 0; i < s.size(); ++i) {
-      const double h = step * unit(i), r = eps * unit(i);
-      double offset = 0;
-      switch (options.start) {
-        case SgldOptions::Start::kUniformStep:
-          offset = rng.uniform(-h, h);
-          break;
-        case SgldOptions::Start::kSignStep:
-          offset = rng.normal() > 0 ? h : -h;
-          break;
-        case SgldOptions::Start::kUniformBall:
-          offset = rng.uniform(-r, r);
-          break;
-        case SgldOptions::Start::kCenter:
-          break;
+    for (Eigen::Index row = 0, i = 0; row < s.rows(); ++row) {
+      for (Eigen::Index j = 0; j < dim; ++j, ++i) {
+        const double h = h_of[static_cast<size_t>(j)], r = eps * unit(j);
+        double offset = 0;
+        switch (options.start) {
+          case SgldOptions::Start::kUniformStep:
+            offset = rng.uniform(-h, h);
+            break;
+          case SgldOptions::Start::kSignStep:
+            offset = rng.normal() > 0 ? h : -h;
+            break;
+          case SgldOptions::Start::kUniformBall:
+            offset = rng.uniform(-r, r);
+            break;
+          case SgldOptions::Start::kCenter:
+            break;
+        }
+        s.data()[i] += static_cast<float>(offset);
+        project(i, j);
       }
-      s.data()[i] += static_cast<float>(offset);
-      project(i);
     }
   }
-  // Per dimension: the step and the noise scale (as in the per-entry formula, computed once).
-  std::vector<double> h_of(static_cast<size_t>(dim)), noise_of(static_cast<size_t>(dim));
-  std::vector<float> radius_of(static_cast<size_t>(dim));
-  for (Eigen::Index j = 0; j < dim; ++j)
-    radius_of[static_cast<size_t>(j)] = static_cast<float>(eps * unit(j));
   Matrix grad(s.rows(), s.cols());
   for (int k = 0; k < options.steps; ++k) {
+    // The noise scale of step k, per dimension.
     for (Eigen::Index j = 0; j < dim; ++j) {
-      const double h = step * unit(j);
+      const double h = h_of[static_cast<size_t>(j)];
       double noise = 0;
       if (options.beta > 0 && h > 0) {
         noise = options.noise == SgldOptions::Noise::kConstant
                     ? std::sqrt(2.0 / h) * options.beta
                     : std::sqrt(2.0 * h) * options.beta / (k + 2);
       }
-      h_of[static_cast<size_t>(j)] = h;
       noise_of[static_cast<size_t>(j)] = noise;
     }
     grad.setZero();
@@ -104,11 +108,8 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
           if (opposed && !noise_wins && !(4.0 * high_sq < gi * gi))
             direction = gi + noise * n.value();
         }
-        float& v = s.data()[i];
-        v += static_cast<float>(direction > 0 ? h : (direction < 0 ? -h : 0.0));
-        v = std::min(std::max(v, center.data()[i] - radius_of[static_cast<size_t>(j)]),
-                     center.data()[i] + radius_of[static_cast<size_t>(j)]);
-        if (clip) v = std::min(std::max(v, clip->first), clip->second);
+        s.data()[i] += static_cast<float>(direction > 0 ? h : (direction < 0 ? -h : 0.0));
+        project(i, j);
       }
     }
   }

@@ -924,6 +924,20 @@ OutputBounds<T> in_chunks(Tape<T>& tape, const InputBox<T>& box, const Specifica
   return {tape.constant(std::move(lower)), tape.constant(std::move(upper))};
 }
 
+// alpha-CROWN in chunks (it records its own tapes per iteration), the result as constants on
+// `tape`.
+template <typename T>
+OutputBounds<T> alpha_crown_in_chunks(Tape<T>& tape, const BasicNetwork<T>& net,
+                                      const InputBox<T>& box, const Specification<T>* spec,
+                                      const AlphaCrownOptions& options, bool head_as_identity) {
+  Tape<T> untaped(false);
+  const OutputBounds<T> b = in_chunks(
+      untaped, box, spec, [&](Tape<T>& t, const InputBox<T>& part, const Specification<T>* s) {
+        return alpha_crown(t, net, part, s, options, head_as_identity);
+      });
+  return {tape.constant(b.lower.value()), tape.constant(b.upper.value())};
+}
+
 // beta * IBP + (1 - beta) * inner; IBP's intermediate bounds are shared with CROWN-IBP.
 template <typename T>
 OutputBounds<T> mix(Propagator<T>& p, T beta, Method inner, const Specification<T>* spec) {
@@ -944,12 +958,7 @@ OutputBounds<T> compute_bounds(Tape<T>& tape, const BasicNetwork<T>& net, const 
   if (method == Method::kAlphaCrown) {
     if (grad != nullptr)
       throw std::invalid_argument("bounds: alpha-crown has no parameter gradients");
-    Tape<T> untaped(false);
-    const OutputBounds<T> b = in_chunks(
-        untaped, box, spec, [&](Tape<T>& t, const InputBox<T>& part, const Specification<T>* s) {
-          return alpha_crown(t, net, part, s, alpha, false);
-        });
-    return {tape.constant(b.lower.value()), tape.constant(b.upper.value())};
+    return alpha_crown_in_chunks(tape, net, box, spec, alpha, false);
   }
   return in_chunks(tape, box, spec,
                    [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>* s) {
@@ -992,13 +1001,8 @@ OutputBounds<T> monotone_head_bounds(Tape<T>& tape, const BasicNetwork<T>& net,
     if (beta != 0 || grad != nullptr)
       throw std::invalid_argument(
           "monotone_head_bounds: alpha-crown only with beta 0 and without gradients");
-    Tape<T> untaped(false);
-    const OutputBounds<T> pre = in_chunks(
-        untaped, box, none, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>*) {
-          return alpha_crown(t, net, b, none, alpha, true);
-        });
-    return {tape.constant(nn::activate(pre.lower, head).value()),
-            tape.constant(nn::activate(pre.upper, head).value())};
+    const OutputBounds<T> pre = alpha_crown_in_chunks(tape, net, box, none, alpha, true);
+    return {nn::activate(pre.lower, head), nn::activate(pre.upper, head)};
   }
   const OutputBounds<T> pre =
       in_chunks(tape, box, none, [&](Tape<T>& t, const InputBox<T>& b, const Specification<T>*) {

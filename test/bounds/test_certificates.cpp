@@ -108,6 +108,20 @@ TEST(Certificates, ActionChangeBoundsAreSound) {
   }
 }
 
+// No sampled perturbation within eps changes a certified greedy action.
+void expect_certified_actions_hold(const Network& q, const Matrix& x, float eps,
+                                   const ActionCertification& c, Rng& rng) {
+  for (int s = 0; s < 100; ++s) {
+    const Matrix qp = q.predict(perturb(x, eps, rng));
+    for (int i = 0; i < x.rows(); ++i) {
+      if (!c.certified[i]) continue;
+      Eigen::Index best;
+      qp.row(i).maxCoeff(&best);
+      ASSERT_EQ(best, c.greedy[i]) << "a certified action changed (eps " << eps << ")";
+    }
+  }
+}
+
 TEST(Certificates, CertifiedActionsNeverChange) {
   Rng rng(4);
   Network q = Network::mlp(6, {24}, 4, Activation::kRelu, Activation::kIdentity);
@@ -120,15 +134,7 @@ TEST(Certificates, CertifiedActionsNeverChange) {
     EXPECT_GE(c.rate, 0.0);
     EXPECT_LE(c.rate, 1.0);
     if (eps == 0.0f) EXPECT_EQ(c.rate, 1.0);
-    for (int s = 0; s < 100; ++s) {
-      const Matrix qp = q.predict(perturb(x, eps, rng));
-      for (int i = 0; i < x.rows(); ++i) {
-        if (!c.certified[i]) continue;
-        Eigen::Index best;
-        qp.row(i).maxCoeff(&best);
-        ASSERT_EQ(best, c.greedy[i]) << "a certified action changed (eps " << eps << ")";
-      }
-    }
+    expect_certified_actions_hold(q, x, eps, c, rng);
   }
   const ActionCertification small =
       certify_greedy_actions(q, x, linf_box<float>(x, 0.01f), Method::kCrown);
@@ -147,15 +153,7 @@ TEST(Certificates, CertifiedActionsNeverChange) {
       EXPECT_LE(alpha.worst_margin(i), crown.worst_margin(i) + 1e-6);
       if (crown.certified[i]) EXPECT_TRUE(alpha.certified[i]);
     }
-    for (int s = 0; s < 100; ++s) {
-      const Matrix qp = q.predict(perturb(x, eps, rng));
-      for (int i = 0; i < x.rows(); ++i) {
-        if (!alpha.certified[i]) continue;
-        Eigen::Index best;
-        qp.row(i).maxCoeff(&best);
-        ASSERT_EQ(best, alpha.greedy[i]) << "an alpha-crown certified action changed";
-      }
-    }
+    expect_certified_actions_hold(q, x, eps, alpha, rng);
   }
 }
 
