@@ -84,6 +84,7 @@ add_library(sa_rl_core
   src/envs/minatar/space_invaders.cpp
   src/envs/mujoco_env.cpp
   src/envs/render_planes.cpp
+  src/envs/start_ordered_episodes.cpp
   src/envs/tasks.cpp
   src/envs/vector_env.cpp
   src/nn/distributions.cpp
@@ -211,6 +212,7 @@ if(CATKIN_ENABLE_TESTING)
       bounds/test_certificates
       envs/test_minatar
       envs/test_render_planes
+      envs/test_start_ordered_episodes
       envs/test_tasks
       envs/test_vector_env
       nn/test_tape

@@ -10,6 +10,7 @@
   <arg name="rs_mad_alpha" default="0.9" doc="RS+MAD: weight of the critic term"/>
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations)"/>
   <arg name="episodes" default="50" doc="episodes to evaluate"/>
+  <arg name="envs" default="10" doc="env copies stepped together (one batched perturb call per step of all copies); the episodes counted are the first to start, so results do not favour short episodes"/>
   <arg name="seed" default="0" doc="seed of the env resets and of the adversary"/>
   <arg name="deterministic" default="true" doc="act with the policy's mean (as the paper evaluates) instead of sampling"/>
   <arg name="bag" default="" doc="bag file of the attacked rollouts (true and perturbed observations, actions, rewards); empty: none"/>
@@ -37,7 +38,7 @@
     <param name="certificate_method" value="$(arg certificate_method)"/>
     <param name="certify_timeout" value="$(arg certify_timeout)"/>
     <param name="state_stats" value="$(arg state_stats)"/>
-    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha) state_stats:=$(arg state_stats)"/>
+    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) envs:=$(arg envs) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha) state_stats:=$(arg state_stats)"/>
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
@@ -47,11 +48,11 @@
     <arg name="rs_mad_alpha" value="$(arg rs_mad_alpha)"/>
   </include>
 
-  <!-- one env copy: episodes then come one after another, so "the first N" has no length bias -->
+  <!-- the evaluator takes the first episodes in the order they start, so several copies add no length bias -->
   <include file="$(find sa_rl)/launch/actor.launch">
     <arg name="env" value="$(arg env)"/>
-    <arg name="envs_per_actor" value="1"/>
-    <arg name="steps_per_actor" value="1000"/>
+    <arg name="envs_per_actor" value="$(arg envs)"/>
+    <arg name="steps_per_actor" value="$(eval int(envs) * 100)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="actor_id" value="0"/>
     <arg name="attack" value="$(arg attack)"/>

@@ -28,16 +28,29 @@ per eps), OUT/boxplot_eps_<eps>.png (episode returns per attack, appendix Figure
 several eps, OUT/eps_sweep.png (reward against eps per attack, appendix Figure 10).
 The default RS grid is the reference's: sarsa eps {0.02, 0.05, 0.1, 0.15, 0.2, 0.3} x lambda_RS
 {0.1, 0.3, 1, 3, 10}. Wall times: every critic's training and every evaluation is timed into
-OUT/timings.json (kept across --resume), and sweep.json's wall_seconds is their sum.
+OUT/timings.json (kept across --resume), and sweep.json's wall_seconds is their sum;
+invocation_seconds is this invocation's elapsed time.
+
+Speed: up to --jobs critic trainings and evaluations run at once (each graph on a ROS master of its
+own), and each evaluation steps --envs env copies with one batched perturb call per step of all of
+them. Episodes are counted in the order they start (the evaluator's rule), so several copies do not
+favour short episodes; every evaluation and critic is seeded by itself, so the order the steps run
+in changes no result.
 """
 import argparse
+import concurrent.futures
 import json
 import os
+import queue
 import sys
+import threading
 import time
 
-from sarl_common import package_executable, private_master, run_with_deadline, write_atomically
+from sarl_common import package_executable, private_masters, run_with_deadline, stop_group, write_atomically
 
+
+class SweepError(Exception):
+    """A step of the sweep failed; the message says which and where its log is."""
 
 
 class Sweep:
@@ -46,6 +59,10 @@ class Sweep:
         self.out = os.path.abspath(args.out)
         self.checkpoint = os.path.abspath(args.checkpoint)
         self.commands = []
+        self.lock = threading.Lock()
+        self.masters = queue.Queue()  # ROS_MASTER_URIs free for a graph (see parallel())
+        self.running = set()  # processes of the steps running now
+        self.stopping = threading.Event()
         self.timings_path = os.path.join(self.out, "timings.json")
         self.timings = {}
         self.attack_steps = {"pgd10": "10", "pgd50": "50"}  # evaluation name -> its PGD steps
@@ -60,20 +77,42 @@ class Sweep:
                 self.timings = json.load(f)
 
     def timed(self, key, seconds):
-        self.timings[key] = seconds
-        write_atomically(self.timings_path, json.dumps(self.timings, indent=1, sort_keys=True) + "\n")
+        with self.lock:
+            self.timings[key] = seconds
+            write_atomically(self.timings_path, json.dumps(self.timings, indent=1, sort_keys=True) + "\n")
 
-    def run(self, cmd, log):
-        self.commands.append(" ".join(cmd))
+    def run(self, cmd, log, needs_master=False):
+        """Runs one step; a graph gets a master of its own for the duration (graphs running side
+        by side share node names)."""
+        with self.lock:
+            self.commands.append(" ".join(cmd))
+        master = self.masters.get() if needs_master else None
+        env = dict(os.environ, ROS_MASTER_URI=master) if master else None
         start = time.time()
-        with open(log, "w") as f:
-            try:
-                rc = run_with_deadline(cmd, f, self.args.timeout)
-            except TimeoutError:
-                sys.exit(f"attack_sweep: {' '.join(cmd)} did not finish within {self.args.timeout:g} s "
-                         f"(--timeout); stopped it (log: {log})")
+        procs = []
+
+        def started(proc):
+            with self.lock:
+                self.running.add(proc)
+            procs.append(proc)
+
+        try:
+            if self.stopping.is_set():
+                raise SweepError("stopped: another step failed")
+            with open(log, "w") as f:
+                rc = run_with_deadline(cmd, f, self.args.timeout, env=env, started=started)
+        except TimeoutError:
+            raise SweepError(f"{' '.join(cmd)} did not finish within {self.args.timeout:g} s "
+                             f"(--timeout); stopped it (log: {log})") from None
+        finally:
+            with self.lock:
+                self.running.difference_update(procs)
+            if master:
+                self.masters.put(master)
+        if self.stopping.is_set():
+            raise SweepError("stopped: another step failed")
         if rc != 0:
-            sys.exit(f"attack_sweep: {' '.join(cmd)} failed (exit {rc}; log: {log})")
+            raise SweepError(f"{' '.join(cmd)} failed (exit {rc}; log: {log})")
         return time.time() - start
 
     def reusable(self, summary, attack, eps, critic):
@@ -90,6 +129,7 @@ class Sweep:
                 and abs(float(s.get("eps", -1)) - (eps if attack != "none" else 0.0)) < 1e-12
                 and s.get("episodes") == self.args.episodes and s.get("seed") == self.args.seed
                 and launched.get("rs_critic", "") == (critic or "")
+                and launched.get("envs", "1") == str(self.args.envs)
                 and launched.get("attack_steps", "10") == self.attack_steps.get(
                     os.path.basename(os.path.dirname(summary)), launched.get("attack_steps", "10")))
         # Written before steps carried their perturbed flags: not known to be really attacked.
@@ -109,19 +149,24 @@ class Sweep:
             cmd = ["roslaunch", "sa_rl", "evaluate.launch", f"checkpoint:={self.checkpoint}",
                    f"env:={self.args.env}", f"attack:={attack}", f"eps:={eps if attack != 'none' else 0.0}",
                    f"episodes:={self.args.episodes}", f"seed:={self.args.seed}", f"out:={d}",
-                   f"certificate_eps:={eps}", f"certificate_method:={self.certificate_method}"] + list(extra)
+                   f"certificate_eps:={eps}", f"certificate_method:={self.certificate_method}",
+                   f"envs:={self.args.envs}"] + list(extra)
             if self.args.state_stats:
                 cmd.append(f"state_stats:={os.path.abspath(self.args.state_stats)}")
             if self.args.bags:
                 cmd.append(f"bag:={d}.bag")
-            seconds = self.run(cmd, os.path.join(d, "evaluate.log"))
             failure = os.path.join(d, "failure.json")
+            try:
+                seconds = self.run(cmd, os.path.join(d, "evaluate.log"), needs_master=True)
+            except SweepError:
+                if not os.path.isfile(failure):
+                    raise
             if os.path.isfile(failure):
                 with open(failure) as f:
                     reason = json.load(f).get("failed", "?")
-                sys.exit(f"attack_sweep: eps {eps:g} {name} failed: {reason} ({failure})")
+                raise SweepError(f"eps {eps:g} {name} failed: {reason} ({failure})")
             if not os.path.isfile(summary):
-                sys.exit(f"attack_sweep: eps {eps:g} {name} wrote no summary.json (log: {d}/evaluate.log)")
+                raise SweepError(f"eps {eps:g} {name} wrote no summary.json (log: {d}/evaluate.log)")
             self.timed(f"eps_{eps:g}/{name}", seconds)
             print(f"attack_sweep: eps {eps:g} {name}: {seconds:.0f} s", flush=True)
         with open(summary) as f:
@@ -146,6 +191,26 @@ class Sweep:
         return path
 
 
+def parallel(sweep, body):
+    """Runs body(submit) with up to --jobs steps at once, each graph on a master of its own.
+    The first failure stops the steps still running and ends the sweep with its message."""
+    with private_masters(sweep.args.jobs) as uris:
+        for uri in uris:
+            sweep.masters.put(uri)
+        pool = concurrent.futures.ThreadPoolExecutor(sweep.args.jobs)
+        try:
+            return body(pool.submit)
+        except SweepError as e:
+            sweep.stopping.set()
+            with sweep.lock:
+                running = list(sweep.running)
+            for proc in running:
+                stop_group(proc)
+            sys.exit(f"attack_sweep: {e}")
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
 def cell(v):
     return f"{v['mean']:.1f} +- {v['std']:.1f}"
 
@@ -153,7 +218,8 @@ def cell(v):
 def write_report(sweep, args, natural, results, start, **extra):
     """sweep.json: the run's settings, every result and every command."""
     report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed, **extra,
-              "episodes": args.episodes, "policy_version": natural["policy_version"],
+              "episodes": args.episodes, "jobs": args.jobs, "envs": args.envs,
+              "policy_version": natural["policy_version"],
               "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
               "invocation_seconds": time.time() - start, "results": results,
               "commands": sweep.commands,
@@ -180,16 +246,27 @@ def brief(s):
 
 def dqn_sweep(sweep, args, start):
     """Natural, random, PGD-10, PGD-50 and the certified rate per eps (Table 3's shape)."""
+    def submit_all(submit):
+        # Natural at every eps: its certificate is the certified action rate at that eps on the
+        # states of unattacked episodes, as the reference certifies (same seed, same episodes).
+        futures = {}
+        for eps in args.eps:
+            futures[eps, "natural"] = submit(sweep.evaluate, eps, "none", "natural")
+            futures[eps, "random"] = submit(sweep.evaluate, eps, "random", "random")
+            for steps in (10, 50):
+                futures[eps, f"pgd{steps}"] = submit(sweep.evaluate, eps, "pgd", f"pgd{steps}",
+                                                     [f"attack_steps:={steps}"])
+        return {k: f.result() for k, f in futures.items()}
+
+    done = parallel(sweep, submit_all)
     results = {}
     natural = None
     for eps in args.eps:
-        # Natural at every eps: its certificate is the certified action rate at that eps on the
-        # states of unattacked episodes, as the reference certifies (same seed, same episodes).
-        here = sweep.evaluate(eps, "none", "natural")
+        here = done[eps, "natural"]
         natural = natural or here
-        r = {"natural": brief(here), "random": brief(sweep.evaluate(eps, "random", "random"))}
+        r = {"natural": brief(here), "random": brief(done[eps, "random"])}
         for steps in (10, 50):
-            r[f"pgd{steps}"] = brief(sweep.evaluate(eps, "pgd", f"pgd{steps}", [f"attack_steps:={steps}"]))
+            r[f"pgd{steps}"] = brief(done[eps, f"pgd{steps}"])
         attacks = {k: r[k] for k in ("random", "pgd10", "pgd50")}
         best = min(attacks, key=lambda k: attacks[k]["mean"])
         r["best_attack"] = {"attack": best, "mean": attacks[best]["mean"]}
@@ -214,7 +291,9 @@ def dqn_sweep(sweep, args, start):
     if len(results) > 1:
         lines += ["", "Smallest eps at which PGD-10 costs >= 80% of the natural reward: "
                   + (f"{chosen:g}" if chosen is not None else "none of the eps swept")]
-    lines += ["", f"Wall time {report['wall_seconds']:.0f} s (evaluations, over all --resume invocations)."]
+    lines += ["", f"Elapsed {report['invocation_seconds']:.0f} s ({args.jobs} at once, {args.envs} env copies per "
+              f"evaluation); the evaluations' wall times sum to {report['wall_seconds']:.0f} s over all --resume "
+              f"invocations."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
     if len(results) > 1:
@@ -256,6 +335,12 @@ def main():
     ap.add_argument("--bags", action="store_true", help="record each evaluation's bag")
     ap.add_argument("--resume", action="store_true",
                     help="reuse critics and the evaluations whose summary has the same parameters")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="critic trainings and evaluations run at once, each graph on a ROS master of "
+                    "its own (default: the cores here)")
+    ap.add_argument("--envs", type=int, default=10,
+                    help="env copies per evaluation, one batched perturb call per step of all of them; "
+                    "episodes are counted in the order they start (evaluate.launch envs:=)")
     ap.add_argument("--timeout", type=float, default=3600,
                     help="seconds one evaluation or critic training may take before it is stopped")
     args = ap.parse_args()
@@ -280,49 +365,67 @@ def main():
         ap.error("--rs-sample-size and --rs-updates must be >= 1, --rs-lr in (0, 1)")
     if args.rs_iterations < 1:
         ap.error(f"--rs-iterations {args.rs_iterations}: must be >= 1")
+    if args.jobs < 1 or args.envs < 1:
+        ap.error(f"--jobs {args.jobs} / --envs {args.envs}: must be >= 1")
     if not args.timeout > 0:
         ap.error(f"--timeout {args.timeout:g}: must be > 0")
     sweep = Sweep(args)
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
     if sweep.q_policy:
-        with private_master():
-            dqn_sweep(sweep, args, start)
+        dqn_sweep(sweep, args, start)
         return
-    with private_master():
-        critics = [((se, lam), sweep.train_critic(se, lam)) for se in args.sarsa_eps for lam in args.sarsa_lambda]
-        results = {}
-        natural = None
+    grid = [(se, lam) for se in args.sarsa_eps for lam in args.sarsa_lambda]
+
+    def submit_all(submit):
+        # Critics first (the longest steps), the attacks that need none beside them; each RS
+        # evaluation as soon as its critic is there; RS+MAD once the best critic is known.
+        critic_futures = {submit(sweep.train_critic, se, lam): (se, lam) for se, lam in grid}
+        futures = {("natural",): submit(sweep.evaluate, args.eps[0], "none", "natural")}
         for eps in args.eps:
-            r = {}
-            natural = natural or sweep.evaluate(eps, "none", "natural")
-            r["natural"] = natural
             for attack in ("random", "critic", "mad"):
-                r[attack] = sweep.evaluate(eps, attack, attack)
-            rs_grid = []
-            for (se, lam), path in critics:
-                s = sweep.evaluate(eps, "rs", f"rs_eps{se:g}_lambda{lam:g}", critic=path)
-                rs_grid.append({"sarsa_eps": se, "lambda": lam, "critic": path, **brief(s)})
-            best_rs = min(rs_grid, key=lambda g: g["mean"])
-            r["rs"] = best_rs
-            mad_grid = []
+                futures[eps, attack] = submit(sweep.evaluate, eps, attack, attack)
+        critics = {}
+        for f in concurrent.futures.as_completed(critic_futures):
+            se, lam = critic_futures[f]
+            critics[se, lam] = path = f.result()
+            for eps in args.eps:
+                futures[eps, "rs", se, lam] = submit(sweep.evaluate, eps, "rs", f"rs_eps{se:g}_lambda{lam:g}",
+                                                     critic=path)
+        rs_grids = {}
+        for eps in args.eps:
+            rs_grids[eps] = [{"sarsa_eps": se, "lambda": lam, "critic": critics[se, lam],
+                              **brief(futures[eps, "rs", se, lam].result())} for se, lam in grid]
+            best_rs = min(rs_grids[eps], key=lambda g: g["mean"])
             for alpha in args.rs_mad_alpha:
                 # Named by its critic too, so --resume never reuses one made with another critic.
-                s = sweep.evaluate(eps, "rs_mad", f"rs_mad_alpha{alpha:g}_eps{best_rs['sarsa_eps']:g}"
-                                   f"_lambda{best_rs['lambda']:g}",
-                                   [f"rs_mad_alpha:={alpha}"], critic=best_rs["critic"])
-                mad_grid.append({"alpha": alpha, **brief(s)})
-            r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
-            attacks = {k: r[k] for k in ("random", "critic", "mad", "rs", "rs_mad")}
-            best = min(attacks, key=lambda k: attacks[k]["mean"])
-            results[f"{eps:g}"] = {
-                "natural": brief(r["natural"]),
-                **{k: (v if k in ("rs", "rs_mad") else brief(v)) for k, v in attacks.items()},
-                "rs_grid": rs_grid,
-                "rs_mad_grid": mad_grid,
-                "best_attack": {"attack": best, "mean": attacks[best]["mean"]},
-                "certificate": natural.get("certificate"),
-            }
+                futures[eps, "rs_mad", alpha] = submit(
+                    sweep.evaluate, eps, "rs_mad",
+                    f"rs_mad_alpha{alpha:g}_eps{best_rs['sarsa_eps']:g}_lambda{best_rs['lambda']:g}",
+                    [f"rs_mad_alpha:={alpha}"], critic=best_rs["critic"])
+        return {k: f.result() for k, f in futures.items()}, rs_grids
+
+    done, rs_grids = parallel(sweep, submit_all)
+    results = {}
+    natural = done["natural",]
+    for eps in args.eps:
+        r = {"natural": natural}
+        for attack in ("random", "critic", "mad"):
+            r[attack] = done[eps, attack]
+        rs_grid = rs_grids[eps]
+        r["rs"] = min(rs_grid, key=lambda g: g["mean"])
+        mad_grid = [{"alpha": alpha, **brief(done[eps, "rs_mad", alpha])} for alpha in args.rs_mad_alpha]
+        r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
+        attacks = {k: r[k] for k in ("random", "critic", "mad", "rs", "rs_mad")}
+        best = min(attacks, key=lambda k: attacks[k]["mean"])
+        results[f"{eps:g}"] = {
+            "natural": brief(r["natural"]),
+            **{k: (v if k in ("rs", "rs_mad") else brief(v)) for k, v in attacks.items()},
+            "rs_grid": rs_grid,
+            "rs_mad_grid": mad_grid,
+            "best_attack": {"attack": best, "mean": attacks[best]["mean"]},
+            "certificate": natural.get("certificate"),
+        }
 
     report = write_report(sweep, args, natural, results, start,
                           state_stats=os.path.abspath(args.state_stats) if args.state_stats else None)
@@ -339,8 +442,9 @@ def main():
                      f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
     lines += ["", f"RS: the lowest over {len(args.sarsa_eps) * len(args.sarsa_lambda)} critics (sarsa eps "
               f"{args.sarsa_eps}, lambda {args.sarsa_lambda}); RS+MAD: alpha {args.rs_mad_alpha}, with the best "
-              f"RS critic. Wall time {report['wall_seconds']:.0f} s (critics and evaluations, over all "
-              f"--resume invocations)."]
+              f"RS critic. Elapsed {report['invocation_seconds']:.0f} s ({args.jobs} at once, {args.envs} env "
+              f"copies per evaluation); the critics' and evaluations' wall times sum to "
+              f"{report['wall_seconds']:.0f} s over all --resume invocations."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -26,19 +26,30 @@ def loopback_unless_set(env=os.environ):
         env["ROS_HOSTNAME"] = "localhost"
 
 
-def run_with_deadline(cmd, out, seconds):
-    """Runs `cmd` (output to the file `out`) in its own process group; returns its exit code,
-    or stops the whole group (SIGINT, then SIGKILL) and raises TimeoutError after `seconds`."""
-    proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+def stop_group(proc):
+    """Stops `proc`'s process group: SIGINT (roslaunch shuts its nodes down on it), then SIGKILL."""
     try:
-        return proc.wait(timeout=seconds)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGINT)  # roslaunch shuts its nodes down on SIGINT
+        os.killpg(proc.pid, signal.SIGINT)
         try:
             proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+    except ProcessLookupError:
+        pass
+
+
+def run_with_deadline(cmd, out, seconds, env=None, started=None):
+    """Runs `cmd` (output to the file `out`, environment `env` or ours) in its own process group;
+    returns its exit code, or stops the whole group and raises TimeoutError after `seconds`.
+    `started(proc)`, if given, is called with the running process (to stop it from elsewhere)."""
+    proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+    if started:
+        started(proc)
+    try:
+        return proc.wait(timeout=seconds)
+    except subprocess.TimeoutExpired:
+        stop_group(proc)
         raise TimeoutError(f"{cmd[0]} did not finish within {seconds:g} s")
 
 
@@ -56,27 +67,47 @@ def package_executable(name):
     raise FileNotFoundError(f"{name}: not found in the sourced workspace (run through ./sarl run)")
 
 
+def free_ports(count):
+    """`count` distinct TCP ports nothing listens on now: for ROS masters of our own."""
+    sockets = [socket.socket() for _ in range(count)]
+    try:
+        for s in sockets:
+            s.bind(("127.0.0.1", 0))  # all bound at once, so no two are the same
+        return [s.getsockname()[1] for s in sockets]
+    finally:
+        for s in sockets:
+            s.close()
+
+
 def free_port():
     """A TCP port nothing listens on now: for a ROS master of our own."""
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
+    return free_ports(1)[0]
+
+
+@contextlib.contextmanager
+def private_masters(count):
+    """`count` ROS masters of our own on free ports for the duration; yields their
+    ROS_MASTER_URIs. They never talk to, or disturb, a roscore already running, nor each other:
+    graphs launched against different ones can run side by side with the same node names."""
+    loopback_unless_set()
+    masters, uris = [], []
+    try:
+        for port in free_ports(count):
+            masters.append(subprocess.Popen(["rosmaster", "--core", "-p", str(port)],
+                                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            uris.append(f"http://localhost:{port}")
+        time.sleep(1.0)
+        yield uris
+    finally:
+        for master in masters:
+            master.terminate()
+        for master in masters:
+            master.wait()
 
 
 @contextlib.contextmanager
 def private_master():
-    """A ROS master of our own on a free port for the duration (ROS_MASTER_URI points at it):
-    never talks to, or disturbs, a roscore already running."""
-    port = free_port()
-    loopback_unless_set()
-    os.environ["ROS_MASTER_URI"] = f"http://localhost:{port}"
-    master = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    try:
-        time.sleep(1.0)
-        yield port
-    finally:
-        master.terminate()
-        master.wait()
+    """One private master for the duration, with ROS_MASTER_URI pointing at it."""
+    with private_masters(1) as uris:
+        os.environ["ROS_MASTER_URI"] = uris[0]
+        yield int(uris[0].rsplit(":", 1)[1])

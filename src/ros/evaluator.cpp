@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "sa_rl/Certify.h"
 #include "sa_rl/PolicyParams.h"
@@ -204,7 +205,7 @@ void EvaluatorNode::fail(const std::string& why) {
                                   {"eps", eps_},
                                   {"seed", seed_},
                                   {"episodes_wanted", episodes_wanted_},
-                                  {"episodes_done", returns_.size()},
+                                  {"episodes_done", order_ ? order_->finished() : 0},
                                   {"env_steps", env_steps_},
                                   {"perturbed_steps", perturbed_steps_},
                                   {"perturb_failures", unperturbed_steps_},
@@ -237,6 +238,38 @@ void EvaluatorNode::take_rollout(const Rollout& msg) {
                                              std::to_string(policy_.version));
     return;
   }
+  // Episodes are counted in the order they start, so the stream must be whole from its start:
+  // one actor process, every chunk in sequence from 0, one copy count.
+  size_t ended_steps = 0;
+  for (size_t r = 0; r < chunk.terminated.size(); ++r)
+    ended_steps += chunk.terminated[r] != 0 || chunk.truncated[r] != 0 ? 1 : 0;
+  if (ended_steps != chunk.finished.size()) {
+    rejections_.reject("rollout.episodes",
+                       std::to_string(ended_steps) + " steps end an episode but the chunk lists " +
+                           std::to_string(chunk.finished.size()) + " finished episodes");
+    return;
+  }
+  if (!order_) {
+    if (msg.sequence != 0) {
+      fail("the first rollout is chunk " + std::to_string(msg.sequence) + " of actor " +
+           std::to_string(msg.actor_id) + ": its episodes' starts are unknown");
+      return;
+    }
+    stream_actor_ = msg.actor_id;
+    stream_epoch_ = msg.actor_epoch;
+    order_.emplace(chunk.envs, episodes_wanted_);
+  } else if (msg.actor_id != stream_actor_ || msg.actor_epoch != stream_epoch_ ||
+             msg.sequence != next_sequence_ || chunk.envs != order_copies_) {
+    fail("rollout chunk " + std::to_string(msg.sequence) + " of actor " +
+         std::to_string(msg.actor_id) + " (epoch " + std::to_string(msg.actor_epoch) + ", " +
+         std::to_string(chunk.envs) + " copies) does not follow chunk " +
+         std::to_string(next_sequence_ - 1) + " of actor " + std::to_string(stream_actor_) +
+         " (epoch " + std::to_string(stream_epoch_) + ", " + std::to_string(order_copies_) +
+         " copies): a lost chunk or a second actor");
+    return;
+  }
+  order_copies_ = chunk.envs;
+  next_sequence_ = msg.sequence + 1;
   last_rollout_ = std::chrono::steady_clock::now();
   // Under attack, a step counts only if the adversary answered for it.
   if (attack_ != "none") {
@@ -273,14 +306,25 @@ void EvaluatorNode::take_rollout(const Rollout& msg) {
       if (j < static_cast<uint64_t>(num_states_)) sample_[j].assign(row, row + clean.cols());
     }
   }
-  for (size_t e = 0; e < msg.episode_returns.size(); ++e) {
-    if (static_cast<int>(returns_.size()) >= episodes_wanted_) break;
-    returns_.push_back(msg.episode_returns[e]);
-    lengths_.push_back(msg.episode_lengths[e]);
-    ROS_INFO("evaluator: episode %zu/%d: return %.2f, length %u", returns_.size(), episodes_wanted_,
-             returns_.back(), lengths_.back());
+  // Episodes end where a copy's step is terminated or truncated; the chunk lists them in that
+  // (step, copy) order.
+  size_t next_finished = 0;
+  for (size_t r = 0; r < chunk.terminated.size(); ++r) {
+    const int copy = static_cast<int>(r % static_cast<size_t>(chunk.envs));
+    const bool ended = chunk.terminated[r] != 0 || chunk.truncated[r] != 0;
+    envs::FinishedEpisode e;
+    if (ended) {
+      e = chunk.finished[next_finished++];
+      ROS_INFO("evaluator: episode %d finished (copy %d): return %.2f, length %d",
+               order_->finished() + 1, copy, e.episode_return, e.length);
+    }
+    order_->step(copy, ended, e);
   }
-  if (static_cast<int>(returns_.size()) >= episodes_wanted_) {
+  if (order_->complete()) {
+    for (const envs::FinishedEpisode& e : order_->episodes()) {
+      returns_.push_back(e.episode_return);
+      lengths_.push_back(static_cast<uint32_t>(e.length));
+    }
     done_ = true;
     finish();
   }
@@ -314,6 +358,8 @@ void EvaluatorNode::finish() {
       {"min", *std::min_element(returns_.begin(), returns_.end())},
       {"max", *std::max_element(returns_.begin(), returns_.end())},
       {"env_steps", env_steps_},
+      {"env_copies", order_copies_},
+      {"episodes_finished", order_->finished()},
       {"perturbed_steps", perturbed_steps_},
       {"perturb_failures", unperturbed_steps_},
       {"wall_seconds", seconds},
@@ -368,12 +414,28 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
   srv.request.observation_size = static_cast<uint32_t>(sample_.front().size());
   for (const auto& s : sample_)
     srv.request.observations.insert(srv.request.observations.end(), s.begin(), s.end());
-  if (!certify_client_->call(srv, certify_timeout_, error)) return nullptr;
-  if (!srv.response.ok) {
-    *error = "the certifier refused: " + srv.response.error;
-    return nullptr;
+  // A short evaluation can end before the certifier has the latched policy: it refuses with
+  // "no policy received yet" until then, so ask again within the deadline.
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(certify_timeout_);
+  while (true) {
+    const double left =
+        std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+    if (!certify_client_->call(srv, std::max(left, 0.1), error)) return nullptr;
+    if (srv.response.ok) break;
+    if (srv.response.error.rfind("no policy received yet", 0) != 0 ||
+        std::chrono::steady_clock::now() + std::chrono::milliseconds(200) > deadline) {
+      *error = "the certifier refused: " + srv.response.error;
+      return nullptr;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   const Certificate& c = srv.response.certificate;
+  if (c.policy_version != policy_.version) {
+    *error = "the certifier certified policy version " + std::to_string(c.policy_version) +
+             ", not the evaluated " + std::to_string(policy_.version);
+    return nullptr;
+  }
   if (bag_) bag_->write("/certificate", ros::Time::now(), c);
   nlohmann::json j = {{"kind", c.kind},         {"method", c.method},
                       {"eps", c.eps},           {"num_states", c.num_states},
@@ -392,7 +454,7 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
 void EvaluatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   rejections_.report(status, "some rollouts were rejected");
   std::lock_guard<std::mutex> lock(mutex_);
-  status.add("episodes", returns_.size());
+  status.add("episodes_finished", order_ ? order_->finished() : 0);
   status.add("episodes_wanted", episodes_wanted_);
   status.add("env_steps", env_steps_);
   status.add("rollouts", rollouts_);

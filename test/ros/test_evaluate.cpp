@@ -5,8 +5,10 @@
 #include <rosbag/view.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "sa_rl/Certificate.h"
 #include "sa_rl/PolicyParams.h"
@@ -65,14 +67,20 @@ TEST(Evaluate, WritesTheSummaryAndABagOfTheAttackedRollouts) {
   EXPECT_EQ(s["certificate"]["policy_version"].get<uint64_t>(), version);
 
   // The bag: the policy, the rollouts (true and perturbed observations), the certificate. The
-  // episodes rebuilt from the rollouts' flags include the summary's first ones.
+  // summary's episodes are the first to start (step, then copy) of those rebuilt from the
+  // rollouts' flags, not the first to finish.
+  int copies = 0;
+  pnh.getParam("envs", copies);
+  EXPECT_EQ(s["env_copies"].get<int>(), copies);
   const std::string bag_path = s["bag"].get<std::string>();
   ASSERT_TRUE(exists(bag_path));
   EXPECT_FALSE(exists(bag_path + ".active"));
   rosbag::Bag bag(bag_path, rosbag::bagmode::Read);
   int policies = 0, certificates = 0;
-  std::vector<double> rebuilt;
-  double running = 0;
+  std::vector<std::tuple<long, int, double>> rebuilt;  // start step, copy, return
+  std::vector<double> running(static_cast<size_t>(copies), 0.0);
+  std::vector<long> started(static_cast<size_t>(copies), 0);
+  long step = 0;
   double max_diff = 0;
   std::optional<PolicySnapshot> policy;
   for (const rosbag::MessageInstance& m : rosbag::View(bag)) {
@@ -86,11 +94,16 @@ TEST(Evaluate, WritesTheSummaryAndABagOfTheAttackedRollouts) {
       const nn::Matrix clean = policy->policy.observation_filter->normalize(c.raw_observations);
       max_diff =
           std::max(max_diff, static_cast<double>((c.observations - clean).cwiseAbs().maxCoeff()));
-      for (int i = 0; i < c.steps * c.envs; ++i) {
-        running += c.rewards(i, 0);
-        if (c.terminated[static_cast<size_t>(i)] || c.truncated[static_cast<size_t>(i)]) {
-          rebuilt.push_back(running);
-          running = 0;
+      ASSERT_EQ(c.envs, copies);
+      for (int t = 0; t < c.steps; ++t, ++step) {
+        for (int k = 0; k < c.envs; ++k) {
+          const size_t i = static_cast<size_t>(t * c.envs + k);
+          running[k] += c.rewards(static_cast<Eigen::Index>(i), 0);
+          if (c.terminated[i] || c.truncated[i]) {
+            rebuilt.emplace_back(started[k], k, running[k]);
+            running[k] = 0;
+            started[k] = step + 1;
+          }
         }
       }
     } else if (m.instantiate<Certificate>()) {
@@ -102,9 +115,11 @@ TEST(Evaluate, WritesTheSummaryAndABagOfTheAttackedRollouts) {
   EXPECT_GT(max_diff, 0.0);
   EXPECT_LE(max_diff, eps + 1e-5);
   ASSERT_GE(rebuilt.size(), static_cast<size_t>(episodes));
+  std::sort(rebuilt.begin(), rebuilt.end());
   for (int e = 0; e < episodes; ++e)
-    EXPECT_NEAR(rebuilt[static_cast<size_t>(e)], s["returns"][static_cast<size_t>(e)].get<double>(),
-                1e-2);
+    EXPECT_NEAR(std::get<2>(rebuilt[static_cast<size_t>(e)]),
+                s["returns"][static_cast<size_t>(e)].get<double>(), 1e-2)
+        << "episode " << e;
 }
 
 }  // namespace

@@ -452,6 +452,30 @@ TEST(Faults, AnAdversaryKilledDuringAttackedTrainingStopsTheTraining) {
     for (uint8_t p : c.perturbed) EXPECT_EQ(p, 1);
 }
 
+TEST(Faults, ASecondActorInAnEvaluationFailsItInsteadOfSplicingItsEpisodes) {
+  // Episodes are counted in the order they start, which needs one whole stream: chunks of a
+  // second actor (or a lost chunk) end the run with failure.json, never a summary.
+  const std::string ns = "/eval_two_actors";
+  const fs::path out =
+      fs::temp_directory_path() / ("sa_rl_faults_two_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  ChildProcess evaluator(node(EVALUATOR_NODE, ns, "evaluator", evaluator_params(out, "none")),
+                         "two_evaluator");
+  auto a1 = evaluating_actor("none");
+  a1["actor_id"] = "1";
+  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", evaluating_actor("none")), "two_actor0");
+  ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", a1), "two_actor1");
+  EXPECT_EQ(evaluator.wait(60), 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
+  ASSERT_TRUE(fs::exists(out / "failure.json"));
+  std::ifstream in(out / "failure.json");
+  const nlohmann::json failure = nlohmann::json::parse(in);
+  EXPECT_NE(failure["failed"].get<std::string>().find("a lost chunk or a second actor"),
+            std::string::npos)
+      << failure.dump();
+  fs::remove_all(out);
+}
+
 TEST(Faults, AnAbsentCertifierGivesANullCertificateWithTheReason) {
   const std::string ns = "/no_certifier";
   const fs::path out =

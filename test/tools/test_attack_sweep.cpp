@@ -199,6 +199,52 @@ TEST_F(AttackSweepTest, DqnCheckpointGetsPgdAndTheCertifiedRate) {
   EXPECT_TRUE(std::filesystem::exists(dir_ / "eps_sweep.png"));
 }
 
+// Without the paths (each sweep writes its critics under its own --out).
+json without_paths(json j) {
+  if (j.is_object()) {
+    j.erase("critic");
+    for (auto& [key, value] : j.items()) value = without_paths(value);
+  } else if (j.is_array()) {
+    for (auto& value : j) value = without_paths(value);
+  }
+  return j;
+}
+
+// Critics and evaluations running side by side (each graph on a master of its own) give what
+// one at a time gives: every step is seeded by itself, and graphs do not meet.
+TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
+  const std::string common = "--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
+                             " --env InvertedPendulum-v2 --eps 0.3 --episodes 3 --envs 2"
+                             " --sarsa-eps 0.05 0.2 --sarsa-lambda 1 --rs-sample-size 1000"
+                             " --rs-updates 100 --rs-mad-alpha 0.5 0.9 --state-stats " +
+                             sa_rl::test::fixture("ddpg_pendulum_stats.yaml");
+  const Result one = sweep(common + " --jobs 1 --out " + (dir_ / "one").string());
+  ASSERT_EQ(one.exit_code, 0) << one.out;
+  const Result three = sweep(common + " --jobs 3 --out " + (dir_ / "three").string());
+  ASSERT_EQ(three.exit_code, 0) << three.out;
+  const json a = read_json(dir_ / "one" / "sweep.json");
+  const json b = read_json(dir_ / "three" / "sweep.json");
+  EXPECT_EQ(a["jobs"], 1);
+  EXPECT_EQ(b["jobs"], 3);
+  EXPECT_EQ(without_paths(a["results"]), without_paths(b["results"]));
+  EXPECT_EQ(read_json(dir_ / "three" / "eps_0.3" / "mad" / "summary.json")["env_copies"], 2);
+  // Each step is timed once: 2 critics, natural, random, critic, MAD, 2 RS, 2 RS+MAD.
+  EXPECT_EQ(read_json(dir_ / "three" / "timings.json").size(), 10u);
+}
+
+// A step that fails ends the sweep with its reason, stops the steps beside it and writes no
+// sweep.json.
+TEST_F(AttackSweepTest, AFailedStepStopsTheSweep) {
+  const Result r = sweep(args() + " --jobs 3 --timeout 0.5");
+  EXPECT_NE(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("did not finish within 0.5 s (--timeout)"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
+  // Nothing of it is left running (every step's command names the output directory; "[/]..."
+  // so that the pattern does not match the shell running pgrep).
+  const Result left = sa_rl::test::run_tool("pgrep -af", "'[/]" + dir_.string().substr(1) + "'");
+  EXPECT_NE(left.exit_code, 0) << "still running:\n" << left.out;
+}
+
 TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {
   const std::string base = "--checkpoint " + kCheckpoint + " --out " + dir_.string();
   const struct {
@@ -209,6 +255,8 @@ TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {
       {"--env InvertedPendulum-v2 --eps 0.1 --sarsa-lambda -1", "--sarsa-lambda -1"},
       {"--env InvertedPendulum-v2 --eps 0.1 --rs-mad-alpha 2", "--rs-mad-alpha 2"},
       {"--env InvertedPendulum-v2 --eps 0.1 --episodes 0", "--episodes 0"},
+      {"--env InvertedPendulum-v2 --eps 0.1 --jobs 0", "--jobs 0 / --envs 10: must be >= 1"},
+      {"--env InvertedPendulum-v2 --eps 0.1 --envs 0", "--envs 0: must be >= 1"},
   };
   for (const auto& c : cases) {
     const Result r = sweep(base + " " + c.args);

@@ -1,10 +1,11 @@
 #pragma once
 
 // The evaluator: plays a frozen policy from a checkpoint through the graph (it publishes the
-// policy; actors act on it, through the adversary when attacked), collects the first ~episodes
-// finished episodes from `rollouts`, certifies the policy on a sample of the clean normalized
-// states it saw (the certifier's `certify` service), writes summary.json atomically and, with
-// ~bag, a bag of the attacked rollouts through the rosbag API; then shuts the graph down.
+// policy; actors act on it, through the adversary when attacked), collects from `rollouts` the
+// first ~episodes episodes in the order they started (one actor, any number of env copies; a
+// lost chunk or a second actor fails the run), certifies the policy on a sample of the clean
+// normalized states it saw (the certifier's `certify` service), writes summary.json atomically and,
+// with ~bag, a bag of the attacked rollouts through the rosbag API; then shuts the graph down.
 //
 // Parameters (private, validated before any work): ~checkpoint (a directory written by the
 // learner: policy.json, value.json, state.json; required), ~env (must match the checkpoint),
@@ -36,6 +37,7 @@
 #include "sa_rl/Certify.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/common/rng.h"
+#include "sa_rl/envs/start_ordered_episodes.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/deadline_client.h"
 #include "sa_rl/ros/rejections.h"
@@ -75,6 +77,10 @@ class EvaluatorNode {
   ros::Timer diagnostics_timer_;
   std::mutex mutex_;
   std::optional<rosbag::Bag> bag_;
+  std::optional<envs::StartOrderedEpisodes> order_;
+  uint32_t stream_actor_ = 0;
+  uint64_t stream_epoch_ = 0, next_sequence_ = 0;
+  int order_copies_ = 0;
   std::vector<double> returns_;
   std::vector<uint32_t> lengths_;
   long env_steps_ = 0, rollouts_ = 0;
