@@ -29,10 +29,12 @@ several eps, OUT/eps_sweep.png (reward against eps per attack, appendix Figure 1
 The default RS grid is the reference's: sarsa eps {0.02, 0.05, 0.1, 0.15, 0.2, 0.3} x lambda_RS
 {0.1, 0.3, 1, 3, 10}. Wall times: every critic's training and every evaluation is timed into
 OUT/timings.json (kept across --resume), and sweep.json's wall_seconds is their sum;
-invocation_seconds is this invocation's elapsed time.
+OUT/invocations.json holds each invocation's start, settings and elapsed time (up to its last
+finished step), sweep.json's elapsed_seconds their sum: the time the sweep took.
 
 Speed: up to --jobs critic trainings and evaluations run at once (each graph on a ROS master of its
-own), and each evaluation steps --envs env copies with one batched perturb call per step of all of
+own); a PPO checkpoint's critics are one rs_train --grid (the rollouts collected once for all of them,
+--jobs threads; each critic equals the one trained alone), and each evaluation steps --envs env copies with one batched perturb call per step of all of
 them. Episodes are counted in the order they start (the evaluator's rule), so several copies do not
 favour short episodes; every evaluation and critic is seeded by itself, so the order the steps run
 in changes no result.
@@ -72,14 +74,29 @@ class Sweep:
         self.deterministic = "ddpg" in self.algorithm
         self.certificate_method = args.certificate_method or (
             "ibp" if self.deterministic or self.q_policy else "crown")
+        self.invocations_path = os.path.join(self.out, "invocations.json")
+        self.invocations = []
         if args.resume and os.path.isfile(self.timings_path):
             with open(self.timings_path) as f:
                 self.timings = json.load(f)
+        if args.resume and os.path.isfile(self.invocations_path):
+            with open(self.invocations_path) as f:
+                self.invocations = json.load(f)
+        self.started = time.time()
+        self.invocations.append({"started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(self.started)),
+                                 "jobs": args.jobs, "envs": args.envs, "seconds": 0.0})
 
     def timed(self, key, seconds):
         with self.lock:
             self.timings[key] = seconds
             write_atomically(self.timings_path, json.dumps(self.timings, indent=1, sort_keys=True) + "\n")
+            # This invocation's elapsed time so far beside the earlier ones': steps run side by
+            # side, so their sum is not the time the sweep took.
+            self.invocations[-1]["seconds"] = time.time() - self.started
+            write_atomically(self.invocations_path, json.dumps(self.invocations, indent=1) + "\n")
+
+    def elapsed_seconds(self):
+        return sum(i["seconds"] for i in self.invocations[:-1]) + time.time() - self.started
 
     def run(self, cmd, log, needs_master=False):
         """Runs one step; a graph gets a master of its own for the duration (graphs running side
@@ -172,6 +189,25 @@ class Sweep:
         with open(summary) as f:
             return json.load(f)
 
+    def train_critic_grid(self, grid):
+        """PPO: the critics of `grid` [(sarsa eps, lambda)] by one rs_train --grid (rollouts
+        collected once, --jobs threads; each critic equals the one trained alone). Returns
+        {(sarsa eps, lambda): path}; a grid's time is shared equally among its critics' timings."""
+        d = os.path.join(self.out, "rs_critics")
+        os.makedirs(d, exist_ok=True)
+        paths = {(se, lam): os.path.join(d, f"critic_eps{se:g}_lambda{lam:g}.json") for se, lam in grid}
+        missing = [key for key, path in paths.items() if not (self.args.resume and os.path.isfile(path))]
+        if missing:
+            cmd = [package_executable("rs_train"), "--checkpoint", self.checkpoint, "--env", self.args.env,
+                   "--out", d, "--grid", ",".join(f"{se!r}:{lam!r}" for se, lam in missing),
+                   "--iterations", str(self.args.rs_iterations), "--seed", str(self.args.seed),
+                   "--threads", str(self.args.jobs)]
+            seconds = self.run(cmd, os.path.join(d, "grid.log"))
+            for key in missing:
+                self.timed(f"rs_critics/{os.path.basename(paths[key])}", seconds / len(missing))
+            print(f"attack_sweep: {len(missing)} critics: {seconds:.0f} s", flush=True)
+        return paths
+
     def train_critic(self, sarsa_eps, lam):
         d = os.path.join(self.out, "rs_critics")
         os.makedirs(d, exist_ok=True)
@@ -221,7 +257,8 @@ def write_report(sweep, args, natural, results, start, **extra):
               "episodes": args.episodes, "jobs": args.jobs, "envs": args.envs,
               "policy_version": natural["policy_version"],
               "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),
-              "invocation_seconds": time.time() - start, "results": results,
+              "invocation_seconds": time.time() - start, "elapsed_seconds": sweep.elapsed_seconds(),
+              "results": results,
               "commands": sweep.commands,
               "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])}
     write_atomically(os.path.join(sweep.out, "sweep.json"), json.dumps(report, indent=1) + "\n")
@@ -291,9 +328,9 @@ def dqn_sweep(sweep, args, start):
     if len(results) > 1:
         lines += ["", "Smallest eps at which PGD-10 costs >= 80% of the natural reward: "
                   + (f"{chosen:g}" if chosen is not None else "none of the eps swept")]
-    lines += ["", f"Elapsed {report['invocation_seconds']:.0f} s ({args.jobs} at once, {args.envs} env copies per "
-              f"evaluation); the evaluations' wall times sum to {report['wall_seconds']:.0f} s over all --resume "
-              f"invocations."]
+    lines += ["", f"Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} at once, "
+              f"{args.envs} env copies per evaluation); the evaluations' wall times sum to "
+              f"{report['wall_seconds']:.0f} s."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
     if len(results) > 1:
@@ -380,18 +417,22 @@ def main():
     def submit_all(submit):
         # Critics first (the longest steps), the attacks that need none beside them; each RS
         # evaluation as soon as its critic is there; RS+MAD once the best critic is known.
-        critic_futures = {submit(sweep.train_critic, se, lam): (se, lam) for se, lam in grid}
+        if sweep.deterministic:
+            critic_futures = {submit(lambda se=se, lam=lam: {(se, lam): sweep.train_critic(se, lam)}): None
+                              for se, lam in grid}
+        else:
+            critic_futures = {submit(sweep.train_critic_grid, grid): None}
         futures = {("natural",): submit(sweep.evaluate, args.eps[0], "none", "natural")}
         for eps in args.eps:
             for attack in ("random", "critic", "mad"):
                 futures[eps, attack] = submit(sweep.evaluate, eps, attack, attack)
         critics = {}
         for f in concurrent.futures.as_completed(critic_futures):
-            se, lam = critic_futures[f]
-            critics[se, lam] = path = f.result()
-            for eps in args.eps:
-                futures[eps, "rs", se, lam] = submit(sweep.evaluate, eps, "rs", f"rs_eps{se:g}_lambda{lam:g}",
-                                                     critic=path)
+            for (se, lam), path in f.result().items():
+                critics[se, lam] = path
+                for eps in args.eps:
+                    futures[eps, "rs", se, lam] = submit(sweep.evaluate, eps, "rs", f"rs_eps{se:g}_lambda{lam:g}",
+                                                         critic=path)
         rs_grids = {}
         for eps in args.eps:
             rs_grids[eps] = [{"sarsa_eps": se, "lambda": lam, "critic": critics[se, lam],
@@ -442,9 +483,9 @@ def main():
                      f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
     lines += ["", f"RS: the lowest over {len(args.sarsa_eps) * len(args.sarsa_lambda)} critics (sarsa eps "
               f"{args.sarsa_eps}, lambda {args.sarsa_lambda}); RS+MAD: alpha {args.rs_mad_alpha}, with the best "
-              f"RS critic. Elapsed {report['invocation_seconds']:.0f} s ({args.jobs} at once, {args.envs} env "
-              f"copies per evaluation); the critics' and evaluations' wall times sum to "
-              f"{report['wall_seconds']:.0f} s over all --resume invocations."]
+              f"RS critic. Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} "
+              f"at once, {args.envs} env copies per evaluation); the critics' and evaluations' wall times sum "
+              f"to {report['wall_seconds']:.0f} s."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -7,7 +7,8 @@ Table 3 keeps only each game's eps given by --game-eps ENV=EPS (the DQN eps swee
 Each SWEEP is a sweep.json; one row per (sweep, eps): the run (the sweep's directory name),
 env, algorithm, natural reward, critic, random, MAD, RS, RS+MAD, best attack, the KL certificate,
 the training wall time when --walltimes gives the files it was appended to ("<name> <seconds> s
-...") and the sweep's wall time (sweep.json's wall_seconds). Then, against the paper's targets,
+...") and the sweep's wall time (sweep.json's elapsed_seconds; wall_seconds, the sum of its
+steps' times, for sweeps written before steps ran side by side). Then, against the paper's targets,
 each SA-PPO row's natural and best-attack reward over PPO's and PPO's KL certificate over its
 own, PPO being the median over the PPO runs of the same env and eps among the SWEEPs; for agents
 with several runs (seeds), also their medians. An agent is a run name without its "_seed<N>"
@@ -20,6 +21,16 @@ import json
 import os
 import re
 import sys
+
+
+def sweep_seconds(s):
+    """The time a sweep took: elapsed_seconds; before that was recorded, the one invocation's
+    time when its steps ran side by side, else the sum of its steps' times (one at a time)."""
+    if s.get("elapsed_seconds") is not None:
+        return s["elapsed_seconds"]
+    if s.get("jobs", 1) > 1:
+        return s.get("invocation_seconds")
+    return s.get("wall_seconds")
 
 
 def load_walltimes(paths):
@@ -70,7 +81,7 @@ def main():
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, s, eps, r in rows:
         train = times.get((name, "train"))
-        sweep = s.get("wall_seconds")
+        sweep = sweep_seconds(s)
         wall = f"{f'{train} s' if train else '-'} / {f'{sweep:.0f} s' if sweep else '-'}"
         c = r.get("certificate") or {}
         cert = f"{c['mean']:.4g}" if c.get("mean") is not None else "-"
@@ -149,7 +160,7 @@ def table3(args):
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, s, eps, r in rows:
         train = times.get((name, "train"))
-        sweep = s.get("wall_seconds")
+        sweep = sweep_seconds(s)
         wall = f"{f'{train} s' if train else '-'} / {f'{sweep:.0f} s' if sweep else '-'}"
         cells = " | ".join(f"{r[k]['mean']:.1f} +- {r[k]['std']:.1f}" for k in ("natural", "random", "pgd10", "pgd50"))
         c = rate(r)

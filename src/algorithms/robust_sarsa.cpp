@@ -10,6 +10,7 @@
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/common/thread_pool.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/nn/losses.h"
 #include "sa_rl/nn/optimizer.h"
@@ -37,35 +38,66 @@ Matrix join(const Matrix& s, const Matrix& a) {
 nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy& policy,
                                const nn::ObservationFilter& filter, const RobustSarsaConfig& c,
                                uint64_t seed, RobustSarsaReport* report) {
+  std::vector<RobustSarsaReport> reports;
+  std::vector<nn::Network> q =
+      train_robust_sarsa_grid(env_name, policy, filter, c, {{c.eps, c.lambda}}, seed, 1, &reports);
+  if (report != nullptr) *report = std::move(reports.front());
+  return std::move(q.front());
+}
+
+std::vector<nn::Network> train_robust_sarsa_grid(
+    const std::string& env_name, const GaussianPolicy& policy, const nn::ObservationFilter& filter,
+    const RobustSarsaConfig& c, const std::vector<RobustSarsaGridPoint>& grid, uint64_t seed,
+    int threads, std::vector<RobustSarsaReport>* reports) {
   if (c.iterations < 1 || c.envs < 1 || c.epochs < 1 || c.minibatches < 1 ||
       c.steps_per_iteration < c.envs || c.steps_per_iteration / c.envs * c.envs < c.minibatches) {
     throw InputError(
         "robust sarsa: iterations, envs, epochs, minibatches must be >= 1 and "
         "steps_per_iteration a multiple of envs with at least one row per minibatch");
   }
-  if (!(c.eps >= 0) || !(c.lambda >= 0) || !(c.learning_rate > 0) ||
-      !(c.gamma >= 0 && c.gamma <= 1))
-    throw InputError(
-        "robust sarsa: eps and lambda must be >= 0, learning_rate > 0, gamma in [0, 1]");
+  if (grid.empty() || threads < 1) throw InputError("robust sarsa: an empty grid or no threads");
+  for (const RobustSarsaGridPoint& g : grid) {
+    if (!(g.eps >= 0) || !(g.lambda >= 0))
+      throw InputError("robust sarsa: eps and lambda must be >= 0");
+  }
+  if (!(c.learning_rate > 0) || !(c.gamma >= 0 && c.gamma <= 1))
+    throw InputError("robust sarsa: learning_rate must be > 0, gamma in [0, 1]");
   const auto start = std::chrono::steady_clock::now();
   envs::VectorEnv env(env_name, c.envs, seed, 1);
   const int d = env.observation_size(), k = env.action_size();
   if (policy.mean.input_size() != d || policy.mean.output_size() != k || filter.size() != d)
     throw InputError("robust sarsa: the policy does not fit " + env_name);
+  // One rollout stream for the whole grid: the policy is frozen and the collection draws from
+  // its own stream, so every critic sees what it would see trained alone with this seed.
   Rng rng(seed * 7 + 3);
-  Rng init = rng.split(1);
-  nn::Network q =
-      nn::Network::mlp(d + k, c.hidden, 1, nn::Activation::kTanh, nn::Activation::kIdentity);
-  q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  struct Critic {
+    nn::Network q;
+    nn::Adam adam;
+    std::vector<float> grad;
+    std::vector<float> radius;
+    RobustSarsaReport report;
+  };
+  std::vector<Critic> critics;
+  critics.reserve(grid.size());
   nn::AdamOptions o;
   o.learning_rate = static_cast<float>(c.learning_rate);
-  nn::Adam adam(q.layout().total, o);
-  std::vector<float> grad(q.layout().total);
+  for (size_t g = 0; g < grid.size(); ++g) {
+    Rng init = rng.split(1);
+    nn::Network q =
+        nn::Network::mlp(d + k, c.hidden, 1, nn::Activation::kTanh, nn::Activation::kIdentity);
+    q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+    const size_t n = q.layout().total;
+    critics.push_back({std::move(q),
+                       nn::Adam(n, o),
+                       std::vector<float>(n),
+                       std::vector<float>(static_cast<size_t>(d + k), 0.0f),
+                       {}});
+  }
+  ThreadPool pool(std::min<int>(threads, static_cast<int>(grid.size())));
 
   const int steps = c.steps_per_iteration / c.envs;
   Matrix obs = filter.normalize(env.reset().cast<float>());
   Matrix action = act(policy, obs, c.deterministic, rng);
-  std::vector<float> radius(static_cast<size_t>(d + k), 0.0f);
   for (int it = 0; it < c.iterations; ++it) {
     // Transitions (s, a, r, s', a', bootstrap?) of every copy, step-major.
     const Eigen::Index rows = static_cast<Eigen::Index>(steps) * c.envs;
@@ -93,53 +125,66 @@ nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy
       obs = std::move(next_obs);
       action = std::move(next_action);
     }
-    // Sarsa targets with the critic as it was before this round's updates.
-    const Matrix target =
-        r.array() + static_cast<float>(c.gamma) * live.array() * q.predict(join(s2, a2)).array();
-    const Matrix x = join(s, a);
+    const Matrix x = join(s, a), x2 = join(s2, a2);
     const double ramp =
         c.eps_ramp > 0 ? std::min(1.0, (it + 1) / (c.eps_ramp * c.iterations)) : 1.0;
-    const float eps = static_cast<float>(c.eps * ramp);
-    for (int j = 0; j < k; ++j) radius[static_cast<size_t>(d + j)] = eps;
-    std::vector<int> index(static_cast<size_t>(rows));
-    std::iota(index.begin(), index.end(), 0);
     const size_t minibatch = static_cast<size_t>(rows) / static_cast<size_t>(c.minibatches);
-    double td_sum = 0, robust_sum = 0;
-    int updates = 0;
-    for (int epoch = 0; epoch < c.epochs; ++epoch) {
-      shuffle(index, rng);
-      for (int mb = 0; mb < c.minibatches; ++mb) {
-        const size_t begin = static_cast<size_t>(mb) * minibatch, end = begin + minibatch;
-        const Matrix xb = rows_of(x, index, begin, end);
-        std::fill(grad.begin(), grad.end(), 0.0f);
-        Tape<float> tape;
-        Var<float> qsa = q.forward(tape, tape.constant(xb), &grad);
-        Var<float> td = nn::mse_loss(qsa, rows_of(target, index, begin, end));
-        Var<float> loss = td;
-        if (eps > 0 && c.lambda > 0) {
-          const bounds::OutputBounds<float> b =
-              bounds::compute_bounds(tape, q, bounds::linf_box<float>(xb, radius),
-                                     bounds::Method::kCrownIbp, nullptr, &grad);
-          Var<float> robust =
-              nn::mean(nn::square(nn::maximum(nn::abs(b.upper - qsa), nn::abs(b.lower - qsa))));
-          loss = loss + robust * static_cast<float>(c.lambda);
-          robust_sum += robust.value()(0, 0);
+    // Each critic's minibatches come from a copy of the stream; the copies draw alike (the
+    // shuffles depend on the row count only), so the stream goes on from any one of them.
+    std::vector<Rng> after(grid.size(), rng);
+    pool.parallel_for(static_cast<int>(grid.size()), [&](int g) {
+      Critic& cr = critics[static_cast<size_t>(g)];
+      Rng& shuffles = after[static_cast<size_t>(g)];
+      // Sarsa targets with the critic as it was before this round's updates.
+      const Matrix target =
+          r.array() + static_cast<float>(c.gamma) * live.array() * cr.q.predict(x2).array();
+      const float eps = static_cast<float>(grid[static_cast<size_t>(g)].eps * ramp);
+      const double lambda = grid[static_cast<size_t>(g)].lambda;
+      for (int j = 0; j < k; ++j) cr.radius[static_cast<size_t>(d + j)] = eps;
+      std::vector<int> index(static_cast<size_t>(rows));
+      std::iota(index.begin(), index.end(), 0);
+      double td_sum = 0, robust_sum = 0;
+      int updates = 0;
+      for (int epoch = 0; epoch < c.epochs; ++epoch) {
+        shuffle(index, shuffles);
+        for (int mb = 0; mb < c.minibatches; ++mb) {
+          const size_t begin = static_cast<size_t>(mb) * minibatch, end = begin + minibatch;
+          const Matrix xb = rows_of(x, index, begin, end);
+          std::fill(cr.grad.begin(), cr.grad.end(), 0.0f);
+          Tape<float> tape;
+          Var<float> qsa = cr.q.forward(tape, tape.constant(xb), &cr.grad);
+          Var<float> td = nn::mse_loss(qsa, rows_of(target, index, begin, end));
+          Var<float> loss = td;
+          if (eps > 0 && lambda > 0) {
+            const bounds::OutputBounds<float> b =
+                bounds::compute_bounds(tape, cr.q, bounds::linf_box<float>(xb, cr.radius),
+                                       bounds::Method::kCrownIbp, nullptr, &cr.grad);
+            Var<float> robust =
+                nn::mean(nn::square(nn::maximum(nn::abs(b.upper - qsa), nn::abs(b.lower - qsa))));
+            loss = loss + robust * static_cast<float>(lambda);
+            robust_sum += robust.value()(0, 0);
+          }
+          tape.backward(loss);
+          cr.adam.step(cr.q.parameters(), cr.grad);
+          td_sum += td.value()(0, 0);
+          ++updates;
         }
-        tape.backward(loss);
-        adam.step(q.parameters(), grad);
-        td_sum += td.value()(0, 0);
-        ++updates;
       }
-    }
-    if (report != nullptr) {
-      report->td_loss.push_back(td_sum / updates);
-      report->robust_loss.push_back(robust_sum / updates);
-    }
+      cr.report.td_loss.push_back(td_sum / updates);
+      cr.report.robust_loss.push_back(robust_sum / updates);
+    });
+    rng = after.front();
   }
-  if (report != nullptr)
-    report->seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return q;
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::vector<nn::Network> out;
+  if (reports != nullptr) reports->clear();
+  for (Critic& cr : critics) {
+    out.push_back(std::move(cr.q));
+    cr.report.seconds = seconds;
+    if (reports != nullptr) reports->push_back(std::move(cr.report));
+  }
+  return out;
 }
 
 nn::Network train_robust_sarsa_deterministic(const std::string& env_name, const nn::Network& actor,

@@ -4,9 +4,11 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/robust_sarsa.h"
@@ -84,6 +86,62 @@ int train_deterministic(const CommandLine& cli, const algorithms::Checkpoint& ch
   return 0;
 }
 
+void write_report(const std::string& critic, const std::string& checkpoint, const std::string& env,
+                  double eps, double lambda, const algorithms::RobustSarsaConfig& c, double seed,
+                  const algorithms::RobustSarsaReport& report) {
+  const nlohmann::ordered_json summary = {{"checkpoint", checkpoint},
+                                          {"env", env},
+                                          {"eps", eps},
+                                          {"lambda", lambda},
+                                          {"iterations", c.iterations},
+                                          {"steps_per_iteration", c.steps_per_iteration},
+                                          {"seed", seed},
+                                          {"deterministic", c.deterministic},
+                                          {"td_loss", report.td_loss},
+                                          {"robust_loss", report.robust_loss},
+                                          {"seconds", report.seconds}};
+  write_file_atomically(critic + ".report.json", summary.dump(1) + "\n");
+}
+
+// The sweep's name of a grid critic: numbers as Python's "%g" writes them.
+std::string grid_critic_name(const algorithms::RobustSarsaGridPoint& g) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "critic_eps%g_lambda%g.json", g.eps, g.lambda);
+  return buf;
+}
+
+// "E:L,E:L,...": every E and L a number >= 0.
+std::vector<algorithms::RobustSarsaGridPoint> parse_grid(const std::string& text) {
+  std::vector<algorithms::RobustSarsaGridPoint> grid;
+  const auto bad = [&](const std::string& why) {
+    return InputError("option --grid " + text + ": " + why +
+                      " (expected EPS:LAMBDA[,EPS:LAMBDA...], numbers >= 0)");
+  };
+  size_t begin = 0;
+  while (begin <= text.size()) {
+    const size_t end = std::min(text.find(',', begin), text.size());
+    const std::string item = text.substr(begin, end - begin);
+    const size_t colon = item.find(':');
+    if (colon == std::string::npos) throw bad("'" + item + "' has no ':'");
+    algorithms::RobustSarsaGridPoint g;
+    try {
+      size_t used = 0;
+      g.eps = std::stod(item.substr(0, colon), &used);
+      if (used != colon) throw bad("'" + item + "'");
+      const std::string l = item.substr(colon + 1);
+      g.lambda = std::stod(l, &used);
+      if (used != l.size()) throw bad("'" + item + "'");
+    } catch (const std::logic_error&) {
+      throw bad("'" + item + "' is not two numbers");
+    }
+    if (!(g.eps >= 0) || !(g.lambda >= 0) || !std::isfinite(g.eps) || !std::isfinite(g.lambda))
+      throw bad("'" + item + "' has a negative or infinite number");
+    grid.push_back(g);
+    begin = end + 1;
+  }
+  return grid;
+}
+
 int run(int argc, char** argv) {
   CommandLine cli(
       "rs_train",
@@ -111,7 +169,12 @@ int run(int argc, char** argv) {
        {"ramp", "N", "deterministic policies: updates of the ramp (default 10000)"},
        {"state-stats", "FILE",
         "deterministic policies: a YAML with action_std (state_stats'"
-        " output) when policy.json has no action_scale"}});
+        " output) when policy.json has no action_scale"},
+       {"grid", "E:L,...",
+        "Gaussian policies: one critic per sarsa eps E and lambda L, on rollouts collected once\n"
+        "(each equals the critic trained alone with that eps, lambda and --seed); --out is then a\n"
+        "directory, each critic OUT/critic_eps<E>_lambda<L>.json with its report"},
+       {"threads", "N", "--grid: critics updated at once (default 1)"}});
   if (!cli.parse(argc, argv)) return 0;
   const std::string dir = cli.required("checkpoint"), env = cli.required("env"),
                     out = cli.required("out");
@@ -128,41 +191,59 @@ int run(int argc, char** argv) {
   if (c.steps_per_iteration < 64 || c.steps_per_iteration % c.envs != 0)
     throw InputError("option --steps: expected a multiple of 4, >= 64");
   if (!(seed >= 0)) throw InputError("option --seed: expected an integer >= 0");
+  std::optional<std::vector<algorithms::RobustSarsaGridPoint>> grid;
+  if (auto g = cli.value("grid")) {
+    if (cli.value("eps") || cli.value("lambda"))
+      throw InputError("option --grid: names eps and lambda itself; drop --eps and --lambda");
+    grid = parse_grid(*g);
+  }
+  const double threads_d = cli.number("threads", 1);
+  if (!(threads_d >= 1) || threads_d != std::floor(threads_d) || threads_d > 256)
+    throw InputError("option --threads: expected an integer in [1, 256]");
+  const int threads = static_cast<int>(threads_d);
   envs::make_env(env);  // an unknown task fails here, naming the registered ones
   const algorithms::Checkpoint checkpoint = algorithms::read_checkpoint(dir);
   if (!checkpoint.env.empty() && checkpoint.env != env)
     throw InputError("option --env " + env + ": the checkpoint was trained on " + checkpoint.env);
   // The output's directory before the training, so that a bad path loses no work.
-  const std::filesystem::path out_dir = std::filesystem::absolute(out).parent_path();
+  const std::filesystem::path out_dir =
+      grid ? std::filesystem::absolute(out) : std::filesystem::absolute(out).parent_path();
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec || access(out_dir.c_str(), W_OK) != 0)
     throw InputError("option --out " + out + ": cannot write in " + out_dir.string());
   const nn::NetworkFile& policy = checkpoint.policy.policy;
-  if (algorithms::is_deterministic(checkpoint.policy))
+  if (algorithms::is_deterministic(checkpoint.policy)) {
+    if (grid) throw InputError("option --grid: for Gaussian (PPO) policies only");
     return train_deterministic(cli, checkpoint, env, out, c, static_cast<uint64_t>(seed));
+  }
   if (!policy.observation_filter ||
       static_cast<int>(policy.log_std.size()) != policy.network.output_size())
     throw InputError(dir + "/policy.json: expected a Gaussian policy with an observation filter");
   const nn::ObservationFilter& filter = *policy.observation_filter;  // frozen by the reader
+  if (grid) {
+    std::vector<algorithms::RobustSarsaReport> reports;
+    const std::vector<nn::Network> critics =
+        algorithms::train_robust_sarsa_grid(env, {policy.network, policy.log_std}, filter, c, *grid,
+                                            static_cast<uint64_t>(seed), threads, &reports);
+    for (size_t g = 0; g < critics.size(); ++g) {
+      const std::string path = out + "/" + grid_critic_name((*grid)[g]);
+      nn::NetworkFile file;
+      file.network = critics[g];
+      nn::save_network_file(path, file);
+      write_report(path, dir, env, (*grid)[g].eps, (*grid)[g].lambda, c, seed, reports[g]);
+    }
+    std::cout << "rs_train: " << critics.size() << " critics on " << threads << " threads, "
+              << reports.front().seconds << " s; wrote " << out << "\n";
+    return 0;
+  }
   algorithms::RobustSarsaReport report;
   const nn::Network q = algorithms::train_robust_sarsa(
       env, {policy.network, policy.log_std}, filter, c, static_cast<uint64_t>(seed), &report);
   nn::NetworkFile file;
   file.network = q;
   nn::save_network_file(out, file);
-  const nlohmann::ordered_json summary = {{"checkpoint", dir},
-                                          {"env", env},
-                                          {"eps", c.eps},
-                                          {"lambda", c.lambda},
-                                          {"iterations", c.iterations},
-                                          {"steps_per_iteration", c.steps_per_iteration},
-                                          {"seed", seed},
-                                          {"deterministic", c.deterministic},
-                                          {"td_loss", report.td_loss},
-                                          {"robust_loss", report.robust_loss},
-                                          {"seconds", report.seconds}};
-  write_file_atomically(out + ".report.json", summary.dump(1) + "\n");
+  write_report(out, dir, env, c.eps, c.lambda, c, seed, report);
   std::cout << "rs_train: TD loss " << report.td_loss.front() << " -> " << report.td_loss.back()
             << ", robustness bound " << report.robust_loss.back() << ", " << report.seconds
             << " s; wrote " << out << "\n";

@@ -101,6 +101,12 @@ TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {
   const json s2 = read_json(dir_ / "sweep.json");
   EXPECT_EQ(s2["results"], s["results"]);
   EXPECT_EQ(read_json(dir_ / "timings.json"), timings);
+  // The time the sweep took: each invocation's elapsed time, summed.
+  const json invocations = read_json(dir_ / "invocations.json");
+  ASSERT_EQ(invocations.size(), 2u);
+  EXPECT_GT(invocations[0]["seconds"].get<double>(), 0.0);
+  EXPECT_GE(s2["elapsed_seconds"].get<double>(), invocations[0]["seconds"].get<double>());
+  EXPECT_EQ(invocations[1]["jobs"], s2["jobs"]);
 
   // --resume takes a summary only if it is this very evaluation's and a valid one: one of
   // another seed, and one without perturb_failures (written before steps carried the flag),

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "sa_rl/nn/network_json.h"
 #include "tool_runner.h"
@@ -48,6 +49,42 @@ TEST_F(RsTrainTest, WritesACriticOverStateAndActionAndAReport) {
     EXPECT_EQ(f.path().string().find(".tmp"), std::string::npos) << f.path() << " left behind";
 }
 
+std::string file_text(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// --grid trains the sweep's critics on rollouts collected once, on several threads: each critic
+// file is byte for byte the one trained alone with its eps, lambda and the seed.
+TEST_F(RsTrainTest, AGridOfCriticsEqualsEachTrainedAlone) {
+  const std::string common = "--checkpoint " + kCheckpoint +
+                             " --env InvertedPendulum-v2 --iterations 3 --steps 256 --seed 4";
+  const Result g = run(common + " --grid 0.05:1,0.2:0.3,0:1,0.1:10 --threads 3 --out " +
+                       (dir_ / "grid").string());
+  ASSERT_EQ(g.exit_code, 0) << g.out;
+  EXPECT_NE(g.out.find("4 critics on 3 threads"), std::string::npos) << g.out;
+  for (const auto& [eps, lambda, name] : {std::tuple<std::string, std::string, std::string>{
+                                              "0.05", "1", "critic_eps0.05_lambda1.json"},
+                                          {"0.2", "0.3", "critic_eps0.2_lambda0.3.json"},
+                                          {"0", "1", "critic_eps0_lambda1.json"},
+                                          {"0.1", "10", "critic_eps0.1_lambda10.json"}}) {
+    SCOPED_TRACE(name);
+    const std::string alone = (dir_ / ("alone_" + name)).string();
+    const Result r = run(common + " --eps " + eps + " --lambda " + lambda + " --out " + alone);
+    ASSERT_EQ(r.exit_code, 0) << r.out;
+    ASSERT_TRUE(std::filesystem::exists(dir_ / "grid" / name));
+    EXPECT_EQ(file_text(dir_ / "grid" / name), file_text(alone));
+    std::ifstream in((dir_ / "grid" / name).string() + ".report.json");
+    const nlohmann::json report = nlohmann::json::parse(in);
+    EXPECT_DOUBLE_EQ(report["eps"].get<double>(), std::stod(eps));
+    EXPECT_DOUBLE_EQ(report["lambda"].get<double>(), std::stod(lambda));
+    std::ifstream in_alone(alone + ".report.json");
+    const nlohmann::json report_alone = nlohmann::json::parse(in_alone);
+    EXPECT_EQ(report["td_loss"], report_alone["td_loss"]);
+    EXPECT_EQ(report["robust_loss"], report_alone["robust_loss"]);
+  }
+}
+
 // A DDPG checkpoint: the SA-DDPG reference's policy evaluation of the deterministic actor, with
 // the action box scaled by action_std from a state_stats file.
 TEST_F(RsTrainTest, DeterministicPolicyGetsTheDdpgReferenceVersion) {
@@ -81,6 +118,13 @@ TEST_F(RsTrainTest, BadInputIsRefusedBeforeTraining) {
       {"--env InvertedPendulum-v2 --eps -1", "option --eps: expected a number >= 0"},
       {"--env InvertedPendulum-v2 --steps 30", "option --steps"},
       {"--env InvertedPendulum-v2 --iterations 0", "option --iterations"},
+      {"--env InvertedPendulum-v2 --grid 0.1", "option --grid 0.1: '0.1' has no ':'"},
+      {"--env InvertedPendulum-v2 --grid 0.1:1,", "option --grid 0.1:1,: '' has no ':'"},
+      {"--env InvertedPendulum-v2 --grid 0.1:x", "'0.1:x' is not two numbers"},
+      {"--env InvertedPendulum-v2 --grid 0.1:-1", "'0.1:-1' has a negative or infinite number"},
+      {"--env InvertedPendulum-v2 --grid 0.1:1 --eps 0.1", "drop --eps and --lambda"},
+      {"--env InvertedPendulum-v2 --threads 0",
+       "option --threads: expected an integer in [1, 256]"},
   };
   for (const auto& c : cases) {
     const Result r = run("--checkpoint " + kCheckpoint + " --out " + out + " " + c.args);

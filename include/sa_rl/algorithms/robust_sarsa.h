@@ -44,6 +44,21 @@ nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy
                                const nn::ObservationFilter& filter, const RobustSarsaConfig& config,
                                uint64_t seed, RobustSarsaReport* report = nullptr);
 
+// Several critics of one policy and seed, one per (eps, lambda) of `grid` (the sweep's grid):
+// the rollouts are collected once and shared, and the critics update on up to `threads`
+// threads. Critic g equals train_robust_sarsa with config.eps, config.lambda = grid[g] and the
+// same seed, exactly (the rollouts do not depend on the critic, and each critic's minibatch
+// order is the stream it would have had alone). `reports`, if given, gets one per critic
+// (seconds: the whole grid's).
+struct RobustSarsaGridPoint {
+  double eps = 0.05, lambda = 1.0;
+};
+
+std::vector<nn::Network> train_robust_sarsa_grid(
+    const std::string& env_name, const GaussianPolicy& policy, const nn::ObservationFilter& filter,
+    const RobustSarsaConfig& config, const std::vector<RobustSarsaGridPoint>& grid, uint64_t seed,
+    int threads = 1, std::vector<RobustSarsaReport>* reports = nullptr);
+
 // Robust Sarsa for a deterministic actor, as the SA-DDPG reference's train_sarsa.py has it:
 // policy evaluation Q(s, a) over [raw state, action] of the frozen actor from sample_size steps
 // it takes with its OU exploration noise, `updates` minibatch steps of a freshly initialized
