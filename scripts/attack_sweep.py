@@ -90,10 +90,13 @@ class Sweep:
         with self.lock:
             self.timings[key] = seconds
             write_atomically(self.timings_path, json.dumps(self.timings, indent=1, sort_keys=True) + "\n")
-            # This invocation's elapsed time so far beside the earlier ones': steps run side by
-            # side, so their sum is not the time the sweep took.
-            self.invocations[-1]["seconds"] = time.time() - self.started
-            write_atomically(self.invocations_path, json.dumps(self.invocations, indent=1) + "\n")
+            self.record_invocation()
+
+    def record_invocation(self):
+        """This invocation's elapsed time so far beside the earlier ones' (after every step and
+        at the end): steps run side by side, so their sum is not the time the sweep took."""
+        self.invocations[-1]["seconds"] = time.time() - self.started
+        write_atomically(self.invocations_path, json.dumps(self.invocations, indent=1) + "\n")
 
     def elapsed_seconds(self):
         return sum(i["seconds"] for i in self.invocations[:-1]) + time.time() - self.started
@@ -253,6 +256,8 @@ def cell(v):
 
 def write_report(sweep, args, natural, results, start, **extra):
     """sweep.json: the run's settings, every result and every command."""
+    with sweep.lock:
+        sweep.record_invocation()
     report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed, **extra,
               "episodes": args.episodes, "jobs": args.jobs, "envs": args.envs,
               "policy_version": natural["policy_version"],
