@@ -10,6 +10,7 @@
   <arg name="actor_id" default="0" doc="actor index (names the node actor&lt;id&gt;)"/>
   <arg name="attack" default="none" doc="attack applied through the perturb service"/>
   <arg name="eps" default="0.0" doc="attack budget"/>
+  <arg name="attack_ratio" default="1.0" doc="fraction of the steps attacked (on_policy actors; all copies of a step together)"/>
   <arg name="in_process" default="false" doc="load into the nodelet manager named 'manager'"/>
   <arg name="mode" default="$(eval 'off_policy' if off_policy else 'on_policy')" doc="on_policy (exactly the steps the learner grants this actor per policy version), off_policy (chunks as the learner's step credits allow) or streaming"/>
   <arg name="learner" default="learner" doc="the node that consumes the rollouts: the actor publishes once it is connected"/>
@@ -37,6 +38,7 @@
     <param name="actor_id" value="$(arg actor_id)"/>
     <param name="attack" value="$(arg attack)"/>
     <param name="eps" value="$(arg eps)"/>
+    <param name="attack_ratio" value="$(arg attack_ratio)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="learner" value="$(arg learner)"/>
     <param name="deterministic" value="$(arg deterministic)"/>

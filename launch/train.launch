@@ -22,6 +22,7 @@
   <arg name="iterations" default="100" doc="learner iterations (learning-rate annealing and ETA)"/>
   <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
   <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none, random, critic or mad"/>
+  <arg name="attack_ratio" default="1.0" doc="with attack: the fraction of training steps attacked, each step with this probability (the reference's --attack-ratio; its author notes 1.0 sometimes diverges, 0.5 is the other baseline); PPO only"/>
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations; DDPG: in units of the state std; DQN: in [0, 1] cell units); also the certifier's eps when > 0 (DQN: required for a certificate)"/>
   <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer (services still use loopback TCP)"/>
   <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
@@ -58,6 +59,9 @@
     <param name="resume" value="$(arg resume)"/>
     <param name="checkpoint_every" value="$(arg every)"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
+    <param name="training_attack" value="$(arg attack)"/>
+    <param name="training_attack_eps" value="$(arg eps)"/>
+    <param name="training_attack_ratio" value="$(arg attack_ratio)"/>
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">

@@ -69,7 +69,9 @@ class Sweep:
         self.timings = {}
         self.attack_steps = {"pgd10": "10", "pgd50": "50"}  # evaluation name -> its PGD steps
         with open(os.path.join(self.checkpoint, "state.json")) as f:
-            self.algorithm = json.load(f).get("algorithm", "ppo")
+            state = json.load(f)
+        self.algorithm = state.get("algorithm", "ppo")
+        self.training_attack = state.get("training_attack")  # adversarially trained baselines
         self.q_policy = "dqn" in self.algorithm
         self.deterministic = "ddpg" in self.algorithm
         self.certificate_method = args.certificate_method or (
@@ -258,7 +260,8 @@ def write_report(sweep, args, natural, results, start, **extra):
     """sweep.json: the run's settings, every result and every command."""
     with sweep.lock:
         sweep.record_invocation()
-    report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed, **extra,
+    report = {"checkpoint": sweep.checkpoint, "env": args.env, "seed": args.seed,
+              "training_attack": sweep.training_attack, **extra,
               "episodes": args.episodes, "jobs": args.jobs, "envs": args.envs,
               "policy_version": natural["policy_version"],
               "algorithm": natural["algorithm"], "wall_seconds": sum(sweep.timings.values()),

@@ -7,6 +7,10 @@
 # OUT/runs/walltimes.txt. An interrupted training resumes from its checkpoint (resume:=true);
 # TRAIN_TIMEOUT (21600 s) bounds one training.
 #
+# Agents: ppo, sa_ppo_sgld, sa_ppo_convex, and adv_ppo_critic_r<RATIO>: the adversarially trained
+# baseline (PPO under the critic attack at the env's eps on RATIO of the training steps, e.g.
+# adv_ppo_critic_r0.5, adv_ppo_critic_r1).
+#
 #   ./sarl run reproduce_table1.sh [--envs "Hopper-v3 Walker2d-v3"] [--agents "ppo sa_ppo_sgld sa_ppo_convex"]
 #       [--seeds "0"] [--jobs 2] [--iterations N] [--out out] [--sweep-args "..."]
 #
@@ -47,7 +51,13 @@ for env in $ENVS; do
     case "$agent" in
       ppo) config="$ROOT/config/ppo/$env.yaml" ;;
       sa_ppo_sgld | sa_ppo_convex) config="$ROOT/config/$agent/$env.yaml" ;;
-      *) die "--agents: $agent is not one of ppo, sa_ppo_sgld, sa_ppo_convex" ;;
+      adv_ppo_critic_r*)
+        # The adversarially trained baseline: PPO with the critic attack on this share of steps.
+        ratio="${agent#adv_ppo_critic_r}"
+        $PY -c 'import sys; r = float(sys.argv[1]); sys.exit(0 if 0 < r <= 1 else 1)' "$ratio" 2>/dev/null ||
+          die "--agents $agent: the attack ratio $ratio is not a number in (0, 1]"
+        config="$ROOT/config/ppo/$env.yaml" ;;
+      *) die "--agents: $agent is not one of ppo, sa_ppo_sgld, sa_ppo_convex, adv_ppo_critic_r<RATIO>" ;;
     esac
     [ -f "$config" ] || die "--agents $agent on $env: no config ($config)"
   done
@@ -77,7 +87,11 @@ one_run() {
   esac
   iterations="${ITERATIONS:-$iterations}"
   algo=ppo solver=sgld
-  case "$agent" in sa_ppo_*) algo=sa_ppo solver="${agent#sa_ppo_}" ;; esac
+  local attack_args=()
+  case "$agent" in
+    sa_ppo_*) algo=sa_ppo solver="${agent#sa_ppo_}" ;;
+    adv_ppo_critic_r*) attack_args=(attack:=critic eps:="$eps" attack_ratio:="${agent#adv_ppo_critic_r}") ;;
+  esac
   local name="${agent}_${short}_seed${seed}"
   local run="$OUT/runs/$name" port
   port="$(free_port)"
@@ -86,7 +100,7 @@ one_run() {
     [ -f "$run/state.json" ] && resume=true  # an interrupted run continues from its checkpoint
     local cmd=(roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver"
       steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" exit_when_done:=true out_dir:="$run"
-      resume:="$resume")
+      resume:="$resume" "${attack_args[@]}")
     echo "${cmd[*]}" >>"$OUT/commands.txt"
     local start=$SECONDS rc=0
     timeout -s INT -k 30 "$TRAIN_TIMEOUT" "${cmd[@]}" >"$OUT/runs/$name.log" 2>&1 || rc=$?

@@ -33,6 +33,14 @@ def sweep_seconds(s):
     return s.get("wall_seconds")
 
 
+def agent_label(s):
+    """The algorithm, and for an adversarially trained baseline how it was attacked."""
+    t = s.get("training_attack")
+    if not t:
+        return s["algorithm"]
+    return f"{s['algorithm']}, trained under {t['attack']} (eps {t['eps']:g}, {t['ratio']:g} of steps)"
+
+
 def load_walltimes(paths):
     times = {}
     for path in paths or []:
@@ -92,10 +100,11 @@ def main():
                 text += f" ({r[k]['sarsa_eps']:g}, {r[k]['lambda']:g})"
             return text
         cells = " | ".join(cell(k) for k in ("natural", "critic", "random", "mad", "rs", "rs_mad"))
-        print(f"| {name} | {s['env']} | {s['algorithm']} | {eps} | {cells} | {r['best_attack']['mean']:.{digits}f} | {cert} | {wall} |")
+        print(f"| {name} | {s['env']} | {agent_label(s)} | {eps} | {cells} | {r['best_attack']['mean']:.{digits}f} | {cert} | {wall} |")
 
     def ppo_median(env, eps, key):
-        values = [key(r) for _, s, e, r in rows if s["env"] == env and e == eps and s["algorithm"] == base]
+        values = [key(r) for _, s, e, r in rows
+                  if s["env"] == env and e == eps and s["algorithm"] == base and not s.get("training_attack")]
         return statistics.median(values) if values else None
 
     def ratios(label, env, eps, natural, best, cert):
@@ -113,7 +122,7 @@ def main():
         table2_targets(rows, ppo_median)
         return
     for name, s, eps, r in rows:
-        if s["algorithm"] == "ppo":
+        if s["algorithm"] == "ppo" and not s.get("training_attack"):
             continue
         cert = (r.get("certificate") or {}).get("mean")
         line = ratios(name, s["env"], eps, r["natural"]["mean"], r["best_attack"]["mean"], cert)

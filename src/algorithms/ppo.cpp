@@ -336,6 +336,13 @@ RolloutCollector::RolloutCollector(envs::VectorEnv& env, nn::ObservationFilter& 
   }
 }
 
+void RolloutCollector::set_perturb_ratio(double ratio, uint64_t seed) {
+  if (!(ratio > 0 && ratio <= 1))
+    throw std::invalid_argument("rollout: the perturb ratio must be in (0, 1]");
+  perturb_ratio_ = ratio;
+  perturb_schedule_ = Rng(seed);
+}
+
 StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn::Network& value,
                                           int steps_per_env, Rng& rng,
                                           const Perturbation* perturb) {
@@ -361,7 +368,11 @@ StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn
   c.truncated.assign(static_cast<size_t>(rows), 0);
   c.perturbed.assign(static_cast<size_t>(rows), perturb != nullptr ? 1 : 0);
   for (int t = 0; t < steps_per_env; ++t) {
-    const Matrix seen = perturb != nullptr ? (*perturb)(observation_) : observation_;
+    const bool attacked = perturb != nullptr &&
+                          (perturb_ratio_ >= 1.0 || perturb_schedule_.uniform() < perturb_ratio_);
+    const Matrix seen = attacked ? (*perturb)(observation_) : observation_;
+    if (perturb != nullptr && !attacked)
+      std::fill_n(c.perturbed.begin() + static_cast<long>(t) * envs, envs, uint8_t{0});
     Matrix log_prob;
     const Matrix actions =
         deterministic_ ? policy.mode(seen, &log_prob) : policy.sample(seen, rng, &log_prob);

@@ -24,6 +24,7 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("mode", mode_, "on_policy");
   pnh_.param<std::string>("attack", attack_, "none");
   pnh_.param("eps", eps_, 0.0);
+  pnh_.param("attack_ratio", attack_ratio_, 1.0);
   pnh_.param<std::string>("learner", learner_name_, "learner");
   epoch_ = draw_process_epoch();
   pnh_.param("deterministic", deterministic_, false);
@@ -47,6 +48,11 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (mode_ != "on_policy" && mode_ != "streaming" && mode_ != "off_policy")
     fatal("~mode: expected on_policy, streaming or off_policy, got '" + mode_ + "'");
   if (!(eps_ >= 0)) fatal("~eps: expected a number >= 0");
+  if (!(attack_ratio_ > 0 && attack_ratio_ <= 1))
+    fatal("~attack_ratio: expected a number in (0, 1] (the fraction of steps attacked)");
+  if (attack_ratio_ < 1 && mode_ != "on_policy")
+    fatal("~attack_ratio: below 1 only for on_policy actors (training baselines; mode is " + mode_ +
+          ")");
   if (!(perturb_timeout_ > 0)) fatal("~perturb_timeout: expected a number of seconds > 0");
   if (perturb_retries_ < 0) fatal("~perturb_retries: expected an integer >= 0");
   if (!(service_timeout_ > 0)) fatal("~service_timeout: expected a number of seconds > 0");
@@ -58,17 +64,19 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   ROS_INFO(
       "actor %d: ~env = %s, ~envs = %d, ~steps_per_version = %d, ~chunk_steps = %d, ~mode = %s, "
-      "~attack = %s, "
+      "~attack = %s, ~attack_ratio = %g, "
       "~eps = %g, ~seed = %d, ~deterministic = %s, ~update_filter = %s, ~perturb_timeout = %g s, "
       "~perturb_retries = %d, ~service_timeout = %g s; epoch %lu",
       actor_id_, env_name_.c_str(), envs_, steps_per_version_, chunk_steps_, mode_.c_str(),
-      attack_.c_str(), eps_, seed_, deterministic_ ? "true" : "false",
+      attack_.c_str(), attack_ratio_, eps_, seed_, deterministic_ ? "true" : "false",
       update_filter_ ? "true" : "false", perturb_timeout_, perturb_retries_, service_timeout_,
       static_cast<unsigned long>(epoch_));
   filter_ = nn::ObservationFilter(env_->observation_size(), 10.0);
   filter_.set_frozen(!update_filter_);
   collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
   collector_->set_deterministic(deterministic_);
+  collector_->set_perturb_ratio(
+      attack_ratio_, static_cast<uint64_t>(seed_) * 104729 + static_cast<uint64_t>(actor_id_) + 1);
   deterministic_collector_ = std::make_unique<algorithms::DeterministicCollector>(*env_);
   // Messages published before a subscriber is connected are lost, and an on-policy iteration
   // would then never complete: note who is connected and publish only once the learner is.

@@ -46,6 +46,17 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("algorithm", family, "");
   int total_steps = 0;
   pnh_.param("total_steps", total_steps, 0);
+  // Recorded in the checkpoint: the actors' attack during training (the adversarially trained
+  // baselines), so that results never count such a run as a vanilla one.
+  std::string training_attack;
+  double training_attack_eps = 0, training_attack_ratio = 1;
+  pnh_.param<std::string>("training_attack", training_attack, "none");
+  pnh_.param("training_attack_eps", training_attack_eps, 0.0);
+  pnh_.param("training_attack_ratio", training_attack_ratio, 1.0);
+  if (training_attack != "none")
+    training_attack_ = {{"attack", training_attack},
+                        {"eps", training_attack_eps},
+                        {"ratio", training_attack_ratio}};
   if (!family.empty() && family != "ppo" && family != "sa_ppo" &&
       !algorithms::is_off_policy_family(family))
     fatal("~algorithm: expected ppo, sa_ppo, ddpg, sa_ddpg, dqn or sa_dqn, got '" + family + "'");
@@ -513,6 +524,7 @@ LearnerNode::CheckpointData LearnerNode::capture() const {
   d.env_steps = env_steps_;
   d.env = env_name_;
   d.algorithm = algorithm_name();
+  d.training_attack = training_attack_;
   return d;
 }
 
@@ -530,6 +542,7 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
                                 {"env_steps", d.env_steps},
                                 {"env", d.env},
                                 {"algorithm", d.algorithm},
+                                {"training_attack", d.training_attack},
                                 {"reward_scaler",
                                  {{"count", d.reward_scaler.count},
                                   {"mean", d.reward_scaler.mean},

@@ -165,6 +165,58 @@ TEST(Ppo, ChunkedCollectionGivesTheSameBatch) {
   EXPECT_EQ(nn::Matrix(both.returns.bottomRows(whole.returns.rows())), pieces.returns);
 }
 
+// The adversarial-training baselines attack a fraction of the steps: those and only those are
+// flagged perturbed, the fraction is near the ratio, and the schedule has a stream of its own
+// (with a perturbation that changes nothing, the actions equal an unattacked run's).
+TEST(Ppo, AttackRatioPerturbsThatFractionOfTheStepsAndFlagsThem) {
+  PpoConfig c;
+  auto run = [&](const Perturbation* perturb, double ratio, int* perturbed_steps) {
+    envs::VectorEnv env("Hopper-v3", 2, 11, 1);
+    nn::ObservationFilter filter(env.observation_size(), 10.0);
+    filter.set_frozen(true);  // so that the clean observations can be recomputed afterwards
+    RolloutCollector collector(env, filter, c.reward_clip);
+    collector.set_perturb_ratio(ratio, 99);
+    PpoLearner learner(env.observation_size(), env.action_size(), c, 5);
+    Rng rng(6);
+    const StepChunk chunk =
+        collector.collect_steps(learner.policy(), learner.value_function(), 400, rng, perturb);
+    int flagged = 0;
+    const nn::Matrix clean = filter.normalize(chunk.raw_observations);
+    for (int t = 0; t < chunk.steps; ++t) {
+      const bool p0 = chunk.perturbed[static_cast<size_t>(2 * t)] != 0;
+      EXPECT_EQ(p0, chunk.perturbed[static_cast<size_t>(2 * t + 1)] != 0) << "a step is one unit";
+      flagged += p0 ? 1 : 0;
+      if (perturb != nullptr && !p0) {
+        EXPECT_LT((chunk.observations.middleRows(2 * t, 2) - clean.middleRows(2 * t, 2))
+                      .cwiseAbs()
+                      .maxCoeff(),
+                  1e-4f)
+            << "step " << t << " is flagged clean but was perturbed";
+      }
+    }
+    if (perturbed_steps != nullptr) *perturbed_steps = flagged;
+    return chunk.actions;
+  };
+  const Perturbation shift = [](const nn::Matrix& o) {
+    return nn::Matrix((o.array() + 0.05f).matrix());
+  };
+  int flagged = 0;
+  run(&shift, 0.5, &flagged);
+  EXPECT_GT(flagged, 160);
+  EXPECT_LT(flagged, 240);
+  run(&shift, 1.0, &flagged);
+  EXPECT_EQ(flagged, 400);
+  const Perturbation identity = [](const nn::Matrix& o) { return o; };
+  EXPECT_EQ(run(&identity, 0.3, &flagged), run(nullptr, 1.0, nullptr));
+  EXPECT_GT(flagged, 80);
+  EXPECT_LT(flagged, 160);
+  envs::VectorEnv env("Hopper-v3", 1, 1, 1);
+  nn::ObservationFilter filter(env.observation_size(), 10.0);
+  RolloutCollector collector(env, filter, c.reward_clip);
+  EXPECT_THROW(collector.set_perturb_ratio(0.0, 1), std::invalid_argument);
+  EXPECT_THROW(collector.set_perturb_ratio(1.5, 1), std::invalid_argument);
+}
+
 nn::Matrix standard_normal(Eigen::Index rows, Eigen::Index cols, Rng& rng) {
   nn::Matrix m(rows, cols);
   for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.normal());

@@ -216,6 +216,11 @@ class RolloutCollector {
   void renormalize();
   // Act with the policy's mean instead of sampling (evaluation).
   void set_deterministic(bool deterministic) { deterministic_ = deterministic; }
+  // With a perturbation, perturb only this fraction of the steps (all copies of a step
+  // together), chosen from a stream of its own seeded by `seed` so that the actions drawn do
+  // not depend on it: the adversarial-training baselines' attack ratio. 1 (the default): every
+  // step. The chunk's `perturbed` flags say which steps were.
+  void set_perturb_ratio(double ratio, uint64_t seed);
   // collect_steps then make_ppo_batch.
   PpoBatch collect(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
                    double gamma, double lambda, Rng& rng,
@@ -227,6 +232,8 @@ class RolloutCollector {
   double reward_clip_;
   nn::Matrix raw_observation_, observation_;  // current observations, raw and normalized
   bool started_ = false, deterministic_ = false;
+  double perturb_ratio_ = 1.0;
+  Rng perturb_schedule_{0};
 };
 
 }  // namespace sa_rl::algorithms

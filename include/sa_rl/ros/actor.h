@@ -75,7 +75,7 @@ class ActorNode {
   bool learner_connected_ = false, deterministic_ = false, update_filter_ = true;
   int envs_ = 4, threads_ = 1, seed_ = 0, actor_id_ = 0, steps_per_version_ = 2048,
       chunk_steps_ = 64;
-  double eps_ = 0, perturb_timeout_ = 2.0, service_timeout_ = 30.0;
+  double eps_ = 0, attack_ratio_ = 1.0, perturb_timeout_ = 2.0, service_timeout_ = 30.0;
   int perturb_retries_ = 3;
   uint64_t epoch_ = 0;
   std::atomic<uint64_t> sequence_{0};

@@ -46,6 +46,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <thread>
 
@@ -97,6 +98,7 @@ class LearnerNode {
     algorithms::RewardScaler::State reward_scaler;
     uint64_t version = 0, iteration = 0, env_steps = 0;
     std::string env, algorithm;
+    nlohmann::json training_attack;  // null, or how the actors were attacked (baselines)
   };
   CheckpointData capture() const;
   static void write_checkpoint(const std::string& dir, const CheckpointData& data);
@@ -157,6 +159,7 @@ class LearnerNode {
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, checkpoint_dir_;
+  nlohmann::json training_attack_;  // null: trained unattacked
   int iterations_ = 100, checkpoint_every_ = 10, observation_size_ = 0, action_size_ = 0;
   algorithms::PpoConfig config_;
   std::unique_ptr<algorithms::PpoLearner> learner_;

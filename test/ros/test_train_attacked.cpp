@@ -1,0 +1,72 @@
+// rostest: train.launch attack:=critic attack_ratio:=0.5, the adversarially trained baseline.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <sys/stat.h>
+
+#include <mutex>
+#include <nlohmann/json.hpp>
+
+#include "sa_rl/Rollout.h"
+#include "sa_rl/common/atomic_file.h"
+#include "sa_rl/ros/conversions.h"
+
+namespace sa_rl::ros_bridge {
+namespace {
+
+TEST(TrainAttacked, HalfOfTheStepsArePerturbedAndTheCheckpointSaysSo) {
+  ros::NodeHandle nh, pnh("~");
+  std::string out;
+  int iterations = 4;
+  double eps = 0.1, ratio = 0.5;
+  pnh.getParam("out", out);
+  pnh.getParam("iterations", iterations);
+  pnh.getParam("eps", eps);
+  pnh.getParam("ratio", ratio);
+  std::mutex m;
+  // Which steps were attacked is the actor's per-step draw (its exactness is the unit test's,
+  // test_ppo's AttackRatio...); here: the share through the real graph, both kinds in chunks.
+  long steps = 0, perturbed = 0, mixed_chunks = 0;
+  ros::Subscriber rs = nh.subscribe<Rollout>("rollouts", 100, [&](const Rollout::ConstPtr& r) {
+    const algorithms::StepChunk c = chunk_from_msg(*r);
+    std::lock_guard<std::mutex> lock(m);
+    long here = 0;
+    for (int i = 0; i < c.steps * c.envs; ++i) here += c.perturbed[static_cast<size_t>(i)] ? 1 : 0;
+    steps += c.steps * c.envs;
+    perturbed += here;
+    mixed_chunks += here > 0 && here < c.steps * c.envs ? 1 : 0;
+  });
+  const std::string state_path = out + "/state.json";
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(150);
+  for (;;) {
+    struct stat st {};
+    if (::stat(state_path.c_str(), &st) == 0) {
+      const nlohmann::json s = nlohmann::json::parse(read_file(state_path));
+      if (s["iteration"].get<int>() >= iterations) break;
+    }
+    ASSERT_LT(ros::WallTime::now(), deadline) << "no final checkpoint in " << out;
+    ros::WallDuration(0.2).sleep();
+  }
+  const nlohmann::json s = nlohmann::json::parse(read_file(state_path));
+  ASSERT_TRUE(s["training_attack"].is_object()) << s.dump();
+  EXPECT_EQ(s["training_attack"]["attack"], "critic");
+  EXPECT_DOUBLE_EQ(s["training_attack"]["eps"].get<double>(), eps);
+  EXPECT_DOUBLE_EQ(s["training_attack"]["ratio"].get<double>(), ratio);
+  EXPECT_EQ(s["algorithm"], "ppo");
+  std::lock_guard<std::mutex> lock(m);
+  ASSERT_GT(steps, 1000) << "rollouts seen";
+  const double share = static_cast<double>(perturbed) / static_cast<double>(steps);
+  EXPECT_GT(share, ratio - 0.1) << perturbed << " of " << steps;
+  EXPECT_LT(share, ratio + 0.1) << perturbed << " of " << steps;
+  EXPECT_GT(mixed_chunks, 0);
+}
+
+}  // namespace
+}  // namespace sa_rl::ros_bridge
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_train_attacked");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
