@@ -9,6 +9,7 @@
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/envs/env.h"
 #include "tool_runner.h"
 
 namespace sa_rl::algorithms {
@@ -85,6 +86,48 @@ TEST(Checkpoint, BrokenFilesAreNamed) {
     fs::remove_all(scratch.path());
   }
   EXPECT_NE(error_of(scratch.file("absent")).find("not a directory"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace sa_rl::algorithms
+
+namespace sa_rl::algorithms {
+namespace {
+
+// Every agent shipped under models/agents/ (scripts/ship_agent.py) loads, fits its task, and its
+// manifest entry says what its own files say.
+TEST(ShippedAgents, EveryOneLoadsFitsItsTaskAndMatchesItsManifest) {
+  const fs::path dir = fs::path(SA_RL_SOURCE_DIR) / "models" / "agents";
+  const nlohmann::json manifest =
+      nlohmann::json::parse(read_file((dir / "manifest.json").string()));
+  ASSERT_GE(manifest.size(), 1u);
+  for (const auto& [name, entry] : manifest.items()) {
+    SCOPED_TRACE(name);
+    const Checkpoint c = read_checkpoint((dir / name).string());
+    EXPECT_EQ(c.env, entry["env"]);
+    EXPECT_EQ(c.policy.algorithm, entry["algorithm"]);
+    const auto env = envs::make_env(c.env);
+    EXPECT_EQ(c.policy.policy.network.input_size(), env->observation_size());
+    EXPECT_EQ(c.policy.policy.network.output_size(), env->action_size());
+    ASSERT_TRUE(c.policy.value);
+    EXPECT_EQ(c.policy.value->input_size(), env->observation_size());
+    EXPECT_EQ(c.state["iteration"], entry["iteration"]);
+    EXPECT_EQ(c.state.value("training_attack", nlohmann::json()), entry["training_attack"]);
+    EXPECT_FALSE(entry["command"].get<std::string>().empty());
+    EXPECT_NE(entry["command"].get<std::string>().find("seed:=" +
+                                                       std::to_string(entry["seed"].get<int>())),
+              std::string::npos);
+    EXPECT_GT(entry["train_seconds"].get<double>(), 0.0);
+    const nlohmann::json sweep =
+        nlohmann::json::parse(read_file((dir / name / "sweep.json").string()));
+    EXPECT_EQ(sweep["env"], c.env);
+    EXPECT_EQ(sweep["policy_version"], c.policy.version);
+    for (const auto& [eps, r] : entry["results"].items()) {
+      EXPECT_DOUBLE_EQ(r["natural"].get<double>(),
+                       sweep["results"][eps]["natural"]["mean"].get<double>());
+      EXPECT_EQ(r["best_attack"], sweep["results"][eps]["best_attack"]);
+    }
+  }
 }
 
 }  // namespace
