@@ -102,6 +102,10 @@ one_run() {
       steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" exit_when_done:=true out_dir:="$run"
       resume:="$resume" "${attack_args[@]}")
     echo "${cmd[*]}" >>"$OUT/commands.txt"
+    # The code it trains with (ship_agent.py's --commit).
+    local tree=""
+    [ -z "$(git -C "$ROOT" status --porcelain --untracked-files=no 2>/dev/null)" ] || tree=" with uncommitted changes"
+    echo "# $name: commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)$tree" >>"$OUT/commands.txt"
     local start=$SECONDS rc=0
     timeout -s INT -k 30 "$TRAIN_TIMEOUT" "${cmd[@]}" >"$OUT/runs/$name.log" 2>&1 || rc=$?
     [ "$rc" != 124 ] || { echo "reproduce_table1: training $name did not finish within $TRAIN_TIMEOUT s (TRAIN_TIMEOUT); stopped, resume with the same command (log: $OUT/runs/$name.log)" >&2; return 1; }
