@@ -146,10 +146,16 @@ add_executable(certify_tool src/tools/certify_tool.cpp)
 target_link_libraries(certify_tool sa_rl_core)
 add_executable(state_stats src/tools/state_stats.cpp)
 target_link_libraries(state_stats sa_rl_core)
+# MuJoCo's renderer in an offscreen GL context (GLFW, Mesa): pictures only, apart from the core.
+find_package(glfw3 3.3 REQUIRED)
+find_package(OpenGL REQUIRED)
+add_library(sa_rl_render src/render/mujoco_renderer.cpp)
+target_include_directories(sa_rl_render PUBLIC include)
+target_link_libraries(sa_rl_render PUBLIC sa_rl_core glfw OpenGL::GL)
 add_executable(render_episode src/tools/render_episode.cpp)
-target_link_libraries(render_episode sa_rl_ros)
+target_link_libraries(render_episode sa_rl_ros sa_rl_render)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train state_stats render_episode
+install(TARGETS sa_rl_core sa_rl_ros sa_rl_render sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train state_stats render_episode
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -253,6 +259,7 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(ros_test_train sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_two_actors.test DEPENDENCIES ros_test_train)
+  add_rostest(test/ros/train_many_actors.test DEPENDENCIES ros_test_train)
   add_rostest(test/ros/train_in_process.test DEPENDENCIES ros_test_train sa_rl_nodelets)
   # Its master must be reachable from a network namespace: in_netns.sh binds it to the veth.
   catkin_run_tests_target("rostest" "test_ros_train_netns.test" "rostest-test_ros_train_netns.xml"
@@ -294,7 +301,7 @@ if(CATKIN_ENABLE_TESTING)
 
   # The command-line tools, end to end (exit codes, JSON, files): test/tools/test_<tool>.cpp
   # runs the executable whose path it gets as TOOL_PATH.
-  foreach(tool samdp_solve sarl_env certify_tool rs_train state_stats)
+  foreach(tool samdp_solve sarl_env certify_tool rs_train state_stats render_episode)
     sa_rl_add_gtest(tools/test_${tool})
     target_compile_definitions(tools_test_${tool} PRIVATE TOOL_PATH="$<TARGET_FILE:${tool}>")
     add_dependencies(tools_test_${tool} ${tool})

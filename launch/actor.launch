@@ -16,6 +16,7 @@
   <arg name="learner" default="learner" doc="the node that consumes the rollouts: the actor publishes once it is connected"/>
   <arg name="deterministic" default="false" doc="act with the policy's mean (evaluation) instead of sampling"/>
   <arg name="update_filter" default="true" doc="keep updating the observation filter while acting (training); false: frozen"/>
+  <arg name="record_simulator_states" default="false" doc="put each step's simulator state (MuJoCo: qpos, qvel) in the rollouts, for exact rendering from a bag"/>
   <arg name="respawn" default="true" doc="restart the actor 1 s after it dies: a new process (new epoch) that the learner grants steps to again"/>
   <arg name="perturb_timeout" default="2.0" doc="seconds a perturb call may take before it is retried with a new client"/>
   <arg name="perturb_retries" default="3" doc="retries of a failed perturb call; then the actor reports failed and stops (no unperturbed step is published)"/>
@@ -45,5 +46,6 @@
     <param name="update_filter" value="$(arg update_filter)"/>
     <param name="perturb_timeout" value="$(arg perturb_timeout)"/>
     <param name="perturb_retries" value="$(arg perturb_retries)"/>
+    <param name="record_simulator_states" value="$(arg record_simulator_states)"/>
   </node>
 </launch>

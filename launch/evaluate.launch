@@ -61,6 +61,8 @@
     <arg name="learner" value="evaluator"/>
     <arg name="deterministic" value="$(arg deterministic)"/>
     <arg name="update_filter" value="false"/>
+    <!-- with a bag: the simulator state of every step, so that render_episode draws it exactly -->
+    <arg name="record_simulator_states" value="$(eval bag != '')"/>
     <!-- one process for the whole evaluation: a failed actor fails the run (failure.json) -->
     <arg name="respawn" value="false"/>
   </include>

@@ -13,12 +13,12 @@
   <arg name="env_file" value="$(eval arg('env').replace('/', '_'))"/>
   <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env_file).yaml"
        doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn) or config/ALGO_SOLVER/ENV.yaml (sa_*), a '/' in ENV written '_'"/>
-  <arg name="actors" default="1" doc="number of actor nodes: 1 to 4"/>
+  <arg name="actors" default="1" doc="number of actor nodes (1 or more); on-policy, the learner splits each iteration's steps over them in whole env copies (1024 steps, 3 actors of 4 copies: 344, 340, 340)"/>
   <arg name="envs_per_actor" default="0" doc="vectorized env copies per actor; 0: 4 on-policy, 1 off-policy (the DDPG reference steps one env)"/>
   <arg name="envs" value="$(eval int(envs_per_actor) if int(envs_per_actor) > 0 else (1 if off_policy else 4))"/>
   <arg name="chunk_steps" default="16" doc="off-policy: env steps per copy in each rollout chunk (the unit of the learner's step credits)"/>
   <arg name="total_steps" default="0" doc="off-policy: env steps of the run; 0: the config's total_steps"/>
-  <arg name="steps_per_iteration" default="1024" doc="env steps per learner iteration, split evenly over the actors"/>
+  <arg name="steps_per_iteration" default="1024" doc="env steps per learner iteration (on-policy: a multiple of the env copies per actor), split over the live actors in whole env copies"/>
   <arg name="iterations" default="100" doc="learner iterations (learning-rate annealing and ETA)"/>
   <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
   <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none, random, critic or mad"/>
@@ -35,7 +35,11 @@
   <!-- Private by default: every node binds loopback unless ROS_IP or ROS_HOSTNAME say otherwise. -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
 
-  <arg name="steps_per_actor" value="$(eval int(arg('steps_per_iteration')) // int(arg('actors')))"/>
+  <!-- Refused here, before any node starts: roslaunch prints the message inside the failed eval. -->
+  <arg name="actors_checked" value="$(eval int(actors) if int(actors) >= 1 else int('actors:=' + str(actors) + ' refused: expected an integer >= 1'))"/>
+  <arg name="steps_checked" value="$(eval int(steps_per_iteration) if off_policy or int(steps_per_iteration) % int(envs) == 0 else int('steps_per_iteration:=' + str(steps_per_iteration) + ' refused: expected a multiple of the ' + str(envs) + ' env copies per actor'))"/>
+  <!-- An actor's share in streaming mode, in whole copies (on-policy actors collect what they are granted). -->
+  <arg name="steps_per_actor" value="$(eval max(1, int(steps_per_iteration) // int(envs) // int(actors)) * int(envs))"/>
   <!-- the node name on the learner's subscription: in a nodelet manager, the manager's -->
   <arg name="learner" value="$(eval 'manager' if in_process else 'learner')"/>
   <!-- The certificate's eps: the attack's, else the paper's for the task (Table 2's for DDPG). -->
@@ -54,7 +58,7 @@
     <param name="iterations" value="$(arg iterations)"/>
     <param name="total_steps" value="$(arg total_steps)"/>
     <param name="seed" value="$(arg seed)"/>
-    <param name="steps_per_iteration" value="$(eval int(arg('steps_per_actor')) * int(arg('actors')))"/>
+    <param name="steps_per_iteration" value="$(arg steps_checked)"/>
     <param name="checkpoint_dir" value="$(arg out_dir)"/>
     <param name="resume" value="$(arg resume)"/>
     <param name="checkpoint_every" value="$(arg every)"/>
@@ -70,21 +74,7 @@
     <arg name="respawn" value="$(arg respawn)"/>
   </include>
 
-  <include file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
-    <arg name="actor_id" value="0"/>
-  </include>
-  <include if="$(eval int(actors) >= 2)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
-    <arg name="actor_id" value="1"/>
-    <arg name="in_process" value="false"/>
-  </include>
-  <include if="$(eval int(actors) >= 3)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
-    <arg name="actor_id" value="2"/>
-    <arg name="in_process" value="false"/>
-  </include>
-  <include if="$(eval int(actors) >= 4)" file="$(find sa_rl)/launch/actor.launch" pass_all_args="true">
-    <arg name="actor_id" value="3"/>
-    <arg name="in_process" value="false"/>
-  </include>
+  <include file="$(find sa_rl)/launch/actors.launch" pass_all_args="true"/>
 
   <!-- DQN: the certified action rate at eps (IBP, as the reference certifies), when eps > 0 -->
   <include if="$(eval float(arg('cert_eps')) > 0)" file="$(find sa_rl)/launch/certifier.launch">

@@ -22,5 +22,7 @@ float32[] values               # T*N, V(s) at collection time
 float32[] final_values         # T*N: V of the last observation where truncated, else 0
 float32[] last_values          # N: V of the observation after the chunk's last step
 float32[] next_observations    # off-policy: the raw observation after each step (the episode's last one where it ended), T*N*obs; empty on-policy
+uint32 simulator_state_size    # recorded states (evaluation with ~record_simulator_states): values per step; 0: none
+float64[] simulator_states     # T*N*simulator_state_size: the state each raw observation was taken in (MuJoCo: qpos, qvel), for exact rendering
 float32[] episode_returns      # episodes that finished in this chunk
 uint32[] episode_lengths

@@ -299,6 +299,7 @@ StepChunk DeterministicCollector::collect_steps(const nn::Network& actor, const 
   c.truncated.assign(static_cast<size_t>(rows), 0);
   c.perturbed.assign(static_cast<size_t>(rows), perturb != nullptr ? 1 : 0);
   for (int t = 0; t < steps_per_env; ++t) {
+    if (record_simulator_states_) record_simulator_states(env_, t, c);
     const nn::Matrix seen = perturb != nullptr ? (*perturb)(observation_) : observation_;
     Eigen::MatrixXd actions(envs, act);
     if (num_actions_ > 0) {

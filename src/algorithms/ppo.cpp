@@ -343,6 +343,15 @@ void RolloutCollector::set_perturb_ratio(double ratio, uint64_t seed) {
   perturb_schedule_ = Rng(seed);
 }
 
+void record_simulator_states(const envs::VectorEnv& env, int t, StepChunk& c) {
+  const int size = env.env(0).simulator_state_size();
+  if (size == 0) return;
+  if (t == 0) c.simulator_states.resize(static_cast<Eigen::Index>(c.steps) * c.envs, size);
+  for (int i = 0; i < c.envs; ++i)
+    c.simulator_states.row(static_cast<Eigen::Index>(t) * c.envs + i) =
+        env.env(i).simulator_state().transpose();
+}
+
 StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn::Network& value,
                                           int steps_per_env, Rng& rng,
                                           const Perturbation* perturb) {
@@ -368,6 +377,7 @@ StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn
   c.truncated.assign(static_cast<size_t>(rows), 0);
   c.perturbed.assign(static_cast<size_t>(rows), perturb != nullptr ? 1 : 0);
   for (int t = 0; t < steps_per_env; ++t) {
+    if (record_simulator_states_) record_simulator_states(env_, t, c);
     const bool attacked = perturb != nullptr &&
                           (perturb_ratio_ >= 1.0 || perturb_schedule_.uniform() < perturb_ratio_);
     const Matrix seen = attacked ? (*perturb)(observation_) : observation_;

@@ -3,6 +3,9 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -89,6 +92,87 @@ void write_png(const std::string& path, const RgbImage& image) {
   png_chunk(out, "IDAT", packed);
   png_chunk(out, "IEND", "");
   write_file_atomically(path, out);
+}
+
+namespace {
+
+uint32_t get_u32_be(const std::string& s, size_t at) {
+  return static_cast<uint32_t>(static_cast<uint8_t>(s[at])) << 24 |
+         static_cast<uint32_t>(static_cast<uint8_t>(s[at + 1])) << 16 |
+         static_cast<uint32_t>(static_cast<uint8_t>(s[at + 2])) << 8 |
+         static_cast<uint32_t>(static_cast<uint8_t>(s[at + 3]));
+}
+
+}  // namespace
+
+RgbImage read_png(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("read_png: cannot open " + path);
+  const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto fail = [&](const std::string& why) {
+    throw std::runtime_error("read_png: " + path + ": " + why);
+  };
+  if (data.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0) fail("not a PNG");
+  int width = 0, height = 0;
+  std::string packed;
+  for (size_t at = 8; at + 12 <= data.size();) {
+    const uint32_t length = get_u32_be(data, at);
+    if (at + 12 + length > data.size()) fail("truncated chunk");
+    const std::string type = data.substr(at + 4, 4);
+    if (type == "IHDR") {
+      if (length != 13) fail("bad IHDR");
+      width = static_cast<int>(get_u32_be(data, at + 8));
+      height = static_cast<int>(get_u32_be(data, at + 12));
+      if (data.compare(at + 16, 5, std::string("\x08\x02\x00\x00\x00", 5)) != 0)
+        fail("only 8-bit RGB without interlace is read");
+    } else if (type == "IDAT") {
+      packed += data.substr(at + 8, length);
+    }
+    at += 12 + length;
+  }
+  if (width <= 0 || height <= 0 || width > 65535 || height > 65535) fail("bad size");
+  const size_t stride = static_cast<size_t>(3) * width;
+  std::string raw(static_cast<size_t>(height) * (stride + 1), '\0');
+  uLongf size = raw.size();
+  if (uncompress(reinterpret_cast<Bytef*>(&raw[0]), &size,
+                 reinterpret_cast<const Bytef*>(packed.data()), packed.size()) != Z_OK ||
+      size != raw.size())
+    fail("bad image data");
+  RgbImage image(width, height);
+  std::vector<uint8_t> previous(stride, 0);
+  for (int y = 0; y < height; ++y) {
+    const uint8_t filter = static_cast<uint8_t>(raw[y * (stride + 1)]);
+    uint8_t* row = &image.pixels[y * stride];
+    const auto* in_row = reinterpret_cast<const uint8_t*>(&raw[y * (stride + 1) + 1]);
+    for (size_t x = 0; x < stride; ++x) {
+      const int a = x >= 3 ? row[x - 3] : 0, b = previous[x], c = x >= 3 ? previous[x - 3] : 0;
+      int predicted = 0;
+      switch (filter) {
+        case 0:
+          predicted = 0;
+          break;
+        case 1:
+          predicted = a;
+          break;
+        case 2:
+          predicted = b;
+          break;
+        case 3:
+          predicted = (a + b) / 2;
+          break;
+        case 4: {
+          const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+          predicted = pa <= pb && pa <= pc ? a : (pb <= pc ? b : c);
+          break;
+        }
+        default:
+          fail("bad row filter");
+      }
+      row[x] = static_cast<uint8_t>(in_row[x] + predicted);
+    }
+    std::copy_n(row, stride, previous.begin());
+  }
+  return image;
 }
 
 GifEncoder::GifEncoder(int width, int height, int delay, std::vector<RgbColor> palette)

@@ -14,7 +14,6 @@
 #endif
 
 namespace sa_rl::envs {
-namespace {
 
 std::string model_path(const EnvOptions& options, const std::string& file) {
   std::string dir = options.model_dir;
@@ -24,6 +23,8 @@ std::string model_path(const EnvOptions& options, const std::string& file) {
   }
   return dir + "/" + file;
 }
+
+namespace {
 
 // MuJoCo prints its warnings (e.g. unstable accelerations) to stdout, where they would corrupt
 // a tool's JSON output; route them to the project's log instead.
@@ -104,6 +105,12 @@ Eigen::VectorXd MujocoEnv::reset(uint64_t seed) {
   done_ = false;
   last_observation_ = observation();
   return last_observation_;
+}
+
+Eigen::VectorXd MujocoEnv::simulator_state() const {
+  Eigen::VectorXd state(model_->nq + model_->nv);
+  state << qpos(), qvel();
+  return state;
 }
 
 void MujocoEnv::set_state(const Eigen::VectorXd& qpos, const Eigen::VectorXd& qvel) {

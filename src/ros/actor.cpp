@@ -29,6 +29,7 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   epoch_ = draw_process_epoch();
   pnh_.param("deterministic", deterministic_, false);
   pnh_.param("update_filter", update_filter_, true);
+  pnh_.param("record_simulator_states", record_simulator_states_, false);
   pnh_.param("perturb_timeout", perturb_timeout_, 2.0);
   pnh_.param("perturb_retries", perturb_retries_, 3);
   pnh_.param("service_timeout", service_timeout_, 30.0);
@@ -66,18 +67,20 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       "actor %d: ~env = %s, ~envs = %d, ~steps_per_version = %d, ~chunk_steps = %d, ~mode = %s, "
       "~attack = %s, ~attack_ratio = %g, "
       "~eps = %g, ~seed = %d, ~deterministic = %s, ~update_filter = %s, ~perturb_timeout = %g s, "
-      "~perturb_retries = %d, ~service_timeout = %g s; epoch %lu",
+      "~perturb_retries = %d, ~service_timeout = %g s, ~record_simulator_states = %s; epoch %lu",
       actor_id_, env_name_.c_str(), envs_, steps_per_version_, chunk_steps_, mode_.c_str(),
       attack_.c_str(), attack_ratio_, eps_, seed_, deterministic_ ? "true" : "false",
       update_filter_ ? "true" : "false", perturb_timeout_, perturb_retries_, service_timeout_,
-      static_cast<unsigned long>(epoch_));
+      record_simulator_states_ ? "true" : "false", static_cast<unsigned long>(epoch_));
   filter_ = nn::ObservationFilter(env_->observation_size(), 10.0);
   filter_.set_frozen(!update_filter_);
   collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
   collector_->set_deterministic(deterministic_);
+  collector_->set_record_simulator_states(record_simulator_states_);
   collector_->set_perturb_ratio(
       attack_ratio_, static_cast<uint64_t>(seed_) * 104729 + static_cast<uint64_t>(actor_id_) + 1);
   deterministic_collector_ = std::make_unique<algorithms::DeterministicCollector>(*env_);
+  deterministic_collector_->set_record_simulator_states(record_simulator_states_);
   // Messages published before a subscriber is connected are lost, and an on-policy iteration
   // would then never complete: note who is connected and publish only once the learner is.
   ros::AdvertiseOptions options = ros::AdvertiseOptions::create<Rollout>(

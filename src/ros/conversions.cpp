@@ -220,6 +220,8 @@ std::string rollout_problem(const Rollout& m) {
            " values";
   }
   if (m.episode_returns.size() > tn) return "more finished episodes than steps";
+  if (m.simulator_state_size > kMaxObservationSize)
+    return "simulator_state_size above its cap of " + std::to_string(kMaxObservationSize);
   for (const std::string& p :
        {size_problem("observations", m.observations, tn * m.observation_size),
         size_problem("policy_observations", m.policy_observations, tn * m.observation_size),
@@ -237,6 +239,8 @@ std::string rollout_problem(const Rollout& m) {
             ? std::string()
             : size_problem("next_observations", m.next_observations, tn * m.observation_size),
         finite_problem("next_observations", m.next_observations),
+        size_problem("simulator_states", m.simulator_states, tn * m.simulator_state_size),
+        finite_problem("simulator_states", m.simulator_states),
         finite_problem("observations", m.observations),
         finite_problem("policy_observations", m.policy_observations),
         finite_problem("actions", m.actions),
@@ -287,6 +291,11 @@ Rollout to_msg(const algorithms::StepChunk& c, const ChunkOrigin& origin) {
   m.final_values = flat(c.final_values);
   m.last_values = flat(c.last_values);
   m.next_observations = flat(c.next_raw_observations);
+  if (c.simulator_states.size() > 0) {
+    m.simulator_state_size = static_cast<uint32_t>(c.simulator_states.cols());
+    m.simulator_states.assign(c.simulator_states.data(),
+                              c.simulator_states.data() + c.simulator_states.size());
+  }
   for (const envs::FinishedEpisode& e : c.finished) {
     m.episode_returns.push_back(static_cast<float>(e.episode_return));
     m.episode_lengths.push_back(static_cast<uint32_t>(e.length));
@@ -314,6 +323,10 @@ algorithms::StepChunk chunk_from_msg(const Rollout& m) {
   c.perturbed = m.perturbed;
   if (!m.next_observations.empty())
     c.next_raw_observations = matrix(m.next_observations, rows, m.observation_size);
+  if (m.simulator_state_size > 0) {
+    c.simulator_states =
+        Eigen::Map<const nn::MatrixD>(m.simulator_states.data(), rows, m.simulator_state_size);
+  }
   for (size_t k = 0; k < m.episode_returns.size(); ++k) {
     c.finished.push_back({0, m.episode_returns[k], static_cast<int>(m.episode_lengths[k]), false});
   }

@@ -10,6 +10,7 @@
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/bounds/certificates.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/envs/mujoco_env.h"
 
 namespace sa_rl::algorithms {
 namespace {
@@ -215,6 +216,38 @@ TEST(Ppo, AttackRatioPerturbsThatFractionOfTheStepsAndFlagsThem) {
   RolloutCollector collector(env, filter, c.reward_clip);
   EXPECT_THROW(collector.set_perturb_ratio(0.0, 1), std::invalid_argument);
   EXPECT_THROW(collector.set_perturb_ratio(1.5, 1), std::invalid_argument);
+}
+
+TEST(Ppo, RecordedSimulatorStatesGiveEachRowsObservationExactlyAndChangeNothing) {
+  PpoConfig c;
+  auto collect = [&](bool record) {
+    envs::VectorEnv env("Hopper-v3", 3, 4, 1);
+    nn::ObservationFilter filter(env.observation_size(), 10.0);
+    RolloutCollector collector(env, filter, c.reward_clip);
+    collector.set_record_simulator_states(record);
+    PpoLearner learner(env.observation_size(), env.action_size(), c, 2);
+    Rng rng(8);
+    return collector.collect_steps(learner.policy(), learner.value_function(), 300, rng);
+  };
+  const StepChunk plain = collect(false), recorded = collect(true);
+  EXPECT_EQ(plain.simulator_states.size(), 0);
+  EXPECT_EQ(recorded.actions, plain.actions) << "recording changes nothing of the run";
+  ASSERT_EQ(recorded.simulator_states.rows(), recorded.raw_observations.rows());
+  ASSERT_EQ(recorded.simulator_states.cols(), 12);  // Hopper: nq 6 + nv 6
+  // Setting a row's state reproduces the observation the policy was given in it, episode starts
+  // after an auto-reset included (300 steps of a random Hopper span several episodes).
+  const std::unique_ptr<envs::Env> env = envs::make_env("Hopper-v3");
+  auto& probe = dynamic_cast<envs::MujocoEnv&>(*env);
+  int episode_starts = 0;
+  for (Eigen::Index r = 0; r < recorded.simulator_states.rows(); ++r) {
+    const Eigen::VectorXd state = recorded.simulator_states.row(r).transpose();
+    probe.set_state(state.head(6), state.tail(6));
+    const Eigen::VectorXf seen = probe.observation().cast<float>();
+    EXPECT_LT((seen - recorded.raw_observations.row(r).transpose()).cwiseAbs().maxCoeff(), 1e-5f)
+        << "row " << r;
+    if (r >= 3 && recorded.terminated[static_cast<size_t>(r - 3)]) ++episode_starts;
+  }
+  EXPECT_GT(episode_starts, 0);
 }
 
 nn::Matrix standard_normal(Eigen::Index rows, Eigen::Index cols, Rng& rng) {

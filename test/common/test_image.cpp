@@ -66,6 +66,59 @@ TEST(Png, RoundTripsThroughItsChunksWithValidCrcs) {
   unlink(path.c_str());
 }
 
+TEST(Png, ReadsBackWhatItWroteAndEveryRowFilter) {
+  Rng rng(3);
+  RgbImage image(9, 6);
+  for (uint8_t& p : image.pixels) p = static_cast<uint8_t>(rng.uniform() * 256);
+  const std::string path = temp_path("b.png");
+  write_png(path, image);
+  EXPECT_EQ(read_png(path).pixels, image.pixels);
+  // The same pixels with rows filtered 0, 1, 2, 3, 4, 1 (PNG's Sub, Up, Average, Paeth), written
+  // by hand: a PNG that another encoder made.
+  const size_t stride = 27;
+  std::string raw;
+  std::vector<int> previous(stride, 0);
+  for (int y = 0; y < 6; ++y) {
+    const int filter = y < 5 ? y : 1;
+    raw.push_back(static_cast<char>(filter));
+    for (size_t x = 0; x < stride; ++x) {
+      const int v = image.pixels[y * stride + x];
+      const int a = x >= 3 ? image.pixels[y * stride + x - 3] : 0, b = previous[x],
+                c = x >= 3 ? previous[x - 3] : 0;
+      const int p = a + b - c;
+      const int paeth = std::abs(p - a) <= std::abs(p - b) && std::abs(p - a) <= std::abs(p - c)
+                            ? a
+                            : (std::abs(p - b) <= std::abs(p - c) ? b : c);
+      const int predicted[] = {0, a, b, (a + b) / 2, paeth};
+      raw.push_back(static_cast<char>((v - predicted[filter]) & 0xff));
+    }
+    for (size_t x = 0; x < stride; ++x) previous[x] = image.pixels[y * stride + x];
+  }
+  uLongf size = compressBound(raw.size());
+  std::string packed(size, '\0');
+  ASSERT_EQ(compress2(reinterpret_cast<Bytef*>(&packed[0]), &size,
+                      reinterpret_cast<const Bytef*>(raw.data()), raw.size(), 6),
+            Z_OK);
+  packed.resize(size);
+  const std::string original = read_file(path);
+  const uint32_t ihdr_end = 8 + 12 + 13;
+  auto chunk = [](const std::string& type, const std::string& data) {
+    std::string c;
+    for (int k = 3; k >= 0; --k) c.push_back(static_cast<char>(data.size() >> (8 * k)));
+    const std::string body = type + data;
+    const uLong crc = crc32(0, reinterpret_cast<const Bytef*>(body.data()), body.size());
+    c += body;
+    for (int k = 3; k >= 0; --k) c.push_back(static_cast<char>(crc >> (8 * k)));
+    return c;
+  };
+  write_file_atomically(path,
+                        original.substr(0, ihdr_end) + chunk("IDAT", packed) + chunk("IEND", ""));
+  EXPECT_EQ(read_png(path).pixels, image.pixels);
+  write_file_atomically(path, "not a png");
+  EXPECT_THROW(read_png(path), std::runtime_error);
+  unlink(path.c_str());
+}
+
 TEST(Gif, FramesDecodeToTheirPaletteIndices) {
   const std::vector<RgbColor> palette = {{0, 0, 0}, {200, 10, 10}, {10, 200, 10}, {7, 7, 250}};
   const int w = 97, h = 61;  // odd sizes; the noise frame forces dictionary resets

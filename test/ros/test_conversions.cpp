@@ -165,6 +165,28 @@ TEST(Conversions, ChunkOriginAndPerturbedStepsTravel) {
   EXPECT_EQ(chunk_from_msg(m).perturbed, c.perturbed);
 }
 
+TEST(Conversions, SimulatorStatesTravelExactlyAndAreChecked) {
+  algorithms::StepChunk c = chunk_from_msg(good_rollout());
+  EXPECT_EQ(c.simulator_states.size(), 0);
+  EXPECT_EQ(to_msg(c, {}).simulator_state_size, 0u);
+  c.simulator_states.resize(8, 5);
+  for (Eigen::Index i = 0; i < c.simulator_states.size(); ++i)
+    c.simulator_states.data()[i] = 1.0 / 3.0 + static_cast<double>(i);  // not a float value
+  Rollout m = to_msg(c, {});
+  EXPECT_EQ(m.simulator_state_size, 5u);
+  EXPECT_EQ(rollout_problem(m), "");
+  EXPECT_EQ(chunk_from_msg(m).simulator_states, c.simulator_states);
+  EXPECT_EQ(m.simulator_states[5], c.simulator_states(1, 0)) << "row-major like the rest";
+  m.simulator_states.pop_back();
+  EXPECT_EQ(rollout_problem(m), "simulator_states: 39 values, expected 40");
+  m = to_msg(c, {});
+  m.simulator_states[7] = NAN;
+  EXPECT_EQ(rollout_problem(m), "simulator_states: non-finite value");
+  m = to_msg(c, {});
+  m.simulator_state_size = 1u << 30;
+  EXPECT_NE(rollout_problem(m).find("simulator_state_size above its cap"), std::string::npos);
+}
+
 TEST(Conversions, GrantsTravelAndMismatchedArraysAreRefused) {
   PolicyParams m = to_msg(snapshot());
   set_grants(m, {{1, {0, 9}, 512}, {2, {1, 8}, 256}});

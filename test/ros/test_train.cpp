@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <mutex>
 
 #include "sa_rl/PolicyParams.h"
@@ -47,9 +48,12 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
     if (status != "ok") GTEST_SKIP() << status;
     netns_down.script = netns_script;
   }
+  int expect_actors = 0;
+  pnh.param("expect_actors", expect_actors, 0);
   std::mutex m;
   std::vector<TrainStats> stats;
   std::vector<uint64_t> versions;
+  PolicyParams last_policy;
   bool well_formed = true;
   ros::Subscriber s1 =
       nh.subscribe<TrainStats>("train_stats", 100, [&](const TrainStats::ConstPtr& msg) {
@@ -60,6 +64,7 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
       nh.subscribe<PolicyParams>("policy", 10, [&](const PolicyParams::ConstPtr& msg) {
         std::lock_guard<std::mutex> lock(m);
         versions.push_back(msg->version);
+        if (!msg->share_actor_ids.empty()) last_policy = *msg;  // the last version has no grants
         try {
           snapshot_from_msg(*msg);
         } catch (const std::exception&) {
@@ -95,6 +100,20 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
   for (size_t i = 1; i < versions.size(); ++i)
     EXPECT_GE(versions[i], versions[i - 1]) << "versions never go back";
   EXPECT_GE(versions.back(), static_cast<uint64_t>(iterations));
+  // train.launch actors:=N: the last trained version's steps went to N actors, in whole copies.
+  if (expect_actors > 0) {
+    std::map<uint32_t, long> steps_of_actor;
+    for (size_t k = 0; k < last_policy.share_actor_ids.size(); ++k)
+      steps_of_actor[last_policy.share_actor_ids[k]] += last_policy.share_steps[k];
+    EXPECT_EQ(static_cast<int>(steps_of_actor.size()), expect_actors) << "actors with a grant";
+    long total = 0;
+    for (const auto& [actor, n] : steps_of_actor) {
+      EXPECT_LT(actor, static_cast<uint32_t>(expect_actors)) << "actor ids 0..N-1";
+      EXPECT_GT(n, 0);
+      total += n;
+    }
+    EXPECT_EQ(total, steps);
+  }
   for (const TrainStats& st : stats) {
     EXPECT_EQ(st.env_steps, st.iteration * static_cast<uint64_t>(steps))
         << "exactly the configured steps";

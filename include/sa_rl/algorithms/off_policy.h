@@ -121,13 +121,15 @@ class DeterministicCollector {
   // the greedy action on a PGD-perturbed observation (radius eps, `steps` steps, clipped to
   // [0, 1]); the clean observation is what the chunk stores. ratio 0: off.
   void set_adversarial_behaviour(double ratio, double eps, int steps);
+  // Record every row's simulator state in the chunks (StepChunk::simulator_states).
+  void set_record_simulator_states(bool record) { record_simulator_states_ = record; }
 
  private:
   envs::VectorEnv& env_;
   int num_actions_;
   Eigen::VectorXd low_, high_;
   nn::Matrix observation_;
-  bool started_ = false;
+  bool started_ = false, record_simulator_states_ = false;
   std::vector<OrnsteinUhlenbeck> noise_;
   OuOptions noise_options_;
   double adv_ratio_ = 0, adv_eps_ = 0;

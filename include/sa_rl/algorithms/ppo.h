@@ -155,7 +155,14 @@ struct StepChunk {
   // Off-policy: per row the raw observation after the step (the episode's last one where it
   // ended); empty on-policy.
   nn::Matrix next_raw_observations;
+  // Per row, when recorded (evaluation bags, for rendering): the simulator state the row's raw
+  // observation was taken in (MuJoCo: qpos, qvel); empty otherwise.
+  nn::MatrixD simulator_states;
 };
+
+// Writes the copies' current simulator states into step t's rows of c.simulator_states (sized on
+// step 0); a task without one (MinAtar) records nothing. Both collectors call it before stepping.
+void record_simulator_states(const envs::VectorEnv& env, int t, StepChunk& c);
 
 // The iteration's batch from consecutive chunks of the same env copies (GAE runs across the
 // chunk boundaries), rewards clipped to +-reward_clip.
@@ -221,6 +228,8 @@ class RolloutCollector {
   // not depend on it: the adversarial-training baselines' attack ratio. 1 (the default): every
   // step. The chunk's `perturbed` flags say which steps were.
   void set_perturb_ratio(double ratio, uint64_t seed);
+  // Record every row's simulator state in the chunks (StepChunk::simulator_states).
+  void set_record_simulator_states(bool record) { record_simulator_states_ = record; }
   // collect_steps then make_ppo_batch.
   PpoBatch collect(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
                    double gamma, double lambda, Rng& rng,
@@ -231,7 +240,7 @@ class RolloutCollector {
   nn::ObservationFilter& filter_;
   double reward_clip_;
   nn::Matrix raw_observation_, observation_;  // current observations, raw and normalized
-  bool started_ = false, deterministic_ = false;
+  bool started_ = false, deterministic_ = false, record_simulator_states_ = false;
   double perturb_ratio_ = 1.0;
   Rng perturb_schedule_{0};
 };

@@ -30,6 +30,9 @@ struct RgbImage {
 
 // Throws std::runtime_error on an empty image or an I/O failure.
 void write_png(const std::string& path, const RgbImage& image);
+// Reads a PNG as write_png writes them (8-bit RGB, not interlaced, any of the five row
+// filters); throws std::runtime_error on anything else.
+RgbImage read_png(const std::string& path);
 
 // Frames of one size, encoded as they come; save() writes the looping animation. Colours map
 // exactly onto the palette given at construction (up to 40 colours) and otherwise to the

@@ -45,6 +45,10 @@ class Env {
   virtual int num_actions() const { return 0; }
   // Image tasks: the observation's layout; an all-zero shape for flat observations.
   virtual ImageShape observation_shape() const { return {}; }
+  // What a renderer needs to draw the current state exactly (MuJoCo tasks: qpos then qvel);
+  // empty where the observation is the picture (MinAtar).
+  virtual Eigen::VectorXd simulator_state() const { return {}; }
+  virtual int simulator_state_size() const { return 0; }
 
   // Starts an episode; the same seed gives the same initial state.
   virtual Eigen::VectorXd reset(uint64_t seed) = 0;

@@ -12,6 +12,10 @@
 
 namespace sa_rl::envs {
 
+// Where the MJCF file of a task is read from: options.model_dir, else $SA_RL_MODEL_DIR, else the
+// package's models/.
+std::string model_path(const EnvOptions& options, const std::string& file);
+
 struct TaskSpec {
   std::string name;        // "Hopper-v3"
   std::string model_file;  // "hopper.xml"
@@ -36,6 +40,8 @@ class MujocoEnv : public Env {
   Eigen::VectorXd action_high() const override;
   int max_episode_steps() const override { return spec_.max_episode_steps; }
   const std::vector<std::string>& reward_term_names() const override { return spec_.reward_terms; }
+  Eigen::VectorXd simulator_state() const override;
+  int simulator_state_size() const override { return model_->nq + model_->nv; }
 
   Eigen::VectorXd reset(uint64_t seed) override;
   StepResult step(const Eigen::VectorXd& action) override;
@@ -47,6 +53,7 @@ class MujocoEnv : public Env {
   virtual bool terminated() const = 0;
 
   double dt() const { return model_->opt.timestep * spec_.frame_skip; }
+  const TaskSpec& spec() const { return spec_; }
   int elapsed_steps() const { return steps_; }
   const mjModel* model() const { return model_; }
   const mjData* data() const { return data_; }

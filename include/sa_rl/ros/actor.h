@@ -72,7 +72,8 @@ class ActorNode {
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, mode_, attack_, learner_name_;
-  bool learner_connected_ = false, deterministic_ = false, update_filter_ = true;
+  bool learner_connected_ = false, deterministic_ = false, update_filter_ = true,
+       record_simulator_states_ = false;
   int envs_ = 4, threads_ = 1, seed_ = 0, actor_id_ = 0, steps_per_version_ = 2048,
       chunk_steps_ = 64;
   double eps_ = 0, attack_ratio_ = 1.0, perturb_timeout_ = 2.0, service_timeout_ = 30.0;
