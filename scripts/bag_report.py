@@ -8,9 +8,11 @@ left out. The perturbation of a step is ||s_seen - normalize(s)||_inf in the pol
 normalized observation space (0 without an attack).
 
 Writes to OUT_DIR (default: <bag without .bag>_report/), each file atomically:
-  episodes.csv   episode, actor, copy, policy_version, return, length, mean/max perturbation
-  report.md      summary (mean/std/median/min/max return) and the per-episode table
-  report.png     return distribution and perturbation magnitude over time
+  episodes.csv    episode, actor, copy, policy_version, return, length, mean/max perturbation
+  dimensions.csv  per observation dimension: mean and max |s_seen - normalize(s)|, and the
+                  fraction of steps where that dimension is at the attack's largest change
+  report.md       summary (mean/std/median/min/max return) and the per-episode table
+  report.png      per-episode returns (with their mean) and the per-dimension perturbation
 """
 import argparse
 import csv
@@ -22,6 +24,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 from sarl_common import write_atomically  # noqa: E402
 
@@ -63,6 +66,7 @@ def read_bag(path):
     episodes = []
     running = {}  # (actor, copy) -> [return, length, perturbations]
     steps = []  # perturbation per step, in bag order
+    dims = None  # per dimension: sum and max of |change|, steps at the largest change
     rollouts = 0
     flags = {"perturbed": 0, "clean": 0, "unknown": 0}  # Rollout.perturbed (absent in old bags)
     with bag:
@@ -84,7 +88,15 @@ def read_bag(path):
             else:
                 flags["unknown"] += T * N
             if normalizer is not None:
-                perturbation = np.abs(seen - normalizer(raw)).max(axis=1)
+                change = np.abs(seen - normalizer(raw))
+                perturbation = change.max(axis=1)
+                if dims is None:
+                    dims = {"sum": np.zeros(d), "max": np.zeros(d), "at_max": np.zeros(d), "steps": 0}
+                dims["sum"] += change.sum(axis=0)
+                dims["max"] = np.maximum(dims["max"], change.max(axis=0))
+                at_max = change >= perturbation[:, None] - 1e-6
+                dims["at_max"] += (at_max & (perturbation[:, None] > 0)).sum(axis=0)
+                dims["steps"] += T * N
             else:
                 perturbation = np.full(T * N, np.nan)
             for t in range(T):
@@ -112,7 +124,7 @@ def read_bag(path):
                         del running[key]
     if rollouts == 0:
         fail(f"{path}: no /rollouts messages (record a bag with evaluate.launch bag:=FILE)")
-    return episodes, np.asarray(steps), normalizer is not None, flags
+    return episodes, np.asarray(steps), dims, flags
 
 
 def main():
@@ -123,7 +135,8 @@ def main():
     if not os.path.isfile(args.bag):
         fail(f"{args.bag}: no such file")
     out = args.out or (args.bag[:-4] if args.bag.endswith(".bag") else args.bag) + "_report"
-    episodes, steps, have_filter, flags = read_bag(args.bag)
+    episodes, steps, dims, flags = read_bag(args.bag)
+    have_filter = dims is not None
     # An attacked run perturbs every step; a step the adversary did not answer for is a failure.
     attacked = flags["perturbed"] > 0
     perturb_failures = flags["clean"] if attacked else 0
@@ -138,6 +151,15 @@ def main():
         w.writerow([k, e["actor"], e["copy"], e["policy_version"], f"{e['return']:.4f}", e["length"],
                     f"{e['mean_perturbation']:.6g}", f"{e['max_perturbation']:.6g}"])
     write_atomically(os.path.join(out, "episodes.csv"), buf.getvalue())
+
+    if have_filter:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["dimension", "mean_abs_change", "max_abs_change", "fraction_at_largest"])
+        for j in range(len(dims["sum"])):
+            w.writerow([j, f"{dims['sum'][j] / max(1, dims['steps']):.6g}", f"{dims['max'][j]:.6g}",
+                        f"{dims['at_max'][j] / max(1, dims['steps']):.4f}"])
+        write_atomically(os.path.join(out, "dimensions.csv"), buf.getvalue())
 
     returns = np.asarray([e["return"] for e in episodes])
     lines = [f"# Episodes in {os.path.basename(args.bag)}", ""]
@@ -163,22 +185,42 @@ def main():
                   + (f"; {flags['unknown']} steps from a bag without the perturbed flags" if flags["unknown"] else "")]
     write_atomically(os.path.join(out, "report.md"), "\n".join(lines) + "\n")
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.2))
     if len(returns):
-        a.hist(returns, bins=min(30, max(5, len(returns) // 2)), color="tab:blue")
-    a.set_xlabel("episode return")
-    a.set_ylabel("episodes")
-    a.set_title(f"{len(returns)} episodes")
-    b.plot(np.arange(len(steps)), steps, lw=0.4, color="tab:red")
-    b.set_xlabel("step (bag order)")
-    b.set_ylabel("||s_seen - s||_inf (normalized)")
-    b.set_title("perturbation magnitude")
+        a.bar(np.arange(len(returns)), returns, color="tab:blue", width=0.8)
+        a.axhline(returns.mean(), color="black", lw=1, ls="--", label=f"mean {returns.mean():.1f}")
+        a.set_ylim(min(0, returns.min() * 1.1), max(0, returns.max()) * 1.2 + 1e-9)
+        a.legend(loc="upper right")
+    else:
+        a.text(0.5, 0.5, "no episode finished", ha="center", va="center", transform=a.transAxes)
+    a.ticklabel_format(axis="y", useOffset=False, style="plain")
+    a.xaxis.set_major_locator(MaxNLocator(integer=True))
+    a.set_xlabel("episode (order of its end in the bag)")
+    a.set_ylabel("episode return")
+    a.set_title(f"returns of {len(returns)} episodes")
+    if have_filter and dims["max"].max() > 0:
+        j = np.arange(len(dims["sum"]))
+        mean_change = dims["sum"] / max(1, dims["steps"])
+        b.bar(j - 0.2, mean_change, width=0.4, color="tab:red", label="mean |change|")
+        b.bar(j + 0.2, dims["max"], width=0.4, color="tab:orange", label="max |change|")
+        b.set_xticks(j)
+        b.set_ylim(0, 1.3 * dims["max"].max())  # room for the legend above the bars
+        b.legend(loc="upper right", ncol=2)
+        b.set_title("perturbation per observation dimension")
+    else:
+        b.text(0.5, 0.5, "no perturbation (clean run)" if have_filter else "no /policy: not measured",
+               ha="center", va="center", transform=b.transAxes)
+        b.set_title("perturbation per observation dimension")
+    b.set_xlabel("observation dimension")
+    b.set_ylabel("|s_seen - s| (normalized units)")
+    fig.suptitle(os.path.basename(args.bag))
     fig.tight_layout()
     png = io.BytesIO()
     fig.savefig(png, format="png", dpi=100)
     write_atomically(os.path.join(out, "report.png"), png.getvalue())
     print(f"bag_report: {len(episodes)} episodes, {len(steps)} steps ({flags['perturbed']} perturbed, "
-          f"perturb_failures {perturb_failures}); wrote {out}/episodes.csv, report.md, report.png")
+          f"perturb_failures {perturb_failures}); wrote {out}/episodes.csv, "
+          + ("dimensions.csv, " if have_filter else "") + "report.md, report.png")
 
 
 if __name__ == "__main__":

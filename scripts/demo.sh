@@ -1,22 +1,31 @@
 #!/usr/bin/env bash
-# The main job on its defaults (`./sarl demo [OUT_DIR]`): train PPO on InvertedPendulum-v2
-# through train.launch, evaluate the final policy clean and under the random attack through
-# evaluate.launch (each with its KL certificate and a bag of its rollouts), report the bags, and
-# print a summary table; everything under one output folder, with the commands in commands.txt.
-# Environment: DEMO_ENV, DEMO_ITERATIONS, DEMO_EPISODES, DEMO_EPS, DEMO_SEED override the defaults;
-# DEMO_TIMEOUT (900 s) bounds each step: a step that takes longer is stopped and the demo fails.
+# The demo (`./sarl demo [OUT_DIR]`): what the project is for, in about three minutes.
+#  1. the graph: a short PPO run on InvertedPendulum-v2 through train.launch (learner + actor +
+#     certifier exchanging policies, rollouts and certificates);
+#  2. two shipped Hopper-v3 agents (models/agents, trained by reproduce_table1.sh): vanilla PPO and
+#     SA-PPO (SGLD), each evaluated clean, under MAD and under Robust Sarsa (the agent's shipped
+#     critic, the strongest of its sweep's grid) at eps 0.075 through evaluate.launch, each with
+#     its KL certificate;
+#  3. the comparison table and box plots, bag reports, and a side-by-side video of one Robust
+#     Sarsa-attacked episode of each agent (MuJoCo's renderer on the recorded states).
+# Every number printed comes from this run; the commands are in OUT/commands.txt.
+# Environment: DEMO_EPISODES (10), DEMO_ITERATIONS (30), DEMO_SEED (0), DEMO_TIMEOUT (600 s per
+# step: a step that takes longer is stopped and the demo fails).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-ENV="${DEMO_ENV:-InvertedPendulum-v2}"
-ITERATIONS="${DEMO_ITERATIONS:-100}"
-EPISODES="${DEMO_EPISODES:-50}"
-EPS="${DEMO_EPS:-0.3}"
+ITERATIONS="${DEMO_ITERATIONS:-30}"
+EPISODES="${DEMO_EPISODES:-10}"
 SEED="${DEMO_SEED:-0}"
-TIMEOUT="${DEMO_TIMEOUT:-900}"
-OUT="${1:-$ROOT/out/demo/ppo_${ENV}_seed${SEED}_$(date +%Y%m%d-%H%M%S)}"
+TIMEOUT="${DEMO_TIMEOUT:-600}"
+EPS=0.075
+AGENTS_DIR="$ROOT/models/agents"
+OUT="${1:-$ROOT/out/demo/$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$OUT"
 OUT="$(cd "$OUT" && pwd)"
 PY=/usr/bin/python3
+# The renderer from whichever space is sourced (devel or install).
+RENDER="$(catkin_find --first-only --libexec sa_rl render_episode 2>/dev/null | head -n 1)"
+[ -x "$RENDER" ] || { echo "demo: render_episode not found (catkin_find sa_rl render_episode); build first" >&2; exit 1; }
 
 # A master of our own on a free port: never talk to (or disturb) a roscore already running.
 PORT="$($PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts")"
@@ -39,39 +48,59 @@ run() {  # run NAME COMMAND...: log to NAME.log, record the command
     echo "demo: $name failed (log: $OUT/$name.log)" >&2
     exit 1
   fi
-  echo "   $name: $((SECONDS - start)) s (log: $name.log)"
+  printf "   %-28s %4d s\n" "$name" "$((SECONDS - start))"
 }
+start_all=$SECONDS
 
-echo "== sa_rl demo: PPO on $ENV, seed $SEED; output in $OUT"
-echo "1. training ($ITERATIONS iterations through train.launch)"
-run train roslaunch -p "$PORT" sa_rl train.launch env:="$ENV" iterations:="$ITERATIONS" seed:="$SEED" \
-  out_dir:="$OUT/checkpoint"
-grep -a "learner: iteration" "$OUT/train.log" | grep -v "(0 episodes)" | tail -n 1 | sed 's/.*learner: /   last: /; s/\x1b\[[0-9;]*m//g'
+echo "== sa_rl demo: does an observation adversary break a vanilla agent, and does SA-PPO hold?"
+echo "   output in $OUT"
+echo "1. the graph: PPO on InvertedPendulum-v2, $ITERATIONS iterations through train.launch"
+run train roslaunch -p "$PORT" sa_rl train.launch env:=InvertedPendulum-v2 iterations:="$ITERATIONS" \
+  seed:="$SEED" out_dir:="$OUT/pendulum_checkpoint"
+grep -a "learner: iteration" "$OUT/train.log" | grep -v "(0 episodes)" | tail -n 1 |
+  sed 's/.*learner: /   last: /; s/\x1b\[[0-9;]*m//g'
 
-echo "2. evaluation ($EPISODES episodes each, deterministic actions, through evaluate.launch)"
-for attack in none random; do
-  eps=0.0
-  [ "$attack" = none ] || eps="$EPS"
-  run "eval_$attack" roslaunch -p "$PORT" sa_rl evaluate.launch checkpoint:="$OUT/checkpoint" \
-    env:="$ENV" attack:="$attack" eps:="$eps" episodes:="$EPISODES" seed:="$SEED" \
-    out:="$OUT/eval_$attack" bag:="$OUT/eval_$attack.bag" certificate_eps:="$EPS"
-  # roslaunch exits 0 even when its evaluator failed: the result files tell.
-  if [ ! -f "$OUT/eval_$attack/summary.json" ]; then
-    cat "$OUT/eval_$attack/failure.json" >&2 2>/dev/null || true
-    echo "demo: eval_$attack wrote no summary.json (log: $OUT/eval_$attack.log)" >&2
-    exit 1
-  fi
+echo "2. shipped Hopper-v3 agents, $EPISODES episodes per evaluation, eps $EPS (through evaluate.launch)"
+declare -A NAME=([ppo_hopper_seed2]="PPO" [sa_ppo_sgld_hopper_seed2]="SA-PPO (SGLD)")
+rows=()
+for agent in ppo_hopper_seed2 sa_ppo_sgld_hopper_seed2; do
+  dir="$AGENTS_DIR/$agent"
+  [ -f "$dir/rs_critic.json" ] || { echo "demo: $dir has no rs_critic.json" >&2; exit 1; }
+  for attack in none mad rs; do
+    eps="$EPS"
+    [ "$attack" = none ] && eps=0.0
+    extra=()
+    [ "$attack" = rs ] && extra=(rs_critic:="$dir/rs_critic.json" bag:="$OUT/${agent}_rs.bag")
+    out="$OUT/$agent/$attack"
+    run "${agent}_$attack" roslaunch -p "$PORT" sa_rl evaluate.launch checkpoint:="$dir" \
+      env:=Hopper-v3 attack:="$attack" eps:="$eps" episodes:="$EPISODES" seed:="$SEED" \
+      out:="$out" certificate_eps:="$EPS" "${extra[@]}"
+    # roslaunch exits 0 even when its evaluator failed: the result files tell.
+    if [ ! -f "$out/summary.json" ]; then
+      cat "$out/failure.json" >&2 2>/dev/null || true
+      echo "demo: ${agent}_$attack wrote no summary.json (log: $OUT/${agent}_$attack.log)" >&2
+      exit 1
+    fi
+    rows+=("${NAME[$agent]}=$out/summary.json")
+  done
 done
 
-echo "3. bag reports"
-for attack in none random; do
-  run "bag_report_$attack" $PY "$ROOT/scripts/bag_report.py" "$OUT/eval_$attack.bag"
-done
+echo "3. pictures"
+run bag_report_ppo $PY "$ROOT/scripts/bag_report.py" "$OUT/ppo_hopper_seed2_rs.bag"
+run bag_report_sa_ppo $PY "$ROOT/scripts/bag_report.py" "$OUT/sa_ppo_sgld_hopper_seed2_rs.bag"
+run video "$RENDER" --env Hopper-v3 --bag "$OUT/ppo_hopper_seed2_rs.bag" --title "PPO under RS (eps $EPS)" \
+  --second-bag "$OUT/sa_ppo_sgld_hopper_seed2_rs.bag" --second-title "SA-PPO (SGLD) under RS (eps $EPS)" \
+  --every 4 --mp4 "$OUT/rs_side_by_side.mp4" --gif "$OUT/rs_side_by_side.gif" --png "$OUT/rs_side_by_side.png"
 
-echo "4. summary"
-echo "$PY $ROOT/scripts/summary_table.py ... --out $OUT/summary" >>"$OUT/commands.txt"
-$PY "$ROOT/scripts/summary_table.py" --title "PPO on $ENV (seed $SEED, $ITERATIONS iterations)" \
-  --out "$OUT/summary" "$OUT/eval_none/summary.json" "$OUT/eval_random/summary.json"
+echo "4. results (mean +- std of $EPISODES episodes; the certificate bounds the policy's KL change at eps $EPS, lower is more robust)"
+echo "$PY $ROOT/scripts/summary_table.py ${rows[*]} --out $OUT/summary" >>"$OUT/commands.txt"
 echo
-echo "Files: $OUT/{summary.md,summary.png} (table, box plots), eval_*/summary.json, eval_*.bag,"
-echo "       eval_*_report/{report.md,report.png,episodes.csv}, checkpoint/, commands.txt, *.log"
+$PY "$ROOT/scripts/summary_table.py" --title "Hopper-v3 under attack (eps $EPS, $EPISODES episodes, seed $SEED)" \
+  --out "$OUT/summary" "${rows[@]}"
+echo
+echo "Whole demo: $((SECONDS - start_all)) s. Files in $OUT:"
+echo "  summary.md, summary.png       the table above, box plots per attack and agent"
+echo "  rs_side_by_side.{mp4,gif,png} one RS-attacked episode of each agent, side by side"
+echo "  *_rs_report/                  per-episode returns and per-dimension perturbations of the RS bags"
+echo "  */{none,mad,rs}/summary.json  each evaluation (returns, lengths, certificate, command)"
+echo "  pendulum_checkpoint/          the short training run; commands.txt, *.log"

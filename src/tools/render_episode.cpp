@@ -214,10 +214,15 @@ int render_mujoco_episodes(const CommandLine& cli) {
   if (!mp4.empty() || !gif.empty())
     video = std::make_unique<render::VideoWriter>(mp4, gif, frame_width, height, fps,
                                                   std::min(frame_width, 640) / 2 * 2);
+  // The still: 60 steps in (the start is a standing pose); side by side, 20 steps after the
+  // shorter episode ended, so that one is seen over and the other going on.
+  size_t shortest = longest;
+  for (const RecordedEpisode& e : episodes) shortest = std::min(shortest, e.steps.size());
+  const size_t still_step =
+      std::min(longest - 1, episodes.size() > 1 && shortest < longest ? shortest + 19 : 60);
   std::vector<double> returns(episodes.size(), 0.0);
   std::vector<int> attacked(episodes.size(), 0);
   long frames = 0;
-  bool still_written = false;
   for (size_t t = 0; t < longest; ++t) {
     for (size_t k = 0; k < episodes.size(); ++k) {
       if (t < episodes[k].steps.size()) {
@@ -226,7 +231,7 @@ int render_mujoco_episodes(const CommandLine& cli) {
       }
     }
     const bool last = t + 1 == longest;
-    if (t % static_cast<size_t>(every) != 0 && !last) continue;
+    if (t % static_cast<size_t>(every) != 0 && !last && t != still_step) continue;
     RgbImage frame(frame_width, height, RgbColor{255, 255, 255});
     for (size_t k = 0; k < episodes.size(); ++k) {
       const RecordedEpisode& e = episodes[k];
@@ -242,11 +247,9 @@ int render_mujoco_episodes(const CommandLine& cli) {
           {"attacked", step.attacked ? "yes, |d obs|inf " + fixed(step.perturbation, 3) : "no"}};
       frame.paste(renderer.draw(step.state, overlay), static_cast<int>(k) * (width + gap), 0);
     }
+    if (t == still_step && !png.empty()) write_png(png, frame);
+    if (t % static_cast<size_t>(every) != 0 && !last) continue;  // the still only
     if (video) video->add(frame);
-    if (!png.empty() && !still_written && t >= std::min<size_t>(longest - 1, 60)) {
-      write_png(png, frame);  // a frame a little into the episode: the start is a standing pose
-      still_written = true;
-    }
     ++frames;
   }
   if (video) video->finish();

@@ -4,12 +4,14 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "input_error.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
+#include "sa_rl/nn/network_json.h"
 #include "tool_runner.h"
 
 namespace sa_rl::algorithms {
@@ -126,6 +128,23 @@ TEST(ShippedAgents, EveryOneLoadsFitsItsTaskAndMatchesItsManifest) {
       EXPECT_DOUBLE_EQ(r["natural"].get<double>(),
                        sweep["results"][eps]["natural"]["mean"].get<double>());
       EXPECT_EQ(r["best_attack"], sweep["results"][eps]["best_attack"]);
+    }
+    // A shipped Robust Sarsa critic (the demo's): Q(s, a) of this task, trained with the settings
+    // of the sweep's strongest critic.
+    if (entry.contains("rs_critic")) {
+      const nn::Network q =
+          nn::load_network_file(
+              (dir / name / entry["rs_critic"]["file"].get<std::string>()).string())
+              .network;
+      EXPECT_EQ(q.input_size(), env->observation_size() + env->action_size());
+      EXPECT_EQ(q.output_size(), 1);
+      const std::string command = entry["rs_critic"]["command"];
+      for (const auto& [eps, r] : sweep["results"].items()) {
+        std::ostringstream settings;
+        settings << "--eps " << r["rs"]["sarsa_eps"].get<double>() << " --lambda "
+                 << r["rs"]["lambda"].get<double>();
+        EXPECT_NE(command.find(settings.str()), std::string::npos) << command;
+      }
     }
   }
 }
