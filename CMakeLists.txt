@@ -15,7 +15,7 @@ endif()
 add_compile_options(-Wall -Wextra -Wno-maybe-uninitialized)
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp rosbag std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_generation)
+  diagnostic_msgs diagnostic_updater message_generation nodelet pluginlib rosbag roscpp std_msgs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -44,7 +44,7 @@ generate_messages(DEPENDENCIES std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES sa_rl_core sa_rl_ros
-  CATKIN_DEPENDS roscpp rosbag std_msgs diagnostic_msgs diagnostic_updater nodelet pluginlib message_runtime
+  CATKIN_DEPENDS diagnostic_msgs diagnostic_updater message_runtime nodelet pluginlib rosbag roscpp std_msgs
 )
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
@@ -101,11 +101,12 @@ target_include_directories(sa_rl_core PUBLIC include)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json mujoco::mujoco
-  Threads::Threads ZLIB::ZLIB)
+  Threads::Threads ZLIB::ZLIB ${CMAKE_DL_LIBS})
 # Where the MJCF models are found unless EnvOptions or $SA_RL_MODEL_DIR say otherwise.
 target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
 
 # ---- the ROS side: conversions between core types and messages (nodes build on it) -------------
+include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
 add_library(sa_rl_ros
   src/ros/actor.cpp
   src/ros/adversary.cpp
@@ -117,7 +118,7 @@ add_library(sa_rl_ros
   src/ros/process.cpp
   src/ros/rejections.cpp
 )
-target_include_directories(sa_rl_ros PUBLIC include ${catkin_INCLUDE_DIRS})
+target_include_directories(sa_rl_ros PUBLIC include)
 target_link_libraries(sa_rl_ros PUBLIC sa_rl_core ${catkin_LIBRARIES})
 add_dependencies(sa_rl_ros ${${PROJECT_NAME}_EXPORTED_TARGETS})
 
@@ -155,15 +156,28 @@ target_link_libraries(sa_rl_render PUBLIC sa_rl_core glfw OpenGL::GL)
 add_executable(render_episode src/tools/render_episode.cpp)
 target_link_libraries(render_episode sa_rl_ros sa_rl_render)
 
-install(TARGETS sa_rl_core sa_rl_ros sa_rl_render sa_rl_nodelets actor_node adversary_node certifier_node learner_node evaluator_node samdp_solve sarl_env certify_tool rs_train state_stats render_episode
-  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+# ---- install space (catkin_make install): nodes, nodelets, tools, scripts, launch, config, models
+install(TARGETS actor_node adversary_node certifier_node certify_tool evaluator_node learner_node
+  render_episode rs_train samdp_solve sarl_env state_stats
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(DIRECTORY include/sa_rl/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY config models launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# Libraries in the global lib/: nodelet_plugins.xml names lib/libsa_rl_nodelets, and the core
+# finds the installed models from its own place (<prefix>/lib -> <prefix>/share/sa_rl/models).
+install(TARGETS sa_rl_core sa_rl_nodelets sa_rl_render sa_rl_ros
+  ARCHIVE DESTINATION ${CATKIN_GLOBAL_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_GLOBAL_LIB_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY config launch models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-catkin_install_python(PROGRAMS scripts/plot_samdp.py
+catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scripts/bench_graph.py
+  scripts/bench_report.py scripts/plot_samdp.py scripts/results_table.py scripts/ship_agent.py
+  scripts/summary_table.py scripts/test_summary.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES scripts/sarl_common.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(PROGRAMS scripts/demo.sh scripts/demo_samdp.sh scripts/reproduce_table1.sh
+  scripts/reproduce_table2.sh scripts/reproduce_table3.sh
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# `sarl` drives a source checkout (it builds into .build/), so it is not installed.
+#catkin_lint: ignore uninstalled_script
 
 # ---- benchmarks (./sarl bench) ----------------------------------------------------------------
 find_package(benchmark QUIET)
@@ -180,6 +194,8 @@ if(benchmark_FOUND)
   target_link_libraries(bench_dqn sa_rl_core benchmark::benchmark)
   add_executable(bench_envs src/bench/bench_envs.cpp)
   target_link_libraries(bench_envs sa_rl_core benchmark::benchmark)
+  install(TARGETS bench_bounds bench_ddpg bench_dqn bench_envs bench_nn bench_ppo
+    RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
 
 # ---- tests (./sarl test) ----------------------------------------------------------------------

@@ -26,11 +26,17 @@
   <depend>nlohmann-json-dev</depend>
   <depend>mujoco</depend>
   <depend>zlib</depend>
+  <depend>glfw3</depend>
+  <depend>opengl</depend>
+  <build_depend>benchmark</build_depend>
+  <!-- render_episode on a headless machine: a virtual X server (it starts xvfb-run itself), and
+       ffmpeg for MP4/GIF -->
+  <exec_depend>xvfb</exec_depend>
+  <exec_depend>ffmpeg</exec_depend>
 
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>
   <test_depend>roslaunch</test_depend>
-  <test_depend>benchmark</test_depend>
 
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

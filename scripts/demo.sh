@@ -12,13 +12,18 @@
 # Environment: DEMO_EPISODES (10), DEMO_ITERATIONS (30), DEMO_SEED (0), DEMO_TIMEOUT (600 s per
 # step: a step that takes longer is stopped and the demo fails).
 set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# From a source checkout (./sarl demo) or an install space (rosrun sa_rl demo.sh): the scripts
+# are beside this one, the shipped agents in the package's share directory.
+SCRIPTS="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+PKG="$(rospack find sa_rl 2>/dev/null)" || { echo "demo: rospack cannot find sa_rl (source a devel or install space)" >&2; exit 1; }
+ROOT="$(cd "$SCRIPTS/.." && pwd)"
+[ -x "$ROOT/sarl" ] || ROOT="$PWD"  # the default output folder: the checkout's out/, else here
 ITERATIONS="${DEMO_ITERATIONS:-30}"
 EPISODES="${DEMO_EPISODES:-10}"
 SEED="${DEMO_SEED:-0}"
 TIMEOUT="${DEMO_TIMEOUT:-600}"
 EPS=0.075
-AGENTS_DIR="$ROOT/models/agents"
+AGENTS_DIR="$PKG/models/agents"
 OUT="${1:-$ROOT/out/demo/$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$OUT"
 OUT="$(cd "$OUT" && pwd)"
@@ -28,7 +33,7 @@ RENDER="$(catkin_find --first-only --libexec sa_rl render_episode 2>/dev/null | 
 [ -x "$RENDER" ] || { echo "demo: render_episode not found (catkin_find sa_rl render_episode); build first" >&2; exit 1; }
 
 # A master of our own on a free port: never talk to (or disturb) a roscore already running.
-PORT="$($PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts")"
+PORT="$($PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$SCRIPTS")"
 export ROS_MASTER_URI="http://localhost:$PORT"
 # Private by default: the master and the nodes bind loopback unless the user chose an address.
 if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
@@ -86,16 +91,16 @@ for agent in ppo_hopper_seed2 sa_ppo_sgld_hopper_seed2; do
 done
 
 echo "3. pictures"
-run bag_report_ppo $PY "$ROOT/scripts/bag_report.py" "$OUT/ppo_hopper_seed2_rs.bag"
-run bag_report_sa_ppo $PY "$ROOT/scripts/bag_report.py" "$OUT/sa_ppo_sgld_hopper_seed2_rs.bag"
+run bag_report_ppo $PY "$SCRIPTS/bag_report.py" "$OUT/ppo_hopper_seed2_rs.bag"
+run bag_report_sa_ppo $PY "$SCRIPTS/bag_report.py" "$OUT/sa_ppo_sgld_hopper_seed2_rs.bag"
 run video "$RENDER" --env Hopper-v3 --bag "$OUT/ppo_hopper_seed2_rs.bag" --title "PPO under RS (eps $EPS)" \
   --second-bag "$OUT/sa_ppo_sgld_hopper_seed2_rs.bag" --second-title "SA-PPO (SGLD) under RS (eps $EPS)" \
   --every 4 --mp4 "$OUT/rs_side_by_side.mp4" --gif "$OUT/rs_side_by_side.gif" --png "$OUT/rs_side_by_side.png"
 
 echo "4. results (mean +- std of $EPISODES episodes; the certificate bounds the policy's KL change at eps $EPS, lower is more robust)"
-echo "$PY $ROOT/scripts/summary_table.py ${rows[*]} --out $OUT/summary" >>"$OUT/commands.txt"
+echo "$PY $SCRIPTS/summary_table.py ${rows[*]} --out $OUT/summary" >>"$OUT/commands.txt"
 echo
-$PY "$ROOT/scripts/summary_table.py" --title "Hopper-v3 under attack (eps $EPS, $EPISODES episodes, seed $SEED)" \
+$PY "$SCRIPTS/summary_table.py" --title "Hopper-v3 under attack (eps $EPS, $EPISODES episodes, seed $SEED)" \
   --out "$OUT/summary" "${rows[@]}"
 echo
 echo "Whole demo: $((SECONDS - start_all)) s. Files in $OUT:"

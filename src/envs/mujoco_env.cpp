@@ -1,8 +1,11 @@
 #include "sa_rl/envs/mujoco_env.h"
 
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <iterator>
 #include <stdexcept>
 
@@ -15,11 +18,34 @@
 
 namespace sa_rl::envs {
 
+namespace {
+
+// An installed package keeps its models beside its libraries: <prefix>/lib/libsa_rl_core.so and
+// <prefix>/share/sa_rl/models. Empty when this library is not in such a tree (the devel space).
+std::string installed_model_dir() {
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&installed_model_dir), &info) == 0 ||
+      info.dli_fname == nullptr)
+    return "";
+  std::error_code ec;
+  const std::filesystem::path lib = std::filesystem::canonical(info.dli_fname, ec);
+  if (ec) return "";
+  const std::filesystem::path dir = lib.parent_path().parent_path() / "share" / "sa_rl" / "models";
+  return std::filesystem::is_directory(dir, ec) ? dir.string() : "";
+}
+
+}  // namespace
+
 std::string model_path(const EnvOptions& options, const std::string& file) {
   std::string dir = options.model_dir;
   if (dir.empty()) {
     const char* env = std::getenv("SA_RL_MODEL_DIR");
-    dir = env != nullptr && *env != '\0' ? env : SA_RL_DEFAULT_MODEL_DIR;
+    if (env != nullptr && *env != '\0') {
+      dir = env;
+    } else {
+      static const std::string installed = installed_model_dir();
+      dir = installed.empty() ? SA_RL_DEFAULT_MODEL_DIR : installed;
+    }
   }
   return dir + "/" + file;
 }

@@ -11,6 +11,7 @@
 #include "sa_rl/common/error.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/envs/env.h"
+#include "sa_rl/envs/mujoco_env.h"
 #include "sa_rl/envs/render_planes.h"
 
 using namespace sa_rl;
@@ -124,6 +125,8 @@ int run(int argc, char** argv) {
     j["obs_dim"] = env->observation_size();
     j["act_dim"] = env->action_size();
     if (env->num_actions() > 0) j["num_actions"] = env->num_actions();
+    if (const auto* task = dynamic_cast<const envs::MujocoEnv*>(env.get()))
+      j["model_file"] = envs::model_path(options, task->spec().model_file);
     j["episodes"] = episodes;
     j["mean_return"] = total_return / episodes;
     j["mean_length"] = total_length / episodes;
