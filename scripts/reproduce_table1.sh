@@ -12,10 +12,11 @@
 # adv_ppo_critic_r0.5, adv_ppo_critic_r1).
 #
 #   ./sarl run reproduce_table1.sh [--envs "Hopper-v3 Walker2d-v3"] [--agents "ppo sa_ppo_sgld sa_ppo_convex"]
-#       [--seeds "0"] [--jobs 2] [--iterations N] [--out out] [--sweep-args "..."]
+#       [--seeds "0"] [--jobs 2] [--iterations N] [--actors N] [--out out] [--sweep-args "..."]
 #
 # --iterations overrides the reference's (976 for Hopper and Walker2d, 4882 for Humanoid);
-# --sweep-args goes to attack_sweep.py (e.g. "--episodes 5 --sarsa-eps 0.05 --sarsa-lambda 1").
+# --actors: actor nodes per training (train.launch actors:=N, default 1; e.g. 2 for Humanoid-v3 so
+# that stepping uses both cores); --sweep-args goes to attack_sweep.py (e.g. "--episodes 5 --sarsa-eps 0.05 --sarsa-lambda 1").
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PY=/usr/bin/python3
@@ -24,6 +25,7 @@ AGENTS="ppo sa_ppo_sgld sa_ppo_convex"
 SEEDS="0"
 JOBS=2
 ITERATIONS=""
+ACTORS=1
 OUT="$ROOT/out"
 SWEEP_ARGS=""
 die() { echo "reproduce_table1: $*" >&2; exit 2; }
@@ -35,9 +37,10 @@ while [ $# -gt 0 ]; do
     --seeds) SEEDS="$2" ;;
     --jobs) JOBS="$2" ;;
     --iterations) ITERATIONS="$2" ;;
+    --actors) ACTORS="$2" ;;
     --out) OUT="$2" ;;
     --sweep-args) SWEEP_ARGS="$2" ;;
-    *) die "unknown option $1 (options: --envs, --agents, --seeds, --jobs, --iterations, --out, --sweep-args)" ;;
+    *) die "unknown option $1 (options: --envs, --agents, --seeds, --jobs, --iterations, --actors, --out, --sweep-args)" ;;
   esac
   shift 2
 done
@@ -64,6 +67,7 @@ for env in $ENVS; do
 done
 for seed in $SEEDS; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not an integer >= 0"; done
 [[ "$JOBS" =~ ^[1-9][0-9]*$ ]] || die "--jobs: $JOBS is not an integer >= 1"
+[[ "$ACTORS" =~ ^[1-9][0-9]*$ ]] || die "--actors: $ACTORS is not an integer >= 1"
 [ -z "$ITERATIONS" ] || [[ "$ITERATIONS" =~ ^[1-9][0-9]*$ ]] || die "--iterations: $ITERATIONS is not an integer >= 1"
 mkdir -p "$OUT/runs" "$OUT/sweeps"
 OUT="$(cd "$OUT" && pwd)"
@@ -99,7 +103,7 @@ one_run() {
     local resume=false
     [ -f "$run/state.json" ] && resume=true  # an interrupted run continues from its checkpoint
     local cmd=(roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver"
-      steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" exit_when_done:=true out_dir:="$run"
+      steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" actors:="$ACTORS" exit_when_done:=true out_dir:="$run"
       resume:="$resume" "${attack_args[@]}")
     echo "${cmd[*]}" >>"$OUT/commands.txt"
     # The code it trains with (ship_agent.py's --commit).
