@@ -170,7 +170,7 @@ install(DIRECTORY config launch models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTIN
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scripts/bench_graph.py
   scripts/bench_report.py scripts/plot_samdp.py scripts/results_table.py scripts/ship_agent.py
-  scripts/summary_table.py scripts/test_summary.py
+  scripts/summary_table.py scripts/test_summary.py scripts/train_report.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES scripts/sarl_common.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(PROGRAMS scripts/demo.sh scripts/demo_samdp.sh scripts/reproduce_table1.sh

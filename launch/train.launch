@@ -84,6 +84,8 @@
     <arg name="respawn" value="$(arg respawn)"/>
   </include>
 
+  <!-- The bag lives in out_dir, which the learner creates only at its first checkpoint. -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="record"
+        launch-prefix="bash -c 'mkdir -p &quot;$(arg out_dir)&quot; &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
         args="-O $(arg out_dir)/train.bag /rollouts /policy /train_stats /certificate /episodes /step_credits"/>
 </launch>

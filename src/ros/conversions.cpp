@@ -1,6 +1,7 @@
 #include "sa_rl/ros/conversions.h"
 
 #include <cmath>
+#include <sstream>
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/bounds/bounds.h"
@@ -201,6 +202,33 @@ std::string finite_problem(const char* name, const V& v) {
 }
 
 }  // namespace
+
+std::string train_stats_csv_header() {
+  return "iteration,policy_version,env_steps,seconds,steps_per_second,mean_return,episodes,"
+         "policy_loss,value_loss,entropy,approx_kl,clip_fraction,update_seconds,sa_regularizer,"
+         "sa_eps,sa_seconds,actors,regrants,updates,update_ratio,replay_size,q_mean\n";
+}
+
+std::string train_stats_csv_row(const TrainStats& s, double seconds) {
+  std::ostringstream row;
+  row.precision(9);
+  // NaN (an iteration without a finished episode) is written empty.
+  auto number = [&](double v) -> std::ostringstream& {
+    if (std::isfinite(v)) row << v;
+    return row;
+  };
+  row << s.iteration << ',' << s.policy_version << ',' << s.env_steps << ',';
+  number(seconds) << ',';
+  number(s.steps_per_second) << ',';
+  number(s.mean_return) << ',' << s.episodes << ',';
+  for (double v : {s.policy_loss, s.value_loss, s.entropy, s.approx_kl, s.clip_fraction,
+                   s.update_seconds, s.sa_regularizer, s.sa_eps, s.sa_seconds})
+    number(v) << ',';
+  row << s.actors << ',' << s.regrants << ',' << s.updates << ',';
+  number(s.update_ratio) << ',' << s.replay_size << ',';
+  number(s.q_mean) << '\n';
+  return row.str();
+}
 
 std::string rollout_problem(const Rollout& m) {
   if (m.steps == 0 || m.envs == 0 || m.observation_size == 0 || m.action_size == 0) {

@@ -1,7 +1,9 @@
 #include "sa_rl/ros/learner.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <utility>
@@ -145,6 +147,7 @@ void LearnerNode::start_on_policy(const std::string& family, const std::string& 
   if (resume) {
     try {
       load(checkpoint_dir_);
+      restore_train_stats(checkpoint_dir_, iteration_);
       ROS_INFO("learner: resumed from %s at iteration %lu", checkpoint_dir_.c_str(),
                static_cast<unsigned long>(iteration_));
     } catch (const InputError& e) {
@@ -447,6 +450,7 @@ void LearnerNode::run_iteration() {
     s.checkpoint_write_seconds = checkpoint_write_seconds_;
   }
   stats_pub_.publish(s);
+  record_train_stats(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
   const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
   const std::string sa = config_.regularizer == algorithms::Regularizer::kNone
@@ -483,10 +487,6 @@ void LearnerNode::run_iteration() {
 }
 
 namespace {
-
-nlohmann::json adam_to_json(const nn::Adam& adam) {
-  return {{"steps", adam.steps()}, {"m", adam.first_moment()}, {"v", adam.second_moment()}};
-}
 
 struct AdamState {
   std::vector<float> m, v;
@@ -525,7 +525,42 @@ LearnerNode::CheckpointData LearnerNode::capture() const {
   d.env = env_name_;
   d.algorithm = algorithm_name();
   d.training_attack = training_attack_;
+  d.train_stats_csv = train_stats_csv_;
   return d;
+}
+
+void LearnerNode::record_train_stats(const TrainStats& stats) {
+  if (train_stats_csv_.empty()) train_stats_csv_ = ros_bridge::train_stats_csv_header();
+  const double seconds =
+      train_seconds_before_ + std::chrono::duration<double>(Clock::now() - training_start_).count();
+  train_stats_csv_ += ros_bridge::train_stats_csv_row(stats, seconds);
+}
+
+void LearnerNode::restore_train_stats(const std::string& dir, uint64_t up_to) {
+  train_stats_csv_.clear();
+  std::ifstream in(dir + "/train_stats.csv");
+  std::string line;
+  if (!in || !std::getline(in, line) || line + "\n" != ros_bridge::train_stats_csv_header())
+    return;  // none (a checkpoint from before the file existed) or of another layout: start anew
+  train_stats_csv_ = line + "\n";
+  while (std::getline(in, line)) {
+    const size_t comma = line.find(',');
+    if (comma == std::string::npos) continue;
+    uint64_t iteration = 0;
+    try {
+      iteration = std::stoull(line.substr(0, comma));
+    } catch (const std::exception&) {
+      ROS_WARN("learner: %s/train_stats.csv: a malformed row; the curve is kept up to it",
+               dir.c_str());
+      break;
+    }
+    if (iteration > up_to) break;
+    train_stats_csv_ += line + "\n";
+    // The 4th column: seconds of training so far.
+    size_t at = comma;
+    for (int k = 0; k < 2 && at != std::string::npos; ++k) at = line.find(',', at + 1);
+    if (at != std::string::npos) train_seconds_before_ = std::atof(line.c_str() + at + 1);
+  }
 }
 
 void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData& d) {
@@ -554,6 +589,8 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
     nn::save_network_file(staging + "/value.json", d.value);
     write_file_atomically(staging + "/optimizer.json", optimizer.dump() + "\n");
     write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
+    if (!d.train_stats_csv.empty())
+      write_file_atomically(staging + "/train_stats.csv", d.train_stats_csv);
   });
 }
 

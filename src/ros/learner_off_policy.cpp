@@ -62,6 +62,7 @@ void LearnerNode::start_off_policy(const std::string& family, const std::string&
   if (resume) {
     try {
       load_off_policy(checkpoint_dir_);
+      restore_train_stats(checkpoint_dir_, version_);
       ROS_INFO("learner: resumed from %s at %lu env steps, %lld updates", checkpoint_dir_.c_str(),
                static_cast<unsigned long>(env_steps_), static_cast<long long>(limiter_->updates()));
     } catch (const InputError& e) {
@@ -348,6 +349,7 @@ void LearnerNode::publish_off_policy(const algorithms::OffPolicyStats& stats, do
   s.replay_size = static_cast<uint64_t>(replay_->size());
   s.q_mean = stats.q_mean;
   stats_pub_.publish(s);
+  record_train_stats(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
   const double eta =
       env_steps_ > 0
@@ -402,7 +404,8 @@ LearnerNode::CheckpointJob LearnerNode::off_policy_checkpoint_job() const {
            {"next_eval_steps", next_eval_steps_},
            {"env", env_name_},
            {"algorithm", off_policy_->name()}};
-  return [snapshot, networks, optimizer, replay, priorities, state](const std::string& dir) {
+  const std::string curve = train_stats_csv_;
+  return [snapshot, networks, optimizer, replay, priorities, state, curve](const std::string& dir) {
     replace_directory_atomically(dir, [&](const std::string& staging) {
       nn::save_network_file(staging + "/policy.json", snapshot.policy);
       for (const auto& [name, net] : networks) {
@@ -414,6 +417,7 @@ LearnerNode::CheckpointJob LearnerNode::off_policy_checkpoint_job() const {
       write_file_atomically(staging + "/optimizer.json", optimizer.dump() + "\n");
       write_file_atomically(staging + "/replay.bin", replay->serialize());
       if (priorities) write_file_atomically(staging + "/priorities.bin", *priorities);
+      if (!curve.empty()) write_file_atomically(staging + "/train_stats.csv", curve);
       write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
     });
   };

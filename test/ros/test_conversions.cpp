@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 
 #include "input_error.h"
 #include "sa_rl/common/error.h"
@@ -185,6 +186,43 @@ TEST(Conversions, SimulatorStatesTravelExactlyAndAreChecked) {
   m = to_msg(c, {});
   m.simulator_state_size = 1u << 30;
   EXPECT_NE(rollout_problem(m).find("simulator_state_size above its cap"), std::string::npos);
+}
+
+TEST(Conversions, TrainStatsRowsMatchTheHeaderAndLeaveNanEmpty) {
+  TrainStats st;
+  st.iteration = 7;
+  st.policy_version = 7;
+  st.env_steps = 14336;
+  st.mean_return = std::nan("");
+  st.policy_loss = -0.25;
+  st.sa_eps = 0.075;
+  const std::string header = train_stats_csv_header(), row = train_stats_csv_row(st, 12.5);
+  auto cells = [](const std::string& line) {
+    std::vector<std::string> out;
+    std::string cell;
+    for (char c : line.substr(0, line.size() - 1)) {
+      if (c == ',') {
+        out.push_back(cell);
+        cell.clear();
+      } else {
+        cell += c;
+      }
+    }
+    out.push_back(cell);
+    return out;
+  };
+  ASSERT_EQ(header.back(), '\n');
+  ASSERT_EQ(row.back(), '\n');
+  const auto names = cells(header), values = cells(row);
+  ASSERT_EQ(names.size(), values.size());
+  std::map<std::string, std::string> by;
+  for (size_t k = 0; k < names.size(); ++k) by[names[k]] = values[k];
+  EXPECT_EQ(by["iteration"], "7");
+  EXPECT_EQ(by["env_steps"], "14336");
+  EXPECT_EQ(by["seconds"], "12.5");
+  EXPECT_EQ(by["mean_return"], "") << "NaN: no episode ended";
+  EXPECT_EQ(by["policy_loss"], "-0.25");
+  EXPECT_EQ(by["sa_eps"], "0.075");
 }
 
 TEST(Conversions, GrantsTravelAndMismatchedArraysAreRefused) {

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 
 #include "child_process.h"
 #include "diagnostic_msgs/DiagnosticArray.h"
@@ -26,6 +27,7 @@
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/prioritized_replay.h"
 #include "sa_rl/common/atomic_file.h"
+#include "sa_rl/ros/conversions.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
@@ -320,6 +322,36 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
       static_cast<unsigned long>(reached), static_cast<unsigned long>(first_after), followed_after,
       since(restarted_at));
   expect_exact_steps(m.stats, kSteps);
+  // The training curve in the checkpoint spans the kill: iterations 1..10 once each, in order
+  // (the redone iteration replaces the lost one), steps exact, training time never going back.
+  {
+    const fs::path curve = dir / "train_stats.csv";
+    std::string text;
+    for (int i = 0; i < 100; ++i) {  // the last checkpoint is written just after the last stats
+      std::ifstream in(curve);
+      std::getline(in, text, '\0');
+      if (text.find("\n10,") != std::string::npos) break;
+      ros::WallDuration(0.1).sleep();
+    }
+    std::istringstream lines(text);
+    std::string line;
+    std::getline(lines, line);
+    EXPECT_EQ(line + "\n", ros_bridge::train_stats_csv_header());
+    uint64_t expected = 1;
+    double last_seconds = 0;
+    while (std::getline(lines, line)) {
+      std::vector<std::string> cells;
+      std::istringstream row(line);
+      for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+      ASSERT_GE(cells.size(), 4u) << line;
+      EXPECT_EQ(std::stoull(cells[0]), expected) << line;
+      EXPECT_EQ(std::stoull(cells[2]), expected * kSteps) << line;
+      EXPECT_GE(std::stod(cells[3]), last_seconds) << line;
+      last_seconds = std::stod(cells[3]);
+      ++expected;
+    }
+    EXPECT_EQ(expected, 11u) << text;
+  }
   // What a checkpoint every iteration costs, as a share of the iteration (README "Faults").
   double checkpoint = 0, write = 0, iteration = 0;
   int n = 0;

@@ -13,6 +13,7 @@
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
+#include "sa_rl/TrainStats.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
@@ -41,6 +42,11 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg);
 // The on-policy grants of a PolicyParams (the share_* arrays), checked for equal lengths.
 std::vector<algorithms::Grant> grants_from_msg(const PolicyParams& msg);
 void set_grants(PolicyParams& msg, const std::vector<algorithms::Grant>& grants);
+
+// The learner's training curve, one TrainStats per row (checkpoints hold it as
+// train_stats.csv; train_report.py plots it). The header has a trailing newline, a row too.
+std::string train_stats_csv_header();
+std::string train_stats_csv_row(const TrainStats& stats, double seconds_since_start);
 
 // Empty if the rollout is well-formed (every array of the size its header says, finite values,
 // consistent episode records); otherwise what is wrong, e.g. "rewards: 63 values, expected 64".

@@ -55,6 +55,7 @@
 #include "sa_rl/Rollout.h"
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/StepCredits.h"
+#include "sa_rl/TrainStats.h"
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
@@ -99,6 +100,7 @@ class LearnerNode {
     uint64_t version = 0, iteration = 0, env_steps = 0;
     std::string env, algorithm;
     nlohmann::json training_attack;  // null, or how the actors were attacked (baselines)
+    std::string train_stats_csv;
   };
   CheckpointData capture() const;
   static void write_checkpoint(const std::string& dir, const CheckpointData& data);
@@ -110,6 +112,10 @@ class LearnerNode {
   void wait_for_checkpoints();
   void checkpoint_worker();
   void load(const std::string& dir);
+  // The training curve so far (train_stats.csv of the checkpoints): one row per TrainStats.
+  void record_train_stats(const TrainStats& stats);
+  // On resume: the curve up to the resumed iteration, from the checkpoint (absent: empty).
+  void restore_train_stats(const std::string& dir, uint64_t up_to);
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
   bool load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
@@ -187,6 +193,8 @@ class LearnerNode {
   using Clock = std::chrono::steady_clock;
   Clock::time_point iteration_start_, training_start_;
   double stall_timeout_ = 5.0, actor_timeout_ = 2.0, checkpoint_seconds_ = 0;
+  std::string train_stats_csv_;
+  double train_seconds_before_ = 0;  // training time of the resumed run's earlier processes
   bool exit_when_done_ = false, allow_any_checkpoint_path_ = false, failed_ = false;
   ros::Timer exit_timer_;
   long stalls_ = 0, deaths_ = 0, regrants_this_iteration_ = 0;
