@@ -358,6 +358,42 @@ def dqn_sweep(sweep, args, start):
         save_png(fig, os.path.join(sweep.out, "eps_sweep.png"))
 
 
+def write_plots(results, algorithm, env, out):
+    """OUT/boxplot_eps_<eps>.png per eps and, with several, OUT/eps_sweep.png."""
+    # matplotlib only now: it takes a second to import, and bad arguments should fail at once.
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    order = ["natural", "critic", "random", "mad", "rs", "rs_mad"]
+    names = {"natural": "natural", "critic": "critic", "random": "random", "mad": "MAD",
+             "rs": "RS (best critic)", "rs_mad": "RS+MAD"}
+    for eps, r in results.items():
+        fig, ax = plt.subplots(figsize=(9, 4))
+        ax.boxplot([r[k]["returns"] for k in order], labels=[names[k] for k in order],
+                   showmeans=True, meanprops={"marker": "^", "markerfacecolor": "tab:red",
+                                              "markeredgecolor": "tab:red"})
+        ax.plot([], [], "^", color="tab:red", label="mean")
+        ax.plot([], [], color="tab:orange", label="median")
+        ax.legend(loc="best")
+        ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+        ax.set_xlabel(f"evaluation ({r['natural']['episodes']} episodes each)")
+        ax.set_ylabel("episode return")
+        ax.set_title(f"{algorithm} on {env}, eps {eps}")
+        save_png(fig, os.path.join(out, f"boxplot_eps_{eps}.png"))
+    if len(results) > 1:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        xs = [float(e) for e in results]
+        for k in order[1:]:
+            ax.plot(xs, [results[e][k]["mean"] for e in results], marker="o", label=names[k])
+        ax.axhline(next(iter(results.values()))["natural"]["mean"], color="gray", ls="--", label="natural")
+        ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+        ax.set_xlabel("eps (l-inf budget, normalized observations)")
+        ax.set_ylabel("mean episode return")
+        ax.set_title(f"{algorithm} on {env}")
+        ax.legend(loc="best")
+        save_png(fig, os.path.join(out, "eps_sweep.png"))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", required=True, help="learner checkpoint directory")
@@ -497,28 +533,7 @@ def main():
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
 
-    # matplotlib only now: it takes a second to import, and bad arguments should fail at once.
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    order = ["natural", "critic", "random", "mad", "rs", "rs_mad"]
-    for eps, r in results.items():
-        fig, ax = plt.subplots(figsize=(9, 4))
-        ax.boxplot([r[k]["returns"] for k in order], labels=order)
-        ax.set_ylabel("episode return")
-        ax.set_title(f"{natural['algorithm']} on {args.env}, eps {eps}")
-        save_png(fig, os.path.join(sweep.out, f"boxplot_eps_{eps}.png"))
-    if len(results) > 1:
-        fig, ax = plt.subplots(figsize=(6, 4))
-        xs = [float(e) for e in results]
-        for k in order[1:]:
-            ax.plot(xs, [results[e][k]["mean"] for e in results], marker="o", label=k)
-        ax.axhline(natural["mean"], color="gray", ls="--", label="natural")
-        ax.set_xlabel("eps")
-        ax.set_ylabel("mean episode return")
-        ax.legend()
-        save_png(fig, os.path.join(sweep.out, "eps_sweep.png"))
-
+    write_plots(results, natural["algorithm"], args.env, sweep.out)
 
 if __name__ == "__main__":
     main()
