@@ -1,5 +1,6 @@
 #include "sa_rl/attacks/attack.h"
 
+#include <cmath>
 #include <functional>
 #include <stdexcept>
 #include <utility>
@@ -36,6 +37,31 @@ class RandomAttack : public Attack {
 
  private:
   std::string name_ = "random";
+};
+
+// The learned adversary's deterministic perturbation: its mean, squashed into the ball.
+class OptimalAttack : public Attack {
+ public:
+  const std::string& name() const override { return name_; }
+  nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim& v, Rng&) const override {
+    if (v.adversary == nullptr) {
+      throw InputError(
+          "attack optimal needs the learned adversary's network (adversary node "
+          "~adversary_policy, evaluate.launch adversary_policy:=FILE)");
+    }
+    if (v.adversary->input_size() != obs.cols() || v.adversary->output_size() != obs.cols()) {
+      throw InputError("attack optimal: the adversary maps " +
+                       std::to_string(v.adversary->input_size()) + " to " +
+                       std::to_string(v.adversary->output_size()) +
+                       " values; the observations have " + std::to_string(obs.cols()));
+    }
+    nn::Matrix out = squashed_perturbation(obs, v.adversary->predict(obs), eps, v.eps_scale);
+    if (v.clip) out = out.cwiseMax(v.clip->first).cwiseMin(v.clip->second);
+    return out;
+  }
+
+ private:
+  std::string name_ = "optimal";
 };
 
 // The network mapping states to actions (the deterministic actor, or the Gaussian mean).
@@ -165,11 +191,33 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
        }},
       // The SA-DQN reference's test-time attack on a Q policy.
       {"pgd", [](const AttackOptions& o) { return std::make_unique<PgdAttack>(o.pgd_steps); }},
+      // The learned optimal adversary (issue 16): served from its network file.
+      {"optimal", [](const AttackOptions&) { return std::make_unique<OptimalAttack>(); }},
   };
   return table;
 }
 
 }  // namespace
+
+nn::Matrix squashed_perturbation(const nn::Matrix& obs, const nn::Matrix& u, double eps,
+                                 const BallScale& scale) {
+  if (u.rows() != obs.rows() || u.cols() != obs.cols())
+    throw InputError(
+        "squashed_perturbation: the adversary's output is not of the observations' shape");
+  if (!(eps >= 0) || !std::isfinite(eps)) throw InputError("eps: expected a finite number >= 0");
+  check_ball_scale(scale, obs.cols());
+  nn::Matrix out = obs;
+  for (Eigen::Index r = 0; r < obs.rows(); ++r) {
+    for (Eigen::Index j = 0; j < obs.cols(); ++j) {
+      const double radius = scale.empty() ? eps : eps * scale[static_cast<size_t>(j)];
+      // float(radius * tanh) can round past the radius by an ulp: keep the sum inside.
+      const float c = obs(r, j), d = static_cast<float>(radius * std::tanh(double(u(r, j))));
+      out(r, j) =
+          std::min(std::max(c + d, c - static_cast<float>(radius)), c + static_cast<float>(radius));
+    }
+  }
+  return out;
+}
 
 std::vector<std::string> attack_names() {
   std::vector<std::string> names;

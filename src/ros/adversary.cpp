@@ -12,13 +12,14 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   route_core_log_to_rosconsole();
   int seed = 0, steps = 10;
   double step_size = 0, beta = 1e-5, alpha = 0.9;
-  std::string rs_critic;
+  std::string rs_critic, adversary_policy;
   pnh_.param("seed", seed, 0);
   pnh_.param("attack_steps", steps, 10);
   pnh_.param("attack_step_size", step_size, 0.0);
   pnh_.param("sgld_beta", beta, 1e-5);
   pnh_.param("rs_mad_alpha", alpha, 0.9);
   pnh_.param<std::string>("rs_critic", rs_critic, "");
+  pnh_.param<std::string>("adversary_policy", adversary_policy, "");
   auto fatal = [](const std::string& what) {
     ROS_FATAL("adversary: %s", what.c_str());
     throw InputError(what);
@@ -44,10 +45,23 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       fatal(std::string("~rs_critic: ") + e.what());
     }
   }
+  if (!adversary_policy.empty()) {
+    try {
+      adversary_policy_ = nn::load_network_file(adversary_policy).network;
+    } catch (const InputError& e) {
+      fatal(std::string("~adversary_policy: ") + e.what());
+    }
+    if (adversary_policy_->input_size() != adversary_policy_->output_size()) {
+      fatal("~adversary_policy: " + adversary_policy + " maps " +
+            std::to_string(adversary_policy_->input_size()) + " to " +
+            std::to_string(adversary_policy_->output_size()) +
+            " values; a perturbation has one per observation dimension");
+    }
+  }
   ROS_INFO(
       "adversary: ~seed = %d, ~attack_steps = %d, ~attack_step_size = %g (0: eps / steps), "
-      "~sgld_beta = %g, ~rs_mad_alpha = %g, ~rs_critic = '%s'",
-      seed, steps, step_size, beta, alpha, rs_critic.c_str());
+      "~sgld_beta = %g, ~rs_mad_alpha = %g, ~rs_critic = '%s', ~adversary_policy = '%s'",
+      seed, steps, step_size, beta, alpha, rs_critic.c_str(), adversary_policy.c_str());
   rng_ = Rng(static_cast<uint64_t>(seed));
   policy_sub_ = nh_.subscribe("policy", 1, &AdversaryNode::on_policy, this);
   service_ = nh_.advertiseService("perturb", &AdversaryNode::perturb, this);
@@ -130,6 +144,7 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
       }
     }
     if (rs_critic_) victim.rs_critic = &*rs_critic_;
+    if (adversary_policy_) victim.adversary = &*adversary_policy_;
     p = attacks::perturb_within_budget(*attack, obs, req.eps, victim, rng_);
   } catch (const InputError& e) {
     return refuse("request.attack", e.what());

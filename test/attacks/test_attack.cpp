@@ -35,11 +35,15 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
   value.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
   nn::Network q = nn::Network::mlp(14, {16}, 1, nn::Activation::kRelu, nn::Activation::kIdentity);
   q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  nn::Network adversary =
+      nn::Network::mlp(11, {16}, 11, nn::Activation::kTanh, nn::Activation::kIdentity);
+  adversary.initialize_orthogonal(init, std::sqrt(2.0), 3.0);
   Victim victim;
   victim.policy_mean = &mean;
   victim.log_std = {-0.5f, 0.0f, 0.3f};
   victim.value = &value;
   victim.rs_critic = &q;
+  victim.adversary = &adversary;
   for (const std::string& name : attack_names()) {
     if (name == "pgd") continue;  // a Q policy's attack: its own test below
     const auto attack = make_attack(name);
@@ -51,11 +55,69 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
     }
   }
   EXPECT_EQ(perturb_within_budget(*make_attack("none"), x, 0.3, victim, rng).observations, x);
-  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad"}) {
+  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad", "optimal"}) {
     const nn::Matrix r =
         perturb_within_budget(*make_attack(name), x, 0.3, victim, rng).observations;
     EXPECT_GT((r - x).cwiseAbs().maxCoeff(), 0.25f) << name << " does use the ball";
   }
+}
+
+// The learned adversary's perturbation, s + eps * scale * tanh(u): inside the (scaled) ball for
+// any u, however large, without the projection's help; the saturated entries reach the border;
+// the attack is the adversary's mean (deterministic), and refuses a missing or misfit network.
+TEST(Attacks, OptimalAdversaryPerturbationsStayInTheBallByConstruction) {
+  Rng rng(12);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int rows = 1 + static_cast<int>(rng.uniform() * 20),
+              dim = 1 + static_cast<int>(rng.uniform() * 30);
+    nn::Matrix s(rows, dim), u(rows, dim);
+    for (Eigen::Index i = 0; i < s.size(); ++i) {
+      s.data()[i] = static_cast<float>(rng.normal() * 10);
+      // from tiny to saturating (tanh(40) is 1 in float)
+      u.data()[i] = static_cast<float>(rng.normal() * std::pow(10.0, rng.uniform(-3, 1.6)));
+    }
+    const double eps = trial % 10 == 0 ? 0.0 : rng.uniform(0, 2);
+    BallScale scale;
+    if (trial % 2 == 1)
+      for (int j = 0; j < dim; ++j) scale.push_back(static_cast<float>(rng.uniform(0.01, 3)));
+    const nn::Matrix p = squashed_perturbation(s, u, eps, scale);
+    for (Eigen::Index r = 0; r < rows; ++r) {
+      for (Eigen::Index j = 0; j < dim; ++j) {
+        const float radius = static_cast<float>(scale.empty() ? eps : eps * scale[j]);
+        // the ball as the budget check has it: between s - r and s + r in float
+        ASSERT_LE(p(r, j), s(r, j) + radius) << "trial " << trial;
+        ASSERT_GE(p(r, j), s(r, j) - radius) << "trial " << trial;
+        // the sign of u, and (nearly) the border where tanh saturates
+        if (eps > 0 && std::abs(u(r, j)) > 20)
+          EXPECT_GE(std::abs(p(r, j) - s(r, j)), 0.999f * radius - 1e-5f);
+        if (u(r, j) > 1e-3f && radius > 1e-3f) EXPECT_GT(p(r, j), s(r, j));
+      }
+    }
+  }
+  EXPECT_THROW(squashed_perturbation(nn::Matrix::Zero(2, 3), nn::Matrix::Zero(2, 2), 0.1, {}),
+               InputError);
+  // Through the attack: the adversary network's output, squashed; the same twice.
+  Rng init(9);
+  nn::Network adversary =
+      nn::Network::mlp(5, {8}, 5, nn::Activation::kTanh, nn::Activation::kIdentity);
+  adversary.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  const nn::Matrix x = nn::Matrix::Random(16, 5);
+  Victim v;
+  v.adversary = &adversary;
+  const auto attack = make_attack("optimal");
+  const BudgetedPerturbation a = perturb_within_budget(*attack, x, 0.2, v, rng);
+  EXPECT_EQ(a.out_of_budget, 0);
+  EXPECT_EQ(a.observations, squashed_perturbation(x, adversary.predict(x), 0.2, {}));
+  EXPECT_EQ(perturb_within_budget(*attack, x, 0.2, v, rng).observations, a.observations);
+  try {
+    perturb_within_budget(*attack, x, 0.2, Victim{}, rng);
+    ADD_FAILURE() << "no adversary accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("~adversary_policy"), std::string::npos) << e.what();
+  }
+  nn::Network other = nn::Network::mlp(5, {8}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
+  v.adversary = &other;
+  EXPECT_THROW(perturb_within_budget(*attack, x, 0.2, v, rng), InputError);
 }
 
 // PGD on a Q policy (the SA-DQN reference's attack): inside the ball and the [0, 1] cell range,
@@ -174,7 +236,7 @@ TEST(Attacks, BadInput) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()),
-              "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd)");
+              "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal)");
   }
   Rng rng(3);
   EXPECT_THROW(

@@ -54,7 +54,7 @@ TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   ASSERT_TRUE(client_.call(unknown));
   EXPECT_FALSE(unknown.response.ok);
   EXPECT_EQ(unknown.response.error,
-            "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd)");
+            "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal)");
   Perturb negative = make_request("random", -1.0, 2, 3);
   ASSERT_TRUE(client_.call(negative));
   EXPECT_FALSE(negative.response.ok);

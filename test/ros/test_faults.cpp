@@ -733,6 +733,30 @@ TEST(Faults, BadDdpgConfigsAreRefusedNamingTheKey) {
   }
 }
 
+// The optimal attack's adversary network is checked at start: a missing file, and a network that
+// does not map a state to one value per dimension, stop the adversary naming the parameter.
+TEST(Faults, BadAdversaryPoliciesAreRefusedNamingTheParameter) {
+  const std::string pendulum_policy =
+      std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum/policy.json";  // 4 -> 1
+  const struct {
+    std::string path, message;
+  } cases[] = {
+      {"/nonexistent/adversary.json", "~adversary_policy: "},
+      {pendulum_policy, "maps 4 to 1 values; a perturbation has one per observation dimension"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    ChildProcess a(node(ADVERSARY_NODE, "/bad_adversary", "adversary" + std::to_string(k),
+                        {{"adversary_policy", c.path}}),
+                   "bad_adversary_" + std::to_string(k));
+    EXPECT_EQ(a.wait(30), 2) << c.path;
+    std::ifstream in(a.log());
+    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(log.find(c.message), std::string::npos) << c.path << " -> " << log;
+    ++k;
+  }
+}
+
 // The same for the DQN family, and for an algorithm that does not fit the task's actions.
 TEST(Faults, BadDqnConfigsAreRefusedNamingTheKey) {
   const std::string dir = ::testing::TempDir();

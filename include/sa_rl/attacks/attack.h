@@ -29,6 +29,10 @@ struct Victim {
   const nn::Network* rs_critic = nullptr;  // Q_RS(s, a) over [state, action]: RS and RS+MAD
   // Discrete actions (DQN): the Q network whose greedy action is the policy; PGD attacks it.
   const nn::Network* q_policy = nullptr;
+  // The learned optimal adversary (attack optimal; Lemma 1's adversary policy as ATLA
+  // parameterizes it): a network from the normalized state to one value per dimension, the mean
+  // of its Gaussian; the perturbation is eps * scale * tanh(mean).
+  const nn::Network* adversary = nullptr;
   std::optional<std::pair<float, float>> clip;  // range of (normalized) observations
   BallScale eps_scale;  // the ball's per-dimension scale (empty: 1): DDPG's state std
 };
@@ -55,7 +59,13 @@ class Attack {
                              Rng& rng) const = 0;
 };
 
-// none, random, critic, mad, rs, rs_mad, pgd.
+// The learned adversary's perturbed states: s + eps * scale * tanh(u) per entry, u its network's
+// output at s (the mean at evaluation, a sample while it trains). Inside the ball by construction
+// (tanh is in (-1, 1)); `scale` empty: 1. Throws InputError on mismatched shapes.
+nn::Matrix squashed_perturbation(const nn::Matrix& observations, const nn::Matrix& u, double eps,
+                                 const BallScale& scale);
+
+// none, random, critic, mad, rs, rs_mad, pgd, optimal.
 std::vector<std::string> attack_names();
 bool is_attack_name(const std::string& name);
 // Throws InputError listing the valid names.

@@ -7,7 +7,9 @@
 // Parameters (private, validated before any work): ~seed (int, 0): the attacks' random stream;
 // ~attack_steps (10), ~attack_step_size (0: eps / steps), ~sgld_beta (1e-5): the gradient
 // attacks' search (attacks/ball_search.h); ~rs_mad_alpha (0.9); ~rs_critic ("": a Robust Sarsa
-// critic network file written by rs_train, needed by the rs and rs_mad attacks).
+// critic network file written by rs_train, needed by the rs and rs_mad attacks);
+// ~adversary_policy ("": the learned adversary's network file, from the normalized state to one
+// value per dimension, needed by the optimal attack).
 // Subscribes: policy (sa_rl/PolicyParams, latched). Serves: perturb (sa_rl/Perturb).
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -46,6 +48,7 @@ class AdversaryNode {
   std::optional<PolicySnapshot> policy_;
   attacks::AttackOptions options_;
   std::optional<nn::Network> rs_critic_;
+  std::optional<nn::Network> adversary_policy_;  // the learned adversary (attack optimal)
   RejectionCounter rejections_{"adversary"};
   std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0};
 };
