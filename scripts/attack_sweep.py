@@ -172,7 +172,7 @@ class Sweep:
                    f"env:={self.args.env}", f"attack:={attack}", f"eps:={eps if attack != 'none' else 0.0}",
                    f"episodes:={self.args.episodes}", f"seed:={self.args.seed}", f"out:={d}",
                    f"certificate_eps:={eps}", f"certificate_method:={self.certificate_method}",
-                   f"envs:={self.args.envs}"] + list(extra)
+                   f"envs:={self.args.envs}", f"certify_timeout:={self.args.certify_timeout:g}"] + list(extra)
             if self.args.state_stats:
                 cmd.append(f"state_stats:={os.path.abspath(self.args.state_stats)}")
             if self.args.bags:
@@ -284,9 +284,16 @@ def save_png(fig, path):
     write_atomically(path, png.getvalue())
 
 
+def certificate_of(s):
+    """The summary's certificate and, where it is null, why (the evaluator's certificate_error)."""
+    c = s.get("certificate")
+    return {"certificate": c} if c is not None else {
+        "certificate": None, "certificate_error": s.get("certificate_error", "not in the summary")}
+
+
 def brief(s):
     return {k: s[k] for k in ("mean", "std", "median", "min", "max", "episodes")} | {
-        "returns": s["returns"], "certificate": s.get("certificate")}
+        "returns": s["returns"]} | certificate_of(s)
 
 
 def dqn_sweep(sweep, args, start):
@@ -315,7 +322,7 @@ def dqn_sweep(sweep, args, start):
         attacks = {k: r[k] for k in ("random", "pgd10", "pgd50")}
         best = min(attacks, key=lambda k: attacks[k]["mean"])
         r["best_attack"] = {"attack": best, "mean": attacks[best]["mean"]}
-        r["certificate"] = here.get("certificate")
+        r.update(certificate_of(here))
         results[f"{eps:g}"] = r
     chosen = None
     for eps in sorted(results, key=float):
@@ -411,6 +418,10 @@ def main():
     ap.add_argument("--rs-sample-size", type=int, default=100000, help="DDPG: env steps of the RS critic's sample")
     ap.add_argument("--rs-updates", type=int, default=30000, help="DDPG: updates of the RS critic")
     ap.add_argument("--rs-lr", type=float, default=1e-3, help="DDPG: the RS critic's lr (the training's critic lr)")
+    ap.add_argument("--certify-timeout", type=float, default=120.0,
+                    help="seconds each evaluation waits for the certifier and its answer (evaluate.launch "
+                         "certify_timeout; default 120: a loaded machine starts nodes slowly); past it the "
+                         "summary's certificate is null and the sweep records certificate_error")
     ap.add_argument("--certificate-method", choices=["ibp", "crown", "crown-ibp"],
                     help="the certificate's bounds (default: crown for PPO, ibp for DDPG as its reference)")
     ap.add_argument("--bags", action="store_true", help="record each evaluation's bag")
@@ -450,6 +461,8 @@ def main():
         ap.error(f"--jobs {args.jobs} / --envs {args.envs}: must be >= 1")
     if not args.timeout > 0:
         ap.error(f"--timeout {args.timeout:g}: must be > 0")
+    if not args.certify_timeout > 0:
+        ap.error(f"--certify-timeout {args.certify_timeout:g}: must be > 0")
     sweep = Sweep(args)
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
@@ -509,7 +522,7 @@ def main():
             "rs_grid": rs_grid,
             "rs_mad_grid": mad_grid,
             "best_attack": {"attack": best, "mean": attacks[best]["mean"]},
-            "certificate": natural.get("certificate"),
+            **certificate_of(natural),
         }
 
     report = write_report(sweep, args, natural, results, start,

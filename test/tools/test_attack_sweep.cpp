@@ -177,6 +177,8 @@ TEST_F(AttackSweepTest, DqnCheckpointGetsPgdAndTheCertifiedRate) {
       ASSERT_TRUE(e.contains(a)) << a;
       EXPECT_EQ(e[a]["returns"].size(), 3u) << a;
     }
+    ASSERT_TRUE(e["certificate"].is_object())
+        << "no certificate: " << e.value("certificate_error", std::string("(no reason)"));
     EXPECT_EQ(e["certificate"]["kind"], "dqn");
     EXPECT_EQ(e["certificate"]["method"], "ibp");
     EXPECT_DOUBLE_EQ(e["certificate"]["eps"].get<double>(), std::stod(eps));
