@@ -32,11 +32,17 @@ PY=/usr/bin/python3
 RENDER="$(catkin_find --first-only --libexec sa_rl render_episode 2>/dev/null | head -n 1)"
 [ -x "$RENDER" ] || { echo "demo: render_episode not found (catkin_find sa_rl render_episode); build first" >&2; exit 1; }
 
-# A master of our own on a free port: never talk to (or disturb) a roscore already running.
+# A master of our own on a free port, held for the whole demo: never talk to (or disturb) a
+# roscore already running, and no other process can take the port between two steps.
 PORT="$($PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$SCRIPTS")"
 export ROS_MASTER_URI="http://localhost:$PORT"
 # Private by default: the master and the nodes bind loopback unless the user chose an address.
 if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
+rosmaster --core -p "$PORT" >"$OUT/master.log" 2>&1 &
+MASTER_PID=$!
+trap 'kill "$MASTER_PID" 2>/dev/null; wait "$MASTER_PID" 2>/dev/null' EXIT
+for _ in $(seq 100); do rosparam list >/dev/null 2>&1 && break; sleep 0.1; done
+rosparam list >/dev/null 2>&1 || { echo "demo: the ROS master on port $PORT did not start (log: $OUT/master.log)" >&2; exit 1; }
 : >"$OUT/commands.txt"
 run() {  # run NAME COMMAND...: log to NAME.log, record the command
   local name="$1"
@@ -60,7 +66,7 @@ start_all=$SECONDS
 echo "== sa_rl demo: does an observation adversary break a vanilla agent, and does SA-PPO hold?"
 echo "   output in $OUT"
 echo "1. the graph: PPO on InvertedPendulum-v2, $ITERATIONS iterations through train.launch"
-run train roslaunch -p "$PORT" sa_rl train.launch env:=InvertedPendulum-v2 iterations:="$ITERATIONS" \
+run train roslaunch sa_rl train.launch env:=InvertedPendulum-v2 iterations:="$ITERATIONS" \
   seed:="$SEED" out_dir:="$OUT/pendulum_checkpoint"
 grep -a "learner: iteration" "$OUT/train.log" | grep -v "(0 episodes)" | tail -n 1 |
   sed 's/.*learner: /   last: /; s/\x1b\[[0-9;]*m//g'
@@ -77,7 +83,7 @@ for agent in ppo_hopper_seed2 sa_ppo_sgld_hopper_seed2; do
     extra=()
     [ "$attack" = rs ] && extra=(rs_critic:="$dir/rs_critic.json" bag:="$OUT/${agent}_rs.bag")
     out="$OUT/$agent/$attack"
-    run "${agent}_$attack" roslaunch -p "$PORT" sa_rl evaluate.launch checkpoint:="$dir" \
+    run "${agent}_$attack" roslaunch sa_rl evaluate.launch checkpoint:="$dir" \
       env:=Hopper-v3 attack:="$attack" eps:="$eps" episodes:="$EPISODES" seed:="$SEED" \
       out:="$out" certificate_eps:="$EPS" "${extra[@]}"
     # roslaunch exits 0 even when its evaluator failed: the result files tell.
