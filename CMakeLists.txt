@@ -326,6 +326,10 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_results_table)
   target_compile_definitions(tools_test_results_table
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/results_table.py")
+  # The training-curve report on a hand-made train_stats.csv.
+  sa_rl_add_gtest(tools/test_train_report)
+  target_compile_definitions(tools_test_train_report
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/train_report.py")
   # The attack sweep script, end to end through evaluate.launch and rs_train.
   sa_rl_add_gtest(tools/test_attack_sweep)
   target_compile_definitions(tools_test_attack_sweep
