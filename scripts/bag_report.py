@@ -26,7 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
-from sarl_common import write_atomically  # noqa: E402
+from sarl_common import open_bag, write_atomically  # noqa: E402
 
 
 def fail(message):
@@ -54,14 +54,7 @@ class Normalizer:
 
 
 def read_bag(path):
-    try:
-        import rosbag
-    except ImportError:
-        fail("python3-rosbag is missing (use ./sarl run bag_report.py, or install debian-packages.txt)")
-    try:
-        bag = rosbag.Bag(path)
-    except Exception as e:  # rosbag raises several unrelated types
-        fail(f"{path}: not a readable bag ({e})")
+    bag = open_bag(path, "bag_report")
     normalizer = None
     episodes = []
     running = {}  # (actor, copy) -> [return, length, perturbations]

@@ -4,6 +4,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -65,6 +66,18 @@ def package_executable(name):
         if os.access(path, os.X_OK):
             return path
     raise FileNotFoundError(f"{name}: not found in the sourced workspace (run through ./sarl run)")
+
+
+def open_bag(path, tool):
+    """The bag at `path` for reading; exits with `tool: ...` saying what is wrong."""
+    try:
+        import rosbag
+    except ImportError:
+        sys.exit(f"{tool}: python3-rosbag is missing (use ./sarl run {tool}.py, or install debian-packages.txt)")
+    try:
+        return rosbag.Bag(path)
+    except Exception as e:  # rosbag raises several unrelated types
+        sys.exit(f"{tool}: {path}: not a readable bag ({e})")
 
 
 def free_ports(count):

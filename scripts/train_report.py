@@ -21,7 +21,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from sarl_common import write_atomically  # noqa: E402
+from sarl_common import open_bag, write_atomically  # noqa: E402
 
 COLUMNS = ["iteration", "policy_version", "env_steps", "seconds", "steps_per_second", "mean_return",
            "episodes", "policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction",
@@ -47,14 +47,7 @@ def from_csv(path):
 
 
 def from_bag(path):
-    try:
-        import rosbag
-    except ImportError:
-        fail("python3-rosbag is missing (use ./sarl run train_report.py)")
-    try:
-        bag = rosbag.Bag(path)
-    except Exception as e:  # rosbag raises several unrelated types
-        fail(f"{path}: not a readable bag ({e})")
+    bag = open_bag(path, "train_report")
     rows, start = [], None
     with bag:
         for _, msg, _ in bag.read_messages(topics=["/train_stats"]):
