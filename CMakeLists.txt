@@ -104,6 +104,9 @@ target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nl
   Threads::Threads ZLIB::ZLIB ${CMAKE_DL_LIBS})
 # Where the MJCF models are found unless EnvOptions or $SA_RL_MODEL_DIR say otherwise.
 target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
+# Optimizer loops take square roots of values >= 0: without errno, GCC vectorizes them (square
+# roots are correctly rounded either way, so results do not change).
+set_source_files_properties(src/nn/optimizer.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 
 # ---- the ROS side: conversions between core types and messages (nodes build on it) -------------
 include_directories(SYSTEM ${catkin_INCLUDE_DIRS})

@@ -198,6 +198,9 @@ Var<float> sa_regularizer(Tape<float>& t, const GaussianPolicy& policy, const Ma
     attacks::SgldOptions o;
     o.steps = c.sgld_steps;
     o.beta = c.sgld_beta;
+    // mu is the mean at obs by the arithmetic the objective uses (InputGradient and the tape
+    // agree bit for bit), so the divergence's gradient there is exactly 0.
+    o.zero_gradient_at_center = true;
     const Matrix adv = attacks::maximize_in_ball(
         obs, eps, attacks::gaussian_mean_divergence(policy.mean, mu.value(), policy.log_std), o,
         rng, std::make_pair(-clip, clip));

@@ -1,6 +1,8 @@
 #include "sa_rl/attacks/ball_search.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <memory>
 #include <stdexcept>
 
@@ -73,44 +75,88 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
       }
     }
   }
+  // Per entry of the row-major states: the step, the ball's faces, this step's noise scale and
+  // normal draw, the direction. Flat arrays keep the per-entry loops free of the generator and
+  // of divisions.
+  const auto n = static_cast<size_t>(s.size());
+  std::vector<float> step_of(n), low_of(n), high_of(n);
+  std::vector<double> noise(n), draw_x(n), draw_s(n, 0.5), direction(n);
+  std::vector<unsigned char> unsure(n);
+  for (size_t i = 0; i < n; ++i) {
+    const size_t j = i % static_cast<size_t>(dim);
+    step_of[i] = static_cast<float>(h_of[j]);
+    low_of[i] = center.data()[i] - radius_of[j];
+    high_of[i] = center.data()[i] + radius_of[j];
+  }
+  std::vector<double> packed_x, packed_s;
   Matrix grad(s.rows(), s.cols());
   for (int k = 0; k < options.steps; ++k) {
     // The noise scale of step k, per dimension.
+    size_t noisy_dims = 0;
     for (Eigen::Index j = 0; j < dim; ++j) {
       const double h = h_of[static_cast<size_t>(j)];
-      double noise = 0;
+      double scale_k = 0;
       if (options.beta > 0 && h > 0) {
-        noise = options.noise == SgldOptions::Noise::kConstant
-                    ? std::sqrt(2.0 / h) * options.beta
-                    : std::sqrt(2.0 * h) * options.beta / (k + 2);
+        scale_k = options.noise == SgldOptions::Noise::kConstant
+                      ? std::sqrt(2.0 / h) * options.beta
+                      : std::sqrt(2.0 * h) * options.beta / (k + 2);
       }
-      noise_of[static_cast<size_t>(j)] = noise;
+      noise_of[static_cast<size_t>(j)] = scale_k;
+      noisy_dims += scale_k > 0;
     }
+    for (size_t i = 0; i < n; i += static_cast<size_t>(dim))
+      std::copy(noise_of.begin(), noise_of.end(), noise.begin() + static_cast<std::ptrdiff_t>(i));
     grad.setZero();
-    objective(s, &grad);
-    for (Eigen::Index row = 0, i = 0; row < s.rows(); ++row) {
-      for (Eigen::Index j = 0; j < dim; ++j, ++i) {
-        const double h = h_of[static_cast<size_t>(j)];
-        const double noise = noise_of[static_cast<size_t>(j)];
-        const double gi = grad.data()[i];
-        double direction = gi;  // the sign of gi + noise * N(0, 1), as if computed in full
-        if (noise > 0) {
-          const Rng::NormalParts n = rng.normal_parts();
-          // Same signs (or a zero term): the sum has that sign. Opposed: the noise term's size
-          // is bracketed without the logarithm, 2 (1 - s) / s <= m^2 <= 2 (1 - s) / s^2, and
-          // computed only when neither term is sure to be over twice the other (rare).
-          // Branch-free but for that case.
-          const bool opposed = (gi > 0 && n.x < 0) || (gi < 0 && n.x > 0);
-          const double low_sq = noise * noise * n.x * n.x * 2.0 * (1.0 - n.s) / n.s;
-          const double high_sq = low_sq / n.s;
-          const bool noise_wins = low_sq > 4.0 * gi * gi;
-          direction = gi == 0 || (opposed && noise_wins) ? n.x : gi;
-          if (opposed && !noise_wins && !(4.0 * high_sq < gi * gi))
-            direction = gi + noise * n.value();
+    if (k > 0 || options.start != SgldOptions::Start::kCenter || !options.zero_gradient_at_center)
+      objective(s, &grad);
+    // One draw per noisy entry, in entry order (the order the search has always used).
+    if (noisy_dims == static_cast<size_t>(dim)) {
+      rng.normal_parts(n, draw_x.data(), draw_s.data());
+    } else if (noisy_dims > 0) {
+      const size_t m = noisy_dims * static_cast<size_t>(s.rows());
+      packed_x.resize(m);
+      packed_s.resize(m);
+      rng.normal_parts(m, packed_x.data(), packed_s.data());
+      for (size_t i = 0, p = 0; i < n; ++i) {
+        if (noise[i] > 0) {
+          draw_x[i] = packed_x[p];
+          draw_s[i] = packed_s[p++];
         }
-        s.data()[i] += static_cast<float>(direction > 0 ? h : (direction < 0 ? -h : 0.0));
-        project(i, j);
       }
+    }
+    // The sign of g + noise * N(0, 1) as if computed in full, with N = x m(s) (Rng::NormalParts).
+    // Same signs (or a zero term): the sum has that sign. Opposed: the noise term's size is
+    // bracketed without the logarithm by 2 (1 - s) / (1 + s) <= -log s <= (1 - s) / sqrt(s),
+    // i.e. 4 (1 - s) / (s (1 + s)) <= m^2 <= 2 (1 - s) / s^1.5 (cross-multiplied below, with a
+    // 1e-9 margin for the rounding of either side), and computed only when |g| falls inside.
+    size_t unsure_count = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const double g = grad.data()[i], nz = noise[i], x = draw_x[i], q = draw_s[i];
+      // Non-short-circuit logic: the signs are random, branches on them would mispredict.
+      const bool opposed = g * x < 0;
+      const double a = nz * nz * x * x, gg = g * g, t = 2.0 * a * (1.0 - q);
+      const bool noise_wins = 2.0 * t > gg * q * (1.0 + q) * (1.0 + 1e-9);
+      const bool gradient_wins = t * t < gg * gg * q * q * q * (1.0 - 1e-9);
+      const bool noisy = nz > 0;
+      const bool take_noise = noisy & ((g == 0) | (opposed & noise_wins));
+      direction[i] = take_noise ? x : g;
+      unsure[i] = noisy & opposed & !noise_wins & !gradient_wins;
+      unsure_count += unsure[i];
+    }
+    if (unsure_count > 0) {
+      for (size_t i = 0; i < n; ++i) {
+        if (unsure[i])
+          direction[i] = grad.data()[i] + noise[i] * Rng::NormalParts{draw_x[i], draw_s[i]}.value();
+      }
+    }
+    float* v = s.data();
+    for (size_t i = 0; i < n; ++i) {
+      const double d = direction[i];
+      v[i] += d > 0 ? step_of[i] : (d < 0 ? -step_of[i] : 0.0f);
+      v[i] = std::min(std::max(v[i], low_of[i]), high_of[i]);
+    }
+    if (clip) {
+      for (size_t i = 0; i < n; ++i) v[i] = std::min(std::max(v[i], clip->first), clip->second);
     }
   }
   return s;
@@ -145,15 +191,24 @@ BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mea
   if (nn::InputGradient<float>::supports(mean)) {
     // Without a tape (the SGLD regularizer's inner loop; bit-identical to the tape):
     // the gradient of sum_j inv_var_j (mu_j - clean_j)^2 is 2 (inv_var .* d), d = mu - clean.
-    auto pass = std::make_shared<nn::InputGradient<float>>(mean);
-    return [pass, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
+    // Buffers reused across the search's calls (the objective belongs to one search).
+    struct Scratch {
+      nn::InputGradient<float> pass;
+      Matrix d, weighted, output_grad;
+    };
+    auto work = std::make_shared<Scratch>(Scratch{nn::InputGradient<float>(mean), {}, {}, {}});
+    return [work, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
       if (s.rows() != clean_mean.rows())
         throw std::invalid_argument("gaussian_mean_divergence: batch size changed");
-      const Matrix d = pass->forward(s) - clean_mean;
-      const Matrix weights = inv_var.replicate(s.rows(), 1);
-      const Matrix weighted = d.array().square().matrix().cwiseProduct(weights);
-      if (grad != nullptr) *grad += pass->backward(2.0f * weights.cwiseProduct(d));
-      return Matrix(weighted.rowwise().sum());
+      Scratch& w = *work;
+      w.d = w.pass.forward(s) - clean_mean;
+      const auto weights = inv_var.row(0).array();
+      w.weighted = w.d.array().square().rowwise() * weights;
+      if (grad != nullptr) {
+        w.output_grad = 2.0f * (w.d.array().rowwise() * weights);
+        *grad += w.pass.backward(w.output_grad);
+      }
+      return Matrix(w.weighted.rowwise().sum());
     };
   }
   return [&mean, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {

@@ -47,6 +47,47 @@ Rng::NormalParts Rng::normal_parts() {
   return {u, s};
 }
 
+void Rng::normal_parts(size_t n, double* x, double* s) {
+  size_t i = 0;
+  if (n > 0 && has_spare_) {
+    has_spare_ = false;
+    x[0] = spare_.x;
+    s[0] = spare_.s;
+    i = 1;
+  }
+  // Each accepted pair gives two draws sharing s. Written unconditionally and kept by advancing:
+  // a branch on the (random) acceptance would mispredict a fifth of the time.
+  while (i + 1 < n) {
+    const double u = 2.0 * uniform() - 1.0;
+    const double v = 2.0 * uniform() - 1.0;
+    const double q = u * u + v * v;
+    x[i] = u;
+    s[i] = q;
+    x[i + 1] = v;
+    s[i + 1] = q;
+    i += static_cast<size_t>(q < 1.0 && q != 0.0) * 2;
+  }
+  // An odd count leaves the second of the last pair as the spare.
+  while (i < n) {
+    double u, v, q;
+    do {
+      u = 2.0 * uniform() - 1.0;
+      v = 2.0 * uniform() - 1.0;
+      q = u * u + v * v;
+    } while (q >= 1.0 || q == 0.0);
+    x[i] = u;
+    s[i] = q;
+    if (i + 1 < n) {
+      x[i + 1] = v;
+      s[i + 1] = q;
+    } else {
+      spare_ = {v, q};
+      has_spare_ = true;
+    }
+    i += 2;
+  }
+}
+
 Rng Rng::split(uint64_t stream) const {
   uint64_t x = seed_ ^ (0xd1b54a32d192ed03ULL * (stream + 1));
   return Rng(splitmix64(x));

@@ -325,24 +325,25 @@ void assign_as_the_tape(MatrixT<T>& dst, const Eigen::MatrixBase<Derived>& value
 }  // namespace
 
 template <typename T>
-MatrixT<T> InputGradient<T>::backward(const MatrixT<T>& output_grad) const {
-  MatrixT<T> g = output_grad;
+const MatrixT<T>& InputGradient<T>::backward(const MatrixT<T>& output_grad) {
+  MatrixT<T>* g = &grad_a_;
+  MatrixT<T>* next = &grad_b_;
+  *g = output_grad;
   for (size_t i = weights_.size(); i-- > 0;) {
     switch (activations_[i]) {
       case Activation::kTanh:
-        g = g.array() * (T(1) - post_[i].array().square());
+        *g = g->array() * (T(1) - post_[i].array().square());
         break;
       case Activation::kRelu:
-        g = (pre_[i].array() > T(0)).select(g, T(0));
+        *g = (pre_[i].array() > T(0)).select(*g, T(0));
         break;
       case Activation::kIdentity:
         break;
     }
-    MatrixT<T> next;
-    assign_as_the_tape(next, g * weights_[i]);  // linear()'s input gradient
-    g = std::move(next);
+    assign_as_the_tape(*next, *g * weights_[i]);  // linear()'s input gradient
+    std::swap(g, next);
   }
-  return g;
+  return *g;
 }
 
 template class InputGradient<float>;

@@ -97,6 +97,13 @@ TEST(BallSearch, BitIdenticalToTheReferenceSearch) {
         ASSERT_TRUE(ours == theirs) << "beta " << beta << " scaled " << scaled;
         EXPECT_EQ(a.next_u64(), b.next_u64());  // the same draws were consumed
         EXPECT_EQ(a.normal(), b.normal());      // and the same spare is pending
+        // The divergence from the center's own outputs vanishes there: skipping that first
+        // evaluation changes nothing.
+        Rng c(11), d(11);
+        const nn::Matrix evaluated = maximize_in_ball(x, 0.2, f, o, c, clip, scale);
+        o.zero_gradient_at_center = true;
+        ASSERT_TRUE(maximize_in_ball(x, 0.2, f, o, d, clip, scale) == evaluated);
+        EXPECT_EQ(c.next_u64(), d.next_u64());
       }
     }
   }

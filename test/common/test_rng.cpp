@@ -65,5 +65,24 @@ TEST(Rng, NormalPartsAreTheSameDraws) {
   }
 }
 
+// The block draw is n single draws: the same values, the same spare left, the same stream after,
+// whatever the pending spare and the parity of n.
+TEST(Rng, BlockOfNormalPartsIsTheSingleDraws) {
+  Rng a(22), b(22);
+  for (size_t n : {0, 1, 2, 3, 7, 64, 65, 704, 1}) {
+    std::vector<double> x(n), s(n);
+    b.normal_parts(n, x.data(), s.data());
+    for (size_t i = 0; i < n; ++i) {
+      const Rng::NormalParts p = a.normal_parts();
+      ASSERT_EQ(p.x, x[i]) << n << " " << i;
+      ASSERT_EQ(p.s, s[i]) << n << " " << i;
+      ASSERT_GT(s[i], 0.0);
+      ASSERT_LT(s[i], 1.0);
+    }
+    ASSERT_EQ(a.normal(), b.normal()) << n;  // the pending spare (or the next pair)
+    ASSERT_EQ(a.next_u64(), b.next_u64()) << n;
+  }
+}
+
 }  // namespace
 }  // namespace sa_rl

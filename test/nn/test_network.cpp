@@ -141,7 +141,7 @@ TEST(Network, RejectsBadShapes) {
 }
 
 // The tape-free pass is the tape's arithmetic: equal values and input gradients, bit for bit
-// (products assigned as Tape::accumulate assigns them; by GEMM they differ by an ulp).
+// (the same products in the same order).
 TEST(InputGradient, EqualsTheTapeExactly) {
   Rng rng(31);
   for (Activation act : {Activation::kTanh, Activation::kRelu}) {
@@ -156,8 +156,11 @@ TEST(InputGradient, EqualsTheTapeExactly) {
       Var<float> y = net.forward(t, xv);
       t.backward(sum(y * t.constant(g)));
       InputGradient<float> pass(net);
-      EXPECT_TRUE(pass.forward(x) == y.value());
-      EXPECT_TRUE(pass.backward(g) == t.grad(xv));
+      // Twice: the second pass reuses the first one's buffers.
+      for (int repeat = 0; repeat < 2; ++repeat) {
+        EXPECT_TRUE(pass.forward(x) == y.value());
+        EXPECT_TRUE(pass.backward(g) == t.grad(xv));
+      }
     }
   }
   Network conv(1, 4, 4);

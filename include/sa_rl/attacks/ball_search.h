@@ -35,6 +35,10 @@ struct SgldOptions {
   // s + U(-eps, eps) (PGD's random start, the SA-DQN reference).
   enum class Start { kCenter, kUniformStep, kSignStep, kUniformBall };
   Start start = Start::kCenter;
+  // The caller's promise that the objective's gradient at the center is exactly 0 (a divergence
+  // from the center's own output computed by the same arithmetic, as SA-PPO's regularizer has
+  // it): the first step from kCenter then skips evaluating it. The result is unchanged.
+  bool zero_gradient_at_center = false;
 };
 
 // Per-dimension scale of the ball: B(s) = {s' : |s'_i - s_i| <= eps * scale_i}, steps scaled

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 namespace sa_rl {
@@ -39,6 +40,8 @@ class Rng {
     double value() const { return x * std::sqrt(-2.0 * std::log(s) / s); }
   };
   NormalParts normal_parts();
+  // n draws into x[0..n) and s[0..n): the same stream and values as n calls of normal_parts().
+  void normal_parts(size_t n, double* x, double* s);
 
   // An independent stream derived from this generator's seed and `stream` (e.g. one per env copy).
   Rng split(uint64_t stream) const;

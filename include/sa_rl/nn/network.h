@@ -128,13 +128,14 @@ class InputGradient {
 
   // y = f(x); keeps what backward needs.
   const MatrixT<T>& forward(const MatrixT<T>& x);
-  // d/dx of sum(output_grad .* y) at the last forward's x.
-  MatrixT<T> backward(const MatrixT<T>& output_grad) const;
+  // d/dx of sum(output_grad .* y) at the last forward's x; valid until the next backward.
+  const MatrixT<T>& backward(const MatrixT<T>& output_grad);
 
  private:
   std::vector<MatrixT<T>> weights_, biases_;
   std::vector<Activation> activations_;
   std::vector<MatrixT<T>> pre_, post_;  // per layer, from the last forward
+  MatrixT<T> grad_a_, grad_b_;          // backward's buffers, reused (the SGLD loop's calls)
 };
 
 }  // namespace sa_rl::nn
