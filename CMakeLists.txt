@@ -49,6 +49,7 @@ catkin_package(
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
+  src/algorithms/adversary_mdp.cpp
   src/algorithms/checkpoint.cpp
   src/algorithms/ddpg.cpp
   src/algorithms/dqn.cpp
@@ -213,6 +214,7 @@ if(CATKIN_ENABLE_TESTING)
   endfunction()
 
   foreach(t
+      algorithms/test_adversary_mdp
       algorithms/test_checkpoint
       algorithms/test_ddpg
       algorithms/test_dqn
@@ -285,6 +287,9 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND "bash ${PROJECT_SOURCE_DIR}/test/ros/in_netns.sh --rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_ros_train_netns.xml --results-base-dir ${CATKIN_TEST_RESULTS_DIR} ${PROJECT_SOURCE_DIR}/test/ros/train_netns.test"
     DEPENDENCIES ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_sa_ppo.test DEPENDENCIES ros_test_train)
+  add_rostest_gtest(ros_test_adversary_train test/ros/adversary_train.test test/ros/test_adversary_train.cpp)
+  target_link_libraries(ros_test_adversary_train sa_rl_ros ${GTEST_LIBRARIES})
+  add_dependencies(ros_test_adversary_train actor_node learner_node)
   add_rostest_gtest(ros_test_train_attacked test/ros/train_attacked.test test/ros/test_train_attacked.cpp)
   target_link_libraries(ros_test_train_attacked sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train_attacked actor_node learner_node adversary_node certifier_node)

@@ -20,6 +20,9 @@
   <arg name="respawn" default="true" doc="restart the actor 1 s after it dies: a new process (new epoch) that the learner grants steps to again"/>
   <arg name="perturb_timeout" default="2.0" doc="seconds a perturb call may take before it is retried with a new client"/>
   <arg name="perturb_retries" default="3" doc="retries of a failed perturb call; then the actor reports failed and stops (no unperturbed step is published)"/>
+  <arg name="victim" default="" doc="adversary training: the victim's checkpoint directory; the actor steps the victim's adversary MDP (its policy is the adversary)"/>
+  <arg name="victim_eps" default="0.0" doc="adversary training: the perturbation budget (l-inf, the victim's normalized observations)"/>
+  <arg name="victim_deterministic" default="true" doc="adversary training: the victim acts with its mean (false: samples)"/>
   <!-- accepted and ignored so that train.launch can pass all its args -->
   <arg name="algo" default=""/> <arg name="solver" default=""/> <arg name="config_dir" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
   <arg name="steps_per_iteration" default=""/> <arg name="iterations" default=""/> <arg name="record" default=""/>
@@ -47,5 +50,8 @@
     <param name="perturb_timeout" value="$(arg perturb_timeout)"/>
     <param name="perturb_retries" value="$(arg perturb_retries)"/>
     <param name="record_simulator_states" value="$(arg record_simulator_states)"/>
+    <param name="victim" value="$(arg victim)"/>
+    <param name="victim_eps" value="$(arg victim_eps)"/>
+    <param name="victim_deterministic" value="$(arg victim_deterministic)"/>
   </node>
 </launch>

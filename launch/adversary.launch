@@ -2,7 +2,7 @@
   <!-- The adversary (the perturb service) on its own, as a node or as a nodelet. -->
   <arg name="seed" default="0" doc="seed of the attacks' random stream (integer >= 0)"/>
   <arg name="rs_critic" default="" doc="Robust Sarsa critic file (rs_train); needed by the rs and rs_mad attacks"/>
-  <arg name="adversary_policy" default="" doc="the learned adversary's network file (state -> one value per dimension, squashed by tanh and scaled by eps); needed by the optimal attack"/>
+  <arg name="adversary_policy" default="" doc="the learned adversary: its training checkpoint directory (adversary_train.launch out_dir: policy.json with its filter) or a network file (state -> one value per dimension, clipped to [-1, 1] and scaled by eps); needed by the optimal attack"/>
   <arg name="attack_steps" default="10" doc="steps of the gradient attacks' search (critic, mad, rs, rs_mad, pgd: PGD-K)"/>
   <arg name="rs_mad_alpha" default="0.9" doc="RS+MAD: weight of the critic term"/>
   <arg name="respawn" default="true" doc="restart it 1 s after it dies (the actors and the evaluator reconnect)"/>

@@ -6,7 +6,7 @@
   <arg name="env" doc="task name (must be the checkpoint's), e.g. Hopper-v3"/>
   <arg name="attack" default="none" doc="attack applied by the adversary: none, random, critic, mad, rs, rs_mad, pgd, optimal"/>
   <arg name="rs_critic" default="" doc="Robust Sarsa critic (rs_train's output) for the rs and rs_mad attacks"/>
-  <arg name="adversary_policy" default="" doc="the learned adversary's network file for the optimal attack"/>
+  <arg name="adversary_policy" default="" doc="the learned adversary for the optimal attack: its training checkpoint directory (adversary_train.launch out_dir) or a network file"/>
   <arg name="attack_steps" default="10" doc="steps of the gradient attacks' search"/>
   <arg name="rs_mad_alpha" default="0.9" doc="RS+MAD: weight of the critic term"/>
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations)"/>

@@ -30,6 +30,9 @@
   <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
   <arg name="exit_when_done" default="true" doc="end the launch after the last iteration (false: keep the graph up)"/>
   <arg name="respawn" default="true" doc="restart a dead actor, adversary or certifier after 1 s; the learner grants the restarted actor steps again"/>
+  <arg name="victim" default="" doc="train the adversary of this victim (a PPO checkpoint directory) instead of an agent: the task becomes the victim's adversary MDP (see adversary_train.launch, which sets it)"/>
+  <arg name="victim_eps" default="0.0" doc="with victim: the adversary's budget (l-inf, the victim's normalized observations)"/>
+  <arg name="victim_deterministic" default="true" doc="with victim: the victim acts with its mean action (the reference's default), false: samples"/>
   <arg name="checkpoint_every" default="0" doc="checkpoint every N iterations (off-policy: policy versions) with out_dir; resume:=true then loses at most N; 0: 1 on-policy, 100 off-policy"/>
 
   <!-- Private by default: every node binds loopback unless ROS_IP or ROS_HOSTNAME say otherwise. -->
@@ -66,6 +69,9 @@
     <param name="training_attack" value="$(arg attack)"/>
     <param name="training_attack_eps" value="$(arg eps)"/>
     <param name="training_attack_ratio" value="$(arg attack_ratio)"/>
+    <param name="victim" value="$(arg victim)"/>
+    <param name="victim_eps" value="$(arg victim_eps)"/>
+    <param name="victim_deterministic" value="$(arg victim_deterministic)"/>
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
@@ -77,7 +83,8 @@
   <include file="$(find sa_rl)/launch/actors.launch" pass_all_args="true"/>
 
   <!-- DQN: the certified action rate at eps (IBP, as the reference certifies), when eps > 0 -->
-  <include if="$(eval float(arg('cert_eps')) > 0)" file="$(find sa_rl)/launch/certifier.launch">
+  <!-- (an adversary's policy is not certified: its outputs are perturbations, not actions) -->
+  <include if="$(eval float(arg('cert_eps')) > 0 and not victim)" file="$(find sa_rl)/launch/certifier.launch">
     <arg name="eps" value="$(arg cert_eps)"/>
     <arg if="$(arg off_policy)" name="kind" value="$(eval 'dqn' if discrete else 'action')"/>
     <arg if="$(arg off_policy)" name="method" value="ibp"/>

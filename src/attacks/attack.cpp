@@ -55,7 +55,10 @@ class OptimalAttack : public Attack {
                        std::to_string(v.adversary->output_size()) +
                        " values; the observations have " + std::to_string(obs.cols()));
     }
-    nn::Matrix out = squashed_perturbation(obs, v.adversary->predict(obs), eps, v.eps_scale);
+    const nn::Matrix u = v.adversary_filter != nullptr
+                             ? v.adversary->predict(v.adversary_filter->normalize(obs))
+                             : v.adversary->predict(obs);
+    nn::Matrix out = squashed_perturbation(obs, u, eps, v.eps_scale);
     if (v.clip) out = out.cwiseMax(v.clip->first).cwiseMin(v.clip->second);
     return out;
   }
@@ -210,8 +213,11 @@ nn::Matrix squashed_perturbation(const nn::Matrix& obs, const nn::Matrix& u, dou
   for (Eigen::Index r = 0; r < obs.rows(); ++r) {
     for (Eigen::Index j = 0; j < obs.cols(); ++j) {
       const double radius = scale.empty() ? eps : eps * scale[static_cast<size_t>(j)];
-      // float(radius * tanh) can round past the radius by an ulp: keep the sum inside.
-      const float c = obs(r, j), d = static_cast<float>(radius * std::tanh(double(u(r, j))));
+      if (!std::isfinite(u(r, j)))
+        throw InputError("squashed_perturbation: the adversary's output is not finite");
+      // float(radius * u) can round past the radius by an ulp: keep the sum inside.
+      const double squashed = std::min(1.0, std::max(-1.0, double(u(r, j))));
+      const float c = obs(r, j), d = static_cast<float>(radius * squashed);
       out(r, j) =
           std::min(std::max(c + d, c - static_cast<float>(radius)), c + static_cast<float>(radius));
     }

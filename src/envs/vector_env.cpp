@@ -8,12 +8,17 @@ namespace sa_rl::envs {
 
 VectorEnv::VectorEnv(const std::string& name, int num_envs, uint64_t seed, int threads,
                      const EnvOptions& options)
+    : VectorEnv([&name](const EnvOptions& o) { return make_env(name, o); }, num_envs, seed, threads,
+                options) {}
+
+VectorEnv::VectorEnv(const EnvFactory& make, int num_envs, uint64_t seed, int threads,
+                     const EnvOptions& options)
     : pool_(std::max(1, std::min(threads, num_envs))) {
   if (num_envs < 1)
     throw InputError("num_envs: expected at least 1, got " + std::to_string(num_envs));
   const Rng base(seed);
   for (int i = 0; i < num_envs; ++i) {
-    envs_.push_back(make_env(name, options));
+    envs_.push_back(make(options));
     seeds_.push_back(base.split(static_cast<uint64_t>(i)));
   }
   returns_.assign(num_envs, 0.0);

@@ -7,6 +7,7 @@
 #include "sa_rl/EpisodeStats.h"
 #include "sa_rl/Perturb.h"
 #include "sa_rl/Rollout.h"
+#include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::ros_bridge {
@@ -33,6 +34,10 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("perturb_timeout", perturb_timeout_, 2.0);
   pnh_.param("perturb_retries", perturb_retries_, 3);
   pnh_.param("service_timeout", service_timeout_, 30.0);
+  algorithms::AdversaryTask victim;
+  pnh_.param<std::string>("victim", victim.victim, "");
+  pnh_.param("victim_eps", victim.eps, 0.0);
+  pnh_.param("victim_deterministic", victim.deterministic_victim, true);
   learner_name_ = ros::names::resolve(nh_.getNamespace(), learner_name_);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("actor: %s", what.c_str());
@@ -57,11 +62,22 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (!(perturb_timeout_ > 0)) fatal("~perturb_timeout: expected a number of seconds > 0");
   if (perturb_retries_ < 0) fatal("~perturb_retries: expected an integer >= 0");
   if (!(service_timeout_ > 0)) fatal("~service_timeout: expected a number of seconds > 0");
+  if (!victim.victim.empty() && (mode_ != "on_policy" || attack_ != "none"))
+    fatal("~victim: adversary training steps on_policy and unattacked (mode " + mode_ +
+          ", attack " + attack_ + ")");
   try {
-    env_ =
-        std::make_unique<envs::VectorEnv>(env_name_, envs_, static_cast<uint64_t>(seed_), threads_);
+    // With ~victim, the task is the victim's adversary MDP (the actor's policy is the adversary).
+    env_ = std::make_unique<envs::VectorEnv>(algorithms::task_factory(env_name_, victim), envs_,
+                                             static_cast<uint64_t>(seed_), threads_);
   } catch (const InputError& e) {
-    fatal(std::string("~env: ") + e.what());
+    fatal(std::string(victim.victim.empty() ? "~env: " : "~victim: ") + e.what());
+  }
+  if (!victim.victim.empty()) {
+    ROS_INFO(
+        "actor %d: training the adversary of ~victim = %s, ~victim_eps = %g, "
+        "~victim_deterministic = %s",
+        actor_id_, victim.victim.c_str(), victim.eps,
+        victim.deterministic_victim ? "true" : "false");
   }
   ROS_INFO(
       "actor %d: ~env = %s, ~envs = %d, ~steps_per_version = %d, ~chunk_steps = %d, ~mode = %s, "

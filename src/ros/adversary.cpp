@@ -1,6 +1,7 @@
 #include "sa_rl/ros/adversary.h"
 
 #include <cmath>
+#include <filesystem>
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/error.h"
@@ -47,14 +48,18 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   if (!adversary_policy.empty()) {
     try {
-      adversary_policy_ = nn::load_network_file(adversary_policy).network;
+      // A network file, or an adversary's training checkpoint (its policy.json, with its filter).
+      const std::string file = std::filesystem::is_directory(adversary_policy)
+                                   ? adversary_policy + "/policy.json"
+                                   : adversary_policy;
+      adversary_policy_ = nn::load_network_file(file);
     } catch (const InputError& e) {
       fatal(std::string("~adversary_policy: ") + e.what());
     }
-    if (adversary_policy_->input_size() != adversary_policy_->output_size()) {
-      fatal("~adversary_policy: " + adversary_policy + " maps " +
-            std::to_string(adversary_policy_->input_size()) + " to " +
-            std::to_string(adversary_policy_->output_size()) +
+    const nn::Network& net = adversary_policy_->network;
+    if (net.input_size() != net.output_size()) {
+      fatal("~adversary_policy: " + adversary_policy + " maps " + std::to_string(net.input_size()) +
+            " to " + std::to_string(net.output_size()) +
             " values; a perturbation has one per observation dimension");
     }
   }
@@ -144,7 +149,11 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
       }
     }
     if (rs_critic_) victim.rs_critic = &*rs_critic_;
-    if (adversary_policy_) victim.adversary = &*adversary_policy_;
+    if (adversary_policy_) {
+      victim.adversary = &adversary_policy_->network;
+      if (adversary_policy_->observation_filter)
+        victim.adversary_filter = &*adversary_policy_->observation_filter;
+    }
     p = attacks::perturb_within_budget(*attack, obs, req.eps, victim, rng_);
   } catch (const InputError& e) {
     return refuse("request.attack", e.what());

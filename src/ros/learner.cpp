@@ -10,6 +10,7 @@
 
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
@@ -55,6 +56,9 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("training_attack", training_attack, "none");
   pnh_.param("training_attack_eps", training_attack_eps, 0.0);
   pnh_.param("training_attack_ratio", training_attack_ratio, 1.0);
+  pnh_.param<std::string>("victim", victim_.victim, "");
+  pnh_.param("victim_eps", victim_.eps, 0.0);
+  pnh_.param("victim_deterministic", victim_.deterministic_victim, true);
   if (training_attack != "none")
     training_attack_ = {{"attack", training_attack},
                         {"eps", training_attack_eps},
@@ -125,11 +129,21 @@ void LearnerNode::start_on_policy(const std::string& family, const std::string& 
     if (steps_override < 0)
       throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
     if (steps_override > 0) config_.steps_per_iteration = steps_override;
-    const auto env = envs::make_env(env_name_);
+    // With ~victim, the task is the victim's adversary MDP: this run trains the adversary.
+    if (!victim_.victim.empty() &&
+        (family == "sa_ppo" || algorithms::is_off_policy_family(family) ||
+         config_.regularizer != algorithms::Regularizer::kNone || !training_attack_.is_null()))
+      throw InputError("~victim: the adversary trains with algorithm ppo, unattacked");
+    const auto env = algorithms::task_factory(env_name_, victim_)(envs::EnvOptions{});
     observation_size_ = env->observation_size();
     action_size_ = env->action_size();
   } catch (const InputError& e) {
     fatal(e.what());
+  }
+  if (!victim_.victim.empty()) {
+    ROS_INFO("learner: training the adversary of ~victim = %s at ~victim_eps = %g (victim %s)",
+             victim_.victim.c_str(), victim_.eps,
+             victim_.deterministic_victim ? "deterministic" : "stochastic");
   }
   ROS_INFO(
       "learner: ~env = %s, ~config = %s, ~iterations = %d, ~seed = %d, ~checkpoint_dir = '%s', "
@@ -525,6 +539,11 @@ LearnerNode::CheckpointData LearnerNode::capture() const {
   d.env = env_name_;
   d.algorithm = algorithm_name();
   d.training_attack = training_attack_;
+  if (!victim_.victim.empty()) {
+    d.adversary_of = {{"victim", victim_.victim},
+                      {"eps", victim_.eps},
+                      {"deterministic", victim_.deterministic_victim}};
+  }
   d.train_stats_csv = train_stats_csv_;
   return d;
 }
@@ -578,6 +597,7 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
                                 {"env", d.env},
                                 {"algorithm", d.algorithm},
                                 {"training_attack", d.training_attack},
+                                {"adversary_of", d.adversary_of},
                                 {"reward_scaler",
                                  {{"count", d.reward_scaler.count},
                                   {"mean", d.reward_scaler.mean},

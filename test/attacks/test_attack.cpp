@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/error.h"
@@ -62,8 +63,9 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
   }
 }
 
-// The learned adversary's perturbation, s + eps * scale * tanh(u): inside the (scaled) ball for
-// any u, however large, without the projection's help; the saturated entries reach the border;
+// The learned adversary's perturbation, s + eps * scale * hardtanh(u): inside the (scaled) ball for
+// any u, however large, without the projection's help; |u| >= 1 reaches the border, smaller u
+// moves by eps * scale * u;
 // the attack is the adversary's mean (deterministic), and refuses a missing or misfit network.
 TEST(Attacks, OptimalAdversaryPerturbationsStayInTheBallByConstruction) {
   Rng rng(12);
@@ -73,7 +75,7 @@ TEST(Attacks, OptimalAdversaryPerturbationsStayInTheBallByConstruction) {
     nn::Matrix s(rows, dim), u(rows, dim);
     for (Eigen::Index i = 0; i < s.size(); ++i) {
       s.data()[i] = static_cast<float>(rng.normal() * 10);
-      // from tiny to saturating (tanh(40) is 1 in float)
+      // from tiny to far past the clipping
       u.data()[i] = static_cast<float>(rng.normal() * std::pow(10.0, rng.uniform(-3, 1.6)));
     }
     const double eps = trial % 10 == 0 ? 0.0 : rng.uniform(0, 2);
@@ -87,15 +89,22 @@ TEST(Attacks, OptimalAdversaryPerturbationsStayInTheBallByConstruction) {
         // the ball as the budget check has it: between s - r and s + r in float
         ASSERT_LE(p(r, j), s(r, j) + radius) << "trial " << trial;
         ASSERT_GE(p(r, j), s(r, j) - radius) << "trial " << trial;
-        // the sign of u, and (nearly) the border where tanh saturates
-        if (eps > 0 && std::abs(u(r, j)) > 20)
-          EXPECT_GE(std::abs(p(r, j) - s(r, j)), 0.999f * radius - 1e-5f);
+        // the sign of u; the border past |u| = 1, a proportional step inside it
+        const float moved = p(r, j) - s(r, j), tol = 1e-5f * (1 + std::abs(s(r, j)));
+        if (std::abs(u(r, j)) >= 1) {
+          EXPECT_NEAR(std::abs(moved), radius, tol);
+        } else {
+          EXPECT_NEAR(moved, radius * u(r, j), tol);
+        }
         if (u(r, j) > 1e-3f && radius > 1e-3f) EXPECT_GT(p(r, j), s(r, j));
       }
     }
   }
   EXPECT_THROW(squashed_perturbation(nn::Matrix::Zero(2, 3), nn::Matrix::Zero(2, 2), 0.1, {}),
                InputError);
+  nn::Matrix bad = nn::Matrix::Zero(1, 2);
+  bad(0, 1) = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(squashed_perturbation(nn::Matrix::Zero(1, 2), bad, 0.1, {}), InputError);
   // Through the attack: the adversary network's output, squashed; the same twice.
   Rng init(9);
   nn::Network adversary =
@@ -109,6 +118,15 @@ TEST(Attacks, OptimalAdversaryPerturbationsStayInTheBallByConstruction) {
   EXPECT_EQ(a.out_of_budget, 0);
   EXPECT_EQ(a.observations, squashed_perturbation(x, adversary.predict(x), 0.2, {}));
   EXPECT_EQ(perturb_within_budget(*attack, x, 0.2, v, rng).observations, a.observations);
+  // With the adversary's own filter, its input is normalized again first.
+  nn::ObservationFilter filter(5, 10.0);
+  nn::Matrix stats = nn::Matrix::Random(50, 5) * 3.0f;
+  filter.apply(stats);
+  v.adversary_filter = &filter;
+  EXPECT_EQ(perturb_within_budget(*attack, x, 0.2, v, rng).observations,
+            squashed_perturbation(x, adversary.predict(filter.normalize(x)), 0.2, {}));
+  EXPECT_NE(perturb_within_budget(*attack, x, 0.2, v, rng).observations, a.observations);
+  v.adversary_filter = nullptr;
   try {
     perturb_within_budget(*attack, x, 0.2, Victim{}, rng);
     ADD_FAILURE() << "no adversary accepted";
@@ -235,8 +253,9 @@ TEST(Attacks, BadInput) {
     make_attack("fgsm");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()),
-              "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal)");
+    EXPECT_EQ(
+        std::string(e.what()),
+        "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal)");
   }
   Rng rng(3);
   EXPECT_THROW(

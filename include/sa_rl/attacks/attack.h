@@ -12,6 +12,7 @@
 
 #include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/rng.h"
+#include "sa_rl/nn/observation_filter.h"
 #include "sa_rl/nn/tape.h"
 
 namespace sa_rl::attacks {
@@ -31,8 +32,10 @@ struct Victim {
   const nn::Network* q_policy = nullptr;
   // The learned optimal adversary (attack optimal; Lemma 1's adversary policy as ATLA
   // parameterizes it): a network from the normalized state to one value per dimension, the mean
-  // of its Gaussian; the perturbation is eps * scale * tanh(mean).
+  // of its Gaussian; the perturbation is eps * scale * hardtanh(mean). Its own observation filter
+  // (a PPO-trained adversary normalizes its input again), when given, applies first.
   const nn::Network* adversary = nullptr;
+  const nn::ObservationFilter* adversary_filter = nullptr;
   std::optional<std::pair<float, float>> clip;  // range of (normalized) observations
   BallScale eps_scale;  // the ball's per-dimension scale (empty: 1): DDPG's state std
 };
@@ -59,9 +62,10 @@ class Attack {
                              Rng& rng) const = 0;
 };
 
-// The learned adversary's perturbed states: s + eps * scale * tanh(u) per entry, u its network's
-// output at s (the mean at evaluation, a sample while it trains). Inside the ball by construction
-// (tanh is in (-1, 1)); `scale` empty: 1. Throws InputError on mismatched shapes.
+// The learned adversary's perturbed states: s + eps * scale * hardtanh(u) per entry (u clipped to
+// [-1, 1], as the ATLA reference squashes), u its network's output at s (the mean at evaluation,
+// a sample while it trains). Inside the ball by construction; `scale` empty: 1. Throws InputError
+// on mismatched shapes or a non-finite u.
 nn::Matrix squashed_perturbation(const nn::Matrix& observations, const nn::Matrix& u, double eps,
                                  const BallScale& scale);
 

@@ -34,6 +34,9 @@ class VectorEnv {
  public:
   VectorEnv(const std::string& name, int num_envs, uint64_t seed, int threads,
             const EnvOptions& options = {});
+  // Copies made by `make` (e.g. algorithms::task_factory: a task wrapped in its adversary MDP).
+  VectorEnv(const EnvFactory& make, int num_envs, uint64_t seed, int threads,
+            const EnvOptions& options = {});
 
   int size() const { return static_cast<int>(envs_.size()); }
   int observation_size() const { return envs_.front()->observation_size(); }

@@ -48,7 +48,7 @@ class AdversaryNode {
   std::optional<PolicySnapshot> policy_;
   attacks::AttackOptions options_;
   std::optional<nn::Network> rs_critic_;
-  std::optional<nn::Network> adversary_policy_;  // the learned adversary (attack optimal)
+  std::optional<nn::NetworkFile> adversary_policy_;  // the learned adversary (attack optimal)
   RejectionCounter rejections_{"adversary"};
   std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0};
 };

@@ -56,6 +56,7 @@
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/StepCredits.h"
 #include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
@@ -100,6 +101,7 @@ class LearnerNode {
     uint64_t version = 0, iteration = 0, env_steps = 0;
     std::string env, algorithm;
     nlohmann::json training_attack;  // null, or how the actors were attacked (baselines)
+    nlohmann::json adversary_of;     // null, or the victim this run trains the adversary of
     std::string train_stats_csv;
   };
   CheckpointData capture() const;
@@ -165,7 +167,8 @@ class LearnerNode {
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, checkpoint_dir_;
-  nlohmann::json training_attack_;  // null: trained unattacked
+  nlohmann::json training_attack_;    // null: trained unattacked
+  algorithms::AdversaryTask victim_;  // victim empty: the task itself, else its adversary MDP
   int iterations_ = 100, checkpoint_every_ = 10, observation_size_ = 0, action_size_ = 0;
   algorithms::PpoConfig config_;
   std::unique_ptr<algorithms::PpoLearner> learner_;

@@ -1,0 +1,103 @@
+#pragma once
+
+// Lemma 1's adversary MDP: for a fixed victim policy pi, the optimal adversary nu is an optimal
+// policy of an MDP whose state is the task's (as the victim's frozen filter normalizes it), whose
+// action a is the perturbation before squashing, and whose reward is the negated task reward of
+// pi acting on s + eps * hardtanh(a) (ATLA's learned "optimal" attack). Training a PPO agent on
+// this task trains the adversary; attack `optimal` then serves it (attacks::squashed_perturbation
+// of its mean).
+
+#include <memory>
+#include <string>
+
+#include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/envs/env.h"
+#include "sa_rl/samdp/samdp.h"
+
+namespace sa_rl::algorithms {
+
+struct AdversaryTask {
+  std::string victim;  // checkpoint directory of the victim (a Gaussian policy with its filter)
+  double eps = 0;      // budget, in the victim's normalized observation units (> 0)
+  // The victim acts with its mean (the reference's default for adversary training); else samples.
+  bool deterministic_victim = true;
+};
+
+class AdversaryMdp : public envs::Env {
+ public:
+  // `victim` must be a Gaussian policy over `base`'s observations; its filter is used frozen.
+  AdversaryMdp(std::unique_ptr<envs::Env> base, std::shared_ptr<const PolicySnapshot> victim,
+               double eps, bool deterministic_victim);
+
+  const std::string& name() const override { return name_; }
+  int observation_size() const override { return base_->observation_size(); }
+  int action_size() const override { return base_->observation_size(); }
+  Eigen::VectorXd action_low() const override;
+  Eigen::VectorXd action_high() const override;
+  int max_episode_steps() const override { return base_->max_episode_steps(); }
+  const std::vector<std::string>& reward_term_names() const override { return terms_; }
+  Eigen::VectorXd simulator_state() const override { return base_->simulator_state(); }
+  int simulator_state_size() const override { return base_->simulator_state_size(); }
+  Eigen::VectorXd reset(uint64_t seed) override;
+  // reward = -(the task's reward); observation: the next state, normalized by the victim's filter.
+  envs::StepResult step(const Eigen::VectorXd& action) override;
+
+  // The observation the victim saw at the last step (s + eps * hardtanh(a)).
+  const Eigen::VectorXd& last_victim_observation() const { return seen_; }
+
+ private:
+  std::unique_ptr<envs::Env> base_;
+  std::shared_ptr<const PolicySnapshot> victim_;
+  GaussianPolicy policy_;
+  double eps_;
+  bool deterministic_;
+  std::string name_;
+  std::vector<std::string> terms_{"negated_task_reward"};
+  Eigen::VectorXd state_, seen_;  // normalized by the victim's filter
+  Rng rng_{0};
+};
+
+// Lemma 1's adversary MDP of a finite SA-MDP and a fixed policy pi, as a task for the same PPO
+// code: the observation is the one-hot true state s; the action a has one entry per state and
+// shows nu(s) = argmax_{j in B(s)} a_j; the agent draws from pi(.|nu(s)), the SA-MDP moves on
+// from s, the reward is -R. Discounting becomes termination (each step ends the episode with
+// probability 1 - gamma, so the expected undiscounted return from s is the discounted value:
+// train with gamma 1). Episodes start in a uniformly drawn state.
+class FiniteAdversaryEnv : public envs::Env {
+ public:
+  FiniteAdversaryEnv(samdp::Samdp samdp, samdp::Policy policy, int max_episode_steps = 100000);
+
+  const std::string& name() const override { return name_; }
+  int observation_size() const override { return samdp_.mdp.num_states; }
+  int action_size() const override { return samdp_.mdp.num_states; }
+  Eigen::VectorXd action_low() const override;
+  Eigen::VectorXd action_high() const override;
+  int max_episode_steps() const override { return max_steps_; }
+  const std::vector<std::string>& reward_term_names() const override { return terms_; }
+  Eigen::VectorXd reset(uint64_t seed) override;
+  envs::StepResult step(const Eigen::VectorXd& action) override;
+
+  // nu(s) for an action vector: the entry of B(s) with the largest value (the first on ties).
+  int shown_state(int s, const Eigen::VectorXd& action) const;
+
+ private:
+  samdp::Samdp samdp_;
+  samdp::Policy policy_;
+  int max_steps_;
+  std::string name_ = "finite SA-MDP adversary";
+  std::vector<std::string> terms_{"negated_reward"};
+  int state_ = -1, steps_ = 0;
+  Rng rng_{0};
+};
+
+// Reads the victim's checkpoint and checks it against the task (InputError naming what is wrong).
+std::shared_ptr<const PolicySnapshot> load_victim(const std::string& env,
+                                                  const AdversaryTask& task);
+
+// Env copies for VectorEnv: the task by name (empty task.victim) or its adversary MDP (the
+// victim read once, shared by the copies).
+envs::EnvFactory task_factory(const std::string& env, const AdversaryTask& task);
+
+}  // namespace sa_rl::algorithms

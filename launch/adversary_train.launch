@@ -1,0 +1,43 @@
+<launch>
+  <!-- Trains the learned ("optimal") adversary of a fixed victim (Lemma 1; ATLA's optimal attack):
+       PPO through the usual training graph on the victim's adversary MDP. The actors step the task
+       with the frozen victim acting on s + eps * hardtanh(a), a the adversary's sampled action
+       (its log-prob travels in the Rollout), reward = -(task reward); the learner trains the
+       adversary. The result, OUT_DIR/policy.json (network and its filter), is attack optimal's
+       ~adversary_policy (evaluate.launch attack:=optimal adversary_policy:=OUT_DIR).
+       Example: roslaunch sa_rl adversary_train.launch checkpoint:=models/agents/ppo_hopper_seed2
+                env:=Hopper-v3 eps:=0.075 out_dir:=/tmp/adversary -->
+  <arg name="checkpoint" doc="the victim: a PPO or SA-PPO checkpoint directory (Gaussian policy with its observation filter)"/>
+  <arg name="env" doc="the victim's task, e.g. Hopper-v3"/>
+  <arg name="eps" doc="the adversary's budget (l-inf, the victim's normalized observations; > 0)"/>
+  <arg name="config" default="$(find sa_rl)/config/adversary/$(arg env).yaml" doc="the adversary's PPO settings (default config/adversary/ENV.yaml)"/>
+  <arg name="iterations" default="488" doc="PPO iterations of the adversary (the reference: 488 for Hopper and Walker2d, ~1M steps)"/>
+  <arg name="steps_per_iteration" default="2048" doc="env steps per iteration"/>
+  <arg name="deterministic_victim" default="true" doc="the victim acts with its mean action (the reference's default); false: samples"/>
+  <arg name="actors" default="1" doc="actor nodes"/>
+  <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
+  <arg name="out_dir" default="" doc="checkpoint directory of the adversary (empty: none)"/>
+  <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
+  <arg name="record" default="false" doc="record the training topics to out_dir/train.bag"/>
+  <arg name="exit_when_done" default="true" doc="end the launch after the last iteration"/>
+  <arg name="in_process" default="false" doc="learner and actor 0 as nodelets in one manager"/>
+  <arg name="eps_checked" value="$(eval float(eps) if float(eps) > 0 else float('eps:=' + str(eps) + ' refused: expected a number > 0'))"/>
+
+  <include file="$(find sa_rl)/launch/train.launch">
+    <arg name="algo" value="ppo"/>
+    <arg name="env" value="$(arg env)"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="victim" value="$(arg checkpoint)"/>
+    <arg name="victim_eps" value="$(arg eps_checked)"/>
+    <arg name="victim_deterministic" value="$(arg deterministic_victim)"/>
+    <arg name="iterations" value="$(arg iterations)"/>
+    <arg name="steps_per_iteration" value="$(arg steps_per_iteration)"/>
+    <arg name="actors" value="$(arg actors)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="out_dir" value="$(arg out_dir)"/>
+    <arg name="resume" value="$(arg resume)"/>
+    <arg name="record" value="$(arg record)"/>
+    <arg name="exit_when_done" value="$(arg exit_when_done)"/>
+    <arg name="in_process" value="$(arg in_process)"/>
+  </include>
+</launch>

@@ -1,0 +1,179 @@
+#include "sa_rl/algorithms/adversary_mdp.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "sa_rl/attacks/attack.h"
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::algorithms {
+
+AdversaryMdp::AdversaryMdp(std::unique_ptr<envs::Env> base,
+                           std::shared_ptr<const PolicySnapshot> victim, double eps,
+                           bool deterministic_victim)
+    : base_(std::move(base)),
+      victim_(std::move(victim)),
+      eps_(eps),
+      deterministic_(deterministic_victim) {
+  if (!base_ || !victim_) throw std::invalid_argument("AdversaryMdp: needs a task and a victim");
+  if (!(eps > 0) || !std::isfinite(eps)) throw InputError("victim eps: expected a number > 0");
+  const nn::NetworkFile& p = victim_->policy;
+  if (p.log_std.empty() || !p.observation_filter ||
+      p.network.input_size() != base_->observation_size() ||
+      p.network.output_size() != base_->action_size() ||
+      static_cast<int>(p.log_std.size()) != base_->action_size()) {
+    throw InputError("victim: expected a Gaussian policy with its observation filter over " +
+                     base_->name() + "'s " + std::to_string(base_->observation_size()) +
+                     " observations and " + std::to_string(base_->action_size()) + " actions");
+  }
+  policy_ = GaussianPolicy{p.network, p.log_std};
+  name_ = base_->name();
+}
+
+Eigen::VectorXd AdversaryMdp::action_low() const {
+  return Eigen::VectorXd::Constant(observation_size(), -1.0);
+}
+
+Eigen::VectorXd AdversaryMdp::action_high() const {
+  return Eigen::VectorXd::Constant(observation_size(), 1.0);
+}
+
+namespace {
+
+Eigen::VectorXd normalized(const nn::ObservationFilter& filter, const Eigen::VectorXd& raw) {
+  const nn::Matrix row = raw.transpose().cast<float>();
+  return filter.normalize(row).row(0).transpose().cast<double>();
+}
+
+}  // namespace
+
+Eigen::VectorXd AdversaryMdp::reset(uint64_t seed) {
+  state_ = normalized(*victim_->policy.observation_filter, base_->reset(seed));
+  rng_ = Rng(seed).split(0x76696374696dULL);  // the victim's own action noise ("victim")
+  return state_;
+}
+
+envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
+  if (action.size() != observation_size()) {
+    throw std::invalid_argument(name_ + " adversary: perturbation has " +
+                                std::to_string(action.size()) + " entries, expected " +
+                                std::to_string(observation_size()));
+  }
+  if (!action.allFinite())
+    throw std::invalid_argument(name_ + " adversary: perturbation is not finite");
+  if (state_.size() == 0) throw std::logic_error(name_ + " adversary: step() before reset()");
+  const nn::Matrix s = state_.transpose().cast<float>();
+  const float clip = static_cast<float>(victim_->policy.observation_filter->clip());
+  const nn::Matrix seen =
+      attacks::squashed_perturbation(s, action.transpose().cast<float>(), eps_, {})
+          .cwiseMax(-clip)
+          .cwiseMin(clip);
+  seen_ = seen.row(0).transpose().cast<double>();
+  const nn::Matrix a =
+      deterministic_ ? policy_.mode(seen, nullptr) : policy_.sample(seen, rng_, nullptr);
+  envs::StepResult r = base_->step(a.row(0).transpose().cast<double>());
+  state_ = normalized(*victim_->policy.observation_filter, r.observation);
+  r.observation = state_;
+  r.reward = -r.reward;
+  r.terms = {};
+  r.terms[0] = r.reward;
+  return r;
+}
+
+FiniteAdversaryEnv::FiniteAdversaryEnv(samdp::Samdp samdp, samdp::Policy policy,
+                                       int max_episode_steps)
+    : samdp_(std::move(samdp)), policy_(std::move(policy)), max_steps_(max_episode_steps) {
+  samdp::check_policy(policy_, samdp_);
+  if (max_steps_ < 1) throw InputError("max_episode_steps: expected an integer >= 1");
+}
+
+Eigen::VectorXd FiniteAdversaryEnv::action_low() const {
+  return Eigen::VectorXd::Constant(action_size(), -1e9);
+}
+
+Eigen::VectorXd FiniteAdversaryEnv::action_high() const {
+  return Eigen::VectorXd::Constant(action_size(), 1e9);
+}
+
+namespace {
+
+Eigen::VectorXd one_hot(int s, int n) {
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(n);
+  v(s) = 1;
+  return v;
+}
+
+// An index drawn from the distribution `p` (entries >= 0 summing to 1).
+template <typename Weights>
+int draw(const Weights& p, int n, Rng& rng) {
+  double u = rng.uniform();
+  for (int i = 0; i < n - 1; ++i) {
+    u -= p(i);
+    if (u < 0) return i;
+  }
+  return n - 1;
+}
+
+}  // namespace
+
+int FiniteAdversaryEnv::shown_state(int s, const Eigen::VectorXd& action) const {
+  const std::vector<int>& ball = samdp_.perturbation[static_cast<size_t>(s)];
+  int best = ball.front();
+  for (const int j : ball)
+    if (action(j) > action(best)) best = j;
+  return best;
+}
+
+Eigen::VectorXd FiniteAdversaryEnv::reset(uint64_t seed) {
+  rng_ = Rng(seed);
+  state_ = static_cast<int>(rng_.uniform_int(static_cast<uint64_t>(samdp_.mdp.num_states)));
+  steps_ = 0;
+  return one_hot(state_, samdp_.mdp.num_states);
+}
+
+envs::StepResult FiniteAdversaryEnv::step(const Eigen::VectorXd& action) {
+  if (action.size() != action_size() || !action.allFinite())
+    throw std::invalid_argument(name_ + ": expected " + std::to_string(action_size()) +
+                                " finite entries");
+  if (state_ < 0) throw std::logic_error(name_ + ": step() after the episode ended; reset()");
+  const int shown = shown_state(state_, action);
+  const int a = draw(policy_.row(shown), samdp_.mdp.num_actions, rng_);
+  const std::vector<samdp::Outcome>& outcomes = samdp_.mdp.at(state_, a);
+  Eigen::VectorXd p(static_cast<Eigen::Index>(outcomes.size()));
+  for (size_t i = 0; i < outcomes.size(); ++i)
+    p(static_cast<Eigen::Index>(i)) = outcomes[i].probability;
+  const samdp::Outcome& o =
+      outcomes[static_cast<size_t>(draw(p, static_cast<int>(p.size()), rng_))];
+  envs::StepResult r;
+  r.reward = -o.reward;
+  r.terms[0] = r.reward;
+  ++steps_;
+  r.terminated = rng_.uniform() >= samdp_.mdp.gamma;
+  r.truncated = !r.terminated && steps_ >= max_steps_;
+  state_ = r.terminated || r.truncated ? -1 : o.next;
+  r.observation = one_hot(o.next, samdp_.mdp.num_states);
+  return r;
+}
+
+std::shared_ptr<const PolicySnapshot> load_victim(const std::string& env,
+                                                  const AdversaryTask& task) {
+  const Checkpoint c = read_checkpoint(task.victim);
+  if (!c.env.empty() && c.env != env)
+    throw InputError("victim " + task.victim + " was trained on " + c.env + ", not " + env);
+  auto victim = std::make_shared<PolicySnapshot>(c.policy);
+  // Checked here rather than at the first copy: the message names the victim's files.
+  AdversaryMdp check(envs::make_env(env), victim, task.eps, task.deterministic_victim);
+  return victim;
+}
+
+envs::EnvFactory task_factory(const std::string& env, const AdversaryTask& task) {
+  if (task.victim.empty())
+    return [env](const envs::EnvOptions& o) { return envs::make_env(env, o); };
+  std::shared_ptr<const PolicySnapshot> victim = load_victim(env, task);
+  return [env, task, victim](const envs::EnvOptions& o) -> std::unique_ptr<envs::Env> {
+    return std::make_unique<AdversaryMdp>(envs::make_env(env, o), victim, task.eps,
+                                          task.deterministic_victim);
+  };
+}
+
+}  // namespace sa_rl::algorithms

@@ -1,0 +1,183 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "sa_rl/algorithms/adversary_mdp.h"
+#include "sa_rl/attacks/attack.h"
+#include "sa_rl/common/error.h"
+#include "sa_rl/envs/vector_env.h"
+#include "sa_rl/samdp/samdp.h"
+#include "sa_rl/samdp/solver.h"
+#include "samdp/random_samdp.h"
+
+namespace sa_rl::algorithms {
+namespace {
+
+const std::string kVictim = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
+const std::string kTask = "InvertedPendulum-v2";
+
+Eigen::VectorXd normalized(const PolicySnapshot& v, const Eigen::VectorXd& raw) {
+  const nn::Matrix row = raw.transpose().cast<float>();
+  return v.policy.observation_filter->normalize(row).row(0).transpose().cast<double>();
+}
+
+// Step for step against the task stepped by hand with the victim's mean action on s + eps *
+// hardtanh(a): the adversary's observation is the victim-normalized state, its reward the task's
+// reward negated, the episode ends with the task's; the victim's view stays in the ball.
+TEST(AdversaryMdp, IsTheTaskSeenThroughThePerturbationWithTheRewardNegated) {
+  const AdversaryTask task{kVictim, 0.3, true};
+  const auto victim = load_victim(kTask, task);
+  AdversaryMdp adversary(envs::make_env(kTask), victim, task.eps, true);
+  auto reference = envs::make_env(kTask);
+  const GaussianPolicy policy{victim->policy.network, victim->policy.log_std};
+  ASSERT_EQ(adversary.observation_size(), reference->observation_size());
+  ASSERT_EQ(adversary.action_size(), reference->observation_size());
+  EXPECT_EQ(adversary.action_low(), Eigen::VectorXd::Constant(4, -1.0));
+  EXPECT_EQ(adversary.action_high(), Eigen::VectorXd::Constant(4, 1.0));
+  Rng rng(3);
+  int steps = 0, episodes = 0;
+  double adversary_return = 0, task_return = 0;
+  for (uint64_t seed = 1; episodes < 3; ++seed, ++episodes) {
+    Eigen::VectorXd s = adversary.reset(seed);
+    Eigen::VectorXd raw = reference->reset(seed);
+    ASSERT_EQ(s, normalized(*victim, raw));
+    for (;;) {
+      Eigen::VectorXd a(4);
+      for (int j = 0; j < 4; ++j) a(j) = rng.normal() * 2;  // often past the clipping
+      const envs::StepResult r = adversary.step(a);
+      const nn::Matrix seen = attacks::squashed_perturbation(
+          s.transpose().cast<float>(), a.transpose().cast<float>(), task.eps, {});
+      ASSERT_EQ(adversary.last_victim_observation(), seen.row(0).transpose().cast<double>());
+      ASSERT_LE((adversary.last_victim_observation() - s).cwiseAbs().maxCoeff(), task.eps + 1e-6);
+      const envs::StepResult t =
+          reference->step(policy.mode(seen, nullptr).row(0).transpose().cast<double>());
+      ASSERT_EQ(r.reward, -t.reward);
+      ASSERT_EQ(r.terms[0], r.reward);
+      ASSERT_EQ(r.terminated, t.terminated);
+      ASSERT_EQ(r.truncated, t.truncated);
+      ASSERT_EQ(r.observation, normalized(*victim, t.observation));
+      adversary_return += r.reward;
+      task_return += t.reward;
+      s = r.observation;
+      ++steps;
+      if (r.terminated || r.truncated) break;
+    }
+  }
+  EXPECT_GT(steps, 3);
+  EXPECT_EQ(adversary_return, -task_return);
+}
+
+TEST(AdversaryMdp, RefusesWhatIsNotAGaussianVictimOfTheTask) {
+  auto message = [](const std::string& env, const AdversaryTask& task) {
+    try {
+      task_factory(env, task);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("Hopper-v3", {kVictim, 0.1, true}).find("InvertedPendulum-v2"),
+            std::string::npos);
+  EXPECT_NE(message(kTask, {kVictim, 0.0, true}).find("eps"), std::string::npos);
+  EXPECT_NE(message(kTask, {kVictim, -1.0, true}).find("eps"), std::string::npos);
+  const std::string ddpg =
+      std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ddpg_pendulum_checkpoint";
+  EXPECT_NE(message(kTask, {ddpg, 0.1, true}).find("Gaussian"), std::string::npos);
+  EXPECT_NE(message(kTask, {"/nonexistent", 0.1, true}).find("/nonexistent"), std::string::npos);
+  // Without a victim the factory makes the task itself.
+  EXPECT_EQ(task_factory(kTask, {})(envs::EnvOptions{})->action_size(), 1);
+  // A stochastic victim is seeded by the episode: the same seed, the same episode.
+  AdversaryMdp a(envs::make_env(kTask), load_victim(kTask, {kVictim, 0.3, false}), 0.3, false);
+  AdversaryMdp b(envs::make_env(kTask), load_victim(kTask, {kVictim, 0.3, false}), 0.3, false);
+  a.reset(7);
+  b.reset(7);
+  for (int t = 0; t < 20; ++t) {
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(4);
+    const envs::StepResult ra = a.step(zero), rb = b.step(zero);
+    ASSERT_EQ(ra.observation, rb.observation);
+    if (ra.terminated || ra.truncated) break;
+  }
+  EXPECT_THROW(a.step(Eigen::VectorXd::Zero(3)), std::invalid_argument);
+  EXPECT_THROW(a.step(Eigen::VectorXd::Constant(4, std::nan(""))), std::invalid_argument);
+}
+
+// Lemma 1 checked exactly: PPO (the graph's core code, on the one-hot adversary MDP) learns an
+// adversary whose exact value V^{pi o nu} is within 5% of Algorithm 1's V-tilde, on the toy
+// SA-MDP and on random ones; the unattacked V^pi shows there was something to learn.
+TEST(FiniteAdversaryEnv, PpoLearnsTheOptimalAdversaryOfFiniteSamdps) {
+  struct Case {
+    samdp::Samdp m;
+    samdp::Policy pi;
+  };
+  std::vector<Case> cases;
+  {
+    samdp::SamdpModel toy =
+        samdp::load_samdp(std::string(SA_RL_SOURCE_DIR) + "/config/samdp/toy3.yaml");
+    toy.samdp.mdp.gamma = 0.95;  // shorter episodes; the adversary's problem is the same
+    samdp::Policy pi(3, 2);
+    // Stochastic, so that what the adversary shows matters in every state (no ties of
+    // pi(.|s') within 0.3: PPO's sampled returns resolve gaps of that size in this budget).
+    pi << 0.1, 0.9, 0.9, 0.1, 0.5, 0.5;
+    cases.push_back({toy.samdp, pi});
+  }
+  Rng gen(5);
+  while (cases.size() < 4) {
+    samdp::Samdp m = test::random_samdp(gen, 5, 2, 0.9);
+    const samdp::Policy pi = test::random_policy(gen, 5, 2);
+    const Eigen::VectorXd v = samdp::evaluate_policy(m.mdp, pi).value;
+    const Eigen::VectorXd vt = samdp::evaluate_under_optimal_adversary(m, pi).value;
+    if ((v - vt).maxCoeff() > 0.5) cases.push_back({m, pi});  // an adversary worth learning
+  }
+  for (size_t c = 0; c < cases.size(); ++c) {
+    const samdp::Samdp& m = cases[c].m;
+    const samdp::Policy& pi = cases[c].pi;
+    const int n = m.mdp.num_states;
+    PpoConfig config;
+    config.gamma = 1.0;  // the env turns discounting into termination
+    config.steps_per_iteration = 2048;
+    config.policy_lr = 1e-3;
+    config.value_lr = 1e-3;
+    envs::VectorEnv env(
+        [&](const envs::EnvOptions&) { return std::make_unique<FiniteAdversaryEnv>(m, pi); }, 8,
+        static_cast<uint64_t>(c), 1);
+    nn::ObservationFilter actor_filter(n, config.observation_clip),
+        learner_filter(n, config.observation_clip);
+    RolloutCollector collector(env, actor_filter, config.reward_clip);
+    PpoLearner learner(n, n, config, c);
+    RewardScaler scaler(config.gamma);
+    Rng rng(c + 100);
+    const int iterations = 60;
+    for (int it = 0; it < iterations; ++it) {
+      std::vector<StepChunk> chunks{
+          collector.collect_steps(learner.policy(), learner.value_function(), 256, rng)};
+      const PpoBatch batch = learner_batch(chunks, 0, learner_filter, scaler, config);
+      learner.update(batch, static_cast<double>(it) / iterations);
+      actor_filter = learner_filter;
+    }
+    // The deterministic adversary: its mean at each one-hot state, as the actor normalizes it.
+    FiniteAdversaryEnv probe(m, pi);
+    std::vector<int> nu(static_cast<size_t>(n));
+    for (int s = 0; s < n; ++s) {
+      nn::Matrix x = nn::Matrix::Zero(1, n);
+      x(0, s) = 1;
+      const nn::Matrix mean = learner.policy().mean.predict(learner_filter.normalize(x));
+      nu[static_cast<size_t>(s)] = probe.shown_state(s, mean.row(0).transpose().cast<double>());
+    }
+    samdp::Policy composed(n, m.mdp.num_actions);
+    for (int s = 0; s < n; ++s) composed.row(s) = pi.row(nu[static_cast<size_t>(s)]);
+    const Eigen::VectorXd learned = samdp::evaluate_policy(m.mdp, composed).value;
+    const Eigen::VectorXd best = samdp::evaluate_under_optimal_adversary(m, pi).value;
+    const Eigen::VectorXd clean = samdp::evaluate_policy(m.mdp, pi).value;
+    EXPECT_LE((learned - best).maxCoeff(), 0.05 * best.cwiseAbs().maxCoeff())
+        << "case " << c << ": learned " << learned.transpose() << ", V-tilde " << best.transpose()
+        << ", V^pi " << clean.transpose() << ", nu " << nu[0] << nu[1] << nu[2] << ", nu* "
+        << samdp::evaluate_under_optimal_adversary(m, pi).adversary[0]
+        << samdp::evaluate_under_optimal_adversary(m, pi).adversary[1]
+        << samdp::evaluate_under_optimal_adversary(m, pi).adversary[2];
+    EXPECT_GE((learned - best).minCoeff(), -1e-9);  // nothing beats nu*
+  }
+}
+
+}  // namespace
+}  // namespace sa_rl::algorithms
