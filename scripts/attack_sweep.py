@@ -48,7 +48,7 @@ import sys
 import threading
 import time
 
-from sarl_common import package_executable, private_masters, run_with_deadline, stop_group, write_atomically
+from sarl_common import package_dir, package_executable, private_masters, run_with_deadline, stop_group, write_atomically
 
 
 class SweepError(Exception):
@@ -137,7 +137,7 @@ class Sweep:
             raise SweepError(f"{' '.join(cmd)} failed (exit {rc}; log: {log})")
         return time.time() - start
 
-    def reusable(self, summary, attack, eps, critic):
+    def reusable(self, summary, attack, eps, critic, adversary=None):
         """--resume takes a summary only if it is of this very evaluation and a valid one."""
         if not (self.args.resume and os.path.isfile(summary)):
             return False
@@ -151,6 +151,7 @@ class Sweep:
                 and abs(float(s.get("eps", -1)) - (eps if attack != "none" else 0.0)) < 1e-12
                 and s.get("episodes") == self.args.episodes and s.get("seed") == self.args.seed
                 and launched.get("rs_critic", "") == (critic or "")
+                and launched.get("adversary_policy", "") == (adversary or "")
                 and launched.get("envs", "1") == str(self.args.envs)
                 and launched.get("attack_steps", "10") == self.attack_steps.get(
                     os.path.basename(os.path.dirname(summary)), launched.get("attack_steps", "10")))
@@ -161,12 +162,14 @@ class Sweep:
                   f"; evaluating again", flush=True)
         return same and valid
 
-    def evaluate(self, eps, attack, name, extra=(), critic=None):
+    def evaluate(self, eps, attack, name, extra=(), critic=None, adversary=None):
         d = os.path.join(self.out, f"eps_{eps:g}", name)
         summary = os.path.join(d, "summary.json")
         if critic is not None:
             extra = [f"rs_critic:={critic}"] + list(extra)
-        if not self.reusable(summary, attack, eps, critic):
+        if adversary is not None:
+            extra = [f"adversary_policy:={adversary}"] + list(extra)
+        if not self.reusable(summary, attack, eps, critic, adversary):
             os.makedirs(d, exist_ok=True)
             cmd = ["roslaunch", "sa_rl", "evaluate.launch", f"checkpoint:={self.checkpoint}",
                    f"env:={self.args.env}", f"attack:={attack}", f"eps:={eps if attack != 'none' else 0.0}",
@@ -213,6 +216,40 @@ class Sweep:
             print(f"attack_sweep: {len(missing)} critics: {seconds:.0f} s", flush=True)
         return paths
 
+    def train_adversary(self, eps, point):
+        """The learned adversary of grid point `point` (ADVERSARY_GRID) at eps, trained by
+        adversary_train.launch on a master of its own; resumed from its checkpoint with --resume,
+        skipped once it has all its iterations. Returns its checkpoint directory."""
+        name = adversary_name(point)
+        d = os.path.join(self.out, f"eps_{eps:g}", "adversaries", name)
+        os.makedirs(d, exist_ok=True)
+        state = os.path.join(d, "run", "state.json")
+        done = 0
+        if os.path.isfile(state):
+            with open(state) as f:
+                done = json.load(f).get("iteration", 0)
+        if not self.args.resume or done < self.args.optimal_iterations:
+            base = os.path.join(package_dir(), "config", "adversary", self.args.env.replace("/", "_") + ".yaml")
+            config = os.path.join(d, "config.yaml")
+            with open(base) as f:
+                text = f.read()
+            keys = dict(zip(("policy_lr", "value_lr", "entropy_coeff", "clip"), point))
+            lines = [ln for ln in text.splitlines() if ln.split(":")[0].strip() not in keys]
+            lines += [f"{k}: {v!r}" for k, v in keys.items()]
+            write_atomically(config, f"# {base} with grid point {name} (attack_sweep.py)\n" + "\n".join(lines) + "\n")
+            resume = self.args.resume and 0 < done < self.args.optimal_iterations
+            cmd = ["roslaunch", "sa_rl", "adversary_train.launch", f"checkpoint:={self.checkpoint}",
+                   f"env:={self.args.env}", f"eps:={eps}", f"config:={config}",
+                   f"iterations:={self.args.optimal_iterations}", f"seed:={self.args.seed}",
+                   f"out_dir:={os.path.join(d, 'run')}", f"resume:={'true' if resume else 'false'}"]
+            seconds = self.run(cmd, os.path.join(d, "train.log"), needs_master=True)
+            with open(state) as f:
+                if json.load(f).get("iteration", 0) < self.args.optimal_iterations:
+                    raise SweepError(f"adversary {name} at eps {eps:g} stopped early (log: {d}/train.log)")
+            self.timed(f"eps_{eps:g}/adversaries/{name}", seconds)
+            print(f"attack_sweep: eps {eps:g} adversary {name}: {seconds:.0f} s", flush=True)
+        return os.path.join(d, "run")
+
     def train_critic(self, sarsa_eps, lam):
         d = os.path.join(self.out, "rs_critics")
         os.makedirs(d, exist_ok=True)
@@ -230,6 +267,19 @@ class Sweep:
             self.timed(f"rs_critics/{os.path.basename(path)}", seconds)
             print(f"attack_sweep: critic sarsa eps {sarsa_eps:g} lambda {lam:g}: {seconds:.0f} s", flush=True)
         return path
+
+
+# The learned adversary's grid (atla_reference.md section 2: policy and value lrs from
+# {3e-4, 1e-3, 3e-3}, entropy bonus, clip), in the order --optimal-grid N takes its first N points:
+# config/adversary's own point first, then the lrs around it, then entropy and clip.
+ADVERSARY_GRID = [(1e-3, 1e-3, 0.0, 0.2), (3e-3, 3e-3, 0.0, 0.2), (3e-4, 3e-4, 0.0, 0.2),
+                  (3e-3, 1e-3, 0.0, 0.2), (1e-3, 3e-3, 0.0, 0.2), (1e-3, 1e-3, 1e-4, 0.2),
+                  (1e-3, 1e-3, 0.0, 0.4), (3e-3, 3e-3, 1e-4, 0.4), (3e-4, 1e-3, 0.0, 0.2),
+                  (1e-3, 3e-4, 0.0, 0.2), (3e-3, 3e-4, 1e-3, 0.2), (3e-4, 3e-3, 3e-5, 0.4)]
+
+
+def adversary_name(point):
+    return "plr{:g}_vlr{:g}_ent{:g}_clip{:g}".format(*point)
 
 
 def parallel(sweep, body):
@@ -372,8 +422,10 @@ def write_plots(results, algorithm, env, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     order = ["natural", "critic", "random", "mad", "rs", "rs_mad"]
+    if all("optimal" in r for r in results.values()):
+        order.append("optimal")
     names = {"natural": "natural", "critic": "critic", "random": "random", "mad": "MAD",
-             "rs": "RS (best critic)", "rs_mad": "RS+MAD"}
+             "rs": "RS (best critic)", "rs_mad": "RS+MAD", "optimal": "optimal (learned)"}
     for eps, r in results.items():
         fig, ax = plt.subplots(figsize=(9, 4))
         ax.boxplot([r[k]["returns"] for k in order], labels=[names[k] for k in order],
@@ -418,6 +470,12 @@ def main():
     ap.add_argument("--rs-sample-size", type=int, default=100000, help="DDPG: env steps of the RS critic's sample")
     ap.add_argument("--rs-updates", type=int, default=30000, help="DDPG: updates of the RS critic")
     ap.add_argument("--rs-lr", type=float, default=1e-3, help="DDPG: the RS critic's lr (the training's critic lr)")
+    ap.add_argument("--optimal-grid", type=int, default=0,
+                    help="PPO victims: train this many learned adversaries per eps (the first points of the "
+                         "reference's grid, adversary_train.launch) and report the strongest as the optimal "
+                         "attack, as the reference reports the lowest reward over its grid; 0: no optimal attack")
+    ap.add_argument("--optimal-iterations", type=int, default=488,
+                    help="PPO iterations of each learned adversary (the reference's 488 for Hopper/Walker2d)")
     ap.add_argument("--certify-timeout", type=float, default=120.0,
                     help="seconds each evaluation waits for the certifier and its answer (evaluate.launch "
                          "certify_timeout; default 120: a loaded machine starts nodes slowly); past it the "
@@ -461,6 +519,10 @@ def main():
         ap.error(f"--jobs {args.jobs} / --envs {args.envs}: must be >= 1")
     if not args.timeout > 0:
         ap.error(f"--timeout {args.timeout:g}: must be > 0")
+    if not 0 <= args.optimal_grid <= len(ADVERSARY_GRID):
+        ap.error(f"--optimal-grid {args.optimal_grid}: must be in 0..{len(ADVERSARY_GRID)} (the grid's points)")
+    if args.optimal_iterations < 1:
+        ap.error(f"--optimal-iterations {args.optimal_iterations}: must be >= 1")
     if not args.certify_timeout > 0:
         ap.error(f"--certify-timeout {args.certify_timeout:g}: must be > 0")
     sweep = Sweep(args)
@@ -480,6 +542,8 @@ def main():
         else:
             critic_futures = {submit(sweep.train_critic_grid, grid): None}
         futures = {("natural",): submit(sweep.evaluate, args.eps[0], "none", "natural")}
+        adversaries = {(eps, point): submit(sweep.train_adversary, eps, point)
+                       for eps in args.eps for point in ADVERSARY_GRID[:args.optimal_grid]}
         for eps in args.eps:
             for attack in ("random", "critic", "mad"):
                 futures[eps, attack] = submit(sweep.evaluate, eps, attack, attack)
@@ -490,6 +554,9 @@ def main():
                 for eps in args.eps:
                     futures[eps, "rs", se, lam] = submit(sweep.evaluate, eps, "rs", f"rs_eps{se:g}_lambda{lam:g}",
                                                          critic=path)
+        for (eps, point), f in adversaries.items():
+            futures[eps, "optimal", point] = submit(sweep.evaluate, eps, "optimal",
+                                                    f"optimal_{adversary_name(point)}", adversary=f.result())
         rs_grids = {}
         for eps in args.eps:
             rs_grids[eps] = [{"sarsa_eps": se, "lambda": lam, "critic": critics[se, lam],
@@ -514,11 +581,21 @@ def main():
         r["rs"] = min(rs_grid, key=lambda g: g["mean"])
         mad_grid = [{"alpha": alpha, **brief(done[eps, "rs_mad", alpha])} for alpha in args.rs_mad_alpha]
         r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
-        attacks = {k: r[k] for k in ("random", "critic", "mad", "rs", "rs_mad")}
+        names = ["random", "critic", "mad", "rs", "rs_mad"]
+        optimal_grid = []
+        if args.optimal_grid:
+            optimal_grid = [{"policy_lr": p[0], "value_lr": p[1], "entropy_coeff": p[2], "clip": p[3],
+                             "adversary": os.path.join(sweep.out, f"eps_{eps:g}", "adversaries",
+                                                       adversary_name(p), "run"),
+                             **brief(done[eps, "optimal", p])} for p in ADVERSARY_GRID[:args.optimal_grid]]
+            r["optimal"] = min(optimal_grid, key=lambda g: g["mean"])
+            names.append("optimal")
+        attacks = {k: r[k] for k in names}
         best = min(attacks, key=lambda k: attacks[k]["mean"])
         results[f"{eps:g}"] = {
             "natural": brief(r["natural"]),
-            **{k: (v if k in ("rs", "rs_mad") else brief(v)) for k, v in attacks.items()},
+            **{k: (v if k in ("rs", "rs_mad", "optimal") else brief(v)) for k, v in attacks.items()},
+            **({"optimal_grid": optimal_grid} if optimal_grid else {}),
             "rs_grid": rs_grid,
             "rs_mad_grid": mad_grid,
             "best_attack": {"attack": best, "mean": attacks[best]["mean"]},
@@ -529,18 +606,19 @@ def main():
                           state_stats=os.path.abspath(args.state_stats) if args.state_stats else None)
     lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
              f"policy version {natural['policy_version']})", "",
-             f"| eps | natural | critic | random | MAD | RS | RS+MAD | best attack | "
-             f"{'l2 action certificate' if sweep.deterministic else 'KL certificate'} |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"| eps | natural | critic | random | MAD | RS | RS+MAD |{' optimal |' if args.optimal_grid else ''} "
+             f"best attack | {'l2 action certificate' if sweep.deterministic else 'KL certificate'} |",
+             "|---|---|---|---|---|---|---|---|---|" + ("---|" if args.optimal_grid else "")]
     for eps, r in results.items():
         c = r["certificate"]
         cert = f"{c['mean']:.4g} ({c['method']}, eps {c['eps']:g})" if c and c.get("mean") is not None else "-"
         lines.append(f"| {eps} | {cell(r['natural'])} | {cell(r['critic'])} | {cell(r['random'])} | "
                      f"{cell(r['mad'])} | {cell(r['rs'])} | {cell(r['rs_mad'])} | "
+                     f"{(cell(r['optimal']) + ' | ') if 'optimal' in r else ''}"
                      f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
     lines += ["", f"RS: the lowest over {len(args.sarsa_eps) * len(args.sarsa_lambda)} critics (sarsa eps "
               f"{args.sarsa_eps}, lambda {args.sarsa_lambda}); RS+MAD: alpha {args.rs_mad_alpha}, with the best "
-              f"RS critic. Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} "
+              f"RS critic.{f' Optimal: the lowest over {args.optimal_grid} learned adversaries ({args.optimal_iterations} iterations each).' if args.optimal_grid else ''} Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} "
               f"at once, {args.envs} env copies per evaluation); the critics' and evaluations' wall times sum "
               f"to {report['wall_seconds']:.0f} s."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")

@@ -68,6 +68,18 @@ def package_executable(name):
     raise FileNotFoundError(f"{name}: not found in the sourced workspace (run through ./sarl run)")
 
 
+def package_dir():
+    """The sa_rl package's directory (config/, launch/, models/) as ROS finds it."""
+    try:
+        found = subprocess.run(["rospack", "find", "sa_rl"], capture_output=True, text=True,
+                               timeout=30).stdout.strip()
+    except (OSError, subprocess.TimeoutExpired):
+        found = ""
+    if not found or not os.path.isdir(os.path.join(found, "config")):
+        raise FileNotFoundError("sa_rl: package not found by rospack (run through ./sarl run)")
+    return found
+
+
 def open_bag(path, tool):
     """The bag at `path` for reading; exits with `tool: ...` saying what is wrong."""
     try:

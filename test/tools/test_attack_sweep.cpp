@@ -127,6 +127,47 @@ TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {
   EXPECT_EQ(read_json(dir_ / "eps_0.1" / "mad" / "summary.json")["perturb_failures"], 0);
 }
 
+// The optimal attack: --optimal-grid learned adversaries trained through adversary_train.launch,
+// each evaluated with attack optimal, the lowest reported (the reference's rule); on the pendulum
+// at one std of budget they topple the victim that random perturbations leave balancing.
+TEST_F(AttackSweepTest, OptimalAttackIsTheStrongestOfItsLearnedAdversaries) {
+  const std::string a = "--checkpoint " + kCheckpoint +
+                        " --env InvertedPendulum-v2 --eps 1.0 --episodes 2 --sarsa-eps 0.1"
+                        " --sarsa-lambda 1 --rs-iterations 2 --optimal-grid 2"
+                        " --optimal-iterations 20 --out " +
+                        dir_.string();
+  const Result r = sweep(a);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const json e = read_json(dir_ / "sweep.json")["results"]["1"];
+  ASSERT_EQ(e["optimal_grid"].size(), 2u);
+  double lowest = 1e300;
+  for (const json& g : e["optimal_grid"]) {
+    lowest = std::min(lowest, g["mean"].get<double>());
+    const std::filesystem::path run = g["adversary"].get<std::string>();
+    const json state = read_json(run / "state.json");
+    EXPECT_EQ(state["iteration"], 20);
+    EXPECT_DOUBLE_EQ(state["adversary_of"]["eps"].get<double>(), 1.0);
+    EXPECT_TRUE(std::filesystem::is_regular_file(run.parent_path() / "config.yaml"));
+  }
+  EXPECT_DOUBLE_EQ(e["optimal"]["mean"].get<double>(), lowest);
+  EXPECT_LT(lowest, 0.5 * e["natural"]["mean"].get<double>());
+  EXPECT_LT(lowest, e["random"]["mean"].get<double>());
+  EXPECT_LE(e["best_attack"]["mean"].get<double>(), lowest);
+  const json summary =
+      read_json(dir_ / "eps_1" / "optimal_plr0.001_vlr0.001_ent0_clip0.2" / "summary.json");
+  EXPECT_EQ(summary["attack"], "optimal");
+  EXPECT_LE(summary["perturbation_linf"]["max"].get<double>(), 1.0 + 1e-5);
+  // --resume: nothing trained or evaluated again.
+  const Result again = sweep(a + " --resume");
+  ASSERT_EQ(again.exit_code, 0) << again.out;
+  EXPECT_EQ(again.out.find("adversary plr"), std::string::npos) << again.out;
+  EXPECT_EQ(again.out.find("attack_sweep: eps"), std::string::npos) << again.out;
+  // A grid larger than the reference's is refused, naming the flag.
+  const Result bad = sweep(a + " --optimal-grid 13");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.out.find("--optimal-grid"), std::string::npos) << bad.out;
+}
+
 // A DDPG checkpoint: the SA-DDPG reference's attacks in the ball scaled by the state std, its
 // Robust Sarsa (policy evaluation of the actor) and the IBP action certificate.
 TEST_F(AttackSweepTest, DdpgCheckpointGetsTheDeterministicPolicyAttacks) {
