@@ -343,5 +343,5 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(tools_test_attack_sweep
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/attack_sweep.py")
   add_dependencies(tools_test_attack_sweep rs_train evaluator_node actor_node adversary_node
-    certifier_node)
+    certifier_node learner_node)
 endif()
