@@ -10,7 +10,7 @@
   <arg name="checkpoint" doc="the victim: a PPO or SA-PPO checkpoint directory (Gaussian policy with its observation filter)"/>
   <arg name="env" doc="the victim's task, e.g. Hopper-v3"/>
   <arg name="eps" doc="the adversary's budget (l-inf, the victim's normalized observations; > 0)"/>
-  <arg name="config" default="$(find sa_rl)/config/adversary/$(arg env).yaml" doc="the adversary's PPO settings (default config/adversary/ENV.yaml)"/>
+  <arg name="config" default="$(find sa_rl)/config/optimal_adversary/$(arg env).yaml" doc="the adversary's PPO settings (default config/optimal_adversary/ENV.yaml)"/>
   <arg name="iterations" default="488" doc="PPO iterations of the adversary (the reference: 488 for Hopper and Walker2d, ~1M steps)"/>
   <arg name="steps_per_iteration" default="2048" doc="env steps per iteration"/>
   <arg name="deterministic_victim" default="true" doc="the victim acts with its mean action (the reference's default); false: samples"/>

@@ -229,7 +229,7 @@ class Sweep:
             with open(state) as f:
                 done = json.load(f).get("iteration", 0)
         if not self.args.resume or done < self.args.optimal_iterations:
-            base = os.path.join(package_dir(), "config", "adversary", self.args.env.replace("/", "_") + ".yaml")
+            base = os.path.join(package_dir(), "config", "optimal_adversary", self.args.env.replace("/", "_") + ".yaml")
             config = os.path.join(d, "config.yaml")
             with open(base) as f:
                 text = f.read()
