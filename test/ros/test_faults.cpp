@@ -757,6 +757,41 @@ TEST(Faults, BadAdversaryPoliciesAreRefusedNamingTheParameter) {
   }
 }
 
+// Adversary training's victim is checked at start by the learner and by the actors: a missing
+// checkpoint, a victim of another task, a deterministic (DDPG) victim, a budget <= 0 and an
+// agent with a regularizer stop the node naming the parameter.
+TEST(Faults, BadVictimsAreRefusedNamingTheParameter) {
+  const std::string fixtures = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/";
+  const struct {
+    std::string env, victim, eps, config, message;
+  } cases[] = {
+      {"InvertedPendulum-v2", "/nonexistent", "0.1", "", "/nonexistent: not a directory"},
+      {"Hopper-v3", fixtures + "ppo_pendulum", "0.1", "", "was trained on InvertedPendulum-v2"},
+      {"InvertedPendulum-v2", fixtures + "ddpg_pendulum_checkpoint", "0.1", "",
+       "victim: expected a Gaussian policy"},
+      {"InvertedPendulum-v2", fixtures + "ppo_pendulum", "0.0", "", "victim eps: expected"},
+      {"InvertedPendulum-v2", fixtures + "ppo_pendulum", "0.1",
+       fixtures + "sa_ppo_sgld_pendulum.yaml", "~victim: the adversary trains with algorithm ppo"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    std::map<std::string, std::string> params = {
+        {"env", c.env}, {"victim", c.victim}, {"victim_eps", c.eps}};
+    if (!c.config.empty()) params["config"] = c.config;
+    for (const bool learner : {true, false}) {
+      if (!learner && !c.config.empty()) continue;  // the actor has no config
+      const std::string name = (learner ? "learner" : "actor") + std::to_string(k);
+      ChildProcess p(node(learner ? LEARNER_NODE : ACTOR_NODE, "/bad_victim", name, params),
+                     "bad_victim_" + name);
+      EXPECT_EQ(p.wait(30), 2) << name << " " << c.victim;
+      std::ifstream in(p.log());
+      const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      EXPECT_NE(log.find(c.message), std::string::npos) << name << " -> " << log;
+    }
+    ++k;
+  }
+}
+
 // The same for the DQN family, and for an algorithm that does not fit the task's actions.
 TEST(Faults, BadDqnConfigsAreRefusedNamingTheKey) {
   const std::string dir = ::testing::TempDir();
