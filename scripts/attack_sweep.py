@@ -48,6 +48,8 @@ import sys
 import threading
 import time
 
+# The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from sarl_common import package_dir, package_executable, private_masters, run_with_deadline, stop_group, write_atomically
 
 

@@ -20,6 +20,8 @@ import statistics
 import subprocess
 import sys
 import time
+# The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from sarl_common import private_master, write_atomically  # noqa: E402
 
 

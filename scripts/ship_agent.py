@@ -14,6 +14,8 @@ import os
 import re
 import sys
 
+# The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from sarl_common import write_atomically
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -13,12 +13,15 @@ plots are grouped by attack, one colour per agent.
 import argparse
 import io
 import json
+import os
 import sys
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+# The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from sarl_common import write_atomically  # noqa: E402
 
 

@@ -21,6 +21,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+# The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from sarl_common import open_bag, write_atomically  # noqa: E402
 
 COLUMNS = ["iteration", "policy_version", "env_steps", "seconds", "steps_per_second", "mean_return",

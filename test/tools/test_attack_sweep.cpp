@@ -168,6 +168,21 @@ TEST_F(AttackSweepTest, OptimalAttackIsTheStrongestOfItsLearnedAdversaries) {
   EXPECT_NE(bad.out.find("--optimal-grid"), std::string::npos) << bad.out;
 }
 
+// `./sarl run NAME.py` runs catkin's devel relay, which executes the script from another
+// directory: the scripts sharing sarl_common must still find it (they did not, once).
+TEST(ScriptRelays, EveryScriptRunsThroughItsDevelRelay) {
+  for (const char* script : {"attack_sweep.py", "bag_report.py", "bench_graph.py", "ship_agent.py",
+                             "summary_table.py", "train_report.py"}) {
+    const Result found =
+        sa_rl::test::run_tool("catkin_find", std::string("--libexec sa_rl ") + script, false);
+    ASSERT_EQ(found.exit_code, 0) << script << ": " << found.out;
+    std::string relay = found.out.substr(0, found.out.find('\n'));
+    const Result r = sa_rl::test::run_tool(relay, "--help");
+    EXPECT_EQ(r.exit_code, 0) << relay << ": " << r.out;
+    EXPECT_NE(r.out.find("usage:"), std::string::npos) << relay << ": " << r.out;
+  }
+}
+
 // A DDPG checkpoint: the SA-DDPG reference's attacks in the ball scaled by the state std, its
 // Robust Sarsa (policy evaluation of the actor) and the IBP action certificate.
 TEST_F(AttackSweepTest, DdpgCheckpointGetsTheDeterministicPolicyAttacks) {
