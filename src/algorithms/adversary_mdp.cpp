@@ -1,9 +1,11 @@
 #include "sa_rl/algorithms/adversary_mdp.h"
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "sa_rl/attacks/attack.h"
+#include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::algorithms {
@@ -18,14 +20,19 @@ AdversaryMdp::AdversaryMdp(std::unique_ptr<envs::Env> base,
   if (!base_ || !victim_) throw std::invalid_argument("AdversaryMdp: needs a task and a victim");
   if (!(eps > 0) || !std::isfinite(eps)) throw InputError("victim eps: expected a number > 0");
   const nn::NetworkFile& p = victim_->policy;
-  if (p.log_std.empty() || !p.observation_filter ||
+  const bool gaussian = !p.log_std.empty();
+  if (is_q_policy(*victim_) || base_->num_actions() > 0 ||
       p.network.input_size() != base_->observation_size() ||
       p.network.output_size() != base_->action_size() ||
-      static_cast<int>(p.log_std.size()) != base_->action_size()) {
-    throw InputError("victim: expected a Gaussian policy with its observation filter over " +
-                     base_->name() + "'s " + std::to_string(base_->observation_size()) +
-                     " observations and " + std::to_string(base_->action_size()) + " actions");
+      (gaussian &&
+       (static_cast<int>(p.log_std.size()) != base_->action_size() || !p.observation_filter))) {
+    throw InputError(
+        "victim: expected a Gaussian policy with its observation filter (PPO) or a "
+        "deterministic actor (DDPG) over " +
+        base_->name() + "'s " + std::to_string(base_->observation_size()) + " observations and " +
+        std::to_string(base_->action_size()) + " continuous actions");
   }
+  attacks::check_ball_scale(p.eps_scale, base_->observation_size());
   policy_ = GaussianPolicy{p.network, p.log_std};
   name_ = base_->name();
 }
@@ -40,15 +47,18 @@ Eigen::VectorXd AdversaryMdp::action_high() const {
 
 namespace {
 
-Eigen::VectorXd normalized(const nn::ObservationFilter& filter, const Eigen::VectorXd& raw) {
+// What the victim's policy takes: normalized by its filter (PPO), raw without one (DDPG).
+Eigen::VectorXd normalized(const std::optional<nn::ObservationFilter>& filter,
+                           const Eigen::VectorXd& raw) {
+  if (!filter) return raw.cast<float>().cast<double>();
   const nn::Matrix row = raw.transpose().cast<float>();
-  return filter.normalize(row).row(0).transpose().cast<double>();
+  return filter->normalize(row).row(0).transpose().cast<double>();
 }
 
 }  // namespace
 
 Eigen::VectorXd AdversaryMdp::reset(uint64_t seed) {
-  state_ = normalized(*victim_->policy.observation_filter, base_->reset(seed));
+  state_ = normalized(victim_->policy.observation_filter, base_->reset(seed));
   rng_ = Rng(seed).split(0x76696374696dULL);  // the victim's own action noise ("victim")
   return state_;
 }
@@ -63,16 +73,27 @@ envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
     throw std::invalid_argument(name_ + " adversary: perturbation is not finite");
   if (state_.size() == 0) throw std::logic_error(name_ + " adversary: step() before reset()");
   const nn::Matrix s = state_.transpose().cast<float>();
-  const float clip = static_cast<float>(victim_->policy.observation_filter->clip());
-  const nn::Matrix seen =
-      attacks::squashed_perturbation(s, action.transpose().cast<float>(), eps_, {})
-          .cwiseMax(-clip)
-          .cwiseMin(clip);
+  const nn::NetworkFile& p = victim_->policy;
+  // The ball of the other attacks on this victim: scaled per dimension by its eps_scale (DDPG's
+  // state std), within the filter's clip range (PPO's normalized observations).
+  nn::Matrix seen =
+      attacks::squashed_perturbation(s, action.transpose().cast<float>(), eps_, p.eps_scale);
+  if (p.observation_filter) {
+    const float clip = static_cast<float>(p.observation_filter->clip());
+    seen = seen.cwiseMax(-clip).cwiseMin(clip);
+  }
   seen_ = seen.row(0).transpose().cast<double>();
-  const nn::Matrix a =
-      deterministic_ ? policy_.mode(seen, nullptr) : policy_.sample(seen, rng_, nullptr);
-  envs::StepResult r = base_->step(a.row(0).transpose().cast<double>());
-  state_ = normalized(*victim_->policy.observation_filter, r.observation);
+  Eigen::VectorXd a;
+  if (p.log_std.empty()) {  // DDPG's actor, clipped to the action box as its actors do
+    a = p.network.predict(seen).row(0).transpose().cast<double>();
+    a = a.cwiseMax(base_->action_low()).cwiseMin(base_->action_high());
+  } else {
+    const nn::Matrix m =
+        deterministic_ ? policy_.mode(seen, nullptr) : policy_.sample(seen, rng_, nullptr);
+    a = m.row(0).transpose().cast<double>();
+  }
+  envs::StepResult r = base_->step(a);
+  state_ = normalized(victim_->policy.observation_filter, r.observation);
   r.observation = state_;
   r.reward = -r.reward;
   r.terms = {};

@@ -68,7 +68,40 @@ TEST(AdversaryMdp, IsTheTaskSeenThroughThePerturbationWithTheRewardNegated) {
   EXPECT_EQ(adversary_return, -task_return);
 }
 
-TEST(AdversaryMdp, RefusesWhatIsNotAGaussianVictimOfTheTask) {
+// A DDPG victim: raw observations, the ball scaled per dimension by its eps_scale (the state
+// std), the actor's action clipped to the task's box.
+TEST(AdversaryMdp, ADeterministicVictimSeesTheScaledBall) {
+  const std::string ddpg =
+      std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ddpg_pendulum_checkpoint";
+  auto victim = std::make_shared<PolicySnapshot>(*load_victim(kTask, {ddpg, 0.3, true}));
+  victim->policy.eps_scale = {0.05f, 0.1f, 0.4f, 0.7f};
+  AdversaryMdp adversary(envs::make_env(kTask), victim, 0.3, true);
+  auto reference = envs::make_env(kTask);
+  Eigen::VectorXd s = adversary.reset(4);
+  ASSERT_EQ(s, reference->reset(4).cast<float>().cast<double>());
+  Rng rng(8);
+  for (int t = 0; t < 50; ++t) {
+    Eigen::VectorXd a(4);
+    for (int j = 0; j < 4; ++j) a(j) = rng.normal() * 2;
+    const envs::StepResult r = adversary.step(a);
+    for (int j = 0; j < 4; ++j) {
+      const double moved = adversary.last_victim_observation()(j) - s(j);
+      const double radius = 0.3 * victim->policy.eps_scale[static_cast<size_t>(j)];
+      ASSERT_LE(std::abs(moved), radius * (1 + 1e-5));
+      if (std::abs(a(j)) >= 1) ASSERT_NEAR(std::abs(moved), radius, 1e-5);
+    }
+    const nn::Matrix seen = adversary.last_victim_observation().transpose().cast<float>();
+    Eigen::VectorXd action = victim->policy.network.predict(seen).row(0).transpose().cast<double>();
+    action = action.cwiseMax(reference->action_low()).cwiseMin(reference->action_high());
+    const envs::StepResult ref = reference->step(action);
+    ASSERT_EQ(r.reward, -ref.reward);
+    ASSERT_EQ(r.observation, ref.observation.cast<float>().cast<double>());
+    s = r.observation;
+    if (r.terminated || r.truncated) break;
+  }
+}
+
+TEST(AdversaryMdp, RefusesWhatIsNotAVictimOfTheTask) {
   auto message = [](const std::string& env, const AdversaryTask& task) {
     try {
       task_factory(env, task);
@@ -81,9 +114,9 @@ TEST(AdversaryMdp, RefusesWhatIsNotAGaussianVictimOfTheTask) {
             std::string::npos);
   EXPECT_NE(message(kTask, {kVictim, 0.0, true}).find("eps"), std::string::npos);
   EXPECT_NE(message(kTask, {kVictim, -1.0, true}).find("eps"), std::string::npos);
-  const std::string ddpg =
-      std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ddpg_pendulum_checkpoint";
-  EXPECT_NE(message(kTask, {ddpg, 0.1, true}).find("Gaussian"), std::string::npos);
+  const std::string dqn = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/dqn_breakout_checkpoint";
+  EXPECT_NE(message("MinAtar/Breakout-v1", {dqn, 0.1, true}).find("victim: expected"),
+            std::string::npos);
   EXPECT_NE(message(kTask, {"/nonexistent", 0.1, true}).find("/nonexistent"), std::string::npos);
   // Without a victim the factory makes the task itself.
   EXPECT_EQ(task_factory(kTask, {})(envs::EnvOptions{})->action_size(), 1);

@@ -758,7 +758,7 @@ TEST(Faults, BadAdversaryPoliciesAreRefusedNamingTheParameter) {
 }
 
 // Adversary training's victim is checked at start by the learner and by the actors: a missing
-// checkpoint, a victim of another task, a deterministic (DDPG) victim, a budget <= 0 and an
+// checkpoint, a victim of another task, a Q-policy (DQN) victim, a budget <= 0 and an
 // agent with a regularizer stop the node naming the parameter.
 TEST(Faults, BadVictimsAreRefusedNamingTheParameter) {
   const std::string fixtures = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/";
@@ -767,7 +767,7 @@ TEST(Faults, BadVictimsAreRefusedNamingTheParameter) {
   } cases[] = {
       {"InvertedPendulum-v2", "/nonexistent", "0.1", "", "/nonexistent: not a directory"},
       {"Hopper-v3", fixtures + "ppo_pendulum", "0.1", "", "was trained on InvertedPendulum-v2"},
-      {"InvertedPendulum-v2", fixtures + "ddpg_pendulum_checkpoint", "0.1", "",
+      {"MinAtar/Breakout-v1", fixtures + "dqn_breakout_checkpoint", "0.1", "",
        "victim: expected a Gaussian policy"},
       {"InvertedPendulum-v2", fixtures + "ppo_pendulum", "0.0", "", "victim eps: expected"},
       {"InvertedPendulum-v2", fixtures + "ppo_pendulum", "0.1",

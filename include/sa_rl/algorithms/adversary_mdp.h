@@ -1,11 +1,11 @@
 #pragma once
 
 // Lemma 1's adversary MDP: for a fixed victim policy pi, the optimal adversary nu is an optimal
-// policy of an MDP whose state is the task's (as the victim's frozen filter normalizes it), whose
-// action a is the perturbation before squashing, and whose reward is the negated task reward of
-// pi acting on s + eps * hardtanh(a) (ATLA's learned "optimal" attack). Training a PPO agent on
-// this task trains the adversary; attack `optimal` then serves it (attacks::squashed_perturbation
-// of its mean).
+// policy of an MDP whose state is the task's (as the victim's frozen filter normalizes it; raw
+// for DDPG), whose action a is the perturbation before squashing, and whose reward is the negated
+// task reward of pi acting on s + eps * scale * hardtanh(a) (ATLA's learned "optimal" attack).
+// Training a PPO agent on this task trains the adversary; attack `optimal` then serves it
+// (attacks::squashed_perturbation of its mean).
 
 #include <memory>
 #include <string>
@@ -19,15 +19,20 @@
 namespace sa_rl::algorithms {
 
 struct AdversaryTask {
-  std::string victim;  // checkpoint directory of the victim (a Gaussian policy with its filter)
-  double eps = 0;      // budget, in the victim's normalized observation units (> 0)
+  // Checkpoint directory of the victim: a Gaussian policy with its filter (PPO) or a
+  // deterministic actor (DDPG).
+  std::string victim;
+  // Budget (> 0): in the victim's normalized observation units (PPO), times its eps_scale per
+  // dimension (DDPG: the state std), as the other attacks on it.
+  double eps = 0;
   // The victim acts with its mean (the reference's default for adversary training); else samples.
   bool deterministic_victim = true;
 };
 
 class AdversaryMdp : public envs::Env {
  public:
-  // `victim` must be a Gaussian policy over `base`'s observations; its filter is used frozen.
+  // `victim`: a Gaussian policy over `base`'s observations (its filter used frozen) or a
+  // deterministic actor (raw observations, actions clipped to the task's box).
   AdversaryMdp(std::unique_ptr<envs::Env> base, std::shared_ptr<const PolicySnapshot> victim,
                double eps, bool deterministic_victim);
 
