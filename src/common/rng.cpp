@@ -67,24 +67,11 @@ void Rng::normal_parts(size_t n, double* x, double* s) {
     s[i + 1] = q;
     i += static_cast<size_t>(q < 1.0 && q != 0.0) * 2;
   }
-  // An odd count leaves the second of the last pair as the spare.
-  while (i < n) {
-    double u, v, q;
-    do {
-      u = 2.0 * uniform() - 1.0;
-      v = 2.0 * uniform() - 1.0;
-      q = u * u + v * v;
-    } while (q >= 1.0 || q == 0.0);
-    x[i] = u;
-    s[i] = q;
-    if (i + 1 < n) {
-      x[i + 1] = v;
-      s[i + 1] = q;
-    } else {
-      spare_ = {v, q};
-      has_spare_ = true;
-    }
-    i += 2;
+  // An odd count: the last draw is a single one, which leaves its pair's second as the spare.
+  if (i < n) {
+    const NormalParts p = normal_parts();
+    x[i] = p.x;
+    s[i] = p.s;
   }
 }
 

@@ -1,13 +1,13 @@
 // rostest: adversary_train.launch trains the learned adversary of a fixed victim.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
-#include <sys/stat.h>
 
 #include <cmath>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 
+#include "final_checkpoint.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/common/atomic_file.h"
@@ -48,18 +48,10 @@ TEST(AdversaryTrain, TheVictimsReturnFallsAsItsAdversaryLearns) {
         std::lock_guard<std::mutex> lock(m);
         if (s->episodes > 0) victim_return[s->iteration] = -s->mean_return;
       });
-  const std::string state_path = out + "/state.json";
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(220);
-  for (;;) {
-    struct stat st {};
-    if (::stat(state_path.c_str(), &st) == 0) {
-      const nlohmann::json s = nlohmann::json::parse(read_file(state_path));
-      if (s["iteration"].get<int>() >= iterations) break;
-    }
-    ASSERT_LT(ros::WallTime::now(), deadline) << "no final checkpoint in " << out;
-    ros::WallDuration(0.2).sleep();
-  }
-  const nlohmann::json s = nlohmann::json::parse(read_file(state_path));
+  const std::optional<nlohmann::json> final_state =
+      sa_rl::test::wait_for_final_checkpoint(out, iterations, 220);
+  ASSERT_TRUE(final_state) << "no final checkpoint in " << out;
+  const nlohmann::json& s = *final_state;
   ASSERT_TRUE(s["adversary_of"].is_object()) << s.dump();
   EXPECT_EQ(s["adversary_of"]["victim"], victim);
   EXPECT_DOUBLE_EQ(s["adversary_of"]["eps"].get<double>(), eps);

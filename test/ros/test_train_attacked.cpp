@@ -1,11 +1,11 @@
 // rostest: train.launch attack:=critic attack_ratio:=0.5, the adversarially trained baseline.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
-#include <sys/stat.h>
 
 #include <mutex>
 #include <nlohmann/json.hpp>
 
+#include "final_checkpoint.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/ros/conversions.h"
@@ -35,18 +35,10 @@ TEST(TrainAttacked, HalfOfTheStepsArePerturbedAndTheCheckpointSaysSo) {
     perturbed += here;
     mixed_chunks += here > 0 && here < c.steps * c.envs ? 1 : 0;
   });
-  const std::string state_path = out + "/state.json";
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(150);
-  for (;;) {
-    struct stat st {};
-    if (::stat(state_path.c_str(), &st) == 0) {
-      const nlohmann::json s = nlohmann::json::parse(read_file(state_path));
-      if (s["iteration"].get<int>() >= iterations) break;
-    }
-    ASSERT_LT(ros::WallTime::now(), deadline) << "no final checkpoint in " << out;
-    ros::WallDuration(0.2).sleep();
-  }
-  const nlohmann::json s = nlohmann::json::parse(read_file(state_path));
+  const std::optional<nlohmann::json> final_state =
+      sa_rl::test::wait_for_final_checkpoint(out, iterations, 150);
+  ASSERT_TRUE(final_state) << "no final checkpoint in " << out;
+  const nlohmann::json& s = *final_state;
   ASSERT_TRUE(s["training_attack"].is_object()) << s.dump();
   EXPECT_EQ(s["training_attack"]["attack"], "critic");
   EXPECT_DOUBLE_EQ(s["training_attack"]["eps"].get<double>(), eps);
