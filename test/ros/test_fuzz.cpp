@@ -2,7 +2,8 @@
 // use (conversions, request checks, network and checkpoint parsing, the YAML loader). Every
 // input must be accepted or refused with an InputError; anything else (a crash, another
 // exception, an accepted input the node could not use) fails. SARL_FUZZ_ITERATIONS sets the
-// count per input type (default 10^6).
+// count per input type (default 3 x 10^5, which keeps `./sarl test` within its 15 minutes; 10^6
+// take ~2 min on two threads).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -26,7 +27,7 @@ namespace {
 
 long iterations() {
   const char* n = std::getenv("SARL_FUZZ_ITERATIONS");
-  return n != nullptr ? std::max(1L, std::atol(n)) : 1000000L;
+  return n != nullptr ? std::max(1L, std::atol(n)) : 300000L;
 }
 
 // Runs `one(rng)` `iterations()` times on two threads; counts what escapes other than
