@@ -7,9 +7,11 @@
 #include <ros/ros.h>
 
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <set>
 
+#include "sa_rl/ActorStatus.h"
 #include "sa_rl/Certificate.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
@@ -58,6 +60,15 @@ TEST(TrainDqn, DiscreteOffPolicyThroughTheGraph) {
       actions_seen.insert(static_cast<int>(a));
     }
   });
+  // Each actor's own step count, from its 2 Hz status: unlike the rollouts, which a test node
+  // that connects late (a loaded machine starts it after a short run began) partly misses.
+  std::map<uint32_t, uint64_t> actor_steps;
+  ros::Subscriber s5 =
+      nh.subscribe<ActorStatus>("actor_status", 1000, [&](const ActorStatus::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(m);
+        uint64_t& steps = actor_steps[msg->actor_id];
+        steps = std::max(steps, msg->env_steps);
+      });
   ros::Subscriber s4 =
       nh.subscribe<Certificate>("certificate", 100, [&](const Certificate::ConstPtr& msg) {
         std::lock_guard<std::mutex> lock(m);
@@ -89,7 +100,10 @@ TEST(TrainDqn, DiscreteOffPolicyThroughTheGraph) {
   EXPECT_EQ(malformed, 0);
   EXPECT_EQ(non_index_actions, 0) << "Breakout-v1's actions are the indices 0, 1, 2";
   EXPECT_EQ(actions_seen, std::set<int>({0, 1, 2}));
-  EXPECT_EQ(streaming.size(), 2u) << "both actors streamed";
+  EXPECT_GE(streaming.size(), 1u) << "rollouts seen";
+  ASSERT_EQ(actor_steps.size(), 2u) << "both actors reported";
+  for (const auto& [id, steps] : actor_steps)
+    EXPECT_GE(steps, 16u) << "actor " << id << " streamed at least one chunk";
   for (size_t i = 1; i < policies.size(); ++i)
     EXPECT_GT(policies[i].version, policies[i - 1].version);
   ASSERT_GE(policies.size(), 10u);
