@@ -528,6 +528,14 @@ def main():
     if not args.certify_timeout > 0:
         ap.error(f"--certify-timeout {args.certify_timeout:g}: must be > 0")
     sweep = Sweep(args)
+    if args.optimal_grid:
+        if sweep.q_policy:
+            ap.error("--optimal-grid: the learned adversary perturbs continuous-action victims (PPO, DDPG), "
+                     "not a Q policy")
+        config = os.path.join(package_dir(), "config", "optimal_adversary", args.env.replace("/", "_") + ".yaml")
+        if not os.path.isfile(config):
+            ap.error(f"--optimal-grid: no adversary settings for {args.env} ({config}; there are "
+                     f"{', '.join(sorted(f[:-5] for f in os.listdir(os.path.dirname(config))))})")
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
     if sweep.q_policy:

@@ -166,6 +166,15 @@ TEST_F(AttackSweepTest, OptimalAttackIsTheStrongestOfItsLearnedAdversaries) {
   const Result bad = sweep(a + " --optimal-grid 13");
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.out.find("--optimal-grid"), std::string::npos) << bad.out;
+  // ... and so is a Q policy, before any work.
+  const Result q =
+      sweep("--checkpoint " + sa_rl::test::fixture("dqn_breakout_checkpoint") +
+            " --env MinAtar/Breakout-v1 --eps 0.1 --optimal-grid 1 --out " + (dir_ / "q").string());
+  EXPECT_NE(q.exit_code, 0);
+  EXPECT_NE(q.out.find("--optimal-grid: the learned adversary perturbs continuous-action"),
+            std::string::npos)
+      << q.out;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "q"));
 }
 
 // `./sarl run NAME.py` runs catkin's devel relay, which executes the script from another
