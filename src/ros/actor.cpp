@@ -210,6 +210,7 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
   // At least ~perturb_retries retries, and for ~service_timeout after the first failure: an
   // adversary that restarts is back after its respawn delay, and refuses until it has the policy.
   std::optional<std::chrono::steady_clock::time_point> first_failure;
+  const uint64_t call = calls_made_++;  // the same number on every retry: the same draws
   int attempt = 0;
   for (;; ++attempt) {
     if (stop_ || !ros::ok()) break;
@@ -235,6 +236,8 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
     srv.request.batch = static_cast<uint32_t>(observations.rows());
     srv.request.observation_size = static_cast<uint32_t>(observations.cols());
     srv.request.observations.assign(observations.data(), observations.data() + values);
+    srv.request.actor_id = static_cast<uint32_t>(actor_id_);
+    srv.request.call = call;
     srv.response = Perturb::Response();
     const auto start = std::chrono::steady_clock::now();
     const bool called = perturb_client_->call(srv, perturb_timeout_, &why);

@@ -154,7 +154,8 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
       if (adversary_policy_->observation_filter)
         victim.adversary_filter = &*adversary_policy_->observation_filter;
     }
-    p = attacks::perturb_within_budget(*attack, obs, req.eps, victim, rng_);
+    Rng rng = rng_.split(req.actor_id).split(req.call);
+    p = attacks::perturb_within_budget(*attack, obs, req.eps, victim, rng);
   } catch (const InputError& e) {
     return refuse("request.attack", e.what());
   }

@@ -49,6 +49,26 @@ TEST_F(AdversaryNodeTest, RandomStaysInTheBallAndNoneIsTheIdentity) {
   EXPECT_EQ(none.response.observations, none.request.observations);
 }
 
+// A retried call (same actor and call number) gets the same draws, whatever came between;
+// another call number or actor gets others.
+TEST_F(AdversaryNodeTest, DrawsAreSeededByTheActorAndItsCallNumber) {
+  auto answer = [&](uint32_t actor, uint64_t call) {
+    Perturb srv = make_request("random", 0.1, 4, 11);
+    srv.request.actor_id = actor;
+    srv.request.call = call;
+    EXPECT_TRUE(client_.call(srv));
+    EXPECT_TRUE(srv.response.ok) << srv.response.error;
+    return srv.response.observations;
+  };
+  const std::vector<float> first = answer(1, 7);
+  const std::vector<float> other_call = answer(1, 8);
+  const std::vector<float> other_actor = answer(2, 7);
+  EXPECT_EQ(answer(1, 7), first);
+  EXPECT_NE(other_call, first);
+  EXPECT_NE(other_actor, first);
+  EXPECT_NE(other_actor, other_call);
+}
+
 TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   Perturb unknown = make_request("fgsm", 0.1, 2, 3);
   ASSERT_TRUE(client_.call(unknown));

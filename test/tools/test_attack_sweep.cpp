@@ -283,6 +283,32 @@ json without_paths(json j) {
   return j;
 }
 
+// Where two JSON documents first differ, as a path ("" if they are equal): a failure names it
+// instead of printing both documents whole.
+std::string first_difference(const json& a, const json& b, const std::string& at = "") {
+  if (a.type() != b.type()) return at + " (types differ)";
+  if (a.is_object()) {
+    for (const auto& [key, value] : a.items()) {
+      if (!b.contains(key)) return at + "/" + key + " (missing on the right)";
+      const std::string d = first_difference(value, b[key], at + "/" + key);
+      if (!d.empty()) return d;
+    }
+    for (const auto& [key, value] : b.items())
+      if (!a.contains(key)) return at + "/" + key + " (missing on the left)";
+    return "";
+  }
+  if (a.is_array()) {
+    if (a.size() != b.size())
+      return at + " (sizes " + std::to_string(a.size()) + ", " + std::to_string(b.size()) + ")";
+    for (size_t i = 0; i < a.size(); ++i) {
+      const std::string d = first_difference(a[i], b[i], at + "/" + std::to_string(i));
+      if (!d.empty()) return d;
+    }
+    return "";
+  }
+  return a == b ? "" : at + ": " + a.dump() + " vs " + b.dump();
+}
+
 // Critics and evaluations running side by side (each graph on a master of its own) give what
 // one at a time gives: every step is seeded by itself, and graphs do not meet.
 TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
@@ -299,7 +325,7 @@ TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
   const json b = read_json(dir_ / "three" / "sweep.json");
   EXPECT_EQ(a["jobs"], 1);
   EXPECT_EQ(b["jobs"], 3);
-  EXPECT_EQ(without_paths(a["results"]), without_paths(b["results"]));
+  EXPECT_EQ(first_difference(without_paths(a["results"]), without_paths(b["results"])), "");
   EXPECT_EQ(read_json(dir_ / "three" / "eps_0.3" / "mad" / "summary.json")["env_copies"], 2);
   // Each step is timed once: 2 critics, natural, random, critic, MAD, 2 RS, 2 RS+MAD.
   EXPECT_EQ(read_json(dir_ / "three" / "timings.json").size(), 10u);

@@ -80,6 +80,7 @@ class ActorNode {
   int perturb_retries_ = 3;
   uint64_t epoch_ = 0;
   std::atomic<uint64_t> sequence_{0};
+  uint64_t calls_made_ = 0;  // perturb calls (not retries), numbering their requests
   std::unique_ptr<envs::VectorEnv> env_;
   nn::ObservationFilter filter_;
   std::unique_ptr<algorithms::RolloutCollector> collector_;

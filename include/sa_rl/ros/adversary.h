@@ -44,7 +44,7 @@ class AdversaryNode {
   diagnostic_updater::Updater diagnostics_;
   ros::Timer diagnostics_timer_;
   std::mutex mutex_;
-  Rng rng_;
+  Rng rng_;  // from ~seed; each call draws from its own split (actor_id, call)
   std::optional<PolicySnapshot> policy_;
   attacks::AttackOptions options_;
   std::optional<nn::Network> rs_critic_;
