@@ -50,6 +50,7 @@ catkin_package(
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
   src/algorithms/adversary_mdp.cpp
+  src/algorithms/atla.cpp
   src/algorithms/checkpoint.cpp
   src/algorithms/ddpg.cpp
   src/algorithms/dqn.cpp
@@ -215,6 +216,7 @@ if(CATKIN_ENABLE_TESTING)
 
   foreach(t
       algorithms/test_adversary_mdp
+      algorithms/test_atla
       algorithms/test_checkpoint
       algorithms/test_ddpg
       algorithms/test_dqn

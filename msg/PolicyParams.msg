@@ -29,3 +29,14 @@ float64 epsilon
 float64 adv_ratio
 float64 adv_eps
 int32 adv_steps
+# ATLA (algorithm atla_ppo, atla_sa_ppo): which policy this version trains, "agent" (the actors act
+# with `policy`, each observation perturbed by a sample of the adversary) or "adversary" (they step
+# the adversary MDP of `policy` with the adversary); "" outside ATLA. The adversary: a Gaussian over
+# the agent's normalized observations (its mean network, log std, own filter) and its value
+# network; atla_eps its budget (l-inf, the agent's normalized observations).
+string atla_role
+NetworkParams atla_adversary
+float32[] atla_adversary_log_std
+ObservationFilterState atla_adversary_filter
+NetworkParams atla_adversary_value
+float64 atla_eps

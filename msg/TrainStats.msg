@@ -25,3 +25,6 @@ float64 update_ratio           # updates / env steps after the warm-up (the rate
 float64 updates_per_second     # over this report's updates
 uint64 replay_size             # transitions held
 float64 q_mean                 # mean Q(s, a) over the last batch
+# ATLA: the policy this iteration trained, "agent" or "adversary" (its mean_return is the negated
+# task return); "" outside ATLA.
+string atla_role

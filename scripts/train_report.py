@@ -45,7 +45,8 @@ def from_csv(path):
         missing = [c for c in ("iteration", "env_steps", "mean_return") if c not in (reader.fieldnames or [])]
         if missing:
             fail(f"{path}: not a learner's train_stats.csv (no {', '.join(missing)})")
-        return [{c: number(r.get(c)) for c in COLUMNS} for r in reader]
+        # ATLA: the agent's curve (the adversary's iterations report the negated task return).
+        return [{c: number(r.get(c)) for c in COLUMNS} for r in reader if r.get("atla_role") != "adversary"]
 
 
 def from_bag(path):
@@ -53,6 +54,8 @@ def from_bag(path):
     rows, start = [], None
     with bag:
         for _, msg, _ in bag.read_messages(topics=["/train_stats"]):
+            if getattr(msg, "atla_role", "") == "adversary":
+                continue
             t = msg.header.stamp.to_sec()
             start = t if start is None else start
             row = {c: float(getattr(msg, c)) for c in COLUMNS if hasattr(msg, c)}

@@ -10,41 +10,6 @@
 
 namespace sa_rl::algorithms {
 
-AdversaryMdp::AdversaryMdp(std::unique_ptr<envs::Env> base,
-                           std::shared_ptr<const PolicySnapshot> victim, double eps,
-                           bool deterministic_victim)
-    : base_(std::move(base)),
-      victim_(std::move(victim)),
-      eps_(eps),
-      deterministic_(deterministic_victim) {
-  if (!base_ || !victim_) throw std::invalid_argument("AdversaryMdp: needs a task and a victim");
-  if (!(eps > 0) || !std::isfinite(eps)) throw InputError("victim eps: expected a number > 0");
-  const nn::NetworkFile& p = victim_->policy;
-  const bool gaussian = !p.log_std.empty();
-  if (is_q_policy(*victim_) || base_->num_actions() > 0 ||
-      p.network.input_size() != base_->observation_size() ||
-      p.network.output_size() != base_->action_size() ||
-      (gaussian &&
-       (static_cast<int>(p.log_std.size()) != base_->action_size() || !p.observation_filter))) {
-    throw InputError(
-        "victim: expected a Gaussian policy with its observation filter (PPO) or a "
-        "deterministic actor (DDPG) over " +
-        base_->name() + "'s " + std::to_string(base_->observation_size()) + " observations and " +
-        std::to_string(base_->action_size()) + " continuous actions");
-  }
-  attacks::check_ball_scale(p.eps_scale, base_->observation_size());
-  policy_ = GaussianPolicy{p.network, p.log_std};
-  name_ = base_->name();
-}
-
-Eigen::VectorXd AdversaryMdp::action_low() const {
-  return Eigen::VectorXd::Constant(observation_size(), -1.0);
-}
-
-Eigen::VectorXd AdversaryMdp::action_high() const {
-  return Eigen::VectorXd::Constant(observation_size(), 1.0);
-}
-
 namespace {
 
 // What the victim's policy takes: normalized by its filter (PPO), raw without one (DDPG).
@@ -57,8 +22,49 @@ Eigen::VectorXd normalized(const std::optional<nn::ObservationFilter>& filter,
 
 }  // namespace
 
+AdversaryMdp::AdversaryMdp(std::unique_ptr<envs::Env> base,
+                           std::shared_ptr<const PolicySnapshot> victim, double eps,
+                           bool deterministic_victim)
+    : base_(std::move(base)), eps_(eps), deterministic_(deterministic_victim) {
+  if (!base_) throw std::invalid_argument("AdversaryMdp: needs a task");
+  if (!(eps > 0) || !std::isfinite(eps)) throw InputError("victim eps: expected a number > 0");
+  name_ = base_->name();
+  set_victim(std::move(victim));
+}
+
+void AdversaryMdp::set_victim(std::shared_ptr<const PolicySnapshot> victim) {
+  if (!victim) throw std::invalid_argument("AdversaryMdp: needs a victim");
+  const nn::NetworkFile& p = victim->policy;
+  const bool gaussian = !p.log_std.empty();
+  if (is_q_policy(*victim) || base_->num_actions() > 0 ||
+      p.network.input_size() != base_->observation_size() ||
+      p.network.output_size() != base_->action_size() ||
+      (gaussian &&
+       (static_cast<int>(p.log_std.size()) != base_->action_size() || !p.observation_filter))) {
+    throw InputError(
+        "victim: expected a Gaussian policy with its observation filter (PPO) or a "
+        "deterministic actor (DDPG) over " +
+        base_->name() + "'s " + std::to_string(base_->observation_size()) + " observations and " +
+        std::to_string(base_->action_size()) + " continuous actions");
+  }
+  attacks::check_ball_scale(p.eps_scale, base_->observation_size());
+  victim_ = std::move(victim);
+  policy_ = GaussianPolicy{p.network, p.log_std};
+  // An episode under way goes on in the new victim's normalization.
+  if (raw_.size() > 0) state_ = normalized(victim_->policy.observation_filter, raw_);
+}
+
+Eigen::VectorXd AdversaryMdp::action_low() const {
+  return Eigen::VectorXd::Constant(observation_size(), -1.0);
+}
+
+Eigen::VectorXd AdversaryMdp::action_high() const {
+  return Eigen::VectorXd::Constant(observation_size(), 1.0);
+}
+
 Eigen::VectorXd AdversaryMdp::reset(uint64_t seed) {
-  state_ = normalized(victim_->policy.observation_filter, base_->reset(seed));
+  raw_ = base_->reset(seed);
+  state_ = normalized(victim_->policy.observation_filter, raw_);
   rng_ = Rng(seed).split(0x76696374696dULL);  // the victim's own action noise ("victim")
   return state_;
 }
@@ -93,7 +99,8 @@ envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
     a = m.row(0).transpose().cast<double>();
   }
   envs::StepResult r = base_->step(a);
-  state_ = normalized(victim_->policy.observation_filter, r.observation);
+  raw_ = r.observation;
+  state_ = normalized(victim_->policy.observation_filter, raw_);
   r.observation = state_;
   r.reward = -r.reward;
   r.terms = {};

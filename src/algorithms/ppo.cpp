@@ -549,6 +549,14 @@ PpoBatch concatenate(const std::vector<PpoBatch>& batches) {
   return out;
 }
 
+void RolloutCollector::replace_observations(const nn::Matrix& raw) {
+  if (!started_) return;
+  if (raw.rows() != raw_observation_.rows() || raw.cols() != raw_observation_.cols())
+    throw std::invalid_argument("rollout: replacement observations of the wrong shape");
+  raw_observation_ = raw;
+  renormalize();
+}
+
 void RolloutCollector::renormalize() {
   if (started_) observation_ = filter_.normalize(raw_observation_);
 }

@@ -8,6 +8,7 @@
 #include "sa_rl/Perturb.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/algorithms/adversary_mdp.h"
+#include "sa_rl/algorithms/atla.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::ros_bridge {
@@ -72,6 +73,9 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   } catch (const InputError& e) {
     fatal(std::string(victim.victim.empty() ? "~env: " : "~victim: ") + e.what());
   }
+  trains_adversary_of_victim_ = !victim.victim.empty();
+  atla_rng_ = Rng(static_cast<uint64_t>(seed_) * 7919 + static_cast<uint64_t>(actor_id_))
+                  .split(0x61746c61);  // "atla"
   if (!victim.victim.empty()) {
     ROS_INFO(
         "actor %d: training the adversary of ~victim = %s, ~victim_eps = %g, "
@@ -159,6 +163,13 @@ void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
                        std::to_string(env_->observation_size()) + " observations, " +
                        std::to_string(env_->action_size()) +
                        " actions) acting on_policy or streaming were expected");
+    }
+    if (!s.atla_role.empty() && (mode_ != "on_policy" || attack_ != "none" ||
+                                 trains_adversary_of_victim_ || env_->num_actions() > 0)) {
+      throw InputError("an ATLA policy (" + s.atla_role +
+                       " iteration) acts on_policy, unattacked, on a continuous task (mode " +
+                       mode_ + ", attack " + attack_ +
+                       (trains_adversary_of_victim_ ? ", ~victim set" : "") + ")");
     }
     std::map<uint32_t, long> mine;
     for (const algorithms::Grant& g : grants_from_msg(*msg)) {
@@ -419,25 +430,43 @@ void ActorNode::act() {
         !streamed || streamed->first != learner_epoch || streamed->second != policy.version;
     acting_version_ = policy.version;
     acting_learner_epoch_ = learner_epoch;
+    // ATLA: in the adversary's iterations the adversary acts on the agent's adversary MDP.
+    const bool atla_adversary = policy.atla_role == "adversary";
+    if (atla_adversary) prepare_atla_adversary(policy);
+    algorithms::RolloutCollector& collector = atla_adversary ? *atla_collector_ : *collector_;
+    nn::ObservationFilter& filter = atla_adversary ? atla_filter_ : filter_;
+    const nn::NetworkFile& acting = atla_adversary ? *policy.atla_adversary : policy.policy;
     // The policy's filter is the learner's: start from it, keep updating it while acting.
-    if (new_policy && policy.policy.observation_filter &&
-        policy.policy.observation_filter->stats().count() > 0) {
-      filter_.stats().restore(policy.policy.observation_filter->stats().count(),
-                              policy.policy.observation_filter->stats().mean(),
-                              policy.policy.observation_filter->stats().m2());
-      collector_->renormalize();
+    if (new_policy && acting.observation_filter && acting.observation_filter->stats().count() > 0) {
+      filter.stats().restore(acting.observation_filter->stats().count(),
+                             acting.observation_filter->stats().mean(),
+                             acting.observation_filter->stats().m2());
+      collector.renormalize();
     }
     streamed = std::make_pair(learner_epoch, policy.version);
     if (is_deterministic(policy)) {
       act_deterministic(policy, rng, attack_ != "none" ? &hook : nullptr);
       continue;
     }
-    const algorithms::GaussianPolicy gaussian{policy.policy.network, policy.policy.log_std};
+    const algorithms::GaussianPolicy gaussian{acting.network, acting.log_std};
+    const nn::Network& value = atla_adversary ? *policy.atla_adversary_value : *policy.value;
+    // ATLA's agent iterations: every observation perturbed by a sample of the adversary.
+    std::optional<algorithms::GaussianPolicy> adversary;
+    algorithms::Perturbation atla_hook;
+    if (policy.atla_role == "agent") {
+      adversary.emplace(algorithms::GaussianPolicy{policy.atla_adversary->network,
+                                                   policy.atla_adversary->log_std});
+      atla_hook = algorithms::sampled_adversary_perturbation(
+          *adversary, &*policy.atla_adversary->observation_filter, policy.atla_eps,
+          static_cast<float>(policy.policy.observation_filter->clip()), atla_rng_);
+    }
+    const algorithms::Perturbation* perturbation =
+        attack_ != "none" ? &hook : (atla_hook ? &atla_hook : nullptr);
     int left = on_policy ? static_cast<int>(grant.second / envs_) : steps_per_version_ / envs_;
     while (left > 0 && !stop_ && ros::ok()) {
       const int n = std::min(left, chunk_steps_);
-      const algorithms::StepChunk chunk = collector_->collect_steps(
-          gaussian, *policy.value, n, rng, attack_ != "none" ? &hook : nullptr);
+      const algorithms::StepChunk chunk =
+          collector.collect_steps(gaussian, value, n, rng, perturbation);
       publish_chunk(chunk, policy);
       left -= n;
       std::lock_guard<std::mutex> lock(mutex_);
@@ -453,6 +482,40 @@ void ActorNode::act() {
       }
     }
   }
+}
+
+void ActorNode::prepare_atla_adversary(const PolicySnapshot& policy) {
+  const std::pair<uint64_t, uint64_t> holds{acting_learner_epoch_.load(), policy.version};
+  if (atla_victim_ == holds) return;
+  // The agent as a victim: its policy with its (frozen) filter, sampling as it does in training.
+  auto victim = std::make_shared<PolicySnapshot>();
+  victim->version = policy.version;
+  victim->algorithm = "ppo";
+  victim->policy = policy.policy;
+  if (!atla_env_) {
+    const std::string env = env_name_;
+    const double eps = policy.atla_eps;
+    atla_env_ = std::make_unique<envs::VectorEnv>(
+        [env, eps, victim](const envs::EnvOptions& o) -> std::unique_ptr<envs::Env> {
+          return std::make_unique<algorithms::AdversaryMdp>(envs::make_env(env, o), victim, eps,
+                                                            false);
+        },
+        envs_, static_cast<uint64_t>(seed_) + 0x61746c61, threads_);
+    atla_filter_ = nn::ObservationFilter(atla_env_->observation_size(), 10.0);
+    atla_filter_.set_frozen(!update_filter_);
+    atla_collector_ =
+        std::make_unique<algorithms::RolloutCollector>(*atla_env_, atla_filter_, 10.0);
+    ROS_INFO("actor %d: ATLA: the adversary's %d env copies made (eps %g)", actor_id_, envs_, eps);
+  } else {
+    nn::Matrix observations(atla_env_->size(), atla_env_->observation_size());
+    for (int i = 0; i < atla_env_->size(); ++i) {
+      auto& mdp = dynamic_cast<algorithms::AdversaryMdp&>(atla_env_->env(i));
+      mdp.set_victim(victim);
+      observations.row(i) = mdp.observation().transpose().cast<float>();
+    }
+    atla_collector_->replace_observations(observations);
+  }
+  atla_victim_ = holds;
 }
 
 void ActorNode::act_deterministic(const PolicySnapshot& policy, Rng& rng,

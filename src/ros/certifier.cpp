@@ -124,8 +124,10 @@ void CertifierNode::on_policy(const PolicyParams::ConstPtr& msg) {
   try {
     PolicySnapshot s = snapshot_from_msg(*msg);
     std::lock_guard<std::mutex> lock(mutex_);
+    // ATLA: a version that trains the adversary leaves the agent as it was (certified already).
+    const bool agent_changed = s.atla_role != "adversary";
     policy_ = std::move(s);
-    pending_ = true;
+    pending_ = pending_ || agent_changed;
   } catch (const std::exception& e) {
     rejections_.reject("policy", e.what());
     return;
@@ -153,6 +155,9 @@ void CertifierNode::take_rollout(const Rollout& msg) {
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    // ATLA's adversary iterations: the observations are the adversary's, not states of the agent.
+    if (policy_ && policy_->atla_role == "adversary" && msg.policy_version == policy_->version)
+      return;
     const size_t d = msg.observation_size;
     // Every kept state has the same size: a rollout of another size is refused, not mixed in.
     const int expected = policy_ ? policy_->policy.network.input_size()

@@ -78,8 +78,64 @@ PolicyParams to_msg(const PolicySnapshot& s) {
   msg.adv_ratio = s.adv_ratio;
   msg.adv_eps = s.adv_eps;
   msg.adv_steps = s.adv_steps;
+  msg.atla_role = s.atla_role;
+  if (s.atla_adversary) {
+    msg.atla_adversary = to_msg(s.atla_adversary->network);
+    msg.atla_adversary_log_std = s.atla_adversary->log_std;
+    if (s.atla_adversary->observation_filter)
+      msg.atla_adversary_filter = to_msg(*s.atla_adversary->observation_filter);
+  }
+  if (s.atla_adversary_value) msg.atla_adversary_value = to_msg(*s.atla_adversary_value);
+  msg.atla_eps = s.atla_eps;
   return msg;
 }
+
+namespace {
+
+// ATLA's fields: a role names the policy trained, and then both policies are there, the
+// adversary mapping the agent's observations to one value each, with its filter, value network
+// and a budget > 0.
+void atla_from_msg(const PolicyParams& msg, PolicySnapshot& s) {
+  if (msg.atla_role.empty()) {
+    if (!msg.atla_adversary.architecture.empty())
+      throw InputError("atla_adversary: given without an atla_role");
+    return;
+  }
+  if (msg.atla_role != "agent" && msg.atla_role != "adversary")
+    throw InputError("atla_role: expected agent, adversary or empty, got '" + msg.atla_role + "'");
+  if (!(msg.atla_eps > 0) || !std::isfinite(msg.atla_eps))
+    throw InputError("atla_eps: expected a number > 0");
+  const int obs = s.policy.network.input_size();
+  nn::NetworkFile adversary;
+  try {
+    adversary.network = network_from_msg(msg.atla_adversary);
+  } catch (const InputError& e) {
+    throw InputError(std::string("atla_adversary.") + e.what());
+  }
+  if (adversary.network.input_size() != obs || adversary.network.output_size() != obs)
+    throw InputError("atla_adversary: expected a network from the policy's " + std::to_string(obs) +
+                     " inputs to as many outputs");
+  if (msg.atla_adversary_log_std.size() != static_cast<size_t>(obs))
+    throw InputError(
+        "atla_adversary_log_std: " + std::to_string(msg.atla_adversary_log_std.size()) +
+        " values, expected " + std::to_string(obs));
+  for (float v : msg.atla_adversary_log_std)
+    if (!std::isfinite(v)) throw InputError("atla_adversary_log_std: non-finite value");
+  adversary.log_std = msg.atla_adversary_log_std;
+  adversary.observation_filter = filter_from_msg(msg.atla_adversary_filter, obs);
+  try {
+    s.atla_adversary_value = network_from_msg(msg.atla_adversary_value);
+  } catch (const InputError& e) {
+    throw InputError(std::string("atla_adversary_value.") + e.what());
+  }
+  if (s.atla_adversary_value->input_size() != obs || s.atla_adversary_value->output_size() != 1)
+    throw InputError("atla_adversary_value: expected V over the policy's inputs");
+  s.atla_adversary = std::move(adversary);
+  s.atla_role = msg.atla_role;
+  s.atla_eps = msg.atla_eps;
+}
+
+}  // namespace
 
 PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
   PolicySnapshot s;
@@ -148,6 +204,7 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
   if (!msg.observation_filter.mean.empty() || msg.observation_filter.count > 0) {
     s.policy.observation_filter = filter_from_msg(msg.observation_filter, obs);
   }
+  atla_from_msg(msg, s);
   return s;
 }
 
@@ -206,7 +263,7 @@ std::string finite_problem(const char* name, const V& v) {
 std::string train_stats_csv_header() {
   return "iteration,policy_version,env_steps,seconds,steps_per_second,mean_return,episodes,"
          "policy_loss,value_loss,entropy,approx_kl,clip_fraction,update_seconds,sa_regularizer,"
-         "sa_eps,sa_seconds,actors,regrants,updates,update_ratio,replay_size,q_mean\n";
+         "sa_eps,sa_seconds,actors,regrants,updates,update_ratio,replay_size,q_mean,atla_role\n";
 }
 
 std::string train_stats_csv_row(const TrainStats& s, double seconds) {
@@ -226,7 +283,7 @@ std::string train_stats_csv_row(const TrainStats& s, double seconds) {
     number(v) << ',';
   row << s.actors << ',' << s.regrants << ',' << s.updates << ',';
   number(s.update_ratio) << ',' << s.replay_size << ',';
-  number(s.q_mean) << '\n';
+  number(s.q_mean) << ',' << s.atla_role << '\n';
   return row.str();
 }
 

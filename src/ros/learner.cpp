@@ -63,9 +63,12 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     training_attack_ = {{"attack", training_attack},
                         {"eps", training_attack_eps},
                         {"ratio", training_attack_ratio}};
-  if (!family.empty() && family != "ppo" && family != "sa_ppo" &&
-      !algorithms::is_off_policy_family(family))
-    fatal("~algorithm: expected ppo, sa_ppo, ddpg, sa_ddpg, dqn or sa_dqn, got '" + family + "'");
+  if (!family.empty() && family != "ppo" && family != "sa_ppo" && family != "atla_ppo" &&
+      family != "atla_sa_ppo" && !algorithms::is_off_policy_family(family))
+    fatal(
+        "~algorithm: expected ppo, sa_ppo, atla_ppo, atla_sa_ppo, ddpg, sa_ddpg, dqn or sa_dqn, "
+        "got '" +
+        family + "'");
   if (total_steps < 0) fatal("~total_steps: expected an integer >= 0 (0: the config's)");
   learner_epoch_ = draw_process_epoch();
   if (iterations_ < 1) fatal("~iterations: expected an integer >= 1");
@@ -116,19 +119,36 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 
 void LearnerNode::start_on_policy(const std::string& family, const std::string& config_path,
                                   int seed, int steps_override, bool resume) {
+  const bool atla = family == "atla_ppo" || family == "atla_sa_ppo";
   try {
-    if (!config_path.empty())
+    if (atla) {
+      // One file holds both policies' settings (config/atla_*/ENV.yaml).
+      atla_ = std::make_unique<AtlaState>();
+      if (!config_path.empty())
+        atla_->config = algorithms::AtlaConfig::from_config(ConfigNode::load_file(config_path));
+      config_ = atla_->config.agent;
+    } else if (!config_path.empty()) {
       config_ = algorithms::PpoConfig::from_config(ConfigNode::load_file(config_path));
+    }
+    const std::string base = atla ? family.substr(5) : family;  // ppo or sa_ppo
     if (!family.empty() &&
-        (family == "sa_ppo") != (config_.regularizer != algorithms::Regularizer::kNone)) {
-      throw InputError(
-          (config_path.empty() ? std::string("(built-in defaults)") : config_path) +
-          ": regularizer: algorithm " + family +
-          (family == "sa_ppo" ? " needs sgld or convex" : " trains without one; use sa_ppo"));
+        (base == "sa_ppo") != (config_.regularizer != algorithms::Regularizer::kNone)) {
+      throw InputError((config_path.empty() ? std::string("(built-in defaults)") : config_path) +
+                       (atla ? ": agent.regularizer" : ": regularizer") + ": algorithm " + family +
+                       (base == "sa_ppo" ? " needs sgld or convex"
+                                         : " trains without one; use " +
+                                               (atla ? std::string("atla_sa_ppo") : "sa_ppo")));
     }
     if (steps_override < 0)
       throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
     if (steps_override > 0) config_.steps_per_iteration = steps_override;
+    if (atla) {
+      atla_->config.agent = config_;
+      atla_->config.adversary.steps_per_iteration = config_.steps_per_iteration;
+      if (!victim_.victim.empty() || !training_attack_.is_null())
+        throw InputError("~algorithm " + family +
+                         ": ATLA trains its own adversary (no ~victim, no ~training_attack)");
+    }
     // With ~victim, the task is the victim's adversary MDP: this run trains the adversary.
     if (!victim_.victim.empty() &&
         (family == "sa_ppo" || algorithms::is_off_policy_family(family) ||
@@ -158,6 +178,24 @@ void LearnerNode::start_on_policy(const std::string& family, const std::string& 
   iteration_steps_ = algorithms::OnPolicyIteration(config_.steps_per_iteration);
   filter_ = nn::ObservationFilter(observation_size_, config_.observation_clip);
   reward_scaler_ = algorithms::RewardScaler(config_.gamma);
+  if (atla_) {
+    const algorithms::AtlaConfig& c = atla_->config;
+    atla_->schedule =
+        algorithms::AtlaSchedule(iterations_, c.agent_iterations, c.adversary_iterations);
+    // The adversary maps a state to one perturbation entry per dimension.
+    atla_->learner = std::make_unique<algorithms::PpoLearner>(
+        observation_size_, observation_size_, c.adversary,
+        static_cast<uint64_t>(seed) ^ 0x6164766572736172ULL);
+    atla_->filter = nn::ObservationFilter(observation_size_, c.adversary.observation_clip);
+    atla_->reward_scaler = algorithms::RewardScaler(c.adversary.gamma);
+    ROS_INFO(
+        "learner: ATLA (%s): ~iterations = %d rounds of %d agent and %d adversary iterations (%ld "
+        "in all), adversary eps %g, adversary policy lr %g, value lr %g, entropy %g, clip %g",
+        family.c_str(), iterations_, c.agent_iterations, c.adversary_iterations,
+        atla_->schedule.phases(), c.eps, c.adversary.policy_lr, c.adversary.value_lr,
+        c.adversary.entropy_coeff, c.adversary.clip);
+    iterations_ = static_cast<int>(atla_->schedule.phases());
+  }
   if (resume) {
     try {
       load(checkpoint_dir_);
@@ -171,14 +209,20 @@ void LearnerNode::start_on_policy(const std::string& family, const std::string& 
 }
 
 std::string LearnerNode::algorithm_name() const {
+  const std::string prefix = atla_ ? "atla_" : "";
   switch (config_.regularizer) {
     case algorithms::Regularizer::kSgld:
-      return "sa_ppo_sgld";
+      return prefix + "sa_ppo_sgld";
     case algorithms::Regularizer::kConvex:
-      return "sa_ppo_convex";
+      return prefix + "sa_ppo_convex";
     default:
-      return "ppo";
+      return prefix + "ppo";
   }
+}
+
+bool LearnerNode::adversary_phase() const {
+  return atla_ && iteration_ < static_cast<uint64_t>(iterations_) &&
+         atla_->schedule.role(static_cast<long>(iteration_)) == algorithms::AtlaRole::kAdversary;
 }
 
 PolicySnapshot LearnerNode::snapshot() const {
@@ -189,6 +233,16 @@ PolicySnapshot LearnerNode::snapshot() const {
   s.policy.log_std = learner_->policy().log_std;
   s.policy.observation_filter = filter_;
   s.value = learner_->value_function();
+  if (atla_) {
+    s.atla_role = algorithms::atla_role_name(adversary_phase() ? algorithms::AtlaRole::kAdversary
+                                                               : algorithms::AtlaRole::kAgent);
+    s.atla_adversary = nn::NetworkFile{};
+    s.atla_adversary->network = atla_->learner->policy().mean;
+    s.atla_adversary->log_std = atla_->learner->policy().log_std;
+    s.atla_adversary->observation_filter = atla_->filter;
+    s.atla_adversary_value = atla_->learner->value_function();
+    s.atla_eps = atla_->config.eps;
+  }
   return s;
 }
 
@@ -358,8 +412,10 @@ void LearnerNode::take_rollout(const Rollout& msg) {
     rejections_.reject("rollout", e.what());
     return;
   }
+  // ATLA's adversary acts with one perturbation entry per observation entry.
+  const int actions = adversary_phase() ? observation_size_ : action_size_;
   if (static_cast<int>(msg.observation_size) != observation_size_ ||
-      static_cast<int>(msg.action_size) != action_size_) {
+      static_cast<int>(msg.action_size) != actions) {
     rejections_.reject("rollout",
                        "observation/action sizes " + std::to_string(msg.observation_size) + "/" +
                            std::to_string(msg.action_size) + " do not match " + env_name_);
@@ -408,6 +464,22 @@ void LearnerNode::take_rollout(const Rollout& msg) {
 void LearnerNode::run_iteration() {
   // Raw observations update the filter in stream order, then chunk order (deterministic). Each
   // segment is consecutive steps of one actor process: GAE and the reward filter per stream.
+  // ATLA: this iteration trains the agent or the adversary, each with its own filter, reward
+  // filter and stream history.
+  const bool adversary = adversary_phase();
+  algorithms::PpoLearner& learner = adversary ? *atla_->learner : *learner_;
+  nn::ObservationFilter& filter = adversary ? atla_->filter : filter_;
+  algorithms::RewardScaler& reward_scaler = adversary ? atla_->reward_scaler : reward_scaler_;
+  std::map<algorithms::StreamId, uint64_t>& last_sequence =
+      adversary ? atla_->last_sequence : last_sequence_;
+  const algorithms::PpoConfig& config = adversary ? atla_->config.adversary : config_;
+  double progress = static_cast<double>(iteration_) / iterations_,
+         progress_step = 1.0 / iterations_;
+  if (atla_) {
+    const long phase = static_cast<long>(iteration_);
+    progress = atla_->schedule.progress(phase);
+    progress_step = 1.0 / static_cast<double>(atla_->schedule.total(atla_->schedule.role(phase)));
+  }
   std::vector<algorithms::PpoBatch> batches;
   double returns = 0;
   unsigned episodes = 0;
@@ -423,17 +495,16 @@ void LearnerNode::run_iteration() {
     }
     streams.insert(segment.stream);
     // A segment that does not continue the stream's last one: its trajectories restart.
-    const auto last = last_sequence_.find(segment.stream);
-    if (last != last_sequence_.end() && segment.first_sequence != last->second + 1)
-      reward_scaler_.forget(segment.stream.group());
-    last_sequence_[segment.stream] = segment.first_sequence + segment.chunks.size() - 1;
-    batches.push_back(algorithms::learner_batch(segment.chunks, segment.stream.group(), filter_,
-                                                reward_scaler_, config_));
+    const auto last = last_sequence.find(segment.stream);
+    if (last != last_sequence.end() && segment.first_sequence != last->second + 1)
+      reward_scaler.forget(segment.stream.group());
+    last_sequence[segment.stream] = segment.first_sequence + segment.chunks.size() - 1;
+    batches.push_back(algorithms::learner_batch(segment.chunks, segment.stream.group(), filter,
+                                                reward_scaler, config));
   }
   const algorithms::PpoBatch batch = algorithms::concatenate(batches);
   const auto update_start = std::chrono::steady_clock::now();
-  const algorithms::PpoStats stats =
-      learner_->update(batch, static_cast<double>(iteration_) / iterations_, 1.0 / iterations_);
+  const algorithms::PpoStats stats = learner.update(batch, progress, progress_step);
   const auto now = std::chrono::steady_clock::now();
   env_steps_ += static_cast<uint64_t>(steps);
   ++iteration_;
@@ -459,6 +530,7 @@ void LearnerNode::run_iteration() {
   s.actors = static_cast<uint32_t>(streams.size());
   s.regrants = static_cast<uint32_t>(regrants_this_iteration_);
   s.checkpoint_seconds = checkpoint_seconds_;
+  if (atla_) s.atla_role = adversary ? "adversary" : "agent";
   {
     std::lock_guard<std::mutex> lock(checkpoint_mutex_);
     s.checkpoint_write_seconds = checkpoint_write_seconds_;
@@ -467,15 +539,21 @@ void LearnerNode::run_iteration() {
   record_train_stats(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
   const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
-  const std::string sa = config_.regularizer == algorithms::Regularizer::kNone
+  const std::string sa = config.regularizer == algorithms::Regularizer::kNone
                              ? std::string()
                              : ", SA regularizer " + std::to_string(stats.regularizer) +
                                    " at eps " + std::to_string(stats.robust_eps);
+  const std::string role = atla_ ? std::string(adversary ? " (ATLA adversary: the return is the "
+                                                           "negated task return)"
+                                                         : " (ATLA agent, perturbed by samples "
+                                                           "of its adversary)")
+                                 : std::string();
   ROS_INFO(
-      "learner: iteration %lu/%d, %lu env steps, %.0f steps/s, mean return %.1f (%u episodes)%s, "
-      "ETA %.0f s",
-      static_cast<unsigned long>(iteration_), iterations_, static_cast<unsigned long>(env_steps_),
-      s.steps_per_second, s.mean_return, episodes, sa.c_str(), eta);
+      "learner: iteration %lu/%d%s, %lu env steps, %.0f steps/s, mean return %.1f (%u "
+      "episodes)%s, ETA %.0f s",
+      static_cast<unsigned long>(iteration_), iterations_, role.c_str(),
+      static_cast<unsigned long>(env_steps_), s.steps_per_second, s.mean_return, episodes,
+      sa.c_str(), eta);
   if (!checkpoint_dir_.empty() &&
       (iteration_ % checkpoint_every_ == 0 || iteration_ == static_cast<uint64_t>(iterations_))) {
     // On the training thread only the copy; the files are written in the background (the last
@@ -545,6 +623,31 @@ LearnerNode::CheckpointData LearnerNode::capture() const {
                       {"deterministic", victim_.deterministic_victim}};
   }
   d.train_stats_csv = train_stats_csv_;
+  if (atla_) {
+    CheckpointData::Atla a;
+    a.policy.network = atla_->learner->policy().mean;
+    a.policy.log_std = atla_->learner->policy().log_std;
+    a.policy.observation_filter = atla_->filter;
+    a.value.network = atla_->learner->value_function();
+    const auto adversary_optimizers = std::as_const(*atla_->learner).optimizers();
+    for (int k = 0; k < 3; ++k)
+      a.adam[k] = {adversary_optimizers[k]->steps(), adversary_optimizers[k]->first_moment(),
+                   adversary_optimizers[k]->second_moment()};
+    a.reward_scaler = atla_->reward_scaler.state();
+    a.iterations = static_cast<uint64_t>(atla_->schedule.done_before(
+        algorithms::AtlaRole::kAdversary, static_cast<long>(iteration_)));
+    const algorithms::AtlaConfig& c = atla_->config;
+    a.settings = {
+        {"eps", c.eps},
+        {"rounds", atla_->schedule.total(algorithms::AtlaRole::kAgent) / c.agent_iterations},
+        {"agent_iterations", c.agent_iterations},
+        {"adversary_iterations", c.adversary_iterations},
+        {"agent_iterations_done",
+         atla_->schedule.done_before(algorithms::AtlaRole::kAgent, static_cast<long>(iteration_))},
+        {"adversary_iterations_done", a.iterations},
+        {"adversary", "adversary"}};
+    d.atla = std::move(a);
+  }
   return d;
 }
 
@@ -582,27 +685,33 @@ void LearnerNode::restore_train_stats(const std::string& dir, uint64_t up_to) {
   }
 }
 
-void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData& d) {
-  auto adam = [](const CheckpointData::AdamState& a) {
+namespace {
+
+// (AdamState: CheckpointData's, private to the node.)
+template <typename AdamState>
+nlohmann::json optimizer_json(const AdamState (&adam)[3]) {
+  auto one = [](const AdamState& a) {
     return nlohmann::json{{"steps", a.steps}, {"m", a.m}, {"v", a.v}};
   };
-  const nlohmann::json optimizer = {
-      {"policy", adam(d.adam[0])}, {"log_std", adam(d.adam[1])}, {"value", adam(d.adam[2])}};
+  return {{"policy", one(adam[0])}, {"log_std", one(adam[1])}, {"value", one(adam[2])}};
+}
+
+nlohmann::json reward_scaler_json(const algorithms::RewardScaler::State& r) {
   nlohmann::json returns = nlohmann::json::array();
-  for (const auto& [key, g] : d.reward_scaler.returns)
-    returns.push_back({key.first, key.second, g});
-  const nlohmann::json state = {{"version", d.version},
-                                {"iteration", d.iteration},
-                                {"env_steps", d.env_steps},
-                                {"env", d.env},
-                                {"algorithm", d.algorithm},
-                                {"training_attack", d.training_attack},
-                                {"adversary_of", d.adversary_of},
-                                {"reward_scaler",
-                                 {{"count", d.reward_scaler.count},
-                                  {"mean", d.reward_scaler.mean},
-                                  {"m2", d.reward_scaler.m2},
-                                  {"returns", returns}}}};
+  for (const auto& [key, g] : r.returns) returns.push_back({key.first, key.second, g});
+  return {{"count", r.count}, {"mean", r.mean}, {"m2", r.m2}, {"returns", returns}};
+}
+
+}  // namespace
+
+void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData& d) {
+  const nlohmann::json optimizer = optimizer_json(d.adam);
+  nlohmann::json state = {
+      {"version", d.version},           {"iteration", d.iteration},
+      {"env_steps", d.env_steps},       {"env", d.env},
+      {"algorithm", d.algorithm},       {"training_attack", d.training_attack},
+      {"adversary_of", d.adversary_of}, {"reward_scaler", reward_scaler_json(d.reward_scaler)}};
+  if (d.atla) state["atla"] = d.atla->settings;
   // One unit: a reader (resume, the evaluator) never mixes files of two iterations.
   replace_directory_atomically(dir, [&](const std::string& staging) {
     nn::save_network_file(staging + "/policy.json", d.policy);
@@ -611,6 +720,25 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
     write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
     if (!d.train_stats_csv.empty())
       write_file_atomically(staging + "/train_stats.csv", d.train_stats_csv);
+    if (d.atla) {
+      // ATLA's adversary: a checkpoint of its own (attack optimal serves it from this
+      // directory; the agent's resume reads it back).
+      const std::string a = staging + "/adversary";
+      std::filesystem::create_directories(a);
+      nn::save_network_file(a + "/policy.json", d.atla->policy);
+      nn::save_network_file(a + "/value.json", d.atla->value);
+      write_file_atomically(a + "/optimizer.json", optimizer_json(d.atla->adam).dump() + "\n");
+      const nlohmann::json adversary_state = {
+          {"version", d.version},
+          {"iteration", d.atla->iterations},
+          {"env_steps", d.env_steps},
+          {"env", d.env},
+          {"algorithm", "ppo"},
+          {"training_attack", nullptr},
+          {"adversary_of", {{"atla", d.algorithm}, {"eps", d.atla->settings["eps"]}}},
+          {"reward_scaler", reward_scaler_json(d.atla->reward_scaler)}};
+      write_file_atomically(a + "/state.json", adversary_state.dump(1) + "\n");
+    }
   });
 }
 
@@ -681,8 +809,20 @@ LearnerNode::~LearnerNode() {
   if (checkpoint_thread_.joinable()) checkpoint_thread_.join();
 }
 
-void LearnerNode::load(const std::string& dir) {
-  // Everything is read and checked before anything is changed: a bad checkpoint loses nothing.
+namespace {
+
+// A PPO policy's checkpoint (policy, value, optimizer, reward filter) read into copies of the
+// learner's current state; checked whole before anything of the learner changes.
+struct PpoRoleFromDisk {
+  algorithms::PpoLearner learner;
+  algorithms::RewardScaler scaler;
+  std::optional<nn::ObservationFilter> filter;
+  uint64_t version = 0, iteration = 0, env_steps = 0;
+};
+
+PpoRoleFromDisk read_ppo_role(const std::string& dir, const algorithms::PpoLearner& current,
+                              const algorithms::RewardScaler& current_scaler, int observations,
+                              int actions, const std::string& env) {
   const algorithms::Checkpoint checkpoint = algorithms::read_checkpoint(dir);
   const nlohmann::json& state = checkpoint.state;
   const nn::NetworkFile& policy = checkpoint.policy.policy;
@@ -692,27 +832,28 @@ void LearnerNode::load(const std::string& dir) {
   if (!state.contains("iteration") || !state["iteration"].is_number_unsigned() ||
       !state.contains("env_steps") || !state["env_steps"].is_number_unsigned())
     throw InputError(dir + "/state.json: expected version, iteration and env_steps");
-  if (!checkpoint.env.empty() && checkpoint.env != env_name_)
-    throw InputError(dir + ": a checkpoint of " + checkpoint.env + ", not " + env_name_);
+  if (!checkpoint.env.empty() && checkpoint.env != env)
+    throw InputError(dir + ": a checkpoint of " + checkpoint.env + ", not " + env);
   if (!checkpoint.policy.value) throw InputError(dir + "/value.json: missing");
-  if (policy.network.input_size() != observation_size_ ||
-      policy.network.output_size() != action_size_ ||
-      static_cast<int>(policy.log_std.size()) != action_size_ ||
-      checkpoint.policy.value->input_size() != observation_size_)
-    throw InputError(dir + ": its networks do not fit " + env_name_);
+  if (policy.network.input_size() != observations || policy.network.output_size() != actions ||
+      static_cast<int>(policy.log_std.size()) != actions ||
+      checkpoint.policy.value->input_size() != observations)
+    throw InputError(dir + ": its networks do not fit " + env);
   if (!optimizer.is_object() || !optimizer.contains("policy") || !optimizer.contains("log_std") ||
       !optimizer.contains("value"))
     throw InputError(where + ": expected policy, log_std and value");
   // The optimizers' sizes follow the networks: check against a learner holding the new ones.
-  algorithms::PpoLearner candidate = *learner_;
-  candidate.restore({policy.network, policy.log_std}, *checkpoint.policy.value);
-  const auto candidate_optimizers = candidate.optimizers();
-  const AdamState adam_policy =
-      adam_from_json(optimizer["policy"], *candidate_optimizers[0], where);
-  const AdamState adam_log_std =
-      adam_from_json(optimizer["log_std"], *candidate_optimizers[1], where);
-  const AdamState adam_value = adam_from_json(optimizer["value"], *candidate_optimizers[2], where);
-  algorithms::RewardScaler scaler = reward_scaler_;
+  PpoRoleFromDisk out{current,
+                      current_scaler,
+                      policy.observation_filter,
+                      checkpoint.policy.version,
+                      state["iteration"].get<uint64_t>(),
+                      state["env_steps"].get<uint64_t>()};
+  out.learner.restore({policy.network, policy.log_std}, *checkpoint.policy.value);
+  const auto optimizers = out.learner.optimizers();
+  const AdamState adam_policy = adam_from_json(optimizer["policy"], *optimizers[0], where);
+  const AdamState adam_log_std = adam_from_json(optimizer["log_std"], *optimizers[1], where);
+  const AdamState adam_value = adam_from_json(optimizer["value"], *optimizers[2], where);
   if (state.contains("reward_scaler")) {
     try {
       const nlohmann::json& j = state["reward_scaler"];
@@ -723,21 +864,44 @@ void LearnerNode::load(const std::string& dir) {
       for (const auto& r : j.at("returns"))
         rs.returns.push_back(
             {{r.at(0).get<uint64_t>(), r.at(1).get<int>()}, r.at(2).get<double>()});
-      scaler.restore(rs);
+      out.scaler.restore(rs);
     } catch (const std::exception& e) {
       throw InputError(dir + "/state.json: reward_scaler: " + e.what());
     }
   }
-  candidate_optimizers[0]->restore(adam_policy.m, adam_policy.v, adam_policy.steps);
-  candidate_optimizers[1]->restore(adam_log_std.m, adam_log_std.v, adam_log_std.steps);
-  candidate_optimizers[2]->restore(adam_value.m, adam_value.v, adam_value.steps);
-  *learner_ = std::move(candidate);
-  reward_scaler_ = std::move(scaler);
-  if (policy.observation_filter) filter_ = *policy.observation_filter;
+  optimizers[0]->restore(adam_policy.m, adam_policy.v, adam_policy.steps);
+  optimizers[1]->restore(adam_log_std.m, adam_log_std.v, adam_log_std.steps);
+  optimizers[2]->restore(adam_value.m, adam_value.v, adam_value.steps);
+  if (out.filter) out.filter->set_frozen(false);
+  return out;
+}
+
+}  // namespace
+
+void LearnerNode::load(const std::string& dir) {
+  // Everything is read and checked before anything is changed: a bad checkpoint loses nothing.
+  PpoRoleFromDisk agent =
+      read_ppo_role(dir, *learner_, reward_scaler_, observation_size_, action_size_, env_name_);
+  std::optional<PpoRoleFromDisk> adversary;
+  if (atla_) {
+    if (!std::filesystem::is_directory(dir + "/adversary"))
+      throw InputError(dir + ": not an ATLA checkpoint (no adversary/ beside the agent)");
+    adversary = read_ppo_role(dir + "/adversary", *atla_->learner, atla_->reward_scaler,
+                              observation_size_, observation_size_, env_name_);
+  }
+  *learner_ = std::move(agent.learner);
+  reward_scaler_ = std::move(agent.scaler);
+  if (agent.filter) filter_ = *agent.filter;
   filter_.set_frozen(false);
-  version_ = checkpoint.policy.version;
-  iteration_ = state["iteration"].get<uint64_t>();
-  env_steps_ = state["env_steps"].get<uint64_t>();
+  version_ = agent.version;
+  iteration_ = agent.iteration;
+  env_steps_ = agent.env_steps;
+  if (adversary) {
+    *atla_->learner = std::move(adversary->learner);
+    atla_->reward_scaler = std::move(adversary->scaler);
+    if (adversary->filter) atla_->filter = *adversary->filter;
+    atla_->filter.set_frozen(false);
+  }
 }
 
 std::string LearnerNode::checkpoint_path(const std::string& requested) const {

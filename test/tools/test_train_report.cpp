@@ -16,7 +16,7 @@ namespace {
 const char* kHeader =
     "iteration,policy_version,env_steps,seconds,steps_per_second,mean_return,episodes,"
     "policy_loss,value_loss,entropy,approx_kl,clip_fraction,update_seconds,sa_regularizer,"
-    "sa_eps,sa_seconds,actors,regrants,updates,update_ratio,replay_size,q_mean\n";
+    "sa_eps,sa_seconds,actors,regrants,updates,update_ratio,replay_size,q_mean,atla_role\n";
 
 std::string row(int iteration, double mean_return, double sa_eps) {
   std::ostringstream r;

@@ -49,6 +49,13 @@ class AdversaryMdp : public envs::Env {
   // reward = -(the task's reward); observation: the next state, normalized by the victim's filter.
   envs::StepResult step(const Eigen::VectorXd& action) override;
 
+  // Another victim from now on (ATLA: the agent after its latest iteration), checked as the
+  // constructor checks it; an episode under way continues, its state normalized anew.
+  void set_victim(std::shared_ptr<const PolicySnapshot> victim);
+  // The current observation (the state in the victim's normalization; after set_victim, the new
+  // one's).
+  const Eigen::VectorXd& observation() const { return state_; }
+
   // The observation the victim saw at the last step (s + eps * hardtanh(a)).
   const Eigen::VectorXd& last_victim_observation() const { return seen_; }
 
@@ -60,6 +67,7 @@ class AdversaryMdp : public envs::Env {
   bool deterministic_;
   std::string name_;
   std::vector<std::string> terms_{"negated_task_reward"};
+  Eigen::VectorXd raw_;           // the task's current observation
   Eigen::VectorXd state_, seen_;  // normalized by the victim's filter
   Rng rng_{0};
 };

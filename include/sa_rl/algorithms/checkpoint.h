@@ -28,6 +28,14 @@ struct PolicySnapshot {
   // a PGD-perturbed observation (adv_steps steps at radius adv_eps, cross-entropy loss).
   double adv_ratio = 0.0, adv_eps = 0.0;
   int adv_steps = 10;
+  // ATLA (algorithm atla_ppo, atla_sa_ppo): `policy` is the agent; atla_adversary its learned
+  // adversary (a Gaussian over the agent's normalized observations, with its own filter) and
+  // atla_adversary_value its value network; atla_role says which of the two this version trains
+  // ("agent" or "adversary"; "" outside ATLA), atla_eps the adversary's budget.
+  std::string atla_role;
+  std::optional<nn::NetworkFile> atla_adversary;
+  std::optional<nn::Network> atla_adversary_value;
+  double atla_eps = 0.0;
 };
 
 // Deterministic policies (DDPG, and DQN's greedy policy): no Gaussian head.

@@ -221,6 +221,10 @@ class RolloutCollector {
                           Rng& rng, const Perturbation* perturb = nullptr);
   // After the filter's statistics were replaced: re-normalizes the current observations.
   void renormalize();
+  // The env copies' current observations, re-expressed by the envs themselves (an adversary MDP
+  // whose victim changed): taken as the current raw observations, then normalized. Before the
+  // first collection (the copies are reset then) it does nothing.
+  void replace_observations(const nn::Matrix& raw);
   // Act with the policy's mean instead of sampling (evaluation).
   void set_deterministic(bool deterministic) { deterministic_ = deterministic; }
   // With a perturbation, perturb only this fraction of the steps (all copies of a step

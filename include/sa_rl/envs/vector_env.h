@@ -43,6 +43,7 @@ class VectorEnv {
   int action_size() const { return envs_.front()->action_size(); }
   int num_actions() const { return envs_.front()->num_actions(); }
   const Env& env(int i) const { return *envs_[i]; }
+  Env& env(int i) { return *envs_[i]; }
 
   Eigen::MatrixXd reset();
   // actions: size() x action_size(). Throws std::invalid_argument on a wrong shape or NaN.

@@ -67,6 +67,9 @@ class ActorNode {
   nn::Matrix perturb(const nn::Matrix& observations);
   void publish_chunk(const algorithms::StepChunk& chunk, const PolicySnapshot& policy);
   void publish_status();
+  // ATLA's adversary iterations: the task's adversary MDP over the agent of `policy` (made at the
+  // first one; later ones hand it the newer agent, its episodes going on).
+  void prepare_atla_adversary(const PolicySnapshot& policy);
   void fail(const std::string& why);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
@@ -85,6 +88,14 @@ class ActorNode {
   nn::ObservationFilter filter_;
   std::unique_ptr<algorithms::RolloutCollector> collector_;
   std::unique_ptr<algorithms::DeterministicCollector> deterministic_collector_;
+  bool trains_adversary_of_victim_ = false;  // ~victim set
+  // ATLA (policies with an atla_role): the adversary's env copies, filter and collector, the
+  // agent version its MDP holds, and the stream of the adversary's draws in agent iterations.
+  std::unique_ptr<envs::VectorEnv> atla_env_;
+  nn::ObservationFilter atla_filter_;
+  std::unique_ptr<algorithms::RolloutCollector> atla_collector_;
+  std::optional<std::pair<uint64_t, uint64_t>> atla_victim_;  // (learner epoch, version)
+  Rng atla_rng_{0};
   ros::Subscriber credits_sub_;
   std::optional<std::pair<uint64_t, long>> credit_;  // off-policy: (learner epoch, allowed steps)
   ros::Subscriber policy_sub_;

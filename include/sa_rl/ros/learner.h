@@ -57,6 +57,7 @@
 #include "sa_rl/StepCredits.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/algorithms/adversary_mdp.h"
+#include "sa_rl/algorithms/atla.h"
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
@@ -103,6 +104,16 @@ class LearnerNode {
     nlohmann::json training_attack;  // null, or how the actors were attacked (baselines)
     nlohmann::json adversary_of;     // null, or the victim this run trains the adversary of
     std::string train_stats_csv;
+    // ATLA: the adversary's networks, optimizer and reward filter (written to adversary/), and
+    // the run's settings (state.json "atla").
+    struct Atla {
+      nn::NetworkFile policy, value;
+      AdamState adam[3];
+      algorithms::RewardScaler::State reward_scaler;
+      uint64_t iterations = 0;  // adversary iterations done
+      nlohmann::json settings;
+    };
+    std::optional<Atla> atla;
   };
   CheckpointData capture() const;
   static void write_checkpoint(const std::string& dir, const CheckpointData& data);
@@ -164,6 +175,23 @@ class LearnerNode {
   // Episodes finished since the last report.
   double report_returns_ = 0;
   unsigned report_episodes_ = 0;
+
+  // ATLA (~algorithm atla_ppo, atla_sa_ppo): the adversary's PPO beside the agent's (learner_,
+  // filter_ and reward_scaler_ are the agent's) and the alternation; iteration_ counts both
+  // policies' iterations ("phases"), ~iterations the rounds.
+  struct AtlaState {
+    algorithms::AtlaConfig config;
+    algorithms::AtlaSchedule schedule;
+    std::unique_ptr<algorithms::PpoLearner> learner;
+    nn::ObservationFilter filter;
+    algorithms::RewardScaler reward_scaler;
+    std::map<algorithms::StreamId, uint64_t> last_sequence;
+  };
+  std::unique_ptr<AtlaState> atla_;
+  // This version trains ATLA's adversary.
+  bool adversary_phase() const;
+  void start_atla(const std::string& family, const std::string& config_path, int seed,
+                  int steps_override);
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, checkpoint_dir_;

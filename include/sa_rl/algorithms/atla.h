@@ -1,0 +1,65 @@
+#pragma once
+
+// ATLA (alternating training with a learned adversary; atla_reference.md section 3): the agent
+// and its learned "optimal" adversary, both trained by PPO, in rounds of agent_iterations agent
+// iterations then adversary_iterations adversary iterations, each on a fresh rollout of its own.
+// In agent iterations every observation the agent sees is perturbed by a *sample* of the current
+// adversary (s + eps * hardtanh(u)), and the agent learns on what it saw; in adversary iterations
+// the actors step the current agent's adversary MDP (AdversaryMdp) with the adversary. With a
+// regularizer in the agent's config it is ATLA with SA-PPO's regularizer (atla_sa_ppo).
+
+#include <string>
+
+#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/common/config.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/nn/observation_filter.h"
+
+namespace sa_rl::algorithms {
+
+struct AtlaConfig {
+  PpoConfig agent;      // the agent's PPO (and SA regularizer, for atla_sa_ppo)
+  PpoConfig adversary;  // the adversary's: its own rates, entropy, clip; the agent's rollout size
+  double eps = 0.075;   // the adversary's budget, l-inf in the agent's normalized observations
+  int agent_iterations = 1, adversary_iterations = 1;  // per round, the agent's first
+  // (In adversary iterations the agent samples its actions, as it does while it trains.)
+
+  // Keys: eps, agent_iterations, adversary_iterations, and the maps agent and
+  // adversary (PpoConfig keys; the adversary's steps_per_iteration is the agent's, and it trains
+  // without a regularizer). Throws InputError naming the key.
+  static AtlaConfig from_config(const ConfigNode& node);
+};
+
+enum class AtlaRole { kAgent, kAdversary };
+const char* atla_role_name(AtlaRole role);  // "agent", "adversary"
+
+// Which policy each PPO iteration ("phase") of an ATLA run trains, and each policy's progress
+// through its own iterations (its learning-rate annealing and SA-PPO's eps ramp).
+class AtlaSchedule {
+ public:
+  AtlaSchedule() = default;
+  AtlaSchedule(long rounds, int agent_iterations, int adversary_iterations);
+
+  long phases() const { return rounds_ * (agent_ + adversary_); }
+  AtlaRole role(long phase) const;
+  // Iterations of `role` in the phases before `phase`.
+  long done_before(AtlaRole role, long phase) const;
+  long total(AtlaRole role) const {
+    return rounds_ * (role == AtlaRole::kAgent ? agent_ : adversary_);
+  }
+  // done_before / total: what PpoLearner::update takes as progress in `phase`.
+  double progress(long phase) const;
+
+ private:
+  long rounds_ = 0;
+  int agent_ = 1, adversary_ = 1;
+};
+
+// The agent's observations as its adversary shows them while the agent trains: s + eps *
+// hardtanh(u), u drawn from the adversary's Gaussian at its own filter's normalization of s
+// (frozen), clipped to +-clip (the agent's observation range). The draws come from `rng`.
+Perturbation sampled_adversary_perturbation(const GaussianPolicy& adversary,
+                                            const nn::ObservationFilter* adversary_filter,
+                                            double eps, float clip, Rng& rng);
+
+}  // namespace sa_rl::algorithms
