@@ -792,6 +792,109 @@ TEST(Faults, BadVictimsAreRefusedNamingTheParameter) {
   }
 }
 
+// ATLA's settings are checked at start: a config that is not ATLA's, a regularizer that does not
+// fit the algorithm, an adversary with a regularizer, a victim or a training attack besides.
+TEST(Faults, BadAtlaSettingsAreRefusedNamingTheParameter) {
+  const std::string dir = ::testing::TempDir();
+  const std::string atla = source("config/atla_ppo/InvertedPendulum-v2.yaml");
+  const std::string bad_adversary = dir + "/atla_bad_adversary.yaml";
+  std::ofstream(bad_adversary) << "agent: {}\nadversary: {regularizer: sgld}\n";
+  const struct {
+    std::map<std::string, std::string> params;
+    std::string message;
+  } cases[] = {
+      {{{"algorithm", "atla_ppo"}, {"config", source("config/ppo/InvertedPendulum-v2.yaml")}},
+       "steps_per_iteration: unknown key"},
+      {{{"algorithm", "atla_sa_ppo"}, {"config", atla}},
+       "agent.regularizer: algorithm atla_sa_ppo needs sgld or convex"},
+      {{{"algorithm", "atla_ppo"},
+        {"config", source("config/atla_sa_ppo_sgld/InvertedPendulum-v2.yaml")}},
+       "agent.regularizer: algorithm atla_ppo trains without one; use atla_sa_ppo"},
+      {{{"algorithm", "atla_ppo"}, {"config", bad_adversary}}, "adversary.regularizer"},
+      {{{"algorithm", "atla_ppo"},
+        {"config", atla},
+        {"victim", source("test/fixtures/ppo_pendulum")},
+        {"victim_eps", "0.1"}},
+       "ATLA trains its own adversary"},
+      {{{"algorithm", "atla_ppo"}, {"config", atla}, {"training_attack", "critic"}},
+       "ATLA trains its own adversary"},
+      {{{"algorithm", "atla"}}, "~algorithm: expected ppo, sa_ppo, atla_ppo, atla_sa_ppo"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    std::map<std::string, std::string> params = c.params;
+    params["env"] = "InvertedPendulum-v2";
+    const std::string name = "learner" + std::to_string(k++);
+    ChildProcess p(node(LEARNER_NODE, "/bad_atla", name, params), "bad_atla_" + name);
+    EXPECT_EQ(p.wait(30), 2) << name;
+    std::ifstream in(p.log());
+    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(log.find(c.message), std::string::npos) << name << " -> " << log;
+  }
+}
+
+// ATLA killed mid-run (SIGKILL) and resumed: both policies come back (the adversary from
+// adversary/), the alternation goes on where it was, steps stay exact, and the final checkpoint
+// counts every round of both.
+TEST(Faults, AKilledAtlaLearnerResumesBothPolicies) {
+  const std::string ns = "/atla_resume";
+  const fs::path dir = fs::temp_directory_path() / ("sa_rl_atla_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Monitor m(ns);
+  auto params = learner_params(5, kSteps);  // 5 rounds: 10 iterations
+  params["algorithm"] = "atla_ppo";
+  params["config"] = source("config/atla_ppo/Hopper-v3.yaml");
+  params["checkpoint_dir"] = dir.string();
+  auto learner =
+      std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "atla_learner");
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", actor_params(0)), "atla_actor0");
+  ASSERT_TRUE(m.wait(90, [&] { return m.last_iteration() >= 3; }));
+  learner->kill();
+  learner->wait(5);
+  uint64_t reached = 0;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    reached = m.last_iteration();
+  }
+  const nlohmann::json before = nlohmann::json::parse(read_file((dir / "state.json").string()));
+  params["resume"] = "true";
+  const auto restarted_at = Clock::now();
+  learner =
+      std::make_unique<ChildProcess>(node(LEARNER_NODE, ns, "learner", params), "atla_learner2");
+  ASSERT_TRUE(m.wait(120, [&] { return m.last_iteration() >= 10; })) << "did not finish";
+  for (int i = 0;
+       i < 100 && nlohmann::json::parse(read_file((dir / "state.json").string()))["iteration"] < 10;
+       ++i)
+    ros::WallDuration(0.1).sleep();
+  std::lock_guard<std::mutex> lock(m.mutex);
+  uint64_t first_after = 0;
+  for (const auto& s : m.stats) {
+    // Odd iterations (1, 3, ...) train the agent, even ones its adversary.
+    EXPECT_EQ(s.msg.atla_role, s.msg.iteration % 2 == 1 ? "agent" : "adversary")
+        << "iteration " << s.msg.iteration;
+    if (first_after == 0 && s.at > restarted_at) first_after = s.msg.iteration;
+  }
+  EXPECT_GE(first_after, reached) << "more than one iteration lost";
+  EXPECT_LE(first_after, reached + 1);
+  expect_exact_steps(m.stats, kSteps);
+  const nlohmann::json state = nlohmann::json::parse(read_file((dir / "state.json").string()));
+  EXPECT_EQ(state["algorithm"], "atla_ppo");
+  EXPECT_EQ(state["atla"]["agent_iterations_done"], 5);
+  EXPECT_EQ(state["atla"]["adversary_iterations_done"], 5);
+  EXPECT_GE(before["atla"]["adversary_iterations_done"].get<int>(), 1);
+  // The adversary is a checkpoint of its own, resumed: its optimizer kept counting.
+  const algorithms::Checkpoint adversary =
+      algorithms::read_checkpoint((dir / "adversary").string());
+  EXPECT_EQ(adversary.policy.policy.network.input_size(), 11);
+  EXPECT_EQ(adversary.policy.policy.network.output_size(), 11);
+  EXPECT_TRUE(adversary.policy.policy.observation_filter.has_value());
+  EXPECT_EQ(adversary.state["iteration"], 5);
+  EXPECT_EQ(adversary.optimizer["policy"]["steps"].get<long>(), 5L * 10 * 32)
+      << "10 epochs x 32 minibatches per adversary iteration, all 5 counted";
+  std::printf("ATLA: killed after iteration %lu; resumed with iteration %lu\n",
+              static_cast<unsigned long>(reached), static_cast<unsigned long>(first_after));
+}
+
 // The same for the DQN family, and for an algorithm that does not fit the task's actions.
 TEST(Faults, BadDqnConfigsAreRefusedNamingTheKey) {
   const std::string dir = ::testing::TempDir();
