@@ -32,22 +32,27 @@ AdversaryMdp::AdversaryMdp(std::unique_ptr<envs::Env> base,
   set_victim(std::move(victim));
 }
 
-void AdversaryMdp::set_victim(std::shared_ptr<const PolicySnapshot> victim) {
-  if (!victim) throw std::invalid_argument("AdversaryMdp: needs a victim");
-  const nn::NetworkFile& p = victim->policy;
+void check_victim(const envs::Env& task, const PolicySnapshot& victim) {
+  const nn::NetworkFile& p = victim.policy;
   const bool gaussian = !p.log_std.empty();
-  if (is_q_policy(*victim) || base_->num_actions() > 0 ||
-      p.network.input_size() != base_->observation_size() ||
-      p.network.output_size() != base_->action_size() ||
+  if (is_q_policy(victim) || task.num_actions() > 0 ||
+      p.network.input_size() != task.observation_size() ||
+      p.network.output_size() != task.action_size() ||
       (gaussian &&
-       (static_cast<int>(p.log_std.size()) != base_->action_size() || !p.observation_filter))) {
+       (static_cast<int>(p.log_std.size()) != task.action_size() || !p.observation_filter))) {
     throw InputError(
         "victim: expected a Gaussian policy with its observation filter (PPO) or a "
         "deterministic actor (DDPG) over " +
-        base_->name() + "'s " + std::to_string(base_->observation_size()) + " observations and " +
-        std::to_string(base_->action_size()) + " continuous actions");
+        task.name() + "'s " + std::to_string(task.observation_size()) + " observations and " +
+        std::to_string(task.action_size()) + " continuous actions");
   }
-  attacks::check_ball_scale(p.eps_scale, base_->observation_size());
+  attacks::check_ball_scale(p.eps_scale, task.observation_size());
+}
+
+void AdversaryMdp::set_victim(std::shared_ptr<const PolicySnapshot> victim) {
+  if (!victim) throw std::invalid_argument("AdversaryMdp: needs a victim");
+  check_victim(*base_, *victim);
+  const nn::NetworkFile& p = victim->policy;
   victim_ = std::move(victim);
   policy_ = GaussianPolicy{p.network, p.log_std};
   // An episode under way goes on in the new victim's normalization.
@@ -190,7 +195,9 @@ std::shared_ptr<const PolicySnapshot> load_victim(const std::string& env,
     throw InputError("victim " + task.victim + " was trained on " + c.env + ", not " + env);
   auto victim = std::make_shared<PolicySnapshot>(c.policy);
   // Checked here rather than at the first copy: the message names the victim's files.
-  AdversaryMdp check(envs::make_env(env), victim, task.eps, task.deterministic_victim);
+  if (!(task.eps > 0) || !std::isfinite(task.eps))
+    throw InputError("victim eps: expected a number > 0");
+  check_victim(*envs::make_env(env), *victim);
   return victim;
 }
 

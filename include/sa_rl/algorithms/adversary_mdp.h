@@ -105,6 +105,10 @@ class FiniteAdversaryEnv : public envs::Env {
   Rng rng_{0};
 };
 
+// Throws InputError unless `victim` can be the victim of `task`'s adversary MDP: a Gaussian
+// policy with its filter or a deterministic actor over the task's continuous actions.
+void check_victim(const envs::Env& task, const PolicySnapshot& victim);
+
 // Reads the victim's checkpoint and checks it against the task (InputError naming what is wrong).
 std::shared_ptr<const PolicySnapshot> load_victim(const std::string& env,
                                                   const AdversaryTask& task);
