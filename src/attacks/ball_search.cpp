@@ -44,13 +44,26 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
     h_of[static_cast<size_t>(j)] = step * unit(j);
     radius_of[static_cast<size_t>(j)] = static_cast<float>(eps * unit(j));
   }
-  // Entry i of the row-major states, in dimension j.
-  auto project = [&](Eigen::Index i, Eigen::Index j) {
-    const float r = radius_of[static_cast<size_t>(j)];
-    const float c = center.data()[i];
-    float& v = s.data()[i];
-    v = std::min(std::max(v, c - r), c + r);
-    if (clip) v = std::min(std::max(v, clip->first), clip->second);
+  // Per entry of the row-major states: the step, the ball's faces, this step's noise scale and
+  // normal draw, the direction. Flat arrays keep the per-entry loops free of the generator and
+  // of divisions.
+  const auto n = static_cast<size_t>(s.size());
+  std::vector<float> step_of(n), low_of(n), high_of(n);
+  std::vector<double> noise(n), draw_x(n), draw_s(n, 0.5), direction(n);
+  std::vector<unsigned char> unsure(n);
+  for (size_t i = 0; i < n; ++i) {
+    const size_t j = i % static_cast<size_t>(dim);
+    step_of[i] = static_cast<float>(h_of[j]);
+    low_of[i] = center.data()[i] - radius_of[j];
+    high_of[i] = center.data()[i] + radius_of[j];
+  }
+  // Into the ball (and the observation range): after the random start and after every step.
+  auto project = [&] {
+    float* v = s.data();
+    for (size_t i = 0; i < n; ++i) v[i] = std::min(std::max(v[i], low_of[i]), high_of[i]);
+    if (clip) {
+      for (size_t i = 0; i < n; ++i) v[i] = std::min(std::max(v[i], clip->first), clip->second);
+    }
   };
   if (options.start != SgldOptions::Start::kCenter) {
     for (Eigen::Index row = 0, i = 0; row < s.rows(); ++row) {
@@ -71,22 +84,9 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
             break;
         }
         s.data()[i] += static_cast<float>(offset);
-        project(i, j);
       }
     }
-  }
-  // Per entry of the row-major states: the step, the ball's faces, this step's noise scale and
-  // normal draw, the direction. Flat arrays keep the per-entry loops free of the generator and
-  // of divisions.
-  const auto n = static_cast<size_t>(s.size());
-  std::vector<float> step_of(n), low_of(n), high_of(n);
-  std::vector<double> noise(n), draw_x(n), draw_s(n, 0.5), direction(n);
-  std::vector<unsigned char> unsure(n);
-  for (size_t i = 0; i < n; ++i) {
-    const size_t j = i % static_cast<size_t>(dim);
-    step_of[i] = static_cast<float>(h_of[j]);
-    low_of[i] = center.data()[i] - radius_of[j];
-    high_of[i] = center.data()[i] + radius_of[j];
+    project();
   }
   std::vector<double> packed_x, packed_s;
   Matrix grad(s.rows(), s.cols());
@@ -153,11 +153,8 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
     for (size_t i = 0; i < n; ++i) {
       const double d = direction[i];
       v[i] += d > 0 ? step_of[i] : (d < 0 ? -step_of[i] : 0.0f);
-      v[i] = std::min(std::max(v[i], low_of[i]), high_of[i]);
     }
-    if (clip) {
-      for (size_t i = 0; i < n; ++i) v[i] = std::min(std::max(v[i], clip->first), clip->second);
-    }
+    project();
   }
   return s;
 }
