@@ -3,7 +3,7 @@
 records it in models/agents/manifest.json: the training command and seed, the commit the code
 was at, the training wall time, and the sweep's results (natural reward, best attack, the
 certificate). Shipped: policy.json, value.json, state.json of the checkpoint (not the optimizer
-state), the sweep's sweep.json and table.md. Each file and the manifest are written atomically.
+state), the sweep's sweep.json and table.md; for an ATLA run also its adversary's (adversary/). Each file and the manifest are written atomically.
 
   ./sarl run ship_agent.py --run out/runs/ppo_hopper_seed2 --sweep out/sweeps/ppo_hopper_seed2 \\
       --command "roslaunch sa_rl train.launch ..." --train-seconds 172 --commit 6e93e33 [--note "..."]
@@ -58,6 +58,13 @@ def main():
         for f in files:
             with open(os.path.join(d, f), "rb") as src:
                 write_atomically(os.path.join(out, f), src.read())
+    # ATLA: the adversary trained beside the agent, a checkpoint of its own.
+    atla = os.path.isdir(os.path.join(args.run, "adversary"))
+    if atla:
+        os.makedirs(os.path.join(out, "adversary"), exist_ok=True)
+        for f in CHECKPOINT_FILES:
+            with open(os.path.join(args.run, "adversary", f), "rb") as src:
+                write_atomically(os.path.join(out, "adversary", f), src.read())
     results = {}
     for eps, r in sweep["results"].items():
         results[eps] = {"natural": r["natural"]["mean"], "best_attack": r["best_attack"],
@@ -74,6 +81,8 @@ def main():
                       "sweep_command": sweep.get("command"), "sweep_elapsed_seconds":
                       sweep.get("elapsed_seconds", sweep.get("invocation_seconds")),
                       "sweep_episodes": sweep.get("episodes"), "results": results, "note": args.note}
+    if atla:
+        manifest[name]["atla_adversary"] = "adversary"
     write_atomically(manifest_path, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     print(f"ship_agent: {name} -> {os.path.relpath(out, ROOT)}")
 

@@ -131,6 +131,15 @@ TEST(ShippedAgents, EveryOneLoadsFitsItsTaskAndMatchesItsManifest) {
                        sweep["results"][eps]["natural"]["mean"].get<double>());
       EXPECT_EQ(r["best_attack"], sweep["results"][eps]["best_attack"]);
     }
+    // An ATLA agent's adversary: a checkpoint of its own, one perturbation entry per state entry.
+    if (entry.contains("atla_adversary")) {
+      const Checkpoint a =
+          read_checkpoint((dir / name / entry["atla_adversary"].get<std::string>()).string());
+      EXPECT_EQ(a.policy.policy.network.input_size(), env->observation_size());
+      EXPECT_EQ(a.policy.policy.network.output_size(), env->observation_size());
+      EXPECT_TRUE(a.policy.policy.observation_filter.has_value());
+      EXPECT_EQ(a.env, c.env);
+    }
     // A shipped Robust Sarsa critic (the demo's): Q(s, a) of this task, trained with the settings
     // of the sweep's strongest critic.
     if (entry.contains("rs_critic")) {
