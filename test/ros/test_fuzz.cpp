@@ -260,17 +260,49 @@ TEST(Fuzz, Rollouts) {
 }
 
 TEST(Fuzz, PolicyParams) {
-  PolicyParams valid = to_msg(small_snapshot());
+  // An ATLA version, so that the adversary's fields are fuzzed too.
+  PolicySnapshot atla = small_snapshot();
+  {
+    Rng rng(4);
+    atla.atla_role = "adversary";
+    atla.atla_eps = 0.1;
+    atla.atla_adversary = nn::NetworkFile{};
+    atla.atla_adversary->network =
+        nn::Network::mlp(3, {4}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
+    atla.atla_adversary->network.initialize_uniform(rng);
+    atla.atla_adversary->log_std = {0.0f, 0.1f, -0.1f};
+    atla.atla_adversary->observation_filter = atla.policy.observation_filter;
+    atla.atla_adversary_value = *atla.value;
+  }
+  PolicyParams valid = to_msg(atla);
   set_grants(valid, {{1, {0, 7}, 512}, {2, {1, 8}, 512}});
   ASSERT_NO_THROW(snapshot_from_msg(valid));
   const Outcome o = fuzz(
       [&](Rng& rng) {
         PolicyParams m = valid;
         for (int k = 1 + static_cast<int>(rng.uniform_int(2)); k > 0; --k) {
-          switch (rng.uniform_int(10)) {
+          switch (rng.uniform_int(15)) {
             case 0:
             case 1:
               m.policy.architecture = mutate_text(m.policy.architecture, rng);
+              break;
+            case 10:
+              m.atla_adversary.architecture = mutate_text(m.atla_adversary.architecture, rng);
+              break;
+            case 11:
+              mutate_array(m.atla_adversary.parameters, rng);
+              break;
+            case 12:
+              mutate_array(m.atla_adversary_log_std, rng);
+              break;
+            case 13:
+              mutate_array(m.atla_adversary_filter.mean, rng);
+              m.atla_eps = nasty_float(rng);
+              break;
+            case 14:
+              m.atla_role = mutate_text(m.atla_role, rng);
+              m.atla_adversary_value.architecture =
+                  mutate_text(m.atla_adversary_value.architecture, rng);
               break;
             case 2:
               m.value.architecture = mutate_text(m.value.architecture, rng);
@@ -303,6 +335,12 @@ TEST(Fuzz, PolicyParams) {
         // Accepted: the actor can act with it.
         const nn::Matrix x = nn::Matrix::Zero(1, s.policy.network.input_size());
         s.policy.network.predict(x);
+        if (!s.atla_role.empty()) {
+          s.atla_adversary->network.predict(x);
+          s.atla_adversary_value->predict(x);
+          if (!(s.atla_eps > 0))
+            throw std::logic_error("an accepted ATLA version without a budget");
+        }
       },
       12);
   expect_clean(o, "PolicyParams");
