@@ -204,10 +204,16 @@ std::shared_ptr<const PolicySnapshot> load_victim(const std::string& env,
 envs::EnvFactory task_factory(const std::string& env, const AdversaryTask& task) {
   if (task.victim.empty())
     return [env](const envs::EnvOptions& o) { return envs::make_env(env, o); };
-  std::shared_ptr<const PolicySnapshot> victim = load_victim(env, task);
-  return [env, task, victim](const envs::EnvOptions& o) -> std::unique_ptr<envs::Env> {
-    return std::make_unique<AdversaryMdp>(envs::make_env(env, o), victim, task.eps,
-                                          task.deterministic_victim);
+  return adversary_factory(env, load_victim(env, task), task.eps, task.deterministic_victim);
+}
+
+envs::EnvFactory adversary_factory(const std::string& env,
+                                   std::shared_ptr<const PolicySnapshot> victim, double eps,
+                                   bool deterministic_victim) {
+  return [env, victim, eps,
+          deterministic_victim](const envs::EnvOptions& o) -> std::unique_ptr<envs::Env> {
+    return std::make_unique<AdversaryMdp>(envs::make_env(env, o), victim, eps,
+                                          deterministic_victim);
   };
 }
 

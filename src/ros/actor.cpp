@@ -493,19 +493,15 @@ void ActorNode::prepare_atla_adversary(const PolicySnapshot& policy) {
   victim->algorithm = "ppo";
   victim->policy = policy.policy;
   if (!atla_env_) {
-    const std::string env = env_name_;
-    const double eps = policy.atla_eps;
     atla_env_ = std::make_unique<envs::VectorEnv>(
-        [env, eps, victim](const envs::EnvOptions& o) -> std::unique_ptr<envs::Env> {
-          return std::make_unique<algorithms::AdversaryMdp>(envs::make_env(env, o), victim, eps,
-                                                            false);
-        },
-        envs_, static_cast<uint64_t>(seed_) + 0x61746c61, threads_);
+        algorithms::adversary_factory(env_name_, victim, policy.atla_eps, false), envs_,
+        static_cast<uint64_t>(seed_) + 0x61746c61, threads_);
     atla_filter_ = nn::ObservationFilter(atla_env_->observation_size(), 10.0);
     atla_filter_.set_frozen(!update_filter_);
     atla_collector_ =
         std::make_unique<algorithms::RolloutCollector>(*atla_env_, atla_filter_, 10.0);
-    ROS_INFO("actor %d: ATLA: the adversary's %d env copies made (eps %g)", actor_id_, envs_, eps);
+    ROS_INFO("actor %d: ATLA: the adversary's %d env copies made (eps %g)", actor_id_, envs_,
+             policy.atla_eps);
   } else {
     nn::Matrix observations(atla_env_->size(), atla_env_->observation_size());
     for (int i = 0; i < atla_env_->size(); ++i) {

@@ -600,16 +600,28 @@ AdamState adam_from_json(const nlohmann::json& j, const nn::Adam& adam, const st
 
 }  // namespace
 
+namespace {
+
+// A PPO policy as its checkpoint files hold it: the Gaussian with its filter, the value network,
+// the three Adam states (policy mean, log std, value). (AdamState: CheckpointData's.)
+template <typename AdamState>
+void capture_ppo(const algorithms::PpoLearner& learner, const nn::ObservationFilter& filter,
+                 nn::NetworkFile& policy, nn::NetworkFile& value, AdamState (&adam)[3]) {
+  policy.network = learner.policy().mean;
+  policy.log_std = learner.policy().log_std;
+  policy.observation_filter = filter;
+  value.network = learner.value_function();
+  const auto optimizers = learner.optimizers();
+  for (int k = 0; k < 3; ++k)
+    adam[k] = {optimizers[k]->steps(), optimizers[k]->first_moment(),
+               optimizers[k]->second_moment()};
+}
+
+}  // namespace
+
 LearnerNode::CheckpointData LearnerNode::capture() const {
   CheckpointData d;
-  d.policy.network = learner_->policy().mean;
-  d.policy.log_std = learner_->policy().log_std;
-  d.policy.observation_filter = filter_;
-  d.value.network = learner_->value_function();
-  const auto optimizers = std::as_const(*learner_).optimizers();
-  for (int k = 0; k < 3; ++k)
-    d.adam[k] = {optimizers[k]->steps(), optimizers[k]->first_moment(),
-                 optimizers[k]->second_moment()};
+  capture_ppo(*learner_, filter_, d.policy, d.value, d.adam);
   d.reward_scaler = reward_scaler_.state();
   d.version = version_;
   d.iteration = iteration_;
@@ -625,21 +637,14 @@ LearnerNode::CheckpointData LearnerNode::capture() const {
   d.train_stats_csv = train_stats_csv_;
   if (atla_) {
     CheckpointData::Atla a;
-    a.policy.network = atla_->learner->policy().mean;
-    a.policy.log_std = atla_->learner->policy().log_std;
-    a.policy.observation_filter = atla_->filter;
-    a.value.network = atla_->learner->value_function();
-    const auto adversary_optimizers = std::as_const(*atla_->learner).optimizers();
-    for (int k = 0; k < 3; ++k)
-      a.adam[k] = {adversary_optimizers[k]->steps(), adversary_optimizers[k]->first_moment(),
-                   adversary_optimizers[k]->second_moment()};
+    capture_ppo(*atla_->learner, atla_->filter, a.policy, a.value, a.adam);
     a.reward_scaler = atla_->reward_scaler.state();
     a.iterations = static_cast<uint64_t>(atla_->schedule.done_before(
         algorithms::AtlaRole::kAdversary, static_cast<long>(iteration_)));
     const algorithms::AtlaConfig& c = atla_->config;
     a.settings = {
         {"eps", c.eps},
-        {"rounds", atla_->schedule.total(algorithms::AtlaRole::kAgent) / c.agent_iterations},
+        {"rounds", atla_->schedule.rounds()},
         {"agent_iterations", c.agent_iterations},
         {"adversary_iterations", c.adversary_iterations},
         {"agent_iterations_done",
@@ -696,6 +701,15 @@ nlohmann::json optimizer_json(const AdamState (&adam)[3]) {
   return {{"policy", one(adam[0])}, {"log_std", one(adam[1])}, {"value", one(adam[2])}};
 }
 
+// policy.json, value.json and optimizer.json of a PPO policy into `dir`.
+template <typename AdamState>
+void write_ppo_files(const std::string& dir, const nn::NetworkFile& policy,
+                     const nn::NetworkFile& value, const AdamState (&adam)[3]) {
+  nn::save_network_file(dir + "/policy.json", policy);
+  nn::save_network_file(dir + "/value.json", value);
+  write_file_atomically(dir + "/optimizer.json", optimizer_json(adam).dump() + "\n");
+}
+
 nlohmann::json reward_scaler_json(const algorithms::RewardScaler::State& r) {
   nlohmann::json returns = nlohmann::json::array();
   for (const auto& [key, g] : r.returns) returns.push_back({key.first, key.second, g});
@@ -705,7 +719,6 @@ nlohmann::json reward_scaler_json(const algorithms::RewardScaler::State& r) {
 }  // namespace
 
 void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData& d) {
-  const nlohmann::json optimizer = optimizer_json(d.adam);
   nlohmann::json state = {
       {"version", d.version},           {"iteration", d.iteration},
       {"env_steps", d.env_steps},       {"env", d.env},
@@ -714,9 +727,7 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
   if (d.atla) state["atla"] = d.atla->settings;
   // One unit: a reader (resume, the evaluator) never mixes files of two iterations.
   replace_directory_atomically(dir, [&](const std::string& staging) {
-    nn::save_network_file(staging + "/policy.json", d.policy);
-    nn::save_network_file(staging + "/value.json", d.value);
-    write_file_atomically(staging + "/optimizer.json", optimizer.dump() + "\n");
+    write_ppo_files(staging, d.policy, d.value, d.adam);
     write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
     if (!d.train_stats_csv.empty())
       write_file_atomically(staging + "/train_stats.csv", d.train_stats_csv);
@@ -725,9 +736,7 @@ void LearnerNode::write_checkpoint(const std::string& dir, const CheckpointData&
       // directory; the agent's resume reads it back).
       const std::string a = staging + "/adversary";
       std::filesystem::create_directories(a);
-      nn::save_network_file(a + "/policy.json", d.atla->policy);
-      nn::save_network_file(a + "/value.json", d.atla->value);
-      write_file_atomically(a + "/optimizer.json", optimizer_json(d.atla->adam).dump() + "\n");
+      write_ppo_files(a, d.atla->policy, d.atla->value, d.atla->adam);
       const nlohmann::json adversary_state = {
           {"version", d.version},
           {"iteration", d.atla->iterations},

@@ -116,5 +116,9 @@ std::shared_ptr<const PolicySnapshot> load_victim(const std::string& env,
 // Env copies for VectorEnv: the task by name (empty task.victim) or its adversary MDP (the
 // victim read once, shared by the copies).
 envs::EnvFactory task_factory(const std::string& env, const AdversaryTask& task);
+// Copies of the adversary MDP of `env` over a victim in memory (ATLA: the current agent).
+envs::EnvFactory adversary_factory(const std::string& env,
+                                   std::shared_ptr<const PolicySnapshot> victim, double eps,
+                                   bool deterministic_victim);
 
 }  // namespace sa_rl::algorithms

@@ -40,6 +40,7 @@ class AtlaSchedule {
   AtlaSchedule() = default;
   AtlaSchedule(long rounds, int agent_iterations, int adversary_iterations);
 
+  long rounds() const { return rounds_; }
   long phases() const { return rounds_ * (agent_ + adversary_); }
   AtlaRole role(long phase) const;
   // Iterations of `role` in the phases before `phase`.
