@@ -120,6 +120,7 @@ add_library(sa_rl_ros
   src/ros/evaluator.cpp
   src/ros/learner.cpp
   src/ros/learner_off_policy.cpp
+  src/ros/local_service.cpp
   src/ros/process.cpp
   src/ros/rejections.cpp
 )
@@ -258,6 +259,8 @@ if(CATKIN_ENABLE_TESTING)
 
   sa_rl_add_gtest(ros/test_conversions)
   target_link_libraries(ros_test_conversions sa_rl_ros)
+  sa_rl_add_gtest(ros/test_local_service)
+  target_link_libraries(ros_test_local_service sa_rl_ros)
   # >= 10^6 mutated messages, files and configs of each kind through the nodes' validation.
   sa_rl_add_gtest(ros/test_fuzz)
   target_link_libraries(ros_test_fuzz sa_rl_ros)
@@ -298,6 +301,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(ros_test_train_attacked test/ros/train_attacked.test test/ros/test_train_attacked.cpp)
   target_link_libraries(ros_test_train_attacked sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train_attacked actor_node learner_node adversary_node certifier_node)
+  add_rostest(test/ros/train_attacked_in_process.test DEPENDENCIES ros_test_train_attacked sa_rl_nodelets)
   add_rostest_gtest(ros_test_train_ddpg test/ros/train_ddpg.test test/ros/test_train_ddpg.cpp)
   target_link_libraries(ros_test_train_ddpg sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train_ddpg actor_node learner_node certifier_node)

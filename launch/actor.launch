@@ -19,6 +19,7 @@
   <arg name="record_simulator_states" default="false" doc="put each step's simulator state (MuJoCo: qpos, qvel) in the rollouts, for exact rendering from a bag"/>
   <arg name="respawn" default="true" doc="restart the actor 1 s after it dies: a new process (new epoch) that the learner grants steps to again"/>
   <arg name="perturb_timeout" default="2.0" doc="seconds a perturb call may take before it is retried with a new client"/>
+  <arg name="local_perturb" default="true" doc="call an adversary in the same process (a nodelet in this actor's manager) directly instead of over loopback TCP"/>
   <arg name="perturb_retries" default="3" doc="retries of a failed perturb call; then the actor reports failed and stops (no unperturbed step is published)"/>
   <arg name="victim" default="" doc="adversary training: the victim's checkpoint directory; the actor steps the victim's adversary MDP (its policy is the adversary)"/>
   <arg name="victim_eps" default="0.0" doc="adversary training: the perturbation budget (l-inf, the victim's normalized observations)"/>
@@ -49,6 +50,7 @@
     <param name="update_filter" value="$(arg update_filter)"/>
     <param name="perturb_timeout" value="$(arg perturb_timeout)"/>
     <param name="perturb_retries" value="$(arg perturb_retries)"/>
+    <param name="local_perturb" value="$(arg local_perturb)"/>
     <param name="record_simulator_states" value="$(arg record_simulator_states)"/>
     <param name="victim" value="$(arg victim)"/>
     <param name="victim_eps" value="$(arg victim_eps)"/>

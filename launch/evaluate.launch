@@ -18,6 +18,7 @@
   <arg name="out" doc="output directory of summary.json"/>
   <arg name="certificate_eps" default="-1" doc="eps of the KL certificate in the summary; negative: eps if > 0, else 0.075"/>
   <arg name="required" default="true" doc="end the whole launch when the evaluator is done (false: only the evaluator exits, as the rostest needs)"/>
+  <arg name="in_process" default="false" doc="run the actor and the adversary as nodelets in one manager: each step's perturb call is a direct call (the same answers as over TCP; a crash of either ends both)"/>
   <arg name="certificate_method" default="crown" doc="bound propagation of the certificate: ibp, crown-ibp, crown or alpha-crown (20 iterations)"/>
   <arg name="state_stats" default="" doc="DDPG: a YAML with state_std (and action_std) as state_stats writes; eps is then in units of the state std; empty: the checkpoint's eps_scale"/>
 
@@ -39,11 +40,18 @@
     <param name="certificate_method" value="$(arg certificate_method)"/>
     <param name="certify_timeout" value="$(arg certify_timeout)"/>
     <param name="state_stats" value="$(arg state_stats)"/>
-    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) envs:=$(arg envs) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) adversary_policy:=$(arg adversary_policy) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha) state_stats:=$(arg state_stats)"/>
+    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) envs:=$(arg envs) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) adversary_policy:=$(arg adversary_policy) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha) state_stats:=$(arg state_stats) in_process:=$(arg in_process)"/>
   </node>
+
+  <!-- with in_process and an attack: the manager the actor and the adversary load into -->
+  <arg name="manager" value="$(eval in_process and attack != 'none')"/>
+  <node if="$(arg manager)" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen" required="true"/>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="nodelet_manager" value="$(eval 'manager' if manager else '')"/>
+    <!-- one process for the whole evaluation in a manager: a crash ends it (failure.json) -->
+    <arg if="$(arg manager)" name="respawn" value="false"/>
     <arg name="rs_critic" value="$(arg rs_critic)"/>
     <arg name="adversary_policy" value="$(arg adversary_policy)"/>
     <arg name="attack_steps" value="$(arg attack_steps)"/>
@@ -67,6 +75,7 @@
     <arg name="record_simulator_states" value="$(eval bag != '')"/>
     <!-- one process for the whole evaluation: a failed actor fails the run (failure.json) -->
     <arg name="respawn" value="false"/>
+    <arg name="in_process" value="$(arg manager)"/>
   </include>
 
   <include file="$(find sa_rl)/launch/certifier.launch"/>

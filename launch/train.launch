@@ -24,7 +24,8 @@
   <arg name="attack" default="none" doc="perturb the actors' observations during training (adversarial training baselines): none, random, critic or mad"/>
   <arg name="attack_ratio" default="1.0" doc="with attack: the fraction of training steps attacked, each step with this probability (the reference's --attack-ratio; its author notes 1.0 sometimes diverges, 0.5 is the other baseline); PPO only"/>
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations; DDPG: in units of the state std; DQN: in [0, 1] cell units); also the certifier's eps when > 0 (DQN: required for a certificate)"/>
-  <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer (services still use loopback TCP)"/>
+  <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer, its perturb calls reach the adversary as direct calls (see local_perturb)"/>
+  <arg name="local_perturb" default="true" doc="with in_process and an attack: actor 0 calls the adversary nodelet in its manager directly; false: over loopback TCP, as roscpp serves every service call"/>
   <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
   <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
   <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>

@@ -177,7 +177,8 @@ class Sweep:
                    f"env:={self.args.env}", f"attack:={attack}", f"eps:={eps if attack != 'none' else 0.0}",
                    f"episodes:={self.args.episodes}", f"seed:={self.args.seed}", f"out:={d}",
                    f"certificate_eps:={eps}", f"certificate_method:={self.certificate_method}",
-                   f"envs:={self.args.envs}", f"certify_timeout:={self.args.certify_timeout:g}"] + list(extra)
+                   f"envs:={self.args.envs}", f"certify_timeout:={self.args.certify_timeout:g}",
+                   f"in_process:={'true' if self.args.in_process else 'false'}"] + list(extra)
             if self.args.state_stats:
                 cmd.append(f"state_stats:={os.path.abspath(self.args.state_stats)}")
             if self.args.bags:
@@ -493,6 +494,10 @@ def main():
     ap.add_argument("--envs", type=int, default=10,
                     help="env copies per evaluation, one batched perturb call per step of all of them; "
                     "episodes are counted in the order they start (evaluate.launch envs:=)")
+    ap.add_argument("--in-process", action=argparse.BooleanOptionalAction, default=True,
+                    help="evaluations run the actor and the adversary in one nodelet manager, each step's "
+                    "perturb call a direct call (evaluate.launch in_process:=true; the same results as "
+                    "over TCP); --no-in-process: two processes")
     ap.add_argument("--timeout", type=float, default=3600,
                     help="seconds one evaluation or critic training may take before it is stopped")
     args = ap.parse_args()

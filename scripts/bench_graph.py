@@ -2,13 +2,16 @@
 """Benchmarks of the training graph, run by `./sarl bench` after the Google Benchmarks.
 
 Starts a master of its own on a free port, then runs train.launch on Hopper-v3 (one actor, 4
-env copies, 2048 steps per iteration) in four layouts: actor and learner as separate processes
+env copies, 2048 steps per iteration) in these layouts: actor and learner as separate processes
 (rollouts over TCPROS) or as nodelets in one manager (in_process:=true, rollouts by pointer),
-each without and with the random attack (a perturb call per step). From the learner's
-TrainStats it takes the median env steps/s of an iteration (collection + transport + update)
-after a warm-up; from the actor's /diagnostics the mean perturb round trip per call (a batch of
-4 observations). The core loop's env steps/s (BM_PpoCoreLoop in bench_ppo's JSON, the same
-iteration in one process) gives the graph's cost: graph / core, target >= 0.85 (<= 15%).
+each clean and under the random and the critic attack (a perturb call per step of the 4 copies;
+in one manager a direct call to the adversary nodelet, or over loopback TCP with
+local_perturb:=false). From the learner's TrainStats it takes the median env steps/s of an
+iteration (collection + transport + update) after a warm-up; from the actor's /diagnostics the
+mean perturb round trip per call (a batch of 4 observations). The core loop's env steps/s
+(BM_PpoCoreLoop in bench_ppo's JSON, the same iteration in one process) gives the graph's cost:
+graph / core, target >= 0.85 (<= 15%); an attacked layout's rate over its clean layout's is the
+price of the attack.
 Then DDPG on Hopper-v3 (algo:=ddpg, one actor): the learner's updates/s while the actor steps
 on the other core, against one thread's update rate (bench_ddpg's BM_DdpgUpdate/0).
 Writes out/bench/bench_graph.json atomically and prints a table.
@@ -23,6 +26,20 @@ import time
 # The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from sarl_common import private_master, write_atomically  # noqa: E402
+
+
+ATTACK = {"random": ["attack:=random", "eps:=0.075"], "critic": ["attack:=critic", "eps:=0.075"]}
+LAYOUTS = {
+    "tcpros": ["in_process:=false"],
+    "in_process": ["in_process:=true"],
+    "tcpros_random_attack": ["in_process:=false"] + ATTACK["random"],
+    "in_process_random_attack": ["in_process:=true"] + ATTACK["random"],
+    "in_process_random_attack_over_tcp": ["in_process:=true", "local_perturb:=false"] + ATTACK["random"],
+    "tcpros_critic_attack": ["in_process:=false"] + ATTACK["critic"],
+    "in_process_critic_attack": ["in_process:=true"] + ATTACK["critic"],
+}
+# An attacked layout's clean counterpart: the same processes without the attack.
+CLEAN_OF = {n: ("in_process" if n.startswith("in_process") else "tcpros") for n in LAYOUTS if "attack" in n}
 
 
 def core_loop_steps_per_second(path):
@@ -129,36 +146,40 @@ def main():
     ap.add_argument("--out", default="out/bench", help="directory of bench_ppo.json and bench_graph.json")
     ap.add_argument("--iterations", type=int, default=60, help="learner iterations per layout")
     ap.add_argument("--warmup", type=int, default=5, help="iterations left out of the medians")
-    ap.add_argument("--ddpg-steps", type=int, default=20000, help="env steps of the DDPG graph run")
+    ap.add_argument("--ddpg-steps", type=int, default=20000, help="env steps of the DDPG graph run (0: skip it)")
+    ap.add_argument("--layouts", default=",".join(LAYOUTS),
+                    help="comma-separated layouts to run (default all: " + ", ".join(LAYOUTS) + ")")
     args = ap.parse_args()
+    layouts = [n for n in args.layouts.split(",") if n]
+    unknown = [n for n in layouts if n not in LAYOUTS]
+    if unknown or not layouts:
+        ap.error(f"--layouts: unknown {', '.join(unknown) or '(none given)'}; expected some of {', '.join(LAYOUTS)}")
     os.makedirs(args.out, exist_ok=True)
     with private_master():
         import rospy
 
         rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
-        layouts = {
-            "tcpros": ["in_process:=false"],
-            "in_process": ["in_process:=true"],
-            "tcpros_random_attack": ["in_process:=false", "attack:=random", "eps:=0.075"],
-            "in_process_random_attack": ["in_process:=true", "attack:=random", "eps:=0.075"],
-        }
-        results = {n: run_layout(n, a, args.iterations, args.warmup, args.out) for n, a in layouts.items()}
-        ddpg = run_ddpg(args.out, args.ddpg_steps, 5000)
+        results = {n: run_layout(n, LAYOUTS[n], args.iterations, args.warmup, args.out) for n in layouts}
+        ddpg = run_ddpg(args.out, args.ddpg_steps, 5000) if args.ddpg_steps > 0 else None
     core = core_loop_steps_per_second(os.path.join(args.out, "bench_ppo.json"))
     update = ddpg_update_seconds(os.path.join(args.out, "bench_ddpg.json"))
     report = {"core_loop_env_steps_per_second": core, "layouts": results, "ddpg": ddpg,
               "ddpg_update_seconds_one_thread": update}
-    write_atomically(os.path.join(args.out, "bench_graph.json"), json.dumps(report, indent=1) + "\n")
     print(f"{'layout (Hopper-v3, 1 actor x 4 copies)':<40} {'env steps/s':>12} {'graph/core':>11} "
-          f"{'update':>8} {'perturb round trip':>19}")
+          f"{'attacked/clean':>15} {'update':>8} {'perturb round trip':>19}")
     if core:
         print(f"{'core loop (BM_PpoCoreLoop, one process)':<40} {core:>12.0f} {1.0:>11.2f}")
     for n, r in results.items():
         ratio = f"{r['env_steps_per_second'] / core:>11.2f}" if core else f"{'-':>11}"
+        clean = results.get(CLEAN_OF.get(n, ""))
+        price = f"{r['env_steps_per_second'] / clean['env_steps_per_second']:>15.2f}" if clean else f"{'-':>15}"
+        r["attacked_over_clean"] = float(price) if clean else None
         rt = f"{r['perturb_round_trip_us']:>16.0f} us" if r["perturb_round_trip_us"] else f"{'-':>19}"
-        print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {r['update_seconds'] * 1e3:>6.1f}ms {rt}")
-    bound = f" = {ddpg['updates_per_second'] * update:.2f} of one thread's update rate (BM_DdpgUpdate/0)" if update else ""
-    print(f"DDPG learner (Hopper-v3, actor on the other core): {ddpg['updates_per_second']:.0f} updates/s{bound}")
+        print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {price} {r['update_seconds'] * 1e3:>6.1f}ms {rt}")
+    if ddpg:
+        bound = f" = {ddpg['updates_per_second'] * update:.2f} of one thread's update rate (BM_DdpgUpdate/0)" if update else ""
+        print(f"DDPG learner (Hopper-v3, actor on the other core): {ddpg['updates_per_second']:.0f} updates/s{bound}")
+    write_atomically(os.path.join(args.out, "bench_graph.json"), json.dumps(report, indent=1) + "\n")
 
 
 if __name__ == "__main__":

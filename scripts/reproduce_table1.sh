@@ -9,7 +9,8 @@
 #
 # Agents: ppo, sa_ppo_sgld, sa_ppo_convex, and adv_ppo_critic_r<RATIO>: the adversarially trained
 # baseline (PPO under the critic attack at the env's eps on RATIO of the training steps, e.g.
-# adv_ppo_critic_r0.5, adv_ppo_critic_r1).
+# adv_ppo_critic_r0.5, adv_ppo_critic_r1), trained with in_process:=true: the learner, actor 0 and
+# the adversary share a nodelet manager, so actor 0's perturb calls are direct calls.
 #
 #   ./sarl run reproduce_table1.sh [--envs "Hopper-v3 Walker2d-v3"] [--agents "ppo sa_ppo_sgld sa_ppo_convex"]
 #       [--seeds "0"] [--jobs 2] [--iterations N] [--actors N] [--out out] [--sweep-args "..."]
@@ -94,7 +95,7 @@ one_run() {
   local attack_args=()
   case "$agent" in
     sa_ppo_*) algo=sa_ppo solver="${agent#sa_ppo_}" ;;
-    adv_ppo_critic_r*) attack_args=(attack:=critic eps:="$eps" attack_ratio:="${agent#adv_ppo_critic_r}") ;;
+    adv_ppo_critic_r*) attack_args=(attack:=critic eps:="$eps" attack_ratio:="${agent#adv_ppo_critic_r}" in_process:=true) ;;
   esac
   local name="${agent}_${short}_seed${seed}"
   local run="$OUT/runs/$name" port

@@ -10,6 +10,7 @@
 #include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/algorithms/atla.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/ros/local_service.h"
 
 namespace sa_rl::ros_bridge {
 
@@ -35,6 +36,7 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("perturb_timeout", perturb_timeout_, 2.0);
   pnh_.param("perturb_retries", perturb_retries_, 3);
   pnh_.param("service_timeout", service_timeout_, 30.0);
+  pnh_.param("local_perturb", local_perturb_, true);
   algorithms::AdversaryTask victim;
   pnh_.param<std::string>("victim", victim.victim, "");
   pnh_.param("victim_eps", victim.eps, 0.0);
@@ -87,11 +89,13 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       "actor %d: ~env = %s, ~envs = %d, ~steps_per_version = %d, ~chunk_steps = %d, ~mode = %s, "
       "~attack = %s, ~attack_ratio = %g, "
       "~eps = %g, ~seed = %d, ~deterministic = %s, ~update_filter = %s, ~perturb_timeout = %g s, "
-      "~perturb_retries = %d, ~service_timeout = %g s, ~record_simulator_states = %s; epoch %lu",
+      "~perturb_retries = %d, ~service_timeout = %g s, ~record_simulator_states = %s, "
+      "~local_perturb = %s; epoch %lu",
       actor_id_, env_name_.c_str(), envs_, steps_per_version_, chunk_steps_, mode_.c_str(),
       attack_.c_str(), attack_ratio_, eps_, seed_, deterministic_ ? "true" : "false",
       update_filter_ ? "true" : "false", perturb_timeout_, perturb_retries_, service_timeout_,
-      record_simulator_states_ ? "true" : "false", static_cast<unsigned long>(epoch_));
+      record_simulator_states_ ? "true" : "false", local_perturb_ ? "true" : "false",
+      static_cast<unsigned long>(epoch_));
   filter_ = nn::ObservationFilter(env_->observation_size(), 10.0);
   filter_.set_frozen(!update_filter_);
   collector_ = std::make_unique<algorithms::RolloutCollector>(*env_, filter_, 10.0);
@@ -115,8 +119,10 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   rollout_pub_ = nh_.advertise(options);
   episode_pub_ = nh_.advertise<EpisodeStats>("episodes", 100);
   status_pub_ = nh_.advertise<ActorStatus>("actor_status", 10);
-  if (attack_ != "none")
+  if (attack_ != "none") {
     perturb_client_ = std::make_unique<DeadlineClient<Perturb>>(nh_, "perturb", true);
+    perturb_service_ = nh_.resolveName("perturb");
+  }
   policy_sub_ = nh_.subscribe("policy", 1, &ActorNode::on_policy, this);
   if (mode_ == "off_policy")
     credits_sub_ = nh_.subscribe("step_credits", 10, &ActorNode::on_credits, this);
@@ -251,7 +257,13 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
     srv.request.call = call;
     srv.response = Perturb::Response();
     const auto start = std::chrono::steady_clock::now();
-    const bool called = perturb_client_->call(srv, perturb_timeout_, &why);
+    std::optional<bool> local;
+    if (local_perturb_) local = LocalService<Perturb>::call(perturb_service_, srv);
+    if (local) {
+      ++perturb_local_calls_;
+      if (!*local) why = "the adversary in this process failed the call";
+    }
+    const bool called = local ? *local : perturb_client_->call(srv, perturb_timeout_, &why);
     perturb_nanoseconds_ += std::chrono::duration_cast<std::chrono::nanoseconds>(
                                 std::chrono::steady_clock::now() - start)
                                 .count();
@@ -546,6 +558,7 @@ void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   status.add("perturb_failures", perturb_failures_.load());
   status.add("perturb_calls", perturb_calls_.load());
   status.add("perturb_retries", perturb_retries_done_.load());
+  status.add("perturb_local_calls", perturb_local_calls_.load());
   status.add("actor_epoch", epoch_);
   status.add("chunk_sequence", sequence_.load());
   // Mean round trip of a perturb call (one batch of envs observations), since the start.

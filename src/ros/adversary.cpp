@@ -70,6 +70,9 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   rng_ = Rng(static_cast<uint64_t>(seed));
   policy_sub_ = nh_.subscribe("policy", 1, &AdversaryNode::on_policy, this);
   service_ = nh_.advertiseService("perturb", &AdversaryNode::perturb, this);
+  local_service_ = std::make_unique<LocalService<Perturb>>(
+      service_.getService(),
+      [this](Perturb::Request& req, Perturb::Response& res) { return perturb(req, res); });
   diagnostics_.setHardwareID("sa_rl");
   diagnostics_.add("adversary", this, &AdversaryNode::diagnose);
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),

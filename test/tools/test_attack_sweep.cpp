@@ -310,7 +310,9 @@ std::string first_difference(const json& a, const json& b, const std::string& at
 }
 
 // Critics and evaluations running side by side (each graph on a master of its own) give what
-// one at a time gives: every step is seeded by itself, and graphs do not meet.
+// one at a time gives: every step is seeded by itself, and graphs do not meet. The side-by-side
+// sweep also calls its adversaries over TCP (--no-in-process), the other directly in a manager:
+// the perturbations are the same either way.
 TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
   const std::string common = "--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
                              " --env InvertedPendulum-v2 --eps 0.3 --episodes 3 --envs 2"
@@ -319,7 +321,8 @@ TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
                              sa_rl::test::fixture("ddpg_pendulum_stats.yaml");
   const Result one = sweep(common + " --jobs 1 --out " + (dir_ / "one").string());
   ASSERT_EQ(one.exit_code, 0) << one.out;
-  const Result three = sweep(common + " --jobs 3 --out " + (dir_ / "three").string());
+  const Result three =
+      sweep(common + " --jobs 3 --no-in-process --out " + (dir_ / "three").string());
   ASSERT_EQ(three.exit_code, 0) << three.out;
   const json a = read_json(dir_ / "one" / "sweep.json");
   const json b = read_json(dir_ / "three" / "sweep.json");
@@ -327,6 +330,11 @@ TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
   EXPECT_EQ(b["jobs"], 3);
   EXPECT_EQ(first_difference(without_paths(a["results"]), without_paths(b["results"])), "");
   EXPECT_EQ(read_json(dir_ / "three" / "eps_0.3" / "mad" / "summary.json")["env_copies"], 2);
+  const auto command = [&](const char* run) {
+    return read_json(dir_ / run / "eps_0.3" / "mad" / "summary.json")["command"].get<std::string>();
+  };
+  EXPECT_NE(command("one").find("in_process:=true"), std::string::npos) << command("one");
+  EXPECT_NE(command("three").find("in_process:=false"), std::string::npos) << command("three");
   // Each step is timed once: 2 critics, natural, random, critic, MAD, 2 RS, 2 RS+MAD.
   EXPECT_EQ(read_json(dir_ / "three" / "timings.json").size(), 10u);
 }

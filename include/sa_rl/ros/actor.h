@@ -22,7 +22,8 @@
 // ~update_filter (true: keep updating the policy's observation filter while acting, as in
 // training; false: use it frozen, for evaluation), ~perturb_timeout (2 s), ~perturb_retries (3),
 // ~service_timeout (30 s: the wait for the perturb service at start, and how long a failing
-// adversary is retried).
+// adversary is retried), ~local_perturb (true: an adversary in the same process, a nodelet in the
+// actor's manager, is called directly instead of over loopback TCP; ros/local_service.h).
 // Subscribes: policy, step_credits (off_policy). Publishes: rollouts (sa_rl/Rollout), episodes
 // (sa_rl/EpisodeStats), actor_status (sa_rl/ActorStatus), /diagnostics. Calls: perturb (when
 // ~attack is not none).
@@ -76,7 +77,8 @@ class ActorNode {
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, mode_, attack_, learner_name_;
   bool learner_connected_ = false, deterministic_ = false, update_filter_ = true,
-       record_simulator_states_ = false;
+       record_simulator_states_ = false, local_perturb_ = true;
+  std::string perturb_service_;  // resolved, the key of a same-process adversary's offer
   int envs_ = 4, threads_ = 1, seed_ = 0, actor_id_ = 0, steps_per_version_ = 2048,
       chunk_steps_ = 64;
   double eps_ = 0, attack_ratio_ = 1.0, perturb_timeout_ = 2.0, service_timeout_ = 30.0;
@@ -112,7 +114,7 @@ class ActorNode {
   std::string state_ = "waiting", error_;
   RejectionCounter rejections_{"actor"};
   std::atomic<long> steps_{0}, chunks_{0}, episodes_{0}, perturb_failures_{0}, perturb_calls_{0},
-      perturb_nanoseconds_{0}, perturb_retries_done_{0};
+      perturb_nanoseconds_{0}, perturb_retries_done_{0}, perturb_local_calls_{0};
   std::atomic<uint64_t> acting_version_{0}, acting_learner_epoch_{0};
   std::atomic<bool> stop_{false};
   std::thread worker_;

@@ -10,7 +10,8 @@
 // critic network file written by rs_train, needed by the rs and rs_mad attacks);
 // ~adversary_policy ("": the learned adversary's network file, from the normalized state to one
 // value per dimension, needed by the optimal attack).
-// Subscribes: policy (sa_rl/PolicyParams, latched). Serves: perturb (sa_rl/Perturb).
+// Subscribes: policy (sa_rl/PolicyParams, latched). Serves: perturb (sa_rl/Perturb), also to
+// actors in the same process directly (ros/local_service.h).
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
@@ -24,6 +25,7 @@
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/ros/conversions.h"
+#include "sa_rl/ros/local_service.h"
 #include "sa_rl/ros/rejections.h"
 
 namespace sa_rl::ros_bridge {
@@ -51,6 +53,8 @@ class AdversaryNode {
   std::optional<nn::NetworkFile> adversary_policy_;  // the learned adversary (attack optimal)
   RejectionCounter rejections_{"adversary"};
   std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0};
+  // Last: withdrawn (waiting for direct calls under way) before the state its handler reads.
+  std::unique_ptr<LocalService<Perturb>> local_service_;
 };
 
 }  // namespace sa_rl::ros_bridge
