@@ -494,10 +494,11 @@ def main():
     ap.add_argument("--envs", type=int, default=10,
                     help="env copies per evaluation, one batched perturb call per step of all of them; "
                     "episodes are counted in the order they start (evaluate.launch envs:=)")
-    ap.add_argument("--in-process", action=argparse.BooleanOptionalAction, default=True,
+    ap.add_argument("--in-process", action="store_true",
                     help="evaluations run the actor and the adversary in one nodelet manager, each step's "
-                    "perturb call a direct call (evaluate.launch in_process:=true; the same results as "
-                    "over TCP); --no-in-process: two processes")
+                    "perturb call a direct call (evaluate.launch in_process:=true): the same results; "
+                    "no faster for a sweep, whose evaluations are short (measured in the README), and "
+                    "the adversary is then not respawned")
     ap.add_argument("--timeout", type=float, default=3600,
                     help="seconds one evaluation or critic training may take before it is stopped")
     args = ap.parse_args()

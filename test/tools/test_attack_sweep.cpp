@@ -310,19 +310,18 @@ std::string first_difference(const json& a, const json& b, const std::string& at
 }
 
 // Critics and evaluations running side by side (each graph on a master of its own) give what
-// one at a time gives: every step is seeded by itself, and graphs do not meet. The side-by-side
-// sweep also calls its adversaries over TCP (--no-in-process), the other directly in a manager:
-// the perturbations are the same either way.
+// one at a time gives: every step is seeded by itself, and graphs do not meet. The one at a time
+// also calls its adversaries directly in a manager (--in-process), the other over TCP: the
+// perturbations are the same either way.
 TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
   const std::string common = "--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
                              " --env InvertedPendulum-v2 --eps 0.3 --episodes 3 --envs 2"
                              " --sarsa-eps 0.05 0.2 --sarsa-lambda 1 --rs-sample-size 1000"
                              " --rs-updates 100 --rs-mad-alpha 0.5 0.9 --state-stats " +
                              sa_rl::test::fixture("ddpg_pendulum_stats.yaml");
-  const Result one = sweep(common + " --jobs 1 --out " + (dir_ / "one").string());
+  const Result one = sweep(common + " --jobs 1 --in-process --out " + (dir_ / "one").string());
   ASSERT_EQ(one.exit_code, 0) << one.out;
-  const Result three =
-      sweep(common + " --jobs 3 --no-in-process --out " + (dir_ / "three").string());
+  const Result three = sweep(common + " --jobs 3 --out " + (dir_ / "three").string());
   ASSERT_EQ(three.exit_code, 0) << three.out;
   const json a = read_json(dir_ / "one" / "sweep.json");
   const json b = read_json(dir_ / "three" / "sweep.json");
