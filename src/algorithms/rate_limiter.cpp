@@ -79,10 +79,13 @@ bool StepCredits::distribute(int64_t allowance, int64_t received_total, int64_t 
     Actor* taker = nullptr;
     for (auto& [stream, a] : actors_) {
       if (a.quantum > available || a.unused() + a.quantum > std::max(a.quantum, cap)) continue;
-      if (taker == nullptr || a.unused() < taker->unused()) taker = &a;
+      if (taker == nullptr || a.unused() < taker->unused() ||
+          (a.unused() == taker->unused() && a.granted < taker->granted))
+        taker = &a;
     }
     if (taker == nullptr) return changed;
     taker->credit += taker->quantum;
+    taker->granted += taker->quantum;
     available -= taker->quantum;
     changed = true;
   }

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -54,6 +55,29 @@ TEST(StepCredits, SharesTheAllowanceAndReclaimsWhatALeaverDidNotUse) {
   // Steps a says it took but that never arrived (a lost chunk) are not credit in flight.
   credits.stepped(a, 48);
   EXPECT_EQ(credits.outstanding(), 32);
+}
+
+// Actors that use their credit at once (fast env steps, as MinAtar's) all hold nothing unused
+// whenever the allowance grows by a quantum: the quanta go round, not all to the first actor.
+TEST(StepCredits, ActorsThatUseTheirCreditAtOnceShareItEvenly) {
+  StepCredits credits;
+  const StreamId ids[3] = {{0, 5}, {1, 7}, {2, 3}};
+  std::map<StreamId, int64_t> used;
+  for (const StreamId& id : ids) credits.join(id, 0, 16);
+  int64_t allowance = 0, received = 0;
+  for (int round = 0; round < 300; ++round) {
+    allowance += 16;  // one update's worth at a time
+    credits.distribute(allowance, received, 256);
+    for (const auto& [id, credit] : credits.credits()) {
+      const int64_t step = credit - used[id];
+      used[id] = credit;
+      credits.stepped(id, credit);
+      credits.received(id, step);
+      received += step;
+    }
+  }
+  EXPECT_EQ(received, 300 * 16);
+  for (const StreamId& id : ids) EXPECT_EQ(used[id], 100 * 16) << "actor " << id.actor;
 }
 
 // Two actors of different speeds and a learner, each on its own thread, as in the graph: the

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -111,11 +112,13 @@ TEST(TrainDqn, DiscreteOffPolicyThroughTheGraph) {
   EXPECT_GE(streaming.size(), 1u) << "rollouts seen";
   ASSERT_EQ(actor_steps.size(), 2u) << "both actors reported";
   EXPECT_EQ(credited.size(), 2u) << "the learner granted steps to both actors";
-  // At least one streamed; both do in most runs, but in 2 of 3 fresh-clone runs of 2026-12-18
-  // one of two actors, granted credit, took no step in this 8-s run (README "Known problems").
-  uint64_t most = 0;
-  for (const auto& [id, steps] : actor_steps) most = std::max(most, steps);
-  EXPECT_GE(most, 16u) << "an actor streamed at least one chunk";
+  // Both streamed, in shares near even: credit goes round among actors holding none unused
+  // (before, actor 0 took nearly every quantum: 4272 / 688 steps, or 64 for actor 1, seen).
+  for (const auto& [id, steps] : actor_steps) {
+    std::printf("actor %u: %lu steps\n", id, static_cast<unsigned long>(steps));
+    EXPECT_GE(steps, static_cast<uint64_t>(total_steps) / 4)
+        << "actor " << id << " took " << steps << " of " << total_steps << " steps";
+  }
   for (size_t i = 1; i < policies.size(); ++i)
     EXPECT_GT(policies[i].version, policies[i - 1].version);
   ASSERT_GE(policies.size(), 10u);

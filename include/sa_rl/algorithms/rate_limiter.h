@@ -58,8 +58,10 @@ class StepCredits {
   void stepped(const StreamId& stream, int64_t steps);
   void received(const StreamId& stream, int64_t steps);
   // Hands out what `allowance` leaves after the `received_total` steps and the credit in use,
-  // in quanta, to the processes using least, none holding more than max(quantum, cap) unused.
-  // True if any credit grew.
+  // in quanta, to the processes using least, none holding more than max(quantum, cap) unused;
+  // among those using equally little, to the one granted least since it joined (else processes
+  // that use their credit at once would all tie at zero and the first in order would take every
+  // quantum). True if any credit grew.
   bool distribute(int64_t allowance, int64_t received_total, int64_t cap);
   // Each process's cumulative credit: it may step until its own count reaches it.
   std::vector<std::pair<StreamId, int64_t>> credits() const;
@@ -70,6 +72,7 @@ class StepCredits {
  private:
   struct Actor {
     int64_t credit = 0, stepped = 0, received = 0, quantum = 1;
+    int64_t granted = 0;  // credit handed out since the process joined
     int64_t unused() const;
   };
   std::map<StreamId, Actor> actors_;
