@@ -458,7 +458,22 @@ void LearnerNode::take_rollout(const Rollout& msg) {
   }
   auto it = actors_.find(stream);
   if (it != actors_.end()) it->second.progress = Clock::now();
-  if (iteration_steps_.complete()) run_iteration();
+  if (iteration_steps_.complete()) {
+    // Heartbeats wait in the queue while this thread updates and checkpoints: the time it was
+    // deaf does not count as the actors' silence (a convex Humanoid update outlasts
+    // ~actor_timeout, and every actor was taken as dead after each iteration).
+    const Clock::time_point deaf_from = Clock::now();
+    run_iteration();
+    excuse_silence_since(deaf_from);
+  }
+}
+
+void LearnerNode::excuse_silence_since(Clock::time_point deaf_from) {
+  const Clock::time_point now = Clock::now();
+  const Clock::duration deaf = now - deaf_from;
+  for (auto& [stream, actor] : actors_) {
+    if (actor.heard <= deaf_from) actor.heard = std::min(now, actor.heard + deaf);
+  }
 }
 
 void LearnerNode::run_iteration() {

@@ -1,4 +1,5 @@
 // rostest: a short PPO run through the real learner and actor nodes.
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -50,7 +51,27 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
   }
   int expect_actors = 0;
   pnh.param("expect_actors", expect_actors, 0);
+  // train_slow_update.test: updates longer than the learner's ~actor_timeout, and no actor taken
+  // as dead for it (the learner's actor_deaths on /diagnostics; -1: not checked).
+  bool learns = true;
+  double min_update_seconds = 0;
+  int max_actor_deaths = -1;
+  pnh.param("learns", learns, true);
+  pnh.param("min_update_seconds", min_update_seconds, 0.0);
+  pnh.param("max_actor_deaths", max_actor_deaths, -1);
   std::mutex m;
+  long actor_deaths = -1;  // the most the learner reported
+  ros::Subscriber diagnostics = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 100, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& a) {
+        for (const auto& status : a->status) {
+          if (status.name.find("learner") == std::string::npos) continue;
+          for (const auto& kv : status.values) {
+            std::lock_guard<std::mutex> lock(m);
+            if (kv.key == "actor_deaths")
+              actor_deaths = std::max(actor_deaths, std::stol(kv.value));
+          }
+        }
+      });
   std::vector<TrainStats> stats;
   std::vector<uint64_t> versions;
   PolicyParams last_policy;
@@ -93,8 +114,17 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
     EXPECT_NE(static_cast<std::string>(payload).find("//" + remote_host + ":"), std::string::npos)
         << node << " is at " << static_cast<std::string>(payload);
   }
+  if (max_actor_deaths >= 0) ros::WallDuration(1.5).sleep();  // the learner's last diagnostics
   std::lock_guard<std::mutex> lock(m);
   EXPECT_TRUE(well_formed);
+  if (max_actor_deaths >= 0) {
+    ASSERT_GE(actor_deaths, 0) << "no actor_deaths from the learner on /diagnostics";
+    EXPECT_LE(actor_deaths, max_actor_deaths) << "actors taken as dead";
+  }
+  for (const TrainStats& st : stats) {
+    EXPECT_GE(st.update_seconds, min_update_seconds)
+        << "iteration " << st.iteration << ": the update is meant to outlast ~actor_timeout";
+  }
   ASSERT_GE(versions.size(), 1u);
   // A version is published again when its grants change (an actor joined or left).
   for (size_t i = 1; i < versions.size(); ++i)
@@ -144,7 +174,7 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
     for (size_t i = 1; i < stats.size(); ++i) EXPECT_GE(stats[i].sa_eps, stats[i - 1].sa_eps);
   }
   const double last = stats.back().mean_return;
-  EXPECT_TRUE(!std::isfinite(last) || last > 50.0) << "final mean return " << last;
+  if (learns) EXPECT_TRUE(!std::isfinite(last) || last > 50.0) << "final mean return " << last;
   if (stats.front().iteration == 1) {
     EXPECT_LT(stats.front().mean_return, 40.0);
   }
