@@ -220,6 +220,24 @@ BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mea
 
 BallObjective negative_value(const nn::Network& value) {
   if (value.output_size() != 1) throw std::invalid_argument("negative_value: V has one output");
+  if (nn::InputGradient<float>::supports(value)) {
+    // Without a tape (the critic attack's ten passes per perturb call, on a few states: the
+    // tape's set-up was most of their time); the gradient of -V is V's backward of -1.
+    struct Scratch {
+      nn::InputGradient<float> pass;
+      Matrix minus_one;
+    };
+    auto work = std::make_shared<Scratch>(Scratch{nn::InputGradient<float>(value), {}});
+    return [work](const Matrix& s, Matrix* grad) {
+      Scratch& w = *work;
+      Matrix values = -w.pass.forward(s);
+      if (grad != nullptr) {
+        if (w.minus_one.rows() != s.rows()) w.minus_one = Matrix::Constant(s.rows(), 1, -1.0f);
+        *grad += w.pass.backward(w.minus_one);
+      }
+      return values;
+    };
+  }
   return [&value](const Matrix& s, Matrix* grad) {
     return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) { return -value.forward(t, x); });
   };

@@ -202,6 +202,32 @@ TEST(BallSearch, ObjectiveGradientsMatchFiniteDifferences) {
 
 // On a trained policy (the committed pendulum checkpoint), MAD moves the action distribution
 // more than random noise of the same budget, and the critic attack finds lower values.
+// The critic attack's objective skips the tape for dense networks: the values and gradients
+// are the tape's, bit for bit (so are the attacks' results).
+TEST(BallSearch, NegativeValueWithoutATapeEqualsTheTapeExactly) {
+  for (int seed = 0; seed < 5; ++seed) {
+    const nn::Network value = random_mlp(6, 1, 20 + seed);
+    const nn::Matrix s = random_states(1 + 7 * seed, 6, 30 + seed);
+    const BallObjective fast = negative_value(value);
+    for (int pass = 0; pass < 2; ++pass) {  // the scratch buffers are reused across calls
+      nn::Matrix grad = nn::Matrix::Constant(s.rows(), s.cols(), 0.5f);
+      const nn::Matrix v = fast(s, &grad);
+      nn::Matrix tape_grad = nn::Matrix::Constant(s.rows(), s.cols(), 0.5f);
+      nn::Matrix tape_v;
+      {
+        nn::Tape<float> t(true);
+        nn::Var<float> x = t.parameter(s.data(), s.rows(), s.cols(), tape_grad.data());
+        nn::Var<float> out = -value.forward(t, x);
+        t.backward(nn::sum(out));
+        tape_v = out.value();
+      }
+      EXPECT_EQ(v, tape_v) << "seed " << seed;
+      EXPECT_EQ(grad, tape_grad) << "seed " << seed;
+      EXPECT_EQ(fast(s, nullptr), tape_v);
+    }
+  }
+}
+
 TEST(BallSearch, MadAndCriticBeatRandomOnATrainedPolicy) {
   const std::string dir = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
   const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");
