@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -461,10 +462,15 @@ Lines<T> activation_lines(Activation a, Var<T> l, Var<T> u) {
 
 template <typename T>
 struct Affine {
-  Var<T> w;      // out x in
+  Var<T> w;      // out x in; for a conv layer built only if a pass needs it (see weight())
   Var<T> b;      // 1 x out
   Var<T> b_col;  // out x 1
   Activation act;
+  Index out_size = 0;
+  // Conv layers keep their kernel: IBP and the backward passes convolve instead of multiplying
+  // by the dense equivalent (in_size / patch times less work: ~11x for MinAtar's first layer).
+  std::optional<nn::Conv2dShape> conv;
+  Var<T> kernel, kernel_bias;  // out_channels x patch, 1 x out_channels
 };
 
 template <typename T>
@@ -508,10 +514,13 @@ class Propagator {
       if (layer.type == LayerType::kDense) {
         a.w = param(wt, out_channels, fan_in);
         a.b = param(bt, 1, out_channels);
+        a.out_size = out_channels;
       } else {
-        a.w = nn::conv2d_matrix(param(wt, out_channels, fan_in), layer.conv);
-        a.b = nn::repeat_cols(param(bt, 1, out_channels),
-                              layer.conv.out_height() * layer.conv.out_width());
+        a.conv = layer.conv;
+        a.kernel = param(wt, out_channels, fan_in);
+        a.kernel_bias = param(bt, 1, out_channels);
+        a.b = nn::repeat_cols(a.kernel_bias, layer.conv.out_height() * layer.conv.out_width());
+        a.out_size = layer.conv.out_size();
       }
       a.b_col = nn::reshape(a.b, a.b.cols(), 1);
       layers_.push_back(a);
@@ -528,8 +537,15 @@ class Propagator {
     ibp_lines_.clear();
     for (int i = 0; i < num_layers(); ++i) {
       const Affine<T>& a = layers_[i];
-      Var<T> cz = nn::linear(c, a.w, a.b);
-      Var<T> rz = nn::linear(r, nn::abs(a.w), tape_.constant(Mat<T>::Zero(1, a.w.rows())));
+      Var<T> cz, rz;
+      if (a.conv) {
+        cz = nn::conv2d(c, a.kernel, a.kernel_bias, *a.conv);
+        rz = nn::conv2d(r, nn::abs(a.kernel), tape_.constant(Mat<T>::Zero(1, a.conv->out_channels)),
+                        *a.conv);
+      } else {
+        cz = nn::linear(c, a.w, a.b);
+        rz = nn::linear(r, nn::abs(a.w), tape_.constant(Mat<T>::Zero(1, a.out_size)));
+      }
       Interval<T> z{cz - rz, cz + rz};
       ibp_.push_back(z);
       Var<T> lo = nn::activate(z.lower, a.act), hi = nn::activate(z.upper, a.act);
@@ -554,9 +570,9 @@ class Propagator {
         crown_.push_back(ibp_[j]);  // never read: no relaxation at this layer
         continue;
       }
-      const Index n = layers_[j].w.rows();
+      const Index n = layers_[j].out_size;
       // Coefficients of z_j on h_{j-1}: W_j for every sample.
-      Var<T> lambda = nn::tile_rows(layers_[j].w, batch_);
+      Var<T> lambda = nn::tile_rows(weight(j), batch_);
       Var<T> bias = nn::tile_rows(layers_[j].b_col, batch_);
       Var<T> upper = backward(j, lambda, bias, n, true, crown_);
       Var<T> lower = backward(j, lambda, bias, n, false, crown_);
@@ -580,7 +596,7 @@ class Propagator {
   // The output by a backward pass using `pre` as pre-activation intervals.
   OutputBounds<T> crown_output(const Specification<T>* spec, const std::vector<Interval<T>>& pre) {
     const int last = num_layers() - 1;
-    const Index outputs = layers_[last].w.rows();
+    const Index outputs = layers_[last].out_size;
     Var<T> c;
     Index k;
     if (spec == nullptr) {
@@ -597,7 +613,7 @@ class Propagator {
       Var<T> bias = tape_.constant(Mat<T>::Zero(c.rows(), 1));
       relax(last, lambda, bias, k, upper, pre);
       bias = bias + nn::matmul(lambda, layers_[last].b_col);
-      lambda = nn::matmul(lambda, layers_[last].w);
+      lambda = times_weight(last, lambda);
       bounds[side] = nn::reshape(backward(last, lambda, bias, k, upper, pre), batch_, k);
     }
     return {bounds[0], bounds[1]};
@@ -619,7 +635,7 @@ class Propagator {
   // The specification as coefficient rows (identity without one) and K, its rows per sample.
   std::pair<Var<T>, Index> output_coefficients(const Specification<T>* spec) {
     if (spec != nullptr) return {spec_matrix(*spec), spec->rows_per_sample};
-    const Index outputs = layers_.back().w.rows();
+    const Index outputs = layers_.back().out_size;
     return {tape_.constant(Mat<T>::Identity(outputs, outputs).replicate(batch_, 1)), outputs};
   }
 
@@ -632,7 +648,7 @@ class Propagator {
     for (int i = num_layers() - 1; i >= 0; --i) {
       if (layers_[i].act != Activation::kIdentity) apply_lines(*lines[i], 1, lambda, bias, upper);
       bias = bias + nn::matmul(lambda, layers_[i].b_col);
-      lambda = nn::matmul(lambda, layers_[i].w);
+      lambda = times_weight(i, lambda);
     }
     Var<T> at_center = row_dot_repeated(lambda, center_, k);
     Var<T> spread = row_dot_repeated(nn::abs(lambda), radius_, k);
@@ -642,7 +658,7 @@ class Propagator {
 
  private:
   Var<T> spec_matrix(const Specification<T>& spec) {
-    const Index outputs = layers_.back().w.rows();
+    const Index outputs = layers_.back().out_size;
     if (spec.matrix.cols() != outputs || spec.rows_per_sample <= 0) {
       throw std::invalid_argument("bounds: specification has " +
                                   std::to_string(spec.matrix.cols()) + " columns for " +
@@ -655,6 +671,19 @@ class Propagator {
       return tape_.constant(spec.matrix);
     }
     return tape_.constant(spec.matrix.replicate(batch_, 1));
+  }
+
+  // Layer i's weight as a dense matrix (out x in), built once for a conv layer.
+  Var<T> weight(int i) {
+    Affine<T>& a = layers_[i];
+    if (a.w.tape == nullptr) a.w = nn::conv2d_matrix(a.kernel, *a.conv);
+    return a.w;
+  }
+
+  // Coefficients on layer i's output (rows x out) taken to its input: lambda W_i.
+  Var<T> times_weight(int i, Var<T> lambda) {
+    const Affine<T>& a = layers_[i];
+    return a.conv ? nn::conv2d_transpose(lambda, a.kernel, *a.conv) : nn::matmul(lambda, a.w);
   }
 
   // Passes the coefficients through activation i (pre-activation intervals pre[i]).
@@ -684,7 +713,7 @@ class Propagator {
     for (int i = j - 1; i >= 0; --i) {
       relax(i, lambda, bias, k, upper, pre);
       bias = bias + nn::matmul(lambda, layers_[i].b_col);
-      lambda = nn::matmul(lambda, layers_[i].w);
+      lambda = times_weight(i, lambda);
     }
     Var<T> at_center = row_dot_repeated(lambda, center_, k);
     Var<T> spread = row_dot_repeated(nn::abs(lambda), radius_, k);

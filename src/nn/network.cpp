@@ -315,11 +315,12 @@ const MatrixT<T>& InputGradient<T>::forward(const MatrixT<T>& x) {
 
 namespace {
 
-// Tape::accumulate assigns products through Eigen::MatrixBase, which evaluates them coefficient
-// by coefficient rather than by GEMM: assigning the same way keeps the sums in the tape's order.
+// Tape::accumulate's first assignment of a gradient (a product evaluated in place): assigning
+// the same way keeps the sums in the tape's order.
 template <typename T, typename Derived>
 void assign_as_the_tape(MatrixT<T>& dst, const Eigen::MatrixBase<Derived>& value) {
-  dst = value;
+  dst.resize(value.rows(), value.cols());
+  dst.noalias() = value;
 }
 
 }  // namespace

@@ -664,42 +664,84 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
                         });
 }
 
-#define SA_RL_INSTANTIATE_TAPE(T)                            \
-  template class Tape<T>;                                    \
-  template Var<T> operator+(Var<T>, Var<T>);                 \
-  template Var<T> operator-(Var<T>, Var<T>);                 \
-  template Var<T> operator*(Var<T>, Var<T>);                 \
-  template Var<T> operator/(Var<T>, Var<T>);                 \
-  template Var<T> operator-(Var<T>);                         \
-  template Var<T> operator+(Var<T>, T);                      \
-  template Var<T> operator*(Var<T>, T);                      \
-  template Var<T> matmul(Var<T>, Var<T>);                    \
-  template Var<T> linear(Var<T>, Var<T>, Var<T>);            \
-  template Var<T> tanh(Var<T>);                              \
-  template Var<T> relu(Var<T>);                              \
-  template Var<T> exp(Var<T>);                               \
-  template Var<T> log(Var<T>);                               \
-  template Var<T> square(Var<T>);                            \
-  template Var<T> abs(Var<T>);                               \
-  template Var<T> clamp(Var<T>, T, T);                       \
-  template Var<T> minimum(Var<T>, Var<T>);                   \
-  template Var<T> maximum(Var<T>, Var<T>);                   \
-  template Var<T> huber(Var<T>, T);                          \
-  template Var<T> sum(Var<T>);                               \
-  template Var<T> mean(Var<T>);                              \
-  template Var<T> row_sum(Var<T>);                           \
-  template Var<T> row_max(Var<T>);                           \
-  template Var<T> log_softmax(Var<T>);                       \
-  template Var<T> gather(Var<T>, const std::vector<int>&);   \
-  template Var<T> concat_cols(Var<T>, Var<T>);               \
-  template Var<T> slice_cols(Var<T>, Index, Index);          \
-  template Var<T> stop_gradient(Var<T>);                     \
-  template Var<T> reshape(Var<T>, Index, Index);             \
-  template Var<T> repeat_rows(Var<T>, Index);                \
-  template Var<T> tile_rows(Var<T>, Index);                  \
-  template Var<T> repeat_cols(Var<T>, Index);                \
-  template Var<T> select(const MatrixT<T>&, Var<T>, Var<T>); \
-  template Var<T> conv2d_matrix(Var<T>, const Conv2dShape&); \
+template <typename T>
+Var<T> conv2d_transpose(Var<T> a, Var<T> w, const Conv2dShape& s) {
+  const Mat<T>& av = a.value();
+  const Mat<T>& wv = w.value();
+  if (av.cols() != s.out_size() || wv.rows() != s.out_channels || wv.cols() != s.patch_size()) {
+    throw std::invalid_argument("conv2d_transpose: operand sizes do not match the layer shape");
+  }
+  const int hw = s.out_height() * s.out_width();
+  Mat<T> out = Mat<T>::Zero(av.rows(), s.in_size());
+  Mat<T> dcol;
+  for (Index i = 0; i < av.rows(); ++i) {
+    Eigen::Map<const Mat<T>> ai(av.row(i).data(), s.out_channels, hw);
+    dcol.noalias() = wv.transpose() * ai;
+    col2im_add(dcol, s, out.row(i).data());
+  }
+  // out = a M with M = conv2d_matrix(w): d/da = g M^T is the convolution of g, d/dw is the
+  // convolution's weight gradient with g as its input and a as its output gradient.
+  return a.tape->record(std::move(out), {a, w},
+                        [a, w, s, hw](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          const Mat<T>& av2 = tp.value(a);
+                          const Mat<T>& wv2 = tp.value(w);
+                          const bool want_a = tp.requires_grad(a), want_w = tp.requires_grad(w);
+                          Mat<T> ga = want_a ? Mat<T>(av2.rows(), av2.cols()) : Mat<T>();
+                          Mat<T> gw = Mat<T>::Zero(wv2.rows(), wv2.cols());
+                          Mat<T> col;
+                          for (Index i = 0; i < av2.rows(); ++i) {
+                            im2col(g.row(i).data(), s, col);
+                            if (want_a) {
+                              Eigen::Map<Mat<T>> gai(ga.row(i).data(), s.out_channels, hw);
+                              gai.noalias() = wv2 * col;
+                            }
+                            if (want_w) {
+                              Eigen::Map<const Mat<T>> ai(av2.row(i).data(), s.out_channels, hw);
+                              gw.noalias() += ai * col.transpose();
+                            }
+                          }
+                          if (want_a) tp.accumulate(a, ga);
+                          if (want_w) tp.accumulate(w, gw);
+                        });
+}
+
+#define SA_RL_INSTANTIATE_TAPE(T)                                       \
+  template class Tape<T>;                                               \
+  template Var<T> operator+(Var<T>, Var<T>);                            \
+  template Var<T> operator-(Var<T>, Var<T>);                            \
+  template Var<T> operator*(Var<T>, Var<T>);                            \
+  template Var<T> operator/(Var<T>, Var<T>);                            \
+  template Var<T> operator-(Var<T>);                                    \
+  template Var<T> operator+(Var<T>, T);                                 \
+  template Var<T> operator*(Var<T>, T);                                 \
+  template Var<T> matmul(Var<T>, Var<T>);                               \
+  template Var<T> linear(Var<T>, Var<T>, Var<T>);                       \
+  template Var<T> tanh(Var<T>);                                         \
+  template Var<T> relu(Var<T>);                                         \
+  template Var<T> exp(Var<T>);                                          \
+  template Var<T> log(Var<T>);                                          \
+  template Var<T> square(Var<T>);                                       \
+  template Var<T> abs(Var<T>);                                          \
+  template Var<T> clamp(Var<T>, T, T);                                  \
+  template Var<T> minimum(Var<T>, Var<T>);                              \
+  template Var<T> maximum(Var<T>, Var<T>);                              \
+  template Var<T> huber(Var<T>, T);                                     \
+  template Var<T> sum(Var<T>);                                          \
+  template Var<T> mean(Var<T>);                                         \
+  template Var<T> row_sum(Var<T>);                                      \
+  template Var<T> row_max(Var<T>);                                      \
+  template Var<T> log_softmax(Var<T>);                                  \
+  template Var<T> gather(Var<T>, const std::vector<int>&);              \
+  template Var<T> concat_cols(Var<T>, Var<T>);                          \
+  template Var<T> slice_cols(Var<T>, Index, Index);                     \
+  template Var<T> stop_gradient(Var<T>);                                \
+  template Var<T> reshape(Var<T>, Index, Index);                        \
+  template Var<T> repeat_rows(Var<T>, Index);                           \
+  template Var<T> tile_rows(Var<T>, Index);                             \
+  template Var<T> repeat_cols(Var<T>, Index);                           \
+  template Var<T> select(const MatrixT<T>&, Var<T>, Var<T>);            \
+  template Var<T> conv2d_matrix(Var<T>, const Conv2dShape&);            \
+  template Var<T> conv2d_transpose(Var<T>, Var<T>, const Conv2dShape&); \
   template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);
 
 SA_RL_INSTANTIATE_TAPE(float)

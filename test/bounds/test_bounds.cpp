@@ -16,7 +16,9 @@ namespace {
 
 using nn::Activation;
 using nn::BasicNetwork;
+using nn::LayerType;
 using nn::MatrixD;
+using nn::Tape;
 using test::random_matrix;
 using NetD = BasicNetwork<double>;
 
@@ -326,6 +328,52 @@ TEST(Bounds, GradientsWithRespectToParameters) {
   const NetD conv = random_convnet(rng);
   const InputBox<double> box = linf_box<double>(random_matrix(rng, 2, 50), 0.1);
   for (const Case& c : kCases) expect_bound_gradients(conv, box, c);
+}
+
+// Conv layers are bounded by convolutions (IBP) and transposed convolutions (backward passes),
+// not through their dense matrices: the bounds must be those of the dense-equivalent network.
+TEST(Bounds, ConvLayersBoundLikeTheirDenseEquivalent) {
+  Rng rng(12);
+  const NetD conv = random_convnet(rng);
+  NetD dense(conv.input_size());
+  std::vector<double> params;
+  Tape<double> t(false);
+  size_t tensor = 0;
+  for (const nn::LayerSpec& layer : conv.layers()) {
+    if (layer.type == LayerType::kFlatten) continue;
+    const nn::ParameterTensor& wt = conv.layout().tensors[tensor];
+    const nn::ParameterTensor& bt = conv.layout().tensors[tensor + 1];
+    tensor += 2;
+    const MatrixD w = Eigen::Map<const MatrixD>(conv.parameters().data() + wt.offset, wt.shape[0],
+                                                static_cast<Eigen::Index>(wt.size) / wt.shape[0]);
+    const MatrixD b = Eigen::Map<const MatrixD>(conv.parameters().data() + bt.offset, 1, bt.size);
+    MatrixD dw = w, db = b;
+    if (layer.type == LayerType::kConv2d) {
+      dw = nn::conv2d_matrix(t.constant(w), layer.conv).value();
+      db = nn::repeat_cols(t.constant(b), layer.conv.out_height() * layer.conv.out_width()).value();
+    }
+    dense.dense(static_cast<int>(dw.rows()), layer.activation);
+    params.insert(params.end(), dw.data(), dw.data() + dw.size());
+    params.insert(params.end(), db.data(), db.data() + db.size());
+  }
+  dense.set_parameters(params);
+  const InputBox<double> box = linf_box<double>(random_matrix(rng, 4, 50), 0.15);
+  MatrixD rows = MatrixD::Zero(8, 3);  // per-sample margins Q_0 - Q_1 and Q_2 - Q_1
+  for (int i = 0; i < 4; ++i) {
+    rows(2 * i, 0) = rows(2 * i + 1, 2) = 1;
+    rows(2 * i, 1) = rows(2 * i + 1, 1) = -1;
+  }
+  const auto spec = Specification<double>::per_sample_rows(rows, 2);
+  for (const Case& c : kCases) {
+    for (const Specification<double>* sp :
+         {static_cast<const Specification<double>*>(nullptr), &spec}) {
+      SCOPED_TRACE(std::string(c.name) + (sp ? " with a specification" : ""));
+      const auto [lc, uc] = bounds_of(conv, box, c, sp);
+      const auto [ld, ud] = bounds_of(dense, box, c, sp);
+      EXPECT_LT((lc - ld).cwiseAbs().maxCoeff(), 1e-9);
+      EXPECT_LT((uc - ud).cwiseAbs().maxCoeff(), 1e-9);
+    }
+  }
 }
 
 TEST(Bounds, FloatAgreesWithDouble) {

@@ -273,6 +273,42 @@ TEST(Tape, Conv2dMatrixIsTheSameLinearMap) {
       {w});
 }
 
+TEST(Tape, Conv2dTransposeIsTheDenseProductWithoutTheMatrix) {
+  Rng rng(11);
+  for (auto [stride, padding] : std::vector<std::pair<int, int>>{{1, 0}, {2, 1}, {1, 1}}) {
+    Conv2dShape s;
+    s.in_channels = 2;
+    s.in_height = 5;
+    s.in_width = 6;
+    s.out_channels = 3;
+    s.kernel_height = s.kernel_width = 3;
+    s.stride = stride;
+    s.padding = padding;
+    const MatrixD a = test::random_matrix(rng, 4, s.out_size()),
+                  w = test::random_matrix(rng, 3, s.patch_size());
+    Tape<double> t(false);
+    const MatrixD direct = conv2d_transpose(t.constant(a), t.constant(w), s).value();
+    const MatrixD dense = a * conv2d_matrix(t.constant(w), s).value();
+    ASSERT_EQ(direct.rows(), 4);
+    ASSERT_EQ(direct.cols(), s.in_size());
+    EXPECT_LT((direct - dense).cwiseAbs().maxCoeff(), 1e-12);
+    test::expect_gradients_match(
+        [s](Tape<double>&, const std::vector<Var<double>>& v) {
+          return conv2d_transpose(v[0], v[1], s);
+        },
+        {a, w});
+  }
+  Tape<double> t(false);
+  Conv2dShape s;
+  s.in_channels = 1;
+  s.in_height = s.in_width = 4;
+  s.out_channels = 2;
+  s.kernel_height = s.kernel_width = 3;
+  EXPECT_THROW(
+      conv2d_transpose(t.constant(MatrixD::Zero(1, 5)), t.constant(MatrixD::Zero(2, 9)), s),
+      std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace sa_rl::nn
 

@@ -73,7 +73,11 @@ class Tape {
     Node& n = nodes_[v.id];
     if (!n.requires_grad) return;
     if (n.grad.size() == 0) {
-      n.grad = g;
+      // noalias: a product is computed in place; plain assignment would evaluate it into a
+      // column-major temporary and transpose-copy it (a weight gradient's x^T g: ~30% of a
+      // bound pass).
+      n.grad.resize(g.rows(), g.cols());
+      n.grad.noalias() = g;
     } else {
       n.grad += g;
     }
@@ -220,5 +224,10 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& shape);
 // propagation treats every layer as affine.
 template <typename T>
 Var<T> conv2d_matrix(Var<T> w, const Conv2dShape& shape);
+// a x conv2d_matrix(w) without the dense matrix: rows of coefficients on a conv layer's output
+// (batch x out_size) taken to its input (batch x in_size), as bound propagation's backward passes
+// need them; ~patch/in_size of the dense product's work.
+template <typename T>
+Var<T> conv2d_transpose(Var<T> a, Var<T> w, const Conv2dShape& shape);
 
 }  // namespace sa_rl::nn
