@@ -172,8 +172,8 @@ def main():
     for n, r in results.items():
         ratio = f"{r['env_steps_per_second'] / core:>11.2f}" if core else f"{'-':>11}"
         clean = results.get(CLEAN_OF.get(n, ""))
-        price = f"{r['env_steps_per_second'] / clean['env_steps_per_second']:>15.2f}" if clean else f"{'-':>15}"
-        r["attacked_over_clean"] = float(price) if clean else None
+        r["attacked_over_clean"] = r["env_steps_per_second"] / clean["env_steps_per_second"] if clean else None
+        price = f"{r['attacked_over_clean']:>15.2f}" if clean else f"{'-':>15}"
         rt = f"{r['perturb_round_trip_us']:>16.0f} us" if r["perturb_round_trip_us"] else f"{'-':>19}"
         print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {price} {r['update_seconds'] * 1e3:>6.1f}ms {rt}")
     if ddpg:
