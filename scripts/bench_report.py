@@ -77,6 +77,10 @@ def report_bounds(times, labels):
         print(f"{labels.get(f'BM_Bounds/method:{i}', i):<12} {t * 1e3:>8.2f}ms {gtxt} {t / ibp:>13.1f}")
 
 
+def dqn_update(times, variant, threads):
+    return times.get(f"BM_DqnUpdate/{variant}/{threads}/real_time")
+
+
 def report_dqn(times, labels, dqn):
     # MinAtar's Python games run ~1e4-1e5 steps/s; ours should be >= 10x that per core.
     for i in range(5):
@@ -94,9 +98,14 @@ def report_dqn(times, labels, dqn):
         print(f"  a 5M-step run at 1 update per step on one learner thread: {5e6 * dqn / 3600:.1f} h of updates")
     for i, name in {1: "SA-DQN convex, CROWN part on", 2: "SA-DQN convex, IBP only (after the ramp)",
                     3: "SA-DQN PGD (5 steps)"}.items():
-        t = times.get(f"BM_DqnUpdate/{i}")
+        t = dqn_update(times, i, 1)
         if t:
             print(f"{name} update: {t * 1e3:.2f} ms = {t / dqn:.2f}x DQN's, {t / passes:.2f}x the passes")
+    for i, name in {0: "DQN", 1: "SA-DQN convex, CROWN part on", 2: "SA-DQN convex, IBP only",
+                    3: "SA-DQN PGD"}.items():
+        one, two = dqn_update(times, i, 1), dqn_update(times, i, 2)
+        if one and two:
+            print(f"{name} with update_threads 2: {two * 1e3:.2f} ms wall = {one / two:.2f}x one thread's rate")
     per = times.get("BM_PrioritizedSample")
     if per:
         print(f"prioritized sampling of a batch of 32 + weights + priority update (100k slots): {per * 1e6:.1f} us")
@@ -128,7 +137,7 @@ def main(paths):
                 t = times.get(f"BM_DdpgUpdate/{i}")
                 if t:
                     print(f"{name} update: {t * 1e3:.2f} ms = {t / ddpg:.2f}x DDPG's (target <= {target})")
-        dqn = times.get("BM_DqnUpdate/0")
+        dqn = dqn_update(times, 0, 1)
         if dqn:
             report_dqn(times, labels, dqn)
         core = times.get("BM_PpoCoreLoop/min_time:3.000")

@@ -56,7 +56,8 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
                                             "pgd_steps",
                                             "convex_inner",
                                             "adv_train_ratio",
-                                            "adv_train_steps"};
+                                            "adv_train_steps",
+                                            "update_threads"};
   constexpr int64_t kMaxSteps = int64_t(1) << 40;
   for (const std::string& key : node.as_map().keys()) {
     const ConfigNode v = node[key];
@@ -139,6 +140,8 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
       c.adv_train_ratio = number_in_range(v, 0, 1);
     else if (key == "adv_train_steps")
       c.adv_train_steps = int_in_range(v, 1, 1000);
+    else if (key == "update_threads")
+      c.update_threads = int_in_range(v, 1, 64);
     else
       fail_unknown_key(v, allowed);
   }
@@ -369,21 +372,29 @@ Var<float> sa_dqn_regularizer(Tape<float>& t, const nn::Network& q, const Matrix
     return nn::mean(hinge * t.constant(w));
   }
   if (config.regularizer == DqnConfig::Regularizer::kPgd) {
-    attacks::SgldOptions pgd;
-    pgd.steps = config.pgd_steps;
-    pgd.beta = 0;
-    pgd.start = attacks::SgldOptions::Start::kUniformBall;
-    const Matrix adversarial =
-        attacks::maximize_in_ball(states, config.robust_eps, attacks::greedy_margin(q, greedy), pgd,
-                                  rng, std::make_pair(0.0f, 1.0f));
-    Matrix mask = Matrix::Zero(n, q.output_size());
-    for (Eigen::Index i = 0; i < n; ++i) mask(i, greedy[i]) = -1e30f;
-    Var<float> values = q.forward(t, t.constant(adversarial), grad);
-    Var<float> margins = nn::row_max(values + t.constant(mask)) - nn::gather(values, greedy);
-    Var<float> hinge = nn::maximum(nn::sum(margins), t.constant(Matrix::Constant(1, 1, -c)));
+    Var<float> hinge = nn::maximum(sa_dqn_pgd_margin_sum(t, q, states, greedy, config, rng, grad),
+                                   t.constant(Matrix::Constant(1, 1, -c)));
     return hinge * w.mean();
   }
   return t.constant(Matrix::Zero(1, 1));
+}
+
+Var<float> sa_dqn_pgd_margin_sum(Tape<float>& t, const nn::Network& q, const Matrix& states,
+                                 const std::vector<int>& greedy, const DqnConfig& config, Rng& rng,
+                                 std::vector<float>* grad) {
+  const Eigen::Index n = states.rows();
+  attacks::SgldOptions pgd;
+  pgd.steps = config.pgd_steps;
+  pgd.beta = 0;
+  pgd.start = attacks::SgldOptions::Start::kUniformBall;
+  const Matrix adversarial =
+      attacks::maximize_in_ball(states, config.robust_eps, attacks::greedy_margin(q, greedy), pgd,
+                                rng, std::make_pair(0.0f, 1.0f));
+  Matrix mask = Matrix::Zero(n, q.output_size());
+  for (Eigen::Index i = 0; i < n; ++i) mask(i, greedy[i]) = -1e30f;
+  Var<float> values = q.forward(t, t.constant(adversarial), grad);
+  Var<float> margins = nn::row_max(values + t.constant(mask)) - nn::gather(values, greedy);
+  return nn::sum(margins);
 }
 
 DqnLearner::DqnLearner(const envs::ImageShape& shape, int observation_size, int actions,
@@ -450,42 +461,127 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
     actions[i] = static_cast<int>(a);
   }
   DqnStats stats;
-  const Matrix target = dqn_targets(q_, target_, batch, config_.gamma, config_.double_dqn);
-  std::fill(net_grad_.begin(), net_grad_.end(), 0.0f);
-  Tape<float> t;
-  Var<float> q = q_.forward(t, t.constant(batch.states), &net_grad_);
-  const float delta = static_cast<float>(config_.huber_delta);
-  Var<float> per_sample = nn::huber(nn::gather(q, actions) - t.constant(target), delta);
-  Var<float> loss = nn::dqn_loss(q, actions, target, weights, delta);
-  stats.td_loss = loss.value()(0, 0);
-  stats.q_mean = q.value().mean();
-  // The reference's priorities: importance weight x per-sample Huber loss + eps, before the
-  // regularizer.
   stats.priorities.resize(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double w = weights.size() == 0 ? 1.0 : weights(i, 0);
-    stats.priorities[i] = w * per_sample.value()(i, 0) + config_.per_eps;
-  }
   const double eps =
       config_.regularizer == DqnConfig::Regularizer::kNone ? 0.0 : config_.eps_at(env_steps);
   stats.robust_eps = eps;
-  if (eps > 0) {
-    const auto start = std::chrono::steady_clock::now();
-    std::vector<int> greedy(static_cast<size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) {
+  const int shards = static_cast<int>(std::min<Eigen::Index>(config_.update_threads, n));
+  if (shards > 1 && (!pool_ || pool_->size() != shards))
+    pool_ = std::make_unique<ThreadPool>(shards);
+  shard_grads_.resize(static_cast<size_t>(shards));
+  const float weight_mean = weights.size() == 0 ? 1.0f : weights.mean();
+  const bool pgd = eps > 0 && config_.regularizer == DqnConfig::Regularizer::kPgd;
+  // One shard's passes: rows [begin, begin + rows); its loss is its part of the batch mean.
+  struct Shard {
+    Tape<float> tape;
+    Var<float> loss, margin_sum;
+    double td_loss = 0, q_sum = 0, regularizer = 0;
+    std::chrono::steady_clock::time_point regularizer_start;
+  };
+  std::vector<std::unique_ptr<Shard>> parts(static_cast<size_t>(shards));
+  std::vector<Rng> rngs;
+  if (shards > 1 && eps > 0) {  // the learner's stream stays on this thread
+    for (int k = 0; k < shards; ++k) rngs.emplace_back(rng_.next_u64());
+  }
+  auto rows_of = [&](int k) {
+    const Eigen::Index begin = n * k / shards, end = n * (k + 1) / shards;
+    return std::make_pair(begin, end - begin);
+  };
+  auto forward = [&](int k) {
+    auto [begin, rows] = rows_of(k);
+    parts[k] = std::make_unique<Shard>();
+    Shard& part = *parts[k];
+    Tape<float>& t = part.tape;
+    std::vector<float>& grad = shards == 1 ? net_grad_ : shard_grads_[k];
+    grad.assign(q_.parameters().size(), 0.0f);
+    TransitionBatch sub;
+    const TransitionBatch* b = &batch;
+    Matrix w = weights;
+    std::vector<int> acts = actions;
+    if (shards > 1) {
+      sub.states = batch.states.middleRows(begin, rows);
+      sub.rewards = batch.rewards.middleRows(begin, rows);
+      sub.next_states = batch.next_states.middleRows(begin, rows);
+      sub.done = batch.done.middleRows(begin, rows);
+      if (weights.size() != 0) w = weights.middleRows(begin, rows);
+      acts.assign(actions.begin() + begin, actions.begin() + begin + rows);
+      b = &sub;
+    }
+    const Matrix target = dqn_targets(q_, target_, *b, config_.gamma, config_.double_dqn);
+    Var<float> q = q_.forward(t, t.constant(b->states), &grad);
+    const float delta = static_cast<float>(config_.huber_delta);
+    Var<float> per_sample = nn::huber(nn::gather(q, acts) - t.constant(target), delta);
+    const float share = static_cast<float>(rows) / static_cast<float>(n);
+    part.loss = nn::dqn_loss(q, acts, target, w, delta);
+    if (shards > 1) part.loss = part.loss * share;
+    part.td_loss = part.loss.value()(0, 0);
+    part.q_sum = q.value().sum();
+    // The reference's priorities: importance weight x per-sample Huber loss + eps, before the
+    // regularizer.
+    for (Eigen::Index i = 0; i < rows; ++i) {
+      const double wi = w.size() == 0 ? 1.0 : w(i, 0);
+      stats.priorities[begin + i] = wi * per_sample.value()(i, 0) + config_.per_eps;
+    }
+    if (eps <= 0) return;
+    part.regularizer_start = std::chrono::steady_clock::now();
+    std::vector<int> greedy(static_cast<size_t>(rows));
+    for (Eigen::Index i = 0; i < rows; ++i) {
       Eigen::Index best;
       q.value().row(i).maxCoeff(&best);
       greedy[i] = static_cast<int>(best);
     }
-    Var<float> r = sa_dqn_regularizer(t, q_, batch.states, greedy, weights, eps,
-                                      config_.ibp_weight_at(env_steps), config_, rng_, &net_grad_);
-    stats.regularizer = r.value()(0, 0);
-    loss = loss + r * static_cast<float>(config_.kappa);
-    t.backward(loss);
-    stats.regularizer_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    Rng& rng = shards > 1 ? rngs[k] : rng_;
+    if (pgd && shards > 1) {
+      // The hinge is over the whole batch's margin sum: applied once every shard has its part.
+      part.margin_sum = sa_dqn_pgd_margin_sum(t, q_, b->states, greedy, config_, rng, &grad);
+      return;
+    }
+    Var<float> r = sa_dqn_regularizer(t, q_, b->states, greedy, w, eps,
+                                      config_.ibp_weight_at(env_steps), config_, rng, &grad);
+    if (shards > 1) r = r * share;
+    part.regularizer = r.value()(0, 0);
+    part.loss = part.loss + r * static_cast<float>(config_.kappa);
+  };
+  if (shards == 1) {
+    forward(0);
+    parts[0]->tape.backward(parts[0]->loss);
   } else {
-    t.backward(loss);
+    pool_->parallel_for(shards, forward);
+    double regularizer = 0;
+    bool hinge_active = false;
+    if (pgd) {
+      double sum = 0;
+      for (const auto& part : parts) sum += part->margin_sum.value()(0, 0);
+      hinge_active = sum > -config_.hinge_c;
+      regularizer = std::max(sum, -config_.hinge_c) * weight_mean;
+    }
+    pool_->parallel_for(shards, [&](int k) {
+      Shard& part = *parts[k];
+      if (hinge_active) {
+        part.loss = part.loss + part.margin_sum * static_cast<float>(config_.kappa * weight_mean);
+      }
+      part.tape.backward(part.loss);
+    });
+    std::copy(shard_grads_[0].begin(), shard_grads_[0].end(), net_grad_.begin());
+    for (int k = 1; k < shards; ++k) {
+      const std::vector<float>& g = shard_grads_[k];
+      for (size_t i = 0; i < g.size(); ++i) net_grad_[i] += g[i];
+    }
+    if (pgd) parts[0]->regularizer = regularizer;
+  }
+  for (const auto& part : parts) {
+    stats.td_loss += part->td_loss;
+    stats.q_mean += part->q_sum;
+    stats.regularizer += part->regularizer;
+  }
+  stats.q_mean /= static_cast<double>(n * q_.output_size());
+  if (eps > 0) {
+    // From the first shard's regularizer to the end of the backward passes (with shards, the
+    // TD passes of the others run beside it).
+    auto first = parts[0]->regularizer_start;
+    for (const auto& part : parts) first = std::min(first, part->regularizer_start);
+    stats.regularizer_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - first).count();
   }
   if (config_.dueling) {
     head_.pull_back(net_grad_, train_grad_);

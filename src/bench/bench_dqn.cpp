@@ -62,10 +62,13 @@ DqnConfig config_for(int variant) {
   return c;
 }
 
-// range(0): 0 DQN, 1 SA-DQN convex mid-ramp, 2 convex after the ramp (IBP), 3 SA-DQN PGD.
+// range(0): 0 DQN, 1 SA-DQN convex mid-ramp, 2 convex after the ramp (IBP), 3 SA-DQN PGD;
+// range(1): update_threads (wall time is what counts with 2: see UseRealTime).
 void BM_DqnUpdate(benchmark::State& state) {
   const int variant = static_cast<int>(state.range(0));
-  algorithms::DqnLearner learner(kShape, 700, 3, config_for(variant), 0);
+  DqnConfig config = config_for(variant);
+  config.update_threads = static_cast<int>(state.range(1));
+  algorithms::DqnLearner learner(kShape, 700, 3, config, 0);
   Rng rng(1);
   const algorithms::TransitionBatch b = random_batch(rng);
   const nn::Matrix weights = nn::Matrix::Ones(kBatch, 1);
@@ -77,9 +80,13 @@ void BM_DqnUpdate(benchmark::State& state) {
   static const char* const labels[] = {"DQN", "SA-DQN convex (IBP + CROWN-IBP mix)",
                                        "SA-DQN convex after the ramp (IBP)",
                                        "SA-DQN PGD (5 steps)"};
-  state.SetLabel(std::string(labels[variant]) + ", batch 32, 7x10x10, 3 actions");
+  state.SetLabel(std::string(labels[variant]) + ", batch 32, 7x10x10, 3 actions, " +
+                 std::to_string(config.update_threads) + " thread(s)");
 }
-BENCHMARK(BM_DqnUpdate)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DqnUpdate)
+    ->ArgsProduct({{0, 1, 2, 3}, {1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 // The passes one DQN update contains: the target's forward on s', the online forward +
 // backward on s.

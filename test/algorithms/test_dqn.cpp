@@ -367,6 +367,78 @@ TEST(Dqn, EveryShippedConfigLoadsAndFitsItsGame) {
   EXPECT_EQ(games, 5);
 }
 
+// update_threads cuts the batch into shards whose gradients are summed: the same update as one
+// thread (within float rounding) for DQN and SA-DQN convex, on the conv net with PER weights,
+// including an uneven split; PGD (its starts drawn per shard) is reproducible for a seed, and
+// its hinge acts on the whole batch's margin sum.
+TEST(Dqn, ShardedUpdateIsTheOneThreadUpdate) {
+  const envs::ImageShape shape{2, 5, 5};
+  Rng data(21);
+  TransitionBatch b;
+  b.states = random_cells(data, 7, 50);
+  b.next_states = random_cells(data, 7, 50);
+  b.actions = Matrix(7, 1);
+  for (int i = 0; i < 7; ++i) b.actions(i, 0) = static_cast<float>(i % 3);
+  b.rewards = Matrix::Random(7, 1);
+  b.done = Matrix::Zero(7, 1);
+  b.done(3, 0) = 1;
+  const Matrix w = Matrix::Random(7, 1).array().abs() + 0.1f;
+  const auto run = [&](DqnConfig c, int threads, int updates) {
+    c.update_threads = threads;
+    c.lr = 1e-2;
+    DqnLearner learner(shape, 50, 3, c, 5);
+    std::vector<DqnStats> stats;
+    for (int u = 0; u < updates; ++u) stats.push_back(learner.update(b, w, 1000));
+    return std::make_pair(learner.q().parameters(), stats);
+  };
+  DqnConfig dqn = small_config();
+  DqnConfig convex = dqn;
+  convex.regularizer = DqnConfig::Regularizer::kConvex;
+  convex.robust_eps = 0.2;
+  convex.kappa = 0.5;
+  convex.eps_start_steps = 0;
+  convex.eps_ramp_steps = 2000;  // mid-ramp at 1000 steps: CROWN-IBP and IBP mixed
+  for (const DqnConfig& c : {dqn, convex}) {
+    const auto [p1, s1] = run(c, 1, 3);
+    for (int threads : {2, 3}) {
+      SCOPED_TRACE(std::to_string(threads) + " threads, regularizer " +
+                   std::to_string(static_cast<int>(c.regularizer)));
+      const auto [pk, sk] = run(c, threads, 3);
+      ASSERT_EQ(pk.size(), p1.size());
+      float worst = 0, scale = 0;
+      for (size_t i = 0; i < p1.size(); ++i) {
+        worst = std::max(worst, std::abs(pk[i] - p1[i]));
+        scale = std::max(scale, std::abs(p1[i]));
+      }
+      EXPECT_LT(worst, 1e-5f * scale);
+      for (int u = 0; u < 3; ++u) {
+        EXPECT_NEAR(sk[u].td_loss, s1[u].td_loss, 1e-5 * (1 + std::abs(s1[u].td_loss)));
+        EXPECT_NEAR(sk[u].q_mean, s1[u].q_mean, 1e-5 * (1 + std::abs(s1[u].q_mean)));
+        EXPECT_NEAR(sk[u].regularizer, s1[u].regularizer, 1e-5 * (1 + std::abs(s1[u].regularizer)));
+        for (int i = 0; i < 7; ++i) EXPECT_NEAR(sk[u].priorities[i], s1[u].priorities[i], 1e-5);
+      }
+      if (c.regularizer == DqnConfig::Regularizer::kConvex) EXPECT_GT(sk[0].regularizer, -1.0);
+    }
+  }
+  DqnConfig pgd = convex;
+  pgd.regularizer = DqnConfig::Regularizer::kPgd;
+  pgd.eps_ramp_steps = 0;
+  const auto [a, sa] = run(pgd, 2, 2);
+  const auto [a2, sa2] = run(pgd, 2, 2);
+  EXPECT_EQ(a, a2);
+  EXPECT_EQ(sa[1].regularizer, sa2[1].regularizer);
+  // With c large the hinge never clips: the regularizer is the batch's margin sum x mean weight,
+  // which is negative on a batch whose greedy margins are mostly kept under attack.
+  pgd.hinge_c = 1e6;
+  const auto [unused, sp] = run(pgd, 2, 1);
+  EXPECT_GT(sp[0].regularizer, -1e6 * w.mean());
+  EXPECT_LT(sp[0].regularizer, 7 * 10.0 * w.mean());
+  // A 1 x 1 hinge term changes the update: the result differs from plain DQN's.
+  DqnConfig plain = pgd;
+  plain.regularizer = DqnConfig::Regularizer::kNone;
+  EXPECT_NE(run(plain, 2, 1).first, unused);
+}
+
 TEST(Dqn, BadConfigsAreRefusedNamingTheKey) {
   const auto error = [](const std::string& yaml) {
     return test::input_error_of(
@@ -376,6 +448,7 @@ TEST(Dqn, BadConfigsAreRefusedNamingTheKey) {
   EXPECT_NE(error("regularizer: ibp").find("convex"), std::string::npos);
   EXPECT_NE(error("regularizer: convex").find("robust_eps"), std::string::npos);
   EXPECT_NE(error("per_alpah: 0.5").find("per_alpha"), std::string::npos);
+  EXPECT_NE(error("update_threads: 0").find("update_threads"), std::string::npos);
   EXPECT_NE(
       error("robust_eps: 0.1\nadv_train_ratio: 0.5\nregularizer: pgd").find("adv_train_ratio"),
       std::string::npos);

@@ -14,6 +14,7 @@
 // checkpoints see one ordinary network.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,7 @@
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/rng.h"
+#include "sa_rl/common/thread_pool.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/nn/network.h"
 #include "sa_rl/nn/optimizer.h"
@@ -65,6 +67,10 @@ struct DqnConfig {
   // chosen on PGD-perturbed states (adv_train_steps steps at the scheduled eps, cross-entropy).
   double adv_train_ratio = 0.0;
   int adv_train_steps = 10;
+  // Threads of one update: the batch is cut into this many shards whose passes (and bounds,
+  // PGD searches) run side by side, their gradients summed in shard order. The sums' order
+  // (and the PGD starts, drawn per shard) depend on it, so results do too, within rounding.
+  int update_threads = 1;
 
   // Reads the keys present, keeping the defaults for the others. Throws InputError naming the
   // key for an unknown key or a value out of range.
@@ -116,6 +122,11 @@ nn::Var<float> sa_dqn_regularizer(nn::Tape<float>& t, const nn::Network& q,
                                   const nn::Matrix& states, const std::vector<int>& greedy,
                                   const nn::Matrix& weights, double eps, double ibp_weight,
                                   const DqnConfig& config, Rng& rng, std::vector<float>* grad);
+// The PGD regularizer's inner part: sum_i margin_i(s_adv) (a 1x1 node), s_adv found by the
+// shared inner maximization at radius robust_eps.
+nn::Var<float> sa_dqn_pgd_margin_sum(nn::Tape<float>& t, const nn::Network& q,
+                                     const nn::Matrix& states, const std::vector<int>& greedy,
+                                     const DqnConfig& config, Rng& rng, std::vector<float>* grad);
 
 class DqnLearner {
  public:
@@ -143,6 +154,8 @@ class DqnLearner {
   std::vector<float> train_, net_grad_, train_grad_;
   nn::Adam opt_;
   int64_t updates_ = 0;
+  std::unique_ptr<ThreadPool> pool_;  // update_threads > 1
+  std::vector<std::vector<float>> shard_grads_;
 };
 
 // TD targets r + gamma (1 - done) Q_target(s', a'), a' = argmax Q_target (plain) or argmax Q
