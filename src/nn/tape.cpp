@@ -2,6 +2,7 @@
 
 #include <malloc.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -582,6 +583,24 @@ void im2col(const T* x, const Conv2dShape& s, Mat<T>& col) {
     for (int ki = 0; ki < s.kernel_height; ++ki) {
       for (int kj = 0; kj < s.kernel_width; ++kj) {
         T* row = col.row((c * s.kernel_height + ki) * s.kernel_width + kj).data();
+        if (s.stride == 1) {
+          // Each output row reads a contiguous run of the input row (zeros where it pads).
+          const int lo = std::max(0, s.padding - kj),
+                    hi = std::min(ow, s.in_width + s.padding - kj);
+          for (int oy = 0; oy < oh; ++oy) {
+            const int iy = oy - s.padding + ki;
+            T* out = row + oy * ow;
+            if (iy < 0 || iy >= s.in_height || lo >= hi) {
+              std::fill(out, out + ow, T(0));
+              continue;
+            }
+            std::fill(out, out + lo, T(0));
+            std::copy_n(x + (c * s.in_height + iy) * s.in_width + lo - s.padding + kj, hi - lo,
+                        out + lo);
+            std::fill(out + hi, out + ow, T(0));
+          }
+          continue;
+        }
         for (int oy = 0; oy < oh; ++oy) {
           const int iy = oy * s.stride - s.padding + ki;
           for (int ox = 0; ox < ow; ++ox) {
@@ -603,6 +622,18 @@ void col2im_add(const Mat<T>& col, const Conv2dShape& s, T* dx) {
     for (int ki = 0; ki < s.kernel_height; ++ki) {
       for (int kj = 0; kj < s.kernel_width; ++kj) {
         const T* row = col.row((c * s.kernel_height + ki) * s.kernel_width + kj).data();
+        if (s.stride == 1) {
+          const int lo = std::max(0, s.padding - kj),
+                    hi = std::min(ow, s.in_width + s.padding - kj);
+          for (int oy = 0; oy < oh; ++oy) {
+            const int iy = oy - s.padding + ki;
+            if (iy < 0 || iy >= s.in_height) continue;
+            const int base = (c * s.in_height + iy) * s.in_width - s.padding + kj;  // + ox >= 0
+            const T* r = row + oy * ow;
+            for (int ox = lo; ox < hi; ++ox) dx[base + ox] += r[ox];
+          }
+          continue;
+        }
         for (int oy = 0; oy < oh; ++oy) {
           const int iy = oy * s.stride - s.padding + ki;
           if (iy < 0 || iy >= s.in_height) continue;
