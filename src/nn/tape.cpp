@@ -674,24 +674,28 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
                         [x, w, bias, s, hw](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
                           const Mat<T>& xv2 = tp.value(x);
                           const Mat<T>& wv2 = tp.value(w);
-                          const bool want_x = tp.requires_grad(x);
+                          // Input gradients alone (attacks, PGD) skip the weights' work.
+                          const bool want_x = tp.requires_grad(x), want_w = tp.requires_grad(w),
+                                     want_b = tp.requires_grad(bias);
                           Mat<T> gx = want_x ? Mat<T>::Zero(xv2.rows(), xv2.cols()) : Mat<T>();
-                          Mat<T> gw = Mat<T>::Zero(wv2.rows(), wv2.cols());
+                          Mat<T> gw = want_w ? Mat<T>::Zero(wv2.rows(), wv2.cols()) : Mat<T>();
                           Mat<T> gb = Mat<T>::Zero(1, s.out_channels);
                           Mat<T> col, dcol;
                           for (Index i = 0; i < xv2.rows(); ++i) {
                             Eigen::Map<const Mat<T>> gi(g.row(i).data(), s.out_channels, hw);
-                            im2col(xv2.row(i).data(), s, col);
-                            gw.noalias() += gi * col.transpose();
-                            gb += gi.rowwise().sum().transpose();
+                            if (want_w) {
+                              im2col(xv2.row(i).data(), s, col);
+                              gw.noalias() += gi * col.transpose();
+                            }
+                            if (want_b) gb += gi.rowwise().sum().transpose();
                             if (want_x) {
                               dcol.noalias() = wv2.transpose() * gi;
                               col2im_add(dcol, s, gx.row(i).data());
                             }
                           }
                           if (want_x) tp.accumulate(x, gx);
-                          tp.accumulate(w, gw);
-                          tp.accumulate(bias, gb);
+                          if (want_w) tp.accumulate(w, gw);
+                          if (want_b) tp.accumulate(bias, gb);
                         });
 }
 

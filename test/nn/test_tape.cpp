@@ -181,6 +181,13 @@ TEST(Tape, Conv2dValuesAndGradients) {
     EXPECT_LT((y - naive_conv(x, w, b, s)).cwiseAbs().maxCoeff(), 1e-12);
     expect_gradients_match(
         [s](Tape<double>&, const Vars& v) { return conv2d(v[0], v[1], v[2], s); }, {x, w, b});
+    // The input's gradient alone (constant weights: the attacks' passes) is the same.
+    Tape<double> all, input_only;
+    V xa = all.variable(x), wa = all.variable(w), ba = all.variable(b);
+    all.backward(sum(square(conv2d(xa, wa, ba, s))));
+    V xi = input_only.variable(x);
+    input_only.backward(sum(square(conv2d(xi, input_only.constant(w), input_only.constant(b), s))));
+    EXPECT_LT((all.grad(xa) - input_only.grad(xi)).cwiseAbs().maxCoeff(), 1e-12);
   }
 }
 
