@@ -483,12 +483,8 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
   if (shards > 1 && eps > 0) {  // the learner's stream stays on this thread
     for (int k = 0; k < shards; ++k) rngs.emplace_back(rng_.next_u64());
   }
-  auto rows_of = [&](int k) {
-    const Eigen::Index begin = n * k / shards, end = n * (k + 1) / shards;
-    return std::make_pair(begin, end - begin);
-  };
   auto forward = [&](int k) {
-    auto [begin, rows] = rows_of(k);
+    const Eigen::Index begin = n * k / shards, rows = n * (k + 1) / shards - begin;
     parts[k] = std::make_unique<Shard>();
     Shard& part = *parts[k];
     Tape<float>& t = part.tape;

@@ -163,17 +163,23 @@ MatrixD naive_conv(const MatrixD& x, const MatrixD& w, const MatrixD& b, const C
   return out;
 }
 
+// Two input channels, three 3x3 filters: the conv tests' layer.
+Conv2dShape conv_shape(int height, int width, int stride, int padding) {
+  Conv2dShape s;
+  s.in_channels = 2;
+  s.in_height = height;
+  s.in_width = width;
+  s.out_channels = 3;
+  s.kernel_height = s.kernel_width = 3;
+  s.stride = stride;
+  s.padding = padding;
+  return s;
+}
+
 TEST(Tape, Conv2dValuesAndGradients) {
   Rng rng(8);
   for (auto [stride, padding] : std::vector<std::pair<int, int>>{{1, 1}, {2, 0}, {2, 1}}) {
-    Conv2dShape s;
-    s.in_channels = 2;
-    s.in_height = 5;
-    s.in_width = 4;
-    s.out_channels = 3;
-    s.kernel_height = s.kernel_width = 3;
-    s.stride = stride;
-    s.padding = padding;
+    const Conv2dShape s = conv_shape(5, 4, stride, padding);
     const MatrixD x = random_matrix(rng, 2, s.in_size()), w = random_matrix(rng, 3, s.patch_size()),
                   b = random_matrix(rng, 1, 3);
     Tape<double> t(false);
@@ -261,14 +267,7 @@ TEST(Tape, ShapeOpsGradients) {
 
 TEST(Tape, Conv2dMatrixIsTheSameLinearMap) {
   Rng rng(10);
-  Conv2dShape s;
-  s.in_channels = 2;
-  s.in_height = 5;
-  s.in_width = 6;
-  s.out_channels = 3;
-  s.kernel_height = s.kernel_width = 3;
-  s.stride = 2;
-  s.padding = 1;
+  const Conv2dShape s = conv_shape(5, 6, 2, 1);
   const MatrixD x = test::random_matrix(rng, 4, s.in_size()),
                 w = test::random_matrix(rng, 3, s.patch_size()), b = MatrixD::Zero(1, 3);
   Tape<double> t(false);
@@ -283,14 +282,7 @@ TEST(Tape, Conv2dMatrixIsTheSameLinearMap) {
 TEST(Tape, Conv2dTransposeIsTheDenseProductWithoutTheMatrix) {
   Rng rng(11);
   for (auto [stride, padding] : std::vector<std::pair<int, int>>{{1, 0}, {2, 1}, {1, 1}}) {
-    Conv2dShape s;
-    s.in_channels = 2;
-    s.in_height = 5;
-    s.in_width = 6;
-    s.out_channels = 3;
-    s.kernel_height = s.kernel_width = 3;
-    s.stride = stride;
-    s.padding = padding;
+    const Conv2dShape s = conv_shape(5, 6, stride, padding);
     const MatrixD a = test::random_matrix(rng, 4, s.out_size()),
                   w = test::random_matrix(rng, 3, s.patch_size());
     Tape<double> t(false);
@@ -306,13 +298,9 @@ TEST(Tape, Conv2dTransposeIsTheDenseProductWithoutTheMatrix) {
         {a, w});
   }
   Tape<double> t(false);
-  Conv2dShape s;
-  s.in_channels = 1;
-  s.in_height = s.in_width = 4;
-  s.out_channels = 2;
-  s.kernel_height = s.kernel_width = 3;
+  const Conv2dShape s = conv_shape(4, 4, 1, 0);  // out_size 12, patch 18
   EXPECT_THROW(
-      conv2d_transpose(t.constant(MatrixD::Zero(1, 5)), t.constant(MatrixD::Zero(2, 9)), s),
+      conv2d_transpose(t.constant(MatrixD::Zero(1, 5)), t.constant(MatrixD::Zero(3, 18)), s),
       std::invalid_argument);
 }
 
