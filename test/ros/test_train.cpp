@@ -4,6 +4,7 @@
 #include <ros/ros.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -122,6 +123,8 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
     EXPECT_LE(actor_deaths, max_actor_deaths) << "actors taken as dead";
   }
   for (const TrainStats& st : stats) {
+    if (min_update_seconds > 0)
+      std::printf("iteration %u: update %.2f s\n", st.iteration, st.update_seconds);
     EXPECT_GE(st.update_seconds, min_update_seconds)
         << "iteration " << st.iteration << ": the update is meant to outlast ~actor_timeout";
   }
