@@ -106,6 +106,11 @@ def report_dqn(times, labels, dqn):
         one, two = dqn_update(times, i, 1), dqn_update(times, i, 2)
         if one and two:
             print(f"{name} with update_threads 2: {two * 1e3:.2f} ms wall = {one / two:.2f}x one thread's rate")
+    for batch, steps in ((1, 10), (1, 50), (32, 10)):
+        t = times.get(f"BM_PgdAttack/{batch}/{steps}")
+        if t:
+            print(f"pgd attack, PGD-{steps} on {batch} state(s): {t * 1e6:.0f} us per call"
+                  + (f" ({t / steps * 1e6:.0f} us per step)" if batch == 1 else ""))
     per = times.get("BM_PrioritizedSample")
     if per:
         print(f"prioritized sampling of a batch of 32 + weights + priority update (100k slots): {per * 1e6:.1f} us")

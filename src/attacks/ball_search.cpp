@@ -176,6 +176,34 @@ Matrix evaluate(const Matrix& states, Matrix* grad, F f) {
 
 }  // namespace
 
+namespace {
+
+// An objective through the tape-free pass (bit-identical to the network on a tape): `head` maps
+// the network's outputs to per-row values and, when asked, to d(sum of values)/d(outputs); the
+// input gradient is the network's backward of that. The buffers and the weights' copy belong to
+// one search (the objective's copies share them).
+template <typename Head>
+BallObjective through_network(const nn::Network& net, Head head) {
+  struct Work {
+    nn::InputGradient<float> pass;
+    Matrix output_grad;
+    Head head;
+  };
+  auto work = std::make_shared<Work>(Work{nn::InputGradient<float>(net), {}, std::move(head)});
+  return [work](const Matrix& s, Matrix* grad) {
+    Work& w = *work;
+    Matrix values = w.head(w.pass.forward(s), grad != nullptr ? &w.output_grad : nullptr);
+    if (grad != nullptr) *grad += w.pass.backward(w.output_grad);
+    return values;
+  };
+}
+
+void check_rows(Eigen::Index rows, Eigen::Index expected, const char* what) {
+  if (rows != expected) throw std::invalid_argument(std::string(what) + ": batch size changed");
+}
+
+}  // namespace
+
 BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mean,
                                        std::vector<float> log_std) {
   if (static_cast<int>(log_std.size()) != mean.output_size() ||
@@ -185,62 +213,27 @@ BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mea
   Matrix inv_var(1, mean.output_size());
   for (int j = 0; j < mean.output_size(); ++j)
     inv_var(0, j) = std::exp(-2.0f * log_std[static_cast<size_t>(j)]);
-  if (nn::InputGradient<float>::supports(mean)) {
-    // Without a tape (the SGLD regularizer's inner loop; bit-identical to the tape):
-    // the gradient of sum_j inv_var_j (mu_j - clean_j)^2 is 2 (inv_var .* d), d = mu - clean.
-    // Buffers reused across the search's calls (the objective belongs to one search).
-    struct Scratch {
-      nn::InputGradient<float> pass;
-      Matrix d, weighted, output_grad;
-    };
-    auto work = std::make_shared<Scratch>(Scratch{nn::InputGradient<float>(mean), {}, {}, {}});
-    return [work, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
-      if (s.rows() != clean_mean.rows())
-        throw std::invalid_argument("gaussian_mean_divergence: batch size changed");
-      Scratch& w = *work;
-      w.d = w.pass.forward(s) - clean_mean;
-      const auto weights = inv_var.row(0).array();
-      w.weighted = w.d.array().square().rowwise() * weights;
-      if (grad != nullptr) {
-        w.output_grad = 2.0f * (w.d.array().rowwise() * weights);
-        *grad += w.pass.backward(w.output_grad);
-      }
-      return Matrix(w.weighted.rowwise().sum());
-    };
-  }
-  return [&mean, clean_mean = std::move(clean_mean), inv_var](const Matrix& s, Matrix* grad) {
-    if (s.rows() != clean_mean.rows())
-      throw std::invalid_argument("gaussian_mean_divergence: batch size changed");
-    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
-      Var<float> d = mean.forward(t, x) - t.constant(clean_mean);
-      return nn::row_sum(nn::square(d) * t.constant(inv_var.replicate(s.rows(), 1)));
-    });
-  };
+  // sum_j inv_var_j (mu_j - clean_j)^2; its gradient in mu is 2 (inv_var .* d), d = mu - clean.
+  return through_network(
+      mean, [clean_mean = std::move(clean_mean), inv_var, d = Matrix(), weighted = Matrix()](
+                const Matrix& mu, Matrix* output_grad) mutable {
+        check_rows(mu.rows(), clean_mean.rows(), "gaussian_mean_divergence");
+        d = mu - clean_mean;
+        const auto weights = inv_var.row(0).array();
+        weighted = d.array().square().rowwise() * weights;
+        if (output_grad != nullptr) *output_grad = 2.0f * (d.array().rowwise() * weights);
+        return Matrix(weighted.rowwise().sum());
+      });
 }
 
 BallObjective negative_value(const nn::Network& value) {
   if (value.output_size() != 1) throw std::invalid_argument("negative_value: V has one output");
-  if (nn::InputGradient<float>::supports(value)) {
-    // Without a tape (the critic attack's ten passes per perturb call, on a few states: the
-    // tape's set-up was most of their time); the gradient of -V is V's backward of -1.
-    struct Scratch {
-      nn::InputGradient<float> pass;
-      Matrix minus_one;
-    };
-    auto work = std::make_shared<Scratch>(Scratch{nn::InputGradient<float>(value), {}});
-    return [work](const Matrix& s, Matrix* grad) {
-      Scratch& w = *work;
-      Matrix values = -w.pass.forward(s);
-      if (grad != nullptr) {
-        if (w.minus_one.rows() != s.rows()) w.minus_one = Matrix::Constant(s.rows(), 1, -1.0f);
-        *grad += w.pass.backward(w.minus_one);
-      }
-      return values;
-    };
-  }
-  return [&value](const Matrix& s, Matrix* grad) {
-    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) { return -value.forward(t, x); });
-  };
+  // The critic attack's ten passes per perturb call on a few states: the tape's set-up was most
+  // of their time.
+  return through_network(value, [](const Matrix& v, Matrix* output_grad) {
+    if (output_grad != nullptr) output_grad->setConstant(v.rows(), 1, -1.0f);
+    return Matrix(-v);
+  });
 }
 
 BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean, Matrix states) {
@@ -297,29 +290,57 @@ void check_actions(const nn::Network& q, const std::vector<int>& actions, const 
 BallObjective greedy_margin(const nn::Network& q, std::vector<int> actions) {
   check_actions(q, actions, "greedy_margin");
   if (q.output_size() < 2) throw std::invalid_argument("greedy_margin: needs at least 2 actions");
-  return [&q, actions = std::move(actions)](const Matrix& s, Matrix* grad) {
-    if (static_cast<size_t>(s.rows()) != actions.size())
-      throw std::invalid_argument("greedy_margin: batch size changed");
-    // Q_y pushed below every other entry by a constant mask, so row_max picks max_{j != y}.
-    Matrix mask = Matrix::Zero(s.rows(), q.output_size());
-    for (Eigen::Index i = 0; i < s.rows(); ++i) mask(i, actions[i]) = -1e30f;
-    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
-      Var<float> values = q.forward(t, x);
-      Var<float> others = nn::row_max(values + t.constant(mask));
-      return others - nn::gather(values, actions);
-    });
-  };
+  return through_network(
+      q, [actions = std::move(actions)](const Matrix& values, Matrix* output_grad) {
+        check_rows(values.rows(), static_cast<Eigen::Index>(actions.size()), "greedy_margin");
+        const Eigen::Index n = values.rows(), k = values.cols();
+        Matrix margins(n, 1);
+        if (output_grad != nullptr) output_grad->setZero(n, k);
+        for (Eigen::Index i = 0; i < n; ++i) {
+          // max_{j != y} Q_j as the row's max with Q_y pushed below every other entry (ties: the
+          // first index, as maxCoeff).
+          const int y = actions[static_cast<size_t>(i)];
+          Eigen::Index best = 0;
+          float top = values(i, 0) + (y == 0 ? -1e30f : 0.0f);
+          for (Eigen::Index j = 1; j < k; ++j) {
+            const float v = values(i, j) + (j == y ? -1e30f : 0.0f);
+            if (v > top) top = v, best = j;
+          }
+          margins(i, 0) = top - values(i, y);
+          if (output_grad != nullptr) {
+            (*output_grad)(i, best) += 1.0f;
+            (*output_grad)(i, y) += -1.0f;
+          }
+        }
+        return margins;
+      });
 }
 
 BallObjective q_cross_entropy(const nn::Network& q, std::vector<int> actions) {
   check_actions(q, actions, "q_cross_entropy");
-  return [&q, actions = std::move(actions)](const Matrix& s, Matrix* grad) {
-    if (static_cast<size_t>(s.rows()) != actions.size())
-      throw std::invalid_argument("q_cross_entropy: batch size changed");
-    return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
-      return -nn::gather(nn::log_softmax(q.forward(t, x)), actions);
-    });
-  };
+  return through_network(q, [actions = std::move(actions), log_p = Matrix()](
+                                const Matrix& values, Matrix* output_grad) mutable {
+    check_rows(values.rows(), static_cast<Eigen::Index>(actions.size()), "q_cross_entropy");
+    const Eigen::Index n = values.rows();
+    // nn::log_softmax's arithmetic, row by row; the loss is -log p_y.
+    log_p.resize(n, values.cols());
+    Matrix loss(n, 1);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const float m = values.row(i).maxCoeff();
+      const float lse = m + std::log((values.row(i).array() - m).exp().sum());
+      log_p.row(i) = values.row(i).array() - lse;
+      loss(i, 0) = -log_p(i, actions[static_cast<size_t>(i)]);
+    }
+    if (output_grad != nullptr) {
+      // d/dQ of -log p_y: the one-hot -1 at y minus p times its row sum (-1): p - e_y.
+      const Matrix p = log_p.array().exp();
+      Matrix g = Matrix::Zero(n, values.cols());
+      for (Eigen::Index i = 0; i < n; ++i) g(i, actions[static_cast<size_t>(i)]) = -1;
+      *output_grad = g;
+      *output_grad -= (p.array().colwise() * g.rowwise().sum().array()).matrix();
+    }
+    return loss;
+  });
 }
 
 BallObjective blend(BallObjective a, BallObjective b, double alpha) {

@@ -3,12 +3,13 @@
 // network (Freeway's 7x10x10 input, 3 actions, the dueling head, batch 32, one thread) against
 // the forward + backward pass it contains; SA-DQN's convex (mid-ramp: IBP + CROWN-IBP; after:
 // IBP) and PGD (5 steps) updates against DQN's. Prioritized sampling from a full 100k buffer
-// with its priority update, per batch.
+// with its priority update, per batch. The pgd attack per perturb call.
 
 #include <benchmark/benchmark.h>
 
 #include "sa_rl/algorithms/dqn.h"
 #include "sa_rl/algorithms/prioritized_replay.h"
+#include "sa_rl/attacks/attack.h"
 #include "sa_rl/envs/minatar.h"
 
 namespace {
@@ -149,6 +150,33 @@ void BM_PrioritizedSample(benchmark::State& state) {
   state.SetLabel("sample 32 + weights + priority update, 100k slots");
 }
 BENCHMARK(BM_PrioritizedSample)->Unit(benchmark::kMicrosecond);
+
+// The pgd attack as the adversary runs it per perturb call (one state; PGD-10 and PGD-50 of the
+// sweep) and on a batch of 32, on MinAtar's Q network (7x10x10, 3 actions), eps 0.1.
+void BM_PgdAttack(benchmark::State& state) {
+  const int batch = static_cast<int>(state.range(0)), steps = static_cast<int>(state.range(1));
+  Rng rng(3);
+  const nn::Network q = algorithms::make_q_network(kShape, 3, DqnConfig{}, rng);
+  nn::Matrix x(batch, 700);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = rng.uniform() < 0.1 ? 1.0f : 0.0f;
+  attacks::Victim victim;
+  victim.q_policy = &q;
+  victim.clip = std::make_pair(0.0f, 1.0f);
+  attacks::AttackOptions options;
+  options.pgd_steps = steps;
+  const std::unique_ptr<attacks::Attack> attack = attacks::make_attack("pgd", options);
+  for (auto _ : state) {
+    const attacks::BudgetedPerturbation p =
+        attacks::perturb_within_budget(*attack, x, 0.1, victim, rng);
+    benchmark::DoNotOptimize(p.observations.data());
+  }
+  state.SetLabel("PGD-" + std::to_string(steps) + " on " + std::to_string(batch) + " state(s)");
+}
+BENCHMARK(BM_PgdAttack)
+    ->Args({1, 10})
+    ->Args({1, 50})
+    ->Args({32, 10})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -254,20 +254,20 @@ Var<T> BasicNetwork<T>::forward(Tape<T>& tape, Var<T> x, std::vector<T>* grad) c
 
 template <typename T>
 MatrixT<T> BasicNetwork<T>::predict(const MatrixT<T>& x) const {
-  Tape<T> tape(false);
-  return forward(tape, tape.constant(x)).value();
-}
-
-template <typename T>
-bool InputGradient<T>::supports(const BasicNetwork<T>& net) {
-  for (const LayerSpec& layer : net.layers())
-    if (layer.type == LayerType::kConv2d) return false;
-  return !net.layers().empty();
+  // The tape-free pass: the tape's values without copying the weights onto a tape (an actor's
+  // per-step forward on one state).
+  for (const LayerSpec& layer : layers_) {
+    if (layer.type != LayerType::kFlatten) return InputGradient<T>(*this).forward(x);
+  }
+  if (x.cols() != input_size_) {
+    throw std::invalid_argument("network: input has " + std::to_string(x.cols()) +
+                                " columns, expected " + std::to_string(input_size_));
+  }
+  return x;
 }
 
 template <typename T>
 InputGradient<T>::InputGradient(const BasicNetwork<T>& net) {
-  if (!supports(net)) throw std::invalid_argument("InputGradient: dense networks only");
   size_t tensor = 0;
   for (const LayerSpec& layer : net.layers()) {
     if (layer.type == LayerType::kFlatten) continue;
@@ -275,28 +275,43 @@ InputGradient<T>::InputGradient(const BasicNetwork<T>& net) {
     const ParameterTensor& b = net.layout().tensors[tensor + 1];
     tensor += 2;
     const Eigen::Index rows = w.shape[0], cols = static_cast<Eigen::Index>(fan_in(w));
-    weights_.push_back(
-        Eigen::Map<const MatrixT<T>>(net.parameters().data() + w.offset, rows, cols));
-    biases_.push_back(Eigen::Map<const MatrixT<T>>(net.parameters().data() + b.offset, 1,
-                                                   static_cast<Eigen::Index>(b.size)));
+    weights_.emplace_back(net.parameters().data() + w.offset, rows, cols);
+    biases_.emplace_back(net.parameters().data() + b.offset, 1, static_cast<Eigen::Index>(b.size));
     activations_.push_back(layer.activation);
+    convs_.push_back(layer.type == LayerType::kConv2d ? std::make_optional(layer.conv)
+                                                      : std::nullopt);
   }
+  if (weights_.empty()) throw std::invalid_argument("InputGradient: the network has no layers");
   pre_.resize(weights_.size());
   post_.resize(weights_.size());
 }
 
 template <typename T>
 const MatrixT<T>& InputGradient<T>::forward(const MatrixT<T>& x) {
-  if (x.cols() != weights_.front().cols()) {
+  const Eigen::Index in = convs_.front() ? convs_.front()->in_size() : weights_.front().cols();
+  if (x.cols() != in) {
     throw std::invalid_argument("InputGradient: input has " + std::to_string(x.cols()) +
-                                " columns, expected " + std::to_string(weights_.front().cols()));
+                                " columns, expected " + std::to_string(in));
   }
   const MatrixT<T>* h = &x;
   for (size_t i = 0; i < weights_.size(); ++i) {
     MatrixT<T>& z = pre_[i];
-    z.resize(h->rows(), weights_[i].rows());
-    z.noalias() = *h * weights_[i].transpose();  // linear(), as on the tape
-    z.rowwise() += biases_[i].row(0);
+    if (convs_[i]) {
+      // conv2d()'s arithmetic: per sample, W times the patches, plus the channel's bias.
+      const Conv2dShape& s = *convs_[i];
+      const int hw = s.out_height() * s.out_width();
+      z.resize(h->rows(), s.out_size());
+      for (Eigen::Index r = 0; r < h->rows(); ++r) {
+        im2col(h->row(r).data(), s, col_);
+        Eigen::Map<MatrixT<T>> y(z.row(r).data(), s.out_channels, hw);
+        y.noalias() = weights_[i] * col_;
+        y.colwise() += biases_[i].row(0).transpose();
+      }
+    } else {
+      z.resize(h->rows(), weights_[i].rows());
+      z.noalias() = *h * weights_[i].transpose();  // linear(), as on the tape
+      z.rowwise() += biases_[i].row(0);
+    }
     switch (activations_[i]) {
       case Activation::kTanh:
         post_[i] = z.array().tanh();
@@ -341,7 +356,19 @@ const MatrixT<T>& InputGradient<T>::backward(const MatrixT<T>& output_grad) {
       case Activation::kIdentity:
         break;
     }
-    assign_as_the_tape(*next, *g * weights_[i]);  // linear()'s input gradient
+    if (convs_[i]) {
+      // conv2d()'s input gradient: per sample, W^T times the output gradient, folded back.
+      const Conv2dShape& s = *convs_[i];
+      const int hw = s.out_height() * s.out_width();
+      next->setZero(g->rows(), s.in_size());
+      for (Eigen::Index r = 0; r < g->rows(); ++r) {
+        Eigen::Map<const MatrixT<T>> gi(g->row(r).data(), s.out_channels, hw);
+        col_.noalias() = weights_[i].transpose() * gi;
+        col2im_add(col_, s, next->row(r).data());
+      }
+    } else {
+      assign_as_the_tape(*next, *g * weights_[i]);  // linear()'s input gradient
+    }
     std::swap(g, next);
   }
   return *g;

@@ -572,9 +572,6 @@ Var<T> conv2d_matrix(Var<T> w, const Conv2dShape& s) {
                         });
 }
 
-namespace {
-
-// Unfolds one sample (C*H*W) into patches: row (c, ki, kj), column (oy, ox).
 template <typename T>
 void im2col(const T* x, const Conv2dShape& s, Mat<T>& col) {
   const int oh = s.out_height(), ow = s.out_width();
@@ -614,7 +611,6 @@ void im2col(const T* x, const Conv2dShape& s, Mat<T>& col) {
   }
 }
 
-// Adjoint of im2col: adds patch gradients back onto the sample's pixels.
 template <typename T>
 void col2im_add(const Mat<T>& col, const Conv2dShape& s, T* dx) {
   const int oh = s.out_height(), ow = s.out_width();
@@ -647,8 +643,6 @@ void col2im_add(const Mat<T>& col, const Conv2dShape& s, T* dx) {
     }
   }
 }
-
-}  // namespace
 
 template <typename T>
 Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
@@ -777,7 +771,9 @@ Var<T> conv2d_transpose(Var<T> a, Var<T> w, const Conv2dShape& s) {
   template Var<T> select(const MatrixT<T>&, Var<T>, Var<T>);            \
   template Var<T> conv2d_matrix(Var<T>, const Conv2dShape&);            \
   template Var<T> conv2d_transpose(Var<T>, Var<T>, const Conv2dShape&); \
-  template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);
+  template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);   \
+  template void im2col(const T*, const Conv2dShape&, MatrixT<T>&);      \
+  template void col2im_add(const MatrixT<T>&, const Conv2dShape&, T*);
 
 SA_RL_INSTANTIATE_TAPE(float)
 SA_RL_INSTANTIATE_TAPE(double)

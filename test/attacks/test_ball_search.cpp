@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/attacks/ball_search.h"
@@ -200,34 +203,106 @@ TEST(BallSearch, ObjectiveGradientsMatchFiniteDifferences) {
       s_moved, 2e-2);
 }
 
-// On a trained policy (the committed pendulum checkpoint), MAD moves the action distribution
-// more than random noise of the same budget, and the critic attack finds lower values.
-// The critic attack's objective skips the tape for dense networks: the values and gradients
-// are the tape's, bit for bit (so are the attacks' results).
-TEST(BallSearch, NegativeValueWithoutATapeEqualsTheTapeExactly) {
-  for (int seed = 0; seed < 5; ++seed) {
-    const nn::Network value = random_mlp(6, 1, 20 + seed);
-    const nn::Matrix s = random_states(1 + 7 * seed, 6, 30 + seed);
-    const BallObjective fast = negative_value(value);
-    for (int pass = 0; pass < 2; ++pass) {  // the scratch buffers are reused across calls
-      nn::Matrix grad = nn::Matrix::Constant(s.rows(), s.cols(), 0.5f);
-      const nn::Matrix v = fast(s, &grad);
-      nn::Matrix tape_grad = nn::Matrix::Constant(s.rows(), s.cols(), 0.5f);
-      nn::Matrix tape_v;
-      {
-        nn::Tape<float> t(true);
-        nn::Var<float> x = t.parameter(s.data(), s.rows(), s.cols(), tape_grad.data());
-        nn::Var<float> out = -value.forward(t, x);
-        t.backward(nn::sum(out));
-        tape_v = out.value();
-      }
-      EXPECT_EQ(v, tape_v) << "seed " << seed;
-      EXPECT_EQ(grad, tape_grad) << "seed " << seed;
-      EXPECT_EQ(fast(s, nullptr), tape_v);
+// The objectives skip the tape (nn::InputGradient): their values and gradients are the tape's
+// expressions', bit for bit (so are the attacks' and regularizers' results), on dense networks
+// and on a conv Q network as SA-DQN's (PGD's margin and the pgd attack's cross-entropy).
+using TapeExpression = std::function<nn::Var<float>(nn::Tape<float>&, nn::Var<float>)>;
+
+void expect_equals_the_tape(const BallObjective& fast, const TapeExpression& expression,
+                            const nn::Matrix& s, const std::string& what) {
+  for (int pass = 0; pass < 2; ++pass) {  // the scratch buffers are reused across calls
+    nn::Matrix grad = nn::Matrix::Constant(s.rows(), s.cols(), 0.5f);
+    const nn::Matrix v = fast(s, &grad);
+    nn::Matrix tape_grad = nn::Matrix::Constant(s.rows(), s.cols(), 0.5f);
+    nn::Matrix tape_v;
+    {
+      nn::Tape<float> t(true);
+      nn::Var<float> x = t.parameter(s.data(), s.rows(), s.cols(), tape_grad.data());
+      nn::Var<float> out = expression(t, x);
+      t.backward(nn::sum(out));
+      tape_v = out.value();
     }
+    EXPECT_EQ(v, tape_v) << what;
+    EXPECT_EQ(grad, tape_grad) << what;
+    EXPECT_NE(grad, nn::Matrix::Constant(s.rows(), s.cols(), 0.5f)) << what << ": no gradient";
+    EXPECT_EQ(fast(s, nullptr), tape_v) << what;
   }
 }
 
+nn::Network conv_q(uint64_t seed, float gain) {
+  Rng rng(seed);
+  nn::Network q(3, 5, 5);
+  q.conv2d(6, 3, 1, 0, nn::Activation::kRelu)
+      .flatten()
+      .dense(32, nn::Activation::kRelu)
+      .dense(5, nn::Activation::kIdentity);
+  q.initialize_uniform(rng);
+  for (float& w : q.parameters()) w *= gain;  // > 1: Q gaps of a trained agent
+  return q;
+}
+
+TEST(BallSearch, ObjectivesWithoutATapeEqualTheTapeExactly) {
+  for (int seed = 0; seed < 5; ++seed) {
+    const std::string at = "seed " + std::to_string(seed);
+    const nn::Network value = random_mlp(6, 1, 20 + seed), mean = random_mlp(6, 2, 40 + seed);
+    const nn::Matrix s = random_states(1 + 7 * seed, 6, 30 + seed);
+    expect_equals_the_tape(
+        negative_value(value),
+        [&](nn::Tape<float>&, nn::Var<float> x) { return -value.forward(*x.tape, x); }, s,
+        "negative_value, " + at);
+    const nn::Matrix clean = mean.predict(s.array() + 0.2f);
+    const std::vector<float> log_std = {-0.3f, 0.4f};
+    nn::Matrix inv_var(1, 2);
+    inv_var << std::exp(0.6f), std::exp(-0.8f);
+    expect_equals_the_tape(
+        gaussian_mean_divergence(mean, clean, log_std),
+        [&](nn::Tape<float>& t, nn::Var<float> x) {
+          nn::Var<float> d = mean.forward(t, x) - t.constant(clean);
+          return nn::row_sum(nn::square(d) * t.constant(inv_var.replicate(x.rows(), 1)));
+        },
+        s, "gaussian_mean_divergence, " + at);
+
+    const nn::Network q = conv_q(50 + seed, 3.0f);
+    Rng cells(60 + seed);
+    nn::Matrix image(1 + 5 * seed, q.input_size());
+    for (Eigen::Index i = 0; i < image.size(); ++i)
+      image.data()[i] = cells.uniform() < 0.3 ? 1.0f : 0.0f;
+    std::vector<int> actions(static_cast<size_t>(image.rows()));
+    for (size_t i = 0; i < actions.size(); ++i) actions[i] = static_cast<int>(i % 5);
+    expect_equals_the_tape(
+        greedy_margin(q, actions),
+        [&](nn::Tape<float>& t, nn::Var<float> x) {
+          nn::Matrix mask = nn::Matrix::Zero(x.rows(), 5);
+          for (Eigen::Index i = 0; i < x.rows(); ++i) mask(i, actions[i]) = -1e30f;
+          nn::Var<float> values = q.forward(t, x);
+          return nn::row_max(values + t.constant(mask)) - nn::gather(values, actions);
+        },
+        image, "greedy_margin, " + at);
+    expect_equals_the_tape(
+        q_cross_entropy(q, actions),
+        [&](nn::Tape<float>& t, nn::Var<float> x) {
+          return -nn::gather(nn::log_softmax(q.forward(t, x)), actions);
+        },
+        image, "q_cross_entropy, " + at);
+  }
+}
+
+TEST(BallSearch, QObjectiveGradientsMatchFiniteDifferences) {
+  // The initialization's scale: float sums of Q values in the hundreds would drown the
+  // differences.
+  const nn::Network q = conv_q(7, 1.0f);
+  Rng rng(8);
+  nn::Matrix s(3, q.input_size());
+  for (Eigen::Index i = 0; i < s.size(); ++i) s.data()[i] = static_cast<float>(rng.uniform());
+  const std::vector<int> actions = {0, 2, 4};
+  expect_gradient_matches(q_cross_entropy(q, actions), s, 2e-2);
+  // The margin is piecewise linear (a max, ReLUs): at these seeded states no kink lies within
+  // the difference step (one that did would fail the check, not pass it).
+  expect_gradient_matches(greedy_margin(q, actions), s, 2e-2);
+}
+
+// On a trained policy (the committed pendulum checkpoint), MAD moves the action distribution
+// more than random noise of the same budget, and the critic attack finds lower values.
 TEST(BallSearch, MadAndCriticBeatRandomOnATrainedPolicy) {
   const std::string dir = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/ppo_pendulum";
   const nn::NetworkFile policy = nn::load_network_file(dir + "/policy.json");

@@ -163,10 +163,37 @@ TEST(InputGradient, EqualsTheTapeExactly) {
       }
     }
   }
-  Network conv(1, 4, 4);
-  conv.conv2d(2, 3, 1, 0, Activation::kRelu).flatten().dense(2, Activation::kIdentity);
-  EXPECT_FALSE(InputGradient<float>::supports(conv));
-  EXPECT_THROW(InputGradient<float>{conv}, std::invalid_argument);
+  EXPECT_THROW(InputGradient<float>{Network(4)}, std::invalid_argument) << "no layers";
+}
+
+// Conv layers too (SA-DQN's PGD and the pgd attack): strided and padded, two conv layers (the
+// second one's input gradient goes through the first), a dense head.
+TEST(InputGradient, EqualsTheTapeExactlyThroughConvLayers) {
+  Rng rng(32);
+  for (const auto& [stride, padding] :
+       {std::make_pair(1, 0), std::make_pair(1, 1), std::make_pair(2, 1)}) {
+    Network net(3, 7, 6);
+    net.conv2d(5, 3, stride, padding, Activation::kRelu)
+        .conv2d(4, 2, 1, 0, Activation::kTanh)
+        .flatten()
+        .dense(16, Activation::kRelu)
+        .dense(3, Activation::kIdentity);
+    net.initialize_uniform(rng);
+    Matrix x(9, net.input_size()), g(9, 3);
+    for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.uniform());
+    for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = static_cast<float>(rng.normal());
+    Tape<float> t;
+    Var<float> xv = t.variable(x);
+    Var<float> y = net.forward(t, xv);
+    t.backward(sum(y * t.constant(g)));
+    InputGradient<float> pass(net);
+    for (int repeat = 0; repeat < 2; ++repeat) {
+      EXPECT_TRUE(pass.forward(x) == y.value()) << stride << " " << padding;
+      EXPECT_TRUE(pass.backward(g) == t.grad(xv)) << stride << " " << padding;
+    }
+    EXPECT_GT(t.grad(xv).cwiseAbs().maxCoeff(), 0.0f);
+    EXPECT_THROW(pass.forward(Matrix::Zero(2, net.input_size() + 1)), std::invalid_argument);
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -114,16 +115,16 @@ class BasicNetwork {
 
 using Network = BasicNetwork<float>;
 
-// A dense network's forward pass and input gradient without a tape, for the inner loops that
-// need only d/dx (SGLD and the attacks: ten passes per minibatch). The weights are copied once;
-// the arithmetic is forward()'s on a tape (the same Eigen expressions, evaluated the same way), so
-// the values and gradients are identical to the tape's.
+// A network's forward pass and input gradient without a tape, for the inner loops that need only
+// d/dx (SGLD, PGD and the attacks: ten or more passes per batch). It reads the network's weights
+// in place, as the tape does (the network must outlive it; a copy was most of a single-state
+// PGD-10 call's time); the arithmetic is forward()'s on a tape (the same Eigen expressions,
+// evaluated the same way), so the values and gradients are identical to the tape's.
 template <typename T>
 class InputGradient {
  public:
-  // Networks of dense layers only (flatten layers of flat inputs are no-ops).
-  static bool supports(const BasicNetwork<T>& net);
-  // Throws std::invalid_argument unless supports(net).
+  // Dense and conv layers (flatten layers are no-ops: rows are already flat). Throws
+  // std::invalid_argument for a network without layers.
   explicit InputGradient(const BasicNetwork<T>& net);
 
   // y = f(x); keeps what backward needs.
@@ -132,10 +133,12 @@ class InputGradient {
   const MatrixT<T>& backward(const MatrixT<T>& output_grad);
 
  private:
-  std::vector<MatrixT<T>> weights_, biases_;
+  std::vector<Eigen::Map<const MatrixT<T>>> weights_, biases_;
   std::vector<Activation> activations_;
-  std::vector<MatrixT<T>> pre_, post_;  // per layer, from the last forward
-  MatrixT<T> grad_a_, grad_b_;          // backward's buffers, reused (the SGLD loop's calls)
+  std::vector<std::optional<Conv2dShape>> convs_;  // per layer: its shape if a conv layer
+  std::vector<MatrixT<T>> pre_, post_;             // per layer, from the last forward
+  MatrixT<T> grad_a_, grad_b_;  // backward's buffers, reused (the SGLD loop's calls)
+  MatrixT<T> col_;              // a conv layer's patches of one sample
 };
 
 }  // namespace sa_rl::nn

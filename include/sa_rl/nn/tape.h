@@ -215,6 +215,13 @@ struct Conv2dShape {
   int patch_size() const { return in_channels * kernel_height * kernel_width; }
 };
 
+// One sample (C*H*W) unfolded into patches: row (c, ki, kj), column (oy, ox); and the adjoint,
+// adding patch gradients back onto the sample's pixels (conv2d's and InputGradient's unfolding).
+template <typename T>
+void im2col(const T* x, const Conv2dShape& s, MatrixT<T>& col);
+template <typename T>
+void col2im_add(const MatrixT<T>& col, const Conv2dShape& s, T* dx);
+
 // 2-D cross-correlation with zero padding. x: batch x (C*H*W); w: out_channels x (C*kh*kw),
 // the row-major flattening of [out][in][kh][kw]; bias: 1 x out_channels. Output: batch x
 // (out_channels*out_h*out_w), channel-major.
