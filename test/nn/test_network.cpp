@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include "gradcheck.h"
 #include "sa_rl/nn/network.h"
 
@@ -140,27 +142,39 @@ TEST(Network, RejectsBadShapes) {
   EXPECT_THROW(net.set_parameters(std::vector<float>(3)), std::invalid_argument);
 }
 
-// The tape-free pass is the tape's arithmetic: equal values and input gradients, bit for bit
-// (the same products in the same order).
+// The tape-free pass against the network on a tape, at x with output gradient g: equal values and
+// input gradients, bit for bit (the same products in the same order), twice (the second pass
+// reuses the first one's buffers).
+void expect_input_gradient_equals_the_tape(const Network& net, const Matrix& x, const Matrix& g,
+                                           const std::string& what) {
+  Tape<float> t;
+  Var<float> xv = t.variable(x);
+  Var<float> y = net.forward(t, xv);
+  t.backward(sum(y * t.constant(g)));
+  EXPECT_GT(t.grad(xv).cwiseAbs().maxCoeff(), 0.0f) << what;
+  InputGradient<float> pass(net);
+  for (int repeat = 0; repeat < 2; ++repeat) {
+    EXPECT_TRUE(pass.forward(x) == y.value()) << what;
+    EXPECT_TRUE(pass.backward(g) == t.grad(xv)) << what;
+  }
+  EXPECT_TRUE(net.predict(x) == y.value()) << what << ": predict() is the same pass";
+}
+
+Matrix random_floats(Rng& rng, Eigen::Index rows, Eigen::Index cols, bool uniform) {
+  Matrix m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i)
+    m.data()[i] = static_cast<float>(uniform ? rng.uniform() : rng.normal());
+  return m;
+}
+
 TEST(InputGradient, EqualsTheTapeExactly) {
   Rng rng(31);
   for (Activation act : {Activation::kTanh, Activation::kRelu}) {
     for (Activation out : {Activation::kIdentity, Activation::kTanh}) {
       Network net = Network::mlp(11, {64, 64}, 3, act, out);
       net.initialize_uniform(rng);
-      Matrix x(64, 11), g(64, 3);
-      for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.normal());
-      for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = static_cast<float>(rng.normal());
-      Tape<float> t;
-      Var<float> xv = t.variable(x);
-      Var<float> y = net.forward(t, xv);
-      t.backward(sum(y * t.constant(g)));
-      InputGradient<float> pass(net);
-      // Twice: the second pass reuses the first one's buffers.
-      for (int repeat = 0; repeat < 2; ++repeat) {
-        EXPECT_TRUE(pass.forward(x) == y.value());
-        EXPECT_TRUE(pass.backward(g) == t.grad(xv));
-      }
+      const Matrix x = random_floats(rng, 64, 11, false), g = random_floats(rng, 64, 3, false);
+      expect_input_gradient_equals_the_tape(net, x, g, to_string(act) + " " + to_string(out));
     }
   }
   EXPECT_THROW(InputGradient<float>{Network(4)}, std::invalid_argument) << "no layers";
@@ -179,19 +193,11 @@ TEST(InputGradient, EqualsTheTapeExactlyThroughConvLayers) {
         .dense(16, Activation::kRelu)
         .dense(3, Activation::kIdentity);
     net.initialize_uniform(rng);
-    Matrix x(9, net.input_size()), g(9, 3);
-    for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.uniform());
-    for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = static_cast<float>(rng.normal());
-    Tape<float> t;
-    Var<float> xv = t.variable(x);
-    Var<float> y = net.forward(t, xv);
-    t.backward(sum(y * t.constant(g)));
+    const Matrix x = random_floats(rng, 9, net.input_size(), true);
+    const Matrix g = random_floats(rng, 9, 3, false);
+    expect_input_gradient_equals_the_tape(
+        net, x, g, "stride " + std::to_string(stride) + ", padding " + std::to_string(padding));
     InputGradient<float> pass(net);
-    for (int repeat = 0; repeat < 2; ++repeat) {
-      EXPECT_TRUE(pass.forward(x) == y.value()) << stride << " " << padding;
-      EXPECT_TRUE(pass.backward(g) == t.grad(xv)) << stride << " " << padding;
-    }
-    EXPECT_GT(t.grad(xv).cwiseAbs().maxCoeff(), 0.0f);
     EXPECT_THROW(pass.forward(Matrix::Zero(2, net.input_size() + 1)), std::invalid_argument);
   }
 }
