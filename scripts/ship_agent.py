@@ -2,8 +2,10 @@
 """Copies a trained agent and its attack sweep into the repository's models/agents/NAME/ and
 records it in models/agents/manifest.json: the training command and seed, the commit the code
 was at, the training wall time, and the sweep's results (natural reward, best attack, the
-certificate). Shipped: policy.json, value.json, state.json of the checkpoint (not the optimizer
-state), the sweep's sweep.json and table.md; for an ATLA run also its adversary's (adversary/). Each file and the manifest are written atomically.
+certificate). Shipped: policy.json, value.json (a DQN agent has none: its policy is its Q
+network), state.json of the checkpoint (not the optimizer state), the sweep's sweep.json and
+table.md; for an ATLA run also its adversary's (adversary/). Each file and the manifest are
+written atomically.
 
   ./sarl run ship_agent.py --run out/runs/ppo_hopper_seed2 --sweep out/sweeps/ppo_hopper_seed2 \\
       --command "roslaunch sa_rl train.launch ..." --train-seconds 172 --commit 6e93e33 [--note "..."]
@@ -24,6 +26,17 @@ CHECKPOINT_FILES = ("policy.json", "value.json", "state.json")
 SWEEP_FILES = ("sweep.json", "table.md")
 
 
+def checkpoint_files(run):
+    """The files a checkpoint must have: no value.json for a Q policy (the DQN family, named as
+    checkpoint.h's is_q_policy tells it: "dqn" in the algorithm)."""
+    try:
+        with open(os.path.join(run, "state.json")) as f:
+            algorithm = json.load(f).get("algorithm", "ppo")
+    except (OSError, ValueError):
+        return CHECKPOINT_FILES  # reported as missing or unreadable below
+    return tuple(f for f in CHECKPOINT_FILES if f != "value.json" or "dqn" not in algorithm)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run", required=True, help="the learner's checkpoint directory")
@@ -37,7 +50,8 @@ def main():
     name = args.name or os.path.basename(os.path.normpath(args.run))
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
         ap.error(f"--name {name}: letters, digits, '_', '.', '-' only")
-    for d, files in ((args.run, CHECKPOINT_FILES), (args.sweep, SWEEP_FILES)):
+    files_of_run = checkpoint_files(args.run)
+    for d, files in ((args.run, files_of_run), (args.sweep, SWEEP_FILES)):
         for f in files:
             if not os.path.isfile(os.path.join(d, f)):
                 ap.error(f"{d}: no {f}")
@@ -54,7 +68,7 @@ def main():
         ap.error("--command: names no seed:=N")
     out = os.path.join(AGENTS, name)
     os.makedirs(out, exist_ok=True)
-    for d, files in ((args.run, CHECKPOINT_FILES), (args.sweep, SWEEP_FILES)):
+    for d, files in ((args.run, files_of_run), (args.sweep, SWEEP_FILES)):
         for f in files:
             with open(os.path.join(d, f), "rb") as src:
                 write_atomically(os.path.join(out, f), src.read())

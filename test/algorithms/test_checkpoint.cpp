@@ -111,10 +111,15 @@ TEST(ShippedAgents, EveryOneLoadsFitsItsTaskAndMatchesItsManifest) {
     const auto env = envs::make_env(c.env);
     EXPECT_EQ(c.policy.policy.network.input_size(), env->observation_size());
     EXPECT_EQ(c.policy.policy.network.output_size(), env->action_size());
-    ASSERT_TRUE(c.policy.value);
-    // V(s) for PPO agents; DDPG's critic Q(s, a) takes the action too.
-    EXPECT_EQ(c.policy.value->input_size(),
-              env->observation_size() + (is_deterministic(c.policy) ? env->action_size() : 0));
+    // V(s) for PPO agents; DDPG's critic Q(s, a) takes the action too; a DQN agent's policy is its
+    // Q network, with no other.
+    if (is_q_policy(c.policy)) {
+      EXPECT_FALSE(c.policy.value);
+    } else {
+      ASSERT_TRUE(c.policy.value);
+      EXPECT_EQ(c.policy.value->input_size(),
+                env->observation_size() + (is_deterministic(c.policy) ? env->action_size() : 0));
+    }
     EXPECT_EQ(c.state["iteration"], entry["iteration"]);
     EXPECT_EQ(c.state.value("training_attack", nlohmann::json()), entry["training_attack"]);
     EXPECT_FALSE(entry["command"].get<std::string>().empty());
