@@ -110,7 +110,9 @@ TEST(ShippedAgents, EveryOneLoadsFitsItsTaskAndMatchesItsManifest) {
     EXPECT_EQ(c.policy.algorithm, entry["algorithm"]);
     const auto env = envs::make_env(c.env);
     EXPECT_EQ(c.policy.policy.network.input_size(), env->observation_size());
-    EXPECT_EQ(c.policy.policy.network.output_size(), env->action_size());
+    // A Q network has an output per discrete action.
+    EXPECT_EQ(c.policy.policy.network.output_size(),
+              is_q_policy(c.policy) ? env->num_actions() : env->action_size());
     // V(s) for PPO agents; DDPG's critic Q(s, a) takes the action too; a DQN agent's policy is its
     // Q network, with no other.
     if (is_q_policy(c.policy)) {
