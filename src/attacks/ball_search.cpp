@@ -174,14 +174,11 @@ Matrix evaluate(const Matrix& states, Matrix* grad, F f) {
   return values.value();
 }
 
-}  // namespace
-
-namespace {
-
 // An objective through the tape-free pass (bit-identical to the network on a tape): `head` maps
 // the network's outputs to per-row values and, when asked, to d(sum of values)/d(outputs); the
-// input gradient is the network's backward of that. The buffers and the weights' copy belong to
-// one search (the objective's copies share them).
+// input gradient is the network's backward of that. The buffers belong to one search (the
+// objective's copies share them); the pass reads the network's weights, so the network must
+// outlive the objective, as it did on the tape.
 template <typename Head>
 BallObjective through_network(const nn::Network& net, Head head) {
   struct Work {
