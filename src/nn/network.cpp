@@ -256,18 +256,11 @@ template <typename T>
 MatrixT<T> BasicNetwork<T>::predict(const MatrixT<T>& x) const {
   // The tape-free pass: the tape's values without copying the weights onto a tape (an actor's
   // per-step forward on one state).
-  for (const LayerSpec& layer : layers_) {
-    if (layer.type != LayerType::kFlatten) return InputGradient<T>(*this).forward(x);
-  }
-  if (x.cols() != input_size_) {
-    throw std::invalid_argument("network: input has " + std::to_string(x.cols()) +
-                                " columns, expected " + std::to_string(input_size_));
-  }
-  return x;
+  return InputGradient<T>(*this).forward(x);
 }
 
 template <typename T>
-InputGradient<T>::InputGradient(const BasicNetwork<T>& net) {
+InputGradient<T>::InputGradient(const BasicNetwork<T>& net) : input_size_(net.input_size()) {
   size_t tensor = 0;
   for (const LayerSpec& layer : net.layers()) {
     if (layer.type == LayerType::kFlatten) continue;
@@ -281,32 +274,25 @@ InputGradient<T>::InputGradient(const BasicNetwork<T>& net) {
     convs_.push_back(layer.type == LayerType::kConv2d ? std::make_optional(layer.conv)
                                                       : std::nullopt);
   }
-  if (weights_.empty()) throw std::invalid_argument("InputGradient: the network has no layers");
   pre_.resize(weights_.size());
   post_.resize(weights_.size());
 }
 
 template <typename T>
 const MatrixT<T>& InputGradient<T>::forward(const MatrixT<T>& x) {
-  const Eigen::Index in = convs_.front() ? convs_.front()->in_size() : weights_.front().cols();
-  if (x.cols() != in) {
-    throw std::invalid_argument("InputGradient: input has " + std::to_string(x.cols()) +
-                                " columns, expected " + std::to_string(in));
+  if (x.cols() != input_size_) {
+    throw std::invalid_argument("network: input has " + std::to_string(x.cols()) +
+                                " columns, expected " + std::to_string(input_size_));
+  }
+  if (weights_.empty()) {
+    post_.assign(1, x);  // the identity's output (backward reads no layer's post_)
+    return post_.back();
   }
   const MatrixT<T>* h = &x;
   for (size_t i = 0; i < weights_.size(); ++i) {
     MatrixT<T>& z = pre_[i];
     if (convs_[i]) {
-      // conv2d()'s arithmetic: per sample, W times the patches, plus the channel's bias.
-      const Conv2dShape& s = *convs_[i];
-      const int hw = s.out_height() * s.out_width();
-      z.resize(h->rows(), s.out_size());
-      for (Eigen::Index r = 0; r < h->rows(); ++r) {
-        im2col(h->row(r).data(), s, col_);
-        Eigen::Map<MatrixT<T>> y(z.row(r).data(), s.out_channels, hw);
-        y.noalias() = weights_[i] * col_;
-        y.colwise() += biases_[i].row(0).transpose();
-      }
+      conv2d_rows<T>(*h, weights_[i], biases_[i], *convs_[i], z, col_);
     } else {
       z.resize(h->rows(), weights_[i].rows());
       z.noalias() = *h * weights_[i].transpose();  // linear(), as on the tape
@@ -357,15 +343,7 @@ const MatrixT<T>& InputGradient<T>::backward(const MatrixT<T>& output_grad) {
         break;
     }
     if (convs_[i]) {
-      // conv2d()'s input gradient: per sample, W^T times the output gradient, folded back.
-      const Conv2dShape& s = *convs_[i];
-      const int hw = s.out_height() * s.out_width();
-      next->setZero(g->rows(), s.in_size());
-      for (Eigen::Index r = 0; r < g->rows(); ++r) {
-        Eigen::Map<const MatrixT<T>> gi(g->row(r).data(), s.out_channels, hw);
-        col_.noalias() = weights_[i].transpose() * gi;
-        col2im_add(col_, s, next->row(r).data());
-      }
+      conv2d_input_gradient_rows<T>(*g, weights_[i], *convs_[i], *next, col_);
     } else {
       assign_as_the_tape(*next, *g * weights_[i]);  // linear()'s input gradient
     }

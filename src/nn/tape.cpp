@@ -645,6 +645,31 @@ void col2im_add(const Mat<T>& col, const Conv2dShape& s, T* dx) {
 }
 
 template <typename T>
+void conv2d_rows(const Mat<T>& x, Eigen::Ref<const Mat<T>> w, Eigen::Ref<const Mat<T>> bias,
+                 const Conv2dShape& s, Mat<T>& out, Mat<T>& col) {
+  const int hw = s.out_height() * s.out_width();
+  out.resize(x.rows(), s.out_size());
+  for (Index i = 0; i < x.rows(); ++i) {
+    im2col(x.row(i).data(), s, col);
+    Eigen::Map<Mat<T>> y(out.row(i).data(), s.out_channels, hw);
+    y.noalias() = w * col;
+    y.colwise() += bias.row(0).transpose();
+  }
+}
+
+template <typename T>
+void conv2d_input_gradient_rows(const Mat<T>& g, Eigen::Ref<const Mat<T>> w, const Conv2dShape& s,
+                                Mat<T>& gx, Mat<T>& col) {
+  const int hw = s.out_height() * s.out_width();
+  gx.setZero(g.rows(), s.in_size());
+  for (Index i = 0; i < g.rows(); ++i) {
+    Eigen::Map<const Mat<T>> gi(g.row(i).data(), s.out_channels, hw);
+    col.noalias() = w.transpose() * gi;
+    col2im_add(col, s, gx.row(i).data());
+  }
+}
+
+template <typename T>
 Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
   const Mat<T>& xv = x.value();
   const Mat<T>& wv = w.value();
@@ -656,14 +681,8 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
     throw std::invalid_argument("conv2d: operand sizes do not match the layer shape");
   }
   const int hw = s.out_height() * s.out_width();
-  Mat<T> out(xv.rows(), s.out_size());
-  Mat<T> col;
-  for (Index i = 0; i < xv.rows(); ++i) {
-    im2col(xv.row(i).data(), s, col);
-    Eigen::Map<Mat<T>> y(out.row(i).data(), s.out_channels, hw);
-    y.noalias() = wv * col;
-    y.colwise() += bias.value().row(0).transpose();
-  }
+  Mat<T> out, col;
+  conv2d_rows<T>(xv, wv, bias.value(), s, out, col);
   return x.tape->record(std::move(out), {x, w, bias},
                         [x, w, bias, s, hw](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
                           const Mat<T>& xv2 = tp.value(x);
@@ -671,10 +690,9 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
                           // Input gradients alone (attacks, PGD) skip the weights' work.
                           const bool want_x = tp.requires_grad(x), want_w = tp.requires_grad(w),
                                      want_b = tp.requires_grad(bias);
-                          Mat<T> gx = want_x ? Mat<T>::Zero(xv2.rows(), xv2.cols()) : Mat<T>();
                           Mat<T> gw = want_w ? Mat<T>::Zero(wv2.rows(), wv2.cols()) : Mat<T>();
                           Mat<T> gb = Mat<T>::Zero(1, s.out_channels);
-                          Mat<T> col, dcol;
+                          Mat<T> col;
                           for (Index i = 0; i < xv2.rows(); ++i) {
                             Eigen::Map<const Mat<T>> gi(g.row(i).data(), s.out_channels, hw);
                             if (want_w) {
@@ -682,12 +700,12 @@ Var<T> conv2d(Var<T> x, Var<T> w, Var<T> bias, const Conv2dShape& s) {
                               gw.noalias() += gi * col.transpose();
                             }
                             if (want_b) gb += gi.rowwise().sum().transpose();
-                            if (want_x) {
-                              dcol.noalias() = wv2.transpose() * gi;
-                              col2im_add(dcol, s, gx.row(i).data());
-                            }
                           }
-                          if (want_x) tp.accumulate(x, gx);
+                          if (want_x) {
+                            Mat<T> gx;
+                            conv2d_input_gradient_rows<T>(g, wv2, s, gx, col);
+                            tp.accumulate(x, gx);
+                          }
                           if (want_w) tp.accumulate(w, gw);
                           if (want_b) tp.accumulate(bias, gb);
                         });
@@ -701,13 +719,8 @@ Var<T> conv2d_transpose(Var<T> a, Var<T> w, const Conv2dShape& s) {
     throw std::invalid_argument("conv2d_transpose: operand sizes do not match the layer shape");
   }
   const int hw = s.out_height() * s.out_width();
-  Mat<T> out = Mat<T>::Zero(av.rows(), s.in_size());
-  Mat<T> dcol;
-  for (Index i = 0; i < av.rows(); ++i) {
-    Eigen::Map<const Mat<T>> ai(av.row(i).data(), s.out_channels, hw);
-    dcol.noalias() = wv.transpose() * ai;
-    col2im_add(dcol, s, out.row(i).data());
-  }
+  Mat<T> out, dcol;
+  conv2d_input_gradient_rows<T>(av, wv, s, out, dcol);
   // out = a M with M = conv2d_matrix(w): d/da = g M^T is the convolution of g, d/dw is the
   // convolution's weight gradient with g as its input and a as its output gradient.
   return a.tape->record(std::move(out), {a, w},
@@ -734,46 +747,51 @@ Var<T> conv2d_transpose(Var<T> a, Var<T> w, const Conv2dShape& s) {
                         });
 }
 
-#define SA_RL_INSTANTIATE_TAPE(T)                                       \
-  template class Tape<T>;                                               \
-  template Var<T> operator+(Var<T>, Var<T>);                            \
-  template Var<T> operator-(Var<T>, Var<T>);                            \
-  template Var<T> operator*(Var<T>, Var<T>);                            \
-  template Var<T> operator/(Var<T>, Var<T>);                            \
-  template Var<T> operator-(Var<T>);                                    \
-  template Var<T> operator+(Var<T>, T);                                 \
-  template Var<T> operator*(Var<T>, T);                                 \
-  template Var<T> matmul(Var<T>, Var<T>);                               \
-  template Var<T> linear(Var<T>, Var<T>, Var<T>);                       \
-  template Var<T> tanh(Var<T>);                                         \
-  template Var<T> relu(Var<T>);                                         \
-  template Var<T> exp(Var<T>);                                          \
-  template Var<T> log(Var<T>);                                          \
-  template Var<T> square(Var<T>);                                       \
-  template Var<T> abs(Var<T>);                                          \
-  template Var<T> clamp(Var<T>, T, T);                                  \
-  template Var<T> minimum(Var<T>, Var<T>);                              \
-  template Var<T> maximum(Var<T>, Var<T>);                              \
-  template Var<T> huber(Var<T>, T);                                     \
-  template Var<T> sum(Var<T>);                                          \
-  template Var<T> mean(Var<T>);                                         \
-  template Var<T> row_sum(Var<T>);                                      \
-  template Var<T> row_max(Var<T>);                                      \
-  template Var<T> log_softmax(Var<T>);                                  \
-  template Var<T> gather(Var<T>, const std::vector<int>&);              \
-  template Var<T> concat_cols(Var<T>, Var<T>);                          \
-  template Var<T> slice_cols(Var<T>, Index, Index);                     \
-  template Var<T> stop_gradient(Var<T>);                                \
-  template Var<T> reshape(Var<T>, Index, Index);                        \
-  template Var<T> repeat_rows(Var<T>, Index);                           \
-  template Var<T> tile_rows(Var<T>, Index);                             \
-  template Var<T> repeat_cols(Var<T>, Index);                           \
-  template Var<T> select(const MatrixT<T>&, Var<T>, Var<T>);            \
-  template Var<T> conv2d_matrix(Var<T>, const Conv2dShape&);            \
-  template Var<T> conv2d_transpose(Var<T>, Var<T>, const Conv2dShape&); \
-  template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);   \
-  template void im2col(const T*, const Conv2dShape&, MatrixT<T>&);      \
-  template void col2im_add(const MatrixT<T>&, const Conv2dShape&, T*);
+#define SA_RL_INSTANTIATE_TAPE(T)                                                           \
+  template class Tape<T>;                                                                   \
+  template Var<T> operator+(Var<T>, Var<T>);                                                \
+  template Var<T> operator-(Var<T>, Var<T>);                                                \
+  template Var<T> operator*(Var<T>, Var<T>);                                                \
+  template Var<T> operator/(Var<T>, Var<T>);                                                \
+  template Var<T> operator-(Var<T>);                                                        \
+  template Var<T> operator+(Var<T>, T);                                                     \
+  template Var<T> operator*(Var<T>, T);                                                     \
+  template Var<T> matmul(Var<T>, Var<T>);                                                   \
+  template Var<T> linear(Var<T>, Var<T>, Var<T>);                                           \
+  template Var<T> tanh(Var<T>);                                                             \
+  template Var<T> relu(Var<T>);                                                             \
+  template Var<T> exp(Var<T>);                                                              \
+  template Var<T> log(Var<T>);                                                              \
+  template Var<T> square(Var<T>);                                                           \
+  template Var<T> abs(Var<T>);                                                              \
+  template Var<T> clamp(Var<T>, T, T);                                                      \
+  template Var<T> minimum(Var<T>, Var<T>);                                                  \
+  template Var<T> maximum(Var<T>, Var<T>);                                                  \
+  template Var<T> huber(Var<T>, T);                                                         \
+  template Var<T> sum(Var<T>);                                                              \
+  template Var<T> mean(Var<T>);                                                             \
+  template Var<T> row_sum(Var<T>);                                                          \
+  template Var<T> row_max(Var<T>);                                                          \
+  template Var<T> log_softmax(Var<T>);                                                      \
+  template Var<T> gather(Var<T>, const std::vector<int>&);                                  \
+  template Var<T> concat_cols(Var<T>, Var<T>);                                              \
+  template Var<T> slice_cols(Var<T>, Index, Index);                                         \
+  template Var<T> stop_gradient(Var<T>);                                                    \
+  template Var<T> reshape(Var<T>, Index, Index);                                            \
+  template Var<T> repeat_rows(Var<T>, Index);                                               \
+  template Var<T> tile_rows(Var<T>, Index);                                                 \
+  template Var<T> repeat_cols(Var<T>, Index);                                               \
+  template Var<T> select(const MatrixT<T>&, Var<T>, Var<T>);                                \
+  template Var<T> conv2d_matrix(Var<T>, const Conv2dShape&);                                \
+  template Var<T> conv2d_transpose(Var<T>, Var<T>, const Conv2dShape&);                     \
+  template Var<T> conv2d(Var<T>, Var<T>, Var<T>, const Conv2dShape&);                       \
+  template void im2col(const T*, const Conv2dShape&, MatrixT<T>&);                          \
+  template void col2im_add(const MatrixT<T>&, const Conv2dShape&, T*);                      \
+  template void conv2d_rows(const MatrixT<T>&, Eigen::Ref<const MatrixT<T>>,                \
+                            Eigen::Ref<const MatrixT<T>>, const Conv2dShape&, MatrixT<T>&,  \
+                            MatrixT<T>&);                                                   \
+  template void conv2d_input_gradient_rows(const MatrixT<T>&, Eigen::Ref<const MatrixT<T>>, \
+                                           const Conv2dShape&, MatrixT<T>&, MatrixT<T>&);
 
 SA_RL_INSTANTIATE_TAPE(float)
 SA_RL_INSTANTIATE_TAPE(double)

@@ -177,7 +177,17 @@ TEST(InputGradient, EqualsTheTapeExactly) {
       expect_input_gradient_equals_the_tape(net, x, g, to_string(act) + " " + to_string(out));
     }
   }
-  EXPECT_THROW(InputGradient<float>{Network(4)}, std::invalid_argument) << "no layers";
+  // Without layers (or with flatten alone) the network is the identity, as on the tape.
+  Network flat(2, 1, 2);
+  flat.flatten();
+  for (const Network& identity : {Network(4), flat}) {
+    const Matrix x = random_floats(rng, 3, 4, false), g = random_floats(rng, 3, 4, false);
+    InputGradient<float> pass(identity);
+    EXPECT_TRUE(pass.forward(x) == x);
+    EXPECT_TRUE(pass.backward(g) == g);
+    EXPECT_TRUE(identity.predict(x) == x);
+    EXPECT_THROW(pass.forward(random_floats(rng, 3, 5, false)), std::invalid_argument);
+  }
 }
 
 // Conv layers too (SA-DQN's PGD and the pgd attack): strided and padded, two conv layers (the

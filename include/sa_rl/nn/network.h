@@ -123,8 +123,8 @@ using Network = BasicNetwork<float>;
 template <typename T>
 class InputGradient {
  public:
-  // Dense and conv layers (flatten layers are no-ops: rows are already flat). Throws
-  // std::invalid_argument for a network without layers.
+  // Dense and conv layers (flatten layers are no-ops: rows are already flat); a network
+  // without layers is the identity.
   explicit InputGradient(const BasicNetwork<T>& net);
 
   // y = f(x); keeps what backward needs.
@@ -139,6 +139,7 @@ class InputGradient {
   std::vector<MatrixT<T>> pre_, post_;             // per layer, from the last forward
   MatrixT<T> grad_a_, grad_b_;  // backward's buffers, reused (the SGLD loop's calls)
   MatrixT<T> col_;              // a conv layer's patches of one sample
+  int input_size_ = 0;
 };
 
 }  // namespace sa_rl::nn

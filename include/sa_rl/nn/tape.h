@@ -221,6 +221,17 @@ template <typename T>
 void im2col(const T* x, const Conv2dShape& s, MatrixT<T>& col);
 template <typename T>
 void col2im_add(const MatrixT<T>& col, const Conv2dShape& s, T* dx);
+// A conv layer's arithmetic on a batch, row by row, shared by conv2d, conv2d_transpose and the
+// tape-free InputGradient so that they agree bit for bit: out (batch x out_size) = per sample
+// W x patches + the channel's bias; and the input gradient gx (batch x in_size, overwritten) =
+// per sample W^T x the output gradient, folded back onto the pixels. `col` is scratch.
+template <typename T>
+void conv2d_rows(const MatrixT<T>& x, Eigen::Ref<const MatrixT<T>> w,
+                 Eigen::Ref<const MatrixT<T>> bias, const Conv2dShape& s, MatrixT<T>& out,
+                 MatrixT<T>& col);
+template <typename T>
+void conv2d_input_gradient_rows(const MatrixT<T>& g, Eigen::Ref<const MatrixT<T>> w,
+                                const Conv2dShape& s, MatrixT<T>& gx, MatrixT<T>& col);
 
 // 2-D cross-correlation with zero padding. x: batch x (C*H*W); w: out_channels x (C*kh*kw),
 // the row-major flattening of [out][in][kh][kw]; bias: 1 x out_channels. Output: batch x
