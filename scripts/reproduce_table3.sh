@@ -26,7 +26,9 @@ GAMES="Breakout Freeway SpaceInvaders"
 SEEDS="0 1"
 AGENTS="dqn sa_dqn_convex sa_dqn_pgd adv_dqn"
 SCALE=1
-EPS_GRID="0.01 0.02 0.05 0.1 0.2 0.3"
+# Up to 0.4: MinAtar cells are 0/1, and at eps 0.5 the ball holds the all-0.5 image for every
+# state (nothing is observable), a threat no agent can be robust to.
+EPS_GRID="0.01 0.02 0.05 0.1 0.2 0.3 0.4"
 EPISODES=50
 OUT="$ROOT/out/table3"
 DQN_ONLY=false

@@ -287,12 +287,18 @@ void LearnerNode::start_evaluation() {
     mean /= static_cast<double>(returns.size());
     const bool eligible = static_cast<int64_t>(steps) >= settings.best_from_steps;
     const bool best = eligible && mean > best_eval_mean_;
+    // Selection starts where a robust run's eps reaches its target (a vanilla DQN's at 80% of
+    // training, as the reference's).
+    const std::string verdict =
+        best ? " (best so far)"
+             : (eligible ? ""
+                         : " (before model selection starts at " +
+                               std::to_string(settings.best_from_steps) + " steps: not kept)");
     ROS_INFO(
         "learner: evaluation of version %lu at %lu env steps: mean return %.1f over %zu "
         "episodes%s",
         static_cast<unsigned long>(snapshot.version), static_cast<unsigned long>(steps), mean,
-        returns.size(),
-        best ? " (best so far)" : (eligible ? "" : " (eps not at its target yet: not kept)"));
+        returns.size(), verdict.c_str());
     if (!best) return;
     best_eval_mean_ = mean;
     best_eval_version_ = snapshot.version;
