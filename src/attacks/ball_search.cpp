@@ -329,12 +329,9 @@ BallObjective q_cross_entropy(const nn::Network& q, std::vector<int> actions) {
       loss(i, 0) = -log_p(i, actions[static_cast<size_t>(i)]);
     }
     if (output_grad != nullptr) {
-      // d/dQ of -log p_y: the one-hot -1 at y minus p times its row sum (-1): p - e_y.
-      const Matrix p = log_p.array().exp();
-      Matrix g = Matrix::Zero(n, values.cols());
-      for (Eigen::Index i = 0; i < n; ++i) g(i, actions[static_cast<size_t>(i)]) = -1;
-      *output_grad = g;
-      *output_grad -= (p.array().colwise() * g.rowwise().sum().array()).matrix();
+      // d/dQ of -log p_y = p - e_y (the tape's -e_y + p, exact in either order).
+      *output_grad = log_p.array().exp();
+      for (Eigen::Index i = 0; i < n; ++i) (*output_grad)(i, actions[static_cast<size_t>(i)]) -= 1;
     }
     return loss;
   });
