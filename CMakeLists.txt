@@ -223,6 +223,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_dqn
       algorithms/test_exploration
       algorithms/test_gae
+      algorithms/test_off_policy_keys
       algorithms/test_on_policy_iteration
       attacks/test_attack
       attacks/test_ball_search

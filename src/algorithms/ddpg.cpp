@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "sa_rl/algorithms/off_policy_keys.h"
 #include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/nn/losses.h"
@@ -30,38 +31,14 @@ std::vector<float> positive_floats(const ConfigNode& v) {
 
 DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
   DdpgConfig c;
-  const std::vector<std::string> allowed = {"hidden",
-                                            "actor_lr",
-                                            "critic_lr",
-                                            "batch_size",
-                                            "gamma",
-                                            "tau",
-                                            "replay_capacity",
-                                            "warmup_steps",
-                                            "updates_per_step",
-                                            "total_steps",
-                                            "output_init_scale",
-                                            "ou_theta",
-                                            "ou_sigma",
-                                            "ou_dt",
-                                            "bootstrap_truncated",
-                                            "publish_every",
-                                            "eval_every",
-                                            "eval_episodes",
-                                            "rate_slack",
-                                            "regularizer",
-                                            "kappa",
-                                            "robust_eps",
-                                            "eps_start_steps",
-                                            "eps_ramp_steps",
-                                            "sgld_steps",
-                                            "sgld_beta",
-                                            "convex_inner",
-                                            "state_std",
-                                            "action_std"};
+  const std::vector<std::string> allowed = with_off_policy_keys<DdpgConfig>(
+      {"hidden", "actor_lr", "critic_lr", "tau", "warmup_steps", "output_init_scale", "ou_theta",
+       "ou_sigma", "ou_dt", "regularizer", "robust_eps", "sgld_steps", "sgld_beta", "state_std",
+       "action_std"});
   constexpr int64_t kMaxSteps = int64_t(1) << 40;
   for (const std::string& key : node.as_map().keys()) {
     const ConfigNode v = node[key];
+    if (read_off_policy_key(key, v, c)) continue;
     if (key == "hidden") {
       const ConfigNode list = v.as_sequence();
       if (list.size() > 16) v.fail("expected at most 16 hidden layers");
@@ -72,20 +49,10 @@ DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
       c.actor_lr = number_in_range(v, 0, 1, true);
     else if (key == "critic_lr")
       c.critic_lr = number_in_range(v, 0, 1, true);
-    else if (key == "batch_size")
-      c.batch_size = int_in_range(v, 1, 1 << 16);
-    else if (key == "gamma")
-      c.gamma = number_in_range(v, 0, 1);
     else if (key == "tau")
       c.tau = number_in_range(v, 0, 1, true);
-    else if (key == "replay_capacity")
-      c.replay_capacity = int64_in_range(v, 1, 1 << 26);
     else if (key == "warmup_steps")
       c.warmup_steps = int64_in_range(v, 0, kMaxSteps);
-    else if (key == "updates_per_step")
-      c.updates_per_step = number_in_range(v, 0, 1e3, true);
-    else if (key == "total_steps")
-      c.total_steps = int64_in_range(v, 1, kMaxSteps);
     else if (key == "output_init_scale")
       c.output_init_scale = number_in_range(v, 0, 1e3, true);
     else if (key == "ou_theta")
@@ -94,35 +61,16 @@ DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
       c.ou_sigma = number_in_range(v, 0, 1e3);
     else if (key == "ou_dt")
       c.ou_dt = number_in_range(v, 0, 1, true);
-    else if (key == "bootstrap_truncated")
-      c.bootstrap_truncated = v.as_bool();
-    else if (key == "publish_every")
-      c.publish_every = int_in_range(v, 1, 1 << 24);
-    else if (key == "eval_every")
-      c.eval_every = int64_in_range(v, 0, kMaxSteps);
-    else if (key == "eval_episodes")
-      c.eval_episodes = int_in_range(v, 1, 10000);
-    else if (key == "rate_slack")
-      c.rate_slack = int64_in_range(v, 1, 1 << 24);
     else if (key == "regularizer")
       c.regularizer = one_of<Regularizer>(v, {{"none", Regularizer::kNone},
                                               {"sgld", Regularizer::kSgld},
                                               {"convex", Regularizer::kConvex}});
-    else if (key == "kappa")
-      c.kappa = number_in_range(v, 0, 1e9);
     else if (key == "robust_eps")
       c.robust_eps = number_in_range(v, 0, 1e6);
-    else if (key == "eps_start_steps")
-      c.eps_start_steps = int64_in_range(v, 0, kMaxSteps);
-    else if (key == "eps_ramp_steps")
-      c.eps_ramp_steps = int64_in_range(v, 0, kMaxSteps);
     else if (key == "sgld_steps")
       c.sgld_steps = int_in_range(v, 1, 1000);
     else if (key == "sgld_beta")
       c.sgld_beta = number_in_range(v, 0, 1e6);
-    else if (key == "convex_inner")
-      c.convex_inner = one_of<bounds::Method>(
-          v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
     else if (key == "state_std")
       c.state_std = positive_floats(v);
     else if (key == "action_std")
@@ -131,10 +79,7 @@ DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
       fail_unknown_key(v, allowed);
   }
   if (c.ou_theta * c.ou_dt >= 2) node["ou_theta"].fail("expected ou_theta * ou_dt < 2");
-  if (c.regularizer != Regularizer::kNone && !(c.robust_eps > 0)) {
-    (node.has("robust_eps") ? node["robust_eps"] : node["regularizer"])
-        .fail("a regularized config needs robust_eps > 0");
-  }
+  check_regularized_has_eps(node, c);
   return c;
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "sa_rl/algorithms/off_policy_keys.h"
 #include "sa_rl/algorithms/prioritized_replay.h"
 #include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/bounds/certificates.h"
@@ -19,48 +20,24 @@ using nn::Var;
 
 DqnConfig DqnConfig::from_config(const ConfigNode& node) {
   DqnConfig c;
-  const std::vector<std::string> allowed = {"conv_channels",
-                                            "kernel",
-                                            "hidden",
-                                            "dueling",
-                                            "double_dqn",
-                                            "lr",
-                                            "adam_eps",
-                                            "batch_size",
-                                            "gamma",
-                                            "huber_delta",
-                                            "replay_capacity",
-                                            "learning_starts",
-                                            "updates_per_step",
-                                            "total_steps",
-                                            "target_update",
-                                            "epsilon_start",
-                                            "epsilon_end",
-                                            "epsilon_final",
-                                            "epsilon_decay_steps",
-                                            "prioritized",
-                                            "per_alpha",
-                                            "per_beta",
-                                            "per_eps",
-                                            "bootstrap_truncated",
-                                            "publish_every",
-                                            "eval_every",
-                                            "eval_episodes",
-                                            "rate_slack",
-                                            "regularizer",
-                                            "kappa",
-                                            "robust_eps",
-                                            "eps_start_steps",
-                                            "eps_ramp_steps",
-                                            "hinge_c",
-                                            "pgd_steps",
-                                            "convex_inner",
-                                            "adv_train_ratio",
-                                            "adv_train_steps",
-                                            "update_threads"};
+  const std::vector<std::string> allowed =
+      with_off_policy_keys<DqnConfig>({"conv_channels",   "kernel",
+                                       "hidden",          "dueling",
+                                       "double_dqn",      "lr",
+                                       "adam_eps",        "huber_delta",
+                                       "learning_starts", "target_update",
+                                       "epsilon_start",   "epsilon_end",
+                                       "epsilon_final",   "epsilon_decay_steps",
+                                       "prioritized",     "per_alpha",
+                                       "per_beta",        "per_eps",
+                                       "regularizer",     "robust_eps",
+                                       "hinge_c",         "pgd_steps",
+                                       "adv_train_ratio", "adv_train_steps",
+                                       "update_threads"});
   constexpr int64_t kMaxSteps = int64_t(1) << 40;
   for (const std::string& key : node.as_map().keys()) {
     const ConfigNode v = node[key];
+    if (read_off_policy_key(key, v, c)) continue;
     if (key == "conv_channels")
       c.conv_channels = int_in_range(v, 1, 1024);
     else if (key == "kernel")
@@ -75,20 +52,10 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
       c.lr = number_in_range(v, 0, 1, true);
     else if (key == "adam_eps")
       c.adam_eps = number_in_range(v, 0, 1, true);
-    else if (key == "batch_size")
-      c.batch_size = int_in_range(v, 1, 1 << 16);
-    else if (key == "gamma")
-      c.gamma = number_in_range(v, 0, 1);
     else if (key == "huber_delta")
       c.huber_delta = number_in_range(v, 0, 1e6, true);
-    else if (key == "replay_capacity")
-      c.replay_capacity = int64_in_range(v, 1, 1 << 26);
     else if (key == "learning_starts")
       c.learning_starts = int64_in_range(v, 0, kMaxSteps);
-    else if (key == "updates_per_step")
-      c.updates_per_step = number_in_range(v, 0, 1e3, true);
-    else if (key == "total_steps")
-      c.total_steps = int64_in_range(v, 1, kMaxSteps);
     else if (key == "target_update")
       c.target_update = int64_in_range(v, 1, kMaxSteps);
     else if (key == "epsilon_start")
@@ -107,35 +74,16 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
       c.per_beta = number_in_range(v, 0, 1);
     else if (key == "per_eps")
       c.per_eps = number_in_range(v, 0, 1, true);
-    else if (key == "bootstrap_truncated")
-      c.bootstrap_truncated = v.as_bool();
-    else if (key == "publish_every")
-      c.publish_every = int_in_range(v, 1, 1 << 24);
-    else if (key == "eval_every")
-      c.eval_every = int64_in_range(v, 0, kMaxSteps);
-    else if (key == "eval_episodes")
-      c.eval_episodes = int_in_range(v, 1, 10000);
-    else if (key == "rate_slack")
-      c.rate_slack = int64_in_range(v, 1, 1 << 24);
     else if (key == "regularizer")
       c.regularizer = one_of<Regularizer>(v, {{"none", Regularizer::kNone},
                                               {"convex", Regularizer::kConvex},
                                               {"pgd", Regularizer::kPgd}});
-    else if (key == "kappa")
-      c.kappa = number_in_range(v, 0, 1e9);
     else if (key == "robust_eps")
       c.robust_eps = number_in_range(v, 0, 1);
-    else if (key == "eps_start_steps")
-      c.eps_start_steps = int64_in_range(v, 0, kMaxSteps);
-    else if (key == "eps_ramp_steps")
-      c.eps_ramp_steps = int64_in_range(v, 0, kMaxSteps);
     else if (key == "hinge_c")
       c.hinge_c = number_in_range(v, 0, 1e6);
     else if (key == "pgd_steps")
       c.pgd_steps = int_in_range(v, 1, 1000);
-    else if (key == "convex_inner")
-      c.convex_inner = one_of<bounds::Method>(
-          v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
     else if (key == "adv_train_ratio")
       c.adv_train_ratio = number_in_range(v, 0, 1);
     else if (key == "adv_train_steps")
@@ -145,10 +93,7 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
     else
       fail_unknown_key(v, allowed);
   }
-  if (c.regularizer != Regularizer::kNone && !(c.robust_eps > 0)) {
-    (node.has("robust_eps") ? node["robust_eps"] : node["regularizer"])
-        .fail("a regularized config needs robust_eps > 0");
-  }
+  check_regularized_has_eps(node, c);
   if (c.adv_train_ratio > 0 && !(c.robust_eps > 0)) {
     node["adv_train_ratio"].fail("adversarial training needs robust_eps > 0");
   }

@@ -417,7 +417,9 @@ TEST(Dqn, ShardedUpdateIsTheOneThreadUpdate) {
         EXPECT_NEAR(sk[u].regularizer, s1[u].regularizer, 1e-5 * (1 + std::abs(s1[u].regularizer)));
         for (int i = 0; i < 7; ++i) EXPECT_NEAR(sk[u].priorities[i], s1[u].priorities[i], 1e-5);
       }
-      if (c.regularizer == DqnConfig::Regularizer::kConvex) EXPECT_GT(sk[0].regularizer, -1.0);
+      if (c.regularizer == DqnConfig::Regularizer::kConvex) {
+        EXPECT_GT(sk[0].regularizer, -1.0);
+      }
     }
   }
   DqnConfig pgd = convex;
