@@ -185,11 +185,13 @@ DuelingHead::DuelingHead(const nn::Network& net) {
   actions_ = last.out;
 }
 
-void DuelingHead::pack(const nn::Network& net, std::vector<float>& train) const {
-  const std::vector<float>& p = net.parameters();
-  train.assign(size(), 0.0f);
-  std::copy(p.begin(), p.begin() + static_cast<long>(body_), train.begin());
-  float* wv = &train[body_];
+// pack and pull_back differ only in the value stream's scale: pack takes the mean over actions
+// (a left inverse of unpack), pull_back the sum (unpack's transpose); both centre the advantages.
+void DuelingHead::split(const std::vector<float>& p, std::vector<float>& out,
+                        float value_scale) const {
+  out.assign(size(), 0.0f);
+  std::copy(p.begin(), p.begin() + static_cast<long>(body_), out.begin());
+  float* wv = &out[body_];
   float* bv = wv + hidden_;
   float* wa = bv + 1;
   float* ba = wa + actions_ * hidden_;
@@ -201,16 +203,19 @@ void DuelingHead::pack(const nn::Network& net, std::vector<float>& train) const 
       value += p[weight_offset_ + a * in + j];
       adv += p[weight_offset_ + a * in + hidden_ + j];
     }
-    wv[j] = value * inv_n;
+    wv[j] = value * value_scale;
     for (int a = 0; a < actions_; ++a) {
       wa[a * hidden_ + j] = p[weight_offset_ + a * in + hidden_ + j] - adv * inv_n;
     }
   }
-  float bias_mean = 0;
-  for (int a = 0; a < actions_; ++a) bias_mean += p[bias_offset_ + a];
-  bias_mean *= inv_n;
-  *bv = bias_mean;
-  for (int a = 0; a < actions_; ++a) ba[a] = p[bias_offset_ + a] - bias_mean;
+  float bias_sum = 0;
+  for (int a = 0; a < actions_; ++a) bias_sum += p[bias_offset_ + a];
+  *bv = bias_sum * value_scale;
+  for (int a = 0; a < actions_; ++a) ba[a] = p[bias_offset_ + a] - bias_sum * inv_n;
+}
+
+void DuelingHead::pack(const nn::Network& net, std::vector<float>& train) const {
+  split(net.parameters(), train, 1.0f / static_cast<float>(actions_));
 }
 
 void DuelingHead::unpack(const std::vector<float>& train, nn::Network& net) const {
@@ -238,29 +243,7 @@ void DuelingHead::unpack(const std::vector<float>& train, nn::Network& net) cons
 }
 
 void DuelingHead::pull_back(const std::vector<float>& g, std::vector<float>& out) const {
-  out.assign(size(), 0.0f);
-  std::copy(g.begin(), g.begin() + static_cast<long>(body_), out.begin());
-  float* wv = &out[body_];
-  float* bv = wv + hidden_;
-  float* wa = bv + 1;
-  float* ba = wa + actions_ * hidden_;
-  const int in = 2 * hidden_;
-  const float inv_n = 1.0f / static_cast<float>(actions_);
-  for (int j = 0; j < hidden_; ++j) {
-    float value = 0, adv = 0;
-    for (int a = 0; a < actions_; ++a) {
-      value += g[weight_offset_ + a * in + j];
-      adv += g[weight_offset_ + a * in + hidden_ + j];
-    }
-    wv[j] = value;
-    for (int a = 0; a < actions_; ++a) {
-      wa[a * hidden_ + j] = g[weight_offset_ + a * in + hidden_ + j] - adv * inv_n;
-    }
-  }
-  float bias_sum = 0;
-  for (int a = 0; a < actions_; ++a) bias_sum += g[bias_offset_ + a];
-  *bv = bias_sum;
-  for (int a = 0; a < actions_; ++a) ba[a] = g[bias_offset_ + a] - bias_sum * inv_n;
+  split(g, out, 1.0f);
 }
 
 std::vector<int> greedy_actions(const nn::Network& q, const Matrix& states) {

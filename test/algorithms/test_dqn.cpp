@@ -71,6 +71,11 @@ TEST(DuelingHead, PullBackIsTheGradientOfTheTrainingParameters) {
   std::vector<float> train;
   head.pack(q, train);
   head.unpack(train, q);
+  // q is now in the head's form, where pack is unpack's left inverse.
+  std::vector<float> again;
+  head.pack(q, again);
+  ASSERT_EQ(again.size(), train.size());
+  for (size_t k = 0; k < train.size(); ++k) EXPECT_NEAR(again[k], train[k], 1e-6) << k;
   Rng data(4);
   Matrix s(5, 8);
   for (Eigen::Index i = 0; i < s.size(); ++i) s.data()[i] = static_cast<float>(data.normal());

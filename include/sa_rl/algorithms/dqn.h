@@ -105,6 +105,8 @@ class DuelingHead {
   void pull_back(const std::vector<float>& net_grad, std::vector<float>& train_grad) const;
 
  private:
+  void split(const std::vector<float>& net_values, std::vector<float>& out,
+             float value_scale) const;
   size_t body_ = 0, weight_offset_ = 0, bias_offset_ = 0;
   int hidden_ = 0, actions_ = 0;
   std::vector<float> head_;  // w_v, b_v, W_a, b_a of the head as last packed
