@@ -72,10 +72,10 @@ TEST(DuelingHead, PullBackIsTheGradientOfTheTrainingParameters) {
   head.pack(q, train);
   head.unpack(train, q);
   // q is now in the head's form, where pack is unpack's left inverse.
-  std::vector<float> again;
-  head.pack(q, again);
-  ASSERT_EQ(again.size(), train.size());
-  for (size_t k = 0; k < train.size(); ++k) EXPECT_NEAR(again[k], train[k], 1e-6) << k;
+  std::vector<float> repacked;
+  head.pack(q, repacked);
+  ASSERT_EQ(repacked.size(), train.size());
+  for (size_t k = 0; k < train.size(); ++k) EXPECT_NEAR(repacked[k], train[k], 1e-6) << k;
   Rng data(4);
   Matrix s(5, 8);
   for (Eigen::Index i = 0; i < s.size(); ++i) s.data()[i] = static_cast<float>(data.normal());
