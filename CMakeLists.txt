@@ -179,7 +179,7 @@ catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scr
   scripts/summary_table.py scripts/test_summary.py scripts/train_report.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES scripts/sarl_common.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(PROGRAMS scripts/demo.sh scripts/demo_samdp.sh scripts/reproduce_table1.sh
+install(PROGRAMS scripts/choose_eps.py scripts/demo.sh scripts/demo_samdp.sh scripts/reproduce_table1.sh
   scripts/reproduce_table2.sh scripts/reproduce_table3.sh
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # `sarl` drives a source checkout (it builds into .build/), so it is not installed.
@@ -346,6 +346,10 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(tools_test_results_table
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/results_table.py")
   # The training-curve report on a hand-made train_stats.csv.
+  sa_rl_add_gtest(tools/test_choose_eps)
+  target_compile_definitions(tools_test_choose_eps
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/choose_eps.py")
+
   sa_rl_add_gtest(tools/test_train_report)
   target_compile_definitions(tools_test_train_report
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/train_report.py")

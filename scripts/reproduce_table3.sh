@@ -3,7 +3,8 @@
 #   1. DQN per (game, seed) through train.launch (resumed when interrupted, skipped when done);
 #   2. each DQN agent's eps sweep (attack_sweep.py --eps EPS_GRID: PGD-10 at every eps), and the
 #      game's eps = the smallest eps at which PGD-10 costs >= 80% of the natural reward, the
-#      largest over the game's seeds (OUT/eps/<game>.txt, with the sweeps it came from);
+#      largest over the game's DQN seeds swept in OUT (scripts/choose_eps.py: OUT/eps/<game>.txt,
+#      with the sweeps it came from);
 #   3. the robust agents with that eps: SA-DQN (convex), SA-DQN (PGD) and the adversarial-training
 #      baseline, their configs = the shipped DQN config plus the regularizer's keys (written to
 #      OUT/configs/<agent>/, the reference's proportions: eps from 25% of training, ramped over
@@ -127,26 +128,25 @@ sweep() {
   "${cmd[@]}" >"$OUT/sweeps/$name.log" 2>&1 || { echo "reproduce_table3: sweep of $name failed (log: $OUT/sweeps/$name.log)" >&2; return 1; }
 }
 
-# 1-2: DQN and each game's eps.
+# 1-2: DQN and each game's eps, from every DQN sweep of the game in OUT (seeds swept by earlier
+# invocations count too: the eps must make every seed lose 80%).
 for game in $GAMES; do
   config="$(config_for "$game" dqn)"
-  chosen=()
+  lower="$(echo "$game" | tr '[:upper:]' '[:lower:]')"
   for seed in $SEEDS; do
     model="$(train "$game" dqn "$seed" "$config")"
-    name="dqn_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
     # shellcheck disable=SC2086
-    sweep "$game" "$name" "$model" $EPS_GRID
-    chosen+=("$($PY -c 'import json,sys; e=json.load(open(sys.argv[1]))["eps_pgd10_loses_80_percent"]; print("none" if e is None else e)' "$OUT/sweeps/$name/sweep.json")")
+    sweep "$game" "dqn_${lower}_seed${seed}" "$model" $EPS_GRID
   done
-  eps="$($PY -c 'import sys; v=[float(x) for x in sys.argv[1:] if x != "none"]; print(max(v) if v and len(v) == len(sys.argv) - 1 else "none")' "${chosen[@]}")"
-  echo "$eps" >"$OUT/eps/$game.txt"
-  echo "eps of $game: $eps (per seed: ${chosen[*]})"
+  choose=($PY "$ROOT/scripts/choose_eps.py" "$OUT"/sweeps/dqn_"${lower}"_seed*/sweep.json --out "$OUT/eps/$game.txt")
+  echo "${choose[*]}" >>"$OUT/commands.txt"
+  "${choose[@]}"
 done
 [ "$DQN_ONLY" = false ] || exit 0
 
 # 3-4: the robust agents at their game's eps, every agent swept there.
 for game in $GAMES; do
-  eps="$(cat "$OUT/eps/$game.txt")"
+  eps="$(head -n 1 "$OUT/eps/$game.txt")"
   [ "$eps" != none ] || { echo "reproduce_table3: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
   for agent in $AGENTS; do
     config="$(config_for "$game" "$agent" "$eps")"
@@ -159,7 +159,7 @@ for game in $GAMES; do
   done
 done
 game_eps=()
-for game in $GAMES; do game_eps+=("MinAtar/$game-v1=$(cat "$OUT/eps/$game.txt")"); done
+for game in $GAMES; do game_eps+=("MinAtar/$game-v1=$(head -n 1 "$OUT/eps/$game.txt")"); done
 $PY "$ROOT/scripts/results_table.py" --table 3 "$OUT"/sweeps/*_seed*/sweep.json --game-eps "${game_eps[@]}" \
   --walltimes "$OUT/runs/walltimes.txt" >"$OUT/table3.md.tmp"
 mv "$OUT/table3.md.tmp" "$OUT/table3.md"

@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""A game's eps for Table 3 (issue 15's rule) from its vanilla DQN agents' eps sweeps: each seed's
+smallest swept eps at which PGD-10 costs >= 80% of the natural reward (attack_sweep.py's
+eps_pgd10_loses_80_percent), then the largest over the seeds, so that the eps makes every DQN
+seed lose 80%; "none" when some seed loses less at every eps swept.
+
+  choose_eps.py SWEEP.json... --out OUT/eps/<game>.txt
+
+OUT (written atomically) holds the eps (or "none") on its first line, then one comment line per
+sweep with its seed's value, so the choice can be traced. The sweeps must be of one env. Every
+sweep of the game that exists counts, whichever invocation of reproduce_table3.sh wrote it.
+"""
+import argparse
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from sarl_common import write_atomically  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("sweeps", nargs="+", help="the DQN agents' sweep.json files")
+    ap.add_argument("--out", required=True, help="the eps file to write")
+    args = ap.parse_args()
+    per_sweep, envs = [], set()
+    for path in args.sweeps:
+        try:
+            with open(path) as f:
+                s = json.load(f)
+        except (OSError, json.JSONDecodeError) as e:
+            sys.exit(f"choose_eps: {path}: {e}")
+        if s.get("algorithm") != "dqn":
+            sys.exit(f"choose_eps: {path}: a sweep of {s.get('algorithm')!r}, not of a vanilla DQN agent")
+        if "eps_pgd10_loses_80_percent" not in s:
+            sys.exit(f"choose_eps: {path}: no eps_pgd10_loses_80_percent (not an eps sweep of attack_sweep.py)")
+        if len(s.get("results", {})) < 2:
+            sys.exit(f"choose_eps: {path}: swept at {len(s.get('results', {}))} eps; an eps sweep needs several")
+        envs.add(s.get("env"))
+        per_sweep.append((path, s["eps_pgd10_loses_80_percent"], sorted(s["results"], key=float)))
+    if len(envs) != 1:
+        sys.exit(f"choose_eps: the sweeps are of several envs ({', '.join(sorted(map(str, envs)))}); give one game's")
+    values = [v for _, v, _ in per_sweep]
+    eps = "none" if any(v is None for v in values) else f"{max(values):g}"
+    lines = [eps]
+    for path, v, grid in per_sweep:
+        run = os.path.basename(os.path.dirname(os.path.abspath(path)))
+        lines.append(f"# {run}: {'none' if v is None else f'{v:g}'} (eps swept: {' '.join(grid)}; {path})")
+    write_atomically(args.out, "\n".join(lines) + "\n")
+    print(f"eps of {envs.pop()}: {eps} (" + ", ".join(
+        f"{os.path.basename(os.path.dirname(os.path.abspath(p)))} {'none' if v is None else f'{v:g}'}"
+        for p, v, _ in per_sweep) + ")")
+
+
+if __name__ == "__main__":
+    main()
