@@ -178,7 +178,7 @@ catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scr
   scripts/bench_report.py scripts/plot_samdp.py scripts/results_table.py scripts/ship_agent.py
   scripts/summary_table.py scripts/test_summary.py scripts/train_report.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(FILES scripts/sarl_common.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES scripts/sarl_common.py scripts/reproduce_common.sh DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(PROGRAMS scripts/choose_eps.py scripts/demo.sh scripts/demo_samdp.sh scripts/reproduce_table1.sh
   scripts/reproduce_table2.sh scripts/reproduce_table3.sh
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -349,6 +349,8 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_choose_eps)
   target_compile_definitions(tools_test_choose_eps
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/choose_eps.py")
+
+  sa_rl_add_gtest(tools/test_reproduce_scripts)
 
   sa_rl_add_gtest(tools/test_train_report)
   target_compile_definitions(tools_test_train_report

@@ -20,7 +20,9 @@
 # that stepping uses both cores); --sweep-args goes to attack_sweep.py (e.g. "--episodes 5 --sarsa-eps 0.05 --sarsa-lambda 1").
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-PY=/usr/bin/python3
+PROG=reproduce_table1
+# shellcheck source=reproduce_common.sh
+source "$ROOT/scripts/reproduce_common.sh"
 ENVS="Hopper-v3 Walker2d-v3"
 AGENTS="ppo sa_ppo_sgld sa_ppo_convex"
 SEEDS="0"
@@ -29,7 +31,6 @@ ITERATIONS=""
 ACTORS=1
 OUT="$ROOT/out"
 SWEEP_ARGS=""
-die() { echo "reproduce_table1: $*" >&2; exit 2; }
 while [ $# -gt 0 ]; do
   [ $# -ge 2 ] || die "$1 needs a value"
   case "$1" in
@@ -66,17 +67,12 @@ for env in $ENVS; do
     [ -f "$config" ] || die "--agents $agent on $env: no config ($config)"
   done
 done
-for seed in $SEEDS; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not an integer >= 0"; done
-[[ "$JOBS" =~ ^[1-9][0-9]*$ ]] || die "--jobs: $JOBS is not an integer >= 1"
-[[ "$ACTORS" =~ ^[1-9][0-9]*$ ]] || die "--actors: $ACTORS is not an integer >= 1"
-[ -z "$ITERATIONS" ] || [[ "$ITERATIONS" =~ ^[1-9][0-9]*$ ]] || die "--iterations: $ITERATIONS is not an integer >= 1"
-mkdir -p "$OUT/runs" "$OUT/sweeps"
-OUT="$(cd "$OUT" && pwd)"
-
+check_seeds "$SEEDS"
+check_count --jobs "$JOBS"
+check_count --actors "$ACTORS"
+[ -z "$ITERATIONS" ] || check_count --iterations "$ITERATIONS"
+prepare_out
 TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-21600}"
-# Private by default: the masters and the nodes bind loopback unless the user chose an address.
-if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
-free_port() { $PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts"; }
 
 # one_run ENV AGENT SEED: train unless done, then sweep.
 one_run() {
@@ -100,47 +96,23 @@ one_run() {
   local name="${agent}_${short}_seed${seed}"
   local run="$OUT/runs/$name" port
   port="$(free_port)"
-  if [ "$($PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("iteration"))' "$run/state.json" 2>/dev/null)" != "$iterations" ]; then
+  if [ "$(state_field "$run" iteration)" != "$iterations" ]; then
     local resume=false
     [ -f "$run/state.json" ] && resume=true  # an interrupted run continues from its checkpoint
-    local cmd=(roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver"
-      steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" actors:="$ACTORS" exit_when_done:=true out_dir:="$run"
-      resume:="$resume" "${attack_args[@]}")
-    echo "${cmd[*]}" >>"$OUT/commands.txt"
-    # The code it trains with (ship_agent.py's --commit).
-    local tree=""
-    [ -z "$(git -C "$ROOT" status --porcelain --untracked-files=no 2>/dev/null)" ] || tree=" with uncommitted changes"
-    echo "# $name: commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)$tree" >>"$OUT/commands.txt"
-    local start=$SECONDS rc=0
-    timeout -s INT -k 30 "$TRAIN_TIMEOUT" "${cmd[@]}" >"$OUT/runs/$name.log" 2>&1 || rc=$?
-    [ "$rc" != 124 ] || { echo "reproduce_table1: training $name did not finish within $TRAIN_TIMEOUT s (TRAIN_TIMEOUT); stopped, resume with the same command (log: $OUT/runs/$name.log)" >&2; return 1; }
-    [ "$rc" = 0 ] || { echo "reproduce_table1: training $name failed (log: $OUT/runs/$name.log)" >&2; return 1; }
-    [ "$($PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("iteration"))' "$run/state.json" 2>/dev/null)" = "$iterations" ] ||
-      { echo "reproduce_table1: training $name ended before iteration $iterations (log: $OUT/runs/$name.log)" >&2; return 1; }
-    echo "$name $((SECONDS - start)) s rc=0" >>"$OUT/runs/walltimes.txt"
-    echo "trained $name: $((SECONDS - start)) s"
+    train_logged "$name" roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver" \
+      steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" actors:="$ACTORS" exit_when_done:=true \
+      out_dir:="$run" resume:="$resume" "${attack_args[@]}" || return 1
+    [ "$(state_field "$run" iteration)" = "$iterations" ] ||
+      { echo "$PROG: training $name ended before iteration $iterations (log: $OUT/runs/$name.log)" >&2; return 1; }
+    record_trained "$name"
   fi
-  # shellcheck disable=SC2206
-  local sweep=($PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$run" --env "$env" --eps "$eps"
-    --seed 0 --out "$OUT/sweeps/$name" --resume $SWEEP_ARGS)
-  echo "${sweep[*]}" >>"$OUT/commands.txt"
-  "${sweep[@]}" >"$OUT/sweeps/$name.log" 2>&1 || { echo "reproduce_table1: sweep of $name failed (log: $OUT/sweeps/$name.log)" >&2; return 1; }
-  echo "swept $name: $(tail -n 1 "$OUT/sweeps/$name.log" | sed 's/.*Wall time/wall time/')"
+  # shellcheck disable=SC2086
+  sweep_logged "$name" $PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$run" --env "$env" --eps "$eps" \
+    --seed 0 --out "$OUT/sweeps/$name" --resume $SWEEP_ARGS
 }
 
 failed=0
-for seed in $SEEDS; do
-  for env in $ENVS; do
-    for agent in $AGENTS; do
-      while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || failed=1; done
-      one_run "$env" "$agent" "$seed" &
-    done
-  done
-done
-while [ "$(jobs -rp | wc -l)" -gt 0 ]; do wait -n || failed=1; done
-
+run_pool one_run || failed=1
 sweeps=("$OUT"/sweeps/*/sweep.json)
-$PY "$ROOT/scripts/results_table.py" "${sweeps[@]}" --walltimes "$OUT/runs/walltimes.txt" >"$OUT/table1.md.tmp"
-mv "$OUT/table1.md.tmp" "$OUT/table1.md"
-cat "$OUT/table1.md"
-[ "$failed" = 0 ] || { echo "reproduce_table1: some runs failed (see above)" >&2; exit 1; }
+write_table "$OUT/table1.md" "${sweeps[@]}" --walltimes "$OUT/runs/walltimes.txt"
+[ "$failed" = 0 ] || { echo "$PROG: some runs failed (see above)" >&2; exit 1; }

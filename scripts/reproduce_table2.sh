@@ -16,7 +16,9 @@
 # start and ramp; the 10,000-step warm-up stays), written to OUT/configs/<agent>/<ENV>.yaml.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-PY=/usr/bin/python3
+PROG=reproduce_table2
+# shellcheck source=reproduce_common.sh
+source "$ROOT/scripts/reproduce_common.sh"
 ENVS="InvertedPendulum-v2 Reacher-v2 Hopper-v3"
 AGENTS="ddpg sa_ddpg_sgld sa_ddpg_convex"
 SEEDS="0 1"
@@ -25,7 +27,6 @@ SCALES="InvertedPendulum-v2=0.05 Reacher-v2=0.1"
 OUT="$ROOT/out/table2"
 SWEEP_ARGS=""
 TRAIN_ONLY=false
-die() { echo "reproduce_table2: $*" >&2; exit 2; }
 while [ $# -gt 0 ]; do
   if [ "$1" = "--train-only" ]; then TRAIN_ONLY=true; shift; continue; fi
   [ $# -ge 2 ] || die "$1 needs a value"
@@ -54,7 +55,7 @@ scale_of() {
 }
 # Everything checked before anything runs.
 for kv in $SCALES; do
-  [[ "${kv#*=}" =~ ^(0?\.[0-9]+|1(\.0*)?)$ ]] || die "--scale: $kv: expected ENV=F with 0 < F <= 1"
+  is_fraction "${kv#*=}" || die "--scale: $kv: expected ENV=F with 0 < F <= 1"
 done
 for env in $ENVS; do
   eps_of "$env" >/dev/null || die "--envs: $env has no DDPG config (Ant-v3, Hopper-v3, InvertedPendulum-v2, Reacher-v2, Walker2d-v3)"
@@ -63,13 +64,10 @@ for env in $ENVS; do
     [ -f "$ROOT/config/$agent/$env.yaml" ] || die "--agents $agent on $env: no config ($ROOT/config/$agent/$env.yaml)"
   done
 done
-for seed in $SEEDS; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not an integer >= 0"; done
-[[ "$JOBS" =~ ^[1-9][0-9]*$ ]] || die "--jobs: $JOBS is not an integer >= 1"
-mkdir -p "$OUT/runs" "$OUT/sweeps" "$OUT/configs"
-OUT="$(cd "$OUT" && pwd)"
+check_seeds "$SEEDS"
+check_count --jobs "$JOBS"
+prepare_out "$OUT/configs"
 TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-43200}"
-if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
-free_port() { $PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts"; }
 
 # The config a run trains with: the shipped one, or its scaled schedule.
 config_for() {
@@ -96,7 +94,6 @@ PYEOF
 }
 
 total_of() { $PY -c 'import re,sys; m=re.search(r"^total_steps:\s*([0-9.e+]+)", open(sys.argv[1]).read(), re.M); print(int(float(m.group(1))) if m else 2000000)' "$1"; }
-steps_done() { $PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("env_steps", 0))' "$1/state.json" 2>/dev/null || echo 0; }
 
 one_run() {
   local env="$1" agent="$2" seed="$3"
@@ -111,49 +108,30 @@ one_run() {
   local name="${agent}_${short}_seed${seed}"
   local run="$OUT/runs/$name" port
   port="$(free_port)"
-  if [ "$(steps_done "$run")" -lt "$total" ]; then
+  if [ "$(state_field "$run" env_steps)" -lt "$total" ]; then
     local resume=false
     [ -f "$run/state.json" ] && resume=true
-    local cmd=(roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver"
-      config:="$config" seed:="$seed" exit_when_done:=true out_dir:="$run" resume:="$resume")
-    echo "${cmd[*]}" >>"$OUT/commands.txt"
-    local start=$SECONDS rc=0
-    timeout -s INT -k 30 "$TRAIN_TIMEOUT" "${cmd[@]}" >>"$OUT/runs/$name.log" 2>&1 || rc=$?
-    [ "$rc" != 124 ] || { echo "reproduce_table2: training $name did not finish within $TRAIN_TIMEOUT s; resume with the same command (log: $OUT/runs/$name.log)" >&2; return 1; }
-    [ "$rc" = 0 ] || { echo "reproduce_table2: training $name failed (log: $OUT/runs/$name.log)" >&2; return 1; }
-    [ "$(steps_done "$run")" -ge "$total" ] || { echo "reproduce_table2: training $name ended before $total steps (log: $OUT/runs/$name.log)" >&2; return 1; }
-    echo "$name $((SECONDS - start)) s rc=0" >>"$OUT/runs/walltimes.txt"
-    echo "trained $name: $((SECONDS - start)) s"
+    train_logged "$name" roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver" \
+      config:="$config" seed:="$seed" exit_when_done:=true out_dir:="$run" resume:="$resume" || return 1
+    [ "$(state_field "$run" env_steps)" -ge "$total" ] ||
+      { echo "$PROG: training $name ended before $total steps (log: $OUT/runs/$name.log)" >&2; return 1; }
+    record_trained "$name"
   fi
   [ "$TRAIN_ONLY" = false ] || return 0
-  # shellcheck disable=SC2206
   # The model the reference evaluates: the best of the periodic evaluations (model_best).
   local model="$run/best" lr=1e-3
-  [ -f "$model/state.json" ] || { echo "reproduce_table2: $name has no selected model ($model)" >&2; return 1; }
+  [ -f "$model/state.json" ] || { echo "$PROG: $name has no selected model ($model)" >&2; return 1; }
   case "$env" in Hopper-v3 | Ant-v3) lr=1e-4 ;; esac
-  [ -f "$ROOT/config/state_stats/$env.yaml" ] || { echo "reproduce_table2: no state std for $env (config/state_stats/$env.yaml: run state_stats on a trained DDPG agent)" >&2; return 1; }
-  local sweep=($PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$model" --env "$env" --eps "$eps"
-    --seed 0 --out "$OUT/sweeps/$name" --resume --state-stats "$ROOT/config/state_stats/$env.yaml"
-    --rs-lr "$lr" $SWEEP_ARGS)
-  echo "${sweep[*]}" >>"$OUT/commands.txt"
-  "${sweep[@]}" >"$OUT/sweeps/$name.log" 2>&1 || { echo "reproduce_table2: sweep of $name failed (log: $OUT/sweeps/$name.log)" >&2; return 1; }
-  echo "swept $name: $(tail -n 1 "$OUT/sweeps/$name.log" | sed 's/.*Wall time/wall time/')"
+  [ -f "$ROOT/config/state_stats/$env.yaml" ] || { echo "$PROG: no state std for $env (config/state_stats/$env.yaml: run state_stats on a trained DDPG agent)" >&2; return 1; }
+  # shellcheck disable=SC2086
+  sweep_logged "$name" $PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$model" --env "$env" --eps "$eps" \
+    --seed 0 --out "$OUT/sweeps/$name" --resume --state-stats "$ROOT/config/state_stats/$env.yaml" \
+    --rs-lr "$lr" $SWEEP_ARGS
 }
 
 failed=0
-for seed in $SEEDS; do
-  for env in $ENVS; do
-    for agent in $AGENTS; do
-      while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || failed=1; done
-      one_run "$env" "$agent" "$seed" &
-    done
-  done
-done
-while [ "$(jobs -rp | wc -l)" -gt 0 ]; do wait -n || failed=1; done
+run_pool one_run || failed=1
 [ "$TRAIN_ONLY" = false ] || { [ "$failed" = 0 ] || exit 1; exit 0; }
-
 sweeps=("$OUT"/sweeps/*/sweep.json)
-$PY "$ROOT/scripts/results_table.py" --table 2 "${sweeps[@]}" --walltimes "$OUT/runs/walltimes.txt" >"$OUT/table2.md.tmp"
-mv "$OUT/table2.md.tmp" "$OUT/table2.md"
-cat "$OUT/table2.md"
-[ "$failed" = 0 ] || { echo "reproduce_table2: some runs failed (see above)" >&2; exit 1; }
+write_table "$OUT/table2.md" --table 2 "${sweeps[@]}" --walltimes "$OUT/runs/walltimes.txt"
+[ "$failed" = 0 ] || { echo "$PROG: some runs failed (see above)" >&2; exit 1; }

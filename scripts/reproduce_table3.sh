@@ -22,7 +22,9 @@
 # the replay, learning start and epsilon decay stay); --dqn-only stops after step 2.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-PY=/usr/bin/python3
+PROG=reproduce_table3
+# shellcheck source=reproduce_common.sh
+source "$ROOT/scripts/reproduce_common.sh"
 GAMES="Breakout Freeway SpaceInvaders"
 SEEDS="0 1"
 AGENTS="dqn sa_dqn_convex sa_dqn_pgd adv_dqn"
@@ -33,7 +35,6 @@ EPS_GRID="0.01 0.02 0.05 0.1 0.2 0.3 0.4"
 EPISODES=50
 OUT="$ROOT/out/table3"
 DQN_ONLY=false
-die() { echo "reproduce_table3: $*" >&2; exit 2; }
 while [ $# -gt 0 ]; do
   if [ "$1" = "--dqn-only" ]; then DQN_ONLY=true; shift; continue; fi
   [ $# -ge 2 ] || die "$1 needs a value"
@@ -56,15 +57,12 @@ done
 for agent in $AGENTS; do
   case "$agent" in dqn | sa_dqn_convex | sa_dqn_pgd | adv_dqn) ;; *) die "--agents: $agent is not one of dqn, sa_dqn_convex, sa_dqn_pgd, adv_dqn" ;; esac
 done
-for seed in $SEEDS; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not an integer >= 0"; done
-[[ "$SCALE" =~ ^(0?\.[0-9]+|1(\.0*)?)$ ]] || die "--scale: $SCALE: expected 0 < F <= 1"
-for e in $EPS_GRID; do [[ "$e" =~ ^(0?\.[0-9]+|1(\.0*)?)$ ]] || die "--eps-grid: $e: expected numbers in (0, 1]"; done
-[[ "$EPISODES" =~ ^[1-9][0-9]*$ ]] || die "--episodes: $EPISODES is not an integer >= 1"
-mkdir -p "$OUT/runs" "$OUT/sweeps" "$OUT/configs" "$OUT/eps"
-OUT="$(cd "$OUT" && pwd)"
+check_seeds "$SEEDS"
+is_fraction "$SCALE" || die "--scale: $SCALE: expected 0 < F <= 1"
+for e in $EPS_GRID; do is_fraction "$e" || die "--eps-grid: $e: expected numbers in (0, 1]"; done
+check_count --episodes "$EPISODES"
+prepare_out "$OUT/configs" "$OUT/eps"
 TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-43200}"
-if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
-free_port() { $PY -c 'import sys; sys.path.insert(0, sys.argv[1]); from sarl_common import free_port; print(free_port())' "$ROOT/scripts"; }
 
 # The config an agent trains with: the shipped DQN config, scaled, plus the agent's keys.
 config_for() {
@@ -94,7 +92,6 @@ PYEOF
   echo "$dst"
 }
 
-steps_done() { $PY -c 'import json, sys; print(json.load(open(sys.argv[1])).get("env_steps", 0))' "$1/state.json" 2>/dev/null || echo 0; }
 total_of() { $PY -c 'import re,sys; print(int(float(re.search(r"^total_steps:\s*([0-9.e+]+)", open(sys.argv[1]).read(), re.M).group(1))))' "$1"; }
 
 train() {
@@ -103,29 +100,25 @@ train() {
   local run="$OUT/runs/$name" total algo=dqn solver=convex
   total="$(total_of "$config")"
   case "$agent" in sa_dqn_*) algo=sa_dqn solver="${agent#sa_dqn_}" ;; esac
-  if [ "$(steps_done "$run")" -lt "$total" ]; then
+  if [ "$(state_field "$run" env_steps)" -lt "$total" ]; then
     local resume=false
     [ -f "$run/state.json" ] && resume=true
-    local cmd=(roslaunch -p "$(free_port)" sa_rl train.launch env:="MinAtar/$game-v1" algo:="$algo"
-      solver:="$solver" config:="$config" seed:="$seed" exit_when_done:=true out_dir:="$run" resume:="$resume")
-    echo "${cmd[*]}" >>"$OUT/commands.txt"
-    local start=$SECONDS rc=0
-    timeout -s INT -k 30 "$TRAIN_TIMEOUT" "${cmd[@]}" >>"$OUT/runs/$name.log" 2>&1 || rc=$?
-    [ "$rc" != 124 ] || { echo "reproduce_table3: training $name did not finish within $TRAIN_TIMEOUT s; run again to resume (log: $OUT/runs/$name.log)" >&2; return 1; }
-    [ "$rc" = 0 ] && [ "$(steps_done "$run")" -ge "$total" ] || { echo "reproduce_table3: training $name failed (log: $OUT/runs/$name.log)" >&2; return 1; }
-    echo "$name $((SECONDS - start)) s rc=0" >>"$OUT/runs/walltimes.txt"
+    train_logged "$name" roslaunch -p "$(free_port)" sa_rl train.launch env:="MinAtar/$game-v1" algo:="$algo" \
+      solver:="$solver" config:="$config" seed:="$seed" exit_when_done:=true out_dir:="$run" resume:="$resume" ||
+      return 1
+    [ "$(state_field "$run" env_steps)" -ge "$total" ] ||
+      { echo "$PROG: training $name ended before $total steps (log: $OUT/runs/$name.log)" >&2; return 1; }
+    record_trained "$name"
   fi
-  [ -f "$run/best/state.json" ] || { echo "reproduce_table3: $name has no selected model ($run/best)" >&2; return 1; }
+  [ -f "$run/best/state.json" ] || { echo "$PROG: $name has no selected model ($run/best)" >&2; return 1; }
   echo "$run/best"
 }
 
 sweep() {
   local game="$1" name="$2" model="$3"
   shift 3
-  local cmd=($PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$model" --env "MinAtar/$game-v1"
-    --eps "$@" --episodes "$EPISODES" --seed 0 --out "$OUT/sweeps/$name" --resume)
-  echo "${cmd[*]}" >>"$OUT/commands.txt"
-  "${cmd[@]}" >"$OUT/sweeps/$name.log" 2>&1 || { echo "reproduce_table3: sweep of $name failed (log: $OUT/sweeps/$name.log)" >&2; return 1; }
+  sweep_logged "$name" $PY "$ROOT/scripts/attack_sweep.py" --checkpoint "$model" --env "MinAtar/$game-v1" \
+    --eps "$@" --episodes "$EPISODES" --seed 0 --out "$OUT/sweeps/$name" --resume
 }
 
 # 1-2: DQN and each game's eps, from every DQN sweep of the game in OUT (seeds swept by earlier
@@ -147,7 +140,7 @@ done
 # 3-4: the robust agents at their game's eps, every agent swept there.
 for game in $GAMES; do
   eps="$(head -n 1 "$OUT/eps/$game.txt")"
-  [ "$eps" != none ] || { echo "reproduce_table3: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
+  [ "$eps" != none ] || { echo "$PROG: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
   for agent in $AGENTS; do
     config="$(config_for "$game" "$agent" "$eps")"
     for seed in $SEEDS; do
@@ -160,7 +153,5 @@ for game in $GAMES; do
 done
 game_eps=()
 for game in $GAMES; do game_eps+=("MinAtar/$game-v1=$(head -n 1 "$OUT/eps/$game.txt")"); done
-$PY "$ROOT/scripts/results_table.py" --table 3 "$OUT"/sweeps/*_seed*/sweep.json --game-eps "${game_eps[@]}" \
-  --walltimes "$OUT/runs/walltimes.txt" >"$OUT/table3.md.tmp"
-mv "$OUT/table3.md.tmp" "$OUT/table3.md"
-cat "$OUT/table3.md"
+write_table "$OUT/table3.md" --table 3 "$OUT"/sweeps/*_seed*/sweep.json --game-eps "${game_eps[@]}" \
+  --walltimes "$OUT/runs/walltimes.txt"
