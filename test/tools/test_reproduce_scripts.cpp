@@ -59,9 +59,10 @@ TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
     SCOPED_TRACE(std::string(c.script) + " " + c.args);
     test::ScratchDir dir(std::string("reproduce_") + c.script);
     const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/" + c.script + ".sh";
-    // --out first so that a bad value later on the line is what is refused.
-    const test::ToolResult r =
-        test::run_tool("bash " + script, "--out " + dir.file("out") + " " + c.args);
+    // --out first so that a bad value later on the line is what is refused; a script that
+    // accepted it would start work: the timeout stops it (and the test fails on OUT).
+    const test::ToolResult r = test::run_tool("timeout -s INT -k 5 30 bash " + script,
+                                              "--out " + dir.file("out") + " " + c.args);
     EXPECT_EQ(r.exit_code, 2) << r.out;
     EXPECT_EQ(r.out, std::string(c.message) + "\n");
     EXPECT_FALSE(std::filesystem::exists(dir.path())) << "the script wrote before refusing";
