@@ -169,10 +169,20 @@ void LearnerNode::off_policy_loop() {
       if (static_cast<int64_t>(env_steps_) >= total_steps_) {
         // Every step is in and every update it allows is done: the run is complete. A model
         // evaluation still running finishes first, so the final checkpoint records its verdict.
-        if (eval_thread_.joinable()) {
+        const auto join_evaluation = [&] {
+          if (!eval_thread_.joinable()) return;
           lock.unlock();
           eval_thread_.join();
           lock.lock();
+        };
+        join_evaluation();
+        // A run shorter than eval_every (or whose evaluations all came before selection began)
+        // would end without a model: the final policy is evaluated for it.
+        if (settings.eval_every > 0 && !std::isfinite(best_eval_mean_) &&
+            static_cast<int64_t>(env_steps_) >= settings.best_from_steps) {
+          ROS_INFO("learner: no evaluation kept a model: evaluating the final policy");
+          start_evaluation();
+          join_evaluation();
         }
         done_ = true;
         ++version_;

@@ -28,10 +28,11 @@ namespace {
 
 TEST(TrainDqn, DiscreteOffPolicyThroughTheGraph) {
   ros::NodeHandle nh, pnh("~");
-  bool expect_sa = false;
+  bool expect_sa = false, final_eval_only = false;
   std::string checkpoint_dir;
   int total_steps = 0;
   pnh.param("expect_sa", expect_sa, false);
+  pnh.param("final_eval_only", final_eval_only, false);
   pnh.param<std::string>("checkpoint_dir", checkpoint_dir, "");
   pnh.param("total_steps", total_steps, 0);
   std::filesystem::remove_all(checkpoint_dir);
@@ -174,6 +175,12 @@ TEST(TrainDqn, DiscreteOffPolicyThroughTheGraph) {
   const algorithms::Checkpoint best = algorithms::read_checkpoint(checkpoint_dir + "/best");
   EXPECT_TRUE(is_q_policy(best.policy));
   EXPECT_EQ(best.state.at("eval_returns").size(), 2u);
+  if (final_eval_only) {
+    // eval_every exceeds the run: no periodic evaluation ran, the model is the final policy.
+    EXPECT_EQ(best.state.at("env_steps").get<uint64_t>(), final.env_steps);
+  } else {
+    EXPECT_LE(best.state.at("env_steps").get<uint64_t>(), final.env_steps);
+  }
 }
 
 }  // namespace
