@@ -289,6 +289,17 @@ void LearnerNode::end_stream(const algorithms::StreamId& stream, const std::stri
   publish_policy();
 }
 
+void LearnerNode::admit_actor(const algorithms::StreamId& stream, int envs, Clock::time_point now) {
+  for (auto old = actors_.begin(); old != actors_.end();) {
+    if (old->first.actor == stream.actor) {
+      old = remove_actor(old, "was replaced by a new process");
+    } else {
+      ++old;
+    }
+  }
+  actors_[stream] = {envs, now, now};
+}
+
 std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::remove_actor(
     std::map<algorithms::StreamId, ActorRecord>::iterator it, const char* why) {
   const algorithms::StreamId gone = it->first;
@@ -338,15 +349,7 @@ void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
       it->second.heard = now;
       return;
     }
-    // A new process. One with the id of a live one replaces it (a restart).
-    for (auto old = actors_.begin(); old != actors_.end();) {
-      if (old->first.actor == stream.actor) {
-        old = remove_actor(old, "was replaced by a new process");
-      } else {
-        ++old;
-      }
-    }
-    actors_[stream] = {static_cast<int>(msg->envs), now, now};
+    admit_actor(stream, static_cast<int>(msg->envs), now);
     ROS_INFO("learner: actor %u (epoch %lu, %u env copies) joined; %zu live", stream.actor,
              static_cast<unsigned long>(stream.epoch), msg->envs, actors_.size());
     // It shares what is still to come of this version (whatever waited for an actor included).

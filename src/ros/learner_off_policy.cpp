@@ -92,14 +92,7 @@ void LearnerNode::off_policy_join(const algorithms::StreamId& stream, const Acto
                                                 " reports no env copies or chunk steps");
     return;
   }
-  for (auto old = actors_.begin(); old != actors_.end();) {
-    if (old->first.actor == stream.actor) {
-      old = remove_actor(old, "was replaced by a new process");
-    } else {
-      ++old;
-    }
-  }
-  actors_[stream] = {static_cast<int>(status.envs), now, now};
+  admit_actor(stream, static_cast<int>(status.envs), now);
   credits_.join(stream, static_cast<int64_t>(status.env_steps),
                 static_cast<int64_t>(status.envs) * status.chunk_steps);
   ROS_INFO("learner: actor %u (epoch %lu, %u env copies, chunks of %u steps) joined; %zu live",

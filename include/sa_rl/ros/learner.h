@@ -224,6 +224,9 @@ class LearnerNode {
   // A dead or replaced actor process: its stream ends (end_stream) and is forgotten.
   std::map<algorithms::StreamId, ActorRecord>::iterator remove_actor(
       std::map<algorithms::StreamId, ActorRecord>::iterator it, const char* why);
+  // A new actor process joins; a live one with its actor id is replaced (a restart).
+  void admit_actor(const algorithms::StreamId& stream, int envs,
+                   std::chrono::steady_clock::time_point now);
   std::map<algorithms::StreamId, uint64_t> last_sequence_;  // of the last chunk used in an update
   using Clock = std::chrono::steady_clock;
   Clock::time_point iteration_start_, training_start_;
