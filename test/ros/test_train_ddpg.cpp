@@ -7,13 +7,9 @@
 
 #include <filesystem>
 #include <mutex>
-#include <set>
+#include <tuple>
 
-#include "sa_rl/Certificate.h"
-#include "sa_rl/PolicyParams.h"
-#include "sa_rl/Rollout.h"
-#include "sa_rl/StepCredits.h"
-#include "sa_rl/TrainStats.h"
+#include "off_policy_run.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/ros/conversions.h"
 
@@ -31,67 +27,14 @@ TEST(TrainDdpg, OffPolicyThroughTheGraph) {
   int total_steps = 0;
   pnh.param("total_steps", total_steps, 0);
   std::filesystem::remove_all(checkpoint_dir);
-  std::mutex m;
-  std::vector<TrainStats> stats;
-  std::vector<PolicyParams> policies;
-  std::vector<Certificate> certificates;
-  std::set<uint32_t> streaming;
-  long rollout_steps = 0, malformed = 0;
-  uint64_t max_credit = 0;
-  ros::Subscriber s1 =
-      nh.subscribe<TrainStats>("train_stats", 1000, [&](const TrainStats::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        stats.push_back(*msg);
-      });
-  ros::Subscriber s2 =
-      nh.subscribe<PolicyParams>("policy", 100, [&](const PolicyParams::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        policies.push_back(*msg);
-      });
-  ros::Subscriber s3 = nh.subscribe<Rollout>("rollouts", 1000, [&](const Rollout::ConstPtr& msg) {
-    std::lock_guard<std::mutex> lock(m);
-    if (!rollout_problem(*msg).empty() || msg->next_observations.size() != msg->observations.size())
-      ++malformed;
-    streaming.insert(msg->actor_id);
-    rollout_steps += static_cast<long>(msg->steps) * msg->envs;
-  });
-  ros::Subscriber s4 =
-      nh.subscribe<Certificate>("certificate", 100, [&](const Certificate::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        certificates.push_back(*msg);
-      });
-  ros::Subscriber s5 =
-      nh.subscribe<StepCredits>("step_credits", 1000, [&](const StepCredits::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        for (uint64_t c : msg->allowed_steps) max_credit = std::max(max_credit, c);
-      });
-  // Done when the final checkpoint is there and the last policy has been certified.
-  const ros::Time deadline = ros::Time::now() + ros::Duration(200);
-  for (;;) {
-    {
-      std::lock_guard<std::mutex> lock(m);
-      // The run ends at the first chunk boundary at or past total_steps.
-      bool finished = !stats.empty() && static_cast<int>(stats.back().env_steps) >= total_steps;
-      if (finished) {
-        try {
-          finished = algorithms::read_checkpoint(checkpoint_dir).state.at("env_steps") ==
-                     stats.back().env_steps;
-        } catch (const std::exception&) {
-          finished = false;  // not written yet
-        }
-      }
-      if (finished && !policies.empty() && !certificates.empty() &&
-          certificates.back().policy_version == policies.back().version &&
-          stats.back().policy_version == policies.back().version)
-        break;
-    }
-    ASSERT_LT(ros::Time::now(), deadline) << "training did not finish in time";
-    ros::Duration(0.1).sleep();
-  }
+  test::OffPolicyRunRecorder run(nh);
+  ASSERT_TRUE(run.wait_until_finished(checkpoint_dir, total_steps, 200))
+      << "training did not finish in time";
   ros::Duration(1.0).sleep();  // a last report, if one is under way
-  std::lock_guard<std::mutex> lock(m);
-  EXPECT_EQ(malformed, 0);
-  EXPECT_EQ(static_cast<int>(streaming.size()), actors) << "every actor streamed";
+  std::lock_guard<std::mutex> lock(run.m);
+  const auto& [stats, policies, certificates] = std::tie(run.stats, run.policies, run.certificates);
+  EXPECT_EQ(run.malformed, 0);
+  EXPECT_EQ(static_cast<int>(run.streaming.size()), actors) << "every actor streamed";
   // Versions advance; the policy is deterministic with its exploration settings.
   for (size_t i = 1; i < policies.size(); ++i)
     EXPECT_GT(policies[i].version, policies[i - 1].version);
@@ -121,8 +64,8 @@ TEST(TrainDdpg, OffPolicyThroughTheGraph) {
     }
   }
   // The actors stepped no more than their credit allowed (a chunk at most past it).
-  EXPECT_LE(rollout_steps, static_cast<long>(final.env_steps) + 16 * actors);
-  EXPECT_GE(max_credit, 16u);
+  EXPECT_LE(run.rollout_steps, static_cast<long>(final.env_steps) + 16 * actors);
+  EXPECT_GE(run.max_credit, 16u);
   // Every certificate is the action kind's IBP bound, positive and at most the widest change
   // (tanh actions move within [-1, 1]: ||.||_2 <= 2).
   for (const Certificate& c : certificates) {
@@ -139,7 +82,9 @@ TEST(TrainDdpg, OffPolicyThroughTheGraph) {
   ASSERT_TRUE(cp.policy.value.has_value());
   EXPECT_EQ(cp.policy.value->input_size(), 5);
   EXPECT_EQ(cp.state.at("env_steps").get<uint64_t>(), final.env_steps);
-  if (expect_sa) EXPECT_EQ(cp.policy.policy.eps_scale.size(), 4u);
+  if (expect_sa) {
+    EXPECT_EQ(cp.policy.policy.eps_scale.size(), 4u);
+  }
   // Model selection: the best evaluated version, kept beside (for SA-DDPG only once eps reached
   // its target, 3000 steps here).
   const algorithms::Checkpoint best = algorithms::read_checkpoint(checkpoint_dir + "/best");
@@ -147,7 +92,9 @@ TEST(TrainDdpg, OffPolicyThroughTheGraph) {
   EXPECT_EQ(best.state.at("eval_returns").size(), 2u);
   EXPECT_DOUBLE_EQ(best.state.at("eval_mean").get<double>(),
                    cp.state.at("best_eval_mean").get<double>());
-  if (expect_sa) EXPECT_GE(best.state.at("env_steps").get<int>(), 3000);
+  if (expect_sa) {
+    EXPECT_GE(best.state.at("env_steps").get<int>(), 3000);
+  }
 }
 
 }  // namespace

@@ -11,13 +11,9 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <tuple>
 
-#include "sa_rl/ActorStatus.h"
-#include "sa_rl/Certificate.h"
-#include "sa_rl/PolicyParams.h"
-#include "sa_rl/Rollout.h"
-#include "sa_rl/StepCredits.h"
-#include "sa_rl/TrainStats.h"
+#include "off_policy_run.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/prioritized_replay.h"
 #include "sa_rl/common/atomic_file.h"
@@ -36,86 +32,28 @@ TEST(TrainDqn, DiscreteOffPolicyThroughTheGraph) {
   pnh.param<std::string>("checkpoint_dir", checkpoint_dir, "");
   pnh.param("total_steps", total_steps, 0);
   std::filesystem::remove_all(checkpoint_dir);
-  std::mutex m;
-  std::vector<TrainStats> stats;
-  std::vector<PolicyParams> policies;
-  std::vector<Certificate> certificates;
-  std::set<uint32_t> streaming;
   std::set<int> actions_seen;
-  long malformed = 0, non_index_actions = 0;
-  ros::Subscriber s1 =
-      nh.subscribe<TrainStats>("train_stats", 1000, [&](const TrainStats::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        stats.push_back(*msg);
-      });
-  ros::Subscriber s2 =
-      nh.subscribe<PolicyParams>("policy", 100, [&](const PolicyParams::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        policies.push_back(*msg);
-      });
-  ros::Subscriber s3 = nh.subscribe<Rollout>("rollouts", 1000, [&](const Rollout::ConstPtr& msg) {
-    std::lock_guard<std::mutex> lock(m);
-    if (!rollout_problem(*msg).empty() || msg->next_observations.size() != msg->observations.size())
-      ++malformed;
-    streaming.insert(msg->actor_id);
-    for (float a : msg->actions) {
+  long non_index_actions = 0;
+  test::OffPolicyRunRecorder run(nh, [&](const Rollout& msg) {
+    for (float a : msg.actions) {
       if (a != static_cast<int>(a) || a < 0 || a > 2) ++non_index_actions;
       actions_seen.insert(static_cast<int>(a));
     }
   });
-  // Each actor's own step count, from its 2 Hz status: unlike the rollouts, which a test node
-  // that connects late (a loaded machine starts it after a short run began) partly misses.
-  std::map<uint32_t, uint64_t> actor_steps;
-  ros::Subscriber s5 =
-      nh.subscribe<ActorStatus>("actor_status", 1000, [&](const ActorStatus::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        uint64_t& steps = actor_steps[msg->actor_id];
-        steps = std::max(steps, msg->env_steps);
-      });
-  std::set<uint32_t> credited;  // actors the learner granted steps to
-  ros::Subscriber s6 =
-      nh.subscribe<StepCredits>("step_credits", 100, [&](const StepCredits::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        for (size_t k = 0; k < msg->actor_ids.size() && k < msg->allowed_steps.size(); ++k)
-          if (msg->allowed_steps[k] > 0) credited.insert(msg->actor_ids[k]);
-      });
-  ros::Subscriber s4 =
-      nh.subscribe<Certificate>("certificate", 100, [&](const Certificate::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(m);
-        certificates.push_back(*msg);
-      });
-  const ros::Time deadline = ros::Time::now() + ros::Duration(200);
-  for (;;) {
-    {
-      std::lock_guard<std::mutex> lock(m);
-      bool finished = !stats.empty() && static_cast<int>(stats.back().env_steps) >= total_steps;
-      if (finished) {
-        try {
-          finished = algorithms::read_checkpoint(checkpoint_dir).state.at("env_steps") ==
-                     stats.back().env_steps;
-        } catch (const std::exception&) {
-          finished = false;
-        }
-      }
-      if (finished && !policies.empty() && !certificates.empty() &&
-          certificates.back().policy_version == policies.back().version &&
-          stats.back().policy_version == policies.back().version)
-        break;
-    }
-    ASSERT_LT(ros::Time::now(), deadline) << "training did not finish in time";
-    ros::Duration(0.1).sleep();
-  }
+  ASSERT_TRUE(run.wait_until_finished(checkpoint_dir, total_steps, 200))
+      << "training did not finish in time";
   ros::Duration(1.0).sleep();
-  std::lock_guard<std::mutex> lock(m);
-  EXPECT_EQ(malformed, 0);
+  std::lock_guard<std::mutex> lock(run.m);
+  const auto& [stats, policies, certificates] = std::tie(run.stats, run.policies, run.certificates);
+  EXPECT_EQ(run.malformed, 0);
   EXPECT_EQ(non_index_actions, 0) << "Breakout-v1's actions are the indices 0, 1, 2";
   EXPECT_EQ(actions_seen, std::set<int>({0, 1, 2}));
-  EXPECT_GE(streaming.size(), 1u) << "rollouts seen";
-  ASSERT_EQ(actor_steps.size(), 2u) << "both actors reported";
-  EXPECT_EQ(credited.size(), 2u) << "the learner granted steps to both actors";
+  EXPECT_GE(run.streaming.size(), 1u) << "rollouts seen";
+  ASSERT_EQ(run.actor_steps.size(), 2u) << "both actors reported";
+  EXPECT_EQ(run.credited.size(), 2u) << "the learner granted steps to both actors";
   // Both streamed, in shares near even: credit goes round among actors holding none unused
   // (before, actor 0 took nearly every quantum: 4272 / 688 steps, or 64 for actor 1, seen).
-  for (const auto& [id, steps] : actor_steps) {
+  for (const auto& [id, steps] : run.actor_steps) {
     std::printf("actor %u: %lu steps\n", id, static_cast<unsigned long>(steps));
     EXPECT_GE(steps, static_cast<uint64_t>(total_steps) / 4)
         << "actor " << id << " took " << steps << " of " << total_steps << " steps";
