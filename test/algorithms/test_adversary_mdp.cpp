@@ -88,7 +88,9 @@ TEST(AdversaryMdp, ADeterministicVictimSeesTheScaledBall) {
       const double moved = adversary.last_victim_observation()(j) - s(j);
       const double radius = 0.3 * victim->policy.eps_scale[static_cast<size_t>(j)];
       ASSERT_LE(std::abs(moved), radius * (1 + 1e-5));
-      if (std::abs(a(j)) >= 1) ASSERT_NEAR(std::abs(moved), radius, 1e-5);
+      if (std::abs(a(j)) >= 1) {
+        ASSERT_NEAR(std::abs(moved), radius, 1e-5);
+      }
     }
     const nn::Matrix seen = adversary.last_victim_observation().transpose().cast<float>();
     Eigen::VectorXd action = victim->policy.network.predict(seen).row(0).transpose().cast<double>();

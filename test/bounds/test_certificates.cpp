@@ -133,7 +133,9 @@ TEST(Certificates, CertifiedActionsNeverChange) {
     ASSERT_EQ(c.greedy.size(), 40u);
     EXPECT_GE(c.rate, 0.0);
     EXPECT_LE(c.rate, 1.0);
-    if (eps == 0.0f) EXPECT_EQ(c.rate, 1.0);
+    if (eps == 0.0f) {
+      EXPECT_EQ(c.rate, 1.0);
+    }
     expect_certified_actions_hold(q, x, eps, c, rng);
   }
   const ActionCertification small =
@@ -151,7 +153,9 @@ TEST(Certificates, CertifiedActionsNeverChange) {
         certify_greedy_actions(q, x, linf_box<float>(x, eps), Method::kAlphaCrown);
     for (int i = 0; i < x.rows(); ++i) {
       EXPECT_LE(alpha.worst_margin(i), crown.worst_margin(i) + 1e-6);
-      if (crown.certified[i]) EXPECT_TRUE(alpha.certified[i]);
+      if (crown.certified[i]) {
+        EXPECT_TRUE(alpha.certified[i]);
+      }
     }
     expect_certified_actions_hold(q, x, eps, alpha, rng);
   }
