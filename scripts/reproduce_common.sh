@@ -28,6 +28,23 @@ prepare_out() {
   if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then
     export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost
   fi
+  trap on_interrupt INT TERM
+}
+
+# timeout puts each training in a process group of its own, which Ctrl-C (sent to the script's
+# group) does not reach: the script passes the interrupt on, so no training is left running.
+# Each one under way is listed in OUT/runs/.running.<run> (its timeout's pid = its group).
+on_interrupt() {
+  trap - INT TERM
+  echo "$PROG: interrupted: stopping the trainings under way (the same command resumes them)" >&2
+  local f
+  for f in "$OUT"/runs/.running.*; do
+    [ -e "$f" ] || continue
+    kill -INT -- "-$(cat "$f")" 2>/dev/null || true
+    rm -f "$f"
+  done
+  wait
+  exit 130
 }
 
 free_port() {
@@ -57,8 +74,16 @@ train_logged() {
   local log="$OUT/runs/$name.log" start=$SECONDS rc=0
   echo "$*" >>"$OUT/commands.txt"
   echo "# $name: $(code_version)" >>"$OUT/commands.txt"
-  timeout -s INT -k 30 "$TRAIN_TIMEOUT" "$@" >>"$log" 2>&1 || rc=$?
+  timeout -s INT -k 30 "$TRAIN_TIMEOUT" "$@" >>"$log" 2>&1 &
+  local pid=$!
+  echo "$pid" >"$OUT/runs/.running.$name"
+  wait "$pid" || rc=$?
+  rm -f "$OUT/runs/.running.$name"
   TRAIN_SECONDS=$((SECONDS - start))
+  if [ "$rc" = 130 ]; then
+    echo "$PROG: training $name stopped by an interrupt; the same command resumes it (log: $log)" >&2
+    return 1
+  fi
   if [ "$rc" = 124 ]; then
     echo "$PROG: training $name did not finish within $TRAIN_TIMEOUT s (TRAIN_TIMEOUT); stopped," \
       "run the same command again to resume (log: $log)" >&2

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,41 @@ TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
     EXPECT_EQ(r.out, std::string(c.message) + "\n");
     EXPECT_FALSE(std::filesystem::exists(dir.path())) << "the script wrote before refusing";
   }
+}
+
+// An interrupted script stops the training under way: timeout gives each training a process
+// group of its own, which a signal to the script's group (Ctrl-C) does not reach. A stand-in
+// roslaunch on PATH records the interrupt it gets. (SIGTERM here: a background job of a
+// non-interactive shell starts with SIGINT ignored, which a script cannot trap.)
+TEST(ReproduceScripts, AnInterruptedScriptStopsTheTrainingUnderWay) {
+  test::ScratchDir dir("reproduce_interrupt");
+  std::filesystem::create_directories(dir.path() / "bin");
+  const std::string fake = dir.file("bin/roslaunch"), mark = dir.file("roslaunch.mark");
+  {
+    std::ofstream f(fake);
+    f << "#!/bin/bash\necho started >> " << mark << "\n"
+      << "trap 'echo interrupted >> " << mark << "; exit 130' INT\n"
+      << "sleep 60 &\nwait\necho not-interrupted >> " << mark << "\n";
+  }
+  std::filesystem::permissions(fake, std::filesystem::perms::owner_all);
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
+  const std::string cmd =
+      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
+      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + dir.file("out") +
+      " > " + dir.file("script.log") + " 2>&1 & pid=$!; " + "for i in $(seq 100); do [ -e " + mark +
+      " ] && break; sleep 0.1; done; sleep 0.5; " +
+      "kill -TERM -- -$pid; wait $pid; echo \"script exit $?\"; " +
+      "for i in $(seq 50); do grep -q interrupted " + mark + " && break; sleep 0.1; done; " +
+      "cat " + mark + " " + dir.file("script.log");
+  const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
+  EXPECT_NE(r.out.find("script exit 130"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("started\ninterrupted\n"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("not-interrupted"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("reproduce_table2: interrupted: stopping the trainings under way"),
+            std::string::npos)
+      << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/runs/.running.ddpg_pendulum_seed0"))
+      << "the list of trainings under way is cleared";
 }
 
 }  // namespace
