@@ -38,20 +38,19 @@ def main():
         if len(s.get("results", {})) < 2:
             sys.exit(f"choose_eps: {path}: swept at {len(s.get('results', {}))} eps; an eps sweep needs several")
         envs.add(s.get("env"))
-        per_sweep.append((path, s["eps_pgd10_loses_80_percent"], sorted(s["results"], key=float)))
+        pick = s["eps_pgd10_loses_80_percent"]
+        run = os.path.basename(os.path.dirname(os.path.abspath(path)))
+        per_sweep.append((path, run, pick, "none" if pick is None else f"{pick:g}",
+                          sorted(s["results"], key=float)))
     if len(envs) != 1:
         sys.exit(f"choose_eps: the sweeps are of several envs ({', '.join(sorted(map(str, envs)))}); give one game's")
-    values = [v for _, v, _ in per_sweep]
-    eps = "none" if any(v is None for v in values) else f"{max(values):g}"
-    lines = [eps]
-    for path, v, grid in per_sweep:
-        run = os.path.basename(os.path.dirname(os.path.abspath(path)))
-        lines.append(f"# {run}: {'none' if v is None else f'{v:g}'} (eps swept: {' '.join(grid)}; {path})")
+    picks = [pick for _, _, pick, _, _ in per_sweep]
+    eps = "none" if None in picks else f"{max(picks):g}"
+    lines = [eps] + [f"# {run}: {text} (eps swept: {' '.join(grid)}; {path})"
+                     for path, run, _, text, grid in per_sweep]
     write_atomically(args.out, "\n".join(lines) + "\n")
-    print(f"eps of {envs.pop()}: {eps} (" + ", ".join(
-        f"{os.path.basename(os.path.dirname(os.path.abspath(p)))} {'none' if v is None else f'{v:g}'}"
-        for p, v, _ in per_sweep) + ")")
-
+    print(f"eps of {envs.pop()}: {eps} ("
+          + ", ".join(f"{run} {text}" for _, run, _, text, _ in per_sweep) + ")")
 
 if __name__ == "__main__":
     main()

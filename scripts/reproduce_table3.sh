@@ -140,12 +140,13 @@ done
 # 3-4: the robust agents at their game's eps, every agent swept there.
 for game in $GAMES; do
   eps="$(head -n 1 "$OUT/eps/$game.txt")"
+  lower="$(echo "$game" | tr '[:upper:]' '[:lower:]')"
   [ "$eps" != none ] || { echo "$PROG: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
   for agent in $AGENTS; do
     config="$(config_for "$game" "$agent" "$eps")"
     for seed in $SEEDS; do
       model="$(train "$game" "$agent" "$seed" "$config")"
-      name="${agent}_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
+      name="${agent}_${lower}_seed${seed}"
       # DQN's eps sweep holds the game's eps already (the table keeps that one).
       [ "$agent" = dqn ] || sweep "$game" "$name" "$model" "$eps"
     done

@@ -3,9 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "sa_rl/common/atomic_file.h"
 #include "tool_runner.h"
@@ -35,13 +33,6 @@ test::ToolResult choose(const std::string& args) {
   return test::run_tool("/usr/bin/python3 " + std::string(TOOL_PATH), args);
 }
 
-std::string read(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
 TEST(ChooseEps, TakesTheLargestOfTheSeedsChoicesAndSaysWhereEachCameFrom) {
   test::ScratchDir dir("choose_eps");
   const std::string a = write_sweep(dir, "dqn_breakout_seed0", 0.02);
@@ -53,7 +44,7 @@ TEST(ChooseEps, TakesTheLargestOfTheSeedsChoicesAndSaysWhereEachCameFrom) {
                        "dqn_breakout_seed1 0.05)"),
             std::string::npos)
       << r.out;
-  const std::string text = read(out);
+  const std::string text = read_file(out);
   EXPECT_EQ(text.substr(0, text.find('\n')), "0.05");
   EXPECT_NE(text.find("# dqn_breakout_seed0: 0.02 (eps swept: 0.01 0.02 0.05; " + a + ")"),
             std::string::npos)
@@ -61,7 +52,7 @@ TEST(ChooseEps, TakesTheLargestOfTheSeedsChoicesAndSaysWhereEachCameFrom) {
   EXPECT_NE(text.find("# dqn_breakout_seed1: 0.05"), std::string::npos) << text;
   // One seed alone gives its own choice.
   ASSERT_EQ(choose(a + " --out " + out).exit_code, 0);
-  EXPECT_EQ(read(out).substr(0, 5), "0.02\n");
+  EXPECT_EQ(read_file(out).substr(0, 5), "0.02\n");
 }
 
 TEST(ChooseEps, IsNoneWhenASeedNeverLosesEightyPercent) {
@@ -71,8 +62,8 @@ TEST(ChooseEps, IsNoneWhenASeedNeverLosesEightyPercent) {
   const std::string out = dir.file("Freeway.txt");
   const test::ToolResult r = choose(a + " " + b + " --out " + out);
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(read(out).substr(0, 5), "none\n");
-  EXPECT_NE(read(out).find("# dqn_freeway_seed0: none"), std::string::npos);
+  EXPECT_EQ(read_file(out).substr(0, 5), "none\n");
+  EXPECT_NE(read_file(out).find("# dqn_freeway_seed0: none"), std::string::npos);
 }
 
 TEST(ChooseEps, RefusesSweepsItCannotChooseFromNamingThemAndWritesNothing) {
