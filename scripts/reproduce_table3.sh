@@ -16,10 +16,13 @@
 #
 #   ./sarl run reproduce_table3.sh [--games "Breakout Freeway SpaceInvaders"] [--seeds "0 1"]
 #       [--agents "dqn sa_dqn_convex sa_dqn_pgd adv_dqn"] [--scale F] [--eps-grid "0.01 0.02 ..."]
-#       [--episodes 50] [--out out/table3] [--dqn-only]
+#       [--episodes 50] [--out out/table3] [--dqn-only] [--dqn-from models/agents]
 #
 # --scale F runs every agent on F times the shipped schedule (total steps and the eps schedule;
 # the replay, learning start and epsilon decay stay); --dqn-only stops after step 2.
+# --dqn-from DIR takes steps 1-2's DQN agents from DIR/dqn_<game>_seed<N> (as ship_agent.py
+# writes them: the selected model and its eps sweep, e.g. models/agents) instead of training and
+# sweeping them, so that the robust agents can be trained against the shipped DQN agents' eps.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=reproduce_table3
@@ -35,6 +38,7 @@ EPS_GRID="0.01 0.02 0.05 0.1 0.2 0.3 0.4"
 EPISODES=50
 OUT="$ROOT/out/table3"
 DQN_ONLY=false
+DQN_FROM=""
 while [ $# -gt 0 ]; do
   if [ "$1" = "--dqn-only" ]; then DQN_ONLY=true; shift; continue; fi
   [ $# -ge 2 ] || die "$1 needs a value"
@@ -46,7 +50,8 @@ while [ $# -gt 0 ]; do
     --eps-grid) EPS_GRID="$2" ;;
     --episodes) EPISODES="$2" ;;
     --out) OUT="$2" ;;
-    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only)" ;;
+    --dqn-from) DQN_FROM="$2" ;;
+    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only, --dqn-from)" ;;
   esac
   shift 2
 done
@@ -61,6 +66,18 @@ check_seeds "$SEEDS"
 is_fraction "$SCALE" || die "--scale: $SCALE: expected 0 < F <= 1"
 for e in $EPS_GRID; do is_fraction "$e" || die "--eps-grid: $e: expected numbers in (0, 1]"; done
 check_count --episodes "$EPISODES"
+if [ -n "$DQN_FROM" ]; then
+  [ -d "$DQN_FROM" ] || die "--dqn-from: $DQN_FROM is not a directory"
+  DQN_FROM="$(cd "$DQN_FROM" && pwd)"
+  for game in $GAMES; do
+    for seed in $SEEDS; do
+      agent_dir="$DQN_FROM/dqn_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed$seed"
+      for f in policy.json state.json sweep.json; do
+        [ -f "$agent_dir/$f" ] || die "--dqn-from: $agent_dir/$f is missing (a shipped DQN agent has policy.json, state.json and sweep.json)"
+      done
+    done
+  done
+fi
 prepare_out "$OUT/configs" "$OUT/eps"
 TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-43200}"
 
@@ -121,12 +138,29 @@ sweep() {
     --eps "$@" --episodes "$EPISODES" --seed 0 --out "$OUT/sweeps/$name" --resume
 }
 
+# A shipped DQN agent in OUT as if trained and swept here: its model as the run's selected one,
+# its eps sweep beside the others (copied whole, then renamed: never half a file).
+import_dqn() {
+  local name="$1" src="$DQN_FROM/$1"
+  local dst="$OUT/runs/$name/best" sweep_dir="$OUT/sweeps/$name"
+  mkdir -p "$dst" "$sweep_dir"
+  local f
+  for f in policy.json state.json; do cp "$src/$f" "$dst/$f.tmp" && mv "$dst/$f.tmp" "$dst/$f"; done
+  cp "$src/sweep.json" "$sweep_dir/sweep.json.tmp" && mv "$sweep_dir/sweep.json.tmp" "$sweep_dir/sweep.json"
+  echo "# $name: the DQN agent of $src (its model and eps sweep), not trained here" >>"$OUT/commands.txt"
+  echo "imported $name from $src" >&2
+}
+
 # 1-2: DQN and each game's eps, from every DQN sweep of the game in OUT (seeds swept by earlier
 # invocations count too: the eps must make every seed lose 80%).
 for game in $GAMES; do
   config="$(config_for "$game" dqn)"
   lower="$(echo "$game" | tr '[:upper:]' '[:lower:]')"
   for seed in $SEEDS; do
+    if [ -n "$DQN_FROM" ]; then
+      import_dqn "dqn_${lower}_seed${seed}"
+      continue
+    fi
     model="$(train "$game" dqn "$seed" "$config")"
     # shellcheck disable=SC2086
     sweep "$game" "dqn_${lower}_seed${seed}" "$model" $EPS_GRID
@@ -143,6 +177,8 @@ for game in $GAMES; do
   lower="$(echo "$game" | tr '[:upper:]' '[:lower:]')"
   [ "$eps" != none ] || { echo "$PROG: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
   for agent in $AGENTS; do
+    # An imported DQN agent has its model and sweep already.
+    [ "$agent" = dqn ] && [ -n "$DQN_FROM" ] && continue
     config="$(config_for "$game" "$agent" "$eps")"
     for seed in $SEEDS; do
       model="$(train "$game" "$agent" "$seed" "$config")"

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,8 @@ const BadCall kBadCalls[] = {
      "reproduce_table3: --eps-grid: 1.5: expected numbers in (0, 1]"},
     {"reproduce_table3", "--episodes 0", "reproduce_table3: --episodes: 0 is not an integer >= 1"},
     {"reproduce_table3", "--seeds 'a'", "reproduce_table3: --seeds: a is not an integer >= 0"},
+    {"reproduce_table3", "--dqn-from /nonexistent/agents",
+     "reproduce_table3: --dqn-from: /nonexistent/agents is not a directory"},
 };
 
 TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
@@ -68,6 +71,57 @@ TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
     EXPECT_EQ(r.out, std::string(c.message) + "\n");
     EXPECT_FALSE(std::filesystem::exists(dir.path())) << "the script wrote before refusing";
   }
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+// --dqn-from: an agent without its sweep is refused, naming the file, before anything is written.
+TEST(ReproduceScripts, DqnFromRefusesAnAgentWithoutItsSweep) {
+  test::ScratchDir dir("reproduce_dqn_from_missing");
+  const std::filesystem::path agent = dir.path() / "agents/dqn_breakout_seed0";
+  std::filesystem::create_directories(agent);
+  std::ofstream(agent / "policy.json") << "{}";
+  std::ofstream(agent / "state.json") << "{}";
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table3.sh";
+  const test::ToolResult r = test::run_tool(
+      "timeout -s INT -k 5 30 bash " + script,
+      "--games Breakout --seeds 0 --out " + dir.file("out") + " --dqn-from " + dir.file("agents"));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_EQ(r.out, "reproduce_table3: --dqn-from: " + agent.string() +
+                       "/sweep.json is missing (a shipped DQN agent has policy.json, state.json "
+                       "and sweep.json)\n");
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+}
+
+// --dqn-from with the shipped agents: no training, the models and sweeps are the shipped ones and
+// the game's eps comes from their sweeps (Breakout's two seeds pick 0.02 and 0.05).
+TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
+  test::ScratchDir dir("reproduce_dqn_from");
+  const std::string agents = std::string(SA_RL_SOURCE_DIR) + "/models/agents";
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table3.sh";
+  // No roslaunch on PATH: a training would fail the call.
+  const test::ToolResult r = test::run_tool(
+      "PATH=/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
+      "--games Breakout --seeds '0 1' --dqn-only --out " + dir.file("out") + " --dqn-from " + agents);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  for (const char* seed : {"0", "1"}) {
+    const std::string name = std::string("dqn_breakout_seed") + seed;
+    SCOPED_TRACE(name);
+    EXPECT_EQ(slurp(dir.file("out/runs/" + name + "/best/policy.json")),
+              slurp(agents + "/" + name + "/policy.json"));
+    EXPECT_EQ(slurp(dir.file("out/runs/" + name + "/best/state.json")),
+              slurp(agents + "/" + name + "/state.json"));
+    EXPECT_EQ(slurp(dir.file("out/sweeps/" + name + "/sweep.json")),
+              slurp(agents + "/" + name + "/sweep.json"));
+    EXPECT_NE(slurp(dir.file("out/commands.txt")).find("# " + name + ": the DQN agent of " + agents),
+              std::string::npos);
+  }
+  const std::string eps = slurp(dir.file("out/eps/Breakout.txt"));
+  EXPECT_EQ(eps.substr(0, eps.find('\n')), "0.05") << eps;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/runs/walltimes.txt")) << "nothing trained";
 }
 
 // An interrupted script stops the training under way: timeout gives each training a process
