@@ -1,11 +1,23 @@
 #!/usr/bin/env python3
 """Counts test cases in catkin's JUnit result files and prints `N passed, N failed`.
 
+Each failed case is printed with the head of its failure message (the first MESSAGE_LINES
+lines), so that a CI log, which outlives the clone and its result files, says why it failed.
 Exits 1 if any test failed or errored, or if no result file was found at all.
 """
 import pathlib
 import sys
 import xml.etree.ElementTree as ET
+
+MESSAGE_LINES = 40
+
+
+def failure_text(element) -> str:
+    """A failure's or error's message: its attribute and its text, without repeats."""
+    parts = [p.strip() for p in (element.get("message", ""), element.text or "") if p and p.strip()]
+    if len(parts) == 2 and parts[0] in parts[1]:
+        parts = parts[1:]
+    return "\n".join(parts)
 
 
 def main(results_dir: str) -> int:
@@ -21,9 +33,13 @@ def main(results_dir: str) -> int:
             continue
         for case in root.iter("testcase"):
             name = f"{case.get('classname', '')}.{case.get('name', '')}"
-            if case.find("failure") is not None or case.find("error") is not None:
+            bad = [e for e in case if e.tag in ("failure", "error")]
+            if bad:
                 failed += 1
-                failures.append(name)
+                lines = "\n".join(failure_text(e) for e in bad).splitlines()
+                if len(lines) > MESSAGE_LINES:
+                    lines = lines[:MESSAGE_LINES] + [f"... ({len(lines) - MESSAGE_LINES} more lines in {path})"]
+                failures.append("\n".join([f"{name} ({path.name})"] + ["    " + l for l in lines]))
             elif case.find("skipped") is not None or case.get("status") == "notrun":
                 skipped += 1
             else:
