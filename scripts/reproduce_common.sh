@@ -33,15 +33,18 @@ prepare_out() {
 
 # timeout puts each training in a process group of its own, which Ctrl-C (sent to the script's
 # group) does not reach: the script passes the interrupt on, so no training is left running.
-# Each one under way is listed in OUT/runs/.running.<run> (its timeout's pid = its group).
+# Each one under way is listed in OUT/runs/.running.<run> (its timeout's pid = its group, and
+# when it began: the segment's seconds are kept for record_trained).
 on_interrupt() {
   trap - INT TERM
   echo "$PROG: interrupted: stopping the trainings under way (the same command resumes them)" >&2
-  local f
+  local f pid began
   for f in "$OUT"/runs/.running.*; do
     [ -e "$f" ] || continue
-    kill -INT -- "-$(cat "$f")" 2>/dev/null || true
+    read -r pid began <"$f" || continue
     rm -f "$f"
+    kill -INT -- "-$pid" 2>/dev/null || true
+    echo "$(($(date +%s) - began))" >>"$OUT/runs/.seconds.${f##*/.running.}"
   done
   wait
   exit 130
@@ -67,19 +70,26 @@ code_version() {
 }
 
 # train_logged NAME CMD...: one training under TRAIN_TIMEOUT (SIGINT, then SIGKILL 30 s later),
-# its output appended to OUT/runs/NAME.log; fails saying why. TRAIN_SECONDS: its wall time.
+# its output appended to OUT/runs/NAME.log; fails saying why. TRAIN_SECONDS: its wall time, also
+# appended to OUT/runs/.seconds.NAME, so that a training resumed over several invocations is
+# timed whole (record_trained).
 train_logged() {
   local name="$1"
   shift
-  local log="$OUT/runs/$name.log" start=$SECONDS rc=0
+  local log="$OUT/runs/$name.log" start rc=0
+  start="$(date +%s)"
   echo "$*" >>"$OUT/commands.txt"
   echo "# $name: $(code_version)" >>"$OUT/commands.txt"
   timeout -s INT -k 30 "$TRAIN_TIMEOUT" "$@" >>"$log" 2>&1 &
   local pid=$!
-  echo "$pid" >"$OUT/runs/.running.$name"
+  echo "$pid $start" >"$OUT/runs/.running.$name"
   wait "$pid" || rc=$?
-  rm -f "$OUT/runs/.running.$name"
-  TRAIN_SECONDS=$((SECONDS - start))
+  TRAIN_SECONDS=$(($(date +%s) - start))
+  # Unless the interrupt handler took the listing (and timed the segment itself).
+  if [ -e "$OUT/runs/.running.$name" ]; then
+    rm -f "$OUT/runs/.running.$name"
+    echo "$TRAIN_SECONDS" >>"$OUT/runs/.seconds.$name"
+  fi
   if [ "$rc" = 130 ]; then
     echo "$PROG: training $name stopped by an interrupt; the same command resumes it (log: $log)" >&2
     return 1
@@ -92,10 +102,19 @@ train_logged() {
   [ "$rc" = 0 ] || { echo "$PROG: training $name failed (exit $rc; log: $log)" >&2; return 1; }
 }
 
-# record_trained NAME: the training just run is complete; its wall time is kept.
+# record_trained NAME: the training just run is complete; its wall time, the sum over the
+# invocations that ran it, is kept.
 record_trained() {
-  echo "$1 $TRAIN_SECONDS s rc=0" >>"$OUT/runs/walltimes.txt"
-  echo "trained $1: $TRAIN_SECONDS s" >&2
+  local segments="$OUT/runs/.seconds.$1" total count
+  total="$(awk '{ s += $1 } END { print s + 0 }' "$segments")"
+  count="$(wc -l <"$segments")"
+  if [ "$count" -gt 1 ]; then
+    echo "$1 $total s rc=0 ($count segments: $(paste -sd+ "$segments"))" >>"$OUT/runs/walltimes.txt"
+  else
+    echo "$1 $total s rc=0" >>"$OUT/runs/walltimes.txt"
+  fi
+  rm -f "$segments"
+  echo "trained $1: $total s" >&2
 }
 
 # sweep_logged NAME CMD...: one attack sweep, its output to OUT/sweeps/NAME.log.

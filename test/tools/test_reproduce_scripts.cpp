@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -157,6 +158,49 @@ TEST(ReproduceScripts, AnInterruptedScriptStopsTheTrainingUnderWay) {
       << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/runs/.running.ddpg_pendulum_seed0"))
       << "the list of trainings under way is cleared";
+}
+
+// A training resumed over several invocations is timed whole: walltimes.txt gets the sum of its
+// segments (here one interrupted, one that finishes: a stand-in roslaunch writes the run's
+// state.json with every step done).
+TEST(ReproduceScripts, AResumedTrainingsWallTimeIsTheSumOfItsSegments) {
+  test::ScratchDir dir("reproduce_segments");
+  std::filesystem::create_directories(dir.path() / "bin");
+  const std::string mark = dir.file("roslaunch.mark");
+  {
+    std::ofstream f(dir.file("waits"));
+    f << "#!/bin/bash\necho started >> " << mark
+      << "\ntrap 'kill $!; exit 130' INT\nsleep 60 &\nwait\n";
+  }
+  {
+    std::ofstream f(dir.file("finishes"));
+    f << "#!/bin/bash\nsleep 1\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) d=\"${a#out_dir:=}\";; "
+         "esac; done\nmkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n";
+  }
+  for (const char* f : {"waits", "finishes"})
+    std::filesystem::permissions(dir.file(f), std::filesystem::perms::owner_all);
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
+  const std::string call = "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
+                           " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " +
+                           dir.file("out");
+  const std::string cmd =
+      "cp " + dir.file("waits") + " " + dir.file("bin/roslaunch") + "; " + call + " > " +
+      dir.file("first.log") + " 2>&1 & pid=$!; for i in $(seq 100); do [ -e " + mark +
+      " ] && break; sleep 0.1; done; sleep 1.2; kill -TERM -- -$pid; wait $pid; " + "cp " +
+      dir.file("finishes") + " " + dir.file("bin/roslaunch") + "; " + call + " > " +
+      dir.file("second.log") + " 2>&1; echo \"second exit $?\"; cat " + dir.file("out/runs/walltimes.txt");
+  const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
+  EXPECT_NE(r.out.find("second exit 0"), std::string::npos) << r.out;
+  std::smatch m;
+  const std::string out = r.out;
+  ASSERT_TRUE(std::regex_search(
+      out, m, std::regex("ddpg_pendulum_seed0 (\\d+) s rc=0 \\(2 segments: (\\d+)\\+(\\d+)\\)\n")))
+      << r.out;
+  EXPECT_EQ(std::stoi(m[1]), std::stoi(m[2]) + std::stoi(m[3]));
+  EXPECT_GE(std::stoi(m[2]), 1) << "the interrupted segment ran over a second";
+  EXPECT_GE(std::stoi(m[3]), 1) << "the finishing segment sleeps a second";
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/runs/.seconds.ddpg_pendulum_seed0"))
+      << "the segments are cleared once recorded";
 }
 
 }  // namespace
