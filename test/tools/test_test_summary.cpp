@@ -52,7 +52,7 @@ TEST(TestSummary, ALongMessageIsCutToItsHeadNamingTheFile) {
                   "</failure></testcase></testsuite>");
   const test::ToolResult r = summarize(dir.path().string());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.out.find("    line 39\n... (60 more lines in " + file.string() + ")\n"),
+  EXPECT_NE(r.out.find("    line 39\n    ... (60 more lines in " + file.string() + ")\n"),
             std::string::npos)
       << r.out;
   EXPECT_EQ(r.out.find("line 40\n"), std::string::npos) << r.out;
