@@ -351,6 +351,8 @@ if(CATKIN_ENABLE_TESTING)
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/choose_eps.py")
 
   sa_rl_add_gtest(tools/test_reproduce_scripts)
+  # The scripts' private ROS masters, with stand-in rosmasters.
+  sa_rl_add_gtest(tools/test_sarl_common)
   # The test run's summary on hand-made JUnit files.
   sa_rl_add_gtest(tools/test_test_summary)
   target_compile_definitions(tools_test_test_summary

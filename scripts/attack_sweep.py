@@ -50,7 +50,7 @@ import time
 
 # The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from sarl_common import package_dir, package_executable, private_masters, run_with_deadline, stop_group, write_atomically
+from sarl_common import MasterError, package_dir, package_executable, private_masters, run_with_deadline, stop_group, write_atomically
 
 
 class SweepError(Exception):
@@ -288,21 +288,24 @@ def adversary_name(point):
 def parallel(sweep, body):
     """Runs body(submit) with up to --jobs steps at once, each graph on a master of its own.
     The first failure stops the steps still running and ends the sweep with its message."""
-    with private_masters(sweep.args.jobs) as uris:
-        for uri in uris:
-            sweep.masters.put(uri)
-        pool = concurrent.futures.ThreadPoolExecutor(sweep.args.jobs)
-        try:
-            return body(pool.submit)
-        except SweepError as e:
-            sweep.stopping.set()
-            with sweep.lock:
-                running = list(sweep.running)
-            for proc in running:
-                stop_group(proc)
-            sys.exit(f"attack_sweep: {e}")
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+    try:
+        with private_masters(sweep.args.jobs) as uris:
+            for uri in uris:
+                sweep.masters.put(uri)
+            pool = concurrent.futures.ThreadPoolExecutor(sweep.args.jobs)
+            try:
+                return body(pool.submit)
+            except SweepError as e:
+                sweep.stopping.set()
+                with sweep.lock:
+                    running = list(sweep.running)
+                for proc in running:
+                    stop_group(proc)
+                sys.exit(f"attack_sweep: {e}")
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
+    except MasterError as e:
+        sys.exit(f"attack_sweep: {e}")
 
 
 def cell(v):

@@ -109,11 +109,40 @@ def free_port():
     return free_ports(1)[0]
 
 
+MASTER_START_TIMEOUT = 60.0
+
+
+class MasterError(RuntimeError):
+    """A private master that did not come up."""
+
+
+def wait_for_master(master, uri, timeout=MASTER_START_TIMEOUT):
+    """Returns once the master at `uri` (process `master`) answers; raises MasterError if it
+    exits first or stays silent past `timeout`. A roslaunch that found no master there would
+    start one of its own, which then fights ours for the port: a loaded machine starts rosmaster
+    in seconds, so a fixed pause is not enough."""
+    import xmlrpc.client
+    deadline = time.monotonic() + timeout
+    while True:
+        if master.poll() is not None:
+            raise MasterError(f"rosmaster for {uri} exited with code {master.returncode} before answering "
+                               "(was its port taken?)")
+        try:
+            code, _, _ = xmlrpc.client.ServerProxy(uri).getPid("/sarl_common")
+            if code == 1:
+                return
+        except (OSError, xmlrpc.client.Error):
+            pass
+        if time.monotonic() > deadline:
+            raise MasterError(f"rosmaster for {uri} did not answer within {timeout:g} s")
+        time.sleep(0.1)
+
+
 @contextlib.contextmanager
-def private_masters(count):
-    """`count` ROS masters of our own on free ports for the duration; yields their
-    ROS_MASTER_URIs. They never talk to, or disturb, a roscore already running, nor each other:
-    graphs launched against different ones can run side by side with the same node names."""
+def private_masters(count, timeout=MASTER_START_TIMEOUT):
+    """`count` ROS masters of our own on free ports for the duration, each answering; yields
+    their ROS_MASTER_URIs. They never talk to, or disturb, a roscore already running, nor each
+    other: graphs launched against different ones can run side by side with the same node names."""
     loopback_unless_set()
     masters, uris = [], []
     try:
@@ -121,7 +150,8 @@ def private_masters(count):
             masters.append(subprocess.Popen(["rosmaster", "--core", "-p", str(port)],
                                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             uris.append(f"http://localhost:{port}")
-        time.sleep(1.0)
+        for master, uri in zip(masters, uris):
+            wait_for_master(master, uri, timeout)
         yield uris
     finally:
         for master in masters:

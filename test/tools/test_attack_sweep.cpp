@@ -351,6 +351,21 @@ TEST_F(AttackSweepTest, AFailedStepStopsTheSweep) {
   EXPECT_NE(left.exit_code, 0) << "still running:\n" << left.out;
 }
 
+// A private master that does not come up ends the sweep with its reason, not a traceback.
+TEST_F(AttackSweepTest, AMasterThatDoesNotComeUpEndsTheSweepSayingSo) {
+  sa_rl::test::ScratchDir bin("sweep_bin");
+  std::filesystem::create_directories(bin.path());
+  std::ofstream(bin.file("rosmaster")) << "#!/bin/bash\nexit 3\n";
+  std::filesystem::permissions(bin.file("rosmaster"), std::filesystem::perms::owner_all);
+  const Result r = sa_rl::test::run_tool(
+      "PATH=" + bin.path().string() + ":$PATH /usr/bin/python3 " + std::string(TOOL_PATH), args());
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_NE(r.out.find("attack_sweep: rosmaster for http://localhost:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("exited with code 3 before answering"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("Traceback"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
+}
+
 TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {
   const std::string base = "--checkpoint " + kCheckpoint + " --out " + dir_.string();
   const struct {
