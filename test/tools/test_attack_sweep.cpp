@@ -360,7 +360,8 @@ TEST_F(AttackSweepTest, AMasterThatDoesNotComeUpEndsTheSweepSayingSo) {
   const Result r = sa_rl::test::run_tool(
       "PATH=" + bin.path().string() + ":$PATH /usr/bin/python3 " + std::string(TOOL_PATH), args());
   EXPECT_EQ(r.exit_code, 1) << r.out;
-  EXPECT_NE(r.out.find("attack_sweep: rosmaster for http://localhost:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("attack_sweep: rosmaster for http://localhost:"), std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("exited with code 3 before answering"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("Traceback"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));

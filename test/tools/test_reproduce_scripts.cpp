@@ -104,9 +104,10 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
   const std::string agents = std::string(SA_RL_SOURCE_DIR) + "/models/agents";
   const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table3.sh";
   // No roslaunch on PATH: a training would fail the call.
-  const test::ToolResult r = test::run_tool(
-      "PATH=/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
-      "--games Breakout --seeds '0 1' --dqn-only --out " + dir.file("out") + " --dqn-from " + agents);
+  const test::ToolResult r =
+      test::run_tool("PATH=/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
+                     "--games Breakout --seeds '0 1' --dqn-only --out " + dir.file("out") +
+                         " --dqn-from " + agents);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   for (const char* seed : {"0", "1"}) {
     const std::string name = std::string("dqn_breakout_seed") + seed;
@@ -117,8 +118,9 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
               slurp(agents + "/" + name + "/state.json"));
     EXPECT_EQ(slurp(dir.file("out/sweeps/" + name + "/sweep.json")),
               slurp(agents + "/" + name + "/sweep.json"));
-    EXPECT_NE(slurp(dir.file("out/commands.txt")).find("# " + name + ": the DQN agent of " + agents),
-              std::string::npos);
+    EXPECT_NE(
+        slurp(dir.file("out/commands.txt")).find("# " + name + ": the DQN agent of " + agents),
+        std::string::npos);
   }
   const std::string eps = slurp(dir.file("out/eps/Breakout.txt"));
   EXPECT_EQ(eps.substr(0, eps.find('\n')), "0.05") << eps;
@@ -174,21 +176,23 @@ TEST(ReproduceScripts, AResumedTrainingsWallTimeIsTheSumOfItsSegments) {
   }
   {
     std::ofstream f(dir.file("finishes"));
-    f << "#!/bin/bash\nsleep 1\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) d=\"${a#out_dir:=}\";; "
+    f << "#!/bin/bash\nsleep 1\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) "
+         "d=\"${a#out_dir:=}\";; "
          "esac; done\nmkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n";
   }
   for (const char* f : {"waits", "finishes"})
     std::filesystem::permissions(dir.file(f), std::filesystem::perms::owner_all);
   const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
-  const std::string call = "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
-                           " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " +
-                           dir.file("out");
+  const std::string call =
+      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
+      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + dir.file("out");
   const std::string cmd =
       "cp " + dir.file("waits") + " " + dir.file("bin/roslaunch") + "; " + call + " > " +
       dir.file("first.log") + " 2>&1 & pid=$!; for i in $(seq 100); do [ -e " + mark +
       " ] && break; sleep 0.1; done; sleep 1.2; kill -TERM -- -$pid; wait $pid; " + "cp " +
       dir.file("finishes") + " " + dir.file("bin/roslaunch") + "; " + call + " > " +
-      dir.file("second.log") + " 2>&1; echo \"second exit $?\"; cat " + dir.file("out/runs/walltimes.txt");
+      dir.file("second.log") + " 2>&1; echo \"second exit $?\"; cat " +
+      dir.file("out/runs/walltimes.txt");
   const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
   EXPECT_NE(r.out.find("second exit 0"), std::string::npos) << r.out;
   std::smatch m;
