@@ -43,36 +43,30 @@ TEST(PrivateMasters, EachAnswersWhenHandedOutHoweverSlowlyRosmasterStarts) {
   EXPECT_EQ(r.out, "2 [1, 1]\n");
 }
 
-TEST(PrivateMasters, OneThatExitsIsAnErrorNamingIt) {
-  test::ScratchDir dir("private_masters_dead");
-  const std::string env = stand_in(dir, "exit 3");
-  const test::ToolResult r = python(env,
-                                    "from sarl_common import private_masters, MasterError\n"
-                                    "try:\n"
-                                    "    with private_masters(1) as uris:\n"
-                                    "        print(\"handed out\", uris)\n"
-                                    "except MasterError as e:\n"
-                                    "    print(e)");
-  EXPECT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_NE(r.out.find("exited with code 3 before answering (was its port taken?)"),
-            std::string::npos)
-      << r.out;
-  EXPECT_EQ(r.out.find("handed out"), std::string::npos) << r.out;
-}
-
-TEST(PrivateMasters, OneThatNeverAnswersIsAnErrorPastTheDeadline) {
-  test::ScratchDir dir("private_masters_silent");
-  const std::string env = stand_in(dir, "exec sleep 30");
-  const test::ToolResult r = python(env,
-                                    "from sarl_common import private_masters, MasterError\n"
-                                    "try:\n"
-                                    "    with private_masters(1, timeout=1.0) as uris:\n"
-                                    "        print(\"handed out\", uris)\n"
-                                    "except MasterError as e:\n"
-                                    "    print(e)");
-  EXPECT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_NE(r.out.find("did not answer within 1 s"), std::string::npos) << r.out;
-  EXPECT_EQ(r.out.find("handed out"), std::string::npos) << r.out;
+// A master that exits, or never answers, is an error naming it; nothing is handed out.
+TEST(PrivateMasters, OneThatDoesNotComeUpIsAnErrorNamingIt) {
+  const struct {
+    const char *name, *body, *timeout, *message;
+  } cases[] = {
+      {"exits", "exit 3", "", "exited with code 3 before answering (was its port taken?)"},
+      {"silent", "exec sleep 30", ", timeout=1.0", "did not answer within 1 s"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    test::ScratchDir dir(std::string("private_masters_") + c.name);
+    const test::ToolResult r = python(stand_in(dir, c.body),
+                                      "from sarl_common import private_masters, MasterError\n"
+                                      "try:\n"
+                                      "    with private_masters(1" +
+                                          std::string(c.timeout) +
+                                          ") as uris:\n"
+                                          "        print(\"handed out\", uris)\n"
+                                          "except MasterError as e:\n"
+                                          "    print(e)");
+    EXPECT_EQ(r.exit_code, 0) << r.out;
+    EXPECT_NE(r.out.find(c.message), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("handed out"), std::string::npos) << r.out;
+  }
 }
 
 }  // namespace
