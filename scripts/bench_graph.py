@@ -25,7 +25,7 @@ import sys
 import time
 # The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from sarl_common import private_master, write_atomically  # noqa: E402
+from sarl_common import MasterError, private_master, write_atomically  # noqa: E402
 
 
 ATTACK = {"random": ["attack:=random", "eps:=0.075"], "critic": ["attack:=critic", "eps:=0.075"]}
@@ -155,12 +155,15 @@ def main():
     if unknown or not layouts:
         ap.error(f"--layouts: unknown {', '.join(unknown) or '(none given)'}; expected some of {', '.join(LAYOUTS)}")
     os.makedirs(args.out, exist_ok=True)
-    with private_master():
-        import rospy
+    try:
+        with private_master():
+            import rospy
 
-        rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
-        results = {n: run_layout(n, LAYOUTS[n], args.iterations, args.warmup, args.out) for n in layouts}
-        ddpg = run_ddpg(args.out, args.ddpg_steps, 5000) if args.ddpg_steps > 0 else None
+            rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
+            results = {n: run_layout(n, LAYOUTS[n], args.iterations, args.warmup, args.out) for n in layouts}
+            ddpg = run_ddpg(args.out, args.ddpg_steps, 5000) if args.ddpg_steps > 0 else None
+    except MasterError as e:
+        sys.exit(f"bench_graph: {e}")
     core = core_loop_steps_per_second(os.path.join(args.out, "bench_ppo.json"))
     update = ddpg_update_seconds(os.path.join(args.out, "bench_ddpg.json"))
     report = {"core_loop_env_steps_per_second": core, "layouts": results, "ddpg": ddpg,
