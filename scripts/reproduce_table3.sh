@@ -148,6 +148,20 @@ import_dqn() {
   for f in policy.json state.json; do cp "$src/$f" "$dst/$f.tmp" && mv "$dst/$f.tmp" "$dst/$f"; done
   cp "$src/sweep.json" "$sweep_dir/sweep.json.tmp" && mv "$sweep_dir/sweep.json.tmp" "$sweep_dir/sweep.json"
   echo "# $name: the DQN agent of $src (its model and eps sweep), not trained here" >>"$OUT/commands.txt"
+  # Its training's wall time, from the manifest that ship_agent.py keeps beside the agents.
+  local shipped
+  shipped="$($PY - "$DQN_FROM/manifest.json" "$name" <<'PYEOF'
+import json, sys
+try:
+    a = json.load(open(sys.argv[1]))[sys.argv[2]]
+    print("%d s rc=0 (the shipped agent's, trained at %s)" % (round(a["train_seconds"]), a.get("commit", "?")))
+except (OSError, ValueError, KeyError, TypeError):
+    pass
+PYEOF
+)"
+  if [ -n "$shipped" ] && ! grep -qs "^$name " "$OUT/runs/walltimes.txt"; then
+    echo "$name $shipped" >>"$OUT/runs/walltimes.txt"
+  fi
   echo "imported $name from $src" >&2
 }
 

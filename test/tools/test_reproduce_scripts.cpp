@@ -2,9 +2,11 @@
 // naming the option and what it allows, and nothing written (OUT is not even created).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 #include <vector>
@@ -124,7 +126,23 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
   }
   const std::string eps = slurp(dir.file("out/eps/Breakout.txt"));
   EXPECT_EQ(eps.substr(0, eps.find('\n')), "0.05") << eps;
-  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/runs/walltimes.txt")) << "nothing trained";
+  // Nothing trained; the wall times are the shipped trainings', from the manifest, once each
+  // however often the agents are imported.
+  const test::ToolResult again = test::run_tool(
+      "PATH=/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
+      "--games Breakout --seeds 0 --dqn-only --out " + dir.file("out") + " --dqn-from " + agents);
+  ASSERT_EQ(again.exit_code, 0) << again.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/runs/dqn_breakout_seed0.log"));
+  const nlohmann::json manifest = nlohmann::json::parse(slurp(agents + "/manifest.json"));
+  std::string expected;
+  for (const char* seed : {"0", "1"}) {
+    const nlohmann::json& a = manifest.at(std::string("dqn_breakout_seed") + seed);
+    expected += std::string("dqn_breakout_seed") + seed + " " +
+                std::to_string(std::lround(a.at("train_seconds").get<double>())) +
+                " s rc=0 (the shipped agent's, trained at " + a.at("commit").get<std::string>() +
+                ")\n";
+  }
+  EXPECT_EQ(slurp(dir.file("out/runs/walltimes.txt")), expected);
 }
 
 // An interrupted script stops the training under way: timeout gives each training a process
