@@ -18,7 +18,7 @@ check_seeds() {
   for seed in $1; do [[ "$seed" =~ ^[0-9]+$ ]] || die "--seeds: $seed is not an integer >= 0"; done
 }
 check_count() { [[ "$2" =~ ^[1-9][0-9]*$ ]] || die "$1: $2 is not an integer >= 1"; }
-is_fraction() { [[ "$1" =~ ^(0?\.[0-9]+|1(\.0*)?)$ ]]; } # 0 < F <= 1
+is_fraction() { [[ "$1" =~ ^(0?\.[0-9]*[1-9][0-9]*|1(\.0*)?)$ ]]; } # 0 < F <= 1
 
 # Everything the runs need once the arguments are good: OUT's folders (OUT made absolute), the
 # training bound and the nodes' addresses (loopback unless the user chose one: multi-host use).
