@@ -943,8 +943,12 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   ros::Publisher rollouts = nh.advertise<Rollout>("rollouts", 1000);
   ros::Publisher policies = nh.advertise<PolicyParams>("policy", 100);
   ros::Publisher statuses = nh.advertise<ActorStatus>("actor_status", 100);
+  // Every receiver connected before the first hostile message: rollouts to the learner, the
+  // certifier and this Monitor; policies to both actors, the adversary, the certifier and the
+  // Monitor (counting the Monitor, >= 2 rollout subscribers once let the batch go out before the
+  // certifier was there, and it counted none).
   ASSERT_TRUE(m.wait(
-      10, [&] { return rollouts.getNumSubscribers() >= 2 && policies.getNumSubscribers() >= 4; }));
+      30, [&] { return rollouts.getNumSubscribers() >= 3 && policies.getNumSubscribers() >= 5; }));
   Rollout real;
   {
     std::lock_guard<std::mutex> lock(m.mutex);
