@@ -5,12 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 #include <vector>
 
+#include "sa_rl/common/atomic_file.h"
 #include "tool_runner.h"
 
 namespace sa_rl {
@@ -79,11 +79,6 @@ TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
   }
 }
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-}
-
 // --dqn-from: an agent without its sweep is refused, naming the file, before anything is written.
 TEST(ReproduceScripts, DqnFromRefusesAnAgentWithoutItsSweep) {
   test::ScratchDir dir("reproduce_dqn_from_missing");
@@ -117,17 +112,17 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
   for (const char* seed : {"0", "1"}) {
     const std::string name = std::string("dqn_breakout_seed") + seed;
     SCOPED_TRACE(name);
-    EXPECT_EQ(slurp(dir.file("out/runs/" + name + "/best/policy.json")),
-              slurp(agents + "/" + name + "/policy.json"));
-    EXPECT_EQ(slurp(dir.file("out/runs/" + name + "/best/state.json")),
-              slurp(agents + "/" + name + "/state.json"));
-    EXPECT_EQ(slurp(dir.file("out/sweeps/" + name + "/sweep.json")),
-              slurp(agents + "/" + name + "/sweep.json"));
+    EXPECT_EQ(read_file(dir.file("out/runs/" + name + "/best/policy.json")),
+              read_file(agents + "/" + name + "/policy.json"));
+    EXPECT_EQ(read_file(dir.file("out/runs/" + name + "/best/state.json")),
+              read_file(agents + "/" + name + "/state.json"));
+    EXPECT_EQ(read_file(dir.file("out/sweeps/" + name + "/sweep.json")),
+              read_file(agents + "/" + name + "/sweep.json"));
     EXPECT_NE(
-        slurp(dir.file("out/commands.txt")).find("# " + name + ": the DQN agent of " + agents),
+        read_file(dir.file("out/commands.txt")).find("# " + name + ": the DQN agent of " + agents),
         std::string::npos);
   }
-  const std::string eps = slurp(dir.file("out/eps/Breakout.txt"));
+  const std::string eps = read_file(dir.file("out/eps/Breakout.txt"));
   EXPECT_EQ(eps.substr(0, eps.find('\n')), "0.05") << eps;
   // Nothing trained; the wall times are the shipped trainings', from the manifest, once each
   // however often the agents are imported.
@@ -136,7 +131,7 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
       "--games Breakout --seeds 0 --dqn-only --out " + dir.file("out") + " --dqn-from " + agents);
   ASSERT_EQ(again.exit_code, 0) << again.out;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/runs/dqn_breakout_seed0.log"));
-  const nlohmann::json manifest = nlohmann::json::parse(slurp(agents + "/manifest.json"));
+  const nlohmann::json manifest = nlohmann::json::parse(read_file(agents + "/manifest.json"));
   std::string expected;
   for (const char* seed : {"0", "1"}) {
     const nlohmann::json& a = manifest.at(std::string("dqn_breakout_seed") + seed);
@@ -145,7 +140,7 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
                 " s rc=0 (the shipped agent's, trained at " + a.at("commit").get<std::string>() +
                 ")\n";
   }
-  EXPECT_EQ(slurp(dir.file("out/runs/walltimes.txt")), expected);
+  EXPECT_EQ(read_file(dir.file("out/runs/walltimes.txt")), expected);
 }
 
 // An interrupted script stops the training under way: timeout gives each training a process
