@@ -119,12 +119,20 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
     return refuse("request.attack", e.what());
   }
   int expected_size = 0;
+  bool have_policy = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (policy_) expected_size = policy_->policy.network.input_size();
+    have_policy = policy_.has_value();
+    if (have_policy) expected_size = policy_->policy.network.input_size();
   }
   if (const auto problem = perturb_request_problem(req, expected_size))
     return refuse(problem->kind, problem->reason);
+  // Even the random attack needs the policy: its ball's per-dimension scale and clip come from
+  // it, so an answer before the latched policy arrives would attack a differently sized ball.
+  if (!have_policy && req.attack != "none") {
+    return refuse("request.no_policy", "no policy received yet on " + policy_sub_.getTopic() +
+                                           ": the attack's ball and victim come from it");
+  }
   const Eigen::Map<const nn::Matrix> obs(req.observations.data(), req.batch, req.observation_size);
   attacks::BudgetedPerturbation p;
   try {

@@ -32,6 +32,42 @@ class AdversaryNodeTest : public ::testing::Test {
   ros::ServiceClient client_;
 };
 
+// The policy the tests after the first one attack (11 inputs); latched for the node's lifetime.
+ros::Publisher& policy_publisher() {
+  static ros::Publisher pub = ros::NodeHandle().advertise<PolicyParams>("policy", 1, true);
+  return pub;
+}
+
+// First (tests run in order): before any policy, every attack but none is refused, since the
+// ball's per-dimension scale and clip come from the policy. An evaluation's first steps were
+// once attacked in an unscaled ball when its adversary got the latched policy after its actor.
+TEST_F(AdversaryNodeTest, AttacksAreRefusedUntilAPolicyArrives) {
+  Perturb early = make_request("random", 0.1, 2, 11);
+  ASSERT_TRUE(client_.call(early));
+  EXPECT_FALSE(early.response.ok);
+  EXPECT_NE(early.response.error.find("no policy received yet on "), std::string::npos)
+      << early.response.error;
+  Perturb none = make_request("none", 0.1, 2, 11);
+  ASSERT_TRUE(client_.call(none));
+  EXPECT_TRUE(none.response.ok) << none.response.error;
+  EXPECT_EQ(none.response.observations, none.request.observations);
+
+  PolicySnapshot s;
+  s.version = 1;
+  s.algorithm = "ppo";
+  s.policy.network = nn::Network::mlp(11, {8}, 2, nn::Activation::kTanh, nn::Activation::kIdentity);
+  s.policy.log_std = {0.0f, 0.0f};
+  policy_publisher().publish(to_msg(s));
+  bool answered = false;
+  for (int attempt = 0; attempt < 100 && !answered; ++attempt) {
+    Perturb late = make_request("random", 0.1, 2, 11);
+    ASSERT_TRUE(client_.call(late));
+    answered = late.response.ok;
+    if (!answered) ros::Duration(0.1).sleep();
+  }
+  EXPECT_TRUE(answered) << "still refused 10 s after the policy was published";
+}
+
 TEST_F(AdversaryNodeTest, RandomStaysInTheBallAndNoneIsTheIdentity) {
   Perturb srv = make_request("random", 0.1, 16, 11);
   ASSERT_TRUE(client_.call(srv));
@@ -85,14 +121,14 @@ TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   EXPECT_FALSE(short_batch.response.ok);
   EXPECT_EQ(short_batch.response.error, "observations: 5 values for batch 2 x observation_size 3");
   // The Robust Sarsa attacks without a critic say how to train one.
-  Perturb rs = make_request("rs", 0.1, 2, 3);
+  Perturb rs = make_request("rs", 0.1, 2, 11);
   ASSERT_TRUE(client_.call(rs));
   EXPECT_FALSE(rs.response.ok);
   EXPECT_NE(rs.response.error.find("rs_train"), std::string::npos) << rs.response.error;
 }
 
 TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimension) {
-  ros::Publisher pub = nh_.advertise<PolicyParams>("policy", 1, true);
+  ros::Publisher& pub = policy_publisher();
   // A malformed policy first: counted, and the node keeps working.
   PolicySnapshot s;
   s.version = 1;

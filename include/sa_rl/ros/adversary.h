@@ -3,6 +3,8 @@
 // The adversary: the `perturb` service. It applies a named attack to a batch of normalized
 // observations, enforces ||s' - s||_inf <= eps (projecting and counting any excess), tracks the
 // current policy from `policy`, and reports on /diagnostics. A thin layer over sa_rl::attacks.
+// Until the first policy arrives every attack but none is refused (the ball's per-dimension
+// scale and clip come from the policy); actors retry refused calls.
 //
 // Parameters (private, validated before any work): ~seed (int, 0): the attacks' random stream;
 // ~attack_steps (10), ~attack_step_size (0: eps / steps), ~sgld_beta (1e-5): the gradient
