@@ -8,7 +8,7 @@
 #   3. the robust agents with that eps: SA-DQN (convex), SA-DQN (PGD) and the adversarial-training
 #      baseline, their configs = the shipped DQN config plus the regularizer's keys (written to
 #      OUT/configs/<agent>/, the reference's proportions: eps from 25% of training, ramped over
-#      67%, kappa 0.005; the baseline: adv_train_ratio 0.5);
+#      67%, kappa 0.005 unless --kappa; the baseline: adv_train_ratio 0.5);
 #   4. every agent swept at its game's eps (natural, random, PGD-10, PGD-50, certified rate) and
 #      one table with the issue's targets (results_table.py --table 3) in OUT/table3.md.
 # Every command goes to OUT/commands.txt, wall times to OUT/runs/walltimes.txt; TRAIN_TIMEOUT
@@ -16,13 +16,16 @@
 #
 #   ./sarl run reproduce_table3.sh [--games "Breakout Freeway SpaceInvaders"] [--seeds "0 1"]
 #       [--agents "dqn sa_dqn_convex sa_dqn_pgd adv_dqn"] [--scale F] [--eps-grid "0.01 0.02 ..."]
-#       [--episodes 50] [--out out/table3] [--dqn-only] [--dqn-from models/agents]
+#       [--episodes 50] [--out out/table3] [--dqn-only] [--dqn-from models/agents] [--kappa K]
 #
 # --scale F runs every agent on F times the shipped schedule (total steps and the eps schedule;
 # the replay, learning start and epsilon decay stay); --dqn-only stops after step 2.
 # --dqn-from DIR takes steps 1-2's DQN agents from DIR/dqn_<game>_seed<N> (as ship_agent.py
 # writes them: the selected model and its eps sweep, e.g. models/agents) instead of training and
 # sweeping them, so that the robust agents can be trained against the shipped DQN agents' eps.
+# --kappa K weighs the SA-DQN regularizer by K instead of the reference's 0.005 (tuned for eps
+# 1/255; MinAtar's eps are larger); those agents are then named sa_dqn_<solver>_kappa<K> (runs,
+# configs, sweeps, the table), so they never mix with the reference's.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=reproduce_table3
@@ -39,6 +42,7 @@ EPISODES=50
 OUT="$ROOT/out/table3"
 DQN_ONLY=false
 DQN_FROM=""
+KAPPA=""
 while [ $# -gt 0 ]; do
   if [ "$1" = "--dqn-only" ]; then DQN_ONLY=true; shift; continue; fi
   [ $# -ge 2 ] || die "$1 needs a value"
@@ -51,7 +55,8 @@ while [ $# -gt 0 ]; do
     --episodes) EPISODES="$2" ;;
     --out) OUT="$2" ;;
     --dqn-from) DQN_FROM="$2" ;;
-    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only, --dqn-from)" ;;
+    --kappa) KAPPA="$2" ;;
+    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only, --dqn-from, --kappa)" ;;
   esac
   shift 2
 done
@@ -66,6 +71,11 @@ check_seeds "$SEEDS"
 is_fraction "$SCALE" || die "--scale: $SCALE: expected 0 < F <= 1"
 for e in $EPS_GRID; do is_fraction "$e" || die "--eps-grid: $e: expected numbers in (0, 1]"; done
 check_count --episodes "$EPISODES"
+if [ -n "$KAPPA" ]; then
+  if ! [[ "$KAPPA" =~ ^([0-9]+(\.[0-9]*)?|\.[0-9]+)$ ]] || ! awk -v k="$KAPPA" 'BEGIN { exit !(k > 0) }'; then
+    die "--kappa: $KAPPA: expected a number > 0"
+  fi
+fi
 if [ -n "$DQN_FROM" ]; then
   [ -d "$DQN_FROM" ] || die "--dqn-from: $DQN_FROM is not a directory"
   DQN_FROM="$(cd "$DQN_FROM" && pwd)"
@@ -81,26 +91,37 @@ fi
 prepare_out "$OUT/configs" "$OUT/eps"
 TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-43200}"
 
+# An agent's name in runs, configs and sweeps: the SA-DQN agents carry a --kappa of their own.
+label() {
+  case "$1" in
+    sa_dqn_*) [ -z "$KAPPA" ] || { echo "$1_kappa$KAPPA"; return; } ;;
+  esac
+  echo "$1"
+}
+
 # The config an agent trains with: the shipped DQN config, scaled, plus the agent's keys.
 config_for() {
   local game="$1" agent="$2" eps="${3:-}"
-  mkdir -p "$OUT/configs/$agent"
-  local dst="$OUT/configs/$agent/MinAtar_$game-v1.yaml"
-  $PY - "$ROOT/config/dqn/MinAtar_$game-v1.yaml" "$SCALE" "$agent" "$eps" "$dst" <<'PYEOF'
+  local dir
+  dir="$OUT/configs/$(label "$agent")"
+  mkdir -p "$dir"
+  local dst="$dir/MinAtar_$game-v1.yaml"
+  $PY - "$ROOT/config/dqn/MinAtar_$game-v1.yaml" "$SCALE" "$agent" "$eps" "$dst" "${KAPPA:-0.005}" <<'PYEOF'
 import os, re, sys
-src, scale, agent, eps, dst = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5]
+src, scale, agent, eps, dst, kappa = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5], sys.argv[6]
 text = open(src).read()
 m = re.search(r'^total_steps:\s*([0-9.e+]+)', text, re.M)
 total = round(int(float(m.group(1))) * scale)
 body = re.sub(r'^total_steps:.*\n', '', text, flags=re.M)
-out = '# %s for %s (reproduce_table3.sh: schedule x %g%s)\n' % (
-    src.split('/config/')[-1], agent, scale, ', eps %s measured by the DQN eps sweep' % eps if eps else '')
+out = '# %s for %s (reproduce_table3.sh: schedule x %g%s%s)\n' % (
+    src.split('/config/')[-1], agent, scale, ', eps %s measured by the DQN eps sweep' % eps if eps else '',
+    ', kappa %s' % kappa if agent.startswith('sa_dqn_') else '')
 out += body.rstrip() + '\ntotal_steps: %d\n' % total
 if agent != 'dqn':
     # The reference's proportions (6M steps): eps from 1.5M, ramped over 4M.
     out += 'robust_eps: %s\neps_start_steps: %d\neps_ramp_steps: %d\n' % (eps, round(0.25 * total), round(0.667 * total))
 if agent in ('sa_dqn_convex', 'sa_dqn_pgd'):
-    out += 'regularizer: %s\nkappa: 0.005\n' % ('convex' if agent == 'sa_dqn_convex' else 'pgd')
+    out += 'regularizer: %s\nkappa: %s\n' % ('convex' if agent == 'sa_dqn_convex' else 'pgd', kappa)
 if agent == 'adv_dqn':
     out += 'adv_train_ratio: 0.5\n'
 open(dst + '.tmp', 'w').write(out)
@@ -113,7 +134,8 @@ total_of() { $PY -c 'import re,sys; print(int(float(re.search(r"^total_steps:\s*
 
 train() {
   local game="$1" agent="$2" seed="$3" config="$4"
-  local name="${agent}_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
+  local name
+  name="$(label "$agent")_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
   local run="$OUT/runs/$name" total algo=dqn solver=convex
   total="$(total_of "$config")"
   case "$agent" in sa_dqn_*) algo=sa_dqn solver="${agent#sa_dqn_}" ;; esac
@@ -196,7 +218,7 @@ for game in $GAMES; do
     config="$(config_for "$game" "$agent" "$eps")"
     for seed in $SEEDS; do
       model="$(train "$game" "$agent" "$seed" "$config")"
-      name="${agent}_${lower}_seed${seed}"
+      name="$(label "$agent")_${lower}_seed${seed}"
       # DQN's eps sweep holds the game's eps already (the table keeps that one).
       [ "$agent" = dqn ] || sweep "$game" "$name" "$model" "$eps"
     done

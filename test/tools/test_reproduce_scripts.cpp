@@ -62,6 +62,12 @@ const BadCall kBadCalls[] = {
     {"reproduce_table3", "--seeds 'a'", "reproduce_table3: --seeds: a is not an integer >= 0"},
     {"reproduce_table3", "--dqn-from /nonexistent/agents",
      "reproduce_table3: --dqn-from: /nonexistent/agents is not a directory"},
+    {"reproduce_table3", "--kappa 0", "reproduce_table3: --kappa: 0: expected a number > 0"},
+    {"reproduce_table3", "--kappa 0.000",
+     "reproduce_table3: --kappa: 0.000: expected a number > 0"},
+    {"reproduce_table3", "--kappa -0.05",
+     "reproduce_table3: --kappa: -0.05: expected a number > 0"},
+    {"reproduce_table3", "--kappa 5e-2", "reproduce_table3: --kappa: 5e-2: expected a number > 0"},
 };
 
 TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
@@ -141,6 +147,47 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
                 ")\n";
   }
   EXPECT_EQ(read_file(dir.file("out/runs/walltimes.txt")), expected);
+}
+
+// --kappa: the SA-DQN agents train with it and are named by it (runs, configs), apart from the
+// reference's kappa. A stand-in roslaunch records its arguments and finishes the run without a
+// selected model, which ends the script before any sweep.
+TEST(ReproduceScripts, KappaWeighsTheRegularizerAndNamesTheAgent) {
+  test::ScratchDir dir("reproduce_kappa");
+  std::filesystem::create_directories(dir.path() / "bin");
+  const std::string args = dir.file("roslaunch.args");
+  {
+    std::ofstream f(dir.file("bin/roslaunch"));
+    f << "#!/bin/bash\necho \"$@\" >> " << args
+      << "\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) d=\"${a#out_dir:=}\";; esac; done\n"
+      << "mkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n";
+  }
+  std::filesystem::permissions(dir.file("bin/roslaunch"), std::filesystem::perms::owner_all);
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table3.sh";
+  const test::ToolResult r = test::run_tool(
+      "PATH=" + dir.file("bin") + ":/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
+      "--games Breakout --seeds 0 --agents sa_dqn_convex --kappa 0.05 --scale 0.2 --out " +
+          dir.file("out") + " --dqn-from " + std::string(SA_RL_SOURCE_DIR) + "/models/agents");
+  EXPECT_NE(r.exit_code, 0) << r.out;
+  const std::string run = dir.file("out/runs/sa_dqn_convex_kappa0.05_breakout_seed0");
+  EXPECT_NE(r.out.find("reproduce_table3: sa_dqn_convex_kappa0.05_breakout_seed0 has no selected "
+                       "model (" +
+                       run + "/best)"),
+            std::string::npos)
+      << r.out;
+  const std::string config =
+      dir.file("out/configs/sa_dqn_convex_kappa0.05/MinAtar_Breakout-v1.yaml");
+  const std::string launched = read_file(args);
+  EXPECT_NE(launched.find("algo:=sa_dqn solver:=convex config:=" + config), std::string::npos)
+      << launched;
+  EXPECT_NE(launched.find("out_dir:=" + run + " "), std::string::npos) << launched;
+  const std::string yaml = read_file(config);
+  EXPECT_NE(yaml.find("\nkappa: 0.05\n"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("\nregularizer: convex\n"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("\nrobust_eps: 0.02\n"), std::string::npos) << yaml;  // seed 0's pick alone
+  EXPECT_NE(yaml.find("\ntotal_steps: 1000000\n"), std::string::npos) << yaml;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/configs/sa_dqn_convex"))
+      << "the reference's kappa keeps its own name";
 }
 
 // An interrupted script stops the training under way: timeout gives each training a process
