@@ -73,7 +73,7 @@ for e in $EPS_GRID; do is_fraction "$e" || die "--eps-grid: $e: expected numbers
 check_count --episodes "$EPISODES"
 if [ -n "$KAPPA" ]; then
   if ! [[ "$KAPPA" =~ ^([0-9]+(\.[0-9]*)?|\.[0-9]+)$ ]] || ! awk -v k="$KAPPA" 'BEGIN { exit !(k > 0) }'; then
-    die "--kappa: $KAPPA: expected a number > 0"
+    die "--kappa: $KAPPA: expected a decimal number > 0 (e.g. 0.05)"
   fi
 fi
 if [ -n "$DQN_FROM" ]; then

@@ -62,12 +62,14 @@ const BadCall kBadCalls[] = {
     {"reproduce_table3", "--seeds 'a'", "reproduce_table3: --seeds: a is not an integer >= 0"},
     {"reproduce_table3", "--dqn-from /nonexistent/agents",
      "reproduce_table3: --dqn-from: /nonexistent/agents is not a directory"},
-    {"reproduce_table3", "--kappa 0", "reproduce_table3: --kappa: 0: expected a number > 0"},
+    {"reproduce_table3", "--kappa 0",
+     "reproduce_table3: --kappa: 0: expected a decimal number > 0 (e.g. 0.05)"},
     {"reproduce_table3", "--kappa 0.000",
-     "reproduce_table3: --kappa: 0.000: expected a number > 0"},
+     "reproduce_table3: --kappa: 0.000: expected a decimal number > 0 (e.g. 0.05)"},
     {"reproduce_table3", "--kappa -0.05",
-     "reproduce_table3: --kappa: -0.05: expected a number > 0"},
-    {"reproduce_table3", "--kappa 5e-2", "reproduce_table3: --kappa: 5e-2: expected a number > 0"},
+     "reproduce_table3: --kappa: -0.05: expected a decimal number > 0 (e.g. 0.05)"},
+    {"reproduce_table3", "--kappa 5e-2",
+     "reproduce_table3: --kappa: 5e-2: expected a decimal number > 0 (e.g. 0.05)"},
 };
 
 TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
