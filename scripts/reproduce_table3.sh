@@ -76,12 +76,23 @@ if [ -n "$KAPPA" ]; then
     die "--kappa: $KAPPA: expected a decimal number > 0 (e.g. 0.05)"
   fi
 fi
+# An agent's name in runs, configs and sweeps: the SA-DQN agents carry a --kappa of their own.
+label() {
+  case "$1" in
+    sa_dqn_*) [ -z "$KAPPA" ] || { echo "$1_kappa$KAPPA"; return; } ;;
+  esac
+  echo "$1"
+}
+
+# run_name AGENT GAME SEED: the run's (and its sweep's) name, e.g. dqn_breakout_seed0.
+run_name() { echo "$(label "$1")_$(echo "$2" | tr '[:upper:]' '[:lower:]')_seed$3"; }
+
 if [ -n "$DQN_FROM" ]; then
   [ -d "$DQN_FROM" ] || die "--dqn-from: $DQN_FROM is not a directory"
   DQN_FROM="$(cd "$DQN_FROM" && pwd)"
   for game in $GAMES; do
     for seed in $SEEDS; do
-      agent_dir="$DQN_FROM/dqn_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed$seed"
+      agent_dir="$DQN_FROM/$(run_name dqn "$game" "$seed")"
       for f in policy.json state.json sweep.json; do
         [ -f "$agent_dir/$f" ] || die "--dqn-from: $agent_dir/$f is missing (a shipped DQN agent has policy.json, state.json and sweep.json)"
       done
@@ -90,14 +101,6 @@ if [ -n "$DQN_FROM" ]; then
 fi
 prepare_out "$OUT/configs" "$OUT/eps"
 TRAIN_TIMEOUT="${TRAIN_TIMEOUT:-43200}"
-
-# An agent's name in runs, configs and sweeps: the SA-DQN agents carry a --kappa of their own.
-label() {
-  case "$1" in
-    sa_dqn_*) [ -z "$KAPPA" ] || { echo "$1_kappa$KAPPA"; return; } ;;
-  esac
-  echo "$1"
-}
 
 # The config an agent trains with: the shipped DQN config, scaled, plus the agent's keys.
 config_for() {
@@ -135,7 +138,7 @@ total_of() { $PY -c 'import re,sys; print(int(float(re.search(r"^total_steps:\s*
 train() {
   local game="$1" agent="$2" seed="$3" config="$4"
   local name
-  name="$(label "$agent")_$(echo "$game" | tr '[:upper:]' '[:lower:]')_seed${seed}"
+  name="$(run_name "$agent" "$game" "$seed")"
   local run="$OUT/runs/$name" total algo=dqn solver=convex
   total="$(total_of "$config")"
   case "$agent" in sa_dqn_*) algo=sa_dqn solver="${agent#sa_dqn_}" ;; esac
@@ -191,17 +194,16 @@ PYEOF
 # invocations count too: the eps must make every seed lose 80%).
 for game in $GAMES; do
   config="$(config_for "$game" dqn)"
-  lower="$(echo "$game" | tr '[:upper:]' '[:lower:]')"
   for seed in $SEEDS; do
     if [ -n "$DQN_FROM" ]; then
-      import_dqn "dqn_${lower}_seed${seed}"
+      import_dqn "$(run_name dqn "$game" "$seed")"
       continue
     fi
     model="$(train "$game" dqn "$seed" "$config")"
     # shellcheck disable=SC2086
-    sweep "$game" "dqn_${lower}_seed${seed}" "$model" $EPS_GRID
+    sweep "$game" "$(run_name dqn "$game" "$seed")" "$model" $EPS_GRID
   done
-  choose=($PY "$ROOT/scripts/choose_eps.py" "$OUT"/sweeps/dqn_"${lower}"_seed*/sweep.json --out "$OUT/eps/$game.txt")
+  choose=($PY "$ROOT/scripts/choose_eps.py" "$OUT"/sweeps/"$(run_name dqn "$game" "")"*/sweep.json --out "$OUT/eps/$game.txt")
   echo "${choose[*]}" >>"$OUT/commands.txt"
   "${choose[@]}"
 done
@@ -210,7 +212,6 @@ done
 # 3-4: the robust agents at their game's eps, every agent swept there.
 for game in $GAMES; do
   eps="$(head -n 1 "$OUT/eps/$game.txt")"
-  lower="$(echo "$game" | tr '[:upper:]' '[:lower:]')"
   [ "$eps" != none ] || { echo "$PROG: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
   for agent in $AGENTS; do
     # An imported DQN agent has its model and sweep already.
@@ -218,7 +219,7 @@ for game in $GAMES; do
     config="$(config_for "$game" "$agent" "$eps")"
     for seed in $SEEDS; do
       model="$(train "$game" "$agent" "$seed" "$config")"
-      name="$(label "$agent")_${lower}_seed${seed}"
+      name="$(run_name "$agent" "$game" "$seed")"
       # DQN's eps sweep holds the game's eps already (the table keeps that one).
       [ "$agent" = dqn ] || sweep "$game" "$name" "$model" "$eps"
     done

@@ -151,6 +151,19 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
   EXPECT_EQ(read_file(dir.file("out/runs/walltimes.txt")), expected);
 }
 
+// A stand-in roslaunch at PATH: runs FIRST_LINES, then writes its run's state.json (out_dir:=)
+// with every step done, as a training that finished.
+void write_finishing_roslaunch(const std::string& path, const std::string& first_lines) {
+  {
+    std::ofstream f(path);
+    f << "#!/bin/bash\n"
+      << first_lines
+      << "\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) d=\"${a#out_dir:=}\";; esac; done\n"
+      << "mkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n";
+  }
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+}
+
 // --kappa: the SA-DQN agents train with it and are named by it (runs, configs), apart from the
 // reference's kappa. A stand-in roslaunch records its arguments and finishes the run without a
 // selected model, which ends the script before any sweep.
@@ -158,13 +171,7 @@ TEST(ReproduceScripts, KappaWeighsTheRegularizerAndNamesTheAgent) {
   test::ScratchDir dir("reproduce_kappa");
   std::filesystem::create_directories(dir.path() / "bin");
   const std::string args = dir.file("roslaunch.args");
-  {
-    std::ofstream f(dir.file("bin/roslaunch"));
-    f << "#!/bin/bash\necho \"$@\" >> " << args
-      << "\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) d=\"${a#out_dir:=}\";; esac; done\n"
-      << "mkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n";
-  }
-  std::filesystem::permissions(dir.file("bin/roslaunch"), std::filesystem::perms::owner_all);
+  write_finishing_roslaunch(dir.file("bin/roslaunch"), "echo \"$@\" >> " + args);
   const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table3.sh";
   const test::ToolResult r = test::run_tool(
       "PATH=" + dir.file("bin") + ":/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
@@ -239,14 +246,8 @@ TEST(ReproduceScripts, AResumedTrainingsWallTimeIsTheSumOfItsSegments) {
     f << "#!/bin/bash\necho started >> " << mark
       << "\ntrap 'kill $!; exit 130' INT\nsleep 60 &\nwait\n";
   }
-  {
-    std::ofstream f(dir.file("finishes"));
-    f << "#!/bin/bash\nsleep 1\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) "
-         "d=\"${a#out_dir:=}\";; "
-         "esac; done\nmkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n";
-  }
-  for (const char* f : {"waits", "finishes"})
-    std::filesystem::permissions(dir.file(f), std::filesystem::perms::owner_all);
+  std::filesystem::permissions(dir.file("waits"), std::filesystem::perms::owner_all);
+  write_finishing_roslaunch(dir.file("finishes"), "sleep 1");
   const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
   const std::string call =
       "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
