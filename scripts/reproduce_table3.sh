@@ -22,7 +22,8 @@
 # the replay, learning start and epsilon decay stay); --dqn-only stops after step 2.
 # --dqn-from DIR takes steps 1-2's DQN agents from DIR/dqn_<game>_seed<N> (as ship_agent.py
 # writes them: the selected model and its eps sweep, e.g. models/agents) instead of training and
-# sweeping them, so that the robust agents can be trained against the shipped DQN agents' eps.
+# sweeping them, so that the robust agents can be trained against the shipped DQN agents' eps;
+# every DQN seed of the game in DIR is imported (the eps is the game's, whichever seeds train).
 # --kappa K weighs the SA-DQN regularizer by K instead of the reference's 0.005 (tuned for eps
 # 1/255; MinAtar's eps are larger); those agents are then named sa_dqn_<solver>_kappa<K> (runs,
 # configs, sweeps, the table), so they never mix with the reference's.
@@ -87,11 +88,23 @@ label() {
 # run_name AGENT GAME SEED: the run's (and its sweep's) name, e.g. dqn_breakout_seed0.
 run_name() { echo "$(label "$1")_$(echo "$2" | tr '[:upper:]' '[:lower:]')_seed$3"; }
 
+# dqn_seeds_from GAME: the seeds of GAME's DQN agents in DQN_FROM (--seeds' ones first): every
+# one is imported, since the game's eps is over all of the game's DQN seeds, not over the seeds
+# that this call trains.
+dqn_seeds_from() {
+  local seeds="$SEEDS" d seed
+  for d in "$DQN_FROM/$(run_name dqn "$1" "")"*; do
+    [ -d "$d" ] || continue
+    seed="${d##*_seed}"
+    [[ "$seed" =~ ^[0-9]+$ ]] && ! [[ " $seeds " == *" $seed "* ]] && seeds="$seeds $seed"
+  done
+  echo "$seeds"
+}
 if [ -n "$DQN_FROM" ]; then
   [ -d "$DQN_FROM" ] || die "--dqn-from: $DQN_FROM is not a directory"
   DQN_FROM="$(cd "$DQN_FROM" && pwd)"
   for game in $GAMES; do
-    for seed in $SEEDS; do
+    for seed in $(dqn_seeds_from "$game"); do
       agent_dir="$DQN_FROM/$(run_name dqn "$game" "$seed")"
       for f in policy.json state.json sweep.json; do
         [ -f "$agent_dir/$f" ] || die "--dqn-from: $agent_dir/$f is missing (a shipped DQN agent has policy.json, state.json and sweep.json)"
@@ -194,15 +207,15 @@ PYEOF
 # invocations count too: the eps must make every seed lose 80%).
 for game in $GAMES; do
   config="$(config_for "$game" dqn)"
-  for seed in $SEEDS; do
-    if [ -n "$DQN_FROM" ]; then
-      import_dqn "$(run_name dqn "$game" "$seed")"
-      continue
-    fi
-    model="$(train "$game" dqn "$seed" "$config")"
-    # shellcheck disable=SC2086
-    sweep "$game" "$(run_name dqn "$game" "$seed")" "$model" $EPS_GRID
-  done
+  if [ -n "$DQN_FROM" ]; then
+    for seed in $(dqn_seeds_from "$game"); do import_dqn "$(run_name dqn "$game" "$seed")"; done
+  else
+    for seed in $SEEDS; do
+      model="$(train "$game" dqn "$seed" "$config")"
+      # shellcheck disable=SC2086
+      sweep "$game" "$(run_name dqn "$game" "$seed")" "$model" $EPS_GRID
+    done
+  fi
   choose=($PY "$ROOT/scripts/choose_eps.py" "$OUT"/sweeps/"$(run_name dqn "$game" "")"*/sweep.json --out "$OUT/eps/$game.txt")
   echo "${choose[*]}" >>"$OUT/commands.txt"
   "${choose[@]}"

@@ -193,7 +193,9 @@ TEST(ReproduceScripts, KappaWeighsTheRegularizerAndNamesTheAgent) {
   const std::string yaml = read_file(config);
   EXPECT_NE(yaml.find("\nkappa: 0.05\n"), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("\nregularizer: convex\n"), std::string::npos) << yaml;
-  EXPECT_NE(yaml.find("\nrobust_eps: 0.02\n"), std::string::npos) << yaml;  // seed 0's pick alone
+  // The game's eps over both shipped DQN seeds (0.02 and 0.05), though only seed 0 trains.
+  EXPECT_NE(yaml.find("\nrobust_eps: 0.05\n"), std::string::npos) << yaml;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "out/sweeps/dqn_breakout_seed1/sweep.json"));
   EXPECT_NE(yaml.find("\ntotal_steps: 1000000\n"), std::string::npos) << yaml;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/configs/sa_dqn_convex"))
       << "the reference's kappa keeps its own name";
