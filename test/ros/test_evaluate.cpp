@@ -3,13 +3,14 @@
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
-#include <sys/stat.h>
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <tuple>
 
+#include "evaluation_summary.h"
 #include "sa_rl/Certificate.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
@@ -18,11 +19,6 @@
 
 namespace sa_rl::ros_bridge {
 namespace {
-
-bool exists(const std::string& path) {
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0;
-}
 
 TEST(Evaluate, WritesTheSummaryAndABagOfTheAttackedRollouts) {
   ros::NodeHandle pnh("~");
@@ -37,13 +33,9 @@ TEST(Evaluate, WritesTheSummaryAndABagOfTheAttackedRollouts) {
   const uint64_t version =
       nlohmann::json::parse(read_file(checkpoint + "/state.json"))["version"].get<uint64_t>();
   ASSERT_FALSE(out.empty());
-  const std::string summary_path = out + "/summary.json";
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(90);
-  while (!exists(summary_path)) {
-    ASSERT_LT(ros::WallTime::now(), deadline) << "no " << summary_path;
-    ros::WallDuration(0.2).sleep();
-  }
-  const nlohmann::json s = nlohmann::json::parse(read_file(summary_path));
+  const std::optional<nlohmann::json> summary = test::wait_for_summary(out, 90);
+  ASSERT_TRUE(summary) << "no " << out << "/summary.json";
+  const nlohmann::json& s = *summary;
   EXPECT_EQ(s["env"], "InvertedPendulum-v2");
   EXPECT_EQ(s["attack"], "random");
   EXPECT_DOUBLE_EQ(s["eps"].get<double>(), eps);
@@ -73,8 +65,8 @@ TEST(Evaluate, WritesTheSummaryAndABagOfTheAttackedRollouts) {
   pnh.getParam("envs", copies);
   EXPECT_EQ(s["env_copies"].get<int>(), copies);
   const std::string bag_path = s["bag"].get<std::string>();
-  ASSERT_TRUE(exists(bag_path));
-  EXPECT_FALSE(exists(bag_path + ".active"));
+  ASSERT_TRUE(std::filesystem::exists(bag_path));
+  EXPECT_FALSE(std::filesystem::exists(bag_path + ".active"));
   rosbag::Bag bag(bag_path, rosbag::bagmode::Read);
   int policies = 0, certificates = 0;
   std::vector<std::tuple<long, int, double>> rebuilt;  // start step, copy, return

@@ -5,11 +5,12 @@
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
-#include <sys/stat.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "evaluation_summary.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/image.h"
@@ -17,11 +18,6 @@
 
 namespace sa_rl::ros_bridge {
 namespace {
-
-bool exists(const std::string& path) {
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0;
-}
 
 TEST(EvaluateDqn, PgdPerturbsEveryStepInsideTheClippedBoxAndTheEpisodeIsDrawn) {
   ros::NodeHandle pnh("~");
@@ -31,13 +27,9 @@ TEST(EvaluateDqn, PgdPerturbsEveryStepInsideTheClippedBoxAndTheEpisodeIsDrawn) {
   pnh.getParam("out", out);
   pnh.getParam("episodes", episodes);
   pnh.getParam("eps", eps);
-  const std::string summary_path = out + "/summary.json";
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(90);
-  while (!exists(summary_path)) {
-    ASSERT_LT(ros::WallTime::now(), deadline) << "no " << summary_path;
-    ros::WallDuration(0.2).sleep();
-  }
-  const nlohmann::json s = nlohmann::json::parse(read_file(summary_path));
+  const std::optional<nlohmann::json> summary = test::wait_for_summary(out, 90);
+  ASSERT_TRUE(summary) << "no " << out << "/summary.json";
+  const nlohmann::json& s = *summary;
   EXPECT_EQ(s["env"], "MinAtar/Breakout-v1");
   EXPECT_EQ(s["attack"], "pgd");
   EXPECT_EQ(s["algorithm"], "dqn");
@@ -54,7 +46,7 @@ TEST(EvaluateDqn, PgdPerturbsEveryStepInsideTheClippedBoxAndTheEpisodeIsDrawn) {
 
   // The bag's perturbed observations stay in [0, 1] and within eps of the true cells.
   const std::string bag_path = s["bag"].get<std::string>();
-  ASSERT_TRUE(exists(bag_path));
+  ASSERT_TRUE(std::filesystem::exists(bag_path));
   int steps_episode0 = 0;
   bool ended = false;
   {
@@ -87,7 +79,7 @@ TEST(EvaluateDqn, PgdPerturbsEveryStepInsideTheClippedBoxAndTheEpisodeIsDrawn) {
   // Not blank: the paddle, ball and bricks give more than the background and grid indices.
   std::set<uint8_t> colors(frames.front().begin(), frames.front().end());
   EXPECT_GE(colors.size(), 4u);
-  EXPECT_TRUE(exists(png));
+  EXPECT_TRUE(std::filesystem::exists(png));
   // A bad request is refused with a message, not drawn.
   const std::string bad = std::string(RENDER_EPISODE) + " --bag " + bag_path +
                           " --env MinAtar/Breakout-v1 --gif " + gif + " --episode 999 > " + out +
