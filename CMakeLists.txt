@@ -121,6 +121,7 @@ add_library(sa_rl_ros
   src/ros/learner.cpp
   src/ros/learner_off_policy.cpp
   src/ros/local_service.cpp
+  src/ros/policy_history.cpp
   src/ros/process.cpp
   src/ros/rejections.cpp
 )
@@ -262,6 +263,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(ros_test_conversions sa_rl_ros)
   sa_rl_add_gtest(ros/test_local_service)
   target_link_libraries(ros_test_local_service sa_rl_ros)
+  sa_rl_add_gtest(ros/test_policy_history)
+  target_link_libraries(ros_test_policy_history sa_rl_ros)
   # >= 10^6 mutated messages, files and configs of each kind through the nodes' validation.
   sa_rl_add_gtest(ros/test_fuzz)
   target_link_libraries(ros_test_fuzz sa_rl_ros)

@@ -5,6 +5,7 @@
   <arg name="adversary_policy" default="" doc="the learned adversary: its training checkpoint directory (adversary_train.launch out_dir: policy.json with its filter) or a network file (state -> one value per dimension, clipped to [-1, 1] and scaled by eps); needed by the optimal attack"/>
   <arg name="attack_steps" default="10" doc="steps of the gradient attacks' search (critic, mad, rs, rs_mad, pgd: PGD-K)"/>
   <arg name="rs_mad_alpha" default="0.9" doc="RS+MAD: weight of the critic term"/>
+  <arg name="policy_wait" default="0.5" doc="seconds an answer waits for the policy version its request names (the one the actor acts with) when it has not arrived yet; then the newest is attacked and counted"/>
   <arg name="respawn" default="true" doc="restart it 1 s after it dies (the actors and the evaluator reconnect)"/>
   <arg name="nodelet_manager" default=""
        doc="name of a running nodelet manager to load the adversary into (zero-copy with the actor); empty: a node of its own"/>
@@ -16,6 +17,7 @@
     <param name="adversary_policy" value="$(arg adversary_policy)"/>
     <param name="attack_steps" value="$(arg attack_steps)"/>
     <param name="rs_mad_alpha" value="$(arg rs_mad_alpha)"/>
+    <param name="policy_wait" value="$(arg policy_wait)"/>
   </node>
   <node unless="$(eval nodelet_manager == '')" pkg="nodelet" type="nodelet" name="adversary"
         args="load sa_rl/Adversary $(arg nodelet_manager)" output="screen" respawn="$(arg respawn)" respawn_delay="1">
@@ -25,5 +27,6 @@
     <param name="adversary_policy" value="$(arg adversary_policy)"/>
     <param name="attack_steps" value="$(arg attack_steps)"/>
     <param name="rs_mad_alpha" value="$(arg rs_mad_alpha)"/>
+    <param name="policy_wait" value="$(arg policy_wait)"/>
   </node>
 </launch>

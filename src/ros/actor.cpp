@@ -247,6 +247,7 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
       }
     }
     // The whole request each time: a call abandoned at its deadline keeps the one it was given.
+    srv.request.learner_epoch = acting_learner_epoch_;
     srv.request.policy_version = acting_version_;
     srv.request.attack = attack_;
     srv.request.eps = eps_;

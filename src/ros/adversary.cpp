@@ -21,6 +21,7 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("rs_mad_alpha", alpha, 0.9);
   pnh_.param<std::string>("rs_critic", rs_critic, "");
   pnh_.param<std::string>("adversary_policy", adversary_policy, "");
+  pnh_.param("policy_wait", policy_wait_, 0.5);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("adversary: %s", what.c_str());
     throw InputError(what);
@@ -30,6 +31,8 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (!(step_size >= 0)) fatal("~attack_step_size: expected a number >= 0 (0: eps / steps)");
   if (!(beta >= 0)) fatal("~sgld_beta: expected a number >= 0");
   if (!(alpha >= 0 && alpha <= 1)) fatal("~rs_mad_alpha: expected a number in [0, 1]");
+  if (!(policy_wait_ >= 0 && std::isfinite(policy_wait_)))
+    fatal("~policy_wait: expected a number of seconds >= 0");
   options_.search.steps = steps;
   options_.search.step_size = step_size;
   options_.search.beta = beta;
@@ -65,10 +68,17 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   }
   ROS_INFO(
       "adversary: ~seed = %d, ~attack_steps = %d, ~attack_step_size = %g (0: eps / steps), "
-      "~sgld_beta = %g, ~rs_mad_alpha = %g, ~rs_critic = '%s', ~adversary_policy = '%s'",
-      seed, steps, step_size, beta, alpha, rs_critic.c_str(), adversary_policy.c_str());
+      "~sgld_beta = %g, ~rs_mad_alpha = %g, ~rs_critic = '%s', ~adversary_policy = '%s', "
+      "~policy_wait = %g s",
+      seed, steps, step_size, beta, alpha, rs_critic.c_str(), adversary_policy.c_str(),
+      policy_wait_);
   rng_ = Rng(static_cast<uint64_t>(seed));
-  policy_sub_ = nh_.subscribe("policy", 1, &AdversaryNode::on_policy, this);
+  ros::SubscribeOptions policy_options = ros::SubscribeOptions::create<PolicyParams>(
+      "policy", 1, [this](const PolicyParams::ConstPtr& msg) { on_policy(msg); }, ros::VoidPtr(),
+      &policy_queue_);
+  policy_sub_ = nh_.subscribe(policy_options);
+  policy_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &policy_queue_);
+  policy_spinner_->start();
   service_ = nh_.advertiseService("perturb", &AdversaryNode::perturb, this);
   local_service_ = std::make_unique<LocalService<Perturb>>(
       service_.getService(),
@@ -84,9 +94,7 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 
 void AdversaryNode::on_policy(const PolicyParams::ConstPtr& msg) {
   try {
-    PolicySnapshot s = snapshot_from_msg(*msg);
-    std::lock_guard<std::mutex> lock(mutex_);
-    policy_ = std::move(s);
+    policies_.add(msg->learner_epoch, snapshot_from_msg(*msg));
   } catch (const std::exception& e) {
     rejections_.reject("policy", e.what());
   }
@@ -118,44 +126,60 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
   } catch (const InputError& e) {
     return refuse("request.attack", e.what());
   }
-  int expected_size = 0;
-  bool have_policy = false;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    have_policy = policy_.has_value();
-    if (have_policy) expected_size = policy_->policy.network.input_size();
-  }
-  if (const auto problem = perturb_request_problem(req, expected_size))
+  // The request's own checks first: a malformed one is refused without waiting for a policy.
+  if (const auto problem = perturb_request_problem(req, 0))
     return refuse(problem->kind, problem->reason);
-  // Even the random attack needs the policy: its ball's per-dimension scale and clip come from
-  // it, so an answer before the latched policy arrives would attack a differently sized ball.
-  if (!have_policy && req.attack != "none") {
-    return refuse("request.no_policy", "no policy received yet on " + policy_sub_.getTopic() +
-                                           ": the attack's ball and victim come from it");
+  std::shared_ptr<const PolicySnapshot> policy;
+  if (req.attack != "none") {
+    const PolicyHistory::Lookup victim = policies_.find(
+        req.learner_epoch, req.policy_version, std::chrono::duration<double>(policy_wait_));
+    // Even the random attack needs the policy: its ball's per-dimension scale and clip come from
+    // it, so an answer before the latched policy arrives would attack a differently sized ball.
+    if (!victim.policy) {
+      return refuse("request.no_policy", "no policy received yet on " + policy_sub_.getTopic() +
+                                             ": the attack's ball and victim come from it");
+    }
+    policy = victim.policy;
+    if (!victim.exact) {
+      ++victim_version_mismatches_;
+      ROS_WARN_THROTTLE(10.0,
+                        "adversary: policy version %lu (learner epoch %lu) is not here (older "
+                        "than the last few received, or not received within %g s); attacking "
+                        "version %lu, the newest (counted as victim_version_mismatches)",
+                        static_cast<unsigned long>(req.policy_version),
+                        static_cast<unsigned long>(req.learner_epoch), policy_wait_,
+                        static_cast<unsigned long>(policy->version));
+    }
+  } else {
+    policy = policies_.newest();  // none checks the size against it, if there is one
+  }
+  if (policy && static_cast<int>(req.observation_size) != policy->policy.network.input_size()) {
+    const auto problem = perturb_request_problem(req, policy->policy.network.input_size());
+    return refuse(problem->kind, problem->reason);
   }
   const Eigen::Map<const nn::Matrix> obs(req.observations.data(), req.batch, req.observation_size);
   attacks::BudgetedPerturbation p;
   try {
-    std::lock_guard<std::mutex> lock(mutex_);
+    std::lock_guard<std::mutex> lock(attack_mutex_);
     attacks::Victim victim;
-    if (policy_ && is_q_policy(*policy_)) {
+    if (policy && is_q_policy(*policy)) {
       // DQN: the Q network; observations are cells in [0, 1], as the reference clips pixels.
-      victim.q_policy = &policy_->policy.network;
-      victim.eps_scale = policy_->policy.eps_scale;
+      victim.q_policy = &policy->policy.network;
+      victim.eps_scale = policy->policy.eps_scale;
       victim.clip = std::make_pair(0.0f, 1.0f);
-    } else if (policy_ && is_deterministic(*policy_)) {
+    } else if (policy && is_deterministic(*policy)) {
       // DDPG: the actor, its critic Q(s, a), the ball scaled by the state std.
-      victim.actor = &policy_->policy.network;
-      if (policy_->value && policy_->value->input_size() > victim.actor->input_size())
-        victim.q = &*policy_->value;
-      victim.action_scale = policy_->policy.action_scale;
-      victim.eps_scale = policy_->policy.eps_scale;
-    } else if (policy_) {
-      victim.policy_mean = &policy_->policy.network;
-      victim.log_std = policy_->policy.log_std;
-      if (policy_->value) victim.value = &*policy_->value;
-      if (policy_->policy.observation_filter) {
-        const float c = static_cast<float>(policy_->policy.observation_filter->clip());
+      victim.actor = &policy->policy.network;
+      if (policy->value && policy->value->input_size() > victim.actor->input_size())
+        victim.q = &*policy->value;
+      victim.action_scale = policy->policy.action_scale;
+      victim.eps_scale = policy->policy.eps_scale;
+    } else if (policy) {
+      victim.policy_mean = &policy->policy.network;
+      victim.log_std = policy->policy.log_std;
+      if (policy->value) victim.value = &*policy->value;
+      if (policy->policy.observation_filter) {
+        const float c = static_cast<float>(policy->policy.observation_filter->clip());
         victim.clip = std::make_pair(-c, c);
       }
     }
@@ -182,9 +206,10 @@ void AdversaryNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("requests", requests_.load());
   status.add("perturbed_rows", perturbed_rows_.load());
   status.add("out_of_budget_entries", out_of_budget_.load());
-  std::lock_guard<std::mutex> lock(mutex_);
-  status.add("policy_version",
-             policy_ ? std::to_string(policy_->version) : std::string("none yet"));
+  status.add("victim_version_mismatches", victim_version_mismatches_.load());
+  const std::shared_ptr<const PolicySnapshot> newest = policies_.newest();
+  status.add("policy_version", newest ? std::to_string(newest->version) : std::string("none yet"));
+  status.add("policy_versions_kept", policies_.size());
 }
 
 }  // namespace sa_rl::ros_bridge

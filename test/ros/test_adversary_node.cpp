@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
+#include <chrono>
+#include <future>
+
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/ros/conversions.h"
@@ -171,6 +174,65 @@ TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimensi
     ros::Duration(0.1).sleep();
   }
   EXPECT_TRUE(counted);
+}
+
+// A PPO policy of 11 inputs whose value rises with the observation's entries (falls if
+// !rising): the critic attack, which lowers the value, moves observations down (up).
+PolicyParams monotone_value_policy(uint64_t learner_epoch, uint64_t version, bool rising) {
+  PolicySnapshot s;
+  s.version = version;
+  s.algorithm = "ppo";
+  s.policy.network = nn::Network::mlp(11, {8}, 2, nn::Activation::kTanh, nn::Activation::kIdentity);
+  s.policy.log_std = {0.0f, 0.0f};
+  nn::Network value =
+      nn::Network::mlp(11, {4}, 1, nn::Activation::kTanh, nn::Activation::kIdentity);
+  std::vector<float> params(value.parameters().size(), 0.1f);
+  // The output layer (its 4 weights and bias, stored last) sets the sign.
+  for (size_t i = params.size() - 5; i < params.size(); ++i) params[i] = rising ? 0.1f : -0.1f;
+  value.set_parameters(params);
+  s.value = value;
+  PolicyParams msg = to_msg(s);
+  msg.learner_epoch = learner_epoch;
+  return msg;
+}
+
+// The critic attack's mean move over the batch, for a request naming (learner_epoch, version).
+double mean_critic_move(ros::ServiceClient& client, uint64_t learner_epoch, uint64_t version) {
+  Perturb srv = make_request("critic", 0.1, 4, 11);
+  srv.request.learner_epoch = learner_epoch;
+  srv.request.policy_version = version;
+  EXPECT_TRUE(client.call(srv));
+  EXPECT_TRUE(srv.response.ok) << srv.response.error;
+  if (srv.response.observations.size() != srv.request.observations.size()) return 0;
+  double move = 0;
+  for (size_t i = 0; i < srv.request.observations.size(); ++i)
+    move += srv.response.observations[i] - srv.request.observations[i];
+  return move / static_cast<double>(srv.request.observations.size());
+}
+
+// The victim is the version the request names (the actor's), not the newest here: one on its way
+// is waited for (~policy_wait, 5 s in this test), one replaced here is still kept. Publishing
+// and an actor's call race on separate connections; the attack once used whichever was newest.
+TEST_F(AdversaryNodeTest, TheVictimIsTheVersionTheActorActsWith) {
+  ros::Publisher& pub = policy_publisher();
+  pub.publish(monotone_value_policy(42, 5, true));
+  double first = 0;
+  for (int attempt = 0; attempt < 50 && !(first < 0); ++attempt) {
+    first = mean_critic_move(client_, 42, 5);
+    if (!(first < 0)) ros::Duration(0.1).sleep();
+  }
+  ASSERT_LT(first, -0.05) << "version 5 (rising value) never attacked";
+  // Version 6 (falling value) is asked for before it is published.
+  ros::ServiceClient other = nh_.serviceClient<Perturb>("perturb");
+  std::future<double> ahead =
+      std::async(std::launch::async, [&] { return mean_critic_move(other, 42, 6); });
+  ros::WallDuration(0.3).sleep();
+  pub.publish(monotone_value_policy(42, 6, false));
+  ASSERT_EQ(ahead.wait_for(std::chrono::seconds(20)), std::future_status::ready);
+  EXPECT_GT(ahead.get(), 0.05) << "version 6 was asked for, version 5 was attacked";
+  // An actor still acting with version 5 gets version 5 attacked.
+  EXPECT_LT(mean_critic_move(client_, 42, 5), -0.05) << "version 5 was asked for";
+  EXPECT_GT(mean_critic_move(client_, 42, 6), 0.05);
 }
 
 }  // namespace
