@@ -140,15 +140,17 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
                                              ": the attack's ball and victim come from it");
     }
     policy = victim.policy;
+    if (victim.exact && !victim.newest) ++older_victims_;  // the actor has not switched yet
     if (!victim.exact) {
       ++victim_version_mismatches_;
       ROS_WARN_THROTTLE(10.0,
                         "adversary: policy version %lu (learner epoch %lu) is not here (older "
                         "than the last few received, or not received within %g s); attacking "
-                        "version %lu, the newest (counted as victim_version_mismatches)",
+                        "version %lu, the newest (victim_version_mismatches: %ld)",
                         static_cast<unsigned long>(req.policy_version),
                         static_cast<unsigned long>(req.learner_epoch), policy_wait_,
-                        static_cast<unsigned long>(policy->version));
+                        static_cast<unsigned long>(policy->version),
+                        victim_version_mismatches_.load());
     }
   } else {
     policy = policies_.newest();  // none checks the size against it, if there is one
@@ -207,6 +209,7 @@ void AdversaryNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("perturbed_rows", perturbed_rows_.load());
   status.add("out_of_budget_entries", out_of_budget_.load());
   status.add("victim_version_mismatches", victim_version_mismatches_.load());
+  status.add("answers_against_an_older_version", older_victims_.load());
   const std::shared_ptr<const PolicySnapshot> newest = policies_.newest();
   status.add("policy_version", newest ? std::to_string(newest->version) : std::string("none yet"));
   status.add("policy_versions_kept", policies_.size());

@@ -45,7 +45,10 @@ bool PolicyHistory::ahead(uint64_t epoch, uint64_t version) const {
 PolicyHistory::Lookup PolicyHistory::find(uint64_t epoch, uint64_t version,
                                           std::chrono::duration<double> wait) {
   std::unique_lock<std::mutex> lock(mutex_);
-  if (auto p = kept(epoch, version)) return Lookup{p, true};
+  auto exact = [&](std::shared_ptr<const PolicySnapshot> p) {
+    return Lookup{p, true, p == entries_.back().policy};
+  };
+  if (auto p = kept(epoch, version)) return exact(p);
   const std::pair<uint64_t, uint64_t> wanted{epoch, version};
   if (ahead(epoch, version) && wait.count() > 0 && given_up_ != wanted) {
     const auto deadline = std::chrono::steady_clock::now() +
@@ -53,10 +56,11 @@ PolicyHistory::Lookup PolicyHistory::find(uint64_t epoch, uint64_t version,
     // Until it arrives, or something newer does (then it never will).
     arrived_.wait_until(lock, deadline,
                         [&] { return kept(epoch, version) != nullptr || !ahead(epoch, version); });
-    if (auto p = kept(epoch, version)) return Lookup{p, true};
+    if (auto p = kept(epoch, version)) return exact(p);
     if (ahead(epoch, version)) given_up_ = wanted;
   }
-  return Lookup{entries_.empty() ? nullptr : entries_.back().policy, false};
+  if (entries_.empty()) return Lookup{};
+  return Lookup{entries_.back().policy, false, true};
 }
 
 std::shared_ptr<const PolicySnapshot> PolicyHistory::newest() const {

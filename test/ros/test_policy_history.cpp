@@ -30,6 +30,7 @@ TEST(PolicyHistory, FindsEachKeptVersionAndForgetsTheOldest) {
   for (uint64_t v = 2; v <= 4; ++v) {
     const PolicyHistory::Lookup l = h.find(7, v, duration<double>(0));
     EXPECT_TRUE(l.exact);
+    EXPECT_EQ(l.newest, v == 4);
     ASSERT_NE(l.policy, nullptr);
     EXPECT_EQ(l.policy->version, v);
   }
@@ -38,6 +39,7 @@ TEST(PolicyHistory, FindsEachKeptVersionAndForgetsTheOldest) {
   const PolicyHistory::Lookup old = h.find(7, 1, duration<double>(30));
   EXPECT_LT(seconds_since(start), 5.0);
   EXPECT_FALSE(old.exact);
+  EXPECT_TRUE(old.newest);
   EXPECT_EQ(old.policy->version, 4u);
   // The same version again replaces its entry.
   h.add(7, version(4));

@@ -62,7 +62,7 @@ class AdversaryNode {
   std::optional<nn::NetworkFile> adversary_policy_;  // the learned adversary (attack optimal)
   RejectionCounter rejections_{"adversary"};
   std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0},
-      victim_version_mismatches_{0};
+      victim_version_mismatches_{0}, older_victims_{0};
   // The policy subscription's own queue and thread: stopped first, before what it fills.
   ros::CallbackQueue policy_queue_;
   ros::Subscriber policy_sub_;

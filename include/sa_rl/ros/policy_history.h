@@ -30,6 +30,7 @@ class PolicyHistory {
   struct Lookup {
     std::shared_ptr<const PolicySnapshot> policy;  // null: none received
     bool exact = false;                            // policy is (epoch, version)
+    bool newest = false;                           // policy is the newest received
   };
   // The policy (epoch, version) if kept. If not, and it is newer than the newest received (a
   // higher version, or a learner epoch not seen here: on its way), waits up to `wait` for it,
