@@ -1015,12 +1015,23 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   EXPECT_TRUE(m.wait(60, [&] { return m.last_iteration() >= after + 5; })) << "training stopped";
   EXPECT_TRUE(learner.running() && actor0.running() && actor1.running() && adversary.running() &&
               certifier.running());
-  ros::WallDuration(2.5).sleep();  // a diagnostics period
-  std::lock_guard<std::mutex> lock(m.mutex);
-  expect_exact_steps(m.stats, 1024);
   auto count = [&](const std::string& node, const std::string& key) { return m.count(node, key); };
   // Sent: 20 duplicates, 60 malformed, 20 of another learner epoch. A topic may drop a message
   // (a new connection's first, a full queue), so at least half of each must have been counted.
+  // The counts come on /diagnostics (1 Hz) once each node has worked through its queue, which a
+  // loaded machine delays (a CI beside two trainings: the certifier's count not in after 2.5 s).
+  auto all_counted = [&] {
+    return count("learner", "rejected.duplicate_rollout") >= 10 &&
+           count("learner", "rejected.rollout") >= 30 &&
+           count("learner", "rejected.stale_epoch") >= 10 &&
+           count("learner", "rejected.actor_status.envs") >= 1 &&
+           count("actor0", "rejected.policy") >= 1 &&
+           count("adversary", "rejected.request.size") >= 1 &&
+           count("certifier", "rejected.rollout") >= 1;
+  };
+  m.wait(30, all_counted);
+  std::lock_guard<std::mutex> lock(m.mutex);
+  expect_exact_steps(m.stats, 1024);
   EXPECT_GE(count("learner", "rejected.duplicate_rollout"), 10);
   EXPECT_GE(count("learner", "rejected.rollout"), 30);
   EXPECT_GE(count("learner", "rejected.stale_epoch"), 10);

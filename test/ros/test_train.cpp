@@ -75,7 +75,7 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
       });
   std::vector<TrainStats> stats;
   std::vector<uint64_t> versions;
-  PolicyParams last_policy;
+  std::vector<PolicyParams> granted;  // the versions that carried grants, in order
   bool well_formed = true;
   ros::Subscriber s1 =
       nh.subscribe<TrainStats>("train_stats", 100, [&](const TrainStats::ConstPtr& msg) {
@@ -86,7 +86,7 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
       nh.subscribe<PolicyParams>("policy", 10, [&](const PolicyParams::ConstPtr& msg) {
         std::lock_guard<std::mutex> lock(m);
         versions.push_back(msg->version);
-        if (!msg->share_actor_ids.empty()) last_policy = *msg;  // the last version has no grants
+        if (!msg->share_actor_ids.empty()) granted.push_back(*msg);  // the last version has none
         try {
           snapshot_from_msg(*msg);
         } catch (const std::exception&) {
@@ -133,14 +133,21 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
   for (size_t i = 1; i < versions.size(); ++i)
     EXPECT_GE(versions[i], versions[i - 1]) << "versions never go back";
   EXPECT_GE(versions.back(), static_cast<uint64_t>(iterations));
-  // train.launch actors:=N: the last trained version's steps went to N actors, in whole copies.
+  // train.launch actors:=N: once all N actors were in, a version's steps went to N actors, each
+  // a positive share, together the iteration's. Not necessarily the last version: on a loaded
+  // machine an actor can start when the short training is half over, or be taken as dead near
+  // its end (a CI beside two trainings: the last version's grants went to 4 of 5).
   if (expect_actors > 0) {
-    std::map<uint32_t, long> steps_of_actor;
-    for (size_t k = 0; k < last_policy.share_actor_ids.size(); ++k)
-      steps_of_actor[last_policy.share_actor_ids[k]] += last_policy.share_steps[k];
-    EXPECT_EQ(static_cast<int>(steps_of_actor.size()), expect_actors) << "actors with a grant";
+    std::map<uint32_t, long> widest;  // the grants of the last version with the most actors
+    for (const PolicyParams& p : granted) {
+      std::map<uint32_t, long> steps_of_actor;
+      for (size_t k = 0; k < p.share_actor_ids.size(); ++k)
+        steps_of_actor[p.share_actor_ids[k]] += p.share_steps[k];
+      if (steps_of_actor.size() >= widest.size()) widest = steps_of_actor;
+    }
+    EXPECT_EQ(static_cast<int>(widest.size()), expect_actors) << "actors with a grant";
     long total = 0;
-    for (const auto& [actor, n] : steps_of_actor) {
+    for (const auto& [actor, n] : widest) {
       EXPECT_LT(actor, static_cast<uint32_t>(expect_actors)) << "actor ids 0..N-1";
       EXPECT_GT(n, 0);
       total += n;
