@@ -1018,8 +1018,10 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   auto count = [&](const std::string& node, const std::string& key) { return m.count(node, key); };
   // Sent: 20 duplicates, 60 malformed, 20 of another learner epoch. A topic may drop a message
   // (a new connection's first, a full queue), so at least half of each must have been counted.
-  // The counts come on /diagnostics (1 Hz) once each node has worked through its queue, which a
-  // loaded machine delays (a CI beside two trainings: the certifier's count not in after 2.5 s).
+  // The counts come on /diagnostics (1 Hz) once each node has worked through its queue. The
+  // certifier keeps the newest 10 rollouts of its queue: when it is slow (a loaded machine) the
+  // actors' chunks crowd the whole batch out (a CI beside two trainings counted 0, twice), so
+  // a malformed chunk goes on being sent, 10 a second, until it has counted one.
   auto all_counted = [&] {
     return count("learner", "rejected.duplicate_rollout") >= 10 &&
            count("learner", "rejected.rollout") >= 30 &&
@@ -1029,7 +1031,18 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
            count("adversary", "rejected.request.size") >= 1 &&
            count("certifier", "rejected.rollout") >= 1;
   };
-  m.wait(30, all_counted);
+  const ros::WallTime counted_by = ros::WallTime::now() + ros::WallDuration(60);
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(m.mutex);
+      if (all_counted()) break;
+    }
+    if (ros::WallTime::now() > counted_by) break;
+    Rollout r = real;
+    r.rewards.pop_back();
+    rollouts.publish(r);
+    ros::WallDuration(0.1).sleep();
+  }
   std::lock_guard<std::mutex> lock(m.mutex);
   expect_exact_steps(m.stats, 1024);
   EXPECT_GE(count("learner", "rejected.duplicate_rollout"), 10);
