@@ -7,12 +7,12 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 
-#include "final_checkpoint.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/nn/network_json.h"
 #include "sa_rl/ros/conversions.h"
+#include "wait_for_json.h"
 
 namespace sa_rl::ros_bridge {
 namespace {

@@ -10,12 +10,12 @@
 #include <nlohmann/json.hpp>
 #include <tuple>
 
-#include "evaluation_summary.h"
 #include "sa_rl/Certificate.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/ros/conversions.h"
+#include "wait_for_json.h"
 
 namespace sa_rl::ros_bridge {
 namespace {

@@ -10,11 +10,11 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "evaluation_summary.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/image.h"
 #include "sa_rl/ros/conversions.h"
+#include "wait_for_json.h"
 
 namespace sa_rl::ros_bridge {
 namespace {

@@ -6,12 +6,12 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 
-#include "final_checkpoint.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/ros/conversions.h"
+#include "wait_for_json.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
