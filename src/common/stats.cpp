@@ -14,4 +14,9 @@ double median(std::vector<double> v) {
   return 0.5 * (*std::max_element(v.begin(), v.begin() + static_cast<long>(mid)) + upper);
 }
 
+double seconds_left(double elapsed, double done, double left) {
+  if (!(done > 0)) return std::nan("");
+  return elapsed / done * std::max(left, 0.0);
+}
+
 }  // namespace sa_rl

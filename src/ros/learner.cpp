@@ -15,6 +15,7 @@
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/ros/process.h"
 
@@ -99,6 +100,8 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
                                        [this](const ros::TimerEvent&) { diagnostics_.update(); });
   training_start_ = iteration_start_ = Clock::now();
+  env_steps_at_start_ = env_steps_;
+  iteration_at_start_ = iteration_;
   actors_timer_ = nh_.createWallTimer(ros::WallDuration(0.25),
                                       [this](const ros::WallTimerEvent&) { check_actors(); });
   if (off) {
@@ -556,7 +559,9 @@ void LearnerNode::run_iteration() {
   stats_pub_.publish(s);
   record_train_stats(s);
   const double elapsed = std::chrono::duration<double>(now - training_start_).count();
-  const double eta = elapsed / iteration_ * (iterations_ - static_cast<double>(iteration_));
+  const double eta =
+      seconds_left(elapsed, static_cast<double>(iteration_ - iteration_at_start_),
+                   static_cast<double>(iterations_) - static_cast<double>(iteration_));
   const std::string sa = config.regularizer == algorithms::Regularizer::kNone
                              ? std::string()
                              : ", SA regularizer " + std::to_string(stats.regularizer) +
