@@ -72,11 +72,27 @@ code_version() {
 # train_logged NAME CMD...: one training under TRAIN_TIMEOUT (SIGINT, then SIGKILL 30 s later),
 # its output appended to OUT/runs/NAME.log; fails saying why. TRAIN_SECONDS: its wall time, also
 # appended to OUT/runs/.seconds.NAME, so that a training resumed over several invocations is
-# timed whole (record_trained).
+# timed whole (record_trained), a segment whose invocation died with it included.
 train_logged() {
   local name="$1"
   shift
-  local log="$OUT/runs/$name.log" start rc=0
+  local log="$OUT/runs/$name.log" start rc=0 pid began
+  # A listing left by an invocation that could not clear it (the machine restarted, or the script
+  # was killed by SIGKILL): its segment is timed to the last line its training wrote.
+  if read -r pid began 2>/dev/null <"$OUT/runs/.running.$name"; then
+    if [ "$(ps -o comm= -p "$pid" 2>/dev/null)" = timeout ]; then
+      echo "$PROG: training $name is under way in another invocation (timeout pid $pid)" >&2
+      return 1
+    fi
+    local last
+    last="$(stat -c %Y "$log" 2>/dev/null || echo "$began")"
+    [ "$last" -ge "$began" ] || last="$began"
+    echo "$((last - began))" >>"$OUT/runs/.seconds.$name"
+    echo "$((last - began))" >>"$OUT/runs/.cut.$name"
+    rm -f "$OUT/runs/.running.$name"
+    echo "$PROG: training $name's last segment was cut without its script (machine restart or" \
+      "SIGKILL): $((last - began)) s, timed to its log's last write" >&2
+  fi
   start="$(date +%s)"
   echo "$*" >>"$OUT/commands.txt"
   echo "# $name: $(code_version)" >>"$OUT/commands.txt"
@@ -105,15 +121,17 @@ train_logged() {
 # record_trained NAME: the training just run is complete; its wall time, the sum over the
 # invocations that ran it, is kept.
 record_trained() {
-  local segments="$OUT/runs/.seconds.$1" total count
+  local segments="$OUT/runs/.seconds.$1" total count cut=""
   total="$(awk '{ s += $1 } END { print s + 0 }' "$segments")"
   count="$(wc -l <"$segments")"
+  [ -s "$OUT/runs/.cut.$1" ] &&
+    cut="; $(wc -l <"$OUT/runs/.cut.$1") cut without the script, timed to the log's last write"
   if [ "$count" -gt 1 ]; then
-    echo "$1 $total s rc=0 ($count segments: $(paste -sd+ "$segments"))" >>"$OUT/runs/walltimes.txt"
+    echo "$1 $total s rc=0 ($count segments: $(paste -sd+ "$segments")$cut)" >>"$OUT/runs/walltimes.txt"
   else
     echo "$1 $total s rc=0" >>"$OUT/runs/walltimes.txt"
   fi
-  rm -f "$segments"
+  rm -f "$segments" "$OUT/runs/.cut.$1"
   echo "trained $1: $total s" >&2
 }
 

@@ -275,5 +275,82 @@ TEST(ReproduceScripts, AResumedTrainingsWallTimeIsTheSumOfItsSegments) {
       << "the segments are cleared once recorded";
 }
 
+// A segment whose invocation died with it (a machine restart, or SIGKILL to the script and its
+// training alike) leaves its listing behind; the next invocation times that segment to the last
+// write of the run's log and keeps it, so walltimes.txt still holds the whole training.
+TEST(ReproduceScripts, ASegmentCutWithItsScriptIsTimedToItsLogsLastWrite) {
+  test::ScratchDir dir("reproduce_cut");
+  std::filesystem::create_directories(dir.path() / "bin");
+  const std::string mark = dir.file("roslaunch.mark");
+  {
+    std::ofstream f(dir.file("writes_then_hangs"));
+    f << "#!/bin/bash\necho started >> " << mark << "\nsleep 2\necho progress\nsleep 60\n";
+  }
+  std::filesystem::permissions(dir.file("writes_then_hangs"), std::filesystem::perms::owner_all);
+  write_finishing_roslaunch(dir.file("finishes"), "sleep 1");
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
+  const std::string out = dir.file("out");
+  const std::string call =
+      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
+      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + out;
+  const std::string listing = out + "/runs/.running.ddpg_pendulum_seed0";
+  // The script dies first, then the training's own group (timeout's), as in a power cut; the
+  // listing's pid is a dead one when the next invocation reads it.
+  const std::string cmd =
+      "cp " + dir.file("writes_then_hangs") + " " + dir.file("bin/roslaunch") + "; " + call +
+      " > " + dir.file("first.log") + " 2>&1 & pid=$!; for i in $(seq 100); do [ -e " + mark +
+      " ] && break; sleep 0.1; done; sleep 4; read -r tpid began < " + listing +
+      "; kill -KILL -- -$pid; kill -KILL -- -$tpid; wait $pid; sleep 0.5; " + "cp " +
+      dir.file("finishes") + " " + dir.file("bin/roslaunch") + "; " + call + " > " +
+      dir.file("second.log") + " 2>&1; echo \"second exit $?\"; cat " + dir.file("second.log") +
+      " " + out + "/runs/walltimes.txt";
+  const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
+  EXPECT_NE(r.out.find("second exit 0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("training ddpg_pendulum_seed0's last segment was cut without its script"),
+            std::string::npos)
+      << r.out;
+  std::smatch m;
+  const std::string text = r.out;
+  ASSERT_TRUE(std::regex_search(
+      text, m,
+      std::regex("ddpg_pendulum_seed0 (\\d+) s rc=0 \\(2 segments: (\\d+)\\+(\\d+); 1 cut "
+                 "without the script, timed to the log's last write\\)\n")))
+      << r.out;
+  EXPECT_EQ(std::stoi(m[1]), std::stoi(m[2]) + std::stoi(m[3]));
+  // The log's last write came 2 s in, the kill ~4 s in: the cut segment is the former.
+  EXPECT_GE(std::stoi(m[2]), 1) << r.out;
+  EXPECT_LE(std::stoi(m[2]), 3) << r.out;
+  EXPECT_GE(std::stoi(m[3]), 1) << "the finishing segment sleeps a second";
+  EXPECT_FALSE(std::filesystem::exists(out + "/runs/.cut.ddpg_pendulum_seed0"));
+}
+
+// A run already under way in another invocation is not trained twice into one directory.
+TEST(ReproduceScripts, ARunUnderWayInAnotherInvocationIsNotStartedAgain) {
+  test::ScratchDir dir("reproduce_twice");
+  std::filesystem::create_directories(dir.path() / "bin");
+  const std::string mark = dir.file("roslaunch.mark");
+  {
+    std::ofstream f(dir.file("bin/roslaunch"));
+    f << "#!/bin/bash\necho started >> " << mark
+      << "\ntrap 'kill $!; exit 130' INT\nsleep 60 &\nwait\n";
+  }
+  std::filesystem::permissions(dir.file("bin/roslaunch"), std::filesystem::perms::owner_all);
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
+  const std::string call =
+      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
+      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + dir.file("out");
+  const std::string cmd =
+      call + " > " + dir.file("first.log") + " 2>&1 & pid=$!; " + "for i in $(seq 100); do [ -e " +
+      mark + " ] && break; sleep 0.1; done; " + call + " > " + dir.file("second.log") +
+      " 2>&1; echo \"second exit $?\"; " + "kill -TERM -- -$pid; wait $pid; cat " +
+      dir.file("second.log") + " " + mark;
+  const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
+  EXPECT_EQ(r.out.find("second exit 0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("training ddpg_pendulum_seed0 is under way in another invocation"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("started\nstarted"), std::string::npos) << "one training only: " << r.out;
+}
+
 }  // namespace
 }  // namespace sa_rl
