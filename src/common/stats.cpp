@@ -14,9 +14,19 @@ double median(std::vector<double> v) {
   return 0.5 * (*std::max_element(v.begin(), v.begin() + static_cast<long>(mid)) + upper);
 }
 
-double seconds_left(double elapsed, double done, double left) {
-  if (!(done > 0)) return std::nan("");
-  return elapsed / done * std::max(left, 0.0);
+void RecentRate::add(double seconds, double units) {
+  if (!(seconds >= 0) || !std::isfinite(units)) return;
+  const double keep = std::exp(-seconds / horizon_);
+  seconds_ = seconds_ * keep + seconds;
+  units_ = units_ * keep + units;
+}
+
+double RecentRate::per_second() const { return seconds_ > 0 ? units_ / seconds_ : std::nan(""); }
+
+double RecentRate::seconds_for(double left) const {
+  if (!(left > 0)) return 0;
+  const double rate = per_second();
+  return rate > 0 ? left / rate : std::nan("");
 }
 
 }  // namespace sa_rl

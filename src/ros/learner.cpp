@@ -15,7 +15,6 @@
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
-#include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/ros/process.h"
 
@@ -100,8 +99,6 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0),
                                        [this](const ros::TimerEvent&) { diagnostics_.update(); });
   training_start_ = iteration_start_ = Clock::now();
-  env_steps_at_start_ = env_steps_;
-  iteration_at_start_ = iteration_;
   actors_timer_ = nh_.createWallTimer(ros::WallDuration(0.25),
                                       [this](const ros::WallTimerEvent&) { check_actors(); });
   if (off) {
@@ -558,10 +555,9 @@ void LearnerNode::run_iteration() {
   }
   stats_pub_.publish(s);
   record_train_stats(s);
-  const double elapsed = std::chrono::duration<double>(now - training_start_).count();
-  const double eta =
-      seconds_left(elapsed, static_cast<double>(iteration_ - iteration_at_start_),
-                   static_cast<double>(iterations_) - static_cast<double>(iteration_));
+  progress_rate_.add(seconds, 1);
+  const double eta = progress_rate_.seconds_for(static_cast<double>(iterations_) -
+                                                static_cast<double>(iteration_));
   const std::string sa = config.regularizer == algorithms::Regularizer::kNone
                              ? std::string()
                              : ", SA regularizer " + std::to_string(stats.regularizer) +
@@ -589,7 +585,8 @@ void LearnerNode::run_iteration() {
   if (iteration_ < static_cast<uint64_t>(iterations_)) {
     begin_iteration();
   } else {
-    ROS_INFO("learner: done after %d iterations (%.1f s)", iterations_, elapsed);
+    ROS_INFO("learner: done after %d iterations (%.1f s)", iterations_,
+             std::chrono::duration<double>(Clock::now() - training_start_).count());
     iteration_steps_.begin({});
     publish_policy();
     if (exit_when_done_) {

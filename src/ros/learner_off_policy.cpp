@@ -9,7 +9,6 @@
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/error.h"
-#include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/ros/learner.h"
 #include "sa_rl/ros/process.h"
@@ -360,10 +359,9 @@ void LearnerNode::publish_off_policy(const algorithms::OffPolicyStats& stats, do
   s.q_mean = stats.q_mean;
   stats_pub_.publish(s);
   record_train_stats(s);
-  const double elapsed = std::chrono::duration<double>(now - training_start_).count();
-  const double eta =
-      seconds_left(elapsed, static_cast<double>(env_steps_ - env_steps_at_start_),
-                   static_cast<double>(total_steps_) - static_cast<double>(env_steps_));
+  progress_rate_.add(window, static_cast<double>(env_steps_ - report_steps_));
+  const double eta = progress_rate_.seconds_for(static_cast<double>(total_steps_) -
+                                                static_cast<double>(env_steps_));
   ROS_INFO(
       "learner: version %lu, %lu/%lld env steps, %lld updates (ratio %.3f, %.0f/s), %.0f steps/s, "
       "mean return %.1f (%u episodes), critic loss %.4g%s, ETA %.0f s",

@@ -15,12 +15,23 @@ TEST(Stats, Median) {
   EXPECT_TRUE(std::isnan(median({})));
 }
 
-// A run resumed at 1.27M of 2M steps that has done 10k steps in 40 s: 730k steps left at
-// 250 steps/s (the rate of the cumulative count over this process's time would say 23 s).
-TEST(Stats, SecondsLeftAtThisProcessRate) {
-  EXPECT_DOUBLE_EQ(seconds_left(40, 10000, 730000), 2920);
-  EXPECT_DOUBLE_EQ(seconds_left(40, 10000, -5), 0);
-  EXPECT_TRUE(std::isnan(seconds_left(3, 0, 100)));
+// The ETA's rate: a constant pace is that pace; after a change (an SA-DDPG run's regularizer
+// starting) it follows the new pace within a few horizons, not the run's average.
+TEST(Stats, RecentRateFollowsAChangeOfPace) {
+  RecentRate rate(60);
+  EXPECT_TRUE(std::isnan(rate.per_second()));
+  EXPECT_TRUE(std::isnan(rate.seconds_for(100)));
+  for (int i = 0; i < 100; ++i) rate.add(0.5, 250);  // 500 units/s for 50 s
+  EXPECT_NEAR(rate.per_second(), 500, 1e-9);
+  EXPECT_NEAR(rate.seconds_for(1000), 2, 1e-9);
+  EXPECT_DOUBLE_EQ(rate.seconds_for(0), 0);
+  for (int i = 0; i < 600; ++i) rate.add(0.5, 125);  // then 250 units/s for 300 s (5 horizons)
+  EXPECT_NEAR(rate.per_second(), 250, 250 * 0.01);
+  // The run's average (500 * 50 + 250 * 300) / 350 = 286 would say 2450 s for 700k; the recent
+  // rate says ~2800.
+  EXPECT_NEAR(rate.seconds_for(700000), 2800, 2800 * 0.01);
+  rate.add(std::nan(""), 5);  // a bad sample is ignored
+  EXPECT_NEAR(rate.per_second(), 250, 250 * 0.01);
 }
 
 }  // namespace

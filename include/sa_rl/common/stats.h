@@ -9,9 +9,19 @@ namespace sa_rl {
 // The middle value (the mean of the two middle ones for an even count); NaN when empty.
 double median(std::vector<double> values);
 
-// Seconds until `left` more units at the rate of this process (`done` units in `elapsed` s).
-// A resumed run's earlier units are not in `done`: their time is not in `elapsed`. NaN until
-// this process has done a unit.
-double seconds_left(double elapsed, double done, double left);
+// Units per second over about the last `horizon` seconds (weights decay exponentially with
+// age), so that a progress ETA follows a change of pace (SA-DDPG's regularizer halves the update
+// rate at 1M steps; a resumed run's earlier steps are not this process's).
+class RecentRate {
+ public:
+  explicit RecentRate(double horizon_seconds) : horizon_(horizon_seconds) {}
+  void add(double seconds, double units);
+  double per_second() const;  // NaN until time has passed
+  // Seconds for `left` more units at the recent rate (0 when nothing is left, NaN before a rate).
+  double seconds_for(double left) const;
+
+ private:
+  double horizon_, seconds_ = 0, units_ = 0;
+};
 
 }  // namespace sa_rl

@@ -63,6 +63,7 @@
 #include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/algorithms/rate_limiter.h"
+#include "sa_rl/common/stats.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
 
@@ -230,8 +231,7 @@ class LearnerNode {
   std::map<algorithms::StreamId, uint64_t> last_sequence_;  // of the last chunk used in an update
   using Clock = std::chrono::steady_clock;
   Clock::time_point iteration_start_, training_start_;
-  // Where this process started (a resumed run's count so far): the ETA's rate is this process's.
-  uint64_t env_steps_at_start_ = 0, iteration_at_start_ = 0;
+  RecentRate progress_rate_{120.0};  // env steps (off-policy) or iterations per second: the ETA
   double stall_timeout_ = 5.0, actor_timeout_ = 2.0, checkpoint_seconds_ = 0;
   std::string train_stats_csv_;
   double train_seconds_before_ = 0;  // training time of the resumed run's earlier processes
