@@ -354,6 +354,10 @@ if(CATKIN_ENABLE_TESTING)
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/choose_eps.py")
 
   sa_rl_add_gtest(tools/test_reproduce_scripts)
+  # The SA-DDPG configs from the DDPG configs and the measured state std.
+  sa_rl_add_gtest(tools/test_sa_ddpg_configs)
+  target_compile_definitions(tools_test_sa_ddpg_configs
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/sa_ddpg_configs.py")
   # The scripts' private ROS masters, with stand-in rosmasters.
   sa_rl_add_gtest(tools/test_sarl_common)
   # The test run's summary on hand-made JUnit files.
