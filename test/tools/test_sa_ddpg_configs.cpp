@@ -3,8 +3,10 @@
 // writes ones the DDPG config loader takes, with the reference's eps and kappa.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 
 #include "sa_rl/algorithms/ddpg.h"
 #include "sa_rl/common/atomic_file.h"
@@ -20,10 +22,16 @@ test::ToolResult run(const std::string& args) {
 
 const std::string kConfig = std::string(SA_RL_SOURCE_DIR) + "/config";
 
-// A hand edit of one of the nine files would make it differ from the rest of its task's.
+// Every task with a measured state std: a hand edit of one of its three configs would make it
+// differ from the others' settings or from the std.
 TEST(SaDdpgConfigs, TheCommittedConfigsAreTheDdpgSettingsTheRegularizerAndTheMeasuredStd) {
-  for (const char* env : {"Hopper-v3", "InvertedPendulum-v2", "Reacher-v2"}) {
-    const test::ToolResult r = run(std::string("--check --env ") + env);
+  std::vector<std::string> envs;
+  for (const auto& f : std::filesystem::directory_iterator(kConfig + "/state_stats"))
+    if (f.path().extension() == ".yaml") envs.push_back(f.path().stem().string());
+  for (const char* measured : {"Hopper-v3", "InvertedPendulum-v2", "Reacher-v2"})
+    EXPECT_NE(std::find(envs.begin(), envs.end(), measured), envs.end()) << measured;
+  for (const std::string& env : envs) {
+    const test::ToolResult r = run("--check --env " + env);
     EXPECT_EQ(r.exit_code, 0) << env << ": " << r.out;
   }
 }
