@@ -80,7 +80,8 @@ train_logged() {
   # A listing left by an invocation that could not clear it (the machine restarted, or the script
   # was killed by SIGKILL): its segment is timed to the last line its training wrote.
   if read -r pid began 2>/dev/null <"$OUT/runs/.running.$name"; then
-    if [ "$(ps -o comm= -p "$pid" 2>/dev/null)" = timeout ]; then
+    # A zombie (killed, not yet reaped by whoever inherited it) is not under way.
+    if [ "$(ps -o stat=,comm= -p "$pid" 2>/dev/null | awk '$1 !~ /^Z/ { print $2 }')" = timeout ]; then
       echo "$PROG: training $name is under way in another invocation (timeout pid $pid)" >&2
       return 1
     fi
