@@ -85,20 +85,21 @@ train_logged() {
       echo "$PROG: training $name is under way in another invocation (timeout pid $pid)" >&2
       return 1
     fi
-    local last
+    local last cut
     last="$(stat -c %Y "$log" 2>/dev/null || echo "$began")"
     [ "$last" -ge "$began" ] || last="$began"
-    echo "$((last - began))" >>"$OUT/runs/.seconds.$name"
-    echo "$((last - began))" >>"$OUT/runs/.cut.$name"
+    cut=$((last - began))
+    echo "$cut" >>"$OUT/runs/.seconds.$name"
+    echo "$cut" >>"$OUT/runs/.cut.$name"
     rm -f "$OUT/runs/.running.$name"
     echo "$PROG: training $name's last segment was cut without its script (machine restart or" \
-      "SIGKILL): $((last - began)) s, timed to its log's last write" >&2
+      "SIGKILL): $cut s, timed to its log's last write" >&2
   fi
   start="$(date +%s)"
   echo "$*" >>"$OUT/commands.txt"
   echo "# $name: $(code_version)" >>"$OUT/commands.txt"
   timeout -s INT -k 30 "$TRAIN_TIMEOUT" "$@" >>"$log" 2>&1 &
-  local pid=$!
+  pid=$!
   echo "$pid $start" >"$OUT/runs/.running.$name"
   wait "$pid" || rc=$?
   TRAIN_SECONDS=$(($(date +%s) - start))
