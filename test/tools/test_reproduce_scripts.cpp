@@ -151,17 +151,32 @@ TEST(ReproduceScripts, DqnFromTakesTheShippedAgentsModelsAndSweeps) {
   EXPECT_EQ(read_file(dir.file("out/runs/walltimes.txt")), expected);
 }
 
+// A bash script at PATH (a stand-in roslaunch) running BODY.
+void write_executable(const std::string& path, const std::string& body) {
+  {
+    std::ofstream f(path);
+    f << "#!/bin/bash\n" << body;
+  }
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+}
+
 // A stand-in roslaunch at PATH: runs FIRST_LINES, then writes its run's state.json (out_dir:=)
 // with every step done, as a training that finished.
 void write_finishing_roslaunch(const std::string& path, const std::string& first_lines) {
-  {
-    std::ofstream f(path);
-    f << "#!/bin/bash\n"
-      << first_lines
-      << "\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) d=\"${a#out_dir:=}\";; esac; done\n"
-      << "mkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n";
-  }
-  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  write_executable(
+      path,
+      first_lines +
+          "\nfor a in \"$@\"; do case \"$a\" in out_dir:=*) d=\"${a#out_dir:=}\";; esac; done\n"
+          "mkdir -p \"$d\" && echo '{\"env_steps\": 1000000000}' > \"$d/state.json\"\n");
+}
+
+// The reproduce_table2.sh call the fault tests make, with the stand-ins of DIR/bin first on PATH:
+// one short training (DDPG InvertedPendulum seed 0) into OUT.
+std::string table2_pendulum_call(const test::ScratchDir& dir, const std::string& out) {
+  return "PATH=" + dir.file("bin") + ":$PATH setsid bash " + std::string(SA_RL_SOURCE_DIR) +
+         "/scripts/reproduce_table2.sh --envs InvertedPendulum-v2 --agents ddpg --seeds 0 "
+         "--train-only --out " +
+         out;
 }
 
 // --kappa: the SA-DQN agents train with it and are named by it (runs, configs), apart from the
@@ -208,19 +223,13 @@ TEST(ReproduceScripts, KappaWeighsTheRegularizerAndNamesTheAgent) {
 TEST(ReproduceScripts, AnInterruptedScriptStopsTheTrainingUnderWay) {
   test::ScratchDir dir("reproduce_interrupt");
   std::filesystem::create_directories(dir.path() / "bin");
-  const std::string fake = dir.file("bin/roslaunch"), mark = dir.file("roslaunch.mark");
-  {
-    std::ofstream f(fake);
-    f << "#!/bin/bash\necho started >> " << mark << "\n"
-      << "trap 'echo interrupted >> " << mark << "; exit 130' INT\n"
-      << "sleep 60 &\nwait\necho not-interrupted >> " << mark << "\n";
-  }
-  std::filesystem::permissions(fake, std::filesystem::perms::owner_all);
-  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
+  const std::string mark = dir.file("roslaunch.mark");
+  write_executable(dir.file("bin/roslaunch"),
+                   "echo started >> " + mark + "\ntrap 'echo interrupted >> " + mark +
+                       "; exit 130' INT\nsleep 60 &\nwait\necho not-interrupted >> " + mark + "\n");
   const std::string cmd =
-      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
-      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + dir.file("out") +
-      " > " + dir.file("script.log") + " 2>&1 & pid=$!; " + "for i in $(seq 100); do [ -e " + mark +
+      table2_pendulum_call(dir, dir.file("out")) + " > " + dir.file("script.log") +
+      " 2>&1 & pid=$!; " + "for i in $(seq 100); do [ -e " + mark +
       " ] && break; sleep 0.1; done; sleep 0.5; " +
       "kill -TERM -- -$pid; wait $pid; echo \"script exit $?\"; " +
       "for i in $(seq 50); do grep -q interrupted " + mark + " && break; sleep 0.1; done; " +
@@ -243,17 +252,10 @@ TEST(ReproduceScripts, AResumedTrainingsWallTimeIsTheSumOfItsSegments) {
   test::ScratchDir dir("reproduce_segments");
   std::filesystem::create_directories(dir.path() / "bin");
   const std::string mark = dir.file("roslaunch.mark");
-  {
-    std::ofstream f(dir.file("waits"));
-    f << "#!/bin/bash\necho started >> " << mark
-      << "\ntrap 'kill $!; exit 130' INT\nsleep 60 &\nwait\n";
-  }
-  std::filesystem::permissions(dir.file("waits"), std::filesystem::perms::owner_all);
+  write_executable(dir.file("waits"), "echo started >> " + mark +
+                                          "\ntrap 'kill $!; exit 130' INT\nsleep 60 &\nwait\n");
   write_finishing_roslaunch(dir.file("finishes"), "sleep 1");
-  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
-  const std::string call =
-      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
-      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + dir.file("out");
+  const std::string call = table2_pendulum_call(dir, dir.file("out"));
   const std::string cmd =
       "cp " + dir.file("waits") + " " + dir.file("bin/roslaunch") + "; " + call + " > " +
       dir.file("first.log") + " 2>&1 & pid=$!; for i in $(seq 100); do [ -e " + mark +
@@ -282,17 +284,11 @@ TEST(ReproduceScripts, ASegmentCutWithItsScriptIsTimedToItsLogsLastWrite) {
   test::ScratchDir dir("reproduce_cut");
   std::filesystem::create_directories(dir.path() / "bin");
   const std::string mark = dir.file("roslaunch.mark");
-  {
-    std::ofstream f(dir.file("writes_then_hangs"));
-    f << "#!/bin/bash\necho started >> " << mark << "\nsleep 2\necho progress\nsleep 60\n";
-  }
-  std::filesystem::permissions(dir.file("writes_then_hangs"), std::filesystem::perms::owner_all);
+  write_executable(dir.file("writes_then_hangs"),
+                   "echo started >> " + mark + "\nsleep 2\necho progress\nsleep 60\n");
   write_finishing_roslaunch(dir.file("finishes"), "sleep 1");
-  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
   const std::string out = dir.file("out");
-  const std::string call =
-      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
-      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + out;
+  const std::string call = table2_pendulum_call(dir, out);
   const std::string listing = out + "/runs/.running.ddpg_pendulum_seed0";
   // The script dies first, then the training's own group (timeout's), as in a power cut; the
   // listing's pid is a dead one when the next invocation reads it.
@@ -329,16 +325,10 @@ TEST(ReproduceScripts, ARunUnderWayInAnotherInvocationIsNotStartedAgain) {
   test::ScratchDir dir("reproduce_twice");
   std::filesystem::create_directories(dir.path() / "bin");
   const std::string mark = dir.file("roslaunch.mark");
-  {
-    std::ofstream f(dir.file("bin/roslaunch"));
-    f << "#!/bin/bash\necho started >> " << mark
-      << "\ntrap 'kill $!; exit 130' INT\nsleep 60 &\nwait\n";
-  }
-  std::filesystem::permissions(dir.file("bin/roslaunch"), std::filesystem::perms::owner_all);
-  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table2.sh";
-  const std::string call =
-      "PATH=" + dir.file("bin") + ":$PATH setsid bash " + script +
-      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + dir.file("out");
+  write_executable(
+      dir.file("bin/roslaunch"),
+      "echo started >> " + mark + "\ntrap 'kill $!; exit 130' INT\nsleep 60 &\nwait\n");
+  const std::string call = table2_pendulum_call(dir, dir.file("out"));
   const std::string cmd =
       call + " > " + dir.file("first.log") + " 2>&1 & pid=$!; " + "for i in $(seq 100); do [ -e " +
       mark + " ] && break; sleep 0.1; done; " + call + " > " + dir.file("second.log") +
