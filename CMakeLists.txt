@@ -348,7 +348,7 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_results_table)
   target_compile_definitions(tools_test_results_table
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/results_table.py")
-  # The training-curve report on a hand-made train_stats.csv.
+  # The game's eps from hand-made DQN eps sweeps with known choices.
   sa_rl_add_gtest(tools/test_choose_eps)
   target_compile_definitions(tools_test_choose_eps
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/choose_eps.py")
@@ -358,6 +358,10 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_sa_ddpg_configs)
   target_compile_definitions(tools_test_sa_ddpg_configs
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/sa_ddpg_configs.py")
+  # The README's shipped-agents tables against the manifest, and on a hand-made one.
+  sa_rl_add_gtest(tools/test_shipped_agents)
+  target_compile_definitions(tools_test_shipped_agents
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/shipped_agents.py")
   # The scripts' private ROS masters, with stand-in rosmasters.
   sa_rl_add_gtest(tools/test_sarl_common)
   # The test run's summary on hand-made JUnit files.
