@@ -104,7 +104,7 @@ TEST(DdpgConfig, EveryShippedConfigLoadsAndFitsItsTask) {
     }
   }
   EXPECT_EQ(vanilla, 5);
-  EXPECT_GE(regularized, 2);
+  EXPECT_EQ(regularized, 10) << "SGLD and convex configs for each of the five tasks";
 }
 
 TEST(DdpgConfig, EpsAndBoundWeightSchedules) {
