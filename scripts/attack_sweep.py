@@ -50,7 +50,7 @@ import time
 
 # The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from sarl_common import MasterError, package_dir, package_executable, private_masters, run_with_deadline, stop_group, write_atomically
+from sarl_common import MasterError, package_dir, package_executable, policy_family, private_masters, run_with_deadline, stop_group, write_atomically
 
 
 class SweepError(Exception):
@@ -74,8 +74,8 @@ class Sweep:
             state = json.load(f)
         self.algorithm = state.get("algorithm", "ppo")
         self.training_attack = state.get("training_attack")  # adversarially trained baselines
-        self.q_policy = "dqn" in self.algorithm
-        self.deterministic = "ddpg" in self.algorithm
+        self.q_policy = policy_family(self.algorithm) == "dqn"
+        self.deterministic = policy_family(self.algorithm) == "ddpg"
         self.certificate_method = args.certificate_method or (
             "ibp" if self.deterministic or self.q_policy else "crown")
         self.invocations_path = os.path.join(self.out, "invocations.json")

@@ -9,6 +9,13 @@ import tempfile
 import time
 
 
+def policy_family(algorithm):
+    """The kind of policy a checkpoint's algorithm holds, by checkpoint.h's rule: "dqn" (a greedy Q
+    network: dqn, adv_dqn, sa_dqn_*), "ddpg" (a deterministic actor and its critic Q(s, a)), else
+    "ppo" (a Gaussian policy and V(s))."""
+    return "dqn" if "dqn" in algorithm else "ddpg" if "ddpg" in algorithm else "ppo"
+
+
 def write_atomically(path, data):
     """Writes `data` (str or bytes) to `path` through a temporary file and a rename."""
     fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tmp-")

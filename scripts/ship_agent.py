@@ -18,7 +18,7 @@ import sys
 
 # The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from sarl_common import write_atomically
+from sarl_common import policy_family, write_atomically
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 AGENTS = os.path.join(ROOT, "models", "agents")
@@ -27,14 +27,13 @@ SWEEP_FILES = ("sweep.json", "table.md")
 
 
 def checkpoint_files(run):
-    """The files a checkpoint must have: no value.json for a Q policy (the DQN family, named as
-    checkpoint.h's is_q_policy tells it: "dqn" in the algorithm)."""
+    """The files a checkpoint must have: no value.json for a Q policy (the DQN family)."""
     try:
         with open(os.path.join(run, "state.json")) as f:
             algorithm = json.load(f).get("algorithm", "ppo")
     except (OSError, ValueError):
         return CHECKPOINT_FILES  # reported as missing or unreadable below
-    return tuple(f for f in CHECKPOINT_FILES if f != "value.json" or "dqn" not in algorithm)
+    return tuple(f for f in CHECKPOINT_FILES if f != "value.json" or policy_family(algorithm) != "dqn")
 
 
 def main():

@@ -18,7 +18,7 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from sarl_common import write_atomically
+from sarl_common import policy_family, write_atomically
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BEGIN, END = "<!-- shipped-agents -->", "<!-- /shipped-agents -->"
@@ -36,10 +36,6 @@ def number(x):
     return "%.1f" % x if abs(x) >= 10 else "%.2f" % x
 
 
-def family(algorithm):
-    return "dqn" if "dqn" in algorithm else "ddpg" if "ddpg" in algorithm else "ppo"
-
-
 def comparison_eps(manifest):
     """env -> the eps most of its agents were swept at (ties: the largest)."""
     counts = collections.defaultdict(collections.Counter)
@@ -54,12 +50,12 @@ def tables(manifest):
     # Vanilla agents first within an env, then the robust ones by name.
     def order(name):
         e = manifest[name]
-        return (e["env"], e["algorithm"] not in ("ppo", "ddpg", "dqn") or e.get("training_attack") is not None,
-                name)
+        robust = e["algorithm"] != policy_family(e["algorithm"]) or e.get("training_attack") is not None
+        return (e["env"], robust, name)
 
     out = []
     for fam, title, cert_title, cert_format in FAMILIES:
-        names = sorted((n for n, e in manifest.items() if family(e["algorithm"]) == fam), key=order)
+        names = sorted((n for n, e in manifest.items() if policy_family(e["algorithm"]) == fam), key=order)
         if not names:
             continue
         out.append("%s, %d agents:\n" % (title, len(names)))

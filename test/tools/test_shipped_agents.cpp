@@ -23,7 +23,8 @@ TEST(ShippedAgentsTable, TheReadmesTablesAreTheManifests) {
   EXPECT_EQ(r.exit_code, 0) << r.out;
 }
 
-// One agent's manifest entry with its results per eps: {eps: [natural, best, attack, cert]}.
+// One agent's manifest entry with its results per eps: rows of (eps, natural, best attack's mean,
+// its name, certificate).
 json entry(const std::string& env, const std::string& algorithm,
            const std::vector<std::tuple<std::string, double, double, std::string, double>>& rows) {
   json results;
@@ -58,26 +59,16 @@ TEST(ShippedAgentsTable, RowsAreAtTheEnvsMostSweptEpsPerFamily) {
 
   const test::ToolResult r = shipped_agents("--manifest " + path);
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_NE(r.out.find("| `ppo_hopper_seed2` | Hopper-v3 | ppo | 0.075 | 3358.5 | 147.4 (RS+MAD) | "
-                       "56.43 |"),
-            std::string::npos)
-      << r.out;
-  EXPECT_NE(r.out.find("| `ddpg_hopper_seed0` | Hopper-v3 | ddpg | 0.075 | 3229.4 | 1499.8 (RS) | "
-                       "2.934 |"),
-            std::string::npos)
-      << r.out;
-  EXPECT_NE(r.out.find("| `dqn_breakout_seed0` | MinAtar/Breakout-v1 | dqn | 0.05 | 26.3 | 1.74 "
-                       "(PGD-10) | 0.000 |"),
-            std::string::npos)
-      << r.out;
-  EXPECT_NE(r.out.find("| `sa_dqn_convex_breakout_seed0` | MinAtar/Breakout-v1 | sa_dqn_convex | "
-                       "0.05 | 27.7 | 28.7 (PGD-50) | 0.934 |"),
-            std::string::npos)
-      << r.out;
-  EXPECT_NE(r.out.find("| `dqn_freeway_seed0` | MinAtar/Freeway-v1 | dqn | 0.4 | 47.9 | 5.08 "
-                       "(PGD-50) | 0.000 |"),
-            std::string::npos)
-      << r.out;
+  for (const char* row :
+       {"| `ppo_hopper_seed2` | Hopper-v3 | ppo | 0.075 | 3358.5 | 147.4 (RS+MAD) | 56.43 |",
+        "| `ddpg_hopper_seed0` | Hopper-v3 | ddpg | 0.075 | 3229.4 | 1499.8 (RS) | 2.934 |",
+        "| `dqn_breakout_seed0` | MinAtar/Breakout-v1 | dqn | 0.05 | 26.3 | 1.74 (PGD-10) | 0.000 "
+        "|",
+        "| `sa_dqn_convex_breakout_seed0` | MinAtar/Breakout-v1 | sa_dqn_convex | 0.05 | 27.7 | "
+        "28.7 "
+        "(PGD-50) | 0.934 |",
+        "| `dqn_freeway_seed0` | MinAtar/Freeway-v1 | dqn | 0.4 | 47.9 | 5.08 (PGD-50) | 0.000 |"})
+    EXPECT_NE(r.out.find(row), std::string::npos) << row << "\n" << r.out;
   // A family per table, each agent once; the vanilla agent before the robust one of its env.
   EXPECT_NE(r.out.find("PPO family (Table 1), 1 agents"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("DQN family (Table 3; eps in [0, 1] pixel units), 3 agents"),
