@@ -41,6 +41,10 @@ def agent_label(s):
     return f"{s['algorithm']}, trained under {t['attack']} (eps {t['eps']:g}, {t['ratio']:g} of steps)"
 
 
+def runs_label(count):
+    return f"{count} run" if count == 1 else f"{count} runs"
+
+
 def load_walltimes(paths):
     times = {}
     for path in paths or []:
@@ -193,7 +197,7 @@ def table3(args):
         cert_text = f"{cert:.3f}" if cert is not None else "-"
         if algorithm == "dqn":
             share = f"{pgd10 / natural:.2f}" if natural else "-"
-            lines.append(f"| {agent} ({len(rs)} runs) | {env} | {eps} | {natural:.1f} | {pgd10:.1f} | {pgd50:.1f} | "
+            lines.append(f"| {agent} ({runs_label(len(rs))}) | {env} | {eps} | {natural:.1f} | {pgd10:.1f} | {pgd50:.1f} | "
                          f"{cert_text} | PGD-10 / natural {share} (target <= 0.2); certified rate {cert_text} (target near 0) |")
             continue
         base = dqn.get((env, eps))
@@ -205,7 +209,7 @@ def table3(args):
                     f"certified rate {cert_text} (target >= 0.9)")
         else:
             text = f"{vs}; PGD-50 / natural {pgd50 / natural:.2f}" if natural else vs
-        lines.append(f"| {agent} ({len(rs)} runs) | {env} | {eps} | {natural:.1f} | {pgd10:.1f} | {pgd50:.1f} | "
+        lines.append(f"| {agent} ({runs_label(len(rs))}) | {env} | {eps} | {natural:.1f} | {pgd10:.1f} | {pgd50:.1f} | "
                      f"{cert_text} | {text} |")
     if lines:
         print()
@@ -234,7 +238,7 @@ def table2_targets(rows, base_median):
         if algorithm == "ddpg":
             collapse = (f"{best:.2f} (target < -15)" if reacher
                         else f"{best / natural:.2f} of natural (target < 0.4)")
-            lines.append(f"| {agent} ({len(rs)} runs) | {env} | {natural:.2f} | {best:.2f} | vanilla: best attack {collapse} | - | - |")
+            lines.append(f"| {agent} ({runs_label(len(rs))}) | {env} | {natural:.2f} | {best:.2f} | vanilla: best attack {collapse} | - | - |")
             continue
         if d_natural is None:
             continue
@@ -247,7 +251,7 @@ def table2_targets(rows, base_median):
         else:
             robust = f"{best / d_best:.2f}x DDPG's" if d_best and not reacher else f"{best:.2f} vs DDPG's {d_best:.2f}"
         tighter = f"{d_cert / cert:.1f}x (target >= 5)" if d_cert and cert else "-"
-        lines.append(f"| {agent} ({len(rs)} runs) | {env} | {natural:.2f} | {best:.2f} | natural vs DDPG's: {nat} | {robust} | {tighter} |")
+        lines.append(f"| {agent} ({runs_label(len(rs))}) | {env} | {natural:.2f} | {best:.2f} | natural vs DDPG's: {nat} | {robust} | {tighter} |")
     if lines:
         print()
         print("Medians over the runs of each agent, against DDPG's (the median over its runs of the same env and eps):")

@@ -80,6 +80,8 @@ TEST(ResultsTable, Table3KeepsTheGamesEpsAndComparesWithDqn) {
                                  {{"0.1", 28, 28, 27, 0.95}});
   files += " " + write_dqn_sweep(dir, "sa_dqn_convex_freeway_seed1", "sa_dqn_convex",
                                  {{"0.1", 26, 25, 25, 0.85}});
+  files += " " + write_dqn_sweep(dir, "sa_dqn_pgd_freeway_seed0", "sa_dqn_pgd",
+                                 {{"0.1", 32, 30, 24, 0.0}});
   const test::ToolResult r = table("--table 3" + files + " --game-eps MinAtar/Freeway-v1=0.1");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_EQ(r.out.find("| 0.05 |"), std::string::npos) << "only the game's eps is kept";
@@ -100,6 +102,11 @@ TEST(ResultsTable, Table3KeepsTheGamesEpsAndComparesWithDqn) {
                "| sa_dqn_convex_freeway (2 runs) | MinAtar/Freeway-v1 | 0.1 | 27.0 | 26.5 | 26.0 | "
                "0.900 | natural / DQN's 0.84 (target >= 0.8); PGD-50 / natural 0.96 (target >= "
                "0.9); certified rate 0.900 (target >= 0.9) |"))
+      << r.out;
+  // One run is one run; SA-DQN (PGD) has no target of its own, only its ratios.
+  EXPECT_TRUE(has_line(r.out,
+                       "| sa_dqn_pgd_freeway (1 run) | MinAtar/Freeway-v1 | 0.1 | 32.0 | 30.0 | "
+                       "24.0 | 0.000 | natural / DQN's 1.00; PGD-50 / natural 0.75 |"))
       << r.out;
   // A sweep of another kind is refused, naming it.
   const std::string ppo = write_sweep(dir, "ppo_walker_seed0", "ppo", 1000, 100, 10);
