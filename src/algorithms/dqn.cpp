@@ -32,8 +32,8 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
                                        "per_beta",        "per_eps",
                                        "regularizer",     "robust_eps",
                                        "hinge_c",         "pgd_steps",
-                                       "adv_train_ratio", "adv_train_steps",
-                                       "update_threads"});
+                                       "pgd_hinge",       "adv_train_ratio",
+                                       "adv_train_steps", "update_threads"});
   constexpr int64_t kMaxSteps = int64_t(1) << 40;
   for (const std::string& key : node.as_map().keys()) {
     const ConfigNode v = node[key];
@@ -84,6 +84,9 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
       c.hinge_c = number_in_range(v, 0, 1e6);
     else if (key == "pgd_steps")
       c.pgd_steps = int_in_range(v, 1, 1000);
+    else if (key == "pgd_hinge")
+      c.pgd_hinge = one_of<PgdHinge>(
+          v, {{"batch_sum", PgdHinge::kBatchSum}, {"per_sample", PgdHinge::kPerSample}});
     else if (key == "adv_train_ratio")
       c.adv_train_ratio = number_in_range(v, 0, 1);
     else if (key == "adv_train_steps")
@@ -270,6 +273,16 @@ Matrix dqn_targets(const nn::Network& q, const nn::Network& target, const Transi
   return b.rewards.array() + static_cast<float>(gamma) * (1.0f - b.done.array()) * best.array();
 }
 
+namespace {
+
+// mean_i w_i max(v_i, -c): each sample's hinge, as the convex regularizer weighs it.
+Var<float> weighted_hinge_mean(Tape<float>& t, const Var<float>& values, const Matrix& w, float c) {
+  const Eigen::Index n = values.value().rows();
+  return nn::mean(nn::maximum(values, t.constant(Matrix::Constant(n, 1, -c))) * t.constant(w));
+}
+
+}  // namespace
+
 Var<float> sa_dqn_regularizer(Tape<float>& t, const nn::Network& q, const Matrix& states,
                               const std::vector<int>& greedy, const Matrix& weights, double eps,
                               double ibp_weight, const DqnConfig& config, Rng& rng,
@@ -295,34 +308,34 @@ Var<float> sa_dqn_regularizer(Tape<float>& t, const nn::Network& q, const Matrix
                                       std::make_optional(std::make_pair(0.0f, 1.0f)));
     const bounds::OutputBounds<float> b = bounds::mixed_bounds(
         t, q, box, static_cast<float>(ibp_weight), config.convex_inner, &spec, grad);
-    Var<float> worst = nn::row_max(b.upper);
-    Var<float> hinge = nn::maximum(worst, t.constant(Matrix::Constant(n, 1, -c)));
-    return nn::mean(hinge * t.constant(w));
+    return weighted_hinge_mean(t, nn::row_max(b.upper), w, c);
   }
   if (config.regularizer == DqnConfig::Regularizer::kPgd) {
-    Var<float> hinge = nn::maximum(sa_dqn_pgd_margin_sum(t, q, states, greedy, config, rng, grad),
-                                   t.constant(Matrix::Constant(1, 1, -c)));
-    return hinge * w.mean();
+    Var<float> margins =
+        greedy_margins(t, q, sa_dqn_pgd_states(q, states, greedy, config, rng), greedy, grad);
+    if (config.pgd_hinge == DqnConfig::PgdHinge::kPerSample)
+      return weighted_hinge_mean(t, margins, w, c);
+    return nn::maximum(nn::sum(margins), t.constant(Matrix::Constant(1, 1, -c))) * w.mean();
   }
   return t.constant(Matrix::Zero(1, 1));
 }
 
-Var<float> sa_dqn_pgd_margin_sum(Tape<float>& t, const nn::Network& q, const Matrix& states,
-                                 const std::vector<int>& greedy, const DqnConfig& config, Rng& rng,
-                                 std::vector<float>* grad) {
-  const Eigen::Index n = states.rows();
+Matrix sa_dqn_pgd_states(const nn::Network& q, const Matrix& states, const std::vector<int>& greedy,
+                         const DqnConfig& config, Rng& rng) {
   attacks::SgldOptions pgd;
   pgd.steps = config.pgd_steps;
   pgd.beta = 0;
   pgd.start = attacks::SgldOptions::Start::kUniformBall;
-  const Matrix adversarial =
-      attacks::maximize_in_ball(states, config.robust_eps, attacks::greedy_margin(q, greedy), pgd,
-                                rng, std::make_pair(0.0f, 1.0f));
-  Matrix mask = Matrix::Zero(n, q.output_size());
-  for (Eigen::Index i = 0; i < n; ++i) mask(i, greedy[i]) = -1e30f;
-  Var<float> values = q.forward(t, t.constant(adversarial), grad);
-  Var<float> margins = nn::row_max(values + t.constant(mask)) - nn::gather(values, greedy);
-  return nn::sum(margins);
+  return attacks::maximize_in_ball(states, config.robust_eps, attacks::greedy_margin(q, greedy),
+                                   pgd, rng, std::make_pair(0.0f, 1.0f));
+}
+
+Var<float> greedy_margins(Tape<float>& t, const nn::Network& q, const Matrix& states,
+                          const std::vector<int>& greedy, std::vector<float>* grad) {
+  Matrix mask = Matrix::Zero(states.rows(), q.output_size());
+  for (Eigen::Index i = 0; i < states.rows(); ++i) mask(i, greedy[i]) = -1e30f;
+  Var<float> values = q.forward(t, t.constant(states), grad);
+  return nn::row_max(values + t.constant(mask)) - nn::gather(values, greedy);
 }
 
 DqnLearner::DqnLearner(const envs::ImageShape& shape, int observation_size, int actions,
@@ -398,7 +411,8 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
     pool_ = std::make_unique<ThreadPool>(shards);
   shard_grads_.resize(static_cast<size_t>(shards));
   const float weight_mean = weights.size() == 0 ? 1.0f : weights.mean();
-  const bool pgd = eps > 0 && config_.regularizer == DqnConfig::Regularizer::kPgd;
+  const bool batch_sum_hinge = eps > 0 && config_.regularizer == DqnConfig::Regularizer::kPgd &&
+                               config_.pgd_hinge == DqnConfig::PgdHinge::kBatchSum;
   // One shard's passes: rows [begin, begin + rows); its loss is its part of the batch mean.
   struct Shard {
     Tape<float> tape;
@@ -455,9 +469,10 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
       greedy[i] = static_cast<int>(best);
     }
     Rng& rng = shards > 1 ? rngs[k] : rng_;
-    if (pgd && shards > 1) {
+    if (batch_sum_hinge && shards > 1) {
       // The hinge is over the whole batch's margin sum: applied once every shard has its part.
-      part.margin_sum = sa_dqn_pgd_margin_sum(t, q_, b->states, greedy, config_, rng, &grad);
+      part.margin_sum = nn::sum(greedy_margins(
+          t, q_, sa_dqn_pgd_states(q_, b->states, greedy, config_, rng), greedy, &grad));
       return;
     }
     Var<float> r = sa_dqn_regularizer(t, q_, b->states, greedy, w, eps,
@@ -473,7 +488,7 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
     pool_->parallel_for(shards, forward);
     double regularizer = 0;
     bool hinge_active = false;
-    if (pgd) {
+    if (batch_sum_hinge) {
       double sum = 0;
       for (const auto& part : parts) sum += part->margin_sum.value()(0, 0);
       hinge_active = sum > -config_.hinge_c;
@@ -491,7 +506,7 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
       const std::vector<float>& g = shard_grads_[k];
       for (size_t i = 0; i < g.size(); ++i) net_grad_[i] += g[i];
     }
-    if (pgd) parts[0]->regularizer = regularizer;
+    if (batch_sum_hinge) parts[0]->regularizer = regularizer;
   }
   for (const auto& part : parts) {
     stats.td_loss += part->td_loss;

@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 
 #include "input_error.h"
 #include "sa_rl/algorithms/dqn.h"
@@ -27,6 +29,39 @@ Matrix random_cells(Rng& rng, int rows, int cols) {
   Matrix m(rows, cols);
   for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = rng.uniform() < 0.3 ? 1.0f : 0.0f;
   return m;
+}
+
+// max_{j != y} Q_j - Q_y of row i of a Q matrix.
+double worst_margin(const Matrix& q_values, int i, int y) {
+  double worst = -1e30;
+  for (int j = 0; j < q_values.cols(); ++j) {
+    if (j != y) worst = std::max(worst, double(q_values(i, j) - q_values(i, y)));
+  }
+  return worst;
+}
+
+// Central differences of value(net) at every (n/29)th parameter against `grad`, skipping kinks
+// (steps h and h/2 disagree); at least 15 must be checked. Returns how many checked were
+// clearly non-zero.
+int expect_gradient_matches_differences(const nn::Network& q, const std::vector<float>& grad,
+                                        const std::function<double(const nn::Network&)>& value) {
+  int checked = 0, nonzero = 0;
+  const size_t n = grad.size();
+  for (size_t k = 0; k < n; k += n / 29) {
+    const auto difference = [&](float h) {
+      nn::Network up = q, down = q;
+      up.parameters()[k] += h;
+      down.parameters()[k] -= h;
+      return (value(up) - value(down)) / (2 * h);
+    };
+    const double fd = difference(2e-3f), half = difference(1e-3f);
+    if (std::abs(fd - half) > 0.05 * std::abs(half) + 1e-4) continue;  // a kink
+    EXPECT_NEAR(grad[k], half, 3e-2 * std::abs(half) + 2e-4) << "parameter " << k;
+    ++checked;
+    if (std::abs(half) > 1e-3) ++nonzero;
+  }
+  EXPECT_GT(checked, 15);
+  return nonzero;
 }
 
 TEST(DuelingHead, PublishedNetworkComputesVPlusCentredA) {
@@ -434,6 +469,15 @@ TEST(Dqn, ShardedUpdateIsTheOneThreadUpdate) {
   const auto [a2, sa2] = run(pgd, 2, 2);
   EXPECT_EQ(a, a2);
   EXPECT_EQ(sa[1].regularizer, sa2[1].regularizer);
+  // The per-sample hinge in shards: each shard adds its part of the batch mean, reproducibly,
+  // each sample's term at least -c w_i.
+  DqnConfig per_sample = pgd;
+  per_sample.pgd_hinge = DqnConfig::PgdHinge::kPerSample;
+  const auto [b1, sb1] = run(per_sample, 2, 2);
+  EXPECT_EQ(b1, run(per_sample, 2, 2).first);
+  EXPECT_NE(b1, a);
+  EXPECT_GE(sb1[0].regularizer, -pgd.hinge_c * w.mean() - 1e-6);
+  EXPECT_NE(sb1[0].regularizer, 0.0);
   // With c large the hinge never clips: the regularizer is the batch's margin sum x mean weight,
   // which is negative on a batch whose greedy margins are mostly kept under attack.
   pgd.hinge_c = 1e6;
@@ -460,6 +504,10 @@ TEST(Dqn, BadConfigsAreRefusedNamingTheKey) {
       error("robust_eps: 0.1\nadv_train_ratio: 0.5\nregularizer: pgd").find("adv_train_ratio"),
       std::string::npos);
   EXPECT_EQ(error("dueling: false\ndouble_dqn: true\nrobust_eps: 0.1\nregularizer: pgd"), "");
+  const std::string hinge = error("pgd_hinge: sum");
+  EXPECT_NE(hinge.find("pgd_hinge"), std::string::npos) << hinge;
+  EXPECT_NE(hinge.find("batch_sum or per_sample"), std::string::npos) << hinge;
+  EXPECT_EQ(error("robust_eps: 0.1\nregularizer: pgd\npgd_hinge: per_sample"), "");
 }
 
 // Convex: the hinge's value bounds every sampled perturbation's margin from above, and its
@@ -495,11 +543,7 @@ TEST(SaDqn, ConvexRegularizerIsSoundAndItsGradientsMatchFiniteDifferences) {
       const Matrix out = q.predict(s);
       double mean = 0;
       for (int i = 0; i < 6; ++i) {
-        double worst = -1e30;
-        for (int j = 0; j < 3; ++j) {
-          if (j != greedy[i]) worst = std::max(worst, double(out(i, j) - out(i, greedy[i])));
-        }
-        mean += worst / 6;
+        mean += worst_margin(out, i, greedy[i]) / 6;
       }
       sampled = std::max(sampled, mean);
       EXPECT_LE(mean, bound + 1e-5) << ibp_weight;
@@ -511,11 +555,7 @@ TEST(SaDqn, ConvexRegularizerIsSoundAndItsGradientsMatchFiniteDifferences) {
     const Matrix out = q.predict(states);
     double mean_margin = 0;
     for (int i = 0; i < 6; ++i) {
-      double worst = -1e30;
-      for (int j = 0; j < 3; ++j) {
-        if (j != greedy[i]) worst = std::max(worst, double(out(i, j) - out(i, greedy[i])));
-      }
-      mean_margin += worst / 6;
+      mean_margin += worst_margin(out, i, greedy[i]) / 6;
     }
     nn::Tape<float> t;
     Rng unused(1);
@@ -531,31 +571,15 @@ TEST(SaDqn, ConvexRegularizerIsSoundAndItsGradientsMatchFiniteDifferences) {
     // Importance weights weigh the samples.
     Matrix w = Matrix::Zero(6, 1);
     w(0, 0) = 6;
-    double first = -1e30;
-    for (int j = 0; j < 3; ++j) {
-      if (j != greedy[0]) first = std::max(first, double(out(0, j) - out(0, greedy[0])));
-    }
+    const double first = worst_margin(out, 0, greedy[0]);
     EXPECT_NEAR(
         sa_dqn_regularizer(t, q, states, greedy, w, 1e-7, 1.0, c, unused, nullptr).value()(0, 0),
         first, 1e-4);
   }
   std::vector<float> grad(q.layout().total, 0.0f);
   value(q, &grad, 0.5);
-  int checked = 0;
-  const size_t n = grad.size();
-  for (size_t k = 0; k < n; k += n / 29) {
-    const auto difference = [&](float h) {
-      nn::Network up = q, down = q;
-      up.parameters()[k] += h;
-      down.parameters()[k] -= h;
-      return (value(up, nullptr, 0.5) - value(down, nullptr, 0.5)) / (2 * h);
-    };
-    const double fd = difference(2e-3f), half = difference(1e-3f);
-    if (std::abs(fd - half) > 0.05 * std::abs(half) + 1e-4) continue;  // a kink
-    EXPECT_NEAR(grad[k], half, 3e-2 * std::abs(half) + 2e-4) << "parameter " << k;
-    ++checked;
-  }
-  EXPECT_GT(checked, 15);
+  expect_gradient_matches_differences(
+      q, grad, [&](const nn::Network& net) { return value(net, nullptr, 0.5); });
 }
 
 TEST(SaDqn, PgdRegularizerSearchesTheClippedBoxAndHinges) {
@@ -568,14 +592,9 @@ TEST(SaDqn, PgdRegularizerSearchesTheClippedBoxAndHinges) {
   const nn::Network q = make_q_network(envs::ImageShape{2, 4, 4}, 3, c, rng);
   const Matrix states = random_cells(rng, 8, 32);
   const std::vector<int> greedy = greedy_actions(q, states);
-  attacks::SgldOptions pgd;
-  pgd.steps = 5;
-  pgd.beta = 0;
-  pgd.start = attacks::SgldOptions::Start::kUniformBall;
   Rng search(2);
   const attacks::BallObjective margin = attacks::greedy_margin(q, greedy);
-  const Matrix found =
-      attacks::maximize_in_ball(states, 0.2, margin, pgd, search, std::make_pair(0.0f, 1.0f));
+  const Matrix found = sa_dqn_pgd_states(q, states, greedy, c, search);
   EXPECT_LE((found - states).cwiseAbs().maxCoeff(), 0.2f + 1e-6f);
   EXPECT_GE(found.minCoeff(), 0.0f);
   EXPECT_LE(found.maxCoeff(), 1.0f);
@@ -588,6 +607,61 @@ TEST(SaDqn, PgdRegularizerSearchesTheClippedBoxAndHinges) {
       sa_dqn_regularizer(t, q, states, greedy, Matrix(), 0.2, 1.0, c, r1, nullptr).value()(0, 0);
   EXPECT_GE(reg, -1.0 - 1e-6);
   EXPECT_GE(reg, std::max(-1.0, double(margin(states, nullptr).sum())) - 1e-4);
+}
+
+// The paper's per-sample hinge: mean_i w_i max(margin_i(s_adv), -c) at the search's s_adv (the
+// same search as the batch-sum hinge's), so samples whose margin is below -c add nothing while
+// the others are pushed; its parameter gradients match finite differences.
+TEST(SaDqn, PgdPerSampleHingeWeighsEachSamplesClippedMargin) {
+  DqnConfig c = small_config();
+  c.regularizer = DqnConfig::Regularizer::kPgd;
+  c.pgd_hinge = DqnConfig::PgdHinge::kPerSample;
+  c.robust_eps = 0.1;
+  c.pgd_steps = 5;
+  Rng rng(6);
+  const nn::Network q = make_q_network(envs::ImageShape{2, 4, 4}, 3, c, rng);
+  const Matrix states = random_cells(rng, 8, 32);
+  const std::vector<int> greedy = greedy_actions(q, states);
+  Matrix w(8, 1);
+  for (int i = 0; i < 8; ++i) w(i, 0) = 0.2f + 0.1f * static_cast<float>(i);
+  const auto regularizer = [&](const nn::Network& net, const DqnConfig& config,
+                               std::vector<float>* grad) {
+    nn::Tape<float> t;
+    Rng search(2);
+    nn::Var<float> r =
+        sa_dqn_regularizer(t, net, states, greedy, w, 0.1, 1.0, config, search, grad);
+    if (grad != nullptr) t.backward(r);
+    return static_cast<double>(r.value()(0, 0));
+  };
+  Rng search(2);
+  const Matrix adversarial = sa_dqn_pgd_states(q, states, greedy, c, search);
+  EXPECT_LE((adversarial - states).cwiseAbs().maxCoeff(), 0.1f + 1e-6f);
+  const Matrix out = q.predict(adversarial);
+  std::vector<double> margins;
+  for (int i = 0; i < 8; ++i) {
+    margins.push_back(worst_margin(out, i, greedy[i]));
+  }
+  // c between the margins: some samples clipped, some not.
+  std::vector<double> sorted = margins;
+  std::sort(sorted.begin(), sorted.end());
+  c.hinge_c = -(sorted[3] + sorted[4]) / 2;
+  ASSERT_GT(c.hinge_c, 0) << "the test wants margins below zero; pick another seed";
+  double expected = 0, batch_sum = 0;
+  for (int i = 0; i < 8; ++i) {
+    expected += w(i, 0) * std::max(margins[i], -c.hinge_c) / 8;
+    batch_sum += margins[i];
+  }
+  EXPECT_NEAR(regularizer(q, c, nullptr), expected, 1e-5);
+  DqnConfig summed = c;
+  summed.pgd_hinge = DqnConfig::PgdHinge::kBatchSum;
+  EXPECT_NEAR(regularizer(q, summed, nullptr), std::max(batch_sum, -c.hinge_c) * w.mean(), 1e-5);
+  // Gradients: the search is redone at each perturbed network from the same seed (its sign steps
+  // stay put for small h; a step that flips shows as a kink and is skipped).
+  std::vector<float> grad(q.layout().total, 0.0f);
+  regularizer(q, c, &grad);
+  EXPECT_GT(expect_gradient_matches_differences(
+                q, grad, [&](const nn::Network& net) { return regularizer(net, c, nullptr); }),
+            5);
 }
 
 }  // namespace

@@ -62,6 +62,10 @@ struct DqnConfig {
   int64_t eps_start_steps = 1250000, eps_ramp_steps = 3330000;
   double hinge_c = 1.0;
   int pgd_steps = 5;  // the PGD regularizer: fixed radius robust_eps, step eps / pgd_steps
+  // Where the PGD regularizer's hinge goes: on the batch's summed margin (the reference's code)
+  // or on each sample's margin, weighted and averaged as the convex one (the paper's Algorithm 7).
+  enum class PgdHinge { kBatchSum, kPerSample };
+  PgdHinge pgd_hinge = PgdHinge::kBatchSum;
   bounds::Method convex_inner = bounds::Method::kCrownIbp;
   // The adversarial-training baseline (actor side): this fraction of behaviour actions is
   // chosen on PGD-perturbed states (adv_train_steps steps at the scheduled eps, cross-entropy).
@@ -118,17 +122,20 @@ struct DqnStats {
 };
 
 // SA-DQN's regularizer as a tape node (parameter gradients into `grad` on backward):
-// convex: mean_i w_i max(max_j ub_ij(Q_j - Q_y), -c) over the box; pgd: the reference's
-// max(sum_i margin_i(s_adv), -c) * mean_i w_i. `weights` empty: all ones.
+// convex: mean_i w_i max(max_j ub_ij(Q_j - Q_y), -c) over the box; pgd with the batch-sum hinge:
+// the reference's max(sum_i margin_i(s_adv), -c) * mean_i w_i; pgd per sample:
+// mean_i w_i max(margin_i(s_adv), -c). `weights` empty: all ones.
 nn::Var<float> sa_dqn_regularizer(nn::Tape<float>& t, const nn::Network& q,
                                   const nn::Matrix& states, const std::vector<int>& greedy,
                                   const nn::Matrix& weights, double eps, double ibp_weight,
                                   const DqnConfig& config, Rng& rng, std::vector<float>* grad);
-// The PGD regularizer's inner part: sum_i margin_i(s_adv) (a 1x1 node), s_adv found by the
-// shared inner maximization at radius robust_eps.
-nn::Var<float> sa_dqn_pgd_margin_sum(nn::Tape<float>& t, const nn::Network& q,
-                                     const nn::Matrix& states, const std::vector<int>& greedy,
-                                     const DqnConfig& config, Rng& rng, std::vector<float>* grad);
+// The PGD regularizer's search: s_adv by the shared inner maximization of the greedy margin at
+// radius robust_eps, clipped to [0, 1].
+nn::Matrix sa_dqn_pgd_states(const nn::Network& q, const nn::Matrix& states,
+                             const std::vector<int>& greedy, const DqnConfig& config, Rng& rng);
+// margin_i = max_{j != y_i} Q_j(s_i) - Q_{y_i}(s_i) per row of `states` (an n x 1 node).
+nn::Var<float> greedy_margins(nn::Tape<float>& t, const nn::Network& q, const nn::Matrix& states,
+                              const std::vector<int>& greedy, std::vector<float>* grad);
 
 class DqnLearner {
  public:
