@@ -17,6 +17,7 @@
 #   ./sarl run reproduce_table3.sh [--games "Breakout Freeway SpaceInvaders"] [--seeds "0 1"]
 #       [--agents "dqn sa_dqn_convex sa_dqn_pgd adv_dqn"] [--scale F] [--eps-grid "0.01 0.02 ..."]
 #       [--episodes 50] [--out out/table3] [--dqn-only] [--dqn-from models/agents] [--kappa K]
+#       [--pgd-hinge batch_sum|per_sample]
 #
 # --scale F runs every agent on F times the shipped schedule (total steps and the eps schedule;
 # the replay, learning start and epsilon decay stay); --dqn-only stops after step 2.
@@ -27,6 +28,8 @@
 # --kappa K weighs the SA-DQN regularizer by K instead of the reference's 0.005 (tuned for eps
 # 1/255; MinAtar's eps are larger); those agents are then named sa_dqn_<solver>_kappa<K> (runs,
 # configs, sweeps, the table), so they never mix with the reference's.
+# --pgd-hinge per_sample gives SA-DQN (PGD) the paper's per-sample hinge instead of the
+# reference's batch-sum one (DqnConfig pgd_hinge); that agent is then sa_dqn_pgd_per_sample.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=reproduce_table3
@@ -44,6 +47,7 @@ OUT="$ROOT/out/table3"
 DQN_ONLY=false
 DQN_FROM=""
 KAPPA=""
+PGD_HINGE=batch_sum
 while [ $# -gt 0 ]; do
   if [ "$1" = "--dqn-only" ]; then DQN_ONLY=true; shift; continue; fi
   [ $# -ge 2 ] || die "$1 needs a value"
@@ -57,7 +61,8 @@ while [ $# -gt 0 ]; do
     --out) OUT="$2" ;;
     --dqn-from) DQN_FROM="$2" ;;
     --kappa) KAPPA="$2" ;;
-    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only, --dqn-from, --kappa)" ;;
+    --pgd-hinge) PGD_HINGE="$2" ;;
+    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only, --dqn-from, --kappa, --pgd-hinge)" ;;
   esac
   shift 2
 done
@@ -77,12 +82,16 @@ if [ -n "$KAPPA" ]; then
     die "--kappa: $KAPPA: expected a decimal number > 0 (e.g. 0.05)"
   fi
 fi
-# An agent's name in runs, configs and sweeps: the SA-DQN agents carry a --kappa of their own.
+case "$PGD_HINGE" in batch_sum | per_sample) ;; *) die "--pgd-hinge: $PGD_HINGE: expected batch_sum or per_sample" ;; esac
+# An agent's name in runs, configs and sweeps: the SA-DQN agents carry a --kappa of their own,
+# SA-DQN (PGD) a per-sample hinge.
 label() {
+  local name="$1"
+  [ "$name" = sa_dqn_pgd ] && [ "$PGD_HINGE" = per_sample ] && name=sa_dqn_pgd_per_sample
   case "$1" in
-    sa_dqn_*) [ -z "$KAPPA" ] || { echo "$1_kappa$KAPPA"; return; } ;;
+    sa_dqn_*) [ -z "$KAPPA" ] || name="${name}_kappa$KAPPA" ;;
   esac
-  echo "$1"
+  echo "$name"
 }
 
 # run_name AGENT GAME SEED: the run's (and its sweep's) name, e.g. dqn_breakout_seed0.
@@ -122,22 +131,26 @@ config_for() {
   dir="$OUT/configs/$(label "$agent")"
   mkdir -p "$dir"
   local dst="$dir/MinAtar_$game-v1.yaml"
-  $PY - "$ROOT/config/dqn/MinAtar_$game-v1.yaml" "$SCALE" "$agent" "$eps" "$dst" "${KAPPA:-0.005}" <<'PYEOF'
+  $PY - "$ROOT/config/dqn/MinAtar_$game-v1.yaml" "$SCALE" "$agent" "$eps" "$dst" "${KAPPA:-0.005}" "$PGD_HINGE" <<'PYEOF'
 import os, re, sys
-src, scale, agent, eps, dst, kappa = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5], sys.argv[6]
+src, scale, agent, eps, dst, kappa, hinge = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5], sys.argv[6], sys.argv[7]
 text = open(src).read()
 m = re.search(r'^total_steps:\s*([0-9.e+]+)', text, re.M)
 total = round(int(float(m.group(1))) * scale)
 body = re.sub(r'^total_steps:.*\n', '', text, flags=re.M)
+per_sample = agent == 'sa_dqn_pgd' and hinge == 'per_sample'
 out = '# %s for %s (reproduce_table3.sh: schedule x %g%s%s)\n' % (
     src.split('/config/')[-1], agent, scale, ', eps %s measured by the DQN eps sweep' % eps if eps else '',
-    ', kappa %s' % kappa if agent.startswith('sa_dqn_') else '')
+    (', kappa %s' % kappa if agent.startswith('sa_dqn_') else '') +
+    (', the per-sample hinge' if per_sample else ''))
 out += body.rstrip() + '\ntotal_steps: %d\n' % total
 if agent != 'dqn':
     # The reference's proportions (6M steps): eps from 1.5M, ramped over 4M.
     out += 'robust_eps: %s\neps_start_steps: %d\neps_ramp_steps: %d\n' % (eps, round(0.25 * total), round(0.667 * total))
 if agent in ('sa_dqn_convex', 'sa_dqn_pgd'):
     out += 'regularizer: %s\nkappa: %s\n' % ('convex' if agent == 'sa_dqn_convex' else 'pgd', kappa)
+if per_sample:
+    out += 'pgd_hinge: per_sample\n'
 if agent == 'adv_dqn':
     out += 'adv_train_ratio: 0.5\n'
 open(dst + '.tmp', 'w').write(out)

@@ -70,6 +70,8 @@ const BadCall kBadCalls[] = {
      "reproduce_table3: --kappa: -0.05: expected a decimal number > 0 (e.g. 0.05)"},
     {"reproduce_table3", "--kappa 5e-2",
      "reproduce_table3: --kappa: 5e-2: expected a decimal number > 0 (e.g. 0.05)"},
+    {"reproduce_table3", "--pgd-hinge mean",
+     "reproduce_table3: --pgd-hinge: mean: expected batch_sum or per_sample"},
 };
 
 TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
@@ -179,19 +181,26 @@ std::string table2_pendulum_call(const test::ScratchDir& dir, const std::string&
          out;
 }
 
+// reproduce_table3.sh with a stand-in roslaunch that records its arguments (in
+// DIR/roslaunch.args) and finishes the run without a selected model, which ends the script
+// before any sweep; the shipped DQN agents give the game's eps.
+test::ToolResult table3_stand_in(const test::ScratchDir& dir, const std::string& args) {
+  std::filesystem::create_directories(dir.path() / "bin");
+  write_finishing_roslaunch(dir.file("bin/roslaunch"),
+                            "echo \"$@\" >> " + dir.file("roslaunch.args"));
+  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table3.sh";
+  return test::run_tool(
+      "PATH=" + dir.file("bin") + ":/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
+      args + " --scale 0.2 --out " + dir.file("out") + " --dqn-from " +
+          std::string(SA_RL_SOURCE_DIR) + "/models/agents");
+}
+
 // --kappa: the SA-DQN agents train with it and are named by it (runs, configs), apart from the
-// reference's kappa. A stand-in roslaunch records its arguments and finishes the run without a
-// selected model, which ends the script before any sweep.
+// reference's kappa.
 TEST(ReproduceScripts, KappaWeighsTheRegularizerAndNamesTheAgent) {
   test::ScratchDir dir("reproduce_kappa");
-  std::filesystem::create_directories(dir.path() / "bin");
-  const std::string args = dir.file("roslaunch.args");
-  write_finishing_roslaunch(dir.file("bin/roslaunch"), "echo \"$@\" >> " + args);
-  const std::string script = std::string(SA_RL_SOURCE_DIR) + "/scripts/reproduce_table3.sh";
-  const test::ToolResult r = test::run_tool(
-      "PATH=" + dir.file("bin") + ":/usr/bin:/bin timeout -s INT -k 5 60 bash " + script,
-      "--games Breakout --seeds 0 --agents sa_dqn_convex --kappa 0.05 --scale 0.2 --out " +
-          dir.file("out") + " --dqn-from " + std::string(SA_RL_SOURCE_DIR) + "/models/agents");
+  const test::ToolResult r =
+      table3_stand_in(dir, "--games Breakout --seeds 0 --agents sa_dqn_convex --kappa 0.05");
   EXPECT_NE(r.exit_code, 0) << r.out;
   const std::string run = dir.file("out/runs/sa_dqn_convex_kappa0.05_breakout_seed0");
   EXPECT_NE(r.out.find("reproduce_table3: sa_dqn_convex_kappa0.05_breakout_seed0 has no selected "
@@ -201,19 +210,43 @@ TEST(ReproduceScripts, KappaWeighsTheRegularizerAndNamesTheAgent) {
       << r.out;
   const std::string config =
       dir.file("out/configs/sa_dqn_convex_kappa0.05/MinAtar_Breakout-v1.yaml");
-  const std::string launched = read_file(args);
+  const std::string launched = read_file(dir.file("roslaunch.args"));
   EXPECT_NE(launched.find("algo:=sa_dqn solver:=convex config:=" + config), std::string::npos)
       << launched;
   EXPECT_NE(launched.find("out_dir:=" + run + " "), std::string::npos) << launched;
   const std::string yaml = read_file(config);
   EXPECT_NE(yaml.find("\nkappa: 0.05\n"), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("\nregularizer: convex\n"), std::string::npos) << yaml;
+  EXPECT_EQ(yaml.find("pgd_hinge"), std::string::npos) << yaml;
   // The game's eps over both shipped DQN seeds (0.02 and 0.05), though only seed 0 trains.
   EXPECT_NE(yaml.find("\nrobust_eps: 0.05\n"), std::string::npos) << yaml;
   EXPECT_TRUE(std::filesystem::exists(dir.path() / "out/sweeps/dqn_breakout_seed1/sweep.json"));
   EXPECT_NE(yaml.find("\ntotal_steps: 1000000\n"), std::string::npos) << yaml;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out/configs/sa_dqn_convex"))
       << "the reference's kappa keeps its own name";
+}
+
+// --pgd-hinge per_sample: SA-DQN (PGD) trains with the paper's hinge and is named by it.
+TEST(ReproduceScripts, PerSampleHingeGoesToThePgdAgentsConfigAndName) {
+  test::ScratchDir dir("reproduce_hinge");
+  const test::ToolResult r = table3_stand_in(
+      dir, "--games Breakout --seeds 0 --agents sa_dqn_pgd --kappa 0.05 --pgd-hinge per_sample");
+  EXPECT_NE(r.exit_code, 0) << r.out;
+  const std::string name = "sa_dqn_pgd_per_sample_kappa0.05";
+  EXPECT_NE(r.out.find("reproduce_table3: " + name + "_breakout_seed0 has no selected model"),
+            std::string::npos)
+      << r.out;
+  const std::string config = dir.file("out/configs/" + name + "/MinAtar_Breakout-v1.yaml");
+  const std::string launched = read_file(dir.file("roslaunch.args"));
+  EXPECT_NE(launched.find("algo:=sa_dqn solver:=pgd config:=" + config), std::string::npos)
+      << launched;
+  EXPECT_NE(launched.find("out_dir:=" + dir.file("out/runs/" + name + "_breakout_seed0") + " "),
+            std::string::npos)
+      << launched;
+  const std::string yaml = read_file(config);
+  EXPECT_NE(yaml.find("\nregularizer: pgd\nkappa: 0.05\npgd_hinge: per_sample\n"),
+            std::string::npos)
+      << yaml;
 }
 
 // An interrupted script stops the training under way: timeout gives each training a process
