@@ -17,7 +17,7 @@
 #   ./sarl run reproduce_table3.sh [--games "Breakout Freeway SpaceInvaders"] [--seeds "0 1"]
 #       [--agents "dqn sa_dqn_convex sa_dqn_pgd adv_dqn"] [--scale F] [--eps-grid "0.01 0.02 ..."]
 #       [--episodes 50] [--out out/table3] [--dqn-only] [--dqn-from models/agents] [--kappa K]
-#       [--pgd-hinge batch_sum|per_sample]
+#       [--pgd-hinge batch_sum|per_sample] [--game-eps "GAME=EPS ..."]
 #
 # --scale F runs every agent on F times the shipped schedule (total steps and the eps schedule;
 # the replay, learning start and epsilon decay stay); --dqn-only stops after step 2.
@@ -30,6 +30,8 @@
 # configs, sweeps, the table), so they never mix with the reference's.
 # --pgd-hinge per_sample gives SA-DQN (PGD) the paper's per-sample hinge instead of the
 # reference's batch-sum one (DqnConfig pgd_hinge); that agent is then sa_dqn_pgd_per_sample.
+# --game-eps "Freeway=0.4" sets a game's eps instead of the rule's (for a game where no swept eps
+# meets it); OUT/eps/<game>.txt then says so, with the rule's own choice (choose_eps.py --override).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=reproduce_table3
@@ -48,6 +50,7 @@ DQN_ONLY=false
 DQN_FROM=""
 KAPPA=""
 PGD_HINGE=batch_sum
+GAME_EPS=""
 while [ $# -gt 0 ]; do
   if [ "$1" = "--dqn-only" ]; then DQN_ONLY=true; shift; continue; fi
   [ $# -ge 2 ] || die "$1 needs a value"
@@ -62,7 +65,8 @@ while [ $# -gt 0 ]; do
     --dqn-from) DQN_FROM="$2" ;;
     --kappa) KAPPA="$2" ;;
     --pgd-hinge) PGD_HINGE="$2" ;;
-    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only, --dqn-from, --kappa, --pgd-hinge)" ;;
+    --game-eps) GAME_EPS="$2" ;;
+    *) die "unknown option $1 (options: --games, --seeds, --agents, --scale, --eps-grid, --episodes, --out, --dqn-only, --dqn-from, --kappa, --pgd-hinge, --game-eps)" ;;
   esac
   shift 2
 done
@@ -83,6 +87,19 @@ if [ -n "$KAPPA" ]; then
   fi
 fi
 case "$PGD_HINGE" in batch_sum | per_sample) ;; *) die "--pgd-hinge: $PGD_HINGE: expected batch_sum or per_sample" ;; esac
+# At eps 0.5 the ball around every 0/1 image holds the all-0.5 image: nothing is observable.
+for pair in $GAME_EPS; do
+  game="${pair%%=*}" e="${pair#*=}"
+  if [ "$game" = "$pair" ] || ! [[ " $GAMES " == *" $game "* ]] || ! is_fraction "$e" ||
+    ! awk -v e="$e" 'BEGIN { exit !(e < 0.5) }'; then
+    die "--game-eps: $pair: expected GAME=EPS with GAME one of --games ($GAMES) and 0 < EPS < 0.5"
+  fi
+done
+# eps_override GAME: the eps --game-eps sets for GAME, or nothing.
+eps_override() {
+  local pair
+  for pair in $GAME_EPS; do [ "${pair%%=*}" != "$1" ] || echo "${pair#*=}"; done | tail -n 1
+}
 # An agent's name in runs, configs and sweeps: the SA-DQN agents carry a --kappa of their own,
 # SA-DQN (PGD) a per-sample hinge.
 label() {
@@ -130,17 +147,18 @@ config_for() {
   local dir
   dir="$OUT/configs/$(label "$agent")"
   mkdir -p "$dir"
-  local dst="$dir/MinAtar_$game-v1.yaml"
-  $PY - "$ROOT/config/dqn/MinAtar_$game-v1.yaml" "$SCALE" "$agent" "$eps" "$dst" "${KAPPA:-0.005}" "$PGD_HINGE" <<'PYEOF'
+  local dst="$dir/MinAtar_$game-v1.yaml" source="measured by the DQN eps sweep"
+  [ -z "$(eps_override "$game")" ] || source="set by --game-eps"
+  $PY - "$ROOT/config/dqn/MinAtar_$game-v1.yaml" "$SCALE" "$agent" "$eps" "$dst" "${KAPPA:-0.005}" "$PGD_HINGE" "$source" <<'PYEOF'
 import os, re, sys
-src, scale, agent, eps, dst, kappa, hinge = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5], sys.argv[6], sys.argv[7]
+src, scale, agent, eps, dst, kappa, hinge, source = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5], sys.argv[6], sys.argv[7], sys.argv[8]
 text = open(src).read()
 m = re.search(r'^total_steps:\s*([0-9.e+]+)', text, re.M)
 total = round(int(float(m.group(1))) * scale)
 body = re.sub(r'^total_steps:.*\n', '', text, flags=re.M)
 per_sample = agent == 'sa_dqn_pgd' and hinge == 'per_sample'
 out = '# %s for %s (reproduce_table3.sh: schedule x %g%s%s)\n' % (
-    src.split('/config/')[-1], agent, scale, ', eps %s measured by the DQN eps sweep' % eps if eps else '',
+    src.split('/config/')[-1], agent, scale, ', eps %s %s' % (eps, source) if eps else '',
     (', kappa %s' % kappa if agent.startswith('sa_dqn_') else '') +
     (', the per-sample hinge' if per_sample else ''))
 out += body.rstrip() + '\ntotal_steps: %d\n' % total
@@ -230,6 +248,8 @@ for game in $GAMES; do
     done
   fi
   choose=($PY "$ROOT/scripts/choose_eps.py" "$OUT"/sweeps/"$(run_name dqn "$game" "")"*/sweep.json --out "$OUT/eps/$game.txt")
+  override="$(eps_override "$game")"
+  [ -z "$override" ] || choose+=(--override "$override")
   echo "${choose[*]}" >>"$OUT/commands.txt"
   "${choose[@]}"
 done
@@ -238,7 +258,7 @@ done
 # 3-4: the robust agents at their game's eps, every agent swept there.
 for game in $GAMES; do
   eps="$(head -n 1 "$OUT/eps/$game.txt")"
-  [ "$eps" != none ] || { echo "$PROG: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid" >&2; exit 1; }
+  [ "$eps" != none ] || { echo "$PROG: $game: no eps of the grid made PGD-10 cost 80% for every DQN seed; widen --eps-grid or set it (--game-eps $game=EPS)" >&2; exit 1; }
   for agent in $AGENTS; do
     # An imported DQN agent has its model and sweep already.
     [ "$agent" = dqn ] && [ -n "$DQN_FROM" ] && continue

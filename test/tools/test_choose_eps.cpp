@@ -66,6 +66,35 @@ TEST(ChooseEps, IsNoneWhenASeedNeverLosesEightyPercent) {
   EXPECT_NE(read_file(out).find("# dqn_freeway_seed0: none"), std::string::npos);
 }
 
+TEST(ChooseEps, AnOverrideIsTheEpsAndTheFileKeepsTheRulesChoice) {
+  test::ScratchDir dir("choose_eps_override");
+  const std::string a = write_sweep(dir, "dqn_freeway_seed0", nullptr, "MinAtar/Freeway-v1");
+  const std::string b = write_sweep(dir, "dqn_freeway_seed1", 0.02, "MinAtar/Freeway-v1");
+  const std::string out = dir.file("Freeway.txt");
+  test::ToolResult r = choose(a + " " + b + " --out " + out + " --override 0.4");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("eps of MinAtar/Freeway-v1: 0.4 (--override; the rule's: none; "
+                       "dqn_freeway_seed0 none, dqn_freeway_seed1 0.02)"),
+            std::string::npos)
+      << r.out;
+  const std::string text = read_file(out);
+  EXPECT_EQ(text.substr(0, text.find("\n# dqn_freeway_seed0: none")),
+            "0.4\n# --override 0.4; the rule's eps: none")
+      << text;
+  EXPECT_NE(text.find("# dqn_freeway_seed1: 0.02"), std::string::npos) << text;
+  // Past 0.5 every image's ball holds the all-0.5 one: refused, the file left as it was.
+  for (const char* bad : {"0.5", "0", "-0.1", "x"}) {
+    SCOPED_TRACE(bad);
+    r = choose(a + " --out " + out + " --override " + bad);
+    EXPECT_EQ(r.exit_code, 2) << r.out;
+    EXPECT_NE(r.out.find("argument --override: " + std::string(bad) +
+                         ": expected a number with 0 < EPS < 0.5"),
+              std::string::npos)
+        << r.out;
+    EXPECT_EQ(read_file(out), text);
+  }
+}
+
 TEST(ChooseEps, RefusesSweepsItCannotChooseFromNamingThemAndWritesNothing) {
   test::ScratchDir dir("choose_eps_bad");
   const std::string a = write_sweep(dir, "dqn_breakout_seed0", 0.02);

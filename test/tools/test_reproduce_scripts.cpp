@@ -72,6 +72,15 @@ const BadCall kBadCalls[] = {
      "reproduce_table3: --kappa: 5e-2: expected a decimal number > 0 (e.g. 0.05)"},
     {"reproduce_table3", "--pgd-hinge mean",
      "reproduce_table3: --pgd-hinge: mean: expected batch_sum or per_sample"},
+    {"reproduce_table3", "--game-eps Freeway",
+     "reproduce_table3: --game-eps: Freeway: expected GAME=EPS with GAME one of --games (Breakout "
+     "Freeway SpaceInvaders) and 0 < EPS < 0.5"},
+    {"reproduce_table3", "--game-eps 'Breakout=0.05 Freeway=0.5'",
+     "reproduce_table3: --game-eps: Freeway=0.5: expected GAME=EPS with GAME one of --games "
+     "(Breakout Freeway SpaceInvaders) and 0 < EPS < 0.5"},
+    {"reproduce_table3", "--games Breakout --game-eps Freeway=0.4",
+     "reproduce_table3: --game-eps: Freeway=0.4: expected GAME=EPS with GAME one of --games "
+     "(Breakout) and 0 < EPS < 0.5"},
 };
 
 TEST(ReproduceScripts, RefuseBadArgumentsNamingTheOptionBeforeAnyWork) {
@@ -247,6 +256,35 @@ TEST(ReproduceScripts, PerSampleHingeGoesToThePgdAgentsConfigAndName) {
   EXPECT_NE(yaml.find("\nregularizer: pgd\nkappa: 0.05\npgd_hinge: per_sample\n"),
             std::string::npos)
       << yaml;
+}
+
+// --game-eps: a game where no swept eps meets the rule (Freeway's shipped DQN seeds) trains its
+// robust agents at the eps given, and its eps file and configs say where the eps came from.
+TEST(ReproduceScripts, GameEpsSetsTheEpsOfAGameTheRuleGivesNone) {
+  test::ScratchDir dir("reproduce_game_eps");
+  const std::string args = "--games Freeway --seeds 0 --agents sa_dqn_convex --kappa 0.05";
+  test::ToolResult r = table3_stand_in(dir, args);
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_NE(r.out.find("reproduce_table3: Freeway: no eps of the grid made PGD-10 cost 80% for "
+                       "every DQN seed; widen --eps-grid or set it (--game-eps Freeway=EPS)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "roslaunch.args")) << "nothing trained";
+  r = table3_stand_in(dir, args + " --game-eps Freeway=0.4");
+  EXPECT_NE(r.out.find("eps of MinAtar/Freeway-v1: 0.4 (--override; the rule's: none; "
+                       "dqn_freeway_seed0 none, dqn_freeway_seed1 none)"),
+            std::string::npos)
+      << r.out;
+  const std::string eps = read_file(dir.file("out/eps/Freeway.txt"));
+  EXPECT_EQ(eps.substr(0, eps.find("\n# dqn_freeway_seed0: none")),
+            "0.4\n# --override 0.4; the rule's eps: none")
+      << eps;
+  const std::string config =
+      dir.file("out/configs/sa_dqn_convex_kappa0.05/MinAtar_Freeway-v1.yaml");
+  EXPECT_NE(read_file(dir.file("roslaunch.args")).find("config:=" + config), std::string::npos);
+  const std::string yaml = read_file(config);
+  EXPECT_NE(yaml.find("eps 0.4 set by --game-eps, kappa 0.05)\n"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("\nrobust_eps: 0.4\n"), std::string::npos) << yaml;
 }
 
 // An interrupted script stops the training under way: timeout gives each training a process
