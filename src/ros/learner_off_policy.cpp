@@ -262,6 +262,10 @@ void LearnerNode::off_policy_loop() {
         save_in_background(checkpoint_dir_);
         checkpoint_seconds_ =
             std::chrono::duration<double>(Clock::now() - checkpoint_start).count();
+        // Heartbeats waited for the lock meanwhile: not the actors' silence (a full 100k
+        // SpaceInvaders replay took 3.3 s to copy beside another training, and its one actor
+        // was taken as dead at every checkpoint).
+        excuse_silence_since(checkpoint_start);
       }
     }
   }

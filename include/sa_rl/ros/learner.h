@@ -8,7 +8,7 @@
 //
 // Actors come and go: the learner hears them on actor_status and grants each version's steps
 // to the live ones (PolicyParams share_*). An actor silent for ~actor_timeout (not counting the
-// time the learner's own update kept its heartbeats queued) is dead, and one
+// time the learner's own update or checkpoint copy kept its heartbeats queued) is dead, and one
 // that owes steps but delivers none for ~stall_timeout is stalled: its grant shrinks to what it
 // delivered (those steps are kept) and the rest is granted to the others. A restarted actor
 // (same id, new epoch) replaces its predecessor; a joining actor gets its share of what is
@@ -89,8 +89,9 @@ class LearnerNode {
   algorithms::LiveActors live_actors(const algorithms::StreamId* except = nullptr) const;
   std::string checkpoint_path(const std::string& requested) const;  // "" if not allowed
   void run_iteration();
-  // The callback thread was busy (an update) since `deaf_from`: heartbeats queued meanwhile are
-  // not late, so the actors' silence is counted without that time.
+  // The callbacks could not run since `deaf_from` (the callback thread's update, or the update
+  // thread holding the lock for a checkpoint's copy): heartbeats queued meanwhile are not late,
+  // so the actors' silence is counted without that time.
   void excuse_silence_since(std::chrono::steady_clock::time_point deaf_from);
   void publish_policy();
   PolicySnapshot snapshot() const;
