@@ -19,6 +19,9 @@
 # --actors: actor nodes per training (train.launch actors:=N, default 1; e.g. 2 for Humanoid-v3 so
 # that stepping uses both cores); --sweep-args goes to attack_sweep.py (e.g. "--episodes 5 --sarsa-eps 0.05 --sarsa-lambda 1").
 set -euo pipefail
+# The rest is one compound command, parsed whole before it runs: editing this file while a run is
+# under way (hours of training) cannot change what that run does next.
+{
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=reproduce_table1
 # shellcheck source=reproduce_common.sh
@@ -116,3 +119,5 @@ run_pool one_run || failed=1
 sweeps=("$OUT"/sweeps/*/sweep.json)
 write_table "$OUT/table1.md" "${sweeps[@]}" --walltimes "$OUT/runs/walltimes.txt"
 [ "$failed" = 0 ] || { echo "$PROG: some runs failed (see above)" >&2; exit 1; }
+exit
+}

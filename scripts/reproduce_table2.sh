@@ -15,6 +15,9 @@
 # --scale ENV=F runs ENV on a schedule F times the reference's (total steps, the regularizer's
 # start and ramp; the 10,000-step warm-up stays), written to OUT/configs/<agent>/<ENV>.yaml.
 set -euo pipefail
+# The rest is one compound command, parsed whole before it runs: editing this file while a run is
+# under way (hours of training) cannot change what that run does next.
+{
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=reproduce_table2
 # shellcheck source=reproduce_common.sh
@@ -135,3 +138,5 @@ run_pool one_run || failed=1
 sweeps=("$OUT"/sweeps/*/sweep.json)
 write_table "$OUT/table2.md" --table 2 "${sweeps[@]}" --walltimes "$OUT/runs/walltimes.txt"
 [ "$failed" = 0 ] || { echo "$PROG: some runs failed (see above)" >&2; exit 1; }
+exit
+}

@@ -33,6 +33,9 @@
 # --game-eps "Freeway=0.4" sets a game's eps instead of the rule's (for a game where no swept eps
 # meets it); OUT/eps/<game>.txt then says so, with the rule's own choice (choose_eps.py --override).
 set -euo pipefail
+# The rest is one compound command, parsed whole before it runs: editing this file while a run is
+# under way (hours of training) cannot change what that run does next.
+{
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PROG=reproduce_table3
 # shellcheck source=reproduce_common.sh
@@ -275,3 +278,5 @@ game_eps=()
 for game in $GAMES; do game_eps+=("MinAtar/$game-v1=$(head -n 1 "$OUT/eps/$game.txt")"); done
 write_table "$OUT/table3.md" --table 3 "$OUT"/sweeps/*_seed*/sweep.json --game-eps "${game_eps[@]}" \
   --walltimes "$OUT/runs/walltimes.txt"
+exit
+}

@@ -391,6 +391,44 @@ TEST(ReproduceScripts, ASegmentCutWithItsScriptIsTimedToItsLogsLastWrite) {
   EXPECT_FALSE(std::filesystem::exists(out + "/runs/.cut.ddpg_pendulum_seed0"));
 }
 
+// The script is parsed whole before it runs: rewriting it while a training is under way (lines
+// added at its top, as an edit would) does not change what the run does next. A copy of the
+// scripts directory (the others linked) is edited, so that the repository's is not.
+TEST(ReproduceScripts, EditingTheScriptWhileItRunsDoesNotChangeTheRun) {
+  test::ScratchDir dir("reproduce_edit");
+  std::filesystem::create_directories(dir.path() / "bin");
+  std::filesystem::create_directories(dir.path() / "root/scripts");
+  const std::filesystem::path source(SA_RL_SOURCE_DIR);
+  for (const auto& entry : std::filesystem::directory_iterator(source / "scripts")) {
+    const std::filesystem::path to = dir.path() / "root/scripts" / entry.path().filename();
+    if (entry.path().filename() == "reproduce_table2.sh")
+      std::filesystem::copy_file(entry.path(), to);
+    else
+      std::filesystem::create_symlink(entry.path(), to);
+  }
+  for (const char* d : {"config", "launch", "models", "test"})
+    std::filesystem::create_directory_symlink(source / d, dir.path() / "root" / d);
+  const std::string mark = dir.file("roslaunch.mark");
+  write_finishing_roslaunch(dir.file("bin/roslaunch"), "echo started >> " + mark + "\nsleep 2");
+  const std::string script = dir.file("root/scripts/reproduce_table2.sh");
+  const std::string call =
+      "PATH=" + dir.file("bin") + ":$PATH bash " + script +
+      " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --train-only --out " + dir.file("out");
+  // The edit rewrites the file in place (same inode, as `cat >` or an editor saving over it).
+  const std::string cmd =
+      call + " > " + dir.file("run.log") + " 2>&1 & pid=$!; " + "for i in $(seq 100); do [ -e " +
+      mark + " ] && break; sleep 0.1; done; " +
+      "{ for i in $(seq 40); do echo \"echo edited-line-$i ran\"; done; cat " + script + "; } > " +
+      dir.file("edited") + "; cat " + dir.file("edited") + " > " + script +
+      "; wait $pid; echo \"exit $?\"; cat " + dir.file("run.log");
+  const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
+  EXPECT_NE(r.out.find("exit 0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("trained ddpg_pendulum_seed0"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("edited-line"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("started\nstarted"), std::string::npos) << r.out;
+  EXPECT_NE(read_file(script).find("echo edited-line-1 ran"), std::string::npos) << "edited";
+}
+
 // A run already under way in another invocation is not trained twice into one directory.
 TEST(ReproduceScripts, ARunUnderWayInAnotherInvocationIsNotStartedAgain) {
   test::ScratchDir dir("reproduce_twice");
