@@ -281,6 +281,13 @@ Var<float> weighted_hinge_mean(Tape<float>& t, const Var<float>& values, const M
   return nn::mean(nn::maximum(values, t.constant(Matrix::Constant(n, 1, -c))) * t.constant(w));
 }
 
+// The greedy margins at the PGD search's states, the regularizer's either hinge takes.
+Var<float> pgd_margins(Tape<float>& t, const nn::Network& q, const Matrix& states,
+                       const std::vector<int>& greedy, const DqnConfig& config, Rng& rng,
+                       std::vector<float>* grad) {
+  return greedy_margins(t, q, sa_dqn_pgd_states(q, states, greedy, config, rng), greedy, grad);
+}
+
 }  // namespace
 
 Var<float> sa_dqn_regularizer(Tape<float>& t, const nn::Network& q, const Matrix& states,
@@ -311,8 +318,7 @@ Var<float> sa_dqn_regularizer(Tape<float>& t, const nn::Network& q, const Matrix
     return weighted_hinge_mean(t, nn::row_max(b.upper), w, c);
   }
   if (config.regularizer == DqnConfig::Regularizer::kPgd) {
-    Var<float> margins =
-        greedy_margins(t, q, sa_dqn_pgd_states(q, states, greedy, config, rng), greedy, grad);
+    Var<float> margins = pgd_margins(t, q, states, greedy, config, rng, grad);
     if (config.pgd_hinge == DqnConfig::PgdHinge::kPerSample)
       return weighted_hinge_mean(t, margins, w, c);
     return nn::maximum(nn::sum(margins), t.constant(Matrix::Constant(1, 1, -c))) * w.mean();
@@ -471,8 +477,7 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
     Rng& rng = shards > 1 ? rngs[k] : rng_;
     if (batch_sum_hinge && shards > 1) {
       // The hinge is over the whole batch's margin sum: applied once every shard has its part.
-      part.margin_sum = nn::sum(greedy_margins(
-          t, q_, sa_dqn_pgd_states(q_, b->states, greedy, config_, rng), greedy, &grad));
+      part.margin_sum = nn::sum(pgd_margins(t, q_, b->states, greedy, config_, rng, &grad));
       return;
     }
     Var<float> r = sa_dqn_regularizer(t, q_, b->states, greedy, w, eps,
