@@ -946,14 +946,21 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   // Every receiver connected before the first hostile message: rollouts to the learner, the
   // certifier and this Monitor; policies to both actors, the adversary, the certifier and the
   // Monitor (counting the Monitor, >= 2 rollout subscribers once let the batch go out before the
-  // certifier was there, and it counted none).
-  ASSERT_TRUE(m.wait(
-      30, [&] { return rollouts.getNumSubscribers() >= 3 && policies.getNumSubscribers() >= 5; }));
+  // certifier was there, and it counted none); statuses to the learner (unwaited, a CI once
+  // sent all 20 before it had connected).
+  ASSERT_TRUE(m.wait(30, [&] {
+    return rollouts.getNumSubscribers() >= 3 && policies.getNumSubscribers() >= 5 &&
+           statuses.getNumSubscribers() >= 1;
+  }));
   Rollout real;
   {
     std::lock_guard<std::mutex> lock(m.mutex);
     real = *m.last_rollout;
   }
+  ActorStatus hostile_status;
+  hostile_status.actor_id = 77;
+  hostile_status.actor_epoch = 5;
+  hostile_status.envs = 0;
   int sent = 0;
   for (int round = 0; round < 20; ++round) {
     Rollout r = real;  // a duplicate of a chunk the learner already took (or refused)
@@ -979,11 +986,7 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
     p.policy.architecture = "not json";
     p.log_std = {std::nanf("")};
     policies.publish(p);
-    ActorStatus s;
-    s.actor_id = 77;
-    s.actor_epoch = 5;
-    s.envs = 0;
-    statuses.publish(s);
+    statuses.publish(hostile_status);
     sent += 8;
     ros::WallDuration(0.02).sleep();  // let the small subscriber queues (certifier: 10) drain
   }
@@ -1021,7 +1024,8 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   // The counts come on /diagnostics (1 Hz) once each node has worked through its queue. The
   // certifier keeps the newest 10 rollouts of its queue: when it is slow (a loaded machine) the
   // actors' chunks crowd the whole batch out (a CI beside two trainings counted 0, twice), so
-  // a malformed chunk goes on being sent, 10 a second, until it has counted one.
+  // a malformed chunk (and a hostile status) goes on being sent, 10 a second, until it has
+  // counted one.
   auto all_counted = [&] {
     return count("learner", "rejected.duplicate_rollout") >= 10 &&
            count("learner", "rejected.rollout") >= 30 &&
@@ -1041,6 +1045,7 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
     Rollout r = real;
     r.rewards.pop_back();
     rollouts.publish(r);
+    statuses.publish(hostile_status);
     ros::WallDuration(0.1).sleep();
   }
   std::lock_guard<std::mutex> lock(m.mutex);
