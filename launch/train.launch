@@ -26,7 +26,9 @@
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations; DDPG: in units of the state std; DQN: in [0, 1] cell units); also the certifier's eps when > 0 (DQN: required for a certificate)"/>
   <arg name="in_process" default="false" doc="run the learner, actor 0 and the adversary (when attacking) as nodelets in one manager: actor 0's rollouts reach the learner by pointer, its perturb calls reach the adversary as direct calls (see local_perturb)"/>
   <arg name="local_perturb" default="true" doc="with in_process and an attack: actor 0 calls the adversary nodelet in its manager directly; false: over loopback TCP, as roscpp serves every service call"/>
-  <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag"/>
+  <arg name="record" default="false" doc="record rollouts, policy, train stats and certificates to out_dir/train.bag (the learner waits for the recorder: the bag holds every iteration)"/>
+  <arg name="start_after_subscribers" default="0" doc="the learner admits actors only once train_stats has this many subscribers besides the recorder (a test or tool that must see every iteration); it stops with an error after start_timeout"/>
+  <arg name="start_timeout" default="60" doc="seconds the learner waits for start_after_subscribers"/>
   <arg name="out_dir" default="" doc="checkpoint directory (and the bag's); empty: no checkpoints"/>
   <arg name="resume" default="false" doc="continue from the checkpoint in out_dir"/>
   <arg name="exit_when_done" default="true" doc="end the launch after the last iteration (false: keep the graph up)"/>
@@ -73,6 +75,8 @@
     <param name="victim" value="$(arg victim)"/>
     <param name="victim_eps" value="$(arg victim_eps)"/>
     <param name="victim_deterministic" value="$(arg victim_deterministic)"/>
+    <param name="start_after_subscribers" value="$(eval int(start_after_subscribers) + (1 if record else 0))"/>
+    <param name="start_timeout" value="$(arg start_timeout)"/>
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">

@@ -40,6 +40,8 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("resume", resume, false);
   pnh_.param("stall_timeout", stall_timeout_, 5.0);
   pnh_.param("actor_timeout", actor_timeout_, 2.0);
+  pnh_.param("start_after_subscribers", start_after_subscribers_, 0);
+  pnh_.param("start_timeout", start_timeout_, 60.0);
   pnh_.param("allow_any_checkpoint_path", allow_any_checkpoint_path_, false);
   pnh_.param("exit_when_done", exit_when_done_, false);
   int steps_override = 0;
@@ -77,6 +79,10 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (resume && checkpoint_dir_.empty()) fatal("~resume: needs ~checkpoint_dir");
   if (!(stall_timeout_ > 0)) fatal("~stall_timeout: expected a number of seconds > 0");
   if (!(actor_timeout_ > 0)) fatal("~actor_timeout: expected a number of seconds > 0");
+  if (start_after_subscribers_ < 0)
+    fatal("~start_after_subscribers: expected an integer >= 0 (0: admit actors at once)");
+  if (!(start_timeout_ > 0)) fatal("~start_timeout: expected a number of seconds > 0");
+  started_ = start_after_subscribers_ == 0;
   const bool off = algorithms::is_off_policy_family(family);
   if (off) {
     // The algorithm, its buffer and limiter (and the resumed state) before anything is served.
@@ -115,6 +121,20 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   ROS_INFO("learner: epoch %lu, published policy version %lu; waiting for actors on %s",
            static_cast<unsigned long>(learner_epoch_), static_cast<unsigned long>(version_),
            status_sub_.getTopic().c_str());
+  ROS_INFO("learner: ~start_after_subscribers = %d, ~start_timeout = %g s%s",
+           start_after_subscribers_, start_timeout_,
+           started_ ? "" : ": actors are admitted once train_stats has that many subscribers");
+}
+
+bool LearnerNode::start_gate_open() {
+  if (started_) return true;
+  const uint32_t subscribers = stats_pub_.getNumSubscribers();
+  if (subscribers < static_cast<uint32_t>(start_after_subscribers_)) return false;
+  started_ = true;
+  training_start_ = iteration_start_ = Clock::now();  // the wait is not training time
+  ROS_INFO("learner: %u subscribers on %s: admitting actors", subscribers,
+           stats_pub_.getTopic().c_str());
+  return true;
 }
 
 void LearnerNode::start_on_policy(const std::string& family, const std::string& config_path,
@@ -332,6 +352,7 @@ void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
       request_exit(3);
       return;
     }
+    if (!start_gate_open()) return;  // its next status (2 Hz) is heard again
     if (off_policy()) {
       off_policy_join(stream, *msg);
       return;
@@ -371,6 +392,16 @@ void LearnerNode::check_actors() {
     auto seconds = [&](Clock::time_point t) {
       return std::chrono::duration<double>(now - t).count();
     };
+    if (!start_gate_open() && seconds(training_start_) > start_timeout_) {
+      failed_ = true;
+      ROS_FATAL(
+          "learner: ~start_after_subscribers = %d: %u subscribers on %s after %g s "
+          "(~start_timeout); training does not start",
+          start_after_subscribers_, stats_pub_.getNumSubscribers(), stats_pub_.getTopic().c_str(),
+          start_timeout_);
+      request_exit(3);
+      return;
+    }
     for (auto it = actors_.begin(); it != actors_.end();) {
       if (seconds(it->second.heard) > actor_timeout_) {
         ROS_WARN("learner: actor %u (epoch %lu) silent for %.1f s: taken as dead", it->first.actor,

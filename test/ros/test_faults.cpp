@@ -1062,6 +1062,42 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
       static_cast<unsigned long>(m.last_iteration()));
 }
 
+// ~start_after_subscribers holds the actors out until train_stats has that many subscribers, so
+// an observer sees every iteration from the first; with none by ~start_timeout the learner stops
+// with an error, having admitted no actor.
+TEST(Faults, ALearnerWaitsForItsObserverAndStopsAtTheDeadlineWithoutOne) {
+  {
+    const std::string ns = "/start_gate_alone";
+    auto params = pendulum_learner_params(5);
+    params["start_after_subscribers"] = "1";
+    params["start_timeout"] = "3";
+    ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "start_gate_learner");
+    ChildProcess actor(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")),
+                       "start_gate_actor");
+    EXPECT_EQ(learner.wait(60), 3);
+    std::ifstream in(learner.log());
+    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(log.find("~start_after_subscribers = 1: 0 subscribers on /start_gate_alone/"
+                       "train_stats after 3 s"),
+              std::string::npos)
+        << log;
+    EXPECT_EQ(log.find("joined"), std::string::npos) << "an actor was admitted: " << log;
+  }
+  const std::string ns = "/start_gate";
+  auto params = pendulum_learner_params(5);
+  params["start_after_subscribers"] = "1";
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")),
+                     "start_gate_actor");
+  ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "start_gate_learner");
+  ros::WallDuration(3.0).sleep();  // time enough to train 5 short iterations, were it not held
+  Monitor m(ns);
+  ASSERT_TRUE(m.wait(120, [&] { return m.last_iteration() >= 5; }));
+  std::lock_guard<std::mutex> lock(m.mutex);
+  ASSERT_FALSE(m.stats.empty());
+  EXPECT_EQ(m.stats.front().msg.iteration, 1u) << "the observer missed the first iterations";
+  expect_exact_steps(m.stats, 1024);
+}
+
 }  // namespace
 }  // namespace sa_rl::ros_bridge
 

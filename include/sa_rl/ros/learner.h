@@ -234,6 +234,12 @@ class LearnerNode {
   Clock::time_point iteration_start_, training_start_;
   RecentRate progress_rate_{120.0};  // env steps (off-policy) or iterations per second: the ETA
   double stall_timeout_ = 5.0, actor_timeout_ = 2.0, checkpoint_seconds_ = 0;
+  // Actors are admitted only once train_stats has this many subscribers (a test or a recorder
+  // that must see every iteration), within start_timeout_ of the start.
+  int start_after_subscribers_ = 0;
+  double start_timeout_ = 60.0;
+  bool started_ = false;
+  bool start_gate_open();
   std::string train_stats_csv_;
   double train_seconds_before_ = 0;  // training time of the resumed run's earlier processes
   bool exit_when_done_ = false, allow_any_checkpoint_path_ = false, failed_ = false;
