@@ -10,6 +10,8 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <thread>
 #include <vector>
@@ -58,6 +60,11 @@ class ChildProcess {
     return reaped_ ? code_ : -1;
   }
   const std::string& log() const { return log_; }
+  // Everything the process wrote to stdout and stderr so far.
+  std::string output() const {
+    std::ifstream in(log_);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
 
  private:
   void poll() {

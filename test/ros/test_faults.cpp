@@ -726,8 +726,7 @@ TEST(Faults, BadDdpgConfigsAreRefusedNamingTheKey) {
              {{"algorithm", c.algorithm}, {"env", "InvertedPendulum-v2"}, {"config", path}}),
         "bad_ddpg_" + std::to_string(k));
     EXPECT_EQ(l.wait(30), 2) << c.yaml;
-    std::ifstream in(l.log());
-    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string log = l.output();
     EXPECT_NE(log.find(c.message), std::string::npos) << c.yaml << " -> " << log;
     ++k;
   }
@@ -750,8 +749,7 @@ TEST(Faults, BadAdversaryPoliciesAreRefusedNamingTheParameter) {
                         {{"adversary_policy", c.path}}),
                    "bad_adversary_" + std::to_string(k));
     EXPECT_EQ(a.wait(30), 2) << c.path;
-    std::ifstream in(a.log());
-    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string log = a.output();
     EXPECT_NE(log.find(c.message), std::string::npos) << c.path << " -> " << log;
     ++k;
   }
@@ -784,8 +782,7 @@ TEST(Faults, BadVictimsAreRefusedNamingTheParameter) {
       ChildProcess p(node(learner ? LEARNER_NODE : ACTOR_NODE, "/bad_victim", name, params),
                      "bad_victim_" + name);
       EXPECT_EQ(p.wait(30), 2) << name << " " << c.victim;
-      std::ifstream in(p.log());
-      const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      const std::string log = p.output();
       EXPECT_NE(log.find(c.message), std::string::npos) << name << " -> " << log;
     }
     ++k;
@@ -827,8 +824,7 @@ TEST(Faults, BadAtlaSettingsAreRefusedNamingTheParameter) {
     const std::string name = "learner" + std::to_string(k++);
     ChildProcess p(node(LEARNER_NODE, "/bad_atla", name, params), "bad_atla_" + name);
     EXPECT_EQ(p.wait(30), 2) << name;
-    std::ifstream in(p.log());
-    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string log = p.output();
     EXPECT_NE(log.find(c.message), std::string::npos) << name << " -> " << log;
   }
 }
@@ -920,8 +916,7 @@ TEST(Faults, BadDqnConfigsAreRefusedNamingTheKey) {
                         {{"algorithm", c.algorithm}, {"env", c.env}, {"config", path}}),
                    "bad_dqn_" + std::to_string(k));
     EXPECT_EQ(l.wait(30), 2) << c.yaml;
-    std::ifstream in(l.log());
-    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string log = l.output();
     EXPECT_NE(log.find(c.message), std::string::npos) << c.yaml << " -> " << log;
     ++k;
   }
@@ -1075,8 +1070,7 @@ TEST(Faults, ALearnerWaitsForItsObserverAndStopsAtTheDeadlineWithoutOne) {
     ChildProcess actor(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")),
                        "start_gate_actor");
     EXPECT_EQ(learner.wait(60), 3);
-    std::ifstream in(learner.log());
-    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string log = learner.output();
     EXPECT_NE(log.find("~start_after_subscribers = 1: 0 subscribers on /start_gate_alone/"
                        "train_stats after 3 s"),
               std::string::npos)
