@@ -58,12 +58,17 @@ add_library(sa_rl_core
   src/algorithms/gae.cpp
   src/algorithms/minibatches.cpp
   src/algorithms/off_policy.cpp
+  src/algorithms/off_policy_trainer.cpp
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
+  src/algorithms/ppo_trainer.cpp
   src/algorithms/prioritized_replay.cpp
   src/algorithms/rate_limiter.cpp
   src/algorithms/replay_buffer.cpp
   src/algorithms/robust_sarsa.cpp
+  src/algorithms/trainer_registry.cpp
+  src/algorithms/trainer_state.cpp
+  src/algorithms/training_report.cpp
   src/attacks/attack.cpp
   src/attacks/ball_search.cpp
   src/bounds/bounds.cpp
@@ -231,6 +236,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_ppo
       algorithms/test_prioritized_replay
       algorithms/test_rate_limiter
+      algorithms/test_trainer
       algorithms/test_replay_buffer
       algorithms/test_robust_sarsa
       common/test_atomic_file
@@ -354,6 +360,10 @@ if(CATKIN_ENABLE_TESTING)
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/choose_eps.py")
 
   sa_rl_add_gtest(tools/test_reproduce_scripts)
+  # The README's first command (scripts/demo.sh) on a short setting, through the real nodes.
+  sa_rl_add_gtest(tools/test_demo)
+  add_dependencies(tools_test_demo learner_node actor_node certifier_node evaluator_node
+    adversary_node render_episode)
   # The SA-DDPG configs from the DDPG configs and the measured state std.
   sa_rl_add_gtest(tools/test_sa_ddpg_configs)
   target_compile_definitions(tools_test_sa_ddpg_configs

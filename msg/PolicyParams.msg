@@ -9,7 +9,8 @@ uint32[] share_actor_ids
 uint64[] share_actor_epochs
 uint32[] share_grants
 uint32[] share_steps
-string algorithm               # "ppo", "sa_ppo_sgld", "sa_ppo_convex", "ddpg", "sa_ddpg_sgld", "sa_ddpg_convex"
+string algorithm               # the run's algorithm as state.json names it: "ppo", "sa_ppo_sgld", "atla_ppo", "ddpg", "sa_dqn_pgd", ...
+string policy_kind             # "gaussian", "deterministic" (DDPG) or "q_network" (DQN): how `policy` acts (the registry's)
 NetworkParams policy           # Gaussian policies: the mean network; deterministic (DDPG): the actor
 float32[] log_std              # Gaussian policies: state-independent log std, one per action; empty: deterministic
 NetworkParams value            # the value network V(s), or the critic Q(s, a) over [state, action]; empty architecture if none

@@ -40,7 +40,14 @@ export ROS_MASTER_URI="http://localhost:$PORT"
 if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost; fi
 rosmaster --core -p "$PORT" >"$OUT/master.log" 2>&1 &
 MASTER_PID=$!
-trap 'kill "$MASTER_PID" 2>/dev/null; wait "$MASTER_PID" 2>/dev/null' EXIT
+# The demo's own status survives the cleanup: the master we stop exits 143, which is not ours.
+stop_master() {
+  local status=$?
+  kill "$MASTER_PID" 2>/dev/null || true
+  wait "$MASTER_PID" 2>/dev/null || true
+  exit "$status"
+}
+trap stop_master EXIT
 for _ in $(seq 100); do rosparam list >/dev/null 2>&1 && break; sleep 0.1; done
 rosparam list >/dev/null 2>&1 || { echo "demo: the ROS master on port $PORT did not start (log: $OUT/master.log)" >&2; exit 1; }
 : >"$OUT/commands.txt"

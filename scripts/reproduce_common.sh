@@ -37,8 +37,15 @@ prepare_out() {
 # when it began: the segment's seconds are kept for record_trained).
 on_interrupt() {
   trap - INT TERM
-  echo "$PROG: interrupted: stopping the trainings under way (the same command resumes them)" >&2
+  echo "$PROG: interrupted: stopping the trainings and sweeps under way (the same command resumes them)" >&2
   local f pid began
+  # Sweeps first: attack_sweep.py and its evaluations and rs_train processes are one group.
+  for f in "$OUT"/sweeps/.running.*; do
+    [ -e "$f" ] || continue
+    read -r pid <"$f" || continue
+    rm -f "$f"
+    kill -INT -- "-$pid" 2>/dev/null || true
+  done
   for f in "$OUT"/runs/.running.*; do
     [ -e "$f" ] || continue
     read -r pid began <"$f" || continue
@@ -143,7 +150,14 @@ sweep_logged() {
   shift
   local log="$OUT/sweeps/$name.log"
   echo "$*" >>"$OUT/commands.txt"
-  "$@" >"$log" 2>&1 || { echo "$PROG: sweep of $name failed (log: $log)" >&2; return 1; }
+  # In a process group of its own (timeout's), listed for the interrupt handler as trainings are.
+  local pid rc=0
+  timeout -s INT -k 30 "${SWEEP_TIMEOUT:-31536000}" "$@" >"$log" 2>&1 &
+  pid=$!
+  echo "$pid" >"$OUT/sweeps/.running.$name"
+  wait "$pid" || rc=$?
+  rm -f "$OUT/sweeps/.running.$name"
+  [ "$rc" = 0 ] || { echo "$PROG: sweep of $name failed (log: $log)" >&2; return 1; }
   echo "swept $name: $(tail -n 1 "$log" | sed 's/.*Wall time/wall time/')" >&2
 }
 

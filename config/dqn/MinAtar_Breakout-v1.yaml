@@ -15,7 +15,7 @@ batch_size: 32
 gamma: 0.99
 huber_delta: 1.0
 replay_capacity: 100000
-learning_starts: 5000
+warmup_steps: 5000
 updates_per_step: 1.0
 total_steps: 5000000
 target_update: 1000

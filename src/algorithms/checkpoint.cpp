@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "sa_rl/algorithms/trainer.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
 
@@ -31,6 +32,14 @@ Checkpoint parse_checkpoint(const CheckpointTexts& files, const std::string& dir
   c.policy.version = c.state["version"].get<uint64_t>();
   c.policy.algorithm = c.state.value("algorithm", std::string("ppo"));
   c.env = c.state.value("env", std::string());
+  if (c.state.contains("policy_kind")) {
+    if (!c.state["policy_kind"].is_string())
+      throw InputError(dir + "/state.json: expected 'policy_kind' to be a name");
+    c.policy.kind = parse_policy_kind(c.state["policy_kind"].get<std::string>(),
+                                      dir + "/state.json: policy_kind");
+  } else {
+    c.policy.kind = policy_kind_of_trained(c.policy.algorithm, dir + "/state.json: algorithm");
+  }
   c.policy.policy = nn::parse_network_file(files.policy, dir + "/policy.json");
   if (c.policy.policy.observation_filter) c.policy.policy.observation_filter->set_frozen(true);
   if (files.value) {

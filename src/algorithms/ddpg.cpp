@@ -32,10 +32,9 @@ std::vector<float> positive_floats(const ConfigNode& v) {
 DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
   DdpgConfig c;
   const std::vector<std::string> allowed = with_off_policy_keys<DdpgConfig>(
-      {"hidden", "actor_lr", "critic_lr", "tau", "warmup_steps", "output_init_scale", "ou_theta",
+      {"hidden", "actor_lr", "critic_lr", "tau", "output_init_scale", "ou_theta",
        "ou_sigma", "ou_dt", "regularizer", "robust_eps", "sgld_steps", "sgld_beta", "state_std",
        "action_std"});
-  constexpr int64_t kMaxSteps = int64_t(1) << 40;
   for (const std::string& key : node.as_map().keys()) {
     const ConfigNode v = node[key];
     if (read_off_policy_key(key, v, c)) continue;
@@ -51,8 +50,6 @@ DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
       c.critic_lr = number_in_range(v, 0, 1, true);
     else if (key == "tau")
       c.tau = number_in_range(v, 0, 1, true);
-    else if (key == "warmup_steps")
-      c.warmup_steps = int64_in_range(v, 0, kMaxSteps);
     else if (key == "output_init_scale")
       c.output_init_scale = number_in_range(v, 0, 1e3, true);
     else if (key == "ou_theta")

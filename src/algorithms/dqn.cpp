@@ -25,7 +25,7 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
                                        "hidden",          "dueling",
                                        "double_dqn",      "lr",
                                        "adam_eps",        "huber_delta",
-                                       "learning_starts", "target_update",
+                                       "target_update",
                                        "epsilon_start",   "epsilon_end",
                                        "epsilon_final",   "epsilon_decay_steps",
                                        "prioritized",     "per_alpha",
@@ -34,7 +34,6 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
                                        "hinge_c",         "pgd_steps",
                                        "pgd_hinge",       "adv_train_ratio",
                                        "adv_train_steps", "update_threads"});
-  constexpr int64_t kMaxSteps = int64_t(1) << 40;
   for (const std::string& key : node.as_map().keys()) {
     const ConfigNode v = node[key];
     if (read_off_policy_key(key, v, c)) continue;
@@ -54,10 +53,8 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
       c.adam_eps = number_in_range(v, 0, 1, true);
     else if (key == "huber_delta")
       c.huber_delta = number_in_range(v, 0, 1e6, true);
-    else if (key == "learning_starts")
-      c.learning_starts = int64_in_range(v, 0, kMaxSteps);
     else if (key == "target_update")
-      c.target_update = int64_in_range(v, 1, kMaxSteps);
+      c.target_update = int64_in_range(v, 1, kMaxConfigSteps);
     else if (key == "epsilon_start")
       c.epsilon_start = number_in_range(v, 0, 1);
     else if (key == "epsilon_end")
@@ -65,7 +62,7 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
     else if (key == "epsilon_final")
       c.epsilon_final = number_in_range(v, 0, 1);
     else if (key == "epsilon_decay_steps")
-      c.epsilon_decay_steps = int64_in_range(v, 0, kMaxSteps);
+      c.epsilon_decay_steps = int64_in_range(v, 0, kMaxConfigSteps);
     else if (key == "prioritized")
       c.prioritized = v.as_bool();
     else if (key == "per_alpha")
@@ -107,10 +104,10 @@ DqnConfig DqnConfig::from_config(const ConfigNode& node) {
 }
 
 double DqnConfig::epsilon_at(int64_t t) const {
-  if (t <= learning_starts) return epsilon_start;
-  const int64_t decay_end = learning_starts + epsilon_decay_steps;
+  if (t <= warmup_steps) return epsilon_start;
+  const int64_t decay_end = warmup_steps + epsilon_decay_steps;
   if (t < decay_end) {
-    const double f = static_cast<double>(t - learning_starts) / epsilon_decay_steps;
+    const double f = static_cast<double>(t - warmup_steps) / epsilon_decay_steps;
     return epsilon_start + f * (epsilon_end - epsilon_start);
   }
   if (t >= total_steps || total_steps <= decay_end)
@@ -142,7 +139,7 @@ double DqnConfig::ibp_weight_at(int64_t t) const {
 }
 
 double DqnConfig::beta_at(int64_t t) const {
-  return per_beta_at(per_beta, learning_starts, total_steps, t);
+  return per_beta_at(per_beta, warmup_steps, total_steps, t);
 }
 
 namespace {

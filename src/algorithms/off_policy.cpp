@@ -62,7 +62,7 @@ class DdpgAlgorithm : public OffPolicyAlgorithm {
             {"target_policy", &learner_.target_actor()},
             {"target_value", &learner_.target_critic()}};
   }
-  void restore(const std::map<std::string, nn::Network>& n) override {
+  void restore(const std::map<std::string, nn::Network>& n, int64_t) override {
     for (const char* key : {"policy", "value", "target_policy", "target_value"}) {
       if (n.count(key) == 0)
         throw InputError(std::string("ddpg checkpoint: no ") + key + " network");
@@ -73,6 +73,7 @@ class DdpgAlgorithm : public OffPolicyAlgorithm {
     const auto o = learner_.optimizers();
     return {{"policy", o[0]}, {"value", o[1]}};
   }
+  Rng& rng() override { return learner_.rng(); }
 
  private:
   DdpgLearner learner_;
@@ -97,12 +98,13 @@ class DqnAlgorithm : public OffPolicyAlgorithm {
     }
     settings_.batch_size = c.batch_size;
     settings_.updates_per_step = c.updates_per_step;
-    settings_.warmup_steps = c.learning_starts;
+    settings_.warmup_steps = c.warmup_steps;
     settings_.replay_capacity = c.replay_capacity;
     settings_.total_steps = c.total_steps;
     settings_.rate_slack = c.rate_slack;
     settings_.publish_every = c.publish_every;
     settings_.bootstrap_truncated = c.bootstrap_truncated;
+    settings_.discrete = true;
     settings_.prioritized = c.prioritized;
     settings_.per_alpha = c.per_alpha;
     settings_.eval_every = c.eval_every;
@@ -143,16 +145,17 @@ class DqnAlgorithm : public OffPolicyAlgorithm {
   std::vector<std::pair<std::string, const nn::Network*>> networks() const override {
     return {{"policy", &learner_.q()}, {"target_policy", &learner_.target_q()}};
   }
-  void restore(const std::map<std::string, nn::Network>& n) override {
+  void restore(const std::map<std::string, nn::Network>& n, int64_t updates) override {
     for (const char* key : {"policy", "target_policy"}) {
       if (n.count(key) == 0)
         throw InputError(std::string("dqn checkpoint: no ") + key + " network");
     }
-    learner_.restore(n.at("policy"), n.at("target_policy"), 0);
+    learner_.restore(n.at("policy"), n.at("target_policy"), updates);
   }
   std::vector<std::pair<std::string, nn::Adam*>> optimizers() override {
     return {{"policy", &learner_.optimizer()}};
   }
+  Rng& rng() override { return learner_.rng(); }
 
  private:
   DqnLearner learner_;

@@ -1,5 +1,8 @@
 #include "sa_rl/common/rng.h"
 
+#include <cstring>
+#include <stdexcept>
+
 #include <cmath>
 
 namespace sa_rl {
@@ -73,6 +76,22 @@ void Rng::normal_parts(size_t n, double* x, double* s) {
     x[i] = p.x;
     s[i] = p.s;
   }
+}
+
+std::vector<uint64_t> Rng::state() const {
+  uint64_t x = 0, s = 0;
+  std::memcpy(&x, &spare_.x, sizeof x);
+  std::memcpy(&s, &spare_.s, sizeof s);
+  return {seed_, s_[0], s_[1], s_[2], s_[3], has_spare_ ? 1u : 0u, x, s};
+}
+
+void Rng::restore(const std::vector<uint64_t>& w) {
+  if (w.size() != 8 || w[5] > 1) throw std::invalid_argument("rng: not a generator's state");
+  seed_ = w[0];
+  for (int k = 0; k < 4; ++k) s_[k] = w[1 + k];
+  has_spare_ = w[5] == 1;
+  std::memcpy(&spare_.x, &w[6], sizeof spare_.x);
+  std::memcpy(&spare_.s, &w[7], sizeof spare_.s);
 }
 
 Rng Rng::split(uint64_t stream) const {

@@ -5,6 +5,7 @@
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/bounds/bounds.h"
+#include "sa_rl/algorithms/trainer.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::ros_bridge {
@@ -64,6 +65,7 @@ PolicyParams to_msg(const PolicySnapshot& s) {
   PolicyParams msg;
   msg.version = s.version;
   msg.algorithm = s.algorithm;
+  msg.policy_kind = algorithms::policy_kind_name(s.kind);
   msg.policy = to_msg(s.policy.network);
   msg.log_std = s.policy.log_std;
   if (s.value) msg.value = to_msg(*s.value);
@@ -141,6 +143,10 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
   PolicySnapshot s;
   s.version = msg.version;
   s.algorithm = msg.algorithm;
+  // A message from before the field existed (a recorded bag): the kind of its algorithm.
+  s.kind = msg.policy_kind.empty()
+               ? algorithms::policy_kind_of_trained(msg.algorithm, "algorithm")
+               : algorithms::parse_policy_kind(msg.policy_kind, "policy_kind");
   try {
     s.policy.network = network_from_msg(msg.policy);
   } catch (const InputError& e) {
@@ -157,6 +163,10 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
     }
     s.policy.log_std = msg.log_std;
   }
+  // The kind and the head agree: a Gaussian samples with its log std, the others have none.
+  if ((s.kind == algorithms::PolicyKind::kGaussian) == msg.log_std.empty())
+    throw InputError(std::string("log_std: a ") + algorithms::policy_kind_name(s.kind) +
+                     " policy " + (msg.log_std.empty() ? "needs one per action" : "has none"));
   if (!msg.value.architecture.empty()) {
     try {
       s.value = network_from_msg(msg.value);
@@ -260,31 +270,65 @@ std::string finite_problem(const char* name, const V& v) {
 
 }  // namespace
 
-std::string train_stats_csv_header() {
-  return "iteration,policy_version,env_steps,seconds,steps_per_second,mean_return,episodes,"
-         "policy_loss,value_loss,entropy,approx_kl,clip_fraction,update_seconds,sa_regularizer,"
-         "sa_eps,sa_seconds,actors,regrants,updates,update_ratio,replay_size,q_mean,atla_role\n";
+// Field for field (the message's header is the caller's).
+TrainStats to_msg(const algorithms::TrainingReport& r) {
+  TrainStats s;
+  s.iteration = r.iteration;
+  s.policy_version = r.policy_version;
+  s.env_steps = r.env_steps;
+  s.steps_per_second = r.steps_per_second;
+  s.mean_return = r.mean_return;
+  s.episodes = r.episodes;
+  s.policy_loss = r.policy_loss;
+  s.value_loss = r.value_loss;
+  s.entropy = r.entropy;
+  s.approx_kl = r.approx_kl;
+  s.clip_fraction = r.clip_fraction;
+  s.update_seconds = r.update_seconds;
+  s.sa_regularizer = r.sa_regularizer;
+  s.sa_eps = r.sa_eps;
+  s.sa_seconds = r.sa_seconds;
+  s.actors = r.actors;
+  s.regrants = r.regrants;
+  s.checkpoint_seconds = r.checkpoint_seconds;
+  s.checkpoint_write_seconds = r.checkpoint_write_seconds;
+  s.updates = r.updates;
+  s.update_ratio = r.update_ratio;
+  s.updates_per_second = r.updates_per_second;
+  s.replay_size = r.replay_size;
+  s.q_mean = r.q_mean;
+  s.atla_role = r.atla_role;
+  return s;
 }
 
-std::string train_stats_csv_row(const TrainStats& s, double seconds) {
-  std::ostringstream row;
-  row.precision(9);
-  // NaN (an iteration without a finished episode) is written empty.
-  auto number = [&](double v) -> std::ostringstream& {
-    if (std::isfinite(v)) row << v;
-    return row;
-  };
-  row << s.iteration << ',' << s.policy_version << ',' << s.env_steps << ',';
-  number(seconds) << ',';
-  number(s.steps_per_second) << ',';
-  number(s.mean_return) << ',' << s.episodes << ',';
-  for (double v : {s.policy_loss, s.value_loss, s.entropy, s.approx_kl, s.clip_fraction,
-                   s.update_seconds, s.sa_regularizer, s.sa_eps, s.sa_seconds})
-    number(v) << ',';
-  row << s.actors << ',' << s.regrants << ',' << s.updates << ',';
-  number(s.update_ratio) << ',' << s.replay_size << ',';
-  number(s.q_mean) << ',' << s.atla_role << '\n';
-  return row.str();
+algorithms::TrainingReport report_from_msg(const TrainStats& s) {
+  algorithms::TrainingReport r;
+  r.iteration = s.iteration;
+  r.policy_version = s.policy_version;
+  r.env_steps = s.env_steps;
+  r.steps_per_second = s.steps_per_second;
+  r.mean_return = s.mean_return;
+  r.episodes = s.episodes;
+  r.policy_loss = s.policy_loss;
+  r.value_loss = s.value_loss;
+  r.entropy = s.entropy;
+  r.approx_kl = s.approx_kl;
+  r.clip_fraction = s.clip_fraction;
+  r.update_seconds = s.update_seconds;
+  r.sa_regularizer = s.sa_regularizer;
+  r.sa_eps = s.sa_eps;
+  r.sa_seconds = s.sa_seconds;
+  r.actors = s.actors;
+  r.regrants = s.regrants;
+  r.checkpoint_seconds = s.checkpoint_seconds;
+  r.checkpoint_write_seconds = s.checkpoint_write_seconds;
+  r.updates = s.updates;
+  r.update_ratio = s.update_ratio;
+  r.updates_per_second = s.updates_per_second;
+  r.replay_size = s.replay_size;
+  r.q_mean = s.q_mean;
+  r.atla_role = s.atla_role;
+  return r;
 }
 
 std::string rollout_problem(const Rollout& m) {

@@ -346,7 +346,7 @@ TEST(Dqn, TargetNetworkIsCopiedEveryTargetUpdate) {
 
 TEST(Dqn, SchedulesOfEpsilonRobustEpsAndBeta) {
   DqnConfig c;
-  c.learning_starts = 1000;
+  c.warmup_steps = 1000;
   c.epsilon_decay_steps = 1000;
   c.total_steps = 10000;
   c.epsilon_end = 0.1;

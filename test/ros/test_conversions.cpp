@@ -89,8 +89,13 @@ TEST(Conversions, MalformedPolicyParamsAreRefusedWithTheReason) {
   // A deterministic policy's exploration noise is checked too.
   m = to_msg(snapshot());
   m.log_std.clear();
+  EXPECT_EQ(error_of(m), "log_std: a gaussian policy needs one per action");
+  m.policy_kind = "deterministic";
   m.ou_dt = 0;
   EXPECT_NE(error_of(m).find("ou_*: ou_dt"), std::string::npos) << error_of(m);
+  m = to_msg(snapshot());
+  m.policy_kind = "sparse";
+  EXPECT_NE(error_of(m).find("policy_kind: unknown policy kind 'sparse'"), std::string::npos);
   m = to_msg(snapshot());
   m.policy.parameters.push_back(1.0f);
   EXPECT_NE(error_of(m).find("the architecture has"), std::string::npos) << error_of(m);
@@ -196,7 +201,9 @@ TEST(Conversions, TrainStatsRowsMatchTheHeaderAndLeaveNanEmpty) {
   st.mean_return = std::nan("");
   st.policy_loss = -0.25;
   st.sa_eps = 0.075;
-  const std::string header = train_stats_csv_header(), row = train_stats_csv_row(st, 12.5);
+  // Through the core's report, as the learner records it.
+  const std::string header = algorithms::train_stats_csv_header(),
+                    row = algorithms::train_stats_csv_row(report_from_msg(st), 12.5);
   auto cells = [](const std::string& line) {
     std::vector<std::string> out;
     std::string cell;

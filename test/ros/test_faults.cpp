@@ -336,7 +336,7 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
     std::istringstream lines(text);
     std::string line;
     std::getline(lines, line);
-    EXPECT_EQ(line + "\n", ros_bridge::train_stats_csv_header());
+    EXPECT_EQ(line + "\n", algorithms::train_stats_csv_header());
     uint64_t expected = 1;
     double last_seconds = 0;
     while (std::getline(lines, line)) {

@@ -113,6 +113,7 @@ class DdpgLearner {
   const nn::Network& target_actor() const { return target_actor_; }
   const nn::Network& target_critic() const { return target_critic_; }
   const DdpgConfig& config() const { return config_; }
+  Rng& rng() { return rng_; }  // SGLD's draws (checkpoints)
   // Continues from given networks (a checkpoint); shapes must match.
   void restore(const nn::Network& actor, const nn::Network& critic, const nn::Network& target_actor,
                const nn::Network& target_critic);

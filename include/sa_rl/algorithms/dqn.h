@@ -38,11 +38,11 @@ struct DqnConfig {
   int batch_size = 32;
   double gamma = 0.99, huber_delta = 1.0;
   int64_t replay_capacity = 100000;
-  int64_t learning_starts = 5000;  // uniform random actions and no update before
+  int64_t warmup_steps = 5000;  // uniform random actions and no update before
   double updates_per_step = 1.0;
   int64_t total_steps = 5000000;
   int64_t target_update = 1000;  // updates between hard target copies
-  // epsilon-greedy: epsilon_start until learning_starts, linear to epsilon_end over
+  // epsilon-greedy: epsilon_start until warmup_steps, linear to epsilon_end over
   // epsilon_decay_steps, then linear to epsilon_final at total_steps (the reference decays to 0).
   double epsilon_start = 1.0, epsilon_end = 0.1, epsilon_final = 0.1;
   int64_t epsilon_decay_steps = 100000;
@@ -84,7 +84,7 @@ struct DqnConfig {
   // The regularizer's eps (smoothed schedule) and the bounds' IBP weight eps_t / robust_eps.
   double eps_at(int64_t env_steps) const;
   double ibp_weight_at(int64_t env_steps) const;
-  double beta_at(int64_t env_steps) const;  // PER beta: per_beta at learning_starts -> 1
+  double beta_at(int64_t env_steps) const;  // PER beta: per_beta at warmup_steps -> 1
 };
 
 // MinAtar's network over a C x H x W image with `actions` outputs (the published form).
@@ -148,6 +148,7 @@ class DqnLearner {
   const nn::Network& q() const { return q_; }
   const nn::Network& target_q() const { return target_; }
   const DqnConfig& config() const { return config_; }
+  Rng& rng() { return rng_; }  // PGD's starts (checkpoints)
   int64_t updates() const { return updates_; }
   void restore(const nn::Network& q, const nn::Network& target, int64_t updates);
   nn::Adam& optimizer() { return opt_; }

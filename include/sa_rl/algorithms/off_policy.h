@@ -31,6 +31,7 @@ struct OffPolicySettings {
   int publish_every = 200;
   bool bootstrap_truncated = false;
   OuOptions exploration;  // continuous actions
+  bool discrete = false;  // a Q network over discrete actions (DQN); else a deterministic actor
   // Prioritized replay (DQN): sampling by priority^alpha, importance weights at per_beta().
   bool prioritized = false;
   double per_alpha = 0.5;
@@ -71,9 +72,12 @@ class OffPolicyAlgorithm {
   // What a checkpoint holds, by file stem: the networks (the snapshot's are "policy" and
   // "value") and the optimizers.
   virtual std::vector<std::pair<std::string, const nn::Network*>> networks() const = 0;
-  // Replaces them all; throws InputError if one is missing or of another shape.
-  virtual void restore(const std::map<std::string, nn::Network>& networks) = 0;
+  // Replaces them all, continuing after `updates` updates (DQN's target copy schedule); throws
+  // InputError if one is missing or of another shape.
+  virtual void restore(const std::map<std::string, nn::Network>& networks, int64_t updates) = 0;
   virtual std::vector<std::pair<std::string, nn::Adam*>> optimizers() = 0;
+  // The update's random stream (checkpoints: a resumed run draws what the whole one would).
+  virtual Rng& rng() = 0;
 };
 
 // The off-policy algorithm named `family`, configured by `config`: "ddpg" / "sa_ddpg" (keys of

@@ -20,7 +20,6 @@ using KeyReaders = std::vector<std::pair<const char*, void (*)(const ConfigNode&
 // Config: any struct with the fields of these names (DdpgConfig, DqnConfig).
 template <typename Config>
 const KeyReaders<Config>& off_policy_key_readers() {
-  constexpr int64_t kMaxSteps = int64_t(1) << 40;
   using C = Config;
   using V = ConfigNode;
   static const KeyReaders<Config> readers = {
@@ -30,17 +29,19 @@ const KeyReaders<Config>& off_policy_key_readers() {
        [](const V& v, C& c) { c.replay_capacity = int64_in_range(v, 1, 1 << 26); }},
       {"updates_per_step",
        [](const V& v, C& c) { c.updates_per_step = number_in_range(v, 0, 1e3, true); }},
-      {"total_steps", [](const V& v, C& c) { c.total_steps = int64_in_range(v, 1, kMaxSteps); }},
+      {"warmup_steps",
+       [](const V& v, C& c) { c.warmup_steps = int64_in_range(v, 0, kMaxConfigSteps); }},
+      {"total_steps", [](const V& v, C& c) { c.total_steps = int64_in_range(v, 1, kMaxConfigSteps); }},
       {"bootstrap_truncated", [](const V& v, C& c) { c.bootstrap_truncated = v.as_bool(); }},
       {"publish_every", [](const V& v, C& c) { c.publish_every = int_in_range(v, 1, 1 << 24); }},
-      {"eval_every", [](const V& v, C& c) { c.eval_every = int64_in_range(v, 0, kMaxSteps); }},
+      {"eval_every", [](const V& v, C& c) { c.eval_every = int64_in_range(v, 0, kMaxConfigSteps); }},
       {"eval_episodes", [](const V& v, C& c) { c.eval_episodes = int_in_range(v, 1, 10000); }},
       {"rate_slack", [](const V& v, C& c) { c.rate_slack = int64_in_range(v, 1, 1 << 24); }},
       {"kappa", [](const V& v, C& c) { c.kappa = number_in_range(v, 0, 1e9); }},
       {"eps_start_steps",
-       [](const V& v, C& c) { c.eps_start_steps = int64_in_range(v, 0, kMaxSteps); }},
+       [](const V& v, C& c) { c.eps_start_steps = int64_in_range(v, 0, kMaxConfigSteps); }},
       {"eps_ramp_steps",
-       [](const V& v, C& c) { c.eps_ramp_steps = int64_in_range(v, 0, kMaxSteps); }},
+       [](const V& v, C& c) { c.eps_ramp_steps = int64_in_range(v, 0, kMaxConfigSteps); }},
       {"convex_inner",
        [](const V& v, C& c) {
          c.convex_inner = one_of<bounds::Method>(

@@ -128,6 +128,8 @@ class PpoLearner {
   const GaussianPolicy& policy() const { return policy_; }
   const nn::Network& value_function() const { return value_; }
   const PpoConfig& config() const { return config_; }
+  Rng& rng() { return rng_; }  // minibatch order and SGLD's draws (checkpoints)
+  const Rng& rng() const { return rng_; }
   // The Adam states (policy mean, log std, value), for checkpoints.
   std::array<nn::Adam*, 3> optimizers() { return {&policy_opt_, &log_std_opt_, &value_opt_}; }
   std::array<const nn::Adam*, 3> optimizers() const {

@@ -55,6 +55,9 @@ class ConfigNode {
   std::string path_;
 };
 
+// The largest step count a config may ask for (env steps, updates): every reader's cap.
+constexpr int64_t kMaxConfigSteps = int64_t(1) << 40;
+
 // Value checks shared by the config readers; each fails naming the key and the allowed range.
 // An integer in [lo, hi] (capped, so that a config cannot ask for more memory than there is).
 int int_in_range(const ConfigNode& node, int lo, int hi);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 namespace sa_rl {
 
@@ -45,6 +46,11 @@ class Rng {
 
   // An independent stream derived from this generator's seed and `stream` (e.g. one per env copy).
   Rng split(uint64_t stream) const;
+
+  // The whole state as words (checkpoints: a resumed run draws what the uninterrupted one would),
+  // and back; restore throws std::invalid_argument for words not made by state().
+  std::vector<uint64_t> state() const;
+  void restore(const std::vector<uint64_t>& words);
 
  private:
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <utility>
 #include <vector>
 
 namespace sa_rl::nn {
@@ -17,6 +18,12 @@ struct AdamOptions {
   float max_grad_norm = 0.0f;  // <= 0: no clipping
 };
 
+// What a checkpoint keeps of an Adam optimizer: its step count and both moments.
+struct AdamState {
+  long steps = 0;
+  std::vector<float> m, v;
+};
+
 // Adam over one flat parameter vector (PyTorch's update rule, bias-corrected).
 class Adam {
  public:
@@ -29,7 +36,14 @@ class Adam {
   // State for checkpoints: first and second moments and the step count.
   const std::vector<float>& first_moment() const { return m_; }
   const std::vector<float>& second_moment() const { return v_; }
+  AdamState state() const { return {t_, m_, v_}; }
+  // Throws std::invalid_argument if the moments do not match the parameter count.
   void restore(std::vector<float> m, std::vector<float> v, long steps);
+  void restore(AdamState s) { restore(std::move(s.m), std::move(s.v), s.steps); }
+  // Whether `s` fits this optimizer (same sizes, steps >= 0).
+  bool fits(const AdamState& s) const {
+    return s.m.size() == m_.size() && s.v.size() == v_.size() && s.steps >= 0;
+  }
 
  private:
   AdamOptions options_;

@@ -14,6 +14,7 @@
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/training_report.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/ppo.h"
@@ -43,10 +44,9 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg);
 std::vector<algorithms::Grant> grants_from_msg(const PolicyParams& msg);
 void set_grants(PolicyParams& msg, const std::vector<algorithms::Grant>& grants);
 
-// The learner's training curve, one TrainStats per row (checkpoints hold it as
-// train_stats.csv; train_report.py plots it). The header has a trailing newline, a row too.
-std::string train_stats_csv_header();
-std::string train_stats_csv_row(const TrainStats& stats, double seconds_since_start);
+// The learner's reports: the core's TrainingReport and the TrainStats message, field for field.
+TrainStats to_msg(const algorithms::TrainingReport& r);
+algorithms::TrainingReport report_from_msg(const TrainStats& s);
 
 // Empty if the rollout is well-formed (every array of the size its header says, finite values,
 // consistent episode records); otherwise what is wrong, e.g. "rewards: 63 values, expected 64".

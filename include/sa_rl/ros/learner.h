@@ -16,17 +16,20 @@
 // filter); a gap in its chunk numbers ends a trajectory with a bootstrap; duplicated or
 // replayed chunks are rejected and counted. An actor reporting "failed" stops the training.
 //
-// Off-policy algorithms (~algorithm ddpg or sa_ddpg) take every chunk of any policy version into
+// Off-policy algorithms (ddpg, sa_ddpg, dqn, sa_dqn) take every chunk of any policy version into
 // a replay buffer and update on uniform samples at the config's updates_per_step, enforced by
 // a rate limiter: the learner hands the actors step credits (step_credits) as it updates, so an
 // actor that runs ahead waits, and the learner waits for data (after warmup_steps). It
 // publishes the policy (and a TrainStats report) every publish_every updates and stops after
 // total_steps env steps. A dead actor's unused credit goes to the others.
 //
-// Parameters (private, validated before any work): ~algorithm (ppo, sa_ppo, ddpg or sa_ddpg,
-// checked against the config's regularizer; default "": PPO or SA-PPO as the config says), ~env
-// (the task, for the shapes; default InvertedPendulum-v2), ~config (a PPO or DDPG YAML file;
-// default: the built-in reference settings), ~iterations (for learning-rate annealing and the ETA;
+// The algorithm is any of the registry's (algorithms/trainer.h): the node hosts it through the
+// Trainer interface alone, on-policy or off-policy as its family says.
+//
+// Parameters (private, validated before any work): ~algorithm (a registered name, checked
+// against the config's regularizer; default ppo), ~env (the task; default InvertedPendulum-v2),
+// ~config (the algorithm's YAML file, config/<algorithm dir>/<task>.yaml; default: the built-in
+// reference settings), ~iterations (for learning-rate annealing and the ETA;
 // default 100), ~seed (0), ~checkpoint_dir ("" = none), ~checkpoint_every (1: the checkpoint costs
 // well under 2% of an iteration, README "Faults"), ~resume (false), ~stall_timeout (5 s),
 // ~actor_timeout (2 s), ~allow_any_checkpoint_path (false: the services write and read only under
@@ -57,12 +60,9 @@
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/StepCredits.h"
 #include "sa_rl/TrainStats.h"
-#include "sa_rl/algorithms/adversary_mdp.h"
-#include "sa_rl/algorithms/atla.h"
-#include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
-#include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/algorithms/rate_limiter.h"
+#include "sa_rl/algorithms/trainer.h"
 #include "sa_rl/common/stats.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
@@ -94,35 +94,6 @@ class LearnerNode {
   // so the actors' silence is counted without that time.
   void excuse_silence_since(std::chrono::steady_clock::time_point deaf_from);
   void publish_policy();
-  PolicySnapshot snapshot() const;
-  std::string algorithm_name() const;  // ppo, sa_ppo_sgld, sa_ppo_convex
-  // A checkpoint's contents, copied so that the files can be written off the training thread.
-  struct CheckpointData {
-    nn::NetworkFile policy, value;
-    struct AdamState {
-      long steps = 0;
-      std::vector<float> m, v;
-    };
-    AdamState adam[3];  // policy mean, log std, value
-    algorithms::RewardScaler::State reward_scaler;
-    uint64_t version = 0, iteration = 0, env_steps = 0;
-    std::string env, algorithm;
-    nlohmann::json training_attack;  // null, or how the actors were attacked (baselines)
-    nlohmann::json adversary_of;     // null, or the victim this run trains the adversary of
-    std::string train_stats_csv;
-    // ATLA: the adversary's networks, optimizer and reward filter (written to adversary/), and
-    // the run's settings (state.json "atla").
-    struct Atla {
-      nn::NetworkFile policy, value;
-      AdamState adam[3];
-      algorithms::RewardScaler::State reward_scaler;
-      uint64_t iterations = 0;  // adversary iterations done
-      nlohmann::json settings;
-    };
-    std::optional<Atla> atla;
-  };
-  CheckpointData capture() const;
-  static void write_checkpoint(const std::string& dir, const CheckpointData& data);
   // The current state copied (on the calling thread) into a job writing it to a directory.
   using CheckpointJob = std::function<void(const std::string& dir)>;
   CheckpointJob checkpoint_job() const;
@@ -133,88 +104,50 @@ class LearnerNode {
   void load(const std::string& dir);
   // The training curve so far (train_stats.csv of the checkpoints): one row per TrainStats.
   void record_train_stats(const TrainStats& stats);
-  // On resume: the curve up to the resumed iteration, from the checkpoint (absent: empty).
-  void restore_train_stats(const std::string& dir, uint64_t up_to);
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
   bool load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   // ---- the off-policy family (learner_off_policy.cpp) ----
-  bool off_policy() const { return off_policy_ != nullptr; }
-  void start_on_policy(const std::string& family, const std::string& config_path, int seed,
-                       int steps_override, bool resume);
-  void start_off_policy(const std::string& family, const std::string& config_path, int seed,
-                        int64_t total_steps, bool resume);
   void take_off_policy_rollout(const algorithms::StreamId& stream, algorithms::StepChunk chunk);
   void off_policy_join(const algorithms::StreamId& stream, const ActorStatus& status);
   void off_policy_loop();
   void publish_off_policy(const algorithms::OffPolicyStats& stats, double seconds, long updates);
   void publish_credits();
   void redistribute_credits();  // under mutex_
-  PolicySnapshot off_policy_snapshot() const;
-  CheckpointJob off_policy_checkpoint_job() const;
-  void load_off_policy(const std::string& dir);
 
-  std::unique_ptr<algorithms::OffPolicyAlgorithm> off_policy_;
-  std::unique_ptr<algorithms::ReplayBuffer> replay_;
-  std::unique_ptr<algorithms::PrioritizedSampler> priorities_;  // prioritized replay (DQN)
-  std::unique_ptr<algorithms::RateLimiter> limiter_;
+  algorithms::OffPolicyTrainer* off_ = nullptr;  // trainer_ when off-policy
   algorithms::StepCredits credits_;
   ros::Publisher credits_pub_;
   std::thread update_thread_;
   std::condition_variable data_arrived_;
   bool stop_updates_ = false, done_ = false;
-  int64_t total_steps_ = 0;
-  Rng sample_rng_{0};
-  mutable std::mutex
-      algorithm_mutex_;        // off_policy_'s networks: updates vs. snapshots (after mutex_)
   uint64_t report_steps_ = 0;  // env steps at the last report
   // Model selection (the reference's model_best): deterministic episodes every eval_every env
   // steps on a thread of their own; the best is written to <checkpoint_dir>/best.
   void start_evaluation();  // under mutex_
   std::thread eval_thread_;
   bool evaluating_ = false;
-  int64_t next_eval_steps_ = 0;
-  double best_eval_mean_ = -std::numeric_limits<double>::infinity();
-  uint64_t best_eval_version_ = 0, best_eval_steps_ = 0;
   void submit_checkpoint(const std::string& dir, CheckpointJob job);  // under mutex_
   // Episodes finished since the last report.
   double report_returns_ = 0;
   unsigned report_episodes_ = 0;
 
-  // ATLA (~algorithm atla_ppo, atla_sa_ppo): the adversary's PPO beside the agent's (learner_,
-  // filter_ and reward_scaler_ are the agent's) and the alternation; iteration_ counts both
-  // policies' iterations ("phases"), ~iterations the rounds.
-  struct AtlaState {
-    algorithms::AtlaConfig config;
-    algorithms::AtlaSchedule schedule;
-    std::unique_ptr<algorithms::PpoLearner> learner;
-    nn::ObservationFilter filter;
-    algorithms::RewardScaler reward_scaler;
-    std::map<algorithms::StreamId, uint64_t> last_sequence;
-  };
-  std::unique_ptr<AtlaState> atla_;
-  // This version trains ATLA's adversary.
-  bool adversary_phase() const;
-  void start_atla(const std::string& family, const std::string& config_path, int seed,
-                  int steps_override);
+  // The algorithm: any registered trainer; on_ is it when on-policy.
+  std::unique_ptr<algorithms::Trainer> trainer_;
+  algorithms::OnPolicyTrainer* on_ = nullptr;
+  const algorithms::TrainingProgress& progress() const { return trainer_->progress(); }
+  bool finished_on_policy() const { return on_ != nullptr && on_->done(); }
 
   ros::NodeHandle nh_, pnh_;
   std::string env_name_, checkpoint_dir_;
-  nlohmann::json training_attack_;    // null: trained unattacked
-  algorithms::AdversaryTask victim_;  // victim empty: the task itself, else its adversary MDP
-  int iterations_ = 100, checkpoint_every_ = 10, observation_size_ = 0, action_size_ = 0;
-  algorithms::PpoConfig config_;
-  std::unique_ptr<algorithms::PpoLearner> learner_;
-  nn::ObservationFilter filter_;
-  algorithms::RewardScaler reward_scaler_;
+  int checkpoint_every_ = 10, observation_size_ = 0, action_size_ = 0;
   ros::Subscriber rollout_sub_;
   ros::Publisher policy_pub_, stats_pub_;
   ros::ServiceServer save_srv_, load_srv_;
   diagnostic_updater::Updater diagnostics_;
   ros::Timer diagnostics_timer_;
   std::mutex mutex_;
-  uint64_t version_ = 0, iteration_ = 0, env_steps_ = 0;
   uint64_t learner_epoch_ = 0;
   algorithms::OnPolicyIteration iteration_steps_;
   algorithms::SequenceTracker sequences_;
@@ -229,7 +162,6 @@ class LearnerNode {
   // A new actor process joins; a live one with its actor id is replaced (a restart).
   void admit_actor(const algorithms::StreamId& stream, int envs,
                    std::chrono::steady_clock::time_point now);
-  std::map<algorithms::StreamId, uint64_t> last_sequence_;  // of the last chunk used in an update
   using Clock = std::chrono::steady_clock;
   Clock::time_point iteration_start_, training_start_;
   RecentRate progress_rate_{120.0};  // env steps (off-policy) or iterations per second: the ETA
@@ -240,8 +172,7 @@ class LearnerNode {
   double start_timeout_ = 60.0;
   bool started_ = false;
   bool start_gate_open();
-  std::string train_stats_csv_;
-  double train_seconds_before_ = 0;  // training time of the resumed run's earlier processes
+  algorithms::TrainingCurve curve_;  // train_stats.csv
   bool exit_when_done_ = false, allow_any_checkpoint_path_ = false, failed_ = false;
   ros::Timer exit_timer_;
   long stalls_ = 0, deaths_ = 0, regrants_this_iteration_ = 0;

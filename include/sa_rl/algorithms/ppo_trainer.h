@@ -1,0 +1,114 @@
+#pragma once
+
+// The on-policy trainers: PPO and SA-PPO (one policy; with ~victim, the adversary of a fixed
+// victim on its adversary MDP), and ATLA (two policies, the agent and its learned adversary,
+// trained in alternation: algorithms/atla.h). Both are built of PpoRole, one PPO policy with its
+// observation filter, reward filter and the actors' stream history. No ROS.
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "sa_rl/algorithms/atla.h"
+#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/trainer.h"
+
+namespace sa_rl::algorithms {
+
+// The observation and action sizes of the setup's task (its adversary MDP with ~victim).
+struct TaskSizes {
+  int observations = 0, actions = 0;
+  static TaskSizes of(const TrainerSetup& setup);
+};
+
+// One PPO policy under training.
+class PpoRole {
+ public:
+  PpoRole(int observation_size, int action_size, const PpoConfig& config, uint64_t seed);
+
+  // The iteration's update: per segment the observation filter and reward filter (restarted
+  // where a stream's chunks do not continue its last segment), GAE, then one PPO update.
+  // Adds the finished episodes' returns to `returns` and their count to `episodes`.
+  PpoStats train(std::vector<OnPolicyIteration::Segment>& segments, double progress,
+                 double progress_step, double& returns, unsigned& episodes);
+
+  // The Gaussian with its filter, as published and checkpointed.
+  nn::NetworkFile policy_file() const;
+  // policy.json, value.json, optimizer.json and state.json's reward_scaler into `s`.
+  void capture(TrainerState& s) const;
+  // The same read back from `s` into a copy first: throws InputError, changing nothing, if it
+  // does not fit (the task's sizes, the optimizers').
+  void restore(const TrainerState& s, const std::string& env);
+  // The layout capture() writes (for read_trainer_state).
+  static void add_layout(TrainerState& layout);
+
+  const PpoLearner& learner() const { return learner_; }
+  const PpoConfig& config() const { return learner_.config(); }
+  const nn::ObservationFilter& filter() const { return filter_; }
+
+ private:
+  PpoLearner learner_;
+  nn::ObservationFilter filter_;
+  RewardScaler reward_scaler_;
+  std::map<StreamId, uint64_t> last_sequence_;  // of each stream's last segment trained on
+  int observation_size_, action_size_;
+};
+
+// ppo and sa_ppo: which one the config's regularizer says (the registry checks it matches).
+class PpoTrainer final : public OnPolicyTrainer {
+ public:
+  PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task);
+
+  const std::string& name() const override { return name_; }
+  PolicyKind policy_kind() const override { return PolicyKind::kGaussian; }
+  std::string describe() const override;
+  PolicySnapshot snapshot() const override;
+  TrainerState checkpoint() const override;
+  void restore(const TrainerState& state) override;
+  long steps_per_iteration() const override { return role_.config().steps_per_iteration; }
+  long iterations() const override { return iterations_; }
+  int rollout_action_size() const override { return action_size_; }
+  IterationResult train(std::vector<OnPolicyIteration::Segment> segments) override;
+
+ private:
+  std::string name_;
+  long iterations_;
+  int action_size_;
+  PpoRole role_;
+  nlohmann::json training_attack_, adversary_of_;
+};
+
+// atla_ppo and atla_sa_ppo: iteration_ counts both policies' iterations ("phases"); the
+// setup's iterations are rounds.
+class AtlaTrainer final : public OnPolicyTrainer {
+ public:
+  AtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task);
+
+  const std::string& name() const override { return name_; }
+  PolicyKind policy_kind() const override { return PolicyKind::kGaussian; }
+  std::string describe() const override;
+  PolicySnapshot snapshot() const override;
+  TrainerState checkpoint() const override;
+  void restore(const TrainerState& state) override;
+  long steps_per_iteration() const override { return config_.agent.steps_per_iteration; }
+  long iterations() const override { return schedule_.phases(); }
+  int rollout_action_size() const override;
+  IterationResult train(std::vector<OnPolicyIteration::Segment> segments) override;
+
+  // The role the current iteration trains (the agent's once the run is done).
+  AtlaRole role() const;
+
+ private:
+  std::string name_;
+  AtlaConfig config_;
+  AtlaSchedule schedule_;
+  int observation_size_, action_size_;
+  PpoRole agent_, adversary_;
+};
+
+// The registry's factories (PpoConfig / AtlaConfig from setup.config, checked against the
+// algorithm: sa_* needs a regularizer, the others none).
+std::unique_ptr<Trainer> make_ppo_trainer(const TrainerSetup& setup, bool regularized);
+std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized);
+
+}  // namespace sa_rl::algorithms

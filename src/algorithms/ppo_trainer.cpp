@@ -1,0 +1,450 @@
+#include "sa_rl/algorithms/ppo_trainer.h"
+
+#include <set>
+#include <sstream>
+
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::algorithms {
+namespace {
+
+nlohmann::json reward_scaler_json(const RewardScaler::State& r) {
+  nlohmann::json returns = nlohmann::json::array();
+  for (const auto& [key, g] : r.returns) returns.push_back({key.first, key.second, g});
+  return {{"count", r.count}, {"mean", r.mean}, {"m2", r.m2}, {"returns", returns}};
+}
+
+RewardScaler::State reward_scaler_from_json(const nlohmann::json& j, const std::string& where) {
+  try {
+    RewardScaler::State rs;
+    rs.count = j.at("count").get<uint64_t>();
+    rs.mean = j.at("mean").get<double>();
+    rs.m2 = j.at("m2").get<double>();
+    for (const auto& r : j.at("returns"))
+      rs.returns.push_back({{r.at(0).get<uint64_t>(), r.at(1).get<int>()}, r.at(2).get<double>()});
+    return rs;
+  } catch (const std::exception& e) {
+    throw InputError(where + ": reward_scaler: " + e.what());
+  }
+}
+
+const char* kOptimizerNames[3] = {"policy", "log_std", "value"};
+
+std::string regularized_name(const PpoConfig& c) {
+  switch (c.regularizer) {
+    case Regularizer::kSgld:
+      return "sa_ppo_sgld";
+    case Regularizer::kConvex:
+      return "sa_ppo_convex";
+    default:
+      return "ppo";
+  }
+}
+
+// The config's regularizer must be what the algorithm says: sa_* needs one, the others none.
+void check_regularizer(const TrainerSetup& setup, const PpoConfig& c, bool regularized,
+                       const std::string& algorithm, const std::string& key) {
+  if (regularized == (c.regularizer != Regularizer::kNone)) return;
+  throw InputError(setup.config_name() + ": " + key + ": algorithm " + algorithm +
+                   (regularized ? " needs sgld or convex"
+                                : " trains without one; use " +
+                                      (algorithm == "ppo" ? std::string("sa_ppo")
+                                                          : "atla_sa_ppo")));
+}
+
+int checked_steps(const TrainerSetup& setup, int config_steps) {
+  if (setup.steps_per_iteration < 0)
+    throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
+  return setup.steps_per_iteration > 0 ? static_cast<int>(setup.steps_per_iteration)
+                                       : config_steps;
+}
+
+long checked_iterations(const TrainerSetup& setup) {
+  if (setup.iterations < 1) throw InputError("~iterations: expected an integer >= 1");
+  return setup.iterations;
+}
+
+}  // namespace
+
+// ---- PpoRole ------------------------------------------------------------------------------
+
+PpoRole::PpoRole(int observation_size, int action_size, const PpoConfig& config, uint64_t seed)
+    : learner_(observation_size, action_size, config, seed),
+      filter_(observation_size, config.observation_clip),
+      reward_scaler_(config.gamma),
+      observation_size_(observation_size),
+      action_size_(action_size) {}
+
+PpoStats PpoRole::train(std::vector<OnPolicyIteration::Segment>& segments, double progress,
+                        double progress_step, double& returns, unsigned& episodes) {
+  // Raw observations update the filter in stream order, then chunk order (deterministic). Each
+  // segment is consecutive steps of one actor process: GAE and the reward filter per stream.
+  std::vector<PpoBatch> batches;
+  for (OnPolicyIteration::Segment& segment : segments) {
+    for (const StepChunk& c : segment.chunks) {
+      for (const envs::FinishedEpisode& e : c.finished) {
+        returns += e.episode_return;
+        ++episodes;
+      }
+    }
+    // A segment that does not continue the stream's last one: its trajectories restart.
+    const auto last = last_sequence_.find(segment.stream);
+    if (last != last_sequence_.end() && segment.first_sequence != last->second + 1)
+      reward_scaler_.forget(segment.stream.group());
+    last_sequence_[segment.stream] = segment.first_sequence + segment.chunks.size() - 1;
+    batches.push_back(learner_batch(segment.chunks, segment.stream.group(), filter_,
+                                    reward_scaler_, learner_.config()));
+  }
+  return learner_.update(concatenate(batches), progress, progress_step);
+}
+
+nn::NetworkFile PpoRole::policy_file() const {
+  nn::NetworkFile f;
+  f.network = learner_.policy().mean;
+  f.log_std = learner_.policy().log_std;
+  f.observation_filter = filter_;
+  return f;
+}
+
+void PpoRole::capture(TrainerState& s) const {
+  s.networks["policy"] = policy_file();
+  s.networks["value"].network = learner_.value_function();
+  const auto optimizers = learner_.optimizers();
+  for (int k = 0; k < 3; ++k) s.optimizers[kOptimizerNames[k]] = optimizers[k]->state();
+  s.state["reward_scaler"] = reward_scaler_json(reward_scaler_.state());
+  s.state["rng"] = learner_.rng().state();
+  // Where each actor process's chunks stood: a resumed run sees a gap as the whole run would.
+  nlohmann::json streams = nlohmann::json::array();
+  for (const auto& [stream, sequence] : last_sequence_)
+    streams.push_back({stream.actor, stream.epoch, sequence});
+  s.state["stream_sequences"] = streams;
+}
+
+void PpoRole::add_layout(TrainerState& layout) {
+  layout.networks["policy"];
+  layout.networks["value"];
+  for (const char* name : kOptimizerNames) layout.optimizers[name];
+}
+
+void PpoRole::restore(const TrainerState& s, const std::string& env) {
+  const nn::NetworkFile& policy = s.network("policy");
+  const nn::Network& value = s.network("value").network;
+  if (policy.network.input_size() != observation_size_ ||
+      policy.network.output_size() != action_size_ ||
+      static_cast<int>(policy.log_std.size()) != action_size_ ||
+      value.input_size() != observation_size_)
+    throw InputError(s.where + ": its networks do not fit " + env);
+  // Into copies, checked whole before anything of this role changes.
+  PpoLearner learner = learner_;
+  learner.restore({policy.network, policy.log_std}, value);
+  const auto optimizers = learner.optimizers();
+  for (int k = 0; k < 3; ++k) {
+    const nn::AdamState& a = s.optimizer(kOptimizerNames[k]);
+    check_fits(*optimizers[k], a, s.where + "/optimizer.json: " + kOptimizerNames[k]);
+  }
+  if (s.state.contains("rng")) {  // absent in checkpoints from before it was kept: drawn anew
+    try {
+      learner.rng().restore(s.state["rng"].get<std::vector<uint64_t>>());
+    } catch (const std::exception& e) {
+      throw InputError(s.where + "/state.json: rng: " + e.what());
+    }
+  }
+  std::map<StreamId, uint64_t> last_sequence;
+  if (s.state.contains("stream_sequences")) {
+    try {
+      for (const auto& e : s.state["stream_sequences"])
+        last_sequence[{e.at(0).get<uint32_t>(), e.at(1).get<uint64_t>()}] = e.at(2).get<uint64_t>();
+    } catch (const std::exception& e) {
+      throw InputError(s.where + "/state.json: stream_sequences: " + e.what());
+    }
+  }
+  RewardScaler scaler = reward_scaler_;
+  if (s.state.contains("reward_scaler"))
+    scaler.restore(reward_scaler_from_json(s.state["reward_scaler"], s.where + "/state.json"));
+  for (int k = 0; k < 3; ++k) optimizers[k]->restore(s.optimizer(kOptimizerNames[k]));
+  learner_ = std::move(learner);
+  reward_scaler_ = std::move(scaler);
+  if (policy.observation_filter) filter_ = *policy.observation_filter;
+  filter_.set_frozen(false);
+  last_sequence_ = std::move(last_sequence);
+}
+
+// ---- Trainer's common state ---------------------------------------------------------------
+
+const char* family_name(Family f) { return f == Family::kOnPolicy ? "on-policy" : "off-policy"; }
+
+nlohmann::json Trainer::common_state() const {
+  return {{"version", progress_.version},   {"iteration", progress_.iteration},
+          {"env_steps", progress_.env_steps}, {"env", env_},
+          {"algorithm", name()},              {"policy_kind", policy_kind_name(policy_kind())}};
+}
+
+void Trainer::check_common_state(const TrainerState& s) const {
+  s.unsigned_field("version");
+  s.unsigned_field("iteration");
+  s.unsigned_field("env_steps");
+  if (s.state.contains("env") && s.string_field("env") != env_)
+    throw InputError(s.where + ": a checkpoint of " + s.string_field("env") + ", not " + env_);
+  if (s.state.contains("algorithm") && s.string_field("algorithm") != name())
+    throw InputError(s.where + ": a checkpoint of " + s.string_field("algorithm") +
+                     ", this learner runs " + name());
+}
+
+// ---- PpoTrainer ---------------------------------------------------------------------------
+
+TaskSizes TaskSizes::of(const TrainerSetup& setup) {
+  const std::unique_ptr<envs::Env> env = task_factory(setup.env, setup.victim)(envs::EnvOptions{});
+  return {env->observation_size(), env->action_size()};
+}
+
+PpoTrainer::PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task)
+    : OnPolicyTrainer(setup.env),
+      name_(regularized_name(config)),
+      iterations_(checked_iterations(setup)),
+      action_size_(task.actions),
+      role_(task.observations, task.actions, config, setup.seed),
+      training_attack_(setup.training_attack) {
+  if (!setup.victim.victim.empty()) {
+    adversary_of_ = {{"victim", setup.victim.victim},
+                     {"eps", setup.victim.eps},
+                     {"deterministic", setup.victim.deterministic_victim}};
+  }
+}
+
+std::string PpoTrainer::describe() const {
+  const PpoConfig& c = role_.config();
+  std::ostringstream out;
+  out << name_ << ": " << iterations_ << " iterations of " << c.steps_per_iteration
+      << " steps, " << c.epochs << " epochs of " << c.minibatches << " minibatches";
+  if (c.regularizer != Regularizer::kNone)
+    out << ", kappa " << c.kappa << ", robust eps " << c.robust_eps;
+  if (!adversary_of_.is_null())
+    out << "; the adversary of " << adversary_of_["victim"].get<std::string>() << " at eps "
+        << adversary_of_["eps"].get<double>();
+  return out.str();
+}
+
+PolicySnapshot PpoTrainer::snapshot() const {
+  PolicySnapshot s;
+  s.version = progress_.version;
+  s.algorithm = name_;
+  s.kind = PolicyKind::kGaussian;
+  s.policy = role_.policy_file();
+  s.value = role_.learner().value_function();
+  return s;
+}
+
+TrainerState PpoTrainer::checkpoint() const {
+  TrainerState s;
+  s.state.update(common_state());
+  s.state["training_attack"] = training_attack_;
+  s.state["adversary_of"] = adversary_of_;
+  role_.capture(s);
+  return s;
+}
+
+void PpoTrainer::restore(const TrainerState& s) {
+  check_common_state(s);
+  role_.restore(s, env_);
+  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
+               s.unsigned_field("env_steps")};
+}
+
+IterationResult PpoTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
+  IterationResult r;
+  std::set<StreamId> streams;
+  for (const auto& segment : segments) {
+    streams.insert(segment.stream);
+    for (const StepChunk& c : segment.chunks) r.steps += static_cast<long>(c.steps) * c.envs;
+  }
+  double returns = 0;
+  unsigned episodes = 0;
+  const double progress = static_cast<double>(progress_.iteration) / iterations_;
+  const PpoStats stats = role_.train(segments, progress, 1.0 / iterations_, returns, episodes);
+  progress_.env_steps += static_cast<uint64_t>(r.steps);
+  ++progress_.iteration;
+  ++progress_.version;
+  TrainingReport& rep = r.report;
+  rep.iteration = progress_.iteration;
+  rep.policy_version = progress_.version;
+  rep.env_steps = progress_.env_steps;
+  rep.mean_return = episodes > 0 ? returns / episodes : std::nan("");
+  rep.episodes = episodes;
+  rep.policy_loss = stats.policy_loss;
+  rep.value_loss = stats.value_loss;
+  rep.entropy = stats.entropy;
+  rep.approx_kl = stats.approx_kl;
+  rep.clip_fraction = stats.clip_fraction;
+  rep.sa_regularizer = stats.regularizer;
+  rep.sa_eps = stats.robust_eps;
+  rep.sa_seconds = stats.regularizer_seconds;
+  rep.actors = static_cast<uint32_t>(streams.size());
+  return r;
+}
+
+std::unique_ptr<Trainer> make_ppo_trainer(const TrainerSetup& setup, bool regularized) {
+  PpoConfig c;
+  if (setup.config) c = PpoConfig::from_config(*setup.config);
+  const std::string algorithm = regularized ? "sa_ppo" : "ppo";
+  check_regularizer(setup, c, regularized, algorithm, "regularizer");
+  c.steps_per_iteration = checked_steps(setup, c.steps_per_iteration);
+  // With ~victim, the task is the victim's adversary MDP: this run trains the adversary.
+  if (!setup.victim.victim.empty() && (regularized || !setup.training_attack.is_null()))
+    throw InputError("~victim: the adversary trains with algorithm ppo, unattacked");
+  return std::make_unique<PpoTrainer>(setup, c, TaskSizes::of(setup));
+}
+
+// ---- AtlaTrainer --------------------------------------------------------------------------
+
+namespace {
+
+// The adversary maps a state to one perturbation entry per dimension.
+constexpr uint64_t kAdversarySeedMix = 0x6164766572736172ULL;  // "adversar"
+
+}  // namespace
+
+AtlaTrainer::AtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task)
+    : OnPolicyTrainer(setup.env),
+      name_("atla_" + regularized_name(config.agent)),
+      config_(config),
+      schedule_(checked_iterations(setup), config.agent_iterations, config.adversary_iterations),
+      observation_size_(task.observations),
+      action_size_(task.actions),
+      agent_(observation_size_, action_size_, config.agent, setup.seed),
+      adversary_(observation_size_, observation_size_, config.adversary,
+                 setup.seed ^ kAdversarySeedMix) {}
+
+AtlaRole AtlaTrainer::role() const {
+  const long phase = static_cast<long>(progress_.iteration);
+  return phase < schedule_.phases() ? schedule_.role(phase) : AtlaRole::kAgent;
+}
+
+int AtlaTrainer::rollout_action_size() const {
+  return role() == AtlaRole::kAdversary ? observation_size_ : action_size_;
+}
+
+std::string AtlaTrainer::describe() const {
+  const AtlaConfig& c = config_;
+  std::ostringstream out;
+  out << name_ << ": " << schedule_.rounds() << " rounds of " << c.agent_iterations
+      << " agent and " << c.adversary_iterations << " adversary iterations ("
+      << schedule_.phases() << " in all), adversary eps " << c.eps << ", adversary policy lr "
+      << c.adversary.policy_lr << ", value lr " << c.adversary.value_lr << ", entropy "
+      << c.adversary.entropy_coeff << ", clip " << c.adversary.clip;
+  return out.str();
+}
+
+PolicySnapshot AtlaTrainer::snapshot() const {
+  PolicySnapshot s;
+  s.version = progress_.version;
+  s.algorithm = name_;
+  s.kind = PolicyKind::kGaussian;
+  s.policy = agent_.policy_file();
+  s.value = agent_.learner().value_function();
+  s.atla_role = atla_role_name(role());
+  s.atla_adversary = adversary_.policy_file();
+  s.atla_adversary_value = adversary_.learner().value_function();
+  s.atla_eps = config_.eps;
+  return s;
+}
+
+TrainerState AtlaTrainer::checkpoint() const {
+  TrainerState s;
+  s.state.update(common_state());
+  s.state["training_attack"] = nullptr;
+  s.state["adversary_of"] = nullptr;
+  agent_.capture(s);
+  const long phase = static_cast<long>(progress_.iteration);
+  const long adversary_done = schedule_.done_before(AtlaRole::kAdversary, phase);
+  s.state["atla"] = {{"eps", config_.eps},
+                     {"rounds", schedule_.rounds()},
+                     {"agent_iterations", config_.agent_iterations},
+                     {"adversary_iterations", config_.adversary_iterations},
+                     {"agent_iterations_done", schedule_.done_before(AtlaRole::kAgent, phase)},
+                     {"adversary_iterations_done", adversary_done},
+                     {"adversary", "adversary"}};
+  // The adversary: a checkpoint of its own (attack optimal serves it from this directory).
+  TrainerState& a = s.parts["adversary"];
+  a.state.update(nlohmann::json{{"version", progress_.version},
+             {"iteration", static_cast<uint64_t>(adversary_done)},
+             {"env_steps", progress_.env_steps},
+             {"env", env_},
+             {"algorithm", "ppo"},
+             {"policy_kind", policy_kind_name(PolicyKind::kGaussian)},
+             {"training_attack", nullptr},
+             {"adversary_of", {{"atla", name_}, {"eps", config_.eps}}}});
+  adversary_.capture(a);
+  return s;
+}
+
+void AtlaTrainer::restore(const TrainerState& s) {
+  check_common_state(s);
+  if (s.parts.count("adversary") == 0)
+    throw InputError(s.where + ": not an ATLA checkpoint (no adversary/ beside the agent)");
+  // Both read into copies first: a bad adversary leaves the agent as it was.
+  PpoRole agent = agent_, adversary = adversary_;
+  agent.restore(s, env_);
+  adversary.restore(s.part("adversary"), env_);
+  agent_ = std::move(agent);
+  adversary_ = std::move(adversary);
+  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
+               s.unsigned_field("env_steps")};
+}
+
+IterationResult AtlaTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
+  // This iteration trains the agent or the adversary, each with its own filter, reward filter
+  // and stream history; each policy's progress counts its own iterations only.
+  const long phase = static_cast<long>(progress_.iteration);
+  const AtlaRole trained = schedule_.role(phase);
+  PpoRole& role = trained == AtlaRole::kAdversary ? adversary_ : agent_;
+  IterationResult r;
+  std::set<StreamId> streams;
+  for (const auto& segment : segments) {
+    streams.insert(segment.stream);
+    for (const StepChunk& c : segment.chunks) r.steps += static_cast<long>(c.steps) * c.envs;
+  }
+  double returns = 0;
+  unsigned episodes = 0;
+  const PpoStats stats =
+      role.train(segments, schedule_.progress(phase),
+                 1.0 / static_cast<double>(schedule_.total(trained)), returns, episodes);
+  progress_.env_steps += static_cast<uint64_t>(r.steps);
+  ++progress_.iteration;
+  ++progress_.version;
+  TrainingReport& rep = r.report;
+  rep.iteration = progress_.iteration;
+  rep.policy_version = progress_.version;
+  rep.env_steps = progress_.env_steps;
+  rep.mean_return = episodes > 0 ? returns / episodes : std::nan("");
+  rep.episodes = episodes;
+  rep.policy_loss = stats.policy_loss;
+  rep.value_loss = stats.value_loss;
+  rep.entropy = stats.entropy;
+  rep.approx_kl = stats.approx_kl;
+  rep.clip_fraction = stats.clip_fraction;
+  rep.sa_regularizer = stats.regularizer;
+  rep.sa_eps = stats.robust_eps;
+  rep.sa_seconds = stats.regularizer_seconds;
+  rep.actors = static_cast<uint32_t>(streams.size());
+  rep.atla_role = atla_role_name(trained);
+  r.note = trained == AtlaRole::kAdversary
+               ? " (ATLA adversary: the return is the negated task return)"
+               : " (ATLA agent, perturbed by samples of its adversary)";
+  return r;
+}
+
+std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized) {
+  AtlaConfig c;
+  // One file holds both policies' settings (config/atla_*/ENV.yaml).
+  if (setup.config) c = AtlaConfig::from_config(*setup.config);
+  const std::string algorithm = regularized ? "atla_sa_ppo" : "atla_ppo";
+  check_regularizer(setup, c.agent, regularized, algorithm, "agent.regularizer");
+  c.agent.steps_per_iteration = checked_steps(setup, c.agent.steps_per_iteration);
+  c.adversary.steps_per_iteration = c.agent.steps_per_iteration;
+  if (!setup.victim.victim.empty() || !setup.training_attack.is_null())
+    throw InputError("~algorithm " + algorithm +
+                     ": ATLA trains its own adversary (no ~victim, no ~training_attack)");
+  return std::make_unique<AtlaTrainer>(setup, c, TaskSizes::of(setup));
+}
+
+}  // namespace sa_rl::algorithms

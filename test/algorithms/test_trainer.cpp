@@ -1,0 +1,324 @@
+// The trainer interface and the registry: every registered algorithm trained a few fixed-seed
+// iterations through its trainer gives the parameters of the same training driven straight
+// through its learner (golden_runs.h, the learner node's path before the redesign), bit for bit,
+// and the hashes recorded at that commit; a checkpoint saved mid-run and resumed in a new
+// trainer continues exactly as the run that never stopped.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <memory>
+#include <set>
+
+#include "golden_runs.h"
+#include "input_error.h"
+#include "sa_rl/algorithms/ppo_trainer.h"
+#include "sa_rl/algorithms/trainer.h"
+#include "sa_rl/common/atomic_file.h"
+#include "sa_rl/common/error.h"
+#include "tool_runner.h"
+
+namespace sa_rl::test {
+namespace {
+
+using algorithms::OffPolicyTrainer;
+using algorithms::OnPolicyTrainer;
+using algorithms::Trainer;
+using algorithms::TrainerSetup;
+using algorithms::TrainerState;
+
+// One run of the table: the registry's algorithm, its task and settings, and the hash the
+// pre-redesign learner path gave on an AVX-512 build (commit 463a2c7's learners, driven as its
+// learner node drove them: golden_runs.h).
+struct GoldenRun {
+  std::string label, algorithm, task, yaml;
+  uint64_t hash;
+};
+
+const std::string kDqnEps = "robust_eps: 0.1\neps_start_steps: 64\neps_ramp_steps: 64\n";
+
+std::vector<GoldenRun> golden_table() {
+  return {
+      {"ppo", "ppo", kGoldenTask, golden_ppo_yaml(""), 0x84ec05040edbc3d4ULL},
+      {"sa_ppo_sgld", "sa_ppo", kGoldenTask, golden_ppo_yaml("sgld"), 0xbf5e48c44a461400ULL},
+      {"sa_ppo_convex", "sa_ppo", kGoldenTask, golden_ppo_yaml("convex"), 0xb0659b071cb6a094ULL},
+      {"atla_ppo", "atla_ppo", kGoldenTask, golden_atla_yaml(false), 0x4a0bf4437187bd33ULL},
+      {"atla_sa_ppo_sgld", "atla_sa_ppo", kGoldenTask, golden_atla_yaml(true), 0xbb5e19f3c2beb7daULL},
+      {"ddpg", "ddpg", kGoldenTask, golden_ddpg_yaml(""), 0xeb8825ba66bc3e6eULL},
+      {"sa_ddpg_sgld", "sa_ddpg", kGoldenTask, golden_ddpg_yaml("sgld"), 0x54f9f85a4c719687ULL},
+      {"sa_ddpg_convex", "sa_ddpg", kGoldenTask, golden_ddpg_yaml("convex"),
+       0xe872045a79afe9ccULL},
+      {"dqn", "dqn", kGoldenGame, golden_dqn_yaml(""), 0xa0b4932b93b3feb2ULL},
+      {"adv_dqn", "dqn", kGoldenGame, golden_dqn_yaml("adv_train_ratio: 0.5\n" + kDqnEps),
+       0x86ee3d8541040da2ULL},
+      {"sa_dqn_convex", "sa_dqn", kGoldenGame, golden_dqn_yaml("regularizer: convex\n" + kDqnEps),
+       0xa313365489efad69ULL},
+      {"sa_dqn_pgd", "sa_dqn", kGoldenGame,
+       golden_dqn_yaml("regularizer: pgd\nkappa: 1\nhinge_c: 100\n" + kDqnEps),
+       0x14c94d5a464e86b4ULL},
+  };
+}
+
+uint64_t direct_hash(const GoldenRun& r) {
+  if (r.algorithm == "ppo" || r.algorithm == "sa_ppo") return golden_ppo_direct(r.yaml);
+  if (r.algorithm == "atla_ppo" || r.algorithm == "atla_sa_ppo") return golden_atla_direct(r.yaml);
+  return golden_off_policy_direct(r.algorithm, r.task, r.yaml);
+}
+
+TrainerSetup setup_of(const GoldenRun& r) {
+  TrainerSetup s;
+  s.env = r.task;
+  s.config = ConfigNode::from_string(r.yaml, r.label + ".yaml");
+  s.seed = kGoldenSeed;
+  s.iterations = kGoldenIterations;
+  return s;
+}
+
+// The parameters a checkpoint holds, in the direct path's order (the agent's, then ATLA's
+// adversary's; a policy's log std after its network).
+uint64_t checkpoint_hash(const TrainerState& s) {
+  ParameterHash h;
+  std::vector<const TrainerState*> parts{&s};
+  if (s.parts.count("adversary")) parts.push_back(&s.parts.at("adversary"));
+  for (const TrainerState* part : parts) {
+    for (const char* stem : {"policy", "value", "target_policy", "target_value"}) {
+      const auto it = part->networks.find(stem);
+      if (it == part->networks.end()) continue;
+      h.add(it->second.network);
+      h.add(it->second.log_std);
+    }
+  }
+  return h.value();
+}
+
+// The largest difference of the policy networks' parameters.
+double max_difference(const TrainerState& a, const TrainerState& b) {
+  const std::vector<float>& x = a.networks.at("policy").network.parameters();
+  const std::vector<float>& y = b.networks.at("policy").network.parameters();
+  double d = x.size() == y.size() ? 0.0 : 1e9;
+  for (size_t k = 0; k < x.size() && k < y.size(); ++k)
+    d = std::max(d, static_cast<double>(std::abs(x[k] - y[k])));
+  return d;
+}
+
+// The actor side of golden_runs.h, acting on the trainer's snapshots: one actor process (stream
+// 1, epoch 77) whose chunks are numbered from 1.
+class GoldenActor {
+ public:
+  explicit GoldenActor(const std::string& task)
+      : task_(task),
+        env_(task, 2, kGoldenSeed, 1),
+        filter_(env_.observation_size(), 10.0),
+        adversary_filter_(env_.observation_size(), 10.0),
+        collector_(env_, filter_, 10.0),
+        deterministic_(env_) {}
+
+  // Until the trainer is done (or, with `stop_after`, that many iterations of this actor).
+  void run_on_policy(OnPolicyTrainer& t, long stop_after = -1) {
+    for (long k = 0; !t.done() && k != stop_after; ++k) {
+      const algorithms::PolicySnapshot s = t.snapshot();
+      const algorithms::GaussianPolicy policy{s.policy.network, s.policy.log_std};
+      const int steps = static_cast<int>(t.steps_per_iteration()) / 2;
+      algorithms::StepChunk chunk;
+      if (s.atla_role == "adversary") {
+        auto victim = std::make_shared<algorithms::PolicySnapshot>(s);
+        victim->policy.observation_filter->set_frozen(true);
+        envs::VectorEnv mdp(algorithms::adversary_factory(task_, victim, s.atla_eps, false), 2,
+                            kGoldenSeed + t.progress().iteration, 1);
+        algorithms::RolloutCollector c(mdp, adversary_filter_, 10.0);
+        chunk = c.collect_steps({s.atla_adversary->network, s.atla_adversary->log_std},
+                                *s.atla_adversary_value, steps, actor_rng_);
+      } else if (s.atla_role == "agent") {
+        const algorithms::GaussianPolicy adversary{s.atla_adversary->network,
+                                                   s.atla_adversary->log_std};
+        const algorithms::Perturbation perturb = algorithms::sampled_adversary_perturbation(
+            adversary, &*s.atla_adversary->observation_filter, s.atla_eps, 10.0f, perturb_rng_);
+        chunk = collector_.collect_steps(policy, *s.value, steps, actor_rng_, &perturb);
+      } else {
+        chunk = collector_.collect_steps(policy, *s.value, steps, actor_rng_);
+      }
+      std::vector<algorithms::OnPolicyIteration::Segment> segments(1);
+      segments[0].stream = {1, 77};
+      segments[0].first_sequence = ++sequence_;
+      segments[0].chunks.push_back(std::move(chunk));
+      t.train(std::move(segments));
+    }
+  }
+
+  void run_off_policy(OffPolicyTrainer& t, int64_t stop_at_steps = -1) {
+    while (t.limiter().steps() < t.total_steps() && t.limiter().steps() != stop_at_steps) {
+      const algorithms::PolicySnapshot s = t.snapshot();
+      if (s.adv_ratio > 0 && s.adv_eps > 0)
+        deterministic_.set_adversarial_behaviour(s.adv_ratio, s.adv_eps, s.adv_steps);
+      const algorithms::StepChunk chunk = deterministic_.collect_steps(
+          s.policy.network, algorithms::is_q_policy(s) ? nullptr : &s.exploration, s.warmup, 16,
+          actor_rng_, nullptr, s.epsilon);
+      t.add(chunk);
+      while (t.can_update()) {
+        const algorithms::ReplaySample sample = t.sample();
+        t.finish(sample, t.learn(sample));
+      }
+    }
+  }
+
+  void run(Trainer& t) {
+    if (auto* on = dynamic_cast<OnPolicyTrainer*>(&t)) run_on_policy(*on);
+    if (auto* off = dynamic_cast<OffPolicyTrainer*>(&t)) run_off_policy(*off);
+  }
+
+ private:
+  std::string task_;
+  envs::VectorEnv env_;
+  nn::ObservationFilter filter_, adversary_filter_;
+  algorithms::RolloutCollector collector_;
+  algorithms::DeterministicCollector deterministic_;
+  Rng actor_rng_{kGoldenSeed + 1}, perturb_rng_{kGoldenSeed + 2};
+  uint64_t sequence_ = 0;
+};
+
+TEST(Trainer, EveryRegisteredAlgorithmHasAGoldenRun) {
+  std::set<std::string> covered;
+  for (const GoldenRun& r : golden_table()) covered.insert(r.algorithm);
+  for (const algorithms::AlgorithmInfo& a : algorithms::trainer_registry())
+    EXPECT_TRUE(covered.count(a.name)) << a.name << " has no golden run";
+}
+
+// The trainers give the learner path's parameters bit for bit, and (on the ISA the hashes were
+// recorded on) the hashes of the commit before the redesign.
+TEST(Trainer, FixedSeedTrainingsGiveThePreRedesignParameters) {
+  for (const GoldenRun& r : golden_table()) {
+    SCOPED_TRACE(r.label);
+    auto trainer = algorithms::make_trainer(r.algorithm, setup_of(r));
+    EXPECT_EQ(trainer->name(), r.label);
+    GoldenActor(r.task).run(*trainer);
+    const uint64_t through_trainer = checkpoint_hash(trainer->checkpoint());
+    EXPECT_EQ(through_trainer, direct_hash(r));
+#ifdef __AVX512F__
+    EXPECT_EQ(through_trainer, r.hash) << std::hex << through_trainer;
+#endif
+  }
+}
+
+// Saved half-way to disk, read back into a new trainer, trained on: the uninterrupted run's
+// parameters (replay, priorities, limiter, optimizers, filters, reward filters included).
+TEST(Trainer, ResumeFromACheckpointContinuesTheSameRun) {
+  const ScratchDir scratch("trainer_resume");
+  for (const GoldenRun& r : golden_table()) {
+    SCOPED_TRACE(r.label);
+    const std::string dir = (scratch.path() / r.label).string();
+    auto whole = algorithms::make_trainer(r.algorithm, setup_of(r));
+    auto first = algorithms::make_trainer(r.algorithm, setup_of(r));
+    auto second = algorithms::make_trainer(r.algorithm, setup_of(r));
+    // One actor throughout (its env and random streams go on), the learner replaced midway.
+    GoldenActor uninterrupted(r.task), interrupted(r.task);
+    uninterrupted.run(*whole);
+    if (auto* on = dynamic_cast<OnPolicyTrainer*>(first.get())) {
+      interrupted.run_on_policy(*on, 2);
+    } else {
+      interrupted.run_off_policy(dynamic_cast<OffPolicyTrainer&>(*first), 128);
+    }
+    algorithms::write_trainer_state(dir, first->checkpoint());
+    second->restore(algorithms::read_trainer_state(dir, second->checkpoint()));
+    EXPECT_EQ(second->progress().env_steps, first->progress().env_steps);
+    EXPECT_EQ(second->progress().version, first->progress().version);
+    interrupted.run(*second);
+    if (second->policy_kind() != algorithms::PolicyKind::kQNetwork) {
+      EXPECT_EQ(checkpoint_hash(second->checkpoint()), checkpoint_hash(whole->checkpoint()));
+    } else {
+      // DQN's dueling head is trained in parameters of its own, and the checkpoint keeps the
+      // network they map to: resumed, the head is read back from it (its advantage weights
+      // centred), which changes nothing but the rounding of what follows.
+      EXPECT_LT(max_difference(second->checkpoint(), whole->checkpoint()), 1e-4);
+      EXPECT_NE(max_difference(first->checkpoint(), whole->checkpoint()), 0.0);
+    }
+  }
+}
+
+TEST(Trainer, ACheckpointOfAnotherAlgorithmOrTaskIsRefusedAndChangesNothing) {
+  const ScratchDir scratch("trainer_refuse");
+  const std::vector<GoldenRun> table = golden_table();
+  const std::string dir = (scratch.path() / "ppo").string();
+  auto ppo = algorithms::make_trainer("ppo", setup_of(table[0]));
+  algorithms::write_trainer_state(dir, ppo->checkpoint());
+  auto sgld = algorithms::make_trainer("sa_ppo", setup_of(table[1]));
+  const uint64_t before = checkpoint_hash(sgld->checkpoint());
+  EXPECT_NE(input_error_of([&] {
+              sgld->restore(algorithms::read_trainer_state(dir, sgld->checkpoint()));
+            }).find("a checkpoint of ppo, this learner runs sa_ppo_sgld"),
+            std::string::npos);
+  EXPECT_EQ(checkpoint_hash(sgld->checkpoint()), before);
+  auto atla = algorithms::make_trainer("atla_ppo", setup_of(table[3]));
+  EXPECT_NE(input_error_of([&] {
+              atla->restore(algorithms::read_trainer_state(dir, atla->checkpoint()));
+            }).find("adversary: missing"),
+            std::string::npos);
+  // A damaged optimizer file names itself.
+  write_file_atomically(dir + "/optimizer.json", "{\"policy\": {\"steps\": 1}}");
+  EXPECT_NE(input_error_of([&] {
+              ppo->restore(algorithms::read_trainer_state(dir, ppo->checkpoint()));
+            }).find("optimizer.json"),
+            std::string::npos);
+}
+
+TEST(TrainerRegistry, NamesEachAlgorithmItsFamilyAndPolicyKind) {
+  using algorithms::Family;
+  using algorithms::PolicyKind;
+  EXPECT_EQ(algorithms::find_algorithm("ppo", "x").family, Family::kOnPolicy);
+  EXPECT_EQ(algorithms::find_algorithm("atla_sa_ppo", "x").family, Family::kOnPolicy);
+  EXPECT_EQ(algorithms::find_algorithm("sa_ddpg", "x").policy_kind, PolicyKind::kDeterministic);
+  EXPECT_EQ(algorithms::find_algorithm("sa_dqn", "x").policy_kind, PolicyKind::kQNetwork);
+  EXPECT_EQ(algorithms::policy_kind_of_trained("adv_dqn", "x"), PolicyKind::kQNetwork);
+  EXPECT_EQ(algorithms::policy_kind_of_trained("atla_sa_ppo_sgld", "x"), PolicyKind::kGaussian);
+  const std::string e = input_error_of([] { algorithms::find_algorithm("foo", "~algorithm"); });
+  EXPECT_NE(e.find("~algorithm: unknown algorithm 'foo' (expected ppo, sa_ppo"), std::string::npos)
+      << e;
+  EXPECT_NE(e.find("dqn or sa_dqn)"), std::string::npos) << e;
+  EXPECT_NE(input_error_of([] { algorithms::policy_kind_of_trained("sa_foo", "w"); }).find("w:"),
+            std::string::npos);
+  for (const algorithms::AlgorithmInfo& a : algorithms::trainer_registry())
+    for (const std::string& trained : a.trained_names)
+      EXPECT_EQ(algorithms::policy_kind_of_trained(trained, "x"), a.policy_kind) << trained;
+}
+
+TEST(TrainerRegistry, AConfigThatContradictsTheAlgorithmIsRefusedNamingTheKey) {
+  TrainerSetup s = setup_of(golden_table()[1]);  // an sgld config
+  EXPECT_NE(input_error_of([&] { algorithms::make_trainer("ppo", s); })
+                .find("sa_ppo_sgld.yaml: regularizer: algorithm ppo trains without one; use sa_ppo"),
+            std::string::npos);
+  s = setup_of(golden_table()[0]);
+  s.iterations = 0;
+  EXPECT_NE(input_error_of([&] { algorithms::make_trainer("ppo", s); }).find("~iterations"),
+            std::string::npos);
+  s = setup_of(golden_table()[5]);  // DDPG on a continuous task, asked to run DQN
+  s.config.reset();
+  EXPECT_NE(input_error_of([&] { algorithms::make_trainer("dqn", s); })
+                .find("needs a task with discrete actions"),
+            std::string::npos);
+}
+
+TEST(TrainerState, MissingEntriesAreNamedWithTheirFile) {
+  const ScratchDir scratch("trainer_state");
+  const std::string dir = (scratch.path() / "c").string();
+  EXPECT_NE(input_error_of([&] { algorithms::read_trainer_state(dir, {}); })
+                .find("not a directory"),
+            std::string::npos);
+  TrainerState s;
+  s.state = {{"version", 3}};
+  s.files["notes.txt"] = "x";
+  algorithms::write_trainer_state(dir, s);
+  TrainerState layout;
+  layout.files["notes.txt"];
+  layout.files["absent.bin"];
+  const TrainerState back = algorithms::read_trainer_state(dir, layout);
+  EXPECT_EQ(back.unsigned_field("version"), 3u);
+  EXPECT_EQ(back.file("notes.txt"), "x");
+  EXPECT_NE(input_error_of([&] { back.file("absent.bin"); }).find(dir + "/absent.bin: missing"),
+            std::string::npos);
+  layout.networks["policy"];
+  EXPECT_NE(input_error_of([&] { algorithms::read_trainer_state(dir, layout); })
+                .find(dir + "/policy.json: missing"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace sa_rl::test
