@@ -286,11 +286,12 @@ std::unique_ptr<Trainer> make_ppo_trainer(const TrainerSetup& setup, bool regula
   PpoConfig c;
   if (setup.config) c = PpoConfig::from_config(*setup.config);
   const std::string algorithm = regularized ? "sa_ppo" : "ppo";
+  // With ~victim, the task is the victim's adversary MDP: this run trains the adversary.
+  if (!setup.victim.victim.empty() &&
+      (regularized || c.regularizer != Regularizer::kNone || !setup.training_attack.is_null()))
+    throw InputError("~victim: the adversary trains with algorithm ppo, unattacked");
   check_regularizer(setup, c, regularized, algorithm, "regularizer");
   c.steps_per_iteration = checked_steps(setup, c.steps_per_iteration);
-  // With ~victim, the task is the victim's adversary MDP: this run trains the adversary.
-  if (!setup.victim.victim.empty() && (regularized || !setup.training_attack.is_null()))
-    throw InputError("~victim: the adversary trains with algorithm ppo, unattacked");
   return std::make_unique<PpoTrainer>(setup, c, TaskSizes::of(setup));
 }
 

@@ -815,7 +815,7 @@ TEST(Faults, BadAtlaSettingsAreRefusedNamingTheParameter) {
        "ATLA trains its own adversary"},
       {{{"algorithm", "atla_ppo"}, {"config", atla}, {"training_attack", "critic"}},
        "ATLA trains its own adversary"},
-      {{{"algorithm", "atla"}}, "~algorithm: expected ppo, sa_ppo, atla_ppo, atla_sa_ppo"},
+      {{{"algorithm", "atla"}}, "~algorithm: unknown algorithm 'atla' (expected ppo, sa_ppo, atla_ppo, atla_sa_ppo"},
   };
   int k = 0;
   for (const auto& c : cases) {
