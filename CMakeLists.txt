@@ -21,7 +21,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(mujoco REQUIRED)
 
-# ---- messages and services (documented in README.md, "Messages and services") -----------------
+# ---- messages and services (documented in docs/formats.md, "Messages and services") -----------------
 add_message_files(FILES
   ActorStatus.msg
   Certificate.msg
@@ -49,21 +49,25 @@ catkin_package(
 
 # ---- the learning core: no ROS ----------------------------------------------------------------
 add_library(sa_rl_core
+  src/algorithms/actor_registry.cpp
   src/algorithms/adversary_mdp.cpp
   src/algorithms/atla.cpp
   src/algorithms/checkpoint.cpp
+  src/algorithms/collectors.cpp
   src/algorithms/ddpg.cpp
   src/algorithms/dqn.cpp
   src/algorithms/exploration.cpp
   src/algorithms/gae.cpp
   src/algorithms/minibatches.cpp
   src/algorithms/off_policy.cpp
+  src/algorithms/off_policy_keys.cpp
   src/algorithms/off_policy_trainer.cpp
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
   src/algorithms/ppo_trainer.cpp
   src/algorithms/prioritized_replay.cpp
   src/algorithms/rate_limiter.cpp
+  src/algorithms/regularizer.cpp
   src/algorithms/replay_buffer.cpp
   src/algorithms/robust_sarsa.cpp
   src/algorithms/trainer_registry.cpp
@@ -74,6 +78,7 @@ add_library(sa_rl_core
   src/bounds/bounds.cpp
   src/bounds/certificates.cpp
   src/common/atomic_file.cpp
+  src/common/background_writer.cpp
   src/common/cli.cpp
   src/common/config.cpp
   src/common/csv.cpp
@@ -181,7 +186,7 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(DIRECTORY config launch models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scripts/bench_graph.py
-  scripts/bench_report.py scripts/plot_samdp.py scripts/results_table.py scripts/ship_agent.py
+  scripts/bench_report.py scripts/plot_samdp.py scripts/results_doc.py scripts/results_table.py scripts/ship_agent.py
   scripts/summary_table.py scripts/test_summary.py scripts/train_report.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES scripts/sarl_common.py scripts/reproduce_common.sh DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -222,6 +227,7 @@ if(CATKIN_ENABLE_TESTING)
   endfunction()
 
   foreach(t
+      algorithms/test_actor_registry
       algorithms/test_adversary_mdp
       algorithms/test_atla
       algorithms/test_checkpoint
@@ -240,6 +246,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_replay_buffer
       algorithms/test_robust_sarsa
       common/test_atomic_file
+      common/test_background_writer
       common/test_cli
       common/test_config
       common/test_image
@@ -368,7 +375,11 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_sa_ddpg_configs)
   target_compile_definitions(tools_test_sa_ddpg_configs
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/sa_ddpg_configs.py")
-  # The README's shipped-agents tables against the manifest, and on a hand-made one.
+  # docs/results.md's generated tables against the shipped sweeps.
+  sa_rl_add_gtest(tools/test_results_doc)
+  target_compile_definitions(tools_test_results_doc
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/results_doc.py")
+  # The results' shipped-agents tables against the manifest, and on a hand-made one.
   sa_rl_add_gtest(tools/test_shipped_agents)
   target_compile_definitions(tools_test_shipped_agents
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/shipped_agents.py")

@@ -1,5 +1,5 @@
 # Parameters of the certifier node (private namespace ~).
-kind: kl            # kl (Gaussian policy KL upper bound), action (l2 bound on the action change), dqn
+kind: ""            # "": each policy's own (kl for Gaussian, action for deterministic, dqn for Q networks)
 method: crown-ibp   # ibp, crown-ibp, crown or alpha-crown
 alpha_iterations: 20  # alpha-crown: Adam steps on the relaxation (0: crown)
 eps: 0.075          # l-inf radius in normalized observation space

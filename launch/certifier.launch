@@ -3,7 +3,7 @@
   <arg name="eps" default="0.075" doc="l-inf radius in normalized observation space"/>
   <arg name="method" default="crown-ibp" doc="bound propagation: ibp, crown-ibp, crown or alpha-crown"/>
   <arg name="alpha_iterations" default="20" doc="alpha-crown: Adam steps on the relaxation (0: crown)"/>
-  <arg name="kind" default="kl" doc="certificate: kl (Gaussian policy), action (deterministic policy), dqn"/>
+  <arg name="kind" default="" doc="certificate: empty (each policy's own: kl for a Gaussian policy, action for a deterministic one, dqn for a Q network), or one of kl, action, dqn"/>
   <arg name="respawn" default="true" doc="restart it 1 s after it dies (the actors and the evaluator reconnect)"/>
   <arg name="nodelet_manager" default="" doc="name of a running nodelet manager to load into; empty: a node of its own"/>
 

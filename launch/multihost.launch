@@ -2,7 +2,7 @@
   <!-- The training graph across machines: learner and certifier on this machine (which also runs
        the master), `actors` actors on a second machine reached over ssh. Both machines need the
        package built at the same path and an env loader that sources it; each machine must be
-       reachable under the address it advertises (ROS_IP), see README "Several machines".
+       reachable under the address it advertises (ROS_IP), see docs/graph.md, "Several machines".
        Example: roslaunch sa_rl multihost.launch address:=192.168.1.12 user:=robot
                 env_loader:=/home/robot/sa_rl/.build/ws/devel/env.sh env:=Hopper-v3 -->
   <arg name="address" doc="address of the actors' machine (ssh and ROS)"/>

@@ -91,7 +91,6 @@
   <!-- (an adversary's policy is not certified: its outputs are perturbations, not actions) -->
   <include if="$(eval float(arg('cert_eps')) > 0 and not victim)" file="$(find sa_rl)/launch/certifier.launch">
     <arg name="eps" value="$(arg cert_eps)"/>
-    <arg if="$(arg off_policy)" name="kind" value="$(eval 'dqn' if discrete else 'action')"/>
     <arg if="$(arg off_policy)" name="method" value="ibp"/>
     <arg name="respawn" value="$(arg respawn)"/>
   </include>

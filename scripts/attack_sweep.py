@@ -74,8 +74,9 @@ class Sweep:
             state = json.load(f)
         self.algorithm = state.get("algorithm", "ppo")
         self.training_attack = state.get("training_attack")  # adversarially trained baselines
-        self.q_policy = policy_family(self.algorithm) == "dqn"
-        self.deterministic = policy_family(self.algorithm) == "ddpg"
+        family = policy_family(self.algorithm, state.get("policy_kind"))
+        self.q_policy = family == "dqn"
+        self.deterministic = family == "ddpg"
         self.certificate_method = args.certificate_method or (
             "ibp" if self.deterministic or self.q_policy else "crown")
         self.invocations_path = os.path.join(self.out, "invocations.json")
@@ -500,7 +501,7 @@ def main():
     ap.add_argument("--in-process", action="store_true",
                     help="evaluations run the actor and the adversary in one nodelet manager, each step's "
                     "perturb call a direct call (evaluate.launch in_process:=true): the same results; "
-                    "no faster for a sweep, whose evaluations are short (measured in the README), and "
+                    "no faster for a sweep, whose evaluations are short (measured in docs/benchmarks.md), and "
                     "the adversary is then not respawned")
     ap.add_argument("--timeout", type=float, default=3600,
                     help="seconds one evaluation or critic training may take before it is stopped")

@@ -36,7 +36,7 @@ def fail(message):
 
 
 class Normalizer:
-    """The policy's observation filter, as PolicyParams carries it (see README)."""
+    """The policy's observation filter, as PolicyParams carries it (see docs/formats.md)."""
 
     def __init__(self, state):
         self.count = state.count

@@ -37,7 +37,7 @@ prepare_out() {
 # when it began: the segment's seconds are kept for record_trained).
 on_interrupt() {
   trap - INT TERM
-  echo "$PROG: interrupted: stopping the trainings and sweeps under way (the same command resumes them)" >&2
+  echo "$PROG: interrupted: stopping the trainings under way and their sweeps (the same command resumes them)" >&2
   local f pid began
   # Sweeps first: attack_sweep.py and its evaluations and rs_train processes are one group.
   for f in "$OUT"/sweeps/.running.*; do

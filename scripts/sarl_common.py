@@ -9,10 +9,19 @@ import tempfile
 import time
 
 
-def policy_family(algorithm):
-    """The kind of policy a checkpoint's algorithm holds, by checkpoint.h's rule: "dqn" (a greedy Q
-    network: dqn, adv_dqn, sa_dqn_*), "ddpg" (a deterministic actor and its critic Q(s, a)), else
-    "ppo" (a Gaussian policy and V(s))."""
+# state.json's policy_kind (the registry's PolicyKind, algorithms/policy.h) -> the family's name.
+FAMILY_OF_KIND = {"gaussian": "ppo", "deterministic": "ddpg", "q_network": "dqn"}
+
+
+def policy_family(algorithm, policy_kind=None):
+    """The kind of policy a checkpoint holds: "dqn" (a greedy Q network), "ddpg" (a deterministic
+    actor and its critic Q(s, a)) or "ppo" (a Gaussian policy and V(s)). From state.json's
+    policy_kind when it has one; a checkpoint from before it existed, by its algorithm's name
+    (the registry's run names: dqn, adv_dqn, sa_dqn_*; ddpg, sa_ddpg_*; the rest Gaussian)."""
+    if policy_kind is not None:
+        if policy_kind not in FAMILY_OF_KIND:
+            raise ValueError(f"policy_kind {policy_kind!r}: expected one of {sorted(FAMILY_OF_KIND)}")
+        return FAMILY_OF_KIND[policy_kind]
     return "dqn" if "dqn" in algorithm else "ddpg" if "ddpg" in algorithm else "ppo"
 
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The README's tables of the shipped agents (models/agents/), made from manifest.json, so that they
+"""The results' tables of the shipped agents (models/agents/), made from manifest.json, so that they
 list every agent with the figures its sweep measured and cannot fall behind the manifest.
 
 One table per family (PPO: the KL certificate; DDPG: the IBP l2 bound of the action change; DQN:
@@ -8,8 +8,8 @@ env's shipped agents were swept at (ties: the largest; e.g. Freeway's DQN sweeps
 every eps of their grid and have no eps chosen).
 
   ./sarl run shipped_agents.py                   # prints the tables
-  ./sarl run shipped_agents.py --readme README.md          # rewrites the block between the markers
-  ./sarl run shipped_agents.py --readme README.md --check  # exit 1 when the block is not the tables
+  ./sarl run shipped_agents.py --readme docs/results.md          # rewrites the block between the markers
+  ./sarl run shipped_agents.py --readme docs/results.md --check  # exit 1 when the block is not the tables
 """
 import argparse
 import collections

@@ -1,5 +1,5 @@
 # DDPG on Walker2d-v3: the reference's settings (huanzhang12/SA_DDPG config/Walker2d_vanilla.json,
-# defaults.json); no regularizer (the reference's vanilla configs enable one: see README).
+# defaults.json); no regularizer (the reference's vanilla configs enable one: see docs/architecture.md, "DDPG and SA-DDPG").
 hidden: [400, 300]        # actor ReLU + tanh, critic on concat(state, action)
 actor_lr: 1.0e-4
 critic_lr: 1.0e-3

@@ -17,6 +17,6 @@ hidden: [64, 64]
 activation: tanh
 initial_log_std: 0.0
 entropy_coeff: 0.0
-reward_normalization: true  # of the adversary's reward (the negated task reward); see README
+reward_normalization: true  # of the adversary's reward (the negated task reward); see docs/graph.md, "The learned adversary"
 reward_clip: 10.0
 observation_clip: 10.0

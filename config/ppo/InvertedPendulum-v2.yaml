@@ -1,4 +1,4 @@
-# PPO on InvertedPendulum-v2: the reference settings (see README "PPO (core)") with a shorter
+# PPO on InvertedPendulum-v2: the reference settings (see docs/architecture.md, "PPO (core)") with a shorter
 # iteration; what `./sarl demo` and the graph's tests train.
 steps_per_iteration: 1024
 epochs: 10

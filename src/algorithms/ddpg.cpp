@@ -14,7 +14,6 @@ namespace sa_rl::algorithms {
 using nn::Matrix;
 using nn::Tape;
 using nn::Var;
-using Regularizer = DdpgConfig::Regularizer;
 
 namespace {
 
@@ -30,51 +29,37 @@ std::vector<float> positive_floats(const ConfigNode& v) {
 }  // namespace
 
 DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
+  using C = DdpgConfig;
+  using V = ConfigNode;
+  static const KeyTable<DdpgConfig> table = KeyTable<DdpgConfig>{{
+      {"hidden",
+       [](const V& v, C& c) {
+         const ConfigNode list = v.as_sequence();
+         if (list.size() > 16) v.fail("expected at most 16 hidden layers");
+         c.hidden.clear();
+         for (size_t i = 0; i < list.size(); ++i)
+           c.hidden.push_back(int_in_range(list[i], 1, 1 << 14));
+       }},
+      {"actor_lr", [](const V& v, C& c) { c.actor_lr = number_in_range(v, 0, 1, true); }},
+      {"critic_lr", [](const V& v, C& c) { c.critic_lr = number_in_range(v, 0, 1, true); }},
+      {"tau", [](const V& v, C& c) { c.tau = number_in_range(v, 0, 1, true); }},
+      {"output_init_scale",
+       [](const V& v, C& c) { c.output_init_scale = number_in_range(v, 0, 1e3, true); }},
+      {"ou_theta", [](const V& v, C& c) { c.ou_theta = number_in_range(v, 0, 1e3); }},
+      {"ou_sigma", [](const V& v, C& c) { c.ou_sigma = number_in_range(v, 0, 1e3); }},
+      {"ou_dt", [](const V& v, C& c) { c.ou_dt = number_in_range(v, 0, 1, true); }},
+      {"regularizer",
+       [](const V& v, C& c) {
+         c.regularizer = read_regularizer(v, {Regularizer::kSgld, Regularizer::kConvex});
+       }},
+      {"robust_eps", [](const V& v, C& c) { c.robust_eps = number_in_range(v, 0, 1e6); }},
+      {"sgld_steps", [](const V& v, C& c) { c.sgld_steps = int_in_range(v, 1, 1000); }},
+      {"sgld_beta", [](const V& v, C& c) { c.sgld_beta = number_in_range(v, 0, 1e6); }},
+      {"state_std", [](const V& v, C& c) { c.state_std = positive_floats(v); }},
+      {"action_std", [](const V& v, C& c) { c.action_std = positive_floats(v); }},
+  }}.with(off_policy_keys());
   DdpgConfig c;
-  const std::vector<std::string> allowed = with_off_policy_keys<DdpgConfig>(
-      {"hidden", "actor_lr", "critic_lr", "tau", "output_init_scale", "ou_theta",
-       "ou_sigma", "ou_dt", "regularizer", "robust_eps", "sgld_steps", "sgld_beta", "state_std",
-       "action_std"});
-  for (const std::string& key : node.as_map().keys()) {
-    const ConfigNode v = node[key];
-    if (read_off_policy_key(key, v, c)) continue;
-    if (key == "hidden") {
-      const ConfigNode list = v.as_sequence();
-      if (list.size() > 16) v.fail("expected at most 16 hidden layers");
-      c.hidden.clear();
-      for (size_t i = 0; i < list.size(); ++i)
-        c.hidden.push_back(int_in_range(list[i], 1, 1 << 14));
-    } else if (key == "actor_lr")
-      c.actor_lr = number_in_range(v, 0, 1, true);
-    else if (key == "critic_lr")
-      c.critic_lr = number_in_range(v, 0, 1, true);
-    else if (key == "tau")
-      c.tau = number_in_range(v, 0, 1, true);
-    else if (key == "output_init_scale")
-      c.output_init_scale = number_in_range(v, 0, 1e3, true);
-    else if (key == "ou_theta")
-      c.ou_theta = number_in_range(v, 0, 1e3);
-    else if (key == "ou_sigma")
-      c.ou_sigma = number_in_range(v, 0, 1e3);
-    else if (key == "ou_dt")
-      c.ou_dt = number_in_range(v, 0, 1, true);
-    else if (key == "regularizer")
-      c.regularizer = one_of<Regularizer>(v, {{"none", Regularizer::kNone},
-                                              {"sgld", Regularizer::kSgld},
-                                              {"convex", Regularizer::kConvex}});
-    else if (key == "robust_eps")
-      c.robust_eps = number_in_range(v, 0, 1e6);
-    else if (key == "sgld_steps")
-      c.sgld_steps = int_in_range(v, 1, 1000);
-    else if (key == "sgld_beta")
-      c.sgld_beta = number_in_range(v, 0, 1e6);
-    else if (key == "state_std")
-      c.state_std = positive_floats(v);
-    else if (key == "action_std")
-      c.action_std = positive_floats(v);
-    else
-      fail_unknown_key(v, allowed);
-  }
+  table.read(node, c);
   if (c.ou_theta * c.ou_dt >= 2) node["ou_theta"].fail("expected ou_theta * ou_dt < 2");
   check_regularized_has_eps(node, c);
   return c;

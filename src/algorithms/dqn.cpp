@@ -18,81 +18,61 @@ using nn::Matrix;
 using nn::Tape;
 using nn::Var;
 
+DqnConfig::DqnConfig() {
+  batch_size = 32;
+  replay_capacity = 100000;
+  warmup_steps = 5000;
+  total_steps = 5000000;
+  publish_every = 1000;
+  eval_every = 100000;
+  eval_episodes = 10;
+  kappa = 0.005;
+  eps_start_steps = 1250000;
+  eps_ramp_steps = 3330000;
+}
+
 DqnConfig DqnConfig::from_config(const ConfigNode& node) {
+  using C = DqnConfig;
+  using V = ConfigNode;
+  static const KeyTable<DqnConfig> table = KeyTable<DqnConfig>{{
+      {"conv_channels", [](const V& v, C& c) { c.conv_channels = int_in_range(v, 1, 1024); }},
+      {"kernel", [](const V& v, C& c) { c.kernel = int_in_range(v, 1, 9); }},
+      {"hidden", [](const V& v, C& c) { c.hidden = int_in_range(v, 1, 1 << 14); }},
+      {"dueling", [](const V& v, C& c) { c.dueling = v.as_bool(); }},
+      {"double_dqn", [](const V& v, C& c) { c.double_dqn = v.as_bool(); }},
+      {"lr", [](const V& v, C& c) { c.lr = number_in_range(v, 0, 1, true); }},
+      {"adam_eps", [](const V& v, C& c) { c.adam_eps = number_in_range(v, 0, 1, true); }},
+      {"huber_delta",
+       [](const V& v, C& c) { c.huber_delta = number_in_range(v, 0, 1e6, true); }},
+      {"target_update",
+       [](const V& v, C& c) { c.target_update = int64_in_range(v, 1, kMaxConfigSteps); }},
+      {"epsilon_start", [](const V& v, C& c) { c.epsilon_start = number_in_range(v, 0, 1); }},
+      {"epsilon_end", [](const V& v, C& c) { c.epsilon_end = number_in_range(v, 0, 1); }},
+      {"epsilon_final", [](const V& v, C& c) { c.epsilon_final = number_in_range(v, 0, 1); }},
+      {"epsilon_decay_steps",
+       [](const V& v, C& c) { c.epsilon_decay_steps = int64_in_range(v, 0, kMaxConfigSteps); }},
+      {"prioritized", [](const V& v, C& c) { c.prioritized = v.as_bool(); }},
+      {"per_alpha", [](const V& v, C& c) { c.per_alpha = number_in_range(v, 0, 10); }},
+      {"per_beta", [](const V& v, C& c) { c.per_beta = number_in_range(v, 0, 1); }},
+      {"per_eps", [](const V& v, C& c) { c.per_eps = number_in_range(v, 0, 1, true); }},
+      {"regularizer",
+       [](const V& v, C& c) {
+         c.regularizer = read_regularizer(v, {Regularizer::kConvex, Regularizer::kPgd});
+       }},
+      {"robust_eps", [](const V& v, C& c) { c.robust_eps = number_in_range(v, 0, 1); }},
+      {"hinge_c", [](const V& v, C& c) { c.hinge_c = number_in_range(v, 0, 1e6); }},
+      {"pgd_steps", [](const V& v, C& c) { c.pgd_steps = int_in_range(v, 1, 1000); }},
+      {"pgd_hinge",
+       [](const V& v, C& c) {
+         c.pgd_hinge = one_of<PgdHinge>(
+             v, {{"batch_sum", PgdHinge::kBatchSum}, {"per_sample", PgdHinge::kPerSample}});
+       }},
+      {"adv_train_ratio", [](const V& v, C& c) { c.adv_train_ratio = number_in_range(v, 0, 1); }},
+      {"adv_train_steps", [](const V& v, C& c) { c.adv_train_steps = int_in_range(v, 1, 1000); }},
+      {"update_threads", [](const V& v, C& c) { c.update_threads = int_in_range(v, 1, 64); }},
+  }}.with(off_policy_keys());
   DqnConfig c;
-  const std::vector<std::string> allowed =
-      with_off_policy_keys<DqnConfig>({"conv_channels",   "kernel",
-                                       "hidden",          "dueling",
-                                       "double_dqn",      "lr",
-                                       "adam_eps",        "huber_delta",
-                                       "target_update",
-                                       "epsilon_start",   "epsilon_end",
-                                       "epsilon_final",   "epsilon_decay_steps",
-                                       "prioritized",     "per_alpha",
-                                       "per_beta",        "per_eps",
-                                       "regularizer",     "robust_eps",
-                                       "hinge_c",         "pgd_steps",
-                                       "pgd_hinge",       "adv_train_ratio",
-                                       "adv_train_steps", "update_threads"});
-  for (const std::string& key : node.as_map().keys()) {
-    const ConfigNode v = node[key];
-    if (read_off_policy_key(key, v, c)) continue;
-    if (key == "conv_channels")
-      c.conv_channels = int_in_range(v, 1, 1024);
-    else if (key == "kernel")
-      c.kernel = int_in_range(v, 1, 9);
-    else if (key == "hidden")
-      c.hidden = int_in_range(v, 1, 1 << 14);
-    else if (key == "dueling")
-      c.dueling = v.as_bool();
-    else if (key == "double_dqn")
-      c.double_dqn = v.as_bool();
-    else if (key == "lr")
-      c.lr = number_in_range(v, 0, 1, true);
-    else if (key == "adam_eps")
-      c.adam_eps = number_in_range(v, 0, 1, true);
-    else if (key == "huber_delta")
-      c.huber_delta = number_in_range(v, 0, 1e6, true);
-    else if (key == "target_update")
-      c.target_update = int64_in_range(v, 1, kMaxConfigSteps);
-    else if (key == "epsilon_start")
-      c.epsilon_start = number_in_range(v, 0, 1);
-    else if (key == "epsilon_end")
-      c.epsilon_end = number_in_range(v, 0, 1);
-    else if (key == "epsilon_final")
-      c.epsilon_final = number_in_range(v, 0, 1);
-    else if (key == "epsilon_decay_steps")
-      c.epsilon_decay_steps = int64_in_range(v, 0, kMaxConfigSteps);
-    else if (key == "prioritized")
-      c.prioritized = v.as_bool();
-    else if (key == "per_alpha")
-      c.per_alpha = number_in_range(v, 0, 10);
-    else if (key == "per_beta")
-      c.per_beta = number_in_range(v, 0, 1);
-    else if (key == "per_eps")
-      c.per_eps = number_in_range(v, 0, 1, true);
-    else if (key == "regularizer")
-      c.regularizer = one_of<Regularizer>(v, {{"none", Regularizer::kNone},
-                                              {"convex", Regularizer::kConvex},
-                                              {"pgd", Regularizer::kPgd}});
-    else if (key == "robust_eps")
-      c.robust_eps = number_in_range(v, 0, 1);
-    else if (key == "hinge_c")
-      c.hinge_c = number_in_range(v, 0, 1e6);
-    else if (key == "pgd_steps")
-      c.pgd_steps = int_in_range(v, 1, 1000);
-    else if (key == "pgd_hinge")
-      c.pgd_hinge = one_of<PgdHinge>(
-          v, {{"batch_sum", PgdHinge::kBatchSum}, {"per_sample", PgdHinge::kPerSample}});
-    else if (key == "adv_train_ratio")
-      c.adv_train_ratio = number_in_range(v, 0, 1);
-    else if (key == "adv_train_steps")
-      c.adv_train_steps = int_in_range(v, 1, 1000);
-    else if (key == "update_threads")
-      c.update_threads = int_in_range(v, 1, 64);
-    else
-      fail_unknown_key(v, allowed);
-  }
+  table.read(node, c);
   check_regularized_has_eps(node, c);
   if (c.adv_train_ratio > 0 && !(c.robust_eps > 0)) {
     node["adv_train_ratio"].fail("adversarial training needs robust_eps > 0");
@@ -247,14 +227,7 @@ void DuelingHead::pull_back(const std::vector<float>& g, std::vector<float>& out
 }
 
 std::vector<int> greedy_actions(const nn::Network& q, const Matrix& states) {
-  const Matrix values = q.predict(states);
-  std::vector<int> out(static_cast<size_t>(values.rows()));
-  for (Eigen::Index i = 0; i < values.rows(); ++i) {
-    Eigen::Index best;
-    values.row(i).maxCoeff(&best);
-    out[i] = static_cast<int>(best);
-  }
-  return out;
+  return argmax_rows(q.predict(states));
 }
 
 Matrix dqn_targets(const nn::Network& q, const nn::Network& target, const TransitionBatch& b,
@@ -325,10 +298,7 @@ Var<float> sa_dqn_regularizer(Tape<float>& t, const nn::Network& q, const Matrix
 
 Matrix sa_dqn_pgd_states(const nn::Network& q, const Matrix& states, const std::vector<int>& greedy,
                          const DqnConfig& config, Rng& rng) {
-  attacks::SgldOptions pgd;
-  pgd.steps = config.pgd_steps;
-  pgd.beta = 0;
-  pgd.start = attacks::SgldOptions::Start::kUniformBall;
+  const attacks::SgldOptions pgd = attacks::SgldOptions::pgd(config.pgd_steps);
   return attacks::maximize_in_ball(states, config.robust_eps, attacks::greedy_margin(q, greedy),
                                    pgd, rng, std::make_pair(0.0f, 1.0f));
 }
@@ -465,12 +435,7 @@ DqnStats DqnLearner::update(const TransitionBatch& batch, const Matrix& weights,
     }
     if (eps <= 0) return;
     part.regularizer_start = std::chrono::steady_clock::now();
-    std::vector<int> greedy(static_cast<size_t>(rows));
-    for (Eigen::Index i = 0; i < rows; ++i) {
-      Eigen::Index best;
-      q.value().row(i).maxCoeff(&best);
-      greedy[i] = static_cast<int>(best);
-    }
+    const std::vector<int> greedy = argmax_rows(q.value());
     Rng& rng = shards > 1 ? rngs[k] : rng_;
     if (batch_sum_hinge && shards > 1) {
       // The hinge is over the whole batch's margin sum: applied once every shard has its part.

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "sa_rl/algorithms/ddpg.h"
+#include "sa_rl/algorithms/dqn.h"
 #include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/error.h"
 
@@ -13,28 +15,11 @@ class DdpgAlgorithm : public OffPolicyAlgorithm {
  public:
   DdpgAlgorithm(int observation_size, int action_size, const DdpgConfig& c, uint64_t seed)
       : learner_(observation_size, action_size, c, seed) {
-    switch (c.regularizer) {
-      case DdpgConfig::Regularizer::kNone:
-        name_ = "ddpg";
-        break;
-      case DdpgConfig::Regularizer::kSgld:
-        name_ = "sa_ddpg_sgld";
-        break;
-      case DdpgConfig::Regularizer::kConvex:
-        name_ = "sa_ddpg_convex";
-        break;
-    }
-    settings_.batch_size = c.batch_size;
-    settings_.updates_per_step = c.updates_per_step;
-    settings_.warmup_steps = c.warmup_steps;
-    settings_.replay_capacity = c.replay_capacity;
-    settings_.total_steps = c.total_steps;
-    settings_.rate_slack = c.rate_slack;
-    settings_.publish_every = c.publish_every;
-    settings_.bootstrap_truncated = c.bootstrap_truncated;
+    name_ = c.regularizer == Regularizer::kNone
+                ? "ddpg"
+                : std::string("sa_ddpg_") + regularizer_name(c.regularizer);
+    static_cast<OffPolicyConfig&>(settings_) = c;
     settings_.exploration = {c.ou_theta, c.ou_sigma, c.ou_dt, 0.0};
-    settings_.eval_every = c.eval_every;
-    settings_.eval_episodes = c.eval_episodes;
     settings_.best_from_steps =
         c.regularizer == DdpgConfig::Regularizer::kNone ? 0 : c.eps_start_steps + c.eps_ramp_steps;
   }
@@ -85,30 +70,13 @@ class DqnAlgorithm : public OffPolicyAlgorithm {
  public:
   DqnAlgorithm(const OffPolicyTask& task, const DqnConfig& c, uint64_t seed)
       : learner_(task.image, task.observation_size, task.num_actions, c, seed) {
-    switch (c.regularizer) {
-      case DqnConfig::Regularizer::kNone:
-        name_ = c.adv_train_ratio > 0 ? "adv_dqn" : "dqn";
-        break;
-      case DqnConfig::Regularizer::kConvex:
-        name_ = "sa_dqn_convex";
-        break;
-      case DqnConfig::Regularizer::kPgd:
-        name_ = "sa_dqn_pgd";
-        break;
-    }
-    settings_.batch_size = c.batch_size;
-    settings_.updates_per_step = c.updates_per_step;
-    settings_.warmup_steps = c.warmup_steps;
-    settings_.replay_capacity = c.replay_capacity;
-    settings_.total_steps = c.total_steps;
-    settings_.rate_slack = c.rate_slack;
-    settings_.publish_every = c.publish_every;
-    settings_.bootstrap_truncated = c.bootstrap_truncated;
+    name_ = c.regularizer != Regularizer::kNone
+                ? std::string("sa_dqn_") + regularizer_name(c.regularizer)
+                : (c.adv_train_ratio > 0 ? "adv_dqn" : "dqn");
+    static_cast<OffPolicyConfig&>(settings_) = c;
     settings_.discrete = true;
     settings_.prioritized = c.prioritized;
     settings_.per_alpha = c.per_alpha;
-    settings_.eval_every = c.eval_every;
-    settings_.eval_episodes = c.eval_episodes;
     // The reference selects models once the bound's beta is 0 (robust runs) or after 80% of
     // training (vanilla).
     settings_.best_from_steps = c.regularizer != DqnConfig::Regularizer::kNone
@@ -237,133 +205,6 @@ void add_transitions(ReplayBuffer& buffer, const StepChunk& chunk, bool bootstra
                    chunk.rewards(r, 0), chunk.next_raw_observations.row(r).data(), done);
     if (sampler != nullptr) sampler->on_insert(slot);
   }
-}
-
-std::vector<double> evaluate_actor(const std::string& env_name, const nn::Network& actor,
-                                   int episodes, uint64_t seed) {
-  envs::VectorEnv env(env_name, 1, seed, 1);
-  DeterministicCollector collector(env);
-  Rng unused(seed);
-  std::vector<double> returns;
-  while (static_cast<int>(returns.size()) < episodes) {
-    const StepChunk c = collector.collect_steps(actor, nullptr, false, 256, unused);
-    for (const envs::FinishedEpisode& e : c.finished) {
-      if (static_cast<int>(returns.size()) < episodes) returns.push_back(e.episode_return);
-    }
-  }
-  return returns;
-}
-
-DeterministicCollector::DeterministicCollector(envs::VectorEnv& env)
-    : env_(env),
-      num_actions_(env.env(0).num_actions()),
-      low_(env.env(0).action_low()),
-      high_(env.env(0).action_high()) {}
-
-void DeterministicCollector::set_adversarial_behaviour(double ratio, double eps, int steps) {
-  if (!(ratio >= 0 && ratio <= 1) || !(eps >= 0) || steps < 1)
-    throw std::invalid_argument("set_adversarial_behaviour: bad ratio, eps or steps");
-  adv_ratio_ = ratio;
-  adv_eps_ = eps;
-  adv_steps_ = steps;
-}
-
-StepChunk DeterministicCollector::collect_steps(const nn::Network& actor, const OuOptions* noise,
-                                                bool random_actions, int steps_per_env, Rng& rng,
-                                                const Perturbation* perturb, double epsilon) {
-  const int envs = env_.size(), act = env_.action_size(), obs = env_.observation_size();
-  const int outputs = num_actions_ > 0 ? num_actions_ : act;
-  if (actor.input_size() != obs || actor.output_size() != outputs)
-    throw std::invalid_argument("DeterministicCollector: the actor does not fit the env");
-  if (!started_) {
-    observation_ = env_.reset().cast<float>();
-    started_ = true;
-  }
-  if (noise != nullptr &&
-      (noise_.empty() || noise->theta != noise_options_.theta ||
-       noise->sigma != noise_options_.sigma || noise->dt != noise_options_.dt)) {
-    noise_.assign(static_cast<size_t>(envs), OrnsteinUhlenbeck(act, *noise));
-    noise_options_ = *noise;
-  }
-  const Eigen::Index rows = static_cast<Eigen::Index>(steps_per_env) * envs;
-  StepChunk c;
-  c.steps = steps_per_env;
-  c.envs = envs;
-  c.raw_observations.resize(rows, obs);
-  c.observations.resize(rows, obs);
-  c.next_raw_observations.resize(rows, obs);
-  c.actions.resize(rows, act);
-  c.log_probs = nn::Matrix::Zero(rows, 1);
-  c.values = nn::Matrix::Zero(rows, 1);
-  c.final_values = nn::Matrix::Zero(rows, 1);
-  c.last_values = nn::Matrix::Zero(envs, 1);
-  c.rewards.resize(rows, 1);
-  c.terminated.assign(static_cast<size_t>(rows), 0);
-  c.truncated.assign(static_cast<size_t>(rows), 0);
-  c.perturbed.assign(static_cast<size_t>(rows), perturb != nullptr ? 1 : 0);
-  for (int t = 0; t < steps_per_env; ++t) {
-    if (record_simulator_states_) record_simulator_states(env_, t, c);
-    const nn::Matrix seen = perturb != nullptr ? (*perturb)(observation_) : observation_;
-    Eigen::MatrixXd actions(envs, act);
-    if (num_actions_ > 0) {
-      nn::Matrix view = seen;
-      if (adv_ratio_ > 0 && adv_eps_ > 0 && !random_actions) {
-        // The baseline acts on PGD-perturbed observations for a fraction of the copies.
-        std::vector<Eigen::Index> rows;
-        for (int i = 0; i < envs; ++i) {
-          if (rng.uniform() < adv_ratio_) rows.push_back(i);
-        }
-        if (!rows.empty()) {
-          nn::Matrix sub(static_cast<Eigen::Index>(rows.size()), obs);
-          for (size_t k = 0; k < rows.size(); ++k) sub.row(k) = seen.row(rows[k]);
-          attacks::SgldOptions pgd;
-          pgd.steps = adv_steps_;
-          pgd.beta = 0;
-          pgd.start = attacks::SgldOptions::Start::kUniformBall;
-          const nn::Matrix moved = attacks::maximize_in_ball(
-              sub, adv_eps_, attacks::q_cross_entropy(actor, greedy_actions(actor, sub)), pgd, rng,
-              std::make_pair(0.0f, 1.0f));
-          for (size_t k = 0; k < rows.size(); ++k) view.row(rows[k]) = moved.row(k);
-        }
-      }
-      const std::vector<int> greedy =
-          random_actions ? std::vector<int>() : greedy_actions(actor, view);
-      for (int i = 0; i < envs; ++i) {
-        const bool explore = random_actions || (epsilon > 0 && rng.uniform() < epsilon);
-        actions(i, 0) = explore ? static_cast<double>(rng.uniform_int(num_actions_)) : greedy[i];
-      }
-    } else if (random_actions) {
-      for (int i = 0; i < envs; ++i)
-        for (int j = 0; j < act; ++j) actions(i, j) = rng.uniform(low_(j), high_(j));
-    } else {
-      actions = actor.predict(seen).cast<double>();
-      for (int i = 0; i < envs; ++i) {
-        if (noise != nullptr) {
-          const std::vector<double>& x = noise_[static_cast<size_t>(i)].sample(rng);
-          for (int j = 0; j < act; ++j) actions(i, j) += x[static_cast<size_t>(j)];
-        }
-        for (int j = 0; j < act; ++j) actions(i, j) = std::clamp(actions(i, j), low_(j), high_(j));
-      }
-    }
-    const envs::VectorStep s = env_.step(actions);
-    c.raw_observations.middleRows(t * envs, envs) = observation_;
-    c.observations.middleRows(t * envs, envs) = seen;
-    c.actions.middleRows(t * envs, envs) = actions.cast<float>();
-    c.next_raw_observations.middleRows(t * envs, envs) = s.observations.cast<float>();
-    for (int i = 0; i < envs; ++i) {
-      const Eigen::Index r = t * envs + i;
-      c.rewards(r, 0) = static_cast<float>(s.rewards(i));
-      c.terminated[r] = s.terminated[i];
-      c.truncated[r] = s.truncated[i];
-      if (s.terminated[i] || s.truncated[i]) {
-        c.next_raw_observations.row(r) = s.final_observations.row(i).cast<float>();
-        if (!noise_.empty()) noise_[static_cast<size_t>(i)].reset();
-      }
-    }
-    observation_ = s.observations.cast<float>();
-    c.finished.insert(c.finished.end(), s.finished.begin(), s.finished.end());
-  }
-  return c;
 }
 
 }  // namespace sa_rl::algorithms

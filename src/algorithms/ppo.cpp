@@ -21,104 +21,65 @@ using nn::Tape;
 using nn::Var;
 
 PpoConfig PpoConfig::from_config(const ConfigNode& node) {
+  using C = PpoConfig;
+  using V = ConfigNode;
+  auto positive_int = [](const V& n, int max_value) { return int_in_range(n, 1, max_value); };
+  static const KeyTable<PpoConfig> table{{
+      {"steps_per_iteration",
+       [=](const V& v, C& c) { c.steps_per_iteration = positive_int(v, 1 << 24); }},
+      {"epochs", [=](const V& v, C& c) { c.epochs = positive_int(v, 10000); }},
+      {"minibatches", [=](const V& v, C& c) { c.minibatches = positive_int(v, 1 << 24); }},
+      {"gamma", [](const V& v, C& c) { c.gamma = number_in_range(v, 0, 1); }},
+      {"gae_lambda", [](const V& v, C& c) { c.gae_lambda = number_in_range(v, 0, 1); }},
+      {"clip", [](const V& v, C& c) { c.clip = number_in_range(v, 0, 1, true); }},
+      {"value_clip", [](const V& v, C& c) { c.value_clip = v.as_double(); }},
+      {"policy_lr", [](const V& v, C& c) { c.policy_lr = number_in_range(v, 0, 1, true); }},
+      {"value_lr", [](const V& v, C& c) { c.value_lr = number_in_range(v, 0, 1, true); }},
+      {"anneal_lr", [](const V& v, C& c) { c.anneal_lr = v.as_bool(); }},
+      {"hidden",
+       [=](const V& v, C& c) {
+         const ConfigNode list = v.as_sequence();
+         c.hidden.clear();
+         if (list.size() > 16) v.fail("expected at most 16 hidden layers");
+         for (size_t i = 0; i < list.size(); ++i)
+           c.hidden.push_back(positive_int(list[i], 1 << 14));
+       }},
+      {"activation",
+       [](const V& v, C& c) {
+         try {
+           c.activation = nn::activation_from_string(v.as_string());
+         } catch (const InputError& e) {
+           v.fail(e.what());
+         }
+       }},
+      {"initial_log_std",
+       [](const V& v, C& c) { c.initial_log_std = number_in_range(v, -20, 5); }},
+      {"entropy_coeff", [](const V& v, C& c) { c.entropy_coeff = number_in_range(v, 0, 1e6); }},
+      {"reward_clip", [](const V& v, C& c) { c.reward_clip = number_in_range(v, 0, 1e30, true); }},
+      {"reward_normalization", [](const V& v, C& c) { c.reward_normalization = v.as_bool(); }},
+      {"observation_clip",
+       [](const V& v, C& c) { c.observation_clip = number_in_range(v, 0, 1e30, true); }},
+      {"max_grad_norm", [](const V& v, C& c) { c.max_grad_norm = v.as_double(); }},
+      {"regularizer",
+       [](const V& v, C& c) {
+         c.regularizer = read_regularizer(v, {Regularizer::kSgld, Regularizer::kConvex});
+       }},
+      {"kappa", [](const V& v, C& c) { c.kappa = number_in_range(v, 0, 1e6); }},
+      {"robust_eps", [](const V& v, C& c) { c.robust_eps = number_in_range(v, 0, 1e3); }},
+      {"robust_eps_ramp",
+       [](const V& v, C& c) { c.robust_eps_ramp = number_in_range(v, 0, 1); }},
+      {"sgld_steps", [=](const V& v, C& c) { c.sgld_steps = positive_int(v, 10000); }},
+      {"sgld_beta", [](const V& v, C& c) { c.sgld_beta = number_in_range(v, 0, 1e6); }},
+      {"convex_inner",
+       [](const V& v, C& c) {
+         c.convex_inner = one_of<bounds::Method>(
+             v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
+       }},
+      {"robust_detach_log_std",
+       [](const V& v, C& c) { c.robust_detach_log_std = v.as_bool(); }},
+  }};
   PpoConfig c;
-  const std::vector<std::string> allowed = {"steps_per_iteration",
-                                            "epochs",
-                                            "minibatches",
-                                            "gamma",
-                                            "gae_lambda",
-                                            "clip",
-                                            "value_clip",
-                                            "policy_lr",
-                                            "value_lr",
-                                            "anneal_lr",
-                                            "hidden",
-                                            "activation",
-                                            "initial_log_std",
-                                            "entropy_coeff",
-                                            "reward_clip",
-                                            "reward_normalization",
-                                            "observation_clip",
-                                            "max_grad_norm",
-                                            "regularizer",
-                                            "kappa",
-                                            "robust_eps",
-                                            "robust_eps_ramp",
-                                            "sgld_steps",
-                                            "sgld_beta",
-                                            "convex_inner",
-                                            "robust_detach_log_std"};
-  auto positive_int = [](const ConfigNode& n, int max_value = 1 << 24) {
-    return int_in_range(n, 1, max_value);
-  };
-  auto in_range = number_in_range;
-  for (const std::string& key : node.as_map().keys()) {
-    const ConfigNode v = node[key];
-    if (key == "steps_per_iteration")
-      c.steps_per_iteration = positive_int(v);
-    else if (key == "epochs")
-      c.epochs = positive_int(v, 10000);
-    else if (key == "minibatches")
-      c.minibatches = positive_int(v);
-    else if (key == "gamma")
-      c.gamma = in_range(v, 0, 1, false);
-    else if (key == "gae_lambda")
-      c.gae_lambda = in_range(v, 0, 1, false);
-    else if (key == "clip")
-      c.clip = in_range(v, 0, 1, true);
-    else if (key == "value_clip")
-      c.value_clip = v.as_double();
-    else if (key == "policy_lr")
-      c.policy_lr = in_range(v, 0, 1, true);
-    else if (key == "value_lr")
-      c.value_lr = in_range(v, 0, 1, true);
-    else if (key == "anneal_lr")
-      c.anneal_lr = v.as_bool();
-    else if (key == "hidden") {
-      const ConfigNode list = v.as_sequence();
-      c.hidden.clear();
-      if (list.size() > 16) v.fail("expected at most 16 hidden layers");
-      for (size_t i = 0; i < list.size(); ++i) c.hidden.push_back(positive_int(list[i], 1 << 14));
-    } else if (key == "activation") {
-      try {
-        c.activation = nn::activation_from_string(v.as_string());
-      } catch (const InputError& e) {
-        v.fail(e.what());
-      }
-    } else if (key == "initial_log_std")
-      c.initial_log_std = in_range(v, -20, 5, false);
-    else if (key == "entropy_coeff")
-      c.entropy_coeff = in_range(v, 0, 1e6, false);
-    else if (key == "reward_clip")
-      c.reward_clip = in_range(v, 0, 1e30, true);
-    else if (key == "reward_normalization")
-      c.reward_normalization = v.as_bool();
-    else if (key == "observation_clip")
-      c.observation_clip = in_range(v, 0, 1e30, true);
-    else if (key == "max_grad_norm")
-      c.max_grad_norm = v.as_double();
-    else if (key == "regularizer")
-      c.regularizer = one_of<Regularizer>(v, {{"none", Regularizer::kNone},
-                                              {"sgld", Regularizer::kSgld},
-                                              {"convex", Regularizer::kConvex}});
-    else if (key == "kappa")
-      c.kappa = in_range(v, 0, 1e6, false);
-    else if (key == "robust_eps")
-      c.robust_eps = in_range(v, 0, 1e3, false);
-    else if (key == "robust_eps_ramp")
-      c.robust_eps_ramp = in_range(v, 0, 1, false);
-    else if (key == "sgld_steps")
-      c.sgld_steps = positive_int(v, 10000);
-    else if (key == "sgld_beta")
-      c.sgld_beta = in_range(v, 0, 1e6, false);
-    else if (key == "robust_detach_log_std")
-      c.robust_detach_log_std = v.as_bool();
-    else if (key == "convex_inner")
-      c.convex_inner = one_of<bounds::Method>(
-          v, {{"crown-ibp", bounds::Method::kCrownIbp}, {"crown", bounds::Method::kCrown}});
-    else
-      fail_unknown_key(v, allowed);
-  }
+  table.read(node, c);
   if (c.steps_per_iteration < c.minibatches) {
     node["minibatches"].fail("expected at most steps_per_iteration (" +
                              std::to_string(c.steps_per_iteration) + ") minibatches");
@@ -331,95 +292,6 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress, double progr
   return stats;
 }
 
-RolloutCollector::RolloutCollector(envs::VectorEnv& env, nn::ObservationFilter& filter,
-                                   double reward_clip)
-    : env_(env), filter_(filter), reward_clip_(reward_clip) {
-  if (filter.size() != env.observation_size()) {
-    throw std::invalid_argument("rollout: the filter's size differs from the observations'");
-  }
-}
-
-void RolloutCollector::set_perturb_ratio(double ratio, uint64_t seed) {
-  if (!(ratio > 0 && ratio <= 1))
-    throw std::invalid_argument("rollout: the perturb ratio must be in (0, 1]");
-  perturb_ratio_ = ratio;
-  perturb_schedule_ = Rng(seed);
-}
-
-void record_simulator_states(const envs::VectorEnv& env, int t, StepChunk& c) {
-  const int size = env.env(0).simulator_state_size();
-  if (size == 0) return;
-  if (t == 0) c.simulator_states.resize(static_cast<Eigen::Index>(c.steps) * c.envs, size);
-  for (int i = 0; i < c.envs; ++i)
-    c.simulator_states.row(static_cast<Eigen::Index>(t) * c.envs + i) =
-        env.env(i).simulator_state().transpose();
-}
-
-StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn::Network& value,
-                                          int steps_per_env, Rng& rng,
-                                          const Perturbation* perturb) {
-  const int envs = env_.size();
-  if (!started_) {
-    raw_observation_ = env_.reset().cast<float>();
-    observation_ = raw_observation_;
-    filter_.apply(observation_);
-    started_ = true;
-  }
-  const Eigen::Index rows = static_cast<Eigen::Index>(steps_per_env) * envs;
-  StepChunk c;
-  c.steps = steps_per_env;
-  c.envs = envs;
-  c.raw_observations.resize(rows, env_.observation_size());
-  c.observations.resize(rows, env_.observation_size());
-  c.actions.resize(rows, env_.action_size());
-  c.log_probs.resize(rows, 1);
-  c.values.resize(rows, 1);
-  c.rewards.resize(rows, 1);
-  c.final_values = Matrix::Zero(rows, 1);
-  c.terminated.assign(static_cast<size_t>(rows), 0);
-  c.truncated.assign(static_cast<size_t>(rows), 0);
-  c.perturbed.assign(static_cast<size_t>(rows), perturb != nullptr ? 1 : 0);
-  for (int t = 0; t < steps_per_env; ++t) {
-    if (record_simulator_states_) record_simulator_states(env_, t, c);
-    const bool attacked = perturb != nullptr &&
-                          (perturb_ratio_ >= 1.0 || perturb_schedule_.uniform() < perturb_ratio_);
-    const Matrix seen = attacked ? (*perturb)(observation_) : observation_;
-    if (perturb != nullptr && !attacked)
-      std::fill_n(c.perturbed.begin() + static_cast<long>(t) * envs, envs, uint8_t{0});
-    Matrix log_prob;
-    const Matrix actions =
-        deterministic_ ? policy.mode(seen, &log_prob) : policy.sample(seen, rng, &log_prob);
-    // The value of the true state: the critic is not what the adversary attacks.
-    const Matrix v = value.predict(observation_);
-    const envs::VectorStep s = env_.step(actions.cast<double>());
-    c.raw_observations.middleRows(t * envs, envs) = raw_observation_;
-    c.observations.middleRows(t * envs, envs) = seen;
-    c.actions.middleRows(t * envs, envs) = actions;
-    c.log_probs.middleRows(t * envs, envs) = log_prob;
-    c.values.middleRows(t * envs, envs) = v;
-    bool any_truncated = false;
-    for (int i = 0; i < envs; ++i) {
-      const Eigen::Index r = t * envs + i;
-      c.rewards(r, 0) = static_cast<float>(s.rewards(i));
-      c.terminated[r] = s.terminated[i];
-      c.truncated[r] = s.truncated[i];
-      any_truncated = any_truncated || (s.truncated[i] && !s.terminated[i]);
-    }
-    if (any_truncated) {
-      // Bootstrap a time-limited episode from its last observation, normalized without
-      // updating the statistics (it is not a state the policy acts in).
-      const Matrix vf = value.predict(filter_.normalize(s.final_observations.cast<float>()));
-      for (int i = 0; i < envs; ++i) c.final_values(t * envs + i, 0) = vf(i, 0);
-    }
-    raw_observation_ = s.observations.cast<float>();
-    observation_ = raw_observation_;
-    filter_.apply(observation_);
-    c.finished.insert(c.finished.end(), s.finished.begin(), s.finished.end());
-  }
-  c.last_values = value.predict(observation_);
-  return c;
-}
-
 PpoBatch make_ppo_batch(const std::vector<const StepChunk*>& chunks, double gamma, double lambda,
                         double reward_clip) {
   if (chunks.empty()) throw std::invalid_argument("make_ppo_batch: no chunks");
@@ -547,26 +419,6 @@ PpoBatch concatenate(const std::vector<PpoBatch>& batches) {
   out.advantages = stack(&PpoBatch::advantages);
   out.returns = stack(&PpoBatch::returns);
   return out;
-}
-
-void RolloutCollector::replace_observations(const nn::Matrix& raw) {
-  if (!started_) return;
-  if (raw.rows() != raw_observation_.rows() || raw.cols() != raw_observation_.cols())
-    throw std::invalid_argument("rollout: replacement observations of the wrong shape");
-  raw_observation_ = raw;
-  renormalize();
-}
-
-void RolloutCollector::renormalize() {
-  if (started_) observation_ = filter_.normalize(raw_observation_);
-}
-
-PpoBatch RolloutCollector::collect(const GaussianPolicy& policy, const nn::Network& value,
-                                   int steps_per_env, double gamma, double lambda, Rng& rng,
-                                   std::vector<envs::FinishedEpisode>* finished) {
-  const StepChunk c = collect_steps(policy, value, steps_per_env, rng);
-  if (finished != nullptr) finished->insert(finished->end(), c.finished.begin(), c.finished.end());
-  return make_ppo_batch({&c}, gamma, lambda, reward_clip_);
 }
 
 }  // namespace sa_rl::algorithms

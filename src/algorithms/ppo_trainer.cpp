@@ -31,14 +31,8 @@ RewardScaler::State reward_scaler_from_json(const nlohmann::json& j, const std::
 const char* kOptimizerNames[3] = {"policy", "log_std", "value"};
 
 std::string regularized_name(const PpoConfig& c) {
-  switch (c.regularizer) {
-    case Regularizer::kSgld:
-      return "sa_ppo_sgld";
-    case Regularizer::kConvex:
-      return "sa_ppo_convex";
-    default:
-      return "ppo";
-  }
+  return c.regularizer == Regularizer::kNone ? "ppo"
+                                             : std::string("sa_ppo_") + regularizer_name(c.regularizer);
 }
 
 // The config's regularizer must be what the algorithm says: sa_* needs one, the others none.
@@ -75,13 +69,19 @@ PpoRole::PpoRole(int observation_size, int action_size, const PpoConfig& config,
       observation_size_(observation_size),
       action_size_(action_size) {}
 
-PpoStats PpoRole::train(std::vector<OnPolicyIteration::Segment>& segments, double progress,
-                        double progress_step, double& returns, unsigned& episodes) {
+IterationResult PpoRole::train(std::vector<OnPolicyIteration::Segment> segments, double progress,
+                               double progress_step, TrainingProgress& counters) {
   // Raw observations update the filter in stream order, then chunk order (deterministic). Each
   // segment is consecutive steps of one actor process: GAE and the reward filter per stream.
+  IterationResult r;
+  std::set<StreamId> streams;
+  double returns = 0;
+  unsigned episodes = 0;
   std::vector<PpoBatch> batches;
   for (OnPolicyIteration::Segment& segment : segments) {
+    streams.insert(segment.stream);
     for (const StepChunk& c : segment.chunks) {
+      r.steps += static_cast<long>(c.steps) * c.envs;
       for (const envs::FinishedEpisode& e : c.finished) {
         returns += e.episode_return;
         ++episodes;
@@ -95,7 +95,26 @@ PpoStats PpoRole::train(std::vector<OnPolicyIteration::Segment>& segments, doubl
     batches.push_back(learner_batch(segment.chunks, segment.stream.group(), filter_,
                                     reward_scaler_, learner_.config()));
   }
-  return learner_.update(concatenate(batches), progress, progress_step);
+  const PpoStats stats = learner_.update(concatenate(batches), progress, progress_step);
+  counters.env_steps += static_cast<uint64_t>(r.steps);
+  ++counters.iteration;
+  ++counters.version;
+  TrainingReport& rep = r.report;
+  rep.iteration = counters.iteration;
+  rep.policy_version = counters.version;
+  rep.env_steps = counters.env_steps;
+  rep.mean_return = episodes > 0 ? returns / episodes : std::nan("");
+  rep.episodes = episodes;
+  rep.policy_loss = stats.policy_loss;
+  rep.value_loss = stats.value_loss;
+  rep.entropy = stats.entropy;
+  rep.approx_kl = stats.approx_kl;
+  rep.clip_fraction = stats.clip_fraction;
+  rep.sa_regularizer = stats.regularizer;
+  rep.sa_eps = stats.robust_eps;
+  rep.sa_seconds = stats.regularizer_seconds;
+  rep.actors = static_cast<uint32_t>(streams.size());
+  return r;
 }
 
 nn::NetworkFile PpoRole::policy_file() const {
@@ -198,8 +217,7 @@ TaskSizes TaskSizes::of(const TrainerSetup& setup) {
 }
 
 PpoTrainer::PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task)
-    : OnPolicyTrainer(setup.env),
-      name_(regularized_name(config)),
+    : GaussianTrainer(setup.env, regularized_name(config)),
       iterations_(checked_iterations(setup)),
       action_size_(task.actions),
       role_(task.observations, task.actions, config, setup.seed),
@@ -251,35 +269,8 @@ void PpoTrainer::restore(const TrainerState& s) {
 }
 
 IterationResult PpoTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
-  IterationResult r;
-  std::set<StreamId> streams;
-  for (const auto& segment : segments) {
-    streams.insert(segment.stream);
-    for (const StepChunk& c : segment.chunks) r.steps += static_cast<long>(c.steps) * c.envs;
-  }
-  double returns = 0;
-  unsigned episodes = 0;
   const double progress = static_cast<double>(progress_.iteration) / iterations_;
-  const PpoStats stats = role_.train(segments, progress, 1.0 / iterations_, returns, episodes);
-  progress_.env_steps += static_cast<uint64_t>(r.steps);
-  ++progress_.iteration;
-  ++progress_.version;
-  TrainingReport& rep = r.report;
-  rep.iteration = progress_.iteration;
-  rep.policy_version = progress_.version;
-  rep.env_steps = progress_.env_steps;
-  rep.mean_return = episodes > 0 ? returns / episodes : std::nan("");
-  rep.episodes = episodes;
-  rep.policy_loss = stats.policy_loss;
-  rep.value_loss = stats.value_loss;
-  rep.entropy = stats.entropy;
-  rep.approx_kl = stats.approx_kl;
-  rep.clip_fraction = stats.clip_fraction;
-  rep.sa_regularizer = stats.regularizer;
-  rep.sa_eps = stats.robust_eps;
-  rep.sa_seconds = stats.regularizer_seconds;
-  rep.actors = static_cast<uint32_t>(streams.size());
-  return r;
+  return role_.train(std::move(segments), progress, 1.0 / iterations_, progress_);
 }
 
 std::unique_ptr<Trainer> make_ppo_trainer(const TrainerSetup& setup, bool regularized) {
@@ -305,8 +296,7 @@ constexpr uint64_t kAdversarySeedMix = 0x6164766572736172ULL;  // "adversar"
 }  // namespace
 
 AtlaTrainer::AtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task)
-    : OnPolicyTrainer(setup.env),
-      name_("atla_" + regularized_name(config.agent)),
+    : GaussianTrainer(setup.env, "atla_" + regularized_name(config.agent)),
       config_(config),
       schedule_(checked_iterations(setup), config.agent_iterations, config.adversary_iterations),
       observation_size_(task.observations),
@@ -398,36 +388,10 @@ IterationResult AtlaTrainer::train(std::vector<OnPolicyIteration::Segment> segme
   const long phase = static_cast<long>(progress_.iteration);
   const AtlaRole trained = schedule_.role(phase);
   PpoRole& role = trained == AtlaRole::kAdversary ? adversary_ : agent_;
-  IterationResult r;
-  std::set<StreamId> streams;
-  for (const auto& segment : segments) {
-    streams.insert(segment.stream);
-    for (const StepChunk& c : segment.chunks) r.steps += static_cast<long>(c.steps) * c.envs;
-  }
-  double returns = 0;
-  unsigned episodes = 0;
-  const PpoStats stats =
-      role.train(segments, schedule_.progress(phase),
-                 1.0 / static_cast<double>(schedule_.total(trained)), returns, episodes);
-  progress_.env_steps += static_cast<uint64_t>(r.steps);
-  ++progress_.iteration;
-  ++progress_.version;
-  TrainingReport& rep = r.report;
-  rep.iteration = progress_.iteration;
-  rep.policy_version = progress_.version;
-  rep.env_steps = progress_.env_steps;
-  rep.mean_return = episodes > 0 ? returns / episodes : std::nan("");
-  rep.episodes = episodes;
-  rep.policy_loss = stats.policy_loss;
-  rep.value_loss = stats.value_loss;
-  rep.entropy = stats.entropy;
-  rep.approx_kl = stats.approx_kl;
-  rep.clip_fraction = stats.clip_fraction;
-  rep.sa_regularizer = stats.regularizer;
-  rep.sa_eps = stats.robust_eps;
-  rep.sa_seconds = stats.regularizer_seconds;
-  rep.actors = static_cast<uint32_t>(streams.size());
-  rep.atla_role = atla_role_name(trained);
+  IterationResult r =
+      role.train(std::move(segments), schedule_.progress(phase),
+                 1.0 / static_cast<double>(schedule_.total(trained)), progress_);
+  r.report.atla_role = atla_role_name(trained);
   r.note = trained == AtlaRole::kAdversary
                ? " (ATLA adversary: the return is the negated task return)"
                : " (ATLA agent, perturbed by samples of its adversary)";

@@ -1,3 +1,4 @@
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/robust_sarsa.h"
 
 #include <algorithm>

@@ -37,6 +37,17 @@ const char* policy_kind_name(PolicyKind kind) {
   }
 }
 
+const char* certificate_kind(PolicyKind kind) {
+  switch (kind) {
+    case PolicyKind::kDeterministic:
+      return "action";
+    case PolicyKind::kQNetwork:
+      return "dqn";
+    default:
+      return "kl";
+  }
+}
+
 PolicyKind parse_policy_kind(const std::string& name, const std::string& where) {
   for (PolicyKind k : {PolicyKind::kGaussian, PolicyKind::kDeterministic, PolicyKind::kQNetwork})
     if (name == policy_kind_name(k)) return k;

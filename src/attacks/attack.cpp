@@ -126,17 +126,8 @@ class PgdAttack : public Attack {
       throw InputError(
           "attack pgd needs a Q policy (a DQN agent); for other agents use mad, "
           "critic, rs or rs_mad");
-    std::vector<int> greedy(static_cast<size_t>(obs.rows()));
-    const nn::Matrix q = v.q_policy->predict(obs);
-    for (Eigen::Index i = 0; i < q.rows(); ++i) {
-      Eigen::Index best;
-      q.row(i).maxCoeff(&best);
-      greedy[i] = static_cast<int>(best);
-    }
-    SgldOptions pgd;
-    pgd.steps = steps_;
-    pgd.beta = 0;
-    pgd.start = SgldOptions::Start::kUniformBall;
+    std::vector<int> greedy = argmax_rows(v.q_policy->predict(obs));
+    const SgldOptions pgd = SgldOptions::pgd(steps_);
     return maximize_in_ball(obs, eps, q_cross_entropy(*v.q_policy, std::move(greedy)), pgd, rng,
                             v.clip, v.eps_scale);
   }
@@ -225,6 +216,16 @@ nn::Matrix squashed_perturbation(const nn::Matrix& obs, const nn::Matrix& u, dou
   return out;
 }
 
+namespace {
+
+std::string unknown_attack(const std::string& name) {
+  std::string names;
+  for (const auto& e : registry()) names += (names.empty() ? "" : ", ") + e.first;
+  return "unknown attack '" + name + "' (attacks: " + names + ")";
+}
+
+}  // namespace
+
 std::vector<std::string> attack_names() {
   std::vector<std::string> names;
   for (const auto& e : registry()) names.push_back(e.first);
@@ -246,9 +247,11 @@ std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions
   for (const auto& e : registry()) {
     if (e.first == name) return e.second(options);
   }
-  std::string names;
-  for (const auto& e : registry()) names += (names.empty() ? "" : ", ") + e.first;
-  throw InputError("unknown attack '" + name + "' (attacks: " + names + ")");
+  throw InputError(unknown_attack(name));
+}
+
+void check_attack_name(const std::string& name, const std::string& where) {
+  if (!is_attack_name(name)) throw InputError(where + ": " + unknown_attack(name));
 }
 
 BudgetedPerturbation perturb_within_budget(const Attack& attack, const nn::Matrix& obs, double eps,

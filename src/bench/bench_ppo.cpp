@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <string>
 
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/envs/vector_env.h"
 

@@ -34,11 +34,10 @@ Specification<T> greedy_action_specification(const MatrixT<T>& q, std::vector<in
   const Eigen::Index n = q.rows(), a = q.cols();
   if (a < 2) throw std::invalid_argument("greedy_action_specification: needs at least 2 actions");
   MatrixT<T> c = MatrixT<T>::Zero(n * (a - 1), a);
-  if (greedy != nullptr) greedy->assign(static_cast<size_t>(n), 0);
+  const std::vector<int> best_of = argmax_rows(q);
+  if (greedy != nullptr) *greedy = best_of;
   for (Eigen::Index i = 0; i < n; ++i) {
-    Eigen::Index best;
-    q.row(i).maxCoeff(&best);
-    if (greedy != nullptr) (*greedy)[i] = static_cast<int>(best);
+    const Eigen::Index best = best_of[static_cast<size_t>(i)];
     Eigen::Index row = i * (a - 1);
     for (Eigen::Index j = 0; j < a; ++j) {
       if (j == best) continue;

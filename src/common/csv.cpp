@@ -30,7 +30,7 @@ bool parse_row(const std::string& line, std::vector<float>& out) {
 
 }  // namespace
 
-nn::Matrix read_csv_matrix(const std::string& path, int columns) {
+Matrix read_csv_matrix(const std::string& path, int columns) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open file");
   std::vector<std::vector<float>> rows;
@@ -65,7 +65,7 @@ nn::Matrix read_csv_matrix(const std::string& path, int columns) {
     rows.push_back(values);
   }
   if (rows.empty()) throw InputError(path + ": no rows of numbers");
-  nn::Matrix m(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(rows[0].size()));
+  Matrix m(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(rows[0].size()));
   for (size_t r = 0; r < rows.size(); ++r) {
     for (size_t c = 0; c < rows[r].size(); ++c)
       m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = rows[r][c];

@@ -9,6 +9,7 @@
 #include "sa_rl/Rollout.h"
 #include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/algorithms/atla.h"
+#include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/ros/local_service.h"
 
@@ -57,6 +58,11 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (mode_ != "on_policy" && mode_ != "streaming" && mode_ != "off_policy")
     fatal("~mode: expected on_policy, streaming or off_policy, got '" + mode_ + "'");
   if (!(eps_ >= 0)) fatal("~eps: expected a number >= 0");
+  try {
+    attacks::check_attack_name(attack_, "~attack");
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   if (!(attack_ratio_ > 0 && attack_ratio_ <= 1))
     fatal("~attack_ratio: expected a number in (0, 1] (the fraction of steps attacked)");
   if (attack_ratio_ < 1 && mode_ != "on_policy")

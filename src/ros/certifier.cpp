@@ -84,7 +84,8 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     : nh_(nh), pnh_(pnh), diagnostics_(nh, pnh) {
   route_core_log_to_rosconsole();
   std::string method;
-  pnh_.param<std::string>("kind", kind_, "kl");
+  // "": each policy's own certificate (algorithms::certificate_kind of its kind).
+  pnh_.param<std::string>("kind", kind_, "");
   pnh_.param<std::string>("method", method, "crown-ibp");
   pnh_.param("eps", eps_, 0.075);
   pnh_.param("num_states", num_states_, 256);
@@ -93,8 +94,9 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     ROS_FATAL("certifier: %s", what.c_str());
     throw InputError(what);
   };
-  if (kind_ != "kl" && kind_ != "action" && kind_ != "dqn") {
-    fatal("~kind: expected " + std::string(kKinds) + ", got '" + kind_ + "'");
+  if (!kind_.empty() && kind_ != "kl" && kind_ != "action" && kind_ != "dqn") {
+    fatal("~kind: expected \"\" (the policy's own) or " + std::string(kKinds) + ", got '" + kind_ +
+          "'");
   }
   try {
     method_ = bounds::method_from_string(method);
@@ -107,7 +109,8 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   ROS_INFO(
       "certifier: ~kind = %s, ~method = %s, ~eps = %g, ~num_states = %d, ~alpha_iterations = %d "
       "(alpha-crown only)",
-      kind_.c_str(), method.c_str(), eps_, num_states_, alpha_.iterations);
+      kind_.empty() ? "(the policy's own)" : kind_.c_str(), method.c_str(), eps_, num_states_,
+      alpha_.iterations);
   certificate_pub_ = nh_.advertise<Certificate>("certificate", 10, true);
   policy_sub_ = nh_.subscribe("policy", 1, &CertifierNode::on_policy, this);
   rollout_sub_ = nh_.subscribe("rollouts", 10, &CertifierNode::on_rollout, this);
@@ -199,11 +202,12 @@ void CertifierNode::publish_certificate() {
     pending_ = false;
   }
   try {
-    const CertificateResult r = certify_states(policy, states, kind_, method_, eps_, alpha_);
+    const std::string kind = kind_.empty() ? algorithms::certificate_kind(policy.kind) : kind_;
+    const CertificateResult r = certify_states(policy, states, kind, method_, eps_, alpha_);
     Certificate msg;
     msg.header.stamp = ros::Time::now();
     msg.policy_version = policy.version;
-    msg.kind = kind_;
+    msg.kind = kind;
     msg.method = bounds::to_string(method_);
     msg.eps = eps_;
     msg.num_states = static_cast<uint32_t>(states.rows());
@@ -256,7 +260,9 @@ bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
   } catch (const InputError& e) {
     return refuse("request.method", e.what());
   }
-  const std::string kind = req.kind.empty() ? kind_ : req.kind;
+  const std::string kind = !req.kind.empty() ? req.kind
+                           : !kind_.empty()  ? kind_
+                                             : algorithms::certificate_kind(policy->kind);
   if (const auto problem = certify_request_problem(req, policy->policy.network.input_size()))
     return refuse(problem->kind, problem->reason);
   const nn::Matrix states =

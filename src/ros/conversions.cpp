@@ -270,66 +270,29 @@ std::string finite_problem(const char* name, const V& v) {
 
 }  // namespace
 
-// Field for field (the message's header is the caller's).
+// TrainStats and TrainingReport have the same fields (the message's header is the caller's).
+#define SA_RL_REPORT_FIELDS(X) X(iteration) X(policy_version) X(env_steps) X(steps_per_second) \
+  X(mean_return) X(episodes) X(policy_loss) X(value_loss) X(entropy) X(approx_kl) \
+  X(clip_fraction) X(update_seconds) X(sa_regularizer) X(sa_eps) X(sa_seconds) X(actors) \
+  X(regrants) X(checkpoint_seconds) X(checkpoint_write_seconds) X(updates) X(update_ratio) \
+  X(updates_per_second) X(replay_size) X(q_mean) X(atla_role)
+
 TrainStats to_msg(const algorithms::TrainingReport& r) {
   TrainStats s;
-  s.iteration = r.iteration;
-  s.policy_version = r.policy_version;
-  s.env_steps = r.env_steps;
-  s.steps_per_second = r.steps_per_second;
-  s.mean_return = r.mean_return;
-  s.episodes = r.episodes;
-  s.policy_loss = r.policy_loss;
-  s.value_loss = r.value_loss;
-  s.entropy = r.entropy;
-  s.approx_kl = r.approx_kl;
-  s.clip_fraction = r.clip_fraction;
-  s.update_seconds = r.update_seconds;
-  s.sa_regularizer = r.sa_regularizer;
-  s.sa_eps = r.sa_eps;
-  s.sa_seconds = r.sa_seconds;
-  s.actors = r.actors;
-  s.regrants = r.regrants;
-  s.checkpoint_seconds = r.checkpoint_seconds;
-  s.checkpoint_write_seconds = r.checkpoint_write_seconds;
-  s.updates = r.updates;
-  s.update_ratio = r.update_ratio;
-  s.updates_per_second = r.updates_per_second;
-  s.replay_size = r.replay_size;
-  s.q_mean = r.q_mean;
-  s.atla_role = r.atla_role;
+#define SA_RL_COPY(f) s.f = r.f;
+  SA_RL_REPORT_FIELDS(SA_RL_COPY)
+#undef SA_RL_COPY
   return s;
 }
 
 algorithms::TrainingReport report_from_msg(const TrainStats& s) {
   algorithms::TrainingReport r;
-  r.iteration = s.iteration;
-  r.policy_version = s.policy_version;
-  r.env_steps = s.env_steps;
-  r.steps_per_second = s.steps_per_second;
-  r.mean_return = s.mean_return;
-  r.episodes = s.episodes;
-  r.policy_loss = s.policy_loss;
-  r.value_loss = s.value_loss;
-  r.entropy = s.entropy;
-  r.approx_kl = s.approx_kl;
-  r.clip_fraction = s.clip_fraction;
-  r.update_seconds = s.update_seconds;
-  r.sa_regularizer = s.sa_regularizer;
-  r.sa_eps = s.sa_eps;
-  r.sa_seconds = s.sa_seconds;
-  r.actors = s.actors;
-  r.regrants = s.regrants;
-  r.checkpoint_seconds = s.checkpoint_seconds;
-  r.checkpoint_write_seconds = s.checkpoint_write_seconds;
-  r.updates = s.updates;
-  r.update_ratio = s.update_ratio;
-  r.updates_per_second = s.updates_per_second;
-  r.replay_size = s.replay_size;
-  r.q_mean = s.q_mean;
-  r.atla_role = s.atla_role;
+#define SA_RL_COPY(f) r.f = s.f;
+  SA_RL_REPORT_FIELDS(SA_RL_COPY)
+#undef SA_RL_COPY
   return r;
 }
+#undef SA_RL_REPORT_FIELDS
 
 std::string rollout_problem(const Rollout& m) {
   if (m.steps == 0 || m.envs == 0 || m.observation_size == 0 || m.action_size == 0) {

@@ -9,10 +9,12 @@
 
 #include "sa_rl/Certify.h"
 #include "sa_rl/PolicyParams.h"
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
+#include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/common/stats.h"
 #include "sa_rl/envs/env.h"
@@ -54,6 +56,11 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (checkpoint_.empty()) fatal("~checkpoint: required (a directory written by the learner)");
   if (out_.empty()) fatal("~out: required (the directory of summary.json)");
   if (episodes_wanted_ < 1) fatal("~episodes: expected an integer >= 1");
+  try {
+    attacks::check_attack_name(attack_, "~attack");
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   if (num_states_ < 1) fatal("~num_states: expected an integer >= 1");
   if (seed_ < 0) fatal("~seed: expected an integer >= 0");
   if (!(eps_ >= 0) || !std::isfinite(eps_)) fatal("~eps: expected a finite number >= 0");
@@ -407,7 +414,7 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
   Certify srv;
   // DQN: the certified action rate by IBP, as the reference certifies (and reports "rate").
   const bool q_policy = is_q_policy(policy_);
-  srv.request.kind = q_policy ? "dqn" : (is_deterministic(policy_) ? "action" : "kl");
+  srv.request.kind = algorithms::certificate_kind(policy_.kind);
   srv.request.method = q_policy ? "ibp" : certificate_method_;
   srv.request.eps = certificate_eps_;
   srv.request.batch = static_cast<uint32_t>(sample_.size());

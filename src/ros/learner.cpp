@@ -13,6 +13,7 @@
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
+#include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/ros/process.h"
@@ -49,7 +50,12 @@ void LearnerNode::fatal(const std::string& what) {
 }
 
 LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
-    : nh_(nh), pnh_(pnh), diagnostics_(nh, pnh) {
+    : nh_(nh),
+      pnh_(pnh),
+      diagnostics_(nh, pnh),
+      checkpoints_([](const std::string& dir, const std::string& error) {
+        ROS_ERROR("learner: checkpoint to %s failed: %s", dir.c_str(), error.c_str());
+      }) {
   route_core_log_to_rosconsole();
   std::string config_path;
   int seed = 0;
@@ -85,6 +91,11 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("victim", setup.victim.victim, "");
   pnh_.param("victim_eps", setup.victim.eps, 0.0);
   pnh_.param("victim_deterministic", setup.victim.deterministic_victim, true);
+  try {
+    attacks::check_attack_name(training_attack, "~training_attack");
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   if (training_attack != "none")
     setup.training_attack = {{"attack", training_attack},
                              {"eps", training_attack_eps},
@@ -98,6 +109,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (start_after_subscribers_ < 0)
     fatal("~start_after_subscribers: expected an integer >= 0 (0: admit actors at once)");
   if (!(start_timeout_ > 0)) fatal("~start_timeout: expected a number of seconds > 0");
+  actors_ = algorithms::ActorRegistry(actor_timeout_, stall_timeout_);
   started_ = start_after_subscribers_ == 0;
   setup.env = env_name_;
   setup.seed = static_cast<uint64_t>(seed);
@@ -143,8 +155,6 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     }
   }
   const bool off = off_ != nullptr;
-  // Started once nothing in the constructor can throw any more.
-  checkpoint_thread_ = std::thread([this] { checkpoint_worker(); });
   policy_pub_ = nh_.advertise<PolicyParams>("policy", 1, true);
   stats_pub_ = nh_.advertise<TrainStats>("train_stats", 100, true);
   if (off) credits_pub_ = nh_.advertise<StepCredits>("step_credits", 10, true);
@@ -199,19 +209,10 @@ void LearnerNode::publish_policy() {
   policy_pub_.publish(msg);
 }
 
-algorithms::LiveActors LearnerNode::live_actors(const algorithms::StreamId* except) const {
-  algorithms::LiveActors live;
-  for (const auto& [stream, record] : actors_) {
-    if (except == nullptr || stream != *except) live[stream] = record.envs;
-  }
-  return live;
-}
-
 void LearnerNode::begin_iteration() {
-  iteration_steps_.begin(live_actors());
+  iteration_steps_.begin(actors_.live());
   regrants_this_iteration_ = 0;
-  const Clock::time_point now = Clock::now();
-  for (auto& [stream, record] : actors_) record.progress = now;
+  actors_.all_progressed(Clock::now());
   publish_policy();
 }
 
@@ -229,26 +230,18 @@ void LearnerNode::end_stream(const algorithms::StreamId& stream, const std::stri
       static_cast<unsigned long>(progress().iteration + 1),
       regranted ? "granted again" : "waiting for an actor to grant them to",
       iteration_steps_.received(stream));
-  const Clock::time_point now = Clock::now();
-  for (auto& [s, record] : actors_) record.progress = now;
+  actors_.all_progressed(Clock::now());
   publish_policy();
 }
 
 void LearnerNode::admit_actor(const algorithms::StreamId& stream, int envs, Clock::time_point now) {
-  for (auto old = actors_.begin(); old != actors_.end();) {
-    if (old->first.actor == stream.actor) {
-      old = remove_actor(old, "was replaced by a new process");
-    } else {
-      ++old;
-    }
-  }
-  actors_[stream] = {envs, now, now};
+  for (const algorithms::StreamId& old : actors_.predecessors(stream))
+    remove_actor(old, "was replaced by a new process");
+  actors_.admit(stream, envs, now);
 }
 
-std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::remove_actor(
-    std::map<algorithms::StreamId, ActorRecord>::iterator it, const char* why) {
-  const algorithms::StreamId gone = it->first;
-  it = actors_.erase(it);
+void LearnerNode::remove_actor(const algorithms::StreamId& gone, const char* why) {
+  actors_.remove(gone);
   ++deaths_;
   if (off_ != nullptr) {
     credits_.leave(gone);  // its unused credit returns to the others
@@ -256,11 +249,10 @@ std::map<algorithms::StreamId, LearnerNode::ActorRecord>::iterator LearnerNode::
     ROS_WARN("learner: actor %u (epoch %lu) %s; its credit goes to the %zu others", gone.actor,
              static_cast<unsigned long>(gone.epoch), why, actors_.size());
     redistribute_credits();
-    return it;
+    return;
   }
-  end_stream(gone, why, live_actors());
+  end_stream(gone, why, actors_.live());
   sequences_.forget(gone);
-  return it;
 }
 
 void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
@@ -289,16 +281,15 @@ void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
       return;
     }
     const Clock::time_point now = Clock::now();
-    auto it = actors_.find(stream);
-    if (it != actors_.end()) {
-      it->second.heard = now;
+    if (actors_.known(stream)) {
+      actors_.heard(stream, now);
       return;
     }
     admit_actor(stream, static_cast<int>(msg->envs), now);
     ROS_INFO("learner: actor %u (epoch %lu, %u env copies) joined; %zu live", stream.actor,
              static_cast<unsigned long>(stream.epoch), msg->envs, actors_.size());
     // It shares what is still to come of this version (whatever waited for an actor included).
-    if (iteration_steps_.rebalance(live_actors())) {
+    if (iteration_steps_.rebalance(actors_.live())) {
       ++regrants_this_iteration_;
       publish_policy();
     }
@@ -312,10 +303,8 @@ void LearnerNode::check_actors() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (failed_ || done_ || finished_on_policy()) return;
     const Clock::time_point now = Clock::now();
-    auto seconds = [&](Clock::time_point t) {
-      return std::chrono::duration<double>(now - t).count();
-    };
-    if (!start_gate_open() && seconds(training_start_) > start_timeout_) {
+    const double waited = std::chrono::duration<double>(now - training_start_).count();
+    if (!start_gate_open() && waited > start_timeout_) {
       failed_ = true;
       ROS_FATAL(
           "learner: ~start_after_subscribers = %d: %u subscribers on %s after %g s "
@@ -325,25 +314,21 @@ void LearnerNode::check_actors() {
       request_exit(3);
       return;
     }
-    for (auto it = actors_.begin(); it != actors_.end();) {
-      if (seconds(it->second.heard) > actor_timeout_) {
-        ROS_WARN("learner: actor %u (epoch %lu) silent for %.1f s: taken as dead", it->first.actor,
-                 static_cast<unsigned long>(it->first.epoch), seconds(it->second.heard));
-        it = remove_actor(it, "died");
-      } else {
-        ++it;
-      }
+    for (const auto& [stream, silent] : actors_.dead(now)) {
+      ROS_WARN("learner: actor %u (epoch %lu) silent for %.1f s: taken as dead", stream.actor,
+               static_cast<unsigned long>(stream.epoch), silent);
+      remove_actor(stream, "died");
     }
     if (off_ != nullptr) return;  // no grants to stall on
-    // Alive but not delivering (a lost chunk, a hung adversary): give its share to the others.
-    for (const algorithms::StreamId& stream : iteration_steps_.streams_owing()) {
-      auto it = actors_.find(stream);
-      if (it == actors_.end() || seconds(it->second.progress) <= stall_timeout_) continue;
+    // Alive but not delivering (a lost chunk, a hung adversary): its share goes to the others.
+    // One per check: ending a stream restarts every actor's progress clock.
+    const auto stalled = actors_.stalled(iteration_steps_.streams_owing(), now);
+    if (!stalled.empty()) {
+      const auto& [stream, idle] = stalled.front();
       ++stalls_;
       // Alone, it gets its remainder again (a lost chunk); otherwise the others take it.
-      end_stream(stream,
-                 "delivered nothing for " + std::to_string(seconds(it->second.progress)) + " s",
-                 actors_.size() == 1 ? live_actors() : live_actors(&stream));
+      end_stream(stream, "delivered nothing for " + std::to_string(idle) + " s",
+                 actors_.size() == 1 ? actors_.live() : actors_.live(&stream));
     }
   } catch (const std::exception& e) {
     rejections_.reject("exception.check_actors", e.what());
@@ -413,23 +398,14 @@ void LearnerNode::take_rollout(const Rollout& msg) {
     case algorithms::OnPolicyIteration::Verdict::kAccepted:
       break;
   }
-  auto it = actors_.find(stream);
-  if (it != actors_.end()) it->second.progress = Clock::now();
+  actors_.progressed(stream, Clock::now());
   if (iteration_steps_.complete()) {
     // Heartbeats wait in the queue while this thread updates and checkpoints: the time it was
     // deaf does not count as the actors' silence (a convex Humanoid update outlasts
     // ~actor_timeout, and every actor was taken as dead after each iteration).
     const Clock::time_point deaf_from = Clock::now();
     run_iteration();
-    excuse_silence_since(deaf_from);
-  }
-}
-
-void LearnerNode::excuse_silence_since(Clock::time_point deaf_from) {
-  const Clock::time_point now = Clock::now();
-  const Clock::duration deaf = now - deaf_from;
-  for (auto& [stream, actor] : actors_) {
-    if (actor.heard <= deaf_from) actor.heard = std::min(now, actor.heard + deaf);
+    actors_.excuse_silence_since(deaf_from, Clock::now());
   }
 }
 
@@ -444,10 +420,7 @@ void LearnerNode::run_iteration() {
   s.update_seconds = std::chrono::duration<double>(now - update_start).count();
   s.regrants = static_cast<uint32_t>(regrants_this_iteration_);
   s.checkpoint_seconds = checkpoint_seconds_;
-  {
-    std::lock_guard<std::mutex> lock(checkpoint_mutex_);
-    s.checkpoint_write_seconds = checkpoint_write_seconds_;
-  }
+  s.checkpoint_write_seconds = checkpoints_.last_seconds();
   stats_pub_.publish(s);
   record_train_stats(s);
   progress_rate_.add(seconds, 1);
@@ -470,7 +443,7 @@ void LearnerNode::run_iteration() {
     const auto checkpoint_start = Clock::now();
     save_in_background(checkpoint_dir_);
     checkpoint_seconds_ = std::chrono::duration<double>(Clock::now() - checkpoint_start).count();
-    if (on_->done()) wait_for_checkpoints();
+    if (on_->done()) checkpoints_.wait();
   }
   if (!on_->done()) {
     begin_iteration();
@@ -501,7 +474,7 @@ LearnerNode::CheckpointJob LearnerNode::checkpoint_job() const {
 }
 
 std::string LearnerNode::save(const std::string& dir) {
-  wait_for_checkpoints();
+  checkpoints_.wait();
   checkpoint_job()(dir);
   return dir;
 }
@@ -509,41 +482,7 @@ std::string LearnerNode::save(const std::string& dir) {
 void LearnerNode::save_in_background(const std::string& dir) {
   // The previous iteration's write must be done first (it is, unless the disk is slower than an
   // iteration; the wait then shows in checkpoint_seconds): a resume loses at most one iteration.
-  submit_checkpoint(dir, checkpoint_job());
-}
-
-void LearnerNode::submit_checkpoint(const std::string& dir, CheckpointJob job) {
-  std::unique_lock<std::mutex> lock(checkpoint_mutex_);
-  checkpoint_changed_.wait(lock, [&] { return !pending_checkpoint_ && !checkpoint_writing_; });
-  pending_checkpoint_.emplace(dir, std::move(job));
-  checkpoint_changed_.notify_all();
-}
-
-void LearnerNode::wait_for_checkpoints() {
-  std::unique_lock<std::mutex> lock(checkpoint_mutex_);
-  checkpoint_changed_.wait(lock, [&] { return !pending_checkpoint_ && !checkpoint_writing_; });
-}
-
-void LearnerNode::checkpoint_worker() {
-  std::unique_lock<std::mutex> lock(checkpoint_mutex_);
-  for (;;) {
-    checkpoint_changed_.wait(lock, [&] { return pending_checkpoint_ || stop_checkpoints_; });
-    if (!pending_checkpoint_) return;  // stopping, nothing left to write
-    auto [dir, job] = std::move(*pending_checkpoint_);
-    pending_checkpoint_.reset();
-    checkpoint_writing_ = true;
-    lock.unlock();
-    const auto start = Clock::now();
-    try {
-      job(dir);
-    } catch (const std::exception& e) {
-      ROS_ERROR("learner: checkpoint to %s failed: %s", dir.c_str(), e.what());
-    }
-    lock.lock();
-    checkpoint_write_seconds_ = std::chrono::duration<double>(Clock::now() - start).count();
-    checkpoint_writing_ = false;
-    checkpoint_changed_.notify_all();
-  }
+  checkpoints_.submit(dir, [dir, job = checkpoint_job()] { job(dir); });
 }
 
 LearnerNode::~LearnerNode() {
@@ -554,12 +493,7 @@ LearnerNode::~LearnerNode() {
   }
   if (update_thread_.joinable()) update_thread_.join();
   if (eval_thread_.joinable()) eval_thread_.join();
-  {
-    std::lock_guard<std::mutex> lock(checkpoint_mutex_);
-    stop_checkpoints_ = true;  // the pending write, if any, still happens
-    checkpoint_changed_.notify_all();
-  }
-  if (checkpoint_thread_.joinable()) checkpoint_thread_.join();
+  // checkpoints_ finishes its pending write as it is destroyed.
 }
 
 void LearnerNode::load(const std::string& dir) {
@@ -652,10 +586,7 @@ void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("actor_deaths", deaths_);
   status.add("stalls", stalls_);
   status.add("last_checkpoint_seconds", checkpoint_seconds_);
-  {
-    std::lock_guard<std::mutex> checkpoint_lock(checkpoint_mutex_);
-    status.add("last_checkpoint_write_seconds", checkpoint_write_seconds_);
-  }
+  status.add("last_checkpoint_write_seconds", checkpoints_.last_seconds());
   if (failed_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "an actor failed");
 }
 

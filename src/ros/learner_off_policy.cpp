@@ -6,6 +6,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/config.h"
@@ -18,9 +19,8 @@ namespace sa_rl::ros_bridge {
 
 void LearnerNode::off_policy_join(const algorithms::StreamId& stream, const ActorStatus& status) {
   const Clock::time_point now = Clock::now();
-  auto it = actors_.find(stream);
-  if (it != actors_.end()) {
-    it->second.heard = now;
+  if (actors_.known(stream)) {
+    actors_.heard(stream, now);
     credits_.stepped(stream, static_cast<int64_t>(status.env_steps));
     return;
   }
@@ -74,8 +74,7 @@ void LearnerNode::take_off_policy_rollout(const algorithms::StreamId& stream,
     report_returns_ += e.episode_return;
     ++report_episodes_;
   }
-  auto it = actors_.find(stream);
-  if (it != actors_.end()) it->second.progress = Clock::now();
+  actors_.progressed(stream, Clock::now());
   // The warm-up's end is news for the actors: they stop acting at random.
   if (warmup_over) {
     off_->next_version();
@@ -123,7 +122,7 @@ void LearnerNode::off_policy_loop() {
         if (!checkpoint_dir_.empty()) {
           save_in_background(checkpoint_dir_);
           lock.unlock();
-          wait_for_checkpoints();
+          checkpoints_.wait();
           lock.lock();
         }
         if (exit_when_done_) {
@@ -160,7 +159,7 @@ void LearnerNode::off_policy_loop() {
         // Heartbeats waited for the lock meanwhile: not the actors' silence (a full 100k
         // SpaceInvaders replay took 3.3 s to copy beside another training, and its one actor
         // was taken as dead at every checkpoint).
-        excuse_silence_since(checkpoint_start);
+        actors_.excuse_silence_since(checkpoint_start, Clock::now());
       }
     }
   }
@@ -215,17 +214,13 @@ void LearnerNode::start_evaluation() {
                                   {"policy_kind", algorithms::policy_kind_name(snapshot.kind)},
                                   {"eval_mean", mean},
                                   {"eval_returns", returns}};
-    submit_checkpoint(checkpoint_dir_ + "/best", [snapshot, state](const std::string& dir) {
-      replace_directory_atomically(dir, [&](const std::string& staging) {
-        nn::save_network_file(staging + "/policy.json", snapshot.policy);
-        if (snapshot.value) {  // DDPG's critic; a DQN policy is its own Q network
-          nn::NetworkFile value;
-          value.network = *snapshot.value;
-          nn::save_network_file(staging + "/value.json", value);
-        }
-        write_file_atomically(staging + "/state.json", state.dump(1) + "\n");
-      });
-    });
+    // The selected model: its policy (and critic) with its evaluation, in the checkpoint format.
+    algorithms::TrainerState model;
+    model.state = state;
+    model.networks["policy"] = snapshot.policy;
+    if (snapshot.value) model.networks["value"].network = *snapshot.value;  // DDPG's critic
+    const std::string dir = checkpoint_dir_ + "/best";
+    checkpoints_.submit(dir, [dir, model] { algorithms::write_trainer_state(dir, model); });
   });
 }
 
@@ -250,10 +245,7 @@ void LearnerNode::publish_off_policy(const algorithms::OffPolicyStats& stats, do
   s.sa_seconds = stats.regularizer_seconds;
   s.actors = static_cast<uint32_t>(actors_.size());
   s.checkpoint_seconds = checkpoint_seconds_;
-  {
-    std::lock_guard<std::mutex> lock(checkpoint_mutex_);
-    s.checkpoint_write_seconds = checkpoint_write_seconds_;
-  }
+  s.checkpoint_write_seconds = checkpoints_.last_seconds();
   s.updates = static_cast<uint64_t>(off_->limiter().updates());
   s.update_ratio = off_->limiter().ratio();
   s.updates_per_second = static_cast<double>(updates) / std::max(window, 1e-9);

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/robust_sarsa.h"
 #include "sa_rl/common/atomic_file.h"

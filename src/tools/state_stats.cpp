@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/common/atomic_file.h"

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/error.h"

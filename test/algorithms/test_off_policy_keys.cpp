@@ -27,6 +27,7 @@ const SharedKey kKeys[] = {
     {"eval_episodes", "3", 3, "0"},          {"rate_slack", "64", 64, "0"},
     {"kappa", "0.25", 0.25, "-1"},           {"eps_start_steps", "777", 777, "-1"},
     {"eps_ramp_steps", "888", 888, "1.5"},   {"convex_inner", "crown", 1, "ibp"},
+    {"warmup_steps", "4321", 4321, "-1"},
 };
 
 // The test's own map from a key to its field, so that a reader writing the wrong field fails.
@@ -42,6 +43,7 @@ double field(const Config& c, const std::string& key) {
   if (key == "eval_every") return static_cast<double>(c.eval_every);
   if (key == "eval_episodes") return c.eval_episodes;
   if (key == "rate_slack") return static_cast<double>(c.rate_slack);
+  if (key == "warmup_steps") return static_cast<double>(c.warmup_steps);
   if (key == "kappa") return c.kappa;
   if (key == "eps_start_steps") return static_cast<double>(c.eps_start_steps);
   if (key == "eps_ramp_steps") return static_cast<double>(c.eps_ramp_steps);
@@ -76,7 +78,7 @@ TEST(OffPolicyKeys, DdpgAndDqnReadAndCheckEverySharedKeyAlike) {
   }
   // The table above covers every shared key, and each algorithm lists them all once.
   std::set<std::string> shared;
-  for (const auto& reader : off_policy_key_readers<DdpgConfig>()) shared.insert(reader.first);
+  for (const std::string& key : off_policy_keys().names()) shared.insert(key);
   EXPECT_EQ(shared, tested);
   for (const std::string& message :
        {error_of<DdpgConfig>("nope: 1\n"), error_of<DqnConfig>("nope: 1\n")}) {

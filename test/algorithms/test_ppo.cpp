@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "input_error.h"
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/bounds/certificates.h"

@@ -789,6 +789,43 @@ TEST(Faults, BadVictimsAreRefusedNamingTheParameter) {
   }
 }
 
+// Bad choices a launch file passes through are refused at start naming what exists: an unknown
+// algorithm, a task without a config of the algorithm's, an unknown attack (learner, actor,
+// evaluator).
+TEST(Faults, UnknownAlgorithmsConfigsAndAttacksAreRefusedNamingWhatExists) {
+  const std::string ckpt = source("test/fixtures/ppo_pendulum");
+  const struct {
+    const char* executable;
+    std::map<std::string, std::string> params;
+    std::string message;
+  } cases[] = {
+      {LEARNER_NODE, {{"algorithm", "foo"}},
+       "~algorithm: unknown algorithm 'foo' (expected ppo, sa_ppo, atla_ppo, atla_sa_ppo, ddpg, "
+       "sa_ddpg, dqn or sa_dqn)"},
+      {LEARNER_NODE,
+       {{"algorithm", "dqn"},
+        {"env", "MinAtar/Freeway-v0"},
+        {"config", source("config/dqn/MinAtar_Freeway-v0.yaml")}},
+       "MinAtar_Freeway-v0.yaml: no such file; the configs in " + source("config/dqn") +
+           " are for MinAtar_Asterix-v1, MinAtar_Breakout-v1, MinAtar_Freeway-v1"},
+      {LEARNER_NODE, {{"training_attack", "fgsm"}},
+       "~training_attack: unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, "
+       "pgd, optimal)"},
+      {ACTOR_NODE, {{"attack", "fgsm"}}, "~attack: unknown attack 'fgsm' (attacks: none, random"},
+      {EVALUATOR_NODE,
+       {{"attack", "fgsm"}, {"checkpoint", ckpt}, {"out", ::testing::TempDir() + "/eval_fgsm"}},
+       "~attack: unknown attack 'fgsm' (attacks: none, random"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    const std::string name = "node" + std::to_string(k++);
+    ChildProcess p(node(c.executable, "/bad_choice", name, c.params), "bad_choice_" + name);
+    EXPECT_EQ(p.wait(30), 2) << name;
+    const std::string log = p.output();
+    EXPECT_NE(log.find(c.message), std::string::npos) << name << " -> " << log;
+  }
+}
+
 // ATLA's settings are checked at start: a config that is not ATLA's, a regularizer that does not
 // fit the algorithm, an adversary with a regularizer, a victim or a training attack besides.
 TEST(Faults, BadAtlaSettingsAreRefusedNamingTheParameter) {

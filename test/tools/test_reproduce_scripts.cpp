@@ -316,6 +316,58 @@ TEST(ReproduceScripts, AnInterruptedScriptStopsTheTrainingUnderWay) {
       << "the list of trainings under way is cleared";
 }
 
+// Interrupted during its sweep phase, the script stops the sweep and what the sweep started
+// (attack_sweep.py's evaluations and rs_train processes, its process group) and exits 130. The
+// scripts are copied beside a stand-in attack_sweep.py (which starts a child, as it starts
+// rs_train) and run with a stand-in roslaunch that finishes the training with a selected model.
+TEST(ReproduceScripts, AnInterruptedScriptStopsTheSweepUnderWayAndItsChildren) {
+  namespace fs = std::filesystem;
+  test::ScratchDir dir("reproduce_interrupt_sweep");
+  const fs::path root = dir.path() / "root";
+  fs::create_directories(dir.path() / "bin");
+  fs::create_directories(root);
+  fs::copy(std::string(SA_RL_SOURCE_DIR) + "/scripts", root / "scripts", fs::copy_options::recursive);
+  fs::create_directory_symlink(std::string(SA_RL_SOURCE_DIR) + "/config", root / "config");
+  const std::string mark = dir.file("sweep.mark"), child = dir.file("child.pid");
+  {
+    std::ofstream f(root / "scripts/attack_sweep.py");
+    f << "import signal, subprocess, sys\n"
+         "c = subprocess.Popen(['sleep', '60'])\n"
+         "open('" << child << "', 'w').write(str(c.pid))\n"
+         "def stop(*_):\n"
+         "    open('" << mark << "', 'a').write('sweep-interrupted\\n')\n"
+         "    sys.exit(130)\n"
+         "signal.signal(signal.SIGINT, stop)\n"
+         "open('" << mark << "', 'a').write('sweep-started\\n')\n"
+         "c.wait()\n"
+         "open('" << mark << "', 'a').write('sweep-not-interrupted\\n')\n";
+  }
+  write_finishing_roslaunch(dir.file("bin/roslaunch"),
+                            "for a in \"$@\"; do case \"$a\" in out_dir:=*) b=\"${a#out_dir:=}\";; "
+                            "esac; done; mkdir -p \"$b/best\" && echo '{}' > \"$b/best/state.json\"");
+  const std::string call = "PATH=" + dir.file("bin") + ":$PATH setsid bash " +
+                           (root / "scripts/reproduce_table2.sh").string() +
+                           " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --out " +
+                           dir.file("out");
+  const std::string cmd = call + " > " + dir.file("script.log") + " 2>&1 & pid=$!; " +
+                          "for i in $(seq 150); do grep -q started " + mark +
+                          " 2>/dev/null && break; sleep 0.1; done; sleep 0.5; " +
+                          "kill -TERM -- -$pid; wait $pid; echo \"script exit $?\"; " +
+                          "sleep 0.5; kill -0 $(cat " + child +
+                          ") 2>/dev/null && echo child-alive || echo child-gone; " +
+                          "cat " + mark + " " + dir.file("script.log");
+  const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
+  EXPECT_NE(r.out.find("script exit 130"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sweep-started\nsweep-interrupted\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("child-gone"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("sweep-not-interrupted"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("reproduce_table2: interrupted: stopping the trainings under way"),
+            std::string::npos)
+      << r.out;
+  EXPECT_FALSE(fs::exists(dir.path() / "out/sweeps/.running.ddpg_pendulum_seed0"))
+      << "the list of sweeps under way is cleared";
+}
+
 // A training resumed over several invocations is timed whole: walltimes.txt gets the sum of its
 // segments (here one interrupted, one that finishes: a stand-in roslaunch writes the run's
 // state.json with every step done).

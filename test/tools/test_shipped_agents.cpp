@@ -1,4 +1,4 @@
-// Runs scripts/shipped_agents.py: the README's tables of shipped agents are the manifest's, and
+// Runs scripts/shipped_agents.py: the results' tables (docs/results.md) of shipped agents are the manifest's, and
 // the tables of a hand-made manifest have the rows, eps and figures it implies.
 #include <gtest/gtest.h>
 
@@ -19,7 +19,7 @@ test::ToolResult shipped_agents(const std::string& args) {
 
 TEST(ShippedAgentsTable, TheReadmesTablesAreTheManifests) {
   const test::ToolResult r =
-      shipped_agents("--readme " + std::string(SA_RL_SOURCE_DIR) + "/README.md --check");
+      shipped_agents("--readme " + std::string(SA_RL_SOURCE_DIR) + "/docs/results.md --check");
   EXPECT_EQ(r.exit_code, 0) << r.out;
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/common/config.h"

@@ -12,6 +12,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "sa_rl/algorithms/off_policy_keys.h"
+#include "sa_rl/algorithms/regularizer.h"
 #include "sa_rl/algorithms/replay_buffer.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/config.h"
@@ -21,37 +23,22 @@
 
 namespace sa_rl::algorithms {
 
-struct DdpgConfig {
+// The shared settings (OffPolicyConfig) at the reference's values: batch 64, replay 10^6, 10^4
+// warm-up steps, 2M steps, model selection every 10^4 steps over 20 episodes (once eps has
+// reached its target, when regularized), kappa 1, no regularizer before 10^6 steps, then eps (and
+// the bounds' IBP weight) ramping 0 -> 1 over 5 x 10^5; the convex bound "IBP+backward".
+struct DdpgConfig : OffPolicyConfig {
   std::vector<int> hidden = {400, 300};
   double actor_lr = 1e-4, critic_lr = 1e-3;
-  int batch_size = 64;
-  double gamma = 0.99, tau = 0.001;
-  int64_t replay_capacity = 1000000;
-  int64_t warmup_steps = 10000;  // uniform random actions; no update before
-  double updates_per_step = 1.0;
-  int64_t total_steps = 2000000;  // env steps of a run (schedules, ETA)
+  double tau = 0.001;
   double output_init_scale = 1e-3;
   double ou_theta = 0.15, ou_sigma = 0.2, ou_dt = 0.01;
-  // false (the reference): a time-limit truncation is stored as terminal (done = 1); true: the
-  // transition bootstraps from the episode's last observation.
-  bool bootstrap_truncated = false;
-  int publish_every = 200;  // updates between published policy versions
-  // The reference's model selection: every eval_every env steps (after the warm-up),
-  // eval_episodes deterministic episodes; the best mean (once eps has reached its target, when
-  // regularized) is kept as the run's model ("best" in the checkpoint directory).
-  int64_t eval_every = 10000;
-  int eval_episodes = 20;
-  int64_t rate_slack = 256;  // env steps the actors may run ahead of the update ratio
 
-  enum class Regularizer { kNone, kSgld, kConvex };
+  using Regularizer = algorithms::Regularizer;  // none, sgld or convex
   Regularizer regularizer = Regularizer::kNone;
-  double kappa = 1.0;
-  double robust_eps = 0.0;            // in units of state_std
-  int64_t eps_start_steps = 1000000;  // no regularizer before (env steps, warm-up included)
-  int64_t eps_ramp_steps = 500000;    // then eps (and the bounds' IBP weight) ramp 0 -> 1
-  int sgld_steps = 5;                 // step eps_t * std / sgld_steps
+  double robust_eps = 0.0;  // in units of state_std
+  int sgld_steps = 5;       // step eps_t * std / sgld_steps
   double sgld_beta = 1e-5;
-  bounds::Method convex_inner = bounds::Method::kCrownIbp;  // "IBP+backward"
   // Per-dimension std of states (and actions) of a trained agent: they scale eps for the
   // regularizer, the attacks and the certificate (state_std) and MAD's action MSE (action_std).
   std::vector<float> state_std, action_std;

@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "sa_rl/algorithms/off_policy_keys.h"
+#include "sa_rl/algorithms/regularizer.h"
 #include "sa_rl/algorithms/replay_buffer.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/config.h"
@@ -29,18 +31,19 @@
 
 namespace sa_rl::algorithms {
 
-struct DqnConfig {
+// The shared settings (OffPolicyConfig) at the SA-DQN reference's values (the constructor):
+// batch 32, replay 10^5, 5000 warm-up steps, 5M steps, a policy published every 1000 updates,
+// greedy mini-tests every 10^5 steps over 10 episodes, kappa 0.005 and the reference's smoothed
+// eps schedule (CROWN-IBP's): 0 before eps_start_steps (1.25M), then alpha (t - t0)^4 over the
+// first quarter of eps_ramp_steps (3.33M), linear to robust_eps after.
+struct DqnConfig : OffPolicyConfig {
+  DqnConfig();
   int conv_channels = 16, kernel = 3;
   int hidden = 128;         // units per stream (dueling) or of the one hidden layer
   bool dueling = true;      // the reference's DuelingCnnDQN
   bool double_dqn = false;  // the reference's active code uses the plain max
   double lr = 1e-4, adam_eps = 1.5e-4;
-  int batch_size = 32;
-  double gamma = 0.99, huber_delta = 1.0;
-  int64_t replay_capacity = 100000;
-  int64_t warmup_steps = 5000;  // uniform random actions and no update before
-  double updates_per_step = 1.0;
-  int64_t total_steps = 5000000;
+  double huber_delta = 1.0;
   int64_t target_update = 1000;  // updates between hard target copies
   // epsilon-greedy: epsilon_start until warmup_steps, linear to epsilon_end over
   // epsilon_decay_steps, then linear to epsilon_final at total_steps (the reference decays to 0).
@@ -48,25 +51,15 @@ struct DqnConfig {
   int64_t epsilon_decay_steps = 100000;
   bool prioritized = true;
   double per_alpha = 0.5, per_beta = 0.4, per_eps = 1e-5;
-  bool bootstrap_truncated = false;  // as DDPG: the reference stores time limits as terminal
-  int publish_every = 1000;          // updates between published policy versions
-  int64_t eval_every = 100000;       // model selection as the reference: greedy mini-tests
-  int eval_episodes = 10;
-  int64_t rate_slack = 256;
-  enum class Regularizer { kNone, kConvex, kPgd };
+  using Regularizer = algorithms::Regularizer;  // none, convex or pgd
   Regularizer regularizer = Regularizer::kNone;
-  double kappa = 0.005;
   double robust_eps = 0.0;  // l-inf radius in [0, 1] input units
-  // The reference's smoothed schedule (CROWN-IBP's): 0 before eps_start_steps, then
-  // alpha (t - t0)^4 over the first quarter of eps_ramp_steps, linear to robust_eps after.
-  int64_t eps_start_steps = 1250000, eps_ramp_steps = 3330000;
   double hinge_c = 1.0;
   int pgd_steps = 5;  // the PGD regularizer: fixed radius robust_eps, step eps / pgd_steps
   // Where the PGD regularizer's hinge goes: on the batch's summed margin (the reference's code)
   // or on each sample's margin, weighted and averaged as the convex one (the paper's Algorithm 7).
   enum class PgdHinge { kBatchSum, kPerSample };
   PgdHinge pgd_hinge = PgdHinge::kBatchSum;
-  bounds::Method convex_inner = bounds::Method::kCrownIbp;
   // The adversarial-training baseline (actor side): this fraction of behaviour actions is
   // chosen on PGD-perturbed states (adv_train_steps steps at the scheduled eps, cross-entropy).
   double adv_train_ratio = 0.0;

@@ -1,9 +1,9 @@
 #pragma once
 
-// The off-policy family as the learner node hosts it: an algorithm over replayed transitions
-// (DDPG/SA-DDPG here; DQN/SA-DQN implement the same interface), the transitions taken from
-// streamed chunks, and the actors' side: collecting chunks with a deterministic policy plus
-// exploration noise. No ROS.
+// The off-policy family's algorithm interface: an update over replayed transitions, implemented
+// for DDPG/SA-DDPG and DQN/SA-DQN in off_policy.cpp over their learners (ddpg.h, dqn.h), and the
+// transitions taken from streamed chunks. OffPolicyTrainer (trainer.h) hosts one; the actors'
+// side is collectors.h. No ROS.
 
 #include <map>
 #include <memory>
@@ -11,35 +11,30 @@
 #include <utility>
 #include <vector>
 
-#include "sa_rl/algorithms/checkpoint.h"
-#include "sa_rl/algorithms/ddpg.h"
-#include "sa_rl/algorithms/dqn.h"
+#include "sa_rl/algorithms/experience.h"
 #include "sa_rl/algorithms/exploration.h"
-#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/off_policy_keys.h"
+#include "sa_rl/algorithms/policy.h"
 #include "sa_rl/algorithms/prioritized_replay.h"
 #include "sa_rl/algorithms/replay_buffer.h"
-#include "sa_rl/envs/vector_env.h"
+#include "sa_rl/common/config.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/envs/env.h"
 #include "sa_rl/nn/optimizer.h"
 
 namespace sa_rl::algorithms {
 
 // What the learner's loop needs to know about an off-policy algorithm.
-struct OffPolicySettings {
-  int batch_size = 64;
-  double updates_per_step = 1.0;
-  int64_t warmup_steps = 10000, replay_capacity = 1000000, total_steps = 2000000, rate_slack = 256;
-  int publish_every = 200;
-  bool bootstrap_truncated = false;
+// The shared config part as the algorithm's config set it, and what the loop needs besides.
+struct OffPolicySettings : OffPolicyConfig {
   OuOptions exploration;  // continuous actions
   bool discrete = false;  // a Q network over discrete actions (DQN); else a deterministic actor
   // Prioritized replay (DQN): sampling by priority^alpha, importance weights at per_beta().
   bool prioritized = false;
   double per_alpha = 0.5;
-  // Model selection: evaluate every eval_every env steps (0: never) with eval_episodes
-  // deterministic episodes; a model counts as best only from best_from_steps on (the step at
-  // which a regularized run's eps reaches its target).
-  int64_t eval_every = 10000, best_from_steps = 0;
-  int eval_episodes = 20;
+  // Model selection: a model counts as best only from best_from_steps on (the step at which a
+  // regularized run's eps reaches its target).
+  int64_t best_from_steps = 0;
 };
 
 struct OffPolicyStats {
@@ -102,42 +97,5 @@ bool is_off_policy_family(const std::string& family);
 // slot written the largest priority so far.
 void add_transitions(ReplayBuffer& buffer, const StepChunk& chunk, bool bootstrap_truncated,
                      PrioritizedSampler* sampler = nullptr);
-
-// Returns of `episodes` deterministic episodes of `actor` (greedy for a Q network on a discrete
-// task) on one copy of `env_name` (episode seeds from `seed`), one after another.
-std::vector<double> evaluate_actor(const std::string& env_name, const nn::Network& actor,
-                                   int episodes, uint64_t seed);
-
-// Steps a vectorized env with a deterministic policy over raw observations: uniform random
-// actions within the env's bounds (warm-up), or actor(s) plus OU noise per env copy (restarted
-// when its episode ends; none when deterministic), clipped to the bounds. On a discrete task the
-// actor is a Q network: the greedy action (the lowest index on ties), uniformly random with
-// probability `epsilon` (epsilon-greedy), uniformly random throughout the warm-up. Chunks carry
-// the next observations for replay.
-class DeterministicCollector {
- public:
-  explicit DeterministicCollector(envs::VectorEnv& env);
-  // `noise` null: no exploration noise (evaluation).
-  StepChunk collect_steps(const nn::Network& actor, const OuOptions* noise, bool random_actions,
-                          int steps_per_env, Rng& rng, const Perturbation* perturb = nullptr,
-                          double epsilon = 0.0);
-  // The adversarial-training baseline's behaviour: per step and copy with probability `ratio`,
-  // the greedy action on a PGD-perturbed observation (radius eps, `steps` steps, clipped to
-  // [0, 1]); the clean observation is what the chunk stores. ratio 0: off.
-  void set_adversarial_behaviour(double ratio, double eps, int steps);
-  // Record every row's simulator state in the chunks (StepChunk::simulator_states).
-  void set_record_simulator_states(bool record) { record_simulator_states_ = record; }
-
- private:
-  envs::VectorEnv& env_;
-  int num_actions_;
-  Eigen::VectorXd low_, high_;
-  nn::Matrix observation_;
-  bool started_ = false, record_simulator_states_ = false;
-  std::vector<OrnsteinUhlenbeck> noise_;
-  OuOptions noise_options_;
-  double adv_ratio_ = 0, adv_eps_ = 0;
-  int adv_steps_ = 10;
-};
 
 }  // namespace sa_rl::algorithms

@@ -49,6 +49,10 @@ struct PolicySnapshot {
   double atla_eps = 0.0;
 };
 
+// The certificate of a policy of this kind: "kl" (the Gaussian's KL change), "action" (the
+// deterministic actor's action change), "dqn" (the certified greedy action).
+const char* certificate_kind(PolicyKind kind);
+
 // Deterministic policies (DDPG, and DQN's greedy policy): no Gaussian head.
 inline bool is_deterministic(const PolicySnapshot& s) { return s.kind != PolicyKind::kGaussian; }
 // The policy network is a Q network acting greedily (the DQN family).

@@ -1,15 +1,17 @@
 #pragma once
 
 // PPO (clipped surrogate, separate value network, GAE, minibatch Adam) as in the reference
-// implementation, and the rollout collection that feeds it. No ROS: the learner and actor nodes
-// call these.
+// implementation, and the learner's side of its experience (batches, the reward filter). The
+// collection that feeds it is collectors.h. No ROS.
 
 #include <array>
 #include <functional>
 #include <map>
 #include <vector>
 
+#include "sa_rl/algorithms/experience.h"
 #include "sa_rl/algorithms/gae.h"
+#include "sa_rl/algorithms/regularizer.h"
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/rng.h"
@@ -48,7 +50,7 @@ struct PpoConfig {
   // or bounded by convex relaxation (beta * IBP + (1 - beta) * convex_inner, an upper bound).
   // eps ramps linearly from 0, per minibatch, over the first robust_eps_ramp of training; beta
   // ramps from 0 to 1 with it (the CROWN part fades out, then the bound is IBP's).
-  enum class Regularizer { kNone, kSgld, kConvex };
+  using Regularizer = algorithms::Regularizer;  // none, sgld or convex
   Regularizer regularizer = Regularizer::kNone;
   double kappa = 0.1;
   double robust_eps = 0.075;  // l-inf radius in normalized observation space
@@ -65,7 +67,6 @@ struct PpoConfig {
   // InputError naming the key for an unknown key or a value out of range.
   static PpoConfig from_config(const ConfigNode& node);
 };
-using Regularizer = PpoConfig::Regularizer;
 
 struct GaussianPolicy {
   nn::Network mean;
@@ -144,27 +145,6 @@ class PpoLearner {
   nn::Adam policy_opt_, log_std_opt_, value_opt_;
 };
 
-// T consecutive steps of N env copies as collected; row t * N + i is copy i at step t.
-struct StepChunk {
-  int steps = 0, envs = 0;
-  nn::Matrix raw_observations;  // as the env returned them
-  nn::Matrix observations;      // what the policy saw: normalized (and perturbed, if attacked)
-  nn::Matrix actions, log_probs, values, rewards, final_values;  // per row (x 1 but actions)
-  std::vector<uint8_t> terminated, truncated;
-  std::vector<uint8_t> perturbed;  // per row: 1 where the perturbation gave what the policy saw
-  nn::Matrix last_values;          // N x 1: V of the observation after the last step
-  std::vector<envs::FinishedEpisode> finished;
-  // Off-policy: per row the raw observation after the step (the episode's last one where it
-  // ended); empty on-policy.
-  nn::Matrix next_raw_observations;
-  // Per row, when recorded (evaluation bags, for rendering): the simulator state the row's raw
-  // observation was taken in (MuJoCo: qpos, qvel); empty otherwise.
-  nn::MatrixD simulator_states;
-};
-
-// Writes the copies' current simulator states into step t's rows of c.simulator_states (sized on
-// step 0); a task without one (MinAtar) records nothing. Both collectors call it before stepping.
-void record_simulator_states(const envs::VectorEnv& env, int t, StepChunk& c);
 
 // The iteration's batch from consecutive chunks of the same env copies (GAE runs across the
 // chunk boundaries), rewards clipped to +-reward_clip.
@@ -207,48 +187,6 @@ PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint64_t group,
                        nn::ObservationFilter& filter, RewardScaler& scaler,
                        const PpoConfig& config);
 
-// Maps the normalized observations the policy is about to see to the ones it will see (an
-// adversary's nu); must keep the shape. It throws if it cannot answer: a step is never
-// recorded as perturbed with the clean observation in its place.
-using Perturbation = std::function<nn::Matrix(const nn::Matrix&)>;
 
-// Steps a vectorized env with a Gaussian policy, normalizing observations with `filter`
-// (updating it).
-class RolloutCollector {
- public:
-  RolloutCollector(envs::VectorEnv& env, nn::ObservationFilter& filter, double reward_clip);
-
-  // steps_per_env steps of every env copy; the observations go through `perturb` if given.
-  StepChunk collect_steps(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
-                          Rng& rng, const Perturbation* perturb = nullptr);
-  // After the filter's statistics were replaced: re-normalizes the current observations.
-  void renormalize();
-  // The env copies' current observations, re-expressed by the envs themselves (an adversary MDP
-  // whose victim changed): taken as the current raw observations, then normalized. Before the
-  // first collection (the copies are reset then) it does nothing.
-  void replace_observations(const nn::Matrix& raw);
-  // Act with the policy's mean instead of sampling (evaluation).
-  void set_deterministic(bool deterministic) { deterministic_ = deterministic; }
-  // With a perturbation, perturb only this fraction of the steps (all copies of a step
-  // together), chosen from a stream of its own seeded by `seed` so that the actions drawn do
-  // not depend on it: the adversarial-training baselines' attack ratio. 1 (the default): every
-  // step. The chunk's `perturbed` flags say which steps were.
-  void set_perturb_ratio(double ratio, uint64_t seed);
-  // Record every row's simulator state in the chunks (StepChunk::simulator_states).
-  void set_record_simulator_states(bool record) { record_simulator_states_ = record; }
-  // collect_steps then make_ppo_batch.
-  PpoBatch collect(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
-                   double gamma, double lambda, Rng& rng,
-                   std::vector<envs::FinishedEpisode>* finished);
-
- private:
-  envs::VectorEnv& env_;
-  nn::ObservationFilter& filter_;
-  double reward_clip_;
-  nn::Matrix raw_observation_, observation_;  // current observations, raw and normalized
-  bool started_ = false, deterministic_ = false, record_simulator_states_ = false;
-  double perturb_ratio_ = 1.0;
-  Rng perturb_schedule_{0};
-};
 
 }  // namespace sa_rl::algorithms

@@ -27,10 +27,10 @@ class PpoRole {
   PpoRole(int observation_size, int action_size, const PpoConfig& config, uint64_t seed);
 
   // The iteration's update: per segment the observation filter and reward filter (restarted
-  // where a stream's chunks do not continue its last segment), GAE, then one PPO update.
-  // Adds the finished episodes' returns to `returns` and their count to `episodes`.
-  PpoStats train(std::vector<OnPolicyIteration::Segment>& segments, double progress,
-                 double progress_step, double& returns, unsigned& episodes);
+  // where a stream's chunks do not continue its last segment), GAE, then one PPO update; the
+  // counters move on and the report says what it did.
+  IterationResult train(std::vector<OnPolicyIteration::Segment> segments, double progress,
+                        double progress_step, TrainingProgress& counters);
 
   // The Gaussian with its filter, as published and checkpointed.
   nn::NetworkFile policy_file() const;
@@ -54,13 +54,23 @@ class PpoRole {
   int observation_size_, action_size_;
 };
 
+// What PPO-based trainers share: a Gaussian policy and the run's name.
+class GaussianTrainer : public OnPolicyTrainer {
+ public:
+  const std::string& name() const override { return name_; }
+  PolicyKind policy_kind() const override { return PolicyKind::kGaussian; }
+
+ protected:
+  GaussianTrainer(std::string env, std::string name)
+      : OnPolicyTrainer(std::move(env)), name_(std::move(name)) {}
+  std::string name_;
+};
+
 // ppo and sa_ppo: which one the config's regularizer says (the registry checks it matches).
-class PpoTrainer final : public OnPolicyTrainer {
+class PpoTrainer final : public GaussianTrainer {
  public:
   PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task);
 
-  const std::string& name() const override { return name_; }
-  PolicyKind policy_kind() const override { return PolicyKind::kGaussian; }
   std::string describe() const override;
   PolicySnapshot snapshot() const override;
   TrainerState checkpoint() const override;
@@ -71,7 +81,6 @@ class PpoTrainer final : public OnPolicyTrainer {
   IterationResult train(std::vector<OnPolicyIteration::Segment> segments) override;
 
  private:
-  std::string name_;
   long iterations_;
   int action_size_;
   PpoRole role_;
@@ -80,12 +89,10 @@ class PpoTrainer final : public OnPolicyTrainer {
 
 // atla_ppo and atla_sa_ppo: iteration_ counts both policies' iterations ("phases"); the
 // setup's iterations are rounds.
-class AtlaTrainer final : public OnPolicyTrainer {
+class AtlaTrainer final : public GaussianTrainer {
  public:
   AtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task);
 
-  const std::string& name() const override { return name_; }
-  PolicyKind policy_kind() const override { return PolicyKind::kGaussian; }
   std::string describe() const override;
   PolicySnapshot snapshot() const override;
   TrainerState checkpoint() const override;
@@ -99,7 +106,6 @@ class AtlaTrainer final : public OnPolicyTrainer {
   AtlaRole role() const;
 
  private:
-  std::string name_;
   AtlaConfig config_;
   AtlaSchedule schedule_;
   int observation_size_, action_size_;

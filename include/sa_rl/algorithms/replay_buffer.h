@@ -43,7 +43,7 @@ class ReplayBuffer {
   // Bytes of the storage, allocated up front.
   size_t storage_bytes() const;
 
-  // The buffer as a checkpoint holds it (README "replay.bin"): a header line
+  // The buffer as a checkpoint holds it (docs/formats.md, "replay.bin"): a header line
   // "sa_rl.replay 1 capacity obs act size next inserted\n", then the held slots' states,
   // actions, rewards, next states (float32, little-endian) and done bytes.
   std::string serialize() const;

@@ -72,6 +72,9 @@ nn::Matrix squashed_perturbation(const nn::Matrix& observations, const nn::Matri
 // none, random, critic, mad, rs, rs_mad, pgd, optimal.
 std::vector<std::string> attack_names();
 bool is_attack_name(const std::string& name);
+// Throws InputError "<where>: unknown attack 'x' (attacks: none, random, ...)" for a name the
+// registry does not have: what the nodes check their ~attack parameters with at start.
+void check_attack_name(const std::string& name, const std::string& where);
 // Throws InputError listing the valid names.
 std::unique_ptr<Attack> make_attack(const std::string& name, const AttackOptions& options = {});
 

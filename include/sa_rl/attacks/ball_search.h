@@ -39,6 +39,16 @@ struct SgldOptions {
   // from the center's own output computed by the same arithmetic, as SA-PPO's regularizer has
   // it): the first step from kCenter then skips evaluating it. The result is unchanged.
   bool zero_gradient_at_center = false;
+
+  // PGD as the SA-DQN reference runs it (its attack, its regularizer, the adversarial-training
+  // baseline): `steps` signed steps of eps / steps from a uniform start in the ball, no noise.
+  static SgldOptions pgd(int steps) {
+    SgldOptions o;
+    o.steps = steps;
+    o.beta = 0;
+    o.start = Start::kUniformBall;
+    return o;
+  }
 };
 
 // Per-dimension scale of the ball: B(s) = {s' : |s'_i - s_i| <= eps * scale_i}, steps scaled

@@ -8,6 +8,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
+#include <functional>
 #include <initializer_list>
 #include <string>
 #include <utility>
@@ -81,5 +82,40 @@ E one_of(const ConfigNode& v, std::initializer_list<std::pair<const char*, E>> c
 // Fails for a key not in `allowed`, listing them.
 [[noreturn]] void fail_unknown_key(const ConfigNode& value,
                                    const std::vector<std::string>& allowed);
+
+// A config's keys, each with the reader that checks its value and stores it: the one list a
+// config's reader and its allowed keys come from (an unknown key fails listing them in order).
+template <typename Config>
+struct KeyTable {
+  using Reader = std::function<void(const ConfigNode&, Config&)>;
+  std::vector<std::pair<std::string, Reader>> keys;
+
+  // The entries of a base struct's table, reading into the base part of Config.
+  template <typename Base>
+  KeyTable& with(const KeyTable<Base>& base) {
+    for (const auto& [name, read] : base.keys)
+      keys.emplace_back(name, [read](const ConfigNode& v, Config& c) { read(v, c); });
+    return *this;
+  }
+  std::vector<std::string> names() const {
+    std::vector<std::string> out;
+    for (const auto& entry : keys) out.push_back(entry.first);
+    return out;
+  }
+  // Every key of the map `node` into `c`.
+  void read(const ConfigNode& node, Config& c) const {
+    for (const std::string& key : node.as_map().keys()) {
+      const ConfigNode v = node[key];
+      bool known = false;
+      for (const auto& [name, reader] : keys) {
+        if (name != key) continue;
+        reader(v, c);
+        known = true;
+        break;
+      }
+      if (!known) fail_unknown_key(v, names());
+    }
+  }
+};
 
 }  // namespace sa_rl

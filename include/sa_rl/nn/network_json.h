@@ -1,6 +1,6 @@
 #pragma once
 
-// The JSON interchange format for networks (documented in README.md, "Network files"):
+// The JSON interchange format for networks (documented in docs/formats.md, "Network files"):
 //
 // {
 //   "format": "sa_rl.network", "version": 1,

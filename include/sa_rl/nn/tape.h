@@ -15,12 +15,13 @@
 #include <functional>
 #include <vector>
 
+#include "sa_rl/common/matrix.h"
+
 namespace sa_rl::nn {
 
-template <typename T>
-using MatrixT = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using Matrix = MatrixT<float>;
-using MatrixD = MatrixT<double>;
+using sa_rl::Matrix;
+using sa_rl::MatrixD;
+using sa_rl::MatrixT;
 
 template <typename T>
 class Tape;

@@ -42,6 +42,7 @@
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/StepCredits.h"
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/envs/vector_env.h"

@@ -1,10 +1,11 @@
 #pragma once
 
-// The learner: PPO over the rollouts of any number of actors. Each iteration takes exactly
-// steps_per_iteration steps of the current policy version (older versions and other learner
-// epochs are rejected as stale), updates the observation filter from the raw observations,
-// runs the PPO update, then publishes the next policy version, TrainStats and a progress line,
-// and checkpoints.
+// The learner: any registered algorithm (algorithms/trainer.h) over the rollouts of any number of
+// actors, hosted through the Trainer interface alone. On-policy (PPO, SA-PPO, ATLA): each
+// iteration takes exactly steps_per_iteration steps of the current policy version (older
+// versions and other learner epochs are rejected as stale), the trainer updates (filters, GAE,
+// the update), then the node publishes the next policy version, TrainStats and a progress line,
+// and checkpoints in the background.
 //
 // Actors come and go: the learner hears them on actor_status and grants each version's steps
 // to the live ones (PolicyParams share_*). An actor silent for ~actor_timeout (not counting the
@@ -23,20 +24,19 @@
 // publishes the policy (and a TrainStats report) every publish_every updates and stops after
 // total_steps env steps. A dead actor's unused credit goes to the others.
 //
-// The algorithm is any of the registry's (algorithms/trainer.h): the node hosts it through the
-// Trainer interface alone, on-policy or off-policy as its family says.
-//
 // Parameters (private, validated before any work): ~algorithm (a registered name, checked
 // against the config's regularizer; default ppo), ~env (the task; default InvertedPendulum-v2),
 // ~config (the algorithm's YAML file, config/<algorithm dir>/<task>.yaml; default: the built-in
 // reference settings), ~iterations (for learning-rate annealing and the ETA;
 // default 100), ~seed (0), ~checkpoint_dir ("" = none), ~checkpoint_every (1: the checkpoint costs
-// well under 2% of an iteration, README "Faults"), ~resume (false), ~stall_timeout (5 s),
+// well under 2% of an iteration, docs/faults.md), ~resume (false), ~stall_timeout (5 s),
 // ~actor_timeout (2 s), ~allow_any_checkpoint_path (false: the services write and read only under
 // ~checkpoint_dir), ~steps_per_iteration (0: the config's; otherwise overrides it, so a launch file
 // can hand the same number to actors), ~exit_when_done (false; true: shut the node down 2 s after
 // the last iteration, which ends a launch that marks the learner required). ~total_steps
-// (off-policy: env steps of the run; 0: the config's). Subscribes: rollouts, actor_status.
+// (off-policy: env steps of the run; 0: the config's), ~training_attack (a registered attack
+// name, recorded in the checkpoint), ~victim / ~victim_eps / ~victim_deterministic (train the
+// adversary of a victim), ~start_after_subscribers / ~start_timeout. Subscribes: rollouts, actor_status.
 // Publishes: policy (latched), train_stats, step_credits (off-policy), /diagnostics. Serves:
 // save_checkpoint, load_checkpoint.
 
@@ -60,9 +60,11 @@
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/StepCredits.h"
 #include "sa_rl/TrainStats.h"
+#include "sa_rl/algorithms/actor_registry.h"
 #include "sa_rl/algorithms/on_policy_iteration.h"
 #include "sa_rl/algorithms/rate_limiter.h"
 #include "sa_rl/algorithms/trainer.h"
+#include "sa_rl/common/background_writer.h"
 #include "sa_rl/common/stats.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
@@ -86,21 +88,14 @@ class LearnerNode {
   // the rest goes to `takers`.
   void end_stream(const algorithms::StreamId& stream, const std::string& why,
                   const algorithms::LiveActors& takers);
-  algorithms::LiveActors live_actors(const algorithms::StreamId* except = nullptr) const;
   std::string checkpoint_path(const std::string& requested) const;  // "" if not allowed
   void run_iteration();
-  // The callbacks could not run since `deaf_from` (the callback thread's update, or the update
-  // thread holding the lock for a checkpoint's copy): heartbeats queued meanwhile are not late,
-  // so the actors' silence is counted without that time.
-  void excuse_silence_since(std::chrono::steady_clock::time_point deaf_from);
   void publish_policy();
   // The current state copied (on the calling thread) into a job writing it to a directory.
   using CheckpointJob = std::function<void(const std::string& dir)>;
   CheckpointJob checkpoint_job() const;
   std::string save(const std::string& dir);  // now, waiting for a background write first
   void save_in_background(const std::string& dir);
-  void wait_for_checkpoints();
-  void checkpoint_worker();
   void load(const std::string& dir);
   // The training curve so far (train_stats.csv of the checkpoints): one row per TrainStats.
   void record_train_stats(const TrainStats& stats);
@@ -128,7 +123,6 @@ class LearnerNode {
   void start_evaluation();  // under mutex_
   std::thread eval_thread_;
   bool evaluating_ = false;
-  void submit_checkpoint(const std::string& dir, CheckpointJob job);  // under mutex_
   // Episodes finished since the last report.
   double report_returns_ = 0;
   unsigned report_episodes_ = 0;
@@ -151,14 +145,11 @@ class LearnerNode {
   uint64_t learner_epoch_ = 0;
   algorithms::OnPolicyIteration iteration_steps_;
   algorithms::SequenceTracker sequences_;
-  struct ActorRecord {
-    int envs = 1;
-    std::chrono::steady_clock::time_point heard, progress;  // last heartbeat; last grant or chunk
-  };
-  std::map<algorithms::StreamId, ActorRecord> actors_;  // live actor processes
-  // A dead or replaced actor process: its stream ends (end_stream) and is forgotten.
-  std::map<algorithms::StreamId, ActorRecord>::iterator remove_actor(
-      std::map<algorithms::StreamId, ActorRecord>::iterator it, const char* why);
+  // The live actor processes (liveness, restarts, stalls); what a departure means for the steps
+  // is remove_actor's: the family's grants or credits.
+  algorithms::ActorRegistry actors_{2.0, 5.0};
+  // A dead or replaced actor process: its stream ends (end_stream) or its credit returns.
+  void remove_actor(const algorithms::StreamId& gone, const char* why);
   // A new actor process joins; a live one with its actor id is replaced (a restart).
   void admit_actor(const algorithms::StreamId& stream, int envs,
                    std::chrono::steady_clock::time_point now);
@@ -177,12 +168,7 @@ class LearnerNode {
   ros::Timer exit_timer_;
   long stalls_ = 0, deaths_ = 0, regrants_this_iteration_ = 0;
   ros::Subscriber status_sub_;
-  std::thread checkpoint_thread_;
-  std::mutex checkpoint_mutex_;
-  std::condition_variable checkpoint_changed_;
-  std::optional<std::pair<std::string, CheckpointJob>> pending_checkpoint_;
-  bool checkpoint_writing_ = false, stop_checkpoints_ = false;
-  double checkpoint_write_seconds_ = 0;  // the last background write (guarded by checkpoint_mutex_)
+  BackgroundWriter checkpoints_;  // the checkpoints' files, written off the training thread
   ros::WallTimer actors_timer_;
   RejectionCounter rejections_{"learner"};
 };
