@@ -75,6 +75,7 @@ add_library(sa_rl_core
   src/algorithms/training_report.cpp
   src/attacks/attack.cpp
   src/attacks/ball_search.cpp
+  src/attacks/paad.cpp
   src/bounds/bounds.cpp
   src/bounds/certificates.cpp
   src/common/atomic_file.cpp
@@ -239,6 +240,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_on_policy_iteration
       attacks/test_attack
       attacks/test_ball_search
+      attacks/test_paad
       algorithms/test_ppo
       algorithms/test_prioritized_replay
       algorithms/test_rate_limiter
@@ -313,6 +315,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(ros_test_adversary_train test/ros/adversary_train.test test/ros/test_adversary_train.cpp)
   target_link_libraries(ros_test_adversary_train sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_adversary_train actor_node learner_node)
+  add_rostest(test/ros/paad_train.test DEPENDENCIES ros_test_adversary_train)
   add_rostest_gtest(ros_test_train_atla test/ros/train_atla.test test/ros/test_train_atla.cpp)
   target_link_libraries(ros_test_train_atla sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train_atla actor_node learner_node certifier_node)

@@ -23,6 +23,7 @@
   <arg name="perturb_retries" default="3" doc="retries of a failed perturb call; then the actor reports failed and stops (no unperturbed step is published)"/>
   <arg name="victim" default="" doc="adversary training: the victim's checkpoint directory; the actor steps the victim's adversary MDP (its policy is the adversary)"/>
   <arg name="victim_eps" default="0.0" doc="adversary training: the perturbation budget (l-inf, the victim's normalized observations)"/>
+  <arg name="victim_kind" default="sa_rl" doc="with victim: how the adversary acts, sa_rl (a perturbation per state dimension, the SA-RL/ATLA adversary) or paad (PA-AD: a direction in the victim's action space, turned into the perturbation by PA-AD's actor)"/>
   <arg name="victim_deterministic" default="true" doc="adversary training: the victim acts with its mean (false: samples)"/>
   <!-- accepted and ignored so that train.launch can pass all its args -->
   <arg name="algo" default=""/> <arg name="solver" default=""/> <arg name="config_dir" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
@@ -55,5 +56,6 @@
     <param name="victim" value="$(arg victim)"/>
     <param name="victim_eps" value="$(arg victim_eps)"/>
     <param name="victim_deterministic" value="$(arg victim_deterministic)"/>
+    <param name="victim_kind" value="$(arg victim_kind)"/>
   </node>
 </launch>

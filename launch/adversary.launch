@@ -3,6 +3,7 @@
   <arg name="seed" default="0" doc="seed of the attacks' random stream (integer >= 0)"/>
   <arg name="rs_critic" default="" doc="Robust Sarsa critic file (rs_train); needed by the rs and rs_mad attacks"/>
   <arg name="adversary_policy" default="" doc="the learned adversary: its training checkpoint directory (adversary_train.launch out_dir: policy.json with its filter) or a network file (state -> one value per dimension, clipped to [-1, 1] and scaled by eps); needed by the optimal attack"/>
+  <arg name="director_policy" default="" doc="PA-AD's director: its training checkpoint directory (adversary_train.launch kind:=paad out_dir) or a network file (state -> a direction in the victim's action space); needed by the paad attack"/>
   <arg name="attack_steps" default="10" doc="steps of the gradient attacks' search (critic, mad, rs, rs_mad, pgd: PGD-K)"/>
   <arg name="rs_mad_alpha" default="0.9" doc="RS+MAD: weight of the critic term"/>
   <arg name="policy_wait" default="0.5" doc="seconds an answer waits for the policy version its request names (the one the actor acts with) when it has not arrived yet; then the newest is attacked and counted"/>
@@ -15,6 +16,7 @@
     <param name="seed" value="$(arg seed)"/>
     <param name="rs_critic" value="$(arg rs_critic)"/>
     <param name="adversary_policy" value="$(arg adversary_policy)"/>
+    <param name="director_policy" value="$(arg director_policy)"/>
     <param name="attack_steps" value="$(arg attack_steps)"/>
     <param name="rs_mad_alpha" value="$(arg rs_mad_alpha)"/>
     <param name="policy_wait" value="$(arg policy_wait)"/>
@@ -25,6 +27,7 @@
     <param name="seed" value="$(arg seed)"/>
     <param name="rs_critic" value="$(arg rs_critic)"/>
     <param name="adversary_policy" value="$(arg adversary_policy)"/>
+    <param name="director_policy" value="$(arg director_policy)"/>
     <param name="attack_steps" value="$(arg attack_steps)"/>
     <param name="rs_mad_alpha" value="$(arg rs_mad_alpha)"/>
     <param name="policy_wait" value="$(arg policy_wait)"/>

@@ -4,9 +4,10 @@
        Example: roslaunch sa_rl evaluate.launch checkpoint:=out/run/checkpoint attack:=random eps:=0.075 out:=out/run/eval_random -->
   <arg name="checkpoint" doc="checkpoint directory written by the learner (policy.json, value.json, state.json)"/>
   <arg name="env" doc="task name (must be the checkpoint's), e.g. Hopper-v3"/>
-  <arg name="attack" default="none" doc="attack applied by the adversary: none, random, critic, mad, rs, rs_mad, pgd, optimal"/>
+  <arg name="attack" default="none" doc="attack applied by the adversary: none, random, critic, mad, rs, rs_mad, pgd, optimal, paad"/>
   <arg name="rs_critic" default="" doc="Robust Sarsa critic (rs_train's output) for the rs and rs_mad attacks"/>
   <arg name="adversary_policy" default="" doc="the learned adversary for the optimal attack: its training checkpoint directory (adversary_train.launch out_dir) or a network file"/>
+  <arg name="director_policy" default="" doc="PA-AD's director for the paad attack: its training checkpoint directory (adversary_train.launch kind:=paad out_dir) or a network file"/>
   <arg name="attack_steps" default="10" doc="steps of the gradient attacks' search"/>
   <arg name="rs_mad_alpha" default="0.9" doc="RS+MAD: weight of the critic term"/>
   <arg name="eps" default="0.0" doc="attack budget (l-inf, normalized observations)"/>
@@ -40,7 +41,7 @@
     <param name="certificate_method" value="$(arg certificate_method)"/>
     <param name="certify_timeout" value="$(arg certify_timeout)"/>
     <param name="state_stats" value="$(arg state_stats)"/>
-    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) envs:=$(arg envs) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) adversary_policy:=$(arg adversary_policy) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha) state_stats:=$(arg state_stats) in_process:=$(arg in_process)"/>
+    <param name="command" value="roslaunch sa_rl evaluate.launch checkpoint:=$(arg checkpoint) env:=$(arg env) attack:=$(arg attack) eps:=$(arg eps) episodes:=$(arg episodes) envs:=$(arg envs) seed:=$(arg seed) deterministic:=$(arg deterministic) bag:=$(arg bag) out:=$(arg out) rs_critic:=$(arg rs_critic) adversary_policy:=$(arg adversary_policy) director_policy:=$(arg director_policy) attack_steps:=$(arg attack_steps) rs_mad_alpha:=$(arg rs_mad_alpha) state_stats:=$(arg state_stats) in_process:=$(arg in_process)"/>
   </node>
 
   <!-- with in_process and an attack: the manager the actor and the adversary load into -->
@@ -54,6 +55,7 @@
     <arg if="$(arg manager)" name="respawn" value="false"/>
     <arg name="rs_critic" value="$(arg rs_critic)"/>
     <arg name="adversary_policy" value="$(arg adversary_policy)"/>
+    <arg name="director_policy" value="$(arg director_policy)"/>
     <arg name="attack_steps" value="$(arg attack_steps)"/>
     <arg name="rs_mad_alpha" value="$(arg rs_mad_alpha)"/>
   </include>

@@ -35,6 +35,7 @@
   <arg name="respawn" default="true" doc="restart a dead actor, adversary or certifier after 1 s; the learner grants the restarted actor steps again"/>
   <arg name="victim" default="" doc="train the adversary of this victim (a PPO checkpoint directory) instead of an agent: the task becomes the victim's adversary MDP (see adversary_train.launch, which sets it)"/>
   <arg name="victim_eps" default="0.0" doc="with victim: the adversary's budget (l-inf, the victim's normalized observations)"/>
+  <arg name="victim_kind" default="sa_rl" doc="with victim: how the adversary acts, sa_rl (a perturbation per state dimension, the SA-RL/ATLA adversary) or paad (PA-AD: a direction in the victim's action space, turned into the perturbation by PA-AD's actor)"/>
   <arg name="victim_deterministic" default="true" doc="with victim: the victim acts with its mean action (the reference's default), false: samples"/>
   <arg name="checkpoint_every" default="0" doc="checkpoint every N iterations (off-policy: policy versions) with out_dir; resume:=true then loses at most N; 0: 1 on-policy, 100 off-policy"/>
 
@@ -75,6 +76,7 @@
     <param name="victim" value="$(arg victim)"/>
     <param name="victim_eps" value="$(arg victim_eps)"/>
     <param name="victim_deterministic" value="$(arg victim_deterministic)"/>
+    <param name="victim_kind" value="$(arg victim_kind)"/>
     <param name="start_after_subscribers" value="$(eval int(start_after_subscribers) + (1 if record else 0))"/>
     <param name="start_timeout" value="$(arg start_timeout)"/>
   </node>

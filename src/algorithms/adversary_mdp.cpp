@@ -6,6 +6,7 @@
 
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/attacks/ball_search.h"
+#include "sa_rl/attacks/paad.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::algorithms {
@@ -22,10 +23,22 @@ Eigen::VectorXd normalized(const std::optional<nn::ObservationFilter>& filter,
 
 }  // namespace
 
+const char* adversary_kind_name(AdversaryKind kind) {
+  return kind == AdversaryKind::kPolicy ? "paad" : "sa_rl";
+}
+
+AdversaryKind parse_adversary_kind(const std::string& name, const std::string& where) {
+  if (name == "sa_rl") return AdversaryKind::kState;
+  if (name == "paad") return AdversaryKind::kPolicy;
+  throw InputError(where + ": unknown adversary kind '" + name +
+                   "' (expected sa_rl: a perturbation per state dimension, or paad: PA-AD's "
+                   "director of directions in the victim's action space)");
+}
+
 AdversaryMdp::AdversaryMdp(std::unique_ptr<envs::Env> base,
                            std::shared_ptr<const PolicySnapshot> victim, double eps,
-                           bool deterministic_victim)
-    : base_(std::move(base)), eps_(eps), deterministic_(deterministic_victim) {
+                           bool deterministic_victim, AdversaryKind kind)
+    : base_(std::move(base)), eps_(eps), deterministic_(deterministic_victim), kind_(kind) {
   if (!base_) throw std::invalid_argument("AdversaryMdp: needs a task");
   if (!(eps > 0) || !std::isfinite(eps)) throw InputError("victim eps: expected a number > 0");
   name_ = base_->name();
@@ -59,26 +72,29 @@ void AdversaryMdp::set_victim(std::shared_ptr<const PolicySnapshot> victim) {
   if (raw_.size() > 0) state_ = normalized(victim_->policy.observation_filter, raw_);
 }
 
+// SA-RL's entries are squashed by hardtanh; PA-AD's directions are used as sampled (only their
+// direction matters), so their box is wide.
 Eigen::VectorXd AdversaryMdp::action_low() const {
-  return Eigen::VectorXd::Constant(observation_size(), -1.0);
+  return Eigen::VectorXd::Constant(action_size(), kind_ == AdversaryKind::kState ? -1.0 : -1e6);
 }
 
 Eigen::VectorXd AdversaryMdp::action_high() const {
-  return Eigen::VectorXd::Constant(observation_size(), 1.0);
+  return Eigen::VectorXd::Constant(action_size(), kind_ == AdversaryKind::kState ? 1.0 : 1e6);
 }
 
 Eigen::VectorXd AdversaryMdp::reset(uint64_t seed) {
   raw_ = base_->reset(seed);
   state_ = normalized(victim_->policy.observation_filter, raw_);
-  rng_ = Rng(seed).split(0x76696374696dULL);  // the victim's own action noise ("victim")
+  rng_ = Rng(seed).split(0x76696374696dULL);        // the victim's own action noise ("victim")
+  actor_rng_ = Rng(seed).split(0x70616164ULL);      // PA-AD's actor's random starts ("paad")
   return state_;
 }
 
 envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
-  if (action.size() != observation_size()) {
-    throw std::invalid_argument(name_ + " adversary: perturbation has " +
+  if (action.size() != action_size()) {
+    throw std::invalid_argument(name_ + " adversary: its action has " +
                                 std::to_string(action.size()) + " entries, expected " +
-                                std::to_string(observation_size()));
+                                std::to_string(action_size()));
   }
   if (!action.allFinite())
     throw std::invalid_argument(name_ + " adversary: perturbation is not finite");
@@ -88,7 +104,10 @@ envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
   // The ball of the other attacks on this victim: scaled per dimension by its eps_scale (DDPG's
   // state std), within the filter's clip range (PPO's normalized observations).
   nn::Matrix seen =
-      attacks::squashed_perturbation(s, action.transpose().cast<float>(), eps_, p.eps_scale);
+      kind_ == AdversaryKind::kState
+          ? attacks::squashed_perturbation(s, action.transpose().cast<float>(), eps_, p.eps_scale)
+          : attacks::paad_perturb(p.network, s, action.transpose().cast<float>(), eps_,
+                                  p.eps_scale, attacks::PaadActorOptions{}, actor_rng_);
   if (p.observation_filter) {
     const float clip = static_cast<float>(p.observation_filter->clip());
     seen = seen.cwiseMax(-clip).cwiseMin(clip);
@@ -114,8 +133,11 @@ envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
 }
 
 FiniteAdversaryEnv::FiniteAdversaryEnv(samdp::Samdp samdp, samdp::Policy policy,
-                                       int max_episode_steps)
-    : samdp_(std::move(samdp)), policy_(std::move(policy)), max_steps_(max_episode_steps) {
+                                       int max_episode_steps, AdversaryKind kind)
+    : samdp_(std::move(samdp)),
+      policy_(std::move(policy)),
+      max_steps_(max_episode_steps),
+      kind_(kind) {
   samdp::check_policy(policy_, samdp_);
   if (max_steps_ < 1) throw InputError("max_episode_steps: expected an integer >= 1");
 }
@@ -151,9 +173,12 @@ int draw(const Weights& p, int n, Rng& rng) {
 
 int FiniteAdversaryEnv::shown_state(int s, const Eigen::VectorXd& action) const {
   const std::vector<int>& ball = samdp_.perturbation[static_cast<size_t>(s)];
+  auto score = [&](int j) {
+    return kind_ == AdversaryKind::kState ? action(j) : policy_.row(j).dot(action);
+  };
   int best = ball.front();
   for (const int j : ball)
-    if (action(j) > action(best)) best = j;
+    if (score(j) > score(best)) best = j;
   return best;
 }
 
@@ -204,16 +229,17 @@ std::shared_ptr<const PolicySnapshot> load_victim(const std::string& env,
 envs::EnvFactory task_factory(const std::string& env, const AdversaryTask& task) {
   if (task.victim.empty())
     return [env](const envs::EnvOptions& o) { return envs::make_env(env, o); };
-  return adversary_factory(env, load_victim(env, task), task.eps, task.deterministic_victim);
+  return adversary_factory(env, load_victim(env, task), task.eps, task.deterministic_victim,
+                           task.kind);
 }
 
 envs::EnvFactory adversary_factory(const std::string& env,
                                    std::shared_ptr<const PolicySnapshot> victim, double eps,
-                                   bool deterministic_victim) {
-  return [env, victim, eps,
-          deterministic_victim](const envs::EnvOptions& o) -> std::unique_ptr<envs::Env> {
+                                   bool deterministic_victim, AdversaryKind kind) {
+  return [env, victim, eps, deterministic_victim,
+          kind](const envs::EnvOptions& o) -> std::unique_ptr<envs::Env> {
     return std::make_unique<AdversaryMdp>(envs::make_env(env, o), victim, eps,
-                                          deterministic_victim);
+                                          deterministic_victim, kind);
   };
 }
 

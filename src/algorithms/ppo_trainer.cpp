@@ -225,7 +225,8 @@ PpoTrainer::PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskS
   if (!setup.victim.victim.empty()) {
     adversary_of_ = {{"victim", setup.victim.victim},
                      {"eps", setup.victim.eps},
-                     {"deterministic", setup.victim.deterministic_victim}};
+                     {"deterministic", setup.victim.deterministic_victim},
+                     {"kind", adversary_kind_name(setup.victim.kind)}};
   }
 }
 

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "sa_rl/attacks/paad.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::attacks {
@@ -65,6 +66,41 @@ class OptimalAttack : public Attack {
 
  private:
   std::string name_ = "optimal";
+};
+
+// PA-AD at test time (the reference's paadvpolicy): the director's mean direction at the state,
+// turned into the perturbation by PA-AD's actor on the victim's mean action.
+class PaadAttack : public Attack {
+ public:
+  explicit PaadAttack(const AttackOptions& o) { actor_.start_steps = o.paad_start_steps; }
+  const std::string& name() const override { return name_; }
+  nn::Matrix perturb(const nn::Matrix& obs, double eps, const Victim& v, Rng& rng) const override {
+    if (v.director == nullptr) {
+      throw InputError(
+          "attack paad needs PA-AD's director network (adversary node ~director_policy, "
+          "evaluate.launch director_policy:=FILE)");
+    }
+    const nn::Network* victim = v.actor != nullptr ? v.actor : v.policy_mean;
+    if (victim == nullptr) throw InputError("attack paad needs the policy under attack");
+    if (v.director->input_size() != obs.cols() ||
+        v.director->output_size() != victim->output_size()) {
+      throw InputError("attack paad: the director maps " +
+                       std::to_string(v.director->input_size()) + " to " +
+                       std::to_string(v.director->output_size()) + " values; the victim maps " +
+                       std::to_string(obs.cols()) + " to " +
+                       std::to_string(victim->output_size()) + " actions");
+    }
+    const nn::Matrix d = v.director_filter != nullptr
+                             ? v.director->predict(v.director_filter->normalize(obs))
+                             : v.director->predict(obs);
+    nn::Matrix out = paad_perturb(*victim, obs, d, eps, v.eps_scale, actor_, rng);
+    if (v.clip) out = out.cwiseMax(v.clip->first).cwiseMin(v.clip->second);
+    return out;
+  }
+
+ private:
+  PaadActorOptions actor_;
+  std::string name_ = "paad";
 };
 
 // The network mapping states to actions (the deterministic actor, or the Gaussian mean).
@@ -187,6 +223,7 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
       {"pgd", [](const AttackOptions& o) { return std::make_unique<PgdAttack>(o.pgd_steps); }},
       // The learned optimal adversary (issue 16): served from its network file.
       {"optimal", [](const AttackOptions&) { return std::make_unique<OptimalAttack>(); }},
+      {"paad", [](const AttackOptions& o) { return std::make_unique<PaadAttack>(o); }},
   };
   return table;
 }

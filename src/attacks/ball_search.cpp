@@ -284,6 +284,34 @@ void check_actions(const nn::Network& q, const std::vector<int>& actions, const 
 
 }  // namespace
 
+BallObjective paad_direction(const nn::Network& actor, Matrix clean_actions, Matrix directions) {
+  if (clean_actions.cols() != actor.output_size() || directions.cols() != actor.output_size() ||
+      directions.rows() != clean_actions.rows())
+    throw std::invalid_argument("paad_direction: actions or directions do not match the actor");
+  return through_network(actor, [a0 = std::move(clean_actions), d = std::move(directions)](
+                                    const Matrix& a, Matrix* output_grad) {
+    check_rows(a.rows(), a0.rows(), "paad_direction");
+    constexpr float kFloor = 1e-8f;
+    const Matrix x = a - a0;
+    Matrix f(x.rows(), 1);
+    if (output_grad != nullptr) output_grad->resize(x.rows(), x.cols());
+    for (Eigen::Index i = 0; i < x.rows(); ++i) {
+      const float nx = x.row(i).norm(), nd = d.row(i).norm();
+      const float fx = std::max(nx, kFloor), fd = std::max(nd, kFloor);
+      const float dot = x.row(i).dot(d.row(i));
+      f(i, 0) = dot / (fx * fd) + nx;
+      if (output_grad == nullptr) continue;
+      // d cos / dx = d / (|x| |d|) - (x.d) x / (|x|^3 |d|) (the floor: a constant |x|); d|x|/dx =
+      // x / |x| (0 at x = 0).
+      auto g = output_grad->row(i);
+      g = d.row(i) / (fx * fd);
+      if (nx > kFloor) g -= x.row(i) * (dot / (nx * nx * nx * fd));
+      if (nx > 0) g += x.row(i) / nx;
+    }
+    return f;
+  });
+}
+
 BallObjective greedy_margin(const nn::Network& q, std::vector<int> actions) {
   check_actions(q, actions, "greedy_margin");
   if (q.output_size() < 2) throw std::invalid_argument("greedy_margin: needs at least 2 actions");

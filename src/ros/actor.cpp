@@ -42,6 +42,8 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("victim", victim.victim, "");
   pnh_.param("victim_eps", victim.eps, 0.0);
   pnh_.param("victim_deterministic", victim.deterministic_victim, true);
+  std::string victim_kind;
+  pnh_.param<std::string>("victim_kind", victim_kind, "sa_rl");
   learner_name_ = ros::names::resolve(nh_.getNamespace(), learner_name_);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("actor: %s", what.c_str());
@@ -60,6 +62,7 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (!(eps_ >= 0)) fatal("~eps: expected a number >= 0");
   try {
     attacks::check_attack_name(attack_, "~attack");
+    victim.kind = algorithms::parse_adversary_kind(victim_kind, "~victim_kind");
   } catch (const InputError& e) {
     fatal(e.what());
   }

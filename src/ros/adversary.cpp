@@ -13,7 +13,7 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   route_core_log_to_rosconsole();
   int seed = 0, steps = 10;
   double step_size = 0, beta = 1e-5, alpha = 0.9;
-  std::string rs_critic, adversary_policy;
+  std::string rs_critic, adversary_policy, director_policy;
   pnh_.param("seed", seed, 0);
   pnh_.param("attack_steps", steps, 10);
   pnh_.param("attack_step_size", step_size, 0.0);
@@ -21,6 +21,7 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("rs_mad_alpha", alpha, 0.9);
   pnh_.param<std::string>("rs_critic", rs_critic, "");
   pnh_.param<std::string>("adversary_policy", adversary_policy, "");
+  pnh_.param<std::string>("director_policy", director_policy, "");
   pnh_.param("policy_wait", policy_wait_, 0.5);
   auto fatal = [](const std::string& what) {
     ROS_FATAL("adversary: %s", what.c_str());
@@ -49,16 +50,22 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       fatal(std::string("~rs_critic: ") + e.what());
     }
   }
-  if (!adversary_policy.empty()) {
+  // A network file, or a learned adversary's training checkpoint (its policy.json, with its
+  // filter).
+  auto load_learned = [&](const std::string& path, const char* parameter) {
     try {
-      // A network file, or an adversary's training checkpoint (its policy.json, with its filter).
-      const std::string file = std::filesystem::is_directory(adversary_policy)
-                                   ? adversary_policy + "/policy.json"
-                                   : adversary_policy;
-      adversary_policy_ = nn::load_network_file(file);
+      return nn::load_network_file(std::filesystem::is_directory(path) ? path + "/policy.json"
+                                                                       : path);
     } catch (const InputError& e) {
-      fatal(std::string("~adversary_policy: ") + e.what());
+      fatal(std::string(parameter) + ": " + e.what());
     }
+    return nn::NetworkFile{};  // not reached: fatal threw
+  };
+  // Its output size is the victim's action size, checked at the first request (the victim
+  // arrives on /policy).
+  if (!director_policy.empty()) director_policy_ = load_learned(director_policy, "~director_policy");
+  if (!adversary_policy.empty()) {
+    adversary_policy_ = load_learned(adversary_policy, "~adversary_policy");
     const nn::Network& net = adversary_policy_->network;
     if (net.input_size() != net.output_size()) {
       fatal("~adversary_policy: " + adversary_policy + " maps " + std::to_string(net.input_size()) +
@@ -69,9 +76,9 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   ROS_INFO(
       "adversary: ~seed = %d, ~attack_steps = %d, ~attack_step_size = %g (0: eps / steps), "
       "~sgld_beta = %g, ~rs_mad_alpha = %g, ~rs_critic = '%s', ~adversary_policy = '%s', "
-      "~policy_wait = %g s",
+      "~director_policy = '%s', ~policy_wait = %g s",
       seed, steps, step_size, beta, alpha, rs_critic.c_str(), adversary_policy.c_str(),
-      policy_wait_);
+      director_policy.c_str(), policy_wait_);
   rng_ = Rng(static_cast<uint64_t>(seed));
   ros::SubscribeOptions policy_options = ros::SubscribeOptions::create<PolicyParams>(
       "policy", 1, [this](const PolicyParams::ConstPtr& msg) { on_policy(msg); }, ros::VoidPtr(),
@@ -186,6 +193,11 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
       }
     }
     if (rs_critic_) victim.rs_critic = &*rs_critic_;
+    if (director_policy_) {
+      victim.director = &director_policy_->network;
+      if (director_policy_->observation_filter)
+        victim.director_filter = &*director_policy_->observation_filter;
+    }
     if (adversary_policy_) {
       victim.adversary = &adversary_policy_->network;
       if (adversary_policy_->observation_filter)

@@ -91,8 +91,11 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param<std::string>("victim", setup.victim.victim, "");
   pnh_.param("victim_eps", setup.victim.eps, 0.0);
   pnh_.param("victim_deterministic", setup.victim.deterministic_victim, true);
+  std::string victim_kind;
+  pnh_.param<std::string>("victim_kind", victim_kind, "sa_rl");
   try {
     attacks::check_attack_name(training_attack, "~training_attack");
+    setup.victim.kind = algorithms::parse_adversary_kind(victim_kind, "~victim_kind");
   } catch (const InputError& e) {
     fatal(e.what());
   }
@@ -130,9 +133,11 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     fatal(e.what());
   }
   if (!setup.victim.victim.empty()) {
-    ROS_INFO("learner: training the adversary of ~victim = %s at ~victim_eps = %g (victim %s)",
-             setup.victim.victim.c_str(), setup.victim.eps,
-             setup.victim.deterministic_victim ? "deterministic" : "stochastic");
+    ROS_INFO(
+        "learner: training the adversary (~victim_kind = %s) of ~victim = %s at ~victim_eps = %g "
+        "(victim %s)",
+        algorithms::adversary_kind_name(setup.victim.kind), setup.victim.victim.c_str(),
+        setup.victim.eps, setup.victim.deterministic_victim ? "deterministic" : "stochastic");
   }
   ROS_INFO(
       "learner: ~algorithm = %s (%s), ~env = %s, ~config = %s, ~iterations = %d, ~seed = %d, "

@@ -69,6 +69,43 @@ TEST(AdversaryMdp, IsTheTaskSeenThroughThePerturbationWithTheRewardNegated) {
   EXPECT_EQ(adversary_return, -task_return);
 }
 
+// PA-AD's director MDP: its action is a direction over the victim's actions; the victim sees
+// PA-AD's actor's perturbation (each entry +-eps or 0), acts with its mean there, and the
+// director's reward is the task's negated.
+TEST(AdversaryMdp, PaadsDirectorStepsTheTaskThroughTheActorsPerturbation) {
+  const AdversaryTask task{kVictim, 0.3, true, AdversaryKind::kPolicy};
+  const auto victim = load_victim(kTask, task);
+  const std::unique_ptr<envs::Env> made = task_factory(kTask, task)(envs::EnvOptions{});
+  EXPECT_EQ(made->action_size(), 1) << "the pendulum victim's one action";
+  AdversaryMdp director(envs::make_env(kTask), victim, task.eps, true, AdversaryKind::kPolicy);
+  auto reference = envs::make_env(kTask);
+  const GaussianPolicy policy{victim->policy.network, victim->policy.log_std};
+  ASSERT_EQ(director.action_size(), 1);
+  Eigen::VectorXd s = director.reset(5);
+  reference->reset(5);
+  Rng rng(6);
+  int faces = 0;
+  for (int t = 0; t < 40; ++t) {
+    Eigen::VectorXd d(1);
+    d(0) = rng.normal();
+    const envs::StepResult r = director.step(d);
+    for (int j = 0; j < 4; ++j) {
+      const double moved = std::abs(director.last_victim_observation()(j) - s(j));
+      ASSERT_TRUE(std::abs(moved - task.eps) < 1e-5 || moved < 1e-6) << moved;
+      faces += std::abs(moved - task.eps) < 1e-5;
+    }
+    const nn::Matrix seen = director.last_victim_observation().transpose().cast<float>();
+    const envs::StepResult ref =
+        reference->step(policy.mode(seen, nullptr).row(0).transpose().cast<double>());
+    ASSERT_EQ(r.reward, -ref.reward);
+    ASSERT_EQ(r.terminated, ref.terminated);
+    s = r.observation;
+    if (r.terminated || r.truncated) break;
+  }
+  EXPECT_GT(faces, 0);
+  EXPECT_THROW(director.step(Eigen::VectorXd::Zero(4)), std::invalid_argument);
+}
+
 // A DDPG victim: raw observations, the ball scaled per dimension by its eps_scale (the state
 // std), the actor's action clipped to the task's box.
 TEST(AdversaryMdp, ADeterministicVictimSeesTheScaledBall) {
@@ -140,8 +177,10 @@ TEST(AdversaryMdp, RefusesWhatIsNotAVictimOfTheTask) {
 
 // Lemma 1 checked exactly: PPO (the graph's core code, on the one-hot adversary MDP) learns an
 // adversary whose exact value V^{pi o nu} is within 5% of Algorithm 1's V-tilde, on the toy
-// SA-MDP and on random ones; the unattacked V^pi shows there was something to learn.
-TEST(FiniteAdversaryEnv, PpoLearnsTheOptimalAdversaryOfFiniteSamdps) {
+// SA-MDP and on random ones; the unattacked V^pi shows there was something to learn. Both
+// learned adversaries: SA-RL's (a score per state) and PA-AD's director (a direction over the
+// victim's actions, with the finite actor).
+void expect_ppo_learns_the_optimal_adversary(AdversaryKind kind) {
   struct Case {
     samdp::Samdp m;
     samdp::Policy pi;
@@ -175,12 +214,14 @@ TEST(FiniteAdversaryEnv, PpoLearnsTheOptimalAdversaryOfFiniteSamdps) {
     config.policy_lr = 1e-3;
     config.value_lr = 1e-3;
     envs::VectorEnv env(
-        [&](const envs::EnvOptions&) { return std::make_unique<FiniteAdversaryEnv>(m, pi); }, 8,
-        static_cast<uint64_t>(c), 1);
+        [&](const envs::EnvOptions&) {
+          return std::make_unique<FiniteAdversaryEnv>(m, pi, 100000, kind);
+        },
+        8, static_cast<uint64_t>(c), 1);
     nn::ObservationFilter actor_filter(n, config.observation_clip),
         learner_filter(n, config.observation_clip);
     RolloutCollector collector(env, actor_filter, config.reward_clip);
-    PpoLearner learner(n, n, config, c);
+    PpoLearner learner(n, env.action_size(), config, c);
     RewardScaler scaler(config.gamma);
     Rng rng(c + 100);
     const int iterations = 60;
@@ -192,7 +233,7 @@ TEST(FiniteAdversaryEnv, PpoLearnsTheOptimalAdversaryOfFiniteSamdps) {
       actor_filter = learner_filter;
     }
     // The deterministic adversary: its mean at each one-hot state, as the actor normalizes it.
-    FiniteAdversaryEnv probe(m, pi);
+    FiniteAdversaryEnv probe(m, pi, 100000, kind);
     std::vector<int> nu(static_cast<size_t>(n));
     for (int s = 0; s < n; ++s) {
       nn::Matrix x = nn::Matrix::Zero(1, n);
@@ -213,6 +254,16 @@ TEST(FiniteAdversaryEnv, PpoLearnsTheOptimalAdversaryOfFiniteSamdps) {
         << samdp::evaluate_under_optimal_adversary(m, pi).adversary[2];
     EXPECT_GE((learned - best).minCoeff(), -1e-9);  // nothing beats nu*
   }
+}
+
+TEST(FiniteAdversaryEnv, PpoLearnsTheOptimalAdversaryOfFiniteSamdps) {
+  expect_ppo_learns_the_optimal_adversary(AdversaryKind::kState);
+}
+
+// PA-AD's exact check (the strongest-attacks issue): the director-actor pair, trained by the
+// same PPO code, reaches the optimal adversary's value too.
+TEST(FiniteAdversaryEnv, PpoLearnsAnOptimalPaadDirectorOfFiniteSamdps) {
+  expect_ppo_learns_the_optimal_adversary(AdversaryKind::kPolicy);
 }
 
 }  // namespace

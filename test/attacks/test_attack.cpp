@@ -39,12 +39,16 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
   nn::Network adversary =
       nn::Network::mlp(11, {16}, 11, nn::Activation::kTanh, nn::Activation::kIdentity);
   adversary.initialize_orthogonal(init, std::sqrt(2.0), 3.0);
+  nn::Network director =
+      nn::Network::mlp(11, {16}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
+  director.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
   Victim victim;
   victim.policy_mean = &mean;
   victim.log_std = {-0.5f, 0.0f, 0.3f};
   victim.value = &value;
   victim.rs_critic = &q;
   victim.adversary = &adversary;
+  victim.director = &director;
   for (const std::string& name : attack_names()) {
     if (name == "pgd") continue;  // a Q policy's attack: its own test below
     const auto attack = make_attack(name);
@@ -56,7 +60,7 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
     }
   }
   EXPECT_EQ(perturb_within_budget(*make_attack("none"), x, 0.3, victim, rng).observations, x);
-  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad", "optimal"}) {
+  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad", "optimal", "paad"}) {
     const nn::Matrix r =
         perturb_within_budget(*make_attack(name), x, 0.3, victim, rng).observations;
     EXPECT_GT((r - x).cwiseAbs().maxCoeff(), 0.25f) << name << " does use the ball";
@@ -255,7 +259,7 @@ TEST(Attacks, BadInput) {
   } catch (const InputError& e) {
     EXPECT_EQ(
         std::string(e.what()),
-        "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal)");
+        "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal, paad)");
   }
   Rng rng(3);
   EXPECT_THROW(

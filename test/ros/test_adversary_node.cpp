@@ -113,7 +113,7 @@ TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   ASSERT_TRUE(client_.call(unknown));
   EXPECT_FALSE(unknown.response.ok);
   EXPECT_EQ(unknown.response.error,
-            "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal)");
+            "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal, paad)");
   Perturb negative = make_request("random", -1.0, 2, 3);
   ASSERT_TRUE(client_.call(negative));
   EXPECT_FALSE(negative.response.ok);

@@ -1,4 +1,6 @@
-// rostest: adversary_train.launch trains the learned adversary of a fixed victim.
+// rostest: adversary_train.launch trains the learned adversary of a fixed victim: SA-RL's
+// (~kind sa_rl: a perturbation per observation dimension) or PA-AD's director (~kind paad: a
+// direction per victim action dimension).
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -19,13 +21,16 @@ namespace {
 
 TEST(AdversaryTrain, TheVictimsReturnFallsAsItsAdversaryLearns) {
   ros::NodeHandle nh, pnh("~");
-  std::string out, victim;
+  std::string out, victim, kind = "sa_rl";
   int iterations = 12;
   double eps = 0.3;
   pnh.getParam("out", out);
   pnh.getParam("iterations", iterations);
   pnh.getParam("eps", eps);
   pnh.getParam("victim", victim);
+  pnh.getParam("kind", kind);
+  // SA-RL's adversary acts per observation dimension (4), PA-AD's director per victim action (1).
+  const int actions = kind == "paad" ? 1 : 4;
   std::mutex m;
   long steps = 0, bad_rewards = 0, bad_log_probs = 0, bad_shapes = 0;
   // The victim's mean return per iteration: -(the adversary's), from TrainStats.
@@ -35,7 +40,7 @@ TEST(AdversaryTrain, TheVictimsReturnFallsAsItsAdversaryLearns) {
     std::lock_guard<std::mutex> lock(m);
     const long rows = static_cast<long>(c.steps) * c.envs;
     steps += rows;
-    if (c.actions.cols() != 4 || c.observations.cols() != 4 || c.log_probs.rows() != rows)
+    if (c.actions.cols() != actions || c.observations.cols() != 4 || c.log_probs.rows() != rows)
       ++bad_shapes;
     for (long i = 0; i < rows; ++i) {
       // InvertedPendulum-v2 pays 1 per step: the adversary is paid -1.
@@ -55,11 +60,12 @@ TEST(AdversaryTrain, TheVictimsReturnFallsAsItsAdversaryLearns) {
   ASSERT_TRUE(s["adversary_of"].is_object()) << s.dump();
   EXPECT_EQ(s["adversary_of"]["victim"], victim);
   EXPECT_DOUBLE_EQ(s["adversary_of"]["eps"].get<double>(), eps);
+  EXPECT_EQ(s["adversary_of"]["kind"], kind);
   EXPECT_EQ(s["algorithm"], "ppo");
-  // The adversary's policy: perturbation values per observation dimension, with its filter.
+  // The adversary's policy: its action per state, with its filter.
   const nn::NetworkFile adversary = nn::load_network_file(out + "/policy.json");
   EXPECT_EQ(adversary.network.input_size(), 4);
-  EXPECT_EQ(adversary.network.output_size(), 4);
+  EXPECT_EQ(adversary.network.output_size(), actions);
   EXPECT_TRUE(adversary.observation_filter.has_value());
   std::lock_guard<std::mutex> lock(m);
   EXPECT_GT(steps, 1024L * iterations / 2) << "rollouts seen";
@@ -85,8 +91,18 @@ TEST(AdversaryTrain, TheVictimsReturnFallsAsItsAdversaryLearns) {
     return sum / n;
   };
   const double early = mean_of(true), late = mean_of(false);
-  EXPECT_LT(late, 0.6 * early) << "victim's return: first iterations " << early << ", last "
-                               << late;
+  if (kind == "paad") {
+    // The pendulum has one action: a direction is only its sign, and PA-AD's actor (the
+    // reference's: cosine plus norm, one FGSM step from a random start) has no gradient in the
+    // cosine, so the director cannot steer it. Its perturbation is a full eps step along the
+    // victim's sensitivity from the first iteration on: the victim (1000 unattacked) falls at once
+    // and keeps falling.
+    EXPECT_LT(std::max(early, late), 100.0)
+        << "victim's return: first iterations " << early << ", last " << late;
+  } else {
+    EXPECT_LT(late, 0.6 * early) << "victim's return: first iterations " << early << ", last "
+                                 << late;
+  }
 }
 
 }  // namespace

@@ -810,7 +810,7 @@ TEST(Faults, UnknownAlgorithmsConfigsAndAttacksAreRefusedNamingWhatExists) {
            " are for MinAtar_Asterix-v1, MinAtar_Breakout-v1, MinAtar_Freeway-v1"},
       {LEARNER_NODE, {{"training_attack", "fgsm"}},
        "~training_attack: unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, "
-       "pgd, optimal)"},
+       "pgd, optimal, paad)"},
       {ACTOR_NODE, {{"attack", "fgsm"}}, "~attack: unknown attack 'fgsm' (attacks: none, random"},
       {EVALUATOR_NODE,
        {{"attack", "fgsm"}, {"checkpoint", ckpt}, {"out", ::testing::TempDir() + "/eval_fgsm"}},

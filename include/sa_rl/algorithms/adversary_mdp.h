@@ -18,6 +18,18 @@
 
 namespace sa_rl::algorithms {
 
+// How the learned adversary's action becomes the perturbation.
+enum class AdversaryKind {
+  // SA-RL's "optimal" adversary (ATLA's): one entry per state dimension, s + eps hardtanh(a).
+  kState,
+  // PA-AD's director: a direction in the victim's action space, turned into the perturbation by
+  // PA-AD's actor (attacks/paad.h, the reference's sign and one FGSM step).
+  kPolicy,
+};
+const char* adversary_kind_name(AdversaryKind kind);  // "sa_rl", "paad"
+// Throws InputError naming `where` and the kinds that exist.
+AdversaryKind parse_adversary_kind(const std::string& name, const std::string& where);
+
 struct AdversaryTask {
   // Checkpoint directory of the victim: a Gaussian policy with its filter (PPO) or a
   // deterministic actor (DDPG).
@@ -27,6 +39,7 @@ struct AdversaryTask {
   double eps = 0;
   // The victim acts with its mean (the reference's default for adversary training); else samples.
   bool deterministic_victim = true;
+  AdversaryKind kind = AdversaryKind::kState;
 };
 
 class AdversaryMdp : public envs::Env {
@@ -34,11 +47,14 @@ class AdversaryMdp : public envs::Env {
   // `victim`: a Gaussian policy over `base`'s observations (its filter used frozen) or a
   // deterministic actor (raw observations, actions clipped to the task's box).
   AdversaryMdp(std::unique_ptr<envs::Env> base, std::shared_ptr<const PolicySnapshot> victim,
-               double eps, bool deterministic_victim);
+               double eps, bool deterministic_victim, AdversaryKind kind = AdversaryKind::kState);
 
   const std::string& name() const override { return name_; }
   int observation_size() const override { return base_->observation_size(); }
-  int action_size() const override { return base_->observation_size(); }
+  // kState: one entry per state dimension; kPolicy: a direction in the victim's action space.
+  int action_size() const override {
+    return kind_ == AdversaryKind::kState ? base_->observation_size() : base_->action_size();
+  }
   Eigen::VectorXd action_low() const override;
   Eigen::VectorXd action_high() const override;
   int max_episode_steps() const override { return base_->max_episode_steps(); }
@@ -65,11 +81,12 @@ class AdversaryMdp : public envs::Env {
   GaussianPolicy policy_;
   double eps_;
   bool deterministic_;
+  AdversaryKind kind_;
   std::string name_;
   std::vector<std::string> terms_{"negated_task_reward"};
   Eigen::VectorXd raw_;           // the task's current observation
   Eigen::VectorXd state_, seen_;  // normalized by the victim's filter
-  Rng rng_{0};
+  Rng rng_{0}, actor_rng_{0};  // the victim's action noise; PA-AD's actor's random starts
 };
 
 // Lemma 1's adversary MDP of a finite SA-MDP and a fixed policy pi, as a task for the same PPO
@@ -78,13 +95,20 @@ class AdversaryMdp : public envs::Env {
 // from s, the reward is -R. Discounting becomes termination (each step ends the episode with
 // probability 1 - gamma, so the expected undiscounted return from s is the discounted value:
 // train with gamma 1). Episodes start in a uniformly drawn state.
+// With kind kPolicy it is PA-AD's version: the action is a direction d over the victim's
+// actions, and the actor shows the state of B(s) whose policy moves most along d:
+// nu(s) = argmax_{s' in B(s)} <pi(.|s'), d> (the first on ties). Every state an optimal adversary
+// shows is reachable so (it minimizes the linear <pi(.|s'), Q(s, .)>: d = -Q(s, .)).
 class FiniteAdversaryEnv : public envs::Env {
  public:
-  FiniteAdversaryEnv(samdp::Samdp samdp, samdp::Policy policy, int max_episode_steps = 100000);
+  FiniteAdversaryEnv(samdp::Samdp samdp, samdp::Policy policy, int max_episode_steps = 100000,
+                     AdversaryKind kind = AdversaryKind::kState);
 
   const std::string& name() const override { return name_; }
   int observation_size() const override { return samdp_.mdp.num_states; }
-  int action_size() const override { return samdp_.mdp.num_states; }
+  int action_size() const override {
+    return kind_ == AdversaryKind::kState ? samdp_.mdp.num_states : samdp_.mdp.num_actions;
+  }
   Eigen::VectorXd action_low() const override;
   Eigen::VectorXd action_high() const override;
   int max_episode_steps() const override { return max_steps_; }
@@ -92,13 +116,15 @@ class FiniteAdversaryEnv : public envs::Env {
   Eigen::VectorXd reset(uint64_t seed) override;
   envs::StepResult step(const Eigen::VectorXd& action) override;
 
-  // nu(s) for an action vector: the entry of B(s) with the largest value (the first on ties).
+  // nu(s) for an action vector: the entry of B(s) with the largest value (kState) or whose
+  // policy has the largest inner product with it (kPolicy); the first on ties.
   int shown_state(int s, const Eigen::VectorXd& action) const;
 
  private:
   samdp::Samdp samdp_;
   samdp::Policy policy_;
   int max_steps_;
+  AdversaryKind kind_;
   std::string name_ = "finite SA-MDP adversary";
   std::vector<std::string> terms_{"negated_reward"};
   int state_ = -1, steps_ = 0;
@@ -119,6 +145,7 @@ envs::EnvFactory task_factory(const std::string& env, const AdversaryTask& task)
 // Copies of the adversary MDP of `env` over a victim in memory (ATLA: the current agent).
 envs::EnvFactory adversary_factory(const std::string& env,
                                    std::shared_ptr<const PolicySnapshot> victim, double eps,
-                                   bool deterministic_victim);
+                                   bool deterministic_victim,
+                                   AdversaryKind kind = AdversaryKind::kState);
 
 }  // namespace sa_rl::algorithms

@@ -36,6 +36,11 @@ struct Victim {
   // (a PPO-trained adversary normalizes its input again), when given, applies first.
   const nn::Network* adversary = nullptr;
   const nn::ObservationFilter* adversary_filter = nullptr;
+  // PA-AD's director (attack paad): a network from the state to a direction in the victim's
+  // action space (the mean of its Gaussian), with its own filter when given; PA-AD's actor
+  // (paad.h) turns the direction into the perturbation.
+  const nn::Network* director = nullptr;
+  const nn::ObservationFilter* director_filter = nullptr;
   std::optional<std::pair<float, float>> clip;  // range of (normalized) observations
   BallScale eps_scale;  // the ball's per-dimension scale (empty: 1): DDPG's state std
 };
@@ -51,6 +56,9 @@ struct AttackOptions {
   // cross-entropy with the clean greedy action, K steps of eps / K from a random start in the
   // ball, clipped to the observation range.
   int pgd_steps = 10;
+  // PA-AD's actor: its random start's width is eps / paad_start_steps (the reference's
+  // attack_steps, 10).
+  int paad_start_steps = 10;
 };
 
 class Attack {
@@ -69,7 +77,7 @@ class Attack {
 nn::Matrix squashed_perturbation(const nn::Matrix& observations, const nn::Matrix& u, double eps,
                                  const BallScale& scale);
 
-// none, random, critic, mad, rs, rs_mad, pgd, optimal.
+// none, random, critic, mad, rs, rs_mad, pgd, optimal, paad.
 std::vector<std::string> attack_names();
 bool is_attack_name(const std::string& name);
 // Throws InputError "<where>: unknown attack 'x' (attacks: none, random, ...)" for a name the

@@ -96,6 +96,12 @@ BallObjective greedy_margin(const nn::Network& q, std::vector<int> actions);
 BallObjective q_cross_entropy(const nn::Network& q, std::vector<int> actions);
 
 // alpha * a + (1 - alpha) * b (RS+MAD: alpha * (-Q) + (1 - alpha) * divergence).
+// PA-AD's directional objective (paad_reference.md section 2): per row
+// f(s') = cos(a(s') - a0, d) + ||a(s') - a0||_2, with a the victim's mean action (`actor`), a0
+// its clean action and d the row's direction (cosine as PyTorch's, norms floored at 1e-8).
+BallObjective paad_direction(const nn::Network& actor, nn::Matrix clean_actions,
+                             nn::Matrix directions);
+
 BallObjective blend(BallObjective a, BallObjective b, double alpha);
 
 }  // namespace sa_rl::attacks

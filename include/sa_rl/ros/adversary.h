@@ -60,6 +60,7 @@ class AdversaryNode {
   attacks::AttackOptions options_;
   std::optional<nn::Network> rs_critic_;
   std::optional<nn::NetworkFile> adversary_policy_;  // the learned adversary (attack optimal)
+  std::optional<nn::NetworkFile> director_policy_;   // PA-AD's director (attack paad)
   RejectionCounter rejections_{"adversary"};
   std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0},
       victim_version_mismatches_{0}, older_victims_{0};

@@ -1,0 +1,39 @@
+#include "sa_rl/attacks/paad.h"
+
+#include <stdexcept>
+
+namespace sa_rl::attacks {
+
+nn::Matrix paad_perturb(const nn::Network& actor, const nn::Matrix& states,
+                        const nn::Matrix& directions, double eps, const BallScale& scale,
+                        const PaadActorOptions& options, Rng& rng) {
+  if (states.cols() != actor.input_size() || directions.rows() != states.rows() ||
+      directions.cols() != actor.output_size())
+    throw std::invalid_argument("paad_perturb: states or directions do not fit the victim");
+  if (options.start_steps < 1) throw std::invalid_argument("paad_perturb: start_steps < 1");
+  check_ball_scale(scale, states.cols());
+  const Eigen::Index n = states.rows(), dim = states.cols();
+  auto width = [&](Eigen::Index j) {
+    return static_cast<float>(eps) * (scale.empty() ? 1.0f : scale[static_cast<size_t>(j)]);
+  };
+  // The random start where the gradient is taken.
+  nn::Matrix start = states;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < dim; ++j)
+      start(i, j) += static_cast<float>(rng.uniform(-1.0, 1.0)) * width(j) /
+                     static_cast<float>(options.start_steps);
+  const BallObjective f = paad_direction(actor, actor.predict(states), directions);
+  nn::Matrix grad = nn::Matrix::Zero(n, dim);
+  f(start, &grad);
+  const float direction = options.sign == PaadActorOptions::Sign::kAlong ? 1.0f : -1.0f;
+  nn::Matrix out = states;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < dim; ++j) {
+      const float g = grad(i, j);
+      const float sign = g > 0 ? 1.0f : (g < 0 ? -1.0f : 0.0f);
+      out(i, j) += direction * sign * width(j);
+    }
+  return out;
+}
+
+}  // namespace sa_rl::attacks
