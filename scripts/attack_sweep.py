@@ -154,7 +154,7 @@ class Sweep:
                 and abs(float(s.get("eps", -1)) - (eps if attack != "none" else 0.0)) < 1e-12
                 and s.get("episodes") == self.args.episodes and s.get("seed") == self.args.seed
                 and launched.get("rs_critic", "") == (critic or "")
-                and launched.get("adversary_policy", "") == (adversary or "")
+                and launched.get(LEARNED.get(attack, LEARNED["optimal"])["policy_arg"], "") == (adversary or "")
                 and launched.get("envs", "1") == str(self.args.envs)
                 and launched.get("attack_steps", "10") == self.attack_steps.get(
                     os.path.basename(os.path.dirname(summary)), launched.get("attack_steps", "10")))
@@ -171,7 +171,7 @@ class Sweep:
         if critic is not None:
             extra = [f"rs_critic:={critic}"] + list(extra)
         if adversary is not None:
-            extra = [f"adversary_policy:={adversary}"] + list(extra)
+            extra = [f"{LEARNED.get(attack, LEARNED['optimal'])['policy_arg']}:={adversary}"] + list(extra)
         if not self.reusable(summary, attack, eps, critic, adversary):
             os.makedirs(d, exist_ok=True)
             cmd = ["roslaunch", "sa_rl", "evaluate.launch", f"checkpoint:={self.checkpoint}",
@@ -220,20 +220,22 @@ class Sweep:
             print(f"attack_sweep: {len(missing)} critics: {seconds:.0f} s", flush=True)
         return paths
 
-    def train_adversary(self, eps, point):
+    def train_adversary(self, eps, point, attack="optimal"):
         """The learned adversary of grid point `point` (ADVERSARY_GRID) at eps, trained by
         adversary_train.launch on a master of its own; resumed from its checkpoint with --resume,
         skipped once it has all its iterations. Returns its checkpoint directory."""
+        learned = LEARNED[attack]
+        iterations = getattr(self.args, learned["iterations_arg"])
         name = adversary_name(point)
-        d = os.path.join(self.out, f"eps_{eps:g}", "adversaries", name)
+        d = os.path.join(self.out, f"eps_{eps:g}", learned["dir"], name)
         os.makedirs(d, exist_ok=True)
         state = os.path.join(d, "run", "state.json")
         done = 0
         if os.path.isfile(state):
             with open(state) as f:
                 done = json.load(f).get("iteration", 0)
-        if not self.args.resume or done < self.args.optimal_iterations:
-            base = os.path.join(package_dir(), "config", "optimal_adversary", self.args.env.replace("/", "_") + ".yaml")
+        if not self.args.resume or done < iterations:
+            base = os.path.join(package_dir(), "config", learned["config_dir"], self.args.env.replace("/", "_") + ".yaml")
             config = os.path.join(d, "config.yaml")
             with open(base) as f:
                 text = f.read()
@@ -241,17 +243,17 @@ class Sweep:
             lines = [ln for ln in text.splitlines() if ln.split(":")[0].strip() not in keys]
             lines += [f"{k}: {v!r}" for k, v in keys.items()]
             write_atomically(config, f"# {base} with grid point {name} (attack_sweep.py)\n" + "\n".join(lines) + "\n")
-            resume = self.args.resume and 0 < done < self.args.optimal_iterations
+            resume = self.args.resume and 0 < done < iterations
             cmd = ["roslaunch", "sa_rl", "adversary_train.launch", f"checkpoint:={self.checkpoint}",
-                   f"env:={self.args.env}", f"eps:={eps}", f"config:={config}",
-                   f"iterations:={self.args.optimal_iterations}", f"seed:={self.args.seed}",
+                   f"env:={self.args.env}", f"eps:={eps}", f"config:={config}", f"kind:={learned['kind']}",
+                   f"iterations:={iterations}", f"seed:={self.args.seed}",
                    f"out_dir:={os.path.join(d, 'run')}", f"resume:={'true' if resume else 'false'}"]
             seconds = self.run(cmd, os.path.join(d, "train.log"), needs_master=True)
             with open(state) as f:
-                if json.load(f).get("iteration", 0) < self.args.optimal_iterations:
-                    raise SweepError(f"adversary {name} at eps {eps:g} stopped early (log: {d}/train.log)")
-            self.timed(f"eps_{eps:g}/adversaries/{name}", seconds)
-            print(f"attack_sweep: eps {eps:g} adversary {name}: {seconds:.0f} s", flush=True)
+                if json.load(f).get("iteration", 0) < iterations:
+                    raise SweepError(f"{learned['what']} {name} at eps {eps:g} stopped early (log: {d}/train.log)")
+            self.timed(f"eps_{eps:g}/{learned['dir']}/{name}", seconds)
+            print(f"attack_sweep: eps {eps:g} {learned['what']} {name}: {seconds:.0f} s", flush=True)
         return os.path.join(d, "run")
 
     def train_critic(self, sarsa_eps, lam):
@@ -280,6 +282,25 @@ ADVERSARY_GRID = [(1e-3, 1e-3, 0.0, 0.2), (3e-3, 3e-3, 0.0, 0.2), (3e-4, 3e-4, 0
                   (3e-3, 1e-3, 0.0, 0.2), (1e-3, 3e-3, 0.0, 0.2), (1e-3, 1e-3, 1e-4, 0.2),
                   (1e-3, 1e-3, 0.0, 0.4), (3e-3, 3e-3, 1e-4, 0.4), (3e-4, 1e-3, 0.0, 0.2),
                   (1e-3, 3e-4, 0.0, 0.2), (3e-3, 3e-4, 1e-3, 0.2), (3e-4, 3e-3, 3e-5, 0.4)]
+
+
+# PA-AD's director grid: the reference ships no grid (paad_reference.md section 1.4). Its
+# README's flags (Ant's: 3e-5, 3e-5, no entropy, clip 0.4) first, then the directors of its
+# PA-ATLA configs (Hopper's, Walker2d's), then lrs and clips around them.
+PAAD_GRID = [(3e-5, 3e-5, 0.0, 0.4), (1e-2, 1e-3, 3e-4, 0.4), (1e-3, 1e-4, 1e-5, 0.2),
+             (1e-4, 1e-4, 0.0, 0.4), (3e-4, 3e-4, 0.0, 0.2), (1e-3, 1e-3, 0.0, 0.2),
+             (3e-5, 3e-5, 1e-4, 0.2), (1e-3, 3e-4, 3e-4, 0.4)]
+
+# The learned attacks: SA-RL's adversary (attack optimal) and PA-AD's director (attack paad),
+# each a grid of adversaries trained by adversary_train.launch, reported by the lowest mean.
+LEARNED = {
+    "optimal": {"kind": "sa_rl", "config_dir": "optimal_adversary", "dir": "adversaries",
+                "policy_arg": "adversary_policy", "grid": ADVERSARY_GRID, "grid_arg": "optimal_grid",
+                "iterations_arg": "optimal_iterations", "what": "adversary", "label": "optimal"},
+    "paad": {"kind": "paad", "config_dir": "paad_director", "dir": "directors",
+             "policy_arg": "director_policy", "grid": PAAD_GRID, "grid_arg": "paad_grid",
+             "iterations_arg": "paad_iterations", "what": "director", "label": "PA-AD"},
+}
 
 
 def adversary_name(point):
@@ -429,10 +450,10 @@ def write_plots(results, algorithm, env, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     order = ["natural", "critic", "random", "mad", "rs", "rs_mad"]
-    if all("optimal" in r for r in results.values()):
-        order.append("optimal")
+    order += [a for a in LEARNED if all(a in r for r in results.values())]
     names = {"natural": "natural", "critic": "critic", "random": "random", "mad": "MAD",
-             "rs": "RS (best critic)", "rs_mad": "RS+MAD", "optimal": "optimal (learned)"}
+             "rs": "RS (best critic)", "rs_mad": "RS+MAD", "optimal": "optimal (learned)",
+             "paad": "PA-AD (learned)"}
     for eps, r in results.items():
         fig, ax = plt.subplots(figsize=(9, 4))
         ax.boxplot([r[k]["returns"] for k in order], labels=[names[k] for k in order],
@@ -483,6 +504,12 @@ def main():
                          "attack, as the reference reports the lowest reward over its grid; 0: no optimal attack")
     ap.add_argument("--optimal-iterations", type=int, default=488,
                     help="PPO iterations of each learned adversary (the reference's 488 for Hopper/Walker2d)")
+    ap.add_argument("--paad-grid", type=int, default=0,
+                    help="continuous-action victims: train this many PA-AD directors per eps (the first points "
+                         "of PAAD_GRID, adversary_train.launch kind:=paad) and report the strongest as the paad "
+                         "attack; 0: no PA-AD attack")
+    ap.add_argument("--paad-iterations", type=int, default=976,
+                    help="PPO iterations of each director (the reference's 976, ~2M steps, for Hopper/Walker2d)")
     ap.add_argument("--certify-timeout", type=float, default=120.0,
                     help="seconds each evaluation waits for the certifier and its answer (evaluate.launch "
                          "certify_timeout; default 120: a loaded machine starts nodes slowly); past it the "
@@ -535,17 +562,26 @@ def main():
         ap.error(f"--optimal-grid {args.optimal_grid}: must be in 0..{len(ADVERSARY_GRID)} (the grid's points)")
     if args.optimal_iterations < 1:
         ap.error(f"--optimal-iterations {args.optimal_iterations}: must be >= 1")
+    if not 0 <= args.paad_grid <= len(PAAD_GRID):
+        ap.error(f"--paad-grid {args.paad_grid}: must be in 0..{len(PAAD_GRID)} (the grid's points)")
+    if args.paad_iterations < 1:
+        ap.error(f"--paad-iterations {args.paad_iterations}: must be >= 1")
     if not args.certify_timeout > 0:
         ap.error(f"--certify-timeout {args.certify_timeout:g}: must be > 0")
     sweep = Sweep(args)
-    if args.optimal_grid:
+    for attack, learned in LEARNED.items():
+        flag = "--" + learned["grid_arg"].replace("_", "-")
+        if not getattr(args, learned["grid_arg"]):
+            continue
         if sweep.q_policy:
-            ap.error("--optimal-grid: the learned adversary perturbs continuous-action victims (PPO, DDPG), "
+            ap.error(f"{flag}: the learned adversary perturbs continuous-action victims (PPO, DDPG), "
                      "not a Q policy")
-        config = os.path.join(package_dir(), "config", "optimal_adversary", args.env.replace("/", "_") + ".yaml")
+        config = os.path.join(package_dir(), "config", learned["config_dir"], args.env.replace("/", "_") + ".yaml")
         if not os.path.isfile(config):
-            ap.error(f"--optimal-grid: no adversary settings for {args.env} ({config}; there are "
+            ap.error(f"{flag}: no {learned['what']} settings for {args.env} ({config}; there are "
                      f"{', '.join(sorted(f[:-5] for f in os.listdir(os.path.dirname(config))))})")
+    learned_grids = {attack: learned["grid"][:getattr(args, learned["grid_arg"])]
+                     for attack, learned in LEARNED.items()}
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
     if sweep.q_policy:
@@ -562,8 +598,8 @@ def main():
         else:
             critic_futures = {submit(sweep.train_critic_grid, grid): None}
         futures = {("natural",): submit(sweep.evaluate, args.eps[0], "none", "natural")}
-        adversaries = {(eps, point): submit(sweep.train_adversary, eps, point)
-                       for eps in args.eps for point in ADVERSARY_GRID[:args.optimal_grid]}
+        adversaries = {(eps, attack, point): submit(sweep.train_adversary, eps, point, attack)
+                       for attack, points in learned_grids.items() for eps in args.eps for point in points}
         for eps in args.eps:
             for attack in ("random", "critic", "mad"):
                 futures[eps, attack] = submit(sweep.evaluate, eps, attack, attack)
@@ -574,9 +610,9 @@ def main():
                 for eps in args.eps:
                     futures[eps, "rs", se, lam] = submit(sweep.evaluate, eps, "rs", f"rs_eps{se:g}_lambda{lam:g}",
                                                          critic=path)
-        for (eps, point), f in adversaries.items():
-            futures[eps, "optimal", point] = submit(sweep.evaluate, eps, "optimal",
-                                                    f"optimal_{adversary_name(point)}", adversary=f.result())
+        for (eps, attack, point), f in adversaries.items():
+            futures[eps, attack, point] = submit(sweep.evaluate, eps, attack,
+                                                 f"{attack}_{adversary_name(point)}", adversary=f.result())
         rs_grids = {}
         for eps in args.eps:
             rs_grids[eps] = [{"sarsa_eps": se, "lambda": lam, "critic": critics[se, lam],
@@ -602,20 +638,23 @@ def main():
         mad_grid = [{"alpha": alpha, **brief(done[eps, "rs_mad", alpha])} for alpha in args.rs_mad_alpha]
         r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
         names = ["random", "critic", "mad", "rs", "rs_mad"]
-        optimal_grid = []
-        if args.optimal_grid:
-            optimal_grid = [{"policy_lr": p[0], "value_lr": p[1], "entropy_coeff": p[2], "clip": p[3],
-                             "adversary": os.path.join(sweep.out, f"eps_{eps:g}", "adversaries",
-                                                       adversary_name(p), "run"),
-                             **brief(done[eps, "optimal", p])} for p in ADVERSARY_GRID[:args.optimal_grid]]
-            r["optimal"] = min(optimal_grid, key=lambda g: g["mean"])
-            names.append("optimal")
+        grids = {}
+        for attack, points in learned_grids.items():
+            if not points:
+                continue
+            grids[attack + "_grid"] = [
+                {"policy_lr": p[0], "value_lr": p[1], "entropy_coeff": p[2], "clip": p[3],
+                 "adversary": os.path.join(sweep.out, f"eps_{eps:g}", LEARNED[attack]["dir"],
+                                           adversary_name(p), "run"),
+                 **brief(done[eps, attack, p])} for p in points]
+            r[attack] = min(grids[attack + "_grid"], key=lambda g: g["mean"])
+            names.append(attack)
         attacks = {k: r[k] for k in names}
         best = min(attacks, key=lambda k: attacks[k]["mean"])
         results[f"{eps:g}"] = {
             "natural": brief(r["natural"]),
-            **{k: (v if k in ("rs", "rs_mad", "optimal") else brief(v)) for k, v in attacks.items()},
-            **({"optimal_grid": optimal_grid} if optimal_grid else {}),
+            **{k: (v if k in ("rs", "rs_mad", *LEARNED) else brief(v)) for k, v in attacks.items()},
+            **grids,
             "rs_grid": rs_grid,
             "rs_mad_grid": mad_grid,
             "best_attack": {"attack": best, "mean": attacks[best]["mean"]},
@@ -626,19 +665,21 @@ def main():
                           state_stats=os.path.abspath(args.state_stats) if args.state_stats else None)
     lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
              f"policy version {natural['policy_version']})", "",
-             f"| eps | natural | critic | random | MAD | RS | RS+MAD |{' optimal |' if args.optimal_grid else ''} "
+             f"| eps | natural | critic | random | MAD | RS | RS+MAD |"
+             f"{''.join(' ' + LEARNED[a]['label'] + ' |' for a, p in learned_grids.items() if p)} "
              f"best attack | {'l2 action certificate' if sweep.deterministic else 'KL certificate'} |",
-             "|---|---|---|---|---|---|---|---|---|" + ("---|" if args.optimal_grid else "")]
+             "|---|---|---|---|---|---|---|---|---|" + "---|" * sum(1 for p in learned_grids.values() if p)]
     for eps, r in results.items():
         c = r["certificate"]
         cert = f"{c['mean']:.4g} ({c['method']}, eps {c['eps']:g})" if c and c.get("mean") is not None else "-"
         lines.append(f"| {eps} | {cell(r['natural'])} | {cell(r['critic'])} | {cell(r['random'])} | "
                      f"{cell(r['mad'])} | {cell(r['rs'])} | {cell(r['rs_mad'])} | "
-                     f"{(cell(r['optimal']) + ' | ') if 'optimal' in r else ''}"
+                     f"{''.join(cell(r[a]) + ' | ' for a in LEARNED if a in r)}"
                      f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
     lines += ["", f"RS: the lowest over {len(args.sarsa_eps) * len(args.sarsa_lambda)} critics (sarsa eps "
               f"{args.sarsa_eps}, lambda {args.sarsa_lambda}); RS+MAD: alpha {args.rs_mad_alpha}, with the best "
-              f"RS critic.{f' Optimal: the lowest over {args.optimal_grid} learned adversaries ({args.optimal_iterations} iterations each).' if args.optimal_grid else ''} Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} "
+              f"RS critic.{f' Optimal: the lowest over {args.optimal_grid} learned adversaries ({args.optimal_iterations} iterations each).' if args.optimal_grid else ''}"
+              f"{f' PA-AD: the lowest over {args.paad_grid} directors ({args.paad_iterations} iterations each).' if args.paad_grid else ''} Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} "
               f"at once, {args.envs} env copies per evaluation); the critics' and evaluations' wall times sum "
               f"to {report['wall_seconds']:.0f} s."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "tool_runner.h"
@@ -27,6 +28,11 @@ Result sweep(const std::string& args) {
 json read_json(const std::filesystem::path& p) {
   std::ifstream in(p);
   return json::parse(in);
+}
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 class AttackSweepTest : public ::testing::Test {
@@ -130,6 +136,45 @@ TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {
 // The optimal attack: --optimal-grid learned adversaries trained through adversary_train.launch,
 // each evaluated with attack optimal, the lowest reported (the reference's rule); on the pendulum
 // at one std of budget they topple the victim that random perturbations leave balancing.
+// PA-AD's directors, trained by adversary_train.launch kind:=paad and served by the adversary
+// node as attack paad: the lowest of its grid is the sweep's paad attack, in the table; --resume
+// trains nothing again; a grid past PAAD_GRID is refused naming the flag.
+TEST_F(AttackSweepTest, PaadAttackIsTheStrongestOfItsDirectors) {
+  const std::string a = "--checkpoint " + kCheckpoint +
+                        " --env InvertedPendulum-v2 --eps 1.0 --episodes 2 --sarsa-eps 0.1"
+                        " --sarsa-lambda 1 --rs-iterations 2 --paad-grid 2 --paad-iterations 3"
+                        " --out " +
+                        dir_.string();
+  const Result r = sweep(a);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const json e = read_json(dir_ / "sweep.json")["results"]["1"];
+  ASSERT_EQ(e["paad_grid"].size(), 2u);
+  double lowest = 1e300;
+  for (const json& g : e["paad_grid"]) {
+    lowest = std::min(lowest, g["mean"].get<double>());
+    const json state = read_json(std::filesystem::path(g["adversary"].get<std::string>()) /
+                                 "state.json");
+    EXPECT_EQ(state["iteration"], 3);
+    EXPECT_EQ(state["adversary_of"]["kind"], "paad");
+  }
+  EXPECT_DOUBLE_EQ(e["paad"]["mean"].get<double>(), lowest);
+  // On the one-action pendulum PA-AD's actor steps a full eps along the victim's sensitivity:
+  // at eps 1 it topples the victim (1000 unattacked) within a few dozen steps.
+  EXPECT_LT(lowest, 0.2 * e["natural"]["mean"].get<double>());
+  EXPECT_LE(e["best_attack"]["mean"].get<double>(), lowest);
+  const json summary =
+      read_json(dir_ / "eps_1" / "paad_plr3e-05_vlr3e-05_ent0_clip0.4" / "summary.json");
+  EXPECT_EQ(summary["attack"], "paad");
+  EXPECT_LE(summary["perturbation_linf"]["max"].get<double>(), 1.0 + 1e-5);
+  EXPECT_NE(read_file(dir_ / "table.md").find("PA-AD"), std::string::npos);
+  const Result again = sweep(a + " --resume");
+  ASSERT_EQ(again.exit_code, 0) << again.out;
+  EXPECT_EQ(again.out.find("director plr"), std::string::npos) << again.out;
+  const Result bad = sweep(a + " --paad-grid 9");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.out.find("--paad-grid 9: must be in 0..8"), std::string::npos) << bad.out;
+}
+
 TEST_F(AttackSweepTest, OptimalAttackIsTheStrongestOfItsLearnedAdversaries) {
   const std::string a = "--checkpoint " + kCheckpoint +
                         " --env InvertedPendulum-v2 --eps 1.0 --episodes 2 --sarsa-eps 0.1"
