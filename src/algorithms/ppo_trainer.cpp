@@ -243,15 +243,17 @@ std::string PpoTrainer::describe() const {
   return out.str();
 }
 
-PolicySnapshot PpoTrainer::snapshot() const {
+PolicySnapshot GaussianTrainer::snapshot_of(const PpoRole& role) const {
   PolicySnapshot s;
   s.version = progress_.version;
   s.algorithm = name_;
   s.kind = PolicyKind::kGaussian;
-  s.policy = role_.policy_file();
-  s.value = role_.learner().value_function();
+  s.policy = role.policy_file();
+  s.value = role.learner().value_function();
   return s;
 }
+
+PolicySnapshot PpoTrainer::snapshot() const { return snapshot_of(role_); }
 
 TrainerState PpoTrainer::checkpoint() const {
   TrainerState s;
@@ -327,12 +329,7 @@ std::string AtlaTrainer::describe() const {
 }
 
 PolicySnapshot AtlaTrainer::snapshot() const {
-  PolicySnapshot s;
-  s.version = progress_.version;
-  s.algorithm = name_;
-  s.kind = PolicyKind::kGaussian;
-  s.policy = agent_.policy_file();
-  s.value = agent_.learner().value_function();
+  PolicySnapshot s = snapshot_of(agent_);
   s.atla_role = atla_role_name(role());
   s.atla_adversary = adversary_.policy_file();
   s.atla_adversary_value = adversary_.learner().value_function();

@@ -63,6 +63,8 @@ class GaussianTrainer : public OnPolicyTrainer {
  protected:
   GaussianTrainer(std::string env, std::string name)
       : OnPolicyTrainer(std::move(env)), name_(std::move(name)) {}
+  // The published policy of `role` (the trainer's version and name).
+  PolicySnapshot snapshot_of(const PpoRole& role) const;
   std::string name_;
 };
 
