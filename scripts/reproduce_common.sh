@@ -40,11 +40,12 @@ on_interrupt() {
   echo "$PROG: interrupted: stopping the trainings under way and their sweeps (the same command resumes them)" >&2
   local f pid began
   # Sweeps first: attack_sweep.py and its evaluations and rs_train processes are one group.
+  # SIGTERM: started from a background job of this non-interactive shell, they ignore SIGINT.
   for f in "$OUT"/sweeps/.running.*; do
     [ -e "$f" ] || continue
     read -r pid <"$f" || continue
     rm -f "$f"
-    kill -INT -- "-$pid" 2>/dev/null || true
+    kill -TERM -- "-$pid" 2>/dev/null || true
   done
   for f in "$OUT"/runs/.running.*; do
     [ -e "$f" ] || continue

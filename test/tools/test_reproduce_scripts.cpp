@@ -320,6 +320,8 @@ TEST(ReproduceScripts, AnInterruptedScriptStopsTheTrainingUnderWay) {
 // (attack_sweep.py's evaluations and rs_train processes, its process group) and exits 130. The
 // scripts are copied beside a stand-in attack_sweep.py (which starts a child, as it starts
 // rs_train) and run with a stand-in roslaunch that finishes the training with a selected model.
+// The child ignores SIGINT, as every process of a background job of a non-interactive shell
+// does (a CI showed it): the group must get SIGTERM.
 TEST(ReproduceScripts, AnInterruptedScriptStopsTheSweepUnderWayAndItsChildren) {
   namespace fs = std::filesystem;
   test::ScratchDir dir("reproduce_interrupt_sweep");
@@ -332,12 +334,13 @@ TEST(ReproduceScripts, AnInterruptedScriptStopsTheSweepUnderWayAndItsChildren) {
   {
     std::ofstream f(root / "scripts/attack_sweep.py");
     f << "import signal, subprocess, sys\n"
-         "c = subprocess.Popen(['sleep', '60'])\n"
+         "c = subprocess.Popen(['sleep', '60'], preexec_fn=lambda: signal.signal(signal.SIGINT, "
+         "signal.SIG_IGN))\n"
          "open('" << child << "', 'w').write(str(c.pid))\n"
          "def stop(*_):\n"
          "    open('" << mark << "', 'a').write('sweep-interrupted\\n')\n"
          "    sys.exit(130)\n"
-         "signal.signal(signal.SIGINT, stop)\n"
+         "signal.signal(signal.SIGTERM, stop)\n"
          "open('" << mark << "', 'a').write('sweep-started\\n')\n"
          "c.wait()\n"
          "open('" << mark << "', 'a').write('sweep-not-interrupted\\n')\n";
