@@ -58,10 +58,13 @@ add_library(sa_rl_core
   src/algorithms/dqn.cpp
   src/algorithms/exploration.cpp
   src/algorithms/gae.cpp
+  src/algorithms/learner_coordinator.cpp
   src/algorithms/minibatches.cpp
   src/algorithms/off_policy.cpp
+  src/algorithms/off_policy_coordinator.cpp
   src/algorithms/off_policy_keys.cpp
   src/algorithms/off_policy_trainer.cpp
+  src/algorithms/on_policy_coordinator.cpp
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
   src/algorithms/ppo_trainer.cpp
@@ -130,7 +133,6 @@ add_library(sa_rl_ros
   src/ros/conversions.cpp
   src/ros/evaluator.cpp
   src/ros/learner.cpp
-  src/ros/learner_off_policy.cpp
   src/ros/local_service.cpp
   src/ros/policy_history.cpp
   src/ros/process.cpp
@@ -236,6 +238,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_dqn
       algorithms/test_exploration
       algorithms/test_gae
+      algorithms/test_learner_coordinator
       algorithms/test_off_policy_keys
       algorithms/test_on_policy_iteration
       attacks/test_attack

@@ -10,7 +10,7 @@
 #include <memory>
 #include <set>
 
-#include "golden_runs.h"
+#include "golden_actor.h"
 #include "input_error.h"
 #include "sa_rl/algorithms/ppo_trainer.h"
 #include "sa_rl/algorithms/trainer.h"
@@ -74,23 +74,6 @@ TrainerSetup setup_of(const GoldenRun& r) {
   return s;
 }
 
-// The parameters a checkpoint holds, in the direct path's order (the agent's, then ATLA's
-// adversary's; a policy's log std after its network).
-uint64_t checkpoint_hash(const TrainerState& s) {
-  ParameterHash h;
-  std::vector<const TrainerState*> parts{&s};
-  if (s.parts.count("adversary")) parts.push_back(&s.parts.at("adversary"));
-  for (const TrainerState* part : parts) {
-    for (const char* stem : {"policy", "value", "target_policy", "target_value"}) {
-      const auto it = part->networks.find(stem);
-      if (it == part->networks.end()) continue;
-      h.add(it->second.network);
-      h.add(it->second.log_std);
-    }
-  }
-  return h.value();
-}
-
 // The largest difference of the policy networks' parameters.
 double max_difference(const TrainerState& a, const TrainerState& b) {
   const std::vector<float>& x = a.networks.at("policy").network.parameters();
@@ -100,81 +83,6 @@ double max_difference(const TrainerState& a, const TrainerState& b) {
     d = std::max(d, static_cast<double>(std::abs(x[k] - y[k])));
   return d;
 }
-
-// The actor side of golden_runs.h, acting on the trainer's snapshots: one actor process (stream
-// 1, epoch 77) whose chunks are numbered from 1.
-class GoldenActor {
- public:
-  explicit GoldenActor(const std::string& task)
-      : task_(task),
-        env_(task, 2, kGoldenSeed, 1),
-        filter_(env_.observation_size(), 10.0),
-        adversary_filter_(env_.observation_size(), 10.0),
-        collector_(env_, filter_, 10.0),
-        deterministic_(env_) {}
-
-  // Until the trainer is done (or, with `stop_after`, that many iterations of this actor).
-  void run_on_policy(OnPolicyTrainer& t, long stop_after = -1) {
-    for (long k = 0; !t.done() && k != stop_after; ++k) {
-      const algorithms::PolicySnapshot s = t.snapshot();
-      const algorithms::GaussianPolicy policy{s.policy.network, s.policy.log_std};
-      const int steps = static_cast<int>(t.steps_per_iteration()) / 2;
-      algorithms::StepChunk chunk;
-      if (s.atla_role == "adversary") {
-        auto victim = std::make_shared<algorithms::PolicySnapshot>(s);
-        victim->policy.observation_filter->set_frozen(true);
-        envs::VectorEnv mdp(algorithms::adversary_factory(task_, victim, s.atla_eps, false), 2,
-                            kGoldenSeed + t.progress().iteration, 1);
-        algorithms::RolloutCollector c(mdp, adversary_filter_, 10.0);
-        chunk = c.collect_steps({s.atla_adversary->network, s.atla_adversary->log_std},
-                                *s.atla_adversary_value, steps, actor_rng_);
-      } else if (s.atla_role == "agent") {
-        const algorithms::GaussianPolicy adversary{s.atla_adversary->network,
-                                                   s.atla_adversary->log_std};
-        const algorithms::Perturbation perturb = algorithms::sampled_adversary_perturbation(
-            adversary, &*s.atla_adversary->observation_filter, s.atla_eps, 10.0f, perturb_rng_);
-        chunk = collector_.collect_steps(policy, *s.value, steps, actor_rng_, &perturb);
-      } else {
-        chunk = collector_.collect_steps(policy, *s.value, steps, actor_rng_);
-      }
-      std::vector<algorithms::OnPolicyIteration::Segment> segments(1);
-      segments[0].stream = {1, 77};
-      segments[0].first_sequence = ++sequence_;
-      segments[0].chunks.push_back(std::move(chunk));
-      t.train(std::move(segments));
-    }
-  }
-
-  void run_off_policy(OffPolicyTrainer& t, int64_t stop_at_steps = -1) {
-    while (t.limiter().steps() < t.total_steps() && t.limiter().steps() != stop_at_steps) {
-      const algorithms::PolicySnapshot s = t.snapshot();
-      if (s.adv_ratio > 0 && s.adv_eps > 0)
-        deterministic_.set_adversarial_behaviour(s.adv_ratio, s.adv_eps, s.adv_steps);
-      const algorithms::StepChunk chunk = deterministic_.collect_steps(
-          s.policy.network, algorithms::is_q_policy(s) ? nullptr : &s.exploration, s.warmup, 16,
-          actor_rng_, nullptr, s.epsilon);
-      t.add(chunk);
-      while (t.can_update()) {
-        const algorithms::ReplaySample sample = t.sample();
-        t.finish(sample, t.learn(sample));
-      }
-    }
-  }
-
-  void run(Trainer& t) {
-    if (auto* on = dynamic_cast<OnPolicyTrainer*>(&t)) run_on_policy(*on);
-    if (auto* off = dynamic_cast<OffPolicyTrainer*>(&t)) run_off_policy(*off);
-  }
-
- private:
-  std::string task_;
-  envs::VectorEnv env_;
-  nn::ObservationFilter filter_, adversary_filter_;
-  algorithms::RolloutCollector collector_;
-  algorithms::DeterministicCollector deterministic_;
-  Rng actor_rng_{kGoldenSeed + 1}, perturb_rng_{kGoldenSeed + 2};
-  uint64_t sequence_ = 0;
-};
 
 TEST(Trainer, EveryRegisteredAlgorithmHasAGoldenRun) {
   std::set<std::string> covered;
