@@ -220,13 +220,15 @@ class Sweep:
             print(f"attack_sweep: {len(missing)} critics: {seconds:.0f} s", flush=True)
         return paths
 
-    def train_adversary(self, eps, point, attack="optimal"):
-        """The learned adversary of grid point `point` (ADVERSARY_GRID) at eps, trained by
-        adversary_train.launch on a master of its own; resumed from its checkpoint with --resume,
-        skipped once it has all its iterations. Returns its checkpoint directory."""
+    def train_adversary(self, eps, member, attack="optimal"):
+        """The learned adversary of grid member `member` (a point of the attack's grid and a
+        training seed) at eps, trained by adversary_train.launch on a master of its own; resumed
+        from its checkpoint with --resume, skipped once it has all its iterations. Returns its
+        checkpoint directory."""
         learned = LEARNED[attack]
         iterations = getattr(self.args, learned["iterations_arg"])
-        name = adversary_name(point)
+        point, training_seed = member
+        name = adversary_name(point, training_seed, self.args.seed)
         d = os.path.join(self.out, f"eps_{eps:g}", learned["dir"], name)
         os.makedirs(d, exist_ok=True)
         state = os.path.join(d, "run", "state.json")
@@ -246,7 +248,7 @@ class Sweep:
             resume = self.args.resume and 0 < done < iterations
             cmd = ["roslaunch", "sa_rl", "adversary_train.launch", f"checkpoint:={self.checkpoint}",
                    f"env:={self.args.env}", f"eps:={eps}", f"config:={config}", f"kind:={learned['kind']}",
-                   f"iterations:={iterations}", f"seed:={self.args.seed}",
+                   f"iterations:={iterations}", f"seed:={training_seed}",
                    f"out_dir:={os.path.join(d, 'run')}", f"resume:={'true' if resume else 'false'}"]
             seconds = self.run(cmd, os.path.join(d, "train.log"), needs_master=True)
             with open(state) as f:
@@ -303,8 +305,58 @@ LEARNED = {
 }
 
 
-def adversary_name(point):
-    return "plr{:g}_vlr{:g}_ent{:g}_clip{:g}".format(*point)
+# The full default suite's learned grids: this many grid points, each trained with this many
+# training seeds (--seed, --seed + 1, ...): 8 adversaries per learned attack and eps.
+DEFAULT_GRID_POINTS = 4
+DEFAULT_LEARNED_SEEDS = 2
+
+
+def adversary_name(point, training_seed, sweep_seed):
+    """A grid member's directory: the point's settings, and its training seed unless it is the
+    sweep's own (the name adversaries had before the seed was part of the grid)."""
+    name = "plr{:g}_vlr{:g}_ent{:g}_clip{:g}".format(*point)
+    return name if training_seed == sweep_seed else f"{name}_seed{training_seed}"
+
+
+def learned_caption(args, results):
+    """What each learned attack's cell is the lowest of, and each training seed's strongest."""
+    text = ""
+    for attack, learned in LEARNED.items():
+        points = getattr(args, learned["grid_arg"])
+        if not points:
+            continue
+        text += (f" {learned['label']}: the lowest over {points * args.learned_seeds} {learned['what']}s "
+                 f"({points} grid points x {args.learned_seeds} training seeds, "
+                 f"{getattr(args, learned['iterations_arg'])} iterations each)")
+        for eps, r in results.items():
+            by_seed = r.get(attack + "_by_seed", {})
+            if len(by_seed) > 1:
+                text += (f"; at eps {eps}, each seed's strongest: "
+                         + ", ".join(f"seed {k} {v:.1f}" for k, v in by_seed.items()))
+        text += "."
+    return text
+
+
+def suite_caption(args, not_run):
+    """Whether the table is the full default suite, and if not, what shrank it."""
+    defaults = {"sarsa_eps": [0.02, 0.05, 0.1, 0.15, 0.2, 0.3], "sarsa_lambda": [0.1, 0.3, 1.0, 3.0, 10.0],
+                "optimal_grid": DEFAULT_GRID_POINTS, "paad_grid": DEFAULT_GRID_POINTS,
+                "learned_seeds": DEFAULT_LEARNED_SEEDS, "optimal_iterations": 488, "paad_iterations": 976}
+    shrunk = []
+    for key, default in defaults.items():
+        value = getattr(args, key)
+        if key in ("optimal_grid", "paad_grid") and not value and any(
+                LEARNED[a]["grid_arg"] == key for a in not_run):
+            continue
+        smaller = (len(value) < len(default)) if isinstance(default, list) else value < default
+        if smaller:
+            flag = "--" + key.replace("_", "-")
+            shrunk.append(f"{flag} {' '.join(f'{v:g}' for v in value) if isinstance(value, list) else value}")
+    text = ("Suite: the full default." if not shrunk else
+            "Suite: shrunk from the full default by " + ", ".join(shrunk) + " (a quick look, not the worst case).")
+    for attack, why in not_run.items():
+        text += f" {LEARNED[attack]['label']} not run: {why}."
+    return text
 
 
 def parallel(sweep, body):
@@ -498,16 +550,23 @@ def main():
     ap.add_argument("--rs-sample-size", type=int, default=100000, help="DDPG: env steps of the RS critic's sample")
     ap.add_argument("--rs-updates", type=int, default=30000, help="DDPG: updates of the RS critic")
     ap.add_argument("--rs-lr", type=float, default=1e-3, help="DDPG: the RS critic's lr (the training's critic lr)")
-    ap.add_argument("--optimal-grid", type=int, default=0,
-                    help="PPO victims: train this many learned adversaries per eps (the first points of the "
-                         "reference's grid, adversary_train.launch) and report the strongest as the optimal "
-                         "attack, as the reference reports the lowest reward over its grid; 0: no optimal attack")
+    ap.add_argument("--optimal-grid", type=int, default=None,
+                    help="continuous-action victims: train SA-RL's learned adversary at this many points of "
+                         "the reference's grid per eps, each with --learned-seeds training seeds "
+                         "(adversary_train.launch), and report the strongest as the optimal attack, as the "
+                         f"reference reports the lowest reward over its grid; default {DEFAULT_GRID_POINTS} "
+                         "(where config/optimal_adversary has the task); 0: no optimal attack")
     ap.add_argument("--optimal-iterations", type=int, default=488,
                     help="PPO iterations of each learned adversary (the reference's 488 for Hopper/Walker2d)")
-    ap.add_argument("--paad-grid", type=int, default=0,
-                    help="continuous-action victims: train this many PA-AD directors per eps (the first points "
-                         "of PAAD_GRID, adversary_train.launch kind:=paad) and report the strongest as the paad "
-                         "attack; 0: no PA-AD attack")
+    ap.add_argument("--paad-grid", type=int, default=None,
+                    help="continuous-action victims: train PA-AD's director at this many points of PAAD_GRID "
+                         "per eps, each with --learned-seeds training seeds (adversary_train.launch "
+                         "kind:=paad), and report the strongest as the paad attack; default "
+                         f"{DEFAULT_GRID_POINTS} (where config/paad_director has the task); 0: no PA-AD attack")
+    ap.add_argument("--learned-seeds", type=int, default=DEFAULT_LEARNED_SEEDS,
+                    help="training seeds of each learned adversary's grid point (--seed, --seed + 1, ...); "
+                         f"default {DEFAULT_LEARNED_SEEDS}: with the default grids, 8 adversaries per learned "
+                         "attack and eps")
     ap.add_argument("--paad-iterations", type=int, default=976,
                     help="PPO iterations of each director (the reference's 976, ~2M steps, for Hopper/Walker2d)")
     ap.add_argument("--certify-timeout", type=float, default=120.0,
@@ -558,6 +617,21 @@ def main():
         ap.error(f"--jobs {args.jobs} / --envs {args.envs}: must be >= 1")
     if not args.timeout > 0:
         ap.error(f"--timeout {args.timeout:g}: must be > 0")
+    sweep = Sweep(args)
+    # The full suite unless told otherwise: the learned grids where the task has their settings.
+    not_run = {}
+    for attack, learned in LEARNED.items():
+        config = os.path.join(package_dir(), "config", learned["config_dir"], args.env.replace("/", "_") + ".yaml")
+        if getattr(args, learned["grid_arg"]) is None:
+            if sweep.q_policy:
+                setattr(args, learned["grid_arg"], 0)
+            elif not os.path.isfile(config):
+                setattr(args, learned["grid_arg"], 0)
+                not_run[attack] = f"no {learned['what']} settings for {args.env} in config/{learned['config_dir']}"
+            else:
+                setattr(args, learned["grid_arg"], DEFAULT_GRID_POINTS)
+    if args.learned_seeds < 1:
+        ap.error(f"--learned-seeds {args.learned_seeds}: must be >= 1")
     if not 0 <= args.optimal_grid <= len(ADVERSARY_GRID):
         ap.error(f"--optimal-grid {args.optimal_grid}: must be in 0..{len(ADVERSARY_GRID)} (the grid's points)")
     if args.optimal_iterations < 1:
@@ -568,7 +642,6 @@ def main():
         ap.error(f"--paad-iterations {args.paad_iterations}: must be >= 1")
     if not args.certify_timeout > 0:
         ap.error(f"--certify-timeout {args.certify_timeout:g}: must be > 0")
-    sweep = Sweep(args)
     for attack, learned in LEARNED.items():
         flag = "--" + learned["grid_arg"].replace("_", "-")
         if not getattr(args, learned["grid_arg"]):
@@ -580,7 +653,9 @@ def main():
         if not os.path.isfile(config):
             ap.error(f"{flag}: no {learned['what']} settings for {args.env} ({config}; there are "
                      f"{', '.join(sorted(f[:-5] for f in os.listdir(os.path.dirname(config))))})")
-    learned_grids = {attack: learned["grid"][:getattr(args, learned["grid_arg"])]
+    seeds = [args.seed + k for k in range(args.learned_seeds)]
+    learned_grids = {attack: [(p, seed) for p in learned["grid"][:getattr(args, learned["grid_arg"])]
+                              for seed in seeds]
                      for attack, learned in LEARNED.items()}
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
@@ -598,8 +673,8 @@ def main():
         else:
             critic_futures = {submit(sweep.train_critic_grid, grid): None}
         futures = {("natural",): submit(sweep.evaluate, args.eps[0], "none", "natural")}
-        adversaries = {(eps, attack, point): submit(sweep.train_adversary, eps, point, attack)
-                       for attack, points in learned_grids.items() for eps in args.eps for point in points}
+        adversaries = {(eps, attack, member): submit(sweep.train_adversary, eps, member, attack)
+                       for attack, members in learned_grids.items() for eps in args.eps for member in members}
         for eps in args.eps:
             for attack in ("random", "critic", "mad"):
                 futures[eps, attack] = submit(sweep.evaluate, eps, attack, attack)
@@ -610,9 +685,10 @@ def main():
                 for eps in args.eps:
                     futures[eps, "rs", se, lam] = submit(sweep.evaluate, eps, "rs", f"rs_eps{se:g}_lambda{lam:g}",
                                                          critic=path)
-        for (eps, attack, point), f in adversaries.items():
-            futures[eps, attack, point] = submit(sweep.evaluate, eps, attack,
-                                                 f"{attack}_{adversary_name(point)}", adversary=f.result())
+        for (eps, attack, member), f in adversaries.items():
+            futures[eps, attack, member] = submit(
+                sweep.evaluate, eps, attack, f"{attack}_{adversary_name(*member, args.seed)}",
+                adversary=f.result())
         rs_grids = {}
         for eps in args.eps:
             rs_grids[eps] = [{"sarsa_eps": se, "lambda": lam, "critic": critics[se, lam],
@@ -639,15 +715,20 @@ def main():
         r["rs_mad"] = min(mad_grid, key=lambda g: g["mean"])
         names = ["random", "critic", "mad", "rs", "rs_mad"]
         grids = {}
-        for attack, points in learned_grids.items():
-            if not points:
+        for attack, members in learned_grids.items():
+            if not members:
                 continue
             grids[attack + "_grid"] = [
                 {"policy_lr": p[0], "value_lr": p[1], "entropy_coeff": p[2], "clip": p[3],
+                 "training_seed": seed,
                  "adversary": os.path.join(sweep.out, f"eps_{eps:g}", LEARNED[attack]["dir"],
-                                           adversary_name(p), "run"),
-                 **brief(done[eps, attack, p])} for p in points]
+                                           adversary_name(p, seed, args.seed), "run"),
+                 **brief(done[eps, attack, (p, seed)])} for p, seed in members]
             r[attack] = min(grids[attack + "_grid"], key=lambda g: g["mean"])
+            # The spread across training seeds is part of the result: each seed's strongest.
+            grids[attack + "_by_seed"] = {
+                str(seed): min(g["mean"] for g in grids[attack + "_grid"] if g["training_seed"] == seed)
+                for seed in sorted({g["training_seed"] for g in grids[attack + "_grid"]})}
             names.append(attack)
         attacks = {k: r[k] for k in names}
         best = min(attacks, key=lambda k: attacks[k]["mean"])
@@ -678,8 +759,8 @@ def main():
                      f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
     lines += ["", f"RS: the lowest over {len(args.sarsa_eps) * len(args.sarsa_lambda)} critics (sarsa eps "
               f"{args.sarsa_eps}, lambda {args.sarsa_lambda}); RS+MAD: alpha {args.rs_mad_alpha}, with the best "
-              f"RS critic.{f' Optimal: the lowest over {args.optimal_grid} learned adversaries ({args.optimal_iterations} iterations each).' if args.optimal_grid else ''}"
-              f"{f' PA-AD: the lowest over {args.paad_grid} directors ({args.paad_iterations} iterations each).' if args.paad_grid else ''} Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} "
+              f"RS critic.{learned_caption(args, results)} {suite_caption(args, not_run)} Elapsed "
+              f"{report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} "
               f"at once, {args.envs} env copies per evaluation); the critics' and evaluations' wall times sum "
               f"to {report['wall_seconds']:.0f} s."]
     write_atomically(os.path.join(sweep.out, "table.md"), "\n".join(lines) + "\n")

@@ -10,6 +10,7 @@
 #include <functional>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "tool_runner.h"
 
@@ -40,7 +41,8 @@ class AttackSweepTest : public ::testing::Test {
   std::string args() const {
     return "--checkpoint " + kCheckpoint +
            " --env InvertedPendulum-v2 --eps 0.1 0.3 --episodes 2 " +
-           "--sarsa-eps 0.05 0.1 --sarsa-lambda 1 --rs-iterations 2 --rs-mad-alpha 0.9 --out " +
+           "--sarsa-eps 0.05 0.1 --sarsa-lambda 1 --rs-iterations 2 --rs-mad-alpha 0.9 "
+           "--optimal-grid 0 --paad-grid 0 --out " +
            dir_.string();
   }
   sa_rl::test::ScratchDir scratch_{"sweep"};
@@ -142,21 +144,32 @@ TEST_F(AttackSweepTest, EveryAttackTheBestOneAndResume) {
 TEST_F(AttackSweepTest, PaadAttackIsTheStrongestOfItsDirectors) {
   const std::string a = "--checkpoint " + kCheckpoint +
                         " --env InvertedPendulum-v2 --eps 1.0 --episodes 2 --sarsa-eps 0.1"
-                        " --sarsa-lambda 1 --rs-iterations 2 --paad-grid 2 --paad-iterations 3"
+                        " --sarsa-lambda 1 --rs-iterations 2 --optimal-grid 0 --paad-grid 1"
+                        " --learned-seeds 2 --paad-iterations 3"
                         " --out " +
                         dir_.string();
   const Result r = sweep(a);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const json e = read_json(dir_ / "sweep.json")["results"]["1"];
+  // One grid point, trained with the sweep's seed and the next: two directors, two policies.
   ASSERT_EQ(e["paad_grid"].size(), 2u);
   double lowest = 1e300;
+  std::set<int> seeds;
+  std::set<std::string> policies;
   for (const json& g : e["paad_grid"]) {
     lowest = std::min(lowest, g["mean"].get<double>());
-    const json state = read_json(std::filesystem::path(g["adversary"].get<std::string>()) /
-                                 "state.json");
+    const std::filesystem::path run = g["adversary"].get<std::string>();
+    const json state = read_json(run / "state.json");
     EXPECT_EQ(state["iteration"], 3);
     EXPECT_EQ(state["adversary_of"]["kind"], "paad");
+    seeds.insert(g["training_seed"].get<int>());
+    policies.insert(read_file(run / "policy.json"));
   }
+  EXPECT_EQ(seeds, (std::set<int>{0, 1}));
+  EXPECT_EQ(policies.size(), 2u) << "the training seed changed nothing";
+  EXPECT_EQ(e["paad_by_seed"].size(), 2u);
+  EXPECT_TRUE(std::filesystem::is_regular_file(
+      dir_ / "eps_1" / "directors" / "plr3e-05_vlr3e-05_ent0_clip0.4_seed1" / "run" / "state.json"));
   EXPECT_DOUBLE_EQ(e["paad"]["mean"].get<double>(), lowest);
   // On the one-action pendulum PA-AD's actor steps a full eps along the victim's sensitivity:
   // at eps 1 it topples the victim (1000 unattacked) within a few dozen steps.
@@ -166,7 +179,14 @@ TEST_F(AttackSweepTest, PaadAttackIsTheStrongestOfItsDirectors) {
       read_json(dir_ / "eps_1" / "paad_plr3e-05_vlr3e-05_ent0_clip0.4" / "summary.json");
   EXPECT_EQ(summary["attack"], "paad");
   EXPECT_LE(summary["perturbation_linf"]["max"].get<double>(), 1.0 + 1e-5);
-  EXPECT_NE(read_file(dir_ / "table.md").find("PA-AD"), std::string::npos);
+  const std::string table = read_file(dir_ / "table.md");
+  EXPECT_NE(table.find("PA-AD: the lowest over 2 directors (1 grid points x 2 training seeds"),
+            std::string::npos)
+      << table;
+  EXPECT_NE(table.find("each seed's strongest: seed 0"), std::string::npos) << table;
+  // Smaller than the default suite: the caption says by which flags.
+  EXPECT_NE(table.find("Suite: shrunk from the full default by"), std::string::npos) << table;
+  EXPECT_NE(table.find("--optimal-grid 0"), std::string::npos) << table;
   const Result again = sweep(a + " --resume");
   ASSERT_EQ(again.exit_code, 0) << again.out;
   EXPECT_EQ(again.out.find("director plr"), std::string::npos) << again.out;
@@ -178,7 +198,8 @@ TEST_F(AttackSweepTest, PaadAttackIsTheStrongestOfItsDirectors) {
 TEST_F(AttackSweepTest, OptimalAttackIsTheStrongestOfItsLearnedAdversaries) {
   const std::string a = "--checkpoint " + kCheckpoint +
                         " --env InvertedPendulum-v2 --eps 1.0 --episodes 2 --sarsa-eps 0.1"
-                        " --sarsa-lambda 1 --rs-iterations 2 --optimal-grid 2"
+                        " --sarsa-lambda 1 --rs-iterations 2 --optimal-grid 2 --paad-grid 0"
+                        " --learned-seeds 1"
                         " --optimal-iterations 20 --out " +
                         dir_.string();
   const Result r = sweep(a);
@@ -244,7 +265,7 @@ TEST_F(AttackSweepTest, DdpgCheckpointGetsTheDeterministicPolicyAttacks) {
   const Result r = sweep("--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
                          " --env InvertedPendulum-v2 --eps 0.3 --episodes 2 --sarsa-eps 0.05"
                          " --sarsa-lambda 1 --rs-sample-size 1000 --rs-updates 100"
-                         " --rs-mad-alpha 0.5 --state-stats " +
+                         " --rs-mad-alpha 0.5 --optimal-grid 0 --paad-grid 0 --state-stats " +
                          stats + " --out " + dir_.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const json s = read_json(dir_ / "sweep.json");
@@ -362,7 +383,8 @@ TEST_F(AttackSweepTest, StepsSideBySideGiveTheResultsOfOneAtATime) {
   const std::string common = "--checkpoint " + sa_rl::test::fixture("ddpg_pendulum_checkpoint") +
                              " --env InvertedPendulum-v2 --eps 0.3 --episodes 3 --envs 2"
                              " --sarsa-eps 0.05 0.2 --sarsa-lambda 1 --rs-sample-size 1000"
-                             " --rs-updates 100 --rs-mad-alpha 0.5 0.9 --state-stats " +
+                             " --rs-updates 100 --rs-mad-alpha 0.5 0.9 --optimal-grid 0"
+                             " --paad-grid 0 --state-stats " +
                              sa_rl::test::fixture("ddpg_pendulum_stats.yaml");
   const Result one = sweep(common + " --jobs 1 --in-process --out " + (dir_ / "one").string());
   ASSERT_EQ(one.exit_code, 0) << one.out;
@@ -424,6 +446,7 @@ TEST_F(AttackSweepTest, BadInputIsRefusedBeforeAnyWork) {
       {"--env InvertedPendulum-v2 --eps 0.1 --episodes 0", "--episodes 0"},
       {"--env InvertedPendulum-v2 --eps 0.1 --jobs 0", "--jobs 0 / --envs 10: must be >= 1"},
       {"--env InvertedPendulum-v2 --eps 0.1 --envs 0", "--envs 0: must be >= 1"},
+      {"--env InvertedPendulum-v2 --eps 0.1 --learned-seeds 0", "--learned-seeds 0: must be >= 1"},
   };
   for (const auto& c : cases) {
     const Result r = sweep(base + " " + c.args);
