@@ -76,6 +76,8 @@ add_library(sa_rl_core
   src/algorithms/trainer_registry.cpp
   src/algorithms/trainer_state.cpp
   src/algorithms/training_report.cpp
+  src/algorithms/wocar.cpp
+  src/algorithms/wocar_trainer.cpp
   src/attacks/attack.cpp
   src/attacks/ball_search.cpp
   src/attacks/paad.cpp
@@ -248,6 +250,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_prioritized_replay
       algorithms/test_rate_limiter
       algorithms/test_trainer
+      algorithms/test_wocar
       algorithms/test_replay_buffer
       algorithms/test_robust_sarsa
       common/test_atomic_file
@@ -314,6 +317,7 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND "bash ${PROJECT_SOURCE_DIR}/test/ros/in_netns.sh --rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_ros_train_netns.xml --results-base-dir ${CATKIN_TEST_RESULTS_DIR} ${PROJECT_SOURCE_DIR}/test/ros/train_netns.test"
     DEPENDENCIES ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_sa_ppo.test DEPENDENCIES ros_test_train)
+  add_rostest(test/ros/train_wocar.test DEPENDENCIES ros_test_train)
   add_rostest(test/ros/train_slow_update.test DEPENDENCIES ros_test_train)
   add_rostest_gtest(ros_test_adversary_train test/ros/adversary_train.test test/ros/test_adversary_train.cpp)
   target_link_libraries(ros_test_adversary_train sa_rl_ros ${GTEST_LIBRARIES})

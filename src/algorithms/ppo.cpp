@@ -20,7 +20,7 @@ using nn::Matrix;
 using nn::Tape;
 using nn::Var;
 
-PpoConfig PpoConfig::from_config(const ConfigNode& node) {
+const KeyTable<PpoConfig>& ppo_keys() {
   using C = PpoConfig;
   using V = ConfigNode;
   auto positive_int = [](const V& n, int max_value) { return int_in_range(n, 1, max_value); };
@@ -78,12 +78,20 @@ PpoConfig PpoConfig::from_config(const ConfigNode& node) {
       {"robust_detach_log_std",
        [](const V& v, C& c) { c.robust_detach_log_std = v.as_bool(); }},
   }};
-  PpoConfig c;
-  table.read(node, c);
-  if (c.steps_per_iteration < c.minibatches) {
+  return table;
+}
+
+void PpoConfig::check(const ConfigNode& node) const {
+  if (steps_per_iteration < minibatches) {
     node["minibatches"].fail("expected at most steps_per_iteration (" +
-                             std::to_string(c.steps_per_iteration) + ") minibatches");
+                             std::to_string(steps_per_iteration) + ") minibatches");
   }
+}
+
+PpoConfig PpoConfig::from_config(const ConfigNode& node) {
+  PpoConfig c;
+  ppo_keys().read(node, c);
+  c.check(node);
   return c;
 }
 
@@ -203,6 +211,10 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress, double progr
   const float mean = adv.mean();
   const float stdev = std::sqrt((adv.array() - mean).square().mean());
   adv = (adv.array() - mean) / (stdev + 1e-8f);
+  if (batch.advantage_bonus.size() > 0) {
+    if (batch.advantage_bonus.rows() != n) throw std::invalid_argument("ppo: inconsistent bonus");
+    adv += batch.advantage_bonus;
+  }
 
   std::vector<int> index(static_cast<size_t>(n));
   std::iota(index.begin(), index.end(), 0);

@@ -46,6 +46,9 @@ void check_regularizer(const TrainerSetup& setup, const PpoConfig& c, bool regul
                                                           : "atla_sa_ppo")));
 }
 
+
+}  // namespace
+
 int checked_steps(const TrainerSetup& setup, int config_steps) {
   if (setup.steps_per_iteration < 0)
     throw InputError("~steps_per_iteration: expected an integer >= 0 (0: the config's)");
@@ -58,8 +61,6 @@ long checked_iterations(const TrainerSetup& setup) {
   return setup.iterations;
 }
 
-}  // namespace
-
 // ---- PpoRole ------------------------------------------------------------------------------
 
 PpoRole::PpoRole(int observation_size, int action_size, const PpoConfig& config, uint64_t seed)
@@ -70,7 +71,8 @@ PpoRole::PpoRole(int observation_size, int action_size, const PpoConfig& config,
       action_size_(action_size) {}
 
 IterationResult PpoRole::train(std::vector<OnPolicyIteration::Segment> segments, double progress,
-                               double progress_step, TrainingProgress& counters) {
+                               double progress_step, TrainingProgress& counters,
+                               const PpoIterationHooks* hooks) {
   // Raw observations update the filter in stream order, then chunk order (deterministic). Each
   // segment is consecutive steps of one actor process: GAE and the reward filter per stream.
   IterationResult r;
@@ -94,8 +96,11 @@ IterationResult PpoRole::train(std::vector<OnPolicyIteration::Segment> segments,
     last_sequence_[segment.stream] = segment.first_sequence + segment.chunks.size() - 1;
     batches.push_back(learner_batch(segment.chunks, segment.stream.group(), filter_,
                                     reward_scaler_, learner_.config()));
+    if (hooks != nullptr && hooks->segment) hooks->segment(segment.chunks);
   }
-  const PpoStats stats = learner_.update(concatenate(batches), progress, progress_step);
+  PpoBatch batch = concatenate(batches);
+  if (hooks != nullptr && hooks->batch) hooks->batch(batch);
+  const PpoStats stats = learner_.update(batch, progress, progress_step);
   counters.env_steps += static_cast<uint64_t>(r.steps);
   ++counters.iteration;
   ++counters.version;

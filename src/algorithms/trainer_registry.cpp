@@ -3,6 +3,7 @@
 
 #include "sa_rl/algorithms/ppo_trainer.h"
 #include "sa_rl/algorithms/trainer.h"
+#include "sa_rl/algorithms/wocar_trainer.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
 
@@ -72,6 +73,9 @@ const std::vector<AlgorithmInfo>& trainer_registry() {
        "ATLA with SA-PPO's regularizer on the agent",
        {"atla_sa_ppo_sgld", "atla_sa_ppo_convex"},
        [](const TrainerSetup& s) { return make_atla_trainer(s, true); }},
+      {"wocar_ppo", F::kOnPolicy, K::kGaussian, "wocar_ppo",
+       "WocaR-PPO: PPO with a worst-attack value in its advantage (and the SA regularizer)",
+       {"wocar_ppo"}, [](const TrainerSetup& s) { return make_wocar_trainer(s); }},
       {"ddpg", F::kOffPolicy, K::kDeterministic, "ddpg", "DDPG",
        {"ddpg"}, [](const TrainerSetup& s) { return make_off_policy_trainer("ddpg", s); }},
       {"sa_ddpg", F::kOffPolicy, K::kDeterministic, "sa_ddpg_sgld",

@@ -24,7 +24,8 @@ inline uint64_t checkpoint_hash(const TrainerState& s) {
   std::vector<const TrainerState*> parts{&s};
   if (s.parts.count("adversary")) parts.push_back(&s.parts.at("adversary"));
   for (const TrainerState* part : parts) {
-    for (const char* stem : {"policy", "value", "target_policy", "target_value"}) {
+    for (const char* stem :
+         {"policy", "value", "target_policy", "target_value", "worst_q", "worst_q_target"}) {
       const auto it = part->networks.find(stem);
       if (it == part->networks.end()) continue;
       h.add(it->second.network);

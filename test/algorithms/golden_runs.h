@@ -75,6 +75,13 @@ inline std::string golden_ddpg_yaml(const std::string& regularizer) {
   return y;
 }
 
+// WocaR-PPO: the PPO settings above with SGLD, and a small worst-Q update.
+inline std::string golden_wocar_yaml() {
+  return golden_ppo_yaml("sgld") +
+         "q_epochs: 2\nq_hidden: [16, 16]\nq_lr: 0.001\ntau: 0.01\nq_weight: 0.8\n"
+         "weight_schedule: linear\nworst_steps: 5\n";
+}
+
 inline std::string golden_dqn_yaml(const std::string& extra) {
   return "conv_channels: 4\nhidden: 16\nbatch_size: 8\nreplay_capacity: 2000\nwarmup_steps: 64\n"
          "total_steps: 192\npublish_every: 16\neval_every: 0\ntarget_update: 20\n"

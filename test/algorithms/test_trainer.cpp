@@ -29,10 +29,12 @@ using algorithms::TrainerState;
 
 // One run of the table: the registry's algorithm, its task and settings, and the hash the
 // pre-redesign learner path gave on an AVX-512 build (commit 463a2c7's learners, driven as its
-// learner node drove them: golden_runs.h).
+// learner node drove them: golden_runs.h). An algorithm added after the redesign has no such
+// path (direct = false): its hash is the one its trainer gave when it was added.
 struct GoldenRun {
   std::string label, algorithm, task, yaml;
   uint64_t hash;
+  bool direct = true;
 };
 
 const std::string kDqnEps = "robust_eps: 0.1\neps_start_steps: 64\neps_ramp_steps: 64\n";
@@ -56,6 +58,9 @@ std::vector<GoldenRun> golden_table() {
       {"sa_dqn_pgd", "sa_dqn", kGoldenGame,
        golden_dqn_yaml("regularizer: pgd\nkappa: 1\nhinge_c: 100\n" + kDqnEps),
        0x14c94d5a464e86b4ULL},
+      // Added with WocaR-PPO (its hash recorded then, at the commit that added it).
+      {"wocar_ppo", "wocar_ppo", kGoldenTask, golden_wocar_yaml(), 0xb8def677998f1eeeULL,
+       false},
   };
 }
 
@@ -100,7 +105,13 @@ TEST(Trainer, FixedSeedTrainingsGiveThePreRedesignParameters) {
     EXPECT_EQ(trainer->name(), r.label);
     GoldenActor(r.task).run(*trainer);
     const uint64_t through_trainer = checkpoint_hash(trainer->checkpoint());
-    EXPECT_EQ(through_trainer, direct_hash(r));
+    if (r.direct) {
+      EXPECT_EQ(through_trainer, direct_hash(r));
+    } else {  // no other path: the same run again gives the same parameters
+      auto again = algorithms::make_trainer(r.algorithm, setup_of(r));
+      GoldenActor(r.task).run(*again);
+      EXPECT_EQ(checkpoint_hash(again->checkpoint()), through_trainer);
+    }
 #ifdef __AVX512F__
     EXPECT_EQ(through_trainer, r.hash) << std::hex << through_trainer;
 #endif
@@ -186,6 +197,38 @@ TEST(TrainerRegistry, NamesEachAlgorithmItsFamilyAndPolicyKind) {
   for (const algorithms::AlgorithmInfo& a : algorithms::trainer_registry())
     for (const std::string& trained : a.trained_names)
       EXPECT_EQ(algorithms::policy_kind_of_trained(trained, "x"), a.policy_kind) << trained;
+}
+
+// Every config the package ships for an on-policy algorithm (config/<its config dir>/*.yaml)
+// builds its trainer on its task: a renamed key or a value out of range fails here, not in a
+// user's launch. (The off-policy ones are read by their rostests and reproduce scripts; their
+// trainers allocate the full replay buffer.)
+TEST(TrainerRegistry, EveryShippedOnPolicyConfigBuildsItsTrainer) {
+  namespace fs = std::filesystem;
+  int configs = 0;
+  for (const algorithms::AlgorithmInfo& a : algorithms::trainer_registry()) {
+    if (a.family != algorithms::Family::kOnPolicy) continue;
+    const fs::path root = fs::path(SA_RL_SOURCE_DIR) / "config";
+    ASSERT_TRUE(fs::is_directory(root / a.config_dir)) << a.config_dir;
+    // Its config directory, and those of its other solvers (train.launch's ALGO_SOLVER).
+    std::set<fs::path> files;
+    for (const std::string& d : {a.config_dir, a.name + "_sgld", a.name + "_convex"}) {
+      if (!fs::is_directory(root / d)) continue;
+      for (const auto& entry : fs::directory_iterator(root / d)) files.insert(entry.path());
+    }
+    for (const fs::path& path : files) {
+      const fs::directory_entry entry(path);
+      if (entry.path().extension() != ".yaml") continue;
+      SCOPED_TRACE(entry.path().string());
+      TrainerSetup s;
+      s.env = entry.path().stem().string();
+      s.config = ConfigNode::load_file(entry.path().string());
+      s.iterations = 1;
+      EXPECT_NO_THROW(a.make(s));
+      ++configs;
+    }
+  }
+  EXPECT_GE(configs, 18);
 }
 
 TEST(TrainerRegistry, AConfigThatContradictsTheAlgorithmIsRefusedNamingTheKey) {

@@ -135,8 +135,9 @@ void expect_unspliced_streams(const std::vector<Monitor::Chunk>& rollouts) {
   std::map<std::pair<uint32_t, uint64_t>, uint64_t> next;
   for (const Monitor::Chunk& c : rollouts) {
     auto it = next.find({c.actor, c.epoch});
-    if (it != next.end())
+    if (it != next.end()) {
       EXPECT_EQ(c.sequence, it->second) << "actor " << c.actor << " epoch " << c.epoch;
+    }
     next[{c.actor, c.epoch}] = c.sequence + 1;
   }
 }

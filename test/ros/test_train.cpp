@@ -124,7 +124,8 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
   }
   for (const TrainStats& st : stats) {
     if (min_update_seconds > 0)
-      std::printf("iteration %u: update %.2f s\n", st.iteration, st.update_seconds);
+      std::printf("iteration %lu: update %.2f s\n", static_cast<unsigned long>(st.iteration),
+                  st.update_seconds);
     EXPECT_GE(st.update_seconds, min_update_seconds)
         << "iteration " << st.iteration << ": the update is meant to outlast ~actor_timeout";
   }
@@ -183,8 +184,29 @@ TEST(Train, PpoThroughTheGraphLearnsAndCountsStepsExactly) {
     EXPECT_NEAR(stats.back().sa_eps, sa_eps, 1e-9) << "eps reaches its target by the end";
     for (size_t i = 1; i < stats.size(); ++i) EXPECT_GE(stats[i].sa_eps, stats[i - 1].sa_eps);
   }
+  // WocaR-PPO: each iteration reports its worst-attack value (TrainStats.q_mean); the run's
+  // checkpoint holds the worst-Q networks beside the policy's.
+  bool expect_worst_q = false;
+  pnh.param("expect_worst_q", expect_worst_q, false);
+  for (const TrainStats& st : stats) {
+    if (expect_worst_q) {
+      EXPECT_TRUE(std::isfinite(st.q_mean) && st.q_mean != 0.0) << "iteration " << st.iteration;
+    } else {
+      EXPECT_EQ(st.q_mean, 0.0);
+    }
+  }
+  std::string checkpoint_dir;
+  std::vector<std::string> checkpoint_files;
+  pnh.param<std::string>("checkpoint_dir", checkpoint_dir, "");
+  pnh.param("checkpoint_files", checkpoint_files, {});
+  for (const std::string& f : checkpoint_files) {
+    std::ifstream in(checkpoint_dir + "/" + f);
+    EXPECT_TRUE(in.good()) << checkpoint_dir << "/" << f << " missing from the checkpoint";
+  }
   const double last = stats.back().mean_return;
-  if (learns) EXPECT_TRUE(!std::isfinite(last) || last > 50.0) << "final mean return " << last;
+  if (learns) {
+    EXPECT_TRUE(!std::isfinite(last) || last > 50.0) << "final mean return " << last;
+  }
   if (stats.front().iteration == 1) {
     EXPECT_LT(stats.front().mean_return, 40.0);
   }

@@ -66,7 +66,12 @@ struct PpoConfig {
   // Reads the keys present in `node` (a YAML map), keeping the defaults for the others. Throws
   // InputError naming the key for an unknown key or a value out of range.
   static PpoConfig from_config(const ConfigNode& node);
+  // The checks across keys (minibatches <= steps_per_iteration), naming the key in `node`.
+  void check(const ConfigNode& node) const;
 };
+
+// PpoConfig's keys (the reader and the allowed-key list), for configs that extend it.
+const KeyTable<PpoConfig>& ppo_keys();
 
 struct GaussianPolicy {
   nn::Network mean;
@@ -86,6 +91,9 @@ struct PpoBatch {
   nn::Matrix values;      // batch x 1, V at collection time
   nn::Matrix advantages;  // batch x 1
   nn::Matrix returns;     // batch x 1
+  // batch x 1 or empty: added to the normalized advantages (WocaR-PPO's weighted worst-case
+  // value, algorithms/wocar.h).
+  nn::Matrix advantage_bonus;
 };
 
 struct PpoStats {

@@ -5,6 +5,7 @@
 // trained in alternation: algorithms/atla.h). Both are built of PpoRole, one PPO policy with its
 // observation filter, reward filter and the actors' stream history. No ROS.
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -21,6 +22,14 @@ struct TaskSizes {
   static TaskSizes of(const TrainerSetup& setup);
 };
 
+// What a PPO-based trainer adds to PpoRole's iteration (WocaR-PPO's worst-Q update), each
+// optional: `segment` sees each segment's chunks once their rewards are filtered, `batch` the
+// iteration's batch before the PPO update (it may set the batch's advantage_bonus).
+struct PpoIterationHooks {
+  std::function<void(const std::vector<StepChunk>& chunks)> segment;
+  std::function<void(PpoBatch& batch)> batch;
+};
+
 // One PPO policy under training.
 class PpoRole {
  public:
@@ -30,7 +39,8 @@ class PpoRole {
   // where a stream's chunks do not continue its last segment), GAE, then one PPO update; the
   // counters move on and the report says what it did.
   IterationResult train(std::vector<OnPolicyIteration::Segment> segments, double progress,
-                        double progress_step, TrainingProgress& counters);
+                        double progress_step, TrainingProgress& counters,
+                        const PpoIterationHooks* hooks = nullptr);
 
   // The Gaussian with its filter, as published and checkpointed.
   nn::NetworkFile policy_file() const;
@@ -113,6 +123,11 @@ class AtlaTrainer final : public GaussianTrainer {
   int observation_size_, action_size_;
   PpoRole agent_, adversary_;
 };
+
+// The setup's steps per iteration (0: the config's) and iterations, checked (InputError naming
+// the parameter).
+int checked_steps(const TrainerSetup& setup, int config_steps);
+long checked_iterations(const TrainerSetup& setup);
 
 // The registry's factories (PpoConfig / AtlaConfig from setup.config, checked against the
 // algorithm: sa_* needs a regularizer, the others none).
