@@ -25,7 +25,8 @@ struct BadCall {
 const BadCall kBadCalls[] = {
     {"reproduce_table1", "--bogus 1",
      "reproduce_table1: unknown option --bogus (options: --envs, --agents, --seeds, --jobs, "
-     "--iterations, --actors, --out, --sweep-args)"},
+     "--iterations, --actors, --out, --sweep-args, --train-only)"},
+    {"reproduce_table1", "--train-only yes", "reproduce_table1: --train-only: yes is not 0 or 1"},
     {"reproduce_table1", "--seeds", "reproduce_table1: --seeds needs a value"},
     {"reproduce_table1", "--seeds '0 x'", "reproduce_table1: --seeds: x is not an integer >= 0"},
     {"reproduce_table1", "--jobs 0", "reproduce_table1: --jobs: 0 is not an integer >= 1"},
