@@ -3,16 +3,16 @@
        Example: roslaunch sa_rl train.launch env:=Hopper-v3 actors:=2 iterations:=976 out_dir:=/tmp/run
                 roslaunch sa_rl train.launch algo:=sa_ddpg solver:=convex env:=Hopper-v3 out_dir:=/tmp/run
                 roslaunch sa_rl train.launch algo:=dqn env:=MinAtar/Breakout-v1 out_dir:=/tmp/run -->
-  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), atla_ppo or atla_sa_ppo (on-policy, the agent alternating with its learned adversary; config/atla_*/ENV.yaml holds both), wocar_ppo (on-policy: WocaR-PPO, its worst-attack value and SA-PPO's regularizer, the solver in its config), ddpg or sa_ddpg (off-policy, continuous actions), dqn or sa_dqn (off-policy, discrete actions: MinAtar)"/>
+  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), atla_ppo or atla_sa_ppo (on-policy, the agent alternating with its learned adversary; config/atla_*/ENV.yaml holds both), pa_atla_ppo (ATLA against PA-AD's director, with SA-PPO's regularizer; config/pa_atla_ppo), wocar_ppo (on-policy: WocaR-PPO, its worst-attack value and SA-PPO's regularizer, the solver in its config), ddpg or sa_ddpg (off-policy, continuous actions), dqn or sa_dqn (off-policy, discrete actions: MinAtar)"/>
   <arg name="solver" default="sgld" doc="the regularizer's solver: sgld or convex (sa_ppo, sa_ddpg), pgd or convex (sa_dqn)"/>
   <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3 or MinAtar/Breakout-v1"/>
   <arg name="discrete" value="$(eval algo in ('dqn', 'sa_dqn'))"/>
   <arg name="off_policy" value="$(eval algo in ('ddpg', 'sa_ddpg', 'dqn', 'sa_dqn'))"/>
-  <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg', 'dqn', 'atla_ppo', 'wocar_ppo') else algo + '_' + solver)"/>
+  <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg', 'dqn', 'atla_ppo', 'pa_atla_ppo', 'wocar_ppo') else algo + '_' + solver)"/>
   <!-- Config files are named by task; MinAtar/Breakout-v1 -> MinAtar_Breakout-v1.yaml -->
   <arg name="env_file" value="$(eval arg('env').replace('/', '_'))"/>
   <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env_file).yaml"
-       doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn, atla_ppo, wocar_ppo) or config/ALGO_SOLVER/ENV.yaml (sa_*, atla_sa_ppo), a '/' in ENV written '_'"/>
+       doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn, atla_ppo, pa_atla_ppo, wocar_ppo) or config/ALGO_SOLVER/ENV.yaml (sa_*, atla_sa_ppo), a '/' in ENV written '_'"/>
   <arg name="actors" default="1" doc="number of actor nodes (1 or more); on-policy, the learner splits each iteration's steps over them in whole env copies (1024 steps, 3 actors of 4 copies: 344, 340, 340)"/>
   <arg name="envs_per_actor" default="0" doc="vectorized env copies per actor; 0: 4 on-policy, 1 off-policy (the DDPG reference steps one env)"/>
   <arg name="envs" value="$(eval int(envs_per_actor) if int(envs_per_actor) > 0 else (1 if off_policy else 4))"/>

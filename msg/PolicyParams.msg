@@ -30,7 +30,7 @@ float64 epsilon
 float64 adv_ratio
 float64 adv_eps
 int32 adv_steps
-# ATLA (algorithm atla_ppo, atla_sa_ppo): which policy this version trains, "agent" (the actors act
+# ATLA (algorithm atla_ppo, atla_sa_ppo, pa_atla_ppo): which policy this version trains, "agent" (the actors act
 # with `policy`, each observation perturbed by a sample of the adversary) or "adversary" (they step
 # the adversary MDP of `policy` with the adversary); "" outside ATLA. The adversary: a Gaussian over
 # the agent's normalized observations (its mean network, log std, own filter) and its value
@@ -41,3 +41,7 @@ float32[] atla_adversary_log_std
 ObservationFilterState atla_adversary_filter
 NetworkParams atla_adversary_value
 float64 atla_eps
+# What atla_adversary's action is: "sa_rl" (one perturbation entry per observation entry, ATLA)
+# or "paad" (PA-ATLA: PA-AD's director, a direction in the agent's action space that PA-AD's
+# actor turns into the perturbation); "" (older messages): sa_rl.
+string atla_adversary_kind

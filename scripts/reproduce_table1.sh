@@ -7,7 +7,8 @@
 # OUT/runs/walltimes.txt. An interrupted training resumes from its checkpoint (resume:=true);
 # TRAIN_TIMEOUT (21600 s) bounds one training.
 #
-# Agents: ppo, sa_ppo_sgld, sa_ppo_convex, wocar_ppo (WocaR-PPO, config/wocar_ppo), and
+# Agents: ppo, sa_ppo_sgld, sa_ppo_convex, wocar_ppo (WocaR-PPO, config/wocar_ppo),
+# pa_atla_ppo (PA-ATLA-PPO, config/pa_atla_ppo; 2441 rounds on Hopper and Walker2d), and
 # adv_ppo_critic_r<RATIO>: the adversarially trained
 # baseline (PPO under the critic attack at the env's eps on RATIO of the training steps, e.g.
 # adv_ppo_critic_r0.5, adv_ppo_critic_r1), trained with in_process:=true: the learner, actor 0 and
@@ -64,14 +65,14 @@ for env in $ENVS; do
   for agent in $AGENTS; do
     case "$agent" in
       ppo) config="$ROOT/config/ppo/$env.yaml" ;;
-      sa_ppo_sgld | sa_ppo_convex | wocar_ppo) config="$ROOT/config/$agent/$env.yaml" ;;
+      sa_ppo_sgld | sa_ppo_convex | wocar_ppo | pa_atla_ppo) config="$ROOT/config/$agent/$env.yaml" ;;
       adv_ppo_critic_r*)
         # The adversarially trained baseline: PPO with the critic attack on this share of steps.
         ratio="${agent#adv_ppo_critic_r}"
         $PY -c 'import sys; r = float(sys.argv[1]); sys.exit(0 if 0 < r <= 1 else 1)' "$ratio" 2>/dev/null ||
           die "--agents $agent: the attack ratio $ratio is not a number in (0, 1]"
         config="$ROOT/config/ppo/$env.yaml" ;;
-      *) die "--agents: $agent is not one of ppo, sa_ppo_sgld, sa_ppo_convex, wocar_ppo, adv_ppo_critic_r<RATIO>" ;;
+      *) die "--agents: $agent is not one of ppo, sa_ppo_sgld, sa_ppo_convex, wocar_ppo, pa_atla_ppo, adv_ppo_critic_r<RATIO>" ;;
     esac
     [ -f "$config" ] || die "--agents $agent on $env: no config ($config)"
   done
@@ -105,6 +106,12 @@ one_run() {
   case "$agent" in
     sa_ppo_*) algo=sa_ppo solver="${agent#sa_ppo_}" ;;
     wocar_ppo) algo=wocar_ppo ;;
+    pa_atla_ppo)
+      algo=pa_atla_ppo
+      # Rounds of one agent and one director iteration (the reference's 2441 for Hopper and
+      # Walker2d).
+      [ "$env" = InvertedPendulum-v2 ] || iterations=2441
+      iterations="${ITERATIONS:-$iterations}" ;;
     adv_ppo_critic_r*) attack_args=(attack:=critic eps:="$eps" attack_ratio:="${agent#adv_ppo_critic_r}" in_process:=true) ;;
   esac
   local name="${agent}_${short}_seed${seed}"

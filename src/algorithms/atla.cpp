@@ -4,37 +4,42 @@
 #include <stdexcept>
 
 #include "sa_rl/attacks/attack.h"
+#include "sa_rl/attacks/paad.h"
 #include "sa_rl/common/error.h"
 
 namespace sa_rl::algorithms {
 
 AtlaConfig AtlaConfig::from_config(const ConfigNode& node) {
-  AtlaConfig c;
-  const std::vector<std::string> allowed = {"eps", "agent_iterations", "adversary_iterations",
-                                            "agent", "adversary"};
+  using C = AtlaConfig;
+  using V = ConfigNode;
+  static const KeyTable<AtlaConfig> table{{
+      {"eps", [](const V& v, C& c) { c.eps = number_in_range(v, 0.0, 1e6, true); }},
+      {"agent_iterations", [](const V& v, C& c) { c.agent_iterations = int_in_range(v, 1, 1000); }},
+      {"adversary_iterations",
+       [](const V& v, C& c) { c.adversary_iterations = int_in_range(v, 1, 1000); }},
+      {"adversary_kind",
+       [](const V& v, C& c) {
+         try {
+           c.adversary_kind = parse_adversary_kind(v.as_string(), "adversary_kind");
+         } catch (const InputError& e) {
+           v.fail(e.what());
+         }
+       }},
+      {"agent", [](const V& v, C& c) { c.agent = PpoConfig::from_config(v.as_map()); }},
+      {"adversary",
+       [](const V& v, C& c) {
+         const ConfigNode m = v.as_map();
+         if (m.has("steps_per_iteration"))
+           m["steps_per_iteration"].fail(
+               "the adversary's rollouts are the agent's size: set agent.steps_per_iteration");
+         c.adversary = PpoConfig::from_config(m);
+         if (c.adversary.regularizer != Regularizer::kNone)
+           m["regularizer"].fail("the adversary trains without a regularizer: expected none");
+       }},
+  }};
   if (!node.is_map()) node.fail("expected a map with keys agent and adversary");
-  for (const std::string& key : node.keys()) {
-    const ConfigNode v = node[key];
-    if (key == "eps") {
-      c.eps = number_in_range(v, 0.0, 1e6, true);
-    } else if (key == "agent_iterations") {
-      c.agent_iterations = int_in_range(v, 1, 1000);
-    } else if (key == "adversary_iterations") {
-      c.adversary_iterations = int_in_range(v, 1, 1000);
-    } else if (key == "agent") {
-      c.agent = PpoConfig::from_config(v.as_map());
-    } else if (key == "adversary") {
-      const ConfigNode m = v.as_map();
-      if (m.has("steps_per_iteration"))
-        m["steps_per_iteration"].fail(
-            "the adversary's rollouts are the agent's size: set agent.steps_per_iteration");
-      c.adversary = PpoConfig::from_config(m);
-      if (c.adversary.regularizer != Regularizer::kNone)
-        m["regularizer"].fail("the adversary trains without a regularizer: expected none");
-    } else {
-      fail_unknown_key(v, allowed);
-    }
-  }
+  AtlaConfig c;
+  table.read(node, c);
   if (!node.has("agent") || !node.has("adversary"))
     node.fail("expected both maps agent and adversary");
   c.adversary.steps_per_iteration = c.agent.steps_per_iteration;
@@ -65,6 +70,25 @@ long AtlaSchedule::done_before(AtlaRole role, long phase) const {
 double AtlaSchedule::progress(long phase) const {
   const AtlaRole r = role(phase);
   return static_cast<double>(done_before(r, phase)) / static_cast<double>(total(r));
+}
+
+Perturbation sampled_director_perturbation(const GaussianPolicy& director,
+                                           const nn::ObservationFilter* director_filter,
+                                           const nn::Network& agent_mean, double eps, float clip,
+                                           Rng& rng) {
+  if (director.mean.input_size() != agent_mean.input_size() ||
+      director.mean.output_size() != agent_mean.output_size())
+    throw InputError("PA-ATLA director: expected a network from states to one value per action");
+  return [&director, director_filter, &agent_mean, eps, clip, &rng](const nn::Matrix& obs) {
+    if (obs.cols() != director.mean.input_size())
+      throw std::invalid_argument("PA-ATLA director: observations of the wrong size");
+    const nn::Matrix d = director.sample(
+        director_filter != nullptr ? director_filter->normalize(obs) : obs, rng, nullptr);
+    return nn::Matrix(attacks::paad_perturb(agent_mean, obs, d, eps, {}, attacks::PaadActorOptions{},
+                                            rng)
+                          .cwiseMax(-clip)
+                          .cwiseMin(clip));
+  };
 }
 
 Perturbation sampled_adversary_perturbation(const GaussianPolicy& adversary,

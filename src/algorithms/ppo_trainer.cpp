@@ -303,15 +303,25 @@ constexpr uint64_t kAdversarySeedMix = 0x6164766572736172ULL;  // "adversar"
 
 }  // namespace
 
+// atla_ppo, atla_sa_ppo_sgld, ...; PA-ATLA: pa_atla_ppo_sgld, pa_atla_ppo_convex.
+std::string atla_name(const AtlaConfig& c) {
+  if (c.adversary_kind == AdversaryKind::kPolicy)
+    return "pa_atla_ppo" + (c.agent.regularizer == Regularizer::kNone
+                                ? std::string()
+                                : std::string("_") + regularizer_name(c.agent.regularizer));
+  return "atla_" + regularized_name(c.agent);
+}
+
 AtlaTrainer::AtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task)
-    : GaussianTrainer(setup.env, "atla_" + regularized_name(config.agent)),
+    : GaussianTrainer(setup.env, atla_name(config)),
       config_(config),
       schedule_(checked_iterations(setup), config.agent_iterations, config.adversary_iterations),
       observation_size_(task.observations),
       action_size_(task.actions),
       agent_(observation_size_, action_size_, config.agent, setup.seed),
-      adversary_(observation_size_, observation_size_, config.adversary,
-                 setup.seed ^ kAdversarySeedMix) {}
+      adversary_(observation_size_,
+                 config.adversary_kind == AdversaryKind::kState ? observation_size_ : action_size_,
+                 config.adversary, setup.seed ^ kAdversarySeedMix) {}
 
 AtlaRole AtlaTrainer::role() const {
   const long phase = static_cast<long>(progress_.iteration);
@@ -319,7 +329,11 @@ AtlaRole AtlaTrainer::role() const {
 }
 
 int AtlaTrainer::rollout_action_size() const {
-  return role() == AtlaRole::kAdversary ? observation_size_ : action_size_;
+  // The adversary's rollouts carry its actions: a perturbation per observation entry (SA-RL's)
+  // or a direction per action entry (PA-AD's director).
+  if (role() == AtlaRole::kAdversary && config_.adversary_kind == AdversaryKind::kState)
+    return observation_size_;
+  return action_size_;
 }
 
 std::string AtlaTrainer::describe() const {
@@ -327,7 +341,9 @@ std::string AtlaTrainer::describe() const {
   std::ostringstream out;
   out << name_ << ": " << schedule_.rounds() << " rounds of " << c.agent_iterations
       << " agent and " << c.adversary_iterations << " adversary iterations ("
-      << schedule_.phases() << " in all), adversary eps " << c.eps << ", adversary policy lr "
+      << schedule_.phases() << " in all), adversary "
+      << (c.adversary_kind == AdversaryKind::kState ? "SA-RL's" : "PA-AD's director") << " at eps "
+      << c.eps << ", adversary policy lr "
       << c.adversary.policy_lr << ", value lr " << c.adversary.value_lr << ", entropy "
       << c.adversary.entropy_coeff << ", clip " << c.adversary.clip;
   return out.str();
@@ -339,6 +355,7 @@ PolicySnapshot AtlaTrainer::snapshot() const {
   s.atla_adversary = adversary_.policy_file();
   s.atla_adversary_value = adversary_.learner().value_function();
   s.atla_eps = config_.eps;
+  s.atla_adversary_kind = config_.adversary_kind;
   return s;
 }
 
@@ -356,7 +373,8 @@ TrainerState AtlaTrainer::checkpoint() const {
                      {"adversary_iterations", config_.adversary_iterations},
                      {"agent_iterations_done", schedule_.done_before(AtlaRole::kAgent, phase)},
                      {"adversary_iterations_done", adversary_done},
-                     {"adversary", "adversary"}};
+                     {"adversary", "adversary"},
+                     {"adversary_kind", adversary_kind_name(config_.adversary_kind)}};
   // The adversary: a checkpoint of its own (attack optimal serves it from this directory).
   TrainerState& a = s.parts["adversary"];
   a.state.update(nlohmann::json{{"version", progress_.version},
@@ -366,7 +384,10 @@ TrainerState AtlaTrainer::checkpoint() const {
              {"algorithm", "ppo"},
              {"policy_kind", policy_kind_name(PolicyKind::kGaussian)},
              {"training_attack", nullptr},
-             {"adversary_of", {{"atla", name_}, {"eps", config_.eps}}}});
+             {"adversary_of",
+              {{"atla", name_},
+               {"eps", config_.eps},
+               {"kind", adversary_kind_name(config_.adversary_kind)}}}});
   adversary_.capture(a);
   return s;
 }
@@ -395,17 +416,26 @@ IterationResult AtlaTrainer::train(std::vector<OnPolicyIteration::Segment> segme
       role.train(std::move(segments), schedule_.progress(phase),
                  1.0 / static_cast<double>(schedule_.total(trained)), progress_);
   r.report.atla_role = atla_role_name(trained);
+  const bool director = config_.adversary_kind == AdversaryKind::kPolicy;
   r.note = trained == AtlaRole::kAdversary
-               ? " (ATLA adversary: the return is the negated task return)"
-               : " (ATLA agent, perturbed by samples of its adversary)";
+               ? (director ? " (PA-ATLA director: the return is the negated task return)"
+                           : " (ATLA adversary: the return is the negated task return)")
+               : (director ? " (PA-ATLA agent, perturbed through PA-AD's actor by its director)"
+                           : " (ATLA agent, perturbed by samples of its adversary)");
   return r;
 }
 
-std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized) {
+std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized,
+                                           AdversaryKind kind) {
   AtlaConfig c;
-  // One file holds both policies' settings (config/atla_*/ENV.yaml).
+  // One file holds both policies' settings (config/atla_*/ENV.yaml, config/pa_atla_ppo/ENV.yaml).
   if (setup.config) c = AtlaConfig::from_config(*setup.config);
-  const std::string algorithm = regularized ? "atla_sa_ppo" : "atla_ppo";
+  const std::string algorithm =
+      kind == AdversaryKind::kPolicy ? "pa_atla_ppo" : (regularized ? "atla_sa_ppo" : "atla_ppo");
+  if (setup.config && setup.config->has("adversary_kind") && c.adversary_kind != kind)
+    (*setup.config)["adversary_kind"].fail(std::string("algorithm ") + algorithm + " trains " +
+                                           adversary_kind_name(kind) + "'s adversary");
+  c.adversary_kind = kind;
   check_regularizer(setup, c.agent, regularized, algorithm, "agent.regularizer");
   c.agent.steps_per_iteration = checked_steps(setup, c.agent.steps_per_iteration);
   c.adversary.steps_per_iteration = c.agent.steps_per_iteration;

@@ -478,9 +478,15 @@ void ActorNode::act() {
     if (policy.atla_role == "agent") {
       adversary.emplace(algorithms::GaussianPolicy{policy.atla_adversary->network,
                                                    policy.atla_adversary->log_std});
-      atla_hook = algorithms::sampled_adversary_perturbation(
-          *adversary, &*policy.atla_adversary->observation_filter, policy.atla_eps,
-          static_cast<float>(policy.policy.observation_filter->clip()), atla_rng_);
+      const float clip = static_cast<float>(policy.policy.observation_filter->clip());
+      atla_hook =
+          policy.atla_adversary_kind == algorithms::AdversaryKind::kPolicy
+              ? algorithms::sampled_director_perturbation(
+                    *adversary, &*policy.atla_adversary->observation_filter,
+                    policy.policy.network, policy.atla_eps, clip, atla_rng_)
+              : algorithms::sampled_adversary_perturbation(
+                    *adversary, &*policy.atla_adversary->observation_filter, policy.atla_eps,
+                    clip, atla_rng_);
     }
     const algorithms::Perturbation* perturbation =
         attack_ != "none" ? &hook : (atla_hook ? &atla_hook : nullptr);
@@ -516,7 +522,9 @@ void ActorNode::prepare_atla_adversary(const PolicySnapshot& policy) {
   victim->policy = policy.policy;
   if (!atla_env_) {
     atla_env_ = std::make_unique<envs::VectorEnv>(
-        algorithms::adversary_factory(env_name_, victim, policy.atla_eps, false), envs_,
+        algorithms::adversary_factory(env_name_, victim, policy.atla_eps, false,
+                                      policy.atla_adversary_kind),
+        envs_,
         static_cast<uint64_t>(seed_) + 0x61746c61, threads_);
     atla_filter_ = nn::ObservationFilter(atla_env_->observation_size(), 10.0);
     atla_filter_.set_frozen(!update_filter_);

@@ -89,14 +89,15 @@ PolicyParams to_msg(const PolicySnapshot& s) {
   }
   if (s.atla_adversary_value) msg.atla_adversary_value = to_msg(*s.atla_adversary_value);
   msg.atla_eps = s.atla_eps;
+  if (s.atla_adversary) msg.atla_adversary_kind = algorithms::adversary_kind_name(s.atla_adversary_kind);
   return msg;
 }
 
 namespace {
 
 // ATLA's fields: a role names the policy trained, and then both policies are there, the
-// adversary mapping the agent's observations to one value each, with its filter, value network
-// and a budget > 0.
+// adversary mapping the agent's observations to one value each (PA-ATLA's director: to one per
+// action), with its filter, value network and a budget > 0.
 void atla_from_msg(const PolicyParams& msg, PolicySnapshot& s) {
   if (msg.atla_role.empty()) {
     if (!msg.atla_adversary.architecture.empty())
@@ -108,19 +109,26 @@ void atla_from_msg(const PolicyParams& msg, PolicySnapshot& s) {
   if (!(msg.atla_eps > 0) || !std::isfinite(msg.atla_eps))
     throw InputError("atla_eps: expected a number > 0");
   const int obs = s.policy.network.input_size();
+  const algorithms::AdversaryKind kind =
+      msg.atla_adversary_kind.empty()
+          ? algorithms::AdversaryKind::kState
+          : algorithms::parse_adversary_kind(msg.atla_adversary_kind, "atla_adversary_kind");
+  const int outputs =
+      kind == algorithms::AdversaryKind::kState ? obs : s.policy.network.output_size();
   nn::NetworkFile adversary;
   try {
     adversary.network = network_from_msg(msg.atla_adversary);
   } catch (const InputError& e) {
     throw InputError(std::string("atla_adversary.") + e.what());
   }
-  if (adversary.network.input_size() != obs || adversary.network.output_size() != obs)
+  if (adversary.network.input_size() != obs || adversary.network.output_size() != outputs)
     throw InputError("atla_adversary: expected a network from the policy's " + std::to_string(obs) +
-                     " inputs to as many outputs");
-  if (msg.atla_adversary_log_std.size() != static_cast<size_t>(obs))
+                     " inputs to " + std::to_string(outputs) + " outputs (" +
+                     algorithms::adversary_kind_name(kind) + ")");
+  if (msg.atla_adversary_log_std.size() != static_cast<size_t>(outputs))
     throw InputError(
         "atla_adversary_log_std: " + std::to_string(msg.atla_adversary_log_std.size()) +
-        " values, expected " + std::to_string(obs));
+        " values, expected " + std::to_string(outputs));
   for (float v : msg.atla_adversary_log_std)
     if (!std::isfinite(v)) throw InputError("atla_adversary_log_std: non-finite value");
   adversary.log_std = msg.atla_adversary_log_std;
@@ -135,6 +143,7 @@ void atla_from_msg(const PolicyParams& msg, PolicySnapshot& s) {
   s.atla_adversary = std::move(adversary);
   s.atla_role = msg.atla_role;
   s.atla_eps = msg.atla_eps;
+  s.atla_adversary_kind = kind;
 }
 
 }  // namespace

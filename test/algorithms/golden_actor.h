@@ -69,16 +69,23 @@ class GoldenActor {
     if (s.atla_role == "adversary") {
       auto victim = std::make_shared<algorithms::PolicySnapshot>(s);
       victim->policy.observation_filter->set_frozen(true);
-      envs::VectorEnv mdp(algorithms::adversary_factory(task_, victim, s.atla_eps, false), 2,
-                          kGoldenSeed + iteration, 1);
+      envs::VectorEnv mdp(
+          algorithms::adversary_factory(task_, victim, s.atla_eps, false, s.atla_adversary_kind),
+          2, kGoldenSeed + iteration, 1);
       algorithms::RolloutCollector c(mdp, adversary_filter_, 10.0);
       chunk = c.collect_steps({s.atla_adversary->network, s.atla_adversary->log_std},
                               *s.atla_adversary_value, steps, actor_rng_);
     } else if (s.atla_role == "agent") {
       const algorithms::GaussianPolicy adversary{s.atla_adversary->network,
                                                  s.atla_adversary->log_std};
-      const algorithms::Perturbation perturb = algorithms::sampled_adversary_perturbation(
-          adversary, &*s.atla_adversary->observation_filter, s.atla_eps, 10.0f, perturb_rng_);
+      const algorithms::Perturbation perturb =
+          s.atla_adversary_kind == algorithms::AdversaryKind::kPolicy
+              ? algorithms::sampled_director_perturbation(
+                    adversary, &*s.atla_adversary->observation_filter, s.policy.network,
+                    s.atla_eps, 10.0f, perturb_rng_)
+              : algorithms::sampled_adversary_perturbation(
+                    adversary, &*s.atla_adversary->observation_filter, s.atla_eps, 10.0f,
+                    perturb_rng_);
       chunk = collector_.collect_steps(policy, *s.value, steps, actor_rng_, &perturb);
     } else {
       chunk = collector_.collect_steps(policy, *s.value, steps, actor_rng_);

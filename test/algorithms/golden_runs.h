@@ -75,6 +75,9 @@ inline std::string golden_ddpg_yaml(const std::string& regularizer) {
   return y;
 }
 
+// PA-ATLA: ATLA's regularized settings with PA-AD's director as the adversary.
+inline std::string golden_pa_atla_yaml() { return "adversary_kind: paad\n" + golden_atla_yaml(true); }
+
 // WocaR-PPO: the PPO settings above with SGLD, and a small worst-Q update.
 inline std::string golden_wocar_yaml() {
   return golden_ppo_yaml("sgld") +

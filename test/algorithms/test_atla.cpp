@@ -7,6 +7,7 @@
 #include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/algorithms/atla.h"
 #include "sa_rl/attacks/attack.h"
+#include "sa_rl/attacks/paad.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/env.h"
 
@@ -126,6 +127,58 @@ TEST(SampledAdversaryPerturbation, StaysInTheBallSamplesAndMatchesTheMeanWithout
   GaussianPolicy wrong{mlp(4, 8, 2, init), {0, 0}};
   EXPECT_INPUT_ERROR(sampled_adversary_perturbation(wrong, nullptr, eps, 1.0f, rng),
                      "one value per state entry");
+}
+
+// PA-ATLA's agent iterations: each observation is PA-AD's actor's perturbation of a sampled
+// direction of the director (|delta_i| = eps or 0, within the clip range), the same as the
+// actor's on that direction with the same draws; a director of the wrong shape is refused.
+TEST(SampledDirectorPerturbation, IsPaadsActorOnASampledDirection) {
+  Rng init(15);
+  const nn::Network agent_mean = mlp(4, 16, 2, init);
+  GaussianPolicy director{mlp(4, 16, 2, init), {0.3f, -0.2f}};
+  nn::ObservationFilter filter(4, 10.0);
+  nn::Matrix data(50, 4);
+  for (Eigen::Index i = 0; i < data.size(); ++i)
+    data.data()[i] = static_cast<float>(init.normal() * 2);
+  filter.apply(data);
+  filter.set_frozen(true);
+  const double eps = 0.1;
+  nn::Matrix obs(32, 4);
+  for (Eigen::Index i = 0; i < obs.size(); ++i)
+    obs.data()[i] = static_cast<float>(0.8 * std::tanh(init.normal()));
+  Rng rng(21), same(21);
+  const Perturbation perturb =
+      sampled_director_perturbation(director, &filter, agent_mean, eps, 1.0f, rng);
+  const nn::Matrix seen = perturb(obs);
+  const nn::Matrix d = director.sample(filter.normalize(obs), same, nullptr);
+  const nn::Matrix expected =
+      attacks::paad_perturb(agent_mean, obs, d, eps, {}, attacks::PaadActorOptions{}, same)
+          .cwiseMax(-1.0f)
+          .cwiseMin(1.0f);
+  EXPECT_EQ((seen - expected).cwiseAbs().maxCoeff(), 0.0f);
+  int moved = 0;
+  for (Eigen::Index i = 0; i < obs.size(); ++i) {
+    const float delta = std::abs(seen.data()[i] - obs.data()[i]);
+    ASSERT_TRUE(delta < 1e-6f || std::abs(delta - eps) < 1e-5f || std::abs(seen.data()[i]) == 1.0f)
+        << delta;
+    moved += delta > 1e-6f;
+  }
+  EXPECT_GT(moved, obs.size() / 2) << "the actor moves (almost) every entry by eps";
+  GaussianPolicy wrong{mlp(4, 8, 4, init), {0, 0, 0, 0}};
+  EXPECT_INPUT_ERROR(sampled_director_perturbation(wrong, nullptr, agent_mean, eps, 1.0f, rng),
+                     "one value per action");
+}
+
+TEST(AtlaConfig, ReadsTheAdversaryKind) {
+  const auto read = [](const std::string& kind) {
+    return AtlaConfig::from_config(ConfigNode::from_string(
+        "adversary_kind: " + kind + "\nagent:\n  steps_per_iteration: 64\nadversary:\n  epochs: 1\n",
+        "a.yaml"));
+  };
+  EXPECT_EQ(AtlaConfig().adversary_kind, AdversaryKind::kState);
+  EXPECT_EQ(read("paad").adversary_kind, AdversaryKind::kPolicy);
+  EXPECT_EQ(read("sa_rl").adversary_kind, AdversaryKind::kState);
+  EXPECT_INPUT_ERROR(read("pgd"), "adversary_kind");
 }
 
 // ATLA hands the adversary MDP a new victim each round: the episode under way goes on, its state

@@ -58,6 +58,9 @@ std::vector<GoldenRun> golden_table() {
       {"sa_dqn_pgd", "sa_dqn", kGoldenGame,
        golden_dqn_yaml("regularizer: pgd\nkappa: 1\nhinge_c: 100\n" + kDqnEps),
        0x14c94d5a464e86b4ULL},
+      // Added with PA-ATLA (its hash recorded then, at the commit that added it).
+      {"pa_atla_ppo_sgld", "pa_atla_ppo", kGoldenTask, golden_pa_atla_yaml(), 0x1789f032790dd3f0ULL,
+       false},
       // Added with WocaR-PPO (its hash recorded then, at the commit that added it).
       {"wocar_ppo", "wocar_ppo", kGoldenTask, golden_wocar_yaml(), 0xb8def677998f1eeeULL,
        false},
@@ -236,6 +239,13 @@ TEST(TrainerRegistry, AConfigThatContradictsTheAlgorithmIsRefusedNamingTheKey) {
   EXPECT_NE(input_error_of([&] { algorithms::make_trainer("ppo", s); })
                 .find("sa_ppo_sgld.yaml: regularizer: algorithm ppo trains without one; use sa_ppo"),
             std::string::npos);
+  for (const GoldenRun& r : golden_table()) {
+    if (r.algorithm != "pa_atla_ppo") continue;
+    // A PA-ATLA config (adversary_kind: paad) given to ATLA.
+    EXPECT_NE(input_error_of([&] { algorithms::make_trainer("atla_sa_ppo", setup_of(r)); })
+                  .find("adversary_kind: algorithm atla_sa_ppo trains sa_rl's adversary"),
+              std::string::npos);
+  }
   s = setup_of(golden_table()[0]);
   s.iterations = 0;
   EXPECT_NE(input_error_of([&] { algorithms::make_trainer("ppo", s); }).find("~iterations"),

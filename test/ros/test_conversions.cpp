@@ -50,6 +50,44 @@ TEST(Conversions, PolicyParamsRoundTripIsExact) {
   EXPECT_EQ(back.policy.network.predict(x), s.policy.network.predict(x));
 }
 
+// ATLA's and PA-ATLA's adversaries travel with their kind: SA-RL's maps the agent's 11
+// observations to 11 values, PA-AD's director to one per action (3); a director whose outputs do
+// not fit its kind, an unknown kind, and a message of before the field (sa_rl) are handled.
+TEST(Conversions, AtlaAdversariesTravelWithTheirKind) {
+  Rng rng(3);
+  for (const auto kind : {algorithms::AdversaryKind::kState, algorithms::AdversaryKind::kPolicy}) {
+    PolicySnapshot s = snapshot();
+    const int outputs = kind == algorithms::AdversaryKind::kState ? 11 : 3;
+    s.atla_role = "agent";
+    s.atla_eps = 0.075;
+    s.atla_adversary_kind = kind;
+    nn::NetworkFile adversary;
+    adversary.network = nn::Network::mlp(11, {16}, outputs, nn::Activation::kTanh,
+                                         nn::Activation::kIdentity);
+    adversary.network.initialize_uniform(rng);
+    adversary.log_std.assign(static_cast<size_t>(outputs), 0.0f);
+    adversary.observation_filter = nn::ObservationFilter(11, 10.0);
+    s.atla_adversary = adversary;
+    s.atla_adversary_value = *s.value;
+    PolicyParams msg = to_msg(s);
+    EXPECT_EQ(msg.atla_adversary_kind, algorithms::adversary_kind_name(kind));
+    const PolicySnapshot back = snapshot_from_msg(msg);
+    EXPECT_EQ(back.atla_adversary_kind, kind);
+    EXPECT_EQ(back.atla_adversary->network.parameters(), adversary.network.parameters());
+    // The other kind's shape is refused, naming the kind.
+    msg.atla_adversary_kind = kind == algorithms::AdversaryKind::kState ? "paad" : "sa_rl";
+    EXPECT_NE(error_of(msg).find("atla_adversary: expected a network"), std::string::npos);
+    msg.atla_adversary_kind = "bogus";
+    EXPECT_NE(error_of(msg).find("atla_adversary_kind"), std::string::npos);
+    msg.atla_adversary_kind = "";  // an older message: SA-RL's
+    if (kind == algorithms::AdversaryKind::kState) {
+      EXPECT_EQ(snapshot_from_msg(msg).atla_adversary_kind, kind);
+    } else {
+      EXPECT_NE(error_of(msg).find("atla_adversary"), std::string::npos);
+    }
+  }
+}
+
 TEST(Conversions, ConvNetworksTravelToo) {
   nn::Network net(4, 10, 10);
   net.conv2d(8, 3, 1, 0, nn::Activation::kRelu).flatten().dense(6, nn::Activation::kIdentity);

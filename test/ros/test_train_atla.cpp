@@ -22,6 +22,13 @@ TEST(TrainAtla, AgentAndAdversaryAlternateAndBothAreCheckpointed) {
   int rounds = 6;
   pnh.getParam("out", out);
   pnh.getParam("rounds", rounds);
+  // The run's name and the adversary's action size: ATLA's, a value per observation entry (4 on
+  // the pendulum); PA-ATLA's director (train_pa_atla.test), a value per action entry (1).
+  std::string algorithm = "atla_ppo", kind = "sa_rl";
+  int adversary_actions = 4;
+  pnh.getParam("algorithm", algorithm);
+  pnh.getParam("adversary_actions", adversary_actions);
+  pnh.getParam("adversary_kind", kind);
   std::mutex m;
   std::map<uint64_t, std::string> role_of_version;
   std::map<uint64_t, std::vector<float>> adversary_of_version;  // its parameters
@@ -80,7 +87,8 @@ TEST(TrainAtla, AgentAndAdversaryAlternateAndBothAreCheckpointed) {
     const long rows = static_cast<long>(c.steps) * c.envs;
     s.rows += rows;
     const bool adversary = role->second == "adversary";
-    if (c.observations.cols() != 4 || c.actions.cols() != (adversary ? 4 : 1)) ++s.wrong_shape;
+    if (c.observations.cols() != 4 || c.actions.cols() != (adversary ? adversary_actions : 1))
+      ++s.wrong_shape;
     for (long i = 0; i < rows; ++i) {
       s.perturbed += c.perturbed[static_cast<size_t>(i)];
       // The pendulum pays 1 per step; the adversary is paid -1.
@@ -97,14 +105,15 @@ TEST(TrainAtla, AgentAndAdversaryAlternateAndBothAreCheckpointed) {
   }
   // Both policies in the checkpoint: the agent where every reader looks, the adversary beside it.
   const nlohmann::json& state = *final_state;
-  EXPECT_EQ(state["algorithm"], "atla_ppo");
+  EXPECT_EQ(state["algorithm"], algorithm);
+  EXPECT_EQ(state["atla"]["adversary_kind"], kind);
   EXPECT_EQ(state["atla"]["agent_iterations_done"], rounds);
   EXPECT_EQ(state["atla"]["adversary_iterations_done"], rounds);
   const algorithms::Checkpoint agent = algorithms::read_checkpoint(out);
   EXPECT_EQ(agent.policy.policy.network.output_size(), 1);
   const algorithms::Checkpoint adversary = algorithms::read_checkpoint(out + "/adversary");
   EXPECT_EQ(adversary.policy.policy.network.input_size(), 4);
-  EXPECT_EQ(adversary.policy.policy.network.output_size(), 4);
+  EXPECT_EQ(adversary.policy.policy.network.output_size(), adversary_actions);
   ASSERT_TRUE(adversary_of_version.count(2 * rounds));
   EXPECT_EQ(adversary.policy.policy.network.parameters(), adversary_of_version[2 * rounds]);
 }

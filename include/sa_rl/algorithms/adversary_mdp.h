@@ -18,17 +18,7 @@
 
 namespace sa_rl::algorithms {
 
-// How the learned adversary's action becomes the perturbation.
-enum class AdversaryKind {
-  // SA-RL's "optimal" adversary (ATLA's): one entry per state dimension, s + eps hardtanh(a).
-  kState,
-  // PA-AD's director: a direction in the victim's action space, turned into the perturbation by
-  // PA-AD's actor (attacks/paad.h, the reference's sign and one FGSM step).
-  kPolicy,
-};
-const char* adversary_kind_name(AdversaryKind kind);  // "sa_rl", "paad"
-// Throws InputError naming `where` and the kinds that exist.
-AdversaryKind parse_adversary_kind(const std::string& name, const std::string& where);
+// AdversaryKind (how the adversary's action becomes the perturbation) is in policy.h.
 
 struct AdversaryTask {
   // Checkpoint directory of the victim: a Gaussian policy with its filter (PPO) or a

@@ -6,10 +6,14 @@
 // In agent iterations every observation the agent sees is perturbed by a *sample* of the current
 // adversary (s + eps * hardtanh(u)), and the agent learns on what it saw; in adversary iterations
 // the actors step the current agent's adversary MDP (AdversaryMdp) with the adversary. With a
-// regularizer in the agent's config it is ATLA with SA-PPO's regularizer (atla_sa_ppo).
+// regularizer in the agent's config it is ATLA with SA-PPO's regularizer (atla_sa_ppo). With
+// adversary_kind paad the adversary is PA-AD's director (PA-ATLA, pa_atla_ppo:
+// paad_reference.md section 5): the agent sees PA-AD's actor's perturbation of a sampled
+// direction, and the director trains on the agent's PA-AD adversary MDP.
 
 #include <string>
 
+#include "sa_rl/algorithms/policy.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/rng.h"
@@ -22,9 +26,12 @@ struct AtlaConfig {
   PpoConfig adversary;  // the adversary's: its own rates, entropy, clip; the agent's rollout size
   double eps = 0.075;   // the adversary's budget, l-inf in the agent's normalized observations
   int agent_iterations = 1, adversary_iterations = 1;  // per round, the agent's first
+  // The adversary: SA-RL's (a perturbation per state entry: ATLA) or PA-AD's director (a
+  // direction in the agent's action space, through PA-AD's actor: PA-ATLA).
+  AdversaryKind adversary_kind = AdversaryKind::kState;
   // (In adversary iterations the agent samples its actions, as it does while it trains.)
 
-  // Keys: eps, agent_iterations, adversary_iterations, and the maps agent and
+  // Keys: eps, agent_iterations, adversary_iterations, adversary_kind, and the maps agent and
   // adversary (PpoConfig keys; the adversary's steps_per_iteration is the agent's, and it trains
   // without a regularizer). Throws InputError naming the key.
   static AtlaConfig from_config(const ConfigNode& node);
@@ -55,6 +62,15 @@ class AtlaSchedule {
   long rounds_ = 0;
   int agent_ = 1, adversary_ = 1;
 };
+
+// PA-ATLA's agent iterations: the director's *sample* d at its own filter's normalization of s
+// (frozen), turned by PA-AD's actor (attacks::paad_perturb, the reference's sign) on the agent's
+// current mean into s + delta with |delta_i| = eps, clipped to +-clip. The draws (the direction
+// and the actor's random start) come from `rng`.
+Perturbation sampled_director_perturbation(const GaussianPolicy& director,
+                                           const nn::ObservationFilter* director_filter,
+                                           const nn::Network& agent_mean, double eps, float clip,
+                                           Rng& rng);
 
 // The agent's observations as its adversary shows them while the agent trains: s + eps *
 // hardtanh(u), u drawn from the adversary's Gaussian at its own filter's normalization of s

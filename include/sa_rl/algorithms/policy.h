@@ -24,6 +24,18 @@ const char* policy_kind_name(PolicyKind kind);
 // Throws InputError naming `where` and the names that exist for an unknown one.
 PolicyKind parse_policy_kind(const std::string& name, const std::string& where);
 
+// How a learned adversary's action becomes the perturbation.
+enum class AdversaryKind {
+  // SA-RL's "optimal" adversary (ATLA's): one entry per state dimension, s + eps hardtanh(a).
+  kState,
+  // PA-AD's director: a direction in the victim's action space, turned into the perturbation by
+  // PA-AD's actor (attacks/paad.h, the reference's sign and one FGSM step).
+  kPolicy,
+};
+const char* adversary_kind_name(AdversaryKind kind);  // "sa_rl", "paad"
+// Throws InputError naming `where` and the kinds that exist.
+AdversaryKind parse_adversary_kind(const std::string& name, const std::string& where);
+
 struct PolicySnapshot {
   uint64_t version = 0;
   std::string algorithm;
@@ -47,6 +59,9 @@ struct PolicySnapshot {
   std::optional<nn::NetworkFile> atla_adversary;
   std::optional<nn::Network> atla_adversary_value;
   double atla_eps = 0.0;
+  // What atla_adversary's action is: a perturbation per state entry (ATLA) or PA-AD's direction
+  // in the agent's action space (PA-ATLA: pa_atla_ppo).
+  AdversaryKind atla_adversary_kind = AdversaryKind::kState;
 };
 
 // The certificate of a policy of this kind: "kl" (the Gaussian's KL change), "action" (the

@@ -99,7 +99,7 @@ class PpoTrainer final : public GaussianTrainer {
   nlohmann::json training_attack_, adversary_of_;
 };
 
-// atla_ppo and atla_sa_ppo: iteration_ counts both policies' iterations ("phases"); the
+// atla_ppo, atla_sa_ppo and pa_atla_ppo: iteration_ counts both policies' iterations ("phases"); the
 // setup's iterations are rounds.
 class AtlaTrainer final : public GaussianTrainer {
  public:
@@ -132,6 +132,8 @@ long checked_iterations(const TrainerSetup& setup);
 // The registry's factories (PpoConfig / AtlaConfig from setup.config, checked against the
 // algorithm: sa_* needs a regularizer, the others none).
 std::unique_ptr<Trainer> make_ppo_trainer(const TrainerSetup& setup, bool regularized);
-std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized);
+// kind: SA-RL's adversary (atla_ppo, atla_sa_ppo) or PA-AD's director (pa_atla_ppo).
+std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized,
+                                           AdversaryKind kind = AdversaryKind::kState);
 
 }  // namespace sa_rl::algorithms

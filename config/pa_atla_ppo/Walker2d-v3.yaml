@@ -1,0 +1,48 @@
+# PA-ATLA-PPO on Walker2d-v3 (train.launch algo:=pa_atla_ppo): the agent trained in alternation with
+# PA-AD's director, one agent iteration then one director iteration per round, each on a fresh
+# rollout; SA-PPO's regularizer on the agent, as the reference's configs/config_walker_pa_atla_ppo.json
+# (../shared/specs/paad_reference.md section 5). 2441 rounds: train.launch iterations:=2441.
+adversary_kind: paad
+eps: 0.05                # the director's budget, l-inf in the agent's normalized observations
+agent_iterations: 1
+adversary_iterations: 1
+agent:
+  steps_per_iteration: 2048
+  epochs: 10
+  minibatches: 32
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip: 0.2
+  value_clip: 0.2
+  policy_lr: 0.0004
+  value_lr: 0.0003
+  entropy_coeff: 0.0003
+  anneal_lr: true
+  hidden: [64, 64]
+  activation: tanh
+  initial_log_std: 0
+  reward_normalization: true
+  reward_clip: 10.0
+  observation_clip: 10.0
+  regularizer: convex
+  kappa: 0.1
+  robust_eps: 0.05
+  robust_eps_ramp: 0.299877
+  robust_detach_log_std: false
+adversary:                # PA-AD's director: obs -> 64 -> 64 -> a direction per action, tanh
+  epochs: 10
+  minibatches: 32
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip: 0.2
+  value_clip: 0.2
+  policy_lr: 0.001
+  value_lr: 0.0001
+  entropy_coeff: 1e-05
+  anneal_lr: true
+  hidden: [64, 64]
+  activation: tanh
+  initial_log_std: 0.0    # the director's log std starts at 0 (initial_std is the agent's only)
+  reward_normalization: true  # of the director's reward, the negated task reward
+  reward_clip: 10.0
+  observation_clip: 10.0
