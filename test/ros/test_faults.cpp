@@ -25,8 +25,10 @@
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/algorithms/checkpoint.h"
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/prioritized_replay.h"
 #include "sa_rl/common/atomic_file.h"
+#include "sa_rl/envs/vector_env.h"
 #include "sa_rl/ros/conversions.h"
 
 namespace sa_rl::ros_bridge {
@@ -506,6 +508,56 @@ TEST(Faults, ASecondActorInAnEvaluationFailsItInsteadOfSplicingItsEpisodes) {
   EXPECT_NE(failure["failed"].get<std::string>().find("a lost chunk or a second actor"),
             std::string::npos)
       << failure.dump();
+  fs::remove_all(out);
+}
+
+// A broken or forged actor under attack: its rollout is well formed, of the evaluator's policy
+// version and chunk 0, but one step was not perturbed. The evaluator must not count it as an
+// attacked step: the run fails with failure.json naming the unperturbed steps, never a summary.
+// (Without the evaluator's check the evaluation waits for more episodes and this test fails.)
+TEST(Faults, AnUnperturbedStepUnderAttackFailsTheEvaluation) {
+  const std::string ns = "/eval_unperturbed";
+  const fs::path out =
+      fs::temp_directory_path() / ("sa_rl_faults_unperturbed_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  Monitor m(ns);
+  ChildProcess evaluator(node(EVALUATOR_NODE, ns, "evaluator", evaluator_params(out, "random")),
+                         "unperturbed_evaluator");
+  ros::NodeHandle nh(ns);
+  ros::Publisher rollouts = nh.advertise<Rollout>("rollouts", 10);
+  // The evaluator's policy (latched) says which version to claim.
+  ASSERT_TRUE(m.wait(30, [&] { return !m.policies.empty(); })) << evaluator.log();
+  const uint64_t version = m.policies.back().version;
+  ASSERT_TRUE(m.wait(30, [&] { return rollouts.getNumSubscribers() > 0; }));
+  // 8 steps of the committed policy on one pendulum copy, all marked perturbed but the fifth.
+  const algorithms::Checkpoint checkpoint =
+      algorithms::read_checkpoint(source("test/fixtures/ppo_pendulum"));
+  envs::VectorEnv env("InvertedPendulum-v2", 1, 5, 1);
+  nn::ObservationFilter filter = *checkpoint.policy.policy.observation_filter;
+  filter.set_frozen(true);
+  algorithms::RolloutCollector collector(env, filter, 10.0);
+  Rng rng(6);
+  algorithms::StepChunk chunk = collector.collect_steps(
+      {checkpoint.policy.policy.network, checkpoint.policy.policy.log_std},
+      *checkpoint.policy.value, 8, rng);
+  chunk.perturbed.assign(8, 1);
+  chunk.perturbed[4] = 0;
+  ChunkOrigin origin;
+  origin.actor_id = 0;
+  origin.actor_epoch = 99;
+  origin.sequence = 0;
+  origin.policy_version = version;
+  rollouts.publish(to_msg(chunk, origin));
+  EXPECT_EQ(evaluator.wait(30), 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
+  ASSERT_TRUE(fs::exists(out / "failure.json"));
+  std::ifstream in(out / "failure.json");
+  const nlohmann::json failure = nlohmann::json::parse(in);
+  EXPECT_NE(failure["failed"].get<std::string>().find("1 steps of a rollout were not perturbed"),
+            std::string::npos)
+      << failure.dump();
+  EXPECT_EQ(failure["perturb_failures"], 1);
+  EXPECT_EQ(failure["perturbed_steps"], 7);
   fs::remove_all(out);
 }
 
