@@ -3,7 +3,8 @@
 
 For bench_nn: per shape, the tape's forward time over the raw-Eigen forward (the tape's
 overhead) and forward+backward over forward. For bench_ddpg: the update over the passes it
-contains, SA-DDPG's updates over DDPG's.
+contains, SA-DDPG's updates over DDPG's. For bench_attacks: each attack's perturb call over the
+victim's forward pass, PA-AD's over SA-RL's.
 """
 import json
 import re
@@ -116,6 +117,27 @@ def report_dqn(times, labels, dqn):
         print(f"prioritized sampling of a batch of 32 + weights + priority update (100k slots): {per * 1e6:.1f} us")
 
 
+def report_attacks(times, labels):
+    """Each attack's perturb call over the victim's forward pass on the same batch, and PA-AD's
+    learned attack over SA-RL's (bench_attacks)."""
+    print(f"{'attack':<10} {'batch':>6} {'per call':>11} {'/ forward':>10}")
+    per = {}
+    for name, t in sorted(times.items()):
+        m = re.match(r"BM_Attack/attack:(\d+)/batch:(\d+)$", name)
+        if not m:
+            continue
+        batch = m.group(2)
+        forward = times.get(f"BM_VictimForward/batch:{batch}")
+        attack = labels.get(name, name).split(" on ")[0]
+        per[attack, batch] = t
+        ratio = f"{t / forward:>10.2f}" if forward else f"{'-':>10}"
+        print(f"{attack:<10} {batch:>6} {t * 1e6:>9.2f}us {ratio}")
+    for batch in ("1", "10"):
+        if ("paad", batch) in per and ("optimal", batch) in per:
+            print(f"PA-AD / SA-RL per call, batch {batch}: "
+                  f"{per['paad', batch] / per['optimal', batch]:.2f}x")
+
+
 def main(paths):
     for path in paths:
         times, labels = load(path)
@@ -148,6 +170,8 @@ def main(paths):
         core = times.get("BM_PpoCoreLoop/min_time:3.000")
         if core:
             print(f"core loop iteration (Hopper-v3, 2048 steps + update): {core * 1e3:.1f} ms")
+        if any(n.startswith("BM_Attack/") for n in times):
+            report_attacks(times, labels)
         if any(n.startswith("BM_Bounds") for n in times):
             report_bounds(times, labels)
         if any(n.startswith(("BM_EnvStep", "BM_VectorEnvStep")) for n in times):
