@@ -107,6 +107,7 @@ add_library(sa_rl_core
   src/envs/vector_env.cpp
   src/nn/distributions.cpp
   src/nn/losses.cpp
+  src/nn/lstm.cpp
   src/nn/network.cpp
   src/nn/network_json.cpp
   src/nn/observation_filter.cpp
@@ -277,6 +278,7 @@ if(CATKIN_ENABLE_TESTING)
       nn/test_optimizer
       nn/test_observation_filter
       nn/test_network_json
+      nn/test_lstm
       samdp/test_solver
       samdp/test_loader)
     sa_rl_add_gtest(${t})
