@@ -84,6 +84,7 @@ add_library(sa_rl_core
   src/bounds/bounds.cpp
   src/bounds/certificates.cpp
   src/common/atomic_file.cpp
+  src/common/auth.cpp
   src/common/background_writer.cpp
   src/common/cli.cpp
   src/common/config.cpp
@@ -119,8 +120,9 @@ add_library(sa_rl_core
 target_include_directories(sa_rl_core PUBLIC include)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(OpenSSL REQUIRED)
 target_link_libraries(sa_rl_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json mujoco::mujoco
-  Threads::Threads ZLIB::ZLIB ${CMAKE_DL_LIBS})
+  Threads::Threads ZLIB::ZLIB OpenSSL::Crypto ${CMAKE_DL_LIBS})
 # Where the MJCF models are found unless EnvOptions or $SA_RL_MODEL_DIR say otherwise.
 target_compile_definitions(sa_rl_core PRIVATE SA_RL_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
 # Optimizer loops take square roots of values >= 0: without errno, GCC vectorizes them (square
@@ -257,6 +259,7 @@ if(CATKIN_ENABLE_TESTING)
       algorithms/test_replay_buffer
       algorithms/test_robust_sarsa
       common/test_atomic_file
+      common/test_auth
       common/test_background_writer
       common/test_cli
       common/test_config

@@ -26,6 +26,7 @@
   <depend>nlohmann-json-dev</depend>
   <depend>mujoco</depend>
   <depend>zlib</depend>
+  <depend>libssl-dev</depend>
   <depend>glfw3</depend>
   <depend>opengl</depend>
   <build_depend>benchmark</build_depend>
