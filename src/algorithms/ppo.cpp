@@ -412,24 +412,13 @@ PpoBatch learner_batch(std::vector<StepChunk>& chunks, uint64_t group,
 
 PpoBatch concatenate(const std::vector<PpoBatch>& batches) {
   if (batches.size() == 1) return batches.front();
-  Eigen::Index rows = 0;
-  for (const PpoBatch& b : batches) rows += b.observations.rows();
   PpoBatch out;
-  auto stack = [&](auto member) {
-    nn::Matrix m(rows, (batches.front().*member).cols());
-    Eigen::Index r = 0;
-    for (const PpoBatch& b : batches) {
-      m.middleRows(r, (b.*member).rows()) = b.*member;
-      r += (b.*member).rows();
-    }
-    return m;
-  };
-  out.observations = stack(&PpoBatch::observations);
-  out.actions = stack(&PpoBatch::actions);
-  out.log_probs = stack(&PpoBatch::log_probs);
-  out.values = stack(&PpoBatch::values);
-  out.advantages = stack(&PpoBatch::advantages);
-  out.returns = stack(&PpoBatch::returns);
+  out.observations = stack_rows(batches, &PpoBatch::observations);
+  out.actions = stack_rows(batches, &PpoBatch::actions);
+  out.log_probs = stack_rows(batches, &PpoBatch::log_probs);
+  out.values = stack_rows(batches, &PpoBatch::values);
+  out.advantages = stack_rows(batches, &PpoBatch::advantages);
+  out.returns = stack_rows(batches, &PpoBatch::returns);
   return out;
 }
 

@@ -149,23 +149,12 @@ WorstQTransitions worst_q_transitions(const std::vector<const StepChunk*>& chunk
 
 WorstQTransitions concatenate(const std::vector<WorstQTransitions>& parts) {
   if (parts.size() == 1) return parts.front();
-  Eigen::Index rows = 0;
-  for (const WorstQTransitions& p : parts) rows += p.size();
   WorstQTransitions out;
-  auto stack = [&](auto member) {
-    Matrix m(rows, (parts.front().*member).cols());
-    Eigen::Index r = 0;
-    for (const WorstQTransitions& p : parts) {
-      m.middleRows(r, (p.*member).rows()) = p.*member;
-      r += (p.*member).rows();
-    }
-    return m;
-  };
-  out.states = stack(&WorstQTransitions::states);
-  out.actions = stack(&WorstQTransitions::actions);
-  out.rewards = stack(&WorstQTransitions::rewards);
-  out.next_states = stack(&WorstQTransitions::next_states);
-  out.not_done = stack(&WorstQTransitions::not_done);
+  out.states = stack_rows(parts, &WorstQTransitions::states);
+  out.actions = stack_rows(parts, &WorstQTransitions::actions);
+  out.rewards = stack_rows(parts, &WorstQTransitions::rewards);
+  out.next_states = stack_rows(parts, &WorstQTransitions::next_states);
+  out.not_done = stack_rows(parts, &WorstQTransitions::not_done);
   return out;
 }
 

@@ -25,4 +25,19 @@ std::vector<int> argmax_rows(const Eigen::MatrixBase<Derived>& m) {
   return out;
 }
 
+// The matrices `member` of every part stacked by rows, the parts in order (batches of several
+// actors into one).
+template <typename Part>
+Matrix stack_rows(const std::vector<Part>& parts, Matrix Part::*member) {
+  Eigen::Index rows = 0;
+  for (const Part& p : parts) rows += (p.*member).rows();
+  Matrix m(rows, parts.empty() ? 0 : (parts.front().*member).cols());
+  Eigen::Index r = 0;
+  for (const Part& p : parts) {
+    m.middleRows(r, (p.*member).rows()) = p.*member;
+    r += (p.*member).rows();
+  }
+  return m;
+}
+
 }  // namespace sa_rl
