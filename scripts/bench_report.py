@@ -164,6 +164,12 @@ def main(paths):
                 t = times.get(f"BM_DdpgUpdate/{i}")
                 if t:
                     print(f"{name} update: {t * 1e3:.2f} ms = {t / ddpg:.2f}x DDPG's (target <= {target})")
+        for i, name in {0: "DDPG", 1: "SA-DDPG SGLD", 2: "SA-DDPG convex (ramp)"}.items():
+            one = times.get(f"BM_DdpgUpdateThreads/{i}/1/real_time")
+            two = times.get(f"BM_DdpgUpdateThreads/{i}/2/real_time")
+            if one and two:
+                print(f"{name} update, update_threads 2 against 1: {two * 1e3:.2f} ms against "
+                      f"{one * 1e3:.2f} ms (speed-up {one / two:.2f}x)")
         dqn = dqn_update(times, 0, 1)
         if dqn:
             report_dqn(times, labels, dqn)

@@ -55,6 +55,7 @@ DdpgConfig DdpgConfig::from_config(const ConfigNode& node) {
       {"robust_eps", [](const V& v, C& c) { c.robust_eps = number_in_range(v, 0, 1e6); }},
       {"sgld_steps", [](const V& v, C& c) { c.sgld_steps = int_in_range(v, 1, 1000); }},
       {"sgld_beta", [](const V& v, C& c) { c.sgld_beta = number_in_range(v, 0, 1e6); }},
+      {"update_threads", [](const V& v, C& c) { c.update_threads = int_in_range(v, 1, 64); }},
       {"state_std", [](const V& v, C& c) { c.state_std = positive_floats(v); }},
       {"action_std", [](const V& v, C& c) { c.action_std = positive_floats(v); }},
   }}.with(off_policy_keys());
@@ -233,28 +234,59 @@ DdpgStats DdpgLearner::update(const TransitionBatch& batch, int64_t env_steps) {
     stats.critic_loss = loss.value()(0, 0);
     stats.q_mean = q.value().mean();
   }
-  // Actor: -mean Q(s, mu(s)) with the just-updated critic, + kappa R.
+  // Actor: -mean Q(s, mu(s)) with the just-updated critic, + kappa R; with update_threads > 1 in
+  // shards of the batch, each its share of both means, the gradients summed.
   {
-    std::fill(actor_grad_.begin(), actor_grad_.end(), 0.0f);
-    Tape<float> t;
-    Var<float> s = t.constant(batch.states);
-    Var<float> a = actor_.forward(t, s, &actor_grad_);
-    Var<float> loss = nn::ddpg_actor_loss(critic_.forward(t, nn::concat_cols(s, a)));
-    stats.actor_loss = loss.value()(0, 0);
     const double eps = config_.eps_at(env_steps);
     stats.robust_eps = eps;
-    if (eps > 1e-10) {
-      const auto start = std::chrono::steady_clock::now();
-      Var<float> r =
-          sa_ddpg_regularizer(t, actor_, batch.states, a, eps, config_.ibp_weight_at(env_steps),
-                              config_, rng_, &actor_grad_);
-      stats.regularizer = r.value()(0, 0);
-      loss = loss + r * static_cast<float>(config_.kappa);
-      t.backward(loss);
-      stats.regularizer_seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const int shards = static_cast<int>(std::min<Eigen::Index>(config_.update_threads, n));
+    if (shards > 1 && (!pool_ || pool_->size() != shards))
+      pool_ = std::make_shared<ThreadPool>(shards);
+    shard_grads_.resize(static_cast<size_t>(shards));
+    std::vector<Rng> rngs;
+    if (shards > 1 && eps > 1e-10) {  // the learner's stream stays on this thread
+      for (int k = 0; k < shards; ++k) rngs.emplace_back(rng_.next_u64());
+    }
+    std::vector<double> actor_loss(static_cast<size_t>(shards)), regularizer(actor_loss),
+        seconds(actor_loss);
+    auto part = [&](int k) {
+      const Eigen::Index begin = n * k / shards, rows = n * (k + 1) / shards - begin;
+      const float share = static_cast<float>(rows) / static_cast<float>(n);
+      std::vector<float>& grad = shards == 1 ? actor_grad_ : shard_grads_[k];
+      grad.assign(actor_.layout().total, 0.0f);
+      const Matrix states = shards == 1 ? batch.states : Matrix(batch.states.middleRows(begin, rows));
+      Tape<float> t;
+      Var<float> s = t.constant(states);
+      Var<float> a = actor_.forward(t, s, &grad);
+      Var<float> loss = nn::ddpg_actor_loss(critic_.forward(t, nn::concat_cols(s, a)));
+      if (shards > 1) loss = loss * share;
+      actor_loss[k] = loss.value()(0, 0);
+      if (eps > 1e-10) {
+        const auto start = std::chrono::steady_clock::now();
+        Var<float> r = sa_ddpg_regularizer(t, actor_, states, a, eps,
+                                           config_.ibp_weight_at(env_steps), config_,
+                                           shards > 1 ? rngs[k] : rng_, &grad);
+        if (shards > 1) r = r * share;
+        regularizer[k] = r.value()(0, 0);
+        loss = loss + r * static_cast<float>(config_.kappa);
+        t.backward(loss);
+        seconds[k] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      } else {
+        t.backward(loss);
+      }
+    };
+    if (shards == 1) {
+      part(0);
     } else {
-      t.backward(loss);
+      pool_->parallel_for(shards, part);
+      actor_grad_ = shard_grads_[0];
+      for (int k = 1; k < shards; ++k)
+        for (size_t i = 0; i < actor_grad_.size(); ++i) actor_grad_[i] += shard_grads_[k][i];
+    }
+    for (int k = 0; k < shards; ++k) {
+      stats.actor_loss += actor_loss[k];
+      stats.regularizer += regularizer[k];
+      stats.regularizer_seconds = std::max(stats.regularizer_seconds, seconds[k]);
     }
     actor_opt_.step(actor_.parameters(), actor_grad_);
   }

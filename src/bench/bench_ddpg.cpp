@@ -3,7 +3,8 @@
 // networks' forwards, the critic's forward + backward, the actor's forward + the critic's
 // forward + backward through both): the update's overhead is what it adds to those passes
 // (Adam, soft targets, batching). SA-DDPG adds the regularizer: SGLD's 5 steps, or the convex
-// bound (during the ramp: IBP + CROWN-IBP; after it: IBP alone).
+// bound (during the ramp: IBP + CROWN-IBP; after it: IBP alone). BM_DdpgUpdateThreads: the same
+// updates with the actor's step sharded over update_threads threads, 1 against 2.
 
 #include <benchmark/benchmark.h>
 
@@ -63,6 +64,27 @@ void BM_DdpgUpdate(benchmark::State& state) {
   state.SetLabel(std::string(labels[variant]) + ", batch 64, Hopper shapes");
 }
 BENCHMARK(BM_DdpgUpdate)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
+
+// The same updates with the actor's step in update_threads shards (range(1)): wall time is what
+// counts (UseRealTime), on this machine's 2 cores.
+void BM_DdpgUpdateThreads(benchmark::State& state) {
+  const int variant = static_cast<int>(state.range(0));
+  DdpgConfig c = config_for(variant);
+  c.update_threads = static_cast<int>(state.range(1));
+  algorithms::DdpgLearner learner(kObs, kAct, c, 0);
+  Rng rng(1);
+  const algorithms::ReplayBuffer buffer = filled_buffer(rng);
+  for (auto _ : state) {
+    const algorithms::DdpgStats st = learner.update(buffer.sample(kBatch, rng), steps_for(variant));
+    benchmark::DoNotOptimize(st.critic_loss);
+  }
+  state.SetLabel("variant " + std::to_string(variant) + ", " + std::to_string(c.update_threads) +
+                 " thread(s)");
+}
+BENCHMARK(BM_DdpgUpdateThreads)
+    ->ArgsProduct({{0, 1, 2}, {1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 // The passes one DDPG update contains, without the optimizer, the targets' moves and sampling.
 void BM_DdpgPasses(benchmark::State& state) {

@@ -370,5 +370,45 @@ TEST(SaDdpg, RegularizedUpdatesShrinkTheBound) {
   EXPECT_LT(convex.second, 0.3 * vanilla.second);
 }
 
+// update_threads: the actor's step in shards on as many threads. DDPG and the convex
+// regularizer (mid-ramp: CROWN-IBP and IBP mixed) give one thread's parameters within float
+// rounding, over an uneven split too; SGLD's shards draw from streams of their own, so the run
+// is reproducible (two runs, the same parameters) and close to one thread's, not equal to it.
+TEST(SaDdpg, ShardedActorUpdatesMatchOneThread) {
+  ReplayBuffer buffer(1000, 5, 2);
+  Rng rng(21);
+  for (int k = 0; k < 1000; ++k) {
+    float s[5], a[2] = {float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1))};
+    for (float& v : s) v = float(rng.normal());
+    buffer.add(s, a, a[0] * s[0] - a[1] * s[1], s, false);
+  }
+  auto run = [&](Regularizer which, int threads) {
+    DdpgConfig c = regularized(which == Regularizer::kNone ? Regularizer::kSgld : which, 5);
+    c.regularizer = which;
+    c.hidden = {32, 32};
+    c.eps_start_steps = 0;
+    c.eps_ramp_steps = 1000;  // mid-ramp at step 500: the convex bound mixes both methods
+    if (which == Regularizer::kNone) c.robust_eps = 0;
+    c.update_threads = threads;
+    DdpgLearner learner(5, 2, c, 22);
+    Rng sampling(23);
+    for (int u = 0; u < 20; ++u) learner.update(buffer.sample(63, sampling), 500);
+    return learner.actor().parameters();
+  };
+  auto max_difference = [](const std::vector<float>& a, const std::vector<float>& b) {
+    double d = 0;
+    for (size_t i = 0; i < a.size(); ++i) d = std::max(d, double(std::abs(a[i] - b[i])));
+    return d;
+  };
+  for (const Regularizer which : {Regularizer::kNone, Regularizer::kConvex}) {
+    const std::vector<float> one = run(which, 1);
+    EXPECT_LT(max_difference(one, run(which, 2)), 1e-5) << regularizer_name(which);
+    EXPECT_LT(max_difference(one, run(which, 3)), 1e-5) << regularizer_name(which);
+  }
+  const std::vector<float> sgld2 = run(Regularizer::kSgld, 2);
+  EXPECT_EQ(sgld2, run(Regularizer::kSgld, 2));
+  EXPECT_LT(max_difference(sgld2, run(Regularizer::kSgld, 1)), 1e-2);
+}
+
 }  // namespace
 }  // namespace sa_rl::algorithms

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <memory>
+
 // DDPG and SA-DDPG as the reference implementation (huanzhang12/SA_DDPG) has them: actor
 // [400, 300] ReLU + tanh on raw observations, critic on concat(state, action), last layers
 // initialized orthogonal x 1e-3, Adam, one critic then one actor step per update, soft targets.
@@ -18,6 +20,7 @@
 #include "sa_rl/bounds/bounds.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/rng.h"
+#include "sa_rl/common/thread_pool.h"
 #include "sa_rl/nn/network.h"
 #include "sa_rl/nn/optimizer.h"
 
@@ -42,6 +45,11 @@ struct DdpgConfig : OffPolicyConfig {
   // Per-dimension std of states (and actions) of a trained agent: they scale eps for the
   // regularizer, the attacks and the certificate (state_std) and MAD's action MSE (action_std).
   std::vector<float> state_std, action_std;
+  // The actor's step (its loss and SA-DDPG's regularizer, the dearest part) in this many shards
+  // of the batch on as many threads, their gradients summed into one Adam step: one thread's
+  // result within float rounding for DDPG and the convex regularizer; with SGLD each shard draws
+  // from a stream of its own (reproducible, not the same draws as one thread's).
+  int update_threads = 1;
 
   // Reads the keys present (YAML map), keeping the defaults for the others. Throws InputError
   // naming the key for an unknown key or a value out of range.
@@ -113,6 +121,8 @@ class DdpgLearner {
   nn::Network actor_, critic_, target_actor_, target_critic_;
   nn::Adam actor_opt_, critic_opt_;
   std::vector<float> actor_grad_, critic_grad_;
+  std::shared_ptr<ThreadPool> pool_;                // update_threads > 1
+  std::vector<std::vector<float>> shard_grads_;     // the actor's, per shard
 };
 
 // target <- (1 - tau) target + tau source (same layout).
