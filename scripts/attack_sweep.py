@@ -298,10 +298,12 @@ PAAD_GRID = [(3e-5, 3e-5, 0.0, 0.4), (1e-2, 1e-3, 3e-4, 0.4), (1e-3, 1e-4, 1e-5,
 LEARNED = {
     "optimal": {"kind": "sa_rl", "config_dir": "optimal_adversary", "dir": "adversaries",
                 "policy_arg": "adversary_policy", "grid": ADVERSARY_GRID, "grid_arg": "optimal_grid",
-                "iterations_arg": "optimal_iterations", "what": "adversary", "label": "optimal"},
+                "iterations_arg": "optimal_iterations", "what": "adversary", "whats": "adversaries",
+                "label": "optimal"},
     "paad": {"kind": "paad", "config_dir": "paad_director", "dir": "directors",
              "policy_arg": "director_policy", "grid": PAAD_GRID, "grid_arg": "paad_grid",
-             "iterations_arg": "paad_iterations", "what": "director", "label": "PA-AD"},
+             "iterations_arg": "paad_iterations", "what": "director", "whats": "directors",
+             "label": "PA-AD"},
 }
 
 
@@ -325,7 +327,7 @@ def learned_caption(args, results):
         points = getattr(args, learned["grid_arg"])
         if not points:
             continue
-        text += (f" {learned['label']}: the lowest over {points * args.learned_seeds} {learned['what']}s "
+        text += (f" {learned['label']}: the lowest over {points * args.learned_seeds} {learned['whats']} "
                  f"({points} grid points x {args.learned_seeds} training seeds, "
                  f"{getattr(args, learned['iterations_arg'])} iterations each)")
         for eps, r in results.items():
