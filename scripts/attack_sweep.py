@@ -44,6 +44,7 @@ import concurrent.futures
 import json
 import os
 import queue
+import signal
 import sys
 import threading
 import time
@@ -361,9 +362,19 @@ def suite_caption(args, not_run):
     return text
 
 
+class Terminated(Exception):
+    """SIGTERM (or SIGHUP) reached the sweep: it stops what it started and exits 143."""
+
+
+def raise_terminated(signum, frame):
+    raise Terminated(f"stopped by signal {signum}")
+
+
 def parallel(sweep, body):
     """Runs body(submit) with up to --jobs steps at once, each graph on a master of its own.
-    The first failure stops the steps still running and ends the sweep with its message."""
+    The first failure stops the steps still running and ends the sweep with its message; so do
+    SIGTERM and SIGINT (each step runs in a process group of its own, which no signal to the
+    sweep alone reaches)."""
     try:
         with private_masters(sweep.args.jobs) as uris:
             for uri in uris:
@@ -371,13 +382,17 @@ def parallel(sweep, body):
             pool = concurrent.futures.ThreadPoolExecutor(sweep.args.jobs)
             try:
                 return body(pool.submit)
-            except SweepError as e:
+            except (SweepError, Terminated, KeyboardInterrupt) as e:
                 sweep.stopping.set()
                 with sweep.lock:
                     running = list(sweep.running)
                 for proc in running:
                     stop_group(proc)
-                sys.exit(f"attack_sweep: {e}")
+                if isinstance(e, SweepError):
+                    sys.exit(f"attack_sweep: {e}")
+                print(f"attack_sweep: {e or 'interrupted'}: the {len(running)} steps under way were "
+                      "stopped; --resume continues", file=sys.stderr, flush=True)
+                sys.exit(143 if isinstance(e, Terminated) else 130)
             finally:
                 pool.shutdown(wait=True, cancel_futures=True)
     except MasterError as e:
@@ -594,6 +609,8 @@ def main():
     ap.add_argument("--timeout", type=float, default=3600,
                     help="seconds one evaluation or critic training may take before it is stopped")
     args = ap.parse_args()
+    signal.signal(signal.SIGTERM, raise_terminated)
+    signal.signal(signal.SIGHUP, raise_terminated)
     if not os.path.isfile(os.path.join(args.checkpoint, "state.json")):
         ap.error(f"{args.checkpoint}: not a checkpoint directory (no state.json)")
     with open(os.path.join(args.checkpoint, "state.json")) as f:
@@ -771,4 +788,7 @@ def main():
     write_plots(results, natural["algorithm"], args.env, sweep.out)
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except Terminated as e:  # between steps: nothing of ours runs
+        sys.exit(f"attack_sweep: {e}")

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -12,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "ros/child_process.h"
 #include "tool_runner.h"
 
 namespace sa_rl {
@@ -19,6 +21,7 @@ namespace {
 
 using nlohmann::json;
 using Result = sa_rl::test::ToolResult;
+using sa_rl::test::ChildProcess;
 
 const std::string kCheckpoint = sa_rl::test::fixture("ppo_pendulum");
 
@@ -431,6 +434,38 @@ TEST_F(AttackSweepTest, AMasterThatDoesNotComeUpEndsTheSweepSayingSo) {
       << r.out;
   EXPECT_NE(r.out.find("exited with code 3 before answering"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("Traceback"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
+}
+
+// The processes whose command line names `dir` (every step of a sweep writes under its --out).
+// The pattern's first character in brackets: the shell running pgrep does not match itself.
+int processes_naming(const std::filesystem::path& dir) {
+  const std::string path = dir.string();
+  const Result r =
+      sa_rl::test::run_tool("pgrep", "-c -f '[" + path.substr(0, 1) + "]" + path.substr(1) + "'", false);
+  return r.exit_code == 0 ? std::stoi(r.out) : 0;
+}
+
+// SIGTERM (what a reproduce script or a job scheduler sends) stops the sweep and every step it
+// started: each runs in a process group of its own, which a signal to the sweep alone does not
+// reach. Nothing of it is left running, it exits 143 saying so, and no sweep.json is written.
+TEST_F(AttackSweepTest, SigtermStopsTheSweepAndEveryStepUnderWay) {
+  ChildProcess sweep_process(
+      {"/usr/bin/python3", TOOL_PATH, "--checkpoint", kCheckpoint, "--env", "InvertedPendulum-v2",
+       "--eps", "0.1", "--episodes", "20000", "--sarsa-eps", "0.05", "0.1", "--sarsa-lambda", "1",
+       "--rs-iterations", "100000", "--optimal-grid", "0", "--paad-grid", "0", "--jobs", "2",
+       "--out", dir_.string()},
+      "sweep_sigterm");
+  // Until its steps run (an evaluation and the critics' training).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (processes_naming(dir_) < 2 && std::chrono::steady_clock::now() < deadline)
+    ::usleep(200000);
+  ASSERT_GE(processes_naming(dir_), 2) << sweep_process.log();
+  sweep_process.kill(SIGTERM);
+  EXPECT_EQ(sweep_process.wait(60), 143) << sweep_process.log();
+  const auto gone = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (processes_naming(dir_) > 0 && std::chrono::steady_clock::now() < gone) ::usleep(200000);
+  EXPECT_EQ(processes_naming(dir_), 0) << "steps left running after SIGTERM";
   EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
 }
 
