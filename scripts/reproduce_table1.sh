@@ -114,17 +114,21 @@ one_run() {
       iterations="${ITERATIONS:-$iterations}" ;;
     adv_ppo_critic_r*) attack_args=(attack:=critic eps:="$eps" attack_ratio:="${agent#adv_ppo_critic_r}" in_process:=true) ;;
   esac
+  # The checkpoint's iteration when the run is done: ATLA's counts both policies' iterations
+  # (one agent and one director iteration per round).
+  local done_at="$iterations"
+  [ "$algo" = pa_atla_ppo ] && done_at=$((2 * iterations))
   local name="${agent}_${short}_seed${seed}"
   local run="$OUT/runs/$name" port
   port="$(free_port)"
-  if [ "$(state_field "$run" iteration)" != "$iterations" ]; then
+  if [ "$(state_field "$run" iteration)" != "$done_at" ]; then
     local resume=false
     [ -f "$run/state.json" ] && resume=true  # an interrupted run continues from its checkpoint
     train_logged "$name" roslaunch -p "$port" sa_rl train.launch env:="$env" algo:="$algo" solver:="$solver" \
       steps_per_iteration:=2048 iterations:="$iterations" seed:="$seed" actors:="$ACTORS" exit_when_done:=true \
       out_dir:="$run" resume:="$resume" "${attack_args[@]}" || return 1
-    [ "$(state_field "$run" iteration)" = "$iterations" ] ||
-      { echo "$PROG: training $name ended before iteration $iterations (log: $OUT/runs/$name.log)" >&2; return 1; }
+    [ "$(state_field "$run" iteration)" = "$done_at" ] ||
+      { echo "$PROG: training $name ended before iteration $done_at (log: $OUT/runs/$name.log)" >&2; return 1; }
     record_trained "$name"
   fi
   [ "$TRAIN_ONLY" = 0 ] || return 0
