@@ -221,7 +221,7 @@ if(benchmark_FOUND)
   target_link_libraries(bench_dqn sa_rl_core benchmark::benchmark)
   add_executable(bench_envs src/bench/bench_envs.cpp)
   target_link_libraries(bench_envs sa_rl_core benchmark::benchmark)
-  install(TARGETS bench_bounds bench_ddpg bench_dqn bench_envs bench_nn bench_ppo
+  install(TARGETS bench_attacks bench_bounds bench_ddpg bench_dqn bench_envs bench_nn bench_ppo
     RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
 
