@@ -48,6 +48,10 @@ def runs_label(count):
 def load_walltimes(paths):
     times = {}
     for path in paths or []:
+        # None yet when every run was trained elsewhere (copied in): their times are not known here.
+        if not os.path.exists(path):
+            print(f"results_table: {path}: no wall times recorded (runs trained elsewhere)", file=sys.stderr)
+            continue
         with open(path) as f:
             for line in f:
                 m = re.match(r"(\S+)( sweep)? (\d+) s", line)

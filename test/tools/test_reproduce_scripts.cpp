@@ -349,6 +349,11 @@ TEST(ReproduceScripts, AnInterruptedScriptStopsTheSweepUnderWayAndItsChildren) {
   write_finishing_roslaunch(dir.file("bin/roslaunch"),
                             "for a in \"$@\"; do case \"$a\" in out_dir:=*) b=\"${a#out_dir:=}\";; "
                             "esac; done; mkdir -p \"$b/best\" && echo '{}' > \"$b/best/state.json\"");
+  // The killed child stays a zombie until whoever inherits it reaps it (a CI's init took over
+  // 0.5 s once), and kill -0 succeeds on a zombie: gone is no process, or a zombie, within 10 s.
+  const std::string child_gone_poll =
+      "for i in $(seq 100); do case $(ps -o stat= -p $c) in \"\"|Z*) break;; esac; sleep 0.1; "
+      "done; case $(ps -o stat= -p $c) in \"\"|Z*) echo child-gone;; *) echo child-alive;; esac";
   const std::string call = "PATH=" + dir.file("bin") + ":$PATH setsid bash " +
                            (root / "scripts/reproduce_table2.sh").string() +
                            " --envs InvertedPendulum-v2 --agents ddpg --seeds 0 --out " +
@@ -357,8 +362,7 @@ TEST(ReproduceScripts, AnInterruptedScriptStopsTheSweepUnderWayAndItsChildren) {
                           "for i in $(seq 150); do grep -q started " + mark +
                           " 2>/dev/null && break; sleep 0.1; done; sleep 0.5; " +
                           "kill -TERM -- -$pid; wait $pid; echo \"script exit $?\"; " +
-                          "sleep 0.5; kill -0 $(cat " + child +
-                          ") 2>/dev/null && echo child-alive || echo child-gone; " +
+                          "c=$(cat " + child + "); " + child_gone_poll + "; " +
                           "cat " + mark + " " + dir.file("script.log");
   const test::ToolResult r = test::run_tool("timeout -k 5 60 bash -c", "'" + cmd + "'");
   EXPECT_NE(r.out.find("script exit 130"), std::string::npos) << r.out;

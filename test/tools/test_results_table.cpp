@@ -181,6 +181,17 @@ TEST(ResultsTable, RatiosAgainstPposMedianAndAgentMedians) {
   EXPECT_EQ(r.out.find("ppo_walker: median"), std::string::npos) << r.out;  // PPO is the baseline
 }
 
+// Runs trained elsewhere and copied in (a parked checkpoint) have no walltimes.txt: the table is
+// written with their training time unknown, and says so.
+TEST(ResultsTable, AbsentWallTimesLeaveTheTrainingTimeUnknown) {
+  test::ScratchDir dir("results_table_no_times");
+  const std::string sweep = write_sweep(dir, "ppo_walker_seed0", "ppo", 1000, 100, 10);
+  const test::ToolResult r = table(sweep + " --walltimes " + dir.file("absent/walltimes.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("absent/walltimes.txt: no wall times recorded"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| 10 | - / 100 s |"), std::string::npos) << r.out;
+}
+
 TEST(ResultsTable, UnreadableSweepIsNamed) {
   test::ScratchDir dir("results_table_bad");
   std::filesystem::create_directories(dir.path() / "run");
