@@ -7,12 +7,12 @@
        ~adversary_policy (evaluate.launch attack:=optimal adversary_policy:=OUT_DIR).
        Example: roslaunch sa_rl adversary_train.launch checkpoint:=models/agents/ppo_hopper_seed2
                 env:=Hopper-v3 eps:=0.075 out_dir:=/tmp/adversary -->
-  <arg name="checkpoint" doc="the victim: a PPO or SA-PPO checkpoint directory (Gaussian policy with its observation filter)"/>
+  <arg name="checkpoint" doc="the victim: a PPO-family checkpoint (Gaussian policy with its observation filter), a DDPG one, or a DQN one (kind:=paad on MinAtar: the Atari director)"/>
   <arg name="env" doc="the victim's task, e.g. Hopper-v3"/>
   <arg name="eps" doc="the adversary's budget (l-inf, the victim's normalized observations; > 0)"/>
   <arg name="kind" default="sa_rl" doc="the learned adversary: sa_rl (SA-RL's/ATLA's, a perturbation per state dimension; attack optimal) or paad (PA-AD's director, a direction in the victim's action space turned into the perturbation by PA-AD's actor; attack paad)"/>
   <arg name="kind_checked" value="$(eval kind if kind in ('sa_rl', 'paad') else int('kind:=' + kind + ' refused: expected sa_rl or paad'))"/>
-  <arg name="config" default="$(eval find('sa_rl') + ('/config/paad_director/' if kind == 'paad' else '/config/optimal_adversary/') + arg('env') + '.yaml')" doc="the adversary's PPO settings (default config/optimal_adversary/ENV.yaml, kind:=paad config/paad_director/ENV.yaml)"/>
+  <arg name="config" default="$(eval find('sa_rl') + ('/config/paad_director/' if kind == 'paad' else '/config/optimal_adversary/') + arg('env').replace('/', '_') + '.yaml')" doc="the adversary's PPO settings (default config/optimal_adversary/ENV.yaml, kind:=paad config/paad_director/ENV.yaml)"/>
   <arg name="iterations" default="$(eval 976 if kind == 'paad' else 488)" doc="PPO iterations of the adversary (the references: 488 for SA-RL on Hopper and Walker2d, ~1M steps; 976 for PA-AD, ~2M)"/>
   <arg name="steps_per_iteration" default="2048" doc="env steps per iteration"/>
   <arg name="deterministic_victim" default="true" doc="the victim acts with its mean action (the reference's default); false: samples"/>

@@ -443,30 +443,54 @@ def brief(s):
         "returns": s["returns"]} | certificate_of(s)
 
 
-def dqn_sweep(sweep, args, start):
-    """Natural, random, PGD-10, PGD-50 and the certified rate per eps (Table 3's shape)."""
+def learned_results(sweep, args, eps, attack, members, done):
+    """A learned attack's grid at eps (every member's figure, its settings and training seed),
+    its strongest member and each training seed's strongest."""
+    grid = [{"policy_lr": p[0], "value_lr": p[1], "entropy_coeff": p[2], "clip": p[3],
+             "training_seed": seed,
+             "adversary": os.path.join(sweep.out, f"eps_{eps:g}", LEARNED[attack]["dir"],
+                                       adversary_name(p, seed, args.seed), "run"),
+             **brief(done[eps, attack, (p, seed)])} for p, seed in members]
+    by_seed = {str(seed): min(g["mean"] for g in grid if g["training_seed"] == seed)
+               for seed in sorted({g["training_seed"] for g in grid})}
+    return min(grid, key=lambda g: g["mean"]), grid, by_seed
+
+
+def dqn_sweep(sweep, args, start, learned_grids):
+    """Natural, random, PGD-10, PGD-50, the learned attacks asked for (--paad-grid: PA-AD's Atari
+    director) and the certified rate per eps (Table 3's shape)."""
     def submit_all(submit):
         # Natural at every eps: its certificate is the certified action rate at that eps on the
         # states of unattacked episodes, as the reference certifies (same seed, same episodes).
         futures = {}
+        adversaries = {(eps, attack, member): submit(sweep.train_adversary, eps, member, attack)
+                       for attack, members in learned_grids.items() for eps in args.eps for member in members}
         for eps in args.eps:
             futures[eps, "natural"] = submit(sweep.evaluate, eps, "none", "natural")
             futures[eps, "random"] = submit(sweep.evaluate, eps, "random", "random")
             for steps in (10, 50):
                 futures[eps, f"pgd{steps}"] = submit(sweep.evaluate, eps, "pgd", f"pgd{steps}",
                                                      [f"attack_steps:={steps}"])
+        for (eps, attack, member), f in adversaries.items():
+            futures[eps, attack, member] = submit(
+                sweep.evaluate, eps, attack, f"{attack}_{adversary_name(*member, args.seed)}",
+                adversary=f.result())
         return {k: f.result() for k, f in futures.items()}
 
     done = parallel(sweep, submit_all)
     results = {}
     natural = None
+    learned = [a for a, members in learned_grids.items() if members]
     for eps in args.eps:
         here = done[eps, "natural"]
         natural = natural or here
         r = {"natural": brief(here), "random": brief(done[eps, "random"])}
         for steps in (10, 50):
             r[f"pgd{steps}"] = brief(done[eps, f"pgd{steps}"])
-        attacks = {k: r[k] for k in ("random", "pgd10", "pgd50")}
+        for attack in learned:
+            r[attack], r[attack + "_grid"], r[attack + "_by_seed"] = learned_results(
+                sweep, args, eps, attack, learned_grids[attack], done)
+        attacks = {k: r[k] for k in ("random", "pgd10", "pgd50", *learned)}
         best = min(attacks, key=lambda k: attacks[k]["mean"])
         r["best_attack"] = {"attack": best, "mean": attacks[best]["mean"]}
         r.update(certificate_of(here))
@@ -479,17 +503,20 @@ def dqn_sweep(sweep, args, start):
     report = write_report(sweep, args, natural, results, start, eps_pgd10_loses_80_percent=chosen)
     lines = [f"### {natural['algorithm']} on {args.env} ({args.episodes} episodes, seed {args.seed}, "
              f"policy version {natural['policy_version']})", "",
-             "| eps | natural | random | PGD-10 | PGD-50 | best attack | certified action rate |",
-             "|---|---|---|---|---|---|---|"]
+             "| eps | natural | random | PGD-10 | PGD-50 |"
+             + "".join(f" {LEARNED[a]['label']} |" for a in learned) + " best attack | certified action rate |",
+             "|---|---|---|---|---|---|---|" + "---|" * len(learned)]
     for eps, r in results.items():
         c = r["certificate"]
         cert = f"{c['mean']:.3f} ({c['method']})" if c and c.get("mean") is not None else "-"
         lines.append(f"| {eps} | {cell(r['natural'])} | {cell(r['random'])} | {cell(r['pgd10'])} | "
-                     f"{cell(r['pgd50'])} | {r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | "
-                     f"{cert} |")
+                     f"{cell(r['pgd50'])} | {''.join(cell(r[a]) + ' | ' for a in learned)}"
+                     f"{r['best_attack']['mean']:.1f} ({r['best_attack']['attack']}) | {cert} |")
     if len(results) > 1:
         lines += ["", "Smallest eps at which PGD-10 costs >= 80% of the natural reward: "
                   + (f"{chosen:g}" if chosen is not None else "none of the eps swept")]
+    if learned:
+        lines += ["", learned_caption(args, results).strip()]
     lines += ["", f"Elapsed {report['elapsed_seconds']:.0f} s over all --resume invocations ({args.jobs} at once, "
               f"{args.envs} env copies per evaluation); the evaluations' wall times sum to "
               f"{report['wall_seconds']:.0f} s."]
@@ -643,6 +670,8 @@ def main():
         config = os.path.join(package_dir(), "config", learned["config_dir"], args.env.replace("/", "_") + ".yaml")
         if getattr(args, learned["grid_arg"]) is None:
             if sweep.q_policy:
+                # Opt-in on a Q policy (--paad-grid N): its sweep spans several eps, and each eps
+                # would take a grid of directors.
                 setattr(args, learned["grid_arg"], 0)
             elif not os.path.isfile(config):
                 setattr(args, learned["grid_arg"], 0)
@@ -665,9 +694,6 @@ def main():
         flag = "--" + learned["grid_arg"].replace("_", "-")
         if not getattr(args, learned["grid_arg"]):
             continue
-        if sweep.q_policy:
-            ap.error(f"{flag}: the learned adversary perturbs continuous-action victims (PPO, DDPG), "
-                     "not a Q policy")
         config = os.path.join(package_dir(), "config", learned["config_dir"], args.env.replace("/", "_") + ".yaml")
         if not os.path.isfile(config):
             ap.error(f"{flag}: no {learned['what']} settings for {args.env} ({config}; there are "
@@ -679,7 +705,7 @@ def main():
     os.makedirs(sweep.out, exist_ok=True)
     start = time.time()
     if sweep.q_policy:
-        dqn_sweep(sweep, args, start)
+        dqn_sweep(sweep, args, start, learned_grids)
         return
     grid = [(se, lam) for se in args.sarsa_eps for lam in args.sarsa_lambda]
 
@@ -737,17 +763,9 @@ def main():
         for attack, members in learned_grids.items():
             if not members:
                 continue
-            grids[attack + "_grid"] = [
-                {"policy_lr": p[0], "value_lr": p[1], "entropy_coeff": p[2], "clip": p[3],
-                 "training_seed": seed,
-                 "adversary": os.path.join(sweep.out, f"eps_{eps:g}", LEARNED[attack]["dir"],
-                                           adversary_name(p, seed, args.seed), "run"),
-                 **brief(done[eps, attack, (p, seed)])} for p, seed in members]
-            r[attack] = min(grids[attack + "_grid"], key=lambda g: g["mean"])
             # The spread across training seeds is part of the result: each seed's strongest.
-            grids[attack + "_by_seed"] = {
-                str(seed): min(g["mean"] for g in grids[attack + "_grid"] if g["training_seed"] == seed)
-                for seed in sorted({g["training_seed"] for g in grids[attack + "_grid"]})}
+            r[attack], grids[attack + "_grid"], grids[attack + "_by_seed"] = learned_results(
+                sweep, args, eps, attack, members, done)
             names.append(attack)
         attacks = {k: r[k] for k in names}
         best = min(attacks, key=lambda k: attacks[k]["mean"])

@@ -47,9 +47,19 @@ AdversaryMdp::AdversaryMdp(std::unique_ptr<envs::Env> base,
 
 void check_victim(const envs::Env& task, const PolicySnapshot& victim) {
   const nn::NetworkFile& p = victim.policy;
+  if (task.num_actions() > 0) {
+    // A discrete task: the victim is a Q network over its observations (DQN).
+    if (!is_q_policy(victim) || p.network.input_size() != task.observation_size() ||
+        p.network.output_size() != task.num_actions() || task.num_actions() < 2) {
+      throw InputError("victim: expected a Q network (DQN) over " + task.name() + "'s " +
+                       std::to_string(task.observation_size()) + " observations and " +
+                       std::to_string(task.num_actions()) + " discrete actions");
+    }
+    attacks::check_ball_scale(p.eps_scale, task.observation_size());
+    return;
+  }
   const bool gaussian = !p.log_std.empty();
-  if (is_q_policy(victim) || task.num_actions() > 0 ||
-      p.network.input_size() != task.observation_size() ||
+  if (is_q_policy(victim) || p.network.input_size() != task.observation_size() ||
       p.network.output_size() != task.action_size() ||
       (gaussian &&
        (static_cast<int>(p.log_std.size()) != task.action_size() || !p.observation_filter))) {
@@ -60,6 +70,12 @@ void check_victim(const envs::Env& task, const PolicySnapshot& victim) {
         std::to_string(task.action_size()) + " continuous actions");
   }
   attacks::check_ball_scale(p.eps_scale, task.observation_size());
+}
+
+int AdversaryMdp::action_size() const {
+  if (kind_ == AdversaryKind::kState) return base_->observation_size();
+  // PA-AD's Atari director: a direction along the simplex of the victim's discrete actions.
+  return base_->num_actions() > 0 ? base_->num_actions() - 1 : base_->action_size();
 }
 
 void AdversaryMdp::set_victim(std::shared_ptr<const PolicySnapshot> victim) {
@@ -103,18 +119,30 @@ envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
   const nn::NetworkFile& p = victim_->policy;
   // The ball of the other attacks on this victim: scaled per dimension by its eps_scale (DDPG's
   // state std), within the filter's clip range (PPO's normalized observations).
+  const bool q_victim = is_q_policy(*victim_);
+  const nn::Matrix u = action.transpose().cast<float>();
   nn::Matrix seen =
       kind_ == AdversaryKind::kState
-          ? attacks::squashed_perturbation(s, action.transpose().cast<float>(), eps_, p.eps_scale)
-          : attacks::paad_perturb(p.network, s, action.transpose().cast<float>(), eps_,
-                                  p.eps_scale, attacks::PaadActorOptions{}, actor_rng_);
+          ? attacks::squashed_perturbation(s, u, eps_, p.eps_scale)
+          : (q_victim ? attacks::paad_q_perturb(p.network, s, u, eps_, p.eps_scale)
+                      : attacks::paad_perturb(p.network, s, u, eps_, p.eps_scale,
+                                              attacks::PaadActorOptions{}, actor_rng_));
   if (p.observation_filter) {
     const float clip = static_cast<float>(p.observation_filter->clip());
     seen = seen.cwiseMax(-clip).cwiseMin(clip);
   }
+  // DQN's observations are cells in [0, 1]; its attacks (the adversary node's) clip there too.
+  if (q_victim) seen = seen.cwiseMax(0.0f).cwiseMin(1.0f);
   seen_ = seen.row(0).transpose().cast<double>();
   Eigen::VectorXd a;
-  if (p.log_std.empty()) {  // DDPG's actor, clipped to the action box as its actors do
+  if (q_victim) {  // greedy (at evaluation), or its epsilon-greedy behaviour when sampling
+    const nn::Matrix values = p.network.predict(seen);
+    Eigen::Index best = 0;
+    values.row(0).maxCoeff(&best);
+    if (!deterministic_ && rng_.uniform() < victim_->epsilon)
+      best = static_cast<Eigen::Index>(rng_.uniform_int(static_cast<uint64_t>(values.cols())));
+    a = Eigen::VectorXd::Constant(1, static_cast<double>(best));
+  } else if (p.log_std.empty()) {  // DDPG's actor, clipped to the action box as its actors do
     a = p.network.predict(seen).row(0).transpose().cast<double>();
     a = a.cwiseMax(base_->action_low()).cwiseMin(base_->action_high());
   } else {

@@ -80,19 +80,23 @@ class PaadAttack : public Attack {
           "attack paad needs PA-AD's director network (adversary node ~director_policy, "
           "evaluate.launch director_policy:=FILE)");
     }
-    const nn::Network* victim = v.actor != nullptr ? v.actor : v.policy_mean;
+    const nn::Network* victim =
+        v.q_policy != nullptr ? v.q_policy : (v.actor != nullptr ? v.actor : v.policy_mean);
     if (victim == nullptr) throw InputError("attack paad needs the policy under attack");
-    if (v.director->input_size() != obs.cols() ||
-        v.director->output_size() != victim->output_size()) {
+    // A Q policy's director has one output fewer than the actions (a direction on the simplex).
+    const int directions = victim->output_size() - (v.q_policy != nullptr ? 1 : 0);
+    if (v.director->input_size() != obs.cols() || v.director->output_size() != directions) {
       throw InputError("attack paad: the director maps " +
                        std::to_string(v.director->input_size()) + " to " +
-                       std::to_string(v.director->output_size()) + " values; the victim maps " +
-                       std::to_string(obs.cols()) + " to " +
-                       std::to_string(victim->output_size()) + " actions");
+                       std::to_string(v.director->output_size()) + " values; expected " +
+                       std::to_string(obs.cols()) + " to " + std::to_string(directions) +
+                       " for this victim (" + std::to_string(victim->output_size()) +
+                       (v.q_policy != nullptr ? " discrete actions)" : " actions)"));
     }
     const nn::Matrix d = v.director_filter != nullptr
                              ? v.director->predict(v.director_filter->normalize(obs))
                              : v.director->predict(obs);
+    if (v.q_policy != nullptr) return paad_q_perturb(*v.q_policy, obs, d, eps, v.eps_scale, v.clip);
     nn::Matrix out = paad_perturb(*victim, obs, d, eps, v.eps_scale, actor_, rng);
     if (v.clip) out = out.cwiseMax(v.clip->first).cwiseMin(v.clip->second);
     return out;

@@ -282,7 +282,38 @@ void check_actions(const nn::Network& q, const std::vector<int>& actions, const 
   }
 }
 
+// PA-AD's f = cos(x, d) + ||x|| per row of x (the change of the victim's output), and its
+// gradient in x when `grad` is given. d cos / dx = d / (|x| |d|) - (x.d) x / (|x|^3 |d|) (below
+// the floor, a constant |x|); d|x|/dx = x / |x| (0 at x = 0).
+Matrix direction_score(const Matrix& x, const Matrix& d, Matrix* grad) {
+  constexpr float kFloor = 1e-8f;
+  Matrix f(x.rows(), 1);
+  if (grad != nullptr) grad->resize(x.rows(), x.cols());
+  for (Eigen::Index i = 0; i < x.rows(); ++i) {
+    const float nx = x.row(i).norm(), nd = d.row(i).norm();
+    const float fx = std::max(nx, kFloor), fd = std::max(nd, kFloor);
+    const float dot = x.row(i).dot(d.row(i));
+    f(i, 0) = dot / (fx * fd) + nx;
+    if (grad == nullptr) continue;
+    auto g = grad->row(i);
+    g = d.row(i) / (fx * fd);
+    if (nx > kFloor) g -= x.row(i) * (dot / (nx * nx * nx * fd));
+    if (nx > 0) g += x.row(i) / nx;
+  }
+  return f;
+}
+
 }  // namespace
+
+Matrix softmax_rows(const Matrix& values) {
+  Matrix p(values.rows(), values.cols());
+  for (Eigen::Index i = 0; i < values.rows(); ++i) {
+    const float m = values.row(i).maxCoeff();
+    p.row(i) = (values.row(i).array() - m).exp();
+    p.row(i) /= p.row(i).sum();
+  }
+  return p;
+}
 
 BallObjective paad_direction(const nn::Network& actor, Matrix clean_actions, Matrix directions) {
   if (clean_actions.cols() != actor.output_size() || directions.cols() != actor.output_size() ||
@@ -291,22 +322,28 @@ BallObjective paad_direction(const nn::Network& actor, Matrix clean_actions, Mat
   return through_network(actor, [a0 = std::move(clean_actions), d = std::move(directions)](
                                     const Matrix& a, Matrix* output_grad) {
     check_rows(a.rows(), a0.rows(), "paad_direction");
-    constexpr float kFloor = 1e-8f;
-    const Matrix x = a - a0;
-    Matrix f(x.rows(), 1);
-    if (output_grad != nullptr) output_grad->resize(x.rows(), x.cols());
-    for (Eigen::Index i = 0; i < x.rows(); ++i) {
-      const float nx = x.row(i).norm(), nd = d.row(i).norm();
-      const float fx = std::max(nx, kFloor), fd = std::max(nd, kFloor);
-      const float dot = x.row(i).dot(d.row(i));
-      f(i, 0) = dot / (fx * fd) + nx;
-      if (output_grad == nullptr) continue;
-      // d cos / dx = d / (|x| |d|) - (x.d) x / (|x|^3 |d|) (the floor: a constant |x|); d|x|/dx =
-      // x / |x| (0 at x = 0).
-      auto g = output_grad->row(i);
-      g = d.row(i) / (fx * fd);
-      if (nx > kFloor) g -= x.row(i) * (dot / (nx * nx * nx * fd));
-      if (nx > 0) g += x.row(i) / nx;
+    return direction_score(a - a0, d, output_grad);
+  });
+}
+
+BallObjective paad_q_direction(const nn::Network& q, Matrix clean_probabilities,
+                               Matrix directions) {
+  if (clean_probabilities.cols() != q.output_size() || directions.cols() != q.output_size() ||
+      directions.rows() != clean_probabilities.rows())
+    throw std::invalid_argument(
+        "paad_q_direction: probabilities or directions do not match the Q network");
+  return through_network(q, [p0 = std::move(clean_probabilities), d = std::move(directions),
+                             g = Matrix()](const Matrix& values, Matrix* output_grad) mutable {
+    check_rows(values.rows(), p0.rows(), "paad_q_direction");
+    const Matrix p = softmax_rows(values);
+    const Matrix f = direction_score(p - p0, d, output_grad != nullptr ? &g : nullptr);
+    if (output_grad != nullptr) {
+      // Through the softmax: dp/dQ^T g = p .* (g - p.g) per row.
+      output_grad->resize(values.rows(), values.cols());
+      for (Eigen::Index i = 0; i < values.rows(); ++i) {
+        const float pg = p.row(i).dot(g.row(i));
+        output_grad->row(i) = p.row(i).array() * (g.row(i).array() - pg);
+      }
     }
     return f;
   });

@@ -36,4 +36,38 @@ nn::Matrix paad_perturb(const nn::Network& actor, const nn::Matrix& states,
   return out;
 }
 
+nn::Matrix simplex_direction(const nn::Matrix& director_actions) {
+  nn::Matrix d(director_actions.rows(), director_actions.cols() + 1);
+  d.leftCols(director_actions.cols()) = director_actions;
+  d.col(director_actions.cols()) = -director_actions.rowwise().sum();
+  return d;
+}
+
+nn::Matrix paad_q_perturb(const nn::Network& q, const nn::Matrix& states,
+                          const nn::Matrix& director_actions, double eps, const BallScale& scale,
+                          const std::optional<std::pair<float, float>>& clip) {
+  if (states.cols() != q.input_size() || director_actions.rows() != states.rows() ||
+      director_actions.cols() != q.output_size() - 1)
+    throw std::invalid_argument(
+        "paad_q_perturb: states or director actions do not fit the Q network (the director "
+        "has one output fewer than the victim has actions)");
+  check_ball_scale(scale, states.cols());
+  // The clean distribution from the same arithmetic as the objective's pass, so that at the zero
+  // start p(s') - p0 is exactly 0, as in the reference (p0 is the same call, detached).
+  nn::InputGradient<float> clean(q);
+  const nn::Matrix p0 = softmax_rows(clean.forward(states));
+  const BallObjective f = paad_q_direction(q, p0, simplex_direction(director_actions));
+  nn::Matrix grad = nn::Matrix::Zero(states.rows(), states.cols());
+  f(states, &grad);
+  nn::Matrix out = states;
+  for (Eigen::Index i = 0; i < states.rows(); ++i)
+    for (Eigen::Index j = 0; j < states.cols(); ++j) {
+      const float g = grad(i, j);
+      const float w = static_cast<float>(eps) * (scale.empty() ? 1.0f : scale[static_cast<size_t>(j)]);
+      out(i, j) += (g > 0 ? w : (g < 0 ? -w : 0.0f));
+    }
+  if (clip) out = out.cwiseMax(clip->first).cwiseMin(clip->second);
+  return out;
+}
+
 }  // namespace sa_rl::attacks

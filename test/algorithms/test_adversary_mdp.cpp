@@ -6,6 +6,7 @@
 #include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/adversary_mdp.h"
 #include "sa_rl/attacks/attack.h"
+#include "sa_rl/attacks/paad.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/samdp/samdp.h"
@@ -106,6 +107,54 @@ TEST(AdversaryMdp, PaadsDirectorStepsTheTaskThroughTheActorsPerturbation) {
   EXPECT_THROW(director.step(Eigen::VectorXd::Zero(4)), std::invalid_argument);
 }
 
+// A DQN victim (PA-AD's Atari director, and SA-RL's adversary): the director's action has one
+// entry fewer than the victim's actions; the victim sees the Atari actor's perturbation clipped
+// to the cells' [0, 1], acts greedily there, and the director's reward is the task's negated.
+TEST(AdversaryMdp, ADqnVictimActsGreedilyOnTheDirectorsPerturbation) {
+  const std::string dqn = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/dqn_breakout_checkpoint";
+  const std::string game = "MinAtar/Breakout-v1";
+  for (const AdversaryKind kind : {AdversaryKind::kPolicy, AdversaryKind::kState}) {
+    const AdversaryTask task{dqn, 0.2, true, kind};
+    const auto victim = load_victim(game, task);
+    const std::unique_ptr<envs::Env> director = task_factory(game, task)(envs::EnvOptions{});
+    auto reference = envs::make_env(game);
+    ASSERT_EQ(reference->num_actions(), 3);
+    ASSERT_EQ(director->action_size(), kind == AdversaryKind::kPolicy ? 2 : 400);
+    EXPECT_EQ(director->num_actions(), 0) << "the director's own actions are continuous";
+    auto& mdp = dynamic_cast<AdversaryMdp&>(*director);
+    Eigen::VectorXd s = director->reset(11);
+    ASSERT_EQ(s, reference->reset(11));
+    Rng rng(12);
+    int moved = 0, steps = 0;
+    for (; steps < 200; ++steps) {
+      Eigen::VectorXd a(director->action_size());
+      for (Eigen::Index j = 0; j < a.size(); ++j) a(j) = rng.normal();
+      const envs::StepResult r = director->step(a);
+      const Eigen::VectorXd& seen = mdp.last_victim_observation();
+      ASSERT_LE((seen - s).cwiseAbs().maxCoeff(), task.eps + 1e-6);
+      ASSERT_GE(seen.minCoeff(), 0.0);
+      ASSERT_LE(seen.maxCoeff(), 1.0);
+      if (kind == AdversaryKind::kPolicy) {
+        const nn::Matrix expected = attacks::paad_q_perturb(
+            victim->policy.network, s.transpose().cast<float>(), a.transpose().cast<float>(),
+            task.eps, {}, std::make_pair(0.0f, 1.0f));
+        ASSERT_EQ(seen, expected.row(0).transpose().cast<double>());
+      }
+      moved += (seen - s).cwiseAbs().maxCoeff() > 0;
+      Eigen::Index greedy = 0;
+      victim->policy.network.predict(seen.transpose().cast<float>()).row(0).maxCoeff(&greedy);
+      const envs::StepResult t =
+          reference->step(Eigen::VectorXd::Constant(1, static_cast<double>(greedy)));
+      ASSERT_EQ(r.reward, -t.reward);
+      ASSERT_EQ(r.observation, t.observation);
+      ASSERT_EQ(r.terminated, t.terminated);
+      s = r.observation;
+      if (r.terminated || r.truncated) break;
+    }
+    EXPECT_GT(moved, steps / 2) << adversary_kind_name(kind);
+  }
+}
+
 // A DDPG victim: raw observations, the ball scaled per dimension by its eps_scale (the state
 // std), the actor's action clipped to the task's box.
 TEST(AdversaryMdp, ADeterministicVictimSeesTheScaledBall) {
@@ -154,9 +203,22 @@ TEST(AdversaryMdp, RefusesWhatIsNotAVictimOfTheTask) {
             std::string::npos);
   EXPECT_NE(message(kTask, {kVictim, 0.0, true}).find("eps"), std::string::npos);
   EXPECT_NE(message(kTask, {kVictim, -1.0, true}).find("eps"), std::string::npos);
+  // A Q network is a victim of its discrete task only; a Gaussian policy is not one of a discrete
+  // task.
   const std::string dqn = std::string(SA_RL_SOURCE_DIR) + "/test/fixtures/dqn_breakout_checkpoint";
-  EXPECT_NE(message("MinAtar/Breakout-v1", {dqn, 0.1, true}).find("victim: expected"),
-            std::string::npos);
+  EXPECT_EQ(message("MinAtar/Breakout-v1", {dqn, 0.1, true, AdversaryKind::kPolicy}), "accepted");
+  EXPECT_NE(message("MinAtar/Freeway-v1", {dqn, 0.1, true}).find("Breakout"), std::string::npos);
+  EXPECT_NE(message(kTask, {dqn, 0.1, true}).find("Breakout"), std::string::npos);
+  {
+    const PolicySnapshot gaussian = *load_victim(kTask, {kVictim, 0.1, true});
+    try {
+      check_victim(*envs::make_env("MinAtar/Breakout-v1"), gaussian);
+      ADD_FAILURE() << "a Gaussian policy accepted as a victim of a discrete task";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("expected a Q network (DQN)"), std::string::npos)
+          << e.what();
+    }
+  }
   EXPECT_NE(message(kTask, {"/nonexistent", 0.1, true}).find("/nonexistent"), std::string::npos);
   // Without a victim the factory makes the task itself.
   EXPECT_EQ(task_factory(kTask, {})(envs::EnvOptions{})->action_size(), 1);

@@ -235,14 +235,16 @@ TEST_F(AttackSweepTest, OptimalAttackIsTheStrongestOfItsLearnedAdversaries) {
   const Result bad = sweep(a + " --optimal-grid 13");
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.out.find("--optimal-grid"), std::string::npos) << bad.out;
-  // ... and so is a Q policy, before any work.
+  // ... and so is a learned attack on a task without its settings, before any work, naming
+  // what there is (SA-RL's adversary has none for MinAtar; PA-AD's director has).
   const Result q =
       sweep("--checkpoint " + sa_rl::test::fixture("dqn_breakout_checkpoint") +
             " --env MinAtar/Breakout-v1 --eps 0.1 --optimal-grid 1 --out " + (dir_ / "q").string());
   EXPECT_NE(q.exit_code, 0);
-  EXPECT_NE(q.out.find("--optimal-grid: the learned adversary perturbs continuous-action"),
+  EXPECT_NE(q.out.find("--optimal-grid: no adversary settings for MinAtar/Breakout-v1"),
             std::string::npos)
       << q.out;
+  EXPECT_NE(q.out.find("there are Hopper-v3"), std::string::npos) << q.out;
   EXPECT_FALSE(std::filesystem::exists(dir_ / "q"));
 }
 
@@ -292,6 +294,41 @@ TEST_F(AttackSweepTest, DdpgCheckpointGetsTheDeterministicPolicyAttacks) {
   const json critic = read_json(e["rs"]["critic"].get<std::string>() + ".report.json");
   EXPECT_EQ(critic["policy"], "deterministic");
   EXPECT_EQ(critic["updates"], 100);
+}
+
+// --paad-grid on a DQN checkpoint: PA-AD's Atari director trained through the graph
+// (adversary_train.launch kind:=paad on the Q victim) and evaluated by attack paad, its grid in
+// sweep.json and its column in the table, in the best attack.
+TEST_F(AttackSweepTest, DqnCheckpointTakesPaadsAtariDirectorOnRequest) {
+  const Result r = sweep("--checkpoint " + sa_rl::test::fixture("dqn_breakout_checkpoint") +
+                         " --env MinAtar/Breakout-v1 --eps 0.2 --episodes 2 --paad-grid 1"
+                         " --learned-seeds 1 --paad-iterations 2 --out " + dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const json s = read_json(dir_ / "sweep.json");
+  const json& e = s["results"]["0.2"];
+  ASSERT_TRUE(e.contains("paad")) << e.dump();
+  ASSERT_EQ(e["paad_grid"].size(), 1u);
+  EXPECT_EQ(e["paad_grid"][0]["training_seed"], 0);
+  EXPECT_EQ(e["paad"]["returns"].size(), 2u);
+  EXPECT_LE(e["best_attack"]["mean"].get<double>(), e["paad"]["mean"].get<double>());
+  const std::string director = e["paad_grid"][0]["adversary"].get<std::string>();
+  const json state = read_json(std::filesystem::path(director) / "state.json");
+  EXPECT_EQ(state["iteration"], 2);
+  EXPECT_EQ(state["adversary_of"]["kind"], "paad");
+  // Two of Breakout's three actions: the direction's last entry is minus their sum.
+  const json policy = read_json(std::filesystem::path(director) / "policy.json");
+  EXPECT_EQ(policy["layers"].back()["out"], 2);
+  const json summary =
+      read_json(dir_ / "eps_0.2" / "paad_plr3e-05_vlr3e-05_ent0_clip0.4" / "summary.json");
+  EXPECT_EQ(summary["attack"], "paad");
+  EXPECT_EQ(summary["perturb_failures"], 0);
+  EXPECT_LE(summary["perturbation_linf"]["max"].get<double>(), 0.2 + 1e-6);
+  std::ifstream table(dir_ / "table.md");
+  const std::string text((std::istreambuf_iterator<char>(table)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("| eps | natural | random | PGD-10 | PGD-50 | PA-AD | best attack |"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("PA-AD: the lowest over 1 directors"), std::string::npos) << text;
 }
 
 // A DQN checkpoint gets Table 3's evaluation: natural, random, PGD-10, PGD-50 and the certified

@@ -21,8 +21,8 @@ namespace sa_rl::algorithms {
 // AdversaryKind (how the adversary's action becomes the perturbation) is in policy.h.
 
 struct AdversaryTask {
-  // Checkpoint directory of the victim: a Gaussian policy with its filter (PPO) or a
-  // deterministic actor (DDPG).
+  // Checkpoint directory of the victim: a Gaussian policy with its filter (PPO), a
+  // deterministic actor (DDPG) or a Q network (DQN, on a discrete task).
   std::string victim;
   // Budget (> 0): in the victim's normalized observation units (PPO), times its eps_scale per
   // dimension (DDPG: the state std), as the other attacks on it.
@@ -34,17 +34,18 @@ struct AdversaryTask {
 
 class AdversaryMdp : public envs::Env {
  public:
-  // `victim`: a Gaussian policy over `base`'s observations (its filter used frozen) or a
-  // deterministic actor (raw observations, actions clipped to the task's box).
+  // `victim`: a Gaussian policy over `base`'s observations (its filter used frozen), a
+  // deterministic actor (raw observations, actions clipped to the task's box), or on a discrete
+  // task a Q network (DQN: greedy on the perturbed cells, clipped to [0, 1]; PA-AD's actor is
+  // the Atari reference's, attacks::paad_q_perturb).
   AdversaryMdp(std::unique_ptr<envs::Env> base, std::shared_ptr<const PolicySnapshot> victim,
                double eps, bool deterministic_victim, AdversaryKind kind = AdversaryKind::kState);
 
   const std::string& name() const override { return name_; }
   int observation_size() const override { return base_->observation_size(); }
-  // kState: one entry per state dimension; kPolicy: a direction in the victim's action space.
-  int action_size() const override {
-    return kind_ == AdversaryKind::kState ? base_->observation_size() : base_->action_size();
-  }
+  // kState: one entry per state dimension; kPolicy: a direction in the victim's action space
+  // (a discrete task's: one entry fewer than its actions, a direction along their simplex).
+  int action_size() const override;
   Eigen::VectorXd action_low() const override;
   Eigen::VectorXd action_high() const override;
   int max_episode_steps() const override { return base_->max_episode_steps(); }
@@ -122,7 +123,8 @@ class FiniteAdversaryEnv : public envs::Env {
 };
 
 // Throws InputError unless `victim` can be the victim of `task`'s adversary MDP: a Gaussian
-// policy with its filter or a deterministic actor over the task's continuous actions.
+// policy with its filter or a deterministic actor over the task's continuous actions, or a Q
+// network over a discrete task's actions.
 void check_victim(const envs::Env& task, const PolicySnapshot& victim);
 
 // Reads the victim's checkpoint and checks it against the task (InputError naming what is wrong).

@@ -95,13 +95,22 @@ BallObjective greedy_margin(const nn::Network& q, std::vector<int> actions);
 // Cross-entropy of softmax(Q(s')) with the actions y: the PGD attack's loss (SA-DQN reference).
 BallObjective q_cross_entropy(const nn::Network& q, std::vector<int> actions);
 
-// alpha * a + (1 - alpha) * b (RS+MAD: alpha * (-Q) + (1 - alpha) * divergence).
 // PA-AD's directional objective (paad_reference.md section 2): per row
 // f(s') = cos(a(s') - a0, d) + ||a(s') - a0||_2, with a the victim's mean action (`actor`), a0
 // its clean action and d the row's direction (cosine as PyTorch's, norms floored at 1e-8).
 BallObjective paad_direction(const nn::Network& actor, nn::Matrix clean_actions,
                              nn::Matrix directions);
 
+// The same objective on a Q policy's action distribution p = softmax(Q(s')) (the Atari
+// reference's dqn_dir_perturb_fgsm): f(s') = cos(p(s') - p0, d) + ||p(s') - p0||_2, p0 the clean
+// distribution, d a direction over the actions.
+BallObjective paad_q_direction(const nn::Network& q, nn::Matrix clean_probabilities,
+                               nn::Matrix directions);
+
+// softmax per row (the row's max subtracted first): a Q policy's action distribution.
+nn::Matrix softmax_rows(const nn::Matrix& values);
+
+// alpha * a + (1 - alpha) * b (RS+MAD: alpha * (-Q) + (1 - alpha) * divergence).
 BallObjective blend(BallObjective a, BallObjective b, double alpha);
 
 }  // namespace sa_rl::attacks
