@@ -160,6 +160,9 @@ add_executable(evaluator_node src/ros/evaluator_node.cpp)
 target_link_libraries(evaluator_node sa_rl_ros)
 add_library(sa_rl_nodelets src/ros/nodelets.cpp)
 target_link_libraries(sa_rl_nodelets sa_rl_ros)
+# The launch files' nodelet manager (src/ros/nodelet_manager.cpp: instrumented with the rest).
+add_executable(nodelet_manager src/ros/nodelet_manager.cpp)
+target_link_libraries(nodelet_manager sa_rl_ros)
 
 # ---- tools ------------------------------------------------------------------------------------
 add_executable(samdp_solve src/tools/samdp_solve.cpp)
@@ -183,7 +186,7 @@ target_link_libraries(render_episode sa_rl_ros sa_rl_render)
 
 # ---- install space (catkin_make install): nodes, nodelets, tools, scripts, launch, config, models
 install(TARGETS actor_node adversary_node certifier_node certify_tool evaluator_node learner_node
-  render_episode rs_train samdp_solve sarl_env state_stats
+  nodelet_manager render_episode rs_train samdp_solve sarl_env state_stats
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Libraries in the global lib/: nodelet_plugins.xml names lib/libsa_rl_nodelets, and the core
 # finds the installed models from its own place (<prefix>/lib -> <prefix>/share/sa_rl/models).
@@ -312,13 +315,13 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(ros_test_adversary_node test/ros/adversary.test test/ros/test_adversary_node.cpp)
   target_link_libraries(ros_test_adversary_node sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_adversary_node adversary_node sa_rl_nodelets)
-  add_rostest(test/ros/adversary_nodelet.test DEPENDENCIES ros_test_adversary_node)
+  add_rostest(test/ros/adversary_nodelet.test DEPENDENCIES ros_test_adversary_node nodelet_manager)
   add_rostest_gtest(ros_test_train test/ros/train_one_actor.test test/ros/test_train.cpp)
   target_link_libraries(ros_test_train sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_two_actors.test DEPENDENCIES ros_test_train)
   add_rostest(test/ros/train_many_actors.test DEPENDENCIES ros_test_train)
-  add_rostest(test/ros/train_in_process.test DEPENDENCIES ros_test_train sa_rl_nodelets)
+  add_rostest(test/ros/train_in_process.test DEPENDENCIES ros_test_train sa_rl_nodelets nodelet_manager)
   # Its master must be reachable from a network namespace: in_netns.sh binds it to the veth.
   catkin_run_tests_target("rostest" "test_ros_train_netns.test" "rostest-test_ros_train_netns.xml"
     COMMAND "bash ${PROJECT_SOURCE_DIR}/test/ros/in_netns.sh --rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_ros_train_netns.xml --results-base-dir ${CATKIN_TEST_RESULTS_DIR} ${PROJECT_SOURCE_DIR}/test/ros/train_netns.test"
@@ -337,7 +340,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(ros_test_train_attacked test/ros/train_attacked.test test/ros/test_train_attacked.cpp)
   target_link_libraries(ros_test_train_attacked sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train_attacked actor_node learner_node adversary_node certifier_node)
-  add_rostest(test/ros/train_attacked_in_process.test DEPENDENCIES ros_test_train_attacked sa_rl_nodelets)
+  add_rostest(test/ros/train_attacked_in_process.test DEPENDENCIES ros_test_train_attacked sa_rl_nodelets nodelet_manager)
   add_rostest_gtest(ros_test_train_ddpg test/ros/train_ddpg.test test/ros/test_train_ddpg.cpp)
   target_link_libraries(ros_test_train_ddpg sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_train_ddpg actor_node learner_node certifier_node)
@@ -416,5 +419,5 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(tools_test_attack_sweep
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/attack_sweep.py")
   add_dependencies(tools_test_attack_sweep rs_train evaluator_node actor_node adversary_node
-    certifier_node learner_node)
+    certifier_node learner_node nodelet_manager sa_rl_nodelets)
 endif()

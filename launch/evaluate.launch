@@ -46,7 +46,7 @@
 
   <!-- with in_process and an attack: the manager the actor and the adversary load into -->
   <arg name="manager" value="$(eval in_process and attack != 'none')"/>
-  <node if="$(arg manager)" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen" required="true"/>
+  <node if="$(arg manager)" pkg="sa_rl" type="nodelet_manager" name="manager" output="screen" required="true"/>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
     <arg name="seed" value="$(arg seed)"/>

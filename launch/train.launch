@@ -54,7 +54,7 @@
   <arg name="cert_eps" value="$(eval float(arg('eps')) if float(arg('eps')) > 0 else (0.0 if discrete else (float(arg('ddpg_eps')) if off_policy else 0.075)))"/>
   <arg name="every" value="$(eval int(checkpoint_every) if int(checkpoint_every) > 0 else (100 if off_policy else 1))"/>
 
-  <node if="$(arg in_process)" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen" required="true">
+  <node if="$(arg in_process)" pkg="sa_rl" type="nodelet_manager" name="manager" output="screen" required="true">
     <param name="num_worker_threads" value="4"/>
   </node>
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'learner_node')"
