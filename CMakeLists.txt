@@ -196,7 +196,7 @@ install(TARGETS sa_rl_core sa_rl_nodelets sa_rl_render sa_rl_ros
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY config launch models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scripts/bench_graph.py
+catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scripts/bench_capacity.py scripts/bench_graph.py
   scripts/bench_report.py scripts/plot_samdp.py scripts/results_doc.py scripts/results_table.py scripts/ship_agent.py
   scripts/summary_table.py scripts/test_summary.py scripts/train_report.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -414,6 +414,11 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_train_report)
   target_compile_definitions(tools_test_train_report
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/train_report.py")
+  # The learner's capacity benchmark on two actors, through the real nodes.
+  sa_rl_add_gtest(tools/test_bench_capacity)
+  target_compile_definitions(tools_test_bench_capacity
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/bench_capacity.py")
+  add_dependencies(tools_test_bench_capacity learner_node actor_node certifier_node)
   # The attack sweep script, end to end through evaluate.launch and rs_train.
   sa_rl_add_gtest(tools/test_attack_sweep)
   target_compile_definitions(tools_test_attack_sweep

@@ -1,6 +1,7 @@
 #include "sa_rl/ros/learner.h"
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 
 #include "sa_rl/PolicyParams.h"
@@ -237,6 +238,24 @@ void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
 }
 
 void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
+  const auto start = std::chrono::steady_clock::now();
+  const double latency = (ros::Time::now() - msg->header.stamp).toSec();
+  struct Account {  // on every path out, refused chunks included
+    Ingest& in;
+    std::chrono::steady_clock::time_point start;
+    double latency;
+    uint64_t steps;
+    ~Account() {
+      const double spent =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::lock_guard<std::mutex> lock(in.mutex);
+      ++in.chunks;
+      in.steps += steps;
+      in.handler_seconds += spent;
+      in.latency_seconds += latency;
+      in.latency_max_seconds = std::max(in.latency_max_seconds, latency);
+    }
+  } account{ingest_, start, latency, static_cast<uint64_t>(msg->steps) * msg->envs};
   try {
     algorithms::StepChunk chunk;
     try {
@@ -320,6 +339,15 @@ void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("stalls", s.stalls);
   status.add("last_checkpoint_seconds", s.last_checkpoint_seconds);
   status.add("last_checkpoint_write_seconds", s.last_checkpoint_write_seconds);
+  {
+    std::lock_guard<std::mutex> lock(ingest_.mutex);
+    status.add("chunks_received", ingest_.chunks);
+    status.add("chunk_steps_received", ingest_.steps);
+    status.add("ingest_handler_seconds", ingest_.handler_seconds);
+    status.add("chunk_latency_seconds_sum", ingest_.latency_seconds);
+    status.add("chunk_latency_max_seconds", ingest_.latency_max_seconds);
+    ingest_.latency_max_seconds = 0;
+  }
   if (s.failed) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "an actor failed");
 }
 

@@ -251,7 +251,8 @@ TEST_F(AttackSweepTest, OptimalAttackIsTheStrongestOfItsLearnedAdversaries) {
 // `./sarl run NAME.py` runs catkin's devel relay, which executes the script from another
 // directory: the scripts sharing sarl_common must still find it (they did not, once).
 TEST(ScriptRelays, EveryScriptRunsThroughItsDevelRelay) {
-  for (const char* script : {"attack_sweep.py", "bag_report.py", "bench_graph.py", "ship_agent.py",
+  for (const char* script : {"attack_sweep.py", "bag_report.py", "bench_capacity.py",
+                             "bench_graph.py", "ship_agent.py",
                              "summary_table.py", "train_report.py"}) {
     const Result found =
         sa_rl::test::run_tool("catkin_find", std::string("--libexec sa_rl ") + script, false);

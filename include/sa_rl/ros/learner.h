@@ -27,6 +27,7 @@
 #include <ros/ros.h>
 
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "sa_rl/ActorStatus.h"
@@ -72,6 +73,15 @@ class LearnerNode : public algorithms::LearnerHost {
   ros::Timer diagnostics_timer_, exit_timer_;
   ros::WallTimer actors_timer_;
   RejectionCounter rejections_{"learner"};
+  // Rollout ingest, for /diagnostics and the capacity benchmark (scripts/bench_capacity.py):
+  // cumulative, so that a reader takes the rates over its own window.
+  struct Ingest {
+    std::mutex mutex;
+    uint64_t chunks = 0, steps = 0;
+    double handler_seconds = 0;  // wall time in on_rollout: conversion, checks, the coordinator
+    double latency_seconds = 0;  // sum over chunks of receipt - the actor's header stamp
+    double latency_max_seconds = 0;  // since the last diagnostics report
+  } ingest_;
   std::unique_ptr<algorithms::LearnerCoordinator> coordinator_;  // last: stopped first
 };
 
