@@ -1,6 +1,8 @@
 #include "sa_rl/algorithms/collectors.h"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 #include "sa_rl/algorithms/dqn.h"
 #include "sa_rl/attacks/ball_search.h"
@@ -35,6 +37,35 @@ void record_simulator_states(const envs::VectorEnv& env, int t, StepChunk& c) {
   for (int i = 0; i < c.envs; ++i)
     c.simulator_states.row(static_cast<Eigen::Index>(t) * c.envs + i) =
         env.env(i).simulator_state().transpose();
+}
+
+StepChunk first_steps(StepChunk c, int steps) {
+  const Eigen::Index envs = c.envs, rows = static_cast<Eigen::Index>(steps) * envs;
+  if (steps <= 0 || steps >= c.steps || c.values.rows() != static_cast<Eigen::Index>(c.steps) * envs)
+    throw std::invalid_argument("first_steps: " + std::to_string(steps) + " of a chunk of " +
+                                std::to_string(c.steps) + " steps with its values");
+  // Episodes end in step order: those that ended in the kept rows come first.
+  long ended = 0;
+  for (Eigen::Index r = 0; r < rows; ++r)
+    ended += c.terminated[static_cast<size_t>(r)] || c.truncated[static_cast<size_t>(r)];
+  if (static_cast<size_t>(ended) < c.finished.size()) c.finished.resize(static_cast<size_t>(ended));
+  c.last_values = c.values.middleRows(rows, envs);
+  auto keep = [rows](auto& m) {
+    if (m.rows() > rows) m.conservativeResize(rows, m.cols());
+  };
+  keep(c.raw_observations);
+  keep(c.observations);
+  keep(c.actions);
+  keep(c.log_probs);
+  keep(c.values);
+  keep(c.rewards);
+  keep(c.final_values);
+  keep(c.next_raw_observations);
+  keep(c.simulator_states);
+  for (auto* flags : {&c.terminated, &c.truncated, &c.perturbed})
+    if (flags->size() > static_cast<size_t>(rows)) flags->resize(static_cast<size_t>(rows));
+  c.steps = steps;
+  return c;
 }
 
 StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn::Network& value,

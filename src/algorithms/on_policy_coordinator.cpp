@@ -108,7 +108,14 @@ void OnPolicyCoordinator::take(const RolloutHeader& h, StepChunk chunk, Time now
                                       ", current " + std::to_string(version));
     return;
   }
-  switch (iteration_.add(h.stream, h.sequence, std::move(chunk))) {
+  long refused = 0;
+  switch (iteration_.add(h.stream, h.sequence, std::move(chunk), &refused)) {
+    case OnPolicyIteration::Verdict::kTruncated:
+      // Counted by kind as the refusals are: the steps beyond a grant that shrank meanwhile.
+      host_.reject("over_grant_steps", "actor " + std::to_string(h.stream.actor) + ": " +
+                                           std::to_string(refused) +
+                                           " steps beyond its grant, which shrank; the rest taken");
+      break;
     case OnPolicyIteration::Verdict::kNoGrant:
       host_.reject("ungranted_rollout", "actor " + std::to_string(h.stream.actor) +
                                             " has no grant in version " + std::to_string(version));

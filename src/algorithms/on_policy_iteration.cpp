@@ -49,6 +49,7 @@ void OnPolicyIteration::begin(const LiveActors& live) {
   allowance_.clear();
   delivered_.clear();
   chunks_.clear();
+  cut_after_.clear();
   grant(split_steps(steps_, live));
 }
 
@@ -60,16 +61,35 @@ void OnPolicyIteration::grant(const std::vector<std::pair<StreamId, long>>& shar
 }
 
 OnPolicyIteration::Verdict OnPolicyIteration::add(const StreamId& stream, uint64_t sequence,
-                                                  StepChunk chunk) {
-  const auto allowance = allowance_.find(stream);
-  if (allowance == allowance_.end()) return Verdict::kNoGrant;
+                                                  StepChunk chunk, long* refused_steps) {
+  if (refused_steps != nullptr) *refused_steps = 0;
   const long n = static_cast<long>(chunk.steps) * chunk.envs;
+  const auto allowance = allowance_.find(stream);
+  if (allowance == allowance_.end()) {
+    if (refused_steps != nullptr) *refused_steps = n;
+    return Verdict::kNoGrant;
+  }
   long& delivered = delivered_[stream];
-  if (delivered + n > allowance->second) return Verdict::kOverGrant;
-  delivered += n;
-  received_ += n;
+  const long room = allowance->second - delivered;
+  // Grants are whole steps of the stream's copies, so the room is too.
+  const int fits = chunk.envs > 0 ? static_cast<int>(room / chunk.envs) : 0;
+  Verdict verdict = Verdict::kAccepted;
+  if (n > room) {
+    if (fits <= 0) {
+      if (refused_steps != nullptr) *refused_steps = n;
+      return Verdict::kOverGrant;
+    }
+    if (refused_steps != nullptr) *refused_steps = n - static_cast<long>(fits) * chunk.envs;
+    chunk = first_steps(std::move(chunk), fits);
+    verdict = Verdict::kTruncated;
+    // Its trajectory goes on beyond the steps refused: a later chunk does not continue it.
+    cut_after_[stream].insert(sequence);
+  }
+  const long taken = static_cast<long>(chunk.steps) * chunk.envs;
+  delivered += taken;
+  received_ += taken;
   chunks_[stream].emplace(sequence, std::move(chunk));
-  return Verdict::kAccepted;
+  return verdict;
 }
 
 bool OnPolicyIteration::revoke(const StreamId& stream, const LiveActors& live) {
@@ -153,16 +173,19 @@ std::vector<OnPolicyIteration::Segment> OnPolicyIteration::take_segments() {
   std::vector<Segment> out;
   for (auto& [stream, chunks] : chunks_) {
     uint64_t next = 0;
+    bool cut = true;  // the previous chunk ended its trajectory (or there is none)
+    const std::set<uint64_t>& cuts = cut_after_[stream];
     for (auto& [sequence, chunk] : chunks) {
-      if (out.empty() || out.back().stream != stream || sequence != next ||
-          chunk.envs != out.back().chunks.back().envs) {
+      if (cut || sequence != next || chunk.envs != out.back().chunks.back().envs) {
         out.push_back({stream, sequence, {}});
       }
       out.back().chunks.push_back(std::move(chunk));
       next = sequence + 1;
+      cut = cuts.count(sequence) > 0;
     }
   }
   chunks_.clear();
+  cut_after_.clear();
   return out;
 }
 

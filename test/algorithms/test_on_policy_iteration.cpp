@@ -73,6 +73,48 @@ TEST(OnPolicyIteration, TakesExactlyTheGrantedStepsFromEachActor) {
   EXPECT_EQ(it.received(), 16);
 }
 
+// A rebalance (an actor joined) shrinks A's grant while A's next chunk is on its way: the chunk
+// is taken up to the grant and the rest refused, so that A, which counts the chunk as sent, owes
+// nothing the learner waits for (refused whole, the iteration stalled until the stall timeout:
+// bench_capacity.py with 16 actors showed it).
+TEST(OnPolicyIteration, AChunkCrossingAShrunkGrantIsTakenUpToTheGrant) {
+  OnPolicyIteration it(24);
+  it.begin({{kA, 2}});
+  ASSERT_EQ(it.add(kA, 0, chunk(4, 2, 1)), OnPolicyIteration::Verdict::kAccepted);
+  // B joins: of the 16 steps to come, A keeps 8 more (16 in all), B gets 8.
+  ASSERT_TRUE(it.rebalance({{kA, 2}, {kB, 2}}));
+  ASSERT_EQ(it.granted(kA), 16);
+  long refused = -1;
+  StepChunk late = chunk(6, 2, 3);  // A collected 12 more steps under its old grant
+  for (int r = 0; r < 12; ++r) late.values(r, 0) = static_cast<float>(r);
+  late.terminated[3] = 1;  // an episode ended at step 1 (copy 1)
+  late.truncated[9] = 1;   // and one at step 4, beyond the grant
+  late.finished = {{1, 5.0, 7, true}, {1, 6.0, 3, false}};
+  EXPECT_EQ(it.add(kA, 1, late, &refused), OnPolicyIteration::Verdict::kTruncated);
+  EXPECT_EQ(refused, 4);
+  EXPECT_EQ(it.received(kA), 16);
+  EXPECT_EQ(it.add(kA, 2, chunk(1, 2), &refused), OnPolicyIteration::Verdict::kOverGrant);
+  EXPECT_EQ(refused, 2);
+  // B stalls: A takes its steps, in a chunk that does not continue the truncated one.
+  ASSERT_TRUE(it.revoke(kB, {{kA, 2}}));
+  ASSERT_EQ(it.add(kA, 3, chunk(4, 2, 4)), OnPolicyIteration::Verdict::kAccepted);
+  ASSERT_TRUE(it.complete()) << "no step owed by an actor that believes it delivered";
+  const auto segments = it.take_segments();
+  ASSERT_EQ(segments.size(), 2u);
+  ASSERT_EQ(segments[0].stream, kA);
+  ASSERT_EQ(segments[0].chunks.size(), 2u) << "chunks 0 and 1: one trajectory";
+  EXPECT_EQ(segments[1].first_sequence, 3u) << "chunk 3 starts 2 steps after chunk 1's last kept";
+  const StepChunk& kept = segments[0].chunks[1];
+  EXPECT_EQ(kept.steps, 4);
+  EXPECT_EQ(kept.rewards.rows(), 8);
+  EXPECT_EQ(kept.terminated.size(), 8u);
+  // Bootstrapped from step 4's values: V of the observation after the last kept step.
+  EXPECT_FLOAT_EQ(kept.last_values(0, 0), 8.0f);
+  EXPECT_FLOAT_EQ(kept.last_values(1, 0), 9.0f);
+  ASSERT_EQ(kept.finished.size(), 1u) << "the episode that ended beyond the grant is not its";
+  EXPECT_DOUBLE_EQ(kept.finished[0].episode_return, 5.0);
+}
+
 TEST(OnPolicyIteration, ADeadActorsStepsAreKeptAndItsRemainderGrantedToTheLive) {
   OnPolicyIteration it(16);
   it.begin({{kA, 2}, {kB, 2}});

@@ -34,6 +34,13 @@ struct StepChunk {
 // step 0); a task without one (MinAtar) records nothing. Both collectors call it before stepping.
 void record_simulator_states(const envs::VectorEnv& env, int t, StepChunk& c);
 
+// The chunk's first `steps` steps (all its copies), as if collection had stopped there: its
+// last_values become V of the observation after step `steps` - 1 (that step's successor's value,
+// recorded in `values`), and `finished` keeps the episodes that ended within those steps. For
+// an on-policy chunk that crosses its actor's grant (learner_coordinator.h). Throws
+// std::invalid_argument unless 0 < steps < chunk.steps and the chunk has its on-policy rows.
+StepChunk first_steps(StepChunk chunk, int steps);
+
 // Maps the normalized observations the policy is about to see to the ones it will see (an
 // adversary's nu); must keep the shape. It throws if it cannot answer: a step is never
 // recorded as perturbed with the clean observation in its place.

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <map>
+#include <set>
 #include <tuple>
 #include <vector>
 
@@ -50,9 +51,14 @@ class OnPolicyIteration {
   // A new version: forgets every chunk and grant, grants all steps to `live` (possibly none).
   void begin(const LiveActors& live);
 
-  enum class Verdict { kAccepted, kNoGrant, kOverGrant };
+  // kTruncated: the chunk crossed the stream's grant (which shrank while the chunk was on its
+  // way: a rebalance); its first steps up to the grant are taken, the rest refused. Refusing it
+  // whole would leave the stream owing steps its actor believes it sent, until a stall.
+  enum class Verdict { kAccepted, kTruncated, kNoGrant, kOverGrant };
   // A chunk of the current version (the caller checked version, sizes and sequence novelty).
-  Verdict add(const StreamId& stream, uint64_t sequence, StepChunk chunk);
+  // `refused_steps`, if given, gets the steps not taken.
+  Verdict add(const StreamId& stream, uint64_t sequence, StepChunk chunk,
+              long* refused_steps = nullptr);
 
   // `stream` will deliver nothing more for this version: its grants shrink to what it delivered
   // and the remainder goes to `live` (which should not contain it). True if grants changed.
@@ -62,7 +68,7 @@ class OnPolicyIteration {
   // An actor joined: the steps still to come are split over `live` again (each stream keeps
   // what it delivered). Grants keep their ids and only shrink (new ones cover the rest), so an
   // actor already collecting stops at its new share; a chunk it had on the way beyond that is
-  // refused as over its grant, never counted twice. True if grants changed.
+  // taken up to its grant (kTruncated), never counted twice. True if grants changed.
   bool rebalance(const LiveActors& live);
 
   bool complete() const { return steps_ > 0 && received_ == steps_; }
@@ -80,7 +86,8 @@ class OnPolicyIteration {
     std::vector<StepChunk> chunks;  // consecutive sequence numbers from first_sequence
   };
   // The chunks as segments of consecutive sequence numbers, in (stream, sequence) order: a gap
-  // (a lost chunk) ends a segment, which GAE then bootstraps from its last chunk's last_values.
+  // (a lost chunk) or a truncated chunk ends a segment, which GAE then bootstraps from its last
+  // chunk's last_values.
   // Moves the chunks out: call once, when complete().
   std::vector<Segment> take_segments();
 
@@ -92,6 +99,7 @@ class OnPolicyIteration {
   std::vector<Grant> grants_;
   std::map<StreamId, long> allowance_, delivered_;
   std::map<StreamId, std::map<uint64_t, StepChunk>> chunks_;
+  std::map<StreamId, std::set<uint64_t>> cut_after_;  // truncated chunks: a segment ends there
 };
 
 }  // namespace sa_rl::algorithms
