@@ -23,7 +23,7 @@ from sarl_common import policy_family, write_atomically
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BEGIN, END = "<!-- shipped-agents -->", "<!-- /shipped-agents -->"
 ATTACKS = {"rs": "RS", "rs_mad": "RS+MAD", "mad": "MAD", "critic": "critic", "random": "random",
-           "optimal": "optimal", "pgd10": "PGD-10", "pgd50": "PGD-50"}
+           "optimal": "optimal", "paad": "PA-AD", "pgd10": "PGD-10", "pgd50": "PGD-50"}
 # (family, title, certificate column, certificate format)
 FAMILIES = (
     ("ppo", "PPO family (Table 1)", "KL certificate (CROWN)", "%.4g"),

@@ -17,6 +17,8 @@ void CoordinatorSettings::check() const {
   if (!(stall_timeout > 0)) throw InputError("~stall_timeout: expected a number of seconds > 0");
   if (!(actor_timeout > 0)) throw InputError("~actor_timeout: expected a number of seconds > 0");
   if (!(start_timeout > 0)) throw InputError("~start_timeout: expected a number of seconds > 0");
+  if (!(credits_interval >= 0) || credits_interval > 60)
+    throw InputError("~credits_interval: expected a number of seconds in [0, 60]");
 }
 
 std::unique_ptr<LearnerCoordinator> LearnerCoordinator::make(std::unique_ptr<Trainer> trainer,

@@ -77,12 +77,25 @@ void OffPolicyCoordinator::redistribute_credits() {
   const RateLimiter& limiter = trainer().limiter();
   const int64_t allowance = std::min<int64_t>(
       limiter.step_allowance(), trainer().total_steps() + credits_.largest_quantum() - 1);
-  if (credits_.distribute(allowance, limiter.steps(), trainer().settings().rate_slack))
+  if (credits_.distribute(allowance, limiter.steps(), trainer().settings().rate_slack) ||
+      credits_pending_)
     publish_credits();
 }
 
 void OffPolicyCoordinator::publish_credits() {
+  const Time now = Clock::now();
+  if (settings_.credits_interval > 0 &&
+      std::chrono::duration<double>(now - credits_sent_).count() < settings_.credits_interval) {
+    credits_pending_ = true;
+    return;
+  }
   host_.publish_credits(settings_.learner_epoch, credits_.credits());
+  credits_sent_ = now;
+  credits_pending_ = false;
+}
+
+void OffPolicyCoordinator::check_stalls(Time) {
+  if (credits_pending_) publish_credits();
 }
 
 void OffPolicyCoordinator::take(const RolloutHeader& h, StepChunk chunk, Time now) {
@@ -120,7 +133,13 @@ void OffPolicyCoordinator::update_loop() {
         finish_run(lock, stats, update_seconds, since_report);
         break;
       }
-      data_arrived_.wait_for(lock, std::chrono::milliseconds(100));
+      // A pending credit change goes out within credits_interval even if no chunk comes (every
+      // actor may be waiting for it).
+      if (credits_pending_)
+        data_arrived_.wait_for(lock, std::chrono::duration<double>(settings_.credits_interval));
+      else
+        data_arrived_.wait_for(lock, std::chrono::milliseconds(100));
+      if (credits_pending_) publish_credits();
       continue;
     }
     const ReplaySample sample = trainer().sample();

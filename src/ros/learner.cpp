@@ -66,6 +66,7 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   pnh_.param("resume", resume, false);
   pnh_.param("stall_timeout", settings.stall_timeout, 5.0);
   pnh_.param("actor_timeout", settings.actor_timeout, 2.0);
+  pnh_.param("credits_interval", settings.credits_interval, 0.002);
   pnh_.param("start_after_subscribers", start_after, 0);
   pnh_.param("start_timeout", settings.start_timeout, 60.0);
   pnh_.param("allow_any_checkpoint_path", allow_any_checkpoint_path_, false);
@@ -115,12 +116,12 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
         "learner: ~algorithm = %s (%s), ~env = %s, ~config = %s, ~iterations = %d, ~seed = %d, "
         "~checkpoint_dir = '%s', ~checkpoint_every = %d, ~resume = %s, ~stall_timeout = %g s, "
         "~actor_timeout = %g s, ~allow_any_checkpoint_path = %s, ~start_after_subscribers = %d, "
-        "~start_timeout = %g s",
+        "~start_timeout = %g s, ~credits_interval = %g s",
         algorithm.c_str(), algorithms::family_name(trainer->family()), setup.env.c_str(),
         setup.config_name().c_str(), iterations, seed, settings.checkpoint_dir.c_str(),
         settings.checkpoint_every, resume ? "true" : "false", settings.stall_timeout,
         settings.actor_timeout, allow_any_checkpoint_path_ ? "true" : "false", start_after,
-        settings.start_timeout);
+        settings.start_timeout, settings.credits_interval);
     if (!setup.victim.victim.empty())
       ROS_INFO(
           "learner: training the adversary (~victim_kind = %s) of ~victim = %s at ~victim_eps = "

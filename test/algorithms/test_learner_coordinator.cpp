@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
+#include <tuple>
+
 #include <atomic>
 #include <condition_variable>
 #include <filesystem>
@@ -477,9 +480,59 @@ TEST(LearnerCoordinator, BadSettingsAreRefusedNamingTheParameter) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("~checkpoint_every"), std::string::npos);
   }
+  s = settings_with();
+  s.credits_interval = -1;
+  try {
+    LearnerCoordinator::make(
+        algorithms::make_trainer("ppo", golden_setup(kGoldenTask, golden_ppo_yaml(""))), s, host);
+    FAIL() << "accepted credits_interval -1";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("~credits_interval"), std::string::npos);
+  }
 }
 
 // ---- off-policy ---------------------------------------------------------------------------
+
+// Step credits go to every actor in one message, and a change came with every chunk: they are
+// published at most every credits_interval, a change in between left pending and sent by the
+// next event after it (here the actors check). With 0, one message per change as before.
+TEST(LearnerCoordinator, StepCreditsArePublishedAtMostEveryCreditsInterval) {
+  const StreamId a{1, 10}, b{2, 20}, c3{3, 30};
+  auto run = [&](double interval, bool wait_past_it) {
+    TestHost host;
+    algorithms::CoordinatorSettings s = settings_with();
+    s.credits_interval = interval;
+    // A warm-up long enough that every join gets credit (a change to publish).
+    std::string yaml = golden_ddpg_yaml("");
+    yaml.replace(yaml.find("warmup_steps: 64"), 16, "warmup_steps: 9000");
+    yaml.replace(yaml.find("total_steps: 256"), 16, "total_steps: 10000");
+    auto c = LearnerCoordinator::make(
+        algorithms::make_trainer("ddpg", golden_setup(kGoldenTask, yaml)), s, host);
+    c->start();
+    const int at_start = host.credit_messages();
+    for (const StreamId& x : {a, b, c3}) c->on_status(status_of(x), Clock::now());
+    const int after_joins = host.credit_messages() - at_start;
+    if (wait_past_it) std::this_thread::sleep_for(std::chrono::duration<double>(interval * 5));
+    c->check_actors(Clock::now());
+    const int after_check = host.credit_messages() - at_start;
+    const size_t actors_in_last = host.credits().size();
+    c->stop();
+    return std::make_tuple(after_joins, after_check, actors_in_last);
+  };
+  // 30 s: the first join's credit goes out at once, the next two wait (the check comes too soon).
+  auto [joins, checked, last] = run(30.0, false);
+  EXPECT_LE(joins, 1);
+  EXPECT_EQ(checked, joins);
+  // 10 ms and a wait past it: the pending change goes out, with all three actors' credit.
+  std::tie(joins, checked, last) = run(0.01, true);
+  EXPECT_LE(joins, 1);
+  EXPECT_EQ(checked, joins + 1);
+  EXPECT_EQ(last, 3u);
+  // 0: every change its message.
+  std::tie(joins, checked, last) = run(0.0, false);
+  EXPECT_EQ(joins, 3);
+  EXPECT_EQ(last, 3u);
+}
 
 // DDPG's golden run through a coordinator with two actors stepping only as far as their credit:
 // actor 2 goes silent, its credit returns to actor 1, which steps the run to its end; the

@@ -60,6 +60,7 @@ class OffPolicyCoordinator final : public LearnerCoordinator {
   void departed(const StreamId& gone, const char* why) override;
   void take(const RolloutHeader& header, StepChunk chunk, Time now) override;
   void loaded() override;
+  void check_stalls(Time now) override;  // off-policy: publishes credits a change left pending
 
   OffPolicyTrainer& trainer() const { return static_cast<OffPolicyTrainer&>(*trainer_); }
   void update_loop();
@@ -67,6 +68,7 @@ class OffPolicyCoordinator final : public LearnerCoordinator {
   void finish_run(std::unique_lock<std::mutex>& lock, const OffPolicyStats& stats,
                   double update_seconds, long updates);
   void report(const OffPolicyStats& stats, double update_seconds, long updates);
+  // Publishes the credits, or leaves them pending within credits_interval of the last message.
   void publish_credits();
   void redistribute_credits();
   // Model selection: deterministic episodes of the current policy on a thread of their own.
@@ -75,6 +77,8 @@ class OffPolicyCoordinator final : public LearnerCoordinator {
 
   int action_size_ = 0;
   StepCredits credits_;
+  Time credits_sent_{};            // the last step-credit message
+  bool credits_pending_ = false;  // a change not yet published
   std::condition_variable data_arrived_;
   bool stop_updates_ = false, done_ = false, evaluating_ = false;
   uint64_t report_steps_ = 0;  // env steps at the last report

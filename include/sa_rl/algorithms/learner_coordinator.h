@@ -68,6 +68,10 @@ struct CoordinatorSettings {
   int checkpoint_every = 1;        // versions between checkpoints
   double actor_timeout = 2.0;      // s of silence after which an actor is dead
   double stall_timeout = 5.0;      // s without delivering what it owes: stalled (on-policy)
+  // Off-policy: s between two step-credit messages at least (0: one at every change). Each goes
+  // to every actor, and a change came with every chunk: with N actors the learner sent N
+  // messages per chunk (bench_capacity.py's profile). A change waits at most this long.
+  double credits_interval = 0.002;
   // Actors are admitted only once this says so (the node: train_stats has enough subscribers),
   // within start_timeout of the start; null: at once. start_condition names it for messages.
   std::function<bool()> ready_to_start;
