@@ -82,6 +82,7 @@ add_library(sa_rl_core
   src/attacks/ball_search.cpp
   src/attacks/paad.cpp
   src/bounds/bounds.cpp
+  src/bounds/alpha_crown.cpp
   src/bounds/certificates.cpp
   src/common/atomic_file.cpp
   src/common/auth.cpp
