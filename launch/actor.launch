@@ -25,6 +25,7 @@
   <arg name="victim_eps" default="0.0" doc="adversary training: the perturbation budget (l-inf, the victim's normalized observations)"/>
   <arg name="victim_kind" default="sa_rl" doc="with victim: how the adversary acts, sa_rl (a perturbation per state dimension, the SA-RL/ATLA adversary) or paad (PA-AD: a direction in the victim's action space, turned into the perturbation by PA-AD's actor)"/>
   <arg name="victim_deterministic" default="true" doc="adversary training: the victim acts with its mean (false: samples)"/>
+  <arg name="actor_launch_prefix" default="" doc="a command that runs the actor process (as a node; e.g. test/ros/in_netns.sh: in a network namespace, as on another host); empty: none"/>
   <!-- accepted and ignored so that train.launch can pass all its args -->
   <arg name="algo" default=""/> <arg name="solver" default=""/> <arg name="config_dir" default=""/> <arg name="config" default=""/> <arg name="actors" default=""/>
   <arg name="steps_per_iteration" default=""/> <arg name="iterations" default=""/> <arg name="record" default=""/>
@@ -35,7 +36,7 @@
   <arg name="actor_seed" value="$(eval int(arg('seed')) + int(arg('actor_id')))"/>
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'actor_node')"
         args="$(eval 'load sa_rl/Actor manager' if in_process else '')" name="actor$(arg actor_id)" output="screen"
-        respawn="$(arg respawn)" respawn_delay="1">
+        respawn="$(arg respawn)" respawn_delay="1" launch-prefix="$(eval '' if in_process else actor_launch_prefix)">
     <param name="env" value="$(arg env)"/>
     <param name="envs" value="$(arg envs)"/>
     <param name="chunk_steps" value="$(arg chunk_steps)"/>

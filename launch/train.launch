@@ -13,6 +13,7 @@
   <arg name="env_file" value="$(eval arg('env').replace('/', '_'))"/>
   <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env_file).yaml"
        doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn, atla_ppo, pa_atla_ppo, wocar_ppo) or config/ALGO_SOLVER/ENV.yaml (sa_*, atla_sa_ppo), a '/' in ENV written '_'"/>
+  <arg name="actor_launch_prefix" default="" doc="a command that runs each actor process (actors that are nodes), e.g. $(find sa_rl)/test/ros/in_netns.sh to put them in a network namespace as on another host (scripts/bench_capacity.py --netns); empty: none"/>
   <arg name="actors" default="1" doc="number of actor nodes (1 or more); on-policy, the learner splits each iteration's steps over them in whole env copies (1024 steps, 3 actors of 4 copies: 344, 340, 340)"/>
   <arg name="envs_per_actor" default="0" doc="vectorized env copies per actor; 0: 4 on-policy, 1 off-policy (the DDPG reference steps one env)"/>
   <arg name="envs" value="$(eval int(envs_per_actor) if int(envs_per_actor) > 0 else (1 if off_policy else 4))"/>

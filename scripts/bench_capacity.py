@@ -29,6 +29,10 @@ sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from sarl_common import MasterError, private_master, stop_group, write_atomically  # noqa: E402
 
 CLOCK = os.sysconf("SC_CLK_TCK")
+# Actors "on another host": in a network namespace reached through a veth pair (10.200.1.2 there,
+# 10.200.1.1 here), as test/ros/train_netns.test runs them.
+NETNS_SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "test", "ros", "in_netns.sh")
+NETNS_HOST_IP = "10.200.1.1"
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
@@ -51,7 +55,7 @@ def resident_bytes(pid):
 
 
 def node_pids():
-    """{node name: pid} of every node on the master (the nodes' own getPid)."""
+    """{node name: (pid, the host its API is at)} of every node on the master (getPid)."""
     master = xmlrpc.client.ServerProxy(os.environ["ROS_MASTER_URI"])
     _, _, state = master.getSystemState("/bench_capacity")
     names = {n for group in state for _, nodes in group for n in nodes}
@@ -61,7 +65,7 @@ def node_pids():
             _, _, uri = master.lookupNode("/bench_capacity", name)
             code, _, pid = xmlrpc.client.ServerProxy(uri).getPid("/bench_capacity")
             if code == 1:
-                pids[name] = pid
+                pids[name] = (pid, uri.split("//", 1)[1].rsplit(":", 1)[0])
         except (OSError, xmlrpc.client.Error):
             pass
     return pids
@@ -81,7 +85,7 @@ def config_file(out_dir, algo):
     return path
 
 
-def measure(algo, actors, window, out_dir, admit_timeout):
+def measure(algo, actors, window, out_dir, admit_timeout, netns=False):
     import rospy
     from diagnostic_msgs.msg import DiagnosticArray
     from sa_rl.msg import TrainStats
@@ -101,10 +105,12 @@ def measure(algo, actors, window, out_dir, admit_timeout):
 
     subs = [rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics, queue_size=100),
             rospy.Subscriber("/train_stats", TrainStats, on_stats, queue_size=1000)]
-    log = open(os.path.join(out_dir, f"bench_capacity_{algo}_{actors}.log"), "w")
+    log = open(os.path.join(out_dir, f"bench_capacity_{algo}_{actors}{'_netns' if netns else ''}.log"), "w")
     cmd = ["roslaunch", "sa_rl", "train.launch", "env:=InvertedPendulum-v2", f"algo:={algo}",
            f"config:={config_file(out_dir, algo)}", f"actors:={actors}", "iterations:=1000000",
            "steps_per_iteration:=2048", "respawn:=false", "seed:=0"]
+    if netns:
+        cmd.append(f"actor_launch_prefix:={NETNS_SCRIPT}")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + admit_timeout
@@ -117,8 +123,9 @@ def measure(algo, actors, window, out_dir, admit_timeout):
             time.sleep(0.5)
         time.sleep(3)  # past the admissions' burst
         pids = node_pids()
-        learner_pid = pids.get("/learner")
-        actor_pids = [p for n, p in pids.items() if n.startswith("/actor")]
+        learner_pid = pids.get("/learner", (None, None))[0]
+        actor_pids = [p for n, (p, _) in pids.items() if n.startswith("/actor")]
+        actor_hosts = sorted({h for n, (_, h) in pids.items() if n.startswith("/actor")})
 
         def sample():
             stamp = learner.get("_time")
@@ -150,6 +157,7 @@ def measure(algo, actors, window, out_dir, admit_timeout):
         "command": " ".join(cmd),
         "actors": actors,
         "live_actors": int(d1.get("live_actors", 0)),
+        "actor_hosts": actor_hosts,  # where the actors' APIs are: 10.200.1.2 with --netns
         "window_seconds": seconds,
         "chunks_per_second": chunks / seconds,
         "steps_per_second": steps / seconds,
@@ -178,11 +186,21 @@ def main():
     ap.add_argument("--window", type=float, default=30.0, help="seconds measured once every actor is in")
     ap.add_argument("--admit-timeout", type=float, default=300.0,
                     help="seconds for the N actors to start and be admitted")
+    ap.add_argument("--netns", action="store_true",
+                    help="the actors in a network namespace, as on another host (test/ros/in_netns.sh; needs "
+                         "CAP_NET_ADMIN): the learner and the master advertise 10.200.1.1, the chunks cross a veth")
     args = ap.parse_args()
     if any(n < 1 for n in args.actors) or not args.window > 0:
         ap.error("--actors must be >= 1 and --window > 0")
     os.makedirs(args.out, exist_ok=True)
     results = []
+    if args.netns:
+        status = os.path.join(os.path.abspath(args.out), "netns.status")
+        os.environ["SA_RL_NETNS_STATUS"] = status
+        if subprocess.run(["bash", NETNS_SCRIPT, "--up"]).returncode != 0:
+            with open(status) as f:
+                sys.exit(f"bench_capacity: --netns: {f.read().strip()}")
+        os.environ["ROS_IP"] = os.environ["ROS_HOSTNAME"] = NETNS_HOST_IP
     try:
         with private_master():
             import rospy
@@ -190,12 +208,16 @@ def main():
             rospy.init_node("bench_capacity", disable_signals=True)
             for algo in args.algos:
                 for n in args.actors:
-                    results.append({"algo": algo, **measure(algo, n, args.window, args.out, args.admit_timeout)})
+                    results.append({"algo": algo, "netns": args.netns,
+                                    **measure(algo, n, args.window, args.out, args.admit_timeout, args.netns)})
                     r = results[-1]
                     print(f"bench_capacity: {algo} x {n} actors: {r['steps_per_second']:.0f} steps/s, "
                           f"{r['chunks_per_second']:.0f} chunks/s", flush=True)
     except MasterError as e:
         sys.exit(f"bench_capacity: {e}")
+    finally:
+        if args.netns:
+            subprocess.run(["bash", NETNS_SCRIPT, "--down"])
     print(f"{'run':<12} {'live':>5} {'chunks/s':>9} {'steps/s':>9} {'iters':>6} {'handler/chunk':>14} "
           f"{'latency mean/max':>17} {'learner CPU':>12} {'actors CPU':>11} {'RSS':>7} {'refused':>8}")
     for r in results:
@@ -206,7 +228,8 @@ def main():
               f"{r['steps_per_second']:>9.0f} {r['iterations']:>6} {hc:>14} {lat:>17} "
               f"{(r['learner_cpu_share'] or 0) * 100:>10.0f} % {r['actors_cpu_share'] * 100:>9.0f} % "
               f"{(r['learner_rss_mb'] or 0):>5.0f}MB {sum(r['rejected'].values()):>8}")
-    write_atomically(os.path.join(args.out, "bench_capacity.json"), json.dumps(results, indent=1) + "\n")
+    name = "bench_capacity_netns.json" if args.netns else "bench_capacity.json"
+    write_atomically(os.path.join(args.out, name), json.dumps(results, indent=1) + "\n")
 
 
 if __name__ == "__main__":

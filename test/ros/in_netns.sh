@@ -5,6 +5,7 @@
 # test/ros/train_netns.test; `in_netns.sh --down` removes the namespace.
 # Without the privilege to create namespaces (CAP_NET_ADMIN) it writes the reason to
 # $SA_RL_NETNS_STATUS (default /tmp/sa_rl_netns.status) and exits 3; the test node then skips.
+# `in_netns.sh --up` only sets the namespace up (a master is then started on 10.200.1.1).
 # `in_netns.sh --rostest ARGS...` runs rostest ARGS with its master bound to the host side of
 # the veth (10.200.1.1), the one address the namespace can reach: still not a public interface
 # (every other master of the project binds loopback). Without the privilege, on loopback.
@@ -37,6 +38,14 @@ up() {
   echo "ok" >"$STATUS"
 }
 
+if [ "${1:-}" = "--up" ]; then
+  # The namespace and its veth before a master binds the host side (scripts/bench_capacity.py
+  # --netns); exits 3 with the reason in $SA_RL_NETNS_STATUS without the privilege.
+  exec 9>"/tmp/sa_rl_netns.lock"
+  flock 9
+  up
+  exit 0
+fi
 if [ "${1:-}" = "--down" ]; then
   # Under --rostest the namespace carries the master's address: it goes when rostest is done.
   [ "${SA_RL_NETNS_KEEP:-0}" = 1 ] || down

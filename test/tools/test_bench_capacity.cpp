@@ -25,6 +25,9 @@ TEST(BenchCapacity, EveryStepTheLearnerReceivedIsAccountedFor) {
   for (const auto& run : runs) {
     SCOPED_TRACE(run["algo"].get<std::string>());
     EXPECT_EQ(run["live_actors"], 2);
+    EXPECT_FALSE(run["netns"].get<bool>());
+    ASSERT_EQ(run["actor_hosts"].size(), 1u);  // without --netns, on loopback with the learner
+    EXPECT_EQ(run["actor_hosts"][0], "localhost");
     EXPECT_GT(run["steps_received"].get<double>(), 0);
     // One diagnostics snapshot: at most a chunk in the handler between the two counts.
     EXPECT_NEAR(run["steps_accounted"].get<double>(), run["steps_received"].get<double>(), 2048);
