@@ -818,8 +818,9 @@ TEST(Faults, BadVictimsAreRefusedNamingTheParameter) {
   } cases[] = {
       {"InvertedPendulum-v2", "/nonexistent", "0.1", "", "/nonexistent: not a directory"},
       {"Hopper-v3", fixtures + "ppo_pendulum", "0.1", "", "was trained on InvertedPendulum-v2"},
-      {"MinAtar/Breakout-v1", fixtures + "dqn_breakout_checkpoint", "0.1", "",
-       "victim: expected a Gaussian policy"},
+      // A DQN victim is one of its own game only (PA-AD's Atari director trains against it).
+      {"InvertedPendulum-v2", fixtures + "dqn_breakout_checkpoint", "0.1", "",
+       "was trained on MinAtar/Breakout-v1"},
       {"InvertedPendulum-v2", fixtures + "ppo_pendulum", "0.0", "", "victim eps: expected"},
       {"InvertedPendulum-v2", fixtures + "ppo_pendulum", "0.1",
        fixtures + "sa_ppo_sgld_pendulum.yaml", "~victim: the adversary trains with algorithm ppo"},
