@@ -24,6 +24,7 @@ find_package(mujoco REQUIRED)
 # ---- messages and services (documented in docs/formats.md, "Messages and services") -----------------
 add_message_files(FILES
   ActorStatus.msg
+  Auth.msg
   Certificate.msg
   EpisodeStats.msg
   NetworkParams.msg
@@ -134,6 +135,7 @@ set_source_files_properties(src/nn/optimizer.cpp PROPERTIES COMPILE_OPTIONS -fno
 include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
 add_library(sa_rl_ros
   src/ros/actor.cpp
+  src/ros/auth.cpp
   src/ros/adversary.cpp
   src/ros/certifier.cpp
   src/ros/conversions.cpp
@@ -198,8 +200,8 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(DIRECTORY config launch models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scripts/bench_capacity.py scripts/bench_graph.py
-  scripts/bench_report.py scripts/plot_samdp.py scripts/results_doc.py scripts/results_table.py scripts/ship_agent.py
-  scripts/summary_table.py scripts/test_summary.py scripts/train_report.py
+  scripts/bench_report.py scripts/graph_key.py scripts/plot_samdp.py scripts/results_doc.py scripts/results_table.py
+  scripts/ship_agent.py scripts/signed_call.py scripts/summary_table.py scripts/test_summary.py scripts/train_report.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES scripts/sarl_common.py scripts/reproduce_common.sh DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(PROGRAMS scripts/choose_eps.py scripts/demo.sh scripts/demo_samdp.sh scripts/reproduce_table1.sh
@@ -225,7 +227,9 @@ if(benchmark_FOUND)
   target_link_libraries(bench_dqn sa_rl_core benchmark::benchmark)
   add_executable(bench_envs src/bench/bench_envs.cpp)
   target_link_libraries(bench_envs sa_rl_core benchmark::benchmark)
-  install(TARGETS bench_attacks bench_bounds bench_ddpg bench_dqn bench_envs bench_nn bench_ppo
+  add_executable(bench_auth src/bench/bench_auth.cpp)
+  target_link_libraries(bench_auth sa_rl_ros benchmark::benchmark)
+  install(TARGETS bench_attacks bench_auth bench_bounds bench_ddpg bench_dqn bench_envs bench_nn bench_ppo
     RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
 
@@ -293,6 +297,8 @@ if(CATKIN_ENABLE_TESTING)
 
   sa_rl_add_gtest(ros/test_conversions)
   target_link_libraries(ros_test_conversions sa_rl_ros)
+  sa_rl_add_gtest(ros/test_auth)
+  target_link_libraries(ros_test_auth sa_rl_ros)
   sa_rl_add_gtest(ros/test_local_service)
   target_link_libraries(ros_test_local_service sa_rl_ros)
   sa_rl_add_gtest(ros/test_policy_history)
@@ -309,12 +315,14 @@ if(CATKIN_ENABLE_TESTING)
   roslaunch_add_file_check(launch/evaluate.launch checkpoint:=/tmp/run env:=Hopper-v3 out:=/tmp/eval)
   roslaunch_add_file_check(launch/rs_train.launch checkpoint:=/tmp/run env:=Hopper-v3
     out:=/tmp/critic.json)
-  roslaunch_add_file_check(launch/multihost.launch address:=10.0.0.2 env_loader:=/opt/env.sh)
+  roslaunch_add_file_check(launch/multihost.launch address:=10.0.0.2 env_loader:=/opt/env.sh auth_key_file:=/tmp/graph.key)
 
   # Node tests: rostest starts the real nodes from test/ros/<node>.test beside the test node.
   find_package(rostest REQUIRED)
   add_rostest_gtest(ros_test_adversary_node test/ros/adversary.test test/ros/test_adversary_node.cpp)
   target_link_libraries(ros_test_adversary_node sa_rl_ros ${GTEST_LIBRARIES})
+  target_include_directories(ros_test_adversary_node PRIVATE test)
+  target_compile_definitions(ros_test_adversary_node PRIVATE SA_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(ros_test_adversary_node adversary_node sa_rl_nodelets)
   add_rostest(test/ros/adversary_nodelet.test DEPENDENCIES ros_test_adversary_node nodelet_manager)
   add_rostest_gtest(ros_test_train test/ros/train_one_actor.test test/ros/test_train.cpp)

@@ -1,5 +1,7 @@
 <launch>
   <!-- One actor, as a node or as a nodelet; train.launch includes it once per actor. -->
+  <arg name="auth" default="true" doc="sign every message and service call with the graph's key (HMAC-SHA256) and refuse what is not signed with it (docs/graph.md, Authentication); false: for debugging only, every node warns that nothing is checked"/>
+  <arg name="auth_key_file" default="" doc="the graph's key: a file of 64 hex digits that only its owner may read (mode 600); empty: ROS_HOME/sa_rl/keys/HOST_PORT.key of the master, created on first use; on a graph of several hosts give every host a copy of the same file"/>
   <arg name="env" default="InvertedPendulum-v2" doc="task name"/>
   <arg name="envs_per_actor" default="4" doc="vectorized env copies"/>
   <arg name="envs" default="$(arg envs_per_actor)" doc="the same (train.launch passes its choice here)"/>
@@ -37,6 +39,8 @@
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'actor_node')"
         args="$(eval 'load sa_rl/Actor manager' if in_process else '')" name="actor$(arg actor_id)" output="screen"
         respawn="$(arg respawn)" respawn_delay="1" launch-prefix="$(eval '' if in_process else actor_launch_prefix)">
+    <param name="auth" value="$(arg auth)"/>
+    <param name="auth_key_file" value="$(arg auth_key_file)"/>
     <param name="env" value="$(arg env)"/>
     <param name="envs" value="$(arg envs)"/>
     <param name="chunk_steps" value="$(arg chunk_steps)"/>

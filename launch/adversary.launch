@@ -1,5 +1,7 @@
 <launch>
   <!-- The adversary (the perturb service) on its own, as a node or as a nodelet. -->
+  <arg name="auth" default="true" doc="sign every message and service call with the graph's key (HMAC-SHA256) and refuse what is not signed with it (docs/graph.md, Authentication); false: for debugging only, every node warns that nothing is checked"/>
+  <arg name="auth_key_file" default="" doc="the graph's key: a file of 64 hex digits that only its owner may read (mode 600); empty: ROS_HOME/sa_rl/keys/HOST_PORT.key of the master, created on first use; on a graph of several hosts give every host a copy of the same file"/>
   <arg name="seed" default="0" doc="seed of the attacks' random stream (integer >= 0)"/>
   <arg name="rs_critic" default="" doc="Robust Sarsa critic file (rs_train); needed by the rs and rs_mad attacks"/>
   <arg name="adversary_policy" default="" doc="the learned adversary: its training checkpoint directory (adversary_train.launch out_dir: policy.json with its filter) or a network file (state -> one value per dimension, clipped to [-1, 1] and scaled by eps); needed by the optimal attack"/>
@@ -12,6 +14,8 @@
        doc="name of a running nodelet manager to load the adversary into (zero-copy with the actor); empty: a node of its own"/>
 
   <node if="$(eval nodelet_manager == '')" pkg="sa_rl" type="adversary_node" name="adversary" output="screen" respawn="$(arg respawn)" respawn_delay="1">
+    <param name="auth" value="$(arg auth)"/>
+    <param name="auth_key_file" value="$(arg auth_key_file)"/>
     <rosparam file="$(find sa_rl)/config/adversary.yaml" command="load"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="rs_critic" value="$(arg rs_critic)"/>
@@ -23,6 +27,8 @@
   </node>
   <node unless="$(eval nodelet_manager == '')" pkg="nodelet" type="nodelet" name="adversary"
         args="load sa_rl/Adversary $(arg nodelet_manager)" output="screen" respawn="$(arg respawn)" respawn_delay="1">
+    <param name="auth" value="$(arg auth)"/>
+    <param name="auth_key_file" value="$(arg auth_key_file)"/>
     <rosparam file="$(find sa_rl)/config/adversary.yaml" command="load"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="rs_critic" value="$(arg rs_critic)"/>

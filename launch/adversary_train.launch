@@ -7,6 +7,8 @@
        ~adversary_policy (evaluate.launch attack:=optimal adversary_policy:=OUT_DIR).
        Example: roslaunch sa_rl adversary_train.launch checkpoint:=models/agents/ppo_hopper_seed2
                 env:=Hopper-v3 eps:=0.075 out_dir:=/tmp/adversary -->
+  <arg name="auth" default="true" doc="sign every message and service call with the graph's key (HMAC-SHA256) and refuse what is not signed with it (docs/graph.md, Authentication); false: for debugging only, every node warns that nothing is checked"/>
+  <arg name="auth_key_file" default="" doc="the graph's key: a file of 64 hex digits that only its owner may read (mode 600); empty: ROS_HOME/sa_rl/keys/HOST_PORT.key of the master, created on first use; on a graph of several hosts give every host a copy of the same file"/>
   <arg name="checkpoint" doc="the victim: a PPO-family checkpoint (Gaussian policy with its observation filter), a DDPG one, or a DQN one (kind:=paad on MinAtar: the Atari director)"/>
   <arg name="env" doc="the victim's task, e.g. Hopper-v3"/>
   <arg name="eps" doc="the adversary's budget (l-inf, the victim's normalized observations; > 0)"/>
@@ -26,6 +28,8 @@
   <arg name="eps_checked" value="$(eval float(eps) if float(eps) > 0 else float('eps:=' + str(eps) + ' refused: expected a number > 0'))"/>
 
   <include file="$(find sa_rl)/launch/train.launch">
+    <arg name="auth" value="$(arg auth)"/>
+    <arg name="auth_key_file" value="$(arg auth_key_file)"/>
     <arg name="algo" value="ppo"/>
     <arg name="env" value="$(arg env)"/>
     <arg name="config" value="$(arg config)"/>

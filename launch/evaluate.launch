@@ -2,6 +2,8 @@
   <!-- Evaluation of a frozen policy: evaluator (publishes the checkpoint's policy, collects episodes,
        writes summary.json and the bag) + actor + adversary + certifier. The run ends by itself.
        Example: roslaunch sa_rl evaluate.launch checkpoint:=out/run/checkpoint attack:=random eps:=0.075 out:=out/run/eval_random -->
+  <arg name="auth" default="true" doc="sign every message and service call with the graph's key (HMAC-SHA256) and refuse what is not signed with it (docs/graph.md, Authentication); false: for debugging only, every node warns that nothing is checked"/>
+  <arg name="auth_key_file" default="" doc="the graph's key: a file of 64 hex digits that only its owner may read (mode 600); empty: ROS_HOME/sa_rl/keys/HOST_PORT.key of the master, created on first use; on a graph of several hosts give every host a copy of the same file"/>
   <arg name="checkpoint" doc="checkpoint directory written by the learner (policy.json, value.json, state.json)"/>
   <arg name="env" doc="task name (must be the checkpoint's), e.g. Hopper-v3"/>
   <arg name="attack" default="none" doc="attack applied by the adversary: none, random, critic, mad, rs, rs_mad, pgd, optimal, paad"/>
@@ -28,6 +30,8 @@
   <arg name="certify_timeout" default="30" doc="seconds to wait for the certify service and then for its answer; past it: certificate null with the reason"/>
 
   <node pkg="sa_rl" type="evaluator_node" name="evaluator" output="screen" required="$(arg required)">
+    <param name="auth" value="$(arg auth)"/>
+    <param name="auth_key_file" value="$(arg auth_key_file)"/>
     <param name="checkpoint" value="$(arg checkpoint)"/>
     <param name="env" value="$(arg env)"/>
     <param name="attack" value="$(arg attack)"/>
@@ -49,6 +53,8 @@
   <node if="$(arg manager)" pkg="sa_rl" type="nodelet_manager" name="manager" output="screen" required="true"/>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
+    <arg name="auth" value="$(arg auth)"/>
+    <arg name="auth_key_file" value="$(arg auth_key_file)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="nodelet_manager" value="$(eval 'manager' if manager else '')"/>
     <!-- one process for the whole evaluation in a manager: a crash ends it (failure.json) -->
@@ -62,6 +68,8 @@
 
   <!-- the evaluator takes the first episodes in the order they start, so several copies add no length bias -->
   <include file="$(find sa_rl)/launch/actor.launch">
+    <arg name="auth" value="$(arg auth)"/>
+    <arg name="auth_key_file" value="$(arg auth_key_file)"/>
     <arg name="env" value="$(arg env)"/>
     <arg name="envs_per_actor" value="$(arg envs)"/>
     <arg name="steps_per_actor" value="$(eval int(envs) * 100)"/>
@@ -80,5 +88,8 @@
     <arg name="in_process" value="$(arg manager)"/>
   </include>
 
-  <include file="$(find sa_rl)/launch/certifier.launch"/>
+  <include file="$(find sa_rl)/launch/certifier.launch">
+    <arg name="auth" value="$(arg auth)"/>
+    <arg name="auth_key_file" value="$(arg auth_key_file)"/>
+  </include>
 </launch>

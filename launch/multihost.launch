@@ -5,6 +5,8 @@
        reachable under the address it advertises (ROS_IP), see docs/graph.md, "Several machines".
        Example: roslaunch sa_rl multihost.launch address:=192.168.1.12 user:=robot
                 env_loader:=/home/robot/sa_rl/.build/ws/devel/env.sh env:=Hopper-v3 -->
+  <arg name="auth" default="true" doc="sign every message and service call with the graph's key (HMAC-SHA256) and refuse what is not signed with it (docs/graph.md, Authentication); false: for debugging only, every node warns that nothing is checked"/>
+  <arg name="auth_key_file" default="" doc="the graph's key, required with auth: a file of 64 hex digits that only its owner may read (mode 600) at this path on both machines (./sarl key PATH makes one; copy it with scp -p)"/>
   <arg name="address" doc="address of the actors' machine (ssh and ROS)"/>
   <arg name="user" default="$(optenv USER root)" doc="ssh user on the actors' machine (default: $USER)"/>
   <arg name="env_loader" doc="on the actors' machine: a script that sets up the ROS environment and execs its arguments (catkin's devel/env.sh)"/>
@@ -18,10 +20,14 @@
   <arg name="seed" default="0" doc="seed of the learner; actor i uses seed + i"/>
   <arg name="out_dir" default="" doc="checkpoint directory on this machine; empty: none"/>
 
+  <!-- Refused here, before any node starts: each host would otherwise make up a key of its own. -->
+  <arg name="key_checked" value="$(eval arg('auth_key_file') if arg('auth_key_file') or not arg('auth') else int('auth_key_file:= refused: required on a graph of two hosts (the same key file at that path on both; ./sarl key PATH makes one), or auth:=false'))"/>
   <arg name="steps_per_actor" value="$(eval int(arg('steps_per_iteration')) // int(arg('actors')))"/>
   <machine name="actors_host" address="$(arg address)" user="$(arg user)" env-loader="$(arg env_loader)"/>
 
   <node pkg="sa_rl" type="learner_node" name="learner" output="screen" required="true">
+    <param name="auth" value="$(arg auth)"/>
+    <param name="auth_key_file" value="$(arg key_checked)"/>
     <param name="algorithm" value="$(arg algo)"/>
     <param name="env" value="$(arg env)"/>
     <param name="config" value="$(arg config)"/>
@@ -31,9 +37,14 @@
     <param name="checkpoint_dir" value="$(arg out_dir)"/>
     <param name="exit_when_done" value="true"/>
   </node>
-  <include file="$(find sa_rl)/launch/certifier.launch"/>
+  <include file="$(find sa_rl)/launch/certifier.launch">
+    <arg name="auth" value="$(arg auth)"/>
+    <arg name="auth_key_file" value="$(arg key_checked)"/>
+  </include>
 
   <node machine="actors_host" pkg="sa_rl" type="actor_node" name="actor0" output="screen">
+    <param name="auth" value="$(arg auth)"/>
+    <param name="auth_key_file" value="$(arg key_checked)"/>
     <param name="env" value="$(arg env)"/>
     <param name="envs" value="$(arg envs_per_actor)"/>
     <param name="steps_per_version" value="$(arg steps_per_actor)"/>

@@ -3,6 +3,8 @@
        Example: roslaunch sa_rl train.launch env:=Hopper-v3 actors:=2 iterations:=976 out_dir:=/tmp/run
                 roslaunch sa_rl train.launch algo:=sa_ddpg solver:=convex env:=Hopper-v3 out_dir:=/tmp/run
                 roslaunch sa_rl train.launch algo:=dqn env:=MinAtar/Breakout-v1 out_dir:=/tmp/run -->
+  <arg name="auth" default="true" doc="sign every message and service call with the graph's key (HMAC-SHA256) and refuse what is not signed with it (docs/graph.md, Authentication); false: for debugging only, every node warns that nothing is checked"/>
+  <arg name="auth_key_file" default="" doc="the graph's key: a file of 64 hex digits that only its owner may read (mode 600); empty: ROS_HOME/sa_rl/keys/HOST_PORT.key of the master, created on first use; on a graph of several hosts give every host a copy of the same file"/>
   <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), atla_ppo or atla_sa_ppo (on-policy, the agent alternating with its learned adversary; config/atla_*/ENV.yaml holds both), pa_atla_ppo (ATLA against PA-AD's director, with SA-PPO's regularizer; config/pa_atla_ppo), wocar_ppo (on-policy: WocaR-PPO, its worst-attack value and SA-PPO's regularizer, the solver in its config), ddpg or sa_ddpg (off-policy, continuous actions), dqn or sa_dqn (off-policy, discrete actions: MinAtar)"/>
   <arg name="solver" default="sgld" doc="the regularizer's solver: sgld or convex (sa_ppo, sa_ddpg), pgd or convex (sa_dqn)"/>
   <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3 or MinAtar/Breakout-v1"/>
@@ -60,6 +62,8 @@
   </node>
   <node pkg="$(eval 'nodelet' if in_process else 'sa_rl')" type="$(eval 'nodelet' if in_process else 'learner_node')"
         args="$(eval 'load sa_rl/Learner manager' if in_process else '')" name="learner" output="screen" required="true">
+    <param name="auth" value="$(arg auth)"/>
+    <param name="auth_key_file" value="$(arg auth_key_file)"/>
     <param name="algorithm" value="$(arg algo)"/>
     <param name="env" value="$(arg env)"/>
     <param name="config" value="$(arg config)"/>
@@ -83,6 +87,8 @@
   </node>
 
   <include if="$(eval attack != 'none')" file="$(find sa_rl)/launch/adversary.launch">
+    <arg name="auth" value="$(arg auth)"/>
+    <arg name="auth_key_file" value="$(arg auth_key_file)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="nodelet_manager" value="$(eval 'manager' if in_process else '')"/>
     <arg name="respawn" value="$(arg respawn)"/>
@@ -93,6 +99,8 @@
   <!-- DQN: the certified action rate at eps (IBP, as the reference certifies), when eps > 0 -->
   <!-- (an adversary's policy is not certified: its outputs are perturbations, not actions) -->
   <include if="$(eval float(arg('cert_eps')) > 0 and not victim)" file="$(find sa_rl)/launch/certifier.launch">
+    <arg name="auth" value="$(arg auth)"/>
+    <arg name="auth_key_file" value="$(arg auth_key_file)"/>
     <arg name="eps" value="$(arg cert_eps)"/>
     <arg if="$(arg off_policy)" name="method" value="ibp"/>
     <arg name="respawn" value="$(arg respawn)"/>

@@ -9,3 +9,4 @@ uint64 policy_version
 uint64 env_steps               # stepped since the start
 string state                   # "waiting", "collecting" or "failed"
 string error                   # why it failed ("" otherwise)
+Auth auth                      # last: the signature over everything above (Auth.msg)

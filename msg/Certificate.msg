@@ -14,3 +14,4 @@ float64 action_l1
 float64 action_l2
 float64 action_linf
 float64 action_range
+Auth auth                      # last: the signature over everything above (Auth.msg)

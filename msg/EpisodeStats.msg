@@ -4,3 +4,4 @@ uint32 actor_id
 uint64 policy_version
 float64[] returns
 uint32[] lengths
+Auth auth                      # last: the signature over everything above (Auth.msg)

@@ -45,3 +45,4 @@ float64 atla_eps
 # or "paad" (PA-ATLA: PA-AD's director, a direction in the agent's action space that PA-AD's
 # actor turns into the perturbation); "" (older messages): sa_rl.
 string atla_adversary_kind
+Auth auth                      # last: the signature over everything above (Auth.msg)

@@ -26,3 +26,4 @@ uint32 simulator_state_size    # recorded states (evaluation with ~record_simula
 float64[] simulator_states     # T*N*simulator_state_size: the state each raw observation was taken in (MuJoCo: qpos, qvel), for exact rendering
 float32[] episode_returns      # episodes that finished in this chunk
 uint32[] episode_lengths
+Auth auth                      # last: the signature over everything above (Auth.msg)

@@ -6,3 +6,4 @@ uint64 learner_epoch
 uint32[] actor_ids
 uint64[] actor_epochs
 uint64[] allowed_steps
+Auth auth                      # last: the signature over everything above (Auth.msg)

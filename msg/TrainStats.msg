@@ -28,3 +28,4 @@ float64 q_mean                 # mean Q(s, a) over the last batch
 # ATLA: the policy this iteration trained, "agent" or "adversary" (its mean_return is the negated
 # task return); "" outside ATLA.
 string atla_role
+Auth auth                      # last: the signature over everything above (Auth.msg)

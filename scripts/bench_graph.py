@@ -12,6 +12,9 @@ mean perturb round trip per call (a batch of 4 observations). The core loop's en
 (BM_PpoCoreLoop in bench_ppo's JSON, the same iteration in one process) gives the graph's cost:
 graph / core, target >= 0.85 (<= 15%); an attacked layout's rate over its clean layout's is the
 price of the attack.
+Each layout runs twice, interleaved, with auth:=true (every message and call signed and checked,
+the default) and auth:=false: auth_on / auth_off is the price of the tags (target >= 0.98);
+--no-auth-compare runs the signed graph only.
 Then DDPG on Hopper-v3 (algo:=ddpg, one actor): the learner's updates/s while the actor steps
 on the other core, against one thread's update rate (bench_ddpg's BM_DdpgUpdate/0).
 Writes out/bench/bench_graph.json atomically and prints a table.
@@ -147,6 +150,8 @@ def main():
     ap.add_argument("--iterations", type=int, default=60, help="learner iterations per layout")
     ap.add_argument("--warmup", type=int, default=5, help="iterations left out of the medians")
     ap.add_argument("--ddpg-steps", type=int, default=20000, help="env steps of the DDPG graph run (0: skip it)")
+    ap.add_argument("--no-auth-compare", action="store_true",
+                    help="run each layout signed only (default: also with auth:=false, interleaved)")
     ap.add_argument("--layouts", default=",".join(LAYOUTS),
                     help="comma-separated layouts to run (default all: " + ", ".join(LAYOUTS) + ")")
     args = ap.parse_args()
@@ -160,7 +165,15 @@ def main():
             import rospy
 
             rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
-            results = {n: run_layout(n, LAYOUTS[n], args.iterations, args.warmup, args.out) for n in layouts}
+            results, unsigned = {}, {}
+            for n in layouts:
+                results[n] = run_layout(n, LAYOUTS[n] + ["auth:=true"], args.iterations, args.warmup, args.out)
+                if not args.no_auth_compare:
+                    unsigned[n] = run_layout(n + "_auth_off", LAYOUTS[n] + ["auth:=false"],
+                                             args.iterations, args.warmup, args.out)
+                    results[n]["auth_off_env_steps_per_second"] = unsigned[n]["env_steps_per_second"]
+                    results[n]["auth_on_over_off"] = (results[n]["env_steps_per_second"] /
+                                                      unsigned[n]["env_steps_per_second"])
             ddpg = run_ddpg(args.out, args.ddpg_steps, 5000) if args.ddpg_steps > 0 else None
     except MasterError as e:
         sys.exit(f"bench_graph: {e}")
@@ -169,7 +182,7 @@ def main():
     report = {"core_loop_env_steps_per_second": core, "layouts": results, "ddpg": ddpg,
               "ddpg_update_seconds_one_thread": update}
     print(f"{'layout (Hopper-v3, 1 actor x 4 copies)':<40} {'env steps/s':>12} {'graph/core':>11} "
-          f"{'attacked/clean':>15} {'update':>8} {'perturb round trip':>19}")
+          f"{'attacked/clean':>15} {'update':>8} {'perturb round trip':>19} {'auth on/off':>12}")
     if core:
         print(f"{'core loop (BM_PpoCoreLoop, one process)':<40} {core:>12.0f} {1.0:>11.2f}")
     for n, r in results.items():
@@ -178,7 +191,8 @@ def main():
         r["attacked_over_clean"] = r["env_steps_per_second"] / clean["env_steps_per_second"] if clean else None
         price = f"{r['attacked_over_clean']:>15.2f}" if clean else f"{'-':>15}"
         rt = f"{r['perturb_round_trip_us']:>16.0f} us" if r["perturb_round_trip_us"] else f"{'-':>19}"
-        print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {price} {r['update_seconds'] * 1e3:>6.1f}ms {rt}")
+        signed = f"{r['auth_on_over_off']:>12.3f}" if r.get("auth_on_over_off") else f"{'-':>12}"
+        print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {price} {r['update_seconds'] * 1e3:>6.1f}ms {rt} {signed}")
     if ddpg:
         bound = f" = {ddpg['updates_per_second'] * update:.2f} of one thread's update rate (BM_DdpgUpdate/0)" if update else ""
         print(f"DDPG learner (Hopper-v3, actor on the other core): {ddpg['updates_per_second']:.0f} updates/s{bound}")

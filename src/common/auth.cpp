@@ -2,7 +2,9 @@
 
 #include <openssl/crypto.h>
 #include <openssl/evp.h>
+#include <openssl/core_names.h>
 #include <openssl/hmac.h>
+#include <openssl/params.h>
 #include <openssl/rand.h>
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -13,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -125,14 +128,51 @@ Key Key::load_or_create(const std::string& path) {
 
 Digest tag_of(const Key& key, const std::string& kind, const Stamp& stamp, const uint8_t* payload,
               size_t size) {
-  std::vector<uint8_t> data;
-  data.reserve(64 + kind.size() + stamp.sender.size() + size);
-  append_field(data, reinterpret_cast<const uint8_t*>(kind.data()), kind.size());
-  append_field(data, reinterpret_cast<const uint8_t*>(stamp.sender.data()), stamp.sender.size());
-  append_u64(data, stamp.epoch);
-  append_u64(data, stamp.counter);
-  append_field(data, payload, size);
-  return hmac_sha256(key.bytes().data(), key.bytes().size(), data.data(), data.size());
+  // The fields are fed to one HMAC in turn, so a large payload (a policy) is not copied.
+  std::vector<uint8_t> head;
+  head.reserve(40 + kind.size() + stamp.sender.size());
+  append_field(head, reinterpret_cast<const uint8_t*>(kind.data()), kind.size());
+  append_field(head, reinterpret_cast<const uint8_t*>(stamp.sender.data()), stamp.sender.size());
+  append_u64(head, stamp.epoch);
+  append_u64(head, stamp.counter);
+  append_u64(head, size);
+  // One HMAC context per thread, keyed once: re-initialising it with the same key only restores
+  // the key's inner and outer hash states (OpenSSL's HMAC_Init_ex with no key), where fetching
+  // and keying anew cost a few microseconds, more than the HMAC of a small message.
+  struct Context {
+    EVP_MAC* mac = EVP_MAC_fetch(nullptr, "HMAC", nullptr);
+    EVP_MAC_CTX* ctx = mac ? EVP_MAC_CTX_new(mac) : nullptr;
+    std::optional<Digest> key;
+    ~Context() {
+      EVP_MAC_CTX_free(ctx);
+      EVP_MAC_free(mac);
+    }
+  };
+  thread_local Context c;
+  bool ready = c.ctx != nullptr;
+  if (ready && c.key == key.bytes()) {
+    ready = EVP_MAC_init(c.ctx, nullptr, 0, nullptr) == 1;
+  } else if (ready) {
+    char digest[] = "SHA256";
+    const OSSL_PARAM params[] = {OSSL_PARAM_construct_utf8_string("digest", digest, 0),
+                                 OSSL_PARAM_construct_end()};
+    c.key.reset();
+    ready = EVP_MAC_init(c.ctx, key.bytes().data(), key.bytes().size(), params) == 1;
+    if (ready) c.key = key.bytes();
+  }
+  Digest out{};
+  size_t length = 0;
+  if (!ready || EVP_MAC_update(c.ctx, head.data(), head.size()) != 1 ||
+      (size > 0 && EVP_MAC_update(c.ctx, payload, size) != 1) ||
+      EVP_MAC_final(c.ctx, out.data(), &length, out.size()) != 1 || length != out.size())
+    throw std::runtime_error("auth: OpenSSL's HMAC failed");
+  return out;
+}
+
+bool tag_matches(const Key& key, const std::string& kind, const Stamp& stamp,
+                 const uint8_t* payload, size_t size) {
+  const Digest expected = tag_of(key, kind, stamp, payload, size);
+  return CRYPTO_memcmp(expected.data(), stamp.tag.data(), expected.size()) == 0;
 }
 
 Stamp Signer::sign(const std::string& kind, const uint8_t* payload, size_t size) {
@@ -149,13 +189,23 @@ Stamp Signer::sign(const std::string& kind, const uint8_t* payload, size_t size)
 
 Verifier::Verdict Verifier::verify(const std::string& kind, const Stamp& stamp,
                                    const uint8_t* payload, size_t size) {
-  const Digest expected = tag_of(key_, kind, stamp, payload, size);
-  if (CRYPTO_memcmp(expected.data(), stamp.tag.data(), expected.size()) != 0)
-    return Verdict::kBadTag;
+  if (!tag_matches(key_, kind, stamp, payload, size)) return Verdict::kBadTag;
   std::lock_guard<std::mutex> lock(mutex_);
-  uint64_t& highest = highest_[{kind, {stamp.sender, stamp.epoch}}];
-  if (stamp.counter <= highest) return Verdict::kReplayed;
-  highest = stamp.counter;
+  Newest& newest = newest_[{kind, stamp.sender}];
+  if (stamp.epoch < newest.epoch) return Verdict::kStaleEpoch;
+  if (stamp.epoch > newest.epoch) {
+    newest = {stamp.epoch, stamp.counter, 1};
+    return Verdict::kAccepted;
+  }
+  if (stamp.counter > newest.counter) {
+    const uint64_t shift = stamp.counter - newest.counter;
+    newest.seen = (shift >= kWindow ? 0 : newest.seen << shift) | 1;
+    newest.counter = stamp.counter;
+    return Verdict::kAccepted;
+  }
+  const uint64_t behind = newest.counter - stamp.counter;
+  if (behind >= kWindow || (newest.seen >> behind & 1)) return Verdict::kReplayed;
+  newest.seen |= uint64_t{1} << behind;
   return Verdict::kAccepted;
 }
 
@@ -167,6 +217,8 @@ const char* Verifier::verdict_name(Verdict v) {
       return "bad_tag";
     case Verdict::kReplayed:
       return "replayed";
+    case Verdict::kStaleEpoch:
+      return "stale_epoch";
   }
   return "?";
 }

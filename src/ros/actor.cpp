@@ -49,6 +49,11 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     ROS_FATAL("actor: %s", what.c_str());
     throw InputError(what);
   };
+  try {
+    auth_ = GraphAuth::from_params(pnh_);
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   if (envs_ < 1) fatal("~envs: expected an integer >= 1");
   if (threads_ < 1) fatal("~threads: expected an integer >= 1");
   if (seed_ < 0 || actor_id_ < 0) fatal("~seed and ~actor_id: expected integers >= 0");
@@ -132,6 +137,9 @@ ActorNode::ActorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     perturb_client_ = std::make_unique<DeadlineClient<Perturb>>(nh_, "perturb", true);
     perturb_service_ = nh_.resolveName("perturb");
   }
+  // Resolved before subscribing: a callback may run before subscribe() returns.
+  policy_topic_ = nh_.resolveName("policy");
+  credits_topic_ = nh_.resolveName("step_credits");
   policy_sub_ = nh_.subscribe("policy", 1, &ActorNode::on_policy, this);
   if (mode_ == "off_policy")
     credits_sub_ = nh_.subscribe("step_credits", 10, &ActorNode::on_credits, this);
@@ -159,6 +167,7 @@ void ActorNode::on_subscriber(const std::string& name, bool connected) {
 }
 
 void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
+  if (!auth_.check(*msg, policy_topic_, rejections_)) return;
   try {
     PolicySnapshot s = snapshot_from_msg(*msg);
     // Discrete tasks: the policy is a Q network with one output per action.
@@ -208,6 +217,7 @@ void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
 }
 
 void ActorNode::on_credits(const StepCredits::ConstPtr& msg) {
+  if (!auth_.check(*msg, credits_topic_, rejections_)) return;
   try {
     const size_t n = msg->actor_ids.size();
     if (msg->actor_epochs.size() != n || msg->allowed_steps.size() != n || n > kMaxGrants) {
@@ -266,6 +276,8 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
     srv.request.actor_id = static_cast<uint32_t>(actor_id_);
     srv.request.call = call;
     srv.response = Perturb::Response();
+    auth_.sign_request(srv.request, perturb_service_);
+    const std::vector<uint8_t> sent = srv.request.auth.tag;  // what the answer is signed for
     const auto start = std::chrono::steady_clock::now();
     std::optional<bool> local;
     if (local_perturb_) local = LocalService<Perturb>::call(perturb_service_, srv);
@@ -281,6 +293,11 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
     if (!called) {
       ++perturb_failures_;
       rejections_.reject("perturb.call", why);
+      continue;
+    }
+    if (!auth_.check_response(srv.response, sent, perturb_service_, &why)) {
+      ++perturb_failures_;
+      rejections_.reject("auth.perturb.response", why);
       continue;
     }
     if (!srv.response.ok) {
@@ -329,6 +346,7 @@ void ActorNode::publish_status() {
       s.state = state_;
       s.error = error_;
     }
+    auth_.sign(s, status_pub_.getTopic());
     status_pub_.publish(s);
   } catch (const std::exception& e) {
     rejections_.reject("exception.status", e.what());
@@ -360,6 +378,7 @@ void ActorNode::publish_chunk(const algorithms::StepChunk& chunk, const PolicySn
   // Published as a shared pointer: subscribers in the same process get it without a copy.
   const Rollout::Ptr out = boost::make_shared<Rollout>(to_msg(chunk, origin));
   out->header.stamp = ros::Time::now();
+  auth_.sign(*out, rollout_pub_.getTopic());
   rollout_pub_.publish(out);
   if (!chunk.finished.empty()) {
     EpisodeStats e;
@@ -368,6 +387,7 @@ void ActorNode::publish_chunk(const algorithms::StepChunk& chunk, const PolicySn
     e.policy_version = policy.version;
     e.returns.assign(out->episode_returns.begin(), out->episode_returns.end());
     e.lengths = out->episode_lengths;
+    auth_.sign(e, episode_pub_.getTopic());
     episode_pub_.publish(e);
     episodes_ += static_cast<long>(chunk.finished.size());
   }
@@ -569,6 +589,7 @@ void ActorNode::act_deterministic(const PolicySnapshot& policy, Rng& rng,
 
 void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   rejections_.report(status, "some messages were rejected or perturb calls failed");
+  auth_.report(status);
   status.add("env_steps", steps_.load());
   status.add("chunks", chunks_.load());
   status.add("episodes", episodes_.load());

@@ -27,6 +27,11 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     ROS_FATAL("adversary: %s", what.c_str());
     throw InputError(what);
   };
+  try {
+    auth_ = GraphAuth::from_params(pnh_);
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   if (seed < 0) fatal("~seed: expected an integer >= 0");
   if (steps < 1) fatal("~attack_steps: expected an integer >= 1");
   if (!(step_size >= 0)) fatal("~attack_step_size: expected a number >= 0 (0: eps / steps)");
@@ -80,6 +85,8 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       seed, steps, step_size, beta, alpha, rs_critic.c_str(), adversary_policy.c_str(),
       director_policy.c_str(), policy_wait_);
   rng_ = Rng(static_cast<uint64_t>(seed));
+  policy_topic_ = nh_.resolveName("policy");
+  perturb_service_ = nh_.resolveName("perturb");
   ros::SubscribeOptions policy_options = ros::SubscribeOptions::create<PolicyParams>(
       "policy", 1, [this](const PolicyParams::ConstPtr& msg) { on_policy(msg); }, ros::VoidPtr(),
       &policy_queue_);
@@ -100,6 +107,7 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 }
 
 void AdversaryNode::on_policy(const PolicyParams::ConstPtr& msg) {
+  if (!auth_.check(*msg, policy_topic_, rejections_)) return;
   try {
     policies_.add(msg->learner_epoch, snapshot_from_msg(*msg));
   } catch (const std::exception& e) {
@@ -108,15 +116,22 @@ void AdversaryNode::on_policy(const PolicyParams::ConstPtr& msg) {
 }
 
 bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
-  try {
-    return answer(req, res);
-  } catch (const std::exception& e) {
+  if (!auth_.check_request(req, perturb_service_, rejections_)) {
     res.ok = false;
-    res.error = std::string("internal error: ") + e.what();
-    res.observations.clear();
-    rejections_.reject("exception.perturb", e.what());
-    return true;
+    res.error = "refused: the request is not signed with the graph's key (docs/graph.md, "
+                "\"Authentication\")";
+  } else {
+    try {
+      answer(req, res);
+    } catch (const std::exception& e) {
+      res.ok = false;
+      res.error = std::string("internal error: ") + e.what();
+      res.observations.clear();
+      rejections_.reject("exception.perturb", e.what());
+    }
   }
+  auth_.sign_response(res, req, perturb_service_);
+  return true;  // the call itself succeeded: the answer carries any error
 }
 
 bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
@@ -217,6 +232,7 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
 
 void AdversaryNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   rejections_.report(status, "some requests or messages were rejected");
+  auth_.report(status);
   status.add("requests", requests_.load());
   status.add("perturbed_rows", perturbed_rows_.load());
   status.add("out_of_budget_entries", out_of_budget_.load());

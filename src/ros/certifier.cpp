@@ -94,6 +94,11 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     ROS_FATAL("certifier: %s", what.c_str());
     throw InputError(what);
   };
+  try {
+    auth_ = GraphAuth::from_params(pnh_);
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   if (!kind_.empty() && kind_ != "kl" && kind_ != "action" && kind_ != "dqn") {
     fatal("~kind: expected \"\" (the policy's own) or " + std::string(kKinds) + ", got '" + kind_ +
           "'");
@@ -111,6 +116,9 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       "(alpha-crown only)",
       kind_.empty() ? "(the policy's own)" : kind_.c_str(), method.c_str(), eps_, num_states_,
       alpha_.iterations);
+  policy_topic_ = nh_.resolveName("policy");
+  rollouts_topic_ = nh_.resolveName("rollouts");
+  certify_service_ = nh_.resolveName("certify");
   certificate_pub_ = nh_.advertise<Certificate>("certificate", 10, true);
   policy_sub_ = nh_.subscribe("policy", 1, &CertifierNode::on_policy, this);
   rollout_sub_ = nh_.subscribe("rollouts", 10, &CertifierNode::on_rollout, this);
@@ -124,6 +132,7 @@ CertifierNode::CertifierNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 }
 
 void CertifierNode::on_policy(const PolicyParams::ConstPtr& msg) {
+  if (!auth_.check(*msg, policy_topic_, rejections_)) return;
   try {
     PolicySnapshot s = snapshot_from_msg(*msg);
     std::lock_guard<std::mutex> lock(mutex_);
@@ -143,6 +152,7 @@ void CertifierNode::on_policy(const PolicyParams::ConstPtr& msg) {
 }
 
 void CertifierNode::on_rollout(const Rollout::ConstPtr& msg) {
+  if (!auth_.check(*msg, rollouts_topic_, rejections_)) return;
   try {
     take_rollout(*msg);
   } catch (const std::exception& e) {
@@ -218,6 +228,7 @@ void CertifierNode::publish_certificate() {
     msg.action_l2 = r.action_l2;
     msg.action_linf = r.action_linf;
     msg.action_range = r.action_range;
+    auth_.sign(msg, certificate_pub_.getTopic());
     certificate_pub_.publish(msg);
     std::lock_guard<std::mutex> lock(mutex_);
     certified_version_ = policy.version;
@@ -229,14 +240,21 @@ void CertifierNode::publish_certificate() {
 }
 
 bool CertifierNode::certify(Certify::Request& req, Certify::Response& res) {
-  try {
-    return answer(req, res);
-  } catch (const std::exception& e) {
+  if (!auth_.check_request(req, certify_service_, rejections_)) {
     res.ok = false;
-    res.error = std::string("internal error: ") + e.what();
-    rejections_.reject("exception.certify", e.what());
-    return true;
+    res.error = "refused: the request is not signed with the graph's key (docs/graph.md, "
+                "\"Authentication\")";
+  } else {
+    try {
+      answer(req, res);
+    } catch (const std::exception& e) {
+      res.ok = false;
+      res.error = std::string("internal error: ") + e.what();
+      rejections_.reject("exception.certify", e.what());
+    }
   }
+  auth_.sign_response(res, req, certify_service_);
+  return true;  // the call itself succeeded: the answer carries any error
 }
 
 bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
@@ -292,6 +310,7 @@ bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
 
 void CertifierNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   rejections_.report(status, "some messages or requests were rejected");
+  auth_.report(status);
   std::lock_guard<std::mutex> lock(mutex_);
   status.add("certificates", certificates_);
   status.add("states_kept", states_.size());

@@ -53,6 +53,11 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     ROS_FATAL("evaluator: %s", what.c_str());
     throw InputError(what);
   };
+  try {
+    auth_ = GraphAuth::from_params(pnh_);
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   if (checkpoint_.empty()) fatal("~checkpoint: required (a directory written by the learner)");
   if (out_.empty()) fatal("~out: required (the directory of summary.json)");
   if (episodes_wanted_ < 1) fatal("~episodes: expected an integer >= 1");
@@ -154,9 +159,13 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   policy_pub_ = nh_.advertise<PolicyParams>("policy", 1, true);
   PolicyParams policy_msg = to_msg(policy_);
   policy_msg.header.stamp = ros::Time::now();
+  auth_.sign(policy_msg, policy_pub_.getTopic());
   policy_pub_.publish(policy_msg);
   if (bag_) bag_->write("/policy", ros::Time::now(), policy_msg);
   if (certify_) certify_client_ = std::make_unique<DeadlineClient<Certify>>(nh_, "certify", false);
+  rollouts_topic_ = nh_.resolveName("rollouts");
+  status_topic_ = nh_.resolveName("actor_status");
+  certify_service_ = nh_.resolveName("certify");
   rollout_sub_ = nh_.subscribe("rollouts", 1000, &EvaluatorNode::on_rollout, this,
                                ros::TransportHints().tcpNoDelay());
   status_sub_ = nh_.subscribe("actor_status", 100, &EvaluatorNode::on_status, this);
@@ -178,6 +187,7 @@ EvaluatorNode::~EvaluatorNode() {
 }
 
 void EvaluatorNode::on_rollout(const Rollout::ConstPtr& msg) {
+  if (!auth_.check(*msg, rollouts_topic_, rejections_)) return;
   try {
     take_rollout(*msg);
   } catch (const std::exception& e) {
@@ -186,6 +196,7 @@ void EvaluatorNode::on_rollout(const Rollout::ConstPtr& msg) {
 }
 
 void EvaluatorNode::on_status(const ActorStatus::ConstPtr& msg) {
+  if (!auth_.check(*msg, status_topic_, rejections_)) return;
   std::lock_guard<std::mutex> lock(mutex_);
   if (done_ || msg->state != "failed") return;
   fail("actor " + std::to_string(msg->actor_id) + " failed: " + msg->error);
@@ -428,7 +439,11 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
   while (true) {
     const double left =
         std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+    srv.response = Certify::Response();
+    auth_.sign_request(srv.request, certify_service_);  // each call afresh: its own counter
+    const std::vector<uint8_t> sent = srv.request.auth.tag;
     if (!certify_client_->call(srv, std::max(left, 0.1), error)) return nullptr;
+    if (!auth_.check_response(srv.response, sent, certify_service_, error)) return nullptr;
     if (srv.response.ok) break;
     if (srv.response.error.rfind("no policy received yet", 0) != 0 ||
         std::chrono::steady_clock::now() + std::chrono::milliseconds(200) > deadline) {
@@ -460,6 +475,7 @@ nlohmann::json EvaluatorNode::certify(std::string* error) {
 
 void EvaluatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   rejections_.report(status, "some rollouts were rejected");
+  auth_.report(status);
   std::lock_guard<std::mutex> lock(mutex_);
   status.add("episodes_finished", order_ ? order_->finished() : 0);
   status.add("episodes_wanted", episodes_wanted_);

@@ -144,7 +144,16 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   } catch (const InputError& e) {
     fatal(e.what());
   }
+  try {
+    auth_ = GraphAuth::from_params(pnh_);
+  } catch (const InputError& e) {
+    fatal(e.what());
+  }
   // ---- the graph ----
+  rollouts_topic_ = nh_.resolveName("rollouts");
+  status_topic_ = nh_.resolveName("actor_status");
+  save_service_name_ = nh_.resolveName("save_checkpoint");
+  load_service_name_ = nh_.resolveName("load_checkpoint");
   policy_pub_ = nh_.advertise<PolicyParams>("policy", 1, true);
   stats_pub_ = nh_.advertise<TrainStats>("train_stats", 100, true);
   if (coordinator_->family() == algorithms::Family::kOffPolicy)
@@ -185,6 +194,7 @@ void LearnerNode::publish_policy(const algorithms::PolicySnapshot& policy, uint6
   msg.header.stamp = ros::Time::now();
   msg.learner_epoch = learner_epoch;
   set_grants(msg, grants);
+  auth_.sign(msg, policy_pub_.getTopic());
   policy_pub_.publish(msg);
 }
 
@@ -198,12 +208,14 @@ void LearnerNode::publish_credits(
     msg.actor_epochs.push_back(stream.epoch);
     msg.allowed_steps.push_back(static_cast<uint64_t>(credit));
   }
+  auth_.sign(msg, credits_pub_.getTopic());
   credits_pub_.publish(msg);
 }
 
 void LearnerNode::publish_report(const algorithms::TrainingReport& report) {
   TrainStats msg = to_msg(report);
   msg.header.stamp = ros::Time::now();
+  auth_.sign(msg, stats_pub_.getTopic());
   stats_pub_.publish(msg);
 }
 
@@ -224,6 +236,7 @@ void LearnerNode::failed(int code, const std::string& why) {
 }
 
 void LearnerNode::on_status(const ActorStatus::ConstPtr& msg) {
+  if (!auth_.check(*msg, status_topic_, rejections_)) return;
   try {
     algorithms::ActorReport report;
     report.stream = {msg->actor_id, msg->actor_epoch};
@@ -257,6 +270,7 @@ void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
       in.latency_max_seconds = std::max(in.latency_max_seconds, latency);
     }
   } account{ingest_, start, latency, static_cast<uint64_t>(msg->steps) * msg->envs};
+  if (!auth_.check(*msg, rollouts_topic_, rejections_)) return;
   try {
     algorithms::StepChunk chunk;
     try {
@@ -279,7 +293,29 @@ void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
   }
 }
 
+namespace {
+
+// Answers an unauthenticated call: refused, nothing done.
+template <class Res>
+bool refuse_unauthenticated(Res& res, const std::string& service) {
+  res.ok = false;
+  res.error = "refused: the request to " + service +
+              " is not signed with the graph's key (docs/graph.md, \"Authentication\")";
+  return true;
+}
+
+}  // namespace
+
 bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
+  struct Sign {  // the answer, on every path out
+    const GraphAuth& auth;
+    SaveCheckpoint::Response& res;
+    const SaveCheckpoint::Request& req;
+    const std::string& service;
+    ~Sign() { auth.sign_response(res, req, service); }
+  } sign{auth_, res, req, save_service_name_};
+  if (!auth_.check_request(req, save_service_name_, rejections_))
+    return refuse_unauthenticated(res, save_service_name_);
   const std::string& root = coordinator_->checkpoint_dir();
   try {
     const std::string dir =
@@ -304,6 +340,15 @@ bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Res
 }
 
 bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res) {
+  struct Sign {
+    const GraphAuth& auth;
+    LoadCheckpoint::Response& res;
+    const LoadCheckpoint::Request& req;
+    const std::string& service;
+    ~Sign() { auth.sign_response(res, req, service); }
+  } sign{auth_, res, req, load_service_name_};
+  if (!auth_.check_request(req, load_service_name_, rejections_))
+    return refuse_unauthenticated(res, load_service_name_);
   const std::string& root = coordinator_->checkpoint_dir();
   try {
     const std::string dir =
@@ -327,6 +372,7 @@ bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Res
 
 void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   rejections_.report(status, "some rollouts were rejected");
+  auth_.report(status);
   const algorithms::CoordinatorStatus s = coordinator_->status();
   status.add("algorithm", s.algorithm);
   status.add("iteration", s.iteration);

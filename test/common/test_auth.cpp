@@ -135,7 +135,71 @@ TEST(Auth, TheVerifierRefusesForgedAlteredAndReplayedMessages) {
   Signer restarted(key, "actor0", 78);
   const Stamp again = restarted.sign("rollouts", bytes(chunk), chunk.size());
   EXPECT_EQ(learner.verify("rollouts", again, bytes(chunk), chunk.size()), V::kAccepted);
+  // Its predecessor's messages are now replays, even those the verifier had not seen.
+  const Stamp late = actor.sign("rollouts", bytes(chunk), chunk.size());
+  EXPECT_EQ(learner.verify("rollouts", late, bytes(chunk), chunk.size()), V::kStaleEpoch);
+  EXPECT_EQ(learner.verify("rollouts", first, bytes(chunk), chunk.size()), V::kStaleEpoch);
+  EXPECT_TRUE(tag_matches(key, "rollouts", late, bytes(chunk), chunk.size()));
+  EXPECT_FALSE(tag_matches(key, "rollouts", late, bytes(chunk2), chunk2.size()));
   EXPECT_STREQ(Verifier::verdict_name(V::kReplayed), "replayed");
+}
+
+// The tag is one HMAC over the documented encoding (what scripts/signed_call.py computes), with
+// the per-thread context rekeyed whenever the key changes.
+TEST(Auth, TheTagIsTheHmacOfTheLengthPrefixedFields) {
+  auto encoding = [](const std::string& kind, const Stamp& s, const std::string& payload) {
+    std::vector<uint8_t> d;
+    auto u64 = [&](uint64_t v) {
+      for (int k = 0; k < 8; ++k) d.push_back(static_cast<uint8_t>(v >> (8 * k)));
+    };
+    u64(kind.size());
+    d.insert(d.end(), kind.begin(), kind.end());
+    u64(s.sender.size());
+    d.insert(d.end(), s.sender.begin(), s.sender.end());
+    u64(s.epoch);
+    u64(s.counter);
+    u64(payload.size());
+    d.insert(d.end(), payload.begin(), payload.end());
+    return d;
+  };
+  Stamp s;
+  s.sender = "/actor0";
+  s.epoch = 1798131309232329243ull;
+  s.counter = 77;
+  const std::string payload(5000, 'x');
+  for (uint8_t seed : {1, 2, 1, 3}) {
+    Digest k{};
+    k[7] = seed;
+    const Key key = Key::from_bytes(k);
+    const std::vector<uint8_t> d = encoding("/rollouts", s, payload);
+    EXPECT_EQ(tag_of(key, "/rollouts", s, bytes(payload), payload.size()),
+              hmac_sha256(k.data(), k.size(), d.data(), d.size()))
+        << "key " << int(seed);
+  }
+}
+
+TEST(Auth, OutOfOrderMessagesInsideTheWindowAreTakenOnceAndOlderOnesRefused) {
+  Digest k{};
+  k[0] = 9;
+  const Key key = Key::from_bytes(k);
+  Signer actor(key, "actor0", 5);
+  Verifier adversary(key);
+  const std::string call = "perturb request";
+  std::vector<Stamp> stamps;
+  for (int i = 0; i < 100; ++i) stamps.push_back(actor.sign("perturb", bytes(call), call.size()));
+  using V = Verifier::Verdict;
+  // Two concurrent calls arriving swapped: both taken, each once.
+  EXPECT_EQ(adversary.verify("perturb", stamps[1], bytes(call), call.size()), V::kAccepted);
+  EXPECT_EQ(adversary.verify("perturb", stamps[0], bytes(call), call.size()), V::kAccepted);
+  EXPECT_EQ(adversary.verify("perturb", stamps[0], bytes(call), call.size()), V::kReplayed);
+  EXPECT_EQ(adversary.verify("perturb", stamps[1], bytes(call), call.size()), V::kReplayed);
+  // Counter 100 arrives: the window holds 37..100 (stamps[36..99]).
+  EXPECT_EQ(adversary.verify("perturb", stamps[99], bytes(call), call.size()), V::kAccepted);
+  EXPECT_EQ(adversary.verify("perturb", stamps[36], bytes(call), call.size()), V::kAccepted);
+  EXPECT_EQ(adversary.verify("perturb", stamps[36], bytes(call), call.size()), V::kReplayed);
+  EXPECT_EQ(adversary.verify("perturb", stamps[35], bytes(call), call.size()), V::kReplayed);
+  EXPECT_EQ(adversary.verify("perturb", stamps[2], bytes(call), call.size()), V::kReplayed);
+  EXPECT_EQ(Verifier::kWindow, 64u);
 }
 
 TEST(Auth, ASignerNumbersConcurrentMessagesOnce) {

@@ -21,7 +21,9 @@ check() {  # check NAME COMMAND...: a test case, failed with the log's tail if C
     cases+=("<testcase classname=\"InstallSpace\" name=\"$name\"/>")
   else
     local why
-    why="$(printf '%s' "$out" | tail -n 15 | sed 's/&/\&amp;/g; s/</\&lt;/g; s/>/\&gt;/g')"
+    # Control characters (roslaunch's colour codes) are not allowed in XML: dropped.
+    why="$(printf '%s' "$out" | tail -n 15 | tr -d '\000-\010\013\014\016-\037' |
+      sed 's/&/\&amp;/g; s/</\&lt;/g; s/>/\&gt;/g')"
     cases+=("<testcase classname=\"InstallSpace\" name=\"$name\"><failure message=\"exit $rc\">$why</failure></testcase>")
   fi
 }

@@ -9,6 +9,8 @@
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/ros/conversions.h"
+#include "signed.h"
+#include "tool_runner.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
@@ -46,12 +48,12 @@ ros::Publisher& policy_publisher() {
 // once attacked in an unscaled ball when its adversary got the latched policy after its actor.
 TEST_F(AdversaryNodeTest, AttacksAreRefusedUntilAPolicyArrives) {
   Perturb early = make_request("random", 0.1, 2, 11);
-  ASSERT_TRUE(client_.call(early));
+  ASSERT_TRUE(test::signed_call(client_, early));
   EXPECT_FALSE(early.response.ok);
   EXPECT_NE(early.response.error.find("no policy received yet on "), std::string::npos)
       << early.response.error;
   Perturb none = make_request("none", 0.1, 2, 11);
-  ASSERT_TRUE(client_.call(none));
+  ASSERT_TRUE(test::signed_call(client_, none));
   EXPECT_TRUE(none.response.ok) << none.response.error;
   EXPECT_EQ(none.response.observations, none.request.observations);
 
@@ -60,11 +62,11 @@ TEST_F(AdversaryNodeTest, AttacksAreRefusedUntilAPolicyArrives) {
   s.algorithm = "ppo";
   s.policy.network = nn::Network::mlp(11, {8}, 2, nn::Activation::kTanh, nn::Activation::kIdentity);
   s.policy.log_std = {0.0f, 0.0f};
-  policy_publisher().publish(to_msg(s));
+  policy_publisher().publish(test::signed_msg(to_msg(s), policy_publisher().getTopic()));
   bool answered = false;
   for (int attempt = 0; attempt < 100 && !answered; ++attempt) {
     Perturb late = make_request("random", 0.1, 2, 11);
-    ASSERT_TRUE(client_.call(late));
+    ASSERT_TRUE(test::signed_call(client_, late));
     answered = late.response.ok;
     if (!answered) ros::Duration(0.1).sleep();
   }
@@ -73,7 +75,7 @@ TEST_F(AdversaryNodeTest, AttacksAreRefusedUntilAPolicyArrives) {
 
 TEST_F(AdversaryNodeTest, RandomStaysInTheBallAndNoneIsTheIdentity) {
   Perturb srv = make_request("random", 0.1, 16, 11);
-  ASSERT_TRUE(client_.call(srv));
+  ASSERT_TRUE(test::signed_call(client_, srv));
   ASSERT_TRUE(srv.response.ok) << srv.response.error;
   ASSERT_EQ(srv.response.observations.size(), srv.request.observations.size());
   float max_change = 0;
@@ -84,7 +86,7 @@ TEST_F(AdversaryNodeTest, RandomStaysInTheBallAndNoneIsTheIdentity) {
   EXPECT_LE(max_change, 0.1f + 1e-6f);
   EXPECT_GT(max_change, 0.05f);
   Perturb none = make_request("none", 0.1, 4, 11);
-  ASSERT_TRUE(client_.call(none));
+  ASSERT_TRUE(test::signed_call(client_, none));
   EXPECT_EQ(none.response.observations, none.request.observations);
 }
 
@@ -95,7 +97,7 @@ TEST_F(AdversaryNodeTest, DrawsAreSeededByTheActorAndItsCallNumber) {
     Perturb srv = make_request("random", 0.1, 4, 11);
     srv.request.actor_id = actor;
     srv.request.call = call;
-    EXPECT_TRUE(client_.call(srv));
+    EXPECT_TRUE(test::signed_call(client_, srv));
     EXPECT_TRUE(srv.response.ok) << srv.response.error;
     return srv.response.observations;
   };
@@ -110,22 +112,22 @@ TEST_F(AdversaryNodeTest, DrawsAreSeededByTheActorAndItsCallNumber) {
 
 TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   Perturb unknown = make_request("fgsm", 0.1, 2, 3);
-  ASSERT_TRUE(client_.call(unknown));
+  ASSERT_TRUE(test::signed_call(client_, unknown));
   EXPECT_FALSE(unknown.response.ok);
   EXPECT_EQ(unknown.response.error,
             "unknown attack 'fgsm' (attacks: none, random, critic, mad, rs, rs_mad, pgd, optimal, paad)");
   Perturb negative = make_request("random", -1.0, 2, 3);
-  ASSERT_TRUE(client_.call(negative));
+  ASSERT_TRUE(test::signed_call(client_, negative));
   EXPECT_FALSE(negative.response.ok);
   EXPECT_NE(negative.response.error.find("eps: expected a finite number >= 0"), std::string::npos);
   Perturb short_batch = make_request("random", 0.1, 2, 3);
   short_batch.request.observations.pop_back();
-  ASSERT_TRUE(client_.call(short_batch));
+  ASSERT_TRUE(test::signed_call(client_, short_batch));
   EXPECT_FALSE(short_batch.response.ok);
   EXPECT_EQ(short_batch.response.error, "observations: 5 values for batch 2 x observation_size 3");
   // The Robust Sarsa attacks without a critic say how to train one.
   Perturb rs = make_request("rs", 0.1, 2, 11);
-  ASSERT_TRUE(client_.call(rs));
+  ASSERT_TRUE(test::signed_call(client_, rs));
   EXPECT_FALSE(rs.response.ok);
   EXPECT_NE(rs.response.error.find("rs_train"), std::string::npos) << rs.response.error;
 }
@@ -140,14 +142,14 @@ TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimensi
   s.policy.log_std = {0.0f, 0.0f};
   PolicyParams bad = to_msg(s);
   bad.policy.parameters.pop_back();
-  pub.publish(bad);
+  pub.publish(test::signed_msg(bad, pub.getTopic()));
   ros::Duration(0.5).sleep();
-  pub.publish(to_msg(s));
+  pub.publish(test::signed_msg(to_msg(s), pub.getTopic()));
   // Once the good policy (5 inputs) is in, an 11-dimensional batch is refused.
   bool refused = false;
   for (int attempt = 0; attempt < 50 && !refused; ++attempt) {
     Perturb wrong = make_request("random", 0.1, 2, 11);
-    ASSERT_TRUE(client_.call(wrong));
+    ASSERT_TRUE(test::signed_call(client_, wrong));
     refused = !wrong.response.ok;
     if (refused) {
       EXPECT_EQ(wrong.response.error,
@@ -157,7 +159,7 @@ TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimensi
   }
   EXPECT_TRUE(refused);
   Perturb right = make_request("random", 0.1, 2, 5);
-  ASSERT_TRUE(client_.call(right));
+  ASSERT_TRUE(test::signed_call(client_, right));
   EXPECT_TRUE(right.response.ok);
   // The diagnostics count the rejected policy message.
   bool counted = false;
@@ -201,7 +203,7 @@ double mean_critic_move(ros::ServiceClient& client, uint64_t learner_epoch, uint
   Perturb srv = make_request("critic", 0.1, 4, 11);
   srv.request.learner_epoch = learner_epoch;
   srv.request.policy_version = version;
-  EXPECT_TRUE(client.call(srv));
+  EXPECT_TRUE(test::signed_call(client, srv));
   EXPECT_TRUE(srv.response.ok) << srv.response.error;
   if (srv.response.observations.size() != srv.request.observations.size()) return 0;
   double move = 0;
@@ -215,7 +217,7 @@ double mean_critic_move(ros::ServiceClient& client, uint64_t learner_epoch, uint
 // and an actor's call race on separate connections; the attack once used whichever was newest.
 TEST_F(AdversaryNodeTest, TheVictimIsTheVersionTheActorActsWith) {
   ros::Publisher& pub = policy_publisher();
-  pub.publish(monotone_value_policy(42, 5, true));
+  pub.publish(test::signed_msg(monotone_value_policy(42, 5, true), pub.getTopic()));
   double first = 0;
   for (int attempt = 0; attempt < 50 && !(first < 0); ++attempt) {
     first = mean_critic_move(client_, 42, 5);
@@ -227,12 +229,40 @@ TEST_F(AdversaryNodeTest, TheVictimIsTheVersionTheActorActsWith) {
   std::future<double> ahead =
       std::async(std::launch::async, [&] { return mean_critic_move(other, 42, 6); });
   ros::WallDuration(0.3).sleep();
-  pub.publish(monotone_value_policy(42, 6, false));
+  pub.publish(test::signed_msg(monotone_value_policy(42, 6, false), pub.getTopic()));
   ASSERT_EQ(ahead.wait_for(std::chrono::seconds(20)), std::future_status::ready);
   EXPECT_GT(ahead.get(), 0.05) << "version 6 was asked for, version 5 was attacked";
   // An actor still acting with version 5 gets version 5 attacked.
   EXPECT_LT(mean_critic_move(client_, 42, 5), -0.05) << "version 5 was asked for";
   EXPECT_GT(mean_critic_move(client_, 42, 6), 0.05);
+}
+
+// By hand: `rosservice call` is refused (the request is not signed), scripts/signed_call.py signs
+// it with the graph's key and checks the answer's tag.
+TEST_F(AdversaryNodeTest, ACallByHandIsRefusedUnsignedAndAnsweredThroughSignedCall) {
+  // The earlier tests' policy (latched) has 11 inputs.
+  const std::string request =
+      "'{attack: none, eps: 0.1, batch: 1, observation_size: 11, observations: [0.5, 1.5, 0, 0, "
+      "0, 0, 0, 0, 0, 0, 0]}'";
+  const std::string service = ros::names::resolve("perturb");
+  const test::ToolResult plain = test::run_tool("rosservice call " + service, request);
+  EXPECT_NE(plain.out.find("ok: False"), std::string::npos) << plain.out;
+  EXPECT_NE(plain.out.find("not signed with the graph's key"), std::string::npos) << plain.out;
+  const std::string tool = "python3 " + std::string(SA_RL_SOURCE_DIR) + "/scripts/signed_call.py";
+  const test::ToolResult by_hand = test::run_tool(tool + " " + service, request);
+  EXPECT_EQ(by_hand.exit_code, 0) << by_hand.out;
+  EXPECT_NE(by_hand.out.find("ok: True"), std::string::npos) << by_hand.out;
+  EXPECT_NE(by_hand.out.find("observations: [0.5, 1.5, 0.0"), std::string::npos) << by_hand.out;
+  EXPECT_EQ(by_hand.out.find("auth:"), std::string::npos) << by_hand.out;
+  // Another key: the adversary refuses, and its answer fails this key's check (exit 1).
+  test::ScratchDir dir("signed_call_key");
+  std::filesystem::create_directories(dir.path());
+  const std::string wrong = (dir.path() / "wrong.key").string();
+  auth::Key::create(wrong);
+  const test::ToolResult foreign =
+      test::run_tool(tool + " --key-file " + wrong + " " + service, request);
+  EXPECT_EQ(foreign.exit_code, 1) << foreign.out;
+  EXPECT_NE(foreign.out.find("ok: False"), std::string::npos) << foreign.out;
 }
 
 }  // namespace

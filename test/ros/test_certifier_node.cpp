@@ -10,6 +10,7 @@
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/ros/certifier.h"
+#include "signed.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
@@ -80,8 +81,8 @@ class CertifierNodeTest : public ::testing::Test {
 TEST_F(CertifierNodeTest, CertifiesEveryPolicyVersionOnRecentStates) {
   // Wait until the certifier is there (any start order), then feed it.
   ASSERT_TRUE(ros::service::waitForService("certify", ros::Duration(20)));
-  rollout_pub_.publish(rollout(40));
-  policy_pub_.publish(to_msg(policy(1)));
+  rollout_pub_.publish(test::signed_msg(rollout(40), rollout_pub_.getTopic()));
+  policy_pub_.publish(test::signed_msg(to_msg(policy(1)), policy_pub_.getTopic()));
   const std::optional<Certificate> c1 = wait_for_version(1);
   ASSERT_TRUE(c1.has_value()) << "no certificate for version 1";
   EXPECT_EQ(c1->kind, "kl");
@@ -97,16 +98,16 @@ TEST_F(CertifierNodeTest, CertifiesEveryPolicyVersionOnRecentStates) {
   EXPECT_NEAR(c1->max, expected.max, 1e-9);
   EXPECT_GT(c1->mean, 0.0);
   // A new version gets its own certificate.
-  policy_pub_.publish(to_msg(policy(2)));
+  policy_pub_.publish(test::signed_msg(to_msg(policy(2)), policy_pub_.getTopic()));
   EXPECT_TRUE(wait_for_version(2).has_value()) << "the policy version did not advance";
 }
 
 TEST_F(CertifierNodeTest, MalformedRolloutsAreCountedAndTheServiceAnswers) {
   ASSERT_TRUE(ros::service::waitForService("certify", ros::Duration(20)));
-  policy_pub_.publish(to_msg(policy(3)));
+  policy_pub_.publish(test::signed_msg(to_msg(policy(3)), policy_pub_.getTopic()));
   Rollout bad = rollout(5);
   bad.rewards.pop_back();
-  rollout_pub_.publish(bad);
+  rollout_pub_.publish(test::signed_msg(bad, rollout_pub_.getTopic()));
   bool counted = false;
   ros::Subscriber diag = nh_.subscribe<diagnostic_msgs::DiagnosticArray>(
       "/diagnostics", 10, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
@@ -127,7 +128,7 @@ TEST_F(CertifierNodeTest, MalformedRolloutsAreCountedAndTheServiceAnswers) {
   srv.request.observations.assign(12, 0.2f);
   bool answered = false;
   for (int i = 0; i < 60 && !answered; ++i) {  // until the certifier has version 3
-    ASSERT_TRUE(client.call(srv));
+    ASSERT_TRUE(test::signed_call(client, srv));
     answered = srv.response.ok && srv.response.certificate.policy_version == 3;
     ros::Duration(0.05).sleep();
   }
@@ -135,13 +136,13 @@ TEST_F(CertifierNodeTest, MalformedRolloutsAreCountedAndTheServiceAnswers) {
   EXPECT_EQ(srv.response.per_state.size(), 4u);
   EXPECT_EQ(srv.response.certificate.method, "ibp");
   srv.request.kind = "safety";
-  ASSERT_TRUE(client.call(srv));
+  ASSERT_TRUE(test::signed_call(client, srv));
   EXPECT_FALSE(srv.response.ok);
   EXPECT_EQ(srv.response.error, "kind: expected kl, action or dqn, got 'safety'");
   srv.request.kind = "kl";
   srv.request.observation_size = 4;
   srv.request.batch = 3;
-  ASSERT_TRUE(client.call(srv));
+  ASSERT_TRUE(test::signed_call(client, srv));
   EXPECT_FALSE(srv.response.ok);
   EXPECT_EQ(srv.response.error, "observation_size 4 does not match the policy's input size 3");
 }

@@ -22,6 +22,7 @@
 #include "sa_rl/Perturb.h"
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
+#include "sa_rl/Auth.h"
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/TrainStats.h"
 #include "sa_rl/algorithms/checkpoint.h"
@@ -30,6 +31,7 @@
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/ros/conversions.h"
+#include "signed.h"
 
 namespace sa_rl::ros_bridge {
 namespace {
@@ -260,17 +262,17 @@ TEST(Faults, AKilledLearnerResumesLosingAtMostOneIterationAndActorsFollow) {
   // The services write and read only under ~checkpoint_dir.
   SaveCheckpoint save;
   save.request.path = (dir / "snapshots" / "early").string();
-  ASSERT_TRUE(ros::service::call(ns + "/save_checkpoint", save));
+  ASSERT_TRUE(test::signed_call(ns + "/save_checkpoint", save));
   EXPECT_TRUE(save.response.ok) << save.response.error;
   EXPECT_TRUE(fs::exists(dir / "snapshots" / "early" / "state.json"));
   save.request.path = (dir / ".." / ("sa_rl_outside_" + std::to_string(::getpid()))).string();
-  ASSERT_TRUE(ros::service::call(ns + "/save_checkpoint", save));
+  ASSERT_TRUE(test::signed_call(ns + "/save_checkpoint", save));
   EXPECT_FALSE(save.response.ok);
   EXPECT_NE(save.response.error.find("not under ~checkpoint_dir"), std::string::npos);
   EXPECT_FALSE(fs::exists(save.request.path));
   LoadCheckpoint load;
   load.request.path = "/etc";
-  ASSERT_TRUE(ros::service::call(ns + "/load_checkpoint", load));
+  ASSERT_TRUE(test::signed_call(ns + "/load_checkpoint", load));
   EXPECT_FALSE(load.response.ok);
   ros::WallDuration(0.3).sleep();  // into the next iteration
   learner->kill();
@@ -547,7 +549,7 @@ TEST(Faults, AnUnperturbedStepUnderAttackFailsTheEvaluation) {
   origin.actor_epoch = 99;
   origin.sequence = 0;
   origin.policy_version = version;
-  rollouts.publish(to_msg(chunk, origin));
+  rollouts.publish(test::signed_msg(to_msg(chunk, origin), rollouts.getTopic()));
   EXPECT_EQ(evaluator.wait(30), 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
   EXPECT_FALSE(fs::exists(out / "summary.json"));
   ASSERT_TRUE(fs::exists(out / "failure.json"));
@@ -1013,6 +1015,8 @@ TEST(Faults, BadDqnConfigsAreRefusedNamingTheKey) {
   }
 }
 
+// A peer of the graph with its key gone wrong (a bug, or a stolen key): well signed, malformed.
+// The peer without the key is the next test's.
 TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   const std::string ns = "/hostile";
   Monitor m(ns);
@@ -1050,29 +1054,29 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   int sent = 0;
   for (int round = 0; round < 20; ++round) {
     Rollout r = real;  // a duplicate of a chunk the learner already took (or refused)
-    rollouts.publish(r);
+    rollouts.publish(test::signed_msg(r, rollouts.getTopic()));
     r.rewards.pop_back();  // wrong size
-    rollouts.publish(r);
+    rollouts.publish(test::signed_msg(r, rollouts.getTopic()));
     r = real;
     r.observations[0] = std::nanf("");
     r.sequence += 1000000;
-    rollouts.publish(r);
+    rollouts.publish(test::signed_msg(r, rollouts.getTopic()));
     r = real;
     r.steps = 0xffffffffu;  // sizes whose product wraps
     r.envs = 0x10000001u;
     r.sequence += 2000000 + round;
-    rollouts.publish(r);
+    rollouts.publish(test::signed_msg(r, rollouts.getTopic()));
     r = real;
     r.learner_epoch ^= 0x5a5a;
     r.sequence += 3000000 + round;
-    rollouts.publish(r);
+    rollouts.publish(test::signed_msg(r, rollouts.getTopic()));
     PolicyParams p;
     p.policy.architecture = "{\"layers\": [{\"type\": \"dense\", \"in\": 99999999999}]}";
-    policies.publish(p);
+    policies.publish(test::signed_msg(p, policies.getTopic()));
     p.policy.architecture = "not json";
     p.log_std = {std::nanf("")};
-    policies.publish(p);
-    statuses.publish(hostile_status);
+    policies.publish(test::signed_msg(p, policies.getTopic()));
+    statuses.publish(test::signed_msg(hostile_status, statuses.getTopic()));
     sent += 8;
     ros::WallDuration(0.02).sleep();  // let the small subscriber queues (certifier: 10) drain
   }
@@ -1083,21 +1087,21 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   perturb.request.batch = 0x40000000u;
   perturb.request.observation_size = 16;
   perturb.request.observations = {1, 2, 3};
-  ASSERT_TRUE(ros::service::call(ns + "/perturb", perturb));
+  ASSERT_TRUE(test::signed_call(ns + "/perturb", perturb));
   EXPECT_FALSE(perturb.response.ok);
   perturb.request.batch = 1;
   perturb.request.observation_size = 3;
   perturb.request.eps = std::nan("");
-  ASSERT_TRUE(ros::service::call(ns + "/perturb", perturb));
+  ASSERT_TRUE(test::signed_call(ns + "/perturb", perturb));
   EXPECT_FALSE(perturb.response.ok);
   Certify certify;
   certify.request.batch = 2;
   certify.request.observation_size = 4;  // the policy has 4 inputs; values missing
   certify.request.observations = {1, 2};
-  ASSERT_TRUE(ros::service::call(ns + "/certify", certify));
+  ASSERT_TRUE(test::signed_call(ns + "/certify", certify));
   EXPECT_FALSE(certify.response.ok);
   certify.request.method = "no-such-method";
-  ASSERT_TRUE(ros::service::call(ns + "/certify", certify));
+  ASSERT_TRUE(test::signed_call(ns + "/certify", certify));
   EXPECT_FALSE(certify.response.ok);
   // Still training: more iterations after the batch, all exact.
   const uint64_t after = m.last_iteration();
@@ -1130,8 +1134,8 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
     if (ros::WallTime::now() > counted_by) break;
     Rollout r = real;
     r.rewards.pop_back();
-    rollouts.publish(r);
-    statuses.publish(hostile_status);
+    rollouts.publish(test::signed_msg(r, rollouts.getTopic()));
+    statuses.publish(test::signed_msg(hostile_status, statuses.getTopic()));
     ros::WallDuration(0.1).sleep();
   }
   std::lock_guard<std::mutex> lock(m.mutex);
@@ -1146,6 +1150,154 @@ TEST(Faults, HostileMessagesAreCountedAndTheGraphKeepsTraining) {
   std::printf(
       "%d hostile messages and 4 hostile requests sent; training went on to iteration %lu\n", sent,
       static_cast<unsigned long>(m.last_iteration()));
+}
+
+// A peer without the graph's key (ros/auth.h): a forged "failed" status and forged rollouts under
+// a live actor's id and epoch with sequence numbers ahead of it, genuine chunks and statuses
+// replayed as they were sent, forged policies, and calls to every service (signed with another
+// key, or not at all). Each is refused and counted before it is used; the training goes on with
+// exact step counts, and the services do nothing.
+TEST(Faults, APeerWithoutTheKeyIsRefusedAndTheGraphKeepsTraining) {
+  const std::string ns = "/keyless";
+  const fs::path dir = fs::temp_directory_path() / ("sa_rl_keyless_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Monitor m(ns);
+  // The actor's genuine statuses, to replay and to forge from.
+  std::mutex status_mutex;
+  ActorStatus::ConstPtr genuine_status;
+  ros::Subscriber status_sub = ros::NodeHandle(ns).subscribe<ActorStatus>(
+      "actor_status", 100, [&](const ActorStatus::ConstPtr& s) {
+        std::lock_guard<std::mutex> lock(status_mutex);
+        if (s->actor_id == 0) genuine_status = s;
+      });
+  auto params = pendulum_learner_params(400);
+  params["checkpoint_dir"] = dir.string();
+  ChildProcess learner(node(LEARNER_NODE, ns, "learner", params), "keyless_learner");
+  ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", actor_params(0, "InvertedPendulum-v2")),
+                      "keyless_actor0");
+  ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "keyless_adversary");
+  ChildProcess certifier(node(CERTIFIER_NODE, ns, "certifier", {}), "keyless_certifier");
+  ASSERT_TRUE(m.wait(60, [&] {
+    std::lock_guard<std::mutex> lock(status_mutex);
+    return m.last_iteration() >= 2 && m.last_rollout && genuine_status;
+  })) << learner.log();
+  ros::NodeHandle nh(ns);
+  ros::Publisher rollouts = nh.advertise<Rollout>("rollouts", 1000);
+  ros::Publisher policies = nh.advertise<PolicyParams>("policy", 100);
+  ros::Publisher statuses = nh.advertise<ActorStatus>("actor_status", 100);
+  ASSERT_TRUE(m.wait(30, [&] {
+    return rollouts.getNumSubscribers() >= 3 && policies.getNumSubscribers() >= 4 &&
+           statuses.getNumSubscribers() >= 2;
+  }));
+  auth::Digest other{};
+  other[0] = 0x5a;  // not the graph's key
+  const GraphAuth forger(auth::Key::from_bytes(other), "/actor0");
+  Rollout real;
+  ActorStatus status;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    real = *m.last_rollout;
+  }
+  {
+    std::lock_guard<std::mutex> lock(status_mutex);
+    status = *genuine_status;
+  }
+  // The replays first, while the genuine messages are the newest of their sender.
+  for (int round = 0; round < 20; ++round) {
+    rollouts.publish(real);
+    statuses.publish(status);
+    ros::WallDuration(0.01).sleep();
+  }
+  int forged = 0;
+  for (int round = 0; round < 20; ++round) {
+    ActorStatus failed = status;  // the live actor's id and epoch: would stop the training
+    failed.state = "failed";
+    failed.error = "forged";
+    failed.auth.counter += 1000 + round;  // ahead of the actor's own, the old tag
+    statuses.publish(failed);
+    forger.sign(failed, statuses.getTopic());
+    statuses.publish(failed);
+    Rollout ahead = real;  // the live stream, sequence numbers ahead of it
+    ahead.sequence += 1 + round;
+    rollouts.publish(ahead);
+    forger.sign(ahead, rollouts.getTopic());
+    rollouts.publish(ahead);
+    ahead.auth = Auth();  // unsigned
+    rollouts.publish(ahead);
+    PolicyParams policy;  // a forged policy for the actor, the adversary and the certifier
+    policy.version = 1000000 + round;
+    policy.policy.architecture = "{}";
+    forger.sign(policy, policies.getTopic());
+    policies.publish(policy);
+    forged += 6;
+    ros::WallDuration(0.02).sleep();
+  }
+  // The services, from a caller without the key: refused, nothing done.
+  SaveCheckpoint save;
+  save.request.path = (dir / "forged_save").string();
+  forger.sign_request(save.request, ros::names::resolve(ns + "/save_checkpoint"));
+  ASSERT_TRUE(ros::service::call(ns + "/save_checkpoint", save));
+  EXPECT_FALSE(save.response.ok);
+  EXPECT_NE(save.response.error.find("not signed with the graph's key"), std::string::npos)
+      << save.response.error;
+  LoadCheckpoint load;
+  load.request.path = dir.string();
+  ASSERT_TRUE(ros::service::call(ns + "/load_checkpoint", load));  // unsigned
+  EXPECT_FALSE(load.response.ok);
+  Perturb perturb;
+  perturb.request.attack = "none";
+  perturb.request.batch = 1;
+  perturb.request.observation_size = 4;
+  perturb.request.observations = {0, 0, 0, 0};
+  forger.sign_request(perturb.request, ros::names::resolve(ns + "/perturb"));
+  ASSERT_TRUE(ros::service::call(ns + "/perturb", perturb));
+  EXPECT_FALSE(perturb.response.ok);
+  EXPECT_TRUE(perturb.response.observations.empty());
+  Certify certify;
+  certify.request.batch = 1;
+  certify.request.observation_size = 4;
+  certify.request.observations = {0, 0, 0, 0};
+  ASSERT_TRUE(ros::service::call(ns + "/certify", certify));
+  EXPECT_FALSE(certify.response.ok);
+  // The same perturb call, signed: answered (the refusals above are the key's doing).
+  perturb.response = Perturb::Response();
+  ASSERT_TRUE(test::signed_call(ns + "/perturb", perturb));
+  EXPECT_TRUE(perturb.response.ok) << perturb.response.error;
+
+  const uint64_t after = m.last_iteration();
+  EXPECT_TRUE(m.wait(60, [&] { return m.last_iteration() >= after + 5; })) << "training stopped";
+  EXPECT_TRUE(learner.running() && actor0.running() && adversary.running() && certifier.running());
+  auto count = [&](const std::string& node, const std::string& key) { return m.count(node, key); };
+  auto all_counted = [&] {
+    return count("learner", "rejected.auth.rollouts.replayed") >= 10 &&
+           count("learner", "rejected.auth.actor_status.replayed") >= 10 &&
+           count("learner", "rejected.auth.actor_status.bad_tag") >= 20 &&
+           count("learner", "rejected.auth.rollouts.bad_tag") >= 20 &&
+           count("learner", "rejected.auth.rollouts.unsigned") >= 10 &&
+           count("learner", "rejected.auth.save_checkpoint.request.bad_tag") == 1 &&
+           count("learner", "rejected.auth.load_checkpoint.request.unsigned") == 1 &&
+           count("actor0", "rejected.auth.policy.bad_tag") >= 10 &&
+           count("adversary", "rejected.auth.policy.bad_tag") >= 10 &&
+           count("adversary", "rejected.auth.perturb.request.bad_tag") == 1 &&
+           count("certifier", "rejected.auth.certify.request.unsigned") == 1;
+  };
+  EXPECT_TRUE(m.wait(30, all_counted));
+  std::lock_guard<std::mutex> lock(m.mutex);
+  // Nothing forged was taken: every iteration exact, no stop, no chunk acted with a forged policy.
+  expect_exact_steps(m.stats, 1024);
+  for (const Monitor::Chunk& c : m.rollouts) EXPECT_LT(c.version, 1000000u);
+  EXPECT_EQ(count("learner", "rejected.rollout"), 0);
+  EXPECT_EQ(count("actor0", "rejected.policy"), 0);
+  EXPECT_FALSE(fs::exists(dir / "forged_save"));
+  for (const char* key :
+       {"rejected.auth.rollouts.replayed", "rejected.auth.actor_status.replayed",
+        "rejected.auth.actor_status.bad_tag", "rejected.auth.rollouts.bad_tag",
+        "rejected.auth.rollouts.unsigned"})
+    std::printf("learner %s: %ld\n", key, count("learner", key));
+  std::printf("%d forged and 40 replayed messages, 4 unauthenticated calls; training went on to "
+              "iteration %lu\n",
+              forged, static_cast<unsigned long>(m.last_iteration()));
+  fs::remove_all(dir);
 }
 
 // ~start_after_subscribers holds the actors out until train_stats has that many subscribers, so

@@ -2,7 +2,8 @@
 // tool starts xvfb-run itself when there is no display) drawing the committed bag
 // test/fixtures/hopper_ppo_mad.bag. That bag is one episode of the shipped PPO Hopper agent under
 // MAD: `roslaunch sa_rl evaluate.launch checkpoint:=models/agents/ppo_hopper_seed2 env:=Hopper-v3
-// attack:=mad eps:=0.075 episodes:=1 envs:=1 bag:=...` (return 1890, 11 chunks of 100 steps).
+// attack:=mad eps:=0.075 episodes:=1 envs:=1 bag:=...` (return 1179.4, 364 steps, every one
+// attacked; re-recorded when the messages gained their auth field).
 
 #include <gtest/gtest.h>
 

@@ -72,20 +72,36 @@ class Signer {
   uint64_t counter_ = 0;
 };
 
-// Checks the messages a node receives. Per (sender, epoch), a counter at or below the highest
-// accepted is a replay (TCP keeps one publisher's messages in order; messages of several kinds
-// from one sender share its counter, so the receiver keeps one per kind it checks). Thread-safe.
+// Whether `stamp.tag` is the tag of that message (compared in constant time); no replay check.
+bool tag_matches(const Key& key, const std::string& kind, const Stamp& stamp,
+                 const uint8_t* payload, size_t size);
+
+// Checks the messages a node receives. Per (kind, sender) it keeps the newest epoch, the highest
+// counter accepted in it and which of the kWindow counters below that it has accepted (IPsec's
+// anti-replay window, RFC 4303 3.4.3): a counter seen before, or older than the window, is a
+// replay, and an epoch older than the newest is a replay of a process that has since restarted
+// (epochs are start times). The window lets concurrent calls of one sender, on connections of
+// their own, arrive out of order. Messages of several kinds from one sender share its counter,
+// so the receiver keeps one per kind. Only messages with a valid tag are kept, so a forger
+// cannot grow the table. Thread-safe.
 class Verifier {
  public:
   explicit Verifier(Key key) : key_(key) {}
-  enum class Verdict { kAccepted, kBadTag, kReplayed };
+  enum class Verdict { kAccepted, kBadTag, kReplayed, kStaleEpoch };
   Verdict verify(const std::string& kind, const Stamp& stamp, const uint8_t* payload, size_t size);
-  static const char* verdict_name(Verdict v);  // "accepted", "bad_tag", "replayed"
+  // "accepted", "bad_tag", "replayed", "stale_epoch"
+  static const char* verdict_name(Verdict v);
+
+  static constexpr uint64_t kWindow = 64;
 
  private:
+  struct Newest {
+    uint64_t epoch = 0, counter = 0;
+    uint64_t seen = 0;  // bit k: counter - k was accepted
+  };
   Key key_;
   std::mutex mutex_;
-  std::map<std::pair<std::string, std::pair<std::string, uint64_t>>, uint64_t> highest_;
+  std::map<std::pair<std::string, std::string>, Newest> newest_;
 };
 
 }  // namespace sa_rl::auth

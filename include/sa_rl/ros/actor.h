@@ -26,7 +26,8 @@
 // actor's manager, is called directly instead of over loopback TCP; ros/local_service.h).
 // Subscribes: policy, step_credits (off_policy). Publishes: rollouts (sa_rl/Rollout), episodes
 // (sa_rl/EpisodeStats), actor_status (sa_rl/ActorStatus), /diagnostics. Calls: perturb (when
-// ~attack is not none).
+// ~attack is not none). Every message and call is signed and checked (ros/auth.h: ~auth,
+// ~auth_key_file).
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
@@ -46,6 +47,7 @@
 #include "sa_rl/algorithms/off_policy.h"
 #include "sa_rl/algorithms/ppo.h"
 #include "sa_rl/envs/vector_env.h"
+#include "sa_rl/ros/auth.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/deadline_client.h"
 #include "sa_rl/ros/process.h"
@@ -76,6 +78,8 @@ class ActorNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
+  GraphAuth auth_;
+  std::string policy_topic_, credits_topic_;  // resolved: the channels their tags are checked for
   std::string env_name_, mode_, attack_, learner_name_;
   bool learner_connected_ = false, deterministic_ = false, update_filter_ = true,
        record_simulator_states_ = false, local_perturb_ = true;

@@ -32,6 +32,7 @@
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/attacks/attack.h"
 #include "sa_rl/common/rng.h"
+#include "sa_rl/ros/auth.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/local_service.h"
 #include "sa_rl/ros/policy_history.h"
@@ -50,6 +51,8 @@ class AdversaryNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
+  GraphAuth auth_;
+  std::string policy_topic_, perturb_service_;  // resolved: the channels of their tags
   ros::ServiceServer service_;
   diagnostic_updater::Updater diagnostics_;
   ros::Timer diagnostics_timer_;

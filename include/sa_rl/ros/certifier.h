@@ -22,6 +22,7 @@
 #include "sa_rl/PolicyParams.h"
 #include "sa_rl/Rollout.h"
 #include "sa_rl/bounds/bounds.h"
+#include "sa_rl/ros/auth.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/rejections.h"
 
@@ -55,6 +56,8 @@ class CertifierNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
+  GraphAuth auth_;
+  std::string policy_topic_, rollouts_topic_, certify_service_;  // resolved: the tags' channels
   std::string kind_;
   bounds::Method method_ = bounds::Method::kCrownIbp;
   bounds::AlphaCrownOptions alpha_;

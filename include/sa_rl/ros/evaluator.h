@@ -38,6 +38,7 @@
 #include "sa_rl/Rollout.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/envs/start_ordered_episodes.h"
+#include "sa_rl/ros/auth.h"
 #include "sa_rl/ros/conversions.h"
 #include "sa_rl/ros/deadline_client.h"
 #include "sa_rl/ros/rejections.h"
@@ -60,6 +61,8 @@ class EvaluatorNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
+  GraphAuth auth_;
+  std::string rollouts_topic_, status_topic_, certify_service_;  // resolved: the tags' channels
   std::string checkpoint_, env_name_, out_, bag_path_, attack_, certificate_method_, command_,
       state_stats_;
   int episodes_wanted_ = 50, num_states_ = 256, seed_ = 0;

@@ -22,6 +22,8 @@
 // sa_rl or paad), ~start_after_subscribers / ~start_timeout (admit actors only once train_stats
 // has that many subscribers). Subscribes: rollouts, actor_status. Publishes: policy (latched),
 // train_stats, step_credits (off-policy), /diagnostics. Serves: save_checkpoint, load_checkpoint.
+// Every message and call is signed and checked (ros/auth.h: ~auth, ~auth_key_file); an
+// unauthenticated call is answered ok = false and does nothing.
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
@@ -35,6 +37,7 @@
 #include "sa_rl/Rollout.h"
 #include "sa_rl/SaveCheckpoint.h"
 #include "sa_rl/algorithms/learner_coordinator.h"
+#include "sa_rl/ros/auth.h"
 #include "sa_rl/ros/rejections.h"
 
 namespace sa_rl::ros_bridge {
@@ -65,6 +68,9 @@ class LearnerNode : public algorithms::LearnerHost {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
+  GraphAuth auth_;
+  // Resolved names: the channels tags are made and checked for.
+  std::string rollouts_topic_, status_topic_, save_service_name_, load_service_name_;
   bool exit_when_done_ = false, allow_any_checkpoint_path_ = false;
   ros::Publisher policy_pub_, stats_pub_, credits_pub_;
   ros::Subscriber rollout_sub_, status_sub_;
