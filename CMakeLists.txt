@@ -376,6 +376,15 @@ if(CATKIN_ENABLE_TESTING)
     EVALUATOR_NODE="$<TARGET_FILE:evaluator_node>")
   add_dependencies(ros_test_faults learner_node actor_node adversary_node certifier_node
     evaluator_node)
+  # An actor host cut off and back (issue 42): two more namespaces, the master bound to host 3's.
+  catkin_add_executable_with_gtest(ros_test_hosts_cut test/ros/test_hosts_cut.cpp EXCLUDE_FROM_ALL)
+  target_link_libraries(ros_test_hosts_cut sa_rl_ros ${GTEST_LIBRARIES})
+  target_include_directories(ros_test_hosts_cut PRIVATE test)
+  target_compile_definitions(ros_test_hosts_cut PRIVATE SA_RL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    LEARNER_NODE="$<TARGET_FILE:learner_node>" ACTOR_NODE="$<TARGET_FILE:actor_node>")
+  catkin_run_tests_target("rostest" "test_ros_hosts_cut.test" "rostest-test_ros_hosts_cut.xml"
+    COMMAND "env SA_RL_NETNS_HOST=3 bash ${PROJECT_SOURCE_DIR}/test/ros/in_netns.sh --rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_ros_hosts_cut.xml --results-base-dir ${CATKIN_TEST_RESULTS_DIR} ${PROJECT_SOURCE_DIR}/test/ros/hosts_cut.test"
+    DEPENDENCIES ros_test_hosts_cut actor_node learner_node)
   add_rostest_gtest(ros_test_certifier_node test/ros/certifier.test test/ros/test_certifier_node.cpp)
   target_link_libraries(ros_test_certifier_node sa_rl_ros ${GTEST_LIBRARIES})
   add_dependencies(ros_test_certifier_node certifier_node)

@@ -9,14 +9,25 @@
 # `in_netns.sh --rostest ARGS...` runs rostest ARGS with its master bound to the host side of
 # the veth (10.200.1.1), the one address the namespace can reach: still not a public interface
 # (every other master of the project binds loopback). Without the privilege, on loopback.
+# SA_RL_NETNS_HOST=K (default 1) picks "host" K: namespace sa_rl_test (K = 1) or sa_rl_testK,
+# veth sa_rl_hK / sa_rl_nK (K = 1: sa_rl_h0 / sa_rl_n0), addresses 10.200.K.1 here and 10.200.K.2
+# there. A node in host K finds the master at 10.200.M.1, M = SA_RL_NETNS_MASTER_HOST (default 1):
+# that address is local here, so host K reaches it through its own veth. `--rostest` binds the
+# master to host K's side. `in_netns.sh --cut` / `--restore` take host K's link down and up.
 set -euo pipefail
-NS="${SA_RL_NETNS:-sa_rl_test}"
-HOST_IP=10.200.1.1
-NS_IP=10.200.1.2
+K="${SA_RL_NETNS_HOST:-1}"
+if [ "$K" = 1 ]; then
+  NS="${SA_RL_NETNS:-sa_rl_test}"; H=sa_rl_h0; N=sa_rl_n0
+else
+  NS="${SA_RL_NETNS:-sa_rl_test$K}"; H="sa_rl_h$K"; N="sa_rl_n$K"
+fi
+HOST_IP="10.200.$K.1"
+NS_IP="10.200.$K.2"
+MASTER_IP="10.200.${SA_RL_NETNS_MASTER_HOST:-1}.1"
 STATUS="${SA_RL_NETNS_STATUS:-/tmp/sa_rl_netns.status}"
 
 down() {
-  ip link del sa_rl_h0 2>/dev/null || true
+  ip link del "$H" 2>/dev/null || true
   ip netns del "$NS" 2>/dev/null || true
 }
 
@@ -26,12 +37,12 @@ up() {
     echo "cannot create a network namespace: $err" >"$STATUS"
     exit 3
   fi
-  ip link add sa_rl_h0 type veth peer name sa_rl_n0
-  ip link set sa_rl_n0 netns "$NS"
-  ip addr add "$HOST_IP/24" dev sa_rl_h0
-  ip link set sa_rl_h0 up
-  ip netns exec "$NS" ip addr add "$NS_IP/24" dev sa_rl_n0
-  ip netns exec "$NS" ip link set sa_rl_n0 up
+  ip link add "$H" type veth peer name "$N"
+  ip link set "$N" netns "$NS"
+  ip addr add "$HOST_IP/24" dev "$H"
+  ip link set "$H" up
+  ip netns exec "$NS" ip addr add "$NS_IP/24" dev "$N"
+  ip netns exec "$NS" ip link set "$N" up
   ip netns exec "$NS" ip link set lo up
   # This machine's other addresses (where nodes without ROS_IP would be) go through the veth.
   ip netns exec "$NS" ip route add default via "$HOST_IP"
@@ -44,6 +55,14 @@ if [ "${1:-}" = "--up" ]; then
   exec 9>"/tmp/sa_rl_netns.lock"
   flock 9
   up
+  exit 0
+fi
+if [ "${1:-}" = "--cut" ]; then
+  ip link set "$H" down
+  exit 0
+fi
+if [ "${1:-}" = "--restore" ]; then
+  ip link set "$H" up
   exit 0
 fi
 if [ "${1:-}" = "--down" ]; then
@@ -74,4 +93,4 @@ flock -u 9
 port="${ROS_MASTER_URI##*:}"
 port="${port%/}"
 exec ip netns exec "$NS" env ROS_IP="$NS_IP" ROS_HOSTNAME="$NS_IP" \
-  ROS_MASTER_URI="http://$HOST_IP:$port" "$@"
+  ROS_MASTER_URI="http://$MASTER_IP:$port" "$@"
