@@ -12,7 +12,7 @@ mean perturb round trip per call (a batch of 4 observations). The core loop's en
 (BM_PpoCoreLoop in bench_ppo's JSON, the same iteration in one process) gives the graph's cost:
 graph / core, target >= 0.85 (<= 15%); an attacked layout's rate over its clean layout's is the
 price of the attack.
-Each layout runs twice, interleaved, with auth:=true (every message and call signed and checked,
+Each layout runs twice, back to back (the order alternating from one layout to the next), with auth:=true (every message and call signed and checked,
 the default) and auth:=false: auth_on / auth_off is the price of the tags (target >= 0.98);
 --no-auth-compare runs the signed graph only.
 Then DDPG on Hopper-v3 (algo:=ddpg, one actor): the learner's updates/s while the actor steps
@@ -166,11 +166,18 @@ def main():
 
             rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
             results, unsigned = {}, {}
-            for n in layouts:
-                results[n] = run_layout(n, LAYOUTS[n] + ["auth:=true"], args.iterations, args.warmup, args.out)
-                if not args.no_auth_compare:
+            for k, n in enumerate(layouts):
+                # The order of each pair alternates, so that a drift over the run (or the second
+                # of two launches running warmer) does not fall on one side.
+                off_first = not args.no_auth_compare and k % 2 == 1
+                if off_first:
                     unsigned[n] = run_layout(n + "_auth_off", LAYOUTS[n] + ["auth:=false"],
                                              args.iterations, args.warmup, args.out)
+                results[n] = run_layout(n, LAYOUTS[n] + ["auth:=true"], args.iterations, args.warmup, args.out)
+                if not args.no_auth_compare and not off_first:
+                    unsigned[n] = run_layout(n + "_auth_off", LAYOUTS[n] + ["auth:=false"],
+                                             args.iterations, args.warmup, args.out)
+                if not args.no_auth_compare:
                     results[n]["auth_off_env_steps_per_second"] = unsigned[n]["env_steps_per_second"]
                     results[n]["auth_on_over_off"] = (results[n]["env_steps_per_second"] /
                                                       unsigned[n]["env_steps_per_second"])
