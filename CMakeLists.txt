@@ -294,6 +294,11 @@ if(CATKIN_ENABLE_TESTING)
       samdp/test_loader)
     sa_rl_add_gtest(${t})
   endforeach()
+  # The golden runs' recorded hashes hold for the flags they were recorded with (Release,
+  # -march=native): another optimization level contracts floating-point operations differently.
+  if(CMAKE_BUILD_TYPE STREQUAL "Release" AND SA_RL_NATIVE)
+    target_compile_definitions(algorithms_test_trainer PRIVATE SA_RL_GOLDEN_FLAGS=1)
+  endif()
 
   sa_rl_add_gtest(ros/test_conversions)
   target_link_libraries(ros_test_conversions sa_rl_ros)

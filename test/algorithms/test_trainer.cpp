@@ -99,8 +99,9 @@ TEST(Trainer, EveryRegisteredAlgorithmHasAGoldenRun) {
     EXPECT_TRUE(covered.count(a.name)) << a.name << " has no golden run";
 }
 
-// The trainers give the learner path's parameters bit for bit, and (on the ISA the hashes were
-// recorded on) the hashes of the commit before the redesign.
+// The trainers give the learner path's parameters bit for bit, and (on the ISA and with the
+// build flags the hashes were recorded with: SA_RL_GOLDEN_FLAGS, the Release build) the hashes
+// of the commit before the redesign.
 TEST(Trainer, FixedSeedTrainingsGiveThePreRedesignParameters) {
   for (const GoldenRun& r : golden_table()) {
     SCOPED_TRACE(r.label);
@@ -115,7 +116,7 @@ TEST(Trainer, FixedSeedTrainingsGiveThePreRedesignParameters) {
       GoldenActor(r.task).run(*again);
       EXPECT_EQ(checkpoint_hash(again->checkpoint()), through_trainer);
     }
-#ifdef __AVX512F__
+#if defined(__AVX512F__) && defined(SA_RL_GOLDEN_FLAGS)
     EXPECT_EQ(through_trainer, r.hash) << std::hex << through_trainer;
 #endif
   }
