@@ -122,13 +122,15 @@ struct Monitor {
   }
 
   ros::NodeHandle nh;
-  ros::Subscriber stats_sub, policy_sub, rollout_sub, diagnostics_sub;
   std::mutex mutex;
   std::vector<Stat> stats;
   std::vector<Policy> policies;
   std::vector<Chunk> rollouts;
   Rollout::ConstPtr last_rollout;
   std::map<std::string, std::map<std::string, std::string>> diagnostics;
+  // Last, so destroyed first: a callback under way finishes before the data it fills goes
+  // (ASan found one pushing into a destroyed vector after a test's end).
+  ros::Subscriber stats_sub, policy_sub, rollout_sub, diagnostics_sub;
 };
 
 // Every (actor, epoch) stream numbers its chunks consecutively as this subscriber saw them. A

@@ -78,11 +78,13 @@ struct Graph {
     TrainStats msg;
   };
   ros::NodeHandle nh;
-  ros::Subscriber stats_sub, rollout_sub, diagnostics_sub;
   std::mutex mutex;
   std::vector<Stat> stats;
   std::map<uint32_t, std::set<uint64_t>> epochs_seen;  // actor id -> process epochs
   long live_actors = -1;
+  // Last, so destroyed first: a callback under way finishes before the data it fills goes
+  // (ASan found one pushing into a destroyed vector after a test's end).
+  ros::Subscriber stats_sub, rollout_sub, diagnostics_sub;
 };
 
 TEST(HostsCut, AnActorHostCutOffLeavesTrainingToTheOtherAndRejoins) {
