@@ -126,10 +126,12 @@ void LearnerCoordinator::check_actors(Time now) {
   if (failed_ || over()) return;
   if (!start_gate_open()) {
     const double waited = std::chrono::duration<double>(now - training_start_).count();
-    if (waited > settings_.start_timeout)
-      fail(3, "not ready to start after " + std::to_string(settings_.start_timeout) +
-                  " s (~start_timeout): " + settings_.start_condition +
-                  " did not happen; training does not start");
+    if (waited > settings_.start_timeout) {
+      char timeout[32];
+      std::snprintf(timeout, sizeof timeout, "%g", settings_.start_timeout);
+      fail(3, std::string("not ready to start after ") + timeout + " s (~start_timeout): " +
+                  settings_.start_condition + " did not happen; training does not start");
+    }
     return;
   }
   for (const auto& [stream, silent] : actors_.dead(now)) {

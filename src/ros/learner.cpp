@@ -98,8 +98,8 @@ LearnerNode::LearnerNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     settings.ready_to_start = [this, start_after] {
       return stats_pub_.getNumSubscribers() >= static_cast<uint32_t>(start_after);
     };
-    settings.start_condition = std::to_string(start_after) +
-                               " subscribers on train_stats (~start_after_subscribers)";
+    settings.start_condition = "~start_after_subscribers = " + std::to_string(start_after) +
+                               " (subscribers on " + nh_.resolveName("train_stats") + ")";
   }
   // ---- the trainer, its coordinator and the resumed state, before anything is served ----
   try {

@@ -24,6 +24,9 @@ class ChildProcess {
     const char* home = std::getenv("HOME");
     log_ = std::string(home != nullptr ? home : "/tmp") + "/.ros/log/sa_rl_faults_" + log_name +
            ".log";
+    // The log is appended to (earlier runs stay for post-mortems); output() is this process's.
+    std::ifstream existing(log_, std::ios::ate | std::ios::binary);
+    start_offset_ = existing ? static_cast<std::streamoff>(existing.tellg()) : 0;
     pid_ = ::fork();
     if (pid_ == 0) {
       const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
@@ -60,9 +63,11 @@ class ChildProcess {
     return reaped_ ? code_ : -1;
   }
   const std::string& log() const { return log_; }
-  // Everything the process wrote to stdout and stderr so far.
+  // Everything this process wrote to stdout and stderr so far (not an earlier run's: a test
+  // once passed on a message that only an older build had written to the same log).
   std::string output() const {
-    std::ifstream in(log_);
+    std::ifstream in(log_, std::ios::binary);
+    in.seekg(start_offset_);
     return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   }
 
@@ -80,6 +85,7 @@ class ChildProcess {
   bool reaped_ = false;
   int code_ = -1;
   std::string log_;
+  std::streamoff start_offset_ = 0;
 };
 
 }  // namespace sa_rl::test

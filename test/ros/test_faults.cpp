@@ -858,8 +858,8 @@ TEST(Faults, UnknownAlgorithmsConfigsAndAttacksAreRefusedNamingWhatExists) {
     std::string message;
   } cases[] = {
       {LEARNER_NODE, {{"algorithm", "foo"}},
-       "~algorithm: unknown algorithm 'foo' (expected ppo, sa_ppo, atla_ppo, atla_sa_ppo, ddpg, "
-       "sa_ddpg, dqn or sa_dqn)"},
+       "~algorithm: unknown algorithm 'foo' (expected ppo, sa_ppo, atla_ppo, atla_sa_ppo, "
+       "pa_atla_ppo, wocar_ppo, ddpg, sa_ddpg, dqn or sa_dqn)"},
       {LEARNER_NODE,
        {{"algorithm", "dqn"},
         {"env", "MinAtar/Freeway-v0"},
@@ -1316,8 +1316,9 @@ TEST(Faults, ALearnerWaitsForItsObserverAndStopsAtTheDeadlineWithoutOne) {
                        "start_gate_actor");
     EXPECT_EQ(learner.wait(60), 3);
     const std::string log = learner.output();
-    EXPECT_NE(log.find("~start_after_subscribers = 1: 0 subscribers on /start_gate_alone/"
-                       "train_stats after 3 s"),
+    EXPECT_NE(log.find("not ready to start after 3 s (~start_timeout): "
+                       "~start_after_subscribers = 1 (subscribers on /start_gate_alone/train_stats) "
+                       "did not happen"),
               std::string::npos)
         << log;
     EXPECT_EQ(log.find("joined"), std::string::npos) << "an actor was admitted: " << log;
