@@ -116,11 +116,7 @@ void AdversaryNode::on_policy(const PolicyParams::ConstPtr& msg) {
 }
 
 bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
-  if (!auth_.check_request(req, perturb_service_, rejections_)) {
-    res.ok = false;
-    res.error = "refused: the request is not signed with the graph's key (docs/graph.md, "
-                "\"Authentication\")";
-  } else {
+  return auth_.serve(req, res, perturb_service_, rejections_, [&] {
     try {
       answer(req, res);
     } catch (const std::exception& e) {
@@ -129,9 +125,7 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
       res.observations.clear();
       rejections_.reject("exception.perturb", e.what());
     }
-  }
-  auth_.sign_response(res, req, perturb_service_);
-  return true;  // the call itself succeeded: the answer carries any error
+  });
 }
 
 bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {

@@ -240,11 +240,7 @@ void CertifierNode::publish_certificate() {
 }
 
 bool CertifierNode::certify(Certify::Request& req, Certify::Response& res) {
-  if (!auth_.check_request(req, certify_service_, rejections_)) {
-    res.ok = false;
-    res.error = "refused: the request is not signed with the graph's key (docs/graph.md, "
-                "\"Authentication\")";
-  } else {
+  return auth_.serve(req, res, certify_service_, rejections_, [&] {
     try {
       answer(req, res);
     } catch (const std::exception& e) {
@@ -252,9 +248,7 @@ bool CertifierNode::certify(Certify::Request& req, Certify::Response& res) {
       res.error = std::string("internal error: ") + e.what();
       rejections_.reject("exception.certify", e.what());
     }
-  }
-  auth_.sign_response(res, req, certify_service_);
-  return true;  // the call itself succeeded: the answer carries any error
+  });
 }
 
 bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {

@@ -293,29 +293,15 @@ void LearnerNode::on_rollout(const Rollout::ConstPtr& msg) {
   }
 }
 
-namespace {
-
-// Answers an unauthenticated call: refused, nothing done.
-template <class Res>
-bool refuse_unauthenticated(Res& res, const std::string& service) {
-  res.ok = false;
-  res.error = "refused: the request to " + service +
-              " is not signed with the graph's key (docs/graph.md, \"Authentication\")";
-  return true;
+bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
+  return auth_.serve(req, res, save_service_name_, rejections_, [&] { save(req, res); });
 }
 
-}  // namespace
+bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res) {
+  return auth_.serve(req, res, load_service_name_, rejections_, [&] { load(req, res); });
+}
 
-bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
-  struct Sign {  // the answer, on every path out
-    const GraphAuth& auth;
-    SaveCheckpoint::Response& res;
-    const SaveCheckpoint::Request& req;
-    const std::string& service;
-    ~Sign() { auth.sign_response(res, req, service); }
-  } sign{auth_, res, req, save_service_name_};
-  if (!auth_.check_request(req, save_service_name_, rejections_))
-    return refuse_unauthenticated(res, save_service_name_);
+void LearnerNode::save(const SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
   const std::string& root = coordinator_->checkpoint_dir();
   try {
     const std::string dir =
@@ -327,7 +313,7 @@ bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Res
                       : "path '" + req.path + "' is not under ~checkpoint_dir ('" + root +
                             "'; ~allow_any_checkpoint_path allows any)";
       rejections_.reject("save_checkpoint.path", res.error);
-      return true;
+      return;
     }
     res.policy_version = coordinator_->save(dir);
     res.path = dir;
@@ -336,19 +322,9 @@ bool LearnerNode::save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Res
     res.ok = false;
     res.error = e.what();
   }
-  return true;
 }
 
-bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res) {
-  struct Sign {
-    const GraphAuth& auth;
-    LoadCheckpoint::Response& res;
-    const LoadCheckpoint::Request& req;
-    const std::string& service;
-    ~Sign() { auth.sign_response(res, req, service); }
-  } sign{auth_, res, req, load_service_name_};
-  if (!auth_.check_request(req, load_service_name_, rejections_))
-    return refuse_unauthenticated(res, load_service_name_);
+void LearnerNode::load(const LoadCheckpoint::Request& req, LoadCheckpoint::Response& res) {
   const std::string& root = coordinator_->checkpoint_dir();
   try {
     const std::string dir =
@@ -358,7 +334,7 @@ bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Res
       res.error = "path '" + req.path + "' is not under ~checkpoint_dir ('" + root +
                   "'; ~allow_any_checkpoint_path allows any)";
       rejections_.reject("load_checkpoint.path", res.error);
-      return true;
+      return;
     }
     coordinator_->load(dir);
     res.ok = true;
@@ -367,7 +343,6 @@ bool LearnerNode::load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Res
     res.ok = false;
     res.error = e.what();
   }
-  return true;
 }
 
 void LearnerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {

@@ -87,6 +87,22 @@ class GraphAuth {
     const Payload p = payload(res);
     fill(res.auth, signer_->sign(response_channel(service, req.auth.tag), p.data(), p.size()));
   }
+  // A service handler's frame: `answer()` runs only for a request signed for `service`; any
+  // other is answered ok = false, "refused: ...", and nothing is done. The answer is signed on
+  // every path. True: the call itself went through, its answer carries any error.
+  template <class Req, class Res, class Answer>
+  bool serve(const Req& req, Res& res, const std::string& service, RejectionCounter& rejections,
+             Answer&& answer) const {
+    if (check_request(req, service, rejections)) {
+      answer();
+    } else {
+      res.ok = false;
+      res.error = "refused: the request to " + service +
+                  " is not signed with the graph's key (docs/graph.md, \"Authentication\")";
+    }
+    sign_response(res, req, service);
+    return true;
+  }
   // False with `why` set if the answer's tag is not right for the request that had
   // `request_tag` (its auth.tag as sent).
   template <class Res>

@@ -65,6 +65,9 @@ class LearnerNode : public algorithms::LearnerHost {
   void on_status(const ActorStatus::ConstPtr& msg);
   bool save_service(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
   bool load_service(LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
+  // The services' work, once their requests are authenticated (GraphAuth::serve).
+  void save(const SaveCheckpoint::Request& req, SaveCheckpoint::Response& res);
+  void load(const LoadCheckpoint::Request& req, LoadCheckpoint::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
