@@ -51,7 +51,7 @@ import time
 
 # The catkin devel relay (./sarl run NAME.py) runs this file from elsewhere: find sarl_common here.
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from sarl_common import MasterError, package_dir, package_executable, policy_family, private_masters, run_with_deadline, stop_group, write_atomically
+from sarl_common import MasterError, package_dir, package_executable, policy_family, private_masters, run_with_deadline, stop_groups, write_atomically
 
 
 class SweepError(Exception):
@@ -386,8 +386,7 @@ def parallel(sweep, body):
                 sweep.stopping.set()
                 with sweep.lock:
                     running = list(sweep.running)
-                for proc in running:
-                    stop_group(proc)
+                stop_groups(running)
                 if isinstance(e, SweepError):
                     sys.exit(f"attack_sweep: {e}")
                 print(f"attack_sweep: {e or 'interrupted'}: the {len(running)} steps under way were "

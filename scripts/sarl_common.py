@@ -6,7 +6,23 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+import uuid
+
+# A background job of a non-interactive shell (a reproduce script's `cmd &`) starts with SIGINT
+# ignored, and an ignored signal stays ignored across exec: every step started from here would
+# ignore the SIGINT that stop_group sends it (rs_train; roslaunch, whose nodes the SIGKILL after
+# the deadline then orphans in their own sessions). A handled signal is reset to the default
+# across exec, so handling it here gives the steps the default back.
+if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+# roslaunch sends its nodes SIGINT, SIGTERM 15 s later and SIGKILL 2 s after that: stop_group
+# waits longer than that for a graph to stop on its own before it kills what is left.
+STOP_SECONDS = 20.0
+# The environment variable naming the step a process belongs to (see run_with_deadline).
+STEP_VARIABLE = "SA_RL_STEP"
 
 
 # state.json's policy_kind (the registry's PolicyKind, algorithms/policy.h) -> the family's name.
@@ -43,24 +59,63 @@ def loopback_unless_set(env=os.environ):
         env["ROS_HOSTNAME"] = "localhost"
 
 
-def stop_group(proc):
-    """Stops `proc`'s process group: SIGINT (roslaunch shuts its nodes down on it), then SIGKILL."""
-    try:
-        os.killpg(proc.pid, signal.SIGINT)
+def processes_of_step(step):
+    """The processes whose environment has STEP_VARIABLE=`step`: a step and all it started, the
+    nodes too (roslaunch starts each node in a session of its own but passes the environment on)."""
+    entry = f"{STEP_VARIABLE}={step}".encode()
+    found = []
+    for name in os.listdir("/proc"):
+        if not name.isdigit() or int(name) == os.getpid():
+            continue
         try:
-            proc.wait(timeout=15)
+            with open(f"/proc/{name}/environ", "rb") as f:
+                if entry in f.read().split(b"\0"):
+                    found.append(int(name))
+        except OSError:  # ended meanwhile, or not ours to read
+            pass
+    return found
+
+
+def stop_groups(procs, seconds=STOP_SECONDS):
+    """Stops each process's group at once: SIGINT (roslaunch shuts its nodes down on it), then,
+    for what is still running after `seconds`, SIGKILL to the group and to every process of the
+    step (a node roslaunch left behind), said on stderr."""
+    for proc in procs:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGINT)
+    deadline = time.monotonic() + seconds
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(0.0, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
+            print(f"{' '.join(map(str, proc.args))[:200]}: still running {seconds:g} s after SIGINT; killed",
+                  file=sys.stderr, flush=True)
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    except ProcessLookupError:
-        pass
+        step = getattr(proc, "sa_rl_step", None)
+        left = processes_of_step(step) if step else []
+        for pid in left:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        if left:
+            print(f"{' '.join(map(str, proc.args))[:200]}: {len(left)} of its processes outlived it; killed",
+                  file=sys.stderr, flush=True)
+
+
+def stop_group(proc):
+    stop_groups([proc])
 
 
 def run_with_deadline(cmd, out, seconds, env=None, started=None):
     """Runs `cmd` (output to the file `out`, environment `env` or ours) in its own process group;
     returns its exit code, or stops the whole group and raises TimeoutError after `seconds`.
-    `started(proc)`, if given, is called with the running process (to stop it from elsewhere)."""
+    `started(proc)`, if given, is called with the running process (to stop it from elsewhere).
+    The step's processes carry STEP_VARIABLE in their environment, for stop_groups to find."""
+    step = uuid.uuid4().hex
+    env = dict(os.environ if env is None else env, **{STEP_VARIABLE: step})
     proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+    proc.sa_rl_step = step
     if started:
         started(proc)
     try:

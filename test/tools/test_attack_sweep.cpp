@@ -475,35 +475,65 @@ TEST_F(AttackSweepTest, AMasterThatDoesNotComeUpEndsTheSweepSayingSo) {
   EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
 }
 
-// The processes whose command line names `dir` (every step of a sweep writes under its --out).
-// The pattern's first character in brackets: the shell running pgrep does not match itself.
-int processes_naming(const std::filesystem::path& dir) {
-  const std::string path = dir.string();
-  const Result r =
-      sa_rl::test::run_tool("pgrep", "-c -f '[" + path.substr(0, 1) + "]" + path.substr(1) + "'", false);
-  return r.exit_code == 0 ? std::stoi(r.out) : 0;
+// The processes that carry `mark` in their environment: the sweep, its steps and every node
+// their roslaunch started (roslaunch puts each node in a session of its own and names neither the
+// sweep nor its directory on the node's command line, but passes the environment on).
+std::vector<pid_t> processes_marked(const std::string& mark) {
+  std::vector<pid_t> found;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream environ(entry.path() / "environ", std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(environ)), std::istreambuf_iterator<char>());
+    if (('\0' + text).find('\0' + mark + '\0') != std::string::npos)
+      found.push_back(static_cast<pid_t>(std::stol(name)));
+  }
+  return found;
+}
+
+std::string command_lines(const std::vector<pid_t>& pids) {
+  std::string text;
+  for (const pid_t pid : pids) {
+    std::ifstream cmdline("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
+    std::string args((std::istreambuf_iterator<char>(cmdline)), std::istreambuf_iterator<char>());
+    std::replace(args.begin(), args.end(), '\0', ' ');
+    text += "\n  " + std::to_string(pid) + ": " + args.substr(0, 160);
+  }
+  return text;
 }
 
 // SIGTERM (what a reproduce script or a job scheduler sends) stops the sweep and every step it
 // started: each runs in a process group of its own, which a signal to the sweep alone does not
-// reach. Nothing of it is left running, it exits 143 saying so, and no sweep.json is written.
+// reach. Nothing of it is left running (no node either), it exits 143 saying so, and no
+// sweep.json is written. The sweep starts with SIGINT ignored, as a background job of a
+// non-interactive shell (a reproduce script) does: a step that inherited that would ignore the
+// SIGINT that stops it, and the deadline's SIGKILL would then orphan the nodes of the graphs.
 TEST_F(AttackSweepTest, SigtermStopsTheSweepAndEveryStepUnderWay) {
+  const std::string mark = "SA_RL_SWEEP_UNDER_TEST=" + dir_.string();
   ChildProcess sweep_process(
-      {"/usr/bin/python3", TOOL_PATH, "--checkpoint", kCheckpoint, "--env", "InvertedPendulum-v2",
-       "--eps", "0.1", "--episodes", "20000", "--sarsa-eps", "0.05", "0.1", "--sarsa-lambda", "1",
-       "--rs-iterations", "100000", "--optimal-grid", "0", "--paad-grid", "0", "--jobs", "2",
-       "--out", dir_.string()},
+      {"/bin/sh", "-c",
+       "trap '' INT; exec env " + mark + " /usr/bin/python3 " + TOOL_PATH + " --checkpoint " +
+           kCheckpoint +
+           " --env InvertedPendulum-v2 --eps 0.1 --episodes 20000 --sarsa-eps 0.05 0.1"
+           " --sarsa-lambda 1 --rs-iterations 100000 --optimal-grid 0 --paad-grid 0 --jobs 2"
+           " --out " + dir_.string()},
       "sweep_sigterm");
-  // Until its steps run (an evaluation and the critics' training).
+  // Until its steps run (an evaluation's graph and the critics' training) and the graph's nodes
+  // are up: the sweep, rs_train, roslaunch, the evaluator, an actor and the certifier.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (processes_naming(dir_) < 2 && std::chrono::steady_clock::now() < deadline)
+  while (processes_marked(mark).size() < 6 && std::chrono::steady_clock::now() < deadline)
     ::usleep(200000);
-  ASSERT_GE(processes_naming(dir_), 2) << sweep_process.log();
+  ASSERT_GE(processes_marked(mark).size(), 6u) << command_lines(processes_marked(mark)) << "\n"
+                                               << sweep_process.output();
   sweep_process.kill(SIGTERM);
-  EXPECT_EQ(sweep_process.wait(60), 143) << sweep_process.log();
+  EXPECT_EQ(sweep_process.wait(60), 143) << sweep_process.output();
+  // Each step stopped on its SIGINT, none by the SIGKILL that follows when one does not.
+  EXPECT_EQ(sweep_process.output().find("killed"), std::string::npos) << sweep_process.output();
   const auto gone = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (processes_naming(dir_) > 0 && std::chrono::steady_clock::now() < gone) ::usleep(200000);
-  EXPECT_EQ(processes_naming(dir_), 0) << "steps left running after SIGTERM";
+  while (!processes_marked(mark).empty() && std::chrono::steady_clock::now() < gone)
+    ::usleep(200000);
+  EXPECT_EQ(processes_marked(mark), std::vector<pid_t>{})
+      << "left running after SIGTERM:" << command_lines(processes_marked(mark));
   EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
 }
 
