@@ -68,6 +68,7 @@ add_library(sa_rl_core
   src/algorithms/on_policy_coordinator.cpp
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
+  src/algorithms/recurrent_ppo.cpp
   src/algorithms/ppo_trainer.cpp
   src/algorithms/prioritized_replay.cpp
   src/algorithms/rate_limiter.cpp
@@ -114,6 +115,7 @@ add_library(sa_rl_core
   src/nn/network.cpp
   src/nn/network_json.cpp
   src/nn/observation_filter.cpp
+  src/nn/recurrent_network.cpp
   src/nn/optimizer.cpp
   src/nn/tape.cpp
   src/samdp/samdp.cpp
@@ -260,6 +262,7 @@ if(CATKIN_ENABLE_TESTING)
       attacks/test_ball_search
       attacks/test_paad
       algorithms/test_ppo
+      algorithms/test_recurrent_ppo
       algorithms/test_prioritized_replay
       algorithms/test_rate_limiter
       algorithms/test_trainer
@@ -290,6 +293,7 @@ if(CATKIN_ENABLE_TESTING)
       nn/test_observation_filter
       nn/test_network_json
       nn/test_lstm
+      nn/test_recurrent_network
       samdp/test_solver
       samdp/test_loader)
     sa_rl_add_gtest(${t})

@@ -518,18 +518,57 @@ TEST_F(AttackSweepTest, SigtermStopsTheSweepAndEveryStepUnderWay) {
            " --sarsa-lambda 1 --rs-iterations 100000 --optimal-grid 0 --paad-grid 0 --jobs 2"
            " --out " + dir_.string()},
       "sweep_sigterm");
-  // Until its steps run (an evaluation's graph and the critics' training) and the graph's nodes
-  // are up: the sweep, rs_train, roslaunch, the evaluator, an actor and the certifier.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (processes_marked(mark).size() < 6 && std::chrono::steady_clock::now() < deadline)
-    ::usleep(200000);
-  ASSERT_GE(processes_marked(mark).size(), 6u) << command_lines(processes_marked(mark)) << "\n"
-                                               << sweep_process.output();
+  // Until its steps run: the critics' training, and the natural evaluation's graph up and
+  // through its first episode (a roslaunch stopped while it starts nodes is the next test's).
+  const std::filesystem::path evaluation_log = dir_ / "eps_0.1" / "natural" / "evaluate.log";
+  const auto first_episode = [&] {
+    std::ifstream in(evaluation_log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return text.find("episode 1 finished") != std::string::npos;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (!first_episode() && std::chrono::steady_clock::now() < deadline) ::usleep(200000);
+  ASSERT_TRUE(first_episode()) << command_lines(processes_marked(mark)) << "\n"
+                               << sweep_process.output();
+  // The sweep, its two masters, rs_train, roslaunch and the graph's three nodes.
+  ASSERT_GE(processes_marked(mark).size(), 8u) << command_lines(processes_marked(mark));
   sweep_process.kill(SIGTERM);
   EXPECT_EQ(sweep_process.wait(60), 143) << sweep_process.output();
   // Each step stopped on its SIGINT, none by the SIGKILL that follows when one does not.
   EXPECT_EQ(sweep_process.output().find("killed"), std::string::npos) << sweep_process.output();
   const auto gone = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!processes_marked(mark).empty() && std::chrono::steady_clock::now() < gone)
+    ::usleep(200000);
+  EXPECT_EQ(processes_marked(mark), std::vector<pid_t>{})
+      << "left running after SIGTERM:" << command_lines(processes_marked(mark));
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
+}
+
+// SIGTERM while the evaluation's roslaunch is still starting its nodes: roslaunch may then not
+// stop on its SIGINT (it was seen to hang), and what it started lives in sessions of its own.
+// The sweep still exits 143 and leaves nothing running: after 20 s it kills the step's group and
+// every process that carries the step's environment.
+TEST_F(AttackSweepTest, SigtermWhileAGraphStartsLeavesNothingRunning) {
+  const std::string mark = "SA_RL_SWEEP_UNDER_TEST=" + dir_.string();
+  ChildProcess sweep_process(
+      {"/usr/bin/env", mark, "/usr/bin/python3", TOOL_PATH, "--checkpoint", kCheckpoint, "--env",
+       "InvertedPendulum-v2", "--eps", "0.1", "--episodes", "20000", "--sarsa-eps", "0.05",
+       "--sarsa-lambda", "1", "--rs-iterations", "100000", "--optimal-grid", "0", "--paad-grid",
+       "0", "--jobs", "2", "--out", dir_.string()},
+      "sweep_sigterm_starting");
+  const auto roslaunch_started = [&] {
+    for (const pid_t pid : processes_marked(mark))
+      if (command_lines({pid}).find("roslaunch sa_rl evaluate.launch") != std::string::npos)
+        return true;
+    return false;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!roslaunch_started() && std::chrono::steady_clock::now() < deadline) ::usleep(20000);
+  ASSERT_TRUE(roslaunch_started()) << sweep_process.output();
+  ::usleep(300000);  // into the launch of its nodes
+  sweep_process.kill(SIGTERM);
+  EXPECT_EQ(sweep_process.wait(60), 143) << sweep_process.output();
+  const auto gone = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (!processes_marked(mark).empty() && std::chrono::steady_clock::now() < gone)
     ::usleep(200000);
   EXPECT_EQ(processes_marked(mark), std::vector<pid_t>{})

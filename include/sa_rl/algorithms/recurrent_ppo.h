@@ -1,0 +1,118 @@
+#pragma once
+
+// PPO on sequences for recurrent policies, as the ATLA reference trains its LSTM agents
+// (atla_reference.md section 1; steps.py ppo_step and value_step with HISTORY_LENGTH > 0):
+// - the iteration's steps are cut into sequences: per env copy its steps in time order, cut
+//   where an episode starts (pack_history); a sequence that starts an episode starts from the
+//   zero state, one that continues an episode from the state the actor's network had there;
+// - each epoch is one full-batch Adam step: the sequences run side by side in windows of
+//   `history_length` steps, the state carried from one window to the next without its gradient
+//   (truncated back-propagation through time), each window's loss summed and the whole divided
+//   by the number of steps;
+// - advantages are normalized over the whole batch first; the entropy bonus is the log std's.
+// The policy's mean and the value are each a recurrent network (nn/recurrent_network.h:
+// embedding, LSTM, linear output), the value trained the same way. No ROS.
+
+#include <vector>
+
+#include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/common/rng.h"
+#include "sa_rl/nn/optimizer.h"
+#include "sa_rl/nn/recurrent_network.h"
+
+namespace sa_rl::algorithms {
+
+// One iteration's rows cut into sequences. Rows of one stream (env copy) come in time order.
+class Sequences {
+ public:
+  Sequences() = default;
+  // `stream_of_row`: each row's stream; `episode_start`: whether the row's step is the first of
+  // an episode. Throws std::invalid_argument if the sizes differ or a stream is negative.
+  Sequences(const std::vector<int>& stream_of_row, const std::vector<uint8_t>& episode_start);
+
+  int count() const { return static_cast<int>(lengths_.size()); }
+  int length() const { return length_; }  // the longest sequence's steps
+  int rows() const { return rows_; }      // all steps
+  int length_of(int s) const { return lengths_[static_cast<size_t>(s)]; }
+  int stream_of(int s) const { return streams_[static_cast<size_t>(s)]; }
+  // True if sequence s starts an episode (from the zero state); false: it continues one from
+  // its stream's state before its first row.
+  bool fresh(int s) const { return fresh_[static_cast<size_t>(s)] != 0; }
+  // The batch row of sequence s's step t; -1 past its end.
+  int row(int t, int s) const {
+    return t < length_ ? rows_at_[static_cast<size_t>(t) * lengths_.size() + static_cast<size_t>(s)]
+                       : -1;
+  }
+  // The rows of `m` at step t, one per sequence (count x cols), zeros past a sequence's end.
+  nn::Matrix at(const nn::Matrix& m, int t) const;
+  // count x 1: 1 where sequence s has a step t, else 0.
+  nn::Matrix mask(int t) const;
+
+ private:
+  int length_ = 0, rows_ = 0;
+  std::vector<int> lengths_, streams_;
+  std::vector<uint8_t> fresh_;
+  std::vector<int> rows_at_;  // length x count, time-major
+};
+
+// A batch for PpoSequenceLearner: PPO's per-step rows and their cut into sequences, with each
+// sequence's initial state for the policy and the value (count x hidden; zero rows for fresh
+// sequences).
+struct SequenceBatch {
+  PpoBatch steps;
+  Sequences sequences;
+  nn::LstmState<float> policy_state, value_state;
+};
+
+// A Gaussian policy whose mean is a recurrent network of the observations seen so far.
+struct RecurrentGaussianPolicy {
+  nn::RecurrentNetwork mean;
+  std::vector<float> log_std;
+
+  // One step of a batch of env copies (rows) from their `state` (updated): actions ~
+  // N(mean, exp(log_std)^2), or the mean with `deterministic`; fills log_prob if given.
+  nn::Matrix act(const nn::Matrix& obs, nn::LstmState<float>& state, bool deterministic,
+                 Rng& rng, nn::Matrix* log_prob = nullptr) const;
+};
+
+class PpoSequenceLearner {
+ public:
+  // Mean and value: embedding config.hidden[0], LSTM config.hidden[1] (the reference's 64, 64),
+  // initialized as the reference's. history_length >= 1: the truncation window.
+  PpoSequenceLearner(int observation_size, int action_size, const PpoConfig& config,
+                     int history_length, uint64_t seed);
+
+  // config.epochs full-batch steps of the policy and of the value; `progress` in [0, 1] scales
+  // the learning rates when anneal_lr is set. Throws std::invalid_argument on an inconsistent
+  // batch.
+  PpoStats update(const SequenceBatch& batch, double progress);
+
+  // The policy's loss on `batch` with advantages `advantages` (as update() uses them, already
+  // normalized): the surrogate summed over every step, divided by the steps, minus the entropy
+  // bonus. With the pointers, adds its gradients into them. For update() and tests.
+  double policy_loss(const SequenceBatch& batch, const nn::Matrix& advantages,
+                     nn::RecurrentNetwork::Gradients* grads, std::vector<float>* log_std_grad,
+                     PpoStats* stats = nullptr) const;
+  // The value's loss (clipped as config.value_clip says, summed over steps / steps).
+  double value_loss(const SequenceBatch& batch, nn::RecurrentNetwork::Gradients* grads) const;
+
+  void restore(const RecurrentGaussianPolicy& policy, const nn::RecurrentNetwork& value);
+  const RecurrentGaussianPolicy& policy() const { return policy_; }
+  const nn::RecurrentNetwork& value_function() const { return value_; }
+  int history_length() const { return history_; }
+  const PpoConfig& config() const { return config_; }
+  Rng& rng() { return rng_; }
+
+ private:
+  PpoConfig config_;
+  int history_;
+  Rng rng_;
+  RecurrentGaussianPolicy policy_;
+  nn::RecurrentNetwork value_;
+  // Adam per part: embedding, LSTM, output (policy mean, then value), and the log std. Adam is
+  // per coordinate, so this is the reference's one Adam per network.
+  std::vector<nn::Adam> policy_opt_, value_opt_;
+  nn::Adam log_std_opt_;
+};
+
+}  // namespace sa_rl::algorithms
