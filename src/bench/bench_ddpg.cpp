@@ -47,10 +47,8 @@ DdpgConfig config_for(int variant) {
 // Env steps at which the update runs: variant 2 mid-ramp (CROWN part on), 3 after the ramp.
 int64_t steps_for(int variant) { return variant == 3 ? 1800000 : 1250000; }
 
-// range(0): 0 DDPG, 1 SA-DDPG SGLD, 2 SA-DDPG convex in the ramp, 3 convex after the ramp.
-void BM_DdpgUpdate(benchmark::State& state) {
-  const int variant = static_cast<int>(state.range(0));
-  const DdpgConfig c = config_for(variant);
+// Updates of a learner with config `c` at the env steps of `variant`, for as long as `state` runs.
+void run_updates(benchmark::State& state, const DdpgConfig& c, int variant) {
   algorithms::DdpgLearner learner(kObs, kAct, c, 0);
   Rng rng(1);
   const algorithms::ReplayBuffer buffer = filled_buffer(rng);
@@ -58,6 +56,12 @@ void BM_DdpgUpdate(benchmark::State& state) {
     const algorithms::DdpgStats st = learner.update(buffer.sample(kBatch, rng), steps_for(variant));
     benchmark::DoNotOptimize(st.critic_loss);
   }
+}
+
+// range(0): 0 DDPG, 1 SA-DDPG SGLD, 2 SA-DDPG convex in the ramp, 3 convex after the ramp.
+void BM_DdpgUpdate(benchmark::State& state) {
+  const int variant = static_cast<int>(state.range(0));
+  run_updates(state, config_for(variant), variant);
   static const char* const labels[] = {"DDPG", "SA-DDPG SGLD (5 steps)",
                                        "SA-DDPG convex (IBP + CROWN-IBP mix)",
                                        "SA-DDPG convex after the ramp (IBP)"};
@@ -71,13 +75,7 @@ void BM_DdpgUpdateThreads(benchmark::State& state) {
   const int variant = static_cast<int>(state.range(0));
   DdpgConfig c = config_for(variant);
   c.update_threads = static_cast<int>(state.range(1));
-  algorithms::DdpgLearner learner(kObs, kAct, c, 0);
-  Rng rng(1);
-  const algorithms::ReplayBuffer buffer = filled_buffer(rng);
-  for (auto _ : state) {
-    const algorithms::DdpgStats st = learner.update(buffer.sample(kBatch, rng), steps_for(variant));
-    benchmark::DoNotOptimize(st.critic_loss);
-  }
+  run_updates(state, c, variant);
   state.SetLabel("variant " + std::to_string(variant) + ", " + std::to_string(c.update_threads) +
                  " thread(s)");
 }

@@ -35,14 +35,9 @@ double cosine(const nn::Matrix& x, const nn::Matrix& d, Eigen::Index i) {
   return x.row(i).dot(d.row(i)) / (x.row(i).norm() * d.row(i).norm());
 }
 
-TEST(Paad, DirectionObjectiveGradientMatchesCentralDifferences) {
-  const nn::Network victim = small_victim(5, 3, 1);
-  const nn::Matrix s = normal_matrix(4, 5, 2), d = normal_matrix(4, 3, 3);
-  const BallObjective f = paad_direction(victim, victim.predict(s), d);
-  // Away from s itself, where the action change is 0 and the cosine is not smooth.
-  const nn::Matrix at = s + normal_matrix(4, 5, 4, 0.3);
-  nn::Matrix grad = nn::Matrix::Zero(4, 5);
-  const nn::Matrix values = f(at, &grad);
+// `grad` (f's gradient at `at`, summed over rows) against central differences of each entry.
+void expect_gradient_matches_central_differences(const BallObjective& f, const nn::Matrix& at,
+                                                 const nn::Matrix& grad) {
   const float h = 1e-3f;
   for (Eigen::Index k = 0; k < at.size(); ++k) {
     nn::Matrix up = at, down = at;
@@ -51,6 +46,17 @@ TEST(Paad, DirectionObjectiveGradientMatchesCentralDifferences) {
     const double numeric = (f(up, nullptr).sum() - f(down, nullptr).sum()) / (2 * h);
     EXPECT_NEAR(grad.data()[k], numeric, 2e-2 * std::max(1.0, std::abs(numeric))) << k;
   }
+}
+
+TEST(Paad, DirectionObjectiveGradientMatchesCentralDifferences) {
+  const nn::Network victim = small_victim(5, 3, 1);
+  const nn::Matrix s = normal_matrix(4, 5, 2), d = normal_matrix(4, 3, 3);
+  const BallObjective f = paad_direction(victim, victim.predict(s), d);
+  // Away from s itself, where the action change is 0 and the cosine is not smooth.
+  const nn::Matrix at = s + normal_matrix(4, 5, 4, 0.3);
+  nn::Matrix grad = nn::Matrix::Zero(4, 5);
+  const nn::Matrix values = f(at, &grad);
+  expect_gradient_matches_central_differences(f, at, grad);
   // f = cos + |x| by its definition.
   const nn::Matrix x = victim.predict(at) - victim.predict(s);
   for (Eigen::Index i = 0; i < 4; ++i)
@@ -112,14 +118,7 @@ TEST(PaadQ, DirectionObjectiveOnTheActionDistributionMatchesCentralDifferences) 
   const nn::Matrix at = s + normal_matrix(4, 5, 24, 0.3);
   nn::Matrix grad = nn::Matrix::Zero(4, 5);
   const nn::Matrix values = f(at, &grad);
-  const float h = 1e-3f;
-  for (Eigen::Index k = 0; k < at.size(); ++k) {
-    nn::Matrix up = at, down = at;
-    up.data()[k] += h;
-    down.data()[k] -= h;
-    const double numeric = (f(up, nullptr).sum() - f(down, nullptr).sum()) / (2 * h);
-    EXPECT_NEAR(grad.data()[k], numeric, 2e-2 * std::max(1.0, std::abs(numeric))) << k;
-  }
+  expect_gradient_matches_central_differences(f, at, grad);
   const nn::Matrix x = softmax(q.predict(at)) - softmax(q.predict(s));
   for (Eigen::Index i = 0; i < 4; ++i)
     EXPECT_NEAR(values(i, 0), cosine(x, d, i) + x.row(i).norm(), 1e-5);

@@ -120,28 +120,31 @@ class GraphAuth {
   }
 
  private:
-  // A message's serialization up to its Auth field (the last), its header's seq zeroed.
+  // A message's serialization up to its Auth field (the last), its header's seq zeroed. The
+  // bytes live in a buffer of the calling thread, reused by its next payload (no allocation per
+  // message once the buffer has grown): a Payload is used before the next one is made.
   class Payload {
    public:
-    explicit Payload(std::vector<uint8_t> bytes, size_t size) : bytes_(std::move(bytes)), size_(size) {}
-    const uint8_t* data() const { return bytes_.data(); }
+    Payload(const uint8_t* data, size_t size) : data_(data), size_(size) {}
+    const uint8_t* data() const { return data_; }
     size_t size() const { return size_; }
 
    private:
-    std::vector<uint8_t> bytes_;
+    const uint8_t* data_;
     size_t size_;
   };
   template <class M>
   static Payload payload(const M& msg) {
     namespace ser = ros::serialization;
+    thread_local std::vector<uint8_t> bytes;
     const uint32_t length = ser::serializationLength(msg);
-    std::vector<uint8_t> bytes(length);
+    if (bytes.size() < length) bytes.resize(length);
     ser::OStream stream(bytes.data(), length);
     ser::serialize(stream, msg);
     // roscpp's publisher writes its own sequence number into a header (the first field, when
     // there is one) after the message was signed: the header's seq is left out of the tag.
     if (ros::message_traits::hasHeader<M>() && length >= 4) std::fill_n(bytes.begin(), 4, 0);
-    return Payload(std::move(bytes), length - ser::serializationLength(msg.auth));
+    return Payload(bytes.data(), length - ser::serializationLength(msg.auth));
   }
   template <class A>
   static void fill(A& field, const auth::Stamp& s) {
