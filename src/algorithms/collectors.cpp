@@ -68,9 +68,79 @@ StepChunk first_steps(StepChunk c, int steps) {
   return c;
 }
 
+namespace {
+
+// A feed-forward Gaussian policy and value: nothing carried between steps.
+struct FeedForwardActing {
+  const GaussianPolicy& policy;
+  const nn::Network& value;
+  bool deterministic;
+  void begin_chunk(StepChunk&) {}
+  Matrix act(const Matrix& seen, Rng& rng, Matrix* log_prob) {
+    return deterministic ? policy.mode(seen, log_prob) : policy.sample(seen, rng, log_prob);
+  }
+  Matrix value_of(const Matrix& observation) { return value.predict(observation); }
+  // V of an observation that is not stepped in: a time-limited episode's last, the next step's.
+  Matrix peek_value(const Matrix& observation) const { return value.predict(observation); }
+  void episode_ended(int) {}
+};
+
+// A recurrent policy and value over the collector's LSTM states (sized on first use).
+struct RecurrentActing {
+  const RecurrentGaussianPolicy& policy;
+  const nn::RecurrentNetwork& value;
+  bool deterministic;
+  nn::LstmState<float>& policy_state;
+  nn::LstmState<float>& value_state;
+  void begin_chunk(StepChunk& c) {
+    const auto fit = [&](nn::LstmState<float>& s, int hidden) {
+      if (s.h.rows() != c.envs || s.h.cols() != hidden) s = nn::LstmState<float>::zeros(c.envs, hidden);
+    };
+    fit(policy_state, policy.mean.hidden_size());
+    fit(value_state, value.hidden_size());
+    c.policy_h = policy_state.h;
+    c.policy_c = policy_state.c;
+    c.value_h = value_state.h;
+    c.value_c = value_state.c;
+  }
+  Matrix act(const Matrix& seen, Rng& rng, Matrix* log_prob) {
+    return policy.act(seen, policy_state, deterministic, rng, log_prob);
+  }
+  Matrix value_of(const Matrix& observation) { return value.predict_step(observation, value_state); }
+  Matrix peek_value(const Matrix& observation) const {
+    nn::LstmState<float> copy = value_state;
+    return value.predict_step(observation, copy);
+  }
+  void episode_ended(int copy) {
+    for (nn::LstmState<float>* s : {&policy_state, &value_state}) {
+      s->h.row(copy).setZero();
+      s->c.row(copy).setZero();
+    }
+  }
+};
+
+}  // namespace
+
 StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn::Network& value,
                                           int steps_per_env, Rng& rng,
                                           const Perturbation* perturb) {
+  FeedForwardActing acting{policy, value, deterministic_};
+  return collect_with(acting, steps_per_env, rng, perturb);
+}
+
+StepChunk RolloutCollector::collect_steps(const RecurrentGaussianPolicy& policy,
+                                          const nn::RecurrentNetwork& value, int steps_per_env,
+                                          Rng& rng, const Perturbation* perturb) {
+  if (policy.mean.input_size() != env_.observation_size() ||
+      value.input_size() != env_.observation_size() || value.output_size() != 1)
+    throw std::invalid_argument("rollout: the recurrent policy or value does not fit the env");
+  RecurrentActing acting{policy, value, deterministic_, policy_state_, value_state_};
+  return collect_with(acting, steps_per_env, rng, perturb);
+}
+
+template <class Acting>
+StepChunk RolloutCollector::collect_with(Acting& acting, int steps_per_env, Rng& rng,
+                                         const Perturbation* perturb) {
   const int envs = env_.size();
   if (!started_) {
     raw_observation_ = env_.reset().cast<float>();
@@ -92,6 +162,7 @@ StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn
   c.terminated.assign(static_cast<size_t>(rows), 0);
   c.truncated.assign(static_cast<size_t>(rows), 0);
   c.perturbed.assign(static_cast<size_t>(rows), perturb != nullptr ? 1 : 0);
+  acting.begin_chunk(c);
   for (int t = 0; t < steps_per_env; ++t) {
     if (record_simulator_states_) record_simulator_states(env_, t, c);
     const bool attacked = perturb != nullptr &&
@@ -100,10 +171,9 @@ StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn
     if (perturb != nullptr && !attacked)
       std::fill_n(c.perturbed.begin() + static_cast<long>(t) * envs, envs, uint8_t{0});
     Matrix log_prob;
-    const Matrix actions =
-        deterministic_ ? policy.mode(seen, &log_prob) : policy.sample(seen, rng, &log_prob);
+    const Matrix actions = acting.act(seen, rng, &log_prob);
     // The value of the true state: the critic is not what the adversary attacks.
-    const Matrix v = value.predict(observation_);
+    const Matrix v = acting.value_of(observation_);
     const envs::VectorStep s = env_.step(actions.cast<double>());
     c.raw_observations.middleRows(t * envs, envs) = raw_observation_;
     c.observations.middleRows(t * envs, envs) = seen;
@@ -121,15 +191,17 @@ StepChunk RolloutCollector::collect_steps(const GaussianPolicy& policy, const nn
     if (any_truncated) {
       // Bootstrap a time-limited episode from its last observation, normalized without
       // updating the statistics (it is not a state the policy acts in).
-      const Matrix vf = value.predict(filter_.normalize(s.final_observations.cast<float>()));
+      const Matrix vf = acting.peek_value(filter_.normalize(s.final_observations.cast<float>()));
       for (int i = 0; i < envs; ++i) c.final_values(t * envs + i, 0) = vf(i, 0);
     }
+    for (int i = 0; i < envs; ++i)
+      if (s.terminated[i] || s.truncated[i]) acting.episode_ended(i);
     raw_observation_ = s.observations.cast<float>();
     observation_ = raw_observation_;
     filter_.apply(observation_);
     c.finished.insert(c.finished.end(), s.finished.begin(), s.finished.end());
   }
-  c.last_values = value.predict(observation_);
+  c.last_values = acting.peek_value(observation_);
   return c;
 }
 

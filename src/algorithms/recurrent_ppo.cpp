@@ -65,6 +65,43 @@ Matrix Sequences::mask(int t) const {
   return out;
 }
 
+SequenceBatch make_sequence_batch(const std::vector<const StepChunk*>& chunks, double gamma,
+                                  double lambda, double reward_clip) {
+  SequenceBatch b;
+  b.steps = make_ppo_batch(chunks, gamma, lambda, reward_clip);
+  const StepChunk& first = *chunks.front();
+  const int envs = first.envs;
+  if (first.policy_h.rows() != envs || first.policy_c.rows() != envs ||
+      first.value_h.rows() != envs || first.value_c.rows() != envs ||
+      first.policy_c.cols() != first.policy_h.cols() || first.value_c.cols() != first.value_h.cols())
+    throw std::invalid_argument("make_sequence_batch: the first chunk has no recurrent states");
+  const size_t rows = static_cast<size_t>(b.steps.observations.rows());
+  std::vector<int> stream(rows);
+  std::vector<uint8_t> start(rows), ended(static_cast<size_t>(envs), 0);
+  size_t r = 0;
+  for (const StepChunk* c : chunks)
+    for (int t = 0; t < c->steps; ++t)
+      for (int i = 0; i < envs; ++i, ++r) {
+        const size_t k = static_cast<size_t>(t) * static_cast<size_t>(envs) + static_cast<size_t>(i);
+        stream[r] = i;
+        start[r] = ended[static_cast<size_t>(i)];
+        ended[static_cast<size_t>(i)] = c->terminated[k] || c->truncated[k];
+      }
+  b.sequences = Sequences(stream, start);
+  const int count = b.sequences.count();
+  b.policy_state = LstmState<float>::zeros(count, static_cast<int>(first.policy_h.cols()));
+  b.value_state = LstmState<float>::zeros(count, static_cast<int>(first.value_h.cols()));
+  for (int s = 0; s < count; ++s) {
+    if (b.sequences.fresh(s)) continue;
+    const int i = b.sequences.stream_of(s);
+    b.policy_state.h.row(s) = first.policy_h.row(i);
+    b.policy_state.c.row(s) = first.policy_c.row(i);
+    b.value_state.h.row(s) = first.value_h.row(i);
+    b.value_state.c.row(s) = first.value_c.row(i);
+  }
+  return b;
+}
+
 Matrix RecurrentGaussianPolicy::act(const Matrix& obs, LstmState<float>& state,
                                     bool deterministic, Rng& rng, Matrix* log_prob) const {
   const Matrix mu = mean.predict_step(obs, state);

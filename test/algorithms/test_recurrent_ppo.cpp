@@ -2,13 +2,16 @@
 // every history length (truncation changes gradients, not values) and equal to the steps run one
 // by one; its gradient against central differences without truncation; with a history of 1 the
 // gradient of one PPO step per row from the state carried to it; refusals; and a memory task
-// with a known answer that only a policy with memory solves.
+// with a known answer that only a policy with memory solves. The actors' side: the collector
+// carrying each copy's state across steps and chunks and resetting it at episode ends, and the
+// learner's batch from its chunks reproducing the log-probabilities the actor acted with.
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "input_error.h"
+#include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/recurrent_ppo.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/nn/distributions.h"
@@ -348,6 +351,75 @@ TEST(PpoSequenceLearner, LearnsToRememberACue) {
   }
   EXPECT_NEAR(last_mean(1.0f), 1.0f, 0.35f);
   EXPECT_NEAR(last_mean(-1.0f), -1.0f, 0.35f);
+}
+
+// Two chunks of two pendulum copies under a sampling recurrent policy: replaying each copy's
+// observations one by one from the zero state, reset after each of its episodes, gives the
+// chunks' log-probabilities and values, and the state the second chunk records is where the
+// replay stood after the first. The learner's batch from the chunks (and from the second alone,
+// which starts from the recorded states) recomputes the actor's log-probabilities exactly: the
+// approximate KL is 0 and no ratio is clipped.
+TEST(RecurrentCollector, CarriesAndResetsEachCopysStateAndTheLearnerReplaysIt) {
+  PpoConfig c = small_config();
+  c.hidden = {8, 8};
+  PpoSequenceLearner learner(4, 1, c, 5, 31);
+  RecurrentGaussianPolicy policy = learner.policy();
+  policy.mean.initialize_reference(learner.rng(), 1.0, 1.0);  // outputs that vary with the input
+  nn::RecurrentNetwork value = learner.value_function();
+  value.initialize_reference(learner.rng(), 1.0, 1.0);
+  learner.restore(policy, value);
+
+  envs::VectorEnv env("InvertedPendulum-v2", 2, 5, 1);
+  nn::ObservationFilter filter(4, 10.0);
+  RolloutCollector collector(env, filter, 10.0);
+  Rng rng(3);
+  const StepChunk first = collector.collect_steps(policy, value, 30, rng);
+  const StepChunk second = collector.collect_steps(policy, value, 30, rng);
+  ASSERT_EQ(first.policy_h.rows(), 2);
+  EXPECT_EQ(first.policy_h.cwiseAbs().maxCoeff(), 0.0f);  // the copies start their episodes
+
+  const Matrix ls = Eigen::Map<const Matrix>(policy.log_std.data(), 1, 1);
+  int resets = 0;
+  for (int i = 0; i < 2; ++i) {
+    LstmState<float> ps = LstmState<float>::zeros(1, 8), vs = ps;
+    for (const StepChunk* chunk : {&first, &second}) {
+      if (chunk == &second) {
+        EXPECT_LE((chunk->policy_h.row(i) - ps.h).cwiseAbs().maxCoeff(), 1e-6f) << "copy " << i;
+        EXPECT_LE((chunk->policy_c.row(i) - ps.c).cwiseAbs().maxCoeff(), 1e-6f) << "copy " << i;
+        EXPECT_LE((chunk->value_h.row(i) - vs.h).cwiseAbs().maxCoeff(), 1e-6f) << "copy " << i;
+      }
+      for (int t = 0; t < chunk->steps; ++t) {
+        const int r = t * 2 + i;
+        const Matrix mu = policy.mean.predict_step(chunk->observations.row(r), ps);
+        Tape<float> tape(false);
+        const float lp = nn::gaussian_log_prob(tape.constant(mu), tape.constant(ls),
+                                               tape.constant(Matrix(chunk->actions.row(r))))
+                             .value()(0, 0);
+        EXPECT_NEAR(lp, chunk->log_probs(r, 0), 1e-5f) << "copy " << i << " step " << t;
+        const float v = value.predict_step(chunk->observations.row(r), vs)(0, 0);
+        EXPECT_NEAR(v, chunk->values(r, 0), 1e-5f) << "copy " << i << " step " << t;
+        if (chunk->terminated[static_cast<size_t>(r)] || chunk->truncated[static_cast<size_t>(r)]) {
+          ps = LstmState<float>::zeros(1, 8);
+          vs = ps;
+          ++resets;
+        }
+      }
+    }
+  }
+  EXPECT_GE(resets, 2) << "the pendulum's episodes should end within 60 steps of a random policy";
+
+  for (const std::vector<const StepChunk*>& chunks :
+       {std::vector<const StepChunk*>{&first, &second}, std::vector<const StepChunk*>{&second}}) {
+    const SequenceBatch b = make_sequence_batch(chunks, 0.99, 0.95, 10.0);
+    EXPECT_GT(b.sequences.count(), 2);  // cut where episodes start
+    PpoStats stats;
+    learner.policy_loss(b, b.steps.advantages, nullptr, nullptr, &stats);
+    EXPECT_NEAR(stats.approx_kl, 0.0, 1e-6) << chunks.size() << " chunk(s)";
+    EXPECT_EQ(stats.clip_fraction, 0.0) << chunks.size() << " chunk(s)";
+  }
+  StepChunk feed_forward = first;
+  feed_forward.policy_h.resize(0, 0);
+  EXPECT_THROW(make_sequence_batch({&feed_forward}, 0.99, 0.95, 10.0), std::invalid_argument);
 }
 
 }  // namespace

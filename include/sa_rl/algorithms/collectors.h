@@ -12,6 +12,7 @@
 #include "sa_rl/algorithms/experience.h"
 #include "sa_rl/algorithms/exploration.h"
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/recurrent_ppo.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/nn/network.h"
 #include "sa_rl/nn/observation_filter.h"
@@ -27,6 +28,15 @@ class RolloutCollector {
   // steps_per_env steps of every env copy; the observations go through `perturb` if given.
   StepChunk collect_steps(const GaussianPolicy& policy, const nn::Network& value, int steps_per_env,
                           Rng& rng, const Perturbation* perturb = nullptr);
+  // The same with a recurrent policy and value: each copy's LSTM states are carried from step
+  // to step and from chunk to chunk, advanced by what the policy saw (the policy's) and by the
+  // true observation (the value's), and reset to zero when the copy's episode ends; the chunk
+  // records them as they were before its first step (StepChunk::policy_h, ...).
+  StepChunk collect_steps(const RecurrentGaussianPolicy& policy, const nn::RecurrentNetwork& value,
+                          int steps_per_env, Rng& rng, const Perturbation* perturb = nullptr);
+  // The copies' current LSTM states of the recurrent policy's mean (what an attack on the
+  // victim's next step needs); empty before the first recurrent collection.
+  const nn::LstmState<float>& policy_state() const { return policy_state_; }
   // After the filter's statistics were replaced: re-normalizes the current observations.
   void renormalize();
   // The env copies' current observations, re-expressed by the envs themselves (an adversary MDP
@@ -55,6 +65,12 @@ class RolloutCollector {
   bool started_ = false, deterministic_ = false, record_simulator_states_ = false;
   double perturb_ratio_ = 1.0;
   Rng perturb_schedule_{0};
+  nn::LstmState<float> policy_state_, value_state_;  // recurrent policies only
+
+  // The step loop both collect_steps share; `acting` is the policy and value with or without
+  // memory (collectors.cpp).
+  template <class Acting>
+  StepChunk collect_with(Acting& acting, int steps_per_env, Rng& rng, const Perturbation* perturb);
 };
 
 // Returns of `episodes` deterministic episodes of `actor` (greedy for a Q network on a discrete

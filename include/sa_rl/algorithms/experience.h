@@ -28,6 +28,10 @@ struct StepChunk {
   // Per row, when recorded (evaluation bags, for rendering): the simulator state the row's raw
   // observation was taken in (MuJoCo: qpos, qvel); empty otherwise.
   MatrixD simulator_states;
+  // Recurrent policies: each copy's LSTM state (h, c) before the chunk's first step, of the
+  // policy's mean and of the value (copies x hidden): where the learner's sequences that
+  // continue an episode start. Empty for feed-forward policies.
+  Matrix policy_h, policy_c, value_h, value_c;
 };
 
 // Writes the copies' current simulator states into step t's rows of c.simulator_states (sized on

@@ -64,6 +64,14 @@ struct SequenceBatch {
   nn::LstmState<float> policy_state, value_state;
 };
 
+// The iteration's batch from consecutive chunks of the same env copies, as make_ppo_batch
+// makes PPO's (GAE across the chunk boundaries, rewards clipped), cut into sequences: a copy's
+// step starts an episode where its previous step ended one; its first sequence continues from
+// the states the first chunk recorded (zeros if its episode started there, which is the same).
+// Throws std::invalid_argument if the first chunk carries no recurrent states.
+SequenceBatch make_sequence_batch(const std::vector<const StepChunk*>& chunks, double gamma,
+                                  double lambda, double reward_clip);
+
 // A Gaussian policy whose mean is a recurrent network of the observations seen so far.
 struct RecurrentGaussianPolicy {
   nn::RecurrentNetwork mean;
