@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -9,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "sa_rl/attacks/ball_search.h"
 #include "sa_rl/common/error.h"
 #include "sa_rl/nn/distributions.h"
 
@@ -149,6 +151,25 @@ double run_windows(const RecurrentNetwork& net, const Sequences& seq, const Matr
   return total;
 }
 
+// The policy's means over the whole sequences (no windows) with `observations` in place of the
+// batch's, on `tape`: one Var per step (count x actions), each observation step a tape variable
+// (`inputs`, for their gradients) when `inputs` is given.
+std::vector<Var<float>> whole_sequence_means(Tape<float>& tape, const RecurrentNetwork& net,
+                                             const Sequences& seq, const Matrix& observations,
+                                             const LstmState<float>& initial,
+                                             RecurrentNetwork::Gradients* grads,
+                                             std::vector<Var<float>>* inputs) {
+  LstmVars<float> s{tape.constant(initial.h), tape.constant(initial.c)};
+  std::vector<Var<float>> means;
+  for (int t = 0; t < seq.length(); ++t) {
+    const Var<float> x = inputs ? tape.variable(seq.at(observations, t))
+                                : tape.constant(seq.at(observations, t));
+    if (inputs) inputs->push_back(x);
+    means.push_back(net.step(tape, x, s, grads));
+  }
+  return means;
+}
+
 void check_batch(const SequenceBatch& b, int policy_hidden, int value_hidden) {
   const Eigen::Index n = b.steps.observations.rows();
   if (n == 0 || b.sequences.rows() != n || b.steps.actions.rows() != n ||
@@ -184,6 +205,10 @@ PpoSequenceLearner::PpoSequenceLearner(int observation_size, int action_size,
       rng_(seed),
       log_std_opt_(static_cast<size_t>(std::max(action_size, 1)), adam(config.policy_lr)) {
   if (history_length < 1) throw InputError("history_length: expected an integer >= 1");
+  if (config.regularizer != Regularizer::kNone && config.regularizer != Regularizer::kSgld)
+    throw InputError(std::string("regularizer: ") + regularizer_name(config.regularizer) +
+                     " is not available for recurrent policies (the reference has sgld only); "
+                     "use none or sgld");
   if (config.hidden.size() != 2)
     throw InputError("hidden: a recurrent network takes two sizes (embedding, LSTM), got " +
                      std::to_string(config.hidden.size()));
@@ -263,6 +288,97 @@ double PpoSequenceLearner::policy_loss(const SequenceBatch& batch, const Matrix&
   return surrogate + bonus.value()(0, 0);
 }
 
+Matrix PpoSequenceLearner::worst_observations(const SequenceBatch& batch, double eps,
+                                              Rng& rng) const {
+  check_batch(batch, policy_.mean.hidden_size(), value_.hidden_size());
+  const Sequences& seq = batch.sequences;
+  const Matrix& obs = batch.steps.observations;
+  const Matrix inv_var = Eigen::Map<const Matrix>(policy_.log_std.data(), 1,
+                                                  static_cast<Eigen::Index>(policy_.log_std.size()))
+                             .array()
+                             .unaryExpr([](float l) { return std::exp(-2.0f * l); })
+                             .matrix();
+  // The clean means by the objective's own arithmetic, so that its gradient at the center is
+  // exactly 0 (the search may then skip evaluating it, as SA-PPO's does).
+  std::vector<Matrix> clean;
+  {
+    Tape<float> tape(false);
+    for (const Var<float>& m :
+         whole_sequence_means(tape, policy_.mean, seq, obs, batch.policy_state, nullptr, nullptr))
+      clean.push_back(m.value());
+  }
+  const attacks::BallObjective divergence = [&](const Matrix& states, Matrix* grad) {
+    Tape<float> tape(grad != nullptr);
+    std::vector<Var<float>> inputs;
+    const std::vector<Var<float>> means = whole_sequence_means(
+        tape, policy_.mean, seq, states, batch.policy_state, nullptr, grad ? &inputs : nullptr);
+    Matrix values = Matrix::Zero(states.rows(), 1);
+    std::optional<Var<float>> total;
+    for (int t = 0; t < seq.length(); ++t) {
+      const Var<float> d = means[static_cast<size_t>(t)] - tape.constant(clean[static_cast<size_t>(t)]);
+      const Var<float> per_row = row_sum(square(d) * tape.constant(inv_var.replicate(seq.count(), 1)));
+      const Var<float> masked = per_row * tape.constant(seq.mask(t));
+      for (int k = 0; k < seq.count(); ++k)
+        if (const int r = seq.row(t, k); r >= 0) values(r, 0) = masked.value()(k, 0);
+      total = total ? *total + sum(masked) : sum(masked);
+    }
+    if (grad != nullptr) {
+      tape.backward(*total);
+      grad->setZero(states.rows(), states.cols());
+      for (int t = 0; t < seq.length(); ++t) {
+        const Matrix g = tape.grad(inputs[static_cast<size_t>(t)]);
+        for (int k = 0; k < seq.count(); ++k)
+          if (const int r = seq.row(t, k); r >= 0) grad->row(r) = g.row(k);
+      }
+    }
+    return values;
+  };
+  attacks::SgldOptions o;
+  o.steps = config_.sgld_steps;
+  o.beta = config_.sgld_beta;
+  o.zero_gradient_at_center = true;
+  const float clip = static_cast<float>(config_.observation_clip);
+  return attacks::maximize_in_ball(obs, eps, divergence, o, rng, std::make_pair(-clip, clip));
+}
+
+double PpoSequenceLearner::regularizer(const SequenceBatch& batch, const Matrix& perturbed,
+                                       RecurrentNetwork::Gradients* grads,
+                                       std::vector<float>* log_std_grad) const {
+  check_batch(batch, policy_.mean.hidden_size(), value_.hidden_size());
+  const Sequences& seq = batch.sequences;
+  if (perturbed.rows() != batch.steps.observations.rows() ||
+      perturbed.cols() != batch.steps.observations.cols())
+    throw std::invalid_argument("sequence ppo: perturbed observations of the wrong shape");
+  std::vector<Matrix> clean;
+  {
+    Tape<float> tape(false);
+    for (const Var<float>& m : whole_sequence_means(tape, policy_.mean, seq,
+                                                    batch.steps.observations, batch.policy_state,
+                                                    nullptr, nullptr))
+      clean.push_back(m.value());
+  }
+  std::vector<float> log_std = policy_.log_std;
+  Tape<float> tape(grads != nullptr || log_std_grad != nullptr);
+  const Eigen::Index actions = static_cast<Eigen::Index>(log_std.size());
+  const Var<float> ls =
+      config_.robust_detach_log_std || log_std_grad == nullptr
+          ? tape.constant(Eigen::Map<const Matrix>(log_std.data(), 1, actions))
+          : tape.parameter(log_std.data(), 1, actions, log_std_grad->data());
+  const Var<float> inv_var = exp(ls * -2.0f);
+  const std::vector<Var<float>> means =
+      whole_sequence_means(tape, policy_.mean, seq, perturbed, batch.policy_state, grads, nullptr);
+  std::optional<Var<float>> total;
+  for (int t = 0; t < seq.length(); ++t) {
+    const Var<float> d = means[static_cast<size_t>(t)] - tape.constant(clean[static_cast<size_t>(t)]);
+    const Var<float> per_row = row_sum(square(d) * repeat_rows(inv_var, seq.count()));
+    const Var<float> term = sum(per_row * tape.constant(seq.mask(t)));
+    total = total ? *total + term : term;
+  }
+  const Var<float> mean = *total * (1.0f / static_cast<float>(seq.rows()));
+  if (grads != nullptr || log_std_grad != nullptr) tape.backward(mean);
+  return mean.value()(0, 0);
+}
+
 double PpoSequenceLearner::value_loss(const SequenceBatch& batch,
                                       RecurrentNetwork::Gradients* grads) const {
   check_batch(batch, policy_.mean.hidden_size(), value_.hidden_size());
@@ -284,7 +400,8 @@ double PpoSequenceLearner::value_loss(const SequenceBatch& batch,
       grads);
 }
 
-PpoStats PpoSequenceLearner::update(const SequenceBatch& batch, double progress) {
+PpoStats PpoSequenceLearner::update(const SequenceBatch& batch, double progress,
+                                    double progress_step) {
   check_batch(batch, policy_.mean.hidden_size(), value_.hidden_size());
   const double scale = config_.anneal_lr ? std::max(0.0, 1.0 - progress) : 1.0;
   for (nn::Adam& a : policy_opt_) a.options().learning_rate = static_cast<float>(config_.policy_lr * scale);
@@ -312,6 +429,29 @@ PpoStats PpoSequenceLearner::update(const SequenceBatch& batch, double progress)
     stats.entropy += epoch_stats.entropy;
     stats.approx_kl += epoch_stats.approx_kl;
     stats.clip_fraction += epoch_stats.clip_fraction;
+    if (config_.regularizer == Regularizer::kSgld) {
+      // eps ramps per epoch, as the reference's scheduler steps once per full-batch step.
+      const double p = progress + progress_step * (epoch + 1) / config_.epochs;
+      const double ramp =
+          config_.robust_eps_ramp > 0 ? std::min(1.0, p / config_.robust_eps_ramp) : 1.0;
+      const double eps = config_.robust_eps * ramp;
+      stats.robust_eps = eps;
+      if (eps > 0) {
+        const auto start = std::chrono::steady_clock::now();
+        const Matrix worst = worst_observations(batch, eps, rng_);
+        RecurrentNetwork::Gradients rg = policy_.mean.zero_gradients();
+        std::vector<float> rl(lg.size(), 0.0f);
+        const double r = regularizer(batch, worst, &rg, &rl);
+        const float kappa = static_cast<float>(config_.kappa);
+        for (auto [dst, src] : {std::pair{&pg.embedding, &rg.embedding}, std::pair{&pg.lstm, &rg.lstm},
+                                std::pair{&pg.output, &rg.output}, std::pair{&lg, &rl}})
+          for (size_t i = 0; i < dst->size(); ++i) (*dst)[i] += kappa * (*src)[i];
+        stats.regularizer += r / config_.epochs;
+        stats.policy_loss += kappa * r;
+        stats.regularizer_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      }
+    }
     clip_together({&pg.embedding, &pg.lstm, &pg.output, &lg}, config_.max_grad_norm);
     policy_opt_[0].step(policy_.mean.embedding().parameters(), pg.embedding);
     policy_opt_[1].step(policy_.mean.lstm().parameters(), pg.lstm);

@@ -4,7 +4,8 @@
 // gradient of one PPO step per row from the state carried to it; refusals; and a memory task
 // with a known answer that only a policy with memory solves. The actors' side: the collector
 // carrying each copy's state across steps and chunks and resetting it at episode ends, and the
-// learner's batch from its chunks reproducing the log-probabilities the actor acted with.
+// learner's batch from its chunks reproducing the log-probabilities the actor acted with. The
+// SA regularizer on sequences: its search inside the ball, its gradients, its effect.
 
 #include <gtest/gtest.h>
 
@@ -420,6 +421,136 @@ TEST(RecurrentCollector, CarriesAndResetsEachCopysStateAndTheLearnerReplaysIt) {
   StepChunk feed_forward = first;
   feed_forward.policy_h.resize(0, 0);
   EXPECT_THROW(make_sequence_batch({&feed_forward}, 0.99, 0.95, 10.0), std::invalid_argument);
+}
+
+// The search stays in the ball (and the clip), finds more divergence than random points of the
+// ball, and the regularizer is 0 at the clean observations.
+TEST(PpoSequenceRegularizer, TheSearchStaysInTheBallAndBeatsRandomPoints) {
+  PpoConfig c = small_config();
+  c.regularizer = Regularizer::kSgld;
+  c.sgld_steps = 10;
+  PpoSequenceLearner learner(4, 2, c, 100, 41);
+  RecurrentGaussianPolicy p = learner.policy();
+  p.mean.initialize_reference(learner.rng(), 1.0, 1.0);
+  learner.restore(p, learner.value_function());
+  Rng draws(42);
+  const SequenceBatch b = random_batch(learner, draws);
+  const double eps = 0.1;
+  Rng search(1);
+  const Matrix worst = learner.worst_observations(b, eps, search);
+  EXPECT_LE((worst - b.steps.observations).cwiseAbs().maxCoeff(), eps + 1e-6);
+  EXPECT_EQ(learner.regularizer(b, b.steps.observations, nullptr, nullptr), 0.0);
+  const double found = learner.regularizer(b, worst, nullptr, nullptr);
+  std::vector<double> random_points;
+  for (int k = 0; k < 21; ++k) {
+    const Matrix at = b.steps.observations + random(draws, b.steps.observations.rows(), 4, eps);
+    random_points.push_back(learner.regularizer(b, at, nullptr, nullptr));
+  }
+  std::sort(random_points.begin(), random_points.end());
+  EXPECT_GT(found, random_points.back());
+  EXPECT_GT(found, 0.0);
+}
+
+// The policy's means at every row, each sequence run step by step from its initial state on
+// `obs` (rows as the batch's).
+Matrix means_step_by_step(const RecurrentGaussianPolicy& p, const SequenceBatch& b, const Matrix& obs) {
+  Matrix out(obs.rows(), p.mean.output_size());
+  for (int s = 0; s < b.sequences.count(); ++s) {
+    LstmState<float> st{b.policy_state.h.row(s), b.policy_state.c.row(s)};
+    for (int t = 0; t < b.sequences.length_of(s); ++t) {
+      const int r = b.sequences.row(t, s);
+      out.row(r) = p.mean.predict_step(obs.row(r), st);
+    }
+  }
+  return out;
+}
+
+// With the perturbed observations fixed, the regularizer equals its definition computed step by
+// step, and its gradients match central differences of that definition with the clean means held
+// (they are constants, as the reference detaches them): the policy's parameters (through the
+// whole sequences) and the log std.
+TEST(PpoSequenceRegularizer, GradientsAgainstCentralDifferences) {
+  PpoConfig c = small_config();
+  c.regularizer = Regularizer::kSgld;
+  PpoSequenceLearner learner(4, 2, c, 3, 43);
+  RecurrentGaussianPolicy p = learner.policy();
+  p.mean.initialize_reference(learner.rng(), 1.0, 1.0);
+  learner.restore(p, learner.value_function());
+  Rng draws(44);
+  const SequenceBatch b = random_batch(learner, draws);
+  const Matrix perturbed = b.steps.observations + random(draws, b.steps.observations.rows(), 4, 0.2);
+  nn::RecurrentNetwork::Gradients g = learner.policy().mean.zero_gradients();
+  std::vector<float> lg(2, 0.0f);
+  const double value = learner.regularizer(b, perturbed, &g, &lg);
+  const Matrix clean = means_step_by_step(learner.policy(), b, b.steps.observations);
+  const auto definition = [&](const RecurrentGaussianPolicy& q) {
+    const Matrix d = means_step_by_step(q, b, perturbed) - clean;
+    double total = 0;
+    for (Eigen::Index r = 0; r < d.rows(); ++r)
+      for (Eigen::Index j = 0; j < d.cols(); ++j)
+        total += d(r, j) * d(r, j) * std::exp(-2.0 * q.log_std[static_cast<size_t>(j)]);
+    return total / static_cast<double>(d.rows());
+  };
+  EXPECT_NEAR(value, definition(learner.policy()), 1e-5 * std::max(1.0, value));
+  const float h = 2e-3f;
+  int checked = 0;
+  const auto numeric = [&](auto mutate) {
+    RecurrentGaussianPolicy pu = learner.policy(), pd = learner.policy();
+    mutate(pu, h);
+    mutate(pd, -h);
+    ++checked;
+    return (definition(pu) - definition(pd)) / (2 * h);
+  };
+  for (size_t k = 0; k < g.embedding.size(); k += 3) {
+    const double n = numeric([k](RecurrentGaussianPolicy& q, float d) { q.mean.embedding().parameters()[k] += d; });
+    EXPECT_NEAR(g.embedding[k], n, 1e-3 + 2e-2 * std::abs(n)) << "embedding " << k;
+  }
+  for (size_t k = 0; k < g.lstm.size(); k += 7) {
+    const double n = numeric([k](RecurrentGaussianPolicy& q, float d) { q.mean.lstm().parameters()[k] += d; });
+    EXPECT_NEAR(g.lstm[k], n, 1e-3 + 2e-2 * std::abs(n)) << "lstm " << k;
+  }
+  for (size_t k = 0; k < g.output.size(); ++k) {
+    const double n = numeric([k](RecurrentGaussianPolicy& q, float d) { q.mean.output().parameters()[k] += d; });
+    EXPECT_NEAR(g.output[k], n, 1e-3 + 2e-2 * std::abs(n)) << "output " << k;
+  }
+  for (size_t k = 0; k < lg.size(); ++k) {
+    const double n = numeric([k](RecurrentGaussianPolicy& q, float d) { q.log_std[k] += d; });
+    EXPECT_NEAR(lg[k], n, 1e-3 + 2e-2 * std::abs(n)) << "log_std " << k;
+    EXPECT_NE(lg[k], 0.0f);
+  }
+  EXPECT_GT(checked, 30);
+}
+
+// Updates with kappa 10 leave the policy far less sensitive inside the ball than the same
+// updates without the regularizer; convex is refused naming the key.
+TEST(PpoSequenceRegularizer, ItsUpdatesSmoothThePolicy) {
+  PpoConfig plain = small_config();
+  plain.epochs = 10;
+  plain.policy_lr = 3e-3;
+  PpoConfig robust = plain;
+  robust.regularizer = Regularizer::kSgld;
+  robust.kappa = 10;
+  robust.robust_eps = 0.2;
+  robust.robust_eps_ramp = 0;
+  const auto sensitivity_after = [&](const PpoConfig& c) {
+    PpoSequenceLearner learner(4, 2, c, 3, 45);
+    RecurrentGaussianPolicy p = learner.policy();
+    Rng init(46);
+    p.mean.initialize_reference(init, 1.0, 1.0);
+    learner.restore(p, learner.value_function());
+    Rng draws(47);
+    const SequenceBatch b = random_batch(learner, draws);
+    for (int k = 0; k < 5; ++k) learner.update(b, 0.0);
+    Rng search(2);
+    return learner.regularizer(b, learner.worst_observations(b, 0.2, search), nullptr, nullptr);
+  };
+  const double without = sensitivity_after(plain), with = sensitivity_after(robust);
+  EXPECT_LT(with, 0.5 * without) << "with " << with << ", without " << without;
+  PpoConfig convex = robust;
+  convex.regularizer = Regularizer::kConvex;
+  EXPECT_NE(test::input_error_of([&] { PpoSequenceLearner(4, 2, convex, 3, 1); })
+                .find("regularizer: convex is not available for recurrent policies"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -9,7 +9,12 @@
 //   `history_length` steps, the state carried from one window to the next without its gradient
 //   (truncated back-propagation through time), each window's loss summed and the whole divided
 //   by the number of steps;
-// - advantages are normalized over the whole batch first; the entropy bonus is the log std's.
+// - advantages are normalized over the whole batch first; the entropy bonus is the log std's;
+// - SA-PPO's regularizer (config.regularizer sgld; convex is refused, as by the reference) as
+//   the reference computes it for LSTM policies (get_state_kl_bound_sgld with not_dones): every
+//   step of the batch perturbed at once, each sequence run whole (no windows) on the perturbed
+//   observations, the SGLD search ascending the divergence of all means together; kappa times
+//   its mean over the steps is added to each epoch's loss, eps ramping per epoch.
 // The policy's mean and the value are each a recurrent network (nn/recurrent_network.h:
 // embedding, LSTM, linear output), the value trained the same way. No ROS.
 
@@ -91,9 +96,10 @@ class PpoSequenceLearner {
                      int history_length, uint64_t seed);
 
   // config.epochs full-batch steps of the policy and of the value; `progress` in [0, 1] scales
-  // the learning rates when anneal_lr is set. Throws std::invalid_argument on an inconsistent
+  // the learning rates when anneal_lr is set; the regularizer's eps ramps per epoch from
+  // `progress` to `progress + progress_step`. Throws std::invalid_argument on an inconsistent
   // batch.
-  PpoStats update(const SequenceBatch& batch, double progress);
+  PpoStats update(const SequenceBatch& batch, double progress, double progress_step = 0);
 
   // The policy's loss on `batch` with advantages `advantages` (as update() uses them, already
   // normalized): the surrogate summed over every step, divided by the steps, minus the entropy
@@ -101,6 +107,16 @@ class PpoSequenceLearner {
   double policy_loss(const SequenceBatch& batch, const nn::Matrix& advantages,
                      nn::RecurrentNetwork::Gradients* grads, std::vector<float>* log_std_grad,
                      PpoStats* stats = nullptr) const;
+  // The regularizer's inner maximization: the batch's observations perturbed within eps (each
+  // entry, clipped to +-observation_clip) to maximize the summed divergence of the policy's
+  // means from the clean ones, by the shared SGLD search (attacks/ball_search.h).
+  nn::Matrix worst_observations(const SequenceBatch& batch, double eps, Rng& rng) const;
+  // The regularizer at `perturbed` (one row per batch row): the mean over the steps of
+  // sum_j (mu_j(perturbed) - mu_j(clean))^2 / sigma_j^2, every sequence run whole from its
+  // initial state; the clean means are constants (detached, as the reference's). With the
+  // pointers, adds its gradients into them (log_std's unless robust_detach_log_std).
+  double regularizer(const SequenceBatch& batch, const nn::Matrix& perturbed,
+                     nn::RecurrentNetwork::Gradients* grads, std::vector<float>* log_std_grad) const;
   // The value's loss (clipped as config.value_clip says, summed over steps / steps).
   double value_loss(const SequenceBatch& batch, nn::RecurrentNetwork::Gradients* grads) const;
 
