@@ -9,6 +9,7 @@
 
 #include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/recurrent_ppo.h"
 #include "sa_rl/envs/vector_env.h"
 
 namespace {
@@ -63,6 +64,59 @@ void BM_PpoUpdate(benchmark::State& state) {
 BENCHMARK(BM_PpoUpdate)
     ->ArgName("algorithm")
     ->DenseRange(0, 3)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+
+// The update of an LSTM policy and value (the ATLA reference's LSTM agents: embedding 64, LSTM
+// 64, history 100) on the same 2048 Hopper-shaped samples as 4 copies x 512 steps with an
+// episode start every 200 steps of each copy: 10 full-batch epochs of policy and value.
+// range(0): 0 plain, 1 with the SA regularizer (SGLD, 2 steps: the reference's
+// atla_lstm_sappo setting), beside BM_PpoUpdate's MLP PPO and SA-PPO.
+void BM_PpoSequenceUpdate(benchmark::State& state) {
+  algorithms::PpoConfig c;
+  c.regularizer = state.range(0) == 1 ? algorithms::Regularizer::kSgld : algorithms::Regularizer::kNone;
+  c.sgld_steps = 2;
+  c.robust_eps_ramp = 0;
+  algorithms::PpoSequenceLearner learner(11, 3, c, 100, 0);
+  Rng rng(1);
+  const int copies = 4, steps = 512, n = copies * steps;
+  std::vector<int> stream(n);
+  std::vector<uint8_t> start(n, 0);
+  for (int r = 0; r < n; ++r) {
+    stream[static_cast<size_t>(r)] = r % copies;
+    start[static_cast<size_t>(r)] = (r / copies) % 200 == 0;
+  }
+  algorithms::SequenceBatch b;
+  b.sequences = algorithms::Sequences(stream, start);
+  b.steps.observations = nn::Matrix(n, 11);
+  for (int i = 0; i < b.steps.observations.size(); ++i)
+    b.steps.observations.data()[i] = static_cast<float>(rng.normal());
+  b.steps.actions = nn::Matrix(n, 3);
+  for (int i = 0; i < b.steps.actions.size(); ++i)
+    b.steps.actions.data()[i] = static_cast<float>(rng.normal());
+  b.steps.log_probs = nn::Matrix::Constant(n, 1, -4.0f);
+  b.steps.values = nn::Matrix::Zero(n, 1);
+  b.steps.advantages = nn::Matrix(n, 1);
+  for (int i = 0; i < n; ++i) b.steps.advantages(i, 0) = static_cast<float>(rng.normal());
+  b.steps.returns = b.steps.advantages;
+  b.policy_state = nn::LstmState<float>::zeros(b.sequences.count(), 64);
+  b.value_state = b.policy_state;
+  double regularizer_seconds = 0;
+  for (auto _ : state) {
+    const algorithms::PpoStats st = learner.update(b, 0.3, 0.0);
+    regularizer_seconds += st.regularizer_seconds;
+    benchmark::DoNotOptimize(st.policy_loss);
+  }
+  state.counters["regularizer_share"] =
+      benchmark::Counter(regularizer_seconds, benchmark::Counter::kIsRate);
+  state.SetLabel(std::string(state.range(0) == 1 ? "LSTM SA-PPO SGLD (2 steps)" : "LSTM PPO") +
+                 ", 2048 samples in " + std::to_string(b.sequences.count()) +
+                 " sequences, history 100, 10 full-batch epochs, policy + value");
+}
+
+BENCHMARK(BM_PpoSequenceUpdate)
+    ->ArgName("algorithm")
+    ->DenseRange(0, 1)
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
 
