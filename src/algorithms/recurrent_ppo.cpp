@@ -104,6 +104,24 @@ SequenceBatch make_sequence_batch(const std::vector<const StepChunk*>& chunks, d
   return b;
 }
 
+Matrix Sequences::stacked(const Matrix& m, int begin, int end) const {
+  const int k = count();
+  Matrix out = Matrix::Zero(static_cast<Eigen::Index>(end - begin) * k, m.cols());
+  for (int t = begin; t < end; ++t)
+    for (int s = 0; s < k; ++s)
+      if (const int r = row(t, s); r >= 0) out.row(static_cast<Eigen::Index>(t - begin) * k + s) = m.row(r);
+  return out;
+}
+
+Matrix Sequences::stacked_mask(int begin, int end) const {
+  const int k = count();
+  Matrix out(static_cast<Eigen::Index>(end - begin) * k, 1);
+  for (int t = begin; t < end; ++t)
+    for (int s = 0; s < k; ++s)
+      out(static_cast<Eigen::Index>(t - begin) * k + s, 0) = row(t, s) >= 0 ? 1.0f : 0.0f;
+  return out;
+}
+
 Matrix RecurrentGaussianPolicy::act(const Matrix& obs, LstmState<float>& state,
                                     bool deterministic, Rng& rng, Matrix* log_prob) const {
   const Matrix mu = mean.predict_step(obs, state);
@@ -126,48 +144,43 @@ nn::AdamOptions adam(double lr) {
 }
 
 // Runs `net` over the sequences from `initial` in windows of `history` steps: each window on a
-// tape of its own, its state entering as a constant (the gradient stops between windows).
-// `step_loss(tape, t, output)` gives step t's share of the loss (1 x 1); the windows' losses are
-// back-propagated into `grads` (if given) and their sum is returned.
-double run_windows(const RecurrentNetwork& net, const Sequences& seq, const Matrix& observations,
-                   const LstmState<float>& initial, int history,
-                   const std::function<Var<float>(Tape<float>&, int, Var<float>)>& step_loss,
-                   RecurrentNetwork::Gradients* grads) {
+// tape of its own, its state entering as a constant (the gradient stops between windows), its
+// steps stacked time-major (Sequences::stacked). `window_loss(tape, begin, end, outputs)` gives
+// the window's share of the loss (1 x 1); the windows' losses are back-propagated into `grads`
+// (if given) and their sum is returned.
+double run_windows(
+    const RecurrentNetwork& net, const Sequences& seq, const Matrix& observations,
+    const LstmState<float>& initial, int history,
+    const std::function<Var<float>(Tape<float>&, int, int, Var<float>)>& window_loss,
+    RecurrentNetwork::Gradients* grads) {
   LstmState<float> state = initial;
   double total = 0;
   for (int begin = 0; begin < seq.length(); begin += history) {
+    const int end = std::min(seq.length(), begin + history);
     Tape<float> tape;
     LstmVars<float> s{tape.constant(state.h), tape.constant(state.c)};
-    std::optional<Var<float>> loss;
-    for (int t = begin; t < std::min(seq.length(), begin + history); ++t) {
-      const Var<float> out = net.step(tape, tape.constant(seq.at(observations, t)), s, grads);
-      const Var<float> l = step_loss(tape, t, out);
-      loss = loss ? *loss + l : l;
-    }
-    if (grads != nullptr) tape.backward(*loss);
-    total += loss->value()(0, 0);
+    const Var<float> out =
+        net.run(tape, tape.constant(seq.stacked(observations, begin, end)), end - begin, s, grads);
+    const Var<float> loss = window_loss(tape, begin, end, out);
+    if (grads != nullptr) tape.backward(loss);
+    total += loss.value()(0, 0);
     state = {s.h.value(), s.c.value()};
   }
   return total;
 }
 
 // The policy's means over the whole sequences (no windows) with `observations` in place of the
-// batch's, on `tape`: one Var per step (count x actions), each observation step a tape variable
-// (`inputs`, for their gradients) when `inputs` is given.
-std::vector<Var<float>> whole_sequence_means(Tape<float>& tape, const RecurrentNetwork& net,
-                                             const Sequences& seq, const Matrix& observations,
-                                             const LstmState<float>& initial,
-                                             RecurrentNetwork::Gradients* grads,
-                                             std::vector<Var<float>>* inputs) {
+// batch's, on `tape`, stacked time-major over all steps; the stacked observations are a tape
+// variable (`*inputs`, for their gradient) when `inputs` is given.
+Var<float> whole_sequence_means(Tape<float>& tape, const RecurrentNetwork& net,
+                                const Sequences& seq, const Matrix& observations,
+                                const LstmState<float>& initial,
+                                RecurrentNetwork::Gradients* grads, Var<float>* inputs) {
   LstmVars<float> s{tape.constant(initial.h), tape.constant(initial.c)};
-  std::vector<Var<float>> means;
-  for (int t = 0; t < seq.length(); ++t) {
-    const Var<float> x = inputs ? tape.variable(seq.at(observations, t))
-                                : tape.constant(seq.at(observations, t));
-    if (inputs) inputs->push_back(x);
-    means.push_back(net.step(tape, x, s, grads));
-  }
-  return means;
+  Matrix x = seq.stacked(observations, 0, seq.length());
+  const Var<float> in = inputs ? tape.variable(std::move(x)) : tape.constant(std::move(x));
+  if (inputs) *inputs = in;
+  return net.run(tape, in, seq.length(), s, grads);
 }
 
 void check_batch(const SequenceBatch& b, int policy_hidden, int value_hidden) {
@@ -255,13 +268,14 @@ double PpoSequenceLearner::policy_loss(const SequenceBatch& batch, const Matrix&
   double kl = 0, clipped = 0;
   const double surrogate = run_windows(
       policy_.mean, seq, batch.steps.observations, batch.policy_state, history_,
-      [&](Tape<float>& tape, int t, Var<float> mu) {
+      [&](Tape<float>& tape, int begin, int end, Var<float> mu) {
         const Var<float> ls = tape.parameter(log_std.data(), 1, actions,
                                              log_std_grad ? log_std_grad->data() : nullptr);
-        const Matrix mask = seq.mask(t), old = seq.at(batch.steps.log_probs, t);
-        const Var<float> lp =
-            nn::gaussian_log_prob(mu, ls, tape.constant(seq.at(batch.steps.actions, t)));
-        const Var<float> adv = tape.constant(seq.at(advantages, t));
+        const Matrix mask = seq.stacked_mask(begin, end);
+        const Matrix old = seq.stacked(batch.steps.log_probs, begin, end);
+        const Var<float> lp = nn::gaussian_log_prob(
+            mu, ls, tape.constant(seq.stacked(batch.steps.actions, begin, end)));
+        const Var<float> adv = tape.constant(seq.stacked(advantages, begin, end));
         const Var<float> ratio = exp(lp - tape.constant(old));
         const Var<float> gain =
             minimum(ratio * adv, clamp(ratio, 1.0f - clip, 1.0f + clip) * adv) * tape.constant(mask);
@@ -300,36 +314,34 @@ Matrix PpoSequenceLearner::worst_observations(const SequenceBatch& batch, double
                              .matrix();
   // The clean means by the objective's own arithmetic, so that its gradient at the center is
   // exactly 0 (the search may then skip evaluating it, as SA-PPO's does).
-  std::vector<Matrix> clean;
+  Matrix clean;
   {
     Tape<float> tape(false);
-    for (const Var<float>& m :
-         whole_sequence_means(tape, policy_.mean, seq, obs, batch.policy_state, nullptr, nullptr))
-      clean.push_back(m.value());
+    clean = whole_sequence_means(tape, policy_.mean, seq, obs, batch.policy_state, nullptr, nullptr)
+                .value();
   }
+  const Matrix mask = seq.stacked_mask(0, seq.length());
   const attacks::BallObjective divergence = [&](const Matrix& states, Matrix* grad) {
     Tape<float> tape(grad != nullptr);
-    std::vector<Var<float>> inputs;
-    const std::vector<Var<float>> means = whole_sequence_means(
-        tape, policy_.mean, seq, states, batch.policy_state, nullptr, grad ? &inputs : nullptr);
+    Var<float> inputs;
+    const Var<float> means = whole_sequence_means(tape, policy_.mean, seq, states,
+                                                  batch.policy_state, nullptr, grad ? &inputs : nullptr);
+    const Var<float> d = means - tape.constant(clean);
+    const Var<float> per_row =
+        row_sum(square(d) * tape.constant(inv_var.replicate(d.rows(), 1))) * tape.constant(mask);
     Matrix values = Matrix::Zero(states.rows(), 1);
-    std::optional<Var<float>> total;
-    for (int t = 0; t < seq.length(); ++t) {
-      const Var<float> d = means[static_cast<size_t>(t)] - tape.constant(clean[static_cast<size_t>(t)]);
-      const Var<float> per_row = row_sum(square(d) * tape.constant(inv_var.replicate(seq.count(), 1)));
-      const Var<float> masked = per_row * tape.constant(seq.mask(t));
-      for (int k = 0; k < seq.count(); ++k)
-        if (const int r = seq.row(t, k); r >= 0) values(r, 0) = masked.value()(k, 0);
-      total = total ? *total + sum(masked) : sum(masked);
-    }
+    const Matrix& pv = per_row.value();
+    const int k = seq.count();
+    for (int t = 0; t < seq.length(); ++t)
+      for (int s = 0; s < k; ++s)
+        if (const int r = seq.row(t, s); r >= 0) values(r, 0) = pv(static_cast<Eigen::Index>(t) * k + s, 0);
     if (grad != nullptr) {
-      tape.backward(*total);
+      tape.backward(sum(per_row));
+      const Matrix g = tape.grad(inputs);
       grad->setZero(states.rows(), states.cols());
-      for (int t = 0; t < seq.length(); ++t) {
-        const Matrix g = tape.grad(inputs[static_cast<size_t>(t)]);
-        for (int k = 0; k < seq.count(); ++k)
-          if (const int r = seq.row(t, k); r >= 0) grad->row(r) = g.row(k);
-      }
+      for (int t = 0; t < seq.length(); ++t)
+        for (int s = 0; s < k; ++s)
+          if (const int r = seq.row(t, s); r >= 0) grad->row(r) = g.row(static_cast<Eigen::Index>(t) * k + s);
     }
     return values;
   };
@@ -349,13 +361,12 @@ double PpoSequenceLearner::regularizer(const SequenceBatch& batch, const Matrix&
   if (perturbed.rows() != batch.steps.observations.rows() ||
       perturbed.cols() != batch.steps.observations.cols())
     throw std::invalid_argument("sequence ppo: perturbed observations of the wrong shape");
-  std::vector<Matrix> clean;
+  Matrix clean;
   {
     Tape<float> tape(false);
-    for (const Var<float>& m : whole_sequence_means(tape, policy_.mean, seq,
-                                                    batch.steps.observations, batch.policy_state,
-                                                    nullptr, nullptr))
-      clean.push_back(m.value());
+    clean = whole_sequence_means(tape, policy_.mean, seq, batch.steps.observations,
+                                 batch.policy_state, nullptr, nullptr)
+                .value();
   }
   std::vector<float> log_std = policy_.log_std;
   Tape<float> tape(grads != nullptr || log_std_grad != nullptr);
@@ -364,17 +375,13 @@ double PpoSequenceLearner::regularizer(const SequenceBatch& batch, const Matrix&
       config_.robust_detach_log_std || log_std_grad == nullptr
           ? tape.constant(Eigen::Map<const Matrix>(log_std.data(), 1, actions))
           : tape.parameter(log_std.data(), 1, actions, log_std_grad->data());
-  const Var<float> inv_var = exp(ls * -2.0f);
-  const std::vector<Var<float>> means =
+  const Var<float> means =
       whole_sequence_means(tape, policy_.mean, seq, perturbed, batch.policy_state, grads, nullptr);
-  std::optional<Var<float>> total;
-  for (int t = 0; t < seq.length(); ++t) {
-    const Var<float> d = means[static_cast<size_t>(t)] - tape.constant(clean[static_cast<size_t>(t)]);
-    const Var<float> per_row = row_sum(square(d) * repeat_rows(inv_var, seq.count()));
-    const Var<float> term = sum(per_row * tape.constant(seq.mask(t)));
-    total = total ? *total + term : term;
-  }
-  const Var<float> mean = *total * (1.0f / static_cast<float>(seq.rows()));
+  const Var<float> d = means - tape.constant(clean);
+  const Var<float> per_row = row_sum(square(d) * repeat_rows(exp(ls * -2.0f), d.rows()));
+  const Var<float> mean =
+      sum(per_row * tape.constant(seq.stacked_mask(0, seq.length()))) *
+      (1.0f / static_cast<float>(seq.rows()));
   if (grads != nullptr || log_std_grad != nullptr) tape.backward(mean);
   return mean.value()(0, 0);
 }
@@ -387,12 +394,12 @@ double PpoSequenceLearner::value_loss(const SequenceBatch& batch,
   const float clip = static_cast<float>(config_.value_clip);
   return run_windows(
       value_, seq, batch.steps.observations, batch.value_state, history_,
-      [&](Tape<float>& tape, int t, Var<float> v) {
-        const Var<float> ret = tape.constant(seq.at(batch.steps.returns, t));
-        const Var<float> mask = tape.constant(seq.mask(t));
+      [&](Tape<float>& tape, int begin, int end, Var<float> v) {
+        const Var<float> ret = tape.constant(seq.stacked(batch.steps.returns, begin, end));
+        const Var<float> mask = tape.constant(seq.stacked_mask(begin, end));
         Var<float> err = square(v - ret);
         if (clip > 0) {
-          const Var<float> old = tape.constant(seq.at(batch.steps.values, t));
+          const Var<float> old = tape.constant(seq.stacked(batch.steps.values, begin, end));
           err = maximum(err, square(old + nn::clamp(v - old, -clip, clip) - ret));
         }
         return sum(err * mask) * (1.0f / n);

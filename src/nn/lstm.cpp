@@ -9,14 +9,9 @@
 namespace sa_rl::nn {
 namespace {
 
-template <typename T>
-Var<T> sigmoid(Var<T> z) {
-  // sigmoid(z) = (tanh(z / 2) + 1) / 2: the tape's tanh, without an op of its own.
-  return tanh(z * T(0.5)) * T(0.5) + T(0.5);
-}
-
-template <typename T>
-MatrixT<T> sigmoid_of(const MatrixT<T>& z) {
+// sigmoid(z) = (tanh(z / 2) + 1) / 2, for the tape's step and the tape-free one alike.
+template <typename T, typename Derived>
+MatrixT<T> sigmoid_of(const Eigen::MatrixBase<Derived>& z) {
   return ((z.array() * T(0.5)).tanh() * T(0.5) + T(0.5)).matrix();
 }
 
@@ -95,11 +90,7 @@ Eigen::Map<const MatrixT<T>> BasicLstm<T>::bias() const {
 }
 
 template <typename T>
-LstmVars<T> BasicLstm<T>::step(Tape<T>& tape, Var<T> x, const LstmVars<T>& state,
-                               std::vector<T>* grad) const {
-  if (x.cols() != input_)
-    throw std::invalid_argument("lstm: input has " + std::to_string(x.cols()) +
-                                " columns, expected " + std::to_string(input_));
+LstmWeights<T> BasicLstm<T>::weights(Tape<T>& tape, std::vector<T>* grad) const {
   if (grad != nullptr && grad->size() != layout_.total)
     throw std::invalid_argument("lstm: gradient buffer has the wrong size");
   auto param = [&](size_t k, Eigen::Index rows, Eigen::Index cols) {
@@ -107,16 +98,68 @@ LstmVars<T> BasicLstm<T>::step(Tape<T>& tape, Var<T> x, const LstmVars<T>& state
     return tape.parameter(params_.data() + t.offset, rows, cols,
                           grad != nullptr ? grad->data() + t.offset : nullptr);
   };
+  const Eigen::Index g = 4 * hidden_;
+  return {param(0, g, input_), param(1, g, hidden_), param(2, 1, g)};
+}
+
+template <typename T>
+LstmVars<T> BasicLstm<T>::step(Tape<T>& tape, Var<T> x, const LstmVars<T>& state,
+                               std::vector<T>* grad) const {
+  return step(tape, x, state, weights(tape, grad));
+}
+
+template <typename T>
+LstmVars<T> BasicLstm<T>::step(Tape<T>& tape, Var<T> x, const LstmVars<T>& state,
+                               const LstmWeights<T>& weights) const {
+  if (x.cols() != input_)
+    throw std::invalid_argument("lstm: input has " + std::to_string(x.cols()) +
+                                " columns, expected " + std::to_string(input_));
   const Eigen::Index h = hidden_, g = 4 * hidden_;
-  const Var<T> gates =
-      linear(x, param(0, g, input_), param(2, 1, g)) +
-      linear(state.h, param(1, g, h), tape.constant(MatrixT<T>::Zero(1, g)));
-  const Var<T> i = sigmoid(slice_cols(gates, 0, h));
-  const Var<T> f = sigmoid(slice_cols(gates, h, h));
-  const Var<T> cell = tanh(slice_cols(gates, 2 * h, h));
-  const Var<T> o = sigmoid(slice_cols(gates, 3 * h, h));
-  const Var<T> c = f * state.c + i * cell;
-  return {o * tanh(c), c};
+  const Var<T> w_ih_var = weights.w_ih, w_hh_var = weights.w_hh, bias_var = weights.bias;
+  // One fused operation (a dozen small ones on the tape before: their bookkeeping, not the
+  // arithmetic, was the step's cost). Its value holds, side by side, what its backward needs:
+  // [h' | c' | i | f | g | o | tanh(c')], each batch x hidden; h' and c' are sliced off it.
+  const MatrixT<T>& xv = x.value();
+  const MatrixT<T>& hv = state.h.value();
+  const MatrixT<T>& cv = state.c.value();
+  MatrixT<T> gates(xv.rows(), g);
+  gates.noalias() = xv * w_ih().transpose();
+  gates.noalias() += hv * w_hh().transpose();
+  gates.rowwise() += bias().row(0);
+  MatrixT<T> out(xv.rows(), 7 * h);
+  out.middleCols(2 * h, h) = sigmoid_of<T>(gates.leftCols(h));
+  out.middleCols(3 * h, h) = sigmoid_of<T>(gates.middleCols(h, h));
+  out.middleCols(4 * h, h) = gates.middleCols(2 * h, h).array().tanh().matrix();
+  out.middleCols(5 * h, h) = sigmoid_of<T>(gates.rightCols(h));
+  out.middleCols(h, h) = (out.middleCols(3 * h, h).array() * cv.array() +
+                          out.middleCols(2 * h, h).array() * out.middleCols(4 * h, h).array())
+                             .matrix();
+  out.rightCols(h) = out.middleCols(h, h).array().tanh().matrix();
+  out.leftCols(h) = (out.middleCols(5 * h, h).array() * out.rightCols(h).array()).matrix();
+  const Var<T> hx = state.h, cx = state.c;
+  const Var<T> fused = tape.record(
+      std::move(out), {x, hx, cx, w_ih_var, w_hh_var, bias_var},
+      [x, hx, cx, w_ih_var, w_hh_var, bias_var, h](Tape<T>& tp, const MatrixT<T>& go,
+                                                   const MatrixT<T>& v) {
+        const auto i = v.middleCols(2 * h, h).array(), f = v.middleCols(3 * h, h).array();
+        const auto gc = v.middleCols(4 * h, h).array(), o = v.middleCols(5 * h, h).array();
+        const auto tc = v.rightCols(h).array();
+        const auto dh = go.leftCols(h).array();
+        const MatrixT<T> dc =
+            (go.middleCols(h, h).array() + dh * o * (T(1) - tc.square())).matrix();
+        MatrixT<T> dz(v.rows(), 4 * h);
+        dz.leftCols(h) = (dc.array() * gc * i * (T(1) - i)).matrix();
+        dz.middleCols(h, h) = (dc.array() * tp.value(cx).array() * f * (T(1) - f)).matrix();
+        dz.middleCols(2 * h, h) = (dc.array() * i * (T(1) - gc.square())).matrix();
+        dz.rightCols(h) = (dh * tc * o * (T(1) - o)).matrix();
+        if (tp.requires_grad(x)) tp.accumulate(x, dz * tp.value(w_ih_var));
+        if (tp.requires_grad(hx)) tp.accumulate(hx, dz * tp.value(w_hh_var));
+        if (tp.requires_grad(cx)) tp.accumulate(cx, (dc.array() * f).matrix());
+        if (tp.requires_grad(w_ih_var)) tp.accumulate(w_ih_var, dz.transpose() * tp.value(x));
+        if (tp.requires_grad(w_hh_var)) tp.accumulate(w_hh_var, dz.transpose() * tp.value(hx));
+        if (tp.requires_grad(bias_var)) tp.accumulate(bias_var, dz.colwise().sum());
+      });
+  return {slice_cols(fused, 0, h), slice_cols(fused, h, h)};
 }
 
 template <typename T>

@@ -78,6 +78,26 @@ Var<T> BasicRecurrentNetwork<T>::step(Tape<T>& tape, Var<T> x, LstmVars<T>& stat
 }
 
 template <typename T>
+Var<T> BasicRecurrentNetwork<T>::run(Tape<T>& tape, Var<T> inputs, int steps, LstmVars<T>& state,
+                                     Gradients* grads) const {
+  const Eigen::Index batch = state.h.rows();
+  if (steps < 1 || inputs.rows() != batch * steps)
+    throw std::invalid_argument("recurrent network: " + std::to_string(inputs.rows()) +
+                                " stacked inputs for " + std::to_string(steps) + " steps of " +
+                                std::to_string(batch) + " rows");
+  const Var<T> e = embedding_.forward(tape, inputs, grads ? &grads->embedding : nullptr);
+  const LstmWeights<T> w = lstm_.weights(tape, grads ? &grads->lstm : nullptr);
+  std::vector<Var<T>> hs;
+  hs.reserve(static_cast<size_t>(steps));
+  for (int t = 0; t < steps; ++t) {
+    state = lstm_.step(tape, steps == 1 ? e : slice_rows(e, t * batch, batch), state, w);
+    hs.push_back(state.h);
+  }
+  return output_.forward(tape, steps == 1 ? hs.front() : concat_rows(hs),
+                         grads ? &grads->output : nullptr);
+}
+
+template <typename T>
 MatrixT<T> BasicRecurrentNetwork<T>::predict_step(const MatrixT<T>& x, LstmState<T>& state) const {
   return output_.predict(lstm_.predict_step(embedding_.predict(x), state));
 }

@@ -62,6 +62,20 @@ typename Tape<T>::Mat Tape<T>::grad(Var<T> v) const {
 }
 
 template <typename T>
+Var<T> Tape<T>::record(Mat value, const std::vector<Var<T>>& inputs, BackwardFn backward) {
+  Node n;
+  n.value = std::move(value);
+  if (record_) {
+    for (const Var<T>& in : inputs) {
+      if (in.tape != this) throw std::invalid_argument("tape: operands belong to different tapes");
+      n.requires_grad = n.requires_grad || nodes_[in.id].requires_grad;
+    }
+  }
+  if (n.requires_grad) n.backward = std::move(backward);
+  return push(std::move(n));
+}
+
+template <typename T>
 Var<T> Tape<T>::record(Mat value, std::initializer_list<Var<T>> inputs, BackwardFn backward) {
   Node n;
   n.value = std::move(value);
@@ -453,12 +467,47 @@ Var<T> slice_cols(Var<T> a, Index begin, Index count) {
   }
   Mat<T> out = a.value().middleCols(begin, count);
   return a.tape->record(std::move(out), {a},
-                        [a, begin, count](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
-                          const Mat<T>& v = tp.value(a);
-                          Mat<T> ga = Mat<T>::Zero(v.rows(), v.cols());
-                          ga.middleCols(begin, count) = g;
-                          tp.accumulate(a, ga);
+                        [a, begin](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          tp.accumulate_block(a, 0, begin, g);
                         });
+}
+
+template <typename T>
+Var<T> slice_rows(Var<T> a, Index begin, Index count) {
+  if (begin < 0 || count < 0 || begin + count > a.rows()) {
+    throw std::invalid_argument("slice_rows: range out of bounds");
+  }
+  Mat<T> out = a.value().middleRows(begin, count);
+  return a.tape->record(std::move(out), {a},
+                        [a, begin](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+                          tp.accumulate_block(a, begin, 0, g);
+                        });
+}
+
+template <typename T>
+Var<T> concat_rows(const std::vector<Var<T>>& parts) {
+  if (parts.empty()) throw std::invalid_argument("concat_rows: no parts");
+  Tape<T>& t = *parts.front().tape;
+  Index rows = 0;
+  const Index cols = parts.front().cols();
+  for (const Var<T>& p : parts) {
+    if (p.cols() != cols) throw std::invalid_argument("concat_rows: column counts differ");
+    rows += p.rows();
+  }
+  Mat<T> out(rows, cols);
+  Index at = 0;
+  for (const Var<T>& p : parts) {
+    out.middleRows(at, p.rows()) = p.value();
+    at += p.rows();
+  }
+  return t.record(std::move(out), parts, [parts](Tape<T>& tp, const Mat<T>& g, const Mat<T>&) {
+    Index offset = 0;
+    for (const Var<T>& p : parts) {
+      const Index r = tp.value(p).rows();
+      if (tp.requires_grad(p)) tp.accumulate(p, g.middleRows(offset, r));
+      offset += r;
+    }
+  });
 }
 
 template <typename T>
@@ -776,6 +825,8 @@ Var<T> conv2d_transpose(Var<T> a, Var<T> w, const Conv2dShape& s) {
   template Var<T> gather(Var<T>, const std::vector<int>&);                                  \
   template Var<T> concat_cols(Var<T>, Var<T>);                                              \
   template Var<T> slice_cols(Var<T>, Index, Index);                                         \
+  template Var<T> slice_rows(Var<T>, Index, Index);                                         \
+  template Var<T> concat_rows(const std::vector<Var<T>>&);                                  \
   template Var<T> stop_gradient(Var<T>);                                                    \
   template Var<T> reshape(Var<T>, Index, Index);                                            \
   template Var<T> repeat_rows(Var<T>, Index);                                               \

@@ -128,9 +128,19 @@ TEST(Tape, IndexingGradients) {
   expect_gradients_match([](Tape<double>&, const Vars& v) { return concat_cols(v[0], v[1]); },
                          {a, b});
   expect_gradients_match([](Tape<double>&, const Vars& v) { return slice_cols(v[0], 1, 3); }, {a});
+  expect_gradients_match([](Tape<double>&, const Vars& v) { return slice_rows(v[0], 1, 2); }, {a});
+  const MatrixD c = random_matrix(rng, 3, 5);
+  expect_gradients_match(
+      [](Tape<double>&, const Vars& v) { return concat_rows<double>({v[0], v[1], v[0]}); }, {a, c});
   Tape<double> t(false);
   const MatrixD g = gather(t.constant(a), idx).value();
   for (int i = 0; i < 4; ++i) EXPECT_EQ(g(i, 0), a(i, idx[i]));
+  const MatrixD stacked = concat_rows<double>({t.constant(a), t.constant(c)}).value();
+  EXPECT_EQ(stacked.rows(), 7);
+  EXPECT_EQ(stacked.row(5), c.row(1));
+  EXPECT_EQ(slice_rows(t.constant(a), 2, 2).value().row(0), a.row(2));
+  EXPECT_THROW(slice_rows(t.constant(a), 3, 2), std::invalid_argument);
+  EXPECT_THROW(concat_rows<double>({t.constant(a), t.constant(b)}), std::invalid_argument);
   EXPECT_THROW(gather(t.constant(a), {0, 1}), std::invalid_argument);
   EXPECT_THROW(gather(t.constant(a), {0, 1, 2, 5}), std::invalid_argument);
 }

@@ -52,6 +52,10 @@ class Sequences {
   nn::Matrix at(const nn::Matrix& m, int t) const;
   // count x 1: 1 where sequence s has a step t, else 0.
   nn::Matrix mask(int t) const;
+  // Steps [begin, end) stacked time-major: row (t - begin) * count + s is sequence s's step t
+  // (zeros past its end); and the matching mask.
+  nn::Matrix stacked(const nn::Matrix& m, int begin, int end) const;
+  nn::Matrix stacked_mask(int begin, int end) const;
 
  private:
   int length_ = 0, rows_ = 0;

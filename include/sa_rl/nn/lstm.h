@@ -33,6 +33,13 @@ struct LstmVars {
   Var<T> h, c;
 };
 
+// An LSTM's parameters as leaves of one tape: made once per tape and shared by its steps, so
+// that every step's weight gradients add into the same leaves.
+template <typename T>
+struct LstmWeights {
+  Var<T> w_ih, w_hh, bias;
+};
+
 template <typename T>
 class BasicLstm {
  public:
@@ -54,6 +61,10 @@ class BasicLstm {
   // layout().total) backward adds the parameter gradients into it.
   LstmVars<T> step(Tape<T>& tape, Var<T> x, const LstmVars<T>& state,
                    std::vector<T>* grad = nullptr) const;
+  // The parameters as leaves of `tape` (gradients into `grad` if given), and a step with them.
+  LstmWeights<T> weights(Tape<T>& tape, std::vector<T>* grad = nullptr) const;
+  LstmVars<T> step(Tape<T>& tape, Var<T> x, const LstmVars<T>& state,
+                   const LstmWeights<T>& weights) const;
   // The sequence xs[0], xs[1], ... from `initial`, each state reset where resets[t] says (before
   // step t; empty: none): the hidden outputs h_1, h_2, ... (BPTT through all of them).
   std::vector<Var<T>> unroll(Tape<T>& tape, const std::vector<MatrixT<T>>& xs,

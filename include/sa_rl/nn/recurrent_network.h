@@ -48,6 +48,11 @@ class BasicRecurrentNetwork {
   // One step on `tape` from `state` (replaced by the next state): the output for x (batch x
   // input). With `grads`, backward adds the parameter gradients into them.
   Var<T> step(Tape<T>& tape, Var<T> x, LstmVars<T>& state, Gradients* grads = nullptr) const;
+  // `steps` steps of a batch at once: `inputs` holds them stacked time-major (row t * batch + b
+  // is row b's input at step t). The embedding and the output run once over all the rows, the
+  // LSTM step by step from `state` (replaced by the last). Returns the outputs stacked alike.
+  Var<T> run(Tape<T>& tape, Var<T> inputs, int steps, LstmVars<T>& state,
+             Gradients* grads = nullptr) const;
   // One step without a tape (an actor's), updating `state` in place.
   MatrixT<T> predict_step(const MatrixT<T>& x, LstmState<T>& state) const;
 

@@ -68,6 +68,18 @@ class Tape {
 
   // For operation implementations: records a result computed from `inputs`.
   Var<T> record(Mat value, std::initializer_list<Var<T>> inputs, BackwardFn backward);
+  // The same for a number of inputs known only at run time (concat_rows).
+  Var<T> record(Mat value, const std::vector<Var<T>>& inputs, BackwardFn backward);
+  // Adds `g` to the block of node `v`'s gradient at (row, col) (allocating the gradient, zero,
+  // on first use): a slice's backward, without a full-size zero matrix per slice.
+  template <typename Derived>
+  void accumulate_block(Var<T> v, Eigen::Index row, Eigen::Index col,
+                        const Eigen::MatrixBase<Derived>& g) {
+    Node& n = nodes_[v.id];
+    if (!n.requires_grad) return;
+    if (n.grad.size() == 0) n.grad = Mat::Zero(n.value.rows(), n.value.cols());
+    n.grad.block(row, col, g.rows(), g.cols()) += g;
+  }
   // Adds `g` to the gradient of node `v` (allocating it on first use).
   template <typename Derived>
   void accumulate(Var<T> v, const Eigen::MatrixBase<Derived>& g) {
@@ -186,6 +198,12 @@ Var<T> concat_cols(Var<T> a, Var<T> b);
 // Columns [begin, begin + count).
 template <typename T>
 Var<T> slice_cols(Var<T> a, Eigen::Index begin, Eigen::Index count);
+// Rows [begin, begin + count).
+template <typename T>
+Var<T> slice_rows(Var<T> a, Eigen::Index begin, Eigen::Index count);
+// The parts stacked top to bottom (same number of columns; at least one part).
+template <typename T>
+Var<T> concat_rows(const std::vector<Var<T>>& parts);
 // The same value, seen as a constant by backward().
 template <typename T>
 Var<T> stop_gradient(Var<T> a);
