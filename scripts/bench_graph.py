@@ -14,7 +14,9 @@ graph / core, target >= 0.85 (<= 15%); an attacked layout's rate over its clean 
 price of the attack.
 Each layout runs twice, back to back (the order alternating from one layout to the next), with auth:=true (every message and call signed and checked,
 the default) and auth:=false: auth_on / auth_off is the price of the tags (target >= 0.98);
---no-auth-compare runs the signed graph only.
+--no-auth-compare runs the signed graph only. --pairs N runs N such pairs per layout (the order
+alternating from pair to pair) and reports every pair's ratio, their median and both graphs'
+median perturb round trips: one pair's ratio varies by several percent on this machine.
 Then DDPG on Hopper-v3 (algo:=ddpg, one actor): the learner's updates/s while the actor steps
 on the other core, against one thread's update rate (bench_ddpg's BM_DdpgUpdate/0).
 Writes out/bench/bench_graph.json atomically and prints a table.
@@ -152,6 +154,8 @@ def main():
     ap.add_argument("--ddpg-steps", type=int, default=20000, help="env steps of the DDPG graph run (0: skip it)")
     ap.add_argument("--no-auth-compare", action="store_true",
                     help="run each layout signed only (default: also with auth:=false, interleaved)")
+    ap.add_argument("--pairs", type=int, default=1,
+                    help="signed/unsigned pairs per layout (their median is reported)")
     ap.add_argument("--layouts", default=",".join(LAYOUTS),
                     help="comma-separated layouts to run (default all: " + ", ".join(LAYOUTS) + ")")
     args = ap.parse_args()
@@ -159,6 +163,10 @@ def main():
     unknown = [n for n in layouts if n not in LAYOUTS]
     if unknown or not layouts:
         ap.error(f"--layouts: unknown {', '.join(unknown) or '(none given)'}; expected some of {', '.join(LAYOUTS)}")
+    if args.pairs < 1:
+        ap.error(f"--pairs {args.pairs}: expected an integer >= 1")
+    if args.pairs > 1 and args.no_auth_compare:
+        ap.error("--pairs needs the auth comparison (drop --no-auth-compare)")
     os.makedirs(args.out, exist_ok=True)
     try:
         with private_master():
@@ -166,21 +174,36 @@ def main():
 
             rospy.init_node("bench_graph", anonymous=True, disable_signals=True)
             results, unsigned = {}, {}
-            for k, n in enumerate(layouts):
-                # The order of each pair alternates, so that a drift over the run (or the second
-                # of two launches running warmer) does not fall on one side.
-                off_first = not args.no_auth_compare and k % 2 == 1
-                if off_first:
-                    unsigned[n] = run_layout(n + "_auth_off", LAYOUTS[n] + ["auth:=false"],
-                                             args.iterations, args.warmup, args.out)
-                results[n] = run_layout(n, LAYOUTS[n] + ["auth:=true"], args.iterations, args.warmup, args.out)
-                if not args.no_auth_compare and not off_first:
-                    unsigned[n] = run_layout(n + "_auth_off", LAYOUTS[n] + ["auth:=false"],
-                                             args.iterations, args.warmup, args.out)
-                if not args.no_auth_compare:
-                    results[n]["auth_off_env_steps_per_second"] = unsigned[n]["env_steps_per_second"]
-                    results[n]["auth_on_over_off"] = (results[n]["env_steps_per_second"] /
-                                                      unsigned[n]["env_steps_per_second"])
+            pair = 0
+            for n in layouts:
+                if args.no_auth_compare:
+                    results[n] = run_layout(n, LAYOUTS[n] + ["auth:=true"], args.iterations,
+                                            args.warmup, args.out)
+                    continue
+                signed_runs, unsigned_runs = [], []
+                for _ in range(args.pairs):
+                    # The order of each pair alternates, so that a drift over the run (or the
+                    # second of two launches running warmer) does not fall on one side.
+                    off_first = pair % 2 == 1
+                    pair += 1
+                    runs = [("off", LAYOUTS[n] + ["auth:=false"]), ("on", LAYOUTS[n] + ["auth:=true"])]
+                    for side, launch in (runs if off_first else runs[::-1]):
+                        r = run_layout(n + ("_auth_off" if side == "off" else ""), launch,
+                                       args.iterations, args.warmup, args.out)
+                        (unsigned_runs if side == "off" else signed_runs).append(r)
+                ratios = [a["env_steps_per_second"] / b["env_steps_per_second"]
+                          for a, b in zip(signed_runs, unsigned_runs)]
+                results[n] = dict(signed_runs[-1])
+                results[n]["env_steps_per_second"] = statistics.median(
+                    r["env_steps_per_second"] for r in signed_runs)
+                results[n]["auth_off_env_steps_per_second"] = statistics.median(
+                    r["env_steps_per_second"] for r in unsigned_runs)
+                results[n]["auth_on_over_off_pairs"] = ratios
+                results[n]["auth_on_over_off"] = statistics.median(ratios)
+                trips = [r["perturb_round_trip_us"] for r in signed_runs if r["perturb_round_trip_us"]]
+                trips_off = [r["perturb_round_trip_us"] for r in unsigned_runs if r["perturb_round_trip_us"]]
+                results[n]["perturb_round_trip_us"] = statistics.median(trips) if trips else None
+                results[n]["perturb_round_trip_us_auth_off"] = statistics.median(trips_off) if trips_off else None
             ddpg = run_ddpg(args.out, args.ddpg_steps, 5000) if args.ddpg_steps > 0 else None
     except MasterError as e:
         sys.exit(f"bench_graph: {e}")
@@ -200,6 +223,12 @@ def main():
         rt = f"{r['perturb_round_trip_us']:>16.0f} us" if r["perturb_round_trip_us"] else f"{'-':>19}"
         signed = f"{r['auth_on_over_off']:>12.3f}" if r.get("auth_on_over_off") else f"{'-':>12}"
         print(f"{n:<40} {r['env_steps_per_second']:>12.0f} {ratio} {price} {r['update_seconds'] * 1e3:>6.1f}ms {rt} {signed}")
+        if len(r.get("auth_on_over_off_pairs", [])) > 1:
+            trip_off = r.get("perturb_round_trip_us_auth_off")
+            print(f"  {len(r['auth_on_over_off_pairs'])} pairs, auth on/off: "
+                  + ", ".join(f"{x:.3f}" for x in r["auth_on_over_off_pairs"])
+                  + (f"; perturb round trip {r['perturb_round_trip_us']:.0f} us signed, {trip_off:.0f} us unsigned"
+                     if r["perturb_round_trip_us"] and trip_off else ""))
     if ddpg:
         bound = f" = {ddpg['updates_per_second'] * update:.2f} of one thread's update rate (BM_DdpgUpdate/0)" if update else ""
         print(f"DDPG learner (Hopper-v3, actor on the other core): {ddpg['updates_per_second']:.0f} updates/s{bound}")
