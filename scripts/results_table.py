@@ -5,7 +5,9 @@ on MinAtar: natural, random, PGD-10, PGD-50, certified action rate), from attack
 Table 3 keeps only each game's eps given by --game-eps ENV=EPS (the DQN eps sweeps hold many).
 
 Each SWEEP is a sweep.json; one row per (sweep, eps): the run (the sweep's directory name),
-env, algorithm, natural reward, critic, random, MAD, RS, RS+MAD, best attack, the KL certificate,
+env, algorithm, natural reward, critic, random, MAD, RS, RS+MAD, the learned SA-RL and PA-AD
+attacks (when a sweep ran them: columns of their own, and the best attack names its attack),
+best attack, the KL certificate,
 the training wall time when --walltimes gives the files it was appended to ("<name> <seconds> s
 ...") and the sweep's wall time (sweep.json's elapsed_seconds; wall_seconds, the sum of its
 steps' times, for sweeps written before steps ran side by side). Then, against the paper's targets,
@@ -60,6 +62,10 @@ def load_walltimes(paths):
     return times
 
 
+ATTACK_LABELS = {"critic": "critic", "random": "random", "mad": "MAD", "rs": "RS", "rs_mad": "RS+MAD",
+                 "optimal": "SA-RL", "paad": "PA-AD"}
+
+
 def load_rows(paths, keep=None):
     """(run name, sweep, eps, result) for every eps of every sweep.json; `keep` (env -> eps)
     keeps only that eps of an env's sweeps."""
@@ -93,8 +99,13 @@ def main():
     cert_name = "KL certificate" if args.table == 1 else "l2 action certificate"
     times = load_walltimes(args.walltimes)
     rows = load_rows(args.sweeps)
-    print(f"| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD | best attack | {cert_name} | train / sweep wall time |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    # The learned attacks get columns of their own when a sweep ran them (the full default suite).
+    learned = [(k, label) for k, label in (("optimal", "SA-RL"), ("paad", "PA-AD"))
+               if any(k in r for _, _, _, r in rows)]
+    keys = ["natural", "critic", "random", "mad", "rs", "rs_mad"] + [k for k, _ in learned]
+    heads = "".join(f" {label} |" for _, label in learned)
+    print(f"| run | env | agent | eps | natural | critic | random | MAD | RS | RS+MAD |{heads} best attack | {cert_name} | train / sweep wall time |")
+    print("|---|---|---|---|---|---|---|---|---|---|" + "---|" * len(learned) + "---|---|---|")
     for name, s, eps, r in rows:
         train = times.get((name, "train"))
         sweep = sweep_seconds(s)
@@ -103,12 +114,16 @@ def main():
         cert = f"{c['mean']:.4g}" if c.get("mean") is not None else "-"
         digits = 2 if abs(r["natural"]["mean"]) < 100 else 0  # Reacher's returns are small
         def cell(k):
+            if k not in r:
+                return "-"
             text = f"{r[k]['mean']:.{digits}f} +- {r[k]['std']:.{digits}f}"
             if k == "rs" and "sarsa_eps" in r[k]:  # the best critic of the grid
                 text += f" ({r[k]['sarsa_eps']:g}, {r[k]['lambda']:g})"
             return text
-        cells = " | ".join(cell(k) for k in ("natural", "critic", "random", "mad", "rs", "rs_mad"))
-        print(f"| {name} | {s['env']} | {agent_label(s)} | {eps} | {cells} | {r['best_attack']['mean']:.{digits}f} | {cert} | {wall} |")
+        cells = " | ".join(cell(k) for k in keys)
+        best = r["best_attack"]
+        which = f" ({ATTACK_LABELS.get(best['attack'], best['attack'])})" if learned and best.get("attack") else ""
+        print(f"| {name} | {s['env']} | {agent_label(s)} | {eps} | {cells} | {best['mean']:.{digits}f}{which} | {cert} | {wall} |")
 
     def ppo_median(env, eps, key):
         values = [key(r) for _, s, e, r in rows

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "sa_rl/common/atomic_file.h"
@@ -179,6 +180,36 @@ TEST(ResultsTable, RatiosAgainstPposMedianAndAgentMedians) {
       << r.out;
   EXPECT_EQ(r.out.find("kappa0.3_walker: median"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("ppo_walker: median"), std::string::npos) << r.out;  // PPO is the baseline
+}
+
+// A sweep of the full default suite has SA-RL's and PA-AD's results: they get columns of their
+// own, "-" for a sweep without them, and the best attack names which attack it was.
+TEST(ResultsTable, LearnedAttacksGetColumnsAndTheBestAttackItsName) {
+  test::ScratchDir dir("results_table_learned");
+  const std::string heuristic = write_sweep(dir, "ppo_walker_seed0", "ppo", 1000, 100, 10);
+  const std::string path = write_sweep(dir, "wocar_ppo_walker_seed0", "wocar_ppo", 4000, 900, 1);
+  json s = json::parse(std::ifstream(path));
+  json& r = s["results"]["0.05"];
+  r["optimal"] = attack(1200);
+  r["paad"] = attack(400);
+  r["best_attack"] = {{"attack", "paad"}, {"mean", 400.0}};
+  write_file_atomically(path, s.dump());
+  const test::ToolResult out = table(heuristic + " " + path);
+  ASSERT_EQ(out.exit_code, 0) << out.out;
+  EXPECT_NE(out.out.find("| RS+MAD | SA-RL | PA-AD | best attack |"), std::string::npos) << out.out;
+  EXPECT_TRUE(has_line(out.out,
+                       "| wocar_ppo_walker_seed0 | Walker2d-v3 | wocar_ppo | 0.05 | 4000 +- 1 | "
+                       "4000 +- 1 | 4000 +- 1 | 4000 +- 1 | 900 +- 1 (0.3, 10) | 4000 +- 1 | "
+                       "1200 +- 1 | 400 +- 1 | 400 (PA-AD) | 1 | - / 100 s |"))
+      << out.out;
+  EXPECT_TRUE(has_line(out.out,
+                       "| ppo_walker_seed0 | Walker2d-v3 | ppo | 0.05 | 1000 +- 1 | 1000 +- 1 | "
+                       "1000 +- 1 | 1000 +- 1 | 100 +- 1 (0.3, 10) | 1000 +- 1 | - | - | 100 | 10 | "
+                       "- / 100 s |"))
+      << out.out;
+  // Without learned attacks in any sweep, the table keeps its columns.
+  const test::ToolResult plain = table(heuristic);
+  EXPECT_EQ(plain.out.find("SA-RL"), std::string::npos) << plain.out;
 }
 
 // Runs trained elsewhere and copied in (a parked checkpoint) have no walltimes.txt: the table is
