@@ -118,6 +118,7 @@ add_library(sa_rl_core
   src/nn/recurrent_network.cpp
   src/nn/optimizer.cpp
   src/nn/tape.cpp
+  src/nn/tape_conv.cpp
   src/samdp/samdp.cpp
   src/samdp/solver.cpp
 )

@@ -250,8 +250,7 @@ PpoStats PpoLearner::update(const PpoBatch& batch, double progress, double progr
         if (config_.regularizer != Regularizer::kNone) {
           // eps (and the convex bound's IBP weight) ramp per minibatch.
           const double p = progress + progress_step * (updates + 1) / total_updates;
-          const double ramp =
-              config_.robust_eps_ramp > 0 ? std::min(1.0, p / config_.robust_eps_ramp) : 1.0;
+          const double ramp = config_.robust_ramp(p);
           const double eps = config_.robust_eps * ramp;
           stats.robust_eps = eps;
           if (eps > 0) {

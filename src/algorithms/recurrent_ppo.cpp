@@ -54,18 +54,9 @@ Sequences::Sequences(const std::vector<int>& stream_of_row,
     for (size_t t = 0; t < members[s].size(); ++t) rows_at_[t * members.size() + s] = members[s][t];
 }
 
-Matrix Sequences::at(const Matrix& m, int t) const {
-  Matrix out = Matrix::Zero(count(), m.cols());
-  for (int s = 0; s < count(); ++s)
-    if (const int r = row(t, s); r >= 0) out.row(s) = m.row(r);
-  return out;
-}
+Matrix Sequences::at(const Matrix& m, int t) const { return stacked(m, t, t + 1); }
 
-Matrix Sequences::mask(int t) const {
-  Matrix out(count(), 1);
-  for (int s = 0; s < count(); ++s) out(s, 0) = row(t, s) >= 0 ? 1.0f : 0.0f;
-  return out;
-}
+Matrix Sequences::mask(int t) const { return stacked_mask(t, t + 1); }
 
 SequenceBatch make_sequence_batch(const std::vector<const StepChunk*>& chunks, double gamma,
                                   double lambda, double reward_clip) {
@@ -439,8 +430,7 @@ PpoStats PpoSequenceLearner::update(const SequenceBatch& batch, double progress,
     if (config_.regularizer == Regularizer::kSgld) {
       // eps ramps per epoch, as the reference's scheduler steps once per full-batch step.
       const double p = progress + progress_step * (epoch + 1) / config_.epochs;
-      const double ramp =
-          config_.robust_eps_ramp > 0 ? std::min(1.0, p / config_.robust_eps_ramp) : 1.0;
+      const double ramp = config_.robust_ramp(p);
       const double eps = config_.robust_eps * ramp;
       stats.robust_eps = eps;
       if (eps > 0) {

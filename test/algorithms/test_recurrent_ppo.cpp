@@ -423,6 +423,14 @@ TEST(RecurrentCollector, CarriesAndResetsEachCopysStateAndTheLearnerReplaysIt) {
   EXPECT_THROW(make_sequence_batch({&feed_forward}, 0.99, 0.95, 10.0), std::invalid_argument);
 }
 
+// The learner's policy mean re-initialized with embedding gain 1 (the reference's 0.01 makes its
+// outputs nearly constant in the input, which the regularizer's tests need to vary).
+void with_unit_gain_policy(PpoSequenceLearner& learner) {
+  RecurrentGaussianPolicy p = learner.policy();
+  p.mean.initialize_reference(learner.rng(), 1.0, 1.0);
+  learner.restore(p, learner.value_function());
+}
+
 // The search stays in the ball (and the clip), finds more divergence than random points of the
 // ball, and the regularizer is 0 at the clean observations.
 TEST(PpoSequenceRegularizer, TheSearchStaysInTheBallAndBeatsRandomPoints) {
@@ -430,9 +438,7 @@ TEST(PpoSequenceRegularizer, TheSearchStaysInTheBallAndBeatsRandomPoints) {
   c.regularizer = Regularizer::kSgld;
   c.sgld_steps = 10;
   PpoSequenceLearner learner(4, 2, c, 100, 41);
-  RecurrentGaussianPolicy p = learner.policy();
-  p.mean.initialize_reference(learner.rng(), 1.0, 1.0);
-  learner.restore(p, learner.value_function());
+  with_unit_gain_policy(learner);
   Rng draws(42);
   const SequenceBatch b = random_batch(learner, draws);
   const double eps = 0.1;
@@ -473,9 +479,7 @@ TEST(PpoSequenceRegularizer, GradientsAgainstCentralDifferences) {
   PpoConfig c = small_config();
   c.regularizer = Regularizer::kSgld;
   PpoSequenceLearner learner(4, 2, c, 3, 43);
-  RecurrentGaussianPolicy p = learner.policy();
-  p.mean.initialize_reference(learner.rng(), 1.0, 1.0);
-  learner.restore(p, learner.value_function());
+  with_unit_gain_policy(learner);
   Rng draws(44);
   const SequenceBatch b = random_batch(learner, draws);
   const Matrix perturbed = b.steps.observations + random(draws, b.steps.observations.rows(), 4, 0.2);

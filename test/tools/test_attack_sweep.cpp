@@ -502,6 +502,15 @@ std::string command_lines(const std::vector<pid_t>& pids) {
   return text;
 }
 
+// Within `seconds`, no process carries `mark` any more (the sweep's, its steps', their nodes').
+void expect_nothing_left(const std::string& mark, int seconds) {
+  const auto gone = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  while (!processes_marked(mark).empty() && std::chrono::steady_clock::now() < gone)
+    ::usleep(200000);
+  EXPECT_EQ(processes_marked(mark), std::vector<pid_t>{})
+      << "left running after SIGTERM:" << command_lines(processes_marked(mark));
+}
+
 // SIGTERM (what a reproduce script or a job scheduler sends) stops the sweep and every step it
 // started: each runs in a process group of its own, which a signal to the sweep alone does not
 // reach. Nothing of it is left running (no node either), it exits 143 saying so, and no
@@ -536,11 +545,7 @@ TEST_F(AttackSweepTest, SigtermStopsTheSweepAndEveryStepUnderWay) {
   EXPECT_EQ(sweep_process.wait(60), 143) << sweep_process.output();
   // Each step stopped on its SIGINT, none by the SIGKILL that follows when one does not.
   EXPECT_EQ(sweep_process.output().find("killed"), std::string::npos) << sweep_process.output();
-  const auto gone = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!processes_marked(mark).empty() && std::chrono::steady_clock::now() < gone)
-    ::usleep(200000);
-  EXPECT_EQ(processes_marked(mark), std::vector<pid_t>{})
-      << "left running after SIGTERM:" << command_lines(processes_marked(mark));
+  expect_nothing_left(mark, 30);
   EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
 }
 
@@ -568,11 +573,7 @@ TEST_F(AttackSweepTest, SigtermWhileAGraphStartsLeavesNothingRunning) {
   ::usleep(300000);  // into the launch of its nodes
   sweep_process.kill(SIGTERM);
   EXPECT_EQ(sweep_process.wait(60), 143) << sweep_process.output();
-  const auto gone = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (!processes_marked(mark).empty() && std::chrono::steady_clock::now() < gone)
-    ::usleep(200000);
-  EXPECT_EQ(processes_marked(mark), std::vector<pid_t>{})
-      << "left running after SIGTERM:" << command_lines(processes_marked(mark));
+  expect_nothing_left(mark, 10);
   EXPECT_FALSE(std::filesystem::exists(dir_ / "sweep.json"));
 }
 

@@ -34,9 +34,6 @@ class RolloutCollector {
   // records them as they were before its first step (StepChunk::policy_h, ...).
   StepChunk collect_steps(const RecurrentGaussianPolicy& policy, const nn::RecurrentNetwork& value,
                           int steps_per_env, Rng& rng, const Perturbation* perturb = nullptr);
-  // The copies' current LSTM states of the recurrent policy's mean (what an attack on the
-  // victim's next step needs); empty before the first recurrent collection.
-  const nn::LstmState<float>& policy_state() const { return policy_state_; }
   // After the filter's statistics were replaced: re-normalizes the current observations.
   void renormalize();
   // The env copies' current observations, re-expressed by the envs themselves (an adversary MDP

@@ -4,6 +4,7 @@
 // implementation, and the learner's side of its experience (batches, the reward filter). The
 // collection that feeds it is collectors.h. No ROS.
 
+#include <algorithm>
 #include <array>
 #include <functional>
 #include <map>
@@ -62,6 +63,12 @@ struct PpoConfig {
   // reaches log_std too, so it can also shrink the KL by widening sigma; true: sigma is held
   // constant in the regularizer (PPO's surrogate and entropy still train it).
   bool robust_detach_log_std = false;
+  // The regularizer's ramp at training progress p in [0, 1]: 0 to 1 linearly over the first
+  // robust_eps_ramp of training (1 throughout when robust_eps_ramp is 0); eps is robust_eps times
+  // it, and the convex bound's IBP weight is it.
+  double robust_ramp(double p) const {
+    return robust_eps_ramp > 0 ? std::min(1.0, p / robust_eps_ramp) : 1.0;
+  }
 
   // Reads the keys present in `node` (a YAML map), keeping the defaults for the others. Throws
   // InputError naming the key for an unknown key or a value out of range.

@@ -105,6 +105,8 @@ class Tape {
     T* external_grad = nullptr;
   };
   Var<T> push(Node node);
+  // Both record()s: the inputs as a range, so that neither copies them.
+  Var<T> record(Mat value, const Var<T>* first, const Var<T>* last, BackwardFn backward);
 
   bool record_;
   // A deque: values stay where they are while later operations append, so a reference from
