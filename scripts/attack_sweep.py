@@ -546,9 +546,10 @@ def write_plots(results, algorithm, env, out):
     import matplotlib.pyplot as plt
     order = ["natural", "critic", "random", "mad", "rs", "rs_mad"]
     order += [a for a in LEARNED if all(a in r for r in results.values())]
+    # Two-line labels: nine boxes side by side leave no room for the longer ones on one line.
     names = {"natural": "natural", "critic": "critic", "random": "random", "mad": "MAD",
-             "rs": "RS (best critic)", "rs_mad": "RS+MAD", "optimal": "optimal (learned)",
-             "paad": "PA-AD (learned)"}
+             "rs": "RS\n(best critic)", "rs_mad": "RS+MAD", "optimal": "SA-RL\n(learned)",
+             "paad": "PA-AD\n(learned)"}
     for eps, r in results.items():
         fig, ax = plt.subplots(figsize=(9, 4))
         ax.boxplot([r[k]["returns"] for k in order], labels=[names[k] for k in order],
