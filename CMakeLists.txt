@@ -69,6 +69,7 @@ add_library(sa_rl_core
   src/algorithms/on_policy_iteration.cpp
   src/algorithms/ppo.cpp
   src/algorithms/recurrent_ppo.cpp
+  src/algorithms/recurrent_ppo_trainer.cpp
   src/algorithms/ppo_trainer.cpp
   src/algorithms/prioritized_replay.cpp
   src/algorithms/rate_limiter.cpp
@@ -347,6 +348,7 @@ if(CATKIN_ENABLE_TESTING)
     DEPENDENCIES ros_test_train actor_node learner_node)
   add_rostest(test/ros/train_sa_ppo.test DEPENDENCIES ros_test_train)
   add_rostest(test/ros/train_wocar.test DEPENDENCIES ros_test_train)
+  add_rostest(test/ros/train_lstm.test DEPENDENCIES ros_test_train)
   add_rostest(test/ros/train_slow_update.test DEPENDENCIES ros_test_train)
   add_rostest_gtest(ros_test_adversary_train test/ros/adversary_train.test test/ros/test_adversary_train.cpp)
   target_link_libraries(ros_test_adversary_train sa_rl_ros ${GTEST_LIBRARIES})

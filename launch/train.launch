@@ -5,16 +5,16 @@
                 roslaunch sa_rl train.launch algo:=dqn env:=MinAtar/Breakout-v1 out_dir:=/tmp/run -->
   <arg name="auth" default="true" doc="sign every message and service call with the graph's key (HMAC-SHA256) and refuse what is not signed with it (docs/graph.md, Authentication); false: for debugging only, every node warns that nothing is checked"/>
   <arg name="auth_key_file" default="" doc="the graph's key: a file of 64 hex digits that only its owner may read (mode 600); empty: ROS_HOME/sa_rl/keys/HOST_PORT.key of the master, created on first use; on a graph of several hosts give every host a copy of the same file"/>
-  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), atla_ppo or atla_sa_ppo (on-policy, the agent alternating with its learned adversary; config/atla_*/ENV.yaml holds both), pa_atla_ppo (ATLA against PA-AD's director, with SA-PPO's regularizer; config/pa_atla_ppo), wocar_ppo (on-policy: WocaR-PPO, its worst-attack value and SA-PPO's regularizer, the solver in its config), ddpg or sa_ddpg (off-policy, continuous actions), dqn or sa_dqn (off-policy, discrete actions: MinAtar)"/>
+  <arg name="algo" default="ppo" doc="learning algorithm: ppo or sa_ppo (on-policy), atla_ppo or atla_sa_ppo (on-policy, the agent alternating with its learned adversary; config/atla_*/ENV.yaml holds both), pa_atla_ppo (ATLA against PA-AD's director, with SA-PPO's regularizer; config/pa_atla_ppo), wocar_ppo (on-policy: WocaR-PPO, its worst-attack value and SA-PPO's regularizer, the solver in its config), ppo_lstm or sa_ppo_lstm (on-policy, an LSTM policy and value; sa_: SA-PPO's regularizer, sgld), ddpg or sa_ddpg (off-policy, continuous actions), dqn or sa_dqn (off-policy, discrete actions: MinAtar)"/>
   <arg name="solver" default="sgld" doc="the regularizer's solver: sgld or convex (sa_ppo, sa_ddpg), pgd or convex (sa_dqn)"/>
   <arg name="env" default="InvertedPendulum-v2" doc="task name, e.g. Hopper-v3 or MinAtar/Breakout-v1"/>
   <arg name="discrete" value="$(eval algo in ('dqn', 'sa_dqn'))"/>
   <arg name="off_policy" value="$(eval algo in ('ddpg', 'sa_ddpg', 'dqn', 'sa_dqn'))"/>
-  <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg', 'dqn', 'atla_ppo', 'pa_atla_ppo', 'wocar_ppo') else algo + '_' + solver)"/>
+  <arg name="config_dir" value="$(eval algo if algo in ('ppo', 'ddpg', 'dqn', 'atla_ppo', 'pa_atla_ppo', 'wocar_ppo', 'ppo_lstm') else algo + '_' + solver)"/>
   <!-- Config files are named by task; MinAtar/Breakout-v1 -> MinAtar_Breakout-v1.yaml -->
   <arg name="env_file" value="$(eval arg('env').replace('/', '_'))"/>
   <arg name="config" default="$(find sa_rl)/config/$(arg config_dir)/$(arg env_file).yaml"
-       doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn, atla_ppo, pa_atla_ppo, wocar_ppo) or config/ALGO_SOLVER/ENV.yaml (sa_*, atla_sa_ppo), a '/' in ENV written '_'"/>
+       doc="YAML settings; default config/ALGO/ENV.yaml (ppo, ddpg, dqn, atla_ppo, pa_atla_ppo, wocar_ppo, ppo_lstm) or config/ALGO_SOLVER/ENV.yaml (sa_*, atla_sa_ppo, sa_ppo_lstm), a '/' in ENV written '_'"/>
   <arg name="actor_launch_prefix" default="" doc="a command that runs each actor process (actors that are nodes), e.g. $(find sa_rl)/test/ros/in_netns.sh to put them in a network namespace as on another host (scripts/bench_capacity.py --netns); empty: none"/>
   <arg name="actors" default="1" doc="number of actor nodes (1 or more); on-policy, the learner splits each iteration's steps over them in whole env copies (1024 steps, 3 actors of 4 copies: 344, 340, 340)"/>
   <arg name="envs_per_actor" default="0" doc="vectorized env copies per actor; 0: 4 on-policy, 1 off-policy (the DDPG reference steps one env)"/>

@@ -24,6 +24,14 @@ float32[] last_values          # N: V of the observation after the chunk's last 
 float32[] next_observations    # off-policy: the raw observation after each step (the episode's last one where it ended), T*N*obs; empty on-policy
 uint32 simulator_state_size    # recorded states (evaluation with ~record_simulator_states): values per step; 0: none
 float64[] simulator_states     # T*N*simulator_state_size: the state each raw observation was taken in (MuJoCo: qpos, qvel), for exact rendering
+# Recurrent policies (policy_kind recurrent_gaussian): each copy's LSTM state (h, c) before the
+# chunk's first step, of the policy's mean and of the value, N*recurrent_hidden each (row-major,
+# copy by copy); where the learner's sequences that continue an episode start. 0 / empty otherwise.
+uint32 recurrent_hidden
+float32[] policy_h
+float32[] policy_c
+float32[] value_h
+float32[] value_c
 float32[] episode_returns      # episodes that finished in this chunk
 uint32[] episode_lengths
 Auth auth                      # last: the signature over everything above (Auth.msg)

@@ -42,7 +42,18 @@ Checkpoint parse_checkpoint(const CheckpointTexts& files, const std::string& dir
   }
   c.policy.policy = nn::parse_network_file(files.policy, dir + "/policy.json");
   if (c.policy.policy.observation_filter) c.policy.policy.observation_filter->set_frozen(true);
-  if (files.value) {
+  if (is_recurrent(c.policy) != c.policy.policy.recurrent.has_value())
+    throw InputError(dir + "/policy.json: " +
+                     (is_recurrent(c.policy) ? "a recurrent_gaussian policy needs a recurrent network"
+                                             : std::string("a recurrent network for a ") +
+                                                   policy_kind_name(c.policy.kind) + " policy"));
+  if (files.value && is_recurrent(c.policy)) {
+    nn::NetworkFile value = nn::parse_network_file(*files.value, dir + "/value.json");
+    if (!value.recurrent || value.recurrent->input_size() != c.policy.policy.input_size() ||
+        value.recurrent->output_size() != 1)
+      throw InputError(dir + "/value.json: expected a recurrent V over the policy's inputs");
+    c.policy.recurrent_value = std::move(*value.recurrent);
+  } else if (files.value) {
     c.policy.value = nn::parse_network_file(*files.value, dir + "/value.json").network;
     const int obs = c.policy.policy.network.input_size();
     const int q_input = obs + c.policy.policy.network.output_size();

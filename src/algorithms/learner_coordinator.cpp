@@ -44,7 +44,7 @@ LearnerCoordinator::LearnerCoordinator(std::unique_ptr<Trainer> trainer,
       }),
       algorithm_(trainer_->name()),
       family_(trainer_->family()) {
-  observation_size_ = trainer_->snapshot().policy.network.input_size();
+  observation_size_ = trainer_->snapshot().policy.input_size();
   started_ = !settings_.ready_to_start;
   training_start_ = report_start_ = Clock::now();
 }

@@ -61,55 +61,76 @@ long checked_iterations(const TrainerSetup& setup) {
   return setup.iterations;
 }
 
-// ---- PpoRole ------------------------------------------------------------------------------
+// ---- PpoExperience, IterationTally --------------------------------------------------------
 
-PpoRole::PpoRole(int observation_size, int action_size, const PpoConfig& config, uint64_t seed)
-    : learner_(observation_size, action_size, config, seed),
-      filter_(observation_size, config.observation_clip),
-      reward_scaler_(config.gamma),
-      observation_size_(observation_size),
-      action_size_(action_size) {}
+PpoExperience::PpoExperience(int observation_size, const PpoConfig& config)
+    : filter_(observation_size, config.observation_clip), reward_scaler_(config.gamma) {}
 
-IterationResult PpoRole::train(std::vector<OnPolicyIteration::Segment> segments, double progress,
-                               double progress_step, TrainingProgress& counters,
-                               const PpoIterationHooks* hooks) {
-  // Raw observations update the filter in stream order, then chunk order (deterministic). Each
-  // segment is consecutive steps of one actor process: GAE and the reward filter per stream.
-  IterationResult r;
-  std::set<StreamId> streams;
-  double returns = 0;
-  unsigned episodes = 0;
-  std::vector<PpoBatch> batches;
-  for (OnPolicyIteration::Segment& segment : segments) {
-    streams.insert(segment.stream);
-    for (const StepChunk& c : segment.chunks) {
-      r.steps += static_cast<long>(c.steps) * c.envs;
-      for (const envs::FinishedEpisode& e : c.finished) {
-        returns += e.episode_return;
-        ++episodes;
-      }
+std::vector<const StepChunk*> PpoExperience::take(OnPolicyIteration::Segment& segment,
+                                                  const PpoConfig& config, IterationTally& tally) {
+  tally.streams.insert(segment.stream);
+  for (const StepChunk& c : segment.chunks) {
+    tally.steps += static_cast<long>(c.steps) * c.envs;
+    for (const envs::FinishedEpisode& e : c.finished) {
+      tally.returns += e.episode_return;
+      ++tally.episodes;
     }
-    // A segment that does not continue the stream's last one: its trajectories restart.
-    const auto last = last_sequence_.find(segment.stream);
-    if (last != last_sequence_.end() && segment.first_sequence != last->second + 1)
-      reward_scaler_.forget(segment.stream.group());
-    last_sequence_[segment.stream] = segment.first_sequence + segment.chunks.size() - 1;
-    batches.push_back(learner_batch(segment.chunks, segment.stream.group(), filter_,
-                                    reward_scaler_, learner_.config()));
-    if (hooks != nullptr && hooks->segment) hooks->segment(segment.chunks);
   }
-  PpoBatch batch = concatenate(batches);
-  if (hooks != nullptr && hooks->batch) hooks->batch(batch);
-  const PpoStats stats = learner_.update(batch, progress, progress_step);
-  counters.env_steps += static_cast<uint64_t>(r.steps);
+  // A segment that does not continue the stream's last one: its trajectories restart.
+  const auto last = last_sequence_.find(segment.stream);
+  if (last != last_sequence_.end() && segment.first_sequence != last->second + 1)
+    reward_scaler_.forget(segment.stream.group());
+  last_sequence_[segment.stream] = segment.first_sequence + segment.chunks.size() - 1;
+  std::vector<const StepChunk*> pointers;
+  for (StepChunk& c : segment.chunks) {
+    filter_.apply(c.raw_observations);
+    if (config.reward_normalization) reward_scaler_.apply(segment.stream.group(), c);
+    pointers.push_back(&c);
+  }
+  return pointers;
+}
+
+void PpoExperience::capture(TrainerState& s) const {
+  s.state["reward_scaler"] = reward_scaler_json(reward_scaler_.state());
+  // Where each actor process's chunks stood: a resumed run sees a gap as the whole run would.
+  nlohmann::json streams = nlohmann::json::array();
+  for (const auto& [stream, sequence] : last_sequence_)
+    streams.push_back({stream.actor, stream.epoch, sequence});
+  s.state["stream_sequences"] = streams;
+}
+
+void PpoExperience::restore(const TrainerState& s, const nn::NetworkFile& policy) {
+  std::map<StreamId, uint64_t> last_sequence;
+  if (s.state.contains("stream_sequences")) {
+    try {
+      for (const auto& e : s.state["stream_sequences"])
+        last_sequence[{e.at(0).get<uint32_t>(), e.at(1).get<uint64_t>()}] = e.at(2).get<uint64_t>();
+    } catch (const std::exception& e) {
+      throw InputError(s.where + "/state.json: stream_sequences: " + e.what());
+    }
+  }
+  RewardScaler scaler = reward_scaler_;
+  if (s.state.contains("reward_scaler"))
+    scaler.restore(reward_scaler_from_json(s.state["reward_scaler"], s.where + "/state.json"));
+  reward_scaler_ = std::move(scaler);
+  if (policy.observation_filter) filter_ = *policy.observation_filter;
+  filter_.set_frozen(false);
+  last_sequence_ = std::move(last_sequence);
+}
+
+void IterationTally::finish(TrainingProgress& counters, TrainingReport& rep) const {
+  counters.env_steps += static_cast<uint64_t>(steps);
   ++counters.iteration;
   ++counters.version;
-  TrainingReport& rep = r.report;
   rep.iteration = counters.iteration;
   rep.policy_version = counters.version;
   rep.env_steps = counters.env_steps;
   rep.mean_return = episodes > 0 ? returns / episodes : std::nan("");
   rep.episodes = episodes;
+  rep.actors = static_cast<uint32_t>(streams.size());
+}
+
+void report_update(const PpoStats& stats, TrainingReport& rep) {
   rep.policy_loss = stats.policy_loss;
   rep.value_loss = stats.value_loss;
   rep.entropy = stats.entropy;
@@ -118,7 +139,35 @@ IterationResult PpoRole::train(std::vector<OnPolicyIteration::Segment> segments,
   rep.sa_regularizer = stats.regularizer;
   rep.sa_eps = stats.robust_eps;
   rep.sa_seconds = stats.regularizer_seconds;
-  rep.actors = static_cast<uint32_t>(streams.size());
+}
+
+// ---- PpoRole ------------------------------------------------------------------------------
+
+PpoRole::PpoRole(int observation_size, int action_size, const PpoConfig& config, uint64_t seed)
+    : learner_(observation_size, action_size, config, seed),
+      experience_(observation_size, config),
+      observation_size_(observation_size),
+      action_size_(action_size) {}
+
+IterationResult PpoRole::train(std::vector<OnPolicyIteration::Segment> segments, double progress,
+                               double progress_step, TrainingProgress& counters,
+                               const PpoIterationHooks* hooks) {
+  // Each segment is consecutive steps of one actor process: GAE and the reward filter per stream.
+  IterationTally tally;
+  std::vector<PpoBatch> batches;
+  const PpoConfig& config = learner_.config();
+  for (OnPolicyIteration::Segment& segment : segments) {
+    const std::vector<const StepChunk*> chunks = experience_.take(segment, config, tally);
+    batches.push_back(make_ppo_batch(chunks, config.gamma, config.gae_lambda, config.reward_clip));
+    if (hooks != nullptr && hooks->segment) hooks->segment(segment.chunks);
+  }
+  PpoBatch batch = concatenate(batches);
+  if (hooks != nullptr && hooks->batch) hooks->batch(batch);
+  const PpoStats stats = learner_.update(batch, progress, progress_step);
+  IterationResult r;
+  r.steps = tally.steps;
+  tally.finish(counters, r.report);
+  report_update(stats, r.report);
   return r;
 }
 
@@ -126,7 +175,7 @@ nn::NetworkFile PpoRole::policy_file() const {
   nn::NetworkFile f;
   f.network = learner_.policy().mean;
   f.log_std = learner_.policy().log_std;
-  f.observation_filter = filter_;
+  f.observation_filter = experience_.filter();
   return f;
 }
 
@@ -135,13 +184,8 @@ void PpoRole::capture(TrainerState& s) const {
   s.networks["value"].network = learner_.value_function();
   const auto optimizers = learner_.optimizers();
   for (int k = 0; k < 3; ++k) s.optimizers[kOptimizerNames[k]] = optimizers[k]->state();
-  s.state["reward_scaler"] = reward_scaler_json(reward_scaler_.state());
   s.state["rng"] = learner_.rng().state();
-  // Where each actor process's chunks stood: a resumed run sees a gap as the whole run would.
-  nlohmann::json streams = nlohmann::json::array();
-  for (const auto& [stream, sequence] : last_sequence_)
-    streams.push_back({stream.actor, stream.epoch, sequence});
-  s.state["stream_sequences"] = streams;
+  experience_.capture(s);
 }
 
 void PpoRole::add_layout(TrainerState& layout) {
@@ -173,24 +217,11 @@ void PpoRole::restore(const TrainerState& s, const std::string& env) {
       throw InputError(s.where + "/state.json: rng: " + e.what());
     }
   }
-  std::map<StreamId, uint64_t> last_sequence;
-  if (s.state.contains("stream_sequences")) {
-    try {
-      for (const auto& e : s.state["stream_sequences"])
-        last_sequence[{e.at(0).get<uint32_t>(), e.at(1).get<uint64_t>()}] = e.at(2).get<uint64_t>();
-    } catch (const std::exception& e) {
-      throw InputError(s.where + "/state.json: stream_sequences: " + e.what());
-    }
-  }
-  RewardScaler scaler = reward_scaler_;
-  if (s.state.contains("reward_scaler"))
-    scaler.restore(reward_scaler_from_json(s.state["reward_scaler"], s.where + "/state.json"));
+  PpoExperience experience = experience_;
+  experience.restore(s, policy);
   for (int k = 0; k < 3; ++k) optimizers[k]->restore(s.optimizer(kOptimizerNames[k]));
   learner_ = std::move(learner);
-  reward_scaler_ = std::move(scaler);
-  if (policy.observation_filter) filter_ = *policy.observation_filter;
-  filter_.set_frozen(false);
-  last_sequence_ = std::move(last_sequence);
+  experience_ = std::move(experience);
 }
 
 // ---- Trainer's common state ---------------------------------------------------------------

@@ -60,37 +60,65 @@ Matrix Sequences::mask(int t) const { return stacked_mask(t, t + 1); }
 
 SequenceBatch make_sequence_batch(const std::vector<const StepChunk*>& chunks, double gamma,
                                   double lambda, double reward_clip) {
+  return make_sequence_batch(std::vector<std::vector<const StepChunk*>>{chunks}, gamma, lambda,
+                             reward_clip);
+}
+
+SequenceBatch make_sequence_batch(const std::vector<std::vector<const StepChunk*>>& segments,
+                                  double gamma, double lambda, double reward_clip) {
+  if (segments.empty()) throw std::invalid_argument("make_sequence_batch: no segments");
   SequenceBatch b;
-  b.steps = make_ppo_batch(chunks, gamma, lambda, reward_clip);
-  const StepChunk& first = *chunks.front();
-  const int envs = first.envs;
-  if (first.policy_h.rows() != envs || first.policy_c.rows() != envs ||
-      first.value_h.rows() != envs || first.value_c.rows() != envs ||
-      first.policy_c.cols() != first.policy_h.cols() || first.value_c.cols() != first.value_h.cols())
-    throw std::invalid_argument("make_sequence_batch: the first chunk has no recurrent states");
-  const size_t rows = static_cast<size_t>(b.steps.observations.rows());
-  std::vector<int> stream(rows);
-  std::vector<uint8_t> start(rows), ended(static_cast<size_t>(envs), 0);
-  size_t r = 0;
-  for (const StepChunk* c : chunks)
-    for (int t = 0; t < c->steps; ++t)
-      for (int i = 0; i < envs; ++i, ++r) {
-        const size_t k = static_cast<size_t>(t) * static_cast<size_t>(envs) + static_cast<size_t>(i);
-        stream[r] = i;
-        start[r] = ended[static_cast<size_t>(i)];
-        ended[static_cast<size_t>(i)] = c->terminated[k] || c->truncated[k];
-      }
+  std::vector<PpoBatch> parts;
+  std::vector<int> stream;
+  std::vector<uint8_t> start;
+  // Each segment's copies are streams of their own: copy i of segment k is stream offset_k + i.
+  std::vector<const StepChunk*> first_of_stream;
+  std::vector<int> copy_of_stream;
+  int hidden_policy = -1, hidden_value = -1;
+  for (const std::vector<const StepChunk*>& chunks : segments) {
+    parts.push_back(make_ppo_batch(chunks, gamma, lambda, reward_clip));
+    const StepChunk& first = *chunks.front();
+    const int envs = first.envs;
+    if (first.policy_h.rows() != envs || first.policy_c.rows() != envs ||
+        first.value_h.rows() != envs || first.value_c.rows() != envs ||
+        first.policy_c.cols() != first.policy_h.cols() ||
+        first.value_c.cols() != first.value_h.cols())
+      throw std::invalid_argument("make_sequence_batch: the first chunk has no recurrent states");
+    if (hidden_policy >= 0 && (first.policy_h.cols() != hidden_policy ||
+                               first.value_h.cols() != hidden_value))
+      throw std::invalid_argument("make_sequence_batch: segments of different hidden sizes");
+    hidden_policy = static_cast<int>(first.policy_h.cols());
+    hidden_value = static_cast<int>(first.value_h.cols());
+    const int offset = static_cast<int>(first_of_stream.size());
+    for (int i = 0; i < envs; ++i) {
+      first_of_stream.push_back(&first);
+      copy_of_stream.push_back(i);
+    }
+    std::vector<uint8_t> ended(static_cast<size_t>(envs), 0);
+    for (const StepChunk* c : chunks)
+      for (int t = 0; t < c->steps; ++t)
+        for (int i = 0; i < envs; ++i) {
+          const size_t k =
+              static_cast<size_t>(t) * static_cast<size_t>(envs) + static_cast<size_t>(i);
+          stream.push_back(offset + i);
+          start.push_back(ended[static_cast<size_t>(i)]);
+          ended[static_cast<size_t>(i)] = c->terminated[k] || c->truncated[k];
+        }
+  }
+  b.steps = concatenate(parts);
   b.sequences = Sequences(stream, start);
   const int count = b.sequences.count();
-  b.policy_state = LstmState<float>::zeros(count, static_cast<int>(first.policy_h.cols()));
-  b.value_state = LstmState<float>::zeros(count, static_cast<int>(first.value_h.cols()));
+  b.policy_state = LstmState<float>::zeros(count, hidden_policy);
+  b.value_state = LstmState<float>::zeros(count, hidden_value);
   for (int s = 0; s < count; ++s) {
     if (b.sequences.fresh(s)) continue;
-    const int i = b.sequences.stream_of(s);
-    b.policy_state.h.row(s) = first.policy_h.row(i);
-    b.policy_state.c.row(s) = first.policy_c.row(i);
-    b.value_state.h.row(s) = first.value_h.row(i);
-    b.value_state.c.row(s) = first.value_c.row(i);
+    const int global = b.sequences.stream_of(s);
+    const StepChunk& first = *first_of_stream[static_cast<size_t>(global)];
+    const int copy = copy_of_stream[static_cast<size_t>(global)];
+    b.policy_state.h.row(s) = first.policy_h.row(copy);
+    b.policy_state.c.row(s) = first.policy_c.row(copy);
+    b.value_state.h.row(s) = first.value_h.row(copy);
+    b.value_state.c.row(s) = first.value_c.row(copy);
   }
   return b;
 }
@@ -232,6 +260,45 @@ PpoSequenceLearner::PpoSequenceLearner(int observation_size, int action_size,
     policy_opt_.emplace_back(ps[static_cast<size_t>(k)], adam(config.policy_lr));
     value_opt_.emplace_back(vs[static_cast<size_t>(k)], adam(config.value_lr));
   }
+}
+
+RecurrentPpoConfig RecurrentPpoConfig::from_config(const ConfigNode& node) {
+  using C = RecurrentPpoConfig;
+  static const KeyTable<RecurrentPpoConfig> table = KeyTable<RecurrentPpoConfig>{{
+      {"history_length",
+       [](const ConfigNode& v, C& c) { c.history_length = int_in_range(v, 1, 100000); }},
+  }}.with(ppo_keys());
+  if (node.has("minibatches"))
+    node["minibatches"].fail(
+        "recurrent PPO takes one full-batch step per epoch (the reference's); remove the key");
+  RecurrentPpoConfig c;
+  c.hidden = {64, 64};  // the reference's embedding and LSTM sizes
+  table.read(node, c);
+  c.check(node);
+  if (c.hidden.size() != 2)
+    node["hidden"].fail("a recurrent network takes two sizes (embedding, LSTM)");
+  if (c.regularizer != Regularizer::kNone && c.regularizer != Regularizer::kSgld)
+    node["regularizer"].fail(std::string(regularizer_name(c.regularizer)) +
+                             " is not available for recurrent policies (the reference has sgld "
+                             "only); use none or sgld");
+  return c;
+}
+
+std::vector<nn::Adam*> PpoSequenceLearner::optimizers() {
+  return {&policy_opt_[0], &policy_opt_[1], &policy_opt_[2], &log_std_opt_,
+          &value_opt_[0],  &value_opt_[1],  &value_opt_[2]};
+}
+
+std::vector<const nn::Adam*> PpoSequenceLearner::optimizers() const {
+  return {&policy_opt_[0], &policy_opt_[1], &policy_opt_[2], &log_std_opt_,
+          &value_opt_[0],  &value_opt_[1],  &value_opt_[2]};
+}
+
+const std::vector<std::string>& PpoSequenceLearner::optimizer_names() {
+  static const std::vector<std::string> names = {
+      "policy_embedding", "policy_lstm",  "policy_output", "log_std",
+      "value_embedding",  "value_lstm",   "value_output"};
+  return names;
 }
 
 void PpoSequenceLearner::restore(const RecurrentGaussianPolicy& policy,

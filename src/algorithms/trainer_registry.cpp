@@ -2,6 +2,7 @@
 // trainer in files of its own, and one entry below (docs/architecture.md, "Adding an algorithm").
 
 #include "sa_rl/algorithms/ppo_trainer.h"
+#include "sa_rl/algorithms/recurrent_ppo_trainer.h"
 #include "sa_rl/algorithms/trainer.h"
 #include "sa_rl/algorithms/wocar_trainer.h"
 #include "sa_rl/common/error.h"
@@ -33,6 +34,8 @@ const char* policy_kind_name(PolicyKind kind) {
       return "deterministic";
     case PolicyKind::kQNetwork:
       return "q_network";
+    case PolicyKind::kRecurrentGaussian:
+      return "recurrent_gaussian";
     default:
       return "gaussian";
   }
@@ -44,16 +47,19 @@ const char* certificate_kind(PolicyKind kind) {
       return "action";
     case PolicyKind::kQNetwork:
       return "dqn";
+    case PolicyKind::kRecurrentGaussian:
+      return "";
     default:
       return "kl";
   }
 }
 
 PolicyKind parse_policy_kind(const std::string& name, const std::string& where) {
-  for (PolicyKind k : {PolicyKind::kGaussian, PolicyKind::kDeterministic, PolicyKind::kQNetwork})
+  for (PolicyKind k : {PolicyKind::kGaussian, PolicyKind::kDeterministic, PolicyKind::kQNetwork,
+                       PolicyKind::kRecurrentGaussian})
     if (name == policy_kind_name(k)) return k;
   throw InputError(where + ": unknown policy kind '" + name +
-                   "' (expected gaussian, deterministic or q_network)");
+                   "' (expected gaussian, deterministic, q_network or recurrent_gaussian)");
 }
 
 const std::vector<AlgorithmInfo>& trainer_registry() {
@@ -80,6 +86,13 @@ const std::vector<AlgorithmInfo>& trainer_registry() {
       {"wocar_ppo", F::kOnPolicy, K::kGaussian, "wocar_ppo",
        "WocaR-PPO: PPO with a worst-attack value in its advantage (and the SA regularizer)",
        {"wocar_ppo"}, [](const TrainerSetup& s) { return make_wocar_trainer(s); }},
+      {"ppo_lstm", F::kOnPolicy, K::kRecurrentGaussian, "ppo_lstm",
+       "PPO with an LSTM policy and value (the reference's vanilla_ppo_lstm)",
+       {"ppo_lstm"}, [](const TrainerSetup& s) { return make_recurrent_ppo_trainer(s, false); }},
+      {"sa_ppo_lstm", F::kOnPolicy, K::kRecurrentGaussian, "sa_ppo_lstm_sgld",
+       "SA-PPO with an LSTM policy: the SA regularizer (sgld) on sequences",
+       {"sa_ppo_lstm_sgld"},
+       [](const TrainerSetup& s) { return make_recurrent_ppo_trainer(s, true); }},
       {"ddpg", F::kOffPolicy, K::kDeterministic, "ddpg", "DDPG",
        {"ddpg"}, [](const TrainerSetup& s) { return make_off_policy_trainer("ddpg", s); }},
       {"sa_ddpg", F::kOffPolicy, K::kDeterministic, "sa_ddpg_sgld",

@@ -109,13 +109,12 @@ void check_weight_shape(const Reader& layer, const std::vector<int>& expected) {
   }
 }
 
-}  // namespace
+Network read_layers(const Reader& root);
+// log_std, the scales and the filter, sized by the network read before.
+void read_heads(const Reader& root, NetworkFile& file);
 
-json network_to_json(const NetworkFile& file) {
-  const Network& net = file.network;
-  json j;
-  j["format"] = kFormat;
-  j["version"] = kVersion;
+// "input" and "layers" of a feed-forward network into j.
+void write_layers(const Network& net, json& j) {
   const bool image = !net.layers().empty() && net.layers()[0].type == LayerType::kConv2d;
   if (image) {
     const Conv2dShape& c = net.layers()[0].conv;
@@ -152,6 +151,18 @@ json network_to_json(const NetworkFile& file) {
     layers.push_back(lj);
   }
   j["layers"] = layers;
+}
+
+}  // namespace
+
+json network_to_json(const NetworkFile& file) {
+  json j;
+  j["format"] = kFormat;
+  j["version"] = kVersion;
+  if (file.recurrent)
+    j["recurrent"] = recurrent_network_to_json(*file.recurrent);
+  else
+    write_layers(file.network, j);
   if (!file.log_std.empty()) j["log_std"] = floats(file.log_std.data(), file.log_std.size());
   if (!file.eps_scale.empty())
     j["eps_scale"] = floats(file.eps_scale.data(), file.eps_scale.size());
@@ -176,6 +187,22 @@ NetworkFile network_from_json(const json& j) {
     Reader::fail("version", "expected " + std::to_string(kVersion));
   }
   NetworkFile file;
+  if (root.has("recurrent")) {
+    try {
+      file.recurrent = recurrent_network_from_json(root.at("recurrent"));
+    } catch (const InputError& e) {
+      Reader::fail("recurrent", e.what());
+    }
+  } else {
+    file.network = read_layers(root);
+  }
+  read_heads(root, file);
+  return file;
+}
+
+namespace {
+
+Network read_layers(const Reader& root) {
   const Reader input = root.child("input");
   if (input.has("size")) {
     input.integer("size", 1, kMaxActivations);
@@ -256,7 +283,10 @@ NetworkFile network_from_json(const json& j) {
     std::copy(wd.begin(), wd.end(), net.parameters().begin() + static_cast<long>(w.offset));
     std::copy(bd.begin(), bd.end(), net.parameters().begin() + static_cast<long>(b.offset));
   }
-  file.network = std::move(net);
+  return net;
+}
+
+void read_heads(const Reader& root, NetworkFile& file) {
   if (root.has("log_std")) file.log_std = root.numbers<float>("log_std", SIZE_MAX);
   auto scale = [&](const char* key, size_t n, bool zero_ok) {
     std::vector<float> v = root.numbers<float>(key, n);
@@ -267,13 +297,12 @@ NetworkFile network_from_json(const json& j) {
     return v;
   };
   if (root.has("eps_scale"))
-    file.eps_scale = scale("eps_scale", static_cast<size_t>(file.network.input_size()), true);
+    file.eps_scale = scale("eps_scale", static_cast<size_t>(file.input_size()), true);
   if (root.has("action_scale"))
-    file.action_scale =
-        scale("action_scale", static_cast<size_t>(file.network.output_size()), false);
+    file.action_scale = scale("action_scale", static_cast<size_t>(file.output_size()), false);
   if (root.has("observation_filter")) {
     const Reader f = root.child("observation_filter");
-    const int n = file.network.input_size();
+    const int n = file.input_size();
     const double clip = f.has("clip") ? f.number("clip") : 10.0;
     if (!(clip > 0)) Reader::fail(f.sub("clip"), "expected a positive number");
     ObservationFilter filter(n, clip);
@@ -303,8 +332,9 @@ NetworkFile network_from_json(const json& j) {
     }
     file.observation_filter = std::move(filter);
   }
-  return file;
 }
+
+}  // namespace
 
 json architecture_to_json(const Network& network) {
   NetworkFile file;
@@ -317,13 +347,17 @@ json architecture_to_json(const Network& network) {
   return j;
 }
 
-Network network_from_architecture(const json& architecture, const std::vector<float>& parameters) {
+namespace {
+
+// The network of `architecture` with its parameters from parameters[offset...] (offset moved
+// past them).
+Network network_at(const json& architecture, const std::vector<float>& parameters,
+                   size_t& offset) {
   if (!architecture.is_object() || !architecture.contains("layers") ||
       !architecture["layers"].is_array()) {
     throw InputError("architecture: expected an object with a \"layers\" array");
   }
   json j = architecture;
-  size_t offset = 0;
   auto take = [&](size_t n, const std::string& where) {
     if (n > parameters.size() - offset) {
       throw InputError("parameters: " + std::to_string(parameters.size()) +
@@ -358,11 +392,90 @@ Network network_from_architecture(const json& architecture, const std::vector<fl
     layer["bias"] = take(static_cast<size_t>(shape.empty() ? 0 : shape[0]),
                          "layers[" + std::to_string(i) + "].bias");
   }
+  return network_from_json(j).network;
+}
+
+void check_all_taken(const std::vector<float>& parameters, size_t offset) {
   if (offset != parameters.size()) {
     throw InputError("parameters: " + std::to_string(parameters.size()) +
                      " values, the architecture has " + std::to_string(offset));
   }
-  return network_from_json(j).network;
+}
+
+}  // namespace
+
+Network network_from_architecture(const json& architecture, const std::vector<float>& parameters) {
+  size_t offset = 0;
+  Network net = network_at(architecture, parameters, offset);
+  check_all_taken(parameters, offset);
+  return net;
+}
+
+json recurrent_architecture_to_json(const RecurrentNetwork& network) {
+  return {{"type", "recurrent"},
+          {"embedding", architecture_to_json(network.embedding())},
+          {"lstm",
+           {{"type", "lstm"},
+            {"input", network.lstm().input_size()},
+            {"hidden", network.lstm().hidden_size()}}},
+          {"output", architecture_to_json(network.output())}};
+}
+
+bool is_recurrent_architecture(const json& architecture) {
+  return architecture.is_object() && architecture.contains("type") &&
+         architecture["type"] == "recurrent";
+}
+
+std::vector<float> recurrent_parameters(const RecurrentNetwork& network) {
+  std::vector<float> p = network.embedding().parameters();
+  p.insert(p.end(), network.lstm().parameters().begin(), network.lstm().parameters().end());
+  p.insert(p.end(), network.output().parameters().begin(), network.output().parameters().end());
+  return p;
+}
+
+RecurrentNetwork recurrent_network_from_architecture(const json& architecture,
+                                                     const std::vector<float>& parameters) {
+  if (!is_recurrent_architecture(architecture) || !architecture.contains("embedding") ||
+      !architecture.contains("lstm") || !architecture.contains("output"))
+    throw InputError(
+        "architecture: expected {\"type\": \"recurrent\", \"embedding\", \"lstm\", \"output\"}");
+  const Reader l(architecture["lstm"], "lstm");
+  Lstm lstm;
+  try {
+    lstm = Lstm(l.integer("input", 1, kMaxActivations), l.integer("hidden", 1, kMaxActivations));
+  } catch (const std::invalid_argument& e) {
+    Reader::fail("lstm", e.what());
+  }
+  // Each part's share of the parameters in turn.
+  size_t offset = 0;
+  Network embedding;
+  try {
+    embedding = network_at(architecture["embedding"], parameters, offset);
+  } catch (const InputError& e) {
+    throw InputError(std::string("embedding: ") + e.what());
+  }
+  const size_t n = lstm.parameters().size();
+  if (n > parameters.size() - offset)
+    throw InputError("parameters: " + std::to_string(parameters.size()) +
+                     " values, the architecture needs more (at lstm)");
+  std::vector<float> lstm_parameters(parameters.begin() + static_cast<long>(offset),
+                                     parameters.begin() + static_cast<long>(offset + n));
+  for (float x : lstm_parameters)
+    if (!std::isfinite(x)) throw InputError("parameters: a non-finite value in the LSTM's");
+  lstm.set_parameters(lstm_parameters);
+  offset += n;
+  Network output;
+  try {
+    output = network_at(architecture["output"], parameters, offset);
+  } catch (const InputError& e) {
+    throw InputError(std::string("output: ") + e.what());
+  }
+  check_all_taken(parameters, offset);
+  try {
+    return RecurrentNetwork(std::move(embedding), std::move(lstm), std::move(output));
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("architecture: ") + e.what());
+  }
 }
 
 void save_network_file(const std::string& path, const NetworkFile& file) {

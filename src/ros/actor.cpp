@@ -2,6 +2,7 @@
 
 #include <boost/make_shared.hpp>
 #include <cmath>
+#include <functional>
 #include <optional>
 
 #include "sa_rl/EpisodeStats.h"
@@ -172,8 +173,8 @@ void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
     PolicySnapshot s = snapshot_from_msg(*msg);
     // Discrete tasks: the policy is a Q network with one output per action.
     const int outputs = env_->num_actions() > 0 ? env_->num_actions() : env_->action_size();
-    const bool fits = s.policy.network.input_size() == env_->observation_size() &&
-                      s.policy.network.output_size() == outputs;
+    const bool fits = s.policy.input_size() == env_->observation_size() &&
+                      s.policy.output_size() == outputs;
     if (is_deterministic(s)) {
       if (!fits || mode_ == "on_policy") {
         throw InputError("a deterministic policy for " + env_name_ + " (" +
@@ -182,12 +183,14 @@ void ActorNode::on_policy(const PolicyParams::ConstPtr& msg) {
                          " actions) acts in off_policy or streaming mode");
       }
     } else if (!fits || static_cast<int>(s.policy.log_std.size()) != env_->action_size() ||
-               !s.value || mode_ == "off_policy") {
+               !(s.value || s.recurrent_value) || mode_ == "off_policy") {
       throw InputError("a Gaussian policy and a value network for " + env_name_ + " (" +
                        std::to_string(env_->observation_size()) + " observations, " +
                        std::to_string(env_->action_size()) +
                        " actions) acting on_policy or streaming were expected");
     }
+    if (is_recurrent(s) && trains_adversary_of_victim_)
+      throw InputError("a recurrent policy does not act on a victim's adversary MDP (~victim)");
     if (!s.atla_role.empty() && (mode_ != "on_policy" || attack_ != "none" ||
                                  trains_adversary_of_victim_ || env_->num_actions() > 0)) {
       throw InputError("an ATLA policy (" + s.atla_role +
@@ -490,8 +493,6 @@ void ActorNode::act() {
       act_deterministic(policy, rng, attack_ != "none" ? &hook : nullptr);
       continue;
     }
-    const algorithms::GaussianPolicy gaussian{acting.network, acting.log_std};
-    const nn::Network& value = atla_adversary ? *policy.atla_adversary_value : *policy.value;
     // ATLA's agent iterations: every observation perturbed by a sample of the adversary.
     std::optional<algorithms::GaussianPolicy> adversary;
     algorithms::Perturbation atla_hook;
@@ -510,11 +511,25 @@ void ActorNode::act() {
     }
     const algorithms::Perturbation* perturbation =
         attack_ != "none" ? &hook : (atla_hook ? &atla_hook : nullptr);
+    // A recurrent policy: the collector carries each copy's LSTM states across chunks.
+    std::function<algorithms::StepChunk(int)> collect;
+    if (is_recurrent(policy)) {
+      collect = [&, acting_policy = algorithms::RecurrentGaussianPolicy{*acting.recurrent,
+                                                                        acting.log_std}](int n) {
+        return collector.collect_steps(acting_policy, *policy.recurrent_value, n, rng,
+                                       perturbation);
+      };
+    } else {
+      const nn::Network* value = atla_adversary ? &*policy.atla_adversary_value : &*policy.value;
+      collect = [&, value, acting_policy = algorithms::GaussianPolicy{acting.network,
+                                                                      acting.log_std}](int n) {
+        return collector.collect_steps(acting_policy, *value, n, rng, perturbation);
+      };
+    }
     int left = on_policy ? static_cast<int>(grant.second / envs_) : steps_per_version_ / envs_;
     while (left > 0 && !stop_ && ros::ok()) {
       const int n = std::min(left, chunk_steps_);
-      const algorithms::StepChunk chunk =
-          collector.collect_steps(gaussian, value, n, rng, perturbation);
+      const algorithms::StepChunk chunk = collect(n);
       publish_chunk(chunk, policy);
       left -= n;
       std::lock_guard<std::mutex> lock(mutex_);

@@ -171,8 +171,8 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
   } else {
     policy = policies_.newest();  // none checks the size against it, if there is one
   }
-  if (policy && static_cast<int>(req.observation_size) != policy->policy.network.input_size()) {
-    const auto problem = perturb_request_problem(req, policy->policy.network.input_size());
+  if (policy && static_cast<int>(req.observation_size) != policy->policy.input_size()) {
+    const auto problem = perturb_request_problem(req, policy->policy.input_size());
     return refuse(problem->kind, problem->reason);
   }
   const Eigen::Map<const nn::Matrix> obs(req.observations.data(), req.batch, req.observation_size);
@@ -192,6 +192,14 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
         victim.q = &*policy->value;
       victim.action_scale = policy->policy.action_scale;
       victim.eps_scale = policy->policy.eps_scale;
+    } else if (policy && is_recurrent(*policy)) {
+      // A recurrent policy's mean depends on its LSTM state, which requests do not carry: the
+      // attacks that need the victim's network refuse (below); random and optimal need none.
+      victim.log_std = policy->policy.log_std;
+      if (policy->policy.observation_filter) {
+        const float c = static_cast<float>(policy->policy.observation_filter->clip());
+        victim.clip = std::make_pair(-c, c);
+      }
     } else if (policy) {
       victim.policy_mean = &policy->policy.network;
       victim.log_std = policy->policy.log_std;
@@ -215,6 +223,11 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
     Rng rng = rng_.split(req.actor_id).split(req.call);
     p = attacks::perturb_within_budget(*attack, obs, req.eps, victim, rng);
   } catch (const InputError& e) {
+    if (policy && is_recurrent(*policy))
+      return refuse("request.attack",
+                    std::string(e.what()) + " (the victim is recurrent: its network needs the " +
+                        "LSTM state, which perturb requests do not carry; random and optimal " +
+                        "attack it)");
     return refuse("request.attack", e.what());
   }
   out_of_budget_ += p.out_of_budget;

@@ -20,12 +20,17 @@ void summarize(CertificateResult& r) {
 }
 
 const char* const kKinds = "kl, action or dqn";
+// The state of an LSTM step is an input to its bound as well; none is implemented.
+const char* const kNoRecurrentCertificate =
+    "no certificate for a recurrent_gaussian policy: a sound bound of an LSTM step over its "
+    "state is not implemented (docs/known_problems.md)";
 
 }  // namespace
 
 CertificateResult certify_states(const PolicySnapshot& policy, const nn::Matrix& states,
                                  const std::string& kind, bounds::Method method, double eps,
                                  const bounds::AlphaCrownOptions& alpha) {
+  if (is_recurrent(policy)) throw InputError(kNoRecurrentCertificate);
   const nn::Network& net = policy.policy.network;
   if (states.cols() != net.input_size()) {
     throw InputError("states have " + std::to_string(states.cols()) + " dimensions, the policy " +
@@ -173,7 +178,7 @@ void CertifierNode::take_rollout(const Rollout& msg) {
       return;
     const size_t d = msg.observation_size;
     // Every kept state has the same size: a rollout of another size is refused, not mixed in.
-    const int expected = policy_ ? policy_->policy.network.input_size()
+    const int expected = policy_ ? policy_->policy.input_size()
                                  : (states_.empty() ? static_cast<int>(d)
                                                     : static_cast<int>(states_.front().size()));
     if (static_cast<int>(d) != expected) {
@@ -198,7 +203,13 @@ void CertifierNode::publish_certificate() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!pending_ || !policy_ || states_.empty()) return;
-    const int d = policy_->policy.network.input_size();
+    if (is_recurrent(*policy_)) {
+      // Not a refusal: the policy is fine, there is no certificate of its kind (diagnostics).
+      pending_ = false;
+      ROS_INFO_ONCE("certifier: %s", kNoRecurrentCertificate);
+      return;
+    }
+    const int d = policy_->policy.input_size();
     if (static_cast<int>(states_.front().size()) != d) {
       rejections_.reject("states", "recent states have " + std::to_string(states_.front().size()) +
                                        " dimensions, the policy " + std::to_string(d));
@@ -275,7 +286,7 @@ bool CertifierNode::answer(Certify::Request& req, Certify::Response& res) {
   const std::string kind = !req.kind.empty() ? req.kind
                            : !kind_.empty()  ? kind_
                                              : algorithms::certificate_kind(policy->kind);
-  if (const auto problem = certify_request_problem(req, policy->policy.network.input_size()))
+  if (const auto problem = certify_request_problem(req, policy->policy.input_size()))
     return refuse(problem->kind, problem->reason);
   const nn::Matrix states =
       Eigen::Map<const nn::Matrix>(req.observations.data(), req.batch, req.observation_size);
@@ -313,6 +324,7 @@ void CertifierNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("certified_version",
              certified_version_ ? std::to_string(*certified_version_) : std::string("none yet"));
   status.add("last_mean", last_mean_);
+  if (policy_ && is_recurrent(*policy_)) status.add("certificate", kNoRecurrentCertificate);
 }
 
 }  // namespace sa_rl::ros_bridge

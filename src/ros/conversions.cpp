@@ -17,7 +17,17 @@ NetworkParams to_msg(const nn::Network& network) {
   return msg;
 }
 
-nn::Network network_from_msg(const NetworkParams& msg) {
+NetworkParams to_msg(const nn::RecurrentNetwork& network) {
+  NetworkParams msg;
+  msg.architecture = nn::recurrent_architecture_to_json(network).dump();
+  msg.parameters = nn::recurrent_parameters(network);
+  return msg;
+}
+
+namespace {
+
+// The message's architecture as JSON, its parameters checked finite.
+nlohmann::json checked_architecture(const NetworkParams& msg) {
   if (msg.architecture.size() > kMaxArchitectureBytes)
     throw InputError("architecture: more than " + std::to_string(kMaxArchitectureBytes) + " bytes");
   nlohmann::json architecture;
@@ -30,7 +40,17 @@ nn::Network network_from_msg(const NetworkParams& msg) {
     if (!std::isfinite(msg.parameters[i]))
       throw InputError("parameters[" + std::to_string(i) + "]: not finite");
   }
-  return nn::network_from_architecture(architecture, msg.parameters);
+  return architecture;
+}
+
+}  // namespace
+
+nn::Network network_from_msg(const NetworkParams& msg) {
+  return nn::network_from_architecture(checked_architecture(msg), msg.parameters);
+}
+
+nn::RecurrentNetwork recurrent_network_from_msg(const NetworkParams& msg) {
+  return nn::recurrent_network_from_architecture(checked_architecture(msg), msg.parameters);
 }
 
 ObservationFilterState to_msg(const nn::ObservationFilter& filter) {
@@ -66,9 +86,10 @@ PolicyParams to_msg(const PolicySnapshot& s) {
   msg.version = s.version;
   msg.algorithm = s.algorithm;
   msg.policy_kind = algorithms::policy_kind_name(s.kind);
-  msg.policy = to_msg(s.policy.network);
+  msg.policy = s.policy.recurrent ? to_msg(*s.policy.recurrent) : to_msg(s.policy.network);
   msg.log_std = s.policy.log_std;
   if (s.value) msg.value = to_msg(*s.value);
+  if (s.recurrent_value) msg.value = to_msg(*s.recurrent_value);
   if (s.policy.observation_filter) msg.observation_filter = to_msg(*s.policy.observation_filter);
   msg.eps_scale = s.policy.eps_scale;
   msg.action_scale = s.policy.action_scale;
@@ -156,16 +177,20 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
   s.kind = msg.policy_kind.empty()
                ? algorithms::policy_kind_of_trained(msg.algorithm, "algorithm")
                : algorithms::parse_policy_kind(msg.policy_kind, "policy_kind");
+  const bool recurrent = is_recurrent(s);
   try {
-    s.policy.network = network_from_msg(msg.policy);
+    if (recurrent)
+      s.policy.recurrent = recurrent_network_from_msg(msg.policy);
+    else
+      s.policy.network = network_from_msg(msg.policy);
   } catch (const InputError& e) {
     throw InputError(std::string("policy.") + e.what());
   }
-  const int obs = s.policy.network.input_size();
+  const int obs = s.policy.input_size(), actions = s.policy.output_size();
   if (!msg.log_std.empty()) {
-    if (static_cast<int>(msg.log_std.size()) != s.policy.network.output_size()) {
+    if (static_cast<int>(msg.log_std.size()) != actions) {
       throw InputError("log_std: " + std::to_string(msg.log_std.size()) + " values, expected " +
-                       std::to_string(s.policy.network.output_size()));
+                       std::to_string(actions));
     }
     for (float v : msg.log_std) {
       if (!std::isfinite(v)) throw InputError("log_std: non-finite value");
@@ -173,16 +198,26 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
     s.policy.log_std = msg.log_std;
   }
   // The kind and the head agree: a Gaussian samples with its log std, the others have none.
-  if ((s.kind == algorithms::PolicyKind::kGaussian) == msg.log_std.empty())
+  if (is_deterministic(s) != msg.log_std.empty())
     throw InputError(std::string("log_std: a ") + algorithms::policy_kind_name(s.kind) +
                      " policy " + (msg.log_std.empty() ? "needs one per action" : "has none"));
-  if (!msg.value.architecture.empty()) {
+  if (recurrent) {
+    // The actors act and evaluate with the recurrent V as well: it is required.
+    try {
+      s.recurrent_value = recurrent_network_from_msg(msg.value);
+    } catch (const InputError& e) {
+      throw InputError(std::string("value.") + e.what());
+    }
+    if (s.recurrent_value->input_size() != obs || s.recurrent_value->output_size() != 1)
+      throw InputError("value: expected a recurrent V over the policy's inputs");
+    if (!msg.atla_role.empty())
+      throw InputError("atla_role: ATLA with a recurrent agent is not implemented");
+  } else if (!msg.value.architecture.empty()) {
     try {
       s.value = network_from_msg(msg.value);
     } catch (const InputError& e) {
       throw InputError(std::string("value.") + e.what());
     }
-    const int actions = s.policy.network.output_size();
     if (s.value->input_size() != obs && s.value->input_size() != obs + actions)
       throw InputError("value: input size is neither the policy's (V) nor state + action (Q)");
   }
@@ -199,8 +234,8 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
     return v;
   };
   s.policy.eps_scale = scales(msg.eps_scale, static_cast<size_t>(obs), "eps_scale", true);
-  s.policy.action_scale = scales(
-      msg.action_scale, static_cast<size_t>(s.policy.network.output_size()), "action_scale", false);
+  s.policy.action_scale =
+      scales(msg.action_scale, static_cast<size_t>(actions), "action_scale", false);
   s.warmup = msg.warmup;
   if (!(msg.epsilon >= 0 && msg.epsilon <= 1))
     throw InputError("epsilon: expected a number in [0, 1]");
@@ -350,7 +385,16 @@ std::string rollout_problem(const Rollout& m) {
         finite_problem("values", m.values),
         finite_problem("final_values", m.final_values),
         finite_problem("last_values", m.last_values),
-        finite_problem("episode_returns", m.episode_returns)}) {
+        finite_problem("episode_returns", m.episode_returns),
+        m.recurrent_hidden > kMaxObservationSize
+            ? "recurrent_hidden above its cap of " + std::to_string(kMaxObservationSize)
+            : std::string(),
+        size_problem("policy_h", m.policy_h, static_cast<size_t>(m.envs) * m.recurrent_hidden),
+        size_problem("policy_c", m.policy_c, static_cast<size_t>(m.envs) * m.recurrent_hidden),
+        size_problem("value_h", m.value_h, static_cast<size_t>(m.envs) * m.recurrent_hidden),
+        size_problem("value_c", m.value_c, static_cast<size_t>(m.envs) * m.recurrent_hidden),
+        finite_problem("policy_h", m.policy_h), finite_problem("policy_c", m.policy_c),
+        finite_problem("value_h", m.value_h), finite_problem("value_c", m.value_c)}) {
     if (!p.empty()) return p;
   }
   return "";
@@ -365,6 +409,7 @@ std::vector<float> flat(const nn::Matrix& m) {
 nn::Matrix matrix(const std::vector<float>& v, Eigen::Index rows, Eigen::Index cols) {
   return Eigen::Map<const nn::Matrix>(v.data(), rows, cols);
 }
+
 
 }  // namespace
 
@@ -397,6 +442,13 @@ Rollout to_msg(const algorithms::StepChunk& c, const ChunkOrigin& origin) {
     m.simulator_states.assign(c.simulator_states.data(),
                               c.simulator_states.data() + c.simulator_states.size());
   }
+  if (c.policy_h.size() > 0) {
+    m.recurrent_hidden = static_cast<uint32_t>(c.policy_h.cols());
+    m.policy_h = flat(c.policy_h);
+    m.policy_c = flat(c.policy_c);
+    m.value_h = flat(c.value_h);
+    m.value_c = flat(c.value_c);
+  }
   for (const envs::FinishedEpisode& e : c.finished) {
     m.episode_returns.push_back(static_cast<float>(e.episode_return));
     m.episode_lengths.push_back(static_cast<uint32_t>(e.length));
@@ -427,6 +479,13 @@ algorithms::StepChunk chunk_from_msg(const Rollout& m) {
   if (m.simulator_state_size > 0) {
     c.simulator_states =
         Eigen::Map<const nn::MatrixD>(m.simulator_states.data(), rows, m.simulator_state_size);
+  }
+  if (m.recurrent_hidden > 0) {
+    const Eigen::Index h = m.recurrent_hidden;
+    c.policy_h = matrix(m.policy_h, m.envs, h);
+    c.policy_c = matrix(m.policy_c, m.envs, h);
+    c.value_h = matrix(m.value_h, m.envs, h);
+    c.value_c = matrix(m.value_c, m.envs, h);
   }
   for (size_t k = 0; k < m.episode_returns.size(); ++k) {
     c.finished.push_back({0, m.episode_returns[k], static_cast<int>(m.episode_lengths[k]), false});

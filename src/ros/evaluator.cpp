@@ -92,8 +92,8 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   try {
     const auto env = envs::make_env(env_name_);
     const int outputs = env->num_actions() > 0 ? env->num_actions() : env->action_size();
-    if (env->observation_size() != policy_.policy.network.input_size() ||
-        outputs != policy_.policy.network.output_size()) {
+    if (env->observation_size() != policy_.policy.input_size() ||
+        outputs != policy_.policy.output_size()) {
       fatal("~checkpoint: its policy does not fit " + env_name_ + "'s observations and actions");
     }
   } catch (const InputError& e) {
@@ -122,9 +122,9 @@ EvaluatorNode::EvaluatorNode(ros::NodeHandle nh, ros::NodeHandle pnh)
         return v;
       };
       policy_.policy.eps_scale =
-          floats("state_std", static_cast<size_t>(policy_.policy.network.input_size()), true);
+          floats("state_std", static_cast<size_t>(policy_.policy.input_size()), true);
       std::vector<float> action_std =
-          floats("action_std", static_cast<size_t>(policy_.policy.network.output_size()), false);
+          floats("action_std", static_cast<size_t>(policy_.policy.output_size()), false);
       for (float& a : action_std) a = std::max(a, 1e-6f);  // MAD divides by it
       if (!action_std.empty()) policy_.policy.action_scale = action_std;
     } catch (const InputError& e) {
@@ -249,7 +249,7 @@ void EvaluatorNode::take_rollout(const Rollout& msg) {
     return;
   }
   if (msg.policy_version != policy_.version ||
-      chunk.observations.cols() != policy_.policy.network.input_size()) {
+      chunk.observations.cols() != policy_.policy.input_size()) {
     rejections_.reject("rollout.policy", "a rollout of policy version " +
                                              std::to_string(msg.policy_version) +
                                              " or of other sizes; evaluating version " +
@@ -386,7 +386,12 @@ void EvaluatorNode::finish() {
         {"mean", env_steps_ > 0 ? sum_perturbation_ / static_cast<double>(env_steps_) : 0.0}}},
       {"command", command_}};
   summary["certificate"] = nullptr;
-  if (certify_) {
+  if (certify_ && is_recurrent(policy_)) {
+    // Said in the result, not an error: no sound bound of an LSTM step is implemented.
+    summary["certificate_error"] =
+        "not computed: a recurrent_gaussian policy (no sound bound of an LSTM step over its "
+        "state is implemented)";
+  } else if (certify_) {
     std::string error;
     summary["certificate"] = certify(&error);
     if (!error.empty()) {

@@ -29,6 +29,7 @@ inline uint64_t checkpoint_hash(const TrainerState& s) {
       const auto it = part->networks.find(stem);
       if (it == part->networks.end()) continue;
       h.add(it->second.network);
+      if (it->second.recurrent) h.add(nn::recurrent_parameters(*it->second.recurrent));
       h.add(it->second.log_std);
     }
   }
@@ -66,7 +67,12 @@ class GoldenActor {
     const algorithms::GaussianPolicy policy{s.policy.network, s.policy.log_std};
     const int steps = static_cast<int>(steps_per_iteration) / 2;
     algorithms::StepChunk chunk;
-    if (s.atla_role == "adversary") {
+    if (algorithms::is_recurrent(s)) {
+      // The collector carries the copies' LSTM states from one iteration to the next.
+      chunk = collector_.collect_steps(
+          algorithms::RecurrentGaussianPolicy{*s.policy.recurrent, s.policy.log_std},
+          *s.recurrent_value, steps, actor_rng_);
+    } else if (s.atla_role == "adversary") {
       auto victim = std::make_shared<algorithms::PolicySnapshot>(s);
       victim->policy.observation_filter->set_frozen(true);
       envs::VectorEnv mdp(

@@ -75,6 +75,15 @@ inline std::string golden_ddpg_yaml(const std::string& regularizer) {
   return y;
 }
 
+// ppo_lstm, sa_ppo_lstm: small recurrent networks, windows shorter than the iteration's 32 steps
+// per copy (so that truncation between windows is exercised).
+inline std::string golden_ppo_lstm_yaml(bool regularized) {
+  std::string y = "steps_per_iteration: 64\nepochs: 2\nhidden: [8, 8]\nhistory_length: 12\n"
+                  "entropy_coeff: 0.01\n";
+  if (regularized) y += "regularizer: sgld\nrobust_eps: 0.05\nrobust_eps_ramp: 0.5\nsgld_steps: 2\n";
+  return y;
+}
+
 // PA-ATLA: ATLA's regularized settings with PA-AD's director as the adversary.
 inline std::string golden_pa_atla_yaml() { return "adversary_kind: paad\n" + golden_atla_yaml(true); }
 

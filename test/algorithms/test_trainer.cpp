@@ -12,7 +12,9 @@
 
 #include "golden_actor.h"
 #include "input_error.h"
+#include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/ppo_trainer.h"
+#include "sa_rl/algorithms/recurrent_ppo_trainer.h"
 #include "sa_rl/algorithms/trainer.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/common/error.h"
@@ -64,6 +66,10 @@ std::vector<GoldenRun> golden_table() {
       // Added with WocaR-PPO (its hash recorded then, at the commit that added it).
       {"wocar_ppo", "wocar_ppo", kGoldenTask, golden_wocar_yaml(), 0xb8def677998f1eeeULL,
        false},
+      // Added with the recurrent policies (their hashes recorded then, at the commit that added
+      // them).
+      {"ppo_lstm", "ppo_lstm", kGoldenTask, golden_ppo_lstm_yaml(false), 0xe26f802338e2663dULL, false},
+      {"sa_ppo_lstm_sgld", "sa_ppo_lstm", kGoldenTask, golden_ppo_lstm_yaml(true), 0x4922ca11ae2e18ddULL, false},
   };
 }
 
@@ -181,6 +187,48 @@ TEST(Trainer, ACheckpointOfAnotherAlgorithmOrTaskIsRefusedAndChangesNothing) {
               ppo->restore(algorithms::read_trainer_state(dir, ppo->checkpoint()));
             }).find("optimizer.json"),
             std::string::npos);
+}
+
+// A recurrent trainer's checkpoint, as the evaluator and the tools read it: the recurrent kind,
+// mean and value; its policy file under another kind is refused naming the file. Its config
+// refuses minibatches (each epoch is one full-batch step) and the convex regularizer.
+TEST(Trainer, RecurrentCheckpointsReadAsRecurrentPolicies) {
+  const ScratchDir scratch("trainer_recurrent");
+  for (const GoldenRun& r : golden_table()) {
+    if (r.algorithm != "ppo_lstm") continue;
+    auto trainer = algorithms::make_trainer(r.algorithm, setup_of(r));
+    GoldenActor(r.task).run_on_policy(dynamic_cast<OnPolicyTrainer&>(*trainer), 1);
+    const std::string dir = (scratch.path() / "ppo_lstm").string();
+    algorithms::write_trainer_state(dir, trainer->checkpoint());
+    const algorithms::Checkpoint c = algorithms::read_checkpoint(dir);
+    EXPECT_EQ(c.policy.kind, algorithms::PolicyKind::kRecurrentGaussian);
+    ASSERT_TRUE(c.policy.policy.recurrent.has_value());
+    ASSERT_TRUE(c.policy.recurrent_value.has_value());
+    EXPECT_EQ(nn::recurrent_parameters(*c.policy.policy.recurrent),
+              nn::recurrent_parameters(trainer->snapshot().policy.recurrent.value()));
+    EXPECT_TRUE(c.policy.policy.observation_filter->frozen());
+    nlohmann::json state = nlohmann::json::parse(read_file(dir + "/state.json"));
+    EXPECT_EQ(state["policy_kind"], "recurrent_gaussian");
+    state["policy_kind"] = "gaussian";
+    write_file_atomically(dir + "/state.json", state.dump());
+    EXPECT_NE(input_error_of([&] { algorithms::read_checkpoint(dir); })
+                  .find("policy.json: a recurrent network for a gaussian policy"),
+              std::string::npos);
+
+    TrainerSetup s = setup_of(r);
+    s.config = ConfigNode::from_string(r.yaml + "minibatches: 4\n", "lstm.yaml");
+    EXPECT_NE(input_error_of([&] { algorithms::make_trainer("ppo_lstm", s); })
+                  .find("lstm.yaml: minibatches: recurrent PPO takes one full-batch step"),
+              std::string::npos);
+    s.config = ConfigNode::from_string(r.yaml + "regularizer: convex\n", "lstm.yaml");
+    EXPECT_NE(input_error_of([&] { algorithms::make_trainer("sa_ppo_lstm", s); })
+                  .find("convex is not available for recurrent policies"),
+              std::string::npos);
+    s.config = ConfigNode::from_string(r.yaml, "lstm.yaml");
+    EXPECT_NE(input_error_of([&] { algorithms::make_trainer("sa_ppo_lstm", s); })
+                  .find("algorithm sa_ppo_lstm needs sgld"),
+              std::string::npos);
+  }
 }
 
 TEST(TrainerRegistry, NamesEachAlgorithmItsFamilyAndPolicyKind) {

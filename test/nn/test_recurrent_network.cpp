@@ -10,6 +10,7 @@
 #include "gradcheck.h"
 #include "input_error.h"
 #include "sa_rl/common/error.h"
+#include "sa_rl/nn/network_json.h"
 #include "sa_rl/nn/recurrent_network.h"
 
 namespace sa_rl::nn {
@@ -148,6 +149,61 @@ TEST(RecurrentNetwork, JsonRoundTripAndRefusals) {
   bad_output["output"]["layers"][0]["bias"].erase(0);
   EXPECT_NE(test::input_error_of([&] { recurrent_network_from_json(bad_output); })
                 .find("recurrent network: output:"),
+            std::string::npos);
+}
+
+// A recurrent policy's file (docs/formats.md): "recurrent" in place of "input" and "layers",
+// the heads sized by it; and the architecture-plus-parameters form messages carry.
+TEST(RecurrentNetwork, NetworkFilesAndMessagesCarryIt) {
+  Rng rng(6);
+  NetworkFile f;
+  f.recurrent = RecurrentNetwork(4, 6, 5, 2);
+  f.recurrent->initialize_reference(rng, 1.0, 1.0);
+  f.log_std = {-0.5f, 0.25f};
+  ObservationFilter filter(4, 10.0);
+  Matrix obs = Matrix::Random(20, 4);
+  filter.apply(obs);
+  f.observation_filter = filter;
+  const NetworkFile back = parse_network_file(network_to_json(f).dump(), "policy.json");
+  ASSERT_TRUE(back.recurrent.has_value());
+  EXPECT_EQ(recurrent_parameters(*back.recurrent), recurrent_parameters(*f.recurrent));
+  EXPECT_EQ(back.input_size(), 4);
+  EXPECT_EQ(back.output_size(), 2);
+  EXPECT_EQ(back.log_std, f.log_std);
+  ASSERT_TRUE(back.observation_filter.has_value());
+  EXPECT_EQ(back.observation_filter->stats().mean(), filter.stats().mean());
+  EXPECT_EQ(back.network.layers().size(), 0u);
+  // The heads are sized by the recurrent network's input and output.
+  nlohmann::json j = network_to_json(f);
+  j["eps_scale"] = {1, 1, 1};
+  EXPECT_NE(test::input_error_of([&] { network_from_json(j); }).find("eps_scale"),
+            std::string::npos);
+  j = network_to_json(f);
+  j["recurrent"].erase("output");
+  EXPECT_NE(test::input_error_of([&] { network_from_json(j); }).find("recurrent"),
+            std::string::npos);
+
+  const nlohmann::json arch = recurrent_architecture_to_json(*f.recurrent);
+  EXPECT_TRUE(is_recurrent_architecture(arch));
+  EXPECT_FALSE(is_recurrent_architecture(architecture_to_json(f.recurrent->embedding())));
+  EXPECT_EQ(arch.dump().find("data"), std::string::npos) << "the architecture has no numbers";
+  std::vector<float> p = recurrent_parameters(*f.recurrent);
+  const RecurrentNetwork again = recurrent_network_from_architecture(arch, p);
+  LstmState<float> s1 = LstmState<float>::zeros(3, 5), s2 = s1;
+  const Matrix x = Matrix::Random(3, 4);
+  EXPECT_EQ(again.predict_step(x, s1), f.recurrent->predict_step(x, s2));
+  std::vector<float> short_p(p.begin(), p.end() - 1);
+  EXPECT_NE(test::input_error_of([&] { recurrent_network_from_architecture(arch, short_p); })
+                .find("parameters:"),
+            std::string::npos);
+  std::vector<float> long_p = p;
+  long_p.push_back(0);
+  EXPECT_NE(test::input_error_of([&] { recurrent_network_from_architecture(arch, long_p); })
+                .find("the architecture has " + std::to_string(p.size())),
+            std::string::npos);
+  p[f.recurrent->embedding().parameters().size() + 3] = NAN;  // inside the LSTM's share
+  EXPECT_NE(test::input_error_of([&] { recurrent_network_from_architecture(arch, p); })
+                .find("non-finite"),
             std::string::npos);
 }
 

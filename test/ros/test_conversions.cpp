@@ -209,6 +209,78 @@ TEST(Conversions, ChunkOriginAndPerturbedStepsTravel) {
   EXPECT_EQ(chunk_from_msg(m).perturbed, c.perturbed);
 }
 
+// A recurrent policy travels as its recurrent architecture and parameters, with its recurrent
+// value; a feed-forward network under the recurrent kind, a missing value, or ATLA with it are
+// refused.
+TEST(Conversions, RecurrentPoliciesTravelWithTheirValue) {
+  Rng rng(4);
+  PolicySnapshot s = snapshot();
+  s.algorithm = "ppo_lstm";
+  s.kind = algorithms::PolicyKind::kRecurrentGaussian;
+  s.policy.network = nn::Network();
+  s.policy.recurrent = nn::RecurrentNetwork(11, 8, 6, 3);
+  s.policy.recurrent->initialize_reference(rng, 1.0, 1.0);
+  s.value.reset();
+  s.recurrent_value = nn::RecurrentNetwork(11, 8, 6, 1);
+  s.recurrent_value->initialize_reference(rng, 1.0, 1.0);
+  const PolicyParams msg = to_msg(s);
+  EXPECT_EQ(msg.policy_kind, "recurrent_gaussian");
+  const PolicySnapshot back = snapshot_from_msg(msg);
+  ASSERT_TRUE(back.policy.recurrent.has_value());
+  ASSERT_TRUE(back.recurrent_value.has_value());
+  EXPECT_FALSE(back.value.has_value());
+  EXPECT_TRUE(algorithms::is_recurrent(back));
+  EXPECT_FALSE(algorithms::is_deterministic(back));
+  EXPECT_EQ(nn::recurrent_parameters(*back.policy.recurrent),
+            nn::recurrent_parameters(*s.policy.recurrent));
+  EXPECT_EQ(nn::recurrent_parameters(*back.recurrent_value),
+            nn::recurrent_parameters(*s.recurrent_value));
+  EXPECT_EQ(back.policy.log_std, s.policy.log_std);
+
+  PolicyParams no_value = msg;
+  no_value.value = NetworkParams();
+  EXPECT_NE(error_of(no_value).find("value."), std::string::npos);
+  PolicyParams feed_forward = msg;
+  feed_forward.policy = to_msg(snapshot().policy.network);
+  EXPECT_NE(error_of(feed_forward).find("policy.architecture"), std::string::npos)
+      << error_of(feed_forward);
+  PolicyParams atla = msg;
+  atla.atla_role = "agent";
+  EXPECT_NE(error_of(atla).find("ATLA with a recurrent agent"), std::string::npos);
+  PolicyParams no_log_std = msg;
+  no_log_std.log_std.clear();
+  EXPECT_NE(error_of(no_log_std).find("needs one per action"), std::string::npos);
+}
+
+// The chunk's recorded LSTM states travel exactly (copies x hidden, row-major) and are checked.
+TEST(Conversions, RecurrentStatesOfAChunkTravelAndAreChecked) {
+  algorithms::StepChunk c = chunk_from_msg(good_rollout());
+  EXPECT_EQ(to_msg(c, {}).recurrent_hidden, 0u);
+  const Eigen::Index envs = c.envs;
+  c.policy_h = nn::Matrix::Random(envs, 3);
+  c.policy_c = nn::Matrix::Random(envs, 3);
+  c.value_h = nn::Matrix::Random(envs, 3);
+  c.value_c = nn::Matrix::Random(envs, 3);
+  Rollout m = to_msg(c, {});
+  EXPECT_EQ(m.recurrent_hidden, 3u);
+  EXPECT_EQ(rollout_problem(m), "");
+  const algorithms::StepChunk back = chunk_from_msg(m);
+  EXPECT_EQ(back.policy_h, c.policy_h);
+  EXPECT_EQ(back.policy_c, c.policy_c);
+  EXPECT_EQ(back.value_h, c.value_h);
+  EXPECT_EQ(back.value_c, c.value_c);
+  EXPECT_EQ(m.policy_h[3], c.policy_h(1, 0)) << "row-major, copy by copy";
+  m.value_c.pop_back();
+  EXPECT_EQ(rollout_problem(m), "value_c: " + std::to_string(envs * 3 - 1) + " values, expected " +
+                                    std::to_string(envs * 3));
+  m = to_msg(c, {});
+  m.policy_h[0] = NAN;
+  EXPECT_EQ(rollout_problem(m), "policy_h: non-finite value");
+  m = to_msg(c, {});
+  m.recurrent_hidden = 1u << 30;
+  EXPECT_NE(rollout_problem(m).find("recurrent_hidden above its cap"), std::string::npos);
+}
+
 TEST(Conversions, SimulatorStatesTravelExactlyAndAreChecked) {
   algorithms::StepChunk c = chunk_from_msg(good_rollout());
   EXPECT_EQ(c.simulator_states.size(), 0);

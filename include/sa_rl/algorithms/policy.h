@@ -18,8 +18,12 @@ enum class PolicyKind {
   kGaussian,       // a Gaussian over continuous actions: mean network, log std, filter (PPO)
   kDeterministic,  // a deterministic actor over raw observations (DDPG)
   kQNetwork,       // a Q network acting greedily over discrete actions (DQN)
+  // A Gaussian whose mean is a recurrent network of the observations so far (ppo_lstm): the
+  // actors carry each env copy's LSTM state; the value is recurrent too.
+  kRecurrentGaussian,
 };
-// "gaussian", "deterministic", "q_network": the names state.json and PolicyParams carry.
+// "gaussian", "deterministic", "q_network", "recurrent_gaussian": the names state.json and
+// PolicyParams carry.
 const char* policy_kind_name(PolicyKind kind);
 // Throws InputError naming `where` and the names that exist for an unknown one.
 PolicyKind parse_policy_kind(const std::string& name, const std::string& where);
@@ -40,8 +44,11 @@ struct PolicySnapshot {
   uint64_t version = 0;
   std::string algorithm;
   PolicyKind kind = PolicyKind::kGaussian;
-  nn::NetworkFile policy;  // network, log_std (empty: deterministic), filter, eps/action scales
+  // network (or recurrent: kRecurrentGaussian), log_std (empty: deterministic), filter, eps and
+  // action scales
+  nn::NetworkFile policy;
   std::optional<nn::Network> value;  // V(s), or Q(s, a) over [state, action] (DDPG)
+  std::optional<nn::RecurrentNetwork> recurrent_value;  // kRecurrentGaussian's V
   // Off-policy actors: uniform random actions while warming up, otherwise OU noise (continuous)
   // or epsilon-greedy (discrete: the policy network is a Q network).
   bool warmup = false;
@@ -65,11 +72,17 @@ struct PolicySnapshot {
 };
 
 // The certificate of a policy of this kind: "kl" (the Gaussian's KL change), "action" (the
-// deterministic actor's action change), "dqn" (the certified greedy action).
+// deterministic actor's action change), "dqn" (the certified greedy action); "" where none is
+// computed (recurrent policies: no sound bound of an LSTM step is implemented).
 const char* certificate_kind(PolicyKind kind);
 
 // Deterministic policies (DDPG, and DQN's greedy policy): no Gaussian head.
-inline bool is_deterministic(const PolicySnapshot& s) { return s.kind != PolicyKind::kGaussian; }
+inline bool is_deterministic(const PolicySnapshot& s) {
+  return s.kind == PolicyKind::kDeterministic || s.kind == PolicyKind::kQNetwork;
+}
+inline bool is_recurrent(const PolicySnapshot& s) {
+  return s.kind == PolicyKind::kRecurrentGaussian;
+}
 // The policy network is a Q network acting greedily (the DQN family).
 inline bool is_q_policy(const PolicySnapshot& s) { return s.kind == PolicyKind::kQNetwork; }
 

@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 
 #include "sa_rl/algorithms/atla.h"
@@ -29,6 +30,43 @@ struct PpoIterationHooks {
   std::function<void(const std::vector<StepChunk>& chunks)> segment;
   std::function<void(PpoBatch& batch)> batch;
 };
+
+// What an on-policy iteration's segments held (its report's experience fields).
+struct IterationTally {
+  long steps = 0;
+  double returns = 0;
+  unsigned episodes = 0;
+  std::set<StreamId> streams;
+  // The report's counters and experience moved on by one update: rep's iteration, version,
+  // env steps, mean return, episodes and actors.
+  void finish(TrainingProgress& counters, TrainingReport& rep) const;
+};
+
+// The experience side of a PPO policy, shared by feed-forward and recurrent learners: the
+// observation filter, the reward filter and the actors' stream history. take() filters a
+// segment's chunks in place, in stream order then chunk order (deterministic), restarting the
+// reward filter's trajectories where a stream's chunks do not continue its last segment.
+class PpoExperience {
+ public:
+  PpoExperience(int observation_size, const PpoConfig& config);
+  // The segment's chunks as the learner's batch takes them (filtered), counted into `tally`.
+  std::vector<const StepChunk*> take(OnPolicyIteration::Segment& segment, const PpoConfig& config,
+                                     IterationTally& tally);
+  const nn::ObservationFilter& filter() const { return filter_; }
+  // state.json's reward_scaler and stream_sequences into `s`.
+  void capture(TrainerState& s) const;
+  // The same read back (and the filter from the checkpoint's policy file), checked into a copy
+  // first; InputError naming the file, changing nothing.
+  void restore(const TrainerState& s, const nn::NetworkFile& policy);
+
+ private:
+  nn::ObservationFilter filter_;
+  RewardScaler reward_scaler_;
+  std::map<StreamId, uint64_t> last_sequence_;  // of each stream's last segment trained on
+};
+
+// The report's algorithm fields from a PPO update's statistics.
+void report_update(const PpoStats& stats, TrainingReport& rep);
 
 // One PPO policy under training.
 class PpoRole {
@@ -54,13 +92,11 @@ class PpoRole {
 
   const PpoLearner& learner() const { return learner_; }
   const PpoConfig& config() const { return learner_.config(); }
-  const nn::ObservationFilter& filter() const { return filter_; }
+  const nn::ObservationFilter& filter() const { return experience_.filter(); }
 
  private:
   PpoLearner learner_;
-  nn::ObservationFilter filter_;
-  RewardScaler reward_scaler_;
-  std::map<StreamId, uint64_t> last_sequence_;  // of each stream's last segment trained on
+  PpoExperience experience_;
   int observation_size_, action_size_;
 };
 

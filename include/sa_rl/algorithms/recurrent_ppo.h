@@ -18,9 +18,11 @@
 // The policy's mean and the value are each a recurrent network (nn/recurrent_network.h:
 // embedding, LSTM, linear output), the value trained the same way. No ROS.
 
+#include <string>
 #include <vector>
 
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/common/config.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/nn/optimizer.h"
 #include "sa_rl/nn/recurrent_network.h"
@@ -80,6 +82,18 @@ struct SequenceBatch {
 // Throws std::invalid_argument if the first chunk carries no recurrent states.
 SequenceBatch make_sequence_batch(const std::vector<const StepChunk*>& chunks, double gamma,
                                   double lambda, double reward_clip);
+// The same over several segments (each consecutive chunks of one actor process), their rows
+// in turn: each segment's copies are streams of their own.
+SequenceBatch make_sequence_batch(const std::vector<std::vector<const StepChunk*>>& segments,
+                                  double gamma, double lambda, double reward_clip);
+
+// ppo_lstm's and sa_ppo_lstm's settings: PPO's (but minibatches: each epoch is one full-batch
+// step, as the reference's) and the truncation window.
+struct RecurrentPpoConfig : PpoConfig {
+  int history_length = 100;  // the reference's HISTORY_LENGTH
+  // InputError naming the key for an unknown key, a bad value, or minibatches.
+  static RecurrentPpoConfig from_config(const ConfigNode& node);
+};
 
 // A Gaussian policy whose mean is a recurrent network of the observations seen so far.
 struct RecurrentGaussianPolicy {
@@ -125,11 +139,17 @@ class PpoSequenceLearner {
   double value_loss(const SequenceBatch& batch, nn::RecurrentNetwork::Gradients* grads) const;
 
   void restore(const RecurrentGaussianPolicy& policy, const nn::RecurrentNetwork& value);
+  // The optimizers in the order of optimizer_names(): the mean's embedding, LSTM and output,
+  // the log std, the value's embedding, LSTM and output.
+  std::vector<nn::Adam*> optimizers();
+  std::vector<const nn::Adam*> optimizers() const;
+  static const std::vector<std::string>& optimizer_names();
   const RecurrentGaussianPolicy& policy() const { return policy_; }
   const nn::RecurrentNetwork& value_function() const { return value_; }
   int history_length() const { return history_; }
   const PpoConfig& config() const { return config_; }
   Rng& rng() { return rng_; }
+  const Rng& rng() const { return rng_; }
 
  private:
   PpoConfig config_;

@@ -21,6 +21,9 @@
 //   "action_scale": [...output size...]          optional: per-dimension action std (MAD)
 // }
 //
+// A recurrent network (a recurrent policy's mean) has "recurrent": <recurrent_network_to_json>
+// in place of "input" and "layers"; log_std, the filter and the scales are as above.
+//
 // Floats are written with enough digits to round-trip exactly.
 
 #include <nlohmann/json.hpp>
@@ -30,16 +33,22 @@
 
 #include "sa_rl/nn/network.h"
 #include "sa_rl/nn/observation_filter.h"
+#include "sa_rl/nn/recurrent_network.h"
 
 namespace sa_rl::nn {
 
 struct NetworkFile {
-  Network network;
+  Network network;  // empty when `recurrent` is set
+  // A recurrent policy's mean (nn/recurrent_network.h) in place of `network`.
+  std::optional<RecurrentNetwork> recurrent;
   std::vector<float> log_std;  // empty when the network has no Gaussian head
   std::optional<ObservationFilter> observation_filter;
   // The attack/certificate ball |s'_i - s_i| <= eps * eps_scale_i (empty: 1), and the action
   // std MAD divides by (empty: 1).
   std::vector<float> eps_scale, action_scale;
+
+  int input_size() const { return recurrent ? recurrent->input_size() : network.input_size(); }
+  int output_size() const { return recurrent ? recurrent->output_size() : network.output_size(); }
 };
 
 nlohmann::json network_to_json(const NetworkFile& file);
@@ -53,6 +62,15 @@ nlohmann::json architecture_to_json(const Network& network);
 // non-finite entry.
 Network network_from_architecture(const nlohmann::json& architecture,
                                   const std::vector<float>& parameters);
+
+// The same for recurrent networks: {"type": "recurrent", "embedding": <architecture>, "lstm":
+// {"type": "lstm", "input": N, "hidden": H}, "output": <architecture>}, the parameters the
+// embedding's, the LSTM's and the output's in turn (recurrent_parameters).
+nlohmann::json recurrent_architecture_to_json(const RecurrentNetwork& network);
+bool is_recurrent_architecture(const nlohmann::json& architecture);
+RecurrentNetwork recurrent_network_from_architecture(const nlohmann::json& architecture,
+                                                     const std::vector<float>& parameters);
+std::vector<float> recurrent_parameters(const RecurrentNetwork& network);
 
 // Atomic write (temp file + rename).
 void save_network_file(const std::string& path, const NetworkFile& file);

@@ -30,6 +30,9 @@ constexpr size_t kMaxArchitectureBytes = 1u << 20, kMaxGrants = 1u << 12;
 
 NetworkParams to_msg(const nn::Network& network);
 nn::Network network_from_msg(const NetworkParams& msg);
+// Recurrent networks (a recurrent policy's mean and value): the recurrent architecture format.
+NetworkParams to_msg(const nn::RecurrentNetwork& network);
+nn::RecurrentNetwork recurrent_network_from_msg(const NetworkParams& msg);
 
 ObservationFilterState to_msg(const nn::ObservationFilter& filter);
 // The filter for observations of `size` dimensions (frozen).

@@ -1,0 +1,145 @@
+#include "sa_rl/algorithms/recurrent_ppo_trainer.h"
+
+#include <sstream>
+
+#include "sa_rl/common/error.h"
+
+namespace sa_rl::algorithms {
+
+RecurrentPpoTrainer::RecurrentPpoTrainer(const TrainerSetup& setup,
+                                         const RecurrentPpoConfig& config, TaskSizes task)
+    : OnPolicyTrainer(setup.env),
+      name_(config.regularizer == Regularizer::kNone
+                ? "ppo_lstm"
+                : std::string("sa_ppo_lstm_") + regularizer_name(config.regularizer)),
+      config_(config),
+      iterations_(checked_iterations(setup)),
+      observation_size_(task.observations),
+      action_size_(task.actions),
+      learner_(task.observations, task.actions, config, config.history_length, setup.seed),
+      experience_(task.observations, config) {}
+
+std::string RecurrentPpoTrainer::describe() const {
+  std::ostringstream out;
+  out << name_ << ": " << iterations_ << " iterations of " << config_.steps_per_iteration
+      << " steps, " << config_.epochs << " full-batch epochs over windows of "
+      << config_.history_length << " steps; embedding " << config_.hidden[0] << ", LSTM "
+      << config_.hidden[1];
+  if (config_.regularizer != Regularizer::kNone)
+    out << "; SA regularizer " << regularizer_name(config_.regularizer) << ", kappa "
+        << config_.kappa << ", robust eps " << config_.robust_eps << " (" << config_.sgld_steps
+        << " SGLD steps)";
+  return out.str();
+}
+
+nn::NetworkFile RecurrentPpoTrainer::policy_file() const {
+  nn::NetworkFile f;
+  f.recurrent = learner_.policy().mean;
+  f.log_std = learner_.policy().log_std;
+  f.observation_filter = experience_.filter();
+  return f;
+}
+
+PolicySnapshot RecurrentPpoTrainer::snapshot() const {
+  PolicySnapshot s;
+  s.version = progress_.version;
+  s.algorithm = name_;
+  s.kind = PolicyKind::kRecurrentGaussian;
+  s.policy = policy_file();
+  s.recurrent_value = learner_.value_function();
+  return s;
+}
+
+TrainerState RecurrentPpoTrainer::checkpoint() const {
+  TrainerState s;
+  s.state.update(common_state());
+  s.state["training_attack"] = nullptr;
+  s.state["history_length"] = config_.history_length;
+  s.networks["policy"] = policy_file();
+  s.networks["value"].recurrent = learner_.value_function();
+  const std::vector<const nn::Adam*> optimizers = learner_.optimizers();
+  for (size_t k = 0; k < optimizers.size(); ++k)
+    s.optimizers[PpoSequenceLearner::optimizer_names()[k]] = optimizers[k]->state();
+  s.state["rng"] = learner_.rng().state();
+  experience_.capture(s);
+  return s;
+}
+
+void RecurrentPpoTrainer::restore(const TrainerState& s) {
+  check_common_state(s);
+  const nn::NetworkFile& policy = s.network("policy");
+  const nn::NetworkFile& value = s.network("value");
+  if (!policy.recurrent || !value.recurrent)
+    throw InputError(s.where + ": policy.json and value.json must hold recurrent networks");
+  if (policy.recurrent->input_size() != observation_size_ ||
+      policy.recurrent->output_size() != action_size_ ||
+      static_cast<int>(policy.log_std.size()) != action_size_ ||
+      value.recurrent->input_size() != observation_size_ || value.recurrent->output_size() != 1)
+    throw InputError(s.where + ": its networks do not fit " + env_);
+  // Everything into copies, checked whole before anything changes.
+  PpoSequenceLearner learner = learner_;
+  try {
+    learner.restore({*policy.recurrent, policy.log_std}, *value.recurrent);
+  } catch (const InputError& e) {
+    throw InputError(s.where + ": " + e.what() + " (config hidden sizes)");
+  }
+  const std::vector<nn::Adam*> optimizers = learner.optimizers();
+  for (size_t k = 0; k < optimizers.size(); ++k) {
+    const std::string& name = PpoSequenceLearner::optimizer_names()[k];
+    const nn::AdamState& a = s.optimizer(name);
+    check_fits(*optimizers[k], a, s.where + "/optimizer.json: " + name);
+  }
+  try {
+    learner.rng().restore(s.state.at("rng").get<std::vector<uint64_t>>());
+  } catch (const std::exception& e) {
+    throw InputError(s.where + "/state.json: rng: " + e.what());
+  }
+  PpoExperience experience = experience_;
+  experience.restore(s, policy);
+  for (size_t k = 0; k < optimizers.size(); ++k)
+    optimizers[k]->restore(s.optimizer(PpoSequenceLearner::optimizer_names()[k]));
+  learner_ = std::move(learner);
+  experience_ = std::move(experience);
+  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
+               s.unsigned_field("env_steps")};
+}
+
+IterationResult RecurrentPpoTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
+  IterationTally tally;
+  std::vector<std::vector<const StepChunk*>> parts;
+  for (OnPolicyIteration::Segment& segment : segments)
+    parts.push_back(experience_.take(segment, config_, tally));
+  SequenceBatch batch;
+  try {
+    batch = make_sequence_batch(parts, config_.gamma, config_.gae_lambda, config_.reward_clip);
+  } catch (const std::invalid_argument& e) {
+    // Chunks from a feed-forward actor: nothing here can train on them.
+    throw InputError(name_ + ": " + e.what());
+  }
+  const double progress = static_cast<double>(progress_.iteration) / iterations_;
+  const PpoStats stats = learner_.update(batch, progress, 1.0 / iterations_);
+  IterationResult r;
+  r.steps = tally.steps;
+  tally.finish(progress_, r.report);
+  report_update(stats, r.report);
+  return r;
+}
+
+std::unique_ptr<Trainer> make_recurrent_ppo_trainer(const TrainerSetup& setup, bool regularized) {
+  RecurrentPpoConfig c;
+  c.hidden = {64, 64};
+  if (setup.config) c = RecurrentPpoConfig::from_config(*setup.config);
+  const std::string algorithm = regularized ? "sa_ppo_lstm" : "ppo_lstm";
+  if (!setup.victim.victim.empty())
+    throw InputError("~victim: the adversary trains with algorithm ppo, unattacked");
+  if (!setup.training_attack.is_null())
+    throw InputError("~training_attack: " + algorithm +
+                     " trains unattacked (the attacks do not carry a recurrent victim's state)");
+  if (regularized != (c.regularizer != Regularizer::kNone))
+    throw InputError(setup.config_name() + ": regularizer: algorithm " + algorithm +
+                     (regularized ? " needs sgld" : " trains without one; use sa_ppo_lstm"));
+  c.steps_per_iteration = checked_steps(setup, c.steps_per_iteration);
+  return std::make_unique<RecurrentPpoTrainer>(setup, c, TaskSizes::of(setup));
+}
+
+}  // namespace sa_rl::algorithms
