@@ -26,7 +26,8 @@ STEP_VARIABLE = "SA_RL_STEP"
 
 
 # state.json's policy_kind (the registry's PolicyKind, algorithms/policy.h) -> the family's name.
-FAMILY_OF_KIND = {"gaussian": "ppo", "deterministic": "ddpg", "q_network": "dqn"}
+FAMILY_OF_KIND = {"gaussian": "ppo", "recurrent_gaussian": "ppo", "deterministic": "ddpg",
+                  "q_network": "dqn"}
 
 
 def policy_family(algorithm, policy_kind=None):

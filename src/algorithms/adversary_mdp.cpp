@@ -59,13 +59,13 @@ void check_victim(const envs::Env& task, const PolicySnapshot& victim) {
     return;
   }
   const bool gaussian = !p.log_std.empty();
-  if (is_q_policy(victim) || p.network.input_size() != task.observation_size() ||
-      p.network.output_size() != task.action_size() ||
+  if (is_q_policy(victim) || p.input_size() != task.observation_size() ||
+      p.output_size() != task.action_size() || (is_recurrent(victim) && !gaussian) ||
       (gaussian &&
        (static_cast<int>(p.log_std.size()) != task.action_size() || !p.observation_filter))) {
     throw InputError(
-        "victim: expected a Gaussian policy with its observation filter (PPO) or a "
-        "deterministic actor (DDPG) over " +
+        "victim: expected a Gaussian policy with its observation filter (PPO, or recurrent: "
+        "ppo_lstm) or a deterministic actor (DDPG) over " +
         task.name() + "'s " + std::to_string(task.observation_size()) + " observations and " +
         std::to_string(task.action_size()) + " continuous actions");
   }
@@ -83,7 +83,15 @@ void AdversaryMdp::set_victim(std::shared_ptr<const PolicySnapshot> victim) {
   check_victim(*base_, *victim);
   const nn::NetworkFile& p = victim->policy;
   victim_ = std::move(victim);
-  policy_ = GaussianPolicy{p.network, p.log_std};
+  if (p.recurrent) {
+    recurrent_ = RecurrentGaussianPolicy{*p.recurrent, p.log_std};
+    // An episode under way goes on from the state it had (a new version of the same network).
+    if (victim_state_.h.cols() != p.recurrent->hidden_size())
+      victim_state_ = nn::LstmState<float>::zeros(1, p.recurrent->hidden_size());
+  } else {
+    recurrent_.reset();
+    policy_ = GaussianPolicy{p.network, p.log_std};
+  }
   // An episode under way goes on in the new victim's normalization.
   if (raw_.size() > 0) state_ = normalized(victim_->policy.observation_filter, raw_);
 }
@@ -101,6 +109,7 @@ Eigen::VectorXd AdversaryMdp::action_high() const {
 Eigen::VectorXd AdversaryMdp::reset(uint64_t seed) {
   raw_ = base_->reset(seed);
   state_ = normalized(victim_->policy.observation_filter, raw_);
+  if (recurrent_) victim_state_ = nn::LstmState<float>::zeros(1, recurrent_->mean.hidden_size());
   rng_ = Rng(seed).split(0x76696374696dULL);        // the victim's own action noise ("victim")
   actor_rng_ = Rng(seed).split(0x70616164ULL);      // PA-AD's actor's random starts ("paad")
   return state_;
@@ -125,8 +134,10 @@ envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
       kind_ == AdversaryKind::kState
           ? attacks::squashed_perturbation(s, u, eps_, p.eps_scale)
           : (q_victim ? attacks::paad_q_perturb(p.network, s, u, eps_, p.eps_scale)
-                      : attacks::paad_perturb(p.network, s, u, eps_, p.eps_scale,
-                                              attacks::PaadActorOptions{}, actor_rng_));
+                      : attacks::paad_perturb(
+                            recurrent_ ? attacks::ObservationMap(recurrent_->mean, victim_state_)
+                                       : attacks::ObservationMap(p.network),
+                            s, u, eps_, p.eps_scale, attacks::PaadActorOptions{}, actor_rng_));
   if (p.observation_filter) {
     const float clip = static_cast<float>(p.observation_filter->clip());
     seen = seen.cwiseMax(-clip).cwiseMin(clip);
@@ -142,6 +153,9 @@ envs::StepResult AdversaryMdp::step(const Eigen::VectorXd& action) {
     if (!deterministic_ && rng_.uniform() < victim_->epsilon)
       best = static_cast<Eigen::Index>(rng_.uniform_int(static_cast<uint64_t>(values.cols())));
     a = Eigen::VectorXd::Constant(1, static_cast<double>(best));
+  } else if (recurrent_) {  // its state advances by what it saw
+    nn::Matrix m = recurrent_->act(seen, victim_state_, deterministic_, rng_);
+    a = m.row(0).transpose().cast<double>();
   } else if (p.log_std.empty()) {  // DDPG's actor, clipped to the action box as its actors do
     a = p.network.predict(seen).row(0).transpose().cast<double>();
     a = a.cwiseMax(base_->action_low()).cwiseMin(base_->action_high());

@@ -28,6 +28,34 @@ Matrix act(const GaussianPolicy& policy, const Matrix& obs, bool deterministic, 
   return deterministic ? policy.mode(obs, nullptr) : policy.sample(obs, rng, nullptr);
 }
 
+// The frozen policy's actions on the rollouts: every copy at once (the copies in `ended` start
+// a new episode with this observation), or one copy's action at an observation it does not go
+// on from (a time-limited episode's last one). A recurrent policy carries each copy's state.
+class SarsaActing {
+ public:
+  SarsaActing(const SarsaPolicy& policy, int copies, bool deterministic)
+      : policy_(policy), deterministic_(deterministic) {
+    if (policy.recurrent)
+      state_ = nn::LstmState<float>::zeros(copies, policy.recurrent->mean.hidden_size());
+  }
+  Matrix act(const Matrix& obs, const std::vector<uint8_t>* ended, Rng& rng) {
+    if (!policy_.recurrent) return sa_rl::algorithms::act(*policy_.feed_forward, obs, deterministic_, rng);
+    before_ = state_;  // what peek() goes on from: the state before the episodes restarted
+    if (ended != nullptr) state_.reset_rows(*ended);
+    return policy_.recurrent->act(obs, state_, deterministic_, rng);
+  }
+  Matrix peek(const Matrix& obs, int copy, Rng& rng) const {
+    if (!policy_.recurrent) return sa_rl::algorithms::act(*policy_.feed_forward, obs, deterministic_, rng);
+    nn::LstmState<float> s{before_.h.row(copy), before_.c.row(copy)};
+    return policy_.recurrent->act(obs, s, deterministic_, rng);
+  }
+
+ private:
+  const SarsaPolicy& policy_;
+  bool deterministic_;
+  nn::LstmState<float> state_, before_;
+};
+
 Matrix join(const Matrix& s, const Matrix& a) {
   Matrix x(s.rows(), s.cols() + a.cols());
   x << s, a;
@@ -36,7 +64,15 @@ Matrix join(const Matrix& s, const Matrix& a) {
 
 }  // namespace
 
-nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy& policy,
+int SarsaPolicy::input_size() const {
+  return feed_forward ? feed_forward->mean.input_size() : recurrent->mean.input_size();
+}
+
+int SarsaPolicy::output_size() const {
+  return feed_forward ? feed_forward->mean.output_size() : recurrent->mean.output_size();
+}
+
+nn::Network train_robust_sarsa(const std::string& env_name, const SarsaPolicy& policy,
                                const nn::ObservationFilter& filter, const RobustSarsaConfig& c,
                                uint64_t seed, RobustSarsaReport* report) {
   std::vector<RobustSarsaReport> reports;
@@ -47,7 +83,7 @@ nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy
 }
 
 std::vector<nn::Network> train_robust_sarsa_grid(
-    const std::string& env_name, const GaussianPolicy& policy, const nn::ObservationFilter& filter,
+    const std::string& env_name, const SarsaPolicy& policy, const nn::ObservationFilter& filter,
     const RobustSarsaConfig& c, const std::vector<RobustSarsaGridPoint>& grid, uint64_t seed,
     int threads, std::vector<RobustSarsaReport>* reports) {
   if (c.iterations < 1 || c.envs < 1 || c.epochs < 1 || c.minibatches < 1 ||
@@ -66,7 +102,7 @@ std::vector<nn::Network> train_robust_sarsa_grid(
   const auto start = std::chrono::steady_clock::now();
   envs::VectorEnv env(env_name, c.envs, seed, 1);
   const int d = env.observation_size(), k = env.action_size();
-  if (policy.mean.input_size() != d || policy.mean.output_size() != k || filter.size() != d)
+  if (policy.input_size() != d || policy.output_size() != k || filter.size() != d)
     throw InputError("robust sarsa: the policy does not fit " + env_name);
   // One rollout stream for the whole grid: the policy is frozen and the collection draws from
   // its own stream, so every critic sees what it would see trained alone with this seed.
@@ -97,8 +133,9 @@ std::vector<nn::Network> train_robust_sarsa_grid(
   ThreadPool pool(std::min<int>(threads, static_cast<int>(grid.size())));
 
   const int steps = c.steps_per_iteration / c.envs;
+  SarsaActing acting(policy, c.envs, c.deterministic);
   Matrix obs = filter.normalize(env.reset().cast<float>());
-  Matrix action = act(policy, obs, c.deterministic, rng);
+  Matrix action = acting.act(obs, nullptr, rng);
   for (int it = 0; it < c.iterations; ++it) {
     // Transitions (s, a, r, s', a', bootstrap?) of every copy, step-major.
     const Eigen::Index rows = static_cast<Eigen::Index>(steps) * c.envs;
@@ -106,7 +143,9 @@ std::vector<nn::Network> train_robust_sarsa_grid(
     for (int t = 0; t < steps; ++t) {
       const envs::VectorStep st = env.step(action.cast<double>());
       Matrix next_obs = filter.normalize(st.observations.cast<float>());
-      Matrix next_action = act(policy, next_obs, c.deterministic, rng);
+      std::vector<uint8_t> ended(static_cast<size_t>(c.envs));
+      for (int i = 0; i < c.envs; ++i) ended[static_cast<size_t>(i)] = st.terminated[i] || st.truncated[i];
+      Matrix next_action = acting.act(next_obs, &ended, rng);
       for (int i = 0; i < c.envs; ++i) {
         const Eigen::Index row = static_cast<Eigen::Index>(t) * c.envs + i;
         s.row(row) = obs.row(i);
@@ -117,7 +156,7 @@ std::vector<nn::Network> train_robust_sarsa_grid(
           // Bootstrap a time-limited episode from its last state, with the policy's action.
           const Matrix last = filter.normalize(st.final_observations.row(i).cast<float>());
           s2.row(row) = last;
-          a2.row(row) = act(policy, last, c.deterministic, rng);
+          a2.row(row) = acting.peek(last, i, rng);
         } else {
           s2.row(row) = next_obs.row(i);
           a2.row(row) = next_action.row(i);

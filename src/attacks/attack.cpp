@@ -68,6 +68,22 @@ class OptimalAttack : public Attack {
   std::string name_ = "optimal";
 };
 
+// A recurrent network's step at the rows' states; InputError if the caller sent none that fit.
+ObservationMap recurrent_map(const nn::RecurrentNetwork& net, const nn::LstmState<float>& state,
+                             const std::string& attack) {
+  if (state.h.rows() == 0)
+    throw InputError("attack " + attack +
+                     " needs the recurrent victim's LSTM state at each row, and none was given "
+                     "(Perturb's victim_* fields)");
+  if (state.h.cols() != net.hidden_size() || state.c.cols() != net.hidden_size() ||
+      state.h.rows() != state.c.rows())
+    throw InputError("attack " + attack + ": the recurrent victim's LSTM state (" +
+                     std::to_string(state.h.rows()) + " x " + std::to_string(state.h.cols()) +
+                     ") does not fit its network (hidden " + std::to_string(net.hidden_size()) +
+                     ")");
+  return ObservationMap(net, state);
+}
+
 // PA-AD at test time (the reference's paadvpolicy): the director's mean direction at the state,
 // turned into the perturbation by PA-AD's actor on the victim's mean action.
 class PaadAttack : public Attack {
@@ -80,9 +96,14 @@ class PaadAttack : public Attack {
           "attack paad needs PA-AD's director network (adversary node ~director_policy, "
           "evaluate.launch director_policy:=FILE)");
     }
-    const nn::Network* victim =
-        v.q_policy != nullptr ? v.q_policy : (v.actor != nullptr ? v.actor : v.policy_mean);
-    if (victim == nullptr) throw InputError("attack paad needs the policy under attack");
+    std::optional<ObservationMap> victim;
+    if (v.q_policy != nullptr || v.actor != nullptr || v.policy_mean != nullptr)
+      victim.emplace(v.q_policy != nullptr ? *v.q_policy
+                                           : (v.actor != nullptr ? *v.actor : *v.policy_mean));
+    else if (v.recurrent_mean != nullptr)
+      victim.emplace(recurrent_map(*v.recurrent_mean, v.mean_state, "paad"));
+    else
+      throw InputError("attack paad needs the policy under attack");
     // A Q policy's director has one output fewer than the actions (a direction on the simplex).
     const int directions = victim->output_size() - (v.q_policy != nullptr ? 1 : 0);
     if (v.director->input_size() != obs.cols() || v.director->output_size() != directions) {
@@ -107,9 +128,13 @@ class PaadAttack : public Attack {
   std::string name_ = "paad";
 };
 
-// The network mapping states to actions (the deterministic actor, or the Gaussian mean).
-const nn::Network& need_policy(const Victim& v, const std::string& attack) {
+// The network mapping states to actions (the deterministic actor, or the Gaussian mean: a
+// recurrent one at the rows' states).
+ObservationMap need_policy(const Victim& v, const std::string& attack) {
   if (v.actor != nullptr) return *v.actor;
+  if (v.recurrent_mean != nullptr &&
+      static_cast<int>(v.log_std.size()) == v.recurrent_mean->output_size())
+    return recurrent_map(*v.recurrent_mean, v.mean_state, attack);
   if (v.policy_mean == nullptr ||
       static_cast<int>(v.log_std.size()) != v.policy_mean->output_size())
     throw InputError("attack " + attack + " needs the Gaussian policy under attack");
@@ -152,7 +177,7 @@ class SearchAttack : public Attack {
 
 BallObjective mad_objective(const nn::Matrix& obs, const Victim& v, const std::string& name) {
   if (v.actor != nullptr) return action_divergence(*v.actor, v.actor->predict(obs), v.action_scale);
-  const nn::Network& mean = need_policy(v, name);
+  const ObservationMap mean = need_policy(v, name);
   return gaussian_mean_divergence(mean, mean.predict(obs), v.log_std);
 }
 
@@ -193,6 +218,8 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
                  if (v.q == nullptr) throw InputError("attack critic needs the agent's critic Q");
                  return negative_q_of_policy(*v.q, *v.actor, obs);
                }
+               if (v.recurrent_value != nullptr)
+                 return negative_value(recurrent_map(*v.recurrent_value, v.value_state, "critic"));
                if (v.value == nullptr) throw InputError("attack critic needs the value network");
                return negative_value(*v.value);
              });

@@ -159,6 +159,40 @@ Matrix maximize_in_ball(const Matrix& center, double eps, const BallObjective& o
   return s;
 }
 
+ObservationMap::ObservationMap(const nn::RecurrentNetwork& network,
+                               const nn::LstmState<float>& state)
+    : recurrent_(&network), state_(&state) {
+  if (state.h.cols() != network.hidden_size() || state.c.cols() != network.hidden_size() ||
+      state.h.rows() != state.c.rows())
+    throw std::invalid_argument("ObservationMap: the LSTM state does not fit the network");
+}
+
+int ObservationMap::input_size() const {
+  return network_ != nullptr ? network_->input_size() : recurrent_->input_size();
+}
+
+int ObservationMap::output_size() const {
+  return network_ != nullptr ? network_->output_size() : recurrent_->output_size();
+}
+
+Matrix ObservationMap::predict(const Matrix& x) const {
+  if (network_ != nullptr) return network_->predict(x);
+  if (x.rows() != state_->h.rows())
+    throw std::invalid_argument("ObservationMap: " + std::to_string(x.rows()) +
+                                " rows for a recurrent step from " +
+                                std::to_string(state_->h.rows()) + " states");
+  nn::LstmState<float> paused = *state_;
+  return recurrent_->predict_step(x, paused);
+}
+
+Var<float> ObservationMap::forward(Tape<float>& tape, Var<float> x) const {
+  if (network_ != nullptr) return network_->forward(tape, x);
+  if (x.value().rows() != state_->h.rows())
+    throw std::invalid_argument("ObservationMap: the rows are not the recurrent states'");
+  nn::LstmVars<float> paused{tape.constant(state_->h), tape.constant(state_->c)};
+  return recurrent_->step(tape, x, paused);
+}
+
 namespace {
 
 // Runs `f` on a tape whose input is the states (gradient to *grad if given) and returns the
@@ -180,7 +214,27 @@ Matrix evaluate(const Matrix& states, Matrix* grad, F f) {
 // objective's copies share them); the pass reads the network's weights, so the network must
 // outlive the objective, as it did on the tape.
 template <typename Head>
-BallObjective through_network(const nn::Network& net, Head head) {
+BallObjective through_network(const ObservationMap& map, Head head) {
+  if (map.feed_forward() == nullptr) {
+    // A recurrent step: on a tape, the head's output gradient taken back through it.
+    struct Step {
+      ObservationMap map;
+      Head head;
+      Matrix output_grad;
+    };
+    auto step = std::make_shared<Step>(Step{map, std::move(head), {}});
+    return [step](const Matrix& s, Matrix* grad) {
+      Step& w = *step;
+      Tape<float> t(grad != nullptr);
+      Var<float> x = grad != nullptr ? t.parameter(s.data(), s.rows(), s.cols(), grad->data())
+                                     : t.constant(s);
+      Var<float> y = w.map.forward(t, x);
+      Matrix values = w.head(y.value(), grad != nullptr ? &w.output_grad : nullptr);
+      if (grad != nullptr) t.backward(nn::sum(y * t.constant(w.output_grad)));
+      return values;
+    };
+  }
+  const nn::Network& net = *map.feed_forward();
   struct Work {
     nn::InputGradient<float> pass;
     Matrix output_grad;
@@ -201,7 +255,7 @@ void check_rows(Eigen::Index rows, Eigen::Index expected, const char* what) {
 
 }  // namespace
 
-BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mean,
+BallObjective gaussian_mean_divergence(const ObservationMap& mean, Matrix clean_mean,
                                        std::vector<float> log_std) {
   if (static_cast<int>(log_std.size()) != mean.output_size() ||
       clean_mean.cols() != mean.output_size()) {
@@ -223,7 +277,7 @@ BallObjective gaussian_mean_divergence(const nn::Network& mean, Matrix clean_mea
       });
 }
 
-BallObjective negative_value(const nn::Network& value) {
+BallObjective negative_value(const ObservationMap& value) {
   if (value.output_size() != 1) throw std::invalid_argument("negative_value: V has one output");
   // The critic attack's ten passes per perturb call on a few states: the tape's set-up was most
   // of their time.
@@ -233,13 +287,14 @@ BallObjective negative_value(const nn::Network& value) {
   });
 }
 
-BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean, Matrix states) {
+BallObjective negative_q_of_policy(const nn::Network& q, const ObservationMap& mean,
+                                   Matrix states) {
   if (q.input_size() != mean.input_size() + mean.output_size() || q.output_size() != 1) {
     throw InputError("the critic takes " + std::to_string(q.input_size()) + " inputs and has " +
                      std::to_string(q.output_size()) + " outputs; expected state + action (" +
                      std::to_string(mean.input_size() + mean.output_size()) + ") and 1");
   }
-  return [&q, &mean, states = std::move(states)](const Matrix& s, Matrix* grad) {
+  return [&q, mean, states = std::move(states)](const Matrix& s, Matrix* grad) {
     return evaluate(s, grad, [&](Tape<float>& t, Var<float> x) {
       return -q.forward(t, nn::concat_cols(t.constant(states), mean.forward(t, x)));
     });
@@ -315,7 +370,8 @@ Matrix softmax_rows(const Matrix& values) {
   return p;
 }
 
-BallObjective paad_direction(const nn::Network& actor, Matrix clean_actions, Matrix directions) {
+BallObjective paad_direction(const ObservationMap& actor, Matrix clean_actions,
+                             Matrix directions) {
   if (clean_actions.cols() != actor.output_size() || directions.cols() != actor.output_size() ||
       directions.rows() != clean_actions.rows())
     throw std::invalid_argument("paad_direction: actions or directions do not match the actor");

@@ -4,7 +4,7 @@
 
 namespace sa_rl::attacks {
 
-nn::Matrix paad_perturb(const nn::Network& actor, const nn::Matrix& states,
+nn::Matrix paad_perturb(const ObservationMap& actor, const nn::Matrix& states,
                         const nn::Matrix& directions, double eps, const BallScale& scale,
                         const PaadActorOptions& options, Rng& rng) {
   if (states.cols() != actor.input_size() || directions.rows() != states.rows() ||

@@ -278,6 +278,16 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
     srv.request.observations.assign(observations.data(), observations.data() + values);
     srv.request.actor_id = static_cast<uint32_t>(actor_id_);
     srv.request.call = call;
+    if (acting_recurrent_) {
+      // The states the step about to be taken starts from (the collector's, before it acts).
+      const nn::LstmState<float>& p = collector_->policy_state();
+      const nn::LstmState<float>& v = collector_->value_state();
+      srv.request.victim_hidden = static_cast<uint32_t>(p.h.cols());
+      srv.request.victim_policy_h.assign(p.h.data(), p.h.data() + p.h.size());
+      srv.request.victim_policy_c.assign(p.c.data(), p.c.data() + p.c.size());
+      srv.request.victim_value_h.assign(v.h.data(), v.h.data() + v.h.size());
+      srv.request.victim_value_c.assign(v.c.data(), v.c.data() + v.c.size());
+    }
     srv.response = Perturb::Response();
     auth_.sign_request(srv.request, perturb_service_);
     const std::vector<uint8_t> sent = srv.request.auth.tag;  // what the answer is signed for
@@ -475,6 +485,7 @@ void ActorNode::act() {
         !streamed || streamed->first != learner_epoch || streamed->second != policy.version;
     acting_version_ = policy.version;
     acting_learner_epoch_ = learner_epoch;
+    acting_recurrent_ = is_recurrent(policy);
     // ATLA: in the adversary's iterations the adversary acts on the agent's adversary MDP.
     const bool atla_adversary = policy.atla_role == "adversary";
     if (atla_adversary) prepare_atla_adversary(policy);

@@ -193,8 +193,17 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
       victim.action_scale = policy->policy.action_scale;
       victim.eps_scale = policy->policy.eps_scale;
     } else if (policy && is_recurrent(*policy)) {
-      // A recurrent policy's mean depends on its LSTM state, which requests do not carry: the
-      // attacks that need the victim's network refuse (below); random and optimal need none.
+      // A recurrent policy: its mean and value at each row's LSTM state, which the request
+      // carries (the actor's before this step).
+      victim.recurrent_mean = &*policy->policy.recurrent;
+      victim.recurrent_value = &*policy->recurrent_value;
+      const Eigen::Index h = req.victim_hidden, b = req.batch;
+      auto state = [&](const std::vector<float>& hs, const std::vector<float>& cs) {
+        return nn::LstmState<float>{Eigen::Map<const nn::Matrix>(hs.data(), h > 0 ? b : 0, h),
+                                    Eigen::Map<const nn::Matrix>(cs.data(), h > 0 ? b : 0, h)};
+      };
+      victim.mean_state = state(req.victim_policy_h, req.victim_policy_c);
+      victim.value_state = state(req.victim_value_h, req.victim_value_c);
       victim.log_std = policy->policy.log_std;
       if (policy->policy.observation_filter) {
         const float c = static_cast<float>(policy->policy.observation_filter->clip());
@@ -223,11 +232,6 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
     Rng rng = rng_.split(req.actor_id).split(req.call);
     p = attacks::perturb_within_budget(*attack, obs, req.eps, victim, rng);
   } catch (const InputError& e) {
-    if (policy && is_recurrent(*policy))
-      return refuse("request.attack",
-                    std::string(e.what()) + " (the victim is recurrent: its network needs the " +
-                        "LSTM state, which perturb requests do not carry; random and optimal " +
-                        "attack it)");
     return refuse("request.attack", e.what());
   }
   out_of_budget_ += p.out_of_budget;

@@ -529,8 +529,25 @@ std::optional<RequestProblem> perturb_request_problem(const Perturb::Request& re
     return RequestProblem{"request.eps",
                           "eps: expected a finite number >= 0, got " + std::to_string(req.eps)};
   }
-  return observation_batch_problem(req.batch, req.observation_size, req.observations,
-                                   expected_size);
+  if (auto problem = observation_batch_problem(req.batch, req.observation_size, req.observations,
+                                               expected_size))
+    return problem;
+  if (req.victim_hidden > kMaxObservationSize)
+    return RequestProblem{"request.victim_state", "victim_hidden above its cap of " +
+                                                      std::to_string(kMaxObservationSize)};
+  const size_t n = static_cast<size_t>(req.batch) * req.victim_hidden;
+  for (const std::string& p :
+       {size_problem("victim_policy_h", req.victim_policy_h, n),
+        size_problem("victim_policy_c", req.victim_policy_c, n),
+        size_problem("victim_value_h", req.victim_value_h, n),
+        size_problem("victim_value_c", req.victim_value_c, n),
+        finite_problem("victim_policy_h", req.victim_policy_h),
+        finite_problem("victim_policy_c", req.victim_policy_c),
+        finite_problem("victim_value_h", req.victim_value_h),
+        finite_problem("victim_value_c", req.victim_value_c)}) {
+    if (!p.empty()) return RequestProblem{"request.victim_state", p};
+  }
+  return std::nullopt;
 }
 
 std::optional<RequestProblem> certify_request_problem(const Certify::Request& req,

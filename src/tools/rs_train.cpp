@@ -219,13 +219,19 @@ int run(int argc, char** argv) {
     return train_deterministic(cli, checkpoint, env, out, c, static_cast<uint64_t>(seed));
   }
   if (!policy.observation_filter ||
-      static_cast<int>(policy.log_std.size()) != policy.network.output_size())
+      static_cast<int>(policy.log_std.size()) != policy.output_size())
     throw InputError(dir + "/policy.json: expected a Gaussian policy with an observation filter");
   const nn::ObservationFilter& filter = *policy.observation_filter;  // frozen by the reader
+  // A recurrent policy (ppo_lstm) acts with each env copy's LSTM state, as its actors did.
+  const algorithms::SarsaPolicy sarsa_policy =
+      policy.recurrent
+          ? algorithms::SarsaPolicy(algorithms::RecurrentGaussianPolicy{*policy.recurrent,
+                                                                        policy.log_std})
+          : algorithms::SarsaPolicy(policy.network, policy.log_std);
   if (grid) {
     std::vector<algorithms::RobustSarsaReport> reports;
     const std::vector<nn::Network> critics =
-        algorithms::train_robust_sarsa_grid(env, {policy.network, policy.log_std}, filter, c, *grid,
+        algorithms::train_robust_sarsa_grid(env, sarsa_policy, filter, c, *grid,
                                             static_cast<uint64_t>(seed), threads, &reports);
     for (size_t g = 0; g < critics.size(); ++g) {
       const std::string path = out + "/" + grid_critic_name((*grid)[g]);
@@ -240,7 +246,7 @@ int run(int argc, char** argv) {
   }
   algorithms::RobustSarsaReport report;
   const nn::Network q = algorithms::train_robust_sarsa(
-      env, {policy.network, policy.log_std}, filter, c, static_cast<uint64_t>(seed), &report);
+      env, sarsa_policy, filter, c, static_cast<uint64_t>(seed), &report);
   nn::NetworkFile file;
   file.network = q;
   nn::save_network_file(out, file);

@@ -107,6 +107,50 @@ TEST(AdversaryMdp, PaadsDirectorStepsTheTaskThroughTheActorsPerturbation) {
   EXPECT_THROW(director.step(Eigen::VectorXd::Zero(4)), std::invalid_argument);
 }
 
+// A recurrent victim (ppo_lstm): it acts with its mean from the LSTM state it carries through
+// the episode, advanced by what it saw and zeroed at reset; as PA-AD's director's victim its
+// step at that state is what PA-AD's actor differentiates. Checked step for step against the
+// task stepped by hand.
+TEST(AdversaryMdp, ARecurrentVictimCarriesItsStateThroughTheEpisode) {
+  const auto ppo = load_victim(kTask, AdversaryTask{kVictim, 0.3, true});
+  auto victim = std::make_shared<PolicySnapshot>();
+  victim->algorithm = "ppo_lstm";
+  victim->kind = PolicyKind::kRecurrentGaussian;
+  Rng init(8);
+  victim->policy.recurrent = nn::RecurrentNetwork(4, 8, 6, 1);
+  victim->policy.recurrent->initialize_reference(init, 1.0, 1.0);
+  victim->policy.log_std = {-0.5f};
+  victim->policy.observation_filter = ppo->policy.observation_filter;
+  for (const AdversaryKind kind : {AdversaryKind::kState, AdversaryKind::kPolicy}) {
+    SCOPED_TRACE(adversary_kind_name(kind));
+    AdversaryMdp adversary(envs::make_env(kTask), victim, 0.3, true, kind);
+    auto reference = envs::make_env(kTask);
+    const RecurrentGaussianPolicy policy{*victim->policy.recurrent, victim->policy.log_std};
+    Rng rng(9), unused(10);
+    for (uint64_t seed = 1; seed <= 2; ++seed) {
+      Eigen::VectorXd s = adversary.reset(seed);
+      reference->reset(seed);
+      nn::LstmState<float> state = nn::LstmState<float>::zeros(1, 6);
+      for (int t = 0; t < 30; ++t) {
+        Eigen::VectorXd a(adversary.action_size());
+        for (Eigen::Index j = 0; j < a.size(); ++j) a(j) = rng.normal();
+        const envs::StepResult r = adversary.step(a);
+        const nn::Matrix seen = adversary.last_victim_observation().transpose().cast<float>();
+        ASSERT_LE((adversary.last_victim_observation() - s).cwiseAbs().maxCoeff(), 0.3 + 1e-6);
+        const nn::Matrix action = policy.act(seen, state, true, unused);
+        const envs::StepResult ref = reference->step(action.row(0).transpose().cast<double>());
+        ASSERT_EQ(r.reward, -ref.reward) << "step " << t;
+        s = r.observation;
+        if (r.terminated || r.truncated) break;
+      }
+    }
+  }
+  // Without a log std it is not a Gaussian victim of the task.
+  auto headless = std::make_shared<PolicySnapshot>(*victim);
+  headless->policy.log_std.clear();
+  EXPECT_THROW(AdversaryMdp(envs::make_env(kTask), headless, 0.3, true), InputError);
+}
+
 // A DQN victim (PA-AD's Atari director, and SA-RL's adversary): the director's action has one
 // entry fewer than the victim's actions; the victim sees the Atari actor's perturbation clipped
 // to the cells' [0, 1], acts greedily there, and the director's reward is the task's negated.

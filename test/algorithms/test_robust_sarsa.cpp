@@ -53,6 +53,44 @@ TEST(RobustSarsa, TrainingReducesTheTdLossAndTheCriticDrivesTheAttack) {
   EXPECT_GT((out.observations - s).cwiseAbs().maxCoeff(), 0.05f);
 }
 
+// A recurrent policy (ppo_lstm) acting with each copy's carried LSTM state: the critic learns
+// (the TD loss falls), one grid point equals the single training, and the rs attack at the
+// victim's states uses the ball.
+TEST(RobustSarsa, ARecurrentPolicysCriticTrainsOnItsRollouts) {
+  const nn::NetworkFile p = pendulum_policy();
+  Rng init(3);
+  RecurrentGaussianPolicy policy{nn::RecurrentNetwork(4, 8, 6, 1), {-0.5f}};
+  policy.mean.initialize_reference(init, 1.0, 1.0);
+  RobustSarsaConfig c;
+  c.iterations = 12;
+  c.steps_per_iteration = 512;
+  c.minibatches = 8;
+  c.epochs = 5;
+  c.eps = 0.05;
+  c.deterministic = true;  // the mean action: Sarsa's targets without the policy's noise
+  RobustSarsaReport report;
+  const nn::Network q =
+      train_robust_sarsa("InvertedPendulum-v2", policy, *p.observation_filter, c, 1, &report);
+  // An untrained policy's episodes last a few steps, so its targets stay noisier than the
+  // trained policy's above (0.58x here, with 0.5x asked of the trained one).
+  EXPECT_LT(mean_of(report.td_loss, 9, 12), 0.7 * mean_of(report.td_loss, 0, 3))
+      << "TD loss " << report.td_loss.front() << " -> " << report.td_loss.back();
+  const std::vector<nn::Network> grid = train_robust_sarsa_grid(
+      "InvertedPendulum-v2", policy, *p.observation_filter, c, {{0.0, 0.0}, {c.eps, c.lambda}}, 1);
+  EXPECT_EQ(grid[1].parameters(), q.parameters());
+  attacks::Victim v;
+  v.recurrent_mean = &policy.mean;
+  v.log_std = policy.log_std;
+  v.mean_state = {nn::Matrix::Random(16, 6), nn::Matrix::Random(16, 6)};
+  v.rs_critic = &q;
+  Rng rng(2);
+  const nn::Matrix s = nn::Matrix::Random(16, 4) * 0.5f;
+  const attacks::BudgetedPerturbation out =
+      attacks::perturb_within_budget(*attacks::make_attack("rs"), s, 0.1, v, rng);
+  EXPECT_EQ(out.out_of_budget, 0);
+  EXPECT_GT((out.observations - s).cwiseAbs().maxCoeff(), 0.05f);
+}
+
 TEST(RobustSarsa, BadSettingsAreRefused) {
   const nn::NetworkFile p = pendulum_policy();
   RobustSarsaConfig c;

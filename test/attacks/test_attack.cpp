@@ -67,6 +67,69 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
   }
 }
 
+// A recurrent victim (ppo_lstm), its mean and value stepped from each row's LSTM state: every
+// attack stays in the ball and uses it; MAD moves the recurrent mean further than random noise
+// does, the critic lowers the recurrent value more; without the states (or with misfit ones)
+// the attacks that need the network refuse naming what is missing.
+TEST(Attacks, RecurrentVictimsAreAttackedAtTheirLstmStates) {
+  Rng rng(2), init(5);
+  const nn::Matrix x = nn::Matrix::Random(16, 11);
+  nn::RecurrentNetwork mean(11, 8, 6, 3), value(11, 8, 6, 1);
+  mean.initialize_reference(init, 1.0, 1.0);
+  value.initialize_reference(init, 1.0, 1.0);
+  nn::Network q = nn::Network::mlp(14, {16}, 1, nn::Activation::kRelu, nn::Activation::kIdentity);
+  q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  nn::Network director =
+      nn::Network::mlp(11, {16}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
+  director.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  Victim victim;
+  victim.recurrent_mean = &mean;
+  victim.recurrent_value = &value;
+  victim.log_std = {-0.5f, 0.0f, 0.3f};
+  victim.mean_state = {nn::Matrix::Random(16, 6), nn::Matrix::Random(16, 6)};
+  victim.value_state = {nn::Matrix::Random(16, 6), nn::Matrix::Random(16, 6)};
+  victim.rs_critic = &q;
+  victim.director = &director;
+  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad", "paad"}) {
+    const nn::Matrix r =
+        perturb_within_budget(*make_attack(name), x, 0.2, victim, rng).observations;
+    EXPECT_LE((r - x).cwiseAbs().maxCoeff(), 0.2f + 1e-6f) << name;
+    EXPECT_GT((r - x).cwiseAbs().maxCoeff(), 0.15f) << name << " does use the ball";
+  }
+  auto step = [](const nn::RecurrentNetwork& n, const nn::LstmState<float>& s,
+                 const nn::Matrix& in) {
+    nn::LstmState<float> paused = s;
+    return nn::Matrix(n.predict_step(in, paused));
+  };
+  const nn::Matrix clean = step(mean, victim.mean_state, x);
+  auto moved = [&](const std::string& name) {
+    const nn::Matrix r = perturb_within_budget(*make_attack(name), x, 0.2, victim, rng).observations;
+    return (step(mean, victim.mean_state, r) - clean).squaredNorm();
+  };
+  EXPECT_GT(moved("mad"), 2 * moved("random"));
+  auto value_after = [&](const std::string& name) {
+    const nn::Matrix r = perturb_within_budget(*make_attack(name), x, 0.2, victim, rng).observations;
+    return step(value, victim.value_state, r).sum();
+  };
+  EXPECT_LT(value_after("critic"), value_after("random"));
+  Victim stateless = victim;
+  stateless.mean_state = {};
+  stateless.value_state = {};
+  for (const std::string& name : {"mad", "critic", "paad"}) {
+    std::string error;
+    try {
+      perturb_within_budget(*make_attack(name), x, 0.2, stateless, rng);
+    } catch (const InputError& e) {
+      error = e.what();
+    }
+    EXPECT_NE(error.find("needs the recurrent victim's LSTM state"), std::string::npos)
+        << name << ": " << error;
+  }
+  Victim misfit = victim;
+  misfit.mean_state = {nn::Matrix::Random(16, 5), nn::Matrix::Random(16, 5)};
+  EXPECT_THROW(perturb_within_budget(*make_attack("mad"), x, 0.2, misfit, rng), InputError);
+}
+
 // The learned adversary's perturbation, s + eps * scale * hardtanh(u): inside the (scaled) ball for
 // any u, however large, without the projection's help; |u| >= 1 reaches the border, smaller u
 // moves by eps * scale * u;

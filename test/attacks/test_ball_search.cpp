@@ -203,6 +203,38 @@ TEST(BallSearch, ObjectiveGradientsMatchFiniteDifferences) {
       s_moved, 2e-2);
 }
 
+// A recurrent victim's step from fixed per-row states (ppo_lstm): its values are the network's
+// step from those states, which it leaves as they were; the objectives' gradients through it
+// match central differences; other rows than the states' are refused.
+TEST(BallSearch, ObjectivesThroughARecurrentStepAtFixedStates) {
+  Rng init(21);
+  nn::RecurrentNetwork mean(4, 6, 5, 2), value(4, 6, 5, 1);
+  mean.initialize_reference(init, 1.0, 1.0);
+  value.initialize_reference(init, 1.0, 1.0);
+  const nn::LstmState<float> state{random_states(3, 5, 22), random_states(3, 5, 23)};
+  const ObservationMap mean_step(mean, state), value_step(value, state);
+  const nn::Matrix s = random_states(3, 4, 24);
+  nn::LstmState<float> copy = state;
+  EXPECT_EQ(mean_step.predict(s), mean.predict_step(s, copy));
+  EXPECT_EQ(mean_step.predict(s), mean_step.predict(s)) << "the state is not advanced";
+  EXPECT_EQ(mean_step.input_size(), 4);
+  EXPECT_EQ(mean_step.output_size(), 2);
+  EXPECT_EQ(mean_step.feed_forward(), nullptr);
+  const nn::Matrix s_moved = s.array() + 0.1f;
+  const nn::Network q = random_mlp(6, 1, 25);
+  expect_gradient_matches(gaussian_mean_divergence(mean_step, mean_step.predict(s), {-0.3f, 0.2f}),
+                          s_moved, 2e-2);
+  expect_gradient_matches(negative_value(value_step), s, 2e-2);
+  expect_gradient_matches(negative_q_of_policy(q, mean_step, s), s_moved, 2e-2);
+  // The divergence is 0 at the clean states and grows away from them.
+  const BallObjective d = gaussian_mean_divergence(mean_step, mean_step.predict(s), {0.0f, 0.0f});
+  EXPECT_EQ(d(s, nullptr).sum(), 0.0f);
+  EXPECT_GT(d(s_moved, nullptr).sum(), 0.0f);
+  EXPECT_THROW(mean_step.predict(random_states(2, 4, 26)), std::invalid_argument);
+  const nn::LstmState<float> wrong{random_states(3, 4, 27), random_states(3, 4, 28)};
+  EXPECT_THROW(ObservationMap(mean, wrong), std::invalid_argument);
+}
+
 // The objectives skip the tape (nn::InputGradient): their values and gradients are the tape's
 // expressions', bit for bit (so are the attacks' and regularizers' results), on dense networks
 // and on a conv Q network as SA-DQN's (PGD's margin and the pgd attack's cross-entropy).

@@ -369,6 +369,20 @@ TEST(Conversions, RequestChecksNameWhatIsWrong) {
   p.batch = 2;
   p.attack = "nope";
   EXPECT_EQ(perturb_request_problem(p, 3)->kind, "request.attack");
+  // A recurrent victim's states: batch x victim_hidden each, finite.
+  p.attack = "mad";
+  p.victim_hidden = 4;
+  for (auto* v : {&p.victim_policy_h, &p.victim_policy_c, &p.victim_value_h, &p.victim_value_c})
+    v->assign(8, 0.5f);
+  EXPECT_FALSE(perturb_request_problem(p, 3).has_value());
+  p.victim_value_c.pop_back();
+  EXPECT_EQ(perturb_request_problem(p, 3)->reason, "victim_value_c: 7 values, expected 8");
+  p.victim_value_c.push_back(NAN);
+  EXPECT_EQ(perturb_request_problem(p, 3)->reason, "victim_value_c: non-finite value");
+  EXPECT_EQ(perturb_request_problem(p, 3)->kind, "request.victim_state");
+  p.victim_value_c.back() = 0.0f;
+  p.victim_hidden = 1u << 30;
+  EXPECT_EQ(perturb_request_problem(p, 3)->kind, "request.victim_state");
   Certify::Request c;
   c.batch = 1;
   c.observation_size = 2;

@@ -7,11 +7,13 @@
 // Training a PPO agent on this task trains the adversary; attack `optimal` then serves it
 // (attacks::squashed_perturbation of its mean).
 
+#include <optional>
 #include <memory>
 #include <string>
 
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/recurrent_ppo.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/envs/env.h"
 #include "sa_rl/samdp/samdp.h"
@@ -70,6 +72,10 @@ class AdversaryMdp : public envs::Env {
   std::unique_ptr<envs::Env> base_;
   std::shared_ptr<const PolicySnapshot> victim_;
   GaussianPolicy policy_;
+  // A recurrent victim (ppo_lstm): its policy and its LSTM state in this episode, advanced by
+  // what it saw at each step and zeroed at reset.
+  std::optional<RecurrentGaussianPolicy> recurrent_;
+  nn::LstmState<float> victim_state_;
   double eps_;
   bool deterministic_;
   AdversaryKind kind_;

@@ -34,6 +34,11 @@ class RolloutCollector {
   // records them as they were before its first step (StepChunk::policy_h, ...).
   StepChunk collect_steps(const RecurrentGaussianPolicy& policy, const nn::RecurrentNetwork& value,
                           int steps_per_env, Rng& rng, const Perturbation* perturb = nullptr);
+  // A recurrent policy's and value's LSTM states now (copies x hidden; empty before the first
+  // recurrent collection): inside a perturbation, the states the step about to be taken starts
+  // from, which an attack on the recurrent victim needs.
+  const nn::LstmState<float>& policy_state() const { return policy_state_; }
+  const nn::LstmState<float>& value_state() const { return value_state_; }
   // After the filter's statistics were replaced: re-normalizes the current observations.
   void renormalize();
   // The env copies' current observations, re-expressed by the envs themselves (an adversary MDP

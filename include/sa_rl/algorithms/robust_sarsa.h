@@ -7,11 +7,13 @@
 // linearly from 0 to eps over the first half of training. The critic drives the rs and rs_mad
 // attacks (attacks/attack.h). No ROS.
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "sa_rl/algorithms/exploration.h"
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/recurrent_ppo.h"
 #include "sa_rl/nn/network.h"
 #include "sa_rl/nn/observation_filter.h"
 
@@ -38,9 +40,23 @@ struct RobustSarsaReport {
   double seconds = 0;
 };
 
+// The frozen Gaussian policy that Robust Sarsa evaluates: feed-forward (PPO), or recurrent
+// (ppo_lstm: each env copy's LSTM state carried through the rollouts, zeroed where its episode
+// ended, as the actors carry it).
+struct SarsaPolicy {
+  SarsaPolicy(nn::Network mean, std::vector<float> log_std)
+      : feed_forward(GaussianPolicy{std::move(mean), std::move(log_std)}) {}
+  SarsaPolicy(GaussianPolicy p) : feed_forward(std::move(p)) {}  // NOLINT: implicit
+  SarsaPolicy(RecurrentGaussianPolicy p) : recurrent(std::move(p)) {}  // NOLINT: implicit
+  int input_size() const;
+  int output_size() const;
+  std::optional<GaussianPolicy> feed_forward;
+  std::optional<RecurrentGaussianPolicy> recurrent;
+};
+
 // Trains Q_RS over [normalized state, action] inputs (output 1) for `policy` on `env_name`,
 // normalizing observations with `filter` (frozen).
-nn::Network train_robust_sarsa(const std::string& env_name, const GaussianPolicy& policy,
+nn::Network train_robust_sarsa(const std::string& env_name, const SarsaPolicy& policy,
                                const nn::ObservationFilter& filter, const RobustSarsaConfig& config,
                                uint64_t seed, RobustSarsaReport* report = nullptr);
 
@@ -55,7 +71,7 @@ struct RobustSarsaGridPoint {
 };
 
 std::vector<nn::Network> train_robust_sarsa_grid(
-    const std::string& env_name, const GaussianPolicy& policy, const nn::ObservationFilter& filter,
+    const std::string& env_name, const SarsaPolicy& policy, const nn::ObservationFilter& filter,
     const RobustSarsaConfig& config, const std::vector<RobustSarsaGridPoint>& grid, uint64_t seed,
     int threads = 1, std::vector<RobustSarsaReport>* reports = nullptr);
 

@@ -23,6 +23,11 @@ struct Victim {
   const nn::Network* policy_mean = nullptr;  // Gaussian policy: the mean network
   std::vector<float> log_std;
   const nn::Network* value = nullptr;  // V(s): the critic attack on PPO
+  // A recurrent Gaussian policy (ppo_lstm) in place of policy_mean and value: their step at each
+  // row's LSTM state before it (the actor's, sent with the request; rows as the batch's).
+  const nn::RecurrentNetwork* recurrent_mean = nullptr;
+  const nn::RecurrentNetwork* recurrent_value = nullptr;
+  nn::LstmState<float> mean_state, value_state;
   // Deterministic policy a = actor(s) (DDPG); when set, the attacks are the SA-DDPG reference's.
   const nn::Network* actor = nullptr;
   const nn::Network* q = nullptr;   // its critic Q(s, a) over [state, action]: the critic attack

@@ -12,8 +12,33 @@
 
 #include "sa_rl/common/rng.h"
 #include "sa_rl/nn/network.h"
+#include "sa_rl/nn/recurrent_network.h"
 
 namespace sa_rl::attacks {
+
+// A victim's network of the observation, as the objectives below differentiate it: a
+// feed-forward network, or one step of a recurrent network from fixed per-row LSTM states (the
+// batch's rows; the victim's state is paused while its step is attacked, as the ATLA reference
+// pauses its agent's). Holds pointers: the network and the state outlive it.
+class ObservationMap {
+ public:
+  ObservationMap(const nn::Network& network) : network_(&network) {}  // NOLINT: implicit
+  // Throws std::invalid_argument if the state does not fit the network's hidden size.
+  ObservationMap(const nn::RecurrentNetwork& network, const nn::LstmState<float>& state);
+
+  int input_size() const;
+  int output_size() const;
+  // The feed-forward network (the tape-free fast path), or null for a recurrent step.
+  const nn::Network* feed_forward() const { return network_; }
+  // Throws std::invalid_argument for a recurrent step given other rows than its state's.
+  nn::Matrix predict(const nn::Matrix& x) const;
+  nn::Var<float> forward(nn::Tape<float>& tape, nn::Var<float> x) const;
+
+ private:
+  const nn::Network* network_ = nullptr;
+  const nn::RecurrentNetwork* recurrent_ = nullptr;
+  const nn::LstmState<float>* state_ = nullptr;
+};
 
 // Per-row objective values (batch x 1) of a batch of candidate states and, when `grad` is not
 // null, the gradient of their sum with respect to the states (batch x dim).
@@ -70,15 +95,15 @@ void check_ball_scale(const BallScale& scale, Eigen::Index dim);
 
 // sum_j (mu_j(s') - mu_j(s))^2 / sigma_j^2 per row: the reference's SA-PPO regularizer and MAD
 // objective for a Gaussian policy with state-independent std (twice KL(pi(.|s) || pi(.|s'))).
-BallObjective gaussian_mean_divergence(const nn::Network& mean, nn::Matrix clean_mean,
+BallObjective gaussian_mean_divergence(const ObservationMap& mean, nn::Matrix clean_mean,
                                        std::vector<float> log_std);
 
 // -V(s'): the critic attack on a value network (what the reference does for PPO).
-BallObjective negative_value(const nn::Network& value);
+BallObjective negative_value(const ObservationMap& value);
 
 // -Q(s, mu(s')) for a critic over [state, action] inputs, at the true states `states`: Algorithm
 // 2's corrected critic attack (and Robust Sarsa's, with Q_RS).
-BallObjective negative_q_of_policy(const nn::Network& q, const nn::Network& mean,
+BallObjective negative_q_of_policy(const nn::Network& q, const ObservationMap& mean,
                                    nn::Matrix states);
 
 // Deterministic policy a = mu(s): mean_j ((mu_j(s') - mu_j(s)) / scale_j)^2 per row, the MSE
@@ -98,7 +123,7 @@ BallObjective q_cross_entropy(const nn::Network& q, std::vector<int> actions);
 // PA-AD's directional objective (paad_reference.md section 2): per row
 // f(s') = cos(a(s') - a0, d) + ||a(s') - a0||_2, with a the victim's mean action (`actor`), a0
 // its clean action and d the row's direction (cosine as PyTorch's, norms floored at 1e-8).
-BallObjective paad_direction(const nn::Network& actor, nn::Matrix clean_actions,
+BallObjective paad_direction(const ObservationMap& actor, nn::Matrix clean_actions,
                              nn::Matrix directions);
 
 // The same objective on a Q policy's action distribution p = softmax(Q(s')) (the Atari

@@ -29,7 +29,7 @@ struct PaadActorOptions {
 // of `directions` (the victim's action dimensions), the perturbed state s + delta with
 // |delta_i| = eps * scale_i or 0. `actor` is the victim's mean action network. Throws
 // std::invalid_argument for shapes that do not fit.
-nn::Matrix paad_perturb(const nn::Network& actor, const nn::Matrix& states,
+nn::Matrix paad_perturb(const ObservationMap& actor, const nn::Matrix& states,
                         const nn::Matrix& directions, double eps, const BallScale& scale,
                         const PaadActorOptions& options, Rng& rng);
 

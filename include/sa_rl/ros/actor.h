@@ -121,6 +121,8 @@ class ActorNode {
   std::atomic<long> steps_{0}, chunks_{0}, episodes_{0}, perturb_failures_{0}, perturb_calls_{0},
       perturb_nanoseconds_{0}, perturb_retries_done_{0}, perturb_local_calls_{0};
   std::atomic<uint64_t> acting_version_{0}, acting_learner_epoch_{0};
+  // The acting policy is recurrent: perturb requests carry its LSTM states (worker thread only).
+  bool acting_recurrent_ = false;
   std::atomic<bool> stop_{false};
   std::thread worker_;
 };
