@@ -10,7 +10,7 @@
   <arg name="address" doc="address of the actors' machine (ssh and ROS)"/>
   <arg name="user" default="$(optenv USER root)" doc="ssh user on the actors' machine (default: $USER)"/>
   <arg name="env_loader" doc="on the actors' machine: a script that sets up the ROS environment and execs its arguments (catkin's devel/env.sh)"/>
-  <arg name="algo" default="ppo" doc="the learner's on-policy algorithm: ppo, sa_ppo, atla_ppo, atla_sa_ppo, pa_atla_ppo, wocar_ppo, ppo_lstm or sa_ppo_lstm (the config must be of it)"/>
+  <arg name="algo" default="ppo" doc="the learner's on-policy algorithm: ppo, sa_ppo, atla_ppo, atla_sa_ppo, pa_atla_ppo, wocar_ppo, ppo_lstm, sa_ppo_lstm, atla_ppo_lstm or atla_sa_ppo_lstm (the config must be of it)"/>
   <arg name="env" default="InvertedPendulum-v2" doc="task name"/>
   <arg name="config" default="$(find sa_rl)/config/ppo/$(arg env).yaml" doc="PPO YAML file"/>
   <arg name="actors" default="2" doc="number of actors on the remote machine: 1 or 2"/>

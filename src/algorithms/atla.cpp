@@ -25,6 +25,8 @@ AtlaConfig AtlaConfig::from_config(const ConfigNode& node) {
            v.fail(e.what());
          }
        }},
+      {"history_length",
+       [](const V& v, C& c) { c.history_length = int_in_range(v, 0, 100000); }},
       {"agent", [](const V& v, C& c) { c.agent = PpoConfig::from_config(v.as_map()); }},
       {"adversary",
        [](const V& v, C& c) {
@@ -43,6 +45,22 @@ AtlaConfig AtlaConfig::from_config(const ConfigNode& node) {
   if (!node.has("agent") || !node.has("adversary"))
     node.fail("expected both maps agent and adversary");
   c.adversary.steps_per_iteration = c.agent.steps_per_iteration;
+  if (c.history_length > 0) {
+    // LSTM policies (recurrent_ppo.h): full-batch epochs, two hidden sizes, sgld only.
+    if (c.adversary_kind != AdversaryKind::kState)
+      node["history_length"].fail("recurrent policies with PA-AD's director are not implemented");
+    for (const char* role : {"agent", "adversary"}) {
+      const ConfigNode m = node[role].as_map();
+      const PpoConfig& p = std::string(role) == "agent" ? c.agent : c.adversary;
+      if (m.has("minibatches"))
+        m["minibatches"].fail(
+            "with history_length, each epoch is one full-batch step (the reference's); remove it");
+      if (p.hidden.size() != 2)
+        m["hidden"].fail("a recurrent network takes two sizes (embedding, LSTM)");
+      if (p.regularizer != Regularizer::kNone && p.regularizer != Regularizer::kSgld)
+        m["regularizer"].fail("recurrent policies take sgld only (the reference's)");
+    }
+  }
   return c;
 }
 
@@ -101,6 +119,26 @@ Perturbation sampled_adversary_perturbation(const GaussianPolicy& adversary,
       throw std::invalid_argument("ATLA adversary: observations of the wrong size");
     const nn::Matrix u = adversary.sample(
         adversary_filter != nullptr ? adversary_filter->normalize(obs) : obs, rng, nullptr);
+    return nn::Matrix(
+        attacks::squashed_perturbation(obs, u, eps, {}).cwiseMax(-clip).cwiseMin(clip));
+  };
+}
+
+Perturbation sampled_recurrent_adversary_perturbation(
+    const RecurrentGaussianPolicy& adversary, const nn::ObservationFilter* adversary_filter,
+    double eps, float clip, Rng& rng) {
+  if (adversary.mean.input_size() != adversary.mean.output_size())
+    throw InputError("ATLA adversary: expected a network from states to one value per state entry");
+  // Its LSTM state, one row per env copy, carried from call to call (as the reference, which
+  // does not reset it at the agent's episode ends).
+  auto state = std::make_shared<nn::LstmState<float>>();
+  return [&adversary, adversary_filter, eps, clip, &rng, state](const nn::Matrix& obs) {
+    if (obs.cols() != adversary.mean.input_size())
+      throw std::invalid_argument("ATLA adversary: observations of the wrong size");
+    if (state->h.rows() != obs.rows())
+      *state = nn::LstmState<float>::zeros(obs.rows(), adversary.mean.hidden_size());
+    const nn::Matrix u = adversary.act(
+        adversary_filter != nullptr ? adversary_filter->normalize(obs) : obs, *state, false, rng);
     return nn::Matrix(
         attacks::squashed_perturbation(obs, u, eps, {}).cwiseMax(-clip).cwiseMin(clip));
   };

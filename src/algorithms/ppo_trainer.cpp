@@ -1,5 +1,7 @@
 #include "sa_rl/algorithms/ppo_trainer.h"
 
+#include "sa_rl/algorithms/recurrent_ppo_trainer.h"
+
 #include <set>
 #include <sstream>
 
@@ -334,32 +336,82 @@ constexpr uint64_t kAdversarySeedMix = 0x6164766572736172ULL;  // "adversar"
 
 }  // namespace
 
-// atla_ppo, atla_sa_ppo_sgld, ...; PA-ATLA: pa_atla_ppo_sgld, pa_atla_ppo_convex.
+// atla_ppo, atla_sa_ppo_sgld, ...; PA-ATLA: pa_atla_ppo_sgld, pa_atla_ppo_convex; LSTM
+// policies: atla_ppo_lstm, atla_sa_ppo_lstm_sgld.
 std::string atla_name(const AtlaConfig& c) {
-  if (c.adversary_kind == AdversaryKind::kPolicy)
-    return "pa_atla_ppo" + (c.agent.regularizer == Regularizer::kNone
-                                ? std::string()
-                                : std::string("_") + regularizer_name(c.agent.regularizer));
+  const std::string solver = c.agent.regularizer == Regularizer::kNone
+                                 ? std::string()
+                                 : std::string("_") + regularizer_name(c.agent.regularizer);
+  if (c.adversary_kind == AdversaryKind::kPolicy) return "pa_atla_ppo" + solver;
+  if (c.history_length > 0)
+    return c.agent.regularizer == Regularizer::kNone ? "atla_ppo_lstm"
+                                                     : "atla_sa_ppo_lstm" + solver;
   return "atla_" + regularized_name(c.agent);
 }
 
-AtlaTrainer::AtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task)
-    : GaussianTrainer(setup.env, atla_name(config)),
+namespace {
+
+// Each kind of role: how it is made, its policy kind, and its networks in a snapshot.
+template <class Role>
+Role make_role(int observations, int actions, const PpoConfig& config, int history, uint64_t seed);
+
+template <>
+PpoRole make_role<PpoRole>(int observations, int actions, const PpoConfig& config, int,
+                           uint64_t seed) {
+  return PpoRole(observations, actions, config, seed);
+}
+
+template <>
+RecurrentPpoRole make_role<RecurrentPpoRole>(int observations, int actions,
+                                             const PpoConfig& config, int history, uint64_t seed) {
+  return RecurrentPpoRole(observations, actions, config, history, seed);
+}
+
+PolicyKind kind_of(const PpoRole*) { return PolicyKind::kGaussian; }
+PolicyKind kind_of(const RecurrentPpoRole*) { return PolicyKind::kRecurrentGaussian; }
+
+void put_values(const PpoRole& agent, const PpoRole& adversary, PolicySnapshot& s) {
+  s.value = agent.value_function();
+  s.atla_adversary_value = adversary.value_function();
+}
+
+void put_values(const RecurrentPpoRole& agent, const RecurrentPpoRole& adversary,
+                PolicySnapshot& s) {
+  s.recurrent_value = agent.value_function();
+  s.atla_adversary_recurrent_value = adversary.value_function();
+}
+
+}  // namespace
+
+template <class Role>
+BasicAtlaTrainer<Role>::BasicAtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config,
+                                         TaskSizes task)
+    : OnPolicyTrainer(setup.env),
+      name_(atla_name(config)),
       config_(config),
       schedule_(checked_iterations(setup), config.agent_iterations, config.adversary_iterations),
       observation_size_(task.observations),
       action_size_(task.actions),
-      agent_(observation_size_, action_size_, config.agent, setup.seed),
-      adversary_(observation_size_,
-                 config.adversary_kind == AdversaryKind::kState ? observation_size_ : action_size_,
-                 config.adversary, setup.seed ^ kAdversarySeedMix) {}
+      agent_(make_role<Role>(observation_size_, action_size_, config.agent,
+                             config.history_length, setup.seed)),
+      adversary_(make_role<Role>(
+          observation_size_,
+          config.adversary_kind == AdversaryKind::kState ? observation_size_ : action_size_,
+          config.adversary, config.history_length, setup.seed ^ kAdversarySeedMix)) {}
 
-AtlaRole AtlaTrainer::role() const {
+template <class Role>
+PolicyKind BasicAtlaTrainer<Role>::policy_kind() const {
+  return kind_of(static_cast<const Role*>(nullptr));
+}
+
+template <class Role>
+AtlaRole BasicAtlaTrainer<Role>::role() const {
   const long phase = static_cast<long>(progress_.iteration);
   return phase < schedule_.phases() ? schedule_.role(phase) : AtlaRole::kAgent;
 }
 
-int AtlaTrainer::rollout_action_size() const {
+template <class Role>
+int BasicAtlaTrainer<Role>::rollout_action_size() const {
   // The adversary's rollouts carry its actions: a perturbation per observation entry (SA-RL's)
   // or a direction per action entry (PA-AD's director).
   if (role() == AtlaRole::kAdversary && config_.adversary_kind == AdversaryKind::kState)
@@ -367,7 +419,8 @@ int AtlaTrainer::rollout_action_size() const {
   return action_size_;
 }
 
-std::string AtlaTrainer::describe() const {
+template <class Role>
+std::string BasicAtlaTrainer<Role>::describe() const {
   const AtlaConfig& c = config_;
   std::ostringstream out;
   out << name_ << ": " << schedule_.rounds() << " rounds of " << c.agent_iterations
@@ -377,20 +430,28 @@ std::string AtlaTrainer::describe() const {
       << c.eps << ", adversary policy lr "
       << c.adversary.policy_lr << ", value lr " << c.adversary.value_lr << ", entropy "
       << c.adversary.entropy_coeff << ", clip " << c.adversary.clip;
+  if (c.history_length > 0)
+    out << "; LSTM policies, full-batch epochs over windows of " << c.history_length << " steps";
   return out.str();
 }
 
-PolicySnapshot AtlaTrainer::snapshot() const {
-  PolicySnapshot s = snapshot_of(agent_);
+template <class Role>
+PolicySnapshot BasicAtlaTrainer<Role>::snapshot() const {
+  PolicySnapshot s;
+  s.version = progress_.version;
+  s.algorithm = name_;
+  s.kind = policy_kind();
+  s.policy = agent_.policy_file();
+  put_values(agent_, adversary_, s);
   s.atla_role = atla_role_name(role());
   s.atla_adversary = adversary_.policy_file();
-  s.atla_adversary_value = adversary_.learner().value_function();
   s.atla_eps = config_.eps;
   s.atla_adversary_kind = config_.adversary_kind;
   return s;
 }
 
-TrainerState AtlaTrainer::checkpoint() const {
+template <class Role>
+TrainerState BasicAtlaTrainer<Role>::checkpoint() const {
   TrainerState s;
   s.state.update(common_state());
   s.state["training_attack"] = nullptr;
@@ -406,14 +467,16 @@ TrainerState AtlaTrainer::checkpoint() const {
                      {"adversary_iterations_done", adversary_done},
                      {"adversary", "adversary"},
                      {"adversary_kind", adversary_kind_name(config_.adversary_kind)}};
-  // The adversary: a checkpoint of its own (attack optimal serves it from this directory).
+  // The adversary: a checkpoint of its own (attack optimal serves an MLP one from this
+  // directory).
+  const bool recurrent = policy_kind() == PolicyKind::kRecurrentGaussian;
   TrainerState& a = s.parts["adversary"];
   a.state.update(nlohmann::json{{"version", progress_.version},
              {"iteration", static_cast<uint64_t>(adversary_done)},
              {"env_steps", progress_.env_steps},
              {"env", env_},
-             {"algorithm", "ppo"},
-             {"policy_kind", policy_kind_name(PolicyKind::kGaussian)},
+             {"algorithm", recurrent ? "ppo_lstm" : "ppo"},
+             {"policy_kind", policy_kind_name(policy_kind())},
              {"training_attack", nullptr},
              {"adversary_of",
               {{"atla", name_},
@@ -423,12 +486,13 @@ TrainerState AtlaTrainer::checkpoint() const {
   return s;
 }
 
-void AtlaTrainer::restore(const TrainerState& s) {
+template <class Role>
+void BasicAtlaTrainer<Role>::restore(const TrainerState& s) {
   check_common_state(s);
   if (s.parts.count("adversary") == 0)
     throw InputError(s.where + ": not an ATLA checkpoint (no adversary/ beside the agent)");
   // Both read into copies first: a bad adversary leaves the agent as it was.
-  PpoRole agent = agent_, adversary = adversary_;
+  Role agent = agent_, adversary = adversary_;
   agent.restore(s, env_);
   adversary.restore(s.part("adversary"), env_);
   agent_ = std::move(agent);
@@ -437,12 +501,13 @@ void AtlaTrainer::restore(const TrainerState& s) {
                s.unsigned_field("env_steps")};
 }
 
-IterationResult AtlaTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
+template <class Role>
+IterationResult BasicAtlaTrainer<Role>::train(std::vector<OnPolicyIteration::Segment> segments) {
   // This iteration trains the agent or the adversary, each with its own filter, reward filter
   // and stream history; each policy's progress counts its own iterations only.
   const long phase = static_cast<long>(progress_.iteration);
   const AtlaRole trained = schedule_.role(phase);
-  PpoRole& role = trained == AtlaRole::kAdversary ? adversary_ : agent_;
+  Role& role = trained == AtlaRole::kAdversary ? adversary_ : agent_;
   IterationResult r =
       role.train(std::move(segments), schedule_.progress(phase),
                  1.0 / static_cast<double>(schedule_.total(trained)), progress_);
@@ -456,23 +521,37 @@ IterationResult AtlaTrainer::train(std::vector<OnPolicyIteration::Segment> segme
   return r;
 }
 
+template class BasicAtlaTrainer<PpoRole>;
+template class BasicAtlaTrainer<RecurrentPpoRole>;
+
 std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized,
-                                           AdversaryKind kind) {
+                                           AdversaryKind kind, bool recurrent) {
   AtlaConfig c;
   // One file holds both policies' settings (config/atla_*/ENV.yaml, config/pa_atla_ppo/ENV.yaml).
   if (setup.config) c = AtlaConfig::from_config(*setup.config);
   const std::string algorithm =
-      kind == AdversaryKind::kPolicy ? "pa_atla_ppo" : (regularized ? "atla_sa_ppo" : "atla_ppo");
+      kind == AdversaryKind::kPolicy
+          ? "pa_atla_ppo"
+          : std::string(regularized ? "atla_sa_ppo" : "atla_ppo") + (recurrent ? "_lstm" : "");
   if (setup.config && setup.config->has("adversary_kind") && c.adversary_kind != kind)
     (*setup.config)["adversary_kind"].fail(std::string("algorithm ") + algorithm + " trains " +
                                            adversary_kind_name(kind) + "'s adversary");
   c.adversary_kind = kind;
+  if (!recurrent && c.history_length > 0)
+    (*setup.config)["history_length"].fail("algorithm " + algorithm +
+                                           " trains MLP policies; use " + algorithm + "_lstm");
+  if (recurrent && c.history_length == 0) c.history_length = 100;  // the reference's
   check_regularizer(setup, c.agent, regularized, algorithm, "agent.regularizer");
+  if (recurrent && c.agent.regularizer != Regularizer::kNone &&
+      c.agent.regularizer != Regularizer::kSgld)
+    throw InputError(setup.config_name() + ": agent.regularizer: recurrent policies take sgld only");
   c.agent.steps_per_iteration = checked_steps(setup, c.agent.steps_per_iteration);
   c.adversary.steps_per_iteration = c.agent.steps_per_iteration;
   if (!setup.victim.victim.empty() || !setup.training_attack.is_null())
     throw InputError("~algorithm " + algorithm +
                      ": ATLA trains its own adversary (no ~victim, no ~training_attack)");
+  if (recurrent)
+    return std::make_unique<BasicAtlaTrainer<RecurrentPpoRole>>(setup, c, TaskSizes::of(setup));
   return std::make_unique<AtlaTrainer>(setup, c, TaskSizes::of(setup));
 }
 

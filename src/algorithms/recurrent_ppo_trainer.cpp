@@ -6,6 +6,94 @@
 
 namespace sa_rl::algorithms {
 
+// ---- RecurrentPpoRole ---------------------------------------------------------------------
+
+RecurrentPpoRole::RecurrentPpoRole(int observation_size, int action_size, const PpoConfig& config,
+                                   int history_length, uint64_t seed)
+    : learner_(observation_size, action_size, config, history_length, seed),
+      experience_(observation_size, config),
+      observation_size_(observation_size),
+      action_size_(action_size) {}
+
+nn::NetworkFile RecurrentPpoRole::policy_file() const {
+  nn::NetworkFile f;
+  f.recurrent = learner_.policy().mean;
+  f.log_std = learner_.policy().log_std;
+  f.observation_filter = experience_.filter();
+  return f;
+}
+
+void RecurrentPpoRole::capture(TrainerState& s) const {
+  s.networks["policy"] = policy_file();
+  s.networks["value"].recurrent = learner_.value_function();
+  const std::vector<const nn::Adam*> optimizers = learner_.optimizers();
+  for (size_t k = 0; k < optimizers.size(); ++k)
+    s.optimizers[PpoSequenceLearner::optimizer_names()[k]] = optimizers[k]->state();
+  s.state["rng"] = learner_.rng().state();
+  s.state["history_length"] = learner_.history_length();
+  experience_.capture(s);
+}
+
+void RecurrentPpoRole::restore(const TrainerState& s, const std::string& env) {
+  const nn::NetworkFile& policy = s.network("policy");
+  const nn::NetworkFile& value = s.network("value");
+  if (!policy.recurrent || !value.recurrent)
+    throw InputError(s.where + ": policy.json and value.json must hold recurrent networks");
+  if (policy.recurrent->input_size() != observation_size_ ||
+      policy.recurrent->output_size() != action_size_ ||
+      static_cast<int>(policy.log_std.size()) != action_size_ ||
+      value.recurrent->input_size() != observation_size_ || value.recurrent->output_size() != 1)
+    throw InputError(s.where + ": its networks do not fit " + env);
+  // Everything into copies, checked whole before anything changes.
+  PpoSequenceLearner learner = learner_;
+  try {
+    learner.restore({*policy.recurrent, policy.log_std}, *value.recurrent);
+  } catch (const InputError& e) {
+    throw InputError(s.where + ": " + e.what() + " (config hidden sizes)");
+  }
+  const std::vector<nn::Adam*> optimizers = learner.optimizers();
+  for (size_t k = 0; k < optimizers.size(); ++k) {
+    const std::string& name = PpoSequenceLearner::optimizer_names()[k];
+    check_fits(*optimizers[k], s.optimizer(name), s.where + "/optimizer.json: " + name);
+  }
+  try {
+    learner.rng().restore(s.state.at("rng").get<std::vector<uint64_t>>());
+  } catch (const std::exception& e) {
+    throw InputError(s.where + "/state.json: rng: " + e.what());
+  }
+  PpoExperience experience = experience_;
+  experience.restore(s, policy);
+  for (size_t k = 0; k < optimizers.size(); ++k)
+    optimizers[k]->restore(s.optimizer(PpoSequenceLearner::optimizer_names()[k]));
+  learner_ = std::move(learner);
+  experience_ = std::move(experience);
+}
+
+IterationResult RecurrentPpoRole::train(std::vector<OnPolicyIteration::Segment> segments,
+                                        double progress, double progress_step,
+                                        TrainingProgress& counters) {
+  IterationTally tally;
+  std::vector<std::vector<const StepChunk*>> parts;
+  const PpoConfig& c = learner_.config();
+  for (OnPolicyIteration::Segment& segment : segments)
+    parts.push_back(experience_.take(segment, c, tally));
+  SequenceBatch batch;
+  try {
+    batch = make_sequence_batch(parts, c.gamma, c.gae_lambda, c.reward_clip);
+  } catch (const std::invalid_argument& e) {
+    // Chunks from a feed-forward actor: nothing here can train on them.
+    throw InputError(std::string("recurrent PPO: ") + e.what());
+  }
+  const PpoStats stats = learner_.update(batch, progress, progress_step);
+  IterationResult r;
+  r.steps = tally.steps;
+  tally.finish(counters, r.report);
+  report_update(stats, r.report);
+  return r;
+}
+
+// ---- RecurrentPpoTrainer ------------------------------------------------------------------
+
 RecurrentPpoTrainer::RecurrentPpoTrainer(const TrainerSetup& setup,
                                          const RecurrentPpoConfig& config, TaskSizes task)
     : OnPolicyTrainer(setup.env),
@@ -14,10 +102,8 @@ RecurrentPpoTrainer::RecurrentPpoTrainer(const TrainerSetup& setup,
                 : std::string("sa_ppo_lstm_") + regularizer_name(config.regularizer)),
       config_(config),
       iterations_(checked_iterations(setup)),
-      observation_size_(task.observations),
       action_size_(task.actions),
-      learner_(task.observations, task.actions, config, config.history_length, setup.seed),
-      experience_(task.observations, config) {}
+      role_(task.observations, task.actions, config, config.history_length, setup.seed) {}
 
 std::string RecurrentPpoTrainer::describe() const {
   std::ostringstream out;
@@ -32,21 +118,13 @@ std::string RecurrentPpoTrainer::describe() const {
   return out.str();
 }
 
-nn::NetworkFile RecurrentPpoTrainer::policy_file() const {
-  nn::NetworkFile f;
-  f.recurrent = learner_.policy().mean;
-  f.log_std = learner_.policy().log_std;
-  f.observation_filter = experience_.filter();
-  return f;
-}
-
 PolicySnapshot RecurrentPpoTrainer::snapshot() const {
   PolicySnapshot s;
   s.version = progress_.version;
   s.algorithm = name_;
   s.kind = PolicyKind::kRecurrentGaussian;
-  s.policy = policy_file();
-  s.recurrent_value = learner_.value_function();
+  s.policy = role_.policy_file();
+  s.recurrent_value = role_.value_function();
   return s;
 }
 
@@ -54,75 +132,20 @@ TrainerState RecurrentPpoTrainer::checkpoint() const {
   TrainerState s;
   s.state.update(common_state());
   s.state["training_attack"] = nullptr;
-  s.state["history_length"] = config_.history_length;
-  s.networks["policy"] = policy_file();
-  s.networks["value"].recurrent = learner_.value_function();
-  const std::vector<const nn::Adam*> optimizers = learner_.optimizers();
-  for (size_t k = 0; k < optimizers.size(); ++k)
-    s.optimizers[PpoSequenceLearner::optimizer_names()[k]] = optimizers[k]->state();
-  s.state["rng"] = learner_.rng().state();
-  experience_.capture(s);
+  role_.capture(s);
   return s;
 }
 
 void RecurrentPpoTrainer::restore(const TrainerState& s) {
   check_common_state(s);
-  const nn::NetworkFile& policy = s.network("policy");
-  const nn::NetworkFile& value = s.network("value");
-  if (!policy.recurrent || !value.recurrent)
-    throw InputError(s.where + ": policy.json and value.json must hold recurrent networks");
-  if (policy.recurrent->input_size() != observation_size_ ||
-      policy.recurrent->output_size() != action_size_ ||
-      static_cast<int>(policy.log_std.size()) != action_size_ ||
-      value.recurrent->input_size() != observation_size_ || value.recurrent->output_size() != 1)
-    throw InputError(s.where + ": its networks do not fit " + env_);
-  // Everything into copies, checked whole before anything changes.
-  PpoSequenceLearner learner = learner_;
-  try {
-    learner.restore({*policy.recurrent, policy.log_std}, *value.recurrent);
-  } catch (const InputError& e) {
-    throw InputError(s.where + ": " + e.what() + " (config hidden sizes)");
-  }
-  const std::vector<nn::Adam*> optimizers = learner.optimizers();
-  for (size_t k = 0; k < optimizers.size(); ++k) {
-    const std::string& name = PpoSequenceLearner::optimizer_names()[k];
-    const nn::AdamState& a = s.optimizer(name);
-    check_fits(*optimizers[k], a, s.where + "/optimizer.json: " + name);
-  }
-  try {
-    learner.rng().restore(s.state.at("rng").get<std::vector<uint64_t>>());
-  } catch (const std::exception& e) {
-    throw InputError(s.where + "/state.json: rng: " + e.what());
-  }
-  PpoExperience experience = experience_;
-  experience.restore(s, policy);
-  for (size_t k = 0; k < optimizers.size(); ++k)
-    optimizers[k]->restore(s.optimizer(PpoSequenceLearner::optimizer_names()[k]));
-  learner_ = std::move(learner);
-  experience_ = std::move(experience);
+  role_.restore(s, env_);
   progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
                s.unsigned_field("env_steps")};
 }
 
 IterationResult RecurrentPpoTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
-  IterationTally tally;
-  std::vector<std::vector<const StepChunk*>> parts;
-  for (OnPolicyIteration::Segment& segment : segments)
-    parts.push_back(experience_.take(segment, config_, tally));
-  SequenceBatch batch;
-  try {
-    batch = make_sequence_batch(parts, config_.gamma, config_.gae_lambda, config_.reward_clip);
-  } catch (const std::invalid_argument& e) {
-    // Chunks from a feed-forward actor: nothing here can train on them.
-    throw InputError(name_ + ": " + e.what());
-  }
   const double progress = static_cast<double>(progress_.iteration) / iterations_;
-  const PpoStats stats = learner_.update(batch, progress, 1.0 / iterations_);
-  IterationResult r;
-  r.steps = tally.steps;
-  tally.finish(progress_, r.report);
-  report_update(stats, r.report);
-  return r;
+  return role_.train(std::move(segments), progress, 1.0 / iterations_, progress_);
 }
 
 std::unique_ptr<Trainer> make_recurrent_ppo_trainer(const TrainerSetup& setup, bool regularized) {
@@ -133,8 +156,7 @@ std::unique_ptr<Trainer> make_recurrent_ppo_trainer(const TrainerSetup& setup, b
   if (!setup.victim.victim.empty())
     throw InputError("~victim: the adversary trains with algorithm ppo, unattacked");
   if (!setup.training_attack.is_null())
-    throw InputError("~training_attack: " + algorithm +
-                     " trains unattacked (the attacks do not carry a recurrent victim's state)");
+    throw InputError("~training_attack: " + algorithm + " trains unattacked");
   if (regularized != (c.regularizer != Regularizer::kNone))
     throw InputError(setup.config_name() + ": regularizer: algorithm " + algorithm +
                      (regularized ? " needs sgld" : " trains without one; use sa_ppo_lstm"));

@@ -93,6 +93,19 @@ const std::vector<AlgorithmInfo>& trainer_registry() {
        "SA-PPO with an LSTM policy: the SA regularizer (sgld) on sequences",
        {"sa_ppo_lstm_sgld"},
        [](const TrainerSetup& s) { return make_recurrent_ppo_trainer(s, true); }},
+      {"atla_ppo_lstm", F::kOnPolicy, K::kRecurrentGaussian, "atla_ppo_lstm",
+       "ATLA with an LSTM agent and an LSTM adversary (the reference's atla_ppo_lstm)",
+       {"atla_ppo_lstm"},
+       [](const TrainerSetup& s) {
+         return make_atla_trainer(s, false, AdversaryKind::kState, true);
+       }},
+      {"atla_sa_ppo_lstm", F::kOnPolicy, K::kRecurrentGaussian, "atla_sa_ppo_lstm_sgld",
+       "ATLA with LSTM policies and SA-PPO's regularizer on the agent (the reference's "
+       "atla_lstm_sappo)",
+       {"atla_sa_ppo_lstm_sgld"},
+       [](const TrainerSetup& s) {
+         return make_atla_trainer(s, true, AdversaryKind::kState, true);
+       }},
       {"ddpg", F::kOffPolicy, K::kDeterministic, "ddpg", "DDPG",
        {"ddpg"}, [](const TrainerSetup& s) { return make_off_policy_trainer("ddpg", s); }},
       {"sa_ddpg", F::kOffPolicy, K::kDeterministic, "sa_ddpg_sgld",

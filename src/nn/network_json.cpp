@@ -478,6 +478,12 @@ RecurrentNetwork recurrent_network_from_architecture(const json& architecture,
   }
 }
 
+const Network& feed_forward_network(const NetworkFile& file, const std::string& where) {
+  if (file.recurrent)
+    throw InputError(where + ": a recurrent network, where a feed-forward one is expected");
+  return file.network;
+}
+
 void save_network_file(const std::string& path, const NetworkFile& file) {
   write_file_atomically(path, network_to_json(file).dump(1) + "\n");
 }

@@ -506,8 +506,16 @@ void ActorNode::act() {
     }
     // ATLA's agent iterations: every observation perturbed by a sample of the adversary.
     std::optional<algorithms::GaussianPolicy> adversary;
+    std::optional<algorithms::RecurrentGaussianPolicy> recurrent_adversary;
     algorithms::Perturbation atla_hook;
-    if (policy.atla_role == "agent") {
+    if (policy.atla_role == "agent" && is_recurrent(policy)) {
+      // LSTM policies: the adversary carries its own state through this version's chunks.
+      recurrent_adversary.emplace(algorithms::RecurrentGaussianPolicy{
+          *policy.atla_adversary->recurrent, policy.atla_adversary->log_std});
+      atla_hook = algorithms::sampled_recurrent_adversary_perturbation(
+          *recurrent_adversary, &*policy.atla_adversary->observation_filter, policy.atla_eps,
+          static_cast<float>(policy.policy.observation_filter->clip()), atla_rng_);
+    } else if (policy.atla_role == "agent") {
       adversary.emplace(algorithms::GaussianPolicy{policy.atla_adversary->network,
                                                    policy.atla_adversary->log_std});
       const float clip = static_cast<float>(policy.policy.observation_filter->clip());
@@ -525,10 +533,12 @@ void ActorNode::act() {
     // A recurrent policy: the collector carries each copy's LSTM states across chunks.
     std::function<algorithms::StepChunk(int)> collect;
     if (is_recurrent(policy)) {
-      collect = [&, acting_policy = algorithms::RecurrentGaussianPolicy{*acting.recurrent,
-                                                                        acting.log_std}](int n) {
-        return collector.collect_steps(acting_policy, *policy.recurrent_value, n, rng,
-                                       perturbation);
+      const nn::RecurrentNetwork* value =
+          atla_adversary ? &*policy.atla_adversary_recurrent_value : &*policy.recurrent_value;
+      collect = [&, value,
+                 acting_policy = algorithms::RecurrentGaussianPolicy{*acting.recurrent,
+                                                                     acting.log_std}](int n) {
+        return collector.collect_steps(acting_policy, *value, n, rng, perturbation);
       };
     } else {
       const nn::Network* value = atla_adversary ? &*policy.atla_adversary_value : &*policy.value;
@@ -564,7 +574,8 @@ void ActorNode::prepare_atla_adversary(const PolicySnapshot& policy) {
   // The agent as a victim: its policy with its (frozen) filter, sampling as it does in training.
   auto victim = std::make_shared<PolicySnapshot>();
   victim->version = policy.version;
-  victim->algorithm = "ppo";
+  victim->kind = policy.kind;  // an LSTM agent is a recurrent victim
+  victim->algorithm = is_recurrent(policy) ? "ppo_lstm" : "ppo";
   victim->policy = policy.policy;
   if (!atla_env_) {
     atla_env_ = std::make_unique<envs::VectorEnv>(

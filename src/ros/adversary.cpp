@@ -50,7 +50,7 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   options_.rs_mad_alpha = alpha;
   if (!rs_critic.empty()) {
     try {
-      rs_critic_ = nn::load_network_file(rs_critic).network;
+      rs_critic_ = nn::feed_forward_network(nn::load_network_file(rs_critic), rs_critic);
     } catch (const InputError& e) {
       fatal(std::string("~rs_critic: ") + e.what());
     }
@@ -59,8 +59,11 @@ AdversaryNode::AdversaryNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   // filter).
   auto load_learned = [&](const std::string& path, const char* parameter) {
     try {
-      return nn::load_network_file(std::filesystem::is_directory(path) ? path + "/policy.json"
-                                                                       : path);
+      const std::string file =
+          std::filesystem::is_directory(path) ? path + "/policy.json" : path;
+      nn::NetworkFile loaded = nn::load_network_file(file);
+      nn::feed_forward_network(loaded, file);  // learned adversaries are MLPs
+      return loaded;
     } catch (const InputError& e) {
       fatal(std::string(parameter) + ": " + e.what());
     }

@@ -103,12 +103,15 @@ PolicyParams to_msg(const PolicySnapshot& s) {
   msg.adv_steps = s.adv_steps;
   msg.atla_role = s.atla_role;
   if (s.atla_adversary) {
-    msg.atla_adversary = to_msg(s.atla_adversary->network);
+    msg.atla_adversary = s.atla_adversary->recurrent ? to_msg(*s.atla_adversary->recurrent)
+                                                     : to_msg(s.atla_adversary->network);
     msg.atla_adversary_log_std = s.atla_adversary->log_std;
     if (s.atla_adversary->observation_filter)
       msg.atla_adversary_filter = to_msg(*s.atla_adversary->observation_filter);
   }
   if (s.atla_adversary_value) msg.atla_adversary_value = to_msg(*s.atla_adversary_value);
+  if (s.atla_adversary_recurrent_value)
+    msg.atla_adversary_value = to_msg(*s.atla_adversary_recurrent_value);
   msg.atla_eps = s.atla_eps;
   if (s.atla_adversary) msg.atla_adversary_kind = algorithms::adversary_kind_name(s.atla_adversary_kind);
   return msg;
@@ -129,20 +132,25 @@ void atla_from_msg(const PolicyParams& msg, PolicySnapshot& s) {
     throw InputError("atla_role: expected agent, adversary or empty, got '" + msg.atla_role + "'");
   if (!(msg.atla_eps > 0) || !std::isfinite(msg.atla_eps))
     throw InputError("atla_eps: expected a number > 0");
-  const int obs = s.policy.network.input_size();
+  const int obs = s.policy.input_size();
+  const bool recurrent = is_recurrent(s);  // both policies are then recurrent
   const algorithms::AdversaryKind kind =
       msg.atla_adversary_kind.empty()
           ? algorithms::AdversaryKind::kState
           : algorithms::parse_adversary_kind(msg.atla_adversary_kind, "atla_adversary_kind");
-  const int outputs =
-      kind == algorithms::AdversaryKind::kState ? obs : s.policy.network.output_size();
+  const int outputs = kind == algorithms::AdversaryKind::kState ? obs : s.policy.output_size();
+  if (recurrent && kind != algorithms::AdversaryKind::kState)
+    throw InputError("atla_adversary_kind: a recurrent agent's adversary is SA-RL's");
   nn::NetworkFile adversary;
   try {
-    adversary.network = network_from_msg(msg.atla_adversary);
+    if (recurrent)
+      adversary.recurrent = recurrent_network_from_msg(msg.atla_adversary);
+    else
+      adversary.network = network_from_msg(msg.atla_adversary);
   } catch (const InputError& e) {
     throw InputError(std::string("atla_adversary.") + e.what());
   }
-  if (adversary.network.input_size() != obs || adversary.network.output_size() != outputs)
+  if (adversary.input_size() != obs || adversary.output_size() != outputs)
     throw InputError("atla_adversary: expected a network from the policy's " + std::to_string(obs) +
                      " inputs to " + std::to_string(outputs) + " outputs (" +
                      algorithms::adversary_kind_name(kind) + ")");
@@ -155,11 +163,18 @@ void atla_from_msg(const PolicyParams& msg, PolicySnapshot& s) {
   adversary.log_std = msg.atla_adversary_log_std;
   adversary.observation_filter = filter_from_msg(msg.atla_adversary_filter, obs);
   try {
-    s.atla_adversary_value = network_from_msg(msg.atla_adversary_value);
+    if (recurrent)
+      s.atla_adversary_recurrent_value = recurrent_network_from_msg(msg.atla_adversary_value);
+    else
+      s.atla_adversary_value = network_from_msg(msg.atla_adversary_value);
   } catch (const InputError& e) {
     throw InputError(std::string("atla_adversary_value.") + e.what());
   }
-  if (s.atla_adversary_value->input_size() != obs || s.atla_adversary_value->output_size() != 1)
+  const int value_in = recurrent ? s.atla_adversary_recurrent_value->input_size()
+                                 : s.atla_adversary_value->input_size();
+  const int value_out = recurrent ? s.atla_adversary_recurrent_value->output_size()
+                                  : s.atla_adversary_value->output_size();
+  if (value_in != obs || value_out != 1)
     throw InputError("atla_adversary_value: expected V over the policy's inputs");
   s.atla_adversary = std::move(adversary);
   s.atla_role = msg.atla_role;
@@ -210,8 +225,6 @@ PolicySnapshot snapshot_from_msg(const PolicyParams& msg) {
     }
     if (s.recurrent_value->input_size() != obs || s.recurrent_value->output_size() != 1)
       throw InputError("value: expected a recurrent V over the policy's inputs");
-    if (!msg.atla_role.empty())
-      throw InputError("atla_role: ATLA with a recurrent agent is not implemented");
   } else if (!msg.value.architecture.empty()) {
     try {
       s.value = network_from_msg(msg.value);

@@ -64,6 +64,10 @@ int run(int argc, char** argv) {
   }
 
   const nn::NetworkFile file = nn::load_network_file(network_path);
+  if (file.recurrent)
+    throw InputError(network_path +
+                     ": a recurrent network: no certificate is computed for it (a sound bound of "
+                     "an LSTM step over its state is not implemented)");
   const nn::Network& net = file.network;
   if (certificate == "kl" && static_cast<int>(file.log_std.size()) != net.output_size()) {
     throw InputError(network_path + ": --certificate kl needs a Gaussian policy: a log_std with " +

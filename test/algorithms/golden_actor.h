@@ -5,6 +5,7 @@
 // parameters a checkpoint holds.
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "golden_runs.h"
@@ -67,11 +68,31 @@ class GoldenActor {
     const algorithms::GaussianPolicy policy{s.policy.network, s.policy.log_std};
     const int steps = static_cast<int>(steps_per_iteration) / 2;
     algorithms::StepChunk chunk;
-    if (algorithms::is_recurrent(s)) {
-      // The collector carries the copies' LSTM states from one iteration to the next.
+    if (algorithms::is_recurrent(s) && s.atla_role == "adversary") {
+      // ATLA with LSTM policies: the LSTM adversary on the LSTM agent's adversary MDP.
+      auto victim = std::make_shared<algorithms::PolicySnapshot>(s);
+      victim->policy.observation_filter->set_frozen(true);
+      envs::VectorEnv mdp(algorithms::adversary_factory(task_, victim, s.atla_eps, false), 2,
+                          kGoldenSeed + iteration, 1);
+      algorithms::RolloutCollector c(mdp, adversary_filter_, 10.0);
+      chunk = c.collect_steps(
+          algorithms::RecurrentGaussianPolicy{*s.atla_adversary->recurrent,
+                                              s.atla_adversary->log_std},
+          *s.atla_adversary_recurrent_value, steps, actor_rng_);
+    } else if (algorithms::is_recurrent(s)) {
+      // The collector carries the copies' LSTM states from one iteration to the next; in ATLA's
+      // agent iterations an LSTM adversary perturbs what the agent sees.
+      std::optional<algorithms::RecurrentGaussianPolicy> adversary;
+      algorithms::Perturbation perturb;
+      if (s.atla_role == "agent") {
+        adversary.emplace(algorithms::RecurrentGaussianPolicy{*s.atla_adversary->recurrent,
+                                                              s.atla_adversary->log_std});
+        perturb = algorithms::sampled_recurrent_adversary_perturbation(
+            *adversary, &*s.atla_adversary->observation_filter, s.atla_eps, 10.0f, perturb_rng_);
+      }
       chunk = collector_.collect_steps(
           algorithms::RecurrentGaussianPolicy{*s.policy.recurrent, s.policy.log_std},
-          *s.recurrent_value, steps, actor_rng_);
+          *s.recurrent_value, steps, actor_rng_, perturb ? &perturb : nullptr);
     } else if (s.atla_role == "adversary") {
       auto victim = std::make_shared<algorithms::PolicySnapshot>(s);
       victim->policy.observation_filter->set_frozen(true);

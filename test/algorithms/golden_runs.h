@@ -84,6 +84,14 @@ inline std::string golden_ppo_lstm_yaml(bool regularized) {
   return y;
 }
 
+// ATLA with LSTM policies: small networks and windows, the agent regularized or not.
+inline std::string golden_atla_lstm_yaml(bool regularized) {
+  std::string agent = "  steps_per_iteration: 64\n  epochs: 2\n  hidden: [8, 8]\n";
+  if (regularized) agent += "  regularizer: sgld\n  robust_eps: 0.05\n  robust_eps_ramp: 0.5\n  sgld_steps: 2\n";
+  return "eps: 0.05\nhistory_length: 12\nagent:\n" + agent +
+         "adversary:\n  epochs: 2\n  hidden: [8, 8]\n  entropy_coeff: 0.001\n";
+}
+
 // PA-ATLA: ATLA's regularized settings with PA-AD's director as the adversary.
 inline std::string golden_pa_atla_yaml() { return "adversary_kind: paad\n" + golden_atla_yaml(true); }
 

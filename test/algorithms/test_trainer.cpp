@@ -70,6 +70,10 @@ std::vector<GoldenRun> golden_table() {
       // them).
       {"ppo_lstm", "ppo_lstm", kGoldenTask, golden_ppo_lstm_yaml(false), 0xe26f802338e2663dULL, false},
       {"sa_ppo_lstm_sgld", "sa_ppo_lstm", kGoldenTask, golden_ppo_lstm_yaml(true), 0x4922ca11ae2e18ddULL, false},
+      {"atla_ppo_lstm", "atla_ppo_lstm", kGoldenTask, golden_atla_lstm_yaml(false), 0xbc303cc211fe9cc5ULL,
+       false},
+      {"atla_sa_ppo_lstm_sgld", "atla_sa_ppo_lstm", kGoldenTask, golden_atla_lstm_yaml(true),
+       0xc4cb1e89ad6991f0ULL, false},
   };
 }
 

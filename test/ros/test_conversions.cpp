@@ -246,7 +246,7 @@ TEST(Conversions, RecurrentPoliciesTravelWithTheirValue) {
       << error_of(feed_forward);
   PolicyParams atla = msg;
   atla.atla_role = "agent";
-  EXPECT_NE(error_of(atla).find("ATLA with a recurrent agent"), std::string::npos);
+  EXPECT_NE(error_of(atla).find("atla_eps"), std::string::npos) << error_of(atla);
   PolicyParams no_log_std = msg;
   no_log_std.log_std.clear();
   EXPECT_NE(error_of(no_log_std).find("needs one per action"), std::string::npos);

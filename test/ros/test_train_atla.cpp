@@ -29,6 +29,8 @@ TEST(TrainAtla, AgentAndAdversaryAlternateAndBothAreCheckpointed) {
   pnh.getParam("algorithm", algorithm);
   pnh.getParam("adversary_actions", adversary_actions);
   pnh.getParam("adversary_kind", kind);
+  bool recurrent = false;  // LSTM policies (train_atla_lstm.test)
+  pnh.getParam("recurrent", recurrent);
   std::mutex m;
   std::map<uint64_t, std::string> role_of_version;
   std::map<uint64_t, std::vector<float>> adversary_of_version;  // its parameters
@@ -45,7 +47,9 @@ TEST(TrainAtla, AgentAndAdversaryAlternateAndBothAreCheckpointed) {
         std::lock_guard<std::mutex> lock(m);
         role_of_version[p->version] = s.atla_role;
         if (s.atla_adversary)
-          adversary_of_version[p->version] = s.atla_adversary->network.parameters();
+          adversary_of_version[p->version] =
+              s.atla_adversary->recurrent ? nn::recurrent_parameters(*s.atla_adversary->recurrent)
+                                          : s.atla_adversary->network.parameters();
       });
   ros::Subscriber rs = nh.subscribe<Rollout>("rollouts", 1000, [&](const Rollout::ConstPtr& r) {
     std::lock_guard<std::mutex> lock(m);
@@ -110,12 +114,18 @@ TEST(TrainAtla, AgentAndAdversaryAlternateAndBothAreCheckpointed) {
   EXPECT_EQ(state["atla"]["agent_iterations_done"], rounds);
   EXPECT_EQ(state["atla"]["adversary_iterations_done"], rounds);
   const algorithms::Checkpoint agent = algorithms::read_checkpoint(out);
-  EXPECT_EQ(agent.policy.policy.network.output_size(), 1);
+  EXPECT_EQ(agent.policy.policy.output_size(), 1);
   const algorithms::Checkpoint adversary = algorithms::read_checkpoint(out + "/adversary");
-  EXPECT_EQ(adversary.policy.policy.network.input_size(), 4);
-  EXPECT_EQ(adversary.policy.policy.network.output_size(), adversary_actions);
+  EXPECT_EQ(adversary.policy.policy.input_size(), 4);
+  EXPECT_EQ(adversary.policy.policy.output_size(), adversary_actions);
+  // LSTM policies (atla_ppo_lstm, atla_sa_ppo_lstm): both recurrent, both of the one kind.
+  EXPECT_EQ(is_recurrent(agent.policy), recurrent);
+  EXPECT_EQ(is_recurrent(adversary.policy), recurrent);
+  EXPECT_EQ(adversary.policy.policy.recurrent.has_value(), recurrent);
   ASSERT_TRUE(adversary_of_version.count(2 * rounds));
-  EXPECT_EQ(adversary.policy.policy.network.parameters(), adversary_of_version[2 * rounds]);
+  EXPECT_EQ(recurrent ? nn::recurrent_parameters(*adversary.policy.policy.recurrent)
+                      : adversary.policy.policy.network.parameters(),
+            adversary_of_version[2 * rounds]);
 }
 
 }  // namespace

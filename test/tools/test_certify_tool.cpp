@@ -163,6 +163,19 @@ TEST_F(CertifyToolTest, BadInput) {
   r = run("--network " + path("missing.json") + " --states " + path("states.csv") + " --eps 0.1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("missing.json: cannot open file"), std::string::npos);
+  // A recurrent policy (ppo_lstm): no certificate of its kind is computed, and it says so.
+  nn::NetworkFile lstm;
+  Rng rng(2);
+  lstm.recurrent = nn::RecurrentNetwork(4, 6, 5, 2);
+  lstm.recurrent->initialize_reference(rng);
+  lstm.log_std = {-0.5f, -0.7f};
+  nn::save_network_file(path("lstm.json"), lstm);
+  r = run("--network " + path("lstm.json") + " --states " + path("states.csv") +
+          " --eps 0.1 --certificate kl");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.out.find("lstm.json: a recurrent network: no certificate is computed"),
+            std::string::npos)
+      << r.out;
 }
 
 }  // namespace

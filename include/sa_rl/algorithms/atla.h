@@ -15,6 +15,7 @@
 
 #include "sa_rl/algorithms/policy.h"
 #include "sa_rl/algorithms/ppo.h"
+#include "sa_rl/algorithms/recurrent_ppo.h"
 #include "sa_rl/common/config.h"
 #include "sa_rl/common/rng.h"
 #include "sa_rl/nn/observation_filter.h"
@@ -29,9 +30,15 @@ struct AtlaConfig {
   // The adversary: SA-RL's (a perturbation per state entry: ATLA) or PA-AD's director (a
   // direction in the agent's action space, through PA-AD's actor: PA-ATLA).
   AdversaryKind adversary_kind = AdversaryKind::kState;
+  // 0: MLP policies. > 0: both policies are recurrent (an LSTM agent and an LSTM adversary, as
+  // the reference's atla_lstm_sappo), trained on sequences with this truncation window; each
+  // policy's epochs are then full-batch steps (no minibatches) and its hidden sizes are the
+  // embedding's and the LSTM's. SA-RL's adversary only.
+  int history_length = 0;
   // (In adversary iterations the agent samples its actions, as it does while it trains.)
 
-  // Keys: eps, agent_iterations, adversary_iterations, adversary_kind, and the maps agent and
+  // Keys: eps, agent_iterations, adversary_iterations, adversary_kind, history_length, and the
+  // maps agent and
   // adversary (PpoConfig keys; the adversary's steps_per_iteration is the agent's, and it trains
   // without a regularizer). Throws InputError naming the key.
   static AtlaConfig from_config(const ConfigNode& node);
@@ -78,5 +85,12 @@ Perturbation sampled_director_perturbation(const GaussianPolicy& director,
 Perturbation sampled_adversary_perturbation(const GaussianPolicy& adversary,
                                             const nn::ObservationFilter* adversary_filter,
                                             double eps, float clip, Rng& rng);
+
+// The same for an LSTM adversary (atla_ppo_lstm, atla_sa_ppo_lstm): u drawn from it at its LSTM
+// state, one row per env copy, which the returned perturbation carries from call to call and
+// never resets (as the reference's run_trajectories); a perturbation of other rows starts anew.
+Perturbation sampled_recurrent_adversary_perturbation(
+    const RecurrentGaussianPolicy& adversary, const nn::ObservationFilter* adversary_filter,
+    double eps, float clip, Rng& rng);
 
 }  // namespace sa_rl::algorithms

@@ -65,6 +65,8 @@ struct PolicySnapshot {
   std::string atla_role;
   std::optional<nn::NetworkFile> atla_adversary;
   std::optional<nn::Network> atla_adversary_value;
+  // ATLA with LSTM policies (kind kRecurrentGaussian): the adversary's recurrent V.
+  std::optional<nn::RecurrentNetwork> atla_adversary_recurrent_value;
   double atla_eps = 0.0;
   // What atla_adversary's action is: a perturbation per state entry (ATLA) or PA-AD's direction
   // in the agent's action space (PA-ATLA: pa_atla_ppo).

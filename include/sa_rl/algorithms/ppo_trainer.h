@@ -91,6 +91,7 @@ class PpoRole {
   static void add_layout(TrainerState& layout);
 
   const PpoLearner& learner() const { return learner_; }
+  const nn::Network& value_function() const { return learner_.value_function(); }
   const PpoConfig& config() const { return learner_.config(); }
   const nn::ObservationFilter& filter() const { return experience_.filter(); }
 
@@ -135,12 +136,16 @@ class PpoTrainer final : public GaussianTrainer {
   nlohmann::json training_attack_, adversary_of_;
 };
 
-// atla_ppo, atla_sa_ppo and pa_atla_ppo: iteration_ counts both policies' iterations ("phases"); the
-// setup's iterations are rounds.
-class AtlaTrainer final : public GaussianTrainer {
+// atla_ppo, atla_sa_ppo and pa_atla_ppo (Role PpoRole), and atla_ppo_lstm and atla_sa_ppo_lstm
+// (Role RecurrentPpoRole, recurrent_ppo_trainer.h: an LSTM agent and an LSTM adversary):
+// iteration_ counts both policies' iterations ("phases"); the setup's iterations are rounds.
+template <class Role>
+class BasicAtlaTrainer final : public OnPolicyTrainer {
  public:
-  AtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task);
+  BasicAtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task);
 
+  const std::string& name() const override { return name_; }
+  PolicyKind policy_kind() const override;
   std::string describe() const override;
   PolicySnapshot snapshot() const override;
   TrainerState checkpoint() const override;
@@ -154,11 +159,14 @@ class AtlaTrainer final : public GaussianTrainer {
   AtlaRole role() const;
 
  private:
+  std::string name_;
   AtlaConfig config_;
   AtlaSchedule schedule_;
   int observation_size_, action_size_;
-  PpoRole agent_, adversary_;
+  Role agent_, adversary_;
 };
+
+using AtlaTrainer = BasicAtlaTrainer<PpoRole>;
 
 // The setup's steps per iteration (0: the config's) and iterations, checked (InputError naming
 // the parameter).
@@ -168,8 +176,11 @@ long checked_iterations(const TrainerSetup& setup);
 // The registry's factories (PpoConfig / AtlaConfig from setup.config, checked against the
 // algorithm: sa_* needs a regularizer, the others none).
 std::unique_ptr<Trainer> make_ppo_trainer(const TrainerSetup& setup, bool regularized);
-// kind: SA-RL's adversary (atla_ppo, atla_sa_ppo) or PA-AD's director (pa_atla_ppo).
+// kind: SA-RL's adversary (atla_ppo, atla_sa_ppo) or PA-AD's director (pa_atla_ppo);
+// recurrent: LSTM policies (atla_ppo_lstm, atla_sa_ppo_lstm; the config's history_length, 100
+// if it gives none).
 std::unique_ptr<Trainer> make_atla_trainer(const TrainerSetup& setup, bool regularized,
-                                           AdversaryKind kind = AdversaryKind::kState);
+                                           AdversaryKind kind = AdversaryKind::kState,
+                                           bool recurrent = false);
 
 }  // namespace sa_rl::algorithms

@@ -4,7 +4,8 @@
 // (algorithms/recurrent_ppo.h), as the ATLA reference's vanilla_ppo_lstm trains them. The
 // actors carry each env copy's LSTM states and record them per chunk; the iteration's chunks
 // become sequences (make_sequence_batch) after the same observation and reward filters as PPO's
-// (PpoExperience). No ROS.
+// (PpoExperience). RecurrentPpoRole is one such policy under training, as PpoRole is for
+// feed-forward ones; ATLA with LSTM policies is two of them (ppo_trainer.h). No ROS.
 
 #include <nlohmann/json.hpp>
 #include <string>
@@ -13,6 +14,32 @@
 #include "sa_rl/algorithms/recurrent_ppo.h"
 
 namespace sa_rl::algorithms {
+
+// One recurrent PPO policy under training: its learner and its experience side.
+class RecurrentPpoRole {
+ public:
+  RecurrentPpoRole(int observation_size, int action_size, const PpoConfig& config,
+                   int history_length, uint64_t seed);
+
+  // The iteration's update (as PpoRole::train): filters, sequences, one update; counters on.
+  IterationResult train(std::vector<OnPolicyIteration::Segment> segments, double progress,
+                        double progress_step, TrainingProgress& counters);
+  // The recurrent Gaussian with its filter, as published and checkpointed.
+  nn::NetworkFile policy_file() const;
+  const nn::RecurrentNetwork& value_function() const { return learner_.value_function(); }
+  // policy.json, value.json (recurrent), the seven optimizers, state.json's rng, reward filter
+  // and stream history into `s`; restore() reads them back into copies first (InputError naming
+  // the file, changing nothing).
+  void capture(TrainerState& s) const;
+  void restore(const TrainerState& s, const std::string& env);
+  const PpoConfig& config() const { return learner_.config(); }
+  int history_length() const { return learner_.history_length(); }
+
+ private:
+  PpoSequenceLearner learner_;
+  PpoExperience experience_;
+  int observation_size_, action_size_;
+};
 
 class RecurrentPpoTrainer final : public OnPolicyTrainer {
  public:
@@ -29,17 +56,12 @@ class RecurrentPpoTrainer final : public OnPolicyTrainer {
   int rollout_action_size() const override { return action_size_; }
   IterationResult train(std::vector<OnPolicyIteration::Segment> segments) override;
 
-  const PpoSequenceLearner& learner() const { return learner_; }
-
  private:
-  nn::NetworkFile policy_file() const;
-
   std::string name_;
   RecurrentPpoConfig config_;
   long iterations_;
-  int observation_size_, action_size_;
-  PpoSequenceLearner learner_;
-  PpoExperience experience_;
+  int action_size_;
+  RecurrentPpoRole role_;
 };
 
 // The registry's factory: ppo_lstm (regularized false) or sa_ppo_lstm (the config's regularizer

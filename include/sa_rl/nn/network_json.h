@@ -72,6 +72,10 @@ RecurrentNetwork recurrent_network_from_architecture(const nlohmann::json& archi
                                                      const std::vector<float>& parameters);
 std::vector<float> recurrent_parameters(const RecurrentNetwork& network);
 
+// The file's feed-forward network; InputError naming `where` if it holds a recurrent one (for
+// the readers that take feed-forward networks only: critics, learned adversaries, certificates).
+const Network& feed_forward_network(const NetworkFile& file, const std::string& where);
+
 // Atomic write (temp file + rename).
 void save_network_file(const std::string& path, const NetworkFile& file);
 // Errors are prefixed with the path.
