@@ -28,6 +28,7 @@
 #include "sa_rl/algorithms/checkpoint.h"
 #include "sa_rl/algorithms/collectors.h"
 #include "sa_rl/algorithms/prioritized_replay.h"
+#include "sa_rl/algorithms/trainer.h"
 #include "sa_rl/common/atomic_file.h"
 #include "sa_rl/envs/vector_env.h"
 #include "sa_rl/ros/conversions.h"
@@ -858,8 +859,7 @@ TEST(Faults, UnknownAlgorithmsConfigsAndAttacksAreRefusedNamingWhatExists) {
     std::string message;
   } cases[] = {
       {LEARNER_NODE, {{"algorithm", "foo"}},
-       "~algorithm: unknown algorithm 'foo' (expected ppo, sa_ppo, atla_ppo, atla_sa_ppo, "
-       "pa_atla_ppo, wocar_ppo, ddpg, sa_ddpg, dqn or sa_dqn)"},
+       "~algorithm: unknown algorithm 'foo' (expected " + algorithms::algorithm_names() + ")"},
       {LEARNER_NODE,
        {{"algorithm", "dqn"},
         {"env", "MinAtar/Freeway-v0"},
@@ -1299,6 +1299,10 @@ TEST(Faults, APeerWithoutTheKeyIsRefusedAndTheGraphKeepsTraining) {
   std::printf("%d forged and 40 replayed messages, 4 unauthenticated calls; training went on to "
               "iteration %lu\n",
               forged, static_cast<unsigned long>(m.last_iteration()));
+  // The learner checkpoints into dir every iteration (temp file, rename): stop it before the
+  // directory goes, or remove_all races its renames (a file listed, then gone).
+  learner.kill(SIGINT);
+  EXPECT_GE(learner.wait(30), 0) << "the learner did not stop";
   fs::remove_all(dir);
 }
 
