@@ -3,7 +3,8 @@
 // test/fixtures/hopper_ppo_mad.bag. That bag is one episode of the shipped PPO Hopper agent under
 // MAD: `roslaunch sa_rl evaluate.launch checkpoint:=models/agents/ppo_hopper_seed2 env:=Hopper-v3
 // attack:=mad eps:=0.075 episodes:=1 envs:=1 bag:=...` (return 1179.4, 364 steps, every one
-// attacked; re-recorded when the messages gained their auth field).
+// attacked; re-recorded when the messages gained their auth field, and again when Rollout gained
+// the recurrent states).
 
 #include <gtest/gtest.h>
 
