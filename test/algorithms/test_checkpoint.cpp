@@ -109,14 +109,17 @@ TEST(ShippedAgents, EveryOneLoadsFitsItsTaskAndMatchesItsManifest) {
     EXPECT_EQ(c.env, entry["env"]);
     EXPECT_EQ(c.policy.algorithm, entry["algorithm"]);
     const auto env = envs::make_env(c.env);
-    EXPECT_EQ(c.policy.policy.network.input_size(), env->observation_size());
+    EXPECT_EQ(c.policy.policy.input_size(), env->observation_size());
     // A Q network has an output per discrete action.
-    EXPECT_EQ(c.policy.policy.network.output_size(),
+    EXPECT_EQ(c.policy.policy.output_size(),
               is_q_policy(c.policy) ? env->num_actions() : env->action_size());
-    // V(s) for PPO agents; DDPG's critic Q(s, a) takes the action too; a DQN agent's policy is its
-    // Q network, with no other.
+    // V(s) for PPO agents (recurrent for LSTM ones); DDPG's critic Q(s, a) takes the action too;
+    // a DQN agent's policy is its Q network, with no other.
     if (is_q_policy(c.policy)) {
       EXPECT_FALSE(c.policy.value);
+    } else if (is_recurrent(c.policy)) {
+      ASSERT_TRUE(c.policy.recurrent_value);
+      EXPECT_EQ(c.policy.recurrent_value->input_size(), env->observation_size());
     } else {
       ASSERT_TRUE(c.policy.value);
       EXPECT_EQ(c.policy.value->input_size(),
