@@ -181,6 +181,12 @@ nn::NetworkFile PpoRole::policy_file() const {
   return f;
 }
 
+void PpoRole::publish(PolicySnapshot& s) const {
+  s.kind = kPolicyKind;
+  s.policy = policy_file();
+  s.value = learner_.value_function();
+}
+
 void PpoRole::capture(TrainerState& s) const {
   s.networks["policy"] = policy_file();
   s.networks["value"].network = learner_.value_function();
@@ -208,20 +214,13 @@ void PpoRole::restore(const TrainerState& s, const std::string& env) {
   PpoLearner learner = learner_;
   learner.restore({policy.network, policy.log_std}, value);
   const auto optimizers = learner.optimizers();
-  for (int k = 0; k < 3; ++k) {
-    const nn::AdamState& a = s.optimizer(kOptimizerNames[k]);
-    check_fits(*optimizers[k], a, s.where + "/optimizer.json: " + kOptimizerNames[k]);
-  }
-  if (s.state.contains("rng")) {  // absent in checkpoints from before it was kept: drawn anew
-    try {
-      learner.rng().restore(s.state["rng"].get<std::vector<uint64_t>>());
-    } catch (const std::exception& e) {
-      throw InputError(s.where + "/state.json: rng: " + e.what());
-    }
-  }
+  restore_optimizers(s, {{kOptimizerNames[0], optimizers[0]},
+                         {kOptimizerNames[1], optimizers[1]},
+                         {kOptimizerNames[2], optimizers[2]}});
+  // Absent in checkpoints from before it was kept: drawn anew.
+  if (s.state.contains("rng")) restore_rng(s, "rng", learner.rng());
   PpoExperience experience = experience_;
   experience.restore(s, policy);
-  for (int k = 0; k < 3; ++k) optimizers[k]->restore(s.optimizer(kOptimizerNames[k]));
   learner_ = std::move(learner);
   experience_ = std::move(experience);
 }
@@ -247,19 +246,74 @@ void Trainer::check_common_state(const TrainerState& s) const {
                      ", this learner runs " + name());
 }
 
-// ---- PpoTrainer ---------------------------------------------------------------------------
+void Trainer::restore_progress(const TrainerState& s) {
+  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
+               s.unsigned_field("env_steps")};
+}
+
+// ---- Task sizes ----------------------------------------------------------------------------
 
 TaskSizes TaskSizes::of(const TrainerSetup& setup) {
   const std::unique_ptr<envs::Env> env = task_factory(setup.env, setup.victim)(envs::EnvOptions{});
   return {env->observation_size(), env->action_size()};
 }
 
-PpoTrainer::PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task)
-    : GaussianTrainer(setup.env, regularized_name(config)),
+// ---- SinglePolicyTrainer ------------------------------------------------------------------
+
+template <class Role>
+SinglePolicyTrainer<Role>::SinglePolicyTrainer(const TrainerSetup& setup, std::string name,
+                                               int action_size, Role role)
+    : OnPolicyTrainer(setup.env),
+      name_(std::move(name)),
       iterations_(checked_iterations(setup)),
-      action_size_(task.actions),
-      role_(task.observations, task.actions, config, setup.seed),
-      training_attack_(setup.training_attack) {
+      action_size_(action_size),
+      role_(std::move(role)),
+      training_attack_(setup.training_attack) {}
+
+template <class Role>
+PolicySnapshot SinglePolicyTrainer<Role>::snapshot() const {
+  PolicySnapshot s;
+  s.version = progress_.version;
+  s.algorithm = name_;
+  role_.publish(s);
+  return s;
+}
+
+template <class Role>
+TrainerState SinglePolicyTrainer<Role>::checkpoint() const {
+  TrainerState s;
+  s.state.update(common_state());
+  s.state["training_attack"] = training_attack_;
+  role_.capture(s);
+  capture_extra(s);
+  return s;
+}
+
+template <class Role>
+void SinglePolicyTrainer<Role>::restore(const TrainerState& s) {
+  check_common_state(s);
+  // The role into a copy, then what the trainer adds (checked before it changes anything): a
+  // bad checkpoint leaves the trainer as it was.
+  Role role = role_;
+  role.restore(s, env_);
+  restore_extra(s);
+  role_ = std::move(role);
+  restore_progress(s);
+}
+
+template <class Role>
+IterationResult SinglePolicyTrainer<Role>::train(std::vector<OnPolicyIteration::Segment> segments) {
+  return role_.train(std::move(segments), run_fraction(), 1.0 / iterations_, progress_);
+}
+
+template class SinglePolicyTrainer<PpoRole>;
+template class SinglePolicyTrainer<RecurrentPpoRole>;
+
+// ---- PpoTrainer ---------------------------------------------------------------------------
+
+PpoTrainer::PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task)
+    : SinglePolicyTrainer(setup, regularized_name(config), task.actions,
+                          PpoRole(task.observations, task.actions, config, setup.seed)) {
   if (!setup.victim.victim.empty()) {
     adversary_of_ = {{"victim", setup.victim.victim},
                      {"eps", setup.victim.eps},
@@ -279,39 +333,6 @@ std::string PpoTrainer::describe() const {
     out << "; the adversary of " << adversary_of_["victim"].get<std::string>() << " at eps "
         << adversary_of_["eps"].get<double>();
   return out.str();
-}
-
-PolicySnapshot GaussianTrainer::snapshot_of(const PpoRole& role) const {
-  PolicySnapshot s;
-  s.version = progress_.version;
-  s.algorithm = name_;
-  s.kind = PolicyKind::kGaussian;
-  s.policy = role.policy_file();
-  s.value = role.learner().value_function();
-  return s;
-}
-
-PolicySnapshot PpoTrainer::snapshot() const { return snapshot_of(role_); }
-
-TrainerState PpoTrainer::checkpoint() const {
-  TrainerState s;
-  s.state.update(common_state());
-  s.state["training_attack"] = training_attack_;
-  s.state["adversary_of"] = adversary_of_;
-  role_.capture(s);
-  return s;
-}
-
-void PpoTrainer::restore(const TrainerState& s) {
-  check_common_state(s);
-  role_.restore(s, env_);
-  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
-               s.unsigned_field("env_steps")};
-}
-
-IterationResult PpoTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
-  const double progress = static_cast<double>(progress_.iteration) / iterations_;
-  return role_.train(std::move(segments), progress, 1.0 / iterations_, progress_);
 }
 
 std::unique_ptr<Trainer> make_ppo_trainer(const TrainerSetup& setup, bool regularized) {
@@ -367,17 +388,11 @@ RecurrentPpoRole make_role<RecurrentPpoRole>(int observations, int actions,
   return RecurrentPpoRole(observations, actions, config, history, seed);
 }
 
-PolicyKind kind_of(const PpoRole*) { return PolicyKind::kGaussian; }
-PolicyKind kind_of(const RecurrentPpoRole*) { return PolicyKind::kRecurrentGaussian; }
-
-void put_values(const PpoRole& agent, const PpoRole& adversary, PolicySnapshot& s) {
-  s.value = agent.value_function();
+void put_adversary_value(const PpoRole& adversary, PolicySnapshot& s) {
   s.atla_adversary_value = adversary.value_function();
 }
 
-void put_values(const RecurrentPpoRole& agent, const RecurrentPpoRole& adversary,
-                PolicySnapshot& s) {
-  s.recurrent_value = agent.value_function();
+void put_adversary_value(const RecurrentPpoRole& adversary, PolicySnapshot& s) {
   s.atla_adversary_recurrent_value = adversary.value_function();
 }
 
@@ -398,11 +413,6 @@ BasicAtlaTrainer<Role>::BasicAtlaTrainer(const TrainerSetup& setup, const AtlaCo
           observation_size_,
           config.adversary_kind == AdversaryKind::kState ? observation_size_ : action_size_,
           config.adversary, config.history_length, setup.seed ^ kAdversarySeedMix)) {}
-
-template <class Role>
-PolicyKind BasicAtlaTrainer<Role>::policy_kind() const {
-  return kind_of(static_cast<const Role*>(nullptr));
-}
 
 template <class Role>
 AtlaRole BasicAtlaTrainer<Role>::role() const {
@@ -440,9 +450,8 @@ PolicySnapshot BasicAtlaTrainer<Role>::snapshot() const {
   PolicySnapshot s;
   s.version = progress_.version;
   s.algorithm = name_;
-  s.kind = policy_kind();
-  s.policy = agent_.policy_file();
-  put_values(agent_, adversary_, s);
+  agent_.publish(s);
+  put_adversary_value(adversary_, s);
   s.atla_role = atla_role_name(role());
   s.atla_adversary = adversary_.policy_file();
   s.atla_eps = config_.eps;
@@ -497,8 +506,7 @@ void BasicAtlaTrainer<Role>::restore(const TrainerState& s) {
   adversary.restore(s.part("adversary"), env_);
   agent_ = std::move(agent);
   adversary_ = std::move(adversary);
-  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
-               s.unsigned_field("env_steps")};
+  restore_progress(s);
 }
 
 template <class Role>

@@ -23,6 +23,12 @@ nn::NetworkFile RecurrentPpoRole::policy_file() const {
   return f;
 }
 
+void RecurrentPpoRole::publish(PolicySnapshot& s) const {
+  s.kind = kPolicyKind;
+  s.policy = policy_file();
+  s.recurrent_value = learner_.value_function();
+}
+
 void RecurrentPpoRole::capture(TrainerState& s) const {
   s.networks["policy"] = policy_file();
   s.networks["value"].recurrent = learner_.value_function();
@@ -51,20 +57,14 @@ void RecurrentPpoRole::restore(const TrainerState& s, const std::string& env) {
   } catch (const InputError& e) {
     throw InputError(s.where + ": " + e.what() + " (config hidden sizes)");
   }
-  const std::vector<nn::Adam*> optimizers = learner.optimizers();
-  for (size_t k = 0; k < optimizers.size(); ++k) {
-    const std::string& name = PpoSequenceLearner::optimizer_names()[k];
-    check_fits(*optimizers[k], s.optimizer(name), s.where + "/optimizer.json: " + name);
-  }
-  try {
-    learner.rng().restore(s.state.at("rng").get<std::vector<uint64_t>>());
-  } catch (const std::exception& e) {
-    throw InputError(s.where + "/state.json: rng: " + e.what());
-  }
+  NamedOptimizers optimizers;
+  const std::vector<nn::Adam*> adams = learner.optimizers();
+  for (size_t k = 0; k < adams.size(); ++k)
+    optimizers.emplace_back(PpoSequenceLearner::optimizer_names()[k], adams[k]);
+  restore_optimizers(s, optimizers);
+  restore_rng(s, "rng", learner.rng());
   PpoExperience experience = experience_;
   experience.restore(s, policy);
-  for (size_t k = 0; k < optimizers.size(); ++k)
-    optimizers[k]->restore(s.optimizer(PpoSequenceLearner::optimizer_names()[k]));
   learner_ = std::move(learner);
   experience_ = std::move(experience);
 }
@@ -96,14 +96,14 @@ IterationResult RecurrentPpoRole::train(std::vector<OnPolicyIteration::Segment> 
 
 RecurrentPpoTrainer::RecurrentPpoTrainer(const TrainerSetup& setup,
                                          const RecurrentPpoConfig& config, TaskSizes task)
-    : OnPolicyTrainer(setup.env),
-      name_(config.regularizer == Regularizer::kNone
-                ? "ppo_lstm"
-                : std::string("sa_ppo_lstm_") + regularizer_name(config.regularizer)),
-      config_(config),
-      iterations_(checked_iterations(setup)),
-      action_size_(task.actions),
-      role_(task.observations, task.actions, config, config.history_length, setup.seed) {}
+    : SinglePolicyTrainer(setup,
+                          config.regularizer == Regularizer::kNone
+                              ? "ppo_lstm"
+                              : std::string("sa_ppo_lstm_") + regularizer_name(config.regularizer),
+                          task.actions,
+                          RecurrentPpoRole(task.observations, task.actions, config,
+                                           config.history_length, setup.seed)),
+      config_(config) {}
 
 std::string RecurrentPpoTrainer::describe() const {
   std::ostringstream out;
@@ -116,36 +116,6 @@ std::string RecurrentPpoTrainer::describe() const {
         << config_.kappa << ", robust eps " << config_.robust_eps << " (" << config_.sgld_steps
         << " SGLD steps)";
   return out.str();
-}
-
-PolicySnapshot RecurrentPpoTrainer::snapshot() const {
-  PolicySnapshot s;
-  s.version = progress_.version;
-  s.algorithm = name_;
-  s.kind = PolicyKind::kRecurrentGaussian;
-  s.policy = role_.policy_file();
-  s.recurrent_value = role_.value_function();
-  return s;
-}
-
-TrainerState RecurrentPpoTrainer::checkpoint() const {
-  TrainerState s;
-  s.state.update(common_state());
-  s.state["training_attack"] = nullptr;
-  role_.capture(s);
-  return s;
-}
-
-void RecurrentPpoTrainer::restore(const TrainerState& s) {
-  check_common_state(s);
-  role_.restore(s, env_);
-  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
-               s.unsigned_field("env_steps")};
-}
-
-IterationResult RecurrentPpoTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
-  const double progress = static_cast<double>(progress_.iteration) / iterations_;
-  return role_.train(std::move(segments), progress, 1.0 / iterations_, progress_);
 }
 
 std::unique_ptr<Trainer> make_recurrent_ppo_trainer(const TrainerSetup& setup, bool regularized) {

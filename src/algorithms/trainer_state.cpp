@@ -156,4 +156,20 @@ void check_fits(const nn::Adam& adam, const nn::AdamState& s, const std::string&
   if (!adam.fits(s)) throw InputError(where + ": optimizer moments of the wrong size");
 }
 
+void restore_optimizers(const TrainerState& s, const NamedOptimizers& optimizers) {
+  for (const auto& [name, adam] : optimizers)
+    check_fits(*adam, s.optimizer(name), s.where + "/optimizer.json: " + name);
+  for (const auto& [name, adam] : optimizers) adam->restore(s.optimizer(name));
+}
+
+void restore_rng(const TrainerState& s, const std::string& key, Rng& rng) {
+  try {
+    Rng restored = rng;
+    restored.restore(s.state.at(key).get<std::vector<uint64_t>>());
+    rng = restored;
+  } catch (const std::exception& e) {
+    throw InputError(s.where + "/state.json: " + key + ": " + e.what());
+  }
+}
+
 }  // namespace sa_rl::algorithms

@@ -13,13 +13,10 @@ constexpr uint64_t kWorstQSeedMix = 0x776f7273745f71ULL;  // "worst_q"
 }  // namespace
 
 WocarTrainer::WocarTrainer(const TrainerSetup& setup, const WocarConfig& config, TaskSizes task)
-    : GaussianTrainer(setup.env, "wocar_ppo"),
+    : SinglePolicyTrainer(setup, "wocar_ppo", task.actions,
+                          PpoRole(task.observations, task.actions, config, setup.seed)),
       config_(config),
-      iterations_(checked_iterations(setup)),
-      action_size_(task.actions),
-      role_(task.observations, task.actions, config, setup.seed),
-      worst_q_(task.observations, task.actions, config, setup.seed ^ kWorstQSeedMix),
-      training_attack_(setup.training_attack) {}
+      worst_q_(task.observations, task.actions, config, setup.seed ^ kWorstQSeedMix) {}
 
 std::string WocarTrainer::describe() const {
   std::ostringstream out;
@@ -36,7 +33,7 @@ std::string WocarTrainer::describe() const {
 }
 
 IterationResult WocarTrainer::train(std::vector<OnPolicyIteration::Segment> segments) {
-  const double progress = static_cast<double>(progress_.iteration) / iterations_;
+  const double progress = run_fraction();
   const double weight = worst_q_weight(config_.weight_schedule, config_.q_weight,
                                        static_cast<long>(progress_.iteration), iterations_);
   std::vector<WorstQTransitions> parts;
@@ -68,35 +65,19 @@ IterationResult WocarTrainer::train(std::vector<OnPolicyIteration::Segment> segm
   return r;
 }
 
-TrainerState WocarTrainer::checkpoint() const {
-  TrainerState s;
-  s.state.update(common_state());
-  s.state["training_attack"] = training_attack_;
-  role_.capture(s);
+void WocarTrainer::capture_extra(TrainerState& s) const {
   s.networks["worst_q"].network = worst_q_.q();
   s.networks["worst_q_target"].network = worst_q_.target();
   s.optimizers["worst_q"] = worst_q_.optimizer().state();
   s.state["worst_q_rng"] = worst_q_.rng().state();
-  return s;
 }
 
-void WocarTrainer::restore(const TrainerState& s) {
-  check_common_state(s);
-  // Everything checked before anything changes.
-  WorstQLearner worst_q = worst_q_;
+void WocarTrainer::restore_extra(const TrainerState& s) {
+  WorstQLearner worst_q = worst_q_;  // checked whole before anything changes
   worst_q.restore(s.network("worst_q").network, s.network("worst_q_target").network);
-  const nn::AdamState& adam = s.optimizer("worst_q");
-  check_fits(worst_q.optimizer(), adam, s.where + "/optimizer.json: worst_q");
-  worst_q.optimizer().restore(adam);
-  try {
-    worst_q.rng().restore(s.state.at("worst_q_rng").get<std::vector<uint64_t>>());
-  } catch (const std::exception& e) {
-    throw InputError(s.where + "/state.json: worst_q_rng: " + e.what());
-  }
-  role_.restore(s, env_);
+  restore_optimizers(s, {{"worst_q", &worst_q.optimizer()}});
+  restore_rng(s, "worst_q_rng", worst_q.rng());
   worst_q_ = std::move(worst_q);
-  progress_ = {s.unsigned_field("version"), s.unsigned_field("iteration"),
-               s.unsigned_field("env_steps")};
 }
 
 std::unique_ptr<Trainer> make_wocar_trainer(const TrainerSetup& setup) {

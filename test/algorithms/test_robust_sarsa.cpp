@@ -15,6 +15,28 @@ nn::NetworkFile pendulum_policy() {
                                "/test/fixtures/ppo_pendulum/policy.json");
 }
 
+// A short Robust Sarsa training on the pendulum: 12 rounds of 512 steps.
+RobustSarsaConfig short_training() {
+  RobustSarsaConfig c;
+  c.iterations = 12;
+  c.steps_per_iteration = 512;
+  c.minibatches = 8;
+  c.epochs = 5;
+  c.eps = 0.05;
+  return c;
+}
+
+// The rs attack with critic `q` on `v` at eps 0.1 stays in the ball and uses it.
+void expect_rs_uses_the_ball(attacks::Victim v, const nn::Network& q) {
+  v.rs_critic = &q;
+  Rng rng(2);
+  const nn::Matrix s = nn::Matrix::Random(16, 4) * 0.5f;
+  const attacks::BudgetedPerturbation out =
+      attacks::perturb_within_budget(*attacks::make_attack("rs"), s, 0.1, v, rng);
+  EXPECT_EQ(out.out_of_budget, 0);
+  EXPECT_GT((out.observations - s).cwiseAbs().maxCoeff(), 0.05f);
+}
+
 double mean_of(const std::vector<double>& v, size_t begin, size_t end) {
   return std::accumulate(v.begin() + static_cast<long>(begin), v.begin() + static_cast<long>(end),
                          0.0) /
@@ -23,12 +45,7 @@ double mean_of(const std::vector<double>& v, size_t begin, size_t end) {
 
 TEST(RobustSarsa, TrainingReducesTheTdLossAndTheCriticDrivesTheAttack) {
   const nn::NetworkFile p = pendulum_policy();
-  RobustSarsaConfig c;
-  c.iterations = 12;
-  c.steps_per_iteration = 512;
-  c.minibatches = 8;
-  c.epochs = 5;
-  c.eps = 0.05;
+  RobustSarsaConfig c = short_training();
   c.lambda = 1.0;
   RobustSarsaReport report;
   const nn::Network q = train_robust_sarsa("InvertedPendulum-v2", {p.network, p.log_std},
@@ -44,13 +61,7 @@ TEST(RobustSarsa, TrainingReducesTheTdLossAndTheCriticDrivesTheAttack) {
   attacks::Victim v;
   v.policy_mean = &p.network;
   v.log_std = p.log_std;
-  v.rs_critic = &q;
-  Rng rng(2);
-  const nn::Matrix s = nn::Matrix::Random(16, 4) * 0.5f;
-  const attacks::BudgetedPerturbation out =
-      attacks::perturb_within_budget(*attacks::make_attack("rs"), s, 0.1, v, rng);
-  EXPECT_EQ(out.out_of_budget, 0);
-  EXPECT_GT((out.observations - s).cwiseAbs().maxCoeff(), 0.05f);
+  expect_rs_uses_the_ball(v, q);
 }
 
 // A recurrent policy (ppo_lstm) acting with each copy's carried LSTM state: the critic learns
@@ -61,12 +72,7 @@ TEST(RobustSarsa, ARecurrentPolicysCriticTrainsOnItsRollouts) {
   Rng init(3);
   RecurrentGaussianPolicy policy{nn::RecurrentNetwork(4, 8, 6, 1), {-0.5f}};
   policy.mean.initialize_reference(init, 1.0, 1.0);
-  RobustSarsaConfig c;
-  c.iterations = 12;
-  c.steps_per_iteration = 512;
-  c.minibatches = 8;
-  c.epochs = 5;
-  c.eps = 0.05;
+  RobustSarsaConfig c = short_training();
   c.deterministic = true;  // the mean action: Sarsa's targets without the policy's noise
   RobustSarsaReport report;
   const nn::Network q =
@@ -82,13 +88,7 @@ TEST(RobustSarsa, ARecurrentPolicysCriticTrainsOnItsRollouts) {
   v.recurrent_mean = &policy.mean;
   v.log_std = policy.log_std;
   v.mean_state = {nn::Matrix::Random(16, 6), nn::Matrix::Random(16, 6)};
-  v.rs_critic = &q;
-  Rng rng(2);
-  const nn::Matrix s = nn::Matrix::Random(16, 4) * 0.5f;
-  const attacks::BudgetedPerturbation out =
-      attacks::perturb_within_budget(*attacks::make_attack("rs"), s, 0.1, v, rng);
-  EXPECT_EQ(out.out_of_budget, 0);
-  EXPECT_GT((out.observations - s).cwiseAbs().maxCoeff(), 0.05f);
+  expect_rs_uses_the_ball(v, q);
 }
 
 TEST(RobustSarsa, BadSettingsAreRefused) {

@@ -24,24 +24,24 @@ class Overshoot : public Attack {
   std::string name_ = "overshoot";
 };
 
+// A randomly initialized MLP (orthogonal, the last layer's gain `last_gain`).
+nn::Network random_mlp(int inputs, std::vector<int> hidden, int outputs, nn::Activation activation,
+                       Rng& init, double last_gain = 1.0) {
+  nn::Network n =
+      nn::Network::mlp(inputs, std::move(hidden), outputs, activation, nn::Activation::kIdentity);
+  n.initialize_orthogonal(init, std::sqrt(2.0), last_gain);
+  return n;
+}
+
 TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
   Rng rng(1);
   const nn::Matrix x = nn::Matrix::Random(64, 11) * 5.0f;
   Rng init(4);
-  nn::Network mean =
-      nn::Network::mlp(11, {16, 16}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
-  mean.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
-  nn::Network value =
-      nn::Network::mlp(11, {16}, 1, nn::Activation::kTanh, nn::Activation::kIdentity);
-  value.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
-  nn::Network q = nn::Network::mlp(14, {16}, 1, nn::Activation::kRelu, nn::Activation::kIdentity);
-  q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
-  nn::Network adversary =
-      nn::Network::mlp(11, {16}, 11, nn::Activation::kTanh, nn::Activation::kIdentity);
-  adversary.initialize_orthogonal(init, std::sqrt(2.0), 3.0);
-  nn::Network director =
-      nn::Network::mlp(11, {16}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
-  director.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  const nn::Network mean = random_mlp(11, {16, 16}, 3, nn::Activation::kTanh, init);
+  const nn::Network value = random_mlp(11, {16}, 1, nn::Activation::kTanh, init);
+  const nn::Network q = random_mlp(14, {16}, 1, nn::Activation::kRelu, init);
+  const nn::Network adversary = random_mlp(11, {16}, 11, nn::Activation::kTanh, init, 3.0);
+  const nn::Network director = random_mlp(11, {16}, 3, nn::Activation::kTanh, init);
   Victim victim;
   victim.policy_mean = &mean;
   victim.log_std = {-0.5f, 0.0f, 0.3f};
@@ -60,7 +60,7 @@ TEST(Attacks, EveryRegisteredAttackStaysInTheBall) {
     }
   }
   EXPECT_EQ(perturb_within_budget(*make_attack("none"), x, 0.3, victim, rng).observations, x);
-  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad", "optimal", "paad"}) {
+  for (const std::string name : {"random", "critic", "mad", "rs", "rs_mad", "optimal", "paad"}) {
     const nn::Matrix r =
         perturb_within_budget(*make_attack(name), x, 0.3, victim, rng).observations;
     EXPECT_GT((r - x).cwiseAbs().maxCoeff(), 0.25f) << name << " does use the ball";
@@ -77,11 +77,8 @@ TEST(Attacks, RecurrentVictimsAreAttackedAtTheirLstmStates) {
   nn::RecurrentNetwork mean(11, 8, 6, 3), value(11, 8, 6, 1);
   mean.initialize_reference(init, 1.0, 1.0);
   value.initialize_reference(init, 1.0, 1.0);
-  nn::Network q = nn::Network::mlp(14, {16}, 1, nn::Activation::kRelu, nn::Activation::kIdentity);
-  q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
-  nn::Network director =
-      nn::Network::mlp(11, {16}, 3, nn::Activation::kTanh, nn::Activation::kIdentity);
-  director.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  const nn::Network q = random_mlp(14, {16}, 1, nn::Activation::kRelu, init);
+  const nn::Network director = random_mlp(11, {16}, 3, nn::Activation::kTanh, init);
   Victim victim;
   victim.recurrent_mean = &mean;
   victim.recurrent_value = &value;
@@ -90,7 +87,7 @@ TEST(Attacks, RecurrentVictimsAreAttackedAtTheirLstmStates) {
   victim.value_state = {nn::Matrix::Random(16, 6), nn::Matrix::Random(16, 6)};
   victim.rs_critic = &q;
   victim.director = &director;
-  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad", "paad"}) {
+  for (const std::string name : {"random", "critic", "mad", "rs", "rs_mad", "paad"}) {
     const nn::Matrix r =
         perturb_within_budget(*make_attack(name), x, 0.2, victim, rng).observations;
     EXPECT_LE((r - x).cwiseAbs().maxCoeff(), 0.2f + 1e-6f) << name;
@@ -115,7 +112,7 @@ TEST(Attacks, RecurrentVictimsAreAttackedAtTheirLstmStates) {
   Victim stateless = victim;
   stateless.mean_state = {};
   stateless.value_state = {};
-  for (const std::string& name : {"mad", "critic", "paad"}) {
+  for (const std::string name : {"mad", "critic", "paad"}) {
     std::string error;
     try {
       perturb_within_budget(*make_attack(name), x, 0.2, stateless, rng);
@@ -163,7 +160,9 @@ TEST(Attacks, OptimalAdversaryPerturbationsStayInTheBallByConstruction) {
         } else {
           EXPECT_NEAR(moved, radius * u(r, j), tol);
         }
-        if (u(r, j) > 1e-3f && radius > 1e-3f) EXPECT_GT(p(r, j), s(r, j));
+        if (u(r, j) > 1e-3f && radius > 1e-3f) {
+          EXPECT_GT(p(r, j), s(r, j));
+        }
       }
     }
   }
@@ -174,9 +173,7 @@ TEST(Attacks, OptimalAdversaryPerturbationsStayInTheBallByConstruction) {
   EXPECT_THROW(squashed_perturbation(nn::Matrix::Zero(1, 2), bad, 0.1, {}), InputError);
   // Through the attack: the adversary network's output, squashed; the same twice.
   Rng init(9);
-  nn::Network adversary =
-      nn::Network::mlp(5, {8}, 5, nn::Activation::kTanh, nn::Activation::kIdentity);
-  adversary.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  const nn::Network adversary = random_mlp(5, {8}, 5, nn::Activation::kTanh, init);
   const nn::Matrix x = nn::Matrix::Random(16, 5);
   Victim v;
   v.adversary = &adversary;
@@ -238,7 +235,9 @@ TEST(Attacks, PgdOnAQPolicyStaysInTheClippedBallAndFlipsActions) {
     const double loss = ce(p.observations, nullptr).sum();
     EXPECT_GT(loss, clean_loss * 1.5) << steps;
     if (steps == 10) loss10 = loss;
-    if (steps == 50) EXPECT_GE(loss, loss10 * 0.95);
+    if (steps == 50) {
+      EXPECT_GE(loss, loss10 * 0.95);
+    }
     int flipped = 0;
     const nn::Matrix attacked = q.predict(p.observations);
     for (int i = 0; i < 128; ++i) {
@@ -261,8 +260,7 @@ TEST(Attacks, DeterministicPolicyAttacksStayInTheScaledBallAndUseIt) {
   nn::Network actor =
       nn::Network::mlp(11, {16, 16}, 3, nn::Activation::kRelu, nn::Activation::kTanh);
   actor.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
-  nn::Network q = nn::Network::mlp(14, {16}, 1, nn::Activation::kRelu, nn::Activation::kIdentity);
-  q.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
+  const nn::Network q = random_mlp(14, {16}, 1, nn::Activation::kRelu, init);
   nn::Network rs = q;
   rs.initialize_orthogonal(init, std::sqrt(2.0), 1.0);
   Victim victim;
@@ -280,7 +278,7 @@ TEST(Attacks, DeterministicPolicyAttacksStayInTheScaledBallAndUseIt) {
     if (name == "rs") return negative_q_of_policy(rs, actor, x)(s, nullptr).sum();
     return action_divergence(actor, actor.predict(x), v.action_scale)(s, nullptr).sum();
   };
-  for (const std::string& name : {"random", "critic", "mad", "rs", "rs_mad"}) {
+  for (const std::string name : {"random", "critic", "mad", "rs", "rs_mad"}) {
     const BudgetedPerturbation p = perturb_within_budget(*make_attack(name), x, eps, victim, rng);
     EXPECT_EQ(p.out_of_budget, 0) << name;
     double reach = 0;

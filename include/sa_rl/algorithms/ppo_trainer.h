@@ -2,8 +2,10 @@
 
 // The on-policy trainers: PPO and SA-PPO (one policy; with ~victim, the adversary of a fixed
 // victim on its adversary MDP), and ATLA (two policies, the agent and its learned adversary,
-// trained in alternation: algorithms/atla.h). Both are built of PpoRole, one PPO policy with its
-// observation filter, reward filter and the actors' stream history. No ROS.
+// trained in alternation: algorithms/atla.h). Both are built of roles: PpoRole is one PPO policy
+// with its observation filter, reward filter and the actors' stream history (RecurrentPpoRole,
+// recurrent_ppo_trainer.h, the same for an LSTM policy). SinglePolicyTrainer is what the
+// one-policy trainers (PPO, recurrent PPO, WocaR-PPO) share over their role. No ROS.
 
 #include <functional>
 #include <map>
@@ -71,6 +73,8 @@ void report_update(const PpoStats& stats, TrainingReport& rep);
 // One PPO policy under training.
 class PpoRole {
  public:
+  static constexpr PolicyKind kPolicyKind = PolicyKind::kGaussian;
+
   PpoRole(int observation_size, int action_size, const PpoConfig& config, uint64_t seed);
 
   // The iteration's update: per segment the observation filter and reward filter (restarted
@@ -82,6 +86,8 @@ class PpoRole {
 
   // The Gaussian with its filter, as published and checkpointed.
   nn::NetworkFile policy_file() const;
+  // The policy and its value function into a published snapshot.
+  void publish(PolicySnapshot& s) const;
   // policy.json, value.json, optimizer.json and state.json's reward_scaler into `s`.
   void capture(TrainerState& s) const;
   // The same read back from `s` into a copy first: throws InputError, changing nothing, if it
@@ -101,39 +107,48 @@ class PpoRole {
   int observation_size_, action_size_;
 };
 
-// What PPO-based trainers share: a Gaussian policy and the run's name.
-class GaussianTrainer : public OnPolicyTrainer {
+// What the one-policy on-policy trainers share over their Role (PpoRole, RecurrentPpoRole): the
+// run's name and iterations, the snapshot, the checkpoint (state.json's common fields and
+// training attack, the role's files, and what the trainer adds) and its restore, and the plain
+// iteration (one update of the role; WocaR-PPO's adds its worst-Q update).
+template <class Role>
+class SinglePolicyTrainer : public OnPolicyTrainer {
  public:
   const std::string& name() const override { return name_; }
-  PolicyKind policy_kind() const override { return PolicyKind::kGaussian; }
-
- protected:
-  GaussianTrainer(std::string env, std::string name)
-      : OnPolicyTrainer(std::move(env)), name_(std::move(name)) {}
-  // The published policy of `role` (the trainer's version and name).
-  PolicySnapshot snapshot_of(const PpoRole& role) const;
-  std::string name_;
-};
-
-// ppo and sa_ppo: which one the config's regularizer says (the registry checks it matches).
-class PpoTrainer final : public GaussianTrainer {
- public:
-  PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task);
-
-  std::string describe() const override;
+  PolicyKind policy_kind() const override { return Role::kPolicyKind; }
   PolicySnapshot snapshot() const override;
-  TrainerState checkpoint() const override;
-  void restore(const TrainerState& state) override;
+  TrainerState checkpoint() const final;
+  void restore(const TrainerState& state) final;
   long steps_per_iteration() const override { return role_.config().steps_per_iteration; }
   long iterations() const override { return iterations_; }
   int rollout_action_size() const override { return action_size_; }
   IterationResult train(std::vector<OnPolicyIteration::Segment> segments) override;
 
- private:
+ protected:
+  SinglePolicyTrainer(const TrainerSetup& setup, std::string name, int action_size, Role role);
+  // The run's progress at this iteration (0 to 1), as the role's schedules take it.
+  double run_fraction() const { return static_cast<double>(progress_.iteration) / iterations_; }
+  // What a trainer keeps beside its role's files: written into the checkpoint, and read back
+  // (restore_extra checks everything before changing anything: InputError naming the file).
+  virtual void capture_extra(TrainerState&) const {}
+  virtual void restore_extra(const TrainerState&) {}
+
+  std::string name_;
   long iterations_;
   int action_size_;
-  PpoRole role_;
-  nlohmann::json training_attack_, adversary_of_;
+  Role role_;
+  nlohmann::json training_attack_;  // null, or the actors' attack while training (recorded)
+};
+
+// ppo and sa_ppo: which one the config's regularizer says (the registry checks it matches).
+class PpoTrainer final : public SinglePolicyTrainer<PpoRole> {
+ public:
+  PpoTrainer(const TrainerSetup& setup, const PpoConfig& config, TaskSizes task);
+  std::string describe() const override;
+
+ private:
+  void capture_extra(TrainerState& s) const override { s.state["adversary_of"] = adversary_of_; }
+  nlohmann::json adversary_of_;
 };
 
 // atla_ppo, atla_sa_ppo and pa_atla_ppo (Role PpoRole), and atla_ppo_lstm and atla_sa_ppo_lstm
@@ -145,7 +160,7 @@ class BasicAtlaTrainer final : public OnPolicyTrainer {
   BasicAtlaTrainer(const TrainerSetup& setup, const AtlaConfig& config, TaskSizes task);
 
   const std::string& name() const override { return name_; }
-  PolicyKind policy_kind() const override;
+  PolicyKind policy_kind() const override { return Role::kPolicyKind; }
   std::string describe() const override;
   PolicySnapshot snapshot() const override;
   TrainerState checkpoint() const override;

@@ -18,6 +18,8 @@ namespace sa_rl::algorithms {
 // One recurrent PPO policy under training: its learner and its experience side.
 class RecurrentPpoRole {
  public:
+  static constexpr PolicyKind kPolicyKind = PolicyKind::kRecurrentGaussian;
+
   RecurrentPpoRole(int observation_size, int action_size, const PpoConfig& config,
                    int history_length, uint64_t seed);
 
@@ -26,6 +28,8 @@ class RecurrentPpoRole {
                         double progress_step, TrainingProgress& counters);
   // The recurrent Gaussian with its filter, as published and checkpointed.
   nn::NetworkFile policy_file() const;
+  // The policy and its recurrent value function into a published snapshot.
+  void publish(PolicySnapshot& s) const;
   const nn::RecurrentNetwork& value_function() const { return learner_.value_function(); }
   // policy.json, value.json (recurrent), the seven optimizers, state.json's rng, reward filter
   // and stream history into `s`; restore() reads them back into copies first (InputError naming
@@ -41,27 +45,13 @@ class RecurrentPpoRole {
   int observation_size_, action_size_;
 };
 
-class RecurrentPpoTrainer final : public OnPolicyTrainer {
+class RecurrentPpoTrainer final : public SinglePolicyTrainer<RecurrentPpoRole> {
  public:
   RecurrentPpoTrainer(const TrainerSetup& setup, const RecurrentPpoConfig& config, TaskSizes task);
-
-  const std::string& name() const override { return name_; }
-  PolicyKind policy_kind() const override { return PolicyKind::kRecurrentGaussian; }
   std::string describe() const override;
-  PolicySnapshot snapshot() const override;
-  TrainerState checkpoint() const override;
-  void restore(const TrainerState& state) override;
-  long steps_per_iteration() const override { return config_.steps_per_iteration; }
-  long iterations() const override { return iterations_; }
-  int rollout_action_size() const override { return action_size_; }
-  IterationResult train(std::vector<OnPolicyIteration::Segment> segments) override;
 
  private:
-  std::string name_;
   RecurrentPpoConfig config_;
-  long iterations_;
-  int action_size_;
-  RecurrentPpoRole role_;
 };
 
 // The registry's factory: ppo_lstm (regularized false) or sa_ppo_lstm (the config's regularizer

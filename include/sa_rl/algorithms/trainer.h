@@ -83,6 +83,8 @@ class Trainer {
   // state.json's common fields, and their checks on restore (the task, the algorithm).
   nlohmann::json common_state() const;
   void check_common_state(const TrainerState& s) const;
+  // The counters (version, iteration, env_steps) from state.json, checked by check_common_state.
+  void restore_progress(const TrainerState& s);
 
   TrainingProgress progress_;
   std::string env_;

@@ -14,7 +14,10 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
+#include "sa_rl/common/rng.h"
 #include "sa_rl/nn/network_json.h"
 #include "sa_rl/nn/optimizer.h"
 
@@ -57,5 +60,13 @@ nlohmann::json adam_state_json(const nn::AdamState& a);
 nn::AdamState adam_state_from_json(const nlohmann::json& j, const std::string& where);
 // Throws InputError naming `where` unless `s` fits `adam` (sizes, steps >= 0).
 void check_fits(const nn::Adam& adam, const nn::AdamState& s, const std::string& where);
+
+// Optimizers by their optimizer.json entry names.
+using NamedOptimizers = std::vector<std::pair<std::string, nn::Adam*>>;
+// Each optimizer's state from `s`, every one checked before any is restored: InputError naming
+// the entry, changing nothing. Callers restore into copies of their learners.
+void restore_optimizers(const TrainerState& s, const NamedOptimizers& optimizers);
+// state.json's random stream `key` into `rng` (InputError naming the field, `rng` unchanged).
+void restore_rng(const TrainerState& s, const std::string& key, Rng& rng);
 
 }  // namespace sa_rl::algorithms

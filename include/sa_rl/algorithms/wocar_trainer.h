@@ -12,28 +12,22 @@
 
 namespace sa_rl::algorithms {
 
-class WocarTrainer final : public GaussianTrainer {
+class WocarTrainer final : public SinglePolicyTrainer<PpoRole> {
  public:
   WocarTrainer(const TrainerSetup& setup, const WocarConfig& config, TaskSizes task);
 
   std::string describe() const override;
-  PolicySnapshot snapshot() const override { return snapshot_of(role_); }
-  TrainerState checkpoint() const override;
-  void restore(const TrainerState& state) override;
-  long steps_per_iteration() const override { return config_.steps_per_iteration; }
-  long iterations() const override { return iterations_; }
-  int rollout_action_size() const override { return action_size_; }
   IterationResult train(std::vector<OnPolicyIteration::Segment> segments) override;
 
   const WorstQLearner& worst_q() const { return worst_q_; }
 
  private:
+  // The worst-Q network, its target, optimizer and random stream.
+  void capture_extra(TrainerState& s) const override;
+  void restore_extra(const TrainerState& s) override;
+
   WocarConfig config_;
-  long iterations_;
-  int action_size_;
-  PpoRole role_;
   WorstQLearner worst_q_;
-  nlohmann::json training_attack_;  // null, or the actors' attack while training (recorded)
 };
 
 // The registry's factory: WocarConfig from setup.config (the built-in defaults otherwise).
