@@ -46,7 +46,7 @@ class TestHost : public algorithms::LearnerHost {
     EXPECT_EQ(epoch, kEpoch);
     policies_.push_back(policy);
     grants_.push_back(grants);
-    changed_.notify_all();
+    changed_locked();
   }
   void publish_credits(uint64_t epoch,
                        const std::vector<std::pair<StreamId, int64_t>>& credits) override {
@@ -55,27 +55,29 @@ class TestHost : public algorithms::LearnerHost {
     credits_.clear();
     for (const auto& [stream, credit] : credits) credits_[stream] = credit;
     ++credit_messages_;
-    changed_.notify_all();
+    changed_locked();
   }
   void publish_report(const TrainingReport& report) override {
     std::lock_guard<std::mutex> lock(mutex_);
     reports_.push_back(report);
+    changed_locked();
   }
   void reject(const std::string& kind, const std::string& why) override {
     std::lock_guard<std::mutex> lock(mutex_);
     ++rejections_[kind];
     last_rejection_ = why;
-
+    changed_locked();
   }
   void finished() override {
     std::lock_guard<std::mutex> lock(mutex_);
     ++finished_;
-    changed_.notify_all();
+    changed_locked();
   }
   void failed(int code, const std::string& why) override {
     std::lock_guard<std::mutex> lock(mutex_);
     failed_code_ = code;
     failed_why_ = why;
+    changed_locked();
   }
 
   PolicySnapshot policy() const {
@@ -129,11 +131,21 @@ class TestHost : public algorithms::LearnerHost {
     std::lock_guard<std::mutex> lock(mutex_);
     return failed_why_;
   }
-  // Until `done()` holds (checked whenever something is published) or `seconds` pass.
+  // Until `done()` holds (checked again whenever the coordinator calls the host) or `seconds`
+  // pass. done() reads the host through its locking getters, so it runs unlocked; a call that
+  // lands while it runs moves changes_ on and is not missed.
   template <class Predicate>
   bool wait_until(Predicate done, double seconds) {
+    const auto deadline = std::chrono::steady_clock::now() + duration<double>(seconds);
     std::unique_lock<std::mutex> lock(mutex_);
-    return changed_.wait_for(lock, duration<double>(seconds), [&] { return done_locked(done); });
+    while (true) {
+      const uint64_t seen = changes_;
+      lock.unlock();
+      const bool d = done();
+      lock.lock();
+      if (d) return true;
+      if (!changed_.wait_until(lock, deadline, [&] { return changes_ != seen; })) return false;
+    }
   }
   int credit_messages() const {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -141,15 +153,13 @@ class TestHost : public algorithms::LearnerHost {
   }
 
  private:
-  template <class Predicate>
-  bool done_locked(Predicate done) {
-    mutex_.unlock();
-    const bool d = done();
-    mutex_.lock();
-    return d;
+  void changed_locked() {
+    ++changes_;
+    changed_.notify_all();
   }
   mutable std::mutex mutex_;
   std::condition_variable changed_;
+  uint64_t changes_ = 0;  // calls from the coordinator so far
   std::vector<PolicySnapshot> policies_;
   std::vector<std::vector<Grant>> grants_;
   std::map<StreamId, int64_t> credits_;
@@ -553,6 +563,8 @@ TEST(LearnerCoordinator, OffPolicyCreditsPaceTheActorsAndTheRunEnds) {
   // b joins first and takes a share of the warm-up's credit that it will never use.
   c->on_status(status_of(b), Clock::now());
   c->on_status(status_of(a), Clock::now());
+  // Credit messages are paced (credits_interval): when b's join goes out alone, b may hold all
+  // the warm-up's credit and a's join changes nothing to send.
   ASSERT_TRUE(host.wait_until([&] { return host.credits().count(b) > 0; }, 10));
   EXPECT_GT(host.credits().at(b), 0);
   const int64_t a_before = host.credits().count(a) ? host.credits().at(a) : 0;
@@ -573,7 +585,9 @@ TEST(LearnerCoordinator, OffPolicyCreditsPaceTheActorsAndTheRunEnds) {
   c->on_status(status_of(a), later);
   c->check_actors(later + milliseconds(100));
   EXPECT_EQ(c->status().actor_deaths, 1);
-  ASSERT_TRUE(host.wait_until([&] { return host.credits().size() == 1; }, 10));
+  // Not the message before b's death, which may name b alone too.
+  ASSERT_TRUE(host.wait_until(
+      [&] { return host.credits().size() == 1 && host.credits().count(a) == 1; }, 10));
   EXPECT_EQ(host.credits().count(b), 0u);
   EXPECT_GT(host.credits().at(a), a_before);  // what b held
 
