@@ -314,11 +314,16 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
       continue;
     }
     if (!srv.response.ok) {
-      // A restarted adversary may refuse until it has the policy; a bad request is refused
-      // every time, which the retries then report.
+      // A restarted adversary refuses until it has the policy (retry); a request it will refuse
+      // every time (an unknown attack, one the victim cannot take) fails the steps at once.
       ++perturb_failures_;
       why = "the adversary refused: " + srv.response.error;
       rejections_.reject("perturb.refused", srv.response.error);
+      if (!srv.response.retry) {
+        ++attempt;
+        why += " (it will refuse it again)";
+        break;
+      }
       continue;
     }
     if (srv.response.observations.size() != values) {

@@ -124,6 +124,7 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
       answer(req, res);
     } catch (const std::exception& e) {
       res.ok = false;
+      res.retry = true;  // not known to be the request's fault
       res.error = std::string("internal error: ") + e.what();
       res.observations.clear();
       rejections_.reject("exception.perturb", e.what());
@@ -133,8 +134,10 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
 
 bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
   ++requests_;
-  auto refuse = [&](const std::string& kind, const std::string& why) {
+  // retry: whether the same request may be answered later (only the wait for a policy ends).
+  auto refuse = [&](const std::string& kind, const std::string& why, bool retry = false) {
     res.ok = false;
+    res.retry = retry;
     res.error = why;
     rejections_.reject(kind, why);
     return true;  // the call itself succeeded: the answer carries the error
@@ -155,8 +158,10 @@ bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
     // Even the random attack needs the policy: its ball's per-dimension scale and clip come from
     // it, so an answer before the latched policy arrives would attack a differently sized ball.
     if (!victim.policy) {
-      return refuse("request.no_policy", "no policy received yet on " + policy_sub_.getTopic() +
-                                             ": the attack's ball and victim come from it");
+      return refuse("request.no_policy",
+                    "no policy received yet on " + policy_sub_.getTopic() +
+                        ": the attack's ball and victim come from it",
+                    true);
     }
     policy = victim.policy;
     if (victim.exact && !victim.newest) ++older_victims_;  // the actor has not switched yet

@@ -52,6 +52,7 @@ TEST_F(AdversaryNodeTest, AttacksAreRefusedUntilAPolicyArrives) {
   EXPECT_FALSE(early.response.ok);
   EXPECT_NE(early.response.error.find("no policy received yet on "), std::string::npos)
       << early.response.error;
+  EXPECT_TRUE(early.response.retry) << "a policy may still come";
   Perturb none = make_request("none", 0.1, 2, 11);
   ASSERT_TRUE(test::signed_call(client_, none));
   EXPECT_TRUE(none.response.ok) << none.response.error;
@@ -130,6 +131,9 @@ TEST_F(AdversaryNodeTest, BadRequestsGetAnErrorAnswer) {
   ASSERT_TRUE(test::signed_call(client_, rs));
   EXPECT_FALSE(rs.response.ok);
   EXPECT_NE(rs.response.error.find("rs_train"), std::string::npos) << rs.response.error;
+  // Each will be refused again: the caller is told not to retry.
+  for (const Perturb* refused : {&unknown, &negative, &short_batch, &rs})
+    EXPECT_FALSE(refused->response.retry) << refused->response.error;
 }
 
 TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimension) {

@@ -438,6 +438,38 @@ TEST(Faults, AnAdversaryKilledDuringAnAttackedEvaluationGivesNoAttackedSummary) 
   fs::remove_all(out);
 }
 
+// An attack the victim cannot take (rs without a Robust Sarsa critic) is refused with retry
+// false: the actor fails its steps at the first refusal instead of asking for ~service_timeout
+// (60 s here), and the evaluation writes failure.json naming the reason, never a summary.
+TEST(Faults, AnAttackTheAdversaryCannotApplyFailsTheEvaluationAtOnce) {
+  const std::string ns = "/eval_inapplicable";
+  const fs::path out =
+      fs::temp_directory_path() / ("sa_rl_faults_inapplicable_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  Monitor m(ns);
+  ChildProcess adversary(node(ADVERSARY_NODE, ns, "adversary", {}), "inapplicable_adversary");
+  ChildProcess evaluator(node(EVALUATOR_NODE, ns, "evaluator", evaluator_params(out, "rs")),
+                         "inapplicable_evaluator");
+  auto a = evaluating_actor("rs");
+  a["service_timeout"] = "60.0";
+  a["perturb_retries"] = "1000";
+  ChildProcess actor(node(ACTOR_NODE, ns, "actor0", a), "inapplicable_actor");
+  // Well inside the 60 s the retries would take (the nodes' start-up included).
+  EXPECT_EQ(evaluator.wait(40), 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
+  EXPECT_EQ(actor.wait(10), 3) << actor.output();
+  const std::string said = actor.output();
+  EXPECT_NE(said.find("it will refuse it again"), std::string::npos) << said;
+  EXPECT_EQ(said.find("retry 1 with a new client"), std::string::npos)
+      << "a refusal that will come again is not retried: " << said;
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
+  ASSERT_TRUE(fs::exists(out / "failure.json"));
+  std::ifstream in(out / "failure.json");
+  const nlohmann::json failure = nlohmann::json::parse(in);
+  EXPECT_NE(failure["failed"].get<std::string>().find("actor 0 failed"), std::string::npos)
+      << failure.dump();
+  fs::remove_all(out);
+}
+
 TEST(Faults, ARestartedAdversaryIsReconnectedAndTheEvaluationStaysAttacked) {
   const std::string ns = "/eval_adversary_restart";
   const fs::path out =
