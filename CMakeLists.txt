@@ -201,7 +201,7 @@ install(TARGETS sa_rl_core sa_rl_nodelets sa_rl_render sa_rl_ros
   ARCHIVE DESTINATION ${CATKIN_GLOBAL_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_GLOBAL_LIB_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY config launch models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY config launch migration_rules models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 catkin_install_python(PROGRAMS scripts/attack_sweep.py scripts/bag_report.py scripts/bench_capacity.py scripts/bench_graph.py
   scripts/bench_report.py scripts/graph_key.py scripts/plot_samdp.py scripts/results_doc.py scripts/results_table.py

@@ -45,5 +45,6 @@
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
+    <rosbag migration_rule_file="migration_rules/messages.bmr"/>
   </export>
 </package>

@@ -31,6 +31,19 @@ using namespace sa_rl;
 
 namespace {
 
+// The rollout `m` holds, or null for another type; InputError naming the migration for a Rollout
+// of an older layout (a bag recorded before the message last changed).
+Rollout::ConstPtr rollout_of(const rosbag::MessageInstance& m, const std::string& bag_path) {
+  const Rollout::ConstPtr r = m.instantiate<Rollout>();
+  if (!r && m.getDataType() == ros::message_traits::datatype<Rollout>()) {
+    throw InputError(bag_path + ": its rollouts are of an older sa_rl/Rollout layout (md5 " +
+                     m.getMD5Sum() + "; this build reads " +
+                     ros::message_traits::md5sum<Rollout>() + "): migrate the bag with `rosbag fix " +
+                     bag_path + " NEW.bag $(rospack find sa_rl)/migration_rules/messages.bmr`");
+  }
+  return r;
+}
+
 rosbag::Bag open_bag(const std::string& path) {
   rosbag::Bag bag;
   try {
@@ -73,7 +86,7 @@ int render_planes_episode(const CommandLine& cli) {
   bool done = false;
   const int size = shape.channels * shape.height * shape.width;
   for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery("/rollouts"))) {
-    const Rollout::ConstPtr r = m.instantiate<Rollout>();
+    const Rollout::ConstPtr r = rollout_of(m, bag_path);
     if (!r || done) continue;
     if (!ros_bridge::rollout_problem(*r).empty() ||
         r->observation_size != static_cast<uint32_t>(size))
@@ -141,7 +154,7 @@ RecordedEpisode read_mujoco_episode(const std::string& bag_path, const std::stri
   RecordedEpisode out;
   int episode = 0;
   for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery("/rollouts"))) {
-    const Rollout::ConstPtr r = m.instantiate<Rollout>();
+    const Rollout::ConstPtr r = rollout_of(m, bag_path);
     if (!r || out.complete) continue;
     if (!ros_bridge::rollout_problem(*r).empty() ||
         r->observation_size != static_cast<uint32_t>(env->observation_size()))

@@ -2,7 +2,7 @@
 // tool starts xvfb-run itself when there is no display) drawing the committed bag
 // test/fixtures/hopper_ppo_mad.bag. That bag is one episode of the shipped PPO Hopper agent under
 // MAD: `roslaunch sa_rl evaluate.launch checkpoint:=models/agents/ppo_hopper_seed2 env:=Hopper-v3
-// attack:=mad eps:=0.075 episodes:=1 envs:=1 bag:=...` (return 1179.4, 364 steps, every one
+// attack:=mad eps:=0.075 episodes:=1 envs:=1 bag:=...` (return 1179.4, 331 steps, every one
 // attacked; re-recorded when the messages gained their auth field, and again when Rollout gained
 // the recurrent states).
 
@@ -102,6 +102,30 @@ TEST_F(RenderEpisode, TwoBagsSideBySideAndClearErrors) {
   r = render("");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("give at least one output"), std::string::npos) << r.out;
+}
+
+// A bag of the Rollout layout before recurrent policies (the fixture as first recorded) is refused
+// with the migration to run; migrated by `rosbag fix` with the package's rule file, it gives the
+// fixture's episode (the re-recorded bag's: 331 steps, all attacked, return 1179.4).
+TEST_F(RenderEpisode, AnOlderLayoutBagIsRefusedWithItsMigrationAndDrawsOnceMigrated) {
+  std::filesystem::create_directories(dir_.path());
+  const std::string old_bag = test::fixture("hopper_ppo_mad_before_lstm.bag"),
+                    fixed = dir_.file("fixed.bag"), png = dir_.file("frame.png");
+  const std::string frame = " --env Hopper-v3 --width 64 --height 48 --png " + png;
+  test::ToolResult r = test::run_tool(TOOL_PATH, "--bag " + old_bag + frame);
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("older sa_rl/Rollout layout"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("migration_rules/messages.bmr"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(png));
+
+  r = test::run_tool("rosbag", "fix " + old_bag + " " + fixed + " " +
+                                   std::string(SA_RL_SOURCE_DIR) + "/migration_rules/messages.bmr");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  r = test::run_tool(TOOL_PATH, "--bag " + fixed + frame);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("episode 0, 331 steps (331 attacked), return 1179.4"), std::string::npos)
+      << r.out;
+  EXPECT_TRUE(std::filesystem::exists(png));
 }
 
 }  // namespace
