@@ -17,6 +17,10 @@ the default) and auth:=false: auth_on / auth_off is the price of the tags (targe
 --no-auth-compare runs the signed graph only. --pairs N runs N such pairs per layout (the order
 alternating from pair to pair) and reports every pair's ratio, their median and both graphs'
 median perturb round trips: one pair's ratio varies by several percent on this machine.
+The learned attacks' training (adversary_train.launch against the shipped PPO Hopper agent at
+eps 0.075, as the sweeps train them): SA-RL's adversary and PA-AD's director, each against PPO's
+own training in the same run (their "attacked/clean" column: the adversary's env steps/s over
+PPO's, the tcpros layout).
 Then DDPG on Hopper-v3 (algo:=ddpg, one actor): the learner's updates/s while the actor steps
 on the other core, against one thread's update rate (bench_ddpg's BM_DdpgUpdate/0).
 Writes out/bench/bench_graph.json atomically and prints a table.
@@ -34,6 +38,8 @@ from sarl_common import MasterError, private_master, write_atomically  # noqa: E
 
 
 ATTACK = {"random": ["attack:=random", "eps:=0.075"], "critic": ["attack:=critic", "eps:=0.075"]}
+ROOT = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+VICTIM = ["checkpoint:=" + os.path.join(ROOT, "models", "agents", "ppo_hopper_seed2"), "eps:=0.075"]
 LAYOUTS = {
     "tcpros": ["in_process:=false"],
     "in_process": ["in_process:=true"],
@@ -42,9 +48,16 @@ LAYOUTS = {
     "in_process_random_attack_over_tcp": ["in_process:=true", "local_perturb:=false"] + ATTACK["random"],
     "tcpros_critic_attack": ["in_process:=false"] + ATTACK["critic"],
     "in_process_critic_attack": ["in_process:=true"] + ATTACK["critic"],
+    "sa_rl_adversary_training": ["in_process:=false", "kind:=sa_rl"] + VICTIM,
+    "paad_director_training": ["in_process:=false", "kind:=paad"] + VICTIM,
 }
-# An attacked layout's clean counterpart: the same processes without the attack.
-CLEAN_OF = {n: ("in_process" if n.startswith("in_process") else "tcpros") for n in LAYOUTS if "attack" in n}
+# The layouts that train a learned adversary of a fixed victim instead of the agent.
+LAUNCH_FILE = {"sa_rl_adversary_training": "adversary_train.launch",
+               "paad_director_training": "adversary_train.launch"}
+# An attacked layout's clean counterpart: the same processes without the attack (for the
+# adversaries' trainings, PPO's training of the agent).
+CLEAN_OF = {n: ("in_process" if n.startswith("in_process") else "tcpros")
+            for n in LAYOUTS if "attack" in n or n in LAUNCH_FILE}
 
 
 def core_loop_steps_per_second(path):
@@ -82,8 +95,9 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
     subs = [rospy.Subscriber("/train_stats", TrainStats, on_stats, queue_size=1000),
             rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics, queue_size=100)]
     log = open(os.path.join(log_dir, f"bench_graph_{name}.log"), "w")
-    cmd = ["roslaunch", "sa_rl", "train.launch", "env:=Hopper-v3", "steps_per_iteration:=2048",
-           f"iterations:={iterations}", "seed:=0"] + launch_args
+    cmd = ["roslaunch", "sa_rl", LAUNCH_FILE.get(name.replace("_auth_off", ""), "train.launch"),
+           "env:=Hopper-v3", "steps_per_iteration:=2048", f"iterations:={iterations}",
+           "seed:=0"] + launch_args
     start = time.time()
     proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, timeout=600)
     for s in subs:
