@@ -142,13 +142,15 @@ TEST(ShippedAgents, EveryOneLoadsFitsItsTaskAndMatchesItsManifest) {
       EXPECT_EQ(r["best_attack"], sweep["results"][eps]["best_attack"]);
     }
     // An ATLA agent's adversary: a checkpoint of its own, one perturbation entry per state entry
-    // (SA-RL's), or one direction entry per action (PA-ATLA's director).
+    // (SA-RL's), or one direction entry per action (PA-ATLA's director); of the agent's kind
+    // (an LSTM agent's adversary is an LSTM).
     if (entry.contains("atla_adversary")) {
       const Checkpoint a =
           read_checkpoint((dir / name / entry["atla_adversary"].get<std::string>()).string());
       const bool director = a.state["adversary_of"].value("kind", std::string("sa_rl")) == "paad";
-      EXPECT_EQ(a.policy.policy.network.input_size(), env->observation_size());
-      EXPECT_EQ(a.policy.policy.network.output_size(),
+      EXPECT_EQ(a.policy.kind, c.policy.kind);
+      EXPECT_EQ(a.policy.policy.input_size(), env->observation_size());
+      EXPECT_EQ(a.policy.policy.output_size(),
                 director ? env->action_size() : env->observation_size());
       EXPECT_TRUE(a.policy.policy.observation_filter.has_value());
       EXPECT_EQ(a.env, c.env);
