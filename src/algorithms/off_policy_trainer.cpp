@@ -180,13 +180,12 @@ void OffPolicyTrainer::restore(const TrainerState& s) {
     }
   }
   std::lock_guard<std::mutex> lock(networks_mutex_);
-  const auto optimizers = algorithm_->optimizers();
-  for (const auto& [name, adam] : optimizers)
-    check_fits(*adam, s.optimizer(name), s.where + "/optimizer.json: " + name);
+  const NamedOptimizers optimizers = algorithm_->optimizers();
+  check_optimizers(s, optimizers);  // before the networks change, restored after them
   algorithm_->restore(networks, updates);  // checks the shapes before replacing anything
   if (update_rng) algorithm_->rng() = *update_rng;
   if (sample_rng) sample_rng_ = *sample_rng;
-  for (const auto& [name, adam] : optimizers) adam->restore(s.optimizer(name));
+  restore_optimizers(s, optimizers);
   replay_ = std::move(replay);
   if (priorities) *priorities_ = std::move(*priorities);
   limiter_.restore(limiter_steps, updates);

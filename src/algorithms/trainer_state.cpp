@@ -156,9 +156,13 @@ void check_fits(const nn::Adam& adam, const nn::AdamState& s, const std::string&
   if (!adam.fits(s)) throw InputError(where + ": optimizer moments of the wrong size");
 }
 
-void restore_optimizers(const TrainerState& s, const NamedOptimizers& optimizers) {
+void check_optimizers(const TrainerState& s, const NamedOptimizers& optimizers) {
   for (const auto& [name, adam] : optimizers)
     check_fits(*adam, s.optimizer(name), s.where + "/optimizer.json: " + name);
+}
+
+void restore_optimizers(const TrainerState& s, const NamedOptimizers& optimizers) {
+  check_optimizers(s, optimizers);
   for (const auto& [name, adam] : optimizers) adam->restore(s.optimizer(name));
 }
 

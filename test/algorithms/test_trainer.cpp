@@ -193,6 +193,37 @@ TEST(Trainer, ACheckpointOfAnotherAlgorithmOrTaskIsRefusedAndChangesNothing) {
             std::string::npos);
 }
 
+// An optimizer state of the wrong size is refused naming its entry, and the trainer keeps what
+// it had: every family checks the optimizers before it replaces a network.
+TEST(Trainer, AnOptimizerOfTheWrongSizeIsRefusedAndChangesNothing) {
+  const ScratchDir scratch("trainer_optimizer_size");
+  for (const GoldenRun& r : golden_table()) {
+    SCOPED_TRACE(r.label);
+    const std::string dir = (scratch.path() / r.label).string();
+    auto trained = algorithms::make_trainer(r.algorithm, setup_of(r));
+    if (auto* on = dynamic_cast<OnPolicyTrainer*>(trained.get())) {
+      GoldenActor(r.task).run_on_policy(*on, 1);
+    } else {
+      GoldenActor(r.task).run_off_policy(dynamic_cast<OffPolicyTrainer&>(*trained), 128);
+    }
+    algorithms::write_trainer_state(dir, trained->checkpoint());
+    nlohmann::json optimizer = nlohmann::json::parse(read_file(dir + "/optimizer.json"));
+    ASSERT_FALSE(optimizer.empty());
+    const std::string last = std::prev(optimizer.end()).key();  // restored after the others
+    optimizer[last]["m"].erase(optimizer[last]["m"].size() - 1);
+    optimizer[last]["v"].erase(optimizer[last]["v"].size() - 1);
+    write_file_atomically(dir + "/optimizer.json", optimizer.dump());
+    auto fresh = algorithms::make_trainer(r.algorithm, setup_of(r));
+    const uint64_t before = checkpoint_hash(fresh->checkpoint());
+    EXPECT_NE(input_error_of([&] {
+                fresh->restore(algorithms::read_trainer_state(dir, fresh->checkpoint()));
+              }).find("optimizer.json: " + last + ": optimizer moments of the wrong size"),
+              std::string::npos);
+    EXPECT_EQ(checkpoint_hash(fresh->checkpoint()), before);
+    EXPECT_EQ(fresh->progress().env_steps, 0u);
+  }
+}
+
 // A recurrent trainer's checkpoint, as the evaluator and the tools read it: the recurrent kind,
 // mean and value; its policy file under another kind is refused naming the file. Its config
 // refuses minibatches (each epoch is one full-batch step) and the convex regularizer.

@@ -409,6 +409,21 @@ std::map<std::string, std::string> evaluating_actor(const std::string& attack) {
           {"service_timeout", "1.0"}};
 }
 
+// An evaluation in `out` that failed: no summary claiming the run, and failure.json whose
+// "failed" names `what`. Returns failure.json (empty if it is missing).
+nlohmann::json expect_failure(const fs::path& out, const std::string& what) {
+  EXPECT_FALSE(fs::exists(out / "summary.json")) << "a failed evaluation writes no summary";
+  if (!fs::exists(out / "failure.json")) {
+    ADD_FAILURE() << "no failure.json in " << out;
+    return {};
+  }
+  std::ifstream in(out / "failure.json");
+  const nlohmann::json failure = nlohmann::json::parse(in);
+  EXPECT_NE(failure.value("failed", std::string()).find(what), std::string::npos)
+      << failure.dump();
+  return failure;
+}
+
 TEST(Faults, AnAdversaryKilledDuringAnAttackedEvaluationGivesNoAttackedSummary) {
   const std::string ns = "/eval_adversary_death";
   const fs::path out =
@@ -424,12 +439,7 @@ TEST(Faults, AnAdversaryKilledDuringAnAttackedEvaluationGivesNoAttackedSummary) 
   const int evaluator_code = evaluator.wait(30);
   EXPECT_EQ(evaluator_code, 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
   EXPECT_EQ(actor.wait(10), 3) << "the actor reports the failure and exits";
-  EXPECT_FALSE(fs::exists(out / "summary.json")) << "no summary claiming the attack";
-  ASSERT_TRUE(fs::exists(out / "failure.json"));
-  std::ifstream in(out / "failure.json");
-  const nlohmann::json failure = nlohmann::json::parse(in);
-  EXPECT_NE(failure["failed"].get<std::string>().find("actor 0 failed"), std::string::npos)
-      << failure.dump();
+  const nlohmann::json failure = expect_failure(out, "actor 0 failed");
   EXPECT_EQ(failure["attack"], "random");
   EXPECT_LT(failure["episodes_done"].get<int>(), 30);
   std::lock_guard<std::mutex> lock(m.mutex);
@@ -461,12 +471,7 @@ TEST(Faults, AnAttackTheAdversaryCannotApplyFailsTheEvaluationAtOnce) {
   EXPECT_NE(said.find("it will refuse it again"), std::string::npos) << said;
   EXPECT_EQ(said.find("retry 1 with a new client"), std::string::npos)
       << "a refusal that will come again is not retried: " << said;
-  EXPECT_FALSE(fs::exists(out / "summary.json"));
-  ASSERT_TRUE(fs::exists(out / "failure.json"));
-  std::ifstream in(out / "failure.json");
-  const nlohmann::json failure = nlohmann::json::parse(in);
-  EXPECT_NE(failure["failed"].get<std::string>().find("actor 0 failed"), std::string::npos)
-      << failure.dump();
+  expect_failure(out, "actor 0 failed");
   fs::remove_all(out);
 }
 
@@ -538,13 +543,7 @@ TEST(Faults, ASecondActorInAnEvaluationFailsItInsteadOfSplicingItsEpisodes) {
   ChildProcess actor0(node(ACTOR_NODE, ns, "actor0", evaluating_actor("none")), "two_actor0");
   ChildProcess actor1(node(ACTOR_NODE, ns, "actor1", a1), "two_actor1");
   EXPECT_EQ(evaluator.wait(60), 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
-  EXPECT_FALSE(fs::exists(out / "summary.json"));
-  ASSERT_TRUE(fs::exists(out / "failure.json"));
-  std::ifstream in(out / "failure.json");
-  const nlohmann::json failure = nlohmann::json::parse(in);
-  EXPECT_NE(failure["failed"].get<std::string>().find("a lost chunk or a second actor"),
-            std::string::npos)
-      << failure.dump();
+  expect_failure(out, "a lost chunk or a second actor");
   fs::remove_all(out);
 }
 
@@ -586,13 +585,7 @@ TEST(Faults, AnUnperturbedStepUnderAttackFailsTheEvaluation) {
   origin.policy_version = version;
   rollouts.publish(test::signed_msg(to_msg(chunk, origin), rollouts.getTopic()));
   EXPECT_EQ(evaluator.wait(30), 3) << "the evaluator must fail (log: " << evaluator.log() << ")";
-  EXPECT_FALSE(fs::exists(out / "summary.json"));
-  ASSERT_TRUE(fs::exists(out / "failure.json"));
-  std::ifstream in(out / "failure.json");
-  const nlohmann::json failure = nlohmann::json::parse(in);
-  EXPECT_NE(failure["failed"].get<std::string>().find("1 steps of a rollout were not perturbed"),
-            std::string::npos)
-      << failure.dump();
+  const nlohmann::json failure = expect_failure(out, "1 steps of a rollout were not perturbed");
   EXPECT_EQ(failure["perturb_failures"], 1);
   EXPECT_EQ(failure["perturbed_steps"], 7);
   fs::remove_all(out);

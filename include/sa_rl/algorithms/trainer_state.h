@@ -63,6 +63,9 @@ void check_fits(const nn::Adam& adam, const nn::AdamState& s, const std::string&
 
 // Optimizers by their optimizer.json entry names.
 using NamedOptimizers = std::vector<std::pair<std::string, nn::Adam*>>;
+// Throws InputError naming the entry unless `s` holds a state for each optimizer that fits it.
+// For callers that must check before they change something else and restore after.
+void check_optimizers(const TrainerState& s, const NamedOptimizers& optimizers);
 // Each optimizer's state from `s`, every one checked before any is restored: InputError naming
 // the entry, changing nothing. Callers restore into copies of their learners.
 void restore_optimizers(const TrainerState& s, const NamedOptimizers& optimizers);
