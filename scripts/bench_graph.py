@@ -8,7 +8,8 @@ each clean and under the random and the critic attack (a perturb call per step o
 in one manager a direct call to the adversary nodelet, or over loopback TCP with
 local_perturb:=false). From the learner's TrainStats it takes the median env steps/s of an
 iteration (collection + transport + update) after a warm-up; from the actor's /diagnostics the
-mean perturb round trip per call (a batch of 4 observations). The core loop's env steps/s
+mean perturb round trip per call (a batch of 4 observations), and from the adversary's the mean
+time per call inside its handler and inside the attack's answer alone. The core loop's env steps/s
 (BM_PpoCoreLoop in bench_ppo's JSON, the same iteration in one process) gives the graph's cost:
 graph / core, target >= 0.85 (<= 15%); an attacked layout's rate over its clean layout's is the
 price of the attack.
@@ -80,7 +81,7 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
     from diagnostic_msgs.msg import DiagnosticArray
     from sa_rl.msg import TrainStats
 
-    stats, round_trips = [], []
+    stats, round_trips, handler = [], [], []
 
     def on_stats(msg):
         stats.append((msg.iteration, msg.steps_per_second, msg.update_seconds))
@@ -91,6 +92,11 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
                 values = {kv.key: kv.value for kv in status.values}
                 if float(values.get("perturb_calls", 0)) > 0:
                     round_trips.append(float(values["perturb_round_trip_us"]))
+            elif "adversary" in status.name:
+                values = {kv.key: kv.value for kv in status.values}
+                if float(values.get("perturb_handler_mean_us", 0)) > 0:
+                    handler.append((float(values["perturb_handler_mean_us"]),
+                                    float(values["perturb_answer_mean_us"])))
 
     subs = [rospy.Subscriber("/train_stats", TrainStats, on_stats, queue_size=1000),
             rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics, queue_size=100)]
@@ -114,6 +120,9 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
         "env_steps_per_second": statistics.median(rates),
         "update_seconds": statistics.median(updates),
         "perturb_round_trip_us": round_trips[-1] if round_trips else None,
+        # The adversary's time per call inside its handler, and inside the attack's answer alone.
+        "adversary_handler_us": handler[-1][0] if handler else None,
+        "adversary_answer_us": handler[-1][1] if handler else None,
         "wall_seconds": time.time() - start,
     }
 
@@ -218,6 +227,11 @@ def main():
                 trips_off = [r["perturb_round_trip_us"] for r in unsigned_runs if r["perturb_round_trip_us"]]
                 results[n]["perturb_round_trip_us"] = statistics.median(trips) if trips else None
                 results[n]["perturb_round_trip_us_auth_off"] = statistics.median(trips_off) if trips_off else None
+                for key in ("adversary_handler_us", "adversary_answer_us"):
+                    on = [r[key] for r in signed_runs if r[key]]
+                    off = [r[key] for r in unsigned_runs if r[key]]
+                    results[n][key] = statistics.median(on) if on else None
+                    results[n][key + "_auth_off"] = statistics.median(off) if off else None
             ddpg = run_ddpg(args.out, args.ddpg_steps, 5000) if args.ddpg_steps > 0 else None
     except MasterError as e:
         sys.exit(f"bench_graph: {e}")
@@ -243,6 +257,11 @@ def main():
                   + ", ".join(f"{x:.3f}" for x in r["auth_on_over_off_pairs"])
                   + (f"; perturb round trip {r['perturb_round_trip_us']:.0f} us signed, {trip_off:.0f} us unsigned"
                      if r["perturb_round_trip_us"] and trip_off else ""))
+        if r.get("adversary_handler_us") and r.get("adversary_handler_us_auth_off"):
+            print(f"  adversary handler {r['adversary_handler_us']:.1f} us signed "
+                  f"({r['adversary_answer_us']:.1f} us of it the answer), "
+                  f"{r['adversary_handler_us_auth_off']:.1f} us unsigned "
+                  f"({r['adversary_answer_us_auth_off']:.1f} us the answer)")
     if ddpg:
         bound = f" = {ddpg['updates_per_second'] * update:.2f} of one thread's update rate (BM_DdpgUpdate/0)" if update else ""
         print(f"DDPG learner (Hopper-v3, actor on the other core): {ddpg['updates_per_second']:.0f} updates/s{bound}")

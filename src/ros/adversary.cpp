@@ -1,5 +1,6 @@
 #include "sa_rl/ros/adversary.h"
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 
@@ -119,7 +120,13 @@ void AdversaryNode::on_policy(const PolicyParams::ConstPtr& msg) {
 }
 
 bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
-  return auth_.serve(req, res, perturb_service_, rejections_, [&] {
+  using Clock = std::chrono::steady_clock;
+  auto ns = [](Clock::duration d) {
+    return static_cast<long>(std::chrono::duration_cast<std::chrono::nanoseconds>(d).count());
+  };
+  const Clock::time_point start = Clock::now();
+  const bool served = auth_.serve(req, res, perturb_service_, rejections_, [&] {
+    const Clock::time_point answer_start = Clock::now();
     try {
       answer(req, res);
     } catch (const std::exception& e) {
@@ -129,7 +136,11 @@ bool AdversaryNode::perturb(Perturb::Request& req, Perturb::Response& res) {
       res.observations.clear();
       rejections_.reject("exception.perturb", e.what());
     }
+    answer_ns_ += ns(Clock::now() - answer_start);
   });
+  handler_ns_ += ns(Clock::now() - start);
+  ++handled_calls_;
+  return served;
 }
 
 bool AdversaryNode::answer(Perturb::Request& req, Perturb::Response& res) {
@@ -257,6 +268,10 @@ void AdversaryNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("out_of_budget_entries", out_of_budget_.load());
   status.add("victim_version_mismatches", victim_version_mismatches_.load());
   status.add("answers_against_an_older_version", older_victims_.load());
+  const long calls = handled_calls_.load();
+  // Means over every call so far; the handler's minus the answer's is the signing and checking.
+  status.add("perturb_handler_mean_us", calls > 0 ? 1e-3 * handler_ns_.load() / calls : 0.0);
+  status.add("perturb_answer_mean_us", calls > 0 ? 1e-3 * answer_ns_.load() / calls : 0.0);
   const std::shared_ptr<const PolicySnapshot> newest = policies_.newest();
   status.add("policy_version", newest ? std::to_string(newest->version) : std::string("none yet"));
   status.add("policy_versions_kept", policies_.size());

@@ -165,21 +165,27 @@ TEST_F(AdversaryNodeTest, TracksThePolicyRejectsMalformedOnesAndChecksTheDimensi
   Perturb right = make_request("random", 0.1, 2, 5);
   ASSERT_TRUE(test::signed_call(client_, right));
   EXPECT_TRUE(right.response.ok);
-  // The diagnostics count the rejected policy message.
+  // The diagnostics count the rejected policy message, and time the calls it handled: the
+  // handler's mean includes the answer's.
   bool counted = false;
+  double handler_us = 0, answer_us = 0;
   ros::Subscriber sub = nh_.subscribe<diagnostic_msgs::DiagnosticArray>(
       "/diagnostics", 10, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
         for (const auto& status : msg->status) {
           for (const auto& kv : status.values) {
             if (kv.key == "rejected.policy" && kv.value == "1") counted = true;
+            if (kv.key == "perturb_handler_mean_us") handler_us = std::stod(kv.value);
+            if (kv.key == "perturb_answer_mean_us") answer_us = std::stod(kv.value);
           }
         }
       });
-  for (int i = 0; i < 50 && !counted; ++i) {
+  for (int i = 0; i < 50 && !(counted && handler_us > 0); ++i) {
     ros::spinOnce();
     ros::Duration(0.1).sleep();
   }
   EXPECT_TRUE(counted);
+  EXPECT_GT(answer_us, 0.0);
+  EXPECT_GE(handler_us, answer_us);
 }
 
 // A PPO policy of 11 inputs whose value rises with the observation's entries (falls if

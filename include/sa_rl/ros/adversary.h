@@ -67,6 +67,10 @@ class AdversaryNode {
   RejectionCounter rejections_{"adversary"};
   std::atomic<long> requests_{0}, perturbed_rows_{0}, out_of_budget_{0},
       victim_version_mismatches_{0}, older_victims_{0};
+  // Time inside the perturb handler (the request's check, the answer, its signing) and inside
+  // the answer alone, summed over calls: what the handler adds beyond the attack, on
+  // /diagnostics (docs/known_problems.md: the signed round trip's extra microseconds).
+  std::atomic<long> handled_calls_{0}, handler_ns_{0}, answer_ns_{0};
   // The policy subscription's own queue and thread: stopped first, before what it fills.
   ros::CallbackQueue policy_queue_;
   ros::Subscriber policy_sub_;
