@@ -435,6 +435,8 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_shipped_agents)
   target_compile_definitions(tools_test_shipped_agents
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/shipped_agents.py")
+  # The ATLA reference's released models as checkpoints, on models written in their layout.
+  sa_rl_add_gtest(tools/test_import_atla_model)
   # The scripts' private ROS masters, with stand-in rosmasters.
   sa_rl_add_gtest(tools/test_sarl_common)
   # The test run's summary on hand-made JUnit files.
