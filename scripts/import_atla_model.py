@@ -7,7 +7,8 @@ attack_sweep.py read, so that the reference's own agents can be measured under o
       --env Hopper-v3 --algorithm atla_sa_ppo_lstm_sgld
 
 A .model file is what the reference's torch.save wrote: a zip archive of a pickle (data.pkl)
-whose tensors live in data/<key>. It is read here without torch: the pickle is loaded with every
+whose tensors live in data/<key> (PyTorch >= 1.6), or the legacy stream of pickles followed by
+the storages (most of the released files). It is read here without torch: the pickle is loaded with every
 class it names replaced by a plain record, and each tensor is read from its storage by its size,
 stride and offset. What is taken (atla_reference.md, section 1):
   - policy_model: CtsPolicy (affine_layers.i + final_mean, tanh by default) or CtsLSTMPolicy
@@ -34,6 +35,7 @@ import json
 import math
 import os
 import pickle
+import struct
 import sys
 import zipfile
 
@@ -45,6 +47,7 @@ STORAGE_TYPECODE = {"FloatStorage": "f", "DoubleStorage": "d", "HalfStorage": No
                     "LongStorage": "q", "IntStorage": "i", "ShortStorage": "h",
                     "CharStorage": "b", "ByteStorage": "B", "BoolStorage": "B"}
 # numpy dtype strings -> array typecodes (the ZFilter's statistics are numpy arrays).
+ARRAY_ITEMSIZE = {code: array.array(code).itemsize for code in "fdqihbB"}
 NUMPY_TYPECODE = {"f8": "d", "f4": "f", "i8": "q", "i4": "i"}
 ACTIVATIONS = ("tanh", "relu", "identity")
 
@@ -64,8 +67,9 @@ class Record:
 
 
 class Storage:
-    def __init__(self, key, typecode):
-        self.key, self.typecode = key, typecode
+    """A tensor's storage: `key`'s elements from `base` on (the legacy format's views)."""
+    def __init__(self, key, typecode, base=0):
+        self.key, self.typecode, self.base = key, typecode, base
 
 
 class Tensor:
@@ -78,6 +82,10 @@ def record_class(module, name):
 
 
 class ModelUnpickler(pickle.Unpickler):
+    def __init__(self, file):
+        super().__init__(file)
+        self.storages = []
+
     def find_class(self, module, name):
         if module.startswith("torch") and name in ("_rebuild_tensor_v2", "_rebuild_tensor"):
             return lambda storage, offset, size, stride, *rest: Tensor(storage, offset, size, stride)
@@ -94,44 +102,102 @@ class ModelUnpickler(pickle.Unpickler):
         return record_class(module, name)  # nothing from the file is run
 
     def persistent_load(self, pid):
-        # ('storage', storage type, key, location, element count)
+        # ('storage', storage type, key, location, element count[, view]): the legacy format's
+        # view is (view key, offset, size) into the storage `key`.
         if not (isinstance(pid, tuple) and len(pid) >= 3 and pid[0] == "storage"):
             raise ModelError(f"unexpected persistent id {pid!r}")
         kind = pid[1] if isinstance(pid[1], str) else getattr(pid[1], "__name__", str(pid[1]))
         typecode = STORAGE_TYPECODE.get(kind)
         if typecode is None:
             raise ModelError(f"tensor storage {kind}: not supported")
-        return Storage(str(pid[2]), typecode)
+        view = pid[5] if len(pid) > 5 else None
+        storage = Storage(str(pid[2]), typecode, int(view[1]) if view else 0)
+        self.storages.append(storage)
+        return storage
+
+
+# The first pickle of a file written by torch.save before PyTorch 1.6 (the legacy format).
+LEGACY_MAGIC = 0x1950a86a20f9469cfc6c
 
 
 class Model:
+    """A torch.save file: a zip archive (PyTorch >= 1.6: archive/data.pkl, each storage in
+    archive/data/<key>) or the legacy stream (pickles of the magic number, the protocol version
+    and the system's sizes, then the object, then its storage keys, then each storage in that
+    order as an int64 element count and its bytes)."""
     def __init__(self, path):
+        self.path = path
+        self.raw_storages = {}  # key -> bytes
+        with open(path, "rb") as f:
+            head = f.read(4)
+        if head[:2] == b"PK":
+            self.data = self.read_zip(path)
+        else:
+            self.data = self.read_legacy(path)
+        if not isinstance(self.data, dict):
+            raise ModelError(f"{path}: holds a {type(self.data).__name__}, expected a dict")
+        self.storages = {}
+
+    def read_zip(self, path):
         try:
-            self.zip = zipfile.ZipFile(path)
+            z = zipfile.ZipFile(path)
         except (OSError, zipfile.BadZipFile) as e:
-            raise ModelError(f"{path}: not a torch.save zip archive ({e})")
-        pickles = [n for n in self.zip.namelist() if n.endswith("/data.pkl") or n == "data.pkl"]
+            raise ModelError(f"{path}: not a torch.save file ({e})")
+        pickles = [n for n in z.namelist() if n.endswith("/data.pkl") or n == "data.pkl"]
         if len(pickles) != 1:
             raise ModelError(f"{path}: expected one data.pkl in the archive, found {len(pickles)}")
-        self.root = pickles[0][:-len("data.pkl")]
+        root = pickles[0][:-len("data.pkl")]
+        unpickler = ModelUnpickler(z.open(pickles[0]))
+        data = self.load(unpickler, "data.pkl")
+        for s in unpickler.storages:
+            try:
+                self.raw_storages[s.key] = z.read(f"{root}data/{s.key}")
+            except KeyError:
+                raise ModelError(f"{path}: the archive has no data/{s.key}")
+        return data
+
+    def read_legacy(self, path):
+        with open(path, "rb") as f:
+            try:
+                magic = pickle.load(f)
+            except Exception:
+                magic = None
+            if magic != LEGACY_MAGIC:
+                raise ModelError(f"{path}: not a torch.save file (neither a zip archive nor the "
+                                 "legacy format's magic number)")
+            for _ in range(2):  # the protocol version, the system's sizes
+                pickle.load(f)
+            unpickler = ModelUnpickler(f)
+            data = self.load(unpickler, "the object")
+            keys = pickle.load(f)
+            sizes = {s.key: ARRAY_ITEMSIZE[s.typecode] for s in unpickler.storages}
+            for key in keys:
+                count = struct.unpack("<q", f.read(8))[0]
+                size = sizes.get(str(key), 4)
+                raw = f.read(count * size)
+                if len(raw) != count * size:
+                    raise ModelError(f"{path}: storage {key} is cut short")
+                self.raw_storages[str(key)] = raw
+        return data
+
+    def load(self, unpickler, what):
         try:
-            self.data = ModelUnpickler(self.zip.open(pickles[0])).load()
-        except (pickle.UnpicklingError, EOFError, AttributeError, TypeError) as e:
-            raise ModelError(f"{path}: data.pkl: {e}")
-        if not isinstance(self.data, dict):
-            raise ModelError(f"{path}: data.pkl holds a {type(self.data).__name__}, expected a dict")
-        self.path = path
-        self.storages = {}
+            return unpickler.load()
+        except (pickle.UnpicklingError, EOFError, AttributeError, TypeError, ValueError) as e:
+            raise ModelError(f"{self.path}: {what}: {e}")
 
     def values(self, t):
         """A tensor's elements in row-major order of its size, as floats."""
         if not isinstance(t, Tensor):
             raise ModelError(f"expected a tensor, found {type(t).__name__}")
-        if t.storage.key not in self.storages:
+        key = t.storage.key
+        if key not in self.storages:
+            if key not in self.raw_storages:
+                raise ModelError(f"{self.path}: no storage {key}")
             raw = array.array(t.storage.typecode)
-            raw.frombytes(self.zip.read(f"{self.root}data/{t.storage.key}"))
-            self.storages[t.storage.key] = raw
-        raw = self.storages[t.storage.key]
+            raw.frombytes(self.raw_storages[key])
+            self.storages[key] = raw
+        raw = self.storages[key]
         out = []
 
         def walk(dim, base):
@@ -140,7 +206,10 @@ class Model:
                 return
             for i in range(t.size[dim]):
                 walk(dim + 1, base + i * t.stride[dim])
-        walk(0, t.offset)
+        try:
+            walk(0, t.storage.base + t.offset)
+        except IndexError:
+            raise ModelError(f"{self.path}: a tensor of size {t.size} runs past its storage {key}")
         return out
 
 

@@ -25,8 +25,9 @@ test::ToolResult import_model(const std::string& args) {
 
 // Writes the reference-layout model of `kind` into dir, imports it into dir/checkpoint.
 nlohmann::json write_and_import(const test::ScratchDir& dir, const std::string& kind,
-                                const std::string& algorithm) {
-  const test::ToolResult w = test::run_tool(kWriter, "--kind " + kind + " --out " + dir.file(""));
+                                const std::string& algorithm, const std::string& format = "zip") {
+  const test::ToolResult w = test::run_tool(
+      kWriter, "--kind " + kind + " --format " + format + " --out " + dir.file(""));
   EXPECT_EQ(w.exit_code, 0) << w.out;
   const test::ToolResult r = import_model(dir.file("model.model") + " --out " +
                                           dir.file("checkpoint") + " --env Hopper-v3 --algorithm " +
@@ -73,9 +74,10 @@ TEST(ImportAtlaModel, AnLstmPolicyActsAsTheReferencesNetworkStepByStep) {
   }
 }
 
-TEST(ImportAtlaModel, AnMlpPolicyActsAsTheReferencesNetwork) {
+// The MLP in the legacy format (torch.save before PyTorch 1.6, as most released files are).
+TEST(ImportAtlaModel, AnMlpPolicyInTheLegacyFormatActsAsTheReferencesNetwork) {
   const test::ScratchDir dir("import_atla_mlp");
-  const nlohmann::json expected = write_and_import(dir, "mlp", "sa_ppo_convex");
+  const nlohmann::json expected = write_and_import(dir, "mlp", "sa_ppo_convex", "legacy");
   const algorithms::Checkpoint c = algorithms::read_checkpoint(dir.file("checkpoint"));
   EXPECT_EQ(c.policy.kind, algorithms::PolicyKind::kGaussian);
   ASSERT_FALSE(c.policy.policy.recurrent.has_value());
@@ -97,7 +99,7 @@ TEST(ImportAtlaModel, FilesThatAreNotSuchModelsAreRefusedNamingWhatIsWrong) {
   test::ToolResult r = import_model(dir.file("text.model") + " --out " + dir.file("out") +
                                     " --env Hopper-v3 --algorithm ppo");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.out.find("not a torch.save zip archive"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("not a torch.save file"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
   // A zip archive of another pickle: its keys are named.
   ASSERT_EQ(test::run_tool("/usr/bin/python3 -c",

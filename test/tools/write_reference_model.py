@@ -5,7 +5,7 @@ writes it) names torch's tensor rebuild function and storage classes, numpy's ar
 reconstruction and the reference's Env / ZFilter / RunningStat classes, each registered here as
 a stand-in module so that pickle records the names the reference's files hold.
 
-  write_reference_model.py --kind lstm|mlp --out DIR
+  write_reference_model.py --kind lstm|mlp [--format zip|legacy] --out DIR
 
 writes DIR/model.model and DIR/expected.json: a few raw observations and what the policy's mean
 and value are for them, in sequence, computed here with PyTorch's conventions (two LSTM biases,
@@ -128,12 +128,24 @@ class Writer:
             return Tensor(storage, 0, [rows, cols], [1, rows]), logical
         return Tensor(storage, 0, [rows, cols], [cols, 1]), [values[r * cols:(r + 1) * cols] for r in range(rows)]
 
-    def save(self, path, obj):
+    def save(self, path, obj, legacy):
         buf = io.BytesIO()
         p = pickle.Pickler(buf, protocol=2)
-        p.persistent_id = lambda o: (("storage", FloatStorage, o.key, "cpu", len(o.values))
-                                     if isinstance(o, Storage) else None)
+        # The legacy format's id has a sixth field, the view (None: the whole storage).
+        p.persistent_id = lambda o: ((("storage", FloatStorage, o.key, "cpu", len(o.values))
+                                      + ((None,) if legacy else ())) if isinstance(o, Storage) else None)
         p.dump(obj)
+        if legacy:  # torch.save before PyTorch 1.6
+            with open(path, "wb") as f:
+                for header in (0x1950a86a20f9469cfc6c, 1001,
+                               {"protocol_version": 1001, "little_endian": True,
+                                "type_sizes": {"short": 2, "int": 4, "long": 4}}):
+                    pickle.dump(header, f, protocol=2)
+                f.write(buf.getvalue())
+                pickle.dump([s.key for s in self.storages], f, protocol=2)
+                for s in self.storages:
+                    f.write(struct.pack("<q", len(s.values)) + struct.pack(f"<{len(s.values)}f", *s.values))
+            return
         with zipfile.ZipFile(path, "w") as z:
             z.writestr("archive/data.pkl", buf.getvalue())
             for s in self.storages:
@@ -157,6 +169,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--kind", choices=("lstm", "mlp"), required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--format", choices=("zip", "legacy"), default="zip",
+                    help="torch.save's zip archive (PyTorch >= 1.6) or its legacy stream")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     obs, actions, embed, hidden = 4, 2, 5, 3
@@ -204,7 +218,8 @@ def main():
                                  "prev_filter": Instance(Identity, {}), "read_only": False})
     env = Instance(Env, {"state_filter": zfilter, "num_features": obs, "num_actions": actions})
     w.save(os.path.join(args.out, "model.model"),
-           {"policy_model": policy, "val_model": value, "envs": [env], "iteration": 5})
+           {"policy_model": policy, "val_model": value, "envs": [env], "iteration": 5},
+           args.format == "legacy")
 
     observations = [[0.5, -0.1, 2.0, 0.0], [0.1, 0.0, 1.0, 0.01], [-0.4, 0.3, 1.7, -0.02]]
     std = [math.sqrt(s / (count - 1)) for s in m2]
