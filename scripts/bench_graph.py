@@ -8,8 +8,9 @@ each clean and under the random and the critic attack (a perturb call per step o
 in one manager a direct call to the adversary nodelet, or over loopback TCP with
 local_perturb:=false). From the learner's TrainStats it takes the median env steps/s of an
 iteration (collection + transport + update) after a warm-up; from the actor's /diagnostics the
-mean perturb round trip per call (a batch of 4 observations), and from the adversary's the mean
-time per call inside its handler and inside the attack's answer alone. The core loop's env steps/s
+mean perturb round trip per call (a batch of 4 observations) and the part of it inside roscpp's
+call, and from the adversary's the mean time per call inside its handler and inside the attack's
+answer alone. The core loop's env steps/s
 (BM_PpoCoreLoop in bench_ppo's JSON, the same iteration in one process) gives the graph's cost:
 graph / core, target >= 0.85 (<= 15%); an attacked layout's rate over its clean layout's is the
 price of the attack.
@@ -81,7 +82,7 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
     from diagnostic_msgs.msg import DiagnosticArray
     from sa_rl.msg import TrainStats
 
-    stats, round_trips, handler = [], [], []
+    stats, round_trips, service_calls, handler = [], [], [], []
 
     def on_stats(msg):
         stats.append((msg.iteration, msg.steps_per_second, msg.update_seconds))
@@ -92,6 +93,7 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
                 values = {kv.key: kv.value for kv in status.values}
                 if float(values.get("perturb_calls", 0)) > 0:
                     round_trips.append(float(values["perturb_round_trip_us"]))
+                    service_calls.append(float(values.get("perturb_service_call_us", 0)))
             elif "adversary" in status.name:
                 values = {kv.key: kv.value for kv in status.values}
                 if float(values.get("perturb_handler_mean_us", 0)) > 0:
@@ -120,7 +122,9 @@ def run_layout(name, launch_args, iterations, warmup, log_dir):
         "env_steps_per_second": statistics.median(rates),
         "update_seconds": statistics.median(updates),
         "perturb_round_trip_us": round_trips[-1] if round_trips else None,
-        # The adversary's time per call inside its handler, and inside the attack's answer alone.
+        # Of the round trip: the time inside roscpp's call (TCP only; the rest is the hand-over to
+        # the client's thread), the adversary's inside its handler, and inside the answer alone.
+        "perturb_service_call_us": service_calls[-1] if service_calls and service_calls[-1] > 0 else None,
         "adversary_handler_us": handler[-1][0] if handler else None,
         "adversary_answer_us": handler[-1][1] if handler else None,
         "wall_seconds": time.time() - start,
@@ -227,7 +231,7 @@ def main():
                 trips_off = [r["perturb_round_trip_us"] for r in unsigned_runs if r["perturb_round_trip_us"]]
                 results[n]["perturb_round_trip_us"] = statistics.median(trips) if trips else None
                 results[n]["perturb_round_trip_us_auth_off"] = statistics.median(trips_off) if trips_off else None
-                for key in ("adversary_handler_us", "adversary_answer_us"):
+                for key in ("perturb_service_call_us", "adversary_handler_us", "adversary_answer_us"):
                     on = [r[key] for r in signed_runs if r[key]]
                     off = [r[key] for r in unsigned_runs if r[key]]
                     results[n][key] = statistics.median(on) if on else None
@@ -257,6 +261,9 @@ def main():
                   + ", ".join(f"{x:.3f}" for x in r["auth_on_over_off_pairs"])
                   + (f"; perturb round trip {r['perturb_round_trip_us']:.0f} us signed, {trip_off:.0f} us unsigned"
                      if r["perturb_round_trip_us"] and trip_off else ""))
+        if r.get("perturb_service_call_us") and r.get("perturb_service_call_us_auth_off"):
+            print(f"  inside roscpp's call {r['perturb_service_call_us']:.0f} us signed, "
+                  f"{r['perturb_service_call_us_auth_off']:.0f} us unsigned")
         if r.get("adversary_handler_us") and r.get("adversary_handler_us_auth_off"):
             print(f"  adversary handler {r['adversary_handler_us']:.1f} us signed "
                   f"({r['adversary_answer_us']:.1f} us of it the answer), "

@@ -303,6 +303,10 @@ nn::Matrix ActorNode::perturb(const nn::Matrix& observations) {
                                 std::chrono::steady_clock::now() - start)
                                 .count();
     ++perturb_calls_;
+    if (called && !local) {
+      perturb_service_nanoseconds_ += perturb_client_->last_call_time().count();
+      ++perturb_service_calls_;
+    }
     if (!called) {
       ++perturb_failures_;
       rejections_.reject("perturb.call", why);
@@ -647,6 +651,13 @@ void ActorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
              perturb_calls_ > 0 ? 1e-3 * static_cast<double>(perturb_nanoseconds_.load()) /
                                       static_cast<double>(perturb_calls_.load())
                                 : 0.0);
+  // Of a call over TCP, the mean time inside roscpp's call (the rest is the hand-over to the
+  // client's worker thread and back).
+  const long service_calls = perturb_service_calls_.load();
+  status.add("perturb_service_call_us",
+             service_calls > 0 ? 1e-3 * static_cast<double>(perturb_service_nanoseconds_.load()) /
+                                     static_cast<double>(service_calls)
+                               : 0.0);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     status.add("learner_connected", learner_connected_ ? "yes" : "no");

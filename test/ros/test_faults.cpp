@@ -113,6 +113,16 @@ struct Monitor {
   }
   uint64_t last_iteration() const { return stats.empty() ? 0 : stats.back().msg.iteration; }
   // A counter a node of this namespace reports on /diagnostics (0 if not seen), lock held.
+  // A diagnostic value as a number (0 if absent); the caller holds `mutex`.
+  double value(const std::string& node, const std::string& key) const {
+    for (const auto& [name, values] : diagnostics) {
+      if (name.find(node) == std::string::npos) continue;
+      auto it = values.find(key);
+      if (it != values.end()) return std::stod(it->second);
+    }
+    return 0;
+  }
+
   long count(const std::string& node, const std::string& key) const {
     for (const auto& [name, values] : diagnostics) {
       if (name.find(node) == std::string::npos) continue;
@@ -503,6 +513,11 @@ TEST(Faults, ARestartedAdversaryIsReconnectedAndTheEvaluationStaysAttacked) {
   EXPECT_EQ(summary["episodes"], 4);
   EXPECT_TRUE(m.wait(5, [&] { return m.count("actor0", "perturb_retries") >= 1; }))
       << "the actor reconnected after a failed call";
+  // The part of the calls spent inside roscpp's call is timed, and is within the round trip.
+  std::lock_guard<std::mutex> lock(m.mutex);
+  const double inside = m.value("actor0", "perturb_service_call_us");
+  EXPECT_GT(inside, 0.0);
+  EXPECT_LE(inside, m.value("actor0", "perturb_round_trip_us"));
   fs::remove_all(out);
 }
 

@@ -119,7 +119,8 @@ class ActorNode {
   std::string state_ = "waiting", error_;
   RejectionCounter rejections_{"actor"};
   std::atomic<long> steps_{0}, chunks_{0}, episodes_{0}, perturb_failures_{0}, perturb_calls_{0},
-      perturb_nanoseconds_{0}, perturb_retries_done_{0}, perturb_local_calls_{0};
+      perturb_nanoseconds_{0}, perturb_retries_done_{0}, perturb_local_calls_{0},
+      perturb_service_nanoseconds_{0}, perturb_service_calls_{0};  // inside roscpp's call (TCP)
   std::atomic<uint64_t> acting_version_{0}, acting_learner_epoch_{0};
   // The acting policy is recurrent: perturb requests carry its LSTM states (worker thread only).
   bool acting_recurrent_ = false;

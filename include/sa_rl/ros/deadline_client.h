@@ -57,6 +57,7 @@ class DeadlineClient {
     std::swap(w->srv, srv);
     w->done = false;
     const bool ok = w->ok;
+    last_call_ = w->call_time;
     lock.unlock();
     if (!ok) {
       if (error) *error = "the call to " + name_ + " failed (is the service up?)";
@@ -64,6 +65,10 @@ class DeadlineClient {
     }
     return ok;
   }
+
+  // The time the last answered call spent inside roscpp's call (request written to answer
+  // read); the rest of call()'s time is the hand-over to the worker thread and back.
+  std::chrono::nanoseconds last_call_time() const { return last_call_; }
 
   // Drops the client: the next call connects anew.
   void retire() {
@@ -97,8 +102,11 @@ class DeadlineClient {
         has_job = false;
         busy = true;
         lock.unlock();
+        const auto start = std::chrono::steady_clock::now();
         const bool result = client.call(local);
+        const auto took = std::chrono::steady_clock::now() - start;
         lock.lock();
+        call_time = std::chrono::duration_cast<std::chrono::nanoseconds>(took);
         busy = false;
         if (stop) return;  // abandoned: nobody waits for this answer
         std::swap(local, srv);
@@ -113,6 +121,7 @@ class DeadlineClient {
     Service srv;
     bool has_job = false, done = false, ok = false, stop = false;
     bool busy = false;
+    std::chrono::nanoseconds call_time{0};
     std::thread thread;
   };
 
@@ -120,6 +129,7 @@ class DeadlineClient {
   std::string name_;
   bool persistent_;
   std::shared_ptr<Worker> worker_;
+  std::chrono::nanoseconds last_call_{0};
 };
 
 }  // namespace sa_rl::ros_bridge
