@@ -102,6 +102,15 @@ double max_difference(const TrainerState& a, const TrainerState& b) {
   return d;
 }
 
+// Part of a golden run: two on-policy iterations, or 128 off-policy env steps.
+void run_part(GoldenActor& actor, Trainer& trainer) {
+  if (auto* on = dynamic_cast<OnPolicyTrainer*>(&trainer)) {
+    actor.run_on_policy(*on, 2);
+  } else {
+    actor.run_off_policy(dynamic_cast<OffPolicyTrainer&>(trainer), 128);
+  }
+}
+
 TEST(Trainer, EveryRegisteredAlgorithmHasAGoldenRun) {
   std::set<std::string> covered;
   for (const GoldenRun& r : golden_table()) covered.insert(r.algorithm);
@@ -145,11 +154,7 @@ TEST(Trainer, ResumeFromACheckpointContinuesTheSameRun) {
     // One actor throughout (its env and random streams go on), the learner replaced midway.
     GoldenActor uninterrupted(r.task), interrupted(r.task);
     uninterrupted.run(*whole);
-    if (auto* on = dynamic_cast<OnPolicyTrainer*>(first.get())) {
-      interrupted.run_on_policy(*on, 2);
-    } else {
-      interrupted.run_off_policy(dynamic_cast<OffPolicyTrainer&>(*first), 128);
-    }
+    run_part(interrupted, *first);
     algorithms::write_trainer_state(dir, first->checkpoint());
     second->restore(algorithms::read_trainer_state(dir, second->checkpoint()));
     EXPECT_EQ(second->progress().env_steps, first->progress().env_steps);
@@ -201,11 +206,8 @@ TEST(Trainer, AnOptimizerOfTheWrongSizeIsRefusedAndChangesNothing) {
     SCOPED_TRACE(r.label);
     const std::string dir = (scratch.path() / r.label).string();
     auto trained = algorithms::make_trainer(r.algorithm, setup_of(r));
-    if (auto* on = dynamic_cast<OnPolicyTrainer*>(trained.get())) {
-      GoldenActor(r.task).run_on_policy(*on, 1);
-    } else {
-      GoldenActor(r.task).run_off_policy(dynamic_cast<OffPolicyTrainer&>(*trained), 128);
-    }
+    GoldenActor actor(r.task);
+    run_part(actor, *trained);
     algorithms::write_trainer_state(dir, trained->checkpoint());
     nlohmann::json optimizer = nlohmann::json::parse(read_file(dir + "/optimizer.json"));
     ASSERT_FALSE(optimizer.empty());

@@ -112,8 +112,8 @@ struct Monitor {
     return done();
   }
   uint64_t last_iteration() const { return stats.empty() ? 0 : stats.back().msg.iteration; }
-  // A counter a node of this namespace reports on /diagnostics (0 if not seen), lock held.
-  // A diagnostic value as a number (0 if absent); the caller holds `mutex`.
+  // A value a node of this namespace reports on /diagnostics, as a number (0 if not seen);
+  // the caller holds `mutex`.
   double value(const std::string& node, const std::string& key) const {
     for (const auto& [name, values] : diagnostics) {
       if (name.find(node) == std::string::npos) continue;
@@ -124,12 +124,7 @@ struct Monitor {
   }
 
   long count(const std::string& node, const std::string& key) const {
-    for (const auto& [name, values] : diagnostics) {
-      if (name.find(node) == std::string::npos) continue;
-      auto it = values.find(key);
-      if (it != values.end()) return std::stol(it->second);
-    }
-    return 0;
+    return static_cast<long>(value(node, key));
   }
 
   ros::NodeHandle nh;
