@@ -574,7 +574,9 @@ TEST(Faults, AnUnperturbedStepUnderAttackFailsTheEvaluation) {
   // The evaluator's policy (latched) says which version to claim.
   ASSERT_TRUE(m.wait(30, [&] { return !m.policies.empty(); })) << evaluator.log();
   const uint64_t version = m.policies.back().version;
-  ASSERT_TRUE(m.wait(30, [&] { return rollouts.getNumSubscribers() > 0; }));
+  // The monitor's own subscription is one; the rollout is published once, so wait for the
+  // evaluator's too (with only the monitor's, the evaluator would never see it).
+  ASSERT_TRUE(m.wait(30, [&] { return rollouts.getNumSubscribers() >= 2; }));
   // 8 steps of the committed policy on one pendulum copy, all marked perturbed but the fifth.
   const algorithms::Checkpoint checkpoint =
       algorithms::read_checkpoint(source("test/fixtures/ppo_pendulum"));
