@@ -435,6 +435,10 @@ if(CATKIN_ENABLE_TESTING)
   sa_rl_add_gtest(tools/test_shipped_agents)
   target_compile_definitions(tools_test_shipped_agents
     PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/shipped_agents.py")
+  # A shipped agent's re-sweep into its directory and the manifest, and what is refused.
+  sa_rl_add_gtest(tools/test_ship_agent)
+  target_compile_definitions(tools_test_ship_agent
+    PRIVATE TOOL_PATH="${PROJECT_SOURCE_DIR}/scripts/ship_agent.py")
   # The ATLA reference's released models as checkpoints, on models written in their layout.
   sa_rl_add_gtest(tools/test_import_atla_model)
   # The scripts' private ROS masters, with stand-in rosmasters.
