@@ -57,6 +57,10 @@ def copy_file(src, dst):
         write_atomically(dst, f.read())
 
 
+def write_manifest(path, manifest):
+    write_atomically(path, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+
+
 def manifest_results(sweep):
     """The manifest's summary of a sweep: per eps the natural mean, the best attack, the certificate."""
     return {eps: {"natural": r["natural"]["mean"], "best_attack": r["best_attack"],
@@ -138,7 +142,7 @@ def resweep(ap, args, agents):
     if args.note:
         said += f" ({args.note})"
     entry["note"] = (entry.get("note", "").rstrip(". ") + "; " + said) if entry.get("note") else said
-    write_atomically(manifest_path, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    write_manifest(manifest_path, manifest)
     best = {eps: r["best_attack"] for eps, r in sweep["results"].items()}
     print(f"ship_agent: re-sweep of {args.name} -> {os.path.relpath(full, ROOT)}; best attack {best}")
 
@@ -186,15 +190,13 @@ def main():
     os.makedirs(out, exist_ok=True)
     for d, files in ((args.run, files_of_run), (args.sweep, SWEEP_FILES)):
         for f in files:
-            with open(os.path.join(d, f), "rb") as src:
-                write_atomically(os.path.join(out, f), src.read())
+            copy_file(os.path.join(d, f), os.path.join(out, f))
     # ATLA: the adversary trained beside the agent, a checkpoint of its own.
     atla = os.path.isdir(os.path.join(args.run, "adversary"))
     if atla:
         os.makedirs(os.path.join(out, "adversary"), exist_ok=True)
         for f in CHECKPOINT_FILES:
-            with open(os.path.join(args.run, "adversary", f), "rb") as src:
-                write_atomically(os.path.join(out, "adversary", f), src.read())
+            copy_file(os.path.join(args.run, "adversary", f), os.path.join(out, "adversary", f))
     results = manifest_results(sweep)
     manifest_path = os.path.join(agents, "manifest.json")
     manifest = {}
@@ -210,7 +212,7 @@ def main():
                       "sweep_episodes": sweep.get("episodes"), "results": results, "note": args.note}
     if atla:
         manifest[name]["atla_adversary"] = "adversary"
-    write_atomically(manifest_path, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    write_manifest(manifest_path, manifest)
     print(f"ship_agent: {name} -> {os.path.relpath(out, ROOT)}")
 
 
